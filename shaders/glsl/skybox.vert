@@ -1,0 +1,11 @@
+#version 450
+// Full-screen triangle at the far plane (depth 0 with reversed depth), no vertex input.
+// Output: location 0, the clip-space xy of the fragment.
+
+layout(location = 0) out vec2 ndc;
+
+void main() {
+    vec2 p = vec2((gl_VertexIndex << 1) & 2, gl_VertexIndex & 2) * 2.0 - 1.0;
+    ndc = p;
+    gl_Position = vec4(p, 0.0, 1.0);
+}

@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""Compile shaders/glsl/ to shaders/spv/ with glslang, validate with spirv-val.
+
+    python3 tools/compile_shaders.py           # compile what changed
+    python3 tools/compile_shaders.py --force   # compile everything
+    python3 tools/compile_shaders.py --check   # exit 1 if any .spv is stale or missing
+
+`shaders/spv/manifest.json` records, for each program, the SHA-256 of its sources (the
+stage file and the files it includes) and of the SPIR-V made from them; `--check` needs
+no glslang, so CI can run it anywhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+GLSL = ROOT / "shaders" / "glsl"
+SPV = ROOT / "shaders" / "spv"
+MANIFEST = SPV / "manifest.json"
+STAGE_SUFFIXES = (".vert", ".frag", ".comp")
+TARGET_ENV = "vulkan1.1"
+_INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
+
+
+def programs() -> list[Path]:
+    return sorted(p for p in GLSL.iterdir() if p.suffix in STAGE_SUFFIXES)
+
+
+def sources(stage: Path) -> list[Path]:
+    """The stage file and everything it includes, transitively, in a stable order."""
+    seen: list[Path] = []
+    todo = [stage]
+    while todo:
+        p = todo.pop(0)
+        if p in seen:
+            continue
+        seen.append(p)
+        todo += [p.parent / inc for inc in _INCLUDE.findall(p.read_text())]
+    return seen
+
+
+def source_hash(stage: Path) -> str:
+    h = hashlib.sha256()
+    for p in sources(stage):
+        h.update(p.relative_to(GLSL).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def compile_one(stage: Path, out: Path) -> None:
+    glslang = shutil.which("glslangValidator")
+    if glslang is None:
+        sys.exit("glslangValidator not found: apt-get install glslang-tools")
+    cmd = [glslang, "-V", "--target-env", TARGET_ENV, "-o", str(out), str(stage)]
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        sys.exit(f"{stage.name}: glslang failed:\n{res.stdout}{res.stderr}")
+    val = shutil.which("spirv-val")
+    if val:
+        res = subprocess.run([val, "--target-env", TARGET_ENV, str(out)], capture_output=True,
+                             text=True, check=False)
+        if res.returncode != 0:
+            sys.exit(f"{stage.name}: spirv-val failed:\n{res.stdout}{res.stderr}")
+
+
+def load_manifest() -> dict:
+    return json.loads(MANIFEST.read_text()) if MANIFEST.is_file() else {}
+
+
+def check() -> int:
+    manifest = load_manifest()
+    stale = []
+    names = {p.name for p in programs()}
+    for stage in programs():
+        entry = manifest.get(stage.name)
+        spv = SPV / f"{stage.name}.spv"
+        if entry is None or not spv.is_file():
+            stale.append(f"{stage.name}: no compiled SPIR-V")
+        elif entry["source_sha256"] != source_hash(stage):
+            stale.append(f"{stage.name}: source changed since it was compiled")
+        elif entry["spv_sha256"] != hashlib.sha256(spv.read_bytes()).hexdigest():
+            stale.append(f"{stage.name}.spv: edited by hand or corrupt")
+    stale += [f"{n}: compiled program has no source" for n in manifest if n not in names]
+    for line in stale:
+        print(f"stale: {line}")
+    if stale:
+        print("run: python3 tools/compile_shaders.py")
+        return 1
+    print(f"{len(names)} shader programs up to date")
+    return 0
+
+
+def build(force: bool) -> int:
+    SPV.mkdir(parents=True, exist_ok=True)
+    manifest = load_manifest()
+    fresh = {}
+    for stage in programs():
+        digest = source_hash(stage)
+        spv = SPV / f"{stage.name}.spv"
+        old = manifest.get(stage.name)
+        if not force and old and old["source_sha256"] == digest and spv.is_file():
+            fresh[stage.name] = old
+            continue
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / spv.name
+            compile_one(stage, out)
+            shutil.copyfile(out, spv)
+        fresh[stage.name] = {
+            "sources": [p.relative_to(GLSL).as_posix() for p in sources(stage)],
+            "source_sha256": digest,
+            "spv_sha256": hashlib.sha256(spv.read_bytes()).hexdigest(),
+        }
+        print(f"compiled {stage.name} -> shaders/spv/{spv.name}")
+    for name in set(manifest) - set(fresh):
+        (SPV / f"{name}.spv").unlink(missing_ok=True)
+    MANIFEST.write_text(json.dumps(fresh, indent=2, sort_keys=True) + "\n")
+    return 0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="only report stale SPIR-V")
+    ap.add_argument("--force", action="store_true", help="recompile every program")
+    args = ap.parse_args()
+    return check() if args.check else build(args.force)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,206 @@
+"""Environment sources: six face images, an equirect image, or a procedural sky.
+
+`load_environment` turns a source string into host data the GPU layer uploads:
+either six faces (`CubeFaces`) or one equirectangular image (`Equirect`) that the GPU
+converts to a cube. LDR data stays 8-bit sRGB-encoded; HDR data is linear float32.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import cubemap
+from .colour import linear_to_srgb
+from .errors import ImageError
+from .images import HDR_SUFFIXES, LDR_SUFFIXES, read_image
+
+PROCEDURAL = {
+    "sky": "LDR sky: blue gradient, coloured posts on the horizon, checkered ground",
+    "sky-hdr": "HDR sky with a small sun 10^4 times brighter than the sky",
+    "axes": "six solid colours, one per face (+X red, -X cyan, +Y green, -Y magenta, "
+            "+Z blue, -Z yellow): shows which face a reflection reads",
+}
+
+HDR_PROCEDURAL = ("sky-hdr",)
+SHIPPED_SIZE = 256
+
+# The `axes` face colours, sRGB 8-bit, in face order.
+AXES_COLOURS = ((255, 0, 0), (0, 255, 255), (0, 255, 0), (255, 0, 255), (0, 0, 255), (255, 255, 0))
+
+
+@dataclass(frozen=True, eq=False)
+class CubeFaces:
+    """Six square faces in layer order: (6, N, N, 4) uint8 sRGB or (6, N, N, 4) float32."""
+
+    faces: np.ndarray
+    name: str
+
+    @property
+    def hdr(self) -> bool:
+        return self.faces.dtype != np.uint8
+
+    @property
+    def size(self) -> int:
+        return self.faces.shape[1]
+
+
+@dataclass(frozen=True, eq=False)
+class Equirect:
+    """A latitude-longitude image: (H, W, 4) uint8 sRGB or float32 linear."""
+
+    image: np.ndarray
+    name: str
+
+    @property
+    def hdr(self) -> bool:
+        return self.image.dtype != np.uint8
+
+
+def assets_dir() -> Path:
+    """The shipped assets: ``vkenv/_assets`` in a wheel, ``assets/`` in a checkout."""
+    here = Path(__file__).resolve().parent
+    packaged = here / "_assets"
+    return packaged if packaged.is_dir() else here.parent / "assets"
+
+
+def _rgba(a: np.ndarray) -> np.ndarray:
+    if a.shape[-1] == 4:
+        return a
+    alpha = np.full((*a.shape[:-1], 1), 255 if a.dtype == np.uint8 else 1.0, a.dtype)
+    return np.concatenate([a, alpha], axis=-1)
+
+
+def procedural_radiance(name: str, d: np.ndarray) -> np.ndarray:
+    """Linear RGB radiance of a procedural environment in directions ``d`` (..., 3)."""
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    y = d[..., 1]
+    if name == "axes":
+        face = cubemap.select_face(d)
+        srgb = np.asarray(AXES_COLOURS, np.float64)[face] / 255.0
+        return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+    up = np.clip(y, 0.0, 1.0)[..., None]
+    zenith, horizon = np.array([0.10, 0.25, 0.65]), np.array([0.65, 0.78, 0.95])
+    sky = horizon + (zenith - horizon) * up ** 0.6
+    # Ground: a checkerboard on the plane y = -1, fading into haze at the horizon.
+    below = np.minimum(y, -1e-6)
+    gx, gz = d[..., 0] / -below, d[..., 2] / -below
+    checker = ((np.floor(gx) + np.floor(gz)) % 2)[..., None]
+    ground = np.where(checker > 0, np.array([0.55, 0.52, 0.45]), np.array([0.08, 0.08, 0.09]))
+    haze = np.clip(-y / 0.15, 0.0, 1.0)[..., None]
+    ground = horizon * 0.6 + (ground - horizon * 0.6) * haze
+    rgb = np.where((y >= 0)[..., None], sky, ground)
+    # Eight coloured posts standing on the horizon, so rotations and seams are visible.
+    az = np.degrees(np.arctan2(d[..., 0], -d[..., 2])) % 360.0
+    post = (np.abs((az + 22.5) % 45.0 - 22.5) < 2.5) & (y > -0.02) & (y < 0.22)
+    hue = np.floor(((az + 22.5) % 360.0) / 45.0).astype(int)
+    colours = np.array([[0.9, 0.1, 0.1], [0.9, 0.5, 0.05], [0.85, 0.85, 0.1], [0.1, 0.7, 0.15],
+                        [0.05, 0.6, 0.7], [0.1, 0.2, 0.85], [0.5, 0.1, 0.75], [0.95, 0.95, 0.95]])
+    rgb = np.where(post[..., None], colours[hue], rgb)
+    if name == "sky":
+        return rgb
+    if name == "sky-hdr":
+        sun_dir = np.array([0.45, 0.55, -0.70])
+        sun_dir /= np.linalg.norm(sun_dir)
+        cos_sun = d @ sun_dir
+        # A disc of about 1.5 degrees radius at 10^4 times the zenith sky.
+        sun = (cos_sun > np.cos(np.radians(1.5)))[..., None] * 1.0e4 * zenith.mean()
+        return rgb * 1.5 + sun
+    raise ImageError(f"unknown procedural environment {name!r}; "
+                     f"expected one of {', '.join(PROCEDURAL)}")
+
+
+def procedural_faces(name: str, size: int) -> CubeFaces:
+    """Six faces of ``size`` of a procedural environment (2x2 supersampled, except `axes`).
+
+    At the shipped size (`SHIPPED_SIZE`) the faces are read from ``assets/env/<name>/``,
+    which `tools/make_assets.py` writes with this same function (a test keeps them equal).
+    """
+    if name not in PROCEDURAL:
+        raise ImageError(f"unknown procedural environment {name!r}; "
+                         f"expected one of {', '.join(PROCEDURAL)}")
+    shipped = shipped_faces(name) if size == SHIPPED_SIZE else None
+    if shipped is not None:
+        return shipped
+    return generate_faces(name, size)
+
+
+def shipped_faces(name: str) -> CubeFaces | None:
+    """The faces shipped in the package's assets, or None where they are not installed."""
+    folder = assets_dir() / "env" / name
+    suffix = ".exr" if name in HDR_PROCEDURAL else ".png"
+    paths = [folder / f"{f}{suffix}" for f in cubemap.FACE_NAMES]
+    if not all(p.is_file() for p in paths):
+        return None
+    faces = load_faces(paths)
+    return CubeFaces(faces.faces, name)
+
+
+def generate_faces(name: str, size: int) -> CubeFaces:
+    """Compute a procedural environment's faces (about 1 s for 256² on one core)."""
+    ss = 2 if name != "axes" else 1
+    d = cubemap.face_texel_directions(size * ss)
+    lin = procedural_radiance(name, d)
+    lin = lin.reshape(6, size, ss, size, ss, 3).mean(axis=(2, 4))
+    if name in HDR_PROCEDURAL:
+        return CubeFaces(_rgba(lin.astype(np.float32)), name)
+    srgb = np.round(linear_to_srgb(lin) * 255.0).astype(np.uint8)
+    return CubeFaces(_rgba(srgb), name)
+
+
+def face_paths(pattern: str, base: Path | None = None) -> list[Path]:
+    """The six face files of a pattern holding ``{face}`` (px, nx, py, ny, pz, nz)."""
+    return [_resolve(pattern.replace("{face}", f), base) for f in cubemap.FACE_NAMES]
+
+
+def _resolve(p: str | Path, base: Path | None) -> Path:
+    p = Path(p).expanduser()
+    return p if p.is_absolute() or base is None else base / p
+
+
+def load_faces(paths: list[Path]) -> CubeFaces:
+    """Six face images in layer order; they must be square, equal-sized and of one kind."""
+    if len(paths) != 6:
+        raise ImageError(f"a cube map needs 6 face images, got {len(paths)}")
+    kinds = {Path(p).suffix.lower() in HDR_SUFFIXES for p in paths}
+    if len(kinds) > 1:
+        raise ImageError("cube faces mix LDR and HDR files: " + ", ".join(map(str, paths)))
+    faces = [read_image(p) for p in paths]
+    first = faces[0].shape[:2]
+    for p, f in zip(paths, faces, strict=True):
+        if f.shape[0] != f.shape[1]:
+            raise ImageError(f"{p}: cube face is not square ({f.shape[1]}x{f.shape[0]})")
+        if f.shape[:2] != first:
+            raise ImageError(f"{p}: face size {f.shape[1]}x{f.shape[0]} differs from "
+                             f"{paths[0]} ({first[1]}x{first[0]})")
+    return CubeFaces(np.stack([_rgba(f) for f in faces]), Path(paths[0]).name)
+
+
+def load_environment(source: str | list[str], base: Path | None = None,
+                     size: int = 256) -> CubeFaces | Equirect:
+    """Resolve an environment source.
+
+    Parameters
+    ----------
+    source : a procedural name (see `PROCEDURAL`), a face pattern containing ``{face}``,
+        a list of six face files (+X, -X, +Y, -Y, +Z, -Z), or one equirect image file.
+    base : folder that relative paths are relative to (the scene file's).
+    size : face size for procedural environments (file faces keep their own size).
+    """
+    if isinstance(source, (list, tuple)):
+        return load_faces([_resolve(p, base) for p in source])
+    if source in PROCEDURAL:
+        return procedural_faces(source, size)
+    if "{face}" in source:
+        return load_faces(face_paths(source, base))
+    path = _resolve(source, base)
+    if path.suffix.lower() not in LDR_SUFFIXES + HDR_SUFFIXES:
+        raise ImageError(f"{source}: not a procedural environment ({', '.join(PROCEDURAL)}), "
+                         "a face pattern with {face}, or an image file")
+    img = read_image(path)
+    h, w = img.shape[:2]
+    if w != 2 * h:
+        raise ImageError(f"{path}: an equirect image must be twice as wide as high, got {w}x{h}")
+    return Equirect(_rgba(img), path.name)

@@ -1,0 +1,172 @@
+"""Triangle meshes: built-in shapes and OBJ/glTF loading, as float32/uint32 numpy arrays."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MeshError
+
+SHAPES = ("sphere", "cube", "torus", "knot")
+
+
+@dataclass(frozen=True, eq=False)
+class Mesh:
+    """Indexed triangles with per-vertex normals.
+
+    positions : (V, 3) float32; normals : (V, 3) float32 unit; indices : (T, 3) uint32,
+    counter-clockwise seen from outside.
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    indices: np.ndarray
+    name: str = "mesh"
+
+    def interleaved(self) -> bytes:
+        """Vertex buffer contents: position then normal, 24 bytes a vertex."""
+        v = np.concatenate([self.positions, self.normals], axis=1).astype(np.float32)
+        return np.ascontiguousarray(v).tobytes()
+
+    def __repr__(self) -> str:
+        return f"<Mesh {self.name!r} {len(self.positions)} vertices {len(self.indices)} triangles>"
+
+
+def _grid_indices(rows: int, cols: int, wrap_cols: bool) -> np.ndarray:
+    """Two triangles per cell of a (rows+1) x (cols+1 or cols) vertex grid."""
+    stride = cols if wrap_cols else cols + 1
+    r, c = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+    a = r * stride + c
+    b = r * stride + (c + 1) % stride if wrap_cols else a + 1
+    a2, b2 = a + stride, b + stride
+    tris = np.stack([np.stack([a, a2, b], -1), np.stack([b, a2, b2], -1)], axis=2)
+    return tris.reshape(-1, 3).astype(np.uint32)
+
+
+def sphere(segments: int = 128, rings: int = 64, radius: float = 1.0) -> Mesh:
+    """UV sphere: ``segments`` around the Y axis, ``rings`` from pole to pole."""
+    if segments < 3 or rings < 2:
+        raise MeshError(f"sphere needs segments >= 3 and rings >= 2, got {segments}, {rings}")
+    theta = np.linspace(0, np.pi, rings + 1)
+    phi = np.linspace(0, 2 * np.pi, segments + 1)
+    th, ph = np.meshgrid(theta, phi, indexing="ij")
+    n = np.stack([np.sin(th) * np.sin(ph), np.cos(th), np.sin(th) * np.cos(ph)], -1).reshape(-1, 3)
+    idx = _grid_indices(rings, segments, wrap_cols=False)
+    return _outward(Mesh((n * radius).astype(np.float32), n.astype(np.float32), idx, "sphere"))
+
+
+def cube(size: float = 1.5) -> Mesh:
+    """Axis-aligned cube with flat normals, ``size`` along each edge."""
+    pos, nrm, idx = [], [], []
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            n = np.zeros(3)
+            n[axis] = sign
+            u = np.zeros(3)
+            u[(axis + 1) % 3] = 1.0
+            v = np.cross(n, u)
+            base = len(pos)
+            for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+                pos.append((n + a * u + b * v) * size / 2)
+                nrm.append(n)
+            idx += [(base, base + 1, base + 2), (base, base + 2, base + 3)]
+    return Mesh(np.array(pos, np.float32), np.array(nrm, np.float32),
+                np.array(idx, np.uint32), "cube")
+
+
+def _tube(center: np.ndarray, radius: float, sides: int, name: str) -> Mesh:
+    """A closed tube of ``radius`` around a closed polyline ``center`` (M, 3)."""
+    m = len(center)
+    tangent = np.roll(center, -1, 0) - np.roll(center, 1, 0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    # Parallel-transported frame, then the twist that closes it spread along the loop.
+    normal = np.zeros_like(center)
+    ref = np.array([0.0, 1.0, 0.0]) if abs(tangent[0, 1]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    normal[0] = np.cross(np.cross(tangent[0], ref), tangent[0])
+    normal[0] /= np.linalg.norm(normal[0])
+    for i in range(1, m):
+        nv = normal[i - 1] - np.dot(normal[i - 1], tangent[i]) * tangent[i]
+        normal[i] = nv / np.linalg.norm(nv)
+    end = normal[-1] - np.dot(normal[-1], tangent[0]) * tangent[0]
+    end /= np.linalg.norm(end)
+    twist = np.arctan2(np.dot(np.cross(end, normal[0]), tangent[0]), np.dot(end, normal[0]))
+    binormal = np.cross(tangent, normal)
+    a = twist * np.arange(m) / m
+    normal, binormal = (normal * np.cos(a)[:, None] + binormal * np.sin(a)[:, None],
+                        -normal * np.sin(a)[:, None] + binormal * np.cos(a)[:, None])
+    ang = 2 * np.pi * np.arange(sides) / sides
+    ring = (np.cos(ang)[None, :, None] * normal[:, None] + np.sin(ang)[None, :, None] * binormal[:, None])
+    pos = center[:, None] + radius * ring
+    idx = _grid_indices(m, sides, wrap_cols=True)
+    idx = idx % (m * sides)  # the last row of cells joins the first ring
+    mesh = Mesh(pos.reshape(-1, 3).astype(np.float32), ring.reshape(-1, 3).astype(np.float32),
+                idx.astype(np.uint32), name)
+    return _outward(mesh)
+
+
+def _outward(mesh: Mesh) -> Mesh:
+    """Flip the winding if the triangles face against their vertex normals."""
+    p, n, t = mesh.positions, mesh.normals, mesh.indices
+    face_n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    if np.sum(face_n * n[t[:, 0]]) < 0:
+        return Mesh(p, n, np.ascontiguousarray(t[:, [0, 2, 1]]), mesh.name)
+    return mesh
+
+
+def torus(major: float = 1.0, minor: float = 0.35, segments: int = 96, sides: int = 48) -> Mesh:
+    """Torus around the Y axis."""
+    phi = 2 * np.pi * np.arange(segments) / segments
+    center = np.stack([np.cos(phi), np.zeros_like(phi), np.sin(phi)], -1) * major
+    return _tube(center, minor, sides, "torus")
+
+
+def torus_knot(p: int = 2, q: int = 3, radius: float = 0.28, segments: int = 384,
+               sides: int = 32) -> Mesh:
+    """(p, q) torus knot tube, a trefoil by default: non-convex and self-reflecting."""
+    s = 2 * np.pi * np.arange(segments) / segments
+    r = 0.8 + 0.4 * np.cos(q * s)
+    center = np.stack([r * np.cos(p * s), 0.4 * np.sin(q * s), r * np.sin(p * s)], -1)
+    return _tube(center, radius, sides, f"knot({p},{q})")
+
+
+def builtin(shape: str, segments: int | None = None) -> Mesh:
+    """A built-in shape by name; ``segments`` sets the tessellation where it applies."""
+    if shape == "sphere":
+        return sphere(segments or 128, max(2, (segments or 128) // 2))
+    if shape == "cube":
+        return cube()
+    if shape == "torus":
+        return torus(segments=segments or 96, sides=max(3, (segments or 96) // 2))
+    if shape == "knot":
+        return torus_knot(segments=segments or 384)
+    raise MeshError(f"unknown shape {shape!r}; expected one of {', '.join(SHAPES)}")
+
+
+def load_mesh(path: str | Path) -> Mesh:
+    """Load an OBJ, glTF/GLB, PLY or STL file as one mesh (scenes are merged).
+
+    Vertex normals come from the file where it has them, else are computed smooth.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise MeshError(f"{path}: no such mesh file")
+    import trimesh  # deferred: trimesh's import costs ~0.2 s and most scenes need no file
+
+    try:
+        loaded = trimesh.load(path, force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types for bad files
+        raise MeshError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
+    faces = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))))
+    if faces.size == 0:
+        raise MeshError(f"{path}: the file holds no triangles")
+    verts = np.asarray(loaded.vertices, dtype=np.float64)
+    normals = np.asarray(loaded.vertex_normals, dtype=np.float64)
+    if not np.all(np.isfinite(verts)):
+        raise MeshError(f"{path}: vertex positions contain NaN or Inf")
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = np.where(length > 0, normals / np.where(length > 0, length, 1), 0.0)
+    mesh = Mesh(verts.astype(np.float32), normals.astype(np.float32),
+                faces.astype(np.uint32), path.name)
+    return _outward(mesh)

@@ -1,0 +1,193 @@
+"""The environment cube map on the GPU: upload of six faces, or conversion of an
+equirect image by a compute shader, then the mip chain by `vkCmdBlitImage`, level by level."""
+
+from __future__ import annotations
+
+import math
+import struct
+from typing import Any
+
+import numpy as np
+
+from ..cubemap import mip_levels
+from ..environment import CubeFaces, Equirect
+from ..errors import GpuError
+from .commands import GENERAL, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, transition, upload_layers
+from .context import Context
+from .pipelines import ComputePipeline, DescriptorSet, DescriptorSetLayout, PipelineLayout, \
+    ShaderModule
+from .resources import Image, Sampler, host_bytes
+from .vk import vk
+
+# Equirect conversion: set 0 binding 0 the equirect sampler, binding 1 the cube as a
+# storage 2D array; push constant: face size (int). Mirrors shaders/glsl/equirect_to_cube.comp.
+EQUIRECT_BINDINGS = ((0, "sampler", ("comp",)), (1, "storage-image", ("comp",)))
+EQUIRECT_GROUP = 8
+
+
+def cube_format(hdr: bool, lecture: bool) -> str:
+    """sRGB 8-bit for LDR faces (decoded to linear when sampled), half float for HDR;
+    the lecture's mode keeps 8-bit values as they are (UNORM, no decode)."""
+    if hdr:
+        return "rgba16f"
+    return "rgba8" if lecture else "rgba8-srgb"
+
+
+def half_float_faces(faces: np.ndarray) -> np.ndarray:
+    """float32 -> float16 texels, saturating at the half-float maximum instead of Inf."""
+    limit = np.finfo(np.float16).max
+    return np.clip(faces, -limit, limit).astype(np.float16)
+
+
+def record_mip_chain(cb: Any, image: Image) -> None:
+    """Fill levels 1.. of all six faces by blitting each level from the one above.
+
+    Expects level 0 in TRANSFER_DST and levels 1.. undefined; leaves all in SHADER_READ.
+    """
+    if image.levels == 1:
+        transition(cb, image, TRANSFER_DST, SHADER_READ, 0, 1)
+        return
+    transition(cb, image, vk.VK_IMAGE_LAYOUT_UNDEFINED, TRANSFER_DST, 1, image.levels - 1)
+    for level in range(1, image.levels):
+        # The source level was just written (upload or previous blit): make it readable.
+        transition(cb, image, TRANSFER_DST, TRANSFER_SRC, level - 1, 1)
+        sw, dw = max(1, image.width >> (level - 1)), max(1, image.width >> level)
+        blit = vk.VkImageBlit(
+            srcSubresource=vk.VkImageSubresourceLayers(
+                aspectMask=image.aspect, mipLevel=level - 1, baseArrayLayer=0,
+                layerCount=image.layers),
+            srcOffsets=[vk.VkOffset3D(x=0, y=0, z=0), vk.VkOffset3D(x=sw, y=sw, z=1)],
+            dstSubresource=vk.VkImageSubresourceLayers(
+                aspectMask=image.aspect, mipLevel=level, baseArrayLayer=0,
+                layerCount=image.layers),
+            dstOffsets=[vk.VkOffset3D(x=0, y=0, z=0), vk.VkOffset3D(x=dw, y=dw, z=1)])
+        blits = [blit]
+        vk.vkCmdBlitImage(cb, image.handle, TRANSFER_SRC, image.handle, TRANSFER_DST, 1, blits,
+                          vk.VK_FILTER_LINEAR)
+        transition(cb, image, TRANSFER_SRC, SHADER_READ, level - 1, 1)
+    transition(cb, image, TRANSFER_DST, SHADER_READ, image.levels - 1, 1)
+
+
+class CubeMap:
+    """A sampled cube image with its full mip chain and a trilinear sampler.
+
+    Parameters
+    ----------
+    source : six faces, or an equirect image converted on the GPU to ``size``-sized faces.
+    seamless : filter across face edges (Vulkan's default); False needs the device's
+        ``VK_EXT_non_seamless_cube_map``.
+    lecture : keep 8-bit texels encoded (the lecture's UNORM textures).
+    """
+
+    def __init__(self, ctx: Context, source: CubeFaces | Equirect, *, size: int = 256,
+                 seamless: bool = True, lecture: bool = False, label: str = "env-cube"):
+        self.ctx, self.label = ctx, label
+        self._parts: list[Any] = []
+        self.size = source.size if isinstance(source, CubeFaces) else size
+        limit = ctx.limits.maxImageDimensionCube
+        if self.size > limit:
+            raise GpuError(f"cube size {self.size} exceeds the device's limit of {limit}")
+        self.levels = mip_levels(self.size)
+        try:
+            if isinstance(source, CubeFaces):
+                self._from_faces(source, lecture)
+            else:
+                self._from_equirect(source, lecture)
+            self.sampler = self._own(Sampler(ctx, f"{label}-sampler", max_lod=self.levels - 1,
+                                             seamless=seamless))
+        except BaseException:
+            self.destroy()
+            raise
+
+    def _own(self, obj: Any) -> Any:
+        self._parts.append(obj)
+        return obj
+
+    def _from_faces(self, src: CubeFaces, lecture: bool) -> None:
+        self.format = cube_format(src.hdr, lecture)
+        faces = half_float_faces(src.faces) if src.hdr else src.faces
+        self.image = self._own(Image(self.ctx, self.label, self.size, self.size, self.format,
+                                     ("sampled", "transfer-src", "transfer-dst"),
+                                     layers=6, levels=self.levels, cube=True))
+        upload_layers(self.ctx, self.image, faces, TRANSFER_DST)
+        self.ctx.submit(f"mip chain of {self.label}", lambda cb: record_mip_chain(cb, self.image))
+
+    def _from_equirect(self, src: Equirect, lecture: bool) -> None:
+        ctx = self.ctx
+        h, w = src.image.shape[:2]
+        if w > ctx.limits.maxImageDimension2D:
+            raise GpuError(f"equirect width {w} exceeds the device's 2D limit "
+                           f"{ctx.limits.maxImageDimension2D}")
+        # Storage images cannot be sRGB: the converted cube is half float either way.
+        self.format = "rgba16f"
+        in_fmt = "rgba32f" if src.hdr else ("rgba8" if lecture else "rgba8-srgb")
+        pixels = src.image.astype(np.float32) if src.hdr else src.image
+        parts: list[Any] = []
+        try:
+            eq = Image(ctx, "equirect", w, h, in_fmt, ("sampled", "transfer-dst"))
+            parts.append(eq)
+            upload_layers(ctx, eq, pixels[None], SHADER_READ)
+            self.image = self._own(Image(ctx, self.label, self.size, self.size, self.format,
+                                         ("sampled", "storage", "transfer-src", "transfer-dst"),
+                                         layers=6, levels=self.levels, cube=True))
+            storage_view = self.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, 0, 1)
+            sampler = Sampler(ctx, "equirect-sampler", max_lod=0.0, repeat_u=True)
+            shader = ShaderModule(ctx, "equirect_to_cube.comp")
+            set_layout = DescriptorSetLayout(ctx, "equirect-set", EQUIRECT_BINDINGS)
+            layout = PipelineLayout(ctx, "equirect-layout", set_layout, 4, ("comp",))
+            pipeline = ComputePipeline(ctx, shader, layout)
+            dset = DescriptorSet(ctx, "equirect-descriptors", set_layout)
+            parts += [sampler, shader, set_layout, layout, pipeline, dset]
+            dset.write_image(0, eq.view, sampler)
+            dset.write_image(1, storage_view, None, GENERAL)
+            push = struct.pack("<i", self.size)
+            groups = math.ceil(self.size / EQUIRECT_GROUP)
+
+            def record(cb: Any) -> None:
+                transition(cb, self.image, vk.VK_IMAGE_LAYOUT_UNDEFINED, GENERAL, 0, 1)
+                vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle)
+                sets = [dset.set]
+                vk.vkCmdBindDescriptorSets(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE,
+                                           layout.handle, 0, 1, sets, 0, None)
+                vk.vkCmdPushConstants(cb, layout.handle, layout.push_stages, 0, 4,
+                                      host_bytes(push))
+                vk.vkCmdDispatch(cb, groups, groups, 6)
+                _storage_to_transfer(cb, self.image)
+                record_mip_chain(cb, self.image)
+
+            ctx.submit(f"equirect to cube {self.label}", record)
+        finally:
+            for p in reversed(parts):
+                p.destroy()
+
+    @property
+    def view(self) -> Any:
+        return self.image.view
+
+    def read_level(self, level: int) -> np.ndarray:
+        """Level ``level`` of all faces as linear-or-stored values: (6, n, n, 4)."""
+        from .commands import read_level
+
+        dtype = np.float16 if self.format == "rgba16f" else np.uint8
+        return read_level(self.ctx, self.image, level, SHADER_READ, dtype)
+
+    def destroy(self) -> None:
+        for part in reversed(self._parts):
+            part.destroy()
+        self._parts.clear()
+
+    def __repr__(self) -> str:
+        return (f"<CubeMap {self.label!r} {self.size}x{self.size}x6 {self.format} "
+                f"mips={self.levels}>")
+
+
+def _storage_to_transfer(cb: Any, image: Image) -> None:
+    """Compute writes to level 0 must land before the first blit reads it."""
+    barrier = vk.VkImageMemoryBarrier(
+        srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT,
+        oldLayout=GENERAL, newLayout=TRANSFER_DST, srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+        dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED, image=image.handle,
+        subresourceRange=image.subresource(0, 1))
+    barriers = [barrier]
+    vk.vkCmdPipelineBarrier(cb, vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                            vk.VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, None, 0, None, 1, barriers)

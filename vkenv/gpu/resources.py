@@ -1,0 +1,212 @@
+"""Buffers, images, views and samplers, each with its own memory, label and `destroy()`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import GpuError
+from .context import Context
+from .formats import BUFFER_USAGES, FORMATS, IMAGE_USAGES, SAMPLE_COUNTS, TEXEL_BYTES, flags
+from .vk import call, ffi, vk
+
+HOST = vk.VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | vk.VK_MEMORY_PROPERTY_HOST_COHERENT_BIT
+DEVICE = vk.VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT
+
+
+class Handle:
+    """A Vulkan object owned by a context: label, handle, `destroy()` safe to call twice."""
+
+    kind = "Handle"
+
+    def __init__(self, ctx: Context, label: str, handle: Any, destroy_fn: Any = None):
+        self.ctx, self.label, self.handle = ctx, label, handle
+        self._destroy_fn = destroy_fn
+        ctx.track(self)
+
+    @property
+    def alive(self) -> bool:
+        return self.handle is not None
+
+    def _release(self) -> None:
+        if self._destroy_fn is not None:
+            self._destroy_fn(self.ctx.device, self.handle, None)
+
+    def destroy(self) -> None:
+        if self.handle is None:
+            return
+        self._release()
+        self.handle = None
+        self.ctx.untrack(self)
+
+    def _describe(self) -> str:
+        return ""
+
+    def __repr__(self) -> str:
+        extra = self._describe()
+        state = "" if self.alive else " destroyed"
+        return f"<{self.kind} {self.label!r}{' ' + extra if extra else ''}{state}>"
+
+
+def _allocate(ctx: Context, req: Any, want: int, label: str) -> Any:
+    index = ctx.memory_type(req.memoryTypeBits, want, label)
+    info = vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=index)
+    return call(f"vkAllocateMemory ({label}, {req.size} bytes)", vk.vkAllocateMemory,
+                ctx.device, info, None)
+
+
+class Buffer(Handle):
+    """A buffer with its own memory; ``host=True`` makes it mapped for the CPU for its life."""
+
+    kind = "Buffer"
+
+    def __init__(self, ctx: Context, label: str, size: int, usage: tuple[str, ...],
+                 host: bool = False):
+        if size <= 0:
+            raise GpuError(f"buffer {label!r}: size must be positive, got {size}")
+        info = vk.VkBufferCreateInfo(size=size, usage=flags(BUFFER_USAGES, usage),
+                                     sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE)
+        handle = call(f"vkCreateBuffer ({label})", vk.vkCreateBuffer, ctx.device, info, None)
+        super().__init__(ctx, label, handle, vk.vkDestroyBuffer)
+        self.size, self.host, self.mapped = size, host, None
+        self.memory = None
+        try:
+            req = vk.vkGetBufferMemoryRequirements(ctx.device, handle)
+            self.memory = _allocate(ctx, req, HOST if host else DEVICE, label)
+            call("vkBindBufferMemory", vk.vkBindBufferMemory, ctx.device, handle, self.memory, 0)
+            if host:
+                self.mapped = call("vkMapMemory", vk.vkMapMemory, ctx.device, self.memory, 0,
+                                   size, 0)
+        except BaseException:
+            self.destroy()
+            raise
+
+    def write(self, data: bytes | np.ndarray, offset: int = 0) -> None:
+        raw = data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
+        if offset + len(raw) > self.size:
+            raise GpuError(f"buffer {self.label!r}: write of {len(raw)} bytes at {offset} "
+                           f"exceeds its {self.size} bytes")
+        self.mapped[offset:offset + len(raw)] = raw
+
+    def read(self, dtype: Any, count: int, offset: int = 0) -> np.ndarray:
+        """A copy (never a view: the mapping is not the array's owner) of mapped memory."""
+        return np.frombuffer(self.mapped, dtype=dtype, count=count, offset=offset).copy()
+
+    def _release(self) -> None:
+        if self.mapped is not None:
+            vk.vkUnmapMemory(self.ctx.device, self.memory)
+            self.mapped = None
+        vk.vkDestroyBuffer(self.ctx.device, self.handle, None)
+        if self.memory is not None:
+            vk.vkFreeMemory(self.ctx.device, self.memory, None)
+
+    def _describe(self) -> str:
+        return f"{self.size} bytes{' host' if self.host else ''}"
+
+
+class Image(Handle):
+    """A 2D image (``layers=6, cube=True`` for a cube map) with its memory and a full view."""
+
+    kind = "Image"
+
+    def __init__(self, ctx: Context, label: str, width: int, height: int, fmt: str,
+                 usage: tuple[str, ...], *, layers: int = 1, levels: int = 1,
+                 cube: bool = False, samples: int = 1):
+        self.width, self.height, self.format = width, height, fmt
+        self.layers, self.levels, self.cube, self.samples = layers, levels, cube, samples
+        self.vk_format = FORMATS[fmt]
+        self.aspect = (vk.VK_IMAGE_ASPECT_DEPTH_BIT if fmt.startswith("d")
+                       else vk.VK_IMAGE_ASPECT_COLOR_BIT)
+        info = vk.VkImageCreateInfo(
+            flags=vk.VK_IMAGE_CREATE_CUBE_COMPATIBLE_BIT if cube else 0,
+            imageType=vk.VK_IMAGE_TYPE_2D, format=self.vk_format,
+            extent=vk.VkExtent3D(width=width, height=height, depth=1), mipLevels=levels,
+            arrayLayers=layers, samples=SAMPLE_COUNTS[samples], tiling=vk.VK_IMAGE_TILING_OPTIMAL,
+            usage=flags(IMAGE_USAGES, usage), sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE,
+            initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED)
+        handle = call(f"vkCreateImage ({label} {width}x{height}x{layers} {fmt})",
+                      vk.vkCreateImage, ctx.device, info, None)
+        super().__init__(ctx, label, handle)
+        self.memory = self.view = None
+        try:
+            req = vk.vkGetImageMemoryRequirements(ctx.device, handle)
+            self.memory_size = req.size
+            self.memory = _allocate(ctx, req, DEVICE, label)
+            call("vkBindImageMemory", vk.vkBindImageMemory, ctx.device, handle, self.memory, 0)
+            view_type = (vk.VK_IMAGE_VIEW_TYPE_CUBE if cube else
+                         vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY if layers > 1 else vk.VK_IMAGE_VIEW_TYPE_2D)
+            self.view = self.make_view(view_type)
+        except BaseException:
+            self.destroy()
+            raise
+
+    def subresource(self, level: int = 0, levels: int | None = None, layer: int = 0,
+                    layers: int | None = None) -> Any:
+        return vk.VkImageSubresourceRange(
+            aspectMask=self.aspect, baseMipLevel=level,
+            levelCount=self.levels - level if levels is None else levels,
+            baseArrayLayer=layer, layerCount=self.layers - layer if layers is None else layers)
+
+    def make_view(self, view_type: int, level: int = 0, levels: int | None = None) -> Any:
+        """A raw view handle; the image destroys the views it made."""
+        info = vk.VkImageViewCreateInfo(image=self.handle, viewType=view_type,
+                                        format=self.vk_format,
+                                        subresourceRange=self.subresource(level, levels))
+        view = call(f"vkCreateImageView ({self.label})", vk.vkCreateImageView, self.ctx.device,
+                    info, None)
+        self._views = [*getattr(self, "_views", []), view]
+        return view
+
+    @property
+    def texel_bytes(self) -> int:
+        return TEXEL_BYTES[self.format]
+
+    def _release(self) -> None:
+        dev = self.ctx.device
+        for view in getattr(self, "_views", []):
+            vk.vkDestroyImageView(dev, view, None)
+        self._views = []
+        vk.vkDestroyImage(dev, self.handle, None)
+        if self.memory is not None:
+            vk.vkFreeMemory(dev, self.memory, None)
+
+    def _describe(self) -> str:
+        kind = f"{self.width}x{self.height}x{self.layers}"
+        ms = f" samples={self.samples}" if self.samples > 1 else ""
+        return f"{kind} {self.format} mips={self.levels}{ms}"
+
+
+class Sampler(Handle):
+    """Trilinear sampler; ``seamless=False`` turns off filtering across cube faces
+    (``VK_EXT_non_seamless_cube_map``), ``repeat_u`` wraps u for equirect images."""
+
+    kind = "Sampler"
+
+    def __init__(self, ctx: Context, label: str, *, max_lod: float, seamless: bool = True,
+                 repeat_u: bool = False):
+        flags_ = 0
+        if not seamless:
+            if not ctx.non_seamless_cube_map:
+                raise GpuError(f"device {ctx.info.name} has no VK_EXT_non_seamless_cube_map: "
+                               "non-seamless cube filtering cannot be shown on it")
+            flags_ = vk.VK_SAMPLER_CREATE_NON_SEAMLESS_CUBE_MAP_BIT_EXT
+        clamp = vk.VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE
+        info = vk.VkSamplerCreateInfo(
+            flags=flags_, magFilter=vk.VK_FILTER_LINEAR, minFilter=vk.VK_FILTER_LINEAR,
+            mipmapMode=vk.VK_SAMPLER_MIPMAP_MODE_LINEAR,
+            addressModeU=vk.VK_SAMPLER_ADDRESS_MODE_REPEAT if repeat_u else clamp,
+            addressModeV=clamp, addressModeW=clamp, minLod=0.0, maxLod=float(max_lod),
+            borderColor=vk.VK_BORDER_COLOR_FLOAT_OPAQUE_BLACK)
+        handle = call(f"vkCreateSampler ({label})", vk.vkCreateSampler, ctx.device, info, None)
+        super().__init__(ctx, label, handle, vk.vkDestroySampler)
+        self.seamless, self.max_lod = seamless, max_lod
+
+    def _describe(self) -> str:
+        return f"{'seamless' if self.seamless else 'non-seamless'} maxLod={self.max_lod:g}"
+
+
+def host_bytes(data: np.ndarray | bytes) -> Any:
+    """cffi data over ``data`` for ``void*`` arguments (push constants)."""
+    raw = data.tobytes() if isinstance(data, np.ndarray) else data
+    return ffi.from_buffer(raw)

@@ -1,0 +1,242 @@
+"""Reading and writing image files: PNG/JPEG (sRGB), Radiance .hdr and OpenEXR (linear).
+
+Every writer is atomic: data goes to a temporary file beside the target, which replaces the
+target only once complete, so a failure never leaves a partial file or clobbers an old one.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ImageError
+
+LDR_SUFFIXES = (".png", ".jpg", ".jpeg")
+HDR_SUFFIXES = (".hdr", ".exr")
+FLOAT_OUTPUT_SUFFIXES = (".exr", ".npy")
+# Refuse images whose header declares more pixels than this before decoding them.
+MAX_PIXELS = 16384 * 8192
+
+
+def is_hdr_path(path: str | Path) -> bool:
+    return Path(path).suffix.lower() in HDR_SUFFIXES
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """Read an image file.
+
+    Returns
+    -------
+    (H, W, 4) uint8 sRGB-encoded for PNG/JPEG, or (H, W, 3) float32 linear for .hdr/.exr.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ImageError(f"{path}: no such image file")
+    suffix = path.suffix.lower()
+    if suffix in LDR_SUFFIXES:
+        return _read_ldr(path)
+    if suffix == ".hdr":
+        return read_rgbe(path)
+    if suffix == ".exr":
+        return _read_exr(path)
+    raise ImageError(f"{path}: unsupported image type {suffix!r}; expected one of "
+                     f"{', '.join(LDR_SUFFIXES + HDR_SUFFIXES)}")
+
+
+def _read_ldr(path: Path) -> np.ndarray:
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            w, h = im.size
+            if w * h > MAX_PIXELS:
+                raise ImageError(f"{path}: declared size {w}x{h} exceeds {MAX_PIXELS} pixels")
+            im.load()
+            return np.asarray(im.convert("RGBA"))
+    except ImageError:
+        raise
+    except Exception as exc:  # Pillow raises OSError, SyntaxError, DecompressionBombError...
+        raise ImageError(f"{path}: cannot decode image ({exc})") from None
+
+
+def _read_exr(path: Path) -> np.ndarray:
+    import OpenEXR
+
+    try:
+        with OpenEXR.File(str(path)) as f:
+            channels = f.channels()
+            if "RGB" in channels:
+                rgb = np.asarray(channels["RGB"].pixels, dtype=np.float32)
+            elif "RGBA" in channels:
+                rgb = np.asarray(channels["RGBA"].pixels, dtype=np.float32)[..., :3]
+            elif all(c in channels for c in "RGB"):
+                rgb = np.stack([channels[c].pixels for c in "RGB"], -1).astype(np.float32)
+            else:
+                raise ImageError(f"{path}: no R, G, B channels (has {', '.join(channels)})")
+    except ImageError:
+        raise
+    except Exception as exc:
+        raise ImageError(f"{path}: cannot read OpenEXR file ({exc})") from None
+    if rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ImageError(f"{path}: unexpected channel layout {rgb.shape}")
+    return np.ascontiguousarray(rgb)
+
+
+_RGBE_SIZE = re.compile(rb"^([-+])Y (\d+) ([-+])X (\d+)$")
+
+
+def read_rgbe(path: str | Path) -> np.ndarray:
+    """Read a Radiance RGBE (.hdr) file, flat or run-length encoded; (H, W, 3) float32."""
+    path = Path(path)
+    data = path.read_bytes()
+    if not (data.startswith(b"#?RADIANCE") or data.startswith(b"#?RGBE")):
+        raise ImageError(f"{path}: not a Radiance .hdr file (missing '#?RADIANCE' header)")
+    pos = 0
+    size = None
+    while size is None:
+        end = data.find(b"\n", pos)
+        if end < 0:
+            raise ImageError(f"{path}: truncated header")
+        line = data[pos:end].strip()
+        pos = end + 1
+        if line.startswith(b"FORMAT=") and line != b"FORMAT=32-bit_rle_rgbe":
+            raise ImageError(f"{path}: unsupported format {line.decode(errors='replace')}")
+        m = _RGBE_SIZE.match(line)
+        if m:
+            if m.group(1) != b"-" or m.group(3) != b"+":
+                raise ImageError(f"{path}: only the standard '-Y h +X w' orientation is read")
+            size = int(m.group(2)), int(m.group(4))
+    h, w = size
+    if h * w > MAX_PIXELS or h == 0 or w == 0:
+        raise ImageError(f"{path}: declared size {w}x{h} is empty or exceeds {MAX_PIXELS} pixels")
+    rgbe = _decode_rgbe_scanlines(data, pos, h, w, path)
+    e = rgbe[..., 3].astype(np.int32)
+    scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0).astype(np.float32)
+    return (rgbe[..., :3].astype(np.float32) + np.where(e > 0, 0.5, 0.0)[..., None]
+            .astype(np.float32)) * scale[..., None]
+
+
+def _decode_rgbe_scanlines(data: bytes, pos: int, h: int, w: int, path: Path) -> np.ndarray:
+    buf = np.frombuffer(data, dtype=np.uint8)
+    out = np.empty((h, w, 4), dtype=np.uint8)
+    for y in range(h):
+        head = buf[pos:pos + 4]
+        if len(head) < 4:
+            raise ImageError(f"{path}: truncated at scanline {y} of {h}")
+        if not (8 <= w < 32768 and head[0] == 2 and head[1] == 2 and not head[2] & 0x80):
+            # Flat (uncompressed) pixels for the rest of the file.
+            flat = buf[pos:pos + (h - y) * w * 4]
+            if len(flat) < (h - y) * w * 4:
+                raise ImageError(f"{path}: truncated at scanline {y} of {h}")
+            out[y:] = flat.reshape(h - y, w, 4)
+            return out
+        if (int(head[2]) << 8 | int(head[3])) != w:
+            raise ImageError(f"{path}: scanline {y} has a wrong length")
+        pos += 4
+        for c in range(4):
+            x = 0
+            while x < w:
+                if pos >= len(buf):
+                    raise ImageError(f"{path}: truncated at scanline {y} of {h}")
+                n = int(buf[pos])
+                pos += 1
+                if n > 128:
+                    n -= 128
+                    if x + n > w or pos >= len(buf):
+                        raise ImageError(f"{path}: corrupt run at scanline {y}")
+                    out[y, x:x + n, c] = buf[pos]
+                    pos += 1
+                else:
+                    if n == 0 or x + n > w or pos + n > len(buf):
+                        raise ImageError(f"{path}: corrupt run at scanline {y}")
+                    out[y, x:x + n, c] = buf[pos:pos + n]
+                    pos += n
+                x += n
+    return out
+
+
+def encode_rgbe(rgb: np.ndarray) -> bytes:
+    """A flat (uncompressed) Radiance file for (H, W, 3) linear floats."""
+    rgb = np.maximum(np.asarray(rgb, dtype=np.float64), 0.0)
+    h, w = rgb.shape[:2]
+    m = rgb.max(axis=2)
+    mant, exp = np.frexp(m)
+    scale = np.where(m > 1e-32, mant * 256.0 / np.where(m > 1e-32, m, 1.0), 0.0)
+    out = np.zeros((h, w, 4), dtype=np.uint8)
+    out[..., :3] = np.clip(rgb * scale[..., None], 0, 255).astype(np.uint8)
+    out[..., 3] = np.where(m > 1e-32, exp + 128, 0).astype(np.uint8)
+    header = f"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y {h} +X {w}\n".encode()
+    return header + out.tobytes()
+
+
+def check_writable(path: str | Path) -> Path:
+    """Fail now, before any rendering, if ``path`` cannot be written as a file."""
+    path = Path(path)
+    if path.is_dir():
+        raise ImageError(f"{path}: output path is a directory")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise ImageError(f"{path}: output folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ImageError(f"{path}: output folder {parent} is not writable")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ImageError(f"{path}: existing output file is not writable")
+    return path
+
+
+def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
+    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then move it into place."""
+    path = check_writable(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part" + path.suffix,
+                               dir=path.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        write(tmp_path)
+        with open(tmp_path, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp_path, path)
+    except BaseException as exc:
+        tmp_path.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise ImageError(f"{path}: cannot write ({exc.strerror or exc})") from None
+        raise
+    return path
+
+
+def write_png(path: str | Path, srgb8: np.ndarray) -> Path:
+    """Write (H, W, 3 or 4) uint8 sRGB pixels as PNG; alpha is dropped when it is all 255."""
+    from PIL import Image
+
+    a = np.ascontiguousarray(srgb8)
+    if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] not in (3, 4):
+        raise ValueError(f"write_png wants (H, W, 3|4) uint8, got {a.shape} {a.dtype}")
+    if a.shape[2] == 4 and np.all(a[..., 3] == 255):
+        a = np.ascontiguousarray(a[..., :3])
+    return atomic_write(path, lambda p: Image.fromarray(a).save(p, format="PNG"))
+
+
+def write_float(path: str | Path, linear: np.ndarray) -> Path:
+    """Write (H, W, 3 or 4) linear float pixels, unclamped, as .npy or .exr (float32)."""
+    path = Path(path)
+    a = np.ascontiguousarray(np.asarray(linear, dtype=np.float32)[..., :3])
+    suffix = path.suffix.lower()
+    if suffix == ".npy":
+        def save(p: Path) -> None:
+            with open(p, "wb") as f:
+                np.save(f, a)
+        return atomic_write(path, save)
+    if suffix == ".exr":
+        import OpenEXR
+
+        def save_exr(p: Path) -> None:
+            header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+            with OpenEXR.File(header, {"RGB": a}) as f:
+                f.write(str(p))
+        return atomic_write(path, save_exr)
+    raise ImageError(f"{path}: float output must be one of {', '.join(FLOAT_OUTPUT_SUFFIXES)}")

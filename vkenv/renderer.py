@@ -1,0 +1,290 @@
+"""The renderer: the one place that knows both the scene and the GPU.
+
+Scene -> host data (environment faces, meshes, packed uniforms) -> GPU resources, built
+once -> per frame: uniforms, one recorded pass, readback -> numpy array.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from . import geometry
+from .environment import load_environment
+from .errors import GpuError
+from .scene import Camera, Scene, SceneObject
+from .transforms import look_at, model_matrix, orbit, perspective, to_std140
+
+# Mirrors shaders/glsl/frame.glsl: set 0 binding 0 the Frame block, binding 1 the cube.
+FRAME_BINDINGS = ((0, "uniform", ("vert", "frag")), (1, "sampler", ("vert", "frag")))
+FRAME_BYTES = 4 * 64 + 16
+# Mirrors the Object push-constant block of reflect.vert / reflect.frag.
+OBJECT_PUSH_BYTES = 64 + 16 + 16
+TONEMAP_CODES = {"none": 0, "reinhard": 1, "aces": 2, "linear": 3}
+
+
+@dataclass
+class FrameTimes:
+    """Where one frame's wall time went, in milliseconds."""
+
+    record_ms: float = 0.0
+    gpu_ms: float = 0.0
+    readback_ms: float = 0.0
+    total_ms: float = 0.0
+
+
+@dataclass
+class _Draw:
+    obj: SceneObject
+    mesh_key: tuple
+    push: bytes
+    pipeline: Any = None
+
+
+@dataclass
+class RenderInfo:
+    """What the renderer built and decided, for reports and `vkenv plan`-style output."""
+
+    device: str = ""
+    cube: str = ""
+    target: str = ""
+    tonemap: str = ""
+    notes: list[str] = field(default_factory=list)
+
+
+class Renderer:
+    """Renders one scene, many times: pipelines, meshes and the cube map are built once.
+
+    Parameters
+    ----------
+    scene : the validated scene.
+    device : index or part of a device name (see `vkenv devices`); None picks lavapipe.
+    validation : run under the Khronos validation layer (messages in ``context.messages``).
+    float_output : render linear, unclamped float32 (for EXR/.npy) instead of sRGB 8-bit.
+    context : an existing `vkenv.gpu.Context` to share (it is then not closed here).
+    """
+
+    def __init__(self, scene: Scene, *, device: int | str | None = None,
+                 validation: bool = False, float_output: bool = False,
+                 context: Any = None):
+        from .gpu import Context
+
+        self.scene = scene
+        self.float_output = float_output
+        self._own_context = context is None
+        self.ctx = context if context is not None else Context(device, validation=validation)
+        self._parts: list[Any] = []
+        self._pipelines: dict[Any, Any] = {}
+        self._meshes: dict[tuple, tuple[Any, Any, int]] = {}
+        self.info = RenderInfo(device=self.ctx.info.name)
+        self.times = FrameTimes()
+        try:
+            self._build()
+        except BaseException:
+            self.close()
+            raise
+
+    # -- construction -------------------------------------------------------------------
+    def _own(self, obj: Any) -> Any:
+        self._parts.append(obj)
+        return obj
+
+    def _build(self) -> None:
+        from .gpu.cube import CubeMap
+        from .gpu.pipelines import DescriptorSet, DescriptorSetLayout, PipelineLayout
+        from .gpu.resources import Buffer
+        from .gpu.target import RenderTarget
+
+        sc, ctx = self.scene, self.ctx
+        r = sc.render
+        limit = ctx.limits.maxImageDimension2D
+        if max(r.width, r.height) > limit:
+            raise GpuError(f"image size {r.width}x{r.height} exceeds the device's limit {limit}")
+        lecture = r.color == "lecture"
+        env = load_environment(sc.environment.source, sc.base_dir, sc.environment.size)
+        self.env_hdr = env.hdr
+        self.cube = self._own(CubeMap(ctx, env, size=sc.environment.size,
+                                      seamless=sc.environment.seamless, lecture=lecture))
+        tonemap = r.tonemap if r.tonemap != "auto" else ("aces" if env.hdr else "none")
+        self.tonemap = "linear" if self.float_output else tonemap
+        color = "rgba32f" if self.float_output else ("rgba8" if lecture else "rgba8-srgb")
+        self._check_samples(r.samples)
+        self.target = self._own(RenderTarget(ctx, r.width, r.height, color, r.samples))
+        self.frame_buffer = self._own(Buffer(ctx, "frame-uniforms", FRAME_BYTES, ("uniform",),
+                                             host=True))
+        self.set_layout = self._own(DescriptorSetLayout(ctx, "frame-set", FRAME_BINDINGS))
+        self.layout = self._own(PipelineLayout(ctx, "reflect-layout", self.set_layout,
+                                               OBJECT_PUSH_BYTES, ("vert", "frag")))
+        self.descriptors = self._own(DescriptorSet(ctx, "frame-descriptors", self.set_layout))
+        self.descriptors.write_uniform(0, self.frame_buffer, FRAME_BYTES)
+        self.descriptors.write_image(1, self.cube.view, self.cube.sampler)
+        self._draws = [self._prepare(i, o) for i, o in enumerate(sc.objects)]
+        self._skybox = self._pipeline("skybox", 0, False) if sc.environment.background else None
+        self.info.cube = repr(self.cube)
+        self.info.target = f"{r.width}x{r.height} {color} samples={r.samples}"
+        self.info.tonemap = self.tonemap
+
+    def _check_samples(self, samples: int) -> None:
+        lim = self.ctx.limits
+        allowed = lim.framebufferColorSampleCounts & lim.framebufferDepthSampleCounts
+        if not allowed & samples:
+            ok = [s for s in (1, 2, 4, 8) if allowed & s]
+            raise GpuError(f"render.samples = {samples} is not supported by {self.ctx.info.name}; "
+                           f"it supports {ok}")
+
+    def _prepare(self, index: int, obj: SceneObject) -> _Draw:
+        mat = obj.material
+        if mat.model != "mirror" and mat.lod > self.cube.levels - 1:
+            self.info.notes.append(
+                f"objects[{index}].material.lod = {mat.lod:g} is past the cube's last level "
+                f"{self.cube.levels - 1}; the sampler clamps it there")
+        key = self._mesh_key(obj)
+        if key not in self._meshes:
+            self._meshes[key] = self._upload_mesh(key, obj)
+        push = (to_std140(model_matrix(obj.position, obj.rotation, obj.scale))
+                + np.array([*mat.kr, mat.roughness, mat.lod, 0, 0, 0], np.float32).tobytes())
+        closed = obj.shape != "mesh"
+        return _Draw(obj, key, push, self._pipeline("reflect", mat.model_index, closed))
+
+    def _mesh_key(self, obj: SceneObject) -> tuple:
+        if obj.shape == "mesh":
+            base = self.scene.base_dir
+            path = (base / obj.mesh) if base is not None else obj.mesh
+            return ("mesh", str(path))
+        return (obj.shape, obj.segments)
+
+    def _upload_mesh(self, key: tuple, obj: SceneObject) -> tuple[Any, Any, int]:
+        from .gpu.commands import upload_buffer
+
+        mesh = geometry.load_mesh(key[1]) if key[0] == "mesh" else geometry.builtin(*key)
+        vb = self._own(upload_buffer(self.ctx, f"{mesh.name}-vertices", mesh.interleaved(),
+                                     ("vertex",)))
+        ib = self._own(upload_buffer(self.ctx, f"{mesh.name}-indices",
+                                     np.ascontiguousarray(mesh.indices).tobytes(), ("index",)))
+        return vb, ib, mesh.indices.size
+
+    def _pipeline(self, program: str, material: int, cull_back: bool) -> Any:
+        from .gpu.pipelines import GraphicsKey, GraphicsPipeline, ShaderModule
+
+        key = GraphicsKey(
+            vertex=f"{program}.vert", fragment=f"{program}.frag",
+            constants=(material, TONEMAP_CODES[self.tonemap]),
+            color_format=self.target.color_format, samples=self.target.samples,
+            vertex_input=program == "reflect", cull_back=cull_back,
+            depth_test=True, depth_write=program == "reflect")
+        if key not in self._pipelines:
+            modules = {}
+            for name in (key.vertex, key.fragment):
+                mkey = ("module", name)
+                if mkey not in self._pipelines:
+                    self._pipelines[mkey] = self._own(ShaderModule(self.ctx, name))
+                modules[name] = self._pipelines[mkey]
+            self._pipelines[key] = self._own(GraphicsPipeline(
+                self.ctx, key, self.layout, self.target.render_pass.handle, modules))
+        return self._pipelines[key]
+
+    # -- frames -------------------------------------------------------------------------
+    def frame_uniforms(self, camera: Camera) -> bytes:
+        """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure."""
+        r = self.scene.render
+        view = look_at(camera.eye, camera.target, camera.up)
+        proj = perspective(camera.fov_y, r.width / r.height, camera.near, camera.far)
+        exposure = np.array([r.exposure, 0, 0, 0], np.float32).tobytes()
+        return to_std140(view, proj, np.linalg.inv(view), np.linalg.inv(proj)) + exposure
+
+    def render(self, camera: Camera | None = None) -> np.ndarray:
+        """Render one frame.
+
+        Returns
+        -------
+        (height, width, 4) uint8 sRGB-encoded (the lecture's mode: unencoded), or float32
+        linear and unclamped when ``float_output``. Row 0 is the top of the picture.
+        """
+        from .gpu.vk import vk
+
+        t0 = time.perf_counter()
+        self.frame_buffer.write(self.frame_uniforms(camera or self.scene.camera))
+        target, layout = self.target, self.layout
+
+        def record(cb: Any) -> None:
+            target.begin(cb, self.scene.render.clear)
+            sets = [self.descriptors.set]
+            vk.vkCmdBindDescriptorSets(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, layout.handle,
+                                       0, 1, sets, 0, None)
+            bound = None
+            for d in self._draws:
+                if d.pipeline is not bound:
+                    vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS,
+                                         d.pipeline.handle)
+                    bound = d.pipeline
+                vb, ib, count = self._meshes[d.mesh_key]
+                push = d.push
+                vk.vkCmdPushConstants(cb, layout.handle, layout.push_stages, 0, len(push),
+                                      _ffi_bytes(push))
+                buffers, offsets = [vb.handle], [0]
+                vk.vkCmdBindVertexBuffers(cb, 0, 1, buffers, offsets)
+                vk.vkCmdBindIndexBuffer(cb, ib.handle, 0, vk.VK_INDEX_TYPE_UINT32)
+                vk.vkCmdDrawIndexed(cb, count, 1, 0, 0, 0)
+            if self._skybox is not None:
+                # Drawn last: depth-tested against the cleared far plane, it shades only
+                # the pixels no object covers.
+                vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS,
+                                     self._skybox.handle)
+                vk.vkCmdDraw(cb, 3, 1, 0, 0)
+            target.end(cb)
+            self.times.record_ms = (time.perf_counter() - t0) * 1e3
+
+        self.ctx.submit("render frame", record)
+        t1 = time.perf_counter()
+        out = target.pixels()
+        t2 = time.perf_counter()
+        self.times.gpu_ms = (t1 - t0) * 1e3 - self.times.record_ms
+        self.times.readback_ms = (t2 - t1) * 1e3
+        self.times.total_ms = (t2 - t0) * 1e3
+        return out
+
+    def turntable(self, frames: int, degrees: float = 360.0) -> Iterator[np.ndarray]:
+        """``frames`` renders with the camera orbiting ``degrees`` about its target's up axis."""
+        cam = self.scene.camera
+        for i in range(frames):
+            eye = orbit(cam.eye, cam.target, cam.up, degrees * i / frames)
+            yield self.render(replace(cam, eye=tuple(eye)))
+
+    # -- teardown -----------------------------------------------------------------------
+    def close(self) -> None:
+        """Destroy everything this renderer made (and its context, if it made it)."""
+        if getattr(self, "ctx", None) is None:
+            return
+        from .gpu.vk import vk
+
+        vk.vkDeviceWaitIdle(self.ctx.device)
+        for part in reversed(self._parts):
+            part.destroy()
+        self._parts.clear()
+        self._pipelines.clear()
+        self._meshes.clear()
+        if self._own_context:
+            self.ctx.close()
+        self.ctx = None
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _ffi_bytes(data: bytes) -> Any:
+    from .gpu.resources import host_bytes
+
+    return host_bytes(data)
+
+
+def render(scene: Scene, **options: Any) -> np.ndarray:
+    """Render ``scene`` once and return the pixels (see `Renderer.render`)."""
+    with Renderer(scene, **options) as r:
+        return r.render()

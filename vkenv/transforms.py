@@ -1,0 +1,78 @@
+"""Camera and model matrices (float64, row-major maths; `to_std140` packs them for GLSL).
+
+Vulkan clip space: y points down, depth in [0, 1]. Depth is reversed (near -> 1, far -> 0)
+so that a float depth buffer keeps its precision over large near/far ratios.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def look_at(eye, target, up) -> np.ndarray:
+    """World-to-view matrix of a right-handed camera looking down its -Z axis; (4, 4)."""
+    eye = np.asarray(eye, dtype=np.float64)
+    f = np.asarray(target, dtype=np.float64) - eye
+    f /= np.linalg.norm(f)
+    s = np.cross(f, np.asarray(up, dtype=np.float64))
+    sn = np.linalg.norm(s)
+    if sn < 1e-12:
+        raise ValueError("camera up is parallel to the viewing direction")
+    s /= sn
+    u = np.cross(s, f)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """Vulkan projection (y down) with reversed depth: near maps to 1, far to 0; (4, 4).
+
+    ``far`` may be ``inf``.
+    """
+    f = 1.0 / np.tan(np.radians(fov_y_deg) / 2.0)
+    m = np.zeros((4, 4))
+    m[0, 0] = f / aspect
+    m[1, 1] = -f
+    if np.isinf(far):
+        m[2, 2], m[2, 3] = 0.0, near
+    else:
+        m[2, 2] = near / (far - near)
+        m[2, 3] = near * far / (far - near)
+    m[3, 2] = -1.0
+    return m
+
+
+def rotation_xyz(degrees) -> np.ndarray:
+    """Rotation about X, then Y, then Z (extrinsic), angles in degrees; (3, 3)."""
+    ax, ay, az = np.radians(np.asarray(degrees, dtype=np.float64))
+    cx, sx, cy, sy, cz, sz = np.cos(ax), np.sin(ax), np.cos(ay), np.sin(ay), np.cos(az), np.sin(az)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def model_matrix(position, rotation_deg, scale) -> np.ndarray:
+    """Object-to-world matrix: scale, then rotate, then translate; (4, 4)."""
+    m = np.eye(4)
+    m[:3, :3] = rotation_xyz(rotation_deg) * np.broadcast_to(np.asarray(scale, float), (3,))
+    m[:3, 3] = position
+    return m
+
+
+def orbit(eye, target, up, angle_deg: float) -> np.ndarray:
+    """``eye`` turned by ``angle_deg`` about the axis through ``target`` along ``up``; (3,)."""
+    k = np.asarray(up, dtype=np.float64)
+    k = k / np.linalg.norm(k)
+    p = np.asarray(eye, dtype=np.float64) - np.asarray(target, dtype=np.float64)
+    a = np.radians(angle_deg)
+    # Rodrigues' rotation formula.
+    p = p * np.cos(a) + np.cross(k, p) * np.sin(a) + k * np.dot(k, p) * (1 - np.cos(a))
+    return p + np.asarray(target, dtype=np.float64)
+
+
+def to_std140(*matrices: np.ndarray) -> bytes:
+    """Matrices as float32 column-major bytes, the layout GLSL's ``mat4`` expects."""
+    return b"".join(np.ascontiguousarray(m.T, dtype=np.float32).tobytes() for m in matrices)
