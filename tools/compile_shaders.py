@@ -65,8 +65,9 @@ def compile_one(stage: Path, out: Path) -> None:
         sys.exit(f"{stage.name}: glslang failed:\n{res.stdout}{res.stderr}")
     val = shutil.which("spirv-val")
     if val:
-        res = subprocess.run([val, "--target-env", TARGET_ENV, str(out)], capture_output=True,
-                             text=True, check=False)
+        res = subprocess.run(
+            [val, "--target-env", TARGET_ENV, str(out)], capture_output=True, text=True, check=False
+        )
         if res.returncode != 0:
             sys.exit(f"{stage.name}: spirv-val failed:\n{res.stdout}{res.stderr}")
 

@@ -7,13 +7,35 @@ when a `Renderer` is made.
 from .errors import GpuError, ImageError, MeshError, SceneError, VkenvError
 from .materials import KR_PRESETS, Material
 from .renderer import Renderer, render
-from .scene import Camera, Environment, RenderSettings, Scene, SceneObject, default_scene, \
-    load_scene, scene_from_dict
+from .scene import (
+    Camera,
+    Environment,
+    RenderSettings,
+    Scene,
+    SceneObject,
+    default_scene,
+    load_scene,
+    scene_from_dict,
+)
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "KR_PRESETS", "Camera", "Environment", "GpuError", "ImageError", "Material", "MeshError",
-    "RenderSettings", "Renderer", "Scene", "SceneError", "SceneObject", "VkenvError",
-    "default_scene", "load_scene", "render", "scene_from_dict",
+    "KR_PRESETS",
+    "Camera",
+    "Environment",
+    "GpuError",
+    "ImageError",
+    "Material",
+    "MeshError",
+    "RenderSettings",
+    "Renderer",
+    "Scene",
+    "SceneError",
+    "SceneObject",
+    "VkenvError",
+    "default_scene",
+    "load_scene",
+    "render",
+    "scene_from_dict",
 ]

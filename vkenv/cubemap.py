@@ -43,8 +43,11 @@ def select_face(d: np.ndarray) -> np.ndarray:
     """
     d = np.asarray(d, dtype=np.float64)
     a = np.abs(d)
-    ax = np.where((a[..., 0] >= a[..., 1]) & (a[..., 0] >= a[..., 2]), 0,
-                  np.where(a[..., 1] >= a[..., 2], 1, 2))
+    ax = np.where(
+        (a[..., 0] >= a[..., 1]) & (a[..., 0] >= a[..., 2]),
+        0,
+        np.where(a[..., 1] >= a[..., 2], 1, 2),
+    )
     comp = np.take_along_axis(d, ax[..., None], axis=-1)[..., 0]
     # Signed zero counts as negative only when its sign bit is set, as in IEEE compare.
     negative = np.signbit(comp)
@@ -166,8 +169,12 @@ def sample_cube_bilinear(faces: np.ndarray, d: np.ndarray, seamless: bool = True
     fx = (x - j0)[:, None]
     fy = (y - i0)[:, None]
     out = np.zeros((face.size, faces.shape[3]))
-    for di, dj, w in ((0, 0, (1 - fx) * (1 - fy)), (0, 1, fx * (1 - fy)),
-                      (1, 0, (1 - fx) * fy), (1, 1, fx * fy)):
+    for di, dj, w in (
+        (0, 0, (1 - fx) * (1 - fy)),
+        (0, 1, fx * (1 - fy)),
+        (1, 0, (1 - fx) * fy),
+        (1, 1, fx * fy),
+    ):
         i, j = i0 + di, j0 + dj
         if seamless:
             f, i, j = _face_texel(face, i, j, size)
@@ -188,8 +195,12 @@ def sample_equirect_bilinear(image: np.ndarray, u: np.ndarray, v: np.ndarray) ->
     fx = (x - j0)[..., None]
     fy = (y - i0)[..., None]
     out = 0.0
-    for di, dj, wt in ((0, 0, (1 - fx) * (1 - fy)), (0, 1, fx * (1 - fy)),
-                       (1, 0, (1 - fx) * fy), (1, 1, fx * fy)):
+    for di, dj, wt in (
+        (0, 0, (1 - fx) * (1 - fy)),
+        (0, 1, fx * (1 - fy)),
+        (1, 0, (1 - fx) * fy),
+        (1, 1, fx * fy),
+    ):
         out = out + wt * image[np.clip(i0 + di, 0, h - 1), (j0 + dj) % w]
     return out
 

@@ -21,7 +21,7 @@ PROCEDURAL = {
     "sky": "LDR sky: blue gradient, coloured posts on the horizon, checkered ground",
     "sky-hdr": "HDR sky with a small sun 10^4 times brighter than the sky",
     "axes": "six solid colours, one per face (+X red, -X cyan, +Y green, -Y magenta, "
-            "+Z blue, -Z yellow): shows which face a reflection reads",
+    "+Z blue, -Z yellow): shows which face a reflection reads",
 }
 
 HDR_PROCEDURAL = ("sky-hdr",)
@@ -83,7 +83,7 @@ def procedural_radiance(name: str, d: np.ndarray) -> np.ndarray:
         return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
     up = np.clip(y, 0.0, 1.0)[..., None]
     zenith, horizon = np.array([0.10, 0.25, 0.65]), np.array([0.65, 0.78, 0.95])
-    sky = horizon + (zenith - horizon) * up ** 0.6
+    sky = horizon + (zenith - horizon) * up**0.6
     # Ground: a checkerboard on the plane y = -1, fading into haze at the horizon.
     below = np.minimum(y, -1e-6)
     gx, gz = d[..., 0] / -below, d[..., 2] / -below
@@ -96,20 +96,31 @@ def procedural_radiance(name: str, d: np.ndarray) -> np.ndarray:
     az = np.degrees(np.arctan2(d[..., 0], -d[..., 2])) % 360.0
     post = (np.abs((az + 22.5) % 45.0 - 22.5) < 2.5) & (y > -0.02) & (y < 0.22)
     hue = np.floor(((az + 22.5) % 360.0) / 45.0).astype(int)
-    colours = np.array([[0.9, 0.1, 0.1], [0.9, 0.5, 0.05], [0.85, 0.85, 0.1], [0.1, 0.7, 0.15],
-                        [0.05, 0.6, 0.7], [0.1, 0.2, 0.85], [0.5, 0.1, 0.75], [0.95, 0.95, 0.95]])
+    colours = np.array(
+        [
+            [0.9, 0.1, 0.1],
+            [0.9, 0.5, 0.05],
+            [0.85, 0.85, 0.1],
+            [0.1, 0.7, 0.15],
+            [0.05, 0.6, 0.7],
+            [0.1, 0.2, 0.85],
+            [0.5, 0.1, 0.75],
+            [0.95, 0.95, 0.95],
+        ]
+    )
     rgb = np.where(post[..., None], colours[hue], rgb)
     if name == "sky":
         return rgb
     if name == "sky-hdr":
-        sun_dir = np.array([0.45, 0.55, -0.70])
+        sun_dir = np.array([0.5, 0.55, 0.67])  # behind the default camera: mirrors show it
         sun_dir /= np.linalg.norm(sun_dir)
         cos_sun = d @ sun_dir
         # A disc of about 1.5 degrees radius at 10^4 times the zenith sky.
         sun = (cos_sun > np.cos(np.radians(1.5)))[..., None] * 1.0e4 * zenith.mean()
-        return rgb * 1.5 + sun
-    raise ImageError(f"unknown procedural environment {name!r}; "
-                     f"expected one of {', '.join(PROCEDURAL)}")
+        return rgb + sun
+    raise ImageError(
+        f"unknown procedural environment {name!r}; expected one of {', '.join(PROCEDURAL)}"
+    )
 
 
 def procedural_faces(name: str, size: int) -> CubeFaces:
@@ -119,8 +130,9 @@ def procedural_faces(name: str, size: int) -> CubeFaces:
     which `tools/make_assets.py` writes with this same function (a test keeps them equal).
     """
     if name not in PROCEDURAL:
-        raise ImageError(f"unknown procedural environment {name!r}; "
-                         f"expected one of {', '.join(PROCEDURAL)}")
+        raise ImageError(
+            f"unknown procedural environment {name!r}; expected one of {', '.join(PROCEDURAL)}"
+        )
     shipped = shipped_faces(name) if size == SHIPPED_SIZE else None
     if shipped is not None:
         return shipped
@@ -173,13 +185,16 @@ def load_faces(paths: list[Path]) -> CubeFaces:
         if f.shape[0] != f.shape[1]:
             raise ImageError(f"{p}: cube face is not square ({f.shape[1]}x{f.shape[0]})")
         if f.shape[:2] != first:
-            raise ImageError(f"{p}: face size {f.shape[1]}x{f.shape[0]} differs from "
-                             f"{paths[0]} ({first[1]}x{first[0]})")
+            raise ImageError(
+                f"{p}: face size {f.shape[1]}x{f.shape[0]} differs from "
+                f"{paths[0]} ({first[1]}x{first[0]})"
+            )
     return CubeFaces(np.stack([_rgba(f) for f in faces]), Path(paths[0]).name)
 
 
-def load_environment(source: str | list[str], base: Path | None = None,
-                     size: int = 256) -> CubeFaces | Equirect:
+def load_environment(
+    source: str | list[str], base: Path | None = None, size: int = 256
+) -> CubeFaces | Equirect:
     """Resolve an environment source.
 
     Parameters
@@ -197,8 +212,10 @@ def load_environment(source: str | list[str], base: Path | None = None,
         return load_faces(face_paths(source, base))
     path = _resolve(source, base)
     if path.suffix.lower() not in LDR_SUFFIXES + HDR_SUFFIXES:
-        raise ImageError(f"{source}: not a procedural environment ({', '.join(PROCEDURAL)}), "
-                         "a face pattern with {face}, or an image file")
+        raise ImageError(
+            f"{source}: not a procedural environment ({', '.join(PROCEDURAL)}), "
+            "a face pattern with {face}, or an image file"
+        )
     img = read_image(path)
     h, w = img.shape[:2]
     if w != 2 * h:

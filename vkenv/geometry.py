@@ -72,8 +72,9 @@ def cube(size: float = 1.5) -> Mesh:
                 pos.append((n + a * u + b * v) * size / 2)
                 nrm.append(n)
             idx += [(base, base + 1, base + 2), (base, base + 2, base + 3)]
-    return Mesh(np.array(pos, np.float32), np.array(nrm, np.float32),
-                np.array(idx, np.uint32), "cube")
+    return Mesh(
+        np.array(pos, np.float32), np.array(nrm, np.float32), np.array(idx, np.uint32), "cube"
+    )
 
 
 def _tube(center: np.ndarray, radius: float, sides: int, name: str) -> Mesh:
@@ -94,15 +95,22 @@ def _tube(center: np.ndarray, radius: float, sides: int, name: str) -> Mesh:
     twist = np.arctan2(np.dot(np.cross(end, normal[0]), tangent[0]), np.dot(end, normal[0]))
     binormal = np.cross(tangent, normal)
     a = twist * np.arange(m) / m
-    normal, binormal = (normal * np.cos(a)[:, None] + binormal * np.sin(a)[:, None],
-                        -normal * np.sin(a)[:, None] + binormal * np.cos(a)[:, None])
+    normal, binormal = (
+        normal * np.cos(a)[:, None] + binormal * np.sin(a)[:, None],
+        -normal * np.sin(a)[:, None] + binormal * np.cos(a)[:, None],
+    )
     ang = 2 * np.pi * np.arange(sides) / sides
-    ring = (np.cos(ang)[None, :, None] * normal[:, None] + np.sin(ang)[None, :, None] * binormal[:, None])
+    cos, sin = np.cos(ang)[None, :, None], np.sin(ang)[None, :, None]
+    ring = cos * normal[:, None] + sin * binormal[:, None]
     pos = center[:, None] + radius * ring
     idx = _grid_indices(m, sides, wrap_cols=True)
     idx = idx % (m * sides)  # the last row of cells joins the first ring
-    mesh = Mesh(pos.reshape(-1, 3).astype(np.float32), ring.reshape(-1, 3).astype(np.float32),
-                idx.astype(np.uint32), name)
+    mesh = Mesh(
+        pos.reshape(-1, 3).astype(np.float32),
+        ring.reshape(-1, 3).astype(np.float32),
+        idx.astype(np.uint32),
+        name,
+    )
     return _outward(mesh)
 
 
@@ -122,8 +130,9 @@ def torus(major: float = 1.0, minor: float = 0.35, segments: int = 96, sides: in
     return _tube(center, minor, sides, "torus")
 
 
-def torus_knot(p: int = 2, q: int = 3, radius: float = 0.28, segments: int = 384,
-               sides: int = 32) -> Mesh:
+def torus_knot(
+    p: int = 2, q: int = 3, radius: float = 0.28, segments: int = 384, sides: int = 32
+) -> Mesh:
     """(p, q) torus knot tube, a trefoil by default: non-convex and self-reflecting."""
     s = 2 * np.pi * np.arange(segments) / segments
     r = 0.8 + 0.4 * np.cos(q * s)
@@ -167,6 +176,7 @@ def load_mesh(path: str | Path) -> Mesh:
         raise MeshError(f"{path}: vertex positions contain NaN or Inf")
     length = np.linalg.norm(normals, axis=1, keepdims=True)
     normals = np.where(length > 0, normals / np.where(length > 0, length, 1), 0.0)
-    mesh = Mesh(verts.astype(np.float32), normals.astype(np.float32),
-                faces.astype(np.uint32), path.name)
+    mesh = Mesh(
+        verts.astype(np.float32), normals.astype(np.float32), faces.astype(np.uint32), path.name
+    )
     return _outward(mesh)

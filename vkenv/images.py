@@ -44,8 +44,10 @@ def read_image(path: str | Path) -> np.ndarray:
         return read_rgbe(path)
     if suffix == ".exr":
         return _read_exr(path)
-    raise ImageError(f"{path}: unsupported image type {suffix!r}; expected one of "
-                     f"{', '.join(LDR_SUFFIXES + HDR_SUFFIXES)}")
+    raise ImageError(
+        f"{path}: unsupported image type {suffix!r}; expected one of "
+        f"{', '.join(LDR_SUFFIXES + HDR_SUFFIXES)}"
+    )
 
 
 def _read_ldr(path: Path) -> np.ndarray:
@@ -117,20 +119,21 @@ def read_rgbe(path: str | Path) -> np.ndarray:
     rgbe = _decode_rgbe_scanlines(data, pos, h, w, path)
     e = rgbe[..., 3].astype(np.int32)
     scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0).astype(np.float32)
-    return (rgbe[..., :3].astype(np.float32) + np.where(e > 0, 0.5, 0.0)[..., None]
-            .astype(np.float32)) * scale[..., None]
+    return (
+        rgbe[..., :3].astype(np.float32) + np.where(e > 0, 0.5, 0.0)[..., None].astype(np.float32)
+    ) * scale[..., None]
 
 
 def _decode_rgbe_scanlines(data: bytes, pos: int, h: int, w: int, path: Path) -> np.ndarray:
     buf = np.frombuffer(data, dtype=np.uint8)
     out = np.empty((h, w, 4), dtype=np.uint8)
     for y in range(h):
-        head = buf[pos:pos + 4]
+        head = buf[pos : pos + 4]
         if len(head) < 4:
             raise ImageError(f"{path}: truncated at scanline {y} of {h}")
         if not (8 <= w < 32768 and head[0] == 2 and head[1] == 2 and not head[2] & 0x80):
             # Flat (uncompressed) pixels for the rest of the file.
-            flat = buf[pos:pos + (h - y) * w * 4]
+            flat = buf[pos : pos + (h - y) * w * 4]
             if len(flat) < (h - y) * w * 4:
                 raise ImageError(f"{path}: truncated at scanline {y} of {h}")
             out[y:] = flat.reshape(h - y, w, 4)
@@ -149,12 +152,12 @@ def _decode_rgbe_scanlines(data: bytes, pos: int, h: int, w: int, path: Path) ->
                     n -= 128
                     if x + n > w or pos >= len(buf):
                         raise ImageError(f"{path}: corrupt run at scanline {y}")
-                    out[y, x:x + n, c] = buf[pos]
+                    out[y, x : x + n, c] = buf[pos]
                     pos += 1
                 else:
                     if n == 0 or x + n > w or pos + n > len(buf):
                         raise ImageError(f"{path}: corrupt run at scanline {y}")
-                    out[y, x:x + n, c] = buf[pos:pos + n]
+                    out[y, x : x + n, c] = buf[pos : pos + n]
                     pos += n
                 x += n
     return out
@@ -192,11 +195,16 @@ def check_writable(path: str | Path) -> Path:
 def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp_path)`` on a temporary file beside ``path``, then move it into place."""
     path = check_writable(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part" + path.suffix,
-                               dir=path.parent)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{path.name}.", suffix=".part" + path.suffix, dir=path.parent
+    )
     os.close(fd)
     tmp_path = Path(tmp)
     try:
+        # mkstemp makes the file private; give it the mode a plain open() would have.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp_path, 0o666 & ~umask)
         write(tmp_path)
         with open(tmp_path, "rb+") as f:
             os.fsync(f.fileno())
@@ -227,9 +235,11 @@ def write_float(path: str | Path, linear: np.ndarray) -> Path:
     a = np.ascontiguousarray(np.asarray(linear, dtype=np.float32)[..., :3])
     suffix = path.suffix.lower()
     if suffix == ".npy":
+
         def save(p: Path) -> None:
             with open(p, "wb") as f:
                 np.save(f, a)
+
         return atomic_write(path, save)
     if suffix == ".exr":
         import OpenEXR
@@ -238,5 +248,6 @@ def write_float(path: str | Path, linear: np.ndarray) -> Path:
             header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
             with OpenEXR.File(header, {"RGB": a}) as f:
                 f.write(str(p))
+
         return atomic_write(path, save_exr)
     raise ImageError(f"{path}: float output must be one of {', '.join(FLOAT_OUTPUT_SUFFIXES)}")

@@ -68,9 +68,15 @@ class Renderer:
     context : an existing `vkenv.gpu.Context` to share (it is then not closed here).
     """
 
-    def __init__(self, scene: Scene, *, device: int | str | None = None,
-                 validation: bool = False, float_output: bool = False,
-                 context: Any = None):
+    def __init__(
+        self,
+        scene: Scene,
+        *,
+        device: int | str | None = None,
+        validation: bool = False,
+        float_output: bool = False,
+        context: Any = None,
+    ):
         from .gpu import Context
 
         self.scene = scene
@@ -107,18 +113,29 @@ class Renderer:
         lecture = r.color == "lecture"
         env = load_environment(sc.environment.source, sc.base_dir, sc.environment.size)
         self.env_hdr = env.hdr
-        self.cube = self._own(CubeMap(ctx, env, size=sc.environment.size,
-                                      seamless=sc.environment.seamless, lecture=lecture))
+        self.cube = self._own(
+            CubeMap(
+                ctx,
+                env,
+                size=sc.environment.size,
+                seamless=sc.environment.seamless,
+                lecture=lecture,
+            )
+        )
         tonemap = r.tonemap if r.tonemap != "auto" else ("aces" if env.hdr else "none")
         self.tonemap = "linear" if self.float_output else tonemap
         color = "rgba32f" if self.float_output else ("rgba8" if lecture else "rgba8-srgb")
         self._check_samples(r.samples)
         self.target = self._own(RenderTarget(ctx, r.width, r.height, color, r.samples))
-        self.frame_buffer = self._own(Buffer(ctx, "frame-uniforms", FRAME_BYTES, ("uniform",),
-                                             host=True))
+        self.frame_buffer = self._own(
+            Buffer(ctx, "frame-uniforms", FRAME_BYTES, ("uniform",), host=True)
+        )
         self.set_layout = self._own(DescriptorSetLayout(ctx, "frame-set", FRAME_BINDINGS))
-        self.layout = self._own(PipelineLayout(ctx, "reflect-layout", self.set_layout,
-                                               OBJECT_PUSH_BYTES, ("vert", "frag")))
+        self.layout = self._own(
+            PipelineLayout(
+                ctx, "reflect-layout", self.set_layout, OBJECT_PUSH_BYTES, ("vert", "frag")
+            )
+        )
         self.descriptors = self._own(DescriptorSet(ctx, "frame-descriptors", self.set_layout))
         self.descriptors.write_uniform(0, self.frame_buffer, FRAME_BYTES)
         self.descriptors.write_image(1, self.cube.view, self.cube.sampler)
@@ -133,20 +150,25 @@ class Renderer:
         allowed = lim.framebufferColorSampleCounts & lim.framebufferDepthSampleCounts
         if not allowed & samples:
             ok = [s for s in (1, 2, 4, 8) if allowed & s]
-            raise GpuError(f"render.samples = {samples} is not supported by {self.ctx.info.name}; "
-                           f"it supports {ok}")
+            raise GpuError(
+                f"render.samples = {samples} is not supported by {self.ctx.info.name}; "
+                f"it supports {ok}"
+            )
 
     def _prepare(self, index: int, obj: SceneObject) -> _Draw:
         mat = obj.material
         if mat.model != "mirror" and mat.lod > self.cube.levels - 1:
             self.info.notes.append(
                 f"objects[{index}].material.lod = {mat.lod:g} is past the cube's last level "
-                f"{self.cube.levels - 1}; the sampler clamps it there")
+                f"{self.cube.levels - 1}; the sampler clamps it there"
+            )
         key = self._mesh_key(obj)
         if key not in self._meshes:
             self._meshes[key] = self._upload_mesh(key, obj)
-        push = (to_std140(model_matrix(obj.position, obj.rotation, obj.scale))
-                + np.array([*mat.kr, mat.roughness, mat.lod, 0, 0, 0], np.float32).tobytes())
+        push = (
+            to_std140(model_matrix(obj.position, obj.rotation, obj.scale))
+            + np.array([*mat.kr, mat.roughness, mat.lod, 0, 0, 0], np.float32).tobytes()
+        )
         closed = obj.shape != "mesh"
         return _Draw(obj, key, push, self._pipeline("reflect", mat.model_index, closed))
 
@@ -161,21 +183,33 @@ class Renderer:
         from .gpu.commands import upload_buffer
 
         mesh = geometry.load_mesh(key[1]) if key[0] == "mesh" else geometry.builtin(*key)
-        vb = self._own(upload_buffer(self.ctx, f"{mesh.name}-vertices", mesh.interleaved(),
-                                     ("vertex",)))
-        ib = self._own(upload_buffer(self.ctx, f"{mesh.name}-indices",
-                                     np.ascontiguousarray(mesh.indices).tobytes(), ("index",)))
+        vb = self._own(
+            upload_buffer(self.ctx, f"{mesh.name}-vertices", mesh.interleaved(), ("vertex",))
+        )
+        ib = self._own(
+            upload_buffer(
+                self.ctx,
+                f"{mesh.name}-indices",
+                np.ascontiguousarray(mesh.indices).tobytes(),
+                ("index",),
+            )
+        )
         return vb, ib, mesh.indices.size
 
     def _pipeline(self, program: str, material: int, cull_back: bool) -> Any:
         from .gpu.pipelines import GraphicsKey, GraphicsPipeline, ShaderModule
 
         key = GraphicsKey(
-            vertex=f"{program}.vert", fragment=f"{program}.frag",
+            vertex=f"{program}.vert",
+            fragment=f"{program}.frag",
             constants=(material, TONEMAP_CODES[self.tonemap]),
-            color_format=self.target.color_format, samples=self.target.samples,
-            vertex_input=program == "reflect", cull_back=cull_back,
-            depth_test=True, depth_write=program == "reflect")
+            color_format=self.target.color_format,
+            samples=self.target.samples,
+            vertex_input=program == "reflect",
+            cull_back=cull_back,
+            depth_test=True,
+            depth_write=program == "reflect",
+        )
         if key not in self._pipelines:
             modules = {}
             for name in (key.vertex, key.fragment):
@@ -183,8 +217,11 @@ class Renderer:
                 if mkey not in self._pipelines:
                     self._pipelines[mkey] = self._own(ShaderModule(self.ctx, name))
                 modules[name] = self._pipelines[mkey]
-            self._pipelines[key] = self._own(GraphicsPipeline(
-                self.ctx, key, self.layout, self.target.render_pass.handle, modules))
+            self._pipelines[key] = self._own(
+                GraphicsPipeline(
+                    self.ctx, key, self.layout, self.target.render_pass.handle, modules
+                )
+            )
         return self._pipelines[key]
 
     # -- frames -------------------------------------------------------------------------
@@ -213,18 +250,19 @@ class Renderer:
         def record(cb: Any) -> None:
             target.begin(cb, self.scene.render.clear)
             sets = [self.descriptors.set]
-            vk.vkCmdBindDescriptorSets(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, layout.handle,
-                                       0, 1, sets, 0, None)
+            vk.vkCmdBindDescriptorSets(
+                cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, layout.handle, 0, 1, sets, 0, None
+            )
             bound = None
             for d in self._draws:
                 if d.pipeline is not bound:
-                    vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS,
-                                         d.pipeline.handle)
+                    vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, d.pipeline.handle)
                     bound = d.pipeline
                 vb, ib, count = self._meshes[d.mesh_key]
                 push = d.push
-                vk.vkCmdPushConstants(cb, layout.handle, layout.push_stages, 0, len(push),
-                                      _ffi_bytes(push))
+                vk.vkCmdPushConstants(
+                    cb, layout.handle, layout.push_stages, 0, len(push), _ffi_bytes(push)
+                )
                 buffers, offsets = [vb.handle], [0]
                 vk.vkCmdBindVertexBuffers(cb, 0, 1, buffers, offsets)
                 vk.vkCmdBindIndexBuffer(cb, ib.handle, 0, vk.VK_INDEX_TYPE_UINT32)
@@ -232,8 +270,7 @@ class Renderer:
             if self._skybox is not None:
                 # Drawn last: depth-tested against the cleared far plane, it shades only
                 # the pixels no object covers.
-                vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS,
-                                     self._skybox.handle)
+                vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, self._skybox.handle)
                 vk.vkCmdDraw(cb, 3, 1, 0, 0)
             target.end(cb)
             self.times.record_ms = (time.perf_counter() - t0) * 1e3

@@ -108,8 +108,14 @@ class _Fields:
     def get(self, key: str, default: Any) -> Any:
         return self.data.get(key, default)
 
-    def number(self, key: str, default: float, lo: float = -math.inf, hi: float = math.inf,
-               lo_open: bool = False) -> float:
+    def number(
+        self,
+        key: str,
+        default: float,
+        lo: float = -math.inf,
+        hi: float = math.inf,
+        lo_open: bool = False,
+    ) -> float:
         v = self.data.get(key, default)
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             self.fail(f"must be a number, got {v!r}", key)
@@ -148,8 +154,11 @@ class _Fields:
         v = self.data.get(key, default)
         if scalar_ok and isinstance(v, (int, float)) and not isinstance(v, bool):
             v = (v, v, v)
-        if (not isinstance(v, (list, tuple)) or len(v) != 3
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+        if (
+            not isinstance(v, (list, tuple))
+            or len(v) != 3
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+        ):
             self.fail(f"must be a list of 3 numbers, got {v!r}", key)
         if not all(math.isfinite(x) for x in v):
             self.fail(f"must be finite, got {v!r}", key)
@@ -159,10 +168,14 @@ class _Fields:
 def _camera(data: Any, origin: str) -> Camera:
     f = _Fields(data, "camera", origin, ("eye", "target", "up", "fov_y", "near", "far"))
     d = Camera()
-    cam = Camera(eye=f.vec3("eye", d.eye), target=f.vec3("target", d.target),
-                 up=f.vec3("up", d.up), fov_y=f.number("fov_y", d.fov_y, 0, 179, lo_open=True),
-                 near=f.number("near", d.near, 0, math.inf, lo_open=True),
-                 far=f.number("far", d.far, 0, math.inf, lo_open=True))
+    cam = Camera(
+        eye=f.vec3("eye", d.eye),
+        target=f.vec3("target", d.target),
+        up=f.vec3("up", d.up),
+        fov_y=f.number("fov_y", d.fov_y, 0, 179, lo_open=True),
+        near=f.number("near", d.near, 0, math.inf, lo_open=True),
+        far=f.number("far", d.far, 0, math.inf, lo_open=True),
+    )
     if cam.far <= cam.near:
         f.fail(f"must be greater than near ({cam.near:g}), got {cam.far:g}", "far")
     if math.dist(cam.eye, cam.target) == 0:
@@ -180,14 +193,21 @@ def _environment(data: Any, origin: str) -> Environment:
         src = tuple(src)
     elif not isinstance(src, str) or not src:
         f.fail(f"must be a name, a file, or a list of 6 face files, got {src!r}", "source")
-    return Environment(source=src, size=f.integer("size", d.size, 1, MAX_CUBE_SIZE),
-                       seamless=f.boolean("seamless", d.seamless),
-                       background=f.boolean("background", d.background))
+    return Environment(
+        source=src,
+        size=f.integer("size", d.size, 1, MAX_CUBE_SIZE),
+        seamless=f.boolean("seamless", d.seamless),
+        background=f.boolean("background", d.background),
+    )
 
 
 def _render(data: Any, origin: str) -> RenderSettings:
-    f = _Fields(data, "render", origin,
-                ("width", "height", "samples", "exposure", "tonemap", "color", "clear"))
+    f = _Fields(
+        data,
+        "render",
+        origin,
+        ("width", "height", "samples", "exposure", "tonemap", "color", "clear"),
+    )
     d = RenderSettings()
     return RenderSettings(
         width=f.integer("width", d.width, 1, MAX_IMAGE_SIZE),
@@ -196,7 +216,8 @@ def _render(data: Any, origin: str) -> RenderSettings:
         exposure=f.number("exposure", d.exposure, 0, math.inf, lo_open=True),
         tonemap=f.choice("tonemap", d.tonemap, ("auto", *TONEMAPS)),
         color=f.choice("color", d.color, COLOR_MODES),
-        clear=f.vec3("clear", d.clear))
+        clear=f.vec3("clear", d.clear),
+    )
 
 
 def parse_material(data: Any, where: str, origin: str) -> Material:
@@ -214,14 +235,22 @@ def parse_material(data: Any, where: str, origin: str) -> Material:
         if not all(0.0 <= c <= 1.0 for c in kr):
             f.fail(f"components must be in [0, 1], got {list(kr)}", "kr")
     model = f.choice("model", "mirror", MODELS)
-    return Material(model=model, kr=tuple(kr), lod=f.number("lod", DEFAULT_BLUR_LOD, 0, 32),
-                    roughness=f.number("roughness", 0.0, 0.0, 1.0))
+    return Material(
+        model=model,
+        kr=tuple(kr),
+        lod=f.number("lod", DEFAULT_BLUR_LOD, 0, 32),
+        roughness=f.number("roughness", 0.0, 0.0, 1.0),
+    )
 
 
 def _object(data: Any, i: int, origin: str) -> SceneObject:
     where = f"objects[{i}]"
-    f = _Fields(data, where, origin,
-                ("shape", "mesh", "segments", "position", "rotation", "scale", "material"))
+    f = _Fields(
+        data,
+        where,
+        origin,
+        ("shape", "mesh", "segments", "position", "rotation", "scale", "material"),
+    )
     d = SceneObject()
     mesh = f.get("mesh", None)
     if mesh is not None and (not isinstance(mesh, str) or not mesh):
@@ -232,24 +261,32 @@ def _object(data: Any, i: int, origin: str) -> SceneObject:
     if any(s == 0 for s in scale):
         f.fail(f"components must be non-zero, got {list(scale)}", "scale")
     return SceneObject(
-        shape="mesh" if mesh else f.choice("shape", d.shape, SHAPES), mesh=mesh,
+        shape="mesh" if mesh else f.choice("shape", d.shape, SHAPES),
+        mesh=mesh,
         segments=f.integer("segments", None, 3, 4096),
-        position=f.vec3("position", d.position), rotation=f.vec3("rotation", d.rotation),
-        scale=scale, material=parse_material(f.get("material", {}), f"{where}.material", origin))
+        position=f.vec3("position", d.position),
+        rotation=f.vec3("rotation", d.rotation),
+        scale=scale,
+        material=parse_material(f.get("material", {}), f"{where}.material", origin),
+    )
 
 
-def scene_from_dict(data: dict[str, Any], origin: str = "<scene>",
-                    base_dir: Path | None = None) -> Scene:
+def scene_from_dict(
+    data: dict[str, Any], origin: str = "<scene>", base_dir: Path | None = None
+) -> Scene:
     """Validate a scene given as nested dicts (the TOML structure)."""
     f = _Fields(data, "", origin, ("camera", "environment", "render", "objects"))
     objs = f.get("objects", [])
     if not isinstance(objs, list):
         f.fail("must be an array of tables ([[objects]])", "objects")
-    return Scene(camera=_camera(f.get("camera", {}), origin),
-                 environment=_environment(f.get("environment", {}), origin),
-                 render=_render(f.get("render", {}), origin),
-                 objects=tuple(_object(o, i, origin) for i, o in enumerate(objs)),
-                 base_dir=base_dir, name=Path(origin).stem if origin != "<scene>" else "scene")
+    return Scene(
+        camera=_camera(f.get("camera", {}), origin),
+        environment=_environment(f.get("environment", {}), origin),
+        render=_render(f.get("render", {}), origin),
+        objects=tuple(_object(o, i, origin) for i, o in enumerate(objs)),
+        base_dir=base_dir,
+        name=Path(origin).stem if origin != "<scene>" else "scene",
+    )
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -13,15 +13,22 @@ from .vk import vk
 # What each layout is used for: (access mask, pipeline stage) on either side of a barrier.
 _LAYOUT_USE = {
     vk.VK_IMAGE_LAYOUT_UNDEFINED: (0, vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT),
-    vk.VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL: (vk.VK_ACCESS_TRANSFER_WRITE_BIT,
-                                              vk.VK_PIPELINE_STAGE_TRANSFER_BIT),
-    vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL: (vk.VK_ACCESS_TRANSFER_READ_BIT,
-                                              vk.VK_PIPELINE_STAGE_TRANSFER_BIT),
+    vk.VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL: (
+        vk.VK_ACCESS_TRANSFER_WRITE_BIT,
+        vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+    ),
+    vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL: (
+        vk.VK_ACCESS_TRANSFER_READ_BIT,
+        vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+    ),
     vk.VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL: (
         vk.VK_ACCESS_SHADER_READ_BIT,
-        vk.VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT | vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT),
-    vk.VK_IMAGE_LAYOUT_GENERAL: (vk.VK_ACCESS_SHADER_WRITE_BIT | vk.VK_ACCESS_SHADER_READ_BIT,
-                                 vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT),
+        vk.VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT | vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+    ),
+    vk.VK_IMAGE_LAYOUT_GENERAL: (
+        vk.VK_ACCESS_SHADER_WRITE_BIT | vk.VK_ACCESS_SHADER_READ_BIT,
+        vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+    ),
 }
 
 SHADER_READ = vk.VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL
@@ -31,17 +38,23 @@ GENERAL = vk.VK_IMAGE_LAYOUT_GENERAL
 UNDEFINED = vk.VK_IMAGE_LAYOUT_UNDEFINED
 
 
-def transition(cb: Any, image: Image, old: int, new: int, level: int = 0,
-               levels: int | None = None) -> None:
+def transition(
+    cb: Any, image: Image, old: int, new: int, level: int = 0, levels: int | None = None
+) -> None:
     """Move mip levels of ``image`` from layout ``old`` to ``new``; the barrier waits for
     the accesses that ``old`` implies and blocks those that ``new`` implies."""
     src_access, src_stage = _LAYOUT_USE[old]
     dst_access, dst_stage = _LAYOUT_USE[new]
     barrier = vk.VkImageMemoryBarrier(
-        srcAccessMask=src_access, dstAccessMask=dst_access, oldLayout=old, newLayout=new,
+        srcAccessMask=src_access,
+        dstAccessMask=dst_access,
+        oldLayout=old,
+        newLayout=new,
         srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
-        dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED, image=image.handle,
-        subresourceRange=image.subresource(level, levels))
+        dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+        image=image.handle,
+        subresourceRange=image.subresource(level, levels),
+    )
     barriers = [barrier]
     vk.vkCmdPipelineBarrier(cb, src_stage, dst_stage, 0, 0, None, 0, None, 1, barriers)
 
@@ -54,18 +67,20 @@ def upload_layers(ctx: Context, image: Image, pixels: np.ndarray, final: int) ->
     try:
         staging.write(data)
         region = vk.VkBufferImageCopy(
-            bufferOffset=0, bufferRowLength=0, bufferImageHeight=0,
+            bufferOffset=0,
+            bufferRowLength=0,
+            bufferImageHeight=0,
             imageSubresource=vk.VkImageSubresourceLayers(
-                aspectMask=image.aspect, mipLevel=0, baseArrayLayer=0,
-                layerCount=image.layers),
+                aspectMask=image.aspect, mipLevel=0, baseArrayLayer=0, layerCount=image.layers
+            ),
             imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
-            imageExtent=vk.VkExtent3D(width=image.width, height=image.height, depth=1))
+            imageExtent=vk.VkExtent3D(width=image.width, height=image.height, depth=1),
+        )
         regions = [region]
 
         def record(cb: Any) -> None:
             transition(cb, image, UNDEFINED, TRANSFER_DST, 0, 1)
-            vk.vkCmdCopyBufferToImage(cb, staging.handle, image.handle, TRANSFER_DST, 1,
-                                      regions)
+            vk.vkCmdCopyBufferToImage(cb, staging.handle, image.handle, TRANSFER_DST, 1, regions)
             transition(cb, image, TRANSFER_DST, final, 0, 1)
 
         ctx.submit(f"upload {image.label}", record)
@@ -81,8 +96,10 @@ def upload_buffer(ctx: Context, label: str, data: bytes, usage: tuple[str, ...])
         staging.write(data)
         region = vk.VkBufferCopy(srcOffset=0, dstOffset=0, size=len(data))
         regions = [region]
-        ctx.submit(f"upload {label}", lambda cb: vk.vkCmdCopyBuffer(
-            cb, staging.handle, buf.handle, 1, regions))
+        ctx.submit(
+            f"upload {label}",
+            lambda cb: vk.vkCmdCopyBuffer(cb, staging.handle, buf.handle, 1, regions),
+        )
     except BaseException:
         buf.destroy()
         raise
@@ -91,27 +108,46 @@ def upload_buffer(ctx: Context, label: str, data: bytes, usage: tuple[str, ...])
     return buf
 
 
-def copy_image_to_buffer(cb: Any, image: Image, buffer: Buffer, level: int = 0,
-                         layer: int = 0, layers: int = 1) -> None:
+def copy_image_to_buffer(
+    cb: Any, image: Image, buffer: Buffer, level: int = 0, layer: int = 0, layers: int = 1
+) -> None:
     """Record a copy of one level (tightly packed rows, layer after layer) into ``buffer``,
     with the barrier that makes it visible to the host after the fence."""
     w, h = max(1, image.width >> level), max(1, image.height >> level)
     region = vk.VkBufferImageCopy(
-        bufferOffset=0, bufferRowLength=0, bufferImageHeight=0,
+        bufferOffset=0,
+        bufferRowLength=0,
+        bufferImageHeight=0,
         imageSubresource=vk.VkImageSubresourceLayers(
-            aspectMask=image.aspect, mipLevel=level, baseArrayLayer=layer, layerCount=layers),
+            aspectMask=image.aspect, mipLevel=level, baseArrayLayer=layer, layerCount=layers
+        ),
         imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
-        imageExtent=vk.VkExtent3D(width=w, height=h, depth=1))
+        imageExtent=vk.VkExtent3D(width=w, height=h, depth=1),
+    )
     regions = [region]
     vk.vkCmdCopyImageToBuffer(cb, image.handle, TRANSFER_SRC, buffer.handle, 1, regions)
     barrier = vk.VkBufferMemoryBarrier(
-        srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT,
+        srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT,
+        dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT,
         srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
-        dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED, buffer=buffer.handle, offset=0,
-        size=buffer.size)
+        dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+        buffer=buffer.handle,
+        offset=0,
+        size=buffer.size,
+    )
     barriers = [barrier]
-    vk.vkCmdPipelineBarrier(cb, vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-                            vk.VK_PIPELINE_STAGE_HOST_BIT, 0, 0, None, 1, barriers, 0, None)
+    vk.vkCmdPipelineBarrier(
+        cb,
+        vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+        vk.VK_PIPELINE_STAGE_HOST_BIT,
+        0,
+        0,
+        None,
+        1,
+        barriers,
+        0,
+        None,
+    )
 
 
 def read_level(ctx: Context, image: Image, level: int, layout: int, dtype: Any) -> np.ndarray:
@@ -123,6 +159,7 @@ def read_level(ctx: Context, image: Image, level: int, layout: int, dtype: Any) 
     nbytes = w * h * image.layers * image.texel_bytes
     buf = Buffer(ctx, f"{image.label}-readback", nbytes, ("transfer-dst",), host=True)
     try:
+
         def record(cb: Any) -> None:
             transition(cb, image, layout, TRANSFER_SRC, level, 1)
             copy_image_to_buffer(cb, image, buf, level, 0, image.layers)

@@ -24,17 +24,35 @@ FENCE_TIMEOUT_NS = 600 * 10**9
 _F = vk
 # Format features every path needs: (format name, features, what for).
 REQUIRED_FORMAT_FEATURES = (
-    ("rgba8-srgb", _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT
-     | _F.VK_FORMAT_FEATURE_BLIT_SRC_BIT | _F.VK_FORMAT_FEATURE_BLIT_DST_BIT
-     | _F.VK_FORMAT_FEATURE_COLOR_ATTACHMENT_BIT, "LDR cube maps, mip blits and PNG targets"),
-    ("rgba8", _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT
-     | _F.VK_FORMAT_FEATURE_BLIT_SRC_BIT | _F.VK_FORMAT_FEATURE_BLIT_DST_BIT
-     | _F.VK_FORMAT_FEATURE_COLOR_ATTACHMENT_BIT, "the lecture's UNORM mode"),
-    ("rgba16f", _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT
-     | _F.VK_FORMAT_FEATURE_BLIT_SRC_BIT | _F.VK_FORMAT_FEATURE_BLIT_DST_BIT
-     | _F.VK_FORMAT_FEATURE_STORAGE_IMAGE_BIT, "HDR cube maps and equirect conversion"),
-    ("rgba32f", _F.VK_FORMAT_FEATURE_COLOR_ATTACHMENT_BIT | _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_BIT,
-     "float output targets"),
+    (
+        "rgba8-srgb",
+        _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_SRC_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_DST_BIT
+        | _F.VK_FORMAT_FEATURE_COLOR_ATTACHMENT_BIT,
+        "LDR cube maps, mip blits and PNG targets",
+    ),
+    (
+        "rgba8",
+        _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_SRC_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_DST_BIT
+        | _F.VK_FORMAT_FEATURE_COLOR_ATTACHMENT_BIT,
+        "the lecture's UNORM mode",
+    ),
+    (
+        "rgba16f",
+        _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_SRC_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_DST_BIT
+        | _F.VK_FORMAT_FEATURE_STORAGE_IMAGE_BIT,
+        "HDR cube maps and equirect conversion",
+    ),
+    (
+        "rgba32f",
+        _F.VK_FORMAT_FEATURE_COLOR_ATTACHMENT_BIT | _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_BIT,
+        "float output targets",
+    ),
     ("d32f", _F.VK_FORMAT_FEATURE_DEPTH_STENCIL_ATTACHMENT_BIT, "the depth buffer"),
 )
 
@@ -105,11 +123,15 @@ def _assess(index: int, pd: Any, extensions: set[str]) -> DeviceInfo:
         have = vk.vkGetPhysicalDeviceFormatProperties(pd, FORMATS[name]).optimalTilingFeatures
         if have & need != need:
             reasons.append(f"format {name} lacks features needed for {purpose}")
-    return DeviceInfo(index=index, name=cstr(props.deviceName),
-                      type=DEVICE_TYPES.get(props.deviceType, "unknown"),
-                      api_version=api_version_str(props.apiVersion), queue_family=family,
-                      non_seamless_cube_map=NON_SEAMLESS_EXT in extensions,
-                      reasons=tuple(reasons))
+    return DeviceInfo(
+        index=index,
+        name=cstr(props.deviceName),
+        type=DEVICE_TYPES.get(props.deviceType, "unknown"),
+        api_version=api_version_str(props.apiVersion),
+        queue_family=family,
+        non_seamless_cube_map=NON_SEAMLESS_EXT in extensions,
+        reasons=tuple(reasons),
+    )
 
 
 def _device_extensions(pd: Any) -> set[str]:
@@ -118,9 +140,13 @@ def _device_extensions(pd: Any) -> set[str]:
 
 def _create_instance(validation: bool, key: int) -> tuple[Any, list[Any]]:
     """The instance and the structs that must outlive it (the chained messenger's)."""
-    app = vk.VkApplicationInfo(pApplicationName="vkenv", applicationVersion=1,
-                               pEngineName="vkenv", engineVersion=1,
-                               apiVersion=vk.VK_MAKE_VERSION(1, 1, 0))
+    app = vk.VkApplicationInfo(
+        pApplicationName="vkenv",
+        applicationVersion=1,
+        pEngineName="vkenv",
+        engineVersion=1,
+        apiVersion=vk.VK_MAKE_VERSION(1, 1, 0),
+    )
     layers: list[str] = []
     extensions: list[str] = []
     chain = None
@@ -128,8 +154,10 @@ def _create_instance(validation: bool, key: int) -> tuple[Any, list[Any]]:
     if validation:
         available = {cstr(p.layerName) for p in vk.vkEnumerateInstanceLayerProperties()}
         if VALIDATION_LAYER not in available:
-            raise GpuError(f"validation was asked for but {VALIDATION_LAYER} is not installed; "
-                           "on Debian: apt-get install vulkan-validationlayers")
+            raise GpuError(
+                f"validation was asked for but {VALIDATION_LAYER} is not installed; "
+                "on Debian: apt-get install vulkan-validationlayers"
+            )
         layers = [VALIDATION_LAYER]
         extensions = [vk.VK_EXT_DEBUG_UTILS_EXTENSION_NAME]
         enables = [vk.VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT]
@@ -138,21 +166,33 @@ def _create_instance(validation: bool, key: int) -> tuple[Any, list[Any]]:
         # (leaked objects included) are collected too.
         chain = _messenger_info(key, pNext=features)
         keep += [enables, features, chain]
-    info = vk.VkInstanceCreateInfo(pApplicationInfo=app, ppEnabledLayerNames=layers,
-                                   ppEnabledExtensionNames=extensions, pNext=chain)
+    info = vk.VkInstanceCreateInfo(
+        pApplicationInfo=app,
+        ppEnabledLayerNames=layers,
+        ppEnabledExtensionNames=extensions,
+        pNext=chain,
+    )
     keep += [layers, extensions, info]
     return call("vkCreateInstance", vk.vkCreateInstance, info, None), keep
 
 
 def _messenger_info(key: int, pNext: Any = None) -> Any:
-    sev = (vk.VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT
-           | vk.VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT)
-    types = (vk.VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT
-             | vk.VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT
-             | vk.VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT)
+    sev = (
+        vk.VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT
+        | vk.VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT
+    )
+    types = (
+        vk.VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT
+        | vk.VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT
+        | vk.VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT
+    )
     return vk.VkDebugUtilsMessengerCreateInfoEXT(
-        pNext=pNext, messageSeverity=sev, messageType=types, pfnUserCallback=_on_message,
-        pUserData=ffi.cast("void*", key))
+        pNext=pNext,
+        messageSeverity=sev,
+        messageType=types,
+        pfnUserCallback=_on_message,
+        pUserData=ffi.cast("void*", key),
+    )
 
 
 def list_devices() -> list[DeviceInfo]:
@@ -169,16 +209,19 @@ def choose_device(infos: list[DeviceInfo], want: int | str | None) -> DeviceInfo
     """The device named by ``want`` (index or part of the name), else lavapipe, else the first
     suitable one. Raises `GpuError` saying why each candidate was rejected."""
     if not infos:
-        raise GpuError("no Vulkan device found; for the CPU driver lavapipe, on Debian: "
-                       "apt-get install mesa-vulkan-drivers")
+        raise GpuError(
+            "no Vulkan device found; for the CPU driver lavapipe, on Debian: "
+            "apt-get install mesa-vulkan-drivers"
+        )
     if want is None:
         want = os.environ.get("VKENV_DEVICE") or None
     if want is not None:
         if isinstance(want, int) or str(want).isdigit():
             idx = int(want)
             if not 0 <= idx < len(infos):
-                raise GpuError(f"device index {idx} out of range: {len(infos)} devices "
-                               "(see 'vkenv devices')")
+                raise GpuError(
+                    f"device index {idx} out of range: {len(infos)} devices (see 'vkenv devices')"
+                )
             found = [infos[idx]]
         else:
             found = [d for d in infos if str(want).lower() in d.name.lower()]
@@ -187,8 +230,9 @@ def choose_device(infos: list[DeviceInfo], want: int | str | None) -> DeviceInfo
                 raise GpuError(f"no device matches {want!r}; devices: {names}")
         dev = found[0]
         if not dev.suitable:
-            raise GpuError(f"device {dev.index} ({dev.name}) cannot be used: "
-                           + "; ".join(dev.reasons))
+            raise GpuError(
+                f"device {dev.index} ({dev.name}) cannot be used: " + "; ".join(dev.reasons)
+            )
         return dev
     suitable = [d for d in infos if d.suitable]
     if not suitable:
@@ -226,8 +270,9 @@ class Context:
         if self.validation:
             create = vk.vkGetInstanceProcAddr(self.instance, "vkCreateDebugUtilsMessengerEXT")
             info = _messenger_info(self._key)
-            self.messenger = call("vkCreateDebugUtilsMessengerEXT", create, self.instance,
-                                  info, None)
+            self.messenger = call(
+                "vkCreateDebugUtilsMessengerEXT", create, self.instance, info, None
+            )
         pds = call("vkEnumeratePhysicalDevices", vk.vkEnumeratePhysicalDevices, self.instance)
         exts = [_device_extensions(pd) for pd in pds]
         self.devices = [_assess(i, pd, e) for i, (pd, e) in enumerate(zip(pds, exts, strict=True))]
@@ -238,8 +283,9 @@ class Context:
         self.memory_properties = vk.vkGetPhysicalDeviceMemoryProperties(self.physical)
         self.queue_family = self.info.queue_family
         priorities = [1.0]
-        queue_info = vk.VkDeviceQueueCreateInfo(queueFamilyIndex=self.queue_family,
-                                                queueCount=1, pQueuePriorities=priorities)
+        queue_info = vk.VkDeviceQueueCreateInfo(
+            queueFamilyIndex=self.queue_family, queueCount=1, pQueuePriorities=priorities
+        )
         queue_infos = [queue_info]
         extensions: list[str] = []
         chain = None
@@ -247,23 +293,32 @@ class Context:
             extensions.append(NON_SEAMLESS_EXT)
             chain = vk.VkPhysicalDeviceNonSeamlessCubeMapFeaturesEXT(nonSeamlessCubeMap=vk.VK_TRUE)
         features = vk.VkPhysicalDeviceFeatures()
-        info = vk.VkDeviceCreateInfo(pQueueCreateInfos=queue_infos,
-                                     ppEnabledExtensionNames=extensions,
-                                     pEnabledFeatures=features, pNext=chain)
+        info = vk.VkDeviceCreateInfo(
+            pQueueCreateInfos=queue_infos,
+            ppEnabledExtensionNames=extensions,
+            pEnabledFeatures=features,
+            pNext=chain,
+        )
         self.device = call("vkCreateDevice", vk.vkCreateDevice, self.physical, info, None)
         self.queue = vk.vkGetDeviceQueue(self.device, self.queue_family, 0)
         pool_info = vk.VkCommandPoolCreateInfo(
             queueFamilyIndex=self.queue_family,
-            flags=vk.VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT)
-        self.command_pool = call("vkCreateCommandPool", vk.vkCreateCommandPool, self.device,
-                                 pool_info, None)
-        alloc = vk.VkCommandBufferAllocateInfo(commandPool=self.command_pool,
-                                               level=vk.VK_COMMAND_BUFFER_LEVEL_PRIMARY,
-                                               commandBufferCount=1)
-        self.command_buffer = call("vkAllocateCommandBuffers", vk.vkAllocateCommandBuffers,
-                                   self.device, alloc)[0]
-        self.fence = call("vkCreateFence", vk.vkCreateFence, self.device,
-                          vk.VkFenceCreateInfo(), None)
+            flags=vk.VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT,
+        )
+        self.command_pool = call(
+            "vkCreateCommandPool", vk.vkCreateCommandPool, self.device, pool_info, None
+        )
+        alloc = vk.VkCommandBufferAllocateInfo(
+            commandPool=self.command_pool,
+            level=vk.VK_COMMAND_BUFFER_LEVEL_PRIMARY,
+            commandBufferCount=1,
+        )
+        self.command_buffer = call(
+            "vkAllocateCommandBuffers", vk.vkAllocateCommandBuffers, self.device, alloc
+        )[0]
+        self.fence = call(
+            "vkCreateFence", vk.vkCreateFence, self.device, vk.VkFenceCreateInfo(), None
+        )
 
     def __repr__(self) -> str:
         state = "closed" if self._closed else f"{len(self._objects)} objects"
@@ -301,8 +356,15 @@ class Context:
         submits = [submit]
         call(f"vkQueueSubmit ({what})", vk.vkQueueSubmit, self.queue, 1, submits, self.fence)
         fences = [self.fence]
-        call(f"vkWaitForFences ({what})", vk.vkWaitForFences, self.device, 1, fences,
-             vk.VK_TRUE, FENCE_TIMEOUT_NS)
+        call(
+            f"vkWaitForFences ({what})",
+            vk.vkWaitForFences,
+            self.device,
+            1,
+            fences,
+            vk.VK_TRUE,
+            FENCE_TIMEOUT_NS,
+        )
         call("vkResetFences", vk.vkResetFences, self.device, 1, fences)
 
     def memory_type(self, type_bits: int, want: int, what: str) -> int:
@@ -344,5 +406,8 @@ class Context:
 
     def __del__(self) -> None:
         if not getattr(self, "_closed", True):
-            warnings.warn("vkenv Context was not closed; call close() or use 'with'",
-                          ResourceWarning, stacklevel=1)
+            warnings.warn(
+                "vkenv Context was not closed; call close() or use 'with'",
+                ResourceWarning,
+                stacklevel=1,
+            )

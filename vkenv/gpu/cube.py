@@ -14,8 +14,13 @@ from ..environment import CubeFaces, Equirect
 from ..errors import GpuError
 from .commands import GENERAL, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, transition, upload_layers
 from .context import Context
-from .pipelines import ComputePipeline, DescriptorSet, DescriptorSetLayout, PipelineLayout, \
-    ShaderModule
+from .pipelines import (
+    ComputePipeline,
+    DescriptorSet,
+    DescriptorSetLayout,
+    PipelineLayout,
+    ShaderModule,
+)
 from .resources import Image, Sampler, host_bytes
 from .vk import vk
 
@@ -54,16 +59,28 @@ def record_mip_chain(cb: Any, image: Image) -> None:
         sw, dw = max(1, image.width >> (level - 1)), max(1, image.width >> level)
         blit = vk.VkImageBlit(
             srcSubresource=vk.VkImageSubresourceLayers(
-                aspectMask=image.aspect, mipLevel=level - 1, baseArrayLayer=0,
-                layerCount=image.layers),
+                aspectMask=image.aspect,
+                mipLevel=level - 1,
+                baseArrayLayer=0,
+                layerCount=image.layers,
+            ),
             srcOffsets=[vk.VkOffset3D(x=0, y=0, z=0), vk.VkOffset3D(x=sw, y=sw, z=1)],
             dstSubresource=vk.VkImageSubresourceLayers(
-                aspectMask=image.aspect, mipLevel=level, baseArrayLayer=0,
-                layerCount=image.layers),
-            dstOffsets=[vk.VkOffset3D(x=0, y=0, z=0), vk.VkOffset3D(x=dw, y=dw, z=1)])
+                aspectMask=image.aspect, mipLevel=level, baseArrayLayer=0, layerCount=image.layers
+            ),
+            dstOffsets=[vk.VkOffset3D(x=0, y=0, z=0), vk.VkOffset3D(x=dw, y=dw, z=1)],
+        )
         blits = [blit]
-        vk.vkCmdBlitImage(cb, image.handle, TRANSFER_SRC, image.handle, TRANSFER_DST, 1, blits,
-                          vk.VK_FILTER_LINEAR)
+        vk.vkCmdBlitImage(
+            cb,
+            image.handle,
+            TRANSFER_SRC,
+            image.handle,
+            TRANSFER_DST,
+            1,
+            blits,
+            vk.VK_FILTER_LINEAR,
+        )
         transition(cb, image, TRANSFER_SRC, SHADER_READ, level - 1, 1)
     transition(cb, image, TRANSFER_DST, SHADER_READ, image.levels - 1, 1)
 
@@ -79,8 +96,16 @@ class CubeMap:
     lecture : keep 8-bit texels encoded (the lecture's UNORM textures).
     """
 
-    def __init__(self, ctx: Context, source: CubeFaces | Equirect, *, size: int = 256,
-                 seamless: bool = True, lecture: bool = False, label: str = "env-cube"):
+    def __init__(
+        self,
+        ctx: Context,
+        source: CubeFaces | Equirect,
+        *,
+        size: int = 256,
+        seamless: bool = True,
+        lecture: bool = False,
+        label: str = "env-cube",
+    ):
         self.ctx, self.label = ctx, label
         self._parts: list[Any] = []
         self.size = source.size if isinstance(source, CubeFaces) else size
@@ -93,8 +118,9 @@ class CubeMap:
                 self._from_faces(source, lecture)
             else:
                 self._from_equirect(source, lecture)
-            self.sampler = self._own(Sampler(ctx, f"{label}-sampler", max_lod=self.levels - 1,
-                                             seamless=seamless))
+            self.sampler = self._own(
+                Sampler(ctx, f"{label}-sampler", max_lod=self.levels - 1, seamless=seamless)
+            )
         except BaseException:
             self.destroy()
             raise
@@ -106,9 +132,19 @@ class CubeMap:
     def _from_faces(self, src: CubeFaces, lecture: bool) -> None:
         self.format = cube_format(src.hdr, lecture)
         faces = half_float_faces(src.faces) if src.hdr else src.faces
-        self.image = self._own(Image(self.ctx, self.label, self.size, self.size, self.format,
-                                     ("sampled", "transfer-src", "transfer-dst"),
-                                     layers=6, levels=self.levels, cube=True))
+        self.image = self._own(
+            Image(
+                self.ctx,
+                self.label,
+                self.size,
+                self.size,
+                self.format,
+                ("sampled", "transfer-src", "transfer-dst"),
+                layers=6,
+                levels=self.levels,
+                cube=True,
+            )
+        )
         upload_layers(self.ctx, self.image, faces, TRANSFER_DST)
         self.ctx.submit(f"mip chain of {self.label}", lambda cb: record_mip_chain(cb, self.image))
 
@@ -116,8 +152,9 @@ class CubeMap:
         ctx = self.ctx
         h, w = src.image.shape[:2]
         if w > ctx.limits.maxImageDimension2D:
-            raise GpuError(f"equirect width {w} exceeds the device's 2D limit "
-                           f"{ctx.limits.maxImageDimension2D}")
+            raise GpuError(
+                f"equirect width {w} exceeds the device's 2D limit {ctx.limits.maxImageDimension2D}"
+            )
         # Storage images cannot be sRGB: the converted cube is half float either way.
         self.format = "rgba16f"
         in_fmt = "rgba32f" if src.hdr else ("rgba8" if lecture else "rgba8-srgb")
@@ -127,9 +164,19 @@ class CubeMap:
             eq = Image(ctx, "equirect", w, h, in_fmt, ("sampled", "transfer-dst"))
             parts.append(eq)
             upload_layers(ctx, eq, pixels[None], SHADER_READ)
-            self.image = self._own(Image(ctx, self.label, self.size, self.size, self.format,
-                                         ("sampled", "storage", "transfer-src", "transfer-dst"),
-                                         layers=6, levels=self.levels, cube=True))
+            self.image = self._own(
+                Image(
+                    ctx,
+                    self.label,
+                    self.size,
+                    self.size,
+                    self.format,
+                    ("sampled", "storage", "transfer-src", "transfer-dst"),
+                    layers=6,
+                    levels=self.levels,
+                    cube=True,
+                )
+            )
             storage_view = self.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, 0, 1)
             sampler = Sampler(ctx, "equirect-sampler", max_lod=0.0, repeat_u=True)
             shader = ShaderModule(ctx, "equirect_to_cube.comp")
@@ -147,10 +194,10 @@ class CubeMap:
                 transition(cb, self.image, vk.VK_IMAGE_LAYOUT_UNDEFINED, GENERAL, 0, 1)
                 vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle)
                 sets = [dset.set]
-                vk.vkCmdBindDescriptorSets(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE,
-                                           layout.handle, 0, 1, sets, 0, None)
-                vk.vkCmdPushConstants(cb, layout.handle, layout.push_stages, 0, 4,
-                                      host_bytes(push))
+                vk.vkCmdBindDescriptorSets(
+                    cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, layout.handle, 0, 1, sets, 0, None
+                )
+                vk.vkCmdPushConstants(cb, layout.handle, layout.push_stages, 0, 4, host_bytes(push))
                 vk.vkCmdDispatch(cb, groups, groups, 6)
                 _storage_to_transfer(cb, self.image)
                 record_mip_chain(cb, self.image)
@@ -177,17 +224,33 @@ class CubeMap:
         self._parts.clear()
 
     def __repr__(self) -> str:
-        return (f"<CubeMap {self.label!r} {self.size}x{self.size}x6 {self.format} "
-                f"mips={self.levels}>")
+        return (
+            f"<CubeMap {self.label!r} {self.size}x{self.size}x6 {self.format} mips={self.levels}>"
+        )
 
 
 def _storage_to_transfer(cb: Any, image: Image) -> None:
     """Compute writes to level 0 must land before the first blit reads it."""
     barrier = vk.VkImageMemoryBarrier(
-        srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT,
-        oldLayout=GENERAL, newLayout=TRANSFER_DST, srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
-        dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED, image=image.handle,
-        subresourceRange=image.subresource(0, 1))
+        srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
+        dstAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT,
+        oldLayout=GENERAL,
+        newLayout=TRANSFER_DST,
+        srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+        dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+        image=image.handle,
+        subresourceRange=image.subresource(0, 1),
+    )
     barriers = [barrier]
-    vk.vkCmdPipelineBarrier(cb, vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                            vk.VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, None, 0, None, 1, barriers)
+    vk.vkCmdPipelineBarrier(
+        cb,
+        vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+        vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+        0,
+        0,
+        None,
+        0,
+        None,
+        1,
+        barriers,
+    )

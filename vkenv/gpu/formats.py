@@ -33,8 +33,12 @@ BUFFER_USAGES = {
     "transfer-dst": vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT,
 }
 
-SAMPLE_COUNTS = {1: vk.VK_SAMPLE_COUNT_1_BIT, 2: vk.VK_SAMPLE_COUNT_2_BIT,
-                 4: vk.VK_SAMPLE_COUNT_4_BIT, 8: vk.VK_SAMPLE_COUNT_8_BIT}
+SAMPLE_COUNTS = {
+    1: vk.VK_SAMPLE_COUNT_1_BIT,
+    2: vk.VK_SAMPLE_COUNT_2_BIT,
+    4: vk.VK_SAMPLE_COUNT_4_BIT,
+    8: vk.VK_SAMPLE_COUNT_8_BIT,
+}
 
 
 def flags(table: dict[str, int], names: tuple[str, ...] | list[str]) -> int:

@@ -13,15 +13,20 @@ from typing import Any
 
 from ..errors import GpuError
 from .context import Context
-from .formats import FORMATS, SAMPLE_COUNTS
+from .formats import SAMPLE_COUNTS
 from .resources import Handle
 from .vk import call, ffi, vk
 
-STAGES = {"vert": vk.VK_SHADER_STAGE_VERTEX_BIT, "frag": vk.VK_SHADER_STAGE_FRAGMENT_BIT,
-          "comp": vk.VK_SHADER_STAGE_COMPUTE_BIT}
-DESCRIPTOR_TYPES = {"uniform": vk.VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,
-                    "sampler": vk.VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
-                    "storage-image": vk.VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}
+STAGES = {
+    "vert": vk.VK_SHADER_STAGE_VERTEX_BIT,
+    "frag": vk.VK_SHADER_STAGE_FRAGMENT_BIT,
+    "comp": vk.VK_SHADER_STAGE_COMPUTE_BIT,
+}
+DESCRIPTOR_TYPES = {
+    "uniform": vk.VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,
+    "sampler": vk.VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
+    "storage-image": vk.VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,
+}
 
 
 def spv_dir() -> Path:
@@ -48,8 +53,9 @@ class ShaderModule(Handle):
     def __init__(self, ctx: Context, name: str):
         self.code = load_spirv(name)  # held: pCode does not keep its bytes alive
         info = vk.VkShaderModuleCreateInfo(codeSize=len(self.code), pCode=self.code)
-        handle = call(f"vkCreateShaderModule ({name})", vk.vkCreateShaderModule, ctx.device,
-                      info, None)
+        handle = call(
+            f"vkCreateShaderModule ({name})", vk.vkCreateShaderModule, ctx.device, info, None
+        )
         super().__init__(ctx, name, handle, vk.vkDestroyShaderModule)
 
 
@@ -60,12 +66,23 @@ class DescriptorSetLayout(Handle):
 
     def __init__(self, ctx: Context, label: str, bindings: tuple[tuple[int, str, tuple], ...]):
         self.bindings = bindings
-        items = [vk.VkDescriptorSetLayoutBinding(
-            binding=b, descriptorType=DESCRIPTOR_TYPES[t], descriptorCount=1,
-            stageFlags=_stages(stages)) for b, t, stages in bindings]
+        items = [
+            vk.VkDescriptorSetLayoutBinding(
+                binding=b,
+                descriptorType=DESCRIPTOR_TYPES[t],
+                descriptorCount=1,
+                stageFlags=_stages(stages),
+            )
+            for b, t, stages in bindings
+        ]
         info = vk.VkDescriptorSetLayoutCreateInfo(pBindings=items)
-        handle = call(f"vkCreateDescriptorSetLayout ({label})", vk.vkCreateDescriptorSetLayout,
-                      ctx.device, info, None)
+        handle = call(
+            f"vkCreateDescriptorSetLayout ({label})",
+            vk.vkCreateDescriptorSetLayout,
+            ctx.device,
+            info,
+            None,
+        )
         super().__init__(ctx, label, handle, vk.vkDestroyDescriptorSetLayout)
 
 
@@ -79,14 +96,24 @@ def _stages(names: tuple[str, ...]) -> int:
 class PipelineLayout(Handle):
     kind = "PipelineLayout"
 
-    def __init__(self, ctx: Context, label: str, set_layout: DescriptorSetLayout,
-                 push_size: int = 0, push_stages: tuple[str, ...] = ()):
+    def __init__(
+        self,
+        ctx: Context,
+        label: str,
+        set_layout: DescriptorSetLayout,
+        push_size: int = 0,
+        push_stages: tuple[str, ...] = (),
+    ):
         layouts = [set_layout.handle]
-        ranges = ([vk.VkPushConstantRange(stageFlags=_stages(push_stages), offset=0,
-                                          size=push_size)] if push_size else [])
+        ranges = (
+            [vk.VkPushConstantRange(stageFlags=_stages(push_stages), offset=0, size=push_size)]
+            if push_size
+            else []
+        )
         info = vk.VkPipelineLayoutCreateInfo(pSetLayouts=layouts, pPushConstantRanges=ranges)
-        handle = call(f"vkCreatePipelineLayout ({label})", vk.vkCreatePipelineLayout,
-                      ctx.device, info, None)
+        handle = call(
+            f"vkCreatePipelineLayout ({label})", vk.vkCreatePipelineLayout, ctx.device, info, None
+        )
         super().__init__(ctx, label, handle, vk.vkDestroyPipelineLayout)
         self.push_stages = _stages(push_stages)
 
@@ -100,33 +127,57 @@ class DescriptorSet(Handle):
         counts: dict[str, int] = {}
         for _, t, _ in layout.bindings:
             counts[t] = counts.get(t, 0) + 1
-        sizes = [vk.VkDescriptorPoolSize(type=DESCRIPTOR_TYPES[t], descriptorCount=n)
-                 for t, n in counts.items()]
+        sizes = [
+            vk.VkDescriptorPoolSize(type=DESCRIPTOR_TYPES[t], descriptorCount=n)
+            for t, n in counts.items()
+        ]
         info = vk.VkDescriptorPoolCreateInfo(maxSets=1, pPoolSizes=sizes)
-        pool = call(f"vkCreateDescriptorPool ({label})", vk.vkCreateDescriptorPool, ctx.device,
-                    info, None)
+        pool = call(
+            f"vkCreateDescriptorPool ({label})", vk.vkCreateDescriptorPool, ctx.device, info, None
+        )
         super().__init__(ctx, label, pool, vk.vkDestroyDescriptorPool)
         layouts = [layout.handle]
         alloc = vk.VkDescriptorSetAllocateInfo(descriptorPool=pool, pSetLayouts=layouts)
-        self.set = call(f"vkAllocateDescriptorSets ({label})", vk.vkAllocateDescriptorSets,
-                        ctx.device, alloc)[0]
+        self.set = call(
+            f"vkAllocateDescriptorSets ({label})", vk.vkAllocateDescriptorSets, ctx.device, alloc
+        )[0]
 
     def write_uniform(self, binding: int, buffer: Any, size: int) -> None:
         info = vk.VkDescriptorBufferInfo(buffer=buffer.handle, offset=0, range=size)
         infos = [info]
-        self._write(vk.VkWriteDescriptorSet(
-            dstSet=self.set, dstBinding=binding, descriptorCount=1,
-            descriptorType=DESCRIPTOR_TYPES["uniform"], pBufferInfo=infos), infos)
+        self._write(
+            vk.VkWriteDescriptorSet(
+                dstSet=self.set,
+                dstBinding=binding,
+                descriptorCount=1,
+                descriptorType=DESCRIPTOR_TYPES["uniform"],
+                pBufferInfo=infos,
+            ),
+            infos,
+        )
 
-    def write_image(self, binding: int, view: Any, sampler: Any = None,
-                    layout: int = vk.VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL) -> None:
+    def write_image(
+        self,
+        binding: int,
+        view: Any,
+        sampler: Any = None,
+        layout: int = vk.VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL,
+    ) -> None:
         kind = "sampler" if sampler is not None else "storage-image"
-        info = vk.VkDescriptorImageInfo(sampler=sampler.handle if sampler else None,
-                                        imageView=view, imageLayout=layout)
+        info = vk.VkDescriptorImageInfo(
+            sampler=sampler.handle if sampler else None, imageView=view, imageLayout=layout
+        )
         infos = [info]
-        self._write(vk.VkWriteDescriptorSet(
-            dstSet=self.set, dstBinding=binding, descriptorCount=1,
-            descriptorType=DESCRIPTOR_TYPES[kind], pImageInfo=infos), infos)
+        self._write(
+            vk.VkWriteDescriptorSet(
+                dstSet=self.set,
+                dstBinding=binding,
+                descriptorCount=1,
+                descriptorType=DESCRIPTOR_TYPES[kind],
+                pImageInfo=infos,
+            ),
+            infos,
+        )
 
     def _write(self, write: Any, _keep: list) -> None:
         writes = [write]
@@ -137,8 +188,10 @@ def _specialization(constants: tuple[int, ...]) -> tuple[Any, list]:
     """Specialization info for int constants with ids 0, 1, ...; and what it points to."""
     if not constants:
         return None, []
-    entries = [vk.VkSpecializationMapEntry(constantID=i, offset=4 * i, size=4)
-               for i in range(len(constants))]
+    entries = [
+        vk.VkSpecializationMapEntry(constantID=i, offset=4 * i, size=4)
+        for i in range(len(constants))
+    ]
     data = struct.pack(f"<{len(constants)}i", *constants)
     pdata = ffi.from_buffer(data)  # void* fields take cffi data, not bytes
     info = vk.VkSpecializationInfo(pMapEntries=entries, dataSize=len(data), pData=pdata)
@@ -168,71 +221,126 @@ class Pipeline(Handle):
 
 
 class GraphicsPipeline(Pipeline):
-    def __init__(self, ctx: Context, key: GraphicsKey, layout: PipelineLayout,
-                 render_pass: Any, modules: dict[str, ShaderModule]):
+    def __init__(
+        self,
+        ctx: Context,
+        key: GraphicsKey,
+        layout: PipelineLayout,
+        render_pass: Any,
+        modules: dict[str, ShaderModule],
+    ):
         self.key = key
         spec, _spec_keep = _specialization(key.constants)
         stage_v = vk.VkPipelineShaderStageCreateInfo(
-            stage=STAGES["vert"], module=modules[key.vertex].handle, pName="main",
-            pSpecializationInfo=spec)
+            stage=STAGES["vert"],
+            module=modules[key.vertex].handle,
+            pName="main",
+            pSpecializationInfo=spec,
+        )
         stage_f = vk.VkPipelineShaderStageCreateInfo(
-            stage=STAGES["frag"], module=modules[key.fragment].handle, pName="main",
-            pSpecializationInfo=spec)
+            stage=STAGES["frag"],
+            module=modules[key.fragment].handle,
+            pName="main",
+            pSpecializationInfo=spec,
+        )
         stages = [stage_v, stage_f]
         if key.vertex_input:
-            bindings = [vk.VkVertexInputBindingDescription(
-                binding=0, stride=24, inputRate=vk.VK_VERTEX_INPUT_RATE_VERTEX)]
+            bindings = [
+                vk.VkVertexInputBindingDescription(
+                    binding=0, stride=24, inputRate=vk.VK_VERTEX_INPUT_RATE_VERTEX
+                )
+            ]
             attributes = [
-                vk.VkVertexInputAttributeDescription(location=0, binding=0, offset=0,
-                                                     format=vk.VK_FORMAT_R32G32B32_SFLOAT),
-                vk.VkVertexInputAttributeDescription(location=1, binding=0, offset=12,
-                                                     format=vk.VK_FORMAT_R32G32B32_SFLOAT)]
+                vk.VkVertexInputAttributeDescription(
+                    location=0, binding=0, offset=0, format=vk.VK_FORMAT_R32G32B32_SFLOAT
+                ),
+                vk.VkVertexInputAttributeDescription(
+                    location=1, binding=0, offset=12, format=vk.VK_FORMAT_R32G32B32_SFLOAT
+                ),
+            ]
         else:
             bindings, attributes = [], []
         vertex_input = vk.VkPipelineVertexInputStateCreateInfo(
-            pVertexBindingDescriptions=bindings, pVertexAttributeDescriptions=attributes)
+            pVertexBindingDescriptions=bindings, pVertexAttributeDescriptions=attributes
+        )
         assembly = vk.VkPipelineInputAssemblyStateCreateInfo(
-            topology=vk.VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST)
+            topology=vk.VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST
+        )
         viewport_state = vk.VkPipelineViewportStateCreateInfo(viewportCount=1, scissorCount=1)
         raster = vk.VkPipelineRasterizationStateCreateInfo(
             polygonMode=vk.VK_POLYGON_MODE_FILL,
             cullMode=vk.VK_CULL_MODE_BACK_BIT if key.cull_back else vk.VK_CULL_MODE_NONE,
             # The projection's y flip and Vulkan's y-down framebuffer cancel out: triangles
             # counter-clockwise seen from outside stay counter-clockwise.
-            frontFace=vk.VK_FRONT_FACE_COUNTER_CLOCKWISE, lineWidth=1.0)
+            frontFace=vk.VK_FRONT_FACE_COUNTER_CLOCKWISE,
+            lineWidth=1.0,
+        )
         multisample = vk.VkPipelineMultisampleStateCreateInfo(
-            rasterizationSamples=SAMPLE_COUNTS[key.samples])
+            rasterizationSamples=SAMPLE_COUNTS[key.samples]
+        )
         # Reversed depth: cleared to 0 (far), nearer fragments have greater depth.
         depth = vk.VkPipelineDepthStencilStateCreateInfo(
-            depthTestEnable=key.depth_test, depthWriteEnable=key.depth_write,
-            depthCompareOp=vk.VK_COMPARE_OP_GREATER_OR_EQUAL)
+            depthTestEnable=key.depth_test,
+            depthWriteEnable=key.depth_write,
+            depthCompareOp=vk.VK_COMPARE_OP_GREATER_OR_EQUAL,
+        )
         blend_attachment = vk.VkPipelineColorBlendAttachmentState(
-            blendEnable=vk.VK_FALSE, colorWriteMask=0xF)
+            blendEnable=vk.VK_FALSE, colorWriteMask=0xF
+        )
         blend_attachments = [blend_attachment]
         blend = vk.VkPipelineColorBlendStateCreateInfo(pAttachments=blend_attachments)
         dynamic_states = [vk.VK_DYNAMIC_STATE_VIEWPORT, vk.VK_DYNAMIC_STATE_SCISSOR]
         dynamic = vk.VkPipelineDynamicStateCreateInfo(pDynamicStates=dynamic_states)
         info = vk.VkGraphicsPipelineCreateInfo(
-            pStages=stages, pVertexInputState=vertex_input, pInputAssemblyState=assembly,
-            pViewportState=viewport_state, pRasterizationState=raster,
-            pMultisampleState=multisample, pDepthStencilState=depth, pColorBlendState=blend,
-            pDynamicState=dynamic, layout=layout.handle, renderPass=render_pass, subpass=0)
+            pStages=stages,
+            pVertexInputState=vertex_input,
+            pInputAssemblyState=assembly,
+            pViewportState=viewport_state,
+            pRasterizationState=raster,
+            pMultisampleState=multisample,
+            pDepthStencilState=depth,
+            pColorBlendState=blend,
+            pDynamicState=dynamic,
+            layout=layout.handle,
+            renderPass=render_pass,
+            subpass=0,
+        )
         infos = [info]
         label = f"{key.vertex}+{key.fragment}{list(key.constants)}"
-        handle = call(f"vkCreateGraphicsPipelines ({label})", vk.vkCreateGraphicsPipelines,
-                      ctx.device, None, 1, infos, None)[0]
+        handle = call(
+            f"vkCreateGraphicsPipelines ({label})",
+            vk.vkCreateGraphicsPipelines,
+            ctx.device,
+            None,
+            1,
+            infos,
+            None,
+        )[0]
         super().__init__(ctx, label, handle, vk.vkDestroyPipeline)
 
 
 class ComputePipeline(Pipeline):
-    def __init__(self, ctx: Context, shader: ShaderModule, layout: PipelineLayout,
-                 constants: tuple[int, ...] = ()):
+    def __init__(
+        self,
+        ctx: Context,
+        shader: ShaderModule,
+        layout: PipelineLayout,
+        constants: tuple[int, ...] = (),
+    ):
         self.key = (shader.label, constants)
         spec, _spec_keep = _specialization(constants)
         stage = vk.VkPipelineShaderStageCreateInfo(
-            stage=STAGES["comp"], module=shader.handle, pName="main", pSpecializationInfo=spec)
+            stage=STAGES["comp"], module=shader.handle, pName="main", pSpecializationInfo=spec
+        )
         info = vk.VkComputePipelineCreateInfo(stage=stage, layout=layout.handle)
         infos = [info]
-        handle = call(f"vkCreateComputePipelines ({shader.label})", vk.vkCreateComputePipelines,
-                      ctx.device, None, 1, infos, None)[0]
+        handle = call(
+            f"vkCreateComputePipelines ({shader.label})",
+            vk.vkCreateComputePipelines,
+            ctx.device,
+            None,
+            1,
+            infos,
+            None,
+        )[0]
         super().__init__(ctx, shader.label, handle, vk.vkDestroyPipeline)

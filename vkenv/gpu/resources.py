@@ -52,8 +52,9 @@ class Handle:
 def _allocate(ctx: Context, req: Any, want: int, label: str) -> Any:
     index = ctx.memory_type(req.memoryTypeBits, want, label)
     info = vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=index)
-    return call(f"vkAllocateMemory ({label}, {req.size} bytes)", vk.vkAllocateMemory,
-                ctx.device, info, None)
+    return call(
+        f"vkAllocateMemory ({label}, {req.size} bytes)", vk.vkAllocateMemory, ctx.device, info, None
+    )
 
 
 class Buffer(Handle):
@@ -61,12 +62,14 @@ class Buffer(Handle):
 
     kind = "Buffer"
 
-    def __init__(self, ctx: Context, label: str, size: int, usage: tuple[str, ...],
-                 host: bool = False):
+    def __init__(
+        self, ctx: Context, label: str, size: int, usage: tuple[str, ...], host: bool = False
+    ):
         if size <= 0:
             raise GpuError(f"buffer {label!r}: size must be positive, got {size}")
-        info = vk.VkBufferCreateInfo(size=size, usage=flags(BUFFER_USAGES, usage),
-                                     sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE)
+        info = vk.VkBufferCreateInfo(
+            size=size, usage=flags(BUFFER_USAGES, usage), sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE
+        )
         handle = call(f"vkCreateBuffer ({label})", vk.vkCreateBuffer, ctx.device, info, None)
         super().__init__(ctx, label, handle, vk.vkDestroyBuffer)
         self.size, self.host, self.mapped = size, host, None
@@ -76,8 +79,9 @@ class Buffer(Handle):
             self.memory = _allocate(ctx, req, HOST if host else DEVICE, label)
             call("vkBindBufferMemory", vk.vkBindBufferMemory, ctx.device, handle, self.memory, 0)
             if host:
-                self.mapped = call("vkMapMemory", vk.vkMapMemory, ctx.device, self.memory, 0,
-                                   size, 0)
+                self.mapped = call(
+                    "vkMapMemory", vk.vkMapMemory, ctx.device, self.memory, 0, size, 0
+                )
         except BaseException:
             self.destroy()
             raise
@@ -85,9 +89,11 @@ class Buffer(Handle):
     def write(self, data: bytes | np.ndarray, offset: int = 0) -> None:
         raw = data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
         if offset + len(raw) > self.size:
-            raise GpuError(f"buffer {self.label!r}: write of {len(raw)} bytes at {offset} "
-                           f"exceeds its {self.size} bytes")
-        self.mapped[offset:offset + len(raw)] = raw
+            raise GpuError(
+                f"buffer {self.label!r}: write of {len(raw)} bytes at {offset} "
+                f"exceeds its {self.size} bytes"
+            )
+        self.mapped[offset : offset + len(raw)] = raw
 
     def read(self, dtype: Any, count: int, offset: int = 0) -> np.ndarray:
         """A copy (never a view: the mapping is not the array's owner) of mapped memory."""
@@ -110,23 +116,46 @@ class Image(Handle):
 
     kind = "Image"
 
-    def __init__(self, ctx: Context, label: str, width: int, height: int, fmt: str,
-                 usage: tuple[str, ...], *, layers: int = 1, levels: int = 1,
-                 cube: bool = False, samples: int = 1):
+    def __init__(
+        self,
+        ctx: Context,
+        label: str,
+        width: int,
+        height: int,
+        fmt: str,
+        usage: tuple[str, ...],
+        *,
+        layers: int = 1,
+        levels: int = 1,
+        cube: bool = False,
+        samples: int = 1,
+    ):
         self.width, self.height, self.format = width, height, fmt
         self.layers, self.levels, self.cube, self.samples = layers, levels, cube, samples
         self.vk_format = FORMATS[fmt]
-        self.aspect = (vk.VK_IMAGE_ASPECT_DEPTH_BIT if fmt.startswith("d")
-                       else vk.VK_IMAGE_ASPECT_COLOR_BIT)
+        self.aspect = (
+            vk.VK_IMAGE_ASPECT_DEPTH_BIT if fmt.startswith("d") else vk.VK_IMAGE_ASPECT_COLOR_BIT
+        )
         info = vk.VkImageCreateInfo(
             flags=vk.VK_IMAGE_CREATE_CUBE_COMPATIBLE_BIT if cube else 0,
-            imageType=vk.VK_IMAGE_TYPE_2D, format=self.vk_format,
-            extent=vk.VkExtent3D(width=width, height=height, depth=1), mipLevels=levels,
-            arrayLayers=layers, samples=SAMPLE_COUNTS[samples], tiling=vk.VK_IMAGE_TILING_OPTIMAL,
-            usage=flags(IMAGE_USAGES, usage), sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE,
-            initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED)
-        handle = call(f"vkCreateImage ({label} {width}x{height}x{layers} {fmt})",
-                      vk.vkCreateImage, ctx.device, info, None)
+            imageType=vk.VK_IMAGE_TYPE_2D,
+            format=self.vk_format,
+            extent=vk.VkExtent3D(width=width, height=height, depth=1),
+            mipLevels=levels,
+            arrayLayers=layers,
+            samples=SAMPLE_COUNTS[samples],
+            tiling=vk.VK_IMAGE_TILING_OPTIMAL,
+            usage=flags(IMAGE_USAGES, usage),
+            sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE,
+            initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
+        )
+        handle = call(
+            f"vkCreateImage ({label} {width}x{height}x{layers} {fmt})",
+            vk.vkCreateImage,
+            ctx.device,
+            info,
+            None,
+        )
         super().__init__(ctx, label, handle)
         self.memory = self.view = None
         try:
@@ -134,27 +163,40 @@ class Image(Handle):
             self.memory_size = req.size
             self.memory = _allocate(ctx, req, DEVICE, label)
             call("vkBindImageMemory", vk.vkBindImageMemory, ctx.device, handle, self.memory, 0)
-            view_type = (vk.VK_IMAGE_VIEW_TYPE_CUBE if cube else
-                         vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY if layers > 1 else vk.VK_IMAGE_VIEW_TYPE_2D)
+            view_type = (
+                vk.VK_IMAGE_VIEW_TYPE_CUBE
+                if cube
+                else vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY
+                if layers > 1
+                else vk.VK_IMAGE_VIEW_TYPE_2D
+            )
             self.view = self.make_view(view_type)
         except BaseException:
             self.destroy()
             raise
 
-    def subresource(self, level: int = 0, levels: int | None = None, layer: int = 0,
-                    layers: int | None = None) -> Any:
+    def subresource(
+        self, level: int = 0, levels: int | None = None, layer: int = 0, layers: int | None = None
+    ) -> Any:
         return vk.VkImageSubresourceRange(
-            aspectMask=self.aspect, baseMipLevel=level,
+            aspectMask=self.aspect,
+            baseMipLevel=level,
             levelCount=self.levels - level if levels is None else levels,
-            baseArrayLayer=layer, layerCount=self.layers - layer if layers is None else layers)
+            baseArrayLayer=layer,
+            layerCount=self.layers - layer if layers is None else layers,
+        )
 
     def make_view(self, view_type: int, level: int = 0, levels: int | None = None) -> Any:
         """A raw view handle; the image destroys the views it made."""
-        info = vk.VkImageViewCreateInfo(image=self.handle, viewType=view_type,
-                                        format=self.vk_format,
-                                        subresourceRange=self.subresource(level, levels))
-        view = call(f"vkCreateImageView ({self.label})", vk.vkCreateImageView, self.ctx.device,
-                    info, None)
+        info = vk.VkImageViewCreateInfo(
+            image=self.handle,
+            viewType=view_type,
+            format=self.vk_format,
+            subresourceRange=self.subresource(level, levels),
+        )
+        view = call(
+            f"vkCreateImageView ({self.label})", vk.vkCreateImageView, self.ctx.device, info, None
+        )
         self._views = [*getattr(self, "_views", []), view]
         return view
 
@@ -183,21 +225,36 @@ class Sampler(Handle):
 
     kind = "Sampler"
 
-    def __init__(self, ctx: Context, label: str, *, max_lod: float, seamless: bool = True,
-                 repeat_u: bool = False):
+    def __init__(
+        self,
+        ctx: Context,
+        label: str,
+        *,
+        max_lod: float,
+        seamless: bool = True,
+        repeat_u: bool = False,
+    ):
         flags_ = 0
         if not seamless:
             if not ctx.non_seamless_cube_map:
-                raise GpuError(f"device {ctx.info.name} has no VK_EXT_non_seamless_cube_map: "
-                               "non-seamless cube filtering cannot be shown on it")
+                raise GpuError(
+                    f"device {ctx.info.name} has no VK_EXT_non_seamless_cube_map: "
+                    "non-seamless cube filtering cannot be shown on it"
+                )
             flags_ = vk.VK_SAMPLER_CREATE_NON_SEAMLESS_CUBE_MAP_BIT_EXT
         clamp = vk.VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE
         info = vk.VkSamplerCreateInfo(
-            flags=flags_, magFilter=vk.VK_FILTER_LINEAR, minFilter=vk.VK_FILTER_LINEAR,
+            flags=flags_,
+            magFilter=vk.VK_FILTER_LINEAR,
+            minFilter=vk.VK_FILTER_LINEAR,
             mipmapMode=vk.VK_SAMPLER_MIPMAP_MODE_LINEAR,
             addressModeU=vk.VK_SAMPLER_ADDRESS_MODE_REPEAT if repeat_u else clamp,
-            addressModeV=clamp, addressModeW=clamp, minLod=0.0, maxLod=float(max_lod),
-            borderColor=vk.VK_BORDER_COLOR_FLOAT_OPAQUE_BLACK)
+            addressModeV=clamp,
+            addressModeW=clamp,
+            minLod=0.0,
+            maxLod=float(max_lod),
+            borderColor=vk.VK_BORDER_COLOR_FLOAT_OPAQUE_BLACK,
+        )
         handle = call(f"vkCreateSampler ({label})", vk.vkCreateSampler, ctx.device, info, None)
         super().__init__(ctx, label, handle, vk.vkDestroySampler)
         self.seamless, self.max_lod = seamless, max_lod

@@ -25,53 +25,76 @@ class RenderPass(Handle):
     def __init__(self, ctx: Context, color: str, samples: int):
         ms = samples > 1
         color_att = vk.VkAttachmentDescription(
-            format=FORMATS[color], samples=SAMPLE_COUNTS[samples],
+            format=FORMATS[color],
+            samples=SAMPLE_COUNTS[samples],
             loadOp=vk.VK_ATTACHMENT_LOAD_OP_CLEAR,
             storeOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE if ms else vk.VK_ATTACHMENT_STORE_OP_STORE,
             stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
             stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
             initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
-            finalLayout=(vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL if ms
-                         else vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL))
+            finalLayout=(
+                vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL
+                if ms
+                else vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL
+            ),
+        )
         depth_att = vk.VkAttachmentDescription(
-            format=FORMATS[DEPTH_FORMAT], samples=SAMPLE_COUNTS[samples],
-            loadOp=vk.VK_ATTACHMENT_LOAD_OP_CLEAR, storeOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
+            format=FORMATS[DEPTH_FORMAT],
+            samples=SAMPLE_COUNTS[samples],
+            loadOp=vk.VK_ATTACHMENT_LOAD_OP_CLEAR,
+            storeOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
             stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
             stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
             initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
-            finalLayout=vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
+            finalLayout=vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+        )
         attachments = [color_att, depth_att]
         color_ref = vk.VkAttachmentReference(
-            attachment=0, layout=vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL)
+            attachment=0, layout=vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL
+        )
         depth_ref = vk.VkAttachmentReference(
-            attachment=1, layout=vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
+            attachment=1, layout=vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL
+        )
         color_refs = [color_ref]
         resolve_refs = []
         if ms:
-            attachments.append(vk.VkAttachmentDescription(
-                format=FORMATS[color], samples=vk.VK_SAMPLE_COUNT_1_BIT,
-                loadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
-                storeOp=vk.VK_ATTACHMENT_STORE_OP_STORE,
-                stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
-                stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
-                initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
-                finalLayout=vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL))
-            resolve_refs = [vk.VkAttachmentReference(
-                attachment=2, layout=vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL)]
+            attachments.append(
+                vk.VkAttachmentDescription(
+                    format=FORMATS[color],
+                    samples=vk.VK_SAMPLE_COUNT_1_BIT,
+                    loadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
+                    storeOp=vk.VK_ATTACHMENT_STORE_OP_STORE,
+                    stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
+                    stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
+                    initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
+                    finalLayout=vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                )
+            )
+            resolve_refs = [
+                vk.VkAttachmentReference(
+                    attachment=2, layout=vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL
+                )
+            ]
         subpass = vk.VkSubpassDescription(
-            pipelineBindPoint=vk.VK_PIPELINE_BIND_POINT_GRAPHICS, pColorAttachments=color_refs,
-            pResolveAttachments=resolve_refs or None, pDepthStencilAttachment=depth_ref)
+            pipelineBindPoint=vk.VK_PIPELINE_BIND_POINT_GRAPHICS,
+            pColorAttachments=color_refs,
+            pResolveAttachments=resolve_refs or None,
+            pDepthStencilAttachment=depth_ref,
+        )
         subpasses = [subpass]
         # The copy to the readback buffer after the pass waits for the colour writes.
         dependency = vk.VkSubpassDependency(
-            srcSubpass=0, dstSubpass=vk.VK_SUBPASS_EXTERNAL,
+            srcSubpass=0,
+            dstSubpass=vk.VK_SUBPASS_EXTERNAL,
             srcStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT,
             dstStageMask=vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
             srcAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT,
-            dstAccessMask=vk.VK_ACCESS_TRANSFER_READ_BIT)
+            dstAccessMask=vk.VK_ACCESS_TRANSFER_READ_BIT,
+        )
         dependencies = [dependency]
-        info = vk.VkRenderPassCreateInfo(pAttachments=attachments, pSubpasses=subpasses,
-                                         pDependencies=dependencies)
+        info = vk.VkRenderPassCreateInfo(
+            pAttachments=attachments, pSubpasses=subpasses, pDependencies=dependencies
+        )
         handle = call("vkCreateRenderPass", vk.vkCreateRenderPass, ctx.device, info, None)
         super().__init__(ctx, f"pass-{color}-x{samples}", handle, vk.vkDestroyRenderPass)
 
@@ -94,20 +117,28 @@ class RenderTarget:
         ctx, w, h, s = self.ctx, self.width, self.height, self.samples
         self.render_pass = self._own(RenderPass(ctx, self.color_format, s))
         if s > 1:
-            self.msaa = self._own(Image(ctx, "color-msaa", w, h, self.color_format,
-                                        ("color", "transient"), samples=s))
-        self.color = self._own(Image(ctx, "color", w, h, self.color_format,
-                                     ("color", "transfer-src")))
-        self.depth = self._own(Image(ctx, "depth", w, h, DEPTH_FORMAT,
-                                     ("depth", "transient"), samples=s))
-        views = ([self.msaa.view, self.depth.view, self.color.view] if s > 1
-                 else [self.color.view, self.depth.view])
-        info = vk.VkFramebufferCreateInfo(renderPass=self.render_pass.handle,
-                                          pAttachments=views, width=w, height=h, layers=1)
+            self.msaa = self._own(
+                Image(ctx, "color-msaa", w, h, self.color_format, ("color", "transient"), samples=s)
+            )
+        self.color = self._own(
+            Image(ctx, "color", w, h, self.color_format, ("color", "transfer-src"))
+        )
+        self.depth = self._own(
+            Image(ctx, "depth", w, h, DEPTH_FORMAT, ("depth", "transient"), samples=s)
+        )
+        views = (
+            [self.msaa.view, self.depth.view, self.color.view]
+            if s > 1
+            else [self.color.view, self.depth.view]
+        )
+        info = vk.VkFramebufferCreateInfo(
+            renderPass=self.render_pass.handle, pAttachments=views, width=w, height=h, layers=1
+        )
         fb = call("vkCreateFramebuffer", vk.vkCreateFramebuffer, ctx.device, info, None)
         self.framebuffer = self._own(Handle(ctx, "framebuffer", fb, vk.vkDestroyFramebuffer))
-        self.readback = self._own(Buffer(ctx, "readback", w * h * self.color.texel_bytes,
-                                         ("transfer-dst",), host=True))
+        self.readback = self._own(
+            Buffer(ctx, "readback", w * h * self.color.texel_bytes, ("transfer-dst",), host=True)
+        )
 
     def _own(self, obj: Any) -> Any:
         self._parts.append(obj)
@@ -120,23 +151,37 @@ class RenderTarget:
         return sum(i.memory_size for i in images) + self.readback.size
 
     def begin(self, cb: Any, clear: tuple[float, float, float]) -> None:
-        clear_color = vk.VkClearValue(color=vk.VkClearColorValue(
-            float32=[clear[0], clear[1], clear[2], 1.0]))
-        clear_depth = vk.VkClearValue(depthStencil=vk.VkClearDepthStencilValue(depth=0.0,
-                                                                               stencil=0))
+        clear_color = vk.VkClearValue(
+            color=vk.VkClearColorValue(float32=[clear[0], clear[1], clear[2], 1.0])
+        )
+        clear_depth = vk.VkClearValue(
+            depthStencil=vk.VkClearDepthStencilValue(depth=0.0, stencil=0)
+        )
         clears = [clear_color, clear_depth]
         info = vk.VkRenderPassBeginInfo(
-            renderPass=self.render_pass.handle, framebuffer=self.framebuffer.handle,
-            renderArea=vk.VkRect2D(offset=vk.VkOffset2D(x=0, y=0),
-                                   extent=vk.VkExtent2D(width=self.width, height=self.height)),
-            pClearValues=clears)
+            renderPass=self.render_pass.handle,
+            framebuffer=self.framebuffer.handle,
+            renderArea=vk.VkRect2D(
+                offset=vk.VkOffset2D(x=0, y=0),
+                extent=vk.VkExtent2D(width=self.width, height=self.height),
+            ),
+            pClearValues=clears,
+        )
         vk.vkCmdBeginRenderPass(cb, info, vk.VK_SUBPASS_CONTENTS_INLINE)
-        viewport = vk.VkViewport(x=0.0, y=0.0, width=float(self.width),
-                                 height=float(self.height), minDepth=0.0, maxDepth=1.0)
+        viewport = vk.VkViewport(
+            x=0.0,
+            y=0.0,
+            width=float(self.width),
+            height=float(self.height),
+            minDepth=0.0,
+            maxDepth=1.0,
+        )
         viewports = [viewport]
         vk.vkCmdSetViewport(cb, 0, 1, viewports)
-        scissor = vk.VkRect2D(offset=vk.VkOffset2D(x=0, y=0),
-                              extent=vk.VkExtent2D(width=self.width, height=self.height))
+        scissor = vk.VkRect2D(
+            offset=vk.VkOffset2D(x=0, y=0),
+            extent=vk.VkExtent2D(width=self.width, height=self.height),
+        )
         scissors = [scissor]
         vk.vkCmdSetScissor(cb, 0, 1, scissors)
 

@@ -16,8 +16,10 @@ try:
     import vulkan as vk
     from vulkan import ffi
 except OSError as exc:  # the bindings raise OSError when libvulkan.so.1 cannot be opened
-    raise GpuError("the Vulkan loader (libvulkan.so.1) is not installed; on Debian: "
-                   "apt-get install libvulkan1 mesa-vulkan-drivers") from exc
+    raise GpuError(
+        "the Vulkan loader (libvulkan.so.1) is not installed; on Debian: "
+        "apt-get install libvulkan1 mesa-vulkan-drivers"
+    ) from exc
 
 __all__ = ["api_version_str", "call", "cstr", "ffi", "vk"]
 
@@ -27,7 +29,7 @@ _HINTS = {
     "VkErrorIncompatibleDriver": "no Vulkan driver: on Debian, apt-get install mesa-vulkan-drivers",
     "VkErrorInitializationFailed": "the driver failed to initialise",
     "VkErrorLayerNotPresent": "the validation layer is missing: apt-get install "
-                              "vulkan-validationlayers",
+    "vulkan-validationlayers",
     "VkErrorExtensionNotPresent": "a required extension is missing",
     "VkErrorFeatureNotPresent": "a required device feature is missing",
     "VkErrorDeviceLost": "the device was lost",

@@ -1,0 +1,74 @@
+"""Environment sources: shipped assets, face files and their validation."""
+
+import numpy as np
+import pytest
+
+from vkenv import ImageError
+from vkenv.environment import (
+    AXES_COLOURS,
+    PROCEDURAL,
+    SHIPPED_SIZE,
+    generate_faces,
+    load_environment,
+    shipped_faces,
+)
+from vkenv.images import write_png
+
+
+@pytest.mark.parametrize("name", PROCEDURAL)
+def test_shipped_assets_equal_the_generator(name):
+    shipped = shipped_faces(name)
+    assert shipped is not None, f"assets/env/{name} missing: run tools/make_assets.py"
+    assert np.array_equal(shipped.faces, generate_faces(name, SHIPPED_SIZE).faces)
+
+
+def test_axes_faces_are_the_documented_colours():
+    faces = generate_faces("axes", 4).faces
+    for f, rgb in enumerate(AXES_COLOURS):
+        assert np.all(faces[f, ..., :3] == rgb)
+
+
+def test_hdr_sky_has_a_sun_ten_thousand_times_the_sky():
+    f = generate_faces("sky-hdr", 64).faces[..., :3]
+    assert f.dtype == np.float32
+    assert f.max() > 1e3 * np.median(f)
+
+
+def _faces(tmp_path, sizes):
+    names = ["px", "nx", "py", "ny", "pz", "nz"]
+    for n, (w, h) in zip(names, sizes, strict=True):
+        write_png(tmp_path / f"{n}.png", np.full((h, w, 3), 128, np.uint8))
+    return str(tmp_path / "{face}.png")
+
+
+def test_face_pattern_loads_six_faces(tmp_path):
+    env = load_environment(_faces(tmp_path, [(8, 8)] * 6))
+    assert env.faces.shape == (6, 8, 8, 4) and not env.hdr
+
+
+def test_non_square_face_is_refused(tmp_path):
+    with pytest.raises(ImageError, match=r"ny\.png: cube face is not square \(8x4\)"):
+        load_environment(_faces(tmp_path, [(8, 8)] * 3 + [(8, 4)] + [(8, 8)] * 2))
+
+
+def test_unequal_faces_are_refused(tmp_path):
+    with pytest.raises(ImageError, match=r"pz\.png: face size 4x4 differs"):
+        load_environment(_faces(tmp_path, [(8, 8)] * 4 + [(4, 4), (8, 8)]))
+
+
+def test_missing_face_is_named(tmp_path):
+    pattern = _faces(tmp_path, [(8, 8)] * 6)
+    (tmp_path / "py.png").unlink()
+    with pytest.raises(ImageError, match=r"py\.png: no such image file"):
+        load_environment(pattern)
+
+
+def test_equirect_must_be_two_to_one(tmp_path):
+    write_png(tmp_path / "e.png", np.zeros((10, 30, 3), np.uint8))
+    with pytest.raises(ImageError, match="twice as wide as high"):
+        load_environment(str(tmp_path / "e.png"))
+
+
+def test_unknown_source_lists_the_procedural_names():
+    with pytest.raises(ImageError, match="sky, sky-hdr, axes"):
+        load_environment("nowhere")

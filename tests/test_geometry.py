@@ -1,0 +1,52 @@
+"""Built-in shapes and mesh loading."""
+
+import numpy as np
+import pytest
+
+from vkenv import MeshError, geometry
+
+
+def _face_normals(m):
+    p, t = m.positions.astype(np.float64), m.indices
+    return np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+
+
+@pytest.mark.parametrize("shape", geometry.SHAPES)
+def test_builtin_shapes_wind_outward_with_unit_normals(shape):
+    m = geometry.builtin(shape)
+    fn = _face_normals(m)
+    area = np.linalg.norm(fn, axis=1)
+    real = area > 1e-9 * area.max()  # the UV sphere's pole triangles have zero area
+    agree = np.sum(fn[real] * m.normals[m.indices[real, 0]], axis=1)
+    assert np.all(agree > 0)
+    np.testing.assert_allclose(np.linalg.norm(m.normals, axis=1), 1, atol=1e-6)
+    assert m.indices.max() < len(m.positions)
+
+
+def test_sphere_tessellation_setting():
+    m = geometry.sphere(128, 64)
+    assert len(m.indices) == 2 * 128 * 64
+    np.testing.assert_allclose(np.linalg.norm(m.positions, axis=1), 1, atol=1e-6)
+
+
+def test_obj_with_quads_and_negative_indices(tmp_path):
+    obj = tmp_path / "quad.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf -4 -3 -2 -1\n")
+    m = geometry.load_mesh(obj)
+    assert m.indices.shape == (2, 3)
+    np.testing.assert_allclose(m.normals, [[0, 0, 1]] * 4, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("content", "message"), [("", "no triangles"), ("v 0 0 0\nv 1 0 0\n", "no triangles")]
+)
+def test_bad_mesh_files(tmp_path, content, message):
+    p = tmp_path / "bad.obj"
+    p.write_text(content)
+    with pytest.raises(MeshError, match=message):
+        geometry.load_mesh(p)
+
+
+def test_missing_mesh_file(tmp_path):
+    with pytest.raises(MeshError, match="no such mesh file"):
+        geometry.load_mesh(tmp_path / "none.obj")

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Installs vkenv on Debian 12 from this checkout: the system packages it needs (Vulkan
+# loader, lavapipe, glslang, SPIR-V tools, the Khronos validation layer, Python venv), a
+# virtual environment in .venv, and the package into it.
+#   bash tools/install.sh          # the package and its runtime dependencies
+#   bash tools/install.sh --test   # also the test dependencies (pytest, ruff, hatchling)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(python3 python3-venv python3-pip libvulkan1 mesa-vulkan-drivers glslang-tools
+          spirv-tools vulkan-validationlayers vulkan-tools)
+missing=()
+for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+    sudo=""
+    [ "$(id -u)" -eq 0 ] || sudo="sudo"
+    echo "vkenv install: apt-get install ${missing[*]}"
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install -q --disable-pip-version-check --upgrade pip
+extra=""
+[ "${1:-}" = "--test" ] && extra="[test]"
+.venv/bin/python -m pip install -q --disable-pip-version-check -e ".${extra}"
+echo "vkenv install: done (.venv/bin/vkenv)"

@@ -1,0 +1,292 @@
+"""The ``vkenv`` command line: ``render`` and ``devices``.
+
+Every `VkenvError` becomes one line on stderr and exit status 1; usage errors exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from .colour import TONEMAPS
+from .errors import ImageError, SceneError, VkenvError
+from .images import FLOAT_OUTPUT_SUFFIXES, atomic_write, check_writable, write_float, write_png
+from .materials import KR_PRESETS, MODELS
+from .scene import COLOR_MODES, SAMPLE_COUNTS, Scene, default_scene, load_scene, parse_material
+
+ANIMATED_SUFFIXES = (".gif", ".webp")
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT, got {text!r}") from None
+    return w, h
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="vkenv", description="Environment-mapped reflections rendered offscreen on Vulkan."
+    )
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser(
+        "render",
+        help="render a scene to an image",
+        description="Render a scene file (default: the shipped scene).",
+    )
+    r.add_argument("scene", nargs="?", help="scene TOML file")
+    r.add_argument(
+        "-o",
+        "--output",
+        default="render.png",
+        help="output file: .png (sRGB), .exr or .npy (linear float); with "
+        "--turntable, .gif/.webp for an animation or .png for numbered frames",
+    )
+    r.add_argument("--size", type=_size, metavar="WxH", help="image size, e.g. 1024x768")
+    r.add_argument(
+        "--env",
+        help="environment: a procedural name (sky, sky-hdr, axes), an "
+        "equirect image, or a face pattern such as 'cube/{face}.png'",
+    )
+    r.add_argument("--env-size", type=int, help="cube face size for procedural/equirect sources")
+    r.add_argument("--material", choices=MODELS, help="reflection model of every object")
+    r.add_argument("--kr", help=f"reflectance of every object: {', '.join(KR_PRESETS)} or R,G,B")
+    r.add_argument("--roughness", type=float, help="blend weight of the blurred level, 0..1")
+    r.add_argument("--lod", type=float, help="blurred mip level of lod and blend materials")
+    r.add_argument("--samples", type=int, choices=SAMPLE_COUNTS, help="multisampling")
+    r.add_argument("--exposure", type=float, help="exposure multiplier before tone mapping")
+    r.add_argument("--tonemap", choices=("auto", *TONEMAPS), help="tone map for PNG output")
+    r.add_argument(
+        "--color",
+        choices=COLOR_MODES,
+        help="srgb (correct) or lecture (UNORM, as the lecture's shaders do)",
+    )
+    r.add_argument(
+        "--no-seamless",
+        action="store_true",
+        help="filter cube faces separately, showing the lecture's seams",
+    )
+    r.add_argument("--no-background", action="store_true", help="do not draw the skybox")
+    r.add_argument("--turntable", type=int, metavar="N", help="render N frames orbiting 360°")
+    r.add_argument("--fps", type=float, default=24.0, help="animation frame rate (default 24)")
+    r.add_argument("--device", help="Vulkan device index or name (see 'vkenv devices')")
+    r.add_argument("--validation", action="store_true", help="run under the validation layer")
+    r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    d = sub.add_parser("devices", help="list Vulkan devices and say which is used")
+    d.add_argument("--device", help="show which device this choice selects")
+    return ap
+
+
+def _overrides(args: argparse.Namespace, scene: Scene) -> Scene:
+    render: dict[str, Any] = {}
+    if args.size:
+        render["width"], render["height"] = args.size
+    for key in ("samples", "exposure", "tonemap", "color"):
+        if getattr(args, key) is not None:
+            render[key] = getattr(args, key)
+    env: dict[str, Any] = {}
+    if args.env:
+        env["source"] = args.env
+    if args.env_size is not None:
+        env["size"] = args.env_size
+    if args.no_seamless:
+        env["seamless"] = False
+    if args.no_background:
+        env["background"] = False
+    # Re-validate through the scene parser so flags get the same checks as files.
+    from .scene import scene_from_dict
+
+    check: dict[str, Any] = {"render": {}, "environment": {}}
+    check["render"].update({k: v for k, v in render.items()})
+    check["environment"].update({k: v for k, v in env.items()})
+    scene_from_dict(check, "command line")
+    scene = scene.with_overrides(render=render, environment=env)
+    mat = _material_flags(args)
+    if mat:
+        objs = []
+        for i, o in enumerate(scene.objects):
+            fields = {
+                "model": o.material.model,
+                "kr": list(o.material.kr),
+                "lod": o.material.lod,
+                "roughness": o.material.roughness,
+                **mat,
+            }
+            objs.append(
+                replace(
+                    o, material=parse_material(fields, f"objects[{i}].material", "command line")
+                )
+            )
+        scene = replace(scene, objects=tuple(objs))
+    return scene
+
+
+def _material_flags(args: argparse.Namespace) -> dict[str, Any]:
+    mat: dict[str, Any] = {}
+    if args.material:
+        mat["model"] = args.material
+    if args.kr:
+        if args.kr in KR_PRESETS:
+            mat["kr"] = args.kr
+        else:
+            try:
+                mat["kr"] = [float(v) for v in args.kr.split(",")]
+            except ValueError:
+                raise SceneError(
+                    f"command line: --kr: expected a preset "
+                    f"({', '.join(KR_PRESETS)}) or R,G,B, got {args.kr!r}"
+                ) from None
+    if args.roughness is not None:
+        mat["roughness"] = args.roughness
+    if args.lod is not None:
+        mat["lod"] = args.lod
+    return mat
+
+
+def _save(path: Path, pixels: Any) -> None:
+    if path.suffix.lower() in FLOAT_OUTPUT_SUFFIXES:
+        write_float(path, pixels)
+    else:
+        write_png(path, pixels)
+
+
+def _check_output(path: Path, turntable: int | None) -> None:
+    check_writable(path)
+    suffix = path.suffix.lower()
+    allowed = (".png", *FLOAT_OUTPUT_SUFFIXES) + (ANIMATED_SUFFIXES if turntable else ())
+    if suffix not in allowed:
+        raise ImageError(
+            f"{path}: output type {suffix or '(none)'!r} not supported; use {', '.join(allowed)}"
+        )
+
+
+class _Progress:
+    """A one-line progress display on a terminal; silent when stderr is not one."""
+
+    def __init__(self, total: int, quiet: bool):
+        self.total, self.on = total, sys.stderr.isatty() and not quiet
+        self.t0 = time.perf_counter()
+
+    def step(self, i: int) -> None:
+        if self.on:
+            ms = (time.perf_counter() - self.t0) * 1e3 / i
+            sys.stderr.write(
+                f"\rvkenv: frame {i}/{self.total} ({100 * i // self.total}%) {ms:.0f} ms/frame"
+            )
+            sys.stderr.flush()
+
+    def done(self) -> None:
+        if self.on:
+            sys.stderr.write("\n")
+
+
+def _turntable(renderer: Any, path: Path, n: int, fps: float, quiet: bool) -> list[Path]:
+    progress = _Progress(n, quiet)
+    animated = path.suffix.lower() in ANIMATED_SUFFIXES
+    frames, written = [], []
+    for i, img in enumerate(renderer.turntable(n), 1):
+        if animated:
+            frames.append(img[..., :3].copy())
+        else:
+            out = path.with_name(f"{path.stem}_{i - 1:04d}{path.suffix}")
+            _save(out, img)
+            written.append(out)
+        progress.step(i)
+    progress.done()
+    if animated:
+        from PIL import Image
+
+        ims = [Image.fromarray(f) for f in frames]
+        fmt = "GIF" if path.suffix.lower() == ".gif" else "WEBP"
+        atomic_write(
+            path,
+            lambda p: ims[0].save(
+                p,
+                format=fmt,
+                save_all=True,
+                append_images=ims[1:],
+                loop=0,
+                duration=round(1000 / fps),
+            ),
+        )
+        written.append(path)
+    return written
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from .renderer import Renderer
+
+    scene = load_scene(args.scene) if args.scene else default_scene()
+    scene = _overrides(args, scene)
+    out = Path(args.output)
+    if args.turntable is not None and args.turntable < 1:
+        raise SceneError("command line: --turntable: must be at least 1")
+    _check_output(out, args.turntable)
+    float_output = out.suffix.lower() in FLOAT_OUTPUT_SUFFIXES
+    t0 = time.perf_counter()
+    with Renderer(
+        scene, device=args.device, validation=args.validation, float_output=float_output
+    ) as r:
+        for note in r.info.notes:
+            print(f"vkenv: note: {note}", file=sys.stderr)
+        if args.turntable:
+            written = _turntable(r, out, args.turntable, args.fps, args.quiet)
+        else:
+            _save(out, r.render())
+            written = [out]
+        if args.validation and r.ctx.messages:
+            for m in r.ctx.messages:
+                print(f"vkenv: validation: {m}", file=sys.stderr)
+    if not args.quiet:
+        what = written[0] if len(written) == 1 else f"{len(written)} frames ({written[0]} ...)"
+        print(
+            f"wrote {what} ({scene.render.width}x{scene.render.height}, "
+            f"{(time.perf_counter() - t0):.2f} s on {r.info.device})"
+        )
+    return 0
+
+
+def cmd_devices(args: argparse.Namespace) -> int:
+    from .gpu.context import choose_device, list_devices
+
+    infos = list_devices()
+    try:
+        chosen = choose_device(infos, args.device).index
+    except VkenvError as exc:
+        chosen = None
+        reason = str(exc)
+    for d in infos:
+        mark = "*" if d.index == chosen else " "
+        extra = "" if d.suitable else f"  (unusable: {'; '.join(d.reasons)})"
+        seam = "" if d.non_seamless_cube_map else "  (no non-seamless cube maps)"
+        print(f"{mark} {d.index}: {d.name} [{d.type}, Vulkan {d.api_version}]{seam}{extra}")
+    if chosen is None:
+        print(f"no device used: {reason}")
+        return 1
+    print(
+        "* = used by default (lavapipe unless --device or VKENV_DEVICE names another)"
+        if args.device is None
+        else f"* = selected by --device {args.device}"
+    )
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return {"render": cmd_render, "devices": cmd_devices}[args.command](args)
+    except VkenvError as exc:
+        print(f"vkenv: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("vkenv: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
