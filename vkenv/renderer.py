@@ -31,7 +31,7 @@ TONEMAP_CODES = {"none": 0, "reinhard": 1, "aces": 2, "linear": 3}
 class FrameTimes:
     """Where one frame's wall time went, in milliseconds."""
 
-    record_ms: float = 0.0
+    uniforms_ms: float = 0.0
     gpu_ms: float = 0.0
     readback_ms: float = 0.0
     total_ms: float = 0.0
@@ -141,6 +141,9 @@ class Renderer:
         self.descriptors.write_image(1, self.cube.view, self.cube.sampler)
         self._draws = [self._prepare(i, o) for i, o in enumerate(sc.objects)]
         self._skybox = self._pipeline("skybox", 0, False) if sc.environment.background else None
+        from .gpu.commands import RecordedCommands
+
+        self._frame = self._own(RecordedCommands(ctx, "frame", self._record_frame))
         self.info.cube = repr(self.cube)
         self.info.target = f"{r.width}x{r.height} {color} samples={r.samples}"
         self.info.tonemap = self.tonemap
@@ -233,6 +236,36 @@ class Renderer:
         exposure = np.array([r.exposure, 0, 0, 0], np.float32).tobytes()
         return to_std140(view, proj, np.linalg.inv(view), np.linalg.inv(proj)) + exposure
 
+    def _record_frame(self, cb: Any) -> None:
+        """The whole frame, recorded once: only the Frame uniforms change between frames."""
+        from .gpu.vk import vk
+
+        target, layout = self.target, self.layout
+        target.begin(cb, self.scene.render.clear)
+        sets = [self.descriptors.set]
+        vk.vkCmdBindDescriptorSets(
+            cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, layout.handle, 0, 1, sets, 0, None
+        )
+        bound = None
+        for d in self._draws:
+            if d.pipeline is not bound:
+                vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, d.pipeline.handle)
+                bound = d.pipeline
+            vb, ib, count = self._meshes[d.mesh_key]
+            vk.vkCmdPushConstants(
+                cb, layout.handle, layout.push_stages, 0, len(d.push), _ffi_bytes(d.push)
+            )
+            buffers, offsets = [vb.handle], [0]
+            vk.vkCmdBindVertexBuffers(cb, 0, 1, buffers, offsets)
+            vk.vkCmdBindIndexBuffer(cb, ib.handle, 0, vk.VK_INDEX_TYPE_UINT32)
+            vk.vkCmdDrawIndexed(cb, count, 1, 0, 0, 0)
+        if self._skybox is not None:
+            # Drawn last: depth-tested against the cleared far plane, it shades only the
+            # pixels no object covers.
+            vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, self._skybox.handle)
+            vk.vkCmdDraw(cb, 3, 1, 0, 0)
+        target.end(cb)
+
     def render(self, camera: Camera | None = None) -> np.ndarray:
         """Render one frame.
 
@@ -241,47 +274,19 @@ class Renderer:
         (height, width, 4) uint8 sRGB-encoded (the lecture's mode: unencoded), or float32
         linear and unclamped when ``float_output``. Row 0 is the top of the picture.
         """
-        from .gpu.vk import vk
-
         t0 = time.perf_counter()
         self.frame_buffer.write(self.frame_uniforms(camera or self.scene.camera))
-        target, layout = self.target, self.layout
-
-        def record(cb: Any) -> None:
-            target.begin(cb, self.scene.render.clear)
-            sets = [self.descriptors.set]
-            vk.vkCmdBindDescriptorSets(
-                cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, layout.handle, 0, 1, sets, 0, None
-            )
-            bound = None
-            for d in self._draws:
-                if d.pipeline is not bound:
-                    vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, d.pipeline.handle)
-                    bound = d.pipeline
-                vb, ib, count = self._meshes[d.mesh_key]
-                push = d.push
-                vk.vkCmdPushConstants(
-                    cb, layout.handle, layout.push_stages, 0, len(push), _ffi_bytes(push)
-                )
-                buffers, offsets = [vb.handle], [0]
-                vk.vkCmdBindVertexBuffers(cb, 0, 1, buffers, offsets)
-                vk.vkCmdBindIndexBuffer(cb, ib.handle, 0, vk.VK_INDEX_TYPE_UINT32)
-                vk.vkCmdDrawIndexed(cb, count, 1, 0, 0, 0)
-            if self._skybox is not None:
-                # Drawn last: depth-tested against the cleared far plane, it shades only
-                # the pixels no object covers.
-                vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, self._skybox.handle)
-                vk.vkCmdDraw(cb, 3, 1, 0, 0)
-            target.end(cb)
-            self.times.record_ms = (time.perf_counter() - t0) * 1e3
-
-        self.ctx.submit("render frame", record)
         t1 = time.perf_counter()
-        out = target.pixels()
+        self._frame.submit()
         t2 = time.perf_counter()
-        self.times.gpu_ms = (t1 - t0) * 1e3 - self.times.record_ms
-        self.times.readback_ms = (t2 - t1) * 1e3
-        self.times.total_ms = (t2 - t0) * 1e3
+        out = self.target.pixels()
+        t3 = time.perf_counter()
+        self.times = FrameTimes(
+            uniforms_ms=(t1 - t0) * 1e3,
+            gpu_ms=(t2 - t1) * 1e3,
+            readback_ms=(t3 - t2) * 1e3,
+            total_ms=(t3 - t0) * 1e3,
+        )
         return out
 
     def turntable(self, frames: int, degrees: float = 360.0) -> Iterator[np.ndarray]:

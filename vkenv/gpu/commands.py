@@ -7,8 +7,8 @@ from typing import Any
 import numpy as np
 
 from .context import Context
-from .resources import Buffer, Image
-from .vk import vk
+from .resources import Buffer, Handle, Image
+from .vk import call, vk
 
 # What each layout is used for: (access mask, pipeline stage) on either side of a barrier.
 _LAYOUT_USE = {
@@ -171,3 +171,41 @@ def read_level(ctx: Context, image: Image, level: int, layout: int, dtype: Any) 
     finally:
         buf.destroy()
     return out.reshape(image.layers, h, w, -1)
+
+
+class RecordedCommands(Handle):
+    """A command buffer recorded once and submitted many times (a renderer's frame):
+    only the uniforms it reads change between submissions."""
+
+    kind = "RecordedCommands"
+
+    def __init__(self, ctx: Context, label: str, record: Any):
+        alloc = vk.VkCommandBufferAllocateInfo(
+            commandPool=ctx.command_pool,
+            level=vk.VK_COMMAND_BUFFER_LEVEL_PRIMARY,
+            commandBufferCount=1,
+        )
+        cb = call(
+            f"vkAllocateCommandBuffers ({label})", vk.vkAllocateCommandBuffers, ctx.device, alloc
+        )[0]
+        super().__init__(ctx, label, cb)
+        try:
+            call(
+                f"vkBeginCommandBuffer ({label})",
+                vk.vkBeginCommandBuffer,
+                cb,
+                vk.VkCommandBufferBeginInfo(),
+            )
+            record(cb)
+            call(f"vkEndCommandBuffer ({label})", vk.vkEndCommandBuffer, cb)
+        except BaseException:
+            self.destroy()
+            raise
+
+    def submit(self) -> None:
+        """Run the commands and wait for them to finish."""
+        self.ctx.submit_recorded(self.label, self.handle)
+
+    def _release(self) -> None:
+        handles = [self.handle]
+        vk.vkFreeCommandBuffers(self.ctx.device, self.ctx.command_pool, 1, handles)

@@ -351,6 +351,10 @@ class Context:
         call("vkBeginCommandBuffer", vk.vkBeginCommandBuffer, cb, begin)
         record(cb)
         call("vkEndCommandBuffer", vk.vkEndCommandBuffer, cb)
+        self.submit_recorded(what, cb)
+
+    def submit_recorded(self, what: str, cb: Any) -> None:
+        """Submit an already recorded command buffer and wait for it."""
         cbs = [cb]
         submit = vk.VkSubmitInfo(pCommandBuffers=cbs)
         submits = [submit]
