@@ -25,7 +25,7 @@ def test_builtin_shapes_wind_outward_with_unit_normals(shape):
 
 def test_sphere_tessellation_setting():
     m = geometry.sphere(128, 64)
-    assert len(m.indices) == 2 * 128 * 64
+    assert len(m.indices) == 2 * 128 * 64 - 2 * 128  # no zero-area triangles at the poles
     np.testing.assert_allclose(np.linalg.norm(m.positions, axis=1), 1, atol=1e-6)
 
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Render the pictures in docs/: the default scene, the seam comparison, the LOD row.
 
-    .venv/bin/python tools/make_docs_images.py
+.venv/bin/python tools/make_docs_images.py
 """
 
 from __future__ import annotations
@@ -22,11 +22,14 @@ DOCS = ROOT / "docs"
 
 
 def sphere(material: dict, env: dict | None = None, size: int = 256) -> np.ndarray:
-    scene = scene_from_dict({
-        "camera": {"eye": [0, 0.3, 3.2], "target": [0, 0, 0], "fov_y": 45},
-        "environment": {"source": "sky", **(env or {})},
-        "render": {"width": size, "height": size, "samples": 4},
-        "objects": [{"shape": "sphere", "material": material}]})
+    scene = scene_from_dict(
+        {
+            "camera": {"eye": [0, 0.3, 3.2], "target": [0, 0, 0], "fov_y": 45},
+            "environment": {"source": "sky", **(env or {})},
+            "render": {"width": size, "height": size, "samples": 4},
+            "objects": [{"shape": "sphere", "material": material}],
+        }
+    )
     with Renderer(scene) as r:
         return r.render()[..., :3]
 
@@ -35,8 +38,9 @@ def main() -> int:
     DOCS.mkdir(exist_ok=True)
     with Renderer(default_scene()) as r:
         write_png(DOCS / "default.png", r.render())
-    hdr = replace(default_scene(), environment=replace(default_scene().environment,
-                                                       source="sky-hdr"))
+    hdr = replace(
+        default_scene(), environment=replace(default_scene().environment, source="sky-hdr")
+    )
     with Renderer(hdr) as r:
         write_png(DOCS / "default-hdr.png", r.render())
     # The lecture's "reflections using level-of-detail 0, 3, 6, 9" (a 256² cube ends at 8).
@@ -44,12 +48,18 @@ def main() -> int:
     write_png(DOCS / "lod-row.png", np.concatenate(row, axis=1))
     # Seamless (left) and per-face (right) filtering of blurred levels: six solid faces show
     # which face each lookup reads; the sky shows the lecture's seam lines.
-    grid = [np.concatenate([sphere(mat, {**env, "seamless": s}) for s in (True, False)], axis=1)
-            for mat, env in (({"model": "lod", "lod": 5}, {"source": "axes", "size": 64}),
-                             ({"model": "lod", "lod": 5.5}, {"source": "sky"}))]
+    grid = [
+        np.concatenate([sphere(mat, {**env, "seamless": s}) for s in (True, False)], axis=1)
+        for mat, env in (
+            ({"model": "lod", "lod": 5}, {"source": "axes", "size": 64}),
+            ({"model": "lod", "lod": 5.5}, {"source": "sky"}),
+        )
+    ]
     write_png(DOCS / "seams.png", np.concatenate(grid, axis=0))
-    kr = [sphere({"model": "blend", "kr": k, "roughness": 0.3, "lod": 5}, size=192)
-          for k in ("silver", "gold", "copper", "chrome", "titanium")]
+    kr = [
+        sphere({"model": "blend", "kr": k, "roughness": 0.3, "lod": 5}, size=192)
+        for k in ("silver", "gold", "copper", "chrome", "titanium")
+    ]
     write_png(DOCS / "metals.png", np.concatenate(kr, axis=1))
     print("wrote docs/default.png, default-hdr.png, lod-row.png, seams.png, metals.png")
     return 0

@@ -16,7 +16,15 @@ from .colour import TONEMAPS
 from .errors import ImageError, SceneError, VkenvError
 from .images import FLOAT_OUTPUT_SUFFIXES, atomic_write, check_writable, write_float, write_png
 from .materials import KR_PRESETS, MODELS
-from .scene import COLOR_MODES, SAMPLE_COUNTS, Scene, default_scene, load_scene, parse_material
+from .scene import (
+    COLOR_MODES,
+    SAMPLE_COUNTS,
+    Scene,
+    default_scene,
+    load_scene,
+    parse_material,
+    scene_from_dict,
+)
 
 ANIMATED_SUFFIXES = (".gif", ".webp")
 
@@ -98,13 +106,8 @@ def _overrides(args: argparse.Namespace, scene: Scene) -> Scene:
         env["seamless"] = False
     if args.no_background:
         env["background"] = False
-    # Re-validate through the scene parser so flags get the same checks as files.
-    from .scene import scene_from_dict
-
-    check: dict[str, Any] = {"render": {}, "environment": {}}
-    check["render"].update({k: v for k, v in render.items()})
-    check["environment"].update({k: v for k, v in env.items()})
-    scene_from_dict(check, "command line")
+    # Validate through the scene parser, so that flags get the same checks as files.
+    scene_from_dict({"render": render, "environment": env}, "command line")
     scene = scene.with_overrides(render=render, environment=env)
     mat = _material_flags(args)
     if mat:

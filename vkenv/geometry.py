@@ -54,6 +54,10 @@ def sphere(segments: int = 128, rings: int = 64, radius: float = 1.0) -> Mesh:
     th, ph = np.meshgrid(theta, phi, indexing="ij")
     n = np.stack([np.sin(th) * np.sin(ph), np.cos(th), np.sin(th) * np.cos(ph)], -1).reshape(-1, 3)
     idx = _grid_indices(rings, segments, wrap_cols=False)
+    # Each pole row has one triangle of every cell collapsed to a point: drop those.
+    p = n[idx]
+    area = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    idx = np.ascontiguousarray(idx[area > 1e-12])
     return _outward(Mesh((n * radius).astype(np.float32), n.astype(np.float32), idx, "sphere"))
 
 
