@@ -50,3 +50,13 @@ def test_bad_mesh_files(tmp_path, content, message):
 def test_missing_mesh_file(tmp_path):
     with pytest.raises(MeshError, match="no such mesh file"):
         geometry.load_mesh(tmp_path / "none.obj")
+
+
+def test_gltf_binary_loads(tmp_path):
+    import trimesh
+
+    trimesh.creation.box().export(tmp_path / "box.glb")
+    m = geometry.load_mesh(tmp_path / "box.glb")
+    assert len(m.indices) == 12
+    fn = _face_normals(m)
+    assert np.all(np.sum(fn * m.normals[m.indices[:, 0]], axis=1) > 0)
