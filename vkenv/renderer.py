@@ -13,11 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from . import geometry
 from .environment import load_environment
 from .errors import GpuError
-from .scene import Camera, Scene, SceneObject
-from .transforms import look_at, model_matrix, orbit, perspective, to_std140
+from .prepare import (
+    PreparedObject,
+    frame_matrices,
+    load_mesh,
+    lod_notes,
+    prepare_objects,
+    resolve_tonemap,
+)
+from .scene import Camera, Scene
+from .transforms import orbit, to_std140
 
 # Mirrors shaders/glsl/frame.glsl: set 0 binding 0 the Frame block, binding 1 the cube.
 FRAME_BINDINGS = ((0, "uniform", ("vert", "frag")), (1, "sampler", ("vert", "frag")))
@@ -39,10 +46,9 @@ class FrameTimes:
 
 @dataclass
 class _Draw:
-    obj: SceneObject
     mesh_key: tuple
     push: bytes
-    pipeline: Any = None
+    pipeline: Any
 
 
 @dataclass
@@ -122,8 +128,7 @@ class Renderer:
                 lecture=lecture,
             )
         )
-        tonemap = r.tonemap if r.tonemap != "auto" else ("aces" if env.hdr else "none")
-        self.tonemap = "linear" if self.float_output else tonemap
+        self.tonemap = resolve_tonemap(sc, env.hdr, self.float_output)
         color = "rgba32f" if self.float_output else ("rgba8" if lecture else "rgba8-srgb")
         self._check_samples(r.samples)
         self.target = self._own(RenderTarget(ctx, r.width, r.height, color, r.samples))
@@ -139,7 +144,8 @@ class Renderer:
         self.descriptors = self._own(DescriptorSet(ctx, "frame-descriptors", self.set_layout))
         self.descriptors.write_uniform(0, self.frame_buffer, FRAME_BYTES)
         self.descriptors.write_image(1, self.cube.view, self.cube.sampler)
-        self._draws = [self._prepare(i, o) for i, o in enumerate(sc.objects)]
+        self.info.notes += lod_notes(sc, self.cube.levels)
+        self._draws = [self._prepare(p) for p in prepare_objects(sc)]
         self._skybox = self._pipeline("skybox", 0, False) if sc.environment.background else None
         from .gpu.commands import RecordedCommands
 
@@ -158,34 +164,20 @@ class Renderer:
                 f"it supports {ok}"
             )
 
-    def _prepare(self, index: int, obj: SceneObject) -> _Draw:
-        mat = obj.material
-        if mat.model != "mirror" and mat.lod > self.cube.levels - 1:
-            self.info.notes.append(
-                f"objects[{index}].material.lod = {mat.lod:g} is past the cube's last level "
-                f"{self.cube.levels - 1}; the sampler clamps it there"
-            )
-        key = self._mesh_key(obj)
-        if key not in self._meshes:
-            self._meshes[key] = self._upload_mesh(key, obj)
+    def _prepare(self, p: PreparedObject) -> _Draw:
+        if p.mesh_key not in self._meshes:
+            self._meshes[p.mesh_key] = self._upload_mesh(p.mesh_key)
+        mat = p.obj.material
         push = (
-            to_std140(model_matrix(obj.position, obj.rotation, obj.scale))
+            to_std140(p.model)
             + np.array([*mat.kr, mat.roughness, mat.lod, 0, 0, 0], np.float32).tobytes()
         )
-        closed = obj.shape != "mesh"
-        return _Draw(obj, key, push, self._pipeline("reflect", mat.model_index, closed))
+        return _Draw(p.mesh_key, push, self._pipeline("reflect", mat.model_index, p.closed))
 
-    def _mesh_key(self, obj: SceneObject) -> tuple:
-        if obj.shape == "mesh":
-            base = self.scene.base_dir
-            path = (base / obj.mesh) if base is not None else obj.mesh
-            return ("mesh", str(path))
-        return (obj.shape, obj.segments)
-
-    def _upload_mesh(self, key: tuple, obj: SceneObject) -> tuple[Any, Any, int]:
+    def _upload_mesh(self, key: tuple) -> tuple[Any, Any, int]:
         from .gpu.commands import upload_buffer
 
-        mesh = geometry.load_mesh(key[1]) if key[0] == "mesh" else geometry.builtin(*key)
+        mesh = load_mesh(key)
         vb = self._own(
             upload_buffer(self.ctx, f"{mesh.name}-vertices", mesh.interleaved(), ("vertex",))
         )
@@ -230,11 +222,9 @@ class Renderer:
     # -- frames -------------------------------------------------------------------------
     def frame_uniforms(self, camera: Camera) -> bytes:
         """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure."""
-        r = self.scene.render
-        view = look_at(camera.eye, camera.target, camera.up)
-        proj = perspective(camera.fov_y, r.width / r.height, camera.near, camera.far)
-        exposure = np.array([r.exposure, 0, 0, 0], np.float32).tobytes()
-        return to_std140(view, proj, np.linalg.inv(view), np.linalg.inv(proj)) + exposure
+        m = frame_matrices(self.scene, camera)
+        exposure = np.array([self.scene.render.exposure, 0, 0, 0], np.float32).tobytes()
+        return to_std140(m.view, m.proj, m.inv_view, m.inv_proj) + exposure
 
     def _record_frame(self, cb: Any) -> None:
         """The whole frame, recorded once: only the Frame uniforms change between frames."""
