@@ -8,7 +8,9 @@ and 1024²; the lecture's reference scene (one mirror sphere, 128x64 segments, 2
 seamless, mipmapped, no skybox) at 512² and 1024², to compare with the lecture's OpenGL
 shaders through moderngl on the same llvmpipe (about 24 ms and 57-69 ms on a 2-core
 machine); mip-chain generation for a 1024² cube; per-frame time inside a turntable; and
-where a frame's time goes (recording, GPU, readback).
+where a frame's time goes (uniforms, GPU, readback). Every scene is also drawn through the
+OpenGL backend (the lecture's GLSL 400 shaders, moderngl on EGL) in the same run, so the
+Vulkan/OpenGL ratios compare like with like.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from vkenv import Renderer, default_scene, scene_from_dict  # noqa: E402
+from vkenv import Renderer, VkenvError, default_scene, scene_from_dict  # noqa: E402
 
 LECTURE_SCENE = {
     "camera": {"eye": [0, 0, 3], "target": [0, 0, 0], "fov_y": 45},
@@ -53,9 +55,16 @@ def cold_start(repeat: int) -> list[float]:
     return out
 
 
-def frame_times(scene, size: int, frames: int, device) -> tuple[list[float], dict]:
+def frame_times(scene, size: int, frames: int, device, gl: bool = False):
+    """Per-frame totals (ms) and the median of each part, after two untimed frames."""
     scene = replace(scene, render=replace(scene.render, width=size, height=size))
-    with Renderer(scene, device=device) as r:
+    if gl:
+        from vkenv.gl import GLRenderer
+
+        make = GLRenderer(scene)
+    else:
+        make = Renderer(scene, device=device)
+    with make as r:
         r.render()  # the first draw compiles the shaders (LLVM on lavapipe)
         r.render()
         totals, parts = [], {"uniforms": [], "gpu": [], "readback": []}
@@ -113,11 +122,25 @@ def main() -> int:
     n = args.repeat
     lecture = scene_from_dict(LECTURE_SCENE)
     print(f"cold start, vkenv render to PNG    {median_ms(cold_start(max(3, n // 3)))}")
-    for label, scene in (("default scene (MSAA 4x)", default_scene()), ("lecture sphere", lecture)):
+    lecture_unorm = scene_from_dict(
+        {**LECTURE_SCENE, "render": {"samples": 1, "color": "lecture"}})
+    default_1x = replace(default_scene(), render=replace(default_scene().render, samples=1))
+    for label, scene in (("default scene, MSAA 4x", default_scene()),
+                         ("default scene, 1x", default_1x),
+                         ("lecture sphere, sRGB", lecture),
+                         ("lecture sphere, UNORM", lecture_unorm)):
         for size in (512, 1024):
             totals, parts = frame_times(scene, size, n, args.device)
             split = ", ".join(f"{k} {v:.2f}" for k, v in parts.items())
-            print(f"{label:23s} {size:4d}²  {median_ms(totals)}  [{split}]")
+            print(f"Vulkan {label:22s} {size:4d}²  {median_ms(totals)}  [{split}]")
+            try:
+                gl_totals, _ = frame_times(scene, size, n, None, gl=True)
+            except VkenvError as exc:
+                print(f"OpenGL {label:22s} {size:4d}²  unavailable: {exc}")
+                continue
+            ratio = statistics.median(totals) / statistics.median(gl_totals)
+            print(f"OpenGL {label:22s} {size:4d}²  {median_ms(gl_totals)}  "
+                  f"[Vulkan/OpenGL {ratio:.2f}]")
     print(f"mip chain, 1024² cube, 6 faces     {median_ms(mip_chain_ms(1024, n, args.device))}")
     print(f"turntable frame, default 512²      {median_ms(turntable_ms(n, args.device))}")
     return 0

@@ -37,6 +37,36 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _scene_flags(p: argparse.ArgumentParser) -> None:
+    """Flags that override the scene file, shared by every command that renders."""
+    p.add_argument("--size", type=_size, metavar="WxH", help="image size, e.g. 1024x768")
+    p.add_argument(
+        "--env",
+        help="environment: a procedural name (sky, sky-hdr, axes), an "
+        "equirect image, or a face pattern such as 'cube/{face}.png'",
+    )
+    p.add_argument("--env-size", type=int, help="cube face size for procedural/equirect sources")
+    p.add_argument("--material", choices=MODELS, help="reflection model of every object")
+    p.add_argument("--kr", help=f"reflectance of every object: {', '.join(KR_PRESETS)} or R,G,B")
+    p.add_argument("--roughness", type=float, help="blend weight of the blurred level, 0..1")
+    p.add_argument("--lod", type=float, help="blurred mip level of lod and blend materials")
+    p.add_argument("--samples", type=int, choices=SAMPLE_COUNTS, help="multisampling")
+    p.add_argument("--exposure", type=float, help="exposure multiplier before tone mapping")
+    p.add_argument("--tonemap", choices=("auto", *TONEMAPS), help="tone map for PNG output")
+    p.add_argument(
+        "--color",
+        choices=COLOR_MODES,
+        help="srgb (correct) or lecture (UNORM, as the lecture's shaders do)",
+    )
+    p.add_argument(
+        "--no-seamless",
+        action="store_true",
+        help="filter cube faces separately, showing the lecture's seams",
+    )
+    p.add_argument("--no-background", action="store_true", help="do not draw the skybox")
+    p.add_argument("--device", help="Vulkan device index or name (see 'vkenv devices')")
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="vkenv", description="Environment-mapped reflections rendered offscreen on Vulkan."
@@ -48,6 +78,7 @@ def _parser() -> argparse.ArgumentParser:
         description="Render a scene file (default: the shipped scene).",
     )
     r.add_argument("scene", nargs="?", help="scene TOML file")
+    _scene_flags(r)
     r.add_argument(
         "-o",
         "--output",
@@ -55,36 +86,27 @@ def _parser() -> argparse.ArgumentParser:
         help="output file: .png (sRGB), .exr or .npy (linear float); with "
         "--turntable, .gif/.webp for an animation or .png for numbered frames",
     )
-    r.add_argument("--size", type=_size, metavar="WxH", help="image size, e.g. 1024x768")
-    r.add_argument(
-        "--env",
-        help="environment: a procedural name (sky, sky-hdr, axes), an "
-        "equirect image, or a face pattern such as 'cube/{face}.png'",
-    )
-    r.add_argument("--env-size", type=int, help="cube face size for procedural/equirect sources")
-    r.add_argument("--material", choices=MODELS, help="reflection model of every object")
-    r.add_argument("--kr", help=f"reflectance of every object: {', '.join(KR_PRESETS)} or R,G,B")
-    r.add_argument("--roughness", type=float, help="blend weight of the blurred level, 0..1")
-    r.add_argument("--lod", type=float, help="blurred mip level of lod and blend materials")
-    r.add_argument("--samples", type=int, choices=SAMPLE_COUNTS, help="multisampling")
-    r.add_argument("--exposure", type=float, help="exposure multiplier before tone mapping")
-    r.add_argument("--tonemap", choices=("auto", *TONEMAPS), help="tone map for PNG output")
-    r.add_argument(
-        "--color",
-        choices=COLOR_MODES,
-        help="srgb (correct) or lecture (UNORM, as the lecture's shaders do)",
-    )
-    r.add_argument(
-        "--no-seamless",
-        action="store_true",
-        help="filter cube faces separately, showing the lecture's seams",
-    )
-    r.add_argument("--no-background", action="store_true", help="do not draw the skybox")
     r.add_argument("--turntable", type=int, metavar="N", help="render N frames orbiting 360°")
     r.add_argument("--fps", type=float, default=24.0, help="animation frame rate (default 24)")
-    r.add_argument("--device", help="Vulkan device index or name (see 'vkenv devices')")
     r.add_argument("--validation", action="store_true", help="run under the validation layer")
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    c = sub.add_parser(
+        "compare-gl",
+        help="render through Vulkan and OpenGL and compare",
+        description="Render a scene through Vulkan and through the lecture's "
+        "GLSL 400 shaders on OpenGL (EGL), write both images and their "
+        "difference, and print the figures and both frame times.",
+    )
+    c.add_argument("scene", nargs="?", help="scene TOML file")
+    _scene_flags(c)
+    c.add_argument(
+        "-o",
+        "--output",
+        default="compare",
+        help="prefix of the PNGs written: PREFIX-vulkan.png, PREFIX-opengl.png, "
+        "PREFIX-diff.png (default: compare)",
+    )
+    c.add_argument("--frames", type=int, default=5, help="timed frames per backend (median)")
     d = sub.add_parser("devices", help="list Vulkan devices and say which is used")
     d.add_argument("--device", help="show which device this choice selects")
     return ap
@@ -254,6 +276,36 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare_gl(args: argparse.Namespace) -> int:
+    from .compare import compare_gl, heatmap
+
+    scene = load_scene(args.scene) if args.scene else default_scene()
+    scene = _overrides(args, scene)
+    outs = {k: Path(f"{args.output}-{k}.png") for k in ("vulkan", "opengl", "diff")}
+    for p in outs.values():
+        check_writable(p)
+    if args.frames < 1:
+        raise SceneError("command line: --frames: must be at least 1")
+    c = compare_gl(scene, frames=args.frames)
+    d = c.difference
+    write_png(outs["vulkan"], c.vulkan)
+    write_png(outs["opengl"], c.opengl)
+    write_png(outs["diff"], heatmap(d.diff))
+    w, h = scene.render.width, scene.render.height
+    print(f"scene {scene.name} {w}x{h}, samples {scene.render.samples}, color {scene.render.color}")
+    print(f"  max |diff|       {d.max_abs}/255")
+    print(f"  mean |diff|      {d.mean_abs:.4f}/255")
+    print(f"  pixels differing {100 * d.share_differing:.3f}%")
+    print(f"  PSNR             {d.psnr_db:.2f} dB")
+    print(f"  FLIP mean        {d.flip_mean:.5f}")
+    print(
+        f"  frame time       Vulkan {c.vulkan_ms:.2f} ms, OpenGL {c.opengl_ms:.2f} ms "
+        f"(median of {args.frames}; ratio {c.opengl_ms / c.vulkan_ms:.2f})"
+    )
+    print("wrote " + ", ".join(str(p) for p in outs.values()))
+    return 0
+
+
 def cmd_devices(args: argparse.Namespace) -> int:
     from .gpu.context import choose_device, list_devices
 
@@ -282,7 +334,8 @@ def cmd_devices(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"render": cmd_render, "devices": cmd_devices}[args.command](args)
+        commands = {"render": cmd_render, "compare-gl": cmd_compare_gl, "devices": cmd_devices}
+        return commands[args.command](args)
     except VkenvError as exc:
         print(f"vkenv: error: {exc}", file=sys.stderr)
         return 1

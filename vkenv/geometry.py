@@ -165,8 +165,12 @@ def load_mesh(path: str | Path) -> Mesh:
     path = Path(path)
     if not path.is_file():
         raise MeshError(f"{path}: no such mesh file")
+    import logging
+
     import trimesh  # deferred: trimesh's import costs ~0.2 s and most scenes need no file
 
+    # Without scipy trimesh logs a traceback before its (correct) dense normal fallback.
+    logging.getLogger("trimesh").setLevel(logging.ERROR)
     try:
         loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for bad files

@@ -1,0 +1,317 @@
+"""OpenGL renderer of a vkenv scene, for comparison with the Vulkan one, pixel for pixel.
+
+Same prepared data (`vkenv.prepare`), same conventions: it draws with the Vulkan
+projection, remapping only depth to GL's [-1, 1], so GL's bottom-up framebuffer read back
+row by row is already top-down and no image is flipped after readback.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..cubemap import equirect_to_cube, mip_levels
+from ..environment import CubeFaces, load_environment
+from ..errors import GpuError
+from ..prepare import frame_matrices, load_mesh, lod_notes, prepare_objects, resolve_tonemap
+from ..renderer import TONEMAP_CODES, FrameTimes
+from ..scene import Camera, Scene
+
+GL_SRGB8_ALPHA8, GL_RGBA8, GL_RGBA16F, GL_RGBA32F = 0x8C43, 0x8058, 0x881A, 0x8814
+GL_TEXTURE_CUBE_MAP_SEAMLESS, GL_FRAMEBUFFER_SRGB = 0x884F, 0x8DB9
+GL_TEXTURE_CUBE_MAP_POSITIVE_X, GL_RGBA = 0x8515, 0x1908
+GL_UNSIGNED_BYTE, GL_HALF_FLOAT = 0x1401, 0x140B
+GL_TEXTURE_MAX_LEVEL, GL_TEXTURE_CUBE_MAP = 0x813D, 0x8513
+MATERIALS = ("mirror", "lod", "blend")
+# Vulkan's depth range [0, 1] to GL's [-1, 1]: z_gl = 2 z_vk - w.
+_DEPTH_TO_GL = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 2, -1], [0, 0, 0, 1]], float)
+
+
+def shader_dir() -> Path:
+    here = Path(__file__).resolve().parent.parent
+    packaged = here / "_gl_shaders"
+    return packaged if packaged.is_dir() else here.parent / "shaders" / "gl"
+
+
+def _source(name: str, defines: dict[str, int]) -> str:
+    text = (shader_dir() / name).read_text()
+    head, rest = text.split("#version 400", 1)
+    lines = "".join(f"#define {k} {v}\n" for k, v in defines.items())
+    return f"{head}#version 400\n{lines}{rest}"
+
+
+def open_gl() -> Any:
+    """A standalone OpenGL 4 context on EGL, or a `GpuError` saying what is missing."""
+    try:
+        import moderngl
+    except ImportError:
+        raise GpuError(
+            "OpenGL comparison needs the Python package moderngl: pip install moderngl"
+        ) from None
+    try:
+        return moderngl.create_context(standalone=True, backend="egl", require=400)
+    except Exception as exc:  # glcontext raises plain Exceptions with the loader's text
+        raise GpuError(
+            f"no OpenGL 4 context through EGL ({exc}); on Debian: apt-get "
+            "install libegl1 libegl-mesa0 libgl1-mesa-dri"
+        ) from None
+
+
+def _gl_lib() -> Any:
+    name = ctypes.util.find_library("OpenGL") or ctypes.util.find_library("GL") or "libGL.so.1"
+    lib = ctypes.CDLL(name)
+    lib.glGetTexImage.argtypes = [
+        ctypes.c_uint,
+        ctypes.c_int,
+        ctypes.c_uint,
+        ctypes.c_uint,
+        ctypes.c_void_p,
+    ]
+    lib.glTexParameteri.argtypes = [ctypes.c_uint, ctypes.c_uint, ctypes.c_int]
+    return lib
+
+
+def _gl_matrix(m: np.ndarray) -> tuple:
+    """moderngl takes matrices as column-major float tuples, as GLSL stores them."""
+    return tuple(np.asarray(m, np.float32).T.ravel())
+
+
+class GLRenderer:
+    """Renders a scene through OpenGL with the lecture's shaders; the interface of
+    `vkenv.Renderer` (``render``, ``times``, ``close``) plus ``read_level``.
+
+    The cube map is uploaded as the Vulkan path uploads it (sRGB 8-bit, UNORM in the
+    lecture's mode, half float for HDR) and its chain made by ``glGenerateMipmap``. An
+    equirect source is converted on the CPU (`vkenv.cubemap.equirect_to_cube`).
+    """
+
+    def __init__(self, scene: Scene, *, float_output: bool = False, context: Any = None):
+        import moderngl
+
+        self.mgl = moderngl
+        self.scene, self.float_output = scene, float_output
+        self._own_context = context is None
+        self.ctx = context if context is not None else open_gl()
+        self._released: list[Any] = []
+        self.times = FrameTimes()
+        try:
+            self._build()
+        except BaseException:
+            self.close()
+            raise
+
+    def _keep(self, obj: Any) -> Any:
+        self._released.append(obj)
+        return obj
+
+    def _build(self) -> None:
+        sc, ctx, mgl = self.scene, self.ctx, self.mgl
+        lecture = sc.render.color == "lecture"
+        env = load_environment(sc.environment.source, sc.base_dir, sc.environment.size)
+        if not isinstance(env, CubeFaces):
+            faces = equirect_to_cube(
+                env.image[..., :3].astype(np.float64) if env.hdr else _decode(env.image),
+                sc.environment.size,
+            )
+            faces = np.concatenate([faces, np.ones((*faces.shape[:3], 1))], -1)
+            env = CubeFaces(faces.astype(np.float32), env.name)
+            self.cube_format = "rgba16f"
+        else:
+            self.cube_format = "rgba16f" if env.hdr else ("rgba8" if lecture else "rgba8-srgb")
+        self.tonemap = resolve_tonemap(sc, env.hdr, self.float_output)
+        self.notes = lod_notes(sc, mip_levels(env.size))
+        self._make_cube(env)
+        r = sc.render
+        if self.float_output:
+            color_fmt, dtype = GL_RGBA32F, "f4"
+        else:
+            color_fmt, dtype = (GL_RGBA8 if lecture else GL_SRGB8_ALPHA8), "f1"
+        self._srgb_target = color_fmt == GL_SRGB8_ALPHA8
+        size = (r.width, r.height)
+        self.color = self._keep(ctx.texture(size, 4, dtype=dtype, internal_format=color_fmt))
+        self.fbo = self._keep(
+            ctx.framebuffer([self.color], self._keep(ctx.depth_renderbuffer(size)))
+        )
+        self.msaa_fbo = None
+        if r.samples > 1:
+            ms_color = self._keep(
+                ctx.texture(
+                    size,
+                    4,
+                    dtype=dtype,
+                    internal_format=color_fmt,
+                    samples=r.samples,
+                    renderbuffer=True,
+                )
+            )
+            ms_depth = self._keep(ctx.depth_renderbuffer(size, samples=r.samples))
+            self.msaa_fbo = self._keep(ctx.framebuffer([ms_color], ms_depth))
+        tm = TONEMAP_CODES[self.tonemap]
+        self._programs: dict[int, Any] = {}
+        self._draws = []
+        meshes: dict[tuple, Any] = {}
+        for p in prepare_objects(sc):
+            if p.mesh_key not in meshes:
+                mesh = load_mesh(p.mesh_key)
+                vbo = self._keep(ctx.buffer(mesh.interleaved()))
+                ibo = self._keep(ctx.buffer(np.ascontiguousarray(mesh.indices).tobytes()))
+                meshes[p.mesh_key] = (vbo, ibo)
+            model = MATERIALS.index(p.obj.material.model)
+            if model not in self._programs:
+                self._programs[model] = self._keep(
+                    ctx.program(
+                        vertex_shader=_source("lecture.vert", {}),
+                        fragment_shader=_source("lecture.frag", {"MATERIAL": model, "TONEMAP": tm}),
+                    )
+                )
+            prog = self._programs[model]
+            vbo, ibo = meshes[p.mesh_key]
+            vao = self._keep(
+                ctx.vertex_array(
+                    prog,
+                    [(vbo, "3f 3f", "vert_Position", "vert_Normal")],
+                    index_buffer=ibo,
+                    index_element_size=4,
+                )
+            )
+            self._draws.append((p, prog, vao))
+        self._sky = None
+        if sc.environment.background:
+            prog = self._keep(
+                ctx.program(
+                    vertex_shader=_source("skybox.vert", {}),
+                    fragment_shader=_source("skybox.frag", {"TONEMAP": tm}),
+                )
+            )
+            self._sky = (prog, self._keep(ctx.vertex_array(prog, [])))
+        del mgl
+
+    def _make_cube(self, env: CubeFaces) -> None:
+        n = env.size
+        self.levels = mip_levels(n)
+        if env.hdr:
+            data = np.clip(env.faces, -65504, 65504).astype(np.float16)
+            fmt, dtype = GL_RGBA16F, "f2"
+        else:
+            data = env.faces
+            fmt, dtype = (GL_RGBA8 if self.cube_format == "rgba8" else GL_SRGB8_ALPHA8), "f1"
+        self.cube = self._keep(
+            self.ctx.texture_cube(
+                (n, n), 4, np.ascontiguousarray(data).tobytes(), dtype=dtype, internal_format=fmt
+            )
+        )
+        self.cube.build_mipmaps(0, self.levels - 1)
+        self.cube.filter = (self.mgl.LINEAR_MIPMAP_LINEAR, self.mgl.LINEAR)
+        self._gl = _gl_lib()
+        self.cube.use(0)
+        self._gl.glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MAX_LEVEL, self.levels - 1)
+
+    def read_level(self, level: int) -> np.ndarray:
+        """Level ``level`` of the six faces: (6, n, n, 4) uint8 or float16, as stored."""
+        n = max(1, self.scene_size() >> level)
+        half = self.cube_format == "rgba16f"
+        out = np.empty((6, n, n, 4), np.float16 if half else np.uint8)
+        self.cube.use(0)
+        for f in range(6):
+            self._gl.glGetTexImage(
+                GL_TEXTURE_CUBE_MAP_POSITIVE_X + f,
+                level,
+                GL_RGBA,
+                GL_HALF_FLOAT if half else GL_UNSIGNED_BYTE,
+                out[f].ctypes.data,
+            )
+        return out
+
+    def scene_size(self) -> int:
+        return self.cube.size[0]
+
+    def render(self, camera: Camera | None = None) -> np.ndarray:
+        """One frame: (H, W, 4) uint8 or float32, row 0 at the top, like `vkenv.Renderer`."""
+        ctx, mgl, sc = self.ctx, self.mgl, self.scene
+        t0 = time.perf_counter()
+        m = frame_matrices(sc, camera)
+        proj = _DEPTH_TO_GL @ m.proj
+        target = self.msaa_fbo or self.fbo
+        target.use()
+        ctx.viewport = (0, 0, sc.render.width, sc.render.height)
+        # The cube map's seamless filtering is global state in GL.
+        (ctx.enable_direct if sc.environment.seamless else ctx.disable_direct)(
+            GL_TEXTURE_CUBE_MAP_SEAMLESS
+        )
+        (ctx.enable_direct if self._srgb_target else ctx.disable_direct)(GL_FRAMEBUFFER_SRGB)
+        target.clear(*sc.render.clear, 1.0, depth=0.0)
+        ctx.enable(mgl.DEPTH_TEST)
+        ctx.depth_func = ">="
+        # The projection's y flip turns counter-clockwise triangles clockwise in GL's
+        # y-up window coordinates.
+        ctx.front_face = "cw"
+        self.cube.use(0)
+        for p, prog, vao in self._draws:
+            (ctx.enable if p.closed else ctx.disable)(mgl.CULL_FACE)
+            mat = p.obj.material
+            values = {
+                "u_Model": _gl_matrix(p.model),
+                "u_View": _gl_matrix(m.view),
+                "u_Projection": _gl_matrix(proj),
+                "u_IView": _gl_matrix(m.inv_view),
+                "u_texture_Map": 0,
+                "Kr": tuple(mat.kr),
+                "roughness": mat.roughness,
+                "lod": mat.lod,
+                "u_Exposure": sc.render.exposure,
+            }
+            for k, v in values.items():
+                if k in prog:
+                    prog[k].value = v
+            vao.render()
+        if self._sky is not None:
+            prog, vao = self._sky
+            ctx.disable(mgl.CULL_FACE)
+            ctx.depth_mask = False
+            for k, v in {
+                "u_InvView": _gl_matrix(m.inv_view),
+                "u_InvProj": _gl_matrix(m.inv_proj),
+                "u_texture_Map": 0,
+                "u_Exposure": sc.render.exposure,
+            }.items():
+                if k in prog:
+                    prog[k].value = v
+            vao.render(vertices=3)
+            ctx.depth_mask = True
+        if self.msaa_fbo is not None:
+            # Mesa's sRGB resolve blit decodes and re-encodes through a lossy path: it
+            # moves 46% of even flat pixels by 1/255 (measured; Vulkan's render-pass resolve
+            # moves none). tests/test_compare_gl.py measures this on its own.
+            ctx.copy_framebuffer(self.fbo, self.msaa_fbo)
+        dtype = "f4" if self.float_output else "f1"
+        raw = self.fbo.read(components=4, dtype=dtype)
+        ctx.finish()
+        t1 = time.perf_counter()
+        out = np.frombuffer(raw, np.float32 if self.float_output else np.uint8)
+        self.times = FrameTimes(total_ms=(t1 - t0) * 1e3, gpu_ms=(t1 - t0) * 1e3)
+        return out.reshape(sc.render.height, sc.render.width, 4).copy()
+
+    def close(self) -> None:
+        for obj in reversed(self._released):
+            obj.release()
+        self._released.clear()
+        if self._own_context and self.ctx is not None:
+            self.ctx.release()
+        self.ctx = None
+
+    def __enter__(self) -> GLRenderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _decode(srgb8: np.ndarray) -> np.ndarray:
+    from ..colour import srgb_to_linear
+
+    return srgb_to_linear(srgb8[..., :3] / 255.0)
