@@ -31,13 +31,8 @@ def gl_context():
 
 @pytest.fixture(scope="session")
 def knot_obj(tmp_path_factory):
-    m = geometry.torus_knot(segments=128, sides=16)
     path = tmp_path_factory.mktemp("mesh") / "knot.obj"
-    lines = [f"v {x} {y} {z}" for x, y, z in m.positions]
-    lines += [f"vn {x} {y} {z}" for x, y, z in m.normals]
-    lines += [f"f {a}//{a} {b}//{b} {c}//{c}" for a, b, c in m.indices + 1]
-    path.write_text("\n".join(lines) + "\n")
-    return str(path)
+    return str(geometry.write_obj(geometry.torus_knot(segments=128, sides=16), path))
 
 
 def _cases():

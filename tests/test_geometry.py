@@ -60,3 +60,11 @@ def test_gltf_binary_loads(tmp_path):
     assert len(m.indices) == 12
     fn = _face_normals(m)
     assert np.all(np.sum(fn * m.normals[m.indices[:, 0]], axis=1) > 0)
+
+
+def test_write_obj_round_trips(tmp_path):
+    m = geometry.torus(segments=12, sides=6)
+    back = geometry.load_mesh(geometry.write_obj(m, tmp_path / "t.obj"))
+    np.testing.assert_allclose(back.positions, m.positions, atol=1e-6)
+    np.testing.assert_allclose(back.normals, m.normals, atol=1e-6)
+    assert np.array_equal(back.indices, m.indices)

@@ -157,6 +157,16 @@ def builtin(shape: str, segments: int | None = None) -> Mesh:
     raise MeshError(f"unknown shape {shape!r}; expected one of {', '.join(SHAPES)}")
 
 
+def write_obj(mesh: Mesh, path: str | Path) -> Path:
+    """Write ``mesh`` as a Wavefront OBJ with positions, normals and triangles."""
+    lines = [f"v {x:.7g} {y:.7g} {z:.7g}" for x, y, z in mesh.positions]
+    lines += [f"vn {x:.7g} {y:.7g} {z:.7g}" for x, y, z in mesh.normals]
+    lines += [f"f {a}//{a} {b}//{b} {c}//{c}" for a, b, c in mesh.indices.astype(np.int64) + 1]
+    path = Path(path)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
 def load_mesh(path: str | Path) -> Mesh:
     """Load an OBJ, glTF/GLB, PLY or STL file as one mesh (scenes are merged).
 
@@ -172,14 +182,22 @@ def load_mesh(path: str | Path) -> Mesh:
     # Without scipy trimesh logs a traceback before its (correct) dense normal fallback.
     logging.getLogger("trimesh").setLevel(logging.ERROR)
     try:
-        loaded = trimesh.load(path, force="mesh", process=False)
+        # Not force="mesh": trimesh's own merge drops the normals the file holds.
+        loaded = trimesh.load(path, process=False)
+        parts = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]
+        parts = [p for p in parts if isinstance(p, trimesh.Trimesh) and len(p.faces)]
+        if not parts:
+            raise MeshError(f"{path}: the file holds no triangles")
+        offsets = np.cumsum([0] + [len(p.vertices) for p in parts])
+        faces = np.concatenate(
+            [np.asarray(p.faces) + o for p, o in zip(parts, offsets[:-1], strict=True)]
+        )
+        verts = np.concatenate([np.asarray(p.vertices, np.float64) for p in parts])
+        normals = np.concatenate([np.asarray(p.vertex_normals, np.float64) for p in parts])
+    except MeshError:
+        raise
     except Exception as exc:  # trimesh raises many types for bad files
         raise MeshError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
-    faces = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))))
-    if faces.size == 0:
-        raise MeshError(f"{path}: the file holds no triangles")
-    verts = np.asarray(loaded.vertices, dtype=np.float64)
-    normals = np.asarray(loaded.vertex_normals, dtype=np.float64)
     if not np.all(np.isfinite(verts)):
         raise MeshError(f"{path}: vertex positions contain NaN or Inf")
     length = np.linalg.norm(normals, axis=1, keepdims=True)
