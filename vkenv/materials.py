@@ -25,8 +25,11 @@ KR_PRESETS: dict[str, tuple[float, float, float]] = {
     "zinc": (0.664, 0.824, 0.850),
 }
 
-# The lecture's three models, in the order of the shader's MATERIAL specialization constant.
-MODELS = ("mirror", "lod", "blend")
+# In the order of the shader's MATERIAL specialization constant: the lecture's three
+# models, then the alternatives measured against the ground truth (docs/accuracy.md), then
+# the diagnostic that writes the reflected direction.
+MODELS = ("mirror", "lod", "blend", "mc", "prefiltered", "direction")
+MAX_MC_SAMPLES = 4096
 
 # The lecture reads its blurred level at textureLod(.., 7).
 DEFAULT_BLUR_LOD = 7.0
@@ -40,13 +43,19 @@ class Material:
         ``blend`` is ``texture * (1 - roughness) + textureLod(.., lod) * roughness``.
     kr : linear RGB reflectance multiplying the result.
     lod : the blurred mip level read by ``lod`` and ``blend`` (clamped to the chain).
-    roughness : blend weight of the blurred level, in [0, 1].
+    roughness : blend weight of the blurred level (``blend``), the GGX roughness (``mc``,
+        ``prefiltered``; alpha = roughness^2), in [0, 1].
+    samples : GGX importance samples per pixel of ``mc``.
+    filtered : ``mc`` reads each sample at its filtered-importance-sampling mip level
+        (Krivanek and Colbert 2008) instead of level 0.
     """
 
     model: str = "mirror"
     kr: tuple[float, float, float] = KR_PRESETS["mirror"]
     lod: float = DEFAULT_BLUR_LOD
     roughness: float = 0.0
+    samples: int = 64
+    filtered: bool = True
 
     @property
     def model_index(self) -> int:

@@ -15,6 +15,7 @@ import numpy as np
 
 from .environment import load_environment
 from .errors import GpuError
+from .materials import Material
 from .prepare import (
     PreparedObject,
     frame_matrices,
@@ -26,8 +27,13 @@ from .prepare import (
 from .scene import Camera, Scene
 from .transforms import orbit, to_std140
 
-# Mirrors shaders/glsl/frame.glsl: set 0 binding 0 the Frame block, binding 1 the cube.
-FRAME_BINDINGS = ((0, "uniform", ("vert", "frag")), (1, "sampler", ("vert", "frag")))
+# Mirrors shaders/glsl/frame.glsl and reflect.frag: set 0 binding 0 the Frame block,
+# binding 1 the environment cube, binding 2 the GGX-prefiltered cube (or the environment).
+FRAME_BINDINGS = (
+    (0, "uniform", ("vert", "frag")),
+    (1, "sampler", ("vert", "frag")),
+    (2, "sampler", ("frag",)),
+)
 FRAME_BYTES = 4 * 64 + 16
 # Mirrors the Object push-constant block of reflect.vert / reflect.frag.
 OBJECT_PUSH_BYTES = 64 + 16 + 16
@@ -59,6 +65,7 @@ class RenderInfo:
     cube: str = ""
     target: str = ""
     tonemap: str = ""
+    prefilter_ms: float | None = None
     notes: list[str] = field(default_factory=list)
 
 
@@ -144,15 +151,61 @@ class Renderer:
         self.descriptors = self._own(DescriptorSet(ctx, "frame-descriptors", self.set_layout))
         self.descriptors.write_uniform(0, self.frame_buffer, FRAME_BYTES)
         self.descriptors.write_image(1, self.cube.view, self.cube.sampler)
-        self.info.notes += lod_notes(sc, self.cube.levels)
-        self._draws = [self._prepare(p) for p in prepare_objects(sc)]
+        self.prefiltered = None
+        self.descriptors.write_image(2, self.cube.view, self.cube.sampler)
         self._skybox = self._pipeline("skybox", 0, False) if sc.environment.background else None
-        from .gpu.commands import RecordedCommands
-
-        self._frame = self._own(RecordedCommands(ctx, "frame", self._record_frame))
+        self._frame = None
+        self._set_objects(sc)
         self.info.cube = repr(self.cube)
         self.info.target = f"{r.width}x{r.height} {color} samples={r.samples}"
         self.info.tonemap = self.tonemap
+
+    def _set_objects(self, scene: Scene) -> None:
+        """Prepare the objects' draws (and the prefiltered map once some material needs it),
+        then record the frame."""
+        from .gpu.commands import RecordedCommands
+
+        want = scene.environment.prefilter_samples
+        if self.prefiltered is not None and self.prefiltered.samples != want:
+            self._parts.remove(self.prefiltered)
+            self.prefiltered.destroy()
+            self.prefiltered = None
+            self.descriptors.write_image(2, self.cube.view, self.cube.sampler)
+        if self.prefiltered is None and any(
+            o.material.model == "prefiltered" for o in scene.objects
+        ):
+            from .gpu.prefilter import PrefilteredCube
+
+            self.prefiltered = self._own(
+                PrefilteredCube(self.ctx, self.cube, samples=scene.environment.prefilter_samples)
+            )
+            self.info.prefilter_ms = self.prefiltered.build_ms
+            self.descriptors.write_image(2, self.prefiltered.view, self.prefiltered.sampler)
+        self.info.notes = lod_notes(scene, self.cube.levels)
+        self._draws = [self._prepare(p) for p in prepare_objects(scene)]
+        if self._frame is not None:
+            self._parts.remove(self._frame)
+            self._frame.destroy()
+        self._frame = self._own(RecordedCommands(self.ctx, "frame", self._record_frame))
+
+    def set_materials(
+        self, materials: list[Material] | Material, prefilter_samples: int | None = None
+    ) -> None:
+        """Give the objects new materials (one for all, or one each) without rebuilding
+        the cube, meshes or target; pipelines of new models are built and cached. A new
+        ``prefilter_samples`` rebuilds the prefiltered map."""
+        objs = self.scene.objects
+        mats = [materials] * len(objs) if isinstance(materials, Material) else list(materials)
+        if len(mats) != len(objs):
+            raise ValueError(f"{len(mats)} materials for {len(objs)} objects")
+        self.scene = replace(
+            self.scene,
+            objects=tuple(replace(o, material=m) for o, m in zip(objs, mats, strict=True)),
+        )
+        if prefilter_samples is not None:
+            env = replace(self.scene.environment, prefilter_samples=prefilter_samples)
+            self.scene = replace(self.scene, environment=env)
+        self._set_objects(self.scene)
 
     def _check_samples(self, samples: int) -> None:
         lim = self.ctx.limits
@@ -172,7 +225,13 @@ class Renderer:
             to_std140(p.model)
             + np.array([*mat.kr, mat.roughness, mat.lod, 0, 0, 0], np.float32).tobytes()
         )
-        return _Draw(p.mesh_key, push, self._pipeline("reflect", mat.model_index, p.closed))
+        pipeline = self._pipeline(
+            "reflect",
+            mat.model_index,
+            p.closed,
+            (mat.samples, int(mat.filtered)) if mat.model == "mc" else (),
+        )
+        return _Draw(p.mesh_key, push, pipeline)
 
     def _upload_mesh(self, key: tuple) -> tuple[Any, Any, int]:
         from .gpu.commands import upload_buffer
@@ -191,13 +250,15 @@ class Renderer:
         )
         return vb, ib, mesh.indices.size
 
-    def _pipeline(self, program: str, material: int, cull_back: bool) -> Any:
+    def _pipeline(
+        self, program: str, material: int, cull_back: bool, extra: tuple[int, ...] = ()
+    ) -> Any:
         from .gpu.pipelines import GraphicsKey, GraphicsPipeline, ShaderModule
 
         key = GraphicsKey(
             vertex=f"{program}.vert",
             fragment=f"{program}.frag",
-            constants=(material, TONEMAP_CODES[self.tonemap]),
+            constants=(material, TONEMAP_CODES[self.tonemap], *extra),
             color_format=self.target.color_format,
             samples=self.target.samples,
             vertex_input=program == "reflect",

@@ -16,7 +16,7 @@ from typing import Any
 from .colour import TONEMAPS
 from .errors import SceneError
 from .geometry import SHAPES
-from .materials import DEFAULT_BLUR_LOD, KR_PRESETS, MODELS, Material
+from .materials import DEFAULT_BLUR_LOD, KR_PRESETS, MAX_MC_SAMPLES, MODELS, Material
 
 COLOR_MODES = ("srgb", "lecture")
 SAMPLE_COUNTS = (1, 2, 4, 8)
@@ -42,6 +42,7 @@ class Environment:
     size: int = 256
     seamless: bool = True
     background: bool = True
+    prefilter_samples: int = 512
 
 
 @dataclass(frozen=True)
@@ -184,7 +185,12 @@ def _camera(data: Any, origin: str) -> Camera:
 
 
 def _environment(data: Any, origin: str) -> Environment:
-    f = _Fields(data, "environment", origin, ("source", "size", "seamless", "background"))
+    f = _Fields(
+        data,
+        "environment",
+        origin,
+        ("source", "size", "seamless", "background", "prefilter_samples"),
+    )
     d = Environment()
     src = f.get("source", d.source)
     if isinstance(src, list):
@@ -198,6 +204,7 @@ def _environment(data: Any, origin: str) -> Environment:
         size=f.integer("size", d.size, 1, MAX_CUBE_SIZE),
         seamless=f.boolean("seamless", d.seamless),
         background=f.boolean("background", d.background),
+        prefilter_samples=f.integer("prefilter_samples", d.prefilter_samples, 1, 65536),
     )
 
 
@@ -224,7 +231,7 @@ def parse_material(data: Any, where: str, origin: str) -> Material:
     """A material table, or a preset name as shorthand for a mirror of that colour."""
     if isinstance(data, str):
         data = {"kr": data}
-    f = _Fields(data, where, origin, ("model", "kr", "lod", "roughness"))
+    f = _Fields(data, where, origin, ("model", "kr", "lod", "roughness", "samples", "filtered"))
     kr = f.get("kr", "mirror")
     if isinstance(kr, str):
         if kr not in KR_PRESETS:
@@ -240,6 +247,8 @@ def parse_material(data: Any, where: str, origin: str) -> Material:
         kr=tuple(kr),
         lod=f.number("lod", DEFAULT_BLUR_LOD, 0, 32),
         roughness=f.number("roughness", 0.0, 0.0, 1.0),
+        samples=f.integer("samples", 64, 1, MAX_MC_SAMPLES),
+        filtered=f.boolean("filtered", True),
     )
 
 

@@ -5,14 +5,27 @@
 // and read the environment. No (-1, -1, 1) flip: vkenv's cube map is addressed by the
 // world direction itself (CONVENTIONS.md).
 // Interface: frame.glsl (set 0), push constant Object as in reflect.vert.
-// Specialization constant 0: MATERIAL, the lecture's models:
-//   0 mirror  Kr * texture(env, r)
-//   1 lod     Kr * textureLod(env, r, lod)
-//   2 blend   Kr * (texture(env, r) * (1 - roughness) + textureLod(env, r, lod) * roughness)
+// Specialization constant 0: MATERIAL, the lecture's models and the measured alternatives:
+//   0 mirror       Kr * texture(env, r)
+//   1 lod          Kr * textureLod(env, r, lod)
+//   2 blend        Kr * (texture(env, r) * (1 - roughness) + textureLod(env, r, lod) * roughness)
+//   3 mc           Kr * GGX lobe around r by SAMPLES importance samples (ggx.glsl), each
+//                  read at level 0, or at its filtered-importance-sampling level if FILTERED
+//   4 prefiltered  Kr * textureLod(prefiltered, r, roughness * (levels - 1))
+//   5 direction    the world-space reflected direction itself (a diagnostic and the input
+//                  of the reference integrator), unshaded and untone-mapped
+// Constants 2 and 3: SAMPLES and FILTERED of the mc model.
+// Set 0, binding 2: samplerCube prefiltered (the GGX-prefiltered map; the environment
+// itself where the scene has none).
 
 #include "frame.glsl"
+#include "ggx.glsl"
 
 layout(constant_id = 0) const int MATERIAL = 0;
+layout(constant_id = 2) const int SAMPLES = 16;
+layout(constant_id = 3) const int FILTERED = 0;
+
+layout(set = 0, binding = 2) uniform samplerCube prefiltered;
 
 layout(push_constant, std430) uniform Object {
     mat4 model;
@@ -34,12 +47,37 @@ void main() {
     vec3 str = (frame.inv_view * vec4(r, 0.0)).xyz;
 
     vec3 c;
-    if (MATERIAL == 0) {
+    float roughness = obj.kr_roughness.a;
+    if (MATERIAL == 5) {
+        out_colour = vec4(normalize(str), 1.0);
+        return;
+    } else if (MATERIAL == 3) {
+        vec3 R = normalize(str);
+        float alpha = max(roughness * roughness, 1e-4);
+        float face = float(textureSize(env, 0).x);
+        vec3 sum = vec3(0.0);
+        float weight = 0.0;
+        uvec2 pixel = uvec2(gl_FragCoord.xy);
+        for (int i = 0; i < SAMPLES; ++i) {
+            vec3 h = ggx_half_vector(random2(uvec3(pixel, uint(i))), alpha, R);
+            float rh = dot(R, h);
+            vec3 l = 2.0 * rh * h - R;
+            float w = dot(R, l);
+            if (w > 0.0) {
+                float lod = FILTERED != 0 ? fis_lod(rh, alpha, float(SAMPLES), face) : 0.0;
+                sum += textureLod(env, l, lod).rgb * w;
+                weight += w;
+            }
+        }
+        c = weight > 0.0 ? sum / weight : textureLod(env, R, 0.0).rgb;
+    } else if (MATERIAL == 4) {
+        float last = float(textureQueryLevels(prefiltered) - 1);
+        c = textureLod(prefiltered, str, roughness * last).rgb;
+    } else if (MATERIAL == 0) {
         c = texture(env, str).rgb;
     } else if (MATERIAL == 1) {
         c = textureLod(env, str, obj.params.x).rgb;
     } else {
-        float roughness = obj.kr_roughness.a;
         c = texture(env, str).rgb * (1.0 - roughness)
           + textureLod(env, str, obj.params.x).rgb * roughness;
     }

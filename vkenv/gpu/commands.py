@@ -108,6 +108,23 @@ def upload_buffer(ctx: Context, label: str, data: bytes, usage: tuple[str, ...])
     return buf
 
 
+def host_read_barrier(cb: Any, buffer: Buffer, stage: int, access: int) -> None:
+    """Make writes to ``buffer`` by ``stage`` visible to the host once the fence signals."""
+    barrier = vk.VkBufferMemoryBarrier(
+        srcAccessMask=access,
+        dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT,
+        srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+        dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+        buffer=buffer.handle,
+        offset=0,
+        size=buffer.size,
+    )
+    barriers = [barrier]
+    vk.vkCmdPipelineBarrier(
+        cb, stage, vk.VK_PIPELINE_STAGE_HOST_BIT, 0, 0, None, 1, barriers, 0, None
+    )
+
+
 def copy_image_to_buffer(
     cb: Any, image: Image, buffer: Buffer, level: int = 0, layer: int = 0, layers: int = 1
 ) -> None:

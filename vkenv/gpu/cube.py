@@ -13,15 +13,9 @@ from ..cubemap import mip_levels
 from ..environment import CubeFaces, Equirect
 from ..errors import GpuError
 from .commands import GENERAL, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, transition, upload_layers
+from .compute import ComputeProgram
 from .context import Context
-from .pipelines import (
-    ComputePipeline,
-    DescriptorSet,
-    DescriptorSetLayout,
-    PipelineLayout,
-    ShaderModule,
-)
-from .resources import Image, Sampler, host_bytes
+from .resources import Image, Sampler
 from .vk import vk
 
 # Equirect conversion: set 0 binding 0 the equirect sampler, binding 1 the cube as a
@@ -179,26 +173,17 @@ class CubeMap:
             )
             storage_view = self.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, 0, 1)
             sampler = Sampler(ctx, "equirect-sampler", max_lod=0.0, repeat_u=True)
-            shader = ShaderModule(ctx, "equirect_to_cube.comp")
-            set_layout = DescriptorSetLayout(ctx, "equirect-set", EQUIRECT_BINDINGS)
-            layout = PipelineLayout(ctx, "equirect-layout", set_layout, 4, ("comp",))
-            pipeline = ComputePipeline(ctx, shader, layout)
-            dset = DescriptorSet(ctx, "equirect-descriptors", set_layout)
-            parts += [sampler, shader, set_layout, layout, pipeline, dset]
+            parts.append(sampler)
+            program = ComputeProgram(ctx, "equirect_to_cube.comp", EQUIRECT_BINDINGS, 4)
+            parts.append(program)
+            dset = program.descriptor_set("equirect-descriptors")
             dset.write_image(0, eq.view, sampler)
             dset.write_image(1, storage_view, None, GENERAL)
-            push = struct.pack("<i", self.size)
             groups = math.ceil(self.size / EQUIRECT_GROUP)
 
             def record(cb: Any) -> None:
                 transition(cb, self.image, vk.VK_IMAGE_LAYOUT_UNDEFINED, GENERAL, 0, 1)
-                vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle)
-                sets = [dset.set]
-                vk.vkCmdBindDescriptorSets(
-                    cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, layout.handle, 0, 1, sets, 0, None
-                )
-                vk.vkCmdPushConstants(cb, layout.handle, layout.push_stages, 0, 4, host_bytes(push))
-                vk.vkCmdDispatch(cb, groups, groups, 6)
+                program.record(cb, dset, struct.pack("<i", self.size), (groups, groups, 6))
                 _storage_to_transfer(cb, self.image)
                 record_mip_chain(cb, self.image)
 

@@ -26,6 +26,7 @@ DESCRIPTOR_TYPES = {
     "uniform": vk.VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,
     "sampler": vk.VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
     "storage-image": vk.VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,
+    "storage-buffer": vk.VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
 }
 
 
@@ -142,7 +143,8 @@ class DescriptorSet(Handle):
             f"vkAllocateDescriptorSets ({label})", vk.vkAllocateDescriptorSets, ctx.device, alloc
         )[0]
 
-    def write_uniform(self, binding: int, buffer: Any, size: int) -> None:
+    def write_uniform(self, binding: int, buffer: Any, size: int, kind: str = "uniform") -> None:
+        """Point ``binding`` at ``buffer`` (``kind`` uniform or storage-buffer)."""
         info = vk.VkDescriptorBufferInfo(buffer=buffer.handle, offset=0, range=size)
         infos = [info]
         self._write(
@@ -150,7 +152,7 @@ class DescriptorSet(Handle):
                 dstSet=self.set,
                 dstBinding=binding,
                 descriptorCount=1,
-                descriptorType=DESCRIPTOR_TYPES["uniform"],
+                descriptorType=DESCRIPTOR_TYPES[kind],
                 pBufferInfo=infos,
             ),
             infos,

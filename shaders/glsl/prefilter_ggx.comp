@@ -1,0 +1,62 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// One level of the GGX-prefiltered cube map (Karis 2013, with filtered importance
+// sampling): each texel's direction R is the lobe axis, the environment is read through
+// its seamless samplerCube, so no face edge makes a seam.
+// Interface (mirrored by vkenv/gpu/prefilter.py PREFILTER_BINDINGS):
+//   set 0, binding 0: samplerCube env, the source with its full mip chain
+//   set 0, binding 1: image2DArray level, rgba16f, the six faces of the level written
+//   push constant: int size (the level's face size), int samples, float roughness,
+//                  float source_size (face size of the source's level 0)
+
+#include "ggx.glsl"
+
+layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+
+layout(set = 0, binding = 0) uniform samplerCube env;
+layout(set = 0, binding = 1, rgba16f) uniform writeonly image2DArray level;
+
+layout(push_constant) uniform Push {
+    int size;
+    int samples;
+    float roughness;
+    float source_size;
+} push;
+
+vec3 face_direction(int face, vec2 st) {
+    vec2 c = 2.0 * st - 1.0;
+    if (face == 0) return vec3(1.0, -c.y, -c.x);
+    if (face == 1) return vec3(-1.0, -c.y, c.x);
+    if (face == 2) return vec3(c.x, 1.0, c.y);
+    if (face == 3) return vec3(c.x, -1.0, -c.y);
+    if (face == 4) return vec3(c.x, -c.y, 1.0);
+    return vec3(-c.x, -c.y, -1.0);
+}
+
+void main() {
+    ivec3 id = ivec3(gl_GlobalInvocationID);
+    if (id.x >= push.size || id.y >= push.size) {
+        return;
+    }
+    vec3 R = normalize(face_direction(id.z, (vec2(id.xy) + 0.5) / float(push.size)));
+    if (push.roughness == 0.0) {
+        imageStore(level, id, vec4(textureLod(env, R, 0.0).rgb, 1.0));
+        return;
+    }
+    float alpha = push.roughness * push.roughness;
+    vec3 sum = vec3(0.0);
+    float weight = 0.0;
+    uint n = uint(push.samples);
+    for (uint i = 0u; i < n; ++i) {
+        vec3 h = ggx_half_vector(hammersley(i, n), alpha, R);
+        float rh = dot(R, h);
+        vec3 l = 2.0 * rh * h - R;
+        float w = dot(R, l);
+        if (w > 0.0) {
+            float lod = fis_lod(rh, alpha, float(n), push.source_size);
+            sum += textureLod(env, l, lod).rgb * w;
+            weight += w;
+        }
+    }
+    imageStore(level, id, vec4(sum / max(weight, 1e-30), 1.0));
+}

@@ -1,0 +1,55 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// The ground truth: the GGX lobe around each given direction, integrated by brute-force
+// Monte Carlo (independent random samples, no filtering) against level 0 of the
+// environment. Its error falls as 1/sqrt(samples); two seeds give its own noise.
+// Interface (mirrored by vkenv/gpu/reference.py REFERENCE_BINDINGS):
+//   set 0, binding 0: buffer Directions { vec4 dir[]; }  xyz the lobe axis, w > 0 to compute
+//   set 0, binding 1: samplerCube env
+//   set 0, binding 2: buffer Radiance { vec4 out_rgb[]; }
+//   push constant: uint count, uint samples, float roughness, uint seed
+
+#include "ggx.glsl"
+
+layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+
+layout(set = 0, binding = 0, std430) readonly buffer Directions { vec4 dir[]; };
+layout(set = 0, binding = 1) uniform samplerCube env;
+layout(set = 0, binding = 2, std430) writeonly buffer Radiance { vec4 out_rgb[]; };
+
+layout(push_constant) uniform Push {
+    uint count;
+    uint samples;
+    float roughness;
+    uint seed;
+} push;
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= push.count) {
+        return;
+    }
+    vec4 d = dir[i];
+    if (d.w <= 0.0) {
+        out_rgb[i] = vec4(0.0);
+        return;
+    }
+    vec3 R = normalize(d.xyz);
+    if (push.roughness == 0.0) {
+        out_rgb[i] = vec4(textureLod(env, R, 0.0).rgb, 1.0);
+        return;
+    }
+    float alpha = push.roughness * push.roughness;
+    vec3 sum = vec3(0.0);
+    float weight = 0.0;
+    for (uint k = 0u; k < push.samples; ++k) {
+        vec3 h = ggx_half_vector(random2(uvec3(i, k, push.seed)), alpha, R);
+        vec3 l = 2.0 * dot(R, h) * h - R;
+        float w = dot(R, l);
+        if (w > 0.0) {
+            sum += textureLod(env, l, 0.0).rgb * w;
+            weight += w;
+        }
+    }
+    out_rgb[i] = vec4(sum / max(weight, 1e-30), 1.0);
+}
