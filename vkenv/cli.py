@@ -50,6 +50,23 @@ def _scene_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--kr", help=f"reflectance of every object: {', '.join(KR_PRESETS)} or R,G,B")
     p.add_argument("--roughness", type=float, help="blend weight of the blurred level, 0..1")
     p.add_argument("--lod", type=float, help="blurred mip level of lod and blend materials")
+    p.add_argument(
+        "--mc-samples",
+        type=int,
+        dest="mc_samples",
+        help="GGX importance samples per pixel of the mc material",
+    )
+    p.add_argument(
+        "--no-fis",
+        action="store_true",
+        help="mc material: read every sample at level 0 (no filtered importance sampling)",
+    )
+    p.add_argument(
+        "--prefilter-samples",
+        type=int,
+        dest="prefilter_samples",
+        help="samples per texel of the GGX-prefiltered map",
+    )
     p.add_argument("--samples", type=int, choices=SAMPLE_COUNTS, help="multisampling")
     p.add_argument("--exposure", type=float, help="exposure multiplier before tone mapping")
     p.add_argument("--tonemap", choices=("auto", *TONEMAPS), help="tone map for PNG output")
@@ -166,6 +183,8 @@ def _overrides(args: argparse.Namespace, scene: Scene) -> Scene:
         env["seamless"] = False
     if args.no_background:
         env["background"] = False
+    if getattr(args, "prefilter_samples", None) is not None:
+        env["prefilter_samples"] = args.prefilter_samples
     # Validate through the scene parser, so that flags get the same checks as files.
     scene_from_dict({"render": render, "environment": env}, "command line")
     scene = scene.with_overrides(render=render, environment=env)
@@ -173,11 +192,14 @@ def _overrides(args: argparse.Namespace, scene: Scene) -> Scene:
     if mat:
         objs = []
         for i, o in enumerate(scene.objects):
+            m = o.material
             fields = {
-                "model": o.material.model,
-                "kr": list(o.material.kr),
-                "lod": o.material.lod,
-                "roughness": o.material.roughness,
+                "model": m.model,
+                "kr": list(m.kr),
+                "lod": m.lod,
+                "roughness": m.roughness,
+                "samples": m.samples,
+                "filtered": m.filtered,
                 **mat,
             }
             objs.append(
@@ -208,6 +230,10 @@ def _material_flags(args: argparse.Namespace) -> dict[str, Any]:
         mat["roughness"] = args.roughness
     if args.lod is not None:
         mat["lod"] = args.lod
+    if getattr(args, "mc_samples", None) is not None:
+        mat["samples"] = args.mc_samples
+    if getattr(args, "no_fis", False):
+        mat["filtered"] = False
     return mat
 
 

@@ -6,6 +6,9 @@
 // Interface (mirrored by vkenv/gpu/prefilter.py PREFILTER_BINDINGS):
 //   set 0, binding 0: samplerCube env, the source with its full mip chain
 //   set 0, binding 1: image2DArray level, rgba16f, the six faces of the level written
+//   set 0, binding 2: sampler2DArray source_texels, the source's faces as layers: roughness
+//                     0 copies them texel for texel (a filtered lookup at a texel's centre
+//                     is not exact on every device: lavapipe's 8-bit weights leak 1/256)
 //   push constant: int size (the level's face size), int samples, float roughness,
 //                  float source_size (face size of the source's level 0)
 
@@ -15,6 +18,7 @@ layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 layout(set = 0, binding = 0) uniform samplerCube env;
 layout(set = 0, binding = 1, rgba16f) uniform writeonly image2DArray level;
+layout(set = 0, binding = 2) uniform sampler2DArray source_texels;
 
 layout(push_constant) uniform Push {
     int size;
@@ -40,7 +44,7 @@ void main() {
     }
     vec3 R = normalize(face_direction(id.z, (vec2(id.xy) + 0.5) / float(push.size)));
     if (push.roughness == 0.0) {
-        imageStore(level, id, vec4(textureLod(env, R, 0.0).rgb, 1.0));
+        imageStore(level, id, vec4(texelFetch(source_texels, id, 0).rgb, 1.0));
         return;
     }
     float alpha = push.roughness * push.roughness;

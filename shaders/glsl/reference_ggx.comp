@@ -1,8 +1,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // The ground truth: the GGX lobe around each given direction, integrated by brute-force
-// Monte Carlo (independent random samples, no filtering) against level 0 of the
-// environment. Its error falls as 1/sqrt(samples); two seeds give its own noise.
+// randomised quasi-Monte Carlo (no filtering) against level 0 of the environment; two
+// seeds give its own noise.
 // Interface (mirrored by vkenv/gpu/reference.py REFERENCE_BINDINGS):
 //   set 0, binding 0: buffer Directions { vec4 dir[]; }  xyz the lobe axis, w > 0 to compute
 //   set 0, binding 1: samplerCube env
@@ -40,10 +40,14 @@ void main() {
         return;
     }
     float alpha = push.roughness * push.roughness;
+    // Randomised quasi-Monte Carlo: the Hammersley points shifted by one random offset per
+    // direction and seed (Cranley-Patterson rotation). Unbiased, and on a small bright sun
+    // far less noisy than independent samples; two seeds still measure the noise.
+    vec2 shift = random2(uvec3(i, 0x9e3779b9u, push.seed));
     vec3 sum = vec3(0.0);
     float weight = 0.0;
     for (uint k = 0u; k < push.samples; ++k) {
-        vec3 h = ggx_half_vector(random2(uvec3(i, k, push.seed)), alpha, R);
+        vec3 h = ggx_half_vector(fract(hammersley(k, push.samples) + shift), alpha, R);
         vec3 l = 2.0 * dot(R, h) * h - R;
         float w = dot(R, l);
         if (w > 0.0) {

@@ -161,6 +161,12 @@ class GLRenderer:
                 vbo = self._keep(ctx.buffer(mesh.interleaved()))
                 ibo = self._keep(ctx.buffer(np.ascontiguousarray(mesh.indices).tobytes()))
                 meshes[p.mesh_key] = (vbo, ibo)
+            if p.obj.material.model not in MATERIALS:
+                raise GpuError(
+                    f"the OpenGL comparison runs the lecture's materials "
+                    f"({', '.join(MATERIALS)}); an object uses "
+                    f"{p.obj.material.model!r}"
+                )
             model = MATERIALS.index(p.obj.material.model)
             if model not in self._programs:
                 self._programs[model] = self._keep(

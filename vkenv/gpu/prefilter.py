@@ -18,8 +18,13 @@ from .context import Context
 from .resources import Image, Sampler
 from .vk import vk
 
-# Mirrors prefilter_ggx.comp: binding 0 the source samplerCube, 1 one level as storage.
-PREFILTER_BINDINGS = ((0, "sampler", ("comp",)), (1, "storage-image", ("comp",)))
+# Mirrors prefilter_ggx.comp: binding 0 the source samplerCube, 1 one level as storage,
+# 2 the source's texels as a 2D array (level 0 copies them exactly).
+PREFILTER_BINDINGS = (
+    (0, "sampler", ("comp",)),
+    (1, "storage-image", ("comp",)),
+    (2, "sampler", ("comp",)),
+)
 PREFILTER_LEVELS = 6
 GROUP = 8
 
@@ -65,7 +70,7 @@ class PrefilteredCube:
                 n,
                 n,
                 "rgba16f",
-                ("sampled", "storage"),
+                ("sampled", "storage", "transfer-src"),
                 layers=6,
                 levels=self.levels,
                 cube=True,
@@ -75,11 +80,13 @@ class PrefilteredCube:
         program = ComputeProgram(ctx, "prefilter_ggx.comp", PREFILTER_BINDINGS, 16)
         try:
             jobs = []
+            texels = source.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, 0, 1)
             for level in range(self.levels):
                 view = self.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, level, 1)
                 dset = program.descriptor_set(f"{self.label}-level{level}")
                 dset.write_image(0, source.view, source.sampler)
                 dset.write_image(1, view, None, GENERAL)
+                dset.write_image(2, texels, source.sampler)
                 size = max(1, n >> level)
                 push = struct.pack(
                     "<iiff", size, self.samples, level_roughness(level, self.levels), float(n)

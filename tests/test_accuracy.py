@@ -1,0 +1,219 @@
+"""The GGX ground truth and the methods measured against it (docs/accuracy.md)."""
+
+import numpy as np
+import pytest
+
+from vkenv import Renderer, scene_from_dict
+from vkenv.accuracy import accuracy_scene, direction_pass, measure, references
+from vkenv.colour import srgb_to_linear
+from vkenv.environment import CubeFaces, generate_faces
+from vkenv.ggx import lobe_cpu, texel_solid_angles
+from vkenv.gpu.cube import CubeMap
+from vkenv.gpu.prefilter import PrefilteredCube, level_roughness
+from vkenv.gpu.reference import ReferenceIntegrator
+from vkenv.materials import Material
+
+
+def sphere(source="sky", size=64):
+    return scene_from_dict(
+        {
+            "camera": {"eye": [0, 0.3, 3.2]},
+            "environment": {"source": source, "size": size},
+            "objects": [{"shape": "sphere"}],
+        }
+    )
+
+
+def constant_faces(n, value):
+    faces = np.full((6, n, n, 4), value, np.float32)
+    faces[..., 3] = 1
+    return CubeFaces(faces, "constant")
+
+
+def test_texel_solid_angles_cover_the_sphere():
+    assert texel_solid_angles(7).sum() == pytest.approx(4 * np.pi, rel=1e-12)
+
+
+def test_mc_error_falls_as_one_over_sqrt_n(ctx):
+    """Per-pixel Monte Carlo without filtering is unbiased but for the ratio estimator's
+    O(1/N): its relative RMSE times sqrt(N) must stay constant. Measured from N = 4 to 256
+    at roughness 0.3 and 0.7: constant to 5% and 9%; bound: within a factor 1.25."""
+    with Renderer(accuracy_scene(sphere(), 48), float_output=True, context=ctx) as r:
+        dirs, mask = direction_pass(r)
+        for rough in (0.3, 0.7):
+            (ref,) = references(r, dirs, mask, (rough,), 65536)
+            scaled = []
+            for n in (4, 16, 64, 256):
+                r.set_materials(Material(model="mc", roughness=rough, samples=n, filtered=False))
+                err = measure(r.render()[..., :3].astype(float), ref, mask, hdr=False)
+                scaled.append(err["rel_rmse"] * np.sqrt(n))
+            assert max(scaled) / min(scaled) < 1.25, (rough, scaled)
+            assert ref.noise < 0.01  # the reference is far better than what it judges
+
+
+@pytest.fixture
+def sky_cube(ctx):
+    cube = CubeMap(ctx, generate_faces("sky", 32))
+    yield cube
+    cube.destroy()
+
+
+def test_gpu_and_cpu_references_converge_to_each_other(ctx, sky_cube):
+    rng = np.random.default_rng(11)
+    dirs = rng.normal(size=(48, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    level0 = srgb_to_linear(sky_cube.read_level(0)[..., :3] / 255.0)
+    integ = ReferenceIntegrator(ctx, sky_cube)
+    try:
+        for rough in (0.5, 1.0):
+            cpu = lobe_cpu(level0, dirs, rough, grid=128)
+            scale = np.abs(cpu).mean()
+            errs = {}
+            for n in (256, 65536):
+                a = integ.integrate(dirs, rough, n, seed=1)
+                b = integ.integrate(dirs, rough, n, seed=2)
+                noise = np.sqrt(np.mean((a - b) ** 2) / 2) / scale
+                errs[n] = np.sqrt(np.mean((a - cpu) ** 2)) / scale
+            # The gap is the GPU's own noise plus a floor: the CPU quadrature grid and
+            # lavapipe's 8-bit-weight sRGB filtering. Measured at 65536 samples: gap
+            # 0.22-0.29% with noise 0.19-0.29%. Bound: twice the noise plus 0.2%.
+            assert errs[65536] < 2 * noise + 2e-3, (rough, errs, noise)
+            # ... and it closes at least as fast as 1/sqrt(N) (16x for 256x the samples;
+            # the reference's randomised quasi-Monte Carlo converges faster still).
+            assert errs[256] / errs[65536] > 6, (rough, errs)
+    finally:
+        integ.destroy()
+
+
+@pytest.mark.parametrize("hdr", [True, False])
+def test_prefiltered_map_at_roughness_zero_is_the_source(ctx, hdr):
+    from vkenv.colour import linear_to_srgb
+
+    rng = np.random.default_rng(5)
+    if hdr:
+        src = CubeFaces(rng.random((6, 32, 32, 4)).astype(np.float32) * 8, "random")
+    else:
+        src = generate_faces("sky", 32)
+    cube = CubeMap(ctx, src)
+    pre = PrefilteredCube(ctx, cube, samples=64)
+    try:
+        assert level_roughness(0, pre.levels) == 0.0
+        source = cube.read_level(0)[..., :3]
+        level0 = pre.read_level(0)[..., :3]
+        if hdr:
+            # Level 0 copies the texels (texelFetch), half float to half float: exact.
+            assert np.array_equal(level0, source)
+        else:
+            # sRGB texels decoded to half float: encoding them again gives the bytes back.
+            back = np.round(linear_to_srgb(level0.astype(np.float64)) * 255)
+            assert np.array_equal(back.astype(np.uint8), source)
+    finally:
+        pre.destroy()
+        cube.destroy()
+
+
+def test_white_furnace(ctx):
+    """A constant environment stays constant through every method: no energy lost or made."""
+    cube = CubeMap(ctx, constant_faces(32, 0.5))
+    pre = PrefilteredCube(ctx, cube, samples=256)
+    integ = ReferenceIntegrator(ctx, cube)
+    try:
+        for level in range(pre.levels):
+            lv = pre.read_level(level)[..., :3].astype(np.float64)
+            # Half-float storage of 0.5 is exact; sums of 0.5 * w / sum(w) round in fp32.
+            np.testing.assert_allclose(lv, 0.5, rtol=1e-3, err_msg=f"level {level}")
+        rng = np.random.default_rng(2)
+        dirs = rng.normal(size=(64, 3))
+        np.testing.assert_allclose(integ.integrate(dirs, 0.8, 1024), 0.5, rtol=1e-4)
+    finally:
+        integ.destroy()
+        pre.destroy()
+        cube.destroy()
+
+
+def test_white_furnace_renders(render, tmp_path):
+    from vkenv.images import write_float
+
+    for name in ("px", "nx", "py", "ny", "pz", "nz"):
+        write_float(tmp_path / f"{name}.exr", np.full((16, 16, 3), 0.5, np.float32))
+    src = str(tmp_path / "{face}.exr")
+    for mat in (
+        {"model": "mc", "roughness": 0.6, "samples": 32},
+        {"model": "mc", "roughness": 0.6, "samples": 32, "filtered": False},
+        {"model": "prefiltered", "roughness": 0.6},
+        {"model": "blend", "roughness": 0.6, "lod": 3},
+    ):
+        scene = scene_from_dict(
+            {
+                "environment": {"source": src, "background": False},
+                "render": {"width": 48, "height": 48, "samples": 1},
+                "objects": [{"material": mat}],
+            }
+        )
+        img = render(scene, float_output=True)[..., :3]
+        covered = img.max(axis=-1) > 0
+        assert covered.sum() > 500
+        np.testing.assert_allclose(img[covered], 0.5, rtol=1e-3, err_msg=str(mat))
+
+
+def test_stiff_sun_prefilter_stays_finite_and_conserves_energy(ctx):
+    """A sun 10^4 times the sky: the prefilter must not overflow half floats or lose the
+    sun's energy. A normalised zonal lobe keeps the sphere's mean radiance; filtered
+    importance sampling reads blurred source levels, which brightens a sun that small.
+    Measured at 64² and 512 samples: +0.9% to +4.4% per level (+5.3% at 256²; at 64 samples
+    up to +46%, see docs/accuracy.md). Bound: 6%."""
+    cube = CubeMap(ctx, generate_faces("sky-hdr", 64))
+    pre = PrefilteredCube(ctx, cube, samples=512)
+    try:
+        w = texel_solid_angles(64)
+        base = (cube.read_level(0)[..., :3].astype(np.float64) * w[..., None]).sum((0, 1, 2))
+        for level in range(pre.levels):
+            lv = pre.read_level(level)[..., :3].astype(np.float64)
+            assert np.all(np.isfinite(lv)) and lv.max() < 65504
+            wl = texel_solid_angles(lv.shape[1])
+            mean = (lv * wl[..., None]).sum((0, 1, 2))
+            np.testing.assert_allclose(mean, base, rtol=0.06, err_msg=f"level {level}")
+    finally:
+        pre.destroy()
+        cube.destroy()
+
+
+def test_accuracy_command_writes_table_csv_and_plot(tmp_path):
+    import subprocess
+    import sys
+
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "vkenv.cli",
+            "accuracy",
+            "--size",
+            "24",
+            "--roughness",
+            "0.5",
+            "--methods",
+            "lod,mc,prefiltered",
+            "--mc-samples",
+            "1,8",
+            "--prefilter-samples",
+            "16",
+            "--reference-samples",
+            "256",
+            "--frames",
+            "1",
+            "-q",
+            "-o",
+            str(tmp_path / "acc"),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stderr
+    csv_text = (tmp_path / "acc.csv").read_text().splitlines()
+    assert csv_text[0].startswith("method,parameter,value,roughness,rmse,rel_rmse")
+    assert len(csv_text) == 1 + 6 + 2 + 1
+    assert "| prefiltered |" in (tmp_path / "acc.md").read_text()
+    assert (tmp_path / "acc.png").stat().st_size > 10000
