@@ -143,27 +143,8 @@ def copy_image_to_buffer(
     )
     regions = [region]
     vk.vkCmdCopyImageToBuffer(cb, image.handle, TRANSFER_SRC, buffer.handle, 1, regions)
-    barrier = vk.VkBufferMemoryBarrier(
-        srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT,
-        dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT,
-        srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
-        dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
-        buffer=buffer.handle,
-        offset=0,
-        size=buffer.size,
-    )
-    barriers = [barrier]
-    vk.vkCmdPipelineBarrier(
-        cb,
-        vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-        vk.VK_PIPELINE_STAGE_HOST_BIT,
-        0,
-        0,
-        None,
-        1,
-        barriers,
-        0,
-        None,
+    host_read_barrier(
+        cb, buffer, vk.VK_PIPELINE_STAGE_TRANSFER_BIT, vk.VK_ACCESS_TRANSFER_WRITE_BIT
     )
 
 

@@ -12,16 +12,16 @@ from .pipelines import (
     PipelineLayout,
     ShaderModule,
 )
-from .resources import host_bytes
+from .resources import Composite, host_bytes
 from .vk import vk
 
 
-class ComputeProgram:
+class ComputeProgram(Composite):
     """``bindings`` as for `DescriptorSetLayout`; ``push_size`` bytes of push constants."""
 
     def __init__(self, ctx: Context, shader: str, bindings: tuple, push_size: int):
         self.ctx, self.label = ctx, shader
-        self._parts: list[Any] = []
+        super().__init__()
         try:
             self.shader = self._own(ShaderModule(ctx, shader))
             self.set_layout = self._own(DescriptorSetLayout(ctx, f"{shader}-set", bindings))
@@ -32,10 +32,6 @@ class ComputeProgram:
         except BaseException:
             self.destroy()
             raise
-
-    def _own(self, obj: Any) -> Any:
-        self._parts.append(obj)
-        return obj
 
     def descriptor_set(self, label: str) -> DescriptorSet:
         """A new descriptor set of this program's layout, destroyed with the program."""
@@ -54,8 +50,3 @@ class ComputeProgram:
                 cb, self.layout.handle, self.layout.push_stages, 0, len(push), host_bytes(push)
             )
         vk.vkCmdDispatch(cb, *groups)
-
-    def destroy(self) -> None:
-        for part in reversed(self._parts):
-            part.destroy()
-        self._parts.clear()

@@ -15,7 +15,7 @@ from ..errors import GpuError
 from .commands import GENERAL, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, transition, upload_layers
 from .compute import ComputeProgram
 from .context import Context
-from .resources import Image, Sampler
+from .resources import Composite, Image, Sampler
 from .vk import vk
 
 # Equirect conversion: set 0 binding 0 the equirect sampler, binding 1 the cube as a
@@ -79,7 +79,7 @@ def record_mip_chain(cb: Any, image: Image) -> None:
     transition(cb, image, TRANSFER_DST, SHADER_READ, image.levels - 1, 1)
 
 
-class CubeMap:
+class CubeMap(Composite):
     """A sampled cube image with its full mip chain and a trilinear sampler.
 
     Parameters
@@ -101,7 +101,7 @@ class CubeMap:
         label: str = "env-cube",
     ):
         self.ctx, self.label = ctx, label
-        self._parts: list[Any] = []
+        super().__init__()
         self.size = source.size if isinstance(source, CubeFaces) else size
         limit = ctx.limits.maxImageDimensionCube
         if self.size > limit:
@@ -118,10 +118,6 @@ class CubeMap:
         except BaseException:
             self.destroy()
             raise
-
-    def _own(self, obj: Any) -> Any:
-        self._parts.append(obj)
-        return obj
 
     def _from_faces(self, src: CubeFaces, lecture: bool) -> None:
         self.format = cube_format(src.hdr, lecture)
@@ -202,11 +198,6 @@ class CubeMap:
 
         dtype = np.float16 if self.format == "rgba16f" else np.uint8
         return read_level(self.ctx, self.image, level, SHADER_READ, dtype)
-
-    def destroy(self) -> None:
-        for part in reversed(self._parts):
-            part.destroy()
-        self._parts.clear()
 
     def __repr__(self) -> str:
         return (

@@ -15,7 +15,7 @@ from typing import Any
 from .commands import GENERAL, SHADER_READ, UNDEFINED, transition
 from .compute import ComputeProgram
 from .context import Context
-from .resources import Image, Sampler
+from .resources import Composite, Image, Sampler
 from .vk import vk
 
 # Mirrors prefilter_ggx.comp: binding 0 the source samplerCube, 1 one level as storage,
@@ -34,7 +34,7 @@ def level_roughness(level: int, levels: int) -> float:
     return level / (levels - 1) if levels > 1 else 0.0
 
 
-class PrefilteredCube:
+class PrefilteredCube(Composite):
     """``source`` must be a cube map in SHADER_READ layout with its full mip chain (the
     filtered importance sampling reads its blurred levels)."""
 
@@ -50,16 +50,12 @@ class PrefilteredCube:
         self.ctx, self.label, self.samples = ctx, label, samples
         self.size = source.size
         self.levels = max(1, min(levels, source.levels))
-        self._parts: list[Any] = []
+        super().__init__()
         try:
             self._build(source)
         except BaseException:
             self.destroy()
             raise
-
-    def _own(self, obj: Any) -> Any:
-        self._parts.append(obj)
-        return obj
 
     def _build(self, source: Any) -> None:
         ctx, n = self.ctx, self.size
@@ -116,11 +112,6 @@ class PrefilteredCube:
         from .commands import read_level
 
         return read_level(self.ctx, self.image, level, SHADER_READ, np.float16)
-
-    def destroy(self) -> None:
-        for part in reversed(self._parts):
-            part.destroy()
-        self._parts.clear()
 
     def __repr__(self) -> str:
         return (

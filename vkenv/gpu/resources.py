@@ -15,6 +15,23 @@ HOST = vk.VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | vk.VK_MEMORY_PROPERTY_HOST_COHER
 DEVICE = vk.VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT
 
 
+class Composite:
+    """Something made of GPU objects it owns: `destroy()` destroys them newest first and is
+    safe to call twice."""
+
+    def __init__(self) -> None:
+        self._parts: list[Any] = []
+
+    def _own(self, obj: Any) -> Any:
+        self._parts.append(obj)
+        return obj
+
+    def destroy(self) -> None:
+        for part in reversed(self._parts):
+            part.destroy()
+        self._parts.clear()
+
+
 class Handle:
     """A Vulkan object owned by a context: label, handle, `destroy()` safe to call twice."""
 

@@ -10,7 +10,7 @@ import numpy as np
 from .commands import copy_image_to_buffer
 from .context import Context
 from .formats import FORMATS, SAMPLE_COUNTS
-from .resources import Buffer, Handle, Image
+from .resources import Buffer, Composite, Handle, Image
 from .vk import call, vk
 
 DEPTH_FORMAT = "d32f"
@@ -99,14 +99,14 @@ class RenderPass(Handle):
         super().__init__(ctx, f"pass-{color}-x{samples}", handle, vk.vkDestroyRenderPass)
 
 
-class RenderTarget:
+class RenderTarget(Composite):
     """Images, framebuffer and readback buffer of one size, format and sample count."""
 
     def __init__(self, ctx: Context, width: int, height: int, color: str, samples: int):
         self.ctx, self.width, self.height = ctx, width, height
         self.color_format, self.samples = color, samples
         self.dtype = READBACK_DTYPES[color]
-        self._parts: list[Any] = []
+        super().__init__()
         try:
             self._build()
         except BaseException:
@@ -139,10 +139,6 @@ class RenderTarget:
         self.readback = self._own(
             Buffer(ctx, "readback", w * h * self.color.texel_bytes, ("transfer-dst",), host=True)
         )
-
-    def _own(self, obj: Any) -> Any:
-        self._parts.append(obj)
-        return obj
 
     @property
     def memory_bytes(self) -> int:
@@ -194,8 +190,3 @@ class RenderTarget:
         """The last frame: (height, width, 4) uint8 or float32, row 0 at the top."""
         n = self.width * self.height * 4
         return self.readback.read(self.dtype, n).reshape(self.height, self.width, 4)
-
-    def destroy(self) -> None:
-        for part in reversed(self._parts):
-            part.destroy()
-        self._parts.clear()
