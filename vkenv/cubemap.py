@@ -216,3 +216,30 @@ def reflect(v: np.ndarray, n: np.ndarray) -> np.ndarray:
     v = np.asarray(v, dtype=np.float64)
     n = np.asarray(n, dtype=np.float64)
     return v - 2.0 * np.sum(n * v, axis=-1, keepdims=True) * n
+
+
+GRAZING = 1e-4
+
+
+def safe_reflect(v: np.ndarray, n: np.ndarray, front: bool = True) -> np.ndarray:
+    """The shader's reflection (frame.glsl ``safe_reflect``): finite for any input, and on
+    the viewer's side of the shading normal.
+
+    ``v`` is the eye-to-point direction, ``n`` the interpolated normal (any length, may be
+    zero or non-finite); (..., 3) float arrays. A zero or non-finite normal stands for one
+    facing the viewer; a normal facing away is tilted back to face the viewer by `GRAZING`.
+    """
+    v = np.asarray(v, dtype=np.float64)
+    n = np.asarray(n, dtype=np.float64)
+    lv = np.linalg.norm(v, axis=-1, keepdims=True)
+    v = np.where(lv > 0, v / np.where(lv > 0, lv, 1), np.array([0.0, 0.0, -1.0]))
+    with np.errstate(invalid="ignore", over="ignore"):
+        ln = np.linalg.norm(n, axis=-1, keepdims=True)
+        usable = np.isfinite(n).all(axis=-1, keepdims=True) & (ln > 0) & np.isfinite(ln)
+        n = np.where(usable, n / np.where(usable, ln, 1), -v)
+    n = np.where(usable & (not front), -n, n)
+    nv = np.sum(n * v, axis=-1, keepdims=True)
+    tilted = n - (nv + GRAZING) * v
+    tilted /= np.linalg.norm(tilted, axis=-1, keepdims=True)
+    n = np.where(nv > -GRAZING, tilted, n)
+    return reflect(v, n)

@@ -172,6 +172,49 @@ def _resolve(p: str | Path, base: Path | None) -> Path:
     return p if p.is_absolute() or base is None else base / p
 
 
+HALF_MAX = 65504.0
+
+
+@dataclass(frozen=True)
+class Sanitized:
+    """What `sanitize` changed in an HDR source, and its largest finite value."""
+
+    nonfinite: int
+    negative: int
+    peak: float
+
+    def notes(self, name: str) -> list[str]:
+        out = []
+        if self.nonfinite:
+            out.append(f"environment {name}: {self.nonfinite} NaN or Inf texel values set to 0")
+        if self.negative:
+            out.append(f"environment {name}: {self.negative} negative texel values set to 0")
+        if self.peak > HALF_MAX:
+            out.append(
+                f"environment {name}: peak {self.peak:.4g} exceeds the half-float "
+                f"limit {HALF_MAX:g}; the cube map is stored as full float"
+            )
+        return out
+
+
+def sanitize(env: CubeFaces | Equirect) -> tuple[CubeFaces | Equirect, Sanitized]:
+    """Make HDR data safe to filter: NaN and Inf values become 0 (one such texel would
+    turn its whole filter footprint, and every mip level above it, into NaN), negative
+    radiance becomes 0. LDR data cannot hold either and passes through."""
+    data = env.faces if isinstance(env, CubeFaces) else env.image
+    if data.dtype == np.uint8:
+        return env, Sanitized(0, 0, 1.0)
+    rgb = data[..., :3]
+    bad = ~np.isfinite(rgb)
+    neg = rgb < 0
+    n_bad, n_neg = int(bad.sum()), int(neg.sum())
+    if n_bad or n_neg:
+        rgb = np.where(bad | neg, 0.0, rgb).astype(np.float32)
+        data = np.concatenate([rgb, np.ones_like(rgb[..., :1])], axis=-1)
+        env = CubeFaces(data, env.name) if isinstance(env, CubeFaces) else Equirect(data, env.name)
+    return env, Sanitized(n_bad, n_neg, float(rgb.max()) if rgb.size else 0.0)
+
+
 def load_faces(paths: list[Path]) -> CubeFaces:
     """Six face images in layer order; they must be square, equal-sized and of one kind."""
     if len(paths) != 6:

@@ -24,6 +24,7 @@ class Mesh:
     normals: np.ndarray
     indices: np.ndarray
     name: str = "mesh"
+    notes: tuple[str, ...] = ()  # repairs made when the mesh was loaded
 
     def interleaved(self) -> bytes:
         """Vertex buffer contents: position then normal, 24 bytes a vertex."""
@@ -167,6 +168,36 @@ def write_obj(mesh: Mesh, path: str | Path) -> Path:
     return path
 
 
+def clean_mesh(mesh: Mesh) -> tuple[Mesh, list[str]]:
+    """Drop degenerate triangles (repeated indices or zero area) and rebuild unusable
+    normals (zero-length or non-finite) from the area-weighted normals of the triangles
+    around them. Returns the mesh and one note for each kind of repair made."""
+    p = mesh.positions.astype(np.float64)
+    t = mesh.indices.astype(np.int64)
+    notes = []
+    face_n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    area2 = np.linalg.norm(face_n, axis=1)
+    distinct = (t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 0] != t[:, 2])
+    keep = distinct & (area2 > 0) & np.isfinite(area2)
+    if not keep.all():
+        notes.append(f"mesh {mesh.name}: {int((~keep).sum())} degenerate triangles dropped")
+        t, face_n = t[keep], face_n[keep]
+    if len(t) == 0:
+        raise MeshError(f"{mesh.name}: no triangle with a non-zero area")
+    n = mesh.normals.astype(np.float64)
+    length = np.linalg.norm(n, axis=1)
+    bad = ~np.isfinite(n).all(axis=1) | ~(length > 0)
+    if bad.any():
+        rebuilt = np.zeros_like(n)
+        for corner in range(3):
+            np.add.at(rebuilt, t[:, corner], face_n)
+        rl = np.linalg.norm(rebuilt, axis=1, keepdims=True)
+        rebuilt = np.where(rl > 0, rebuilt / np.where(rl > 0, rl, 1), [0.0, 1.0, 0.0])
+        n = np.where(bad[:, None], rebuilt, n / np.where(length > 0, length, 1)[:, None])
+        notes.append(f"mesh {mesh.name}: {int(bad.sum())} zero or non-finite normals rebuilt")
+    return Mesh(mesh.positions, n.astype(np.float32), t.astype(np.uint32), mesh.name), notes
+
+
 def load_mesh(path: str | Path) -> Mesh:
     """Load an OBJ, glTF/GLB, PLY or STL file as one mesh (scenes are merged).
 
@@ -200,9 +231,9 @@ def load_mesh(path: str | Path) -> Mesh:
         raise MeshError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
     if not np.all(np.isfinite(verts)):
         raise MeshError(f"{path}: vertex positions contain NaN or Inf")
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    normals = np.where(length > 0, normals / np.where(length > 0, length, 1), 0.0)
     mesh = Mesh(
         verts.astype(np.float32), normals.astype(np.float32), faces.astype(np.uint32), path.name
     )
-    return _outward(mesh)
+    mesh, notes = clean_mesh(mesh)
+    mesh = _outward(mesh)
+    return Mesh(mesh.positions, mesh.normals, mesh.indices, mesh.name, tuple(notes))

@@ -99,6 +99,7 @@ class Renderer:
         self._parts: list[Any] = []
         self._pipelines: dict[Any, Any] = {}
         self._meshes: dict[tuple, tuple[Any, Any, int]] = {}
+        self._mesh_notes: list[str] = []
         self.info = RenderInfo(device=self.ctx.info.name)
         self.times = FrameTimes()
         try:
@@ -125,7 +126,7 @@ class Renderer:
             raise GpuError(f"image size {r.width}x{r.height} exceeds the device's limit {limit}")
         lecture = r.color == "lecture"
         env = load_environment(sc.environment.source, sc.base_dir, sc.environment.size)
-        self.env_hdr = env.hdr
+        self.env_hdr, self.env_name = env.hdr, env.name
         self.cube = self._own(
             CubeMap(
                 ctx,
@@ -181,8 +182,12 @@ class Renderer:
             )
             self.info.prefilter_ms = self.prefiltered.build_ms
             self.descriptors.write_image(2, self.prefiltered.view, self.prefiltered.sampler)
-        self.info.notes = lod_notes(scene, self.cube.levels)
         self._draws = [self._prepare(p) for p in prepare_objects(scene)]
+        self.info.notes = (
+            self.cube.sanitized.notes(self.env_name)
+            + self._mesh_notes
+            + lod_notes(scene, self.cube.levels)
+        )
         if self._frame is not None:
             self._parts.remove(self._frame)
             self._frame.destroy()
@@ -237,6 +242,7 @@ class Renderer:
         from .gpu.commands import upload_buffer
 
         mesh = load_mesh(key)
+        self._mesh_notes += list(mesh.notes)
         vb = self._own(
             upload_buffer(self.ctx, f"{mesh.name}-vertices", mesh.interleaved(), ("vertex",))
         )

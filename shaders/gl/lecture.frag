@@ -2,7 +2,10 @@
 // Kr. Changes from the lecture, each required by ../shared/CONVENTIONS.md:
 // - no `* vec3(-1.0, -1.0, 1.0)` flip: vkenv's cube maps are addressed by the direction;
 // - back faces reflect about the normal facing the viewer (as the Vulkan shader does);
-// - exposure and tone mapping after Kr (identity for LDR scenes), as in frame.glsl.
+// - exposure and tone mapping after Kr (identity for LDR scenes), as in frame.glsl;
+// - a zero or non-finite normal, or one facing away from the viewer (grazing views), is
+//   made to face the viewer first, as frame.glsl safe_reflect does: the lecture's
+//   shader reflects such rim pixels into the surface.
 // MATERIAL (0 mirror, 1 textureLod, 2 roughness blend) and TONEMAP are #defined by the
 // renderer before compiling.
 #version 400
@@ -50,8 +53,14 @@ void main () {
     // ----- Calculate Vectors -----
     // View, Normal, Reflected (eye space)
     vec3 v = normalize(frag_Position.xyz);
-    vec3 n = normalize(frag_Normal.xyz);
-    n = gl_FrontFacing ? n : -n;
+    float ln = length(frag_Normal.xyz);
+    bool usable = ln > 0.0 && !any(isnan(frag_Normal.xyz)) && !any(isinf(frag_Normal.xyz));
+    vec3 n = usable ? frag_Normal.xyz / ln : -v;
+    n = (gl_FrontFacing || !usable) ? n : -n;
+    float nv = dot(n, v);
+    if (nv > -1e-4) {
+        n = normalize(n - (nv + 1e-4) * v);
+    }
     vec3 r = reflect(v, n);
 
     // STR Vector (world space)

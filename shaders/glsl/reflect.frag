@@ -39,11 +39,7 @@ layout(location = 1) in vec3 eye_normal;
 layout(location = 0) out vec4 out_colour;
 
 void main() {
-    vec3 v = normalize(eye_position);
-    vec3 n = normalize(eye_normal);
-    // Back faces of open meshes are seen from inside: reflect about the side facing us.
-    n = gl_FrontFacing ? n : -n;
-    vec3 r = reflect(v, n);
+    vec3 r = safe_reflect(eye_position, eye_normal, gl_FrontFacing);
     vec3 str = (frame.inv_view * vec4(r, 0.0)).xyz;
 
     vec3 c;

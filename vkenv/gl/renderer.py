@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..cubemap import equirect_to_cube, mip_levels
-from ..environment import CubeFaces, load_environment
+from ..environment import HALF_MAX, CubeFaces, load_environment, sanitize
 from ..errors import GpuError
 from ..prepare import frame_matrices, load_mesh, lod_notes, prepare_objects, resolve_tonemap
 from ..renderer import TONEMAP_CODES, FrameTimes
@@ -112,7 +112,10 @@ class GLRenderer:
     def _build(self) -> None:
         sc, ctx, mgl = self.scene, self.ctx, self.mgl
         lecture = sc.render.color == "lecture"
-        env = load_environment(sc.environment.source, sc.base_dir, sc.environment.size)
+        env, clean = sanitize(
+            load_environment(sc.environment.source, sc.base_dir, sc.environment.size)
+        )
+        self._full_float = clean.peak > HALF_MAX
         if not isinstance(env, CubeFaces):
             faces = equirect_to_cube(
                 env.image[..., :3].astype(np.float64) if env.hdr else _decode(env.image),
@@ -200,8 +203,11 @@ class GLRenderer:
     def _make_cube(self, env: CubeFaces) -> None:
         n = env.size
         self.levels = mip_levels(n)
-        if env.hdr:
-            data = np.clip(env.faces, -65504, 65504).astype(np.float16)
+        if env.hdr and self._full_float:
+            data = env.faces.astype(np.float32)
+            fmt, dtype = GL_RGBA32F, "f4"
+        elif env.hdr:
+            data = env.faces.astype(np.float16)
             fmt, dtype = GL_RGBA16F, "f2"
         else:
             data = env.faces

@@ -379,6 +379,11 @@ class Context:
                 return i
         raise GpuError(f"no memory type for {what} with flags {want:#x}")
 
+    def largest_heap(self) -> int:
+        """Bytes of the device's largest memory heap."""
+        mp = self.memory_properties
+        return max(mp.memoryHeaps[i].size for i in range(mp.memoryHeapCount))
+
     # -- teardown -----------------------------------------------------------------------
     def close(self) -> None:
         """Wait for the device, destroy every live object newest first, then the device

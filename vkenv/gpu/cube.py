@@ -10,11 +10,12 @@ from typing import Any
 import numpy as np
 
 from ..cubemap import mip_levels
-from ..environment import CubeFaces, Equirect
+from ..environment import HALF_MAX, CubeFaces, Equirect, sanitize
 from ..errors import GpuError
 from .commands import GENERAL, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, transition, upload_layers
 from .compute import ComputeProgram
 from .context import Context
+from .formats import TEXEL_BYTES
 from .resources import Composite, Image, Sampler
 from .vk import vk
 
@@ -24,18 +25,18 @@ EQUIRECT_BINDINGS = ((0, "sampler", ("comp",)), (1, "storage-image", ("comp",)))
 EQUIRECT_GROUP = 8
 
 
-def cube_format(hdr: bool, lecture: bool) -> str:
-    """sRGB 8-bit for LDR faces (decoded to linear when sampled), half float for HDR;
-    the lecture's mode keeps 8-bit values as they are (UNORM, no decode)."""
+def cube_format(hdr: bool, lecture: bool, peak: float = 0.0) -> str:
+    """sRGB 8-bit for LDR faces (decoded to linear when sampled); half float for HDR, or
+    full float where the data exceed the half-float range (nothing is clamped); the
+    lecture's mode keeps 8-bit values as they are (UNORM, no decode)."""
     if hdr:
-        return "rgba16f"
+        return "rgba32f" if peak > HALF_MAX else "rgba16f"
     return "rgba8" if lecture else "rgba8-srgb"
 
 
-def half_float_faces(faces: np.ndarray) -> np.ndarray:
-    """float32 -> float16 texels, saturating at the half-float maximum instead of Inf."""
-    limit = np.finfo(np.float16).max
-    return np.clip(faces, -limit, limit).astype(np.float16)
+def cube_bytes(size: int, fmt: str) -> int:
+    """Texel bytes of a cube with its full mip chain."""
+    return sum(6 * max(1, size >> lv) ** 2 for lv in range(mip_levels(size))) * TEXEL_BYTES[fmt]
 
 
 def record_mip_chain(cb: Any, image: Image) -> None:
@@ -102,14 +103,16 @@ class CubeMap(Composite):
     ):
         self.ctx, self.label = ctx, label
         super().__init__()
+        source, self.sanitized = sanitize(source)
         self.size = source.size if isinstance(source, CubeFaces) else size
-        limit = ctx.limits.maxImageDimensionCube
-        if self.size > limit:
-            raise GpuError(f"cube size {self.size} exceeds the device's limit of {limit}")
+        self.format = cube_format(source.hdr, lecture, self.sanitized.peak)
+        if not isinstance(source, CubeFaces) and self.format in ("rgba8", "rgba8-srgb"):
+            self.format = "rgba16f"  # the compute conversion writes float storage images
+        self._check_fits(ctx)
         self.levels = mip_levels(self.size)
         try:
             if isinstance(source, CubeFaces):
-                self._from_faces(source, lecture)
+                self._from_faces(source)
             else:
                 self._from_equirect(source, lecture)
             self.sampler = self._own(
@@ -119,9 +122,27 @@ class CubeMap(Composite):
             self.destroy()
             raise
 
-    def _from_faces(self, src: CubeFaces, lecture: bool) -> None:
-        self.format = cube_format(src.hdr, lecture)
-        faces = half_float_faces(src.faces) if src.hdr else src.faces
+    def _check_fits(self, ctx: Context) -> None:
+        """Refuse, before any allocation, a cube the device cannot hold."""
+        limit = ctx.limits.maxImageDimensionCube
+        if self.size > limit:
+            raise GpuError(f"cube size {self.size} exceeds the device's limit of {limit}")
+        need = cube_bytes(self.size, self.format)
+        heap = ctx.largest_heap()
+        if need > heap // 2:
+            raise GpuError(
+                f"a {self.size}x{self.size} {self.format} cube with its mip chain "
+                f"needs {need / 2**20:.0f} MiB; the device's largest memory heap "
+                f"is {heap / 2**20:.0f} MiB (vkenv uses at most half): use a "
+                "smaller environment.size"
+            )
+
+    def _from_faces(self, src: CubeFaces) -> None:
+        faces = (
+            src.faces.astype(np.float16 if self.format == "rgba16f" else np.float32)
+            if src.hdr
+            else src.faces
+        )
         self.image = self._own(
             Image(
                 self.ctx,
@@ -145,8 +166,6 @@ class CubeMap(Composite):
             raise GpuError(
                 f"equirect width {w} exceeds the device's 2D limit {ctx.limits.maxImageDimension2D}"
             )
-        # Storage images cannot be sRGB: the converted cube is half float either way.
-        self.format = "rgba16f"
         in_fmt = "rgba32f" if src.hdr else ("rgba8" if lecture else "rgba8-srgb")
         pixels = src.image.astype(np.float32) if src.hdr else src.image
         parts: list[Any] = []
@@ -170,7 +189,10 @@ class CubeMap(Composite):
             storage_view = self.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, 0, 1)
             sampler = Sampler(ctx, "equirect-sampler", max_lod=0.0, repeat_u=True)
             parts.append(sampler)
-            program = ComputeProgram(ctx, "equirect_to_cube.comp", EQUIRECT_BINDINGS, 4)
+            shader = (
+                "equirect_to_cube_f32.comp" if self.format == "rgba32f" else "equirect_to_cube.comp"
+            )
+            program = ComputeProgram(ctx, shader, EQUIRECT_BINDINGS, 4)
             parts.append(program)
             dset = program.descriptor_set("equirect-descriptors")
             dset.write_image(0, eq.view, sampler)
@@ -196,7 +218,7 @@ class CubeMap(Composite):
         """Level ``level`` of all faces as linear-or-stored values: (6, n, n, 4)."""
         from .commands import read_level
 
-        dtype = np.float16 if self.format == "rgba16f" else np.uint8
+        dtype = {"rgba16f": np.float16, "rgba32f": np.float32}.get(self.format, np.uint8)
         return read_level(self.ctx, self.image, level, SHADER_READ, dtype)
 
     def __repr__(self) -> str:

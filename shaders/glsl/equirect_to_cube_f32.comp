@@ -1,0 +1,5 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Equirect to cube, writing rgba32f faces; the shader is equirect_to_cube.glsl.
+#define CUBE_FORMAT rgba32f
+#include "equirect_to_cube.glsl"
