@@ -80,6 +80,15 @@ def direction_to_face_st(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     return face, s, t
 
 
+def direction_to_texel(d: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Face, row and column of the texel of a face of ``size`` that holds each direction;
+    s = 1 or t = 1 exactly (a face's far edge) belongs to the last row or column."""
+    face, s, t = direction_to_face_st(d)
+    i = np.clip(np.floor(t * size), 0, size - 1).astype(np.int64)
+    j = np.clip(np.floor(s * size), 0, size - 1).astype(np.int64)
+    return face, i, j
+
+
 def face_st_to_direction(face: np.ndarray | int, s: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Unit direction for face coordinates (inverse of `direction_to_face_st`).
 
@@ -221,25 +230,43 @@ def reflect(v: np.ndarray, n: np.ndarray) -> np.ndarray:
 GRAZING = 1e-4
 
 
-def safe_reflect(v: np.ndarray, n: np.ndarray, front: bool = True) -> np.ndarray:
+def _unit(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors and a mask of the usable ones (finite, non-zero), without the overflow
+    of squaring huge components or the underflow of squaring tiny ones: (..., 3), (..., 1)."""
+    x = np.asarray(x, dtype=np.float64)
+    with np.errstate(invalid="ignore", over="ignore"):
+        big = np.max(np.abs(x), axis=-1, keepdims=True)
+        ok = np.isfinite(x).all(axis=-1, keepdims=True) & (big > 0)
+        scaled = x / np.where(ok, big, 1.0)
+        length = np.linalg.norm(scaled, axis=-1, keepdims=True)
+    return np.where(ok, scaled / np.where(ok, length, 1.0), 0.0), ok
+
+
+def safe_reflect(
+    v: np.ndarray, n: np.ndarray, front: bool = True, face: np.ndarray | None = None
+) -> np.ndarray:
     """The shader's reflection (frame.glsl ``safe_reflect``): finite for any input, and on
     the viewer's side of the shading normal.
 
     ``v`` is the eye-to-point direction, ``n`` the interpolated normal (any length, may be
-    zero or non-finite); (..., 3) float arrays. A zero or non-finite normal stands for one
-    facing the viewer; a normal facing away is tilted back to face the viewer by `GRAZING`.
+    zero or non-finite), ``face`` the triangle's geometric normal; (..., 3) float arrays. A
+    zero or non-finite normal stands for one facing the viewer; a normal facing away is
+    tilted back to face the viewer by `GRAZING`; a reflection below the face's plane is
+    lifted back above it by `GRAZING`.
     """
-    v = np.asarray(v, dtype=np.float64)
-    n = np.asarray(n, dtype=np.float64)
-    lv = np.linalg.norm(v, axis=-1, keepdims=True)
-    v = np.where(lv > 0, v / np.where(lv > 0, lv, 1), np.array([0.0, 0.0, -1.0]))
-    with np.errstate(invalid="ignore", over="ignore"):
-        ln = np.linalg.norm(n, axis=-1, keepdims=True)
-        usable = np.isfinite(n).all(axis=-1, keepdims=True) & (ln > 0) & np.isfinite(ln)
-        n = np.where(usable, n / np.where(usable, ln, 1), -v)
+    v, v_ok = _unit(v)
+    v = np.where(v_ok, v, np.array([0.0, 0.0, -1.0]))
+    n, usable = _unit(n)
+    n = np.where(usable, n, -v)
     n = np.where(usable & (not front), -n, n)
     nv = np.sum(n * v, axis=-1, keepdims=True)
-    tilted = n - (nv + GRAZING) * v
-    tilted /= np.linalg.norm(tilted, axis=-1, keepdims=True)
+    tilted = _unit(n - (nv + GRAZING) * v)[0]
     n = np.where(nv > -GRAZING, tilted, n)
-    return reflect(v, n)
+    r = reflect(v, n)
+    if face is None:
+        return r
+    g = _unit(face)[0]
+    g = np.where(np.sum(g * v, axis=-1, keepdims=True) > 0, -g, g)
+    rg = np.sum(r * g, axis=-1, keepdims=True)
+    lifted = _unit(r + (GRAZING - rg) * g)[0]
+    return np.where(rg < GRAZING, lifted, r)

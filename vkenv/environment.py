@@ -206,7 +206,7 @@ def sanitize(env: CubeFaces | Equirect) -> tuple[CubeFaces | Equirect, Sanitized
         return env, Sanitized(0, 0, 1.0)
     rgb = data[..., :3]
     bad = ~np.isfinite(rgb)
-    neg = rgb < 0
+    neg = (rgb < 0) & ~bad
     n_bad, n_neg = int(bad.sum()), int(neg.sum())
     if n_bad or n_neg:
         rgb = np.where(bad | neg, 0.0, rgb).astype(np.float32)

@@ -4,8 +4,9 @@
 // - back faces reflect about the normal facing the viewer (as the Vulkan shader does);
 // - exposure and tone mapping after Kr (identity for LDR scenes), as in frame.glsl;
 // - a zero or non-finite normal, or one facing away from the viewer (grazing views), is
-//   made to face the viewer first, as frame.glsl safe_reflect does: the lecture's
-//   shader reflects such rim pixels into the surface.
+//   made to face the viewer first, and a reflection below the triangle's own plane is
+//   lifted above it, as frame.glsl safe_reflect does: the lecture's shader reflects such
+//   rim pixels into the surface.
 // MATERIAL (0 mirror, 1 textureLod, 2 roughness blend) and TONEMAP are #defined by the
 // renderer before compiling.
 #version 400
@@ -62,6 +63,15 @@ void main () {
         n = normalize(n - (nv + 1e-4) * v);
     }
     vec3 r = reflect(v, n);
+    vec3 ng = cross(dFdx(frag_Position.xyz), dFdy(frag_Position.xyz));
+    float lg = length(ng);
+    if (lg > 0.0 && !isinf(lg)) {
+        ng = dot(ng, frag_Position.xyz) > 0.0 ? -ng / lg : ng / lg;
+        float rg = dot(r, ng);
+        if (rg < 1e-4) {
+            r = normalize(r + (1e-4 - rg) * ng);
+        }
+    }
 
     // STR Vector (world space)
     vec3 str = (u_IView * vec4(r, 0.0f)).xyz;

@@ -29,25 +29,3 @@ vec3 tonemap(vec3 c) {
     }
     return clamp(x, 0.0, 1.0);
 }
-
-// The reflected vector, kept finite and on the viewer's side of the shading normal
-// (vkenv/cubemap.py safe_reflect is the same rule on the CPU):
-// - back faces of open meshes are seen from inside: reflect about the side facing us;
-// - a zero-length or non-finite normal stands for one facing the viewer;
-// - an interpolated normal facing away from the viewer (grazing views) is tilted back
-//   until it faces the viewer by GRAZING, so that r never points into the surface.
-const float GRAZING = 1e-4;
-
-vec3 safe_reflect(vec3 eye_position, vec3 eye_normal, bool front) {
-    float lv = length(eye_position);
-    vec3 v = lv > 0.0 ? eye_position / lv : vec3(0.0, 0.0, -1.0);
-    float ln = length(eye_normal);
-    bool usable = ln > 0.0 && !any(isnan(eye_normal)) && !any(isinf(eye_normal));
-    vec3 n = usable ? eye_normal / ln : -v;
-    n = (front || !usable) ? n : -n;
-    float nv = dot(n, v);
-    if (nv > -GRAZING) {
-        n = normalize(n - (nv + GRAZING) * v);
-    }
-    return reflect(v, n);
-}

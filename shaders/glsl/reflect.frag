@@ -20,6 +20,7 @@
 
 #include "frame.glsl"
 #include "ggx.glsl"
+#include "reflection.glsl"
 
 layout(constant_id = 0) const int MATERIAL = 0;
 layout(constant_id = 2) const int SAMPLES = 16;

@@ -1,0 +1,339 @@
+"""Extreme and stiff cases (docs/robustness.md): each renders finite, with its property."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from vkenv import GpuError, Renderer, scene_from_dict
+from vkenv.environment import CubeFaces, Equirect
+from vkenv.geometry import sphere, write_obj
+from vkenv.gpu.cube import CubeMap
+
+
+def hdr_faces(n, sun=0.0, seed=0):
+    rng = np.random.default_rng(seed)
+    f = np.ones((6, n, n, 4), np.float32)
+    f[..., :3] = rng.random((6, n, n, 3)) * 0.5 + 0.25
+    if sun:
+        f[2, n // 2, n // 2, :3] = sun
+    return f
+
+
+def level_means(cube):
+    return [
+        cube.read_level(lv)[..., :3].astype(np.float64).mean((1, 2)) for lv in range(cube.levels)
+    ]
+
+
+def test_nan_and_inf_texels_are_zeroed_and_counted_not_spread(ctx):
+    f = hdr_faces(64)
+    f[0, 3, 4, 0], f[1, 5, 5, 1], f[3, 0, 0, 2] = np.nan, np.inf, -np.inf
+    f[4, 9, 9, :3] = -2.0
+    cube = CubeMap(ctx, CubeFaces(f, "bad"))
+    try:
+        assert (cube.sanitized.nonfinite, cube.sanitized.negative) == (3, 3)
+        means = level_means(cube)
+        for lv in range(cube.levels):
+            assert np.all(np.isfinite(cube.read_level(lv)))
+            # Half-float rounding of the chain: measured up to 5e-4 a level (2.3e-3 by the
+            # last); bound 7e-4 a level.
+            np.testing.assert_allclose(means[lv], means[0], rtol=7e-4 * max(lv, 1))
+    finally:
+        cube.destroy()
+
+
+@pytest.mark.parametrize(
+    ("sun", "fmt", "rtol"),
+    [
+        # A sun 10^4 times the sky fits half floats; drift up to 5e-4 a level, bound 7e-4.
+        (0.5e4, "rgba16f", 7e-4),
+        # 10^6 times the sky (5e5 > 65504) gets a full-float cube: nothing clamped, and the
+        # chain's mean drifts 1.05e-7 (float32 rounding); bound 1e-6 per level.
+        (0.5e6, "rgba32f", 1e-6),
+    ],
+)
+def test_bright_sun_keeps_every_levels_mean(ctx, sun, fmt, rtol):
+    cube = CubeMap(ctx, CubeFaces(hdr_faces(64, sun), "sun"))
+    try:
+        assert cube.format == fmt
+        means = level_means(cube)
+        for lv in range(cube.levels):
+            assert np.all(np.isfinite(cube.read_level(lv)))
+            np.testing.assert_allclose(means[lv], means[0], rtol=rtol * max(lv, 1))
+    finally:
+        cube.destroy()
+
+
+def test_sun_past_half_float_renders_finite_and_unclamped(render, tmp_path):
+    from vkenv.images import write_float
+
+    f = hdr_faces(32, 0.5e6)
+    for i, name in enumerate(("px", "nx", "py", "ny", "pz", "nz")):
+        write_float(tmp_path / f"{name}.exr", f[i, ..., :3])
+    for model in ("mirror", "blend", "mc", "prefiltered"):
+        scene = scene_from_dict(
+            {
+                "camera": {"eye": [0, 0, 3], "target": [0, 0, 0]},
+                "environment": {"source": str(tmp_path / "{face}.exr")},
+                "render": {"width": 64, "height": 64, "samples": 1},
+                "objects": [{"material": {"model": model, "roughness": 0.5, "lod": 3}}],
+            }
+        )
+        img = render(scene, float_output=True)
+        assert np.all(np.isfinite(img)), model
+
+
+def test_equirect_past_half_float_uses_the_full_float_conversion(ctx):
+    eq = np.ones((32, 64, 4), np.float32)
+    eq[10, 20, :3] = 1e6
+    cube = CubeMap(ctx, Equirect(eq, "eq"), size=16)
+    try:
+        assert cube.format == "rgba32f"
+        lv0 = cube.read_level(0)
+        assert np.all(np.isfinite(lv0)) and lv0.max() > 65504
+    finally:
+        cube.destroy()
+
+
+@pytest.mark.parametrize("size", [1, 3, 5, 48, 1000])
+def test_cube_sizes_from_one_texel_and_not_powers_of_two(render, size, tmp_path):
+    f = np.full((6, size, size, 4), 0.5, np.float32)
+    f[..., 3] = 1
+    from vkenv.images import write_float
+
+    for i, name in enumerate(("px", "nx", "py", "ny", "pz", "nz")):
+        write_float(tmp_path / f"{name}.exr", f[i, ..., :3])
+    scene = scene_from_dict(
+        {
+            "environment": {"source": str(tmp_path / "{face}.exr")},
+            "render": {"width": 32, "height": 32, "samples": 1},
+            "objects": [{"material": {"model": "lod", "lod": 20}}],
+        }
+    )
+    img = render(scene, float_output=True)
+    np.testing.assert_allclose(img[..., :3], 0.5, rtol=1e-3)
+
+
+def test_cube_larger_than_the_device_heap_is_refused_before_allocation(ctx):
+    before = set(ctx.live_objects())
+    eq = np.ones((16, 32, 4), np.float32)
+    with pytest.raises(GpuError, match=r"needs \d+ MiB; the device's largest memory heap"):
+        CubeMap(ctx, Equirect(eq, "eq"), size=16384)
+    assert set(ctx.live_objects()) == before
+
+
+def test_blur_level_past_the_chain_is_clamped_and_reported(ctx):
+    scene = scene_from_dict(
+        {
+            "environment": {"source": "sky", "size": 32},
+            "render": {"width": 16, "height": 16, "samples": 1},
+            "objects": [{"material": {"model": "lod", "lod": 9}}],
+        }
+    )
+    with Renderer(scene, context=ctx) as r:
+        assert any("past the cube's last level 5" in n for n in r.info.notes)
+        clamped = r.render()
+    scene5 = scene_from_dict(
+        {
+            "environment": {"source": "sky", "size": 32},
+            "render": {"width": 16, "height": 16, "samples": 1},
+            "objects": [{"material": {"model": "lod", "lod": 5}}],
+        }
+    )
+    with Renderer(scene5, context=ctx) as r:
+        assert np.array_equal(r.render(), clamped)
+
+
+@pytest.mark.parametrize("rough", [0.0, 1.0])
+@pytest.mark.parametrize("model", ["blend", "mc", "prefiltered"])
+def test_roughness_at_its_ends_renders_finite(render, model, rough):
+    scene = scene_from_dict(
+        {
+            "environment": {"source": "sky-hdr"},
+            "render": {"width": 32, "height": 32, "samples": 1},
+            "objects": [{"material": {"model": model, "roughness": rough}}],
+        }
+    )
+    assert np.all(np.isfinite(render(scene, float_output=True)))
+
+
+def test_broken_normals_and_degenerate_triangles(ctx, tmp_path):
+    m = sphere(32, 16)
+    n = m.normals.copy()
+    n[::7] = 0.0
+    n[3::11] = np.nan
+    n[5::13] = -n[5::13]  # facing inwards: grazing and back-facing shading normals
+    idx = np.concatenate([m.indices, [[0, 0, 1], [2, 2, 2]]]).astype(np.uint32)
+    from vkenv.geometry import Mesh
+
+    path = write_obj(Mesh(m.positions, n, idx, "broken"), tmp_path / "broken.obj")
+    scene = scene_from_dict(
+        {
+            "environment": {"source": "sky-hdr"},
+            "render": {"width": 64, "height": 64, "samples": 1},
+            "objects": [{"mesh": str(path)}],
+        }
+    )
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        img = r.render()
+        notes = " ".join(r.info.notes)
+    assert np.all(np.isfinite(img))
+    assert "degenerate triangles dropped" in notes and "normals rebuilt" in notes
+
+
+@pytest.mark.parametrize("height", [0.3, 0.02])
+def test_grazing_views_keep_the_reflection_on_the_viewers_side(ctx, tmp_path, height):
+    """A plane seen at grazing angles whose vertex normals face away from the viewer
+    (tilted below the plane): every reflected direction must be finite, unit, and leave
+    the plane on the viewer's side (r.y >= 0). Unguarded, r would continue into it."""
+    from vkenv.geometry import Mesh
+
+    pos = np.array([[-4, 0, -4], [4, 0, -4], [4, 0, 4], [-4, 0, 4]], np.float32)
+    away = np.array([0.0, -1.0, 0.4]) / np.linalg.norm([0.0, -1.0, 0.4])
+    quad = Mesh(
+        pos,
+        np.tile(away, (4, 1)).astype(np.float32),
+        np.array([[0, 2, 1], [0, 3, 2]], np.uint32),
+        "quad",
+    )
+    path = write_obj(quad, tmp_path / "quad.obj")
+    scene = scene_from_dict(
+        {
+            "camera": {"eye": [0, height, 3], "target": [0, 0, -1]},
+            "environment": {"source": "sky", "background": False},
+            "render": {"width": 96, "height": 96, "samples": 1},
+            "objects": [{"mesh": str(path), "material": {"model": "direction"}}],
+        }
+    )
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        img = r.render()[..., :3].astype(np.float64)
+    covered = np.linalg.norm(img, axis=-1) > 0.5
+    assert covered.sum() > 200
+    assert np.all(np.isfinite(img))
+    np.testing.assert_allclose(np.linalg.norm(img[covered], axis=-1), 1, atol=1e-5)
+    assert img[covered][:, 1].min() >= 0.0
+
+
+@pytest.mark.parametrize("scale", [1e-4, 1e5])
+def test_tiny_and_huge_scenes_render_as_the_unit_scene(render, scale):
+    def scene(s):
+        return scene_from_dict(
+            {
+                "camera": {"eye": [0, 0.3 * s, 3.2 * s], "near": 0.05 * s, "far": 100 * s},
+                "environment": {"source": "sky"},
+                "render": {"width": 96, "height": 96, "samples": 1},
+                "objects": [{"scale": s}],
+            }
+        )
+
+    a, b = render(scene(1.0)), render(scene(scale))
+    # Float32 positions at 1e5 round to ~1e-2 of a unit: measured at most 1/255 anywhere.
+    assert np.abs(a.astype(int) - b.astype(int)).max() <= 1
+
+
+@pytest.mark.parametrize("gap", [1e-3, 1e-5, 1e-7])
+def test_reversed_float_depth_resolves_near_far_ratio_of_1e7(render, gap):
+    """near 1e-4, far 1e3: two faces ``gap`` of their distance (~496) apart never fight."""
+    d = 500.0
+    scene = scene_from_dict(
+        {
+            "camera": {
+                "eye": [0, 0, 0],
+                "target": [0, 0, -1],
+                "near": 1e-4,
+                "far": 1e3,
+                "fov_y": 2,
+            },
+            "environment": {"source": "axes", "background": False},
+            "render": {"width": 64, "height": 64, "samples": 1},
+            "objects": [
+                {
+                    "shape": "cube",
+                    "position": [0, 0, -d],
+                    "scale": 5,
+                    "material": {"kr": [1, 0, 0]},
+                },
+                {
+                    "shape": "cube",
+                    "position": [0, 0, -d - gap * d],
+                    "scale": [10, 10, 5],
+                    "material": {"kr": [0, 0, 1]},
+                },
+            ],
+        }
+    )
+    img = render(scene)[20:44, 20:44, :3].astype(int)
+    assert int((img[..., 2] > img[..., 0]).sum()) == 0
+
+
+def _run(code, env=None):
+    import os
+
+    full = {**os.environ, **(env or {})}
+    return subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=False,
+        env=full,
+        timeout=120,
+    )
+
+
+def test_no_vulkan_loader_names_the_package(tmp_path):
+    # The bindings raise OSError on import when libvulkan.so.1 cannot be opened; a stand-in
+    # package first on the path does exactly that.
+    fake = tmp_path / "fake" / "vulkan"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("raise OSError('Cannot find Vulkan SDK version')\n")
+    code = (
+        "import sys\nfrom vkenv.cli import main\n"
+        f"sys.exit(main(['render', '-o', r'{tmp_path}/x.png']))\n"
+    )
+    import os
+
+    path = os.pathsep.join([str(tmp_path / "fake"), os.environ.get("PYTHONPATH", "")])
+    res = _run(code, {"PYTHONPATH": path})
+    assert res.returncode == 1
+    assert "libvulkan1" in res.stderr and "Traceback" not in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_no_vulkan_device_names_the_driver_package(tmp_path):
+    code = (
+        "import sys\nfrom vkenv.cli import main\n"
+        f"sys.exit(main(['render', '-o', r'{tmp_path}/x.png']))\n"
+    )
+    res = _run(
+        code,
+        {
+            "VK_ICD_FILENAMES": str(tmp_path / "none.json"),
+            "VK_DRIVER_FILES": str(tmp_path / "none.json"),
+        },
+    )
+    assert res.returncode == 1
+    assert "mesa-vulkan-drivers" in res.stderr and "Traceback" not in res.stderr, res.stderr
+
+
+def test_out_of_device_memory_is_clear_and_leaves_nothing_alive(ctx, monkeypatch):
+    import vkenv.gpu.resources as res
+    from vkenv.gpu.vk import vk
+
+    real = vk.vkAllocateMemory
+    calls = {"n": 0}
+
+    def allocate(*args):
+        calls["n"] += 1
+        if calls["n"] == 6:
+            raise vk.VkErrorOutOfDeviceMemory()
+        return real(*args)
+
+    monkeypatch.setattr(res.vk, "vkAllocateMemory", allocate)
+    before = set(ctx.live_objects())
+    scene = scene_from_dict({"render": {"width": 32, "height": 32, "samples": 1}, "objects": [{}]})
+    with pytest.raises(GpuError, match="out of memory"):
+        Renderer(scene, context=ctx)
+    assert set(ctx.live_objects()) == before
