@@ -337,3 +337,27 @@ def test_out_of_device_memory_is_clear_and_leaves_nothing_alive(ctx, monkeypatch
     with pytest.raises(GpuError, match="out of memory"):
         Renderer(scene, context=ctx)
     assert set(ctx.live_objects()) == before
+
+
+def test_exr_with_absurd_declared_size_is_refused_from_its_header(tmp_path):
+    from vkenv import ImageError
+    from vkenv.images import read_image, write_float
+
+    path = write_float(tmp_path / "a.exr", np.zeros((4, 4, 3), np.float32))
+    data = bytearray(path.read_bytes())
+    # Rewrite the dataWindow's max corner (box2i: four int32 after the attribute name).
+    at = data.find(b"dataWindow\x00box2i\x00") + len(b"dataWindow\x00box2i\x00") + 4
+    data[at + 8 : at + 16] = np.array([200000, 200000], "<i4").tobytes()
+    path.write_bytes(bytes(data))
+    with pytest.raises(ImageError, match="exceeds"):
+        read_image(path)
+
+
+def test_target_beyond_the_device_heap_is_refused_before_allocation(ctx):
+    before = set(ctx.live_objects())
+    scene = scene_from_dict(
+        {"render": {"width": 16384, "height": 16384, "samples": 4}, "objects": [{}]}
+    )
+    with pytest.raises(GpuError, match="target with 4 samples needs"):
+        Renderer(scene, context=ctx)
+    assert set(ctx.live_objects()) == before

@@ -70,6 +70,13 @@ def _read_exr(path: Path) -> np.ndarray:
     import OpenEXR
 
     try:
+        with OpenEXR.File(str(path), header_only=True) as f:
+            lo, hi = f.header()["dataWindow"]
+        w, h = int(hi[0]) - int(lo[0]) + 1, int(hi[1]) - int(lo[1]) + 1
+        if w <= 0 or h <= 0 or w * h > MAX_PIXELS:
+            raise ImageError(
+                f"{path}: declared size {w}x{h} is empty or exceeds {MAX_PIXELS} pixels"
+            )
         with OpenEXR.File(str(path)) as f:
             channels = f.channels()
             if "RGB" in channels:

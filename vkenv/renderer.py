@@ -124,6 +124,15 @@ class Renderer:
         limit = ctx.limits.maxImageDimension2D
         if max(r.width, r.height) > limit:
             raise GpuError(f"image size {r.width}x{r.height} exceeds the device's limit {limit}")
+        # Colour (MSAA and resolved), depth, readback: refused before any allocation.
+        texel = 16 if self.float_output else 4
+        need = r.width * r.height * (texel * (r.samples + 2) + 4 * r.samples)
+        if need > ctx.largest_heap() // 2:
+            raise GpuError(
+                f"a {r.width}x{r.height} target with {r.samples} samples needs "
+                f"{need / 2**20:.0f} MiB; the device's largest memory heap is "
+                f"{ctx.largest_heap() / 2**20:.0f} MiB (vkenv uses at most half)"
+            )
         lecture = r.color == "lecture"
         env = load_environment(sc.environment.source, sc.base_dir, sc.environment.size)
         self.env_hdr, self.env_name = env.hdr, env.name
