@@ -361,3 +361,15 @@ def test_target_beyond_the_device_heap_is_refused_before_allocation(ctx):
     with pytest.raises(GpuError, match="target with 4 samples needs"):
         Renderer(scene, context=ctx)
     assert set(ctx.live_objects()) == before
+
+
+def test_the_largest_power_of_two_cube_lavapipe_holds(ctx):
+    """4096² sRGB with its 13 levels (512 MiB): the largest power of two within half of
+    lavapipe's 2 GiB heap (8192² needs 2048 MiB and is refused). About 5 s here."""
+    size = 4096 if ctx.largest_heap() >= 2 * 2**30 else 1024
+    cube = CubeMap(ctx, CubeFaces(np.full((6, size, size, 4), 128, np.uint8), "big"))
+    try:
+        assert cube.levels == size.bit_length()
+        assert np.all(cube.read_level(cube.levels - 1)[..., :3] == 128)
+    finally:
+        cube.destroy()
