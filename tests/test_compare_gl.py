@@ -112,7 +112,10 @@ def test_blit_and_glgeneratemipmap_make_the_same_chain(ctx, gl_context, source, 
             "render": {"width": 8, "height": 8, "color": color},
         }
     )
-    with Renderer(scene, context=ctx) as r, GLRenderer(scene, context=gl_context) as g:
+    with (
+        Renderer(scene, context=ctx, everything=True) as r,
+        GLRenderer(scene, context=gl_context) as g,
+    ):
         vk_levels = [r.cube.read_level(i) for i in range(r.cube.levels)]
         gl_levels = [g.read_level(i) for i in range(g.levels)]
     report = chain_difference(vk_levels, gl_levels)

@@ -74,6 +74,10 @@ def test_safe_reflect_is_finite_unit_and_on_the_viewers_side(v, n, front, g):
     assert np.all(np.isfinite(r))
     np.testing.assert_allclose(np.linalg.norm(r), 1.0, atol=1e-9)
     vu, gu = unit(v), unit(g)
+    if abs(gu @ vu) < 1e-9:
+        # A face seen exactly edge-on has no front: either side is the viewer's.
+        assert abs(r @ gu) >= cubemap.GRAZING * 0.5
+        return
     gu = -gu if gu @ vu > 0 else gu
     assert r @ gu >= cubemap.GRAZING * 0.5  # above the triangle's plane, facing the viewer
 

@@ -57,7 +57,8 @@ def main() -> int:
                     "render": {"width": 8, "height": 8, "color": color},
                 }
             )
-            with Renderer(scene, context=vk) as r, GLRenderer(scene, context=gl) as g:
+            full = Renderer(scene, context=vk, everything=True)
+            with full as r, GLRenderer(scene, context=gl) as g:
                 levels = r.cube.levels
                 report = chain_difference(
                     [r.cube.read_level(i) for i in range(levels)],

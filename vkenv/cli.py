@@ -82,6 +82,11 @@ def _scene_flags(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--no-background", action="store_true", help="do not draw the skybox")
     p.add_argument("--device", help="Vulkan device index or name (see 'vkenv devices')")
+    p.add_argument(
+        "--everything",
+        action="store_true",
+        help="build every resource and pass, not only what the scene needs (see 'vkenv plan')",
+    )
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -162,6 +167,20 @@ def _parser() -> argparse.ArgumentParser:
     )
     a.add_argument("--device", help="Vulkan device index or name")
     a.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    pl = sub.add_parser(
+        "plan",
+        help="print what a scene needs, and what is left out",
+        description="Print each resource and pass the scene needs, why, "
+        "and its memory; and what is left out, and why.",
+    )
+    pl.add_argument("scene", nargs="?", help="scene TOML file (default: the shipped scene)")
+    _scene_flags(pl)
+    pl.add_argument(
+        "-o",
+        "--output",
+        default="render.png",
+        help="the output the plan is for (.png, or .exr/.npy for float)",
+    )
     d = sub.add_parser("devices", help="list Vulkan devices and say which is used")
     d.add_argument("--device", help="show which device this choice selects")
     return ap
@@ -319,7 +338,11 @@ def cmd_render(args: argparse.Namespace) -> int:
     float_output = out.suffix.lower() in FLOAT_OUTPUT_SUFFIXES
     t0 = time.perf_counter()
     with Renderer(
-        scene, device=args.device, validation=args.validation, float_output=float_output
+        scene,
+        device=args.device,
+        validation=args.validation,
+        float_output=float_output,
+        everything=args.everything,
     ) as r:
         for note in r.info.notes:
             print(f"vkenv: note: {note}", file=sys.stderr)
@@ -441,6 +464,31 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plan(args: argparse.Namespace) -> int:
+    from .environment import CubeFaces, load_environment
+    from .plan import format_plan, make_plan
+
+    scene = load_scene(args.scene) if args.scene else default_scene()
+    scene = _overrides(args, scene)
+    env = load_environment(scene.environment.source, scene.base_dir, scene.environment.size)
+    cubes = isinstance(env, CubeFaces)
+    floats = Path(args.output).suffix.lower() in FLOAT_OUTPUT_SUFFIXES
+    plan = make_plan(
+        scene,
+        source_size=env.size if cubes else scene.environment.size,
+        hdr=env.hdr,
+        equirect=not cubes,
+        float_output=floats,
+        everything=args.everything,
+    )
+    print(
+        f"plan for {scene.name} ({scene.render.width}x{scene.render.height}, "
+        f"{len(scene.objects)} objects{', everything on' if args.everything else ''}):"
+    )
+    print(format_plan(plan))
+    return 0
+
+
 def cmd_devices(args: argparse.Namespace) -> int:
     from .gpu.context import choose_device, list_devices
 
@@ -472,6 +520,7 @@ def main(argv: list[str] | None = None) -> int:
         commands = {
             "render": cmd_render,
             "compare-gl": cmd_compare_gl,
+            "plan": cmd_plan,
             "accuracy": cmd_accuracy,
             "devices": cmd_devices,
         }

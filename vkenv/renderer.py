@@ -13,9 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from .environment import load_environment
+from .environment import CubeFaces, load_environment
 from .errors import GpuError
 from .materials import Material
+from .plan import make_plan, needed_levels
 from .prepare import (
     PreparedObject,
     frame_matrices,
@@ -89,11 +90,12 @@ class Renderer:
         validation: bool = False,
         float_output: bool = False,
         context: Any = None,
+        everything: bool = False,
     ):
         from .gpu import Context
 
         self.scene = scene
-        self.float_output = float_output
+        self.float_output, self.everything = float_output, everything
         self._own_context = context is None
         self.ctx = context if context is not None else Context(device, validation=validation)
         self._parts: list[Any] = []
@@ -136,6 +138,14 @@ class Renderer:
         lecture = r.color == "lecture"
         env = load_environment(sc.environment.source, sc.base_dir, sc.environment.size)
         self.env_hdr, self.env_name = env.hdr, env.name
+        self.plan = make_plan(
+            sc,
+            source_size=env.size if isinstance(env, CubeFaces) else sc.environment.size,
+            hdr=env.hdr,
+            equirect=not isinstance(env, CubeFaces),
+            float_output=self.float_output,
+            everything=self.everything,
+        )
         self.cube = self._own(
             CubeMap(
                 ctx,
@@ -143,12 +153,16 @@ class Renderer:
                 size=sc.environment.size,
                 seamless=sc.environment.seamless,
                 lecture=lecture,
+                levels=self.plan.cube_levels,
+                base_level=self.plan.base_level,
             )
         )
         self.tonemap = resolve_tonemap(sc, env.hdr, self.float_output)
         color = "rgba32f" if self.float_output else ("rgba8" if lecture else "rgba8-srgb")
         self._check_samples(r.samples)
-        self.target = self._own(RenderTarget(ctx, r.width, r.height, color, r.samples))
+        self.target = self._own(
+            RenderTarget(ctx, r.width, r.height, color, r.samples, depth=self.plan.depth)
+        )
         self.frame_buffer = self._own(
             Buffer(ctx, "frame-uniforms", FRAME_BYTES, ("uniform",), host=True)
         )
@@ -181,8 +195,8 @@ class Renderer:
             self.prefiltered.destroy()
             self.prefiltered = None
             self.descriptors.write_image(2, self.cube.view, self.cube.sampler)
-        if self.prefiltered is None and any(
-            o.material.model == "prefiltered" for o in scene.objects
+        if self.prefiltered is None and (
+            self.plan.prefiltered or any(o.material.model == "prefiltered" for o in scene.objects)
         ):
             from .gpu.prefilter import PrefilteredCube
 
@@ -195,7 +209,7 @@ class Renderer:
         self.info.notes = (
             self.cube.sanitized.notes(self.env_name)
             + self._mesh_notes
-            + lod_notes(scene, self.cube.levels)
+            + lod_notes(scene, self.cube.full_levels)
         )
         if self._frame is not None:
             self._parts.remove(self._frame)
@@ -219,6 +233,12 @@ class Renderer:
         if prefilter_samples is not None:
             env = replace(self.scene.environment, prefilter_samples=prefilter_samples)
             self.scene = replace(self.scene, environment=env)
+        need, why = needed_levels(self.scene, self.cube.size)
+        if need > self.cube.levels:
+            raise GpuError(
+                f"the new materials need {need} mip levels ({why}); this renderer "
+                f"planned {self.cube.levels}: make it with everything=True"
+            )
         self._set_objects(self.scene)
 
     def _check_samples(self, samples: int) -> None:
@@ -278,8 +298,8 @@ class Renderer:
             samples=self.target.samples,
             vertex_input=program == "reflect",
             cull_back=cull_back,
-            depth_test=True,
-            depth_write=program == "reflect",
+            depth_test=self.plan.depth,
+            depth_write=self.plan.depth and program == "reflect",
         )
         if key not in self._pipelines:
             modules = {}
@@ -312,6 +332,10 @@ class Renderer:
         vk.vkCmdBindDescriptorSets(
             cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, layout.handle, 0, 1, sets, 0, None
         )
+        if self._skybox is not None and not self.plan.depth:
+            # No depth buffer: the background first, the one convex object over it.
+            vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, self._skybox.handle)
+            vk.vkCmdDraw(cb, 3, 1, 0, 0)
         bound = None
         for d in self._draws:
             if d.pipeline is not bound:
@@ -325,7 +349,7 @@ class Renderer:
             vk.vkCmdBindVertexBuffers(cb, 0, 1, buffers, offsets)
             vk.vkCmdBindIndexBuffer(cb, ib.handle, 0, vk.VK_INDEX_TYPE_UINT32)
             vk.vkCmdDrawIndexed(cb, count, 1, 0, 0, 0)
-        if self._skybox is not None:
+        if self._skybox is not None and self.plan.depth:
             # Drawn last: depth-tested against the cleared far plane, it shades only the
             # pixels no object covers.
             vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, self._skybox.handle)

@@ -100,6 +100,8 @@ class CubeMap(Composite):
         seamless: bool = True,
         lecture: bool = False,
         label: str = "env-cube",
+        levels: int | None = None,
+        base_level: int = 0,
     ):
         self.ctx, self.label = ctx, label
         super().__init__()
@@ -109,18 +111,71 @@ class CubeMap(Composite):
         if not isinstance(source, CubeFaces) and self.format in ("rgba8", "rgba8-srgb"):
             self.format = "rgba16f"  # the compute conversion writes float storage images
         self._check_fits(ctx)
-        self.levels = mip_levels(self.size)
+        self.full_levels = mip_levels(self.size)
+        # Generate down to the last level wanted of the final (possibly smaller) cube.
+        self.levels = min(self.full_levels, (levels or self.full_levels) + base_level)
         try:
             if isinstance(source, CubeFaces):
                 self._from_faces(source)
             else:
                 self._from_equirect(source, lecture)
+            if base_level:
+                self._drop_top_levels(base_level)
             self.sampler = self._own(
                 Sampler(ctx, f"{label}-sampler", max_lod=self.levels - 1, seamless=seamless)
             )
         except BaseException:
             self.destroy()
             raise
+
+    def _drop_top_levels(self, base: int) -> None:
+        """Keep levels ``base``.. of the chain as a cube of their own (a plan that knows
+        the screen cannot show the finer levels)."""
+        old = self.image
+        size, levels = max(1, self.size >> base), self.levels - base
+        new = Image(
+            self.ctx,
+            self.label,
+            size,
+            size,
+            self.format,
+            ("sampled", "transfer-src", "transfer-dst"),
+            layers=6,
+            levels=levels,
+            cube=True,
+        )
+        regions = [
+            vk.VkImageCopy(
+                srcSubresource=vk.VkImageSubresourceLayers(
+                    aspectMask=old.aspect, mipLevel=base + lv, baseArrayLayer=0, layerCount=6
+                ),
+                srcOffset=vk.VkOffset3D(x=0, y=0, z=0),
+                dstSubresource=vk.VkImageSubresourceLayers(
+                    aspectMask=old.aspect, mipLevel=lv, baseArrayLayer=0, layerCount=6
+                ),
+                dstOffset=vk.VkOffset3D(x=0, y=0, z=0),
+                extent=vk.VkExtent3D(width=max(1, size >> lv), height=max(1, size >> lv), depth=1),
+            )
+            for lv in range(levels)
+        ]
+
+        def record(cb: Any) -> None:
+            transition(cb, old, SHADER_READ, TRANSFER_SRC)
+            transition(cb, new, vk.VK_IMAGE_LAYOUT_UNDEFINED, TRANSFER_DST)
+            vk.vkCmdCopyImage(
+                cb, old.handle, TRANSFER_SRC, new.handle, TRANSFER_DST, len(regions), regions
+            )
+            transition(cb, new, TRANSFER_DST, SHADER_READ)
+
+        try:
+            self.ctx.submit(f"keep levels {base}.. of {self.label}", record)
+        except BaseException:
+            new.destroy()
+            raise
+        self._parts.remove(old)
+        old.destroy()
+        self.image = self._own(new)
+        self.size, self.levels, self.full_levels = size, levels, mip_levels(size)
 
     def _check_fits(self, ctx: Context) -> None:
         """Refuse, before any allocation, a cube the device cannot hold."""

@@ -18,11 +18,12 @@ READBACK_DTYPES = {"rgba8": np.uint8, "rgba8-srgb": np.uint8, "rgba32f": np.floa
 
 
 class RenderPass(Handle):
-    """Clear colour and depth, draw, leave the single-sample colour ready to copy."""
+    """Clear colour (and depth), draw, leave the single-sample colour ready to copy.
+    Attachments in order: colour, depth if any, resolve target if multisampled."""
 
     kind = "RenderPass"
 
-    def __init__(self, ctx: Context, color: str, samples: int):
+    def __init__(self, ctx: Context, color: str, samples: int, depth: bool = True):
         ms = samples > 1
         color_att = vk.VkAttachmentDescription(
             format=FORMATS[color],
@@ -48,12 +49,16 @@ class RenderPass(Handle):
             initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
             finalLayout=vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
         )
-        attachments = [color_att, depth_att]
+        attachments = [color_att, depth_att] if depth else [color_att]
         color_ref = vk.VkAttachmentReference(
             attachment=0, layout=vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL
         )
-        depth_ref = vk.VkAttachmentReference(
-            attachment=1, layout=vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL
+        depth_ref = (
+            vk.VkAttachmentReference(
+                attachment=1, layout=vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL
+            )
+            if depth
+            else None
         )
         color_refs = [color_ref]
         resolve_refs = []
@@ -72,7 +77,8 @@ class RenderPass(Handle):
             )
             resolve_refs = [
                 vk.VkAttachmentReference(
-                    attachment=2, layout=vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL
+                    attachment=len(attachments) - 1,
+                    layout=vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL,
                 )
             ]
         subpass = vk.VkSubpassDescription(
@@ -96,15 +102,18 @@ class RenderPass(Handle):
             pAttachments=attachments, pSubpasses=subpasses, pDependencies=dependencies
         )
         handle = call("vkCreateRenderPass", vk.vkCreateRenderPass, ctx.device, info, None)
-        super().__init__(ctx, f"pass-{color}-x{samples}", handle, vk.vkDestroyRenderPass)
+        label = f"pass-{color}-x{samples}{'' if depth else '-nodepth'}"
+        super().__init__(ctx, label, handle, vk.vkDestroyRenderPass)
 
 
 class RenderTarget(Composite):
     """Images, framebuffer and readback buffer of one size, format and sample count."""
 
-    def __init__(self, ctx: Context, width: int, height: int, color: str, samples: int):
+    def __init__(
+        self, ctx: Context, width: int, height: int, color: str, samples: int, depth: bool = True
+    ):
         self.ctx, self.width, self.height = ctx, width, height
-        self.color_format, self.samples = color, samples
+        self.color_format, self.samples, self.has_depth = color, samples, depth
         self.dtype = READBACK_DTYPES[color]
         super().__init__()
         try:
@@ -115,7 +124,7 @@ class RenderTarget(Composite):
 
     def _build(self) -> None:
         ctx, w, h, s = self.ctx, self.width, self.height, self.samples
-        self.render_pass = self._own(RenderPass(ctx, self.color_format, s))
+        self.render_pass = self._own(RenderPass(ctx, self.color_format, s, self.has_depth))
         if s > 1:
             self.msaa = self._own(
                 Image(ctx, "color-msaa", w, h, self.color_format, ("color", "transient"), samples=s)
@@ -123,14 +132,15 @@ class RenderTarget(Composite):
         self.color = self._own(
             Image(ctx, "color", w, h, self.color_format, ("color", "transfer-src"))
         )
-        self.depth = self._own(
-            Image(ctx, "depth", w, h, DEPTH_FORMAT, ("depth", "transient"), samples=s)
-        )
-        views = (
-            [self.msaa.view, self.depth.view, self.color.view]
-            if s > 1
-            else [self.color.view, self.depth.view]
-        )
+        views = [self.msaa.view] if s > 1 else [self.color.view]
+        self.depth = None
+        if self.has_depth:
+            self.depth = self._own(
+                Image(ctx, "depth", w, h, DEPTH_FORMAT, ("depth", "transient"), samples=s)
+            )
+            views.append(self.depth.view)
+        if s > 1:
+            views.append(self.color.view)
         info = vk.VkFramebufferCreateInfo(
             renderPass=self.render_pass.handle, pAttachments=views, width=w, height=h, layers=1
         )
@@ -153,7 +163,7 @@ class RenderTarget(Composite):
         clear_depth = vk.VkClearValue(
             depthStencil=vk.VkClearDepthStencilValue(depth=0.0, stencil=0)
         )
-        clears = [clear_color, clear_depth]
+        clears = [clear_color, clear_depth] if self.has_depth else [clear_color]
         info = vk.VkRenderPassBeginInfo(
             renderPass=self.render_pass.handle,
             framebuffer=self.framebuffer.handle,

@@ -1,0 +1,157 @@
+"""The plan: what a scene needs is built, nothing else, and the picture does not change."""
+
+import numpy as np
+import pytest
+
+from vkenv import Renderer, scene_from_dict
+from vkenv.images import write_png
+from vkenv.plan import footprint_size, make_plan
+
+
+def scene(objects, env=None, render=None):
+    return scene_from_dict(
+        {
+            "camera": {"eye": [0, 0.3, 3.2]},
+            "environment": {"source": "sky", **(env or {})},
+            "render": {"width": 96, "height": 96, "samples": 1, **(render or {})},
+            "objects": objects,
+        }
+    )
+
+
+def built(ctx, sc, **options):
+    """Labels of the objects a renderer created, and its picture."""
+    before = set(ctx.live_objects())
+    with Renderer(sc, context=ctx, **options) as r:
+        made = set(ctx.live_objects()) - before
+        img = r.render(), r.plan
+    return made, img[0], img[1]
+
+
+def has(made, text):
+    return any(text in m for m in made)
+
+
+CASES = {
+    "one mirror sphere": ([{}], {}, {}),
+    "lod 3, no skybox": ([{"material": {"model": "lod", "lod": 3}}], {"background": False}, {}),
+    "flat mirror cube": ([{"shape": "cube", "material": {"model": "mirror"}}], {}, {}),
+    "two objects": (
+        [
+            {"position": [-1, 0, 0], "scale": 0.6},
+            {"shape": "knot", "position": [1, 0, 0], "scale": 0.5},
+        ],
+        {},
+        {},
+    ),
+    "prefiltered": ([{"material": {"model": "prefiltered", "roughness": 0.5}}], {}, {}),
+    "MSAA sphere": ([{}], {}, {"samples": 4}),
+}
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_planned_render_equals_everything_on(ctx, name):
+    objs, env, render = CASES[name]
+    sc = scene(objs, env, render)
+    planned_made, planned, _ = built(ctx, sc)
+    full_made, full, _ = built(ctx, sc, everything=True)
+    # Only unused work is dropped here (no resolution is lowered): the same bytes.
+    assert np.array_equal(planned, full), name
+    assert len(planned_made) <= len(full_made)
+
+
+def test_depth_only_where_visibility_needs_it(ctx):
+    one, _, p1 = built(ctx, scene([{}]))
+    two, _, p2 = built(ctx, scene(CASES["two objects"][0]))
+    knot, _, p3 = built(ctx, scene([{"shape": "knot"}]))
+    assert not p1.depth and not has(one, "'depth'")
+    assert p2.depth and has(two, "'depth'")
+    assert p3.depth and has(knot, "'depth'")  # non-convex: it hides parts of itself
+
+
+def test_mip_levels_only_as_far_as_materials_reach(ctx):
+    made, _, plan = built(ctx, scene(*CASES["lod 3, no skybox"][:2]))
+    assert plan.cube_levels == 4
+    assert has(made, "'env-cube' 256x256x6 rgba8-srgb mips=4")
+    made, _, plan = built(ctx, scene([{}]))  # a curved mirror reaches the last level
+    assert has(made, "mips=9")
+    made, _, plan = built(ctx, scene([{"shape": "cube"}]))
+    # A flat mirror and the skybox at 96 px over 40 degrees: 256² texels are finer than
+    # pixels (footprint 216²), so level 0 and 1 (+1 for trilinear, +1 margin).
+    assert footprint_size(scene([{}])) == 216
+    assert plan.cube_levels == 3 and has(made, "mips=3")
+
+
+def test_prefilter_and_compute_only_when_a_material_reads_them(ctx):
+    made, _, plan = built(ctx, scene([{}]))
+    assert not plan.prefiltered and not has(made, "prefilter") and not has(made, ".comp")
+    made, _, plan = built(ctx, scene(CASES["prefiltered"][0]))
+    assert (plan.prefiltered and has(made, "PrefilteredCube")) or has(made, "'prefiltered'")
+    made, _, _ = built(ctx, scene([{}]), everything=True)
+    assert has(made, "'prefiltered'")
+
+
+def test_no_float_cube_for_an_ldr_source_nor_float_target_for_png(ctx):
+    made, _, _ = built(ctx, scene([{}]))
+    assert not has(made, "rgba16f") and not has(made, "rgba32f")
+    made, _, _ = built(ctx, scene([{}]), float_output=True)
+    assert has(made, "'color' 96x96x1 rgba32f")
+
+
+def test_a_cube_finer_than_the_screen_is_made_smaller(ctx, tmp_path):
+    rng = np.random.default_rng(4)
+    for name in ("px", "nx", "py", "ny", "pz", "nz"):
+        write_png(tmp_path / f"{name}.png", rng.integers(0, 256, (512, 512, 3), np.uint8))
+    sc = scene([{}], {"source": str(tmp_path / "{face}.png")})
+    made, small, plan = built(ctx, sc)
+    _, full, _ = built(ctx, sc, everything=True)
+    assert plan.source_size == 512 and plan.cube_size == 256 and plan.base_level == 1
+    assert has(made, "'env-cube' 256x256x6")
+    assert any("smaller cube" in it.name for it in plan.items)
+    # Level 0 of the 512² chain is finer than the pixels (footprint 216²): the implicit
+    # level of detail mostly reads level 1 and below anyway; the same texels,
+    # but lavapipe's level-of-detail fraction is computed against another base size and
+    # rounds differently, and where it would have magnified (lod < 2) the smaller cube
+    # reads its level 0 instead. Measured on noise faces (the worst case), 512² -> 256²:
+    # max 14/255, mean 0.47/255, 81% of pixels equal (1024² -> 256²: 8, 0.23, 82%).
+    # Bound: max 24, mean 0.75, 75% equal.
+    d = np.abs(small[..., :3].astype(int) - full[..., :3].astype(int))
+    assert d.max() <= 24 and d.mean() < 0.75, (d.max(), d.mean())
+    assert (d.max(axis=-1) == 0).mean() > 0.75
+
+
+def test_plan_command_lists_what_is_left_out(tmp_path):
+    import subprocess
+    import sys
+
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "vkenv.cli",
+            "plan",
+            "--material",
+            "lod",
+            "--lod",
+            "2",
+            "--no-background",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    out = res.stdout
+    assert "- GGX-prefiltered cube (compute)" in out and "no material reads it" in out
+    assert "- skybox pass" in out and "+ depth buffer" in out  # the knot hides itself
+    assert "total device memory" in out
+
+
+def test_pure_plan_without_gpu():
+    sc = scene([{"material": {"model": "lod", "lod": 5.5}}], {"background": False})
+    p = make_plan(sc, source_size=256, hdr=False, equirect=False, float_output=False)
+    assert p.cube_levels == 7 and not p.depth and not p.prefiltered
+    e = make_plan(
+        sc, source_size=256, hdr=False, equirect=False, float_output=False, everything=True
+    )
+    assert e.cube_levels == 9 and e.depth and e.prefiltered and e.memory > p.memory
