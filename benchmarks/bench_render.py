@@ -122,13 +122,14 @@ def main() -> int:
     n = args.repeat
     lecture = scene_from_dict(LECTURE_SCENE)
     print(f"cold start, vkenv render to PNG    {median_ms(cold_start(max(3, n // 3)))}")
-    lecture_unorm = scene_from_dict(
-        {**LECTURE_SCENE, "render": {"samples": 1, "color": "lecture"}})
+    lecture_unorm = scene_from_dict({**LECTURE_SCENE, "render": {"samples": 1, "color": "lecture"}})
     default_1x = replace(default_scene(), render=replace(default_scene().render, samples=1))
-    for label, scene in (("default scene, MSAA 4x", default_scene()),
-                         ("default scene, 1x", default_1x),
-                         ("lecture sphere, sRGB", lecture),
-                         ("lecture sphere, UNORM", lecture_unorm)):
+    for label, scene in (
+        ("default scene, MSAA 4x", default_scene()),
+        ("default scene, 1x", default_1x),
+        ("lecture sphere, sRGB", lecture),
+        ("lecture sphere, UNORM", lecture_unorm),
+    ):
         for size in (512, 1024):
             totals, parts = frame_times(scene, size, n, args.device)
             split = ", ".join(f"{k} {v:.2f}" for k, v in parts.items())
@@ -139,8 +140,10 @@ def main() -> int:
                 print(f"OpenGL {label:22s} {size:4d}²  unavailable: {exc}")
                 continue
             ratio = statistics.median(totals) / statistics.median(gl_totals)
-            print(f"OpenGL {label:22s} {size:4d}²  {median_ms(gl_totals)}  "
-                  f"[Vulkan/OpenGL {ratio:.2f}]")
+            print(
+                f"OpenGL {label:22s} {size:4d}²  {median_ms(gl_totals)}  "
+                f"[Vulkan/OpenGL {ratio:.2f}]"
+            )
     print(f"mip chain, 1024² cube, 6 faces     {median_ms(mip_chain_ms(1024, n, args.device))}")
     print(f"turntable frame, default 512²      {median_ms(turntable_ms(n, args.device))}")
     return 0

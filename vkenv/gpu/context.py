@@ -338,6 +338,15 @@ class Context:
         if obj in self._objects:
             self._objects.remove(obj)
 
+    def allocated_bytes(self) -> int:
+        """Device memory held now by live buffers and images (their allocations' sizes)."""
+        total = 0
+        for o in self._objects:
+            total += getattr(o, "memory_size", 0) or (
+                getattr(o, "size", 0) if o.kind == "Buffer" else 0
+            )
+        return total
+
     def live_objects(self) -> list[str]:
         """Labels of objects created and not yet destroyed."""
         return [repr(o) for o in self._objects]
