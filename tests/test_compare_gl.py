@@ -49,7 +49,7 @@ def test_vulkan_and_opengl_draw_the_same_picture(ctx, gl_context, knot_obj, name
     # rounding between the two compiled shaders (the lecture transforms normals by V*M, the
     # Vulkan port by its inverse transpose; two GLSL front ends): a 1-ulp change in the
     # reflected vector can move one bilinear weight across an 8-bit step. Measured over
-    # this matrix: at most 1/255, in at most 0.043% of pixels, isolated and inside the
+    # this matrix: at most 1/255, in at most 0.049% of pixels, isolated and inside the
     # objects. Bound: 1/255 in at most 0.1% of pixels.
     if not (d.max_abs <= 1 and d.share_differing <= 1e-3):
         folder = save_failure(
