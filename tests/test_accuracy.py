@@ -217,3 +217,37 @@ def test_accuracy_command_writes_table_csv_and_plot(tmp_path):
     assert len(csv_text) == 1 + 6 + 2 + 1
     assert "| prefiltered |" in (tmp_path / "acc.md").read_text()
     assert (tmp_path / "acc.png").stat().st_size > 10000
+
+
+def test_sun_split_prefilter_conserves_the_suns_energy(ctx):
+    """The prefilter that takes the sun's texels out and adds them exactly (vkenv/ggx.py
+    split_sun, lobe_normaliser): measured at 256² within 0.1-0.6% per level at 64 and 512
+    samples, where filtered importance sampling alone gains up to +46% and +5%. Bound 1%
+    (2% for a 64² source, whose 8² last level holds a sun of 11 texels: measured -1.7%)."""
+    for n, samples, rtol in ((256, 64, 1e-2), (64, 512, 2e-2)):
+        cube = CubeMap(ctx, generate_faces("sky-hdr", n))
+        pre = PrefilteredCube(ctx, cube, samples=samples, split_sun=True)
+        try:
+            assert pre.sun_texels > 0
+            w = texel_solid_angles(n)
+            base = (cube.read_level(0)[..., :3].astype(np.float64) * w[..., None]).sum((0, 1, 2))
+            for level in range(pre.levels):
+                lv = pre.read_level(level)[..., :3].astype(np.float64)
+                assert np.all(np.isfinite(lv))
+                mean = (lv * texel_solid_angles(lv.shape[1])[..., None]).sum((0, 1, 2))
+                np.testing.assert_allclose(mean, base, rtol=rtol, err_msg=f"{n} level {level}")
+        finally:
+            pre.destroy()
+            cube.destroy()
+
+
+def test_lobe_normaliser_matches_a_quadrature():
+    from vkenv.cubemap import face_texel_directions
+    from vkenv.ggx import ggx_d, lobe_normaliser
+
+    dirs = face_texel_directions(256).reshape(-1, 3)
+    omega = texel_solid_angles(256).reshape(-1)
+    c = dirs[:, 2]
+    for alpha in (0.0625, 0.25, 1.0):
+        w = np.where(c > 0, ggx_d(np.sqrt(np.clip((1 + c) / 2, 0, 1)), alpha) * c, 0)
+        assert lobe_normaliser(alpha) == pytest.approx(float(np.sum(w * omega)), rel=1e-3)

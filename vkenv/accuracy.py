@@ -45,7 +45,7 @@ class Method:
                 samples=int(self.value),
                 filtered=self.name == "mc-fis",
             )
-        if self.name == "prefiltered":
+        if self.name in ("prefiltered", "prefiltered-sun"):
             return Material(model="prefiltered", roughness=roughness)
         raise ValueError(f"unknown method {self.name!r}")
 
@@ -54,7 +54,7 @@ class Method:
         return f"{self.name} {self.parameter}={self.value:g}"
 
 
-METHOD_NAMES = ("lod", "blend", "mc", "mc-fis", "prefiltered")
+METHOD_NAMES = ("lod", "blend", "mc", "mc-fis", "prefiltered", "prefiltered-sun")
 
 
 def default_methods(
@@ -73,8 +73,8 @@ def default_methods(
             out += [Method("blend", "level", v) for v in (4, 5, 6, 7, 8)]
         elif name in ("mc", "mc-fis"):
             out += [Method(name, "N", n) for n in mc_samples]
-        elif name == "prefiltered":
-            out += [Method("prefiltered", "prefilter N", n) for n in prefilter_samples]
+        elif name in ("prefiltered", "prefiltered-sun"):
+            out += [Method(name, "prefilter N", n) for n in prefilter_samples]
         else:
             raise ValueError(f"unknown method {name!r}; expected one of {METHOD_NAMES}")
     return out
@@ -235,15 +235,19 @@ def _measure_method(
 ) -> list[Row]:
     rows = []
     for ref in refs:
-        pre_n = int(method.value) if method.name == "prefiltered" else None
-        renderer.set_materials(method.material(ref.roughness), prefilter_samples=pre_n)
+        prefiltered = method.name.startswith("prefiltered")
+        pre_n = int(method.value) if prefiltered else None
+        mode = ("sun" if method.name == "prefiltered-sun" else "fis") if prefiltered else None
+        renderer.set_materials(
+            method.material(ref.roughness), prefilter_samples=pre_n, prefilter=mode
+        )
         img = renderer.render()  # compiles a new pipeline: not timed
         times = []
         for _ in range(frames):
             img = renderer.render()
             times.append(renderer.times.total_ms)
         figures = measure(img[..., :3].astype(np.float64), ref, mask, hdr)
-        pre = renderer.info.prefilter_ms if method.name == "prefiltered" else None
+        pre = renderer.info.prefilter_ms if prefiltered else None
         rows.append(
             Row(
                 method.name,
@@ -316,7 +320,7 @@ def plot(rows: list[Row], path: Path, title: str) -> Path:
     colours = dict(
         zip(
             METHOD_NAMES,
-            ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"),
+            ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"),
             strict=True,
         )
     )

@@ -144,8 +144,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     a.add_argument(
         "--methods",
-        default="lod,blend,mc,mc-fis,prefiltered",
-        help="comma-separated: lod, blend, mc, mc-fis, prefiltered",
+        default="lod,blend,mc,mc-fis,prefiltered,prefiltered-sun",
+        help="comma-separated: lod, blend, mc, mc-fis, prefiltered, prefiltered-sun",
     )
     a.add_argument(
         "--mc-samples",

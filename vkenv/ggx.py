@@ -76,3 +76,52 @@ def lobe_cpu(
         w = np.where(c > 0, ggx_d(cos_h, alpha) * c, 0.0) * omega
         out[start : start + chunk] = (w @ radiance) / w.sum(axis=1, keepdims=True)
     return out
+
+
+def lobe_normaliser(alpha: float, steps: int = 20000) -> float:
+    """W(alpha) = integral of D(h) (R.l) dl over R.l > 0, in steradians.
+
+    Over the angle theta_l between R and l (h halfway, so cos theta_h = cos(theta_l / 2)):
+    W = 2 pi * integral of D(cos(theta_l / 2)) cos(theta_l) sin(theta_l) dtheta_l, taken on
+    a grid fine near 0, where the lobe of a small alpha lives.
+    """
+    t = (np.linspace(0.0, 1.0, steps + 1) ** 3) * (np.pi / 2)  # dense near theta = 0
+    f = ggx_d(np.cos(t / 2), alpha) * np.cos(t) * np.sin(t)
+    return float(2 * np.pi * np.sum((f[1:] + f[:-1]) / 2 * np.diff(t)))
+
+
+def split_sun(faces: np.ndarray, factor: float = 16.0, limit: int = 65536):
+    """Separate the texels far brighter than the sky (a sun) from the rest.
+
+    Parameters
+    ----------
+    faces : (6, N, N, 4) float linear radiance.
+    factor : a texel is part of the sun when its luminance exceeds ``factor`` times the
+        median luminance.
+    limit : at most this many sun texels (the brightest); the rest stay in the smooth part.
+
+    Returns
+    -------
+    smooth : the faces with every sun texel replaced by the threshold's radiance in the
+        texel's own colour ratio (so the smooth part holds no stiff values);
+    sun : (K, 8) float32 rows: unit direction xyz, 0, the excess radiance rgb (texel minus
+        its smooth replacement), its solid angle.
+    """
+    from .cubemap import face_texel_directions
+
+    faces = np.asarray(faces, np.float64)
+    n = faces.shape[1]
+    lum = faces[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
+    threshold = factor * max(float(np.median(lum)), 1e-12)
+    bright = lum > threshold
+    if bright.sum() > limit:
+        cut = np.sort(lum[bright])[-limit]
+        bright &= lum >= cut
+    smooth = faces.copy()
+    scale = np.where(bright, threshold / np.maximum(lum, 1e-30), 1.0)
+    smooth[..., :3] = faces[..., :3] * scale[..., None]
+    dirs = face_texel_directions(n)[bright]
+    excess = (faces[..., :3] - smooth[..., :3])[bright]
+    omega = texel_solid_angles(n)[bright]
+    sun = np.concatenate([dirs, np.zeros((len(dirs), 1)), excess, omega[:, None]], axis=1)
+    return smooth.astype(np.float32), sun.astype(np.float32)

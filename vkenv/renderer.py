@@ -190,7 +190,10 @@ class Renderer:
         from .gpu.commands import RecordedCommands
 
         want = scene.environment.prefilter_samples
-        if self.prefiltered is not None and self.prefiltered.samples != want:
+        split = scene.environment.prefilter == "sun"
+        if self.prefiltered is not None and (
+            self.prefiltered.samples != want or self.prefiltered.split_sun != split
+        ):
             self._parts.remove(self.prefiltered)
             self.prefiltered.destroy()
             self.prefiltered = None
@@ -201,7 +204,7 @@ class Renderer:
             from .gpu.prefilter import PrefilteredCube
 
             self.prefiltered = self._own(
-                PrefilteredCube(self.ctx, self.cube, samples=scene.environment.prefilter_samples)
+                PrefilteredCube(self.ctx, self.cube, samples=want, split_sun=split)
             )
             self.info.prefilter_ms = self.prefiltered.build_ms
             self.descriptors.write_image(2, self.prefiltered.view, self.prefiltered.sampler)
@@ -217,7 +220,10 @@ class Renderer:
         self._frame = self._own(RecordedCommands(self.ctx, "frame", self._record_frame))
 
     def set_materials(
-        self, materials: list[Material] | Material, prefilter_samples: int | None = None
+        self,
+        materials: list[Material] | Material,
+        prefilter_samples: int | None = None,
+        prefilter: str | None = None,
     ) -> None:
         """Give the objects new materials (one for all, or one each) without rebuilding
         the cube, meshes or target; pipelines of new models are built and cached. A new
@@ -230,8 +236,13 @@ class Renderer:
             self.scene,
             objects=tuple(replace(o, material=m) for o, m in zip(objs, mats, strict=True)),
         )
-        if prefilter_samples is not None:
-            env = replace(self.scene.environment, prefilter_samples=prefilter_samples)
+        if prefilter_samples is not None or prefilter is not None:
+            env = self.scene.environment
+            env = replace(
+                env,
+                prefilter_samples=prefilter_samples or env.prefilter_samples,
+                prefilter=prefilter or env.prefilter,
+            )
             self.scene = replace(self.scene, environment=env)
         need, why = needed_levels(self.scene, self.cube.size)
         if need > self.cube.levels:

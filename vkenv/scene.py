@@ -43,6 +43,7 @@ class Environment:
     seamless: bool = True
     background: bool = True
     prefilter_samples: int = 512
+    prefilter: str = "fis"  # or "sun": split a small bright sun off and add it exactly
 
 
 @dataclass(frozen=True)
@@ -189,7 +190,7 @@ def _environment(data: Any, origin: str) -> Environment:
         data,
         "environment",
         origin,
-        ("source", "size", "seamless", "background", "prefilter_samples"),
+        ("source", "size", "seamless", "background", "prefilter_samples", "prefilter"),
     )
     d = Environment()
     src = f.get("source", d.source)
@@ -205,6 +206,7 @@ def _environment(data: Any, origin: str) -> Environment:
         seamless=f.boolean("seamless", d.seamless),
         background=f.boolean("background", d.background),
         prefilter_samples=f.integer("prefilter_samples", d.prefilter_samples, 1, 65536),
+        prefilter=f.choice("prefilter", d.prefilter, ("fis", "sun")),
     )
 
 

@@ -12,10 +12,14 @@ import struct
 import time
 from typing import Any
 
+import numpy as np
+
+from ..environment import CubeFaces
+from ..ggx import lobe_normaliser, split_sun
 from .commands import GENERAL, SHADER_READ, UNDEFINED, transition
 from .compute import ComputeProgram
 from .context import Context
-from .resources import Composite, Image, Sampler
+from .resources import Buffer, Composite, Image, Sampler
 from .vk import vk
 
 # Mirrors prefilter_ggx.comp: binding 0 the source samplerCube, 1 one level as storage,
@@ -24,6 +28,7 @@ PREFILTER_BINDINGS = (
     (0, "sampler", ("comp",)),
     (1, "storage-image", ("comp",)),
     (2, "sampler", ("comp",)),
+    (3, "storage-buffer", ("comp",)),
 )
 PREFILTER_LEVELS = 6
 GROUP = 8
@@ -46,8 +51,10 @@ class PrefilteredCube(Composite):
         samples: int = 512,
         levels: int = PREFILTER_LEVELS,
         label: str = "prefiltered",
+        split_sun: bool = False,
     ):
         self.ctx, self.label, self.samples = ctx, label, samples
+        self.split_sun, self.sun_texels = split_sun, 0
         self.size = source.size
         self.levels = max(1, min(levels, source.levels))
         super().__init__()
@@ -73,20 +80,23 @@ class PrefilteredCube(Composite):
             )
         )
         self.sampler = self._own(Sampler(ctx, f"{self.label}-sampler", max_lod=self.levels - 1))
-        program = ComputeProgram(ctx, "prefilter_ggx.comp", PREFILTER_BINDINGS, 16)
+        program = ComputeProgram(ctx, "prefilter_ggx.comp", PREFILTER_BINDINGS, 24)
+        temporary: list[Any] = [program]
         try:
+            smooth, sun, count = self._sun_parts(source, temporary)
             jobs = []
             texels = source.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, 0, 1)
             for level in range(self.levels):
                 view = self.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, level, 1)
                 dset = program.descriptor_set(f"{self.label}-level{level}")
-                dset.write_image(0, source.view, source.sampler)
+                dset.write_image(0, smooth.view, smooth.sampler)
                 dset.write_image(1, view, None, GENERAL)
                 dset.write_image(2, texels, source.sampler)
+                dset.write_uniform(3, sun, sun.size, "storage-buffer")
                 size = max(1, n >> level)
-                push = struct.pack(
-                    "<iiff", size, self.samples, level_roughness(level, self.levels), float(n)
-                )
+                rough = level_roughness(level, self.levels)
+                w = lobe_normaliser(rough * rough) if rough > 0 else 1.0
+                push = struct.pack("<iiffif", size, self.samples, rough, float(n), count, w)
                 groups = math.ceil(size / GROUP)
                 jobs.append((dset, push, (groups, groups, 6)))
 
@@ -100,7 +110,28 @@ class PrefilteredCube(Composite):
             ctx.submit(f"prefilter {self.label}", record)
             self.build_ms = (time.perf_counter() - t0) * 1e3
         finally:
-            program.destroy()
+            for t in reversed(temporary):
+                t.destroy()
+
+    def _sun_parts(self, source: Any, temporary: list) -> tuple[Any, Any, int]:
+        """The cube the importance sampling reads, the sun-texel buffer and its count:
+        with ``split_sun``, the source without its sun and the sun's texels; else the
+        source and an empty list."""
+        rows = np.zeros((1, 8), np.float32)
+        smooth = source
+        if self.split_sun and source.format in ("rgba16f", "rgba32f"):
+            faces = source.read_level(0).astype(np.float32)
+            rest, rows = split_sun(faces)
+            if len(rows):
+                from .cube import CubeMap
+
+                smooth = CubeMap(self.ctx, CubeFaces(rest, "smooth"), label="smooth-env")
+                temporary.append(smooth)
+            self.sun_texels = len(rows)
+        buf = Buffer(self.ctx, "sun-texels", max(32, rows.nbytes), ("storage",), host=True)
+        temporary.append(buf)
+        buf.write(np.ascontiguousarray(rows if len(rows) else np.zeros((1, 8), np.float32)))
+        return smooth, buf, len(rows) if self.split_sun else 0
 
     @property
     def view(self) -> Any:
