@@ -11,7 +11,8 @@
 //   2 blend        Kr * (texture(env, r) * (1 - roughness) + textureLod(env, r, lod) * roughness)
 //   3 mc           Kr * GGX lobe around r by SAMPLES importance samples (ggx.glsl), each
 //                  read at level 0, or at its filtered-importance-sampling level if FILTERED
-//   4 prefiltered  Kr * textureLod(prefiltered, r, roughness * (levels - 1))
+//   4 prefiltered  Kr * textureLod(prefiltered, r, roughness^(2/3) * (levels - 1)): level
+//                  k holds roughness (k / (levels - 1))^1.5 (vkenv/gpu/prefilter.py)
 //   5 direction    the world-space reflected direction itself (a diagnostic and the input
 //                  of the reference integrator), unshaded and untone-mapped
 // Constants 2 and 3: SAMPLES and FILTERED of the mc model.
@@ -69,7 +70,7 @@ void main() {
         c = weight > 0.0 ? sum / weight : textureLod(env, R, 0.0).rgb;
     } else if (MATERIAL == 4) {
         float last = float(textureQueryLevels(prefiltered) - 1);
-        c = textureLod(prefiltered, str, roughness * last).rgb;
+        c = textureLod(prefiltered, str, pow(roughness, 2.0 / 3.0) * last).rgb;
     } else if (MATERIAL == 0) {
         c = texture(env, str).rgb;
     } else if (MATERIAL == 1) {

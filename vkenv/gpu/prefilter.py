@@ -1,8 +1,10 @@
 """The GGX-prefiltered cube map: one mip level per roughness, made by a compute shader once
 per environment (shaders/glsl/prefilter_ggx.comp).
 
-Level k of L holds roughness k / (L - 1): level 0 is the source itself (roughness 0), the
-last level roughness 1, and trilinear filtering between levels interpolates roughness.
+Level k of L holds roughness (k / (L - 1))^1.5: level 0 is the source itself (roughness 0),
+the last level roughness 1, and the levels crowd towards small roughness, where a lobe
+changes fastest (with L = 6: 0, 0.09, 0.25, 0.46, 0.72, 1). Materials read the level
+(L - 1) roughness^(2/3), and trilinear filtering between levels interpolates roughness.
 """
 
 from __future__ import annotations
@@ -35,8 +37,12 @@ GROUP = 8
 
 
 def level_roughness(level: int, levels: int) -> float:
-    """The documented mapping: level k of ``levels`` holds roughness k / (levels - 1)."""
-    return level / (levels - 1) if levels > 1 else 0.0
+    """The documented mapping: level k of ``levels`` holds roughness (k / (levels - 1))^1.5.
+
+    A linear mapping put roughness 0.1 halfway between the mirror level and a 0.2 lobe, and
+    blending two lobes does not make the lobe between them: 6.1% error at roughness 0.1 on
+    the smooth sky against 1.0% with this one (docs/accuracy.md)."""
+    return (level / (levels - 1)) ** 1.5 if levels > 1 else 0.0
 
 
 class PrefilteredCube(Composite):
