@@ -160,7 +160,7 @@ def test_stiff_sun_prefilter_stays_finite_and_conserves_energy(ctx):
     """A sun 10^4 times the sky: the prefilter must not overflow half floats or lose the
     sun's energy. A normalised zonal lobe keeps the sphere's mean radiance; filtered
     importance sampling reads blurred source levels, which brightens a sun that small.
-    Measured at 64² and 512 samples: +0.9% to +4.4% per level (+5.3% at 256²; at 64 samples
+    Measured at 64² and 512 samples: +0.0% to +4.4% per level (+5.3% at 256²; at 64 samples
     up to +46%, see docs/accuracy.md). Bound: 6%."""
     cube = CubeMap(ctx, generate_faces("sky-hdr", 64))
     pre = PrefilteredCube(ctx, cube, samples=512)
