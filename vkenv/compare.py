@@ -27,15 +27,6 @@ class ImageDifference:
     flip_mean: float
     diff: np.ndarray = field(repr=False)
 
-    def figures(self) -> dict[str, float]:
-        return {
-            "max_abs": self.max_abs,
-            "mean_abs": self.mean_abs,
-            "share_differing": self.share_differing,
-            "psnr_db": self.psnr_db,
-            "flip_mean": self.flip_mean,
-        }
-
 
 def psnr(a: np.ndarray, b: np.ndarray) -> float:
     """Peak signal-to-noise ratio of 8-bit images in dB; inf when identical."""

@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 
 FACE_NAMES = ("px", "nx", "py", "ny", "pz", "nz")
-FACE_LABELS = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
 
 # Per face: (axis of ma, sign of ma, (axis, sign) of sc, (axis, sign) of tc), from the
 # Vulkan specification's cube map face selection table.
@@ -21,6 +20,16 @@ _FACE_TABLE = (
     (2, +1, (0, +1), (1, -1)),
     (2, -1, (0, -1), (1, -1)),
 )
+
+
+# Bytes per texel of each cube or target format vkenv uses (names as in vkenv/gpu/formats.py).
+TEXEL_BYTES = {"rgba8": 4, "rgba8-srgb": 4, "rgba16f": 8, "rgba32f": 16, "d32f": 4}
+
+
+def cube_bytes(size: int, fmt: str, levels: int | None = None) -> int:
+    """Texel bytes of a cube of ``size`` in ``fmt`` with ``levels`` levels (default: all)."""
+    n = mip_levels(size) if levels is None else levels
+    return sum(6 * max(1, size >> lv) ** 2 for lv in range(n)) * TEXEL_BYTES[fmt]
 
 
 def mip_levels(size: int) -> int:

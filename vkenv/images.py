@@ -23,10 +23,6 @@ FLOAT_OUTPUT_SUFFIXES = (".exr", ".npy")
 MAX_PIXELS = 16384 * 8192
 
 
-def is_hdr_path(path: str | Path) -> bool:
-    return Path(path).suffix.lower() in HDR_SUFFIXES
-
-
 def read_image(path: str | Path) -> np.ndarray:
     """Read an image file.
 

@@ -11,12 +11,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .cubemap import mip_levels
+from .cubemap import TEXEL_BYTES, cube_bytes, mip_levels
 from .scene import Scene
 
 CONVEX_SHAPES = ("sphere", "cube")
-# Texel bytes of each cube format, and of the targets.
-_BYTES = {"rgba8": 4, "rgba8-srgb": 4, "rgba16f": 8, "rgba32f": 16}
 
 
 @dataclass(frozen=True)
@@ -129,13 +127,12 @@ def make_plan(
     why_levels = "everything on: the full chain"
     if not everything:
         levels, why_levels = needed_levels(scene, size)
-    cube_bytes = sum(6 * max(1, size >> lv) ** 2 for lv in range(levels)) * _BYTES[fmt]
     items.append(
         Item(
             f"cube {size}² {fmt}, {levels} of {mip_levels(size)} levels",
             True,
             why_levels,
-            cube_bytes,
+            cube_bytes(size, fmt, levels),
         )
     )
     items.append(
@@ -147,7 +144,7 @@ def make_plan(
     )
     uses_prefilter = any(o.material.model == "prefiltered" for o in objs)
     prefiltered = uses_prefilter or everything
-    pre_bytes = sum(6 * max(1, source_size >> lv) ** 2 for lv in range(6)) * 8
+    pre_bytes = cube_bytes(source_size, "rgba16f", min(6, mip_levels(source_size)))
     items.append(
         Item(
             "GGX-prefiltered cube (compute)",
@@ -161,6 +158,7 @@ def make_plan(
     convex_alone = len(objs) <= 1 and all(o.shape in CONVEX_SHAPES for o in objs)
     depth = everything or not convex_alone
     px = r.width * r.height
+    target = "rgba32f" if float_output else "rgba8-srgb"
     items.append(
         Item(
             "depth buffer",
@@ -180,7 +178,7 @@ def make_plan(
             f"multisampled colour x{r.samples}",
             r.samples > 1,
             "asked for (render.samples)" if r.samples > 1 else "not asked for",
-            (16 if float_output else 4) * px * r.samples if r.samples > 1 else 0,
+            TEXEL_BYTES[target] * px * r.samples if r.samples > 1 else 0,
         )
     )
     items.append(
@@ -190,7 +188,7 @@ def make_plan(
             "float output asked for (.exr, .npy)"
             if float_output
             else "PNG output: 8-bit after tone mapping",
-            (16 if float_output else 4) * px * 2,
+            TEXEL_BYTES[target] * px * 2,
         )
     )
     items.append(

@@ -335,6 +335,7 @@ class Renderer:
 
     def _record_frame(self, cb: Any) -> None:
         """The whole frame, recorded once: only the Frame uniforms change between frames."""
+        from .gpu.resources import host_bytes
         from .gpu.vk import vk
 
         target, layout = self.target, self.layout
@@ -354,7 +355,7 @@ class Renderer:
                 bound = d.pipeline
             vb, ib, count = self._meshes[d.mesh_key]
             vk.vkCmdPushConstants(
-                cb, layout.handle, layout.push_stages, 0, len(d.push), _ffi_bytes(d.push)
+                cb, layout.handle, layout.push_stages, 0, len(d.push), host_bytes(d.push)
             )
             buffers, offsets = [vb.handle], [0]
             vk.vkCmdBindVertexBuffers(cb, 0, 1, buffers, offsets)
@@ -419,12 +420,6 @@ class Renderer:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _ffi_bytes(data: bytes) -> Any:
-    from .gpu.resources import host_bytes
-
-    return host_bytes(data)
 
 
 def render(scene: Scene, **options: Any) -> np.ndarray:

@@ -225,7 +225,7 @@ class GLRenderer:
 
     def read_level(self, level: int) -> np.ndarray:
         """Level ``level`` of the six faces: (6, n, n, 4) uint8 or float16, as stored."""
-        n = max(1, self.scene_size() >> level)
+        n = max(1, self.cube.size[0] >> level)
         half = self.cube_format == "rgba16f"
         out = np.empty((6, n, n, 4), np.float16 if half else np.uint8)
         self.cube.use(0)
@@ -238,9 +238,6 @@ class GLRenderer:
                 out[f].ctypes.data,
             )
         return out
-
-    def scene_size(self) -> int:
-        return self.cube.size[0]
 
     def render(self, camera: Camera | None = None) -> np.ndarray:
         """One frame: (H, W, 4) uint8 or float32, row 0 at the top, like `vkenv.Renderer`."""

@@ -33,9 +33,11 @@ class ComputeProgram(Composite):
             self.destroy()
             raise
 
-    def descriptor_set(self, label: str) -> DescriptorSet:
-        """A new descriptor set of this program's layout, destroyed with the program."""
-        return self._own(DescriptorSet(self.ctx, label, self.set_layout))
+    def descriptor_set(self, label: str, owned: bool = True) -> DescriptorSet:
+        """A new descriptor set of this program's layout, destroyed with the program, or by
+        the caller when not ``owned`` (sets made for one dispatch)."""
+        dset = DescriptorSet(self.ctx, label, self.set_layout)
+        return self._own(dset) if owned else dset
 
     def record(
         self, cb: Any, dset: DescriptorSet, push: bytes, groups: tuple[int, int, int]

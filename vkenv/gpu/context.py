@@ -340,12 +340,7 @@ class Context:
 
     def allocated_bytes(self) -> int:
         """Device memory held now by live buffers and images (their allocations' sizes)."""
-        total = 0
-        for o in self._objects:
-            total += getattr(o, "memory_size", 0) or (
-                getattr(o, "size", 0) if o.kind == "Buffer" else 0
-            )
-        return total
+        return sum(getattr(o, "memory_size", 0) for o in self._objects)
 
     def live_objects(self) -> list[str]:
         """Labels of objects created and not yet destroyed."""

@@ -9,13 +9,12 @@ from typing import Any
 
 import numpy as np
 
-from ..cubemap import mip_levels
+from ..cubemap import cube_bytes, mip_levels
 from ..environment import HALF_MAX, CubeFaces, Equirect, sanitize
 from ..errors import GpuError
 from .commands import GENERAL, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, transition, upload_layers
 from .compute import ComputeProgram
 from .context import Context
-from .formats import TEXEL_BYTES
 from .resources import Composite, Image, Sampler
 from .vk import vk
 
@@ -32,11 +31,6 @@ def cube_format(hdr: bool, lecture: bool, peak: float = 0.0) -> str:
     if hdr:
         return "rgba32f" if peak > HALF_MAX else "rgba16f"
     return "rgba8" if lecture else "rgba8-srgb"
-
-
-def cube_bytes(size: int, fmt: str) -> int:
-    """Texel bytes of a cube with its full mip chain."""
-    return sum(6 * max(1, size >> lv) ** 2 for lv in range(mip_levels(size))) * TEXEL_BYTES[fmt]
 
 
 def record_mip_chain(cb: Any, image: Image) -> None:

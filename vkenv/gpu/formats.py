@@ -12,9 +12,6 @@ FORMATS = {
     "d32f": vk.VK_FORMAT_D32_SFLOAT,
 }
 
-# Bytes per texel of each format.
-TEXEL_BYTES = {"rgba8": 4, "rgba8-srgb": 4, "rgba16f": 8, "rgba32f": 16, "d32f": 4}
-
 IMAGE_USAGES = {
     "sampled": vk.VK_IMAGE_USAGE_SAMPLED_BIT,
     "storage": vk.VK_IMAGE_USAGE_STORAGE_BIT,

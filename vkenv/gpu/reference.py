@@ -58,7 +58,7 @@ class ReferenceIntegrator:
         dset = None
         try:
             dirs.write(packed)
-            dset = self.program.descriptor_set("reference-descriptors")
+            dset = self.program.descriptor_set("reference-descriptors", owned=False)
             dset.write_uniform(0, dirs, dirs.size, "storage-buffer")
             dset.write_image(1, self.cube.view, self.cube.sampler)
             dset.write_uniform(2, out, out.size, "storage-buffer")

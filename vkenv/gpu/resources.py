@@ -6,9 +6,10 @@ from typing import Any
 
 import numpy as np
 
+from ..cubemap import TEXEL_BYTES
 from ..errors import GpuError
 from .context import Context
-from .formats import BUFFER_USAGES, FORMATS, IMAGE_USAGES, SAMPLE_COUNTS, TEXEL_BYTES, flags
+from .formats import BUFFER_USAGES, FORMATS, IMAGE_USAGES, SAMPLE_COUNTS, flags
 from .vk import call, ffi, vk
 
 HOST = vk.VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | vk.VK_MEMORY_PROPERTY_HOST_COHERENT_BIT
@@ -93,6 +94,7 @@ class Buffer(Handle):
         self.memory = None
         try:
             req = vk.vkGetBufferMemoryRequirements(ctx.device, handle)
+            self.memory_size = req.size
             self.memory = _allocate(ctx, req, HOST if host else DEVICE, label)
             call("vkBindBufferMemory", vk.vkBindBufferMemory, ctx.device, handle, self.memory, 0)
             if host:

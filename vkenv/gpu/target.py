@@ -150,12 +150,6 @@ class RenderTarget(Composite):
             Buffer(ctx, "readback", w * h * self.color.texel_bytes, ("transfer-dst",), host=True)
         )
 
-    @property
-    def memory_bytes(self) -> int:
-        """Device memory of the attachments and readback buffer."""
-        images = [p for p in self._parts if isinstance(p, Image)]
-        return sum(i.memory_size for i in images) + self.readback.size
-
     def begin(self, cb: Any, clear: tuple[float, float, float]) -> None:
         clear_color = vk.VkClearValue(
             color=vk.VkClearColorValue(float32=[clear[0], clear[1], clear[2], 1.0])
