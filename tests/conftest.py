@@ -20,6 +20,23 @@ ROOT = Path(__file__).resolve().parent.parent
 OUTPUT = ROOT / "test-output"
 
 
+def run_vkenv(*args, cwd=None, env=None):
+    """Run the ``vkenv`` command line as a user would: a subprocess of this interpreter.
+    ``env``, when given, is the child's whole environment."""
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "vkenv.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=env,
+        timeout=300,
+        check=False,
+    )
+
+
 @pytest.fixture(scope="session")
 def gpu_session():
     from vkenv.gpu import Context

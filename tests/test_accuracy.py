@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import run_vkenv
 
 from vkenv import Renderer, scene_from_dict
 from vkenv.accuracy import accuracy_scene, direction_pass, measure, references
@@ -179,37 +180,25 @@ def test_stiff_sun_prefilter_stays_finite_and_conserves_energy(ctx):
 
 
 def test_accuracy_command_writes_table_csv_and_plot(tmp_path):
-    import subprocess
-    import sys
-
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "vkenv.cli",
-            "accuracy",
-            "--size",
-            "24",
-            "--roughness",
-            "0.5",
-            "--methods",
-            "lod,mc,prefiltered",
-            "--mc-samples",
-            "1,8",
-            "--prefilter-samples",
-            "16",
-            "--reference-samples",
-            "256",
-            "--frames",
-            "1",
-            "-q",
-            "-o",
-            str(tmp_path / "acc"),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=300,
+    res = run_vkenv(
+        "accuracy",
+        "--size",
+        "24",
+        "--roughness",
+        "0.5",
+        "--methods",
+        "lod,mc,prefiltered",
+        "--mc-samples",
+        "1,8",
+        "--prefilter-samples",
+        "16",
+        "--reference-samples",
+        "256",
+        "--frames",
+        "1",
+        "-q",
+        "-o",
+        str(tmp_path / "acc"),
     )
     assert res.returncode == 0, res.stderr
     csv_text = (tmp_path / "acc.csv").read_text().splitlines()

@@ -1,24 +1,13 @@
 """The command line, run as a user runs it: a subprocess, its exit code and its output."""
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
+from conftest import run_vkenv
 from PIL import Image
 
 from vkenv.environment import assets_dir
 
-
-def vkenv(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "vkenv.cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-        check=False,
-    )
+vkenv = run_vkenv
 
 
 def test_default_render_writes_a_png(tmp_path):
@@ -117,31 +106,16 @@ def test_devices_lists_lavapipe_as_used():
 
 
 def test_turntable_numbered_frames_and_animation(tmp_path):
-    res = vkenv(
-        "render",
-        "--size",
-        "48x36",
-        "--samples",
-        "1",
-        "--turntable",
-        "3",
-        "-o",
-        tmp_path / "spin.png",
-    )
+    def turntable(out):
+        return vkenv(
+            "render", "--size", "48x36", "--samples", "1", "--turntable", "3", "-o", tmp_path / out
+        )
+
+    res = turntable("spin.png")
     assert res.returncode == 0, res.stderr
     frames = sorted(p.name for p in tmp_path.iterdir())
     assert frames == ["spin_0000.png", "spin_0001.png", "spin_0002.png"]
-    res = vkenv(
-        "render",
-        "--size",
-        "48x36",
-        "--samples",
-        "1",
-        "--turntable",
-        "3",
-        "-o",
-        tmp_path / "spin.gif",
-    )
+    res = turntable("spin.gif")
     assert res.returncode == 0, res.stderr
     with Image.open(tmp_path / "spin.gif") as im:
         assert im.n_frames == 3

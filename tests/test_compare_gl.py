@@ -1,12 +1,9 @@
 """Vulkan against OpenGL (the lecture's GLSL 400 shaders through moderngl on EGL, Mesa's
 llvmpipe): the same scene must give the same picture and the same mip chain."""
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
-from conftest import save_failure
+from conftest import run_vkenv, save_failure
 
 from vkenv import GpuError, Renderer, geometry
 from vkenv.compare import (
@@ -133,25 +130,16 @@ def test_heatmap_has_a_colour_bar_and_title():
 
 
 def test_compare_gl_command(tmp_path):
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "vkenv.cli",
-            "compare-gl",
-            "--size",
-            "64x48",
-            "--samples",
-            "1",
-            "--frames",
-            "2",
-            "-o",
-            str(tmp_path / "c"),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=300,
+    res = run_vkenv(
+        "compare-gl",
+        "--size",
+        "64x48",
+        "--samples",
+        "1",
+        "--frames",
+        "2",
+        "-o",
+        str(tmp_path / "c"),
     )
     assert res.returncode == 0, res.stderr
     for part in ("vulkan", "opengl", "diff"):
@@ -170,43 +158,11 @@ def test_compare_gl_command(tmp_path):
 def test_no_egl_gives_a_clear_message_and_vulkan_still_renders(tmp_path):
     # glvnd finds no EGL vendor library: what a machine without Mesa's EGL sees.
     env = {"__EGL_VENDOR_LIBRARY_FILENAMES": str(tmp_path / "none.json"), "PATH": "/usr/bin:/bin"}
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "vkenv.cli",
-            "compare-gl",
-            "--size",
-            "32x32",
-            "-o",
-            str(tmp_path / "c"),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-        env=env,
-        timeout=300,
-    )
+    res = run_vkenv("compare-gl", "--size", "32x32", "-o", str(tmp_path / "c"), env=env)
     assert res.returncode == 1
     assert "libegl1" in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert not list(tmp_path.glob("c-*.png"))
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "vkenv.cli",
-            "render",
-            "--size",
-            "32x32",
-            "-o",
-            str(tmp_path / "v.png"),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-        env=env,
-        timeout=300,
-    )
+    res = run_vkenv("render", "--size", "32x32", "-o", str(tmp_path / "v.png"), env=env)
     assert res.returncode == 0, res.stderr
 
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import run_vkenv
 
 from vkenv import Renderer, scene_from_dict
 from vkenv.images import write_png
@@ -121,25 +122,7 @@ def test_a_cube_finer_than_the_screen_is_made_smaller(ctx, tmp_path):
 
 
 def test_plan_command_lists_what_is_left_out(tmp_path):
-    import subprocess
-    import sys
-
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "vkenv.cli",
-            "plan",
-            "--material",
-            "lod",
-            "--lod",
-            "2",
-            "--no-background",
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    res = run_vkenv("plan", "--material", "lod", "--lod", "2", "--no-background")
     assert res.returncode == 0, res.stderr
     out = res.stdout
     assert "- GGX-prefiltered cube (compute)" in out and "no material reads it" in out
