@@ -78,6 +78,7 @@ def frame_times(scene, size: int, frames: int, device, gl: bool = False):
 
 
 def mip_chain_ms(size: int, repeat: int, device) -> list[float]:
+    from vkenv.envdata import host_environment
     from vkenv.environment import generate_faces
     from vkenv.gpu import Context
     from vkenv.gpu.commands import SHADER_READ, TRANSFER_DST, transition
@@ -85,7 +86,7 @@ def mip_chain_ms(size: int, repeat: int, device) -> list[float]:
 
     faces = generate_faces("sky", 64).faces.repeat(size // 64, axis=1).repeat(size // 64, axis=2)
     with Context(device) as ctx:
-        cube = CubeMap(ctx, type(generate_faces("sky", 1))(faces, "bench"))
+        cube = CubeMap(ctx, host_environment(type(generate_faces("sky", 1))(faces, "bench")))
 
         def record(cb):
             transition(cb, cube.image, SHADER_READ, TRANSFER_DST, 0, 1)

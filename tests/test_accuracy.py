@@ -7,10 +7,11 @@ from conftest import run_vkenv
 from vkenv import Renderer, scene_from_dict
 from vkenv.accuracy import accuracy_scene, direction_pass, measure, references
 from vkenv.colour import srgb_to_linear
+from vkenv.envdata import host_environment
 from vkenv.environment import CubeFaces, generate_faces
-from vkenv.ggx import lobe_cpu, texel_solid_angles
+from vkenv.ggx import level_roughness, lobe_cpu, texel_solid_angles
 from vkenv.gpu.cube import CubeMap
-from vkenv.gpu.prefilter import PrefilteredCube, level_roughness
+from vkenv.gpu.prefilter import PrefilteredCube
 from vkenv.gpu.reference import ReferenceIntegrator
 from vkenv.materials import Material
 
@@ -54,7 +55,7 @@ def test_mc_error_falls_as_one_over_sqrt_n(ctx):
 
 @pytest.fixture
 def sky_cube(ctx):
-    cube = CubeMap(ctx, generate_faces("sky", 32))
+    cube = CubeMap(ctx, host_environment(generate_faces("sky", 32)))
     yield cube
     cube.destroy()
 
@@ -95,7 +96,7 @@ def test_prefiltered_map_at_roughness_zero_is_the_source(ctx, hdr):
         src = CubeFaces(rng.random((6, 32, 32, 4)).astype(np.float32) * 8, "random")
     else:
         src = generate_faces("sky", 32)
-    cube = CubeMap(ctx, src)
+    cube = CubeMap(ctx, host_environment(src))
     pre = PrefilteredCube(ctx, cube, samples=64)
     try:
         assert level_roughness(0, pre.levels) == 0.0
@@ -115,7 +116,7 @@ def test_prefiltered_map_at_roughness_zero_is_the_source(ctx, hdr):
 
 def test_white_furnace(ctx):
     """A constant environment stays constant through every method: no energy lost or made."""
-    cube = CubeMap(ctx, constant_faces(32, 0.5))
+    cube = CubeMap(ctx, host_environment(constant_faces(32, 0.5)))
     pre = PrefilteredCube(ctx, cube, samples=256)
     integ = ReferenceIntegrator(ctx, cube)
     try:
@@ -163,7 +164,7 @@ def test_stiff_sun_prefilter_stays_finite_and_conserves_energy(ctx):
     importance sampling reads blurred source levels, which brightens a sun that small.
     Measured at 64² and 512 samples: +0.0% to +4.4% per level (+5.3% at 256²; at 64 samples
     up to +46%, see docs/accuracy.md). Bound: 6%."""
-    cube = CubeMap(ctx, generate_faces("sky-hdr", 64))
+    cube = CubeMap(ctx, host_environment(generate_faces("sky-hdr", 64)))
     pre = PrefilteredCube(ctx, cube, samples=512)
     try:
         w = texel_solid_angles(64)
@@ -215,7 +216,7 @@ def test_sun_split_prefilter_conserves_the_suns_energy(ctx):
     1%. A 64² source holds a sun of only 11 texels of 1.4°, point-summed against a 0.45°
     lobe at roughness 0.09: measured -2.0% there, bound 3%."""
     for n, samples, rtol in ((256, 64, 1e-2), (64, 512, 3e-2)):
-        cube = CubeMap(ctx, generate_faces("sky-hdr", n))
+        cube = CubeMap(ctx, host_environment(generate_faces("sky-hdr", n)))
         pre = PrefilteredCube(ctx, cube, samples=samples, split_sun=True)
         try:
             assert pre.sun_texels > 0

@@ -5,6 +5,7 @@ import pytest
 
 from vkenv.colour import linear_to_srgb, srgb_to_linear
 from vkenv.cubemap import equirect_to_cube, mip_levels
+from vkenv.envdata import host_environment
 from vkenv.environment import CubeFaces, Equirect
 from vkenv.gpu.cube import CubeMap
 
@@ -31,7 +32,7 @@ def _linear(level, fmt):
 @pytest.mark.parametrize("hdr", [False, True])
 def test_mip_chain_has_every_level_and_preserves_each_face_mean(ctx, hdr):
     n = 64
-    cube = CubeMap(ctx, _faces(n, hdr))
+    cube = CubeMap(ctx, host_environment(_faces(n, hdr)))
     try:
         assert cube.levels == mip_levels(n) == 7
         base = _linear(cube.read_level(0), cube.format).mean(axis=(1, 2))
@@ -58,7 +59,7 @@ def test_mip_chain_has_every_level_and_preserves_each_face_mean(ctx, hdr):
 
 
 def test_one_texel_cube_has_one_level(ctx):
-    cube = CubeMap(ctx, _faces(1, False))
+    cube = CubeMap(ctx, host_environment(_faces(1, False)))
     try:
         assert cube.levels == 1
         assert cube.read_level(0).shape == (6, 1, 1, 4)
@@ -67,7 +68,7 @@ def test_one_texel_cube_has_one_level(ctx):
 
 
 def test_non_power_of_two_chain_sizes(ctx):
-    cube = CubeMap(ctx, _faces(48, True))
+    cube = CubeMap(ctx, host_environment(_faces(48, True)))
     try:
         assert [cube.read_level(i).shape[1] for i in range(cube.levels)] == [48, 24, 12, 6, 3, 1]
     finally:
@@ -86,7 +87,7 @@ def test_equirect_conversion_matches_cpu_reference(ctx, hdr):
         image = np.concatenate([np.round(coarse * 255), np.full((h, w, 1), 255)], -1)
         image = image.astype(np.uint8)
         linear = srgb_to_linear(image[..., :3] / 255.0)
-    cube = CubeMap(ctx, Equirect(image, "eq"), size=n)
+    cube = CubeMap(ctx, host_environment(Equirect(image, "eq"), size=n))
     try:
         got = cube.read_level(0)[..., :3].astype(np.float64)
     finally:

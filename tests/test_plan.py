@@ -6,7 +6,8 @@ from conftest import run_vkenv
 
 from vkenv import Renderer, scene_from_dict
 from vkenv.images import write_png
-from vkenv.plan import footprint_size, make_plan
+from vkenv.plan import footprint_size
+from vkenv.prepare import prepare
 
 
 def scene(objects, env=None, render=None):
@@ -125,16 +126,67 @@ def test_plan_command_lists_what_is_left_out(tmp_path):
     res = run_vkenv("plan", "--material", "lod", "--lod", "2", "--no-background")
     assert res.returncode == 0, res.stderr
     out = res.stdout
-    assert "- GGX-prefiltered cube (compute)" in out and "no material reads it" in out
+    assert "- GGX-prefiltered cube" in out and "no material reads it" in out
     assert "- skybox pass" in out and "+ depth buffer" in out  # the knot hides itself
     assert "total device memory" in out
 
 
 def test_pure_plan_without_gpu():
     sc = scene([{"material": {"model": "lod", "lod": 5.5}}], {"background": False})
-    p = make_plan(sc, source_size=256, hdr=False, equirect=False, float_output=False)
+    p = prepare(sc).plan
     assert p.cube_levels == 7 and not p.depth and not p.prefiltered
-    e = make_plan(
-        sc, source_size=256, hdr=False, equirect=False, float_output=False, everything=True
-    )
+    e = prepare(sc, everything=True).plan
     assert e.cube_levels == 9 and e.depth and e.prefiltered and e.memory > p.memory
+
+
+MEMORY_CASES = {
+    **CASES,
+    "float output": ([{"material": {"model": "blend", "roughness": 0.3}}], {}, {}),
+    "sun prefilter, HDR": (
+        [{"material": {"model": "prefiltered", "roughness": 0.4}}],
+        {"source": "sky-hdr", "prefilter": "sun", "prefilter_samples": 16},
+        {},
+    ),
+    "lecture UNORM, MSAA, two objects": (
+        CASES["two objects"][0],
+        {},
+        {"color": "lecture", "samples": 4},
+    ),
+    "big source, small image": ([{}], {"size": 512}, {"width": 48, "height": 48}),
+}
+
+
+@pytest.mark.parametrize("everything", [False, True], ids=["planned", "everything"])
+@pytest.mark.parametrize("name", MEMORY_CASES)
+def test_planned_memory_is_what_the_renderer_allocates(ctx, name, everything):
+    """The plan's bytes and the live images' and buffers' bytes come from one function;
+    this holds them equal on every scene, and the driver's allocations within its
+    alignment padding of them (lavapipe: +0.27 % on a 256² cube, +0 on buffers)."""
+    objs, env, render = MEMORY_CASES[name]
+    sc = scene(objs, env, render)
+    before, driver_before = ctx.content_bytes(), ctx.allocated_bytes()
+    with Renderer(sc, context=ctx, everything=everything, float_output=name == "float output") as r:
+        held = ctx.content_bytes() - before
+        driver = ctx.allocated_bytes() - driver_before
+        plan = r.plan
+    assert held == plan.memory, (held, plan.memory)
+    # Padding bound: 1 % plus 4 KiB per allocation (measured at most 0.3 % + 64 bytes).
+    assert plan.memory <= driver <= plan.memory * 1.01 + 4096 * 16
+
+
+def test_prefiltered_map_reads_without_seams_only_when_the_scene_says_so(ctx):
+    """environment.seamless = false reaches the prefiltered map's sampler (it used to be
+    seamless whatever the scene said): its lookups filter within a face."""
+    objs = [{"material": {"model": "prefiltered", "roughness": 0.6}}]
+    pictures = {}
+    for seamless in (True, False):
+        sc = scene(
+            objs, {"source": "axes", "size": 32, "seamless": seamless, "prefilter_samples": 16}
+        )
+        with Renderer(sc, context=ctx) as r:
+            assert r.prefiltered.sampler.seamless is seamless
+            pictures[seamless] = r.render()[..., :3].astype(int)
+    d = np.abs(pictures[True] - pictures[False]).max(axis=-1)
+    # The six solid faces of `axes` meet along seams; per-face filtering clamps there
+    # (measured: up to 60/255 apart).
+    assert d.max() > 8

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from vkenv import GpuError, Renderer, scene_from_dict
+from vkenv.envdata import host_environment
 from vkenv.environment import CubeFaces, Equirect
 from vkenv.geometry import sphere, write_obj
 from vkenv.gpu.cube import CubeMap
@@ -31,9 +32,10 @@ def test_nan_and_inf_texels_are_zeroed_and_counted_not_spread(ctx):
     f = hdr_faces(64)
     f[0, 3, 4, 0], f[1, 5, 5, 1], f[3, 0, 0, 2] = np.nan, np.inf, -np.inf
     f[4, 9, 9, :3] = -2.0
-    cube = CubeMap(ctx, CubeFaces(f, "bad"))
+    host = host_environment(CubeFaces(f, "bad"))
+    assert (host.sanitized.nonfinite, host.sanitized.negative) == (3, 3)
+    cube = CubeMap(ctx, host)
     try:
-        assert (cube.sanitized.nonfinite, cube.sanitized.negative) == (3, 3)
         means = level_means(cube)
         for lv in range(cube.levels):
             assert np.all(np.isfinite(cube.read_level(lv)))
@@ -55,7 +57,7 @@ def test_nan_and_inf_texels_are_zeroed_and_counted_not_spread(ctx):
     ],
 )
 def test_bright_sun_keeps_every_levels_mean(ctx, sun, fmt, rtol):
-    cube = CubeMap(ctx, CubeFaces(hdr_faces(64, sun), "sun"))
+    cube = CubeMap(ctx, host_environment(CubeFaces(hdr_faces(64, sun), "sun")))
     try:
         assert cube.format == fmt
         means = level_means(cube)
@@ -88,7 +90,7 @@ def test_sun_past_half_float_renders_finite_and_unclamped(render, tmp_path):
 def test_equirect_past_half_float_uses_the_full_float_conversion(ctx):
     eq = np.ones((32, 64, 4), np.float32)
     eq[10, 20, :3] = 1e6
-    cube = CubeMap(ctx, Equirect(eq, "eq"), size=16)
+    cube = CubeMap(ctx, host_environment(Equirect(eq, "eq"), size=16))
     try:
         assert cube.format == "rgba32f"
         lv0 = cube.read_level(0)
@@ -120,7 +122,7 @@ def test_cube_larger_than_the_device_heap_is_refused_before_allocation(ctx):
     before = set(ctx.live_objects())
     eq = np.ones((16, 32, 4), np.float32)
     with pytest.raises(GpuError, match=r"needs \d+ MiB; the device's largest memory heap"):
-        CubeMap(ctx, Equirect(eq, "eq"), size=16384)
+        CubeMap(ctx, host_environment(Equirect(eq, "eq"), size=16384))
     assert set(ctx.live_objects()) == before
 
 
@@ -367,7 +369,9 @@ def test_the_largest_power_of_two_cube_lavapipe_holds(ctx):
     """4096² sRGB with its 13 levels (512 MiB): the largest power of two within half of
     lavapipe's 2 GiB heap (8192² needs 2048 MiB and is refused). About 5 s here."""
     size = 4096 if ctx.largest_heap() >= 2 * 2**30 else 1024
-    cube = CubeMap(ctx, CubeFaces(np.full((6, size, size, 4), 128, np.uint8), "big"))
+    cube = CubeMap(
+        ctx, host_environment(CubeFaces(np.full((6, size, size, 4), 128, np.uint8), "big"))
+    )
     try:
         assert cube.levels == size.bit_length()
         assert np.all(cube.read_level(cube.levels - 1)[..., :3] == 128)

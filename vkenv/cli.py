@@ -465,22 +465,13 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from .environment import CubeFaces, load_environment
-    from .plan import format_plan, make_plan
+    from .plan import format_plan
+    from .prepare import prepare
 
     scene = load_scene(args.scene) if args.scene else default_scene()
     scene = _overrides(args, scene)
-    env = load_environment(scene.environment.source, scene.base_dir, scene.environment.size)
-    cubes = isinstance(env, CubeFaces)
     floats = Path(args.output).suffix.lower() in FLOAT_OUTPUT_SUFFIXES
-    plan = make_plan(
-        scene,
-        source_size=env.size if cubes else scene.environment.size,
-        hdr=env.hdr,
-        equirect=not cubes,
-        float_output=floats,
-        everything=args.everything,
-    )
+    plan = prepare(scene, float_output=floats, everything=args.everything).plan
     print(
         f"plan for {scene.name} ({scene.render.width}x{scene.render.height}, "
         f"{len(scene.objects)} objects{', everything on' if args.everything else ''}):"

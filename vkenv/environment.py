@@ -7,15 +7,17 @@ converts to a cube. LDR data stays 8-bit sRGB-encoded; HDR data is linear float3
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import cubemap
 from .colour import linear_to_srgb
+from .envdata import CubeFaces, Equirect
 from .errors import ImageError
 from .images import HDR_SUFFIXES, LDR_SUFFIXES, read_image
+
+__all__ = ["PROCEDURAL", "CubeFaces", "Equirect", "load_environment"]
 
 PROCEDURAL = {
     "sky": "LDR sky: blue gradient, coloured posts on the horizon, checkered ground",
@@ -29,34 +31,6 @@ SHIPPED_SIZE = 256
 
 # The `axes` face colours, sRGB 8-bit, in face order.
 AXES_COLOURS = ((255, 0, 0), (0, 255, 255), (0, 255, 0), (255, 0, 255), (0, 0, 255), (255, 255, 0))
-
-
-@dataclass(frozen=True, eq=False)
-class CubeFaces:
-    """Six square faces in layer order: (6, N, N, 4) uint8 sRGB or (6, N, N, 4) float32."""
-
-    faces: np.ndarray
-    name: str
-
-    @property
-    def hdr(self) -> bool:
-        return self.faces.dtype != np.uint8
-
-    @property
-    def size(self) -> int:
-        return self.faces.shape[1]
-
-
-@dataclass(frozen=True, eq=False)
-class Equirect:
-    """A latitude-longitude image: (H, W, 4) uint8 sRGB or float32 linear."""
-
-    image: np.ndarray
-    name: str
-
-    @property
-    def hdr(self) -> bool:
-        return self.image.dtype != np.uint8
 
 
 def assets_dir() -> Path:
@@ -170,49 +144,6 @@ def face_paths(pattern: str, base: Path | None = None) -> list[Path]:
 def _resolve(p: str | Path, base: Path | None) -> Path:
     p = Path(p).expanduser()
     return p if p.is_absolute() or base is None else base / p
-
-
-HALF_MAX = 65504.0
-
-
-@dataclass(frozen=True)
-class Sanitized:
-    """What `sanitize` changed in an HDR source, and its largest finite value."""
-
-    nonfinite: int
-    negative: int
-    peak: float
-
-    def notes(self, name: str) -> list[str]:
-        out = []
-        if self.nonfinite:
-            out.append(f"environment {name}: {self.nonfinite} NaN or Inf texel values set to 0")
-        if self.negative:
-            out.append(f"environment {name}: {self.negative} negative texel values set to 0")
-        if self.peak > HALF_MAX:
-            out.append(
-                f"environment {name}: peak {self.peak:.4g} exceeds the half-float "
-                f"limit {HALF_MAX:g}; the cube map is stored as full float"
-            )
-        return out
-
-
-def sanitize(env: CubeFaces | Equirect) -> tuple[CubeFaces | Equirect, Sanitized]:
-    """Make HDR data safe to filter: NaN and Inf values become 0 (one such texel would
-    turn its whole filter footprint, and every mip level above it, into NaN), negative
-    radiance becomes 0. LDR data cannot hold either and passes through."""
-    data = env.faces if isinstance(env, CubeFaces) else env.image
-    if data.dtype == np.uint8:
-        return env, Sanitized(0, 0, 1.0)
-    rgb = data[..., :3]
-    bad = ~np.isfinite(rgb)
-    neg = (rgb < 0) & ~bad
-    n_bad, n_neg = int(bad.sum()), int(neg.sum())
-    if n_bad or n_neg:
-        rgb = np.where(bad | neg, 0.0, rgb).astype(np.float32)
-        data = np.concatenate([rgb, np.ones_like(rgb[..., :1])], axis=-1)
-        env = CubeFaces(data, env.name) if isinstance(env, CubeFaces) else Equirect(data, env.name)
-    return env, Sanitized(n_bad, n_neg, float(rgb.max()) if rgb.size else 0.0)
 
 
 def load_faces(paths: list[Path]) -> CubeFaces:

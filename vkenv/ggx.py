@@ -17,6 +17,19 @@ import numpy as np
 
 from .cubemap import face_texel_directions, sample_cube_bilinear
 
+# Levels of the GGX-prefiltered map (vkenv/gpu/prefilter.py): level k of L holds
+# roughness `level_roughness(k, L)`, and reflect.frag reads level (L - 1) roughness^(2/3).
+PREFILTER_LEVELS = 6
+
+
+def level_roughness(level: int, levels: int) -> float:
+    """The documented mapping: level k of ``levels`` holds roughness (k / (levels - 1))^1.5.
+
+    A linear mapping put roughness 0.1 halfway between the mirror level and a 0.2 lobe, and
+    blending two lobes does not make the lobe between them: 6.1% error at roughness 0.1 on
+    the smooth sky against 1.0% with this one (docs/accuracy.md)."""
+    return (level / (levels - 1)) ** 1.5 if levels > 1 else 0.0
+
 
 def ggx_d(cos_h: np.ndarray, alpha: float) -> np.ndarray:
     a2 = alpha * alpha

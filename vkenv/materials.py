@@ -8,7 +8,9 @@ in Theory and Practice*, the table also printed as Table 9.2 of *Real-Time Rende
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 KR_PRESETS: dict[str, tuple[float, float, float]] = {
     "mirror": (1.0, 1.0, 1.0),
@@ -25,10 +27,6 @@ KR_PRESETS: dict[str, tuple[float, float, float]] = {
     "zinc": (0.664, 0.824, 0.850),
 }
 
-# In the order of the shader's MATERIAL specialization constant: the lecture's three
-# models, then the alternatives measured against the ground truth (docs/accuracy.md), then
-# the diagnostic that writes the reflected direction.
-MODELS = ("mirror", "lod", "blend", "mc", "prefiltered", "direction")
 MAX_MC_SAMPLES = 4096
 
 # The lecture reads its blurred level at textureLod(.., 7).
@@ -59,4 +57,130 @@ class Material:
 
     @property
     def model_index(self) -> int:
-        return MODELS.index(self.model)
+        return MATERIAL_MODELS[self.model].shader_id
+
+    @property
+    def spec(self) -> MaterialModel:
+        """This material's model record."""
+        return MATERIAL_MODELS[self.model]
+
+
+@dataclass(frozen=True)
+class Reach:
+    """How far down a cube's mip chain one object's material reads: ``levels`` of a chain
+    of ``full``, and why (None: nothing worth saying, as for a mirror's level 0)."""
+
+    levels: int
+    why: str | None
+
+
+def _lod_levels(m: Material, curved: bool, full: int) -> Reach:
+    return Reach(min(full, math.ceil(m.lod) + 1), f"reads level {m.lod:g}")
+
+
+def _implicit_levels(m: Material, curved: bool, full: int) -> Reach:
+    if curved:
+        return Reach(
+            full,
+            f"({m.model}) is curved: near its silhouette the implicit level of detail "
+            "reaches the last level",
+        )
+    return Reach(1, None)  # flat: the pixel's footprint, counted with the skybox's
+
+
+def _blend_levels(m: Material, curved: bool, full: int) -> Reach:
+    # blend reads texture() too, with its implicit level of detail.
+    return _implicit_levels(m, curved, full) if curved else _lod_levels(m, curved, full)
+
+
+def _chain_levels(m: Material, curved: bool, full: int) -> Reach:
+    return Reach(full, f"({m.model}) samples the whole chain")
+
+
+def _mc_levels(m: Material, curved: bool, full: int) -> Reach:
+    return _chain_levels(m, curved, full) if m.filtered else Reach(1, None)
+
+
+def _one_level(m: Material, curved: bool, full: int) -> Reach:
+    return Reach(1, None)
+
+
+def _no_constants(m: Material) -> tuple[int, ...]:
+    return ()
+
+
+def _mc_constants(m: Material) -> tuple[int, ...]:
+    return (m.samples, int(m.filtered))
+
+
+@dataclass(frozen=True)
+class MaterialModel:
+    """One reflection model: everything vkenv decides about it, in one record.
+
+    name : the scene's ``material.model``.
+    shader_id : reflect.frag's MATERIAL specialisation constant (one pipeline per model).
+    reach : how many of the cube's mip levels an object with it reads (`Reach`).
+    footprint : it reads the environment at the pixel's own footprint where the surface is
+        flat (the implicit level of detail of ``texture()``), as the skybox does.
+    prefiltered : it reads the GGX-prefiltered map.
+    gl : the OpenGL comparison backend runs it (the lecture's GLSL 400 shaders).
+    fields : the material fields it reads, besides ``model`` and ``kr``.
+    constants : its extra specialisation constants (ids 2, 3, ... of reflect.frag).
+    summary : one line for ``--help`` and the docs.
+    """
+
+    name: str
+    shader_id: int
+    reach: Callable[[Material, bool, int], Reach]
+    summary: str
+    footprint: bool = False
+    prefiltered: bool = False
+    gl: bool = False
+    fields: tuple[str, ...] = ()
+    constants: Callable[[Material], tuple[int, ...]] = field(default=_no_constants)
+
+
+# The lecture's three models, then the alternatives measured against the ground truth
+# (docs/accuracy.md), then the diagnostic that writes the reflected direction. The shader
+# ids are reflect.frag's MATERIAL values (tests/test_shaders.py holds the two together).
+MATERIAL_MODELS: dict[str, MaterialModel] = {
+    m.name: m
+    for m in (
+        MaterialModel(
+            "mirror", 0, _implicit_levels, "Kr * texture(env, r)", footprint=True, gl=True
+        ),
+        MaterialModel(
+            "lod", 1, _lod_levels, "Kr * textureLod(env, r, lod)", gl=True, fields=("lod",)
+        ),
+        MaterialModel(
+            "blend",
+            2,
+            _blend_levels,
+            "Kr * (texture * (1 - roughness) + textureLod(.., lod) * roughness)",
+            footprint=True,
+            gl=True,
+            fields=("lod", "roughness"),
+        ),
+        MaterialModel(
+            "mc",
+            3,
+            _mc_levels,
+            "Kr * GGX lobe by per-pixel importance sampling",
+            fields=("roughness", "samples", "filtered"),
+            constants=_mc_constants,
+        ),
+        MaterialModel(
+            "prefiltered",
+            4,
+            _chain_levels,
+            "Kr * textureLod(GGX-prefiltered map, r, level of roughness)",
+            prefiltered=True,
+            fields=("roughness",),
+        ),
+        MaterialModel(
+            "direction", 5, _one_level, "the world-space reflected direction (diagnostic)"
+        ),
+    )
+}
+MODELS = tuple(MATERIAL_MODELS)
+GL_MODELS = tuple(n for n, m in MATERIAL_MODELS.items() if m.gl)

@@ -1,30 +1,48 @@
 """What a scene needs: the resources and passes that render it as well as everything-on, each
 with the reason it is there (or is left out) and its memory.
 
-Pure: the plan is made from the scene and what is known of its environment before any GPU
-work, and `vkenv.Renderer` follows it. ``everything=True`` gives the plan with nothing left
-out, for comparison.
+Pure: the plan is made by `vkenv.prepare.prepare` from the scene, its prepared environment
+and meshes, before any GPU work, and `vkenv.Renderer` allocates exactly what it lists: the
+bytes here come from the same fields and the same function (`vkenv.formats.image_bytes`)
+that the GPU layer's images report, so the plan cannot disagree with the allocation.
+``everything=True`` gives the plan with nothing left out, for comparison.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from .cubemap import TEXEL_BYTES, cube_bytes, mip_levels
+from .envdata import HostEnvironment
+from .formats import (
+    DEPTH_FORMAT,
+    PREFILTERED_FORMAT,
+    cube_bytes,
+    image_bytes,
+    mip_levels,
+    target_format,
+)
+from .geometry import Mesh
+from .ggx import PREFILTER_LEVELS
 from .scene import Scene
 
 CONVEX_SHAPES = ("sphere", "cube")
+# The Frame uniform block: four mat4 and a vec4 (shaders/glsl/frame.glsl).
+FRAME_BYTES = 4 * 64 + 16
 
 
 @dataclass(frozen=True)
 class Item:
-    """One resource or pass: present or left out, why, and its device memory in bytes."""
+    """One resource or pass: present or left out, why, and its device memory in bytes.
+    A ``transient`` item exists only while the renderer is built."""
 
     name: str
     present: bool
     why: str
     bytes: int = 0
+    transient: bool = False
+    group: str = ""
 
 
 @dataclass(frozen=True)
@@ -32,9 +50,17 @@ class Plan:
     cube_size: int  # face size of the cube as sampled
     cube_levels: int  # mip levels allocated and generated
     source_size: int  # face size of the environment as given
+    cube_format: str
+    target_format: str
     depth: bool
     skybox: bool
     prefiltered: bool
+    prefilter_levels: int
+    samples: int
+    # The render pass's draws in order: with no depth buffer the background goes first
+    # and the one convex object over it; with depth the skybox is drawn last, depth-tested
+    # against the cleared far plane, so it shades only the pixels no object covers.
+    draw_order: tuple[str, ...] = ("objects", "skybox")
     items: tuple[Item, ...] = field(default=())
 
     @property
@@ -43,8 +69,14 @@ class Plan:
         return int(math.log2(self.source_size // self.cube_size)) if self.cube_size else 0
 
     @property
+    def target_bytes(self) -> int:
+        """Bytes of the render target's images and readback buffer."""
+        return sum(i.bytes for i in self.items if i.present and i.group == "target")
+
+    @property
     def memory(self) -> int:
-        return sum(i.bytes for i in self.items if i.present)
+        """Device memory held once built (texel and buffer bytes, before driver padding)."""
+        return sum(i.bytes for i in self.items if i.present and not i.transient)
 
 
 def footprint_size(scene: Scene) -> int:
@@ -59,143 +91,201 @@ def footprint_size(scene: Scene) -> int:
 def needed_levels(scene: Scene, size: int) -> tuple[int, str]:
     """How many levels of a cube of ``size`` the materials and the skybox can read."""
     full = mip_levels(size)
-    reasons, need = [], 1
+    reasons, need, footprint = [], 1, scene.environment.background
     for i, o in enumerate(scene.objects):
-        m = o.material
         curved = o.shape != "cube"
-        if m.model == "lod" or (m.model == "blend" and not curved):
-            n = min(full, math.ceil(m.lod) + 1)
-            reasons.append(f"objects[{i}] reads level {m.lod:g}")
-        elif m.model in ("mirror", "blend") and curved:
-            # blend reads texture() too, with its implicit level of detail.
-            n = full
-            reasons.append(
-                f"objects[{i}] ({m.model}) is curved: near its silhouette the "
-                "implicit level of detail reaches the last level"
-            )
-        elif (
-            m.model == "mirror" or (m.model == "mc" and not m.filtered) or (m.model == "direction")
-        ):
-            n = 1  # a flat mirror's footprint is the pixel's, counted with the skybox below
-        else:
-            n = full
-            reasons.append(f"objects[{i}] ({m.model}) samples the whole chain")
-        need = max(need, n)
-    flat_mirror = any(
-        o.material.model in ("mirror", "blend") and o.shape == "cube" for o in scene.objects
-    )
-    if scene.environment.background or flat_mirror:
+        reach = o.material.spec.reach(o.material, curved, full)
+        if reach.why:
+            reasons.append(f"objects[{i}] {reach.why}")
+        need = max(need, reach.levels)
+        footprint = footprint or (o.material.spec.footprint and not curved)
+    if footprint:
         # The skybox and flat mirrors minify the cube by the pixel's angle over a texel's.
         lod = math.log2(max(1.0, size / footprint_size(scene)))
-        n = min(full, math.ceil(lod) + 2)  # +1 for trilinear's upper level, +1 margin
-        need = max(need, n)
+        need = max(need, min(full, math.ceil(lod) + 2))  # +1 trilinear's upper level, +1 margin
         reasons.append(f"the skybox's footprint reaches level {math.ceil(lod)}")
     return need, "; ".join(reasons) or "no material reads a blurred level"
 
 
-def make_plan(
-    scene: Scene,
-    *,
-    source_size: int,
-    hdr: bool,
-    equirect: bool,
-    float_output: bool,
-    everything: bool = False,
-    cube_format: str | None = None,
-) -> Plan:
-    """The plan for ``scene`` whose environment has faces of ``source_size``."""
-    r, env, objs = scene.render, scene.environment, scene.objects
-    fmt = cube_format or ("rgba16f" if hdr or equirect else "rgba8-srgb")
-    items: list[Item] = []
-    size = source_size
-    fit = footprint_size(scene)
-    if not everything and source_size > 2 * fit and not equirect:
-        size = source_size
-        while size > 2 * fit and size % 2 == 0:
-            size //= 2
-        items.append(
-            Item(
-                "smaller cube",
-                True,
-                f"the image's pixels span {90 / fit:.3f} "
-                f"degrees, a {source_size}² face's texels {90 / source_size:.3f}: "
-                f"the top levels down to {size}² cannot be seen (override: "
-                "--everything)",
-            )
-        )
-    levels = mip_levels(size)
-    why_levels = "everything on: the full chain"
-    if not everything:
-        levels, why_levels = needed_levels(scene, size)
-    items.append(
+def _cube_size(scene: Scene, env: HostEnvironment, everything: bool) -> tuple[int, list[Item]]:
+    """The face size to keep: halved while the screen cannot show the finer level."""
+    size, fit = env.size, footprint_size(scene)
+    if everything or env.equirect or env.size <= 2 * fit:
+        return size, []
+    while size > 2 * fit and size % 2 == 0:
+        size //= 2
+    why = (
+        f"the image's pixels span {90 / fit:.3f} degrees, a {env.size}² face's texels "
+        f"{90 / env.size:.3f}: the top levels down to {size}² cannot be seen "
+        "(override: --everything)"
+    )
+    return size, [Item("smaller cube", True, why)]
+
+
+def _environment_items(
+    scene: Scene, env: HostEnvironment, size: int, levels: int, base: int, why: str
+) -> list[Item]:
+    fmt = env.format
+    items = [
         Item(
             f"cube {size}² {fmt}, {levels} of {mip_levels(size)} levels",
             True,
-            why_levels,
+            why,
             cube_bytes(size, fmt, levels),
         )
+    ]
+    upload = "equirect image" if env.equirect else f"{env.size}² faces"
+    if env.equirect:
+        h, w = env.data.image.shape[:2]
+        items.append(
+            Item(
+                "equirect image (upload)",
+                True,
+                "converted to faces on the GPU",
+                image_bytes(w, h, env.input_format),
+                transient=True,
+            )
+        )
+    items.append(
+        Item(
+            f"staging buffer ({upload})",
+            True,
+            "host data copied to the device",
+            env.data.image.nbytes if env.equirect else env.data.faces.nbytes,
+            transient=True,
+        )
     )
+    if base:
+        items.append(
+            Item(
+                f"full {env.size}² chain before levels 0..{base - 1} are dropped",
+                True,
+                "the mip chain is made from the source's own level 0",
+                cube_bytes(env.size, fmt, levels + base),
+                transient=True,
+            )
+        )
     items.append(
         Item(
             "equirect conversion (compute)",
-            equirect,
-            "the source is an equirect image" if equirect else "the source is six faces",
+            env.equirect,
+            "the source is an equirect image" if env.equirect else "the source is six faces",
         )
     )
-    uses_prefilter = any(o.material.model == "prefiltered" for o in objs)
+    return items
+
+
+def _target_items(scene: Scene, target: str, depth: bool, why_depth: str) -> list[Item]:
+    r = scene.render
+    w, h, s = r.width, r.height, r.samples
+    return [
+        Item(
+            "depth buffer",
+            depth,
+            why_depth,
+            image_bytes(w, h, DEPTH_FORMAT, samples=s) if depth else 0,
+            group="target",
+        ),
+        Item(
+            f"multisampled colour x{s}",
+            s > 1,
+            "asked for (render.samples)" if s > 1 else "not asked for",
+            image_bytes(w, h, target, samples=s) if s > 1 else 0,
+            group="target",
+        ),
+        Item(
+            f"colour target ({target})",
+            True,
+            "float output asked for (.exr, .npy)"
+            if target == "rgba32f"
+            else "PNG output: 8-bit after tone mapping",
+            image_bytes(w, h, target),
+            group="target",
+        ),
+        Item(
+            "readback buffer",
+            True,
+            "the finished image, read by the host",
+            image_bytes(w, h, target),
+            group="target",
+        ),
+        Item("frame uniforms", True, "camera matrices and exposure", FRAME_BYTES),
+    ]
+
+
+def _mesh_items(meshes: Mapping[tuple, Mesh]) -> list[Item]:
+    items = []
+    for mesh in meshes.values():
+        v, i = len(mesh.positions) * 24, mesh.indices.nbytes
+        items.append(
+            Item(
+                f"mesh {mesh.name}: vertices and indices",
+                True,
+                f"{len(mesh.positions)} vertices, {len(mesh.indices)} triangles",
+                v + i,
+            )
+        )
+        items.append(
+            Item(
+                f"staging buffers ({mesh.name})",
+                True,
+                "host data copied over",
+                max(v, i),
+                transient=True,
+            )
+        )
+    return items
+
+
+def make_plan(
+    scene: Scene,
+    env: HostEnvironment,
+    meshes: Mapping[tuple, Mesh],
+    *,
+    float_output: bool,
+    everything: bool = False,
+) -> Plan:
+    """The plan for ``scene`` with its prepared environment and meshes."""
+    objs = scene.objects
+    size, items = _cube_size(scene, env, everything)
+    levels, why_levels = mip_levels(size), "everything on: the full chain"
+    if not everything:
+        levels, why_levels = needed_levels(scene, size)
+    base = int(math.log2(env.size // size))
+    items += _environment_items(scene, env, size, levels, base, why_levels)
+    uses_prefilter = any(o.material.spec.prefiltered for o in objs)
     prefiltered = uses_prefilter or everything
-    pre_bytes = cube_bytes(source_size, "rgba16f", min(6, mip_levels(source_size)))
+    pre_levels = max(1, min(PREFILTER_LEVELS, levels))
     items.append(
         Item(
-            "GGX-prefiltered cube (compute)",
+            f"GGX-prefiltered cube {size}² {PREFILTERED_FORMAT}, {pre_levels} levels (compute)",
             prefiltered,
             "a prefiltered material reads it"
             if uses_prefilter
             else ("everything on" if everything else "no material reads it"),
-            pre_bytes if prefiltered else 0,
+            cube_bytes(size, PREFILTERED_FORMAT, pre_levels) if prefiltered else 0,
         )
     )
     convex_alone = len(objs) <= 1 and all(o.shape in CONVEX_SHAPES for o in objs)
     depth = everything or not convex_alone
-    px = r.width * r.height
-    target = "rgba32f" if float_output else "rgba8-srgb"
-    items.append(
-        Item(
-            "depth buffer",
-            depth,
-            (
-                "everything on"
-                if everything and convex_alone
-                else "objects can hide each other or themselves"
-            )
-            if depth
-            else "one convex object, back faces culled: nothing can hide anything",
-            4 * px * r.samples if depth else 0,
+    why_depth = (
+        (
+            "everything on"
+            if everything and convex_alone
+            else "objects can hide each other or themselves"
         )
+        if depth
+        else "one convex object, back faces culled: nothing can hide anything"
     )
-    items.append(
-        Item(
-            f"multisampled colour x{r.samples}",
-            r.samples > 1,
-            "asked for (render.samples)" if r.samples > 1 else "not asked for",
-            TEXEL_BYTES[target] * px * r.samples if r.samples > 1 else 0,
-        )
-    )
-    items.append(
-        Item(
-            "float target (rgba32f)" if float_output else "sRGB 8-bit target",
-            True,
-            "float output asked for (.exr, .npy)"
-            if float_output
-            else "PNG output: 8-bit after tone mapping",
-            TEXEL_BYTES[target] * px * 2,
-        )
-    )
+    target = target_format(float_output=float_output, lecture=scene.render.color == "lecture")
+    items += _target_items(scene, target, depth, why_depth)
+    items += _mesh_items(meshes)
+    bg = scene.environment.background
     items.append(
         Item(
             "skybox pass",
-            env.background,
-            "the background is visible" if env.background else "environment.background = false",
+            bg,
+            "the background is visible" if bg else "environment.background = false",
         )
     )
     models = sorted({o.material.model for o in objs})
@@ -209,10 +299,15 @@ def make_plan(
     return Plan(
         cube_size=size,
         cube_levels=levels,
-        source_size=source_size,
+        source_size=env.size,
+        cube_format=env.format,
+        target_format=target,
         depth=depth,
-        skybox=env.background,
+        skybox=bg,
         prefiltered=prefiltered,
+        prefilter_levels=pre_levels,
+        samples=scene.render.samples,
+        draw_order=("objects", "skybox") if depth else ("skybox", "objects"),
         items=tuple(items),
     )
 
@@ -222,6 +317,7 @@ def format_plan(plan: Plan) -> str:
     for it in plan.items:
         mark = "+" if it.present else "-"
         mem = f"{it.bytes / 2**20:9.2f} MiB" if it.bytes else " " * 13
-        lines.append(f"{mark} {it.name:48s} {mem}  {it.why}")
-    lines.append(f"  {'total device memory':48s} {plan.memory / 2**20:9.2f} MiB")
+        when = " (while building)" if it.transient else ""
+        lines.append(f"{mark} {it.name:48s} {mem}  {it.why}{when}")
+    lines.append(f"  {'total device memory held':48s} {plan.memory / 2**20:9.2f} MiB")
     return "\n".join(lines)

@@ -1,31 +1,54 @@
-"""Scene -> backend-neutral host data: meshes, per-object parameters, frame matrices and the
-choices (tone map, lod clamping) every renderer makes the same way.
+"""The host stage: Scene -> `Prepared`, everything a backend needs, decided once.
 
-The Vulkan renderer and the OpenGL comparison renderer both start here, so that the two
-differ only in the API they drive.
+`prepare` loads and sanitises the environment, chooses its formats, loads the meshes,
+packs each object's push data and pipeline key, resolves the tone map, makes the `Plan`
+and gathers the notes. It is pure Python and numpy: the Vulkan renderer, the OpenGL
+comparison backend and `vkenv plan` all consume its record, so they differ only in the API
+they drive, and nothing below this stage loads a file or makes a choice of its own.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
 from . import geometry
+from .envdata import HostEnvironment, host_environment
+from .environment import load_environment
+from .formats import mip_levels
+from .plan import Plan, make_plan
 from .scene import Camera, Scene, SceneObject
-from .transforms import look_at, model_matrix, perspective
+from .transforms import look_at, model_matrix, perspective, to_std140
+
+# The tone maps of shaders/glsl/tonemap.glsl, by its TONEMAP specialisation constant.
+TONEMAP_CODES = {"none": 0, "reinhard": 1, "aces": 2, "linear": 3}
+# The Object push block of reflect.vert / reflect.frag: mat4 model, vec4 (Kr, roughness),
+# vec4 (lod, 0, 0, 0).
+OBJECT_PUSH_BYTES = 64 + 16 + 16
 
 
 @dataclass(frozen=True, eq=False)
 class PreparedObject:
-    """One object to draw: its mesh key (shared meshes are uploaded once), model matrix
-    (4, 4) float64, whether it is closed (back faces may be culled), and its material."""
+    """One object to draw.
+
+    obj : the scene's object.
+    mesh_key : which entry of `Prepared.meshes` it draws (shared meshes are uploaded once).
+    model : (4, 4) float64 model matrix.
+    closed : its mesh is closed (back faces may be culled).
+    push : the Object push-constant block, OBJECT_PUSH_BYTES bytes.
+    constants : reflect.frag's specialisation constants: (MATERIAL, TONEMAP, extra...).
+    """
 
     obj: SceneObject
     mesh_key: tuple
     model: np.ndarray
     closed: bool
+    push: bytes
+    constants: tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -39,6 +62,29 @@ class FrameMatrices:
     inv_proj: np.ndarray
 
 
+@dataclass(frozen=True, eq=False)
+class Prepared:
+    """What a backend builds a scene from (see the module docstring)."""
+
+    scene: Scene
+    float_output: bool
+    everything: bool
+    environment: HostEnvironment
+    meshes: Mapping[tuple, geometry.Mesh]
+    objects: tuple[PreparedObject, ...]
+    tonemap: str
+    plan: Plan
+    notes: tuple[str, ...]
+
+    @property
+    def lecture(self) -> bool:
+        return self.scene.render.color == "lecture"
+
+    @property
+    def tonemap_code(self) -> int:
+        return TONEMAP_CODES[self.tonemap]
+
+
 def mesh_key(scene: Scene, obj: SceneObject) -> tuple:
     if obj.shape == "mesh":
         path = Path(obj.mesh) if scene.base_dir is None else scene.base_dir / obj.mesh
@@ -50,16 +96,40 @@ def load_mesh(key: tuple) -> geometry.Mesh:
     return geometry.load_mesh(key[1]) if key[0] == "mesh" else geometry.builtin(*key)
 
 
-def prepare_objects(scene: Scene) -> list[PreparedObject]:
-    return [
-        PreparedObject(
-            o,
-            mesh_key(scene, o),
-            model_matrix(o.position, o.rotation, o.scale),
-            closed=o.shape != "mesh",
+def object_push(obj: SceneObject, model: np.ndarray) -> bytes:
+    """The Object push-constant block of one object."""
+    m = obj.material
+    rest = np.array([*m.kr, m.roughness, m.lod, 0, 0, 0], np.float32).tobytes()
+    return to_std140(model) + rest
+
+
+def prepare_objects(scene: Scene, tonemap: str) -> tuple[PreparedObject, ...]:
+    out = []
+    for o in scene.objects:
+        model = model_matrix(o.position, o.rotation, o.scale)
+        spec = o.material.spec
+        out.append(
+            PreparedObject(
+                o,
+                mesh_key(scene, o),
+                model,
+                closed=o.shape != "mesh",
+                push=object_push(o, model),
+                constants=(spec.shader_id, TONEMAP_CODES[tonemap], *spec.constants(o.material)),
+            )
         )
-        for o in scene.objects
-    ]
+    return tuple(out)
+
+
+def load_meshes(
+    objects: tuple[PreparedObject, ...], loaded: Mapping[tuple, geometry.Mesh]
+) -> dict[tuple, geometry.Mesh]:
+    """The meshes the objects draw, in order of first use, reusing ``loaded`` ones."""
+    meshes: dict[tuple, geometry.Mesh] = {}
+    for p in objects:
+        if p.mesh_key not in meshes:
+            meshes[p.mesh_key] = loaded.get(p.mesh_key) or load_mesh(p.mesh_key)
+    return meshes
 
 
 def resolve_tonemap(scene: Scene, env_hdr: bool, float_output: bool) -> str:
@@ -76,12 +146,54 @@ def lod_notes(scene: Scene, levels: int) -> list[str]:
     notes = []
     for i, o in enumerate(scene.objects):
         m = o.material
-        if m.model != "mirror" and m.lod > levels - 1:
+        if "lod" in m.spec.fields and m.lod > levels - 1:
             notes.append(
                 f"objects[{i}].material.lod = {m.lod:g} is past the cube's last "
                 f"level {levels - 1}; the sampler clamps it there"
             )
     return notes
+
+
+def prepare_environment(scene: Scene) -> HostEnvironment:
+    env = scene.environment
+    data = load_environment(env.source, scene.base_dir, env.size)
+    return host_environment(data, size=env.size, lecture=scene.render.color == "lecture")
+
+
+def prepare(
+    scene: Scene,
+    *,
+    float_output: bool = False,
+    everything: bool = False,
+    environment: HostEnvironment | None = None,
+    meshes: Mapping[tuple, geometry.Mesh] | None = None,
+) -> Prepared:
+    """Everything a backend needs to render ``scene`` (see `Prepared`).
+
+    ``environment`` and ``meshes`` reuse what an earlier `Prepared` loaded (new materials,
+    same sky and shapes); meshes it lacks are loaded.
+    """
+    env = environment if environment is not None else prepare_environment(scene)
+    tonemap = resolve_tonemap(scene, env.hdr, float_output)
+    objects = prepare_objects(scene, tonemap)
+    meshes = load_meshes(objects, meshes or {})
+    plan = make_plan(scene, env, meshes, float_output=float_output, everything=everything)
+    notes = [
+        *env.notes(),
+        *(n for m in meshes.values() for n in m.notes),
+        *lod_notes(scene, mip_levels(plan.cube_size)),
+    ]
+    return Prepared(
+        scene=scene,
+        float_output=float_output,
+        everything=everything,
+        environment=env,
+        meshes=MappingProxyType(meshes),
+        objects=objects,
+        tonemap=tonemap,
+        plan=plan,
+        notes=tuple(notes),
+    )
 
 
 def frame_matrices(scene: Scene, camera: Camera | None = None) -> FrameMatrices:
@@ -90,3 +202,10 @@ def frame_matrices(scene: Scene, camera: Camera | None = None) -> FrameMatrices:
     view = look_at(cam.eye, cam.target, cam.up)
     proj = perspective(cam.fov_y, r.width / r.height, cam.near, cam.far)
     return FrameMatrices(view, proj, np.linalg.inv(view), np.linalg.inv(proj))
+
+
+def frame_uniforms(scene: Scene, camera: Camera | None = None) -> bytes:
+    """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure."""
+    m = frame_matrices(scene, camera)
+    exposure = np.array([scene.render.exposure, 0, 0, 0], np.float32).tobytes()
+    return to_std140(m.view, m.proj, m.inv_view, m.inv_proj) + exposure

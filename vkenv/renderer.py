@@ -1,7 +1,8 @@
 """The renderer: the one place that knows both the scene and the GPU.
 
-Scene -> host data (environment faces, meshes, packed uniforms) -> GPU resources, built
-once -> per frame: uniforms, one recorded pass, readback -> numpy array.
+Scene -> `prepare` (host data, formats, plan) -> GPU resources as the plan lists them ->
+the frame as pass records (`vkenv.gpu.frame`), recorded once -> per frame: uniforms,
+submit, readback -> numpy array. No Vulkan call is made here: the GPU layer does them.
 """
 
 from __future__ import annotations
@@ -13,20 +14,12 @@ from typing import Any
 
 import numpy as np
 
-from .environment import CubeFaces, load_environment
 from .errors import GpuError
 from .materials import Material
-from .plan import make_plan, needed_levels
-from .prepare import (
-    PreparedObject,
-    frame_matrices,
-    load_mesh,
-    lod_notes,
-    prepare_objects,
-    resolve_tonemap,
-)
+from .plan import FRAME_BYTES
+from .prepare import OBJECT_PUSH_BYTES, Prepared, frame_uniforms, prepare
 from .scene import Camera, Scene
-from .transforms import orbit, to_std140
+from .transforms import orbit
 
 # Mirrors shaders/glsl/frame.glsl and reflect.frag: set 0 binding 0 the Frame block,
 # binding 1 the environment cube, binding 2 the GGX-prefiltered cube (or the environment).
@@ -35,10 +28,6 @@ FRAME_BINDINGS = (
     (1, "sampler", ("vert", "frag")),
     (2, "sampler", ("frag",)),
 )
-FRAME_BYTES = 4 * 64 + 16
-# Mirrors the Object push-constant block of reflect.vert / reflect.frag.
-OBJECT_PUSH_BYTES = 64 + 16 + 16
-TONEMAP_CODES = {"none": 0, "reinhard": 1, "aces": 2, "linear": 3}
 
 
 @dataclass
@@ -52,13 +41,6 @@ class FrameTimes:
 
 
 @dataclass
-class _Draw:
-    mesh_key: tuple
-    push: bytes
-    pipeline: Any
-
-
-@dataclass
 class RenderInfo:
     """What the renderer built and decided, for reports and `vkenv plan`-style output."""
 
@@ -68,6 +50,7 @@ class RenderInfo:
     tonemap: str = ""
     prefilter_ms: float | None = None
     notes: list[str] = field(default_factory=list)
+    passes: list[str] = field(default_factory=list)
 
 
 class Renderer:
@@ -80,6 +63,8 @@ class Renderer:
     validation : run under the Khronos validation layer (messages in ``context.messages``).
     float_output : render linear, unclamped float32 (for EXR/.npy) instead of sRGB 8-bit.
     context : an existing `vkenv.gpu.Context` to share (it is then not closed here).
+    everything : build everything the plan could leave out (`vkenv plan --everything`).
+    prepared : a `Prepared` record of ``scene`` made earlier (the host stage is skipped).
     """
 
     def __init__(
@@ -91,17 +76,22 @@ class Renderer:
         float_output: bool = False,
         context: Any = None,
         everything: bool = False,
+        prepared: Prepared | None = None,
     ):
-        from .gpu import Context
-
         self.scene = scene
         self.float_output, self.everything = float_output, everything
+        self.prepared = prepared or prepare(scene, float_output=float_output, everything=everything)
+        self.plan = self.prepared.plan
+        self.tonemap = self.prepared.tonemap
+        self.env_hdr = self.prepared.environment.hdr
+        self.env_name = self.prepared.environment.name
+        from .gpu import Context
+
         self._own_context = context is None
         self.ctx = context if context is not None else Context(device, validation=validation)
         self._parts: list[Any] = []
         self._pipelines: dict[Any, Any] = {}
         self._meshes: dict[tuple, tuple[Any, Any, int]] = {}
-        self._mesh_notes: list[str] = []
         self.info = RenderInfo(device=self.ctx.info.name)
         self.times = FrameTimes()
         try:
@@ -115,53 +105,48 @@ class Renderer:
         self._parts.append(obj)
         return obj
 
-    def _build(self) -> None:
-        from .gpu.cube import CubeMap
-        from .gpu.pipelines import DescriptorSet, DescriptorSetLayout, PipelineLayout
-        from .gpu.resources import Buffer
-        from .gpu.target import RenderTarget
-
-        sc, ctx = self.scene, self.ctx
-        r = sc.render
+    def _check_target(self) -> None:
+        """Refuse, before any allocation, a target the device cannot hold."""
+        r, ctx = self.scene.render, self.ctx
         limit = ctx.limits.maxImageDimension2D
         if max(r.width, r.height) > limit:
             raise GpuError(f"image size {r.width}x{r.height} exceeds the device's limit {limit}")
-        # Colour (MSAA and resolved), depth, readback: refused before any allocation.
-        texel = 16 if self.float_output else 4
-        need = r.width * r.height * (texel * (r.samples + 2) + 4 * r.samples)
+        need = self.plan.target_bytes
         if need > ctx.largest_heap() // 2:
             raise GpuError(
                 f"a {r.width}x{r.height} target with {r.samples} samples needs "
                 f"{need / 2**20:.0f} MiB; the device's largest memory heap is "
                 f"{ctx.largest_heap() / 2**20:.0f} MiB (vkenv uses at most half)"
             )
-        lecture = r.color == "lecture"
-        env = load_environment(sc.environment.source, sc.base_dir, sc.environment.size)
-        self.env_hdr, self.env_name = env.hdr, env.name
-        self.plan = make_plan(
-            sc,
-            source_size=env.size if isinstance(env, CubeFaces) else sc.environment.size,
-            hdr=env.hdr,
-            equirect=not isinstance(env, CubeFaces),
-            float_output=self.float_output,
-            everything=self.everything,
-        )
+        lim = ctx.limits
+        allowed = lim.framebufferColorSampleCounts & lim.framebufferDepthSampleCounts
+        if not allowed & r.samples:
+            ok = [s for s in (1, 2, 4, 8) if allowed & s]
+            raise GpuError(
+                f"render.samples = {r.samples} is not supported by {ctx.info.name}; "
+                f"it supports {ok}"
+            )
+
+    def _build(self) -> None:
+        from .gpu.cube import CubeMap
+        from .gpu.pipelines import DescriptorSet, DescriptorSetLayout, PipelineLayout
+        from .gpu.resources import Buffer
+        from .gpu.target import RenderTarget
+
+        sc, ctx, plan = self.scene, self.ctx, self.plan
+        self._check_target()
         self.cube = self._own(
             CubeMap(
                 ctx,
-                env,
-                size=sc.environment.size,
+                self.prepared.environment,
                 seamless=sc.environment.seamless,
-                lecture=lecture,
-                levels=self.plan.cube_levels,
-                base_level=self.plan.base_level,
+                levels=plan.cube_levels,
+                base_level=plan.base_level,
             )
         )
-        self.tonemap = resolve_tonemap(sc, env.hdr, self.float_output)
-        color = "rgba32f" if self.float_output else ("rgba8" if lecture else "rgba8-srgb")
-        self._check_samples(r.samples)
+        r = sc.render
         self.target = self._own(
-            RenderTarget(ctx, r.width, r.height, color, r.samples, depth=self.plan.depth)
+            RenderTarget(ctx, r.width, r.height, plan.target_format, r.samples, depth=plan.depth)
         )
         self.frame_buffer = self._own(
             Buffer(ctx, "frame-uniforms", FRAME_BYTES, ("uniform",), host=True)
@@ -177,47 +162,84 @@ class Renderer:
         self.descriptors.write_image(1, self.cube.view, self.cube.sampler)
         self.prefiltered = None
         self.descriptors.write_image(2, self.cube.view, self.cube.sampler)
-        self._skybox = self._pipeline("skybox", 0, False) if sc.environment.background else None
+        self._skybox = (
+            self._pipeline("skybox", (0, self.prepared.tonemap_code), False)
+            if sc.environment.background
+            else None
+        )
         self._frame = None
-        self._set_objects(sc)
+        self._set_objects(self.prepared)
         self.info.cube = repr(self.cube)
-        self.info.target = f"{r.width}x{r.height} {color} samples={r.samples}"
+        self.info.target = f"{r.width}x{r.height} {plan.target_format} samples={r.samples}"
         self.info.tonemap = self.tonemap
 
-    def _set_objects(self, scene: Scene) -> None:
-        """Prepare the objects' draws (and the prefiltered map once some material needs it),
-        then record the frame."""
-        from .gpu.commands import RecordedCommands
-
-        want = scene.environment.prefilter_samples
-        split = scene.environment.prefilter == "sun"
-        if self.prefiltered is not None and (
-            self.prefiltered.samples != want or self.prefiltered.split_sun != split
-        ):
-            self._parts.remove(self.prefiltered)
-            self.prefiltered.destroy()
+    def _set_prefiltered(self, prepared: Prepared) -> None:
+        """Make (or remake, for new prefilter settings) the prefiltered map when the plan
+        has one or a material reads it."""
+        env = prepared.scene.environment
+        want, split = env.prefilter_samples, env.prefilter == "sun"
+        pre = self.prefiltered
+        if pre is not None and (pre.samples != want or pre.split_sun != split):
+            self._parts.remove(pre)
+            pre.destroy()
             self.prefiltered = None
             self.descriptors.write_image(2, self.cube.view, self.cube.sampler)
-        if self.prefiltered is None and (
-            self.plan.prefiltered or any(o.material.model == "prefiltered" for o in scene.objects)
-        ):
+        if self.prefiltered is None and (self.plan.prefiltered or prepared.plan.prefiltered):
             from .gpu.prefilter import PrefilteredCube
 
             self.prefiltered = self._own(
-                PrefilteredCube(self.ctx, self.cube, samples=want, split_sun=split)
+                PrefilteredCube(
+                    self.ctx,
+                    self.cube,
+                    samples=want,
+                    levels=self.plan.prefilter_levels,
+                    split_sun=split,
+                    seamless=env.seamless,
+                )
             )
             self.info.prefilter_ms = self.prefiltered.build_ms
             self.descriptors.write_image(2, self.prefiltered.view, self.prefiltered.sampler)
-        self._draws = [self._prepare(p) for p in prepare_objects(scene)]
-        self.info.notes = (
-            self.cube.sanitized.notes(self.env_name)
-            + self._mesh_notes
-            + lod_notes(scene, self.cube.full_levels)
+
+    def _set_objects(self, prepared: Prepared) -> None:
+        """Build the objects' draws (and the prefiltered map once some material needs it),
+        then record the frame."""
+        from .gpu.commands import RecordedCommands
+        from .gpu.frame import (
+            FullScreenDraw,
+            MeshDraw,
+            ReadbackRecord,
+            RenderPassRecord,
+            describe,
+            record_passes,
         )
+
+        self._set_prefiltered(prepared)
+        objects = []
+        for p in prepared.objects:
+            vb, ib, count = self._mesh(prepared, p.mesh_key)
+            pipeline = self._pipeline("reflect", p.constants, p.closed)
+            objects.append(MeshDraw(pipeline, vb, ib, count, p.push))
+        draws: dict[str, tuple] = {"objects": tuple(objects), "skybox": ()}
+        if self._skybox is not None:
+            draws["skybox"] = (FullScreenDraw(self._skybox),)
+        passes = [
+            RenderPassRecord(
+                self.target,
+                self.scene.render.clear,
+                self.layout,
+                self.descriptors,
+                tuple(d for name in self.plan.draw_order for d in draws[name]),
+            ),
+            ReadbackRecord(self.target),
+        ]
+        self.info.notes = list(prepared.notes)
+        self.info.passes = describe(passes)
         if self._frame is not None:
             self._parts.remove(self._frame)
             self._frame.destroy()
-        self._frame = self._own(RecordedCommands(self.ctx, "frame", self._record_frame))
+        self._frame = self._own(
+            RecordedCommands(self.ctx, "frame", lambda cb: record_passes(cb, passes))
+        )
 
     def set_materials(
         self,
@@ -244,67 +266,43 @@ class Renderer:
                 prefilter=prefilter or env.prefilter,
             )
             self.scene = replace(self.scene, environment=env)
-        need, why = needed_levels(self.scene, self.cube.size)
-        if need > self.cube.levels:
-            raise GpuError(
-                f"the new materials need {need} mip levels ({why}); this renderer "
-                f"planned {self.cube.levels}: make it with everything=True"
-            )
-        self._set_objects(self.scene)
-
-    def _check_samples(self, samples: int) -> None:
-        lim = self.ctx.limits
-        allowed = lim.framebufferColorSampleCounts & lim.framebufferDepthSampleCounts
-        if not allowed & samples:
-            ok = [s for s in (1, 2, 4, 8) if allowed & s]
-            raise GpuError(
-                f"render.samples = {samples} is not supported by {self.ctx.info.name}; "
-                f"it supports {ok}"
-            )
-
-    def _prepare(self, p: PreparedObject) -> _Draw:
-        if p.mesh_key not in self._meshes:
-            self._meshes[p.mesh_key] = self._upload_mesh(p.mesh_key)
-        mat = p.obj.material
-        push = (
-            to_std140(p.model)
-            + np.array([*mat.kr, mat.roughness, mat.lod, 0, 0, 0], np.float32).tobytes()
+        prepared = prepare(
+            self.scene,
+            float_output=self.float_output,
+            everything=self.everything,
+            environment=self.prepared.environment,
+            meshes=self.prepared.meshes,
         )
-        pipeline = self._pipeline(
-            "reflect",
-            mat.model_index,
-            p.closed,
-            (mat.samples, int(mat.filtered)) if mat.model == "mc" else (),
-        )
-        return _Draw(p.mesh_key, push, pipeline)
+        if prepared.plan.cube_levels > self.cube.levels:
+            why = next(i.why for i in prepared.plan.items if i.name.startswith("cube "))
+            raise GpuError(
+                f"the new materials need {prepared.plan.cube_levels} mip levels ({why}); "
+                f"this renderer planned {self.cube.levels}: make it with everything=True"
+            )
+        self.prepared = prepared
+        self._set_objects(prepared)
 
-    def _upload_mesh(self, key: tuple) -> tuple[Any, Any, int]:
+    def _mesh(self, prepared: Prepared, key: tuple) -> tuple[Any, Any, int]:
+        """The mesh's vertex and index buffers, uploaded once."""
         from .gpu.commands import upload_buffer
 
-        mesh = load_mesh(key)
-        self._mesh_notes += list(mesh.notes)
-        vb = self._own(
-            upload_buffer(self.ctx, f"{mesh.name}-vertices", mesh.interleaved(), ("vertex",))
-        )
-        ib = self._own(
-            upload_buffer(
-                self.ctx,
-                f"{mesh.name}-indices",
-                np.ascontiguousarray(mesh.indices).tobytes(),
-                ("index",),
+        if key not in self._meshes:
+            mesh = prepared.meshes[key]
+            vb = self._own(
+                upload_buffer(self.ctx, f"{mesh.name}-vertices", mesh.interleaved(), ("vertex",))
             )
-        )
-        return vb, ib, mesh.indices.size
+            indices = np.ascontiguousarray(mesh.indices).tobytes()
+            ib = self._own(upload_buffer(self.ctx, f"{mesh.name}-indices", indices, ("index",)))
+            self._meshes[key] = (vb, ib, mesh.indices.size)
+        return self._meshes[key]
 
-    def _pipeline(
-        self, program: str, material: int, cull_back: bool, extra: tuple[int, ...] = ()
-    ) -> Any:
+    def _pipeline(self, program: str, constants: tuple[int, ...], cull_back: bool) -> Any:
         from .gpu.pipelines import GraphicsKey, GraphicsPipeline, ShaderModule
 
         key = GraphicsKey(
             vertex=f"{program}.vert",
             fragment=f"{program}.frag",
-            constants=(material, TONEMAP_CODES[self.tonemap], *extra),
+            constants=constants,
             color_format=self.target.color_format,
             samples=self.target.samples,
             vertex_input=program == "reflect",
@@ -329,44 +327,7 @@ class Renderer:
     # -- frames -------------------------------------------------------------------------
     def frame_uniforms(self, camera: Camera) -> bytes:
         """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure."""
-        m = frame_matrices(self.scene, camera)
-        exposure = np.array([self.scene.render.exposure, 0, 0, 0], np.float32).tobytes()
-        return to_std140(m.view, m.proj, m.inv_view, m.inv_proj) + exposure
-
-    def _record_frame(self, cb: Any) -> None:
-        """The whole frame, recorded once: only the Frame uniforms change between frames."""
-        from .gpu.resources import host_bytes
-        from .gpu.vk import vk
-
-        target, layout = self.target, self.layout
-        target.begin(cb, self.scene.render.clear)
-        sets = [self.descriptors.set]
-        vk.vkCmdBindDescriptorSets(
-            cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, layout.handle, 0, 1, sets, 0, None
-        )
-        if self._skybox is not None and not self.plan.depth:
-            # No depth buffer: the background first, the one convex object over it.
-            vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, self._skybox.handle)
-            vk.vkCmdDraw(cb, 3, 1, 0, 0)
-        bound = None
-        for d in self._draws:
-            if d.pipeline is not bound:
-                vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, d.pipeline.handle)
-                bound = d.pipeline
-            vb, ib, count = self._meshes[d.mesh_key]
-            vk.vkCmdPushConstants(
-                cb, layout.handle, layout.push_stages, 0, len(d.push), host_bytes(d.push)
-            )
-            buffers, offsets = [vb.handle], [0]
-            vk.vkCmdBindVertexBuffers(cb, 0, 1, buffers, offsets)
-            vk.vkCmdBindIndexBuffer(cb, ib.handle, 0, vk.VK_INDEX_TYPE_UINT32)
-            vk.vkCmdDrawIndexed(cb, count, 1, 0, 0, 0)
-        if self._skybox is not None and self.plan.depth:
-            # Drawn last: depth-tested against the cleared far plane, it shades only the
-            # pixels no object covers.
-            vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, self._skybox.handle)
-            vk.vkCmdDraw(cb, 3, 1, 0, 0)
-        target.end(cb)
+        return frame_uniforms(self.scene, camera)
 
     def render(self, camera: Camera | None = None) -> np.ndarray:
         """Render one frame.
@@ -403,9 +364,7 @@ class Renderer:
         """Destroy everything this renderer made (and its context, if it made it)."""
         if getattr(self, "ctx", None) is None:
             return
-        from .gpu.vk import vk
-
-        vk.vkDeviceWaitIdle(self.ctx.device)
+        self.ctx.wait_idle()
         for part in reversed(self._parts):
             part.destroy()
         self._parts.clear()

@@ -15,19 +15,19 @@ from typing import Any
 
 import numpy as np
 
-from ..cubemap import equirect_to_cube, mip_levels
-from ..environment import HALF_MAX, CubeFaces, load_environment, sanitize
+from ..cubemap import equirect_to_cube
+from ..envdata import CubeFaces
 from ..errors import GpuError
-from ..prepare import frame_matrices, load_mesh, lod_notes, prepare_objects, resolve_tonemap
-from ..renderer import TONEMAP_CODES, FrameTimes
+from ..formats import fmt, mip_levels, target_format
+from ..materials import GL_MODELS
+from ..prepare import Prepared, frame_matrices, prepare
+from ..renderer import FrameTimes
 from ..scene import Camera, Scene
 
-GL_SRGB8_ALPHA8, GL_RGBA8, GL_RGBA16F, GL_RGBA32F = 0x8C43, 0x8058, 0x881A, 0x8814
 GL_TEXTURE_CUBE_MAP_SEAMLESS, GL_FRAMEBUFFER_SRGB = 0x884F, 0x8DB9
 GL_TEXTURE_CUBE_MAP_POSITIVE_X, GL_RGBA = 0x8515, 0x1908
 GL_UNSIGNED_BYTE, GL_HALF_FLOAT = 0x1401, 0x140B
 GL_TEXTURE_MAX_LEVEL, GL_TEXTURE_CUBE_MAP = 0x813D, 0x8513
-MATERIALS = ("mirror", "lod", "blend")
 # Vulkan's depth range [0, 1] to GL's [-1, 1]: z_gl = 2 z_vk - w.
 _DEPTH_TO_GL = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 2, -1], [0, 0, 0, 1]], float)
 
@@ -85,16 +85,25 @@ class GLRenderer:
     """Renders a scene through OpenGL with the lecture's shaders; the interface of
     `vkenv.Renderer` (``render``, ``times``, ``close``) plus ``read_level``.
 
-    The cube map is uploaded as the Vulkan path uploads it (sRGB 8-bit, UNORM in the
-    lecture's mode, half float for HDR) and its chain made by ``glGenerateMipmap``. An
+    The scene is prepared as for Vulkan with nothing left out (`vkenv.prepare`): the same
+    cube format (sRGB 8-bit, UNORM in the lecture's mode, half or full float for HDR), the
+    full chain made by ``glGenerateMipmap``, the same meshes, tone map and notes. An
     equirect source is converted on the CPU (`vkenv.cubemap.equirect_to_cube`).
     """
 
-    def __init__(self, scene: Scene, *, float_output: bool = False, context: Any = None):
+    def __init__(
+        self,
+        scene: Scene,
+        *,
+        float_output: bool = False,
+        context: Any = None,
+        prepared: Prepared | None = None,
+    ):
         import moderngl
 
         self.mgl = moderngl
         self.scene, self.float_output = scene, float_output
+        self.prepared = prepared or prepare(scene, float_output=float_output, everything=True)
         self._own_context = context is None
         self.ctx = context if context is not None else open_gl()
         self._released: list[Any] = []
@@ -110,31 +119,24 @@ class GLRenderer:
         return obj
 
     def _build(self) -> None:
-        sc, ctx, mgl = self.scene, self.ctx, self.mgl
-        lecture = sc.render.color == "lecture"
-        env, clean = sanitize(
-            load_environment(sc.environment.source, sc.base_dir, sc.environment.size)
-        )
-        self._full_float = clean.peak > HALF_MAX
+        sc, ctx, mgl, prep = self.scene, self.ctx, self.mgl, self.prepared
+        host = prep.environment
+        env = host.data
         if not isinstance(env, CubeFaces):
             faces = equirect_to_cube(
                 env.image[..., :3].astype(np.float64) if env.hdr else _decode(env.image),
-                sc.environment.size,
+                host.size,
             )
             faces = np.concatenate([faces, np.ones((*faces.shape[:3], 1))], -1)
             env = CubeFaces(faces.astype(np.float32), env.name)
-            self.cube_format = "rgba16f"
-        else:
-            self.cube_format = "rgba16f" if env.hdr else ("rgba8" if lecture else "rgba8-srgb")
-        self.tonemap = resolve_tonemap(sc, env.hdr, self.float_output)
-        self.notes = lod_notes(sc, mip_levels(env.size))
+        self.cube_format = host.format
+        self.tonemap = prep.tonemap
+        self.notes = list(prep.notes)
         self._make_cube(env)
         r = sc.render
-        if self.float_output:
-            color_fmt, dtype = GL_RGBA32F, "f4"
-        else:
-            color_fmt, dtype = (GL_RGBA8 if lecture else GL_SRGB8_ALPHA8), "f1"
-        self._srgb_target = color_fmt == GL_SRGB8_ALPHA8
+        target = fmt(target_format(float_output=self.float_output, lecture=prep.lecture))
+        color_fmt, dtype = target.gl, ("f4" if target.float else "f1")
+        self._srgb_target = target.srgb
         size = (r.width, r.height)
         self.color = self._keep(ctx.texture(size, 4, dtype=dtype, internal_format=color_fmt))
         self.fbo = self._keep(
@@ -154,23 +156,23 @@ class GLRenderer:
             )
             ms_depth = self._keep(ctx.depth_renderbuffer(size, samples=r.samples))
             self.msaa_fbo = self._keep(ctx.framebuffer([ms_color], ms_depth))
-        tm = TONEMAP_CODES[self.tonemap]
+        tm = prep.tonemap_code
         self._programs: dict[int, Any] = {}
         self._draws = []
         meshes: dict[tuple, Any] = {}
-        for p in prepare_objects(sc):
+        for p in prep.objects:
             if p.mesh_key not in meshes:
-                mesh = load_mesh(p.mesh_key)
+                mesh = prep.meshes[p.mesh_key]
                 vbo = self._keep(ctx.buffer(mesh.interleaved()))
                 ibo = self._keep(ctx.buffer(np.ascontiguousarray(mesh.indices).tobytes()))
                 meshes[p.mesh_key] = (vbo, ibo)
-            if p.obj.material.model not in MATERIALS:
+            spec = p.obj.material.spec
+            if not spec.gl:
                 raise GpuError(
                     f"the OpenGL comparison runs the lecture's materials "
-                    f"({', '.join(MATERIALS)}); an object uses "
-                    f"{p.obj.material.model!r}"
+                    f"({', '.join(GL_MODELS)}); an object uses {spec.name!r}"
                 )
-            model = MATERIALS.index(p.obj.material.model)
+            model = spec.shader_id
             if model not in self._programs:
                 self._programs[model] = self._keep(
                     ctx.program(
@@ -203,18 +205,16 @@ class GLRenderer:
     def _make_cube(self, env: CubeFaces) -> None:
         n = env.size
         self.levels = mip_levels(n)
-        if env.hdr and self._full_float:
-            data = env.faces.astype(np.float32)
-            fmt, dtype = GL_RGBA32F, "f4"
-        elif env.hdr:
-            data = env.faces.astype(np.float16)
-            fmt, dtype = GL_RGBA16F, "f2"
-        else:
-            data = env.faces
-            fmt, dtype = (GL_RGBA8 if self.cube_format == "rgba8" else GL_SRGB8_ALPHA8), "f1"
+        cube = fmt(self.cube_format)
+        data = env.faces.astype(cube.dtype, copy=False)
+        dtype = {1: "f1", 2: "f2", 4: "f4"}[np.dtype(cube.dtype).itemsize]
         self.cube = self._keep(
             self.ctx.texture_cube(
-                (n, n), 4, np.ascontiguousarray(data).tobytes(), dtype=dtype, internal_format=fmt
+                (n, n),
+                4,
+                np.ascontiguousarray(data).tobytes(),
+                dtype=dtype,
+                internal_format=cube.gl,
             )
         )
         self.cube.build_mipmaps(0, self.levels - 1)

@@ -342,6 +342,11 @@ class Context:
         """Device memory held now by live buffers and images (their allocations' sizes)."""
         return sum(getattr(o, "memory_size", 0) for o in self._objects)
 
+    def content_bytes(self) -> int:
+        """Texel and buffer bytes held now by live images and buffers: what a plan counts
+        (`vkenv.formats.image_bytes`), without the driver's alignment padding."""
+        return sum(getattr(o, "content_bytes", 0) for o in self._objects)
+
     def live_objects(self) -> list[str]:
         """Labels of objects created and not yet destroyed."""
         return [repr(o) for o in self._objects]
@@ -382,6 +387,10 @@ class Context:
             if type_bits & (1 << i) and mp.memoryTypes[i].propertyFlags & want == want:
                 return i
         raise GpuError(f"no memory type for {what} with flags {want:#x}")
+
+    def wait_idle(self) -> None:
+        """Wait until the device has finished everything submitted to it."""
+        call("vkDeviceWaitIdle", vk.vkDeviceWaitIdle, self.device)
 
     def largest_heap(self) -> int:
         """Bytes of the device's largest memory heap."""

@@ -1,5 +1,8 @@
 """The environment cube map on the GPU: upload of six faces, or conversion of an
-equirect image by a compute shader, then the mip chain by `vkCmdBlitImage`, level by level."""
+equirect image by a compute shader, then the mip chain by `vkCmdBlitImage`, level by level.
+
+It receives a prepared `HostEnvironment` (sanitised data, final formats and size) and
+decides nothing about them."""
 
 from __future__ import annotations
 
@@ -9,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from ..cubemap import cube_bytes, mip_levels
-from ..environment import HALF_MAX, CubeFaces, Equirect, sanitize
+from ..envdata import CubeFaces, Equirect, HostEnvironment
 from ..errors import GpuError
+from ..formats import cube_bytes, fmt, mip_levels
 from .commands import GENERAL, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, transition, upload_layers
 from .compute import ComputeProgram
 from .context import Context
@@ -22,15 +25,6 @@ from .vk import vk
 # storage 2D array; push constant: face size (int). Mirrors shaders/glsl/equirect_to_cube.comp.
 EQUIRECT_BINDINGS = ((0, "sampler", ("comp",)), (1, "storage-image", ("comp",)))
 EQUIRECT_GROUP = 8
-
-
-def cube_format(hdr: bool, lecture: bool, peak: float = 0.0) -> str:
-    """sRGB 8-bit for LDR faces (decoded to linear when sampled); half float for HDR, or
-    full float where the data exceed the half-float range (nothing is clamped); the
-    lecture's mode keeps 8-bit values as they are (UNORM, no decode)."""
-    if hdr:
-        return "rgba32f" if peak > HALF_MAX else "rgba16f"
-    return "rgba8" if lecture else "rgba8-srgb"
 
 
 def record_mip_chain(cb: Any, image: Image) -> None:
@@ -79,31 +73,28 @@ class CubeMap(Composite):
 
     Parameters
     ----------
-    source : six faces, or an equirect image converted on the GPU to ``size``-sized faces.
+    env : the prepared environment: six faces, or an equirect image converted on the GPU
+        to ``env.size``-sized faces, in ``env.format``.
     seamless : filter across face edges (Vulkan's default); False needs the device's
         ``VK_EXT_non_seamless_cube_map``.
-    lecture : keep 8-bit texels encoded (the lecture's UNORM textures).
+    levels : levels of the final cube (default: the full chain).
+    base_level : levels at the top of the source's chain to drop (the plan's smaller cube).
     """
 
     def __init__(
         self,
         ctx: Context,
-        source: CubeFaces | Equirect,
+        env: HostEnvironment,
         *,
-        size: int = 256,
         seamless: bool = True,
-        lecture: bool = False,
         label: str = "env-cube",
         levels: int | None = None,
         base_level: int = 0,
     ):
         self.ctx, self.label = ctx, label
         super().__init__()
-        source, self.sanitized = sanitize(source)
-        self.size = source.size if isinstance(source, CubeFaces) else size
-        self.format = cube_format(source.hdr, lecture, self.sanitized.peak)
-        if not isinstance(source, CubeFaces) and self.format in ("rgba8", "rgba8-srgb"):
-            self.format = "rgba16f"  # the compute conversion writes float storage images
+        source = env.data
+        self.size, self.format = env.size, env.format
         self._check_fits(ctx)
         self.full_levels = mip_levels(self.size)
         # Generate down to the last level wanted of the final (possibly smaller) cube.
@@ -112,7 +103,7 @@ class CubeMap(Composite):
             if isinstance(source, CubeFaces):
                 self._from_faces(source)
             else:
-                self._from_equirect(source, lecture)
+                self._from_equirect(source, env.input_format)
             if base_level:
                 self._drop_top_levels(base_level)
             self.sampler = self._own(
@@ -187,11 +178,7 @@ class CubeMap(Composite):
             )
 
     def _from_faces(self, src: CubeFaces) -> None:
-        faces = (
-            src.faces.astype(np.float16 if self.format == "rgba16f" else np.float32)
-            if src.hdr
-            else src.faces
-        )
+        faces = src.faces.astype(fmt(self.format).dtype, copy=False)
         self.image = self._own(
             Image(
                 self.ctx,
@@ -208,14 +195,13 @@ class CubeMap(Composite):
         upload_layers(self.ctx, self.image, faces, TRANSFER_DST)
         self.ctx.submit(f"mip chain of {self.label}", lambda cb: record_mip_chain(cb, self.image))
 
-    def _from_equirect(self, src: Equirect, lecture: bool) -> None:
+    def _from_equirect(self, src: Equirect, in_fmt: str) -> None:
         ctx = self.ctx
         h, w = src.image.shape[:2]
         if w > ctx.limits.maxImageDimension2D:
             raise GpuError(
                 f"equirect width {w} exceeds the device's 2D limit {ctx.limits.maxImageDimension2D}"
             )
-        in_fmt = "rgba32f" if src.hdr else ("rgba8" if lecture else "rgba8-srgb")
         pixels = src.image.astype(np.float32) if src.hdr else src.image
         parts: list[Any] = []
         try:
@@ -267,8 +253,7 @@ class CubeMap(Composite):
         """Level ``level`` of all faces as linear-or-stored values: (6, n, n, 4)."""
         from .commands import read_level
 
-        dtype = {"rgba16f": np.float16, "rgba32f": np.float32}.get(self.format, np.uint8)
-        return read_level(self.ctx, self.image, level, SHADER_READ, dtype)
+        return read_level(self.ctx, self.image, level, SHADER_READ, fmt(self.format).dtype)
 
     def __repr__(self) -> str:
         return (

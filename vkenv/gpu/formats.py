@@ -1,16 +1,12 @@
-"""Formats, usages and sample counts by name, mapped to their `VK_*` values in one table."""
+"""Formats, usages and sample counts by name, mapped to their `VK_*` values. The formats
+themselves are `vkenv.formats.FORMATS`; this module only resolves their ``vk`` names."""
 
 from __future__ import annotations
 
+from .. import formats as _registry
 from .vk import vk
 
-FORMATS = {
-    "rgba8": vk.VK_FORMAT_R8G8B8A8_UNORM,
-    "rgba8-srgb": vk.VK_FORMAT_R8G8B8A8_SRGB,
-    "rgba16f": vk.VK_FORMAT_R16G16B16A16_SFLOAT,
-    "rgba32f": vk.VK_FORMAT_R32G32B32A32_SFLOAT,
-    "d32f": vk.VK_FORMAT_D32_SFLOAT,
-}
+FORMATS = {name: getattr(vk, f.vk) for name, f in _registry.FORMATS.items()}
 
 IMAGE_USAGES = {
     "sampled": vk.VK_IMAGE_USAGE_SAMPLED_BIT,

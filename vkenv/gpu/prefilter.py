@@ -16,8 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from ..environment import CubeFaces
-from ..ggx import lobe_normaliser, split_sun
+from ..envdata import CubeFaces, HostEnvironment, Sanitized
+from ..formats import PREFILTERED_FORMAT, cube_format
+from ..ggx import PREFILTER_LEVELS, level_roughness, lobe_normaliser, split_sun
 from .commands import GENERAL, SHADER_READ, UNDEFINED, transition
 from .compute import ComputeProgram
 from .context import Context
@@ -32,22 +33,13 @@ PREFILTER_BINDINGS = (
     (2, "sampler", ("comp",)),
     (3, "storage-buffer", ("comp",)),
 )
-PREFILTER_LEVELS = 6
 GROUP = 8
-
-
-def level_roughness(level: int, levels: int) -> float:
-    """The documented mapping: level k of ``levels`` holds roughness (k / (levels - 1))^1.5.
-
-    A linear mapping put roughness 0.1 halfway between the mirror level and a 0.2 lobe, and
-    blending two lobes does not make the lobe between them: 6.1% error at roughness 0.1 on
-    the smooth sky against 1.0% with this one (docs/accuracy.md)."""
-    return (level / (levels - 1)) ** 1.5 if levels > 1 else 0.0
 
 
 class PrefilteredCube(Composite):
     """``source`` must be a cube map in SHADER_READ layout with its full mip chain (the
-    filtered importance sampling reads its blurred levels)."""
+    filtered importance sampling reads its blurred levels). ``seamless`` is the
+    environment's: a non-seamless scene reads this map per face too."""
 
     def __init__(
         self,
@@ -58,9 +50,10 @@ class PrefilteredCube(Composite):
         levels: int = PREFILTER_LEVELS,
         label: str = "prefiltered",
         split_sun: bool = False,
+        seamless: bool = True,
     ):
         self.ctx, self.label, self.samples = ctx, label, samples
-        self.split_sun, self.sun_texels = split_sun, 0
+        self.split_sun, self.sun_texels, self.seamless = split_sun, 0, seamless
         self.size = source.size
         self.levels = max(1, min(levels, source.levels))
         super().__init__()
@@ -78,14 +71,16 @@ class PrefilteredCube(Composite):
                 self.label,
                 n,
                 n,
-                "rgba16f",
+                PREFILTERED_FORMAT,
                 ("sampled", "storage", "transfer-src"),
                 layers=6,
                 levels=self.levels,
                 cube=True,
             )
         )
-        self.sampler = self._own(Sampler(ctx, f"{self.label}-sampler", max_lod=self.levels - 1))
+        self.sampler = self._own(
+            Sampler(ctx, f"{self.label}-sampler", max_lod=self.levels - 1, seamless=self.seamless)
+        )
         program = ComputeProgram(ctx, "prefilter_ggx.comp", PREFILTER_BINDINGS, 24)
         temporary: list[Any] = [program]
         try:
@@ -131,7 +126,15 @@ class PrefilteredCube(Composite):
             if len(rows):
                 from .cube import CubeMap
 
-                smooth = CubeMap(self.ctx, CubeFaces(rest, "smooth"), label="smooth-env")
+                peak = float(rest[..., :3].max())
+                env = HostEnvironment(
+                    CubeFaces(rest, "smooth"),
+                    cube_format(hdr=True, lecture=False, peak=peak, equirect=False),
+                    None,
+                    rest.shape[1],
+                    Sanitized(0, 0, peak),
+                )
+                smooth = CubeMap(self.ctx, env, label="smooth-env")
                 temporary.append(smooth)
             self.sun_texels = len(rows)
         buf = Buffer(self.ctx, "sun-texels", max(32, rows.nbytes), ("storage",), host=True)
@@ -144,8 +147,6 @@ class PrefilteredCube(Composite):
         return self.image.view
 
     def read_level(self, level: int) -> Any:
-        import numpy as np
-
         from .commands import read_level
 
         return read_level(self.ctx, self.image, level, SHADER_READ, np.float16)

@@ -6,8 +6,9 @@ from typing import Any
 
 import numpy as np
 
-from ..cubemap import TEXEL_BYTES
 from ..errors import GpuError
+from ..formats import fmt as format_info
+from ..formats import image_bytes
 from .context import Context
 from .formats import BUFFER_USAGES, FORMATS, IMAGE_USAGES, SAMPLE_COUNTS, flags
 from .vk import call, ffi, vk
@@ -91,6 +92,7 @@ class Buffer(Handle):
         handle = call(f"vkCreateBuffer ({label})", vk.vkCreateBuffer, ctx.device, info, None)
         super().__init__(ctx, label, handle, vk.vkDestroyBuffer)
         self.size, self.host, self.mapped = size, host, None
+        self.content_bytes = size
         self.memory = None
         try:
             req = vk.vkGetBufferMemoryRequirements(ctx.device, handle)
@@ -152,6 +154,10 @@ class Image(Handle):
         self.width, self.height, self.format = width, height, fmt
         self.layers, self.levels, self.cube, self.samples = layers, levels, cube, samples
         self.vk_format = FORMATS[fmt]
+        # What the plan counts for this image (the driver's allocation adds its padding).
+        self.content_bytes = image_bytes(
+            width, height, fmt, layers=layers, levels=levels, samples=samples
+        )
         self.aspect = (
             vk.VK_IMAGE_ASPECT_DEPTH_BIT if fmt.startswith("d") else vk.VK_IMAGE_ASPECT_COLOR_BIT
         )
@@ -221,7 +227,7 @@ class Image(Handle):
 
     @property
     def texel_bytes(self) -> int:
-        return TEXEL_BYTES[self.format]
+        return format_info(self.format).texel_bytes
 
     def _release(self) -> None:
         dev = self.ctx.device

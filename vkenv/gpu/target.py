@@ -7,14 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from .commands import copy_image_to_buffer
+from ..formats import DEPTH_FORMAT, fmt
 from .context import Context
 from .formats import FORMATS, SAMPLE_COUNTS
 from .resources import Buffer, Composite, Handle, Image
 from .vk import call, vk
-
-DEPTH_FORMAT = "d32f"
-READBACK_DTYPES = {"rgba8": np.uint8, "rgba8-srgb": np.uint8, "rgba32f": np.float32}
 
 
 class RenderPass(Handle):
@@ -114,7 +111,7 @@ class RenderTarget(Composite):
     ):
         self.ctx, self.width, self.height = ctx, width, height
         self.color_format, self.samples, self.has_depth = color, samples, depth
-        self.dtype = READBACK_DTYPES[color]
+        self.dtype = fmt(color).dtype
         super().__init__()
         try:
             self._build()
@@ -184,11 +181,6 @@ class RenderTarget(Composite):
         )
         scissors = [scissor]
         vk.vkCmdSetScissor(cb, 0, 1, scissors)
-
-    def end(self, cb: Any) -> None:
-        """End the pass and record the copy of the resolved colour into `readback`."""
-        vk.vkCmdEndRenderPass(cb)
-        copy_image_to_buffer(cb, self.color, self.readback)
 
     def pixels(self) -> np.ndarray:
         """The last frame: (height, width, 4) uint8 or float32, row 0 at the top."""

@@ -1,0 +1,130 @@
+"""Environment data on the host: six faces or an equirect image, and what sanitising HDR
+data changed. Plain numpy records, shared by the loaders (`vkenv.environment`), the
+prepare stage and the GPU layer, which uploads them and never loads or sanitises."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .formats import HALF_MAX
+
+
+@dataclass(frozen=True, eq=False)
+class CubeFaces:
+    """Six square faces in layer order: (6, N, N, 4) uint8 sRGB or (6, N, N, 4) float32."""
+
+    faces: np.ndarray
+    name: str
+
+    @property
+    def hdr(self) -> bool:
+        return self.faces.dtype != np.uint8
+
+    @property
+    def size(self) -> int:
+        return self.faces.shape[1]
+
+
+@dataclass(frozen=True, eq=False)
+class Equirect:
+    """A latitude-longitude image: (H, W, 4) uint8 sRGB or float32 linear."""
+
+    image: np.ndarray
+    name: str
+
+    @property
+    def hdr(self) -> bool:
+        return self.image.dtype != np.uint8
+
+
+@dataclass(frozen=True)
+class Sanitized:
+    """What `sanitize` changed in an HDR source, and its largest finite value."""
+
+    nonfinite: int
+    negative: int
+    peak: float
+
+    def notes(self, name: str) -> list[str]:
+        out = []
+        if self.nonfinite:
+            out.append(f"environment {name}: {self.nonfinite} NaN or Inf texel values set to 0")
+        if self.negative:
+            out.append(f"environment {name}: {self.negative} negative texel values set to 0")
+        if self.peak > HALF_MAX:
+            out.append(
+                f"environment {name}: peak {self.peak:.4g} exceeds the half-float "
+                f"limit {HALF_MAX:g}; the cube map is stored as full float"
+            )
+        return out
+
+
+def sanitize(env: CubeFaces | Equirect) -> tuple[CubeFaces | Equirect, Sanitized]:
+    """Make HDR data safe to filter: NaN and Inf values become 0 (one such texel would
+    turn its whole filter footprint, and every mip level above it, into NaN), negative
+    radiance becomes 0. LDR data cannot hold either and passes through."""
+    data = env.faces if isinstance(env, CubeFaces) else env.image
+    if data.dtype == np.uint8:
+        return env, Sanitized(0, 0, 1.0)
+    rgb = data[..., :3]
+    bad = ~np.isfinite(rgb)
+    neg = (rgb < 0) & ~bad
+    n_bad, n_neg = int(bad.sum()), int(neg.sum())
+    if n_bad or n_neg:
+        rgb = np.where(bad | neg, 0.0, rgb).astype(np.float32)
+        data = np.concatenate([rgb, np.ones_like(rgb[..., :1])], axis=-1)
+        env = CubeFaces(data, env.name) if isinstance(env, CubeFaces) else Equirect(data, env.name)
+    return env, Sanitized(n_bad, n_neg, float(rgb.max()) if rgb.size else 0.0)
+
+
+@dataclass(frozen=True, eq=False)
+class HostEnvironment:
+    """An environment ready for upload: sanitised data and the decisions made about it.
+
+    data : the faces, or the equirect image the GPU converts into faces of ``size``.
+    format : the cube's format (`vkenv.formats.cube_format`).
+    input_format : the format the equirect image is uploaded in (None for faces).
+    size : the face size of the cube before any level is dropped.
+    sanitized : what sanitising changed, and the peak value.
+    """
+
+    data: CubeFaces | Equirect
+    format: str
+    input_format: str | None
+    size: int
+    sanitized: Sanitized
+
+    @property
+    def name(self) -> str:
+        return self.data.name
+
+    @property
+    def hdr(self) -> bool:
+        return self.data.hdr
+
+    @property
+    def equirect(self) -> bool:
+        return isinstance(self.data, Equirect)
+
+    def notes(self) -> list[str]:
+        return self.sanitized.notes(self.name)
+
+
+def host_environment(
+    data: CubeFaces | Equirect, *, size: int = 256, lecture: bool = False
+) -> HostEnvironment:
+    """Sanitise ``data`` and choose its formats; ``size`` is the face size an equirect
+    image is converted to (faces keep their own)."""
+    from .formats import cube_format, equirect_format
+
+    data, clean = sanitize(data)
+    equirect = isinstance(data, Equirect)
+    return HostEnvironment(
+        data,
+        cube_format(hdr=data.hdr, lecture=lecture, peak=clean.peak, equirect=equirect),
+        equirect_format(hdr=data.hdr, lecture=lecture) if equirect else None,
+        size if equirect else data.size,
+        clean,
+    )

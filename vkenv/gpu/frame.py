@@ -1,0 +1,121 @@
+"""A frame as data: pass records (a render pass with its draws, a copy to the readback
+buffer, compute dispatches) and the one recorder that turns a list of them into commands.
+
+A new pass is a new record type and a branch of `record_passes`; the order of the passes
+and of the draws inside a render pass is decided above this layer (`vkenv.plan`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from .commands import copy_image_to_buffer
+from .pipelines import DescriptorSet, Pipeline, PipelineLayout
+from .resources import Buffer, host_bytes
+from .target import RenderTarget
+from .vk import vk
+
+
+@dataclass(frozen=True, eq=False)
+class MeshDraw:
+    """An indexed triangle mesh: its pipeline, buffers, index count and push block."""
+
+    pipeline: Pipeline
+    vertices: Buffer
+    indices: Buffer
+    count: int
+    push: bytes
+
+
+@dataclass(frozen=True, eq=False)
+class FullScreenDraw:
+    """One triangle covering the screen, made by its vertex shader (the skybox)."""
+
+    pipeline: Pipeline
+
+
+@dataclass(frozen=True, eq=False)
+class RenderPassRecord:
+    """Clear ``target``, then draw ``draws`` in order with ``descriptors`` bound at set 0;
+    a multisampled target is resolved at the end of the pass."""
+
+    target: RenderTarget
+    clear: tuple[float, float, float]
+    layout: PipelineLayout
+    descriptors: DescriptorSet
+    draws: tuple[MeshDraw | FullScreenDraw, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class ReadbackRecord:
+    """Copy the target's single-sample colour into its host-visible readback buffer."""
+
+    target: RenderTarget
+
+
+@dataclass(frozen=True, eq=False)
+class DispatchRecord:
+    """One compute dispatch of ``program`` (a `ComputeProgram`) with one set and push."""
+
+    program: Any
+    descriptors: DescriptorSet
+    push: bytes
+    groups: tuple[int, int, int]
+
+
+PassRecord = RenderPassRecord | ReadbackRecord | DispatchRecord
+
+
+def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
+    rp.target.begin(cb, rp.clear)
+    sets = [rp.descriptors.set]
+    vk.vkCmdBindDescriptorSets(
+        cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, rp.layout.handle, 0, 1, sets, 0, None
+    )
+    bound = None
+    for d in rp.draws:
+        if d.pipeline is not bound:
+            vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, d.pipeline.handle)
+            bound = d.pipeline
+        if isinstance(d, FullScreenDraw):
+            vk.vkCmdDraw(cb, 3, 1, 0, 0)
+            continue
+        vk.vkCmdPushConstants(
+            cb, rp.layout.handle, rp.layout.push_stages, 0, len(d.push), host_bytes(d.push)
+        )
+        buffers, offsets = [d.vertices.handle], [0]
+        vk.vkCmdBindVertexBuffers(cb, 0, 1, buffers, offsets)
+        vk.vkCmdBindIndexBuffer(cb, d.indices.handle, 0, vk.VK_INDEX_TYPE_UINT32)
+        vk.vkCmdDrawIndexed(cb, d.count, 1, 0, 0, 0)
+    vk.vkCmdEndRenderPass(cb)
+
+
+def record_passes(cb: Any, passes: Sequence[PassRecord]) -> None:
+    """Record ``passes`` in order into the command buffer ``cb``."""
+    for p in passes:
+        if isinstance(p, RenderPassRecord):
+            _record_render_pass(cb, p)
+        elif isinstance(p, ReadbackRecord):
+            copy_image_to_buffer(cb, p.target.color, p.target.readback)
+        elif isinstance(p, DispatchRecord):
+            p.program.record(cb, p.descriptors, p.push, p.groups)
+        else:
+            raise TypeError(f"not a pass record: {p!r}")
+
+
+def describe(passes: Sequence[PassRecord]) -> list[str]:
+    """One line per pass and draw, for reports and tests."""
+    out = []
+    for p in passes:
+        if isinstance(p, RenderPassRecord):
+            out.append(f"render pass {p.target.color_format} x{p.target.samples}")
+            for d in p.draws:
+                kind = "full-screen" if isinstance(d, FullScreenDraw) else f"mesh {d.count}"
+                out.append(f"  draw {kind}: {d.pipeline.key.fragment} {d.pipeline.key.constants}")
+        elif isinstance(p, ReadbackRecord):
+            out.append("copy colour -> readback")
+        else:
+            out.append(f"dispatch {p.program.label} {p.groups}")
+    return out
