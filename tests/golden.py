@@ -128,6 +128,26 @@ def cases(equirects: dict[str, Path]) -> list[tuple[str, Scene, dict[str, Any]]]
     return out
 
 
+def reference_output(ctx) -> np.ndarray:
+    """The ground-truth integrator's radiance for fixed directions (a compute result the
+    pictures do not show): 512 directions, roughness 0.3, 256 samples, on the HDR sky."""
+    from vkenv.envdata import host_environment
+    from vkenv.environment import generate_faces
+    from vkenv.gpu.cube import CubeMap
+    from vkenv.gpu.reference import ReferenceIntegrator
+
+    rng = np.random.default_rng(7)
+    d = rng.normal(size=(512, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    cube = CubeMap(ctx, host_environment(generate_faces("sky-hdr", 32)))
+    integ = ReferenceIntegrator(ctx, cube)
+    try:
+        return integ.integrate(d, 0.3, 256, seed=1)
+    finally:
+        integ.destroy()
+        cube.destroy()
+
+
 def digest(pixels: np.ndarray) -> str:
     a = np.ascontiguousarray(pixels)
     return hashlib.sha256(f"{a.dtype}{a.shape}".encode() + a.tobytes()).hexdigest()

@@ -46,6 +46,10 @@ def test_picture_bytes_are_unchanged(index, ctx, equirects, same_machine):
         pytest.fail(f"{name}: picture changed (written to {where})")
 
 
+def test_reference_integrator_output_is_unchanged(ctx, same_machine):
+    assert golden.digest(golden.reference_output(ctx)) == RECORD["compute"]["reference integrator"]
+
+
 def test_docs_default_picture_is_what_the_renderer_makes(ctx, same_machine):
     """docs/default.png is what `vkenv render` makes today, pixel for pixel."""
     from vkenv import default_scene

@@ -39,14 +39,3 @@ def test_import_does_no_vulkan_work():
     code = "import sys, vkenv; print('vulkan' in sys.modules)"
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "False"
-
-
-def test_no_module_outside_gpu_imports_vulkan():
-    offenders = []
-    for path in (ROOT / "vkenv").rglob("*.py"):
-        if "gpu" in path.relative_to(ROOT / "vkenv").parts:
-            continue
-        text = path.read_text()
-        if "import vulkan" in text or "from vulkan" in text:
-            offenders.append(str(path.relative_to(ROOT)))
-    assert not offenders

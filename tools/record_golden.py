@@ -31,7 +31,9 @@ def main() -> int:
             with Renderer(scene, context=ctx, **options) as r:
                 hashes[name] = golden.digest(r.render())
             print(f"{hashes[name][:16]}  {name}")
-    record = {**golden.machine(), "device": device, "hashes": hashes}
+        with Context() as ctx2:
+            compute = {"reference integrator": golden.digest(golden.reference_output(ctx2))}
+    record = {**golden.machine(), "device": device, "hashes": hashes, "compute": compute}
     golden.HASHES.write_text(json.dumps(record, indent=1) + "\n")
     print(f"wrote {golden.HASHES.relative_to(ROOT)}: {len(hashes)} pictures")
     return 0
