@@ -15,17 +15,10 @@ uniform float u_Exposure;
 
 out vec4 pixel_Colour;
 
+#include "tonemap.glsl"
+
 vec3 tonemap(vec3 c) {
-    if (TONEMAP == 3) {
-        return c * u_Exposure;
-    }
-    vec3 x = max(c * u_Exposure, vec3(0.0));
-    if (TONEMAP == 1) {
-        x = x / (1.0 + x);
-    } else if (TONEMAP == 2) {
-        x = (x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14);
-    }
-    return clamp(x, 0.0, 1.0);
+    return tonemap_exposed(c, u_Exposure);
 }
 
 void main() {

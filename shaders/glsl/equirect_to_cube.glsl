@@ -5,7 +5,11 @@
 //   set 0, binding 0: sampler2D equirect (u repeats, v clamps, bilinear)
 //   set 0, binding 1: image2DArray cube, CUBE_FORMAT, the six faces as layers
 //   push constant: int size, the face size
-// Face directions and (u, v) follow CONVENTIONS.md; vkenv/cubemap.py is the CPU reference.
+// Face directions and (u, v) follow docs/conventions.md; vkenv/cubemap.py is the CPU
+// reference.
+
+#include "cube_faces.glsl"
+#include "math.glsl"
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
@@ -15,18 +19,6 @@ layout(set = 0, binding = 1, CUBE_FORMAT) uniform writeonly image2DArray cube;
 layout(push_constant) uniform Push {
     int size;
 } push;
-
-const float PI = 3.14159265358979323846;
-
-vec3 face_direction(int face, vec2 st) {
-    vec2 c = 2.0 * st - 1.0;  // (sc, tc) / |ma|
-    if (face == 0) return vec3(1.0, -c.y, -c.x);
-    if (face == 1) return vec3(-1.0, -c.y, c.x);
-    if (face == 2) return vec3(c.x, 1.0, c.y);
-    if (face == 3) return vec3(c.x, -1.0, -c.y);
-    if (face == 4) return vec3(c.x, -c.y, 1.0);
-    return vec3(-c.x, -c.y, -1.0);
-}
 
 void main() {
     ivec3 id = ivec3(gl_GlobalInvocationID);

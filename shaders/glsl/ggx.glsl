@@ -4,7 +4,10 @@
 // with pdf D(h) (R.h) gives l = reflect(-R, h) with pdf D(h) / 4, and the lobe's estimate
 // is sum(L(l) (R.l)) / sum(R.l) over samples with R.l > 0 (docs/accuracy.md has the integral).
 
-const float PI = 3.14159265358979323846;
+#ifndef VKENV_GGX_GLSL
+#define VKENV_GGX_GLSL
+
+#include "math.glsl"
 
 // PCG-style 3D hash (Jarzynski and Olano 2020): independent uniform 32-bit values.
 uvec3 pcg3d(uvec3 v) {
@@ -51,3 +54,35 @@ float fis_lod(float c_h, float alpha, float n, float face_size) {
     float omega_p = 4.0 * PI / (6.0 * face_size * face_size);
     return max(0.5 * log2(omega_s / omega_p) + 1.0, 0.0);
 }
+
+// Sample sequences of ggx_lobe.
+const int GGX_RANDOM = 0;       // independent hashes keyed by (key.xy, sample index)
+const int GGX_HAMMERSLEY = 1;   // the Hammersley set of n points
+const int GGX_SHIFTED = 2;      // the Hammersley set shifted by `shift` (Cranley-Patterson)
+
+// The GGX lobe around R by n importance samples of `env`: rgb the sum of L(l) (R.l), a the
+// sum of (R.l), over the samples with R.l > 0. Each sample reads its filtered-importance-
+// sampling level for a source of face size fis_face, or level 0 where fis_face is 0. The
+// Monte Carlo material, the prefilter and the reference integrator all sample through here.
+vec4 ggx_lobe(samplerCube env, vec3 R, float alpha, uint n, int sequence, uvec2 key,
+              vec2 shift, float fis_face) {
+    vec3 sum = vec3(0.0);
+    float weight = 0.0;
+    for (uint i = 0u; i < n; ++i) {
+        vec2 xi = sequence == GGX_RANDOM ? random2(uvec3(key, i))
+                : sequence == GGX_HAMMERSLEY ? hammersley(i, n)
+                : fract(hammersley(i, n) + shift);
+        vec3 h = ggx_half_vector(xi, alpha, R);
+        float rh = dot(R, h);
+        vec3 l = 2.0 * rh * h - R;
+        float w = dot(R, l);
+        if (w > 0.0) {
+            float lod = fis_face > 0.0 ? fis_lod(rh, alpha, float(n), fis_face) : 0.0;
+            sum += textureLod(env, l, lod).rgb * w;
+            weight += w;
+        }
+    }
+    return vec4(sum, weight);
+}
+
+#endif

@@ -17,6 +17,7 @@
 // With a sun split off, binding 0 holds the smooth rest: it is filtered by importance
 // sampling as usual, and each sun texel is added exactly, weighted D(h) (R.l) omega / W.
 
+#include "cube_faces.glsl"
 #include "ggx.glsl"
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
@@ -35,16 +36,6 @@ layout(push_constant) uniform Push {
     float normaliser;
 } push;
 
-vec3 face_direction(int face, vec2 st) {
-    vec2 c = 2.0 * st - 1.0;
-    if (face == 0) return vec3(1.0, -c.y, -c.x);
-    if (face == 1) return vec3(-1.0, -c.y, c.x);
-    if (face == 2) return vec3(c.x, 1.0, c.y);
-    if (face == 3) return vec3(c.x, -1.0, -c.y);
-    if (face == 4) return vec3(c.x, -c.y, 1.0);
-    return vec3(-c.x, -c.y, -1.0);
-}
-
 void main() {
     ivec3 id = ivec3(gl_GlobalInvocationID);
     if (id.x >= push.size || id.y >= push.size) {
@@ -56,21 +47,9 @@ void main() {
         return;
     }
     float alpha = push.roughness * push.roughness;
-    vec3 sum = vec3(0.0);
-    float weight = 0.0;
-    uint n = uint(push.samples);
-    for (uint i = 0u; i < n; ++i) {
-        vec3 h = ggx_half_vector(hammersley(i, n), alpha, R);
-        float rh = dot(R, h);
-        vec3 l = 2.0 * rh * h - R;
-        float w = dot(R, l);
-        if (w > 0.0) {
-            float lod = fis_lod(rh, alpha, float(n), push.source_size);
-            sum += textureLod(env, l, lod).rgb * w;
-            weight += w;
-        }
-    }
-    vec3 c = sum / max(weight, 1e-30);
+    vec4 lobe = ggx_lobe(env, R, alpha, uint(push.samples), GGX_HAMMERSLEY, uvec2(0u),
+                         vec2(0.0), push.source_size);
+    vec3 c = lobe.rgb / max(lobe.a, 1e-30);
     for (int k = 0; k < push.sun_count; ++k) {
         vec4 d = sun[2 * k];
         vec4 e = sun[2 * k + 1];

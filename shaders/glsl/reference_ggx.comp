@@ -44,16 +44,6 @@ void main() {
     // direction and seed (Cranley-Patterson rotation). Unbiased, and on a small bright sun
     // far less noisy than independent samples; two seeds still measure the noise.
     vec2 shift = random2(uvec3(i, 0x9e3779b9u, push.seed));
-    vec3 sum = vec3(0.0);
-    float weight = 0.0;
-    for (uint k = 0u; k < push.samples; ++k) {
-        vec3 h = ggx_half_vector(fract(hammersley(k, push.samples) + shift), alpha, R);
-        vec3 l = 2.0 * dot(R, h) * h - R;
-        float w = dot(R, l);
-        if (w > 0.0) {
-            sum += textureLod(env, l, 0.0).rgb * w;
-            weight += w;
-        }
-    }
-    out_rgb[i] = vec4(sum / max(weight, 1e-30), 1.0);
+    vec4 lobe = ggx_lobe(env, R, alpha, push.samples, GGX_SHIFTED, uvec2(0u), shift, 0.0);
+    out_rgb[i] = vec4(lobe.rgb / max(lobe.a, 1e-30), 1.0);
 }

@@ -3,8 +3,8 @@
 // The lecture's reflection fragment shader: reflect the eye-space view vector about the
 // normal, turn the result into a world-space lookup vector with the inverse view matrix,
 // and read the environment. No (-1, -1, 1) flip: vkenv's cube map is addressed by the
-// world direction itself (CONVENTIONS.md).
-// Interface: frame.glsl (set 0), push constant Object as in reflect.vert.
+// world direction itself (docs/conventions.md).
+// Interface: frame.glsl (set 0), object.glsl (push constant Object).
 // Specialization constant 0: MATERIAL, the lecture's models and the measured alternatives:
 //   0 mirror       Kr * texture(env, r)
 //   1 lod          Kr * textureLod(env, r, lod)
@@ -20,6 +20,7 @@
 // itself where the scene has none).
 
 #include "frame.glsl"
+#include "object.glsl"
 #include "ggx.glsl"
 #include "reflection.glsl"
 
@@ -29,11 +30,6 @@ layout(constant_id = 3) const int FILTERED = 0;
 
 layout(set = 0, binding = 2) uniform samplerCube prefiltered;
 
-layout(push_constant, std430) uniform Object {
-    mat4 model;
-    vec4 kr_roughness;
-    vec4 params;
-} obj;
 
 layout(location = 0) in vec3 eye_position;
 layout(location = 1) in vec3 eye_normal;
@@ -52,22 +48,10 @@ void main() {
     } else if (MATERIAL == 3) {
         vec3 R = normalize(str);
         float alpha = max(roughness * roughness, 1e-4);
-        float face = float(textureSize(env, 0).x);
-        vec3 sum = vec3(0.0);
-        float weight = 0.0;
-        uvec2 pixel = uvec2(gl_FragCoord.xy);
-        for (int i = 0; i < SAMPLES; ++i) {
-            vec3 h = ggx_half_vector(random2(uvec3(pixel, uint(i))), alpha, R);
-            float rh = dot(R, h);
-            vec3 l = 2.0 * rh * h - R;
-            float w = dot(R, l);
-            if (w > 0.0) {
-                float lod = FILTERED != 0 ? fis_lod(rh, alpha, float(SAMPLES), face) : 0.0;
-                sum += textureLod(env, l, lod).rgb * w;
-                weight += w;
-            }
-        }
-        c = weight > 0.0 ? sum / weight : textureLod(env, R, 0.0).rgb;
+        float face = FILTERED != 0 ? float(textureSize(env, 0).x) : 0.0;
+        vec4 lobe = ggx_lobe(env, R, alpha, uint(SAMPLES), GGX_RANDOM,
+                             uvec2(gl_FragCoord.xy), vec2(0.0), face);
+        c = lobe.a > 0.0 ? lobe.rgb / lobe.a : textureLod(env, R, 0.0).rgb;
     } else if (MATERIAL == 4) {
         float last = float(textureQueryLevels(prefiltered) - 1);
         c = textureLod(prefiltered, str, pow(roughness, 2.0 / 3.0) * last).rgb;

@@ -1,17 +1,12 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // The lecture's reflection vertex shader, ported to Vulkan GLSL.
-// Interface: frame.glsl (set 0), push constant Object (model matrix, material).
+// Interface: frame.glsl (set 0), object.glsl (push constant Object: model, material).
 // Inputs: location 0 position, location 1 normal (object space, 24-byte stride).
 // Outputs: eye-space position and normal, as the lecture's frag_Position / frag_Normal.
 
 #include "frame.glsl"
-
-layout(push_constant, std430) uniform Object {
-    mat4 model;
-    vec4 kr_roughness;  // rgb: Kr, a: roughness
-    vec4 params;        // x: blurred mip level
-} obj;
+#include "object.glsl"
 
 layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;

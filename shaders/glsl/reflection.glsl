@@ -1,4 +1,7 @@
-// Fragment-stage helpers of reflect.frag (they take screen derivatives).
+// Fragment-stage helpers of reflect.frag and of the OpenGL comparison's lecture.frag
+// (they take screen derivatives; GLSL 400 and 450 alike).
+#ifndef VKENV_REFLECTION_GLSL
+#define VKENV_REFLECTION_GLSL
 
 // The reflected vector, kept finite and on the viewer's side of the shading normal
 // (vkenv/cubemap.py safe_reflect is the same rule on the CPU):
@@ -40,3 +43,5 @@ vec3 safe_reflect(vec3 eye_position, vec3 eye_normal, bool front) {
     }
     return r;
 }
+
+#endif

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import re
 import time
 from pathlib import Path
 from typing import Any
@@ -38,11 +39,35 @@ def shader_dir() -> Path:
     return packaged if packaged.is_dir() else here.parent / "shaders" / "gl"
 
 
+def include_dir() -> Path:
+    """The Vulkan shaders' includes (tone map, guarded reflection), which the GL shaders
+    share: ``vkenv/_glsl`` in a wheel, else ``shaders/glsl`` of the checkout."""
+    here = Path(__file__).resolve().parent.parent
+    packaged = here / "_glsl"
+    return packaged if packaged.is_dir() else here.parent / "shaders" / "glsl"
+
+
+_INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$', re.M)
+
+
+def _expand(text: str, seen: set[str]) -> str:
+    """Paste ``#include "x"`` files in (GL has no include directive); each file once."""
+
+    def paste(m: re.Match) -> str:
+        name = m.group(1)
+        if name in seen:
+            return ""
+        seen.add(name)
+        return _expand((include_dir() / name).read_text(), seen)
+
+    return _INCLUDE.sub(paste, text)
+
+
 def _source(name: str, defines: dict[str, int]) -> str:
     text = (shader_dir() / name).read_text()
     head, rest = text.split("#version 400", 1)
     lines = "".join(f"#define {k} {v}\n" for k, v in defines.items())
-    return f"{head}#version 400\n{lines}{rest}"
+    return f"{head}#version 400\n{lines}{_expand(rest, set())}"
 
 
 def open_gl() -> Any:
