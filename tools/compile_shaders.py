@@ -6,8 +6,11 @@
     python3 tools/compile_shaders.py --check   # exit 1 if any .spv is stale or missing
 
 `shaders/spv/manifest.json` records, for each program, the SHA-256 of its sources (the
-stage file and the files it includes) and of the SPIR-V made from them; `--check` needs
-no glslang, so CI can run it anywhere.
+stage file and the files it includes) and of the SPIR-V made from them, and the program's
+interface as SPIR-V reflection (`spirv-cross --reflect`) sees it: descriptor bindings,
+push-constant bytes, uniform block sizes and specialisation constant ids. tests/test_shaders.py
+holds the Python side against that interface. `--check` needs neither glslang nor
+spirv-cross, so CI can run it anywhere.
 """
 
 from __future__ import annotations
@@ -72,6 +75,42 @@ def compile_one(stage: Path, out: Path) -> None:
             sys.exit(f"{stage.name}: spirv-val failed:\n{res.stdout}{res.stderr}")
 
 
+# spirv-cross's reflection lists, and vkenv's name of each descriptor kind.
+DESCRIPTOR_KINDS = {
+    "ubos": "uniform",
+    "textures": "sampler",
+    "images": "storage-image",
+    "ssbos": "storage-buffer",
+}
+TYPE_BYTES = {"mat4": 64, "vec4": 16, "vec3": 12, "vec2": 8, "float": 4, "int": 4, "uint": 4}
+
+
+def interface(spv: Path) -> dict:
+    """The program's interface from SPIR-V reflection."""
+    cross = shutil.which("spirv-cross")
+    if cross is None:
+        sys.exit("spirv-cross not found: apt-get install spirv-cross")
+    res = subprocess.run([cross, str(spv), "--reflect"], capture_output=True, text=True)
+    if res.returncode != 0:
+        sys.exit(f"{spv.name}: spirv-cross failed:\n{res.stdout}{res.stderr}")
+    data = json.loads(res.stdout)
+    bindings = sorted(
+        [r["set"], r["binding"], kind, r["name"]]
+        for key, kind in DESCRIPTOR_KINDS.items()
+        for r in data.get(key, [])
+    )
+    push = 0
+    for block in data.get("push_constants", []):
+        last = data["types"][block["type"]]["members"][-1]
+        push = max(push, last["offset"] + TYPE_BYTES[last["type"]])
+    return {
+        "bindings": bindings,
+        "push_bytes": push,
+        "uniform_blocks": {u["name"]: u["block_size"] for u in data.get("ubos", [])},
+        "specialization": {c["name"]: c["id"] for c in data.get("specialization_constants", [])},
+    }
+
+
 def load_manifest() -> dict:
     return json.loads(MANIFEST.read_text()) if MANIFEST.is_file() else {}
 
@@ -118,6 +157,7 @@ def build(force: bool) -> int:
             "sources": [p.relative_to(GLSL).as_posix() for p in sources(stage)],
             "source_sha256": digest,
             "spv_sha256": hashlib.sha256(spv.read_bytes()).hexdigest(),
+            "interface": interface(spv),
         }
         print(f"compiled {stage.name} -> shaders/spv/{spv.name}")
     for name in set(manifest) - set(fresh):

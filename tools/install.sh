@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs vkenv on Debian 12 from this checkout: the system packages it needs (Vulkan
-# loader, lavapipe, glslang, SPIR-V tools, the Khronos validation layer, EGL and Mesa's
+# loader, lavapipe, glslang, SPIR-V tools and reflection (spirv-cross), the Khronos validation layer, EGL and Mesa's
 # llvmpipe for the OpenGL comparison, Python venv), a
 # virtual environment in .venv, and the package into it.
 #   bash tools/install.sh          # the package and its runtime dependencies
@@ -9,7 +9,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(python3 python3-venv python3-pip libvulkan1 mesa-vulkan-drivers glslang-tools
-          spirv-tools vulkan-validationlayers vulkan-tools
+          spirv-tools spirv-cross vulkan-validationlayers vulkan-tools
           libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0)
 missing=()
 for p in "${packages[@]}"; do

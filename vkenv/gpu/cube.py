@@ -24,6 +24,7 @@ from .vk import vk
 # Equirect conversion: set 0 binding 0 the equirect sampler, binding 1 the cube as a
 # storage 2D array; push constant: face size (int). Mirrors shaders/glsl/equirect_to_cube.comp.
 EQUIRECT_BINDINGS = ((0, "sampler", ("comp",)), (1, "storage-image", ("comp",)))
+EQUIRECT_PUSH_BYTES = 4
 EQUIRECT_GROUP = 8
 
 
@@ -227,7 +228,7 @@ class CubeMap(Composite):
             shader = (
                 "equirect_to_cube_f32.comp" if self.format == "rgba32f" else "equirect_to_cube.comp"
             )
-            program = ComputeProgram(ctx, shader, EQUIRECT_BINDINGS, 4)
+            program = ComputeProgram(ctx, shader, EQUIRECT_BINDINGS, EQUIRECT_PUSH_BYTES)
             parts.append(program)
             dset = program.descriptor_set("equirect-descriptors")
             dset.write_image(0, eq.view, sampler)

@@ -33,6 +33,7 @@ PREFILTER_BINDINGS = (
     (2, "sampler", ("comp",)),
     (3, "storage-buffer", ("comp",)),
 )
+PREFILTER_PUSH = "<iiffif"  # size, samples, roughness, source size, sun count, W
 GROUP = 8
 
 
@@ -81,7 +82,9 @@ class PrefilteredCube(Composite):
         self.sampler = self._own(
             Sampler(ctx, f"{self.label}-sampler", max_lod=self.levels - 1, seamless=self.seamless)
         )
-        program = ComputeProgram(ctx, "prefilter_ggx.comp", PREFILTER_BINDINGS, 24)
+        program = ComputeProgram(
+            ctx, "prefilter_ggx.comp", PREFILTER_BINDINGS, struct.calcsize(PREFILTER_PUSH)
+        )
         temporary: list[Any] = [program]
         try:
             smooth, sun, count = self._sun_parts(source, temporary)
@@ -97,7 +100,7 @@ class PrefilteredCube(Composite):
                 size = max(1, n >> level)
                 rough = level_roughness(level, self.levels)
                 w = lobe_normaliser(rough * rough) if rough > 0 else 1.0
-                push = struct.pack("<iiffif", size, self.samples, rough, float(n), count, w)
+                push = struct.pack(PREFILTER_PUSH, size, self.samples, rough, float(n), count, w)
                 groups = math.ceil(size / GROUP)
                 jobs.append((dset, push, (groups, groups, 6)))
 

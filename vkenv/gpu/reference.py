@@ -19,6 +19,7 @@ REFERENCE_BINDINGS = (
     (1, "sampler", ("comp",)),
     (2, "storage-buffer", ("comp",)),
 )
+REFERENCE_PUSH = "<IIfI"  # count, samples, roughness, seed
 GROUP = 64
 
 
@@ -27,7 +28,9 @@ class ReferenceIntegrator:
 
     def __init__(self, ctx: Context, cube: Any):
         self.ctx, self.cube = ctx, cube
-        self.program = ComputeProgram(ctx, "reference_ggx.comp", REFERENCE_BINDINGS, 16)
+        self.program = ComputeProgram(
+            ctx, "reference_ggx.comp", REFERENCE_BINDINGS, struct.calcsize(REFERENCE_PUSH)
+        )
 
     def integrate(
         self, directions: np.ndarray, roughness: float, samples: int, seed: int = 0
@@ -62,7 +65,7 @@ class ReferenceIntegrator:
             dset.write_uniform(0, dirs, dirs.size, "storage-buffer")
             dset.write_image(1, self.cube.view, self.cube.sampler)
             dset.write_uniform(2, out, out.size, "storage-buffer")
-            push = struct.pack("<IIfI", p, samples, float(roughness), seed)
+            push = struct.pack(REFERENCE_PUSH, p, samples, float(roughness), seed)
             self.ctx.submit(
                 "reference integration",
                 lambda cb: self.program.record(cb, dset, push, (math.ceil(p / GROUP), 1, 1)),
