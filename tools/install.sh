@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs vkenv on Debian 12 from this checkout: the system packages it needs (Vulkan
-# loader, lavapipe, glslang, SPIR-V tools and reflection (spirv-cross), the Khronos validation layer, EGL and Mesa's
-# llvmpipe for the OpenGL comparison, Python venv), a
+# loader, lavapipe, glslang, SPIR-V tools, spirv-cross for shader reflection, the Khronos
+# validation layer, EGL and Mesa's llvmpipe for the OpenGL comparison, Python venv), a
 # virtual environment in .venv, and the package into it.
 #   bash tools/install.sh          # the package and its runtime dependencies
 #   bash tools/install.sh --test   # also the test dependencies (pytest, ruff, hatchling)
