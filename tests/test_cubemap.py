@@ -1,4 +1,4 @@
-"""The cube-map and equirect conventions of CONVENTIONS.md, without a GPU."""
+"""The cube-map and equirect conventions of docs/conventions.md, without a GPU."""
 
 import numpy as np
 import pytest

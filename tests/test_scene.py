@@ -2,7 +2,18 @@
 
 import pytest
 
-from vkenv import SceneError, default_scene, load_scene, scene_from_dict
+from vkenv import (
+    Camera,
+    Environment,
+    Material,
+    RenderSettings,
+    Scene,
+    SceneError,
+    SceneObject,
+    default_scene,
+    load_scene,
+    scene_from_dict,
+)
 from vkenv.materials import KR_PRESETS
 
 
@@ -63,3 +74,44 @@ def test_material_preset_shorthand_and_relative_paths(tmp_path):
     assert s.objects[0].material.kr == KR_PRESETS["copper"]
     assert s.objects[0].shape == "mesh"
     assert s.base_dir == tmp_path.resolve()
+
+
+def test_readme_scene_table_is_generated_from_the_schema():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    tool = Path(__file__).resolve().parent.parent / "tools" / "update_docs_tables.py"
+    res = subprocess.run([sys.executable, str(tool), "--check"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: Material(model="foo"), "Material: model: must be one of mirror"),
+        (lambda: Material(roughness=5), "Material: roughness: must be in [0, 1], got 5"),
+        (lambda: Material(kr="unobtainium"), "Material: kr: must be one of mirror, gold"),
+        (lambda: Material(kr=(2, 0, 0)), "Material: kr: components must be in [0, 1]"),
+        (lambda: Material(samples=0), "Material: samples: must be in [1, 4096]"),
+        (lambda: Camera(eye=(0, 0, 0), target=(0, 0, 0)), "eye and target are the same"),
+        (lambda: Camera(near=2, far=1), "Camera: far: must be greater than near"),
+        (lambda: Camera(fov_y=float("nan")), "Camera: fov_y: must be finite"),
+        (lambda: Environment(size=0), "Environment: size: must be in [1, 16384]"),
+        (lambda: RenderSettings(samples=3), "RenderSettings: samples: must be one of 1, 2"),
+        (lambda: SceneObject(scale=(1, 0, 1)), "SceneObject: scale: components must be non-zero"),
+        (lambda: SceneObject(shape="teapot"), "SceneObject: shape: must be one of sphere"),
+        (lambda: Scene(objects=("sphere",)), "Scene: objects[0]: must be a SceneObject"),
+    ],
+)
+def test_scenes_built_in_code_are_validated_like_files(make, message):
+    with pytest.raises(SceneError) as err:
+        make()
+    assert message in str(err.value)
+
+
+def test_code_built_values_are_normalised_as_files_are():
+    assert Material(kr="gold").kr == (1.0, 0.782, 0.344)
+    assert SceneObject(scale=2).scale == (2.0, 2.0, 2.0)
+    assert SceneObject(mesh="bunny.obj").shape == "mesh"
+    assert Camera(eye=[1, 2, 3]).eye == (1.0, 2.0, 3.0)

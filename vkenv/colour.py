@@ -1,6 +1,6 @@
 """sRGB transfer functions and tone mapping on linear float arrays.
 
-The GPU path does the same in ``shaders/glsl/common.glsl``; these functions are the CPU
+The GPU path does the same in ``shaders/glsl/tonemap.glsl``; these functions are the CPU
 reference and the path for float readbacks written as PNG.
 """
 

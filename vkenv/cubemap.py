@@ -1,4 +1,5 @@
-"""Cube-map and equirectangular conventions (``CONVENTIONS.md``), written once for every path.
+"""Cube-map and equirectangular conventions (``docs/conventions.md``), written once for
+every path.
 
 Directions are world-space ``(..., 3)`` arrays; faces are in Vulkan layer order
 +X, -X, +Y, -Y, +Z, -Z. The CPU lookups here are the reference the GPU is tested against.

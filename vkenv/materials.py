@@ -12,6 +12,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from .schema import Spec, check_instance, spec_field
+
 KR_PRESETS: dict[str, tuple[float, float, float]] = {
     "mirror": (1.0, 1.0, 1.0),
     "gold": (1.000, 0.782, 0.344),
@@ -33,6 +35,14 @@ MAX_MC_SAMPLES = 4096
 DEFAULT_BLUR_LOD = 7.0
 
 
+def _model_names() -> tuple[str, ...]:
+    return tuple(MATERIAL_MODELS)
+
+
+def _presets() -> dict[str, tuple[float, float, float]]:
+    return KR_PRESETS
+
+
 @dataclass(frozen=True)
 class Material:
     """One object's reflection model.
@@ -48,12 +58,56 @@ class Material:
         (Krivanek and Colbert 2008) instead of level 0.
     """
 
-    model: str = "mirror"
-    kr: tuple[float, float, float] = KR_PRESETS["mirror"]
-    lod: float = DEFAULT_BLUR_LOD
-    roughness: float = 0.0
-    samples: int = 64
-    filtered: bool = True
+    model: str = spec_field(
+        "mirror",
+        Spec(
+            "choice",
+            "reflection model (vkenv/materials.py)",
+            choices=_model_names,
+            flag="--material",
+        ),
+    )
+    kr: tuple[float, float, float] = spec_field(
+        KR_PRESETS["mirror"],
+        Spec(
+            "colour", "reflectance Kr: a metal preset or linear RGB", choices=_presets, flag="--kr"
+        ),
+    )
+    lod: float = spec_field(
+        DEFAULT_BLUR_LOD,
+        Spec("number", "blurred mip level of lod and blend", lo=0, hi=32, flag="--lod"),
+    )
+    roughness: float = spec_field(
+        0.0,
+        Spec(
+            "number",
+            "blend weight (blend); GGX roughness (mc, prefiltered)",
+            lo=0,
+            hi=1,
+            flag="--roughness",
+        ),
+    )
+    samples: int = spec_field(
+        64,
+        Spec(
+            "integer",
+            "GGX importance samples per pixel (mc)",
+            lo=1,
+            hi=MAX_MC_SAMPLES,
+            flag="--mc-samples",
+        ),
+    )
+    filtered: bool = spec_field(
+        True,
+        Spec("bool", "read each mc sample at its filtered-importance-sampling level", flag="--fis"),
+    )
+
+    def __post_init__(self) -> None:
+        check_instance(self)
+
+    @classmethod
+    def cross_check(cls, values: dict, at: object) -> None:
+        pass
 
     @property
     def model_index(self) -> int:

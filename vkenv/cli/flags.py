@@ -1,0 +1,132 @@
+"""The flags that override a scene, derived from the scene schema (`vkenv.schema`).
+
+Every scene field whose `Spec` names a flag becomes one: its type, choices, help and default
+come from the spec, and a value given on the command line is checked by the same
+`check_value` as a scene file's (errors name the flag). Only ``--size`` (width and height
+at once), ``--device`` and ``--everything`` are written here by hand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from typing import Any
+
+from ..errors import SceneError
+from ..materials import Material
+from ..scene import SECTIONS, Scene
+from ..schema import Spec, Where, check_value, flag_name, specs
+
+# Sections whose fields may have flags; "material" applies to every object.
+FLAG_SECTIONS: dict[str, type] = {**SECTIONS, "material": Material}
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT, got {text!r}") from None
+    return w, h
+
+
+def _parse(spec: Spec, text: str, flag: str) -> Any:
+    """A vec3 or colour flag's text as the value a scene file would hold."""
+    if spec.kind == "colour" and "," not in text:
+        return text  # a preset name, checked against the presets
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        want = (
+            "a preset (" + ", ".join(spec.choices()) + ") or R,G,B"
+            if spec.kind == "colour"
+            else "X,Y,Z"
+        )
+        raise SceneError(f"command line: {flag}: expected {want}, got {text!r}") from None
+
+
+def _argument(key: str, spec: Spec, default: Any) -> dict[str, Any]:
+    """argparse keyword arguments of one field's flag."""
+    shown = _shown(default)
+    kind = spec.kind
+    if kind == "bool":
+        help_ = f"do not {spec.help}" if default else f"{spec.help} (off by default)"
+        return {"action": "store_const", "const": not default, "help": help_}
+    kw: dict[str, Any] = {
+        "help": f"{spec.help} (default {shown}; {spec.range_text()})",
+        "metavar": key.upper(),
+    }
+    if kind == "number":
+        kw["type"] = float
+    elif kind == "integer":
+        kw["type"] = int
+    elif kind == "choice":
+        choices = spec.allowed()
+        kw["type"] = type(choices[0])
+        kw["choices"] = choices
+        kw["help"] = f"{spec.help} (default {shown})"
+    elif kind == "vec3":
+        kw["metavar"] = "X,Y,Z"
+    elif kind == "colour":
+        kw["metavar"] = "PRESET|R,G,B"
+    return kw
+
+
+def _shown(default: Any) -> str:
+    if isinstance(default, tuple):
+        return ",".join(f"{v:g}" for v in default)
+    if isinstance(default, bool):
+        return "on" if default else "off"
+    return f"{default:g}" if isinstance(default, float) else str(default)
+
+
+def flag_fields() -> list[tuple[str, str, Spec, Any]]:
+    """(section, key, spec, default) of every field that has a flag."""
+    out = []
+    for section, cls in FLAG_SECTIONS.items():
+        defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+        for key, spec in specs(cls).items():
+            if spec.flag:
+                out.append((section, key, spec, defaults[key]))
+    return out
+
+
+def add_scene_flags(p: argparse.ArgumentParser) -> None:
+    """Flags that override the scene file, shared by every command that renders."""
+    p.add_argument("--size", type=_size, metavar="WxH", help="image size, e.g. 1024x768")
+    for section, key, spec, default in flag_fields():
+        p.add_argument(
+            flag_name(spec, default), dest=f"{section}.{key}", **_argument(key, spec, default)
+        )
+    p.add_argument("--device", help="Vulkan device index or name (see 'vkenv devices')")
+    p.add_argument(
+        "--everything",
+        action="store_true",
+        help="build every resource and pass, not only what the scene needs (see 'vkenv plan')",
+    )
+
+
+def apply_flags(args: argparse.Namespace, scene: Scene) -> Scene:
+    """``scene`` with every flag given on the command line applied (materials to every
+    object), each value checked as a scene file's is."""
+    values: dict[str, dict[str, Any]] = {s: {} for s in FLAG_SECTIONS}
+    at = Where("command line", "")
+    if getattr(args, "size", None):
+        for key, v in zip(("width", "height"), args.size, strict=True):
+            spec = specs(FLAG_SECTIONS["render"])[key]
+            values["render"][key] = check_value(spec, v, at, "--size")
+    for section, key, spec, default in flag_fields():
+        v = getattr(args, f"{section}.{key}", None)
+        if v is not None:
+            flag = flag_name(spec, default)
+            if spec.kind in ("vec3", "colour"):
+                v = _parse(spec, v, flag)
+            values[section][key] = check_value(spec, v, at, flag)
+    material = values.pop("material")
+    scene = scene.with_overrides(**values)
+    if material:
+        objs = tuple(
+            dataclasses.replace(o, material=dataclasses.replace(o.material, **material))
+            for o in scene.objects
+        )
+        scene = dataclasses.replace(scene, objects=objs)
+    return scene

@@ -1,0 +1,52 @@
+"""``vkenv plan`` and ``vkenv devices``: what a scene needs, and which device is used."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..errors import VkenvError
+from ..images import FLOAT_OUTPUT_SUFFIXES
+from ..scene import default_scene, load_scene
+from .flags import apply_flags
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from ..plan import format_plan
+    from ..prepare import prepare
+
+    scene = load_scene(args.scene) if args.scene else default_scene()
+    scene = apply_flags(args, scene)
+    floats = Path(args.output).suffix.lower() in FLOAT_OUTPUT_SUFFIXES
+    plan = prepare(scene, float_output=floats, everything=args.everything).plan
+    print(
+        f"plan for {scene.name} ({scene.render.width}x{scene.render.height}, "
+        f"{len(scene.objects)} objects{', everything on' if args.everything else ''}):"
+    )
+    print(format_plan(plan))
+    return 0
+
+
+def cmd_devices(args: argparse.Namespace) -> int:
+    from ..gpu.context import choose_device, list_devices
+
+    infos = list_devices()
+    try:
+        chosen = choose_device(infos, args.device).index
+    except VkenvError as exc:
+        chosen = None
+        reason = str(exc)
+    for d in infos:
+        mark = "*" if d.index == chosen else " "
+        extra = "" if d.suitable else f"  (unusable: {'; '.join(d.reasons)})"
+        seam = "" if d.non_seamless_cube_map else "  (no non-seamless cube maps)"
+        print(f"{mark} {d.index}: {d.name} [{d.type}, Vulkan {d.api_version}]{seam}{extra}")
+    if chosen is None:
+        print(f"no device used: {reason}")
+        return 1
+    print(
+        "* = used by default (lavapipe unless --device or VKENV_DEVICE names another)"
+        if args.device is None
+        else f"* = selected by --device {args.device}"
+    )
+    return 0
