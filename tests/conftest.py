@@ -7,34 +7,52 @@ is left alive or the teardown itself produced a message.
 
 from __future__ import annotations
 
+import functools
 import os
-from pathlib import Path
 
-import numpy as np
 import pytest
 
 # Count every repeat of a message, not only the first ten.
 os.environ.setdefault("VK_LAYER_DUPLICATE_MESSAGE_LIMIT", "100000")
 
-ROOT = Path(__file__).resolve().parent.parent
-OUTPUT = ROOT / "test-output"
+# Tests using these fixtures need a Vulkan device: they are marked `vulkan` here.
+VULKAN_FIXTURES = {"ctx", "gpu_session", "render"}
 
 
-def run_vkenv(*args, cwd=None, env=None):
-    """Run the ``vkenv`` command line as a user would: a subprocess of this interpreter.
-    ``env``, when given, is the child's whole environment."""
-    import subprocess
-    import sys
+@functools.cache
+def no_vulkan() -> str | None:
+    """Why no Vulkan device can run the tests, or None when one can."""
+    try:
+        from vkenv.gpu import list_devices
 
-    return subprocess.run(
-        [sys.executable, "-m", "vkenv.cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        env=env,
-        timeout=300,
-        check=False,
-    )
+        devices = list_devices()
+    except Exception as exc:  # the loader itself may be missing
+        return f"no Vulkan loader or device: {exc}"
+    if not any(d.suitable for d in devices):
+        return "no suitable Vulkan device (install mesa-vulkan-drivers for lavapipe)"
+    return None
+
+
+@functools.cache
+def no_opengl() -> str | None:
+    """Why no OpenGL 4.5 context can be made (EGL, moderngl), or None."""
+    try:
+        from vkenv.gl.renderer import open_gl
+
+        open_gl().release()
+    except Exception as exc:
+        return f"no OpenGL 4.5 context through EGL: {exc}"
+    return None
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if VULKAN_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.vulkan)
+        if item.get_closest_marker("vulkan") and no_vulkan():
+            item.add_marker(pytest.mark.skip(reason=no_vulkan()))
+        if item.get_closest_marker("opengl") and no_opengl():
+            item.add_marker(pytest.mark.skip(reason=no_opengl()))
 
 
 @pytest.fixture(scope="session")
@@ -72,18 +90,3 @@ def render(ctx):
             return r.render()
 
     return _render
-
-
-def save_failure(name: str, **images: np.ndarray) -> Path:
-    """Write the images of a failing comparison to test-output/<name>/ and say where."""
-    from vkenv.colour import to_srgb8
-    from vkenv.images import write_png
-
-    folder = OUTPUT / name
-    folder.mkdir(parents=True, exist_ok=True)
-    for key, img in images.items():
-        a = np.asarray(img)
-        if a.dtype != np.uint8:
-            a = to_srgb8(a[..., :3])
-        write_png(folder / f"{key}.png", np.ascontiguousarray(a[..., :3]))
-    return folder

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import run_vkenv
+from helpers import run_vkenv
 
 from vkenv import Renderer, scene_from_dict
 from vkenv.accuracy import accuracy_scene, direction_pass, measure, references
@@ -14,6 +14,8 @@ from vkenv.gpu.cube import CubeMap
 from vkenv.gpu.prefilter import PrefilteredCube
 from vkenv.gpu.reference import ReferenceIntegrator
 from vkenv.materials import Material
+
+pytestmark = pytest.mark.vulkan
 
 
 def sphere(source="sky", size=64):
@@ -36,6 +38,7 @@ def test_texel_solid_angles_cover_the_sphere():
     assert texel_solid_angles(7).sum() == pytest.approx(4 * np.pi, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_mc_error_falls_as_one_over_sqrt_n(ctx):
     """Per-pixel Monte Carlo without filtering is unbiased but for the ratio estimator's
     O(1/N): its relative RMSE times sqrt(N) must stay constant. Measured from N = 4 to 256
@@ -209,6 +212,7 @@ def test_accuracy_command_writes_table_csv_and_plot(tmp_path):
     assert (tmp_path / "acc.png").stat().st_size > 10000
 
 
+@pytest.mark.slow
 def test_sun_split_prefilter_conserves_the_suns_energy(ctx):
     """The prefilter that takes the sun's texels out and adds them exactly (vkenv/ggx.py
     split_sun, lobe_normaliser). Measured within 0.05-0.6% per level from 128² up, at 64 and

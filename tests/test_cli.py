@@ -2,10 +2,12 @@
 
 import numpy as np
 import pytest
-from conftest import run_vkenv
+from helpers import run_vkenv
 from PIL import Image
 
 from vkenv.environment import assets_dir
+
+pytestmark = pytest.mark.vulkan
 
 vkenv = run_vkenv
 

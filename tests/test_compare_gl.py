@@ -3,7 +3,7 @@ llvmpipe): the same scene must give the same picture and the same mip chain."""
 
 import numpy as np
 import pytest
-from conftest import run_vkenv, save_failure
+from helpers import run_vkenv, save_failure
 
 from vkenv import GpuError, Renderer, geometry
 from vkenv.compare import (
@@ -15,6 +15,9 @@ from vkenv.compare import (
     msaa_case,
 )
 from vkenv.scene import scene_from_dict
+
+pytestmark = pytest.mark.vulkan
+opengl = pytest.mark.opengl
 
 
 @pytest.fixture(scope="session")
@@ -36,6 +39,7 @@ def _cases():
     return [name for name, _ in comparison_matrix("knot.obj")]
 
 
+@opengl
 @pytest.mark.parametrize("name", _cases())
 def test_vulkan_and_opengl_draw_the_same_picture(ctx, gl_context, knot_obj, name):
     scene = dict(comparison_matrix(knot_obj))[name]
@@ -59,6 +63,7 @@ def test_vulkan_and_opengl_draw_the_same_picture(ctx, gl_context, knot_obj, name
     assert d.flip_mean < 1e-3
 
 
+@opengl
 def test_msaa_resolve_is_where_the_apis_differ(ctx, gl_context):
     """Measured apart: Mesa's GL sRGB resolve blit moves flat pixels by 1/255 (about 45%
     of them); Vulkan's render-pass resolve leaves a flat pixel exactly as at 1x."""
@@ -89,6 +94,7 @@ def test_msaa_resolve_is_where_the_apis_differ(ctx, gl_context):
     assert both.max_abs <= 2 and both.mean_abs < 0.5
 
 
+@opengl
 # The lecture's UNORM mode concerns 8-bit sources only: HDR is tried in sRGB mode alone.
 @pytest.mark.parametrize(
     ("source", "color"),
@@ -129,6 +135,7 @@ def test_heatmap_has_a_colour_bar_and_title():
     assert img.dtype == np.uint8 and img.shape[2] == 3
 
 
+@opengl
 def test_compare_gl_command(tmp_path):
     res = run_vkenv(
         "compare-gl",

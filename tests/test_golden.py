@@ -7,6 +7,7 @@ from __future__ import annotations
 import golden
 import numpy as np
 import pytest
+from helpers import save_failure
 
 from vkenv import Renderer
 from vkenv.images import read_image
@@ -33,15 +34,24 @@ def test_the_matrix_is_the_recorded_one(equirects):
     assert [n for n, _, _ in golden.cases(equirects)] == list(RECORD["hashes"])
 
 
-@pytest.mark.parametrize("index", range(len(RECORD["hashes"])), ids=list(RECORD["hashes"]))
+# Generating a 512² procedural sky takes seconds.
+SLOW = {"big source, small image"}
+
+
+@pytest.mark.parametrize(
+    "index",
+    [
+        pytest.param(i, marks=[pytest.mark.slow] if n in SLOW else [])
+        for i, n in enumerate(RECORD["hashes"])
+    ],
+    ids=list(RECORD["hashes"]),
+)
 def test_picture_bytes_are_unchanged(index, ctx, equirects, same_machine):
     name, scene, options = golden.cases(equirects)[index]
     with Renderer(scene, context=ctx, **options) as r:
         pixels = r.render()
     got = golden.digest(pixels)
     if got != RECORD["hashes"][name]:
-        from conftest import save_failure
-
         where = save_failure(f"golden/{name.replace(' ', '_').replace('/', '_')}", actual=pixels)
         pytest.fail(f"{name}: picture changed (written to {where})")
 

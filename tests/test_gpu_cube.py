@@ -9,6 +9,8 @@ from vkenv.envdata import host_environment
 from vkenv.environment import CubeFaces, Equirect
 from vkenv.gpu.cube import CubeMap
 
+pytestmark = pytest.mark.vulkan
+
 
 def _faces(n, hdr, seed=0):
     rng = np.random.default_rng(seed)

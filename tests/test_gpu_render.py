@@ -4,7 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import save_failure
+from helpers import save_failure
 from reference import mirror_sphere, trace_sphere
 
 from vkenv import Renderer, default_scene, scene_from_dict
@@ -13,6 +13,8 @@ from vkenv.cubemap import select_face
 from vkenv.environment import AXES_COLOURS
 from vkenv.images import write_png
 from vkenv.transforms import look_at, perspective
+
+pytestmark = pytest.mark.vulkan
 
 
 def sphere_scene(source, size=128, material=None, env=None, render=None, camera=None):

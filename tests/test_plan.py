@@ -2,19 +2,21 @@
 
 import numpy as np
 import pytest
-from conftest import run_vkenv
+from helpers import run_vkenv
 
 from vkenv import Renderer, scene_from_dict
 from vkenv.images import write_png
 from vkenv.plan import footprint_size
-from vkenv.prepare import prepare
+
+pytestmark = pytest.mark.vulkan
 
 
 def scene(objects, env=None, render=None):
     return scene_from_dict(
         {
             "camera": {"eye": [0, 0.3, 3.2]},
-            "environment": {"source": "sky", **(env or {})},
+            # 32 prefilter samples: what is built does not depend on them, the time does.
+            "environment": {"source": "sky", "prefilter_samples": 32, **(env or {})},
             "render": {"width": 96, "height": 96, "samples": 1, **(render or {})},
             "objects": objects,
         }
@@ -100,6 +102,7 @@ def test_no_float_cube_for_an_ldr_source_nor_float_target_for_png(ctx):
     assert has(made, "'color' 96x96x1 rgba32f")
 
 
+@pytest.mark.slow
 def test_a_cube_finer_than_the_screen_is_made_smaller(ctx, tmp_path):
     rng = np.random.default_rng(4)
     for name in ("px", "nx", "py", "ny", "pz", "nz"):
@@ -131,14 +134,6 @@ def test_plan_command_lists_what_is_left_out(tmp_path):
     assert "total device memory" in out
 
 
-def test_pure_plan_without_gpu():
-    sc = scene([{"material": {"model": "lod", "lod": 5.5}}], {"background": False})
-    p = prepare(sc).plan
-    assert p.cube_levels == 7 and not p.depth and not p.prefiltered
-    e = prepare(sc, everything=True).plan
-    assert e.cube_levels == 9 and e.depth and e.prefiltered and e.memory > p.memory
-
-
 MEMORY_CASES = {
     **CASES,
     "float output": ([{"material": {"model": "blend", "roughness": 0.3}}], {}, {}),
@@ -152,7 +147,7 @@ MEMORY_CASES = {
         {},
         {"color": "lecture", "samples": 4},
     ),
-    "big source, small image": ([{}], {"size": 512}, {"width": 48, "height": 48}),
+    "big source, small image": ([{}], {"source": "axes", "size": 512}, {"width": 48, "height": 48}),
 }
 
 
@@ -163,7 +158,8 @@ def test_planned_memory_is_what_the_renderer_allocates(ctx, name, everything):
     this holds them equal on every scene, and the driver's allocations within its
     alignment padding of them (lavapipe: +0.27 % on a 256² cube, +0 on buffers)."""
     objs, env, render = MEMORY_CASES[name]
-    sc = scene(objs, env, render)
+    # Few prefilter samples: the bytes do not depend on them, the time does.
+    sc = scene(objs, {"prefilter_samples": 8, **env}, render)
     before, driver_before = ctx.content_bytes(), ctx.allocated_bytes()
     with Renderer(sc, context=ctx, everything=everything, float_output=name == "float output") as r:
         held = ctx.content_bytes() - before

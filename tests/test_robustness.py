@@ -12,6 +12,8 @@ from vkenv.environment import CubeFaces, Equirect
 from vkenv.geometry import sphere, write_obj
 from vkenv.gpu.cube import CubeMap
 
+pytestmark = pytest.mark.vulkan
+
 
 def hdr_faces(n, sun=0.0, seed=0):
     rng = np.random.default_rng(seed)
@@ -365,6 +367,7 @@ def test_target_beyond_the_device_heap_is_refused_before_allocation(ctx):
     assert set(ctx.live_objects()) == before
 
 
+@pytest.mark.slow
 def test_the_largest_power_of_two_cube_lavapipe_holds(ctx):
     """4096² sRGB with its 13 levels (512 MiB): the largest power of two within half of
     lavapipe's 2 GiB heap (8192² needs 2048 MiB and is refused). About 5 s here."""

@@ -7,6 +7,7 @@ converts to a cube. LDR data stays 8-bit sRGB-encoded; HDR data is linear float3
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -110,7 +111,17 @@ def procedural_faces(name: str, size: int) -> CubeFaces:
     shipped = shipped_faces(name) if size == SHIPPED_SIZE else None
     if shipped is not None:
         return shipped
-    return generate_faces(name, size)
+    return _generated(name, size)
+
+
+@functools.lru_cache(maxsize=4)
+def _generated(name: str, size: int) -> CubeFaces:
+    """Generated faces, kept for the next renderer of the same sky in this process (a 512²
+    sky takes seconds). At most four are kept (a 1024² HDR sky is 100 MiB); they are
+    read-only, since every caller shares them."""
+    faces = generate_faces(name, size)
+    faces.faces.flags.writeable = False
+    return faces
 
 
 def shipped_faces(name: str) -> CubeFaces | None:

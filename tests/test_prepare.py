@@ -1,0 +1,118 @@
+"""The host stage without a GPU: the decisions `prepare` makes, each from one place."""
+
+from __future__ import annotations
+
+import subprocess
+
+import numpy as np
+import pytest
+
+from vkenv import scene_from_dict
+from vkenv.envdata import CubeFaces, Equirect, host_environment
+from vkenv.formats import HALF_MAX, cube_bytes, cube_format, image_bytes
+from vkenv.materials import MATERIAL_MODELS
+from vkenv.prepare import TONEMAP_CODES, prepare
+from vkenv.scene import Scene
+
+
+def scene(objects, env=None, render=None) -> Scene:
+    return scene_from_dict(
+        {
+            "camera": {"eye": [0, 0.3, 3.2]},
+            "environment": {"source": "sky", **(env or {})},
+            "render": {"width": 96, "height": 96, "samples": 1, **(render or {})},
+            "objects": objects,
+        }
+    )
+
+
+def test_pure_plan_without_gpu():
+    sc = scene([{"material": {"model": "lod", "lod": 5.5}}], {"background": False})
+    p = prepare(sc).plan
+    assert p.cube_levels == 7 and not p.depth and not p.prefiltered
+    e = prepare(sc, everything=True).plan
+    assert e.cube_levels == 9 and e.depth and e.prefiltered and e.memory > p.memory
+
+
+@pytest.mark.parametrize(
+    ("env", "render", "float_output", "tonemap"),
+    [
+        ({}, {}, False, "none"),  # LDR sky, auto: no tone map
+        ({"source": "sky-hdr"}, {}, False, "aces"),  # HDR sky, auto: ACES
+        ({"source": "sky-hdr"}, {}, True, "linear"),  # float output: linear, unclamped
+        ({}, {}, True, "linear"),
+        ({"source": "sky-hdr"}, {"tonemap": "reinhard"}, False, "reinhard"),
+        ({}, {"tonemap": "aces"}, False, "aces"),
+    ],
+)
+def test_tone_map_default_and_its_shader_code(env, render, float_output, tonemap):
+    p = prepare(scene([{}], env, render), float_output=float_output)
+    assert p.tonemap == tonemap
+    # The TONEMAP specialisation constant (id 1) every object's pipeline gets.
+    assert all(o.constants[1] == TONEMAP_CODES[tonemap] for o in p.objects)
+
+
+def test_the_cube_format_decision():
+    assert cube_format(hdr=False, lecture=False, peak=1, equirect=False) == "rgba8-srgb"
+    assert cube_format(hdr=False, lecture=True, peak=1, equirect=False) == "rgba8"
+    assert cube_format(hdr=False, lecture=False, peak=1, equirect=True) == "rgba16f"
+    assert cube_format(hdr=True, lecture=False, peak=HALF_MAX, equirect=False) == "rgba16f"
+    assert cube_format(hdr=True, lecture=True, peak=HALF_MAX * 1.01, equirect=True) == "rgba32f"
+
+
+def test_host_environment_takes_the_format_from_the_sanitised_peak():
+    faces = np.ones((6, 4, 4, 4), np.float32)
+    faces[0, 0, 0, 0] = 1e6
+    faces[1, 0, 0, 0] = np.nan
+    env = host_environment(CubeFaces(faces, "sun"))
+    assert env.format == "rgba32f" and env.sanitized.nonfinite == 1 and env.size == 4
+    eq = host_environment(Equirect(np.zeros((8, 16, 4), np.uint8), "eq"), size=32)
+    assert (eq.format, eq.input_format, eq.size) == ("rgba16f", "rgba8-srgb", 32)
+
+
+def test_image_bytes_by_hand():
+    # 256² cube, half float, 6 levels: 6 faces x 8 bytes x (256² + 128² + ... + 8²).
+    assert cube_bytes(256, "rgba16f", 6) == 6 * 8 * (65536 + 16384 + 4096 + 1024 + 256 + 64)
+    assert image_bytes(640, 480, "d32f", samples=4) == 640 * 480 * 4 * 4
+    assert image_bytes(3, 5, "rgba8", levels=3) == 4 * (15 + 1 * 2 + 1)
+
+
+def test_prefiltered_map_is_planned_at_the_cube_actually_sampled():
+    """The plan used to size the prefiltered map from the source (18.0 MiB for a 512² sky
+    that the plan shrinks to 256²): it is sized from the shrunk cube."""
+    sc = scene(
+        [{"material": {"model": "prefiltered", "roughness": 0.5}}],
+        {"source": "axes", "size": 512},
+        {"width": 64, "height": 64},
+    )
+    plan = prepare(sc).plan
+    assert plan.cube_size < 512
+    pre = next(i for i in plan.items if i.name.startswith("GGX-prefiltered"))
+    assert pre.bytes == cube_bytes(plan.cube_size, "rgba16f", plan.prefilter_levels)
+
+
+def test_every_registered_model_prepares():
+    for name, model in MATERIAL_MODELS.items():
+        p = prepare(scene([{"material": {"model": name}}]))
+        assert p.objects[0].constants[0] == model.shader_id
+        assert p.plan.prefiltered == model.prefiltered
+
+
+def test_nothing_links_outside_the_repository():
+    """A clone has nothing beside the repository: no tracked file may point out of it."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    res = subprocess.run(["git", "ls-files"], capture_output=True, text=True, cwd=root)
+    if res.returncode != 0:
+        pytest.skip("not a git checkout")
+    needles = ("../" + "shared", "CONVENTIONS" + ".md")  # spelled apart: this file is tracked
+    offenders = []
+    for name in res.stdout.split():
+        try:
+            body = (root / name).read_text(encoding="utf-8")
+        except (UnicodeDecodeError, OSError):
+            continue
+        if any(n in body for n in needles):
+            offenders.append(name)
+    assert not offenders
