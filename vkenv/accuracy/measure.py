@@ -1,0 +1,205 @@
+"""One accuracy run: the direction pass, the ground truth, and every method's error.
+
+A direction pass writes every pixel's world-space reflected vector; the GPU reference
+integrator (brute-force Monte Carlo, two independent seeds, so its own noise is known)
+gives the true lobe radiance there; then every method renders the same scene in linear
+float, and its error is taken over the pixels the objects cover.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from ..materials import Material
+from ..scene import Scene
+from .methods import Method, default_methods
+
+ROUGHNESS = (0.1, 0.25, 0.5, 0.75, 1.0)
+
+
+@dataclass
+class Row:
+    method: str
+    parameter: str
+    value: float
+    roughness: float
+    rmse: float
+    rel_rmse: float
+    max_error: float
+    flip: float
+    energy: float
+    nonfinite: int
+    frame_ms: float
+    prefilter_ms: float | None
+
+    FIELDS = (
+        "method",
+        "parameter",
+        "value",
+        "roughness",
+        "rmse",
+        "rel_rmse",
+        "max_error",
+        "flip",
+        "energy",
+        "nonfinite",
+        "frame_ms",
+        "prefilter_ms",
+    )
+
+
+@dataclass
+class Reference:
+    """The ground truth of one roughness: (H, W, 3) linear radiance, and its own noise
+    (RMS of the two seeds' difference over sqrt(2), relative to the mean radiance)."""
+
+    roughness: float
+    radiance: np.ndarray
+    noise: float
+
+
+def accuracy_scene(scene: Scene, size: int) -> Scene:
+    """The scene as measured: ``size`` square, single-sampled, no skybox, Kr = 1 (the lobe
+    is compared, not the metal's colour)."""
+    r = replace(scene.render, width=size, height=size, samples=1)
+    env = replace(scene.environment, background=False)
+    objs = tuple(replace(o, material=Material()) for o in scene.objects)
+    return replace(scene, render=r, environment=env, objects=objs)
+
+
+def direction_pass(renderer: Any) -> tuple[np.ndarray, np.ndarray]:
+    """World-space reflected direction of every covered pixel, and the coverage mask."""
+    renderer.set_materials(Material(model="direction"))
+    img = renderer.render()[..., :3].astype(np.float64)
+    mask = np.linalg.norm(img, axis=-1) > 0.5
+    return img, mask
+
+
+def references(
+    renderer: Any,
+    directions: np.ndarray,
+    mask: np.ndarray,
+    roughness: tuple[float, ...],
+    samples: int,
+) -> list[Reference]:
+    from ..gpu.reference import ReferenceIntegrator
+
+    integ = ReferenceIntegrator(renderer.ctx, renderer.cube)
+    flat = np.where(mask[..., None], directions, 0.0).reshape(-1, 3)
+    out = []
+    try:
+        for rough in roughness:
+            a = integ.integrate(flat, rough, samples, seed=1).astype(np.float64)
+            b = integ.integrate(flat, rough, samples, seed=2).astype(np.float64)
+            m = mask.reshape(-1)
+            scale = max(float(np.abs(a[m] + b[m]).mean() / 2), 1e-30)
+            noise = float(np.sqrt(np.mean((a[m] - b[m]) ** 2) / 2) / scale)
+            out.append(Reference(rough, ((a + b) / 2).reshape(*mask.shape, 3), noise))
+    finally:
+        integ.destroy()
+    return out
+
+
+def _flip(reference: np.ndarray, test: np.ndarray, hdr: bool) -> float:
+    import flip_evaluator
+
+    if hdr:
+        ref = np.ascontiguousarray(np.maximum(reference, 0), np.float32)
+        tst = np.ascontiguousarray(np.nan_to_num(np.maximum(test, 0), posinf=65504), np.float32)
+        return float(flip_evaluator.evaluate(ref, tst, "HDR", applyMagma=False)[1])
+    from ..colour import linear_to_srgb
+
+    ref = np.ascontiguousarray(linear_to_srgb(reference), np.float32)
+    tst = np.ascontiguousarray(linear_to_srgb(np.nan_to_num(test)), np.float32)
+    return float(flip_evaluator.evaluate(ref, tst, "LDR", applyMagma=False)[1])
+
+
+def measure(image: np.ndarray, ref: Reference, mask: np.ndarray, hdr: bool) -> dict:
+    """Error figures of one (H, W, 3) linear render against the reference, on ``mask``."""
+    x, y = image[mask], ref.radiance[mask]
+    finite = np.isfinite(x).all(axis=-1)
+    err = np.where(finite[:, None], x, 0.0) - y
+    rmse = float(np.sqrt(np.mean(err**2)))
+    mean_ref = float(np.abs(y).mean())
+    masked_ref = np.where(mask[..., None], ref.radiance, 0.0)
+    masked_img = np.where(mask[..., None], np.nan_to_num(image), 0.0)
+    return {
+        "rmse": rmse,
+        "rel_rmse": rmse / max(mean_ref, 1e-30),
+        "max_error": float(np.abs(err).max()),
+        "flip": _flip(masked_ref, masked_img, hdr),
+        "energy": float(np.where(finite[:, None], x, 0.0).mean() / max(y.mean(), 1e-30)),
+        "nonfinite": int((~finite).sum()),
+    }
+
+
+def run_accuracy(
+    scene: Scene,
+    *,
+    methods: list[Method] | None = None,
+    roughness: tuple[float, ...] = ROUGHNESS,
+    size: int = 128,
+    reference_samples: int = 16384,
+    frames: int = 3,
+    progress: Callable[[str], None] | None = None,
+    context: Any = None,
+) -> tuple[list[Row], list[Reference]]:
+    """Measure every method at every roughness. Returns the rows and the references."""
+    from ..renderer import Renderer
+
+    methods = methods if methods is not None else default_methods()
+    sc = accuracy_scene(scene, size)
+    say = progress or (lambda _msg: None)
+    with Renderer(sc, float_output=True, context=context) as base:
+        hdr = base.env_hdr
+        directions, mask = direction_pass(base)
+        if not mask.any():
+            from ..errors import SceneError
+
+            raise SceneError("accuracy: no object covers any pixel of the image")
+        say(f"reference: {len(roughness)} roughness values x {reference_samples} samples x 2")
+        refs = references(base, directions, mask, roughness, reference_samples)
+        rows: list[Row] = []
+        total = len(methods) * len(roughness)
+        for method in methods:
+            rows += _measure_method(base, method, refs, mask, hdr, frames)
+            say(f"{len(rows)}/{total} {method.label}")
+    return rows, refs
+
+
+def _measure_method(
+    renderer: Any, method: Method, refs: list[Reference], mask: np.ndarray, hdr: bool, frames: int
+) -> list[Row]:
+    rows = []
+    for ref in refs:
+        mode = method.spec.prefilter
+        prefiltered = mode is not None
+        pre_n = int(method.value) if prefiltered else None
+        renderer.set_materials(
+            method.material(ref.roughness), prefilter_samples=pre_n, prefilter=mode
+        )
+        img = renderer.render()  # compiles a new pipeline: not timed
+        times = []
+        for _ in range(frames):
+            img = renderer.render()
+            times.append(renderer.times.total_ms)
+        figures = measure(img[..., :3].astype(np.float64), ref, mask, hdr)
+        pre = renderer.info.prefilter_ms if prefiltered else None
+        rows.append(
+            Row(
+                method.name,
+                method.parameter,
+                method.value,
+                ref.roughness,
+                frame_ms=statistics.median(times) if times else math.nan,
+                prefilter_ms=pre,
+                **figures,
+            )
+        )
+    return rows
