@@ -246,3 +246,80 @@ def test_lobe_normaliser_matches_a_quadrature():
     for alpha in (0.0625, 0.25, 1.0):
         w = np.where(c > 0, ggx_d(np.sqrt(np.clip((1 + c) / 2, 0, 1)), alpha) * c, 0)
         assert lobe_normaliser(alpha) == pytest.approx(float(np.sum(w * omega)), rel=1e-3)
+
+
+def oriented_faces(n: int) -> CubeFaces:
+    """A smooth HDR environment with no symmetry: every axis and sign, and each face's
+    own (s, t) orientation, give a different value; a mirrored or swapped face is far off."""
+    from vkenv.cubemap import face_texel_directions
+
+    d = face_texel_directions(n)
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    rgb = np.stack([2 + x + 0.4 * y * z, 2 + 0.8 * y - 0.3 * x * z, 2 + 0.6 * z + 0.5 * x * y], -1)
+    return CubeFaces(np.concatenate([rgb, np.ones_like(x)[..., None]], -1).astype(np.float32), "o")
+
+
+def test_every_prefiltered_level_is_the_lobe_integral_in_its_own_orientation(ctx):
+    """Level k, texel by texel, against the CPU quadrature of the GGX lobe of the roughness
+    level k holds (`level_roughness`), around that texel's own direction: catches a level
+    stored for the wrong roughness, a flipped or swapped face, or a transposed texel grid."""
+    from vkenv.cubemap import face_texel_directions
+
+    src = oriented_faces(32)
+    cube = CubeMap(ctx, host_environment(src))
+    pre = PrefilteredCube(ctx, cube, samples=1024)
+    try:
+        worst = []
+        for level in range(pre.levels):
+            got = pre.read_level(level)[..., :3].astype(np.float64)
+            n = got.shape[1]
+            dirs = face_texel_directions(n).reshape(-1, 3)
+            want = lobe_cpu(src.faces[..., :3], dirs, level_roughness(level, pre.levels), grid=96)
+            rel = np.abs(got.reshape(-1, 3) - want).max() / np.abs(want).mean()
+            worst.append(rel)
+        # Measured: at most 0.6% (level 1, the narrowest lobe: filtered importance sampling
+        # against the 96² quadrature). A mirrored face or a level one step off is > 5%.
+        assert max(worst) < 0.015, worst
+    finally:
+        pre.destroy()
+        cube.destroy()
+
+
+def test_prefiltered_lookup_at_and_between_levels(ctx):
+    """reflect.frag reads level (L - 1) roughness^(2/3) trilinearly: every pixel of a
+    rendered sphere, swept over roughness at and between the stored levels, equals the
+    blend of the two nearest levels (read back from the GPU) at that fraction."""
+    from vkenv.cubemap import sample_cube_bilinear
+    from vkenv.prepare import prepare
+
+    src = oriented_faces(128)
+    sc = scene_from_dict(
+        {
+            "camera": {"eye": [0, 0.3, 3.2]},
+            "environment": {"source": "sky", "background": False, "prefilter_samples": 64},
+            "render": {"width": 48, "height": 48},
+            "objects": [{"shape": "sphere", "material": {"model": "prefiltered"}}],
+        }
+    )
+    # The scene's own environment replaced by the oriented one, through the host stage.
+    prepared = prepare(sc, float_output=True, environment=host_environment(src))
+    with Renderer(sc, context=ctx, float_output=True, prepared=prepared) as r:
+        levels = [r.prefiltered.read_level(k)[..., :3].astype(np.float64) for k in range(6)]
+        directions, mask = direction_pass(r)
+        d = directions[mask]
+        last = len(levels) - 1
+        worst = {}
+        for rough in np.round(np.arange(0.0, 1.0001, 0.05), 2):
+            r.set_materials(Material(model="prefiltered", roughness=float(rough)))
+            got = r.render()[..., :3].astype(np.float64)[mask]
+            lod = last * rough ** (2 / 3)
+            lo = int(np.floor(lod))
+            hi, f = min(lo + 1, last), lod - lo
+            want = (1 - f) * sample_cube_bilinear(levels[lo], d) + f * sample_cube_bilinear(
+                levels[hi], d
+            )
+            worst[float(rough)] = float(np.abs(got - want).max() / np.abs(want).mean())
+    # Measured on a 128² source: 1.7e-7 up to level 2, then up to 0.52% at roughness 1,
+    # where the 4² last level's seamless edge and corner taps differ from the CPU's. The
+    # same comparison with a lookup at roughness^0.6 is 1.2% off, at ^0.5 3.2%.
+    assert max(worst.values()) < 0.008, worst

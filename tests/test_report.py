@@ -1,0 +1,59 @@
+"""The accuracy report's own figures, on cases computed by hand (no GPU)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vkenv.accuracy import ACCURACY_METHODS, Reference, default_methods, measure, pareto
+
+
+def test_error_figures_of_a_hand_computed_case():
+    # Three covered pixels (the fourth is masked out and wildly wrong), grey radiance.
+    ref = np.zeros((2, 2, 3))
+    ref[0, 0], ref[0, 1], ref[1, 0], ref[1, 1] = 1.0, 2.0, 3.0, 100.0
+    img = ref.copy()
+    img[0, 0] = 1.5  # +0.5 on every channel
+    img[0, 1] = 1.0  # -1.0
+    img[1, 1] = -50.0  # outside the mask: must not count
+    mask = np.array([[True, True], [True, False]])
+    got = measure(img, Reference(0.5, ref, 0.0), mask, hdr=True)
+    # errors per covered pixel: 0.5, -1, 0 (each on 3 channels): RMSE = sqrt((0.25+1)/3)
+    rmse = math.sqrt((0.25 + 1.0) / 3)
+    assert got["rmse"] == pytest.approx(rmse, rel=1e-12)
+    assert got["rel_rmse"] == pytest.approx(rmse / 2.0, rel=1e-12)  # mean covered ref 2
+    assert got["max_error"] == pytest.approx(1.0)
+    assert got["energy"] == pytest.approx((1.5 + 1.0 + 3.0) / 6.0, rel=1e-12)
+    assert got["nonfinite"] == 0
+
+
+def test_non_finite_pixels_are_counted_and_not_averaged():
+    ref = np.ones((1, 2, 3))
+    img = ref.copy()
+    img[0, 1] = np.nan
+    got = measure(img, Reference(0.5, ref, 0.0), np.ones((1, 2), bool), hdr=True)
+    assert got["nonfinite"] == 1
+    # The NaN pixel counts as 0: error 1 on one of two pixels.
+    assert got["rmse"] == pytest.approx(math.sqrt(0.5), rel=1e-12)
+
+
+def test_identical_images_have_no_error_at_all():
+    rng = np.random.default_rng(3)
+    ref = rng.random((8, 8, 3))
+    got = measure(ref.copy(), Reference(0.5, ref, 0.0), np.ones((8, 8), bool), hdr=False)
+    assert got["rmse"] == 0 and got["max_error"] == 0 and got["flip"] == 0
+    assert got["energy"] == pytest.approx(1.0)
+
+
+def test_pareto_front():
+    pts = [(1.0, 0.5), (2.0, 0.6), (3.0, 0.1), (0.5, 0.9), (4.0, 0.1)]
+    assert pareto(pts) == [(0.5, 0.9), (1.0, 0.5), (3.0, 0.1)]
+
+
+def test_every_method_has_a_colour_and_a_sweep():
+    methods = default_methods(mc_samples=(4,), prefilter_samples=(8,))
+    assert {m.name for m in methods} == set(ACCURACY_METHODS)
+    for m in methods:
+        assert m.spec.colour and m.material(0.5).model in ("lod", "blend", "mc", "prefiltered")
