@@ -4,11 +4,36 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from ..errors import VkenvError
 from ..images import FLOAT_OUTPUT_SUFFIXES
 from ..scene import default_scene, load_scene
-from .flags import apply_flags
+from .flags import add_scene_flags, apply_flags
+
+
+def add_plan_parser(sub: Any) -> None:
+    """The ``plan`` subcommand and its flags."""
+    pl = sub.add_parser(
+        "plan",
+        help="print what a scene needs, and what is left out",
+        description="Print each resource and pass the scene needs, why, "
+        "and its memory; and what is left out, and why.",
+    )
+    pl.add_argument("scene", nargs="?", help="scene TOML file (default: the shipped scene)")
+    add_scene_flags(pl)
+    pl.add_argument(
+        "-o",
+        "--output",
+        default="render.png",
+        help="the output the plan is for (.png, or .exr/.npy for float)",
+    )
+
+
+def add_devices_parser(sub: Any) -> None:
+    """The ``devices`` subcommand."""
+    d = sub.add_parser("devices", help="list Vulkan devices and say which is used")
+    d.add_argument("--device", help="show which device this choice selects")
 
 
 def cmd_plan(args: argparse.Namespace) -> int:

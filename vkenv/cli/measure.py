@@ -5,11 +5,75 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from ..errors import SceneError
 from ..images import atomic_write, check_writable, write_png
 from ..scene import default_scene, load_scene, scene_from_dict
-from .flags import apply_flags
+from .flags import add_scene_flags, apply_flags
+
+
+def add_compare_parser(sub: Any) -> None:
+    """The ``compare-gl`` subcommand and its flags."""
+    c = sub.add_parser(
+        "compare-gl",
+        help="render through Vulkan and OpenGL and compare",
+        description="Render a scene through Vulkan and through the lecture's "
+        "GLSL 400 shaders on OpenGL (EGL), write both images and their "
+        "difference, and print the figures and both frame times.",
+    )
+    c.add_argument("scene", nargs="?", help="scene TOML file")
+    add_scene_flags(c)
+    c.add_argument(
+        "-o",
+        "--output",
+        default="compare",
+        help="prefix of the PNGs written: PREFIX-vulkan.png, PREFIX-opengl.png, "
+        "PREFIX-diff.png (default: compare)",
+    )
+    c.add_argument("--frames", type=int, default=5, help="timed frames per backend (median)")
+
+
+def add_accuracy_parser(sub: Any) -> None:
+    """The ``accuracy`` subcommand and its flags."""
+    a = sub.add_parser(
+        "accuracy",
+        help="measure rough-reflection methods against GGX",
+        description="Measure the lecture's blurred-mip methods, per-pixel "
+        "Monte Carlo and the GGX-prefiltered map against the GGX ground "
+        "truth; write a Markdown table, a CSV and a log-log plot.",
+    )
+    a.add_argument("scene", nargs="?", help="scene TOML file (default: one sphere in the sky)")
+    a.add_argument("--env", help="environment, as for render")
+    a.add_argument("--size", type=int, default=128, help="image size in pixels (square)")
+    a.add_argument(
+        "--roughness", default="0.1,0.25,0.5,0.75,1", help="comma-separated roughness values"
+    )
+    a.add_argument(
+        "--methods",
+        default="lod,blend,mc,mc-fis,prefiltered,prefiltered-sun",
+        help="comma-separated: lod, blend, mc, mc-fis, prefiltered, prefiltered-sun",
+    )
+    a.add_argument(
+        "--mc-samples",
+        default="1,4,16,64,256,1024",
+        help="sample counts of the Monte Carlo methods",
+    )
+    a.add_argument(
+        "--prefilter-samples", default="32,128,512", help="sample counts of the prefilter"
+    )
+    a.add_argument(
+        "--reference-samples",
+        type=int,
+        default=16384,
+        help="Monte Carlo samples of the ground truth, per seed",
+    )
+    a.add_argument("--frames", type=int, default=3, help="timed frames per measurement")
+    a.add_argument(
+        "-o", "--output", default="accuracy", help="prefix of PREFIX.md, PREFIX.csv and PREFIX.png"
+    )
+    a.add_argument("--device", help="Vulkan device index or name")
+    a.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
 
 
 def cmd_compare_gl(args: argparse.Namespace) -> int:

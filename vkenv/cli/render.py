@@ -11,7 +11,7 @@ from typing import Any
 from ..errors import ImageError, SceneError
 from ..images import FLOAT_OUTPUT_SUFFIXES, atomic_write, check_writable, write_float, write_png
 from ..scene import default_scene, load_scene
-from .flags import apply_flags
+from .flags import add_scene_flags, apply_flags
 
 ANIMATED_SUFFIXES = (".gif", ".webp")
 
@@ -84,6 +84,28 @@ def _turntable(renderer: Any, path: Path, n: int, fps: float, quiet: bool) -> li
         )
         written.append(path)
     return written
+
+
+def add_render_parser(sub: Any) -> None:
+    """The ``render`` subcommand and its flags."""
+    r = sub.add_parser(
+        "render",
+        help="render a scene to an image",
+        description="Render a scene file (default: the shipped scene).",
+    )
+    r.add_argument("scene", nargs="?", help="scene TOML file")
+    add_scene_flags(r)
+    r.add_argument(
+        "-o",
+        "--output",
+        default="render.png",
+        help="output file: .png (sRGB), .exr or .npy (linear float); with "
+        "--turntable, .gif/.webp for an animation or .png for numbered frames",
+    )
+    r.add_argument("--turntable", type=int, metavar="N", help="render N frames orbiting 360°")
+    r.add_argument("--fps", type=float, default=24.0, help="animation frame rate (default 24)")
+    r.add_argument("--validation", action="store_true", help="run under the validation layer")
+    r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
 
 def cmd_render(args: argparse.Namespace) -> int:

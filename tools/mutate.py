@@ -1,0 +1,329 @@
+#!/usr/bin/env python3
+"""Mutation testing: does the suite catch realistic one-line bugs?
+
+Each mutant below is one edit a developer could plausibly make by mistake — an exponent,
+an off-by-one, a swapped sign, a forgotten flag, a wrong default — in the Python side or in
+a shader. For each, a copy of the repository gets that one edit (shaders are recompiled),
+the fast suite runs on the copy (``-m "not slow"``, stopping at the first failure), and the
+mutant is *caught* when some test fails. The working tree is never touched.
+
+    .venv/bin/python tools/mutate.py               # all mutants, prints the caught share
+    .venv/bin/python tools/mutate.py -k tonemap    # only those whose name contains it
+    .venv/bin/python tools/mutate.py --list        # list them
+
+Why a hand-made list rather than a generator such as mutmut: a generated mutant set for this
+code base is thousands of edits, most of them equivalent or trivially caught, and with a
+60-second suite on two cores it would take days; these are the bugs worth a test each, and
+every shader edit needs a recompile a generic Python tool cannot do. Exit status 1 when the
+caught share is below ``--target`` (95 % by default).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    path: str
+    old: str
+    new: str
+
+
+MUTANTS = (
+    # -- the prefiltered map: how it is built and how it is read -------------------------
+    Mutant(
+        "prefilter level mapping exponent",
+        "vkenv/ggx.py",
+        "return (level / (levels - 1)) ** 1.5",
+        "return (level / (levels - 1)) ** 1.25",
+    ),
+    Mutant(
+        "prefilter lookup exponent",
+        "shaders/glsl/reflect.frag",
+        "pow(roughness, 2.0 / 3.0) * last",
+        "pow(roughness, 0.6) * last",
+    ),
+    Mutant(
+        "prefilter lookup level count",
+        "shaders/glsl/reflect.frag",
+        "float last = float(textureQueryLevels(prefiltered) - 1);",
+        "float last = float(textureQueryLevels(prefiltered));",
+    ),
+    Mutant(
+        "prefilter level roughness shifted",
+        "vkenv/gpu/prefilter.py",
+        "rough = level_roughness(level, self.levels)",
+        "rough = level_roughness(min(level + 1, self.levels - 1), self.levels)",
+    ),
+    Mutant(
+        "FIS level bias dropped",
+        "shaders/glsl/ggx.glsl",
+        "return max(0.5 * log2(omega_s / omega_p) + 1.0, 0.0);",
+        "return max(0.5 * log2(omega_s / omega_p), 0.0);",
+    ),
+    Mutant(
+        "GGX half-vector distribution",
+        "shaders/glsl/ggx.glsl",
+        "float c2 = (1.0 - xi.y) / (1.0 + (alpha * alpha - 1.0) * xi.y);",
+        "float c2 = (1.0 - xi.y) / (1.0 + (alpha - 1.0) * xi.y);",
+    ),
+    Mutant(
+        "prefiltered levels in the plan",
+        "vkenv/plan.py",
+        "pre_levels = max(1, min(PREFILTER_LEVELS, levels))",
+        "pre_levels = max(1, min(PREFILTER_LEVELS - 1, levels))",
+    ),
+    # -- conventions: faces, equirect, reflection ------------------------------------------
+    Mutant(
+        "cube face +Y orientation",
+        "shaders/glsl/cube_faces.glsl",
+        "if (face == 2) return vec3(c.x, 1.0, c.y);",
+        "if (face == 2) return vec3(c.x, 1.0, -c.y);",
+    ),
+    Mutant(
+        "cube face +Z orientation",
+        "shaders/glsl/cube_faces.glsl",
+        "if (face == 4) return vec3(c.x, -c.y, 1.0);",
+        "if (face == 4) return vec3(-c.x, -c.y, 1.0);",
+    ),
+    Mutant(
+        "equirect centre on the GPU",
+        "shaders/glsl/equirect_to_cube.glsl",
+        "vec2 uv = vec2(0.5 + atan(d.x, -d.z) / (2.0 * PI)",
+        "vec2 uv = vec2(0.5 + atan(d.x, d.z) / (2.0 * PI)",
+    ),
+    Mutant(
+        "equirect centre on the CPU",
+        "vkenv/cubemap.py",
+        "u = 0.5 + np.arctan2(d[..., 0], -d[..., 2]) / (2.0 * np.pi)",
+        "u = 0.5 + np.arctan2(d[..., 0], d[..., 2]) / (2.0 * np.pi)",
+    ),
+    Mutant(
+        "reflection to world space",
+        "shaders/glsl/reflect.frag",
+        "vec3 str = (frame.inv_view * vec4(r, 0.0)).xyz;",
+        "vec3 str = (frame.view * vec4(r, 0.0)).xyz;",
+    ),
+    Mutant(
+        "normal matrix",
+        "shaders/glsl/reflect.vert",
+        "eye_normal = transpose(inverse(mat3(model_view))) * in_normal;",
+        "eye_normal = mat3(model_view) * in_normal;",
+    ),
+    Mutant(
+        "grazing normal tilt",
+        "shaders/glsl/reflection.glsl",
+        "n = normalize(n - (nv + GRAZING) * v);",
+        "n = normalize(n + (nv + GRAZING) * v);",
+    ),
+    Mutant(
+        "geometric normal faces away",
+        "shaders/glsl/reflection.glsl",
+        "return dot(ng, eye_position) > 0.0 ? -ng : ng;",
+        "return dot(ng, eye_position) > 0.0 ? ng : -ng;",
+    ),
+    Mutant(
+        "skybox near plane",
+        "shaders/glsl/skybox.frag",
+        "vec4 p = frame.inv_proj * vec4(ndc, 1.0, 1.0);",
+        "vec4 p = frame.inv_proj * vec4(ndc.x, -ndc.y, 1.0, 1.0);",
+    ),
+    # -- colour ------------------------------------------------------------------------
+    Mutant(
+        "HDR tone map default",
+        "vkenv/prepare.py",
+        'return "aces" if env_hdr else "none"',
+        'return "reinhard" if env_hdr else "none"',
+    ),
+    Mutant(
+        "Reinhard curve", "shaders/glsl/tonemap.glsl", "x = x / (1.0 + x);", "x = x / (0.5 + x);"
+    ),
+    Mutant(
+        "tone map clamp", "shaders/glsl/tonemap.glsl", "return clamp(x, 0.0, 1.0);", "return x;"
+    ),
+    Mutant(
+        "sRGB encode threshold",
+        "vkenv/colour.py",
+        "c <= 0.0031308, c * 12.92",
+        "c <= 0.0031308, c * 12.0",
+    ),
+    Mutant(
+        "negative radiance kept",
+        "vkenv/envdata.py",
+        "neg = (rgb < 0) & ~bad",
+        "neg = (rgb < -1) & ~bad",
+    ),
+    # -- the mip chain and samplers ------------------------------------------------------
+    Mutant(
+        "blit source size",
+        "vkenv/gpu/cube.py",
+        "sw, dw = max(1, image.width >> (level - 1)), max(1, image.width >> level)",
+        "sw, dw = max(1, image.width >> level), max(1, image.width >> level)",
+    ),
+    Mutant(
+        "trilinear off",
+        "vkenv/gpu/resources.py",
+        "mipmapMode=vk.VK_SAMPLER_MIPMAP_MODE_LINEAR",
+        "mipmapMode=vk.VK_SAMPLER_MIPMAP_MODE_NEAREST",
+    ),
+    # -- the plan ------------------------------------------------------------------------
+    Mutant(
+        "plan's image bytes per sample",
+        "vkenv/formats.py",
+        "return texels * layers * samples * FORMATS[name].texel_bytes",
+        "return texels * layers * FORMATS[name].texel_bytes",
+    ),
+    Mutant(
+        "skybox footprint margin",
+        "vkenv/plan.py",
+        "min(full, math.ceil(lod) + 2)",
+        "min(full, math.ceil(lod) + 1)",
+    ),
+    Mutant(
+        "footprint of a pixel",
+        "vkenv/plan.py",
+        "return max(1, math.ceil((math.pi / 2) / pixel))",
+        "return max(1, math.ceil((math.pi / 4) / pixel))",
+    ),
+    Mutant(
+        "cube shrink too far",
+        "vkenv/plan.py",
+        "while size > 2 * fit and size % 2 == 0:",
+        "while size > fit and size % 2 == 0:",
+    ),
+    Mutant(
+        "depth dropped for two objects",
+        "vkenv/plan.py",
+        "depth = everything or not convex_alone",
+        "depth = everything",
+    ),
+    Mutant(
+        "draw order without depth",
+        "vkenv/plan.py",
+        'draw_order=("objects", "skybox") if depth else ("skybox", "objects"),',
+        'draw_order=("objects", "skybox"),',
+    ),
+    Mutant("open meshes culled", "vkenv/prepare.py", 'closed=o.shape != "mesh",', "closed=True,"),
+    # -- materials, schema ---------------------------------------------------------------
+    Mutant(
+        "push block field order",
+        "vkenv/prepare.py",
+        "rest = np.array([*m.kr, m.roughness, m.lod, 0, 0, 0], np.float32).tobytes()",
+        "rest = np.array([*m.kr, m.lod, m.roughness, 0, 0, 0], np.float32).tobytes()",
+    ),
+    Mutant(
+        "open range check",
+        "vkenv/schema.py",
+        "(spec.lo_open and v == spec.lo)",
+        "(spec.lo_open and v < spec.lo)",
+    ),
+    Mutant(
+        "mc filtered constant",
+        "vkenv/materials.py",
+        "return (m.samples, int(m.filtered))",
+        "return (m.samples, 1)",
+    ),
+    # -- the accuracy report's own metric ------------------------------------------------
+    Mutant(
+        "report RMSE",
+        "vkenv/accuracy/measure.py",
+        "rmse = float(np.sqrt(np.mean(err**2)))",
+        "rmse = float(np.mean(np.abs(err)))",
+    ),
+    Mutant(
+        "report relative RMSE",
+        "vkenv/accuracy/measure.py",
+        '"rel_rmse": rmse / max(mean_ref, 1e-30),',
+        '"rel_rmse": rmse / max(mean_ref, 1.0),',
+    ),
+)
+
+IGNORE = shutil.ignore_patterns(
+    ".git", ".venv", "__pycache__", "test-output", ".pytest_cache", ".ruff_cache", "*.egg-info"
+)
+
+
+def apply(copy: Path, m: Mutant) -> None:
+    path = copy / m.path
+    text = path.read_text()
+    if text.count(m.old) != 1:
+        raise SystemExit(f"mutant {m.name!r}: {m.path} holds its line {text.count(m.old)} times")
+    path.write_text(text.replace(m.old, m.new))
+    if m.path.startswith("shaders/glsl/"):
+        res = subprocess.run(
+            [sys.executable, "tools/compile_shaders.py"], cwd=copy, capture_output=True, text=True
+        )
+        if res.returncode != 0:
+            raise SystemExit(f"mutant {m.name!r}: does not compile:\n{res.stdout}{res.stderr}")
+
+
+def run_suite(copy: Path, timeout: float) -> tuple[bool, str]:
+    """(caught, the first failing test or why)."""
+    env = {**os.environ, "PYTHONPATH": str(copy), "PYTHONDONTWRITEBYTECODE": "1"}
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-m", "not slow", "-p", "no:cacheprovider"]
+    try:
+        res = subprocess.run(
+            cmd, cwd=copy, env=env, capture_output=True, text=True, timeout=timeout
+        )
+    except subprocess.TimeoutExpired:
+        return True, "timed out (counted as caught: the suite did not pass)"
+    if res.returncode == 0:
+        return False, "every test passed"
+    failed = [ln for ln in res.stdout.splitlines() if ln.startswith(("FAILED", "ERROR"))]
+    return True, failed[0] if failed else f"exit {res.returncode}"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("-k", default="", help="only mutants whose name contains this")
+    ap.add_argument("--list", action="store_true", help="list the mutants and exit")
+    ap.add_argument("--target", type=float, default=0.95, help="caught share required")
+    ap.add_argument("--timeout", type=float, default=600, help="seconds per mutant")
+    args = ap.parse_args()
+    chosen = [m for m in MUTANTS if args.k in m.name]
+    if args.list:
+        for m in chosen:
+            print(f"{m.path}: {m.name}")
+        return 0
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    caught, t0 = 0, time.perf_counter()
+    survivors = []
+    with tempfile.TemporaryDirectory(prefix="vkenv-mutants-") as tmp:
+        for i, m in enumerate(chosen, 1):
+            copy = Path(tmp) / f"m{i}"
+            shutil.copytree(ROOT, copy, ignore=IGNORE)
+            apply(copy, m)
+            hit, why = run_suite(copy, args.timeout)
+            caught += hit
+            if not hit:
+                survivors.append(m)
+            print(
+                f"[{i}/{len(chosen)}] {'caught  ' if hit else 'SURVIVED'} {m.name}: {why}",
+                flush=True,
+            )
+            shutil.rmtree(copy, ignore_errors=True)
+    share = caught / max(1, len(chosen))
+    print(
+        f"caught {caught} of {len(chosen)} mutants ({100 * share:.1f}%) in "
+        f"{time.perf_counter() - t0:.0f} s"
+    )
+    for m in survivors:
+        print(f"  survived: {m.name} ({m.path})")
+    return 0 if share >= args.target else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
