@@ -237,6 +237,56 @@ def _mesh_items(meshes: Mapping[tuple, Mesh]) -> list[Item]:
     return items
 
 
+def _prefilter_item(
+    scene: Scene, size: int, levels: int, everything: bool
+) -> tuple[bool, int, Item]:
+    """Whether the GGX-prefiltered map exists, its level count, and its item."""
+    uses_prefilter = any(o.material.spec.prefiltered for o in scene.objects)
+    prefiltered = uses_prefilter or everything
+    pre_levels = max(1, min(PREFILTER_LEVELS, levels))
+    why = (
+        "a prefiltered material reads it"
+        if uses_prefilter
+        else ("everything on" if everything else "no material reads it")
+    )
+    item = Item(
+        f"GGX-prefiltered cube {size}² {PREFILTERED_FORMAT}, {pre_levels} levels (compute)",
+        prefiltered,
+        why,
+        cube_bytes(size, PREFILTERED_FORMAT, pre_levels) if prefiltered else 0,
+    )
+    return prefiltered, pre_levels, item
+
+
+def _depth(scene: Scene, everything: bool) -> tuple[bool, str]:
+    """A depth buffer, unless one convex object alone cannot hide anything."""
+    objs = scene.objects
+    convex_alone = len(objs) <= 1 and all(o.shape in CONVEX_SHAPES for o in objs)
+    depth = everything or not convex_alone
+    if not depth:
+        return False, "one convex object, back faces culled: nothing can hide anything"
+    if everything and convex_alone:
+        return True, "everything on"
+    return True, "objects can hide each other or themselves"
+
+
+def _pass_items(scene: Scene) -> list[Item]:
+    bg = scene.environment.background
+    models = sorted({o.material.model for o in scene.objects})
+    return [
+        Item(
+            "skybox pass",
+            bg,
+            "the background is visible" if bg else "environment.background = false",
+        ),
+        Item(
+            f"pipelines: {', '.join(models) or 'none'}",
+            bool(models),
+            "one variant per material model present (specialization constants)",
+        ),
+    ]
+
+
 def make_plan(
     scene: Scene,
     env: HostEnvironment,
@@ -246,56 +296,20 @@ def make_plan(
     everything: bool = False,
 ) -> Plan:
     """The plan for ``scene`` with its prepared environment and meshes."""
-    objs = scene.objects
     size, items = _cube_size(scene, env, everything)
     levels, why_levels = mip_levels(size), "everything on: the full chain"
     if not everything:
         levels, why_levels = needed_levels(scene, size)
     base = int(math.log2(env.size // size))
     items += _environment_items(scene, env, size, levels, base, why_levels)
-    uses_prefilter = any(o.material.spec.prefiltered for o in objs)
-    prefiltered = uses_prefilter or everything
-    pre_levels = max(1, min(PREFILTER_LEVELS, levels))
-    items.append(
-        Item(
-            f"GGX-prefiltered cube {size}² {PREFILTERED_FORMAT}, {pre_levels} levels (compute)",
-            prefiltered,
-            "a prefiltered material reads it"
-            if uses_prefilter
-            else ("everything on" if everything else "no material reads it"),
-            cube_bytes(size, PREFILTERED_FORMAT, pre_levels) if prefiltered else 0,
-        )
-    )
-    convex_alone = len(objs) <= 1 and all(o.shape in CONVEX_SHAPES for o in objs)
-    depth = everything or not convex_alone
-    why_depth = (
-        (
-            "everything on"
-            if everything and convex_alone
-            else "objects can hide each other or themselves"
-        )
-        if depth
-        else "one convex object, back faces culled: nothing can hide anything"
-    )
+    prefiltered, pre_levels, item = _prefilter_item(scene, size, levels, everything)
+    items.append(item)
+    depth, why_depth = _depth(scene, everything)
     target = target_format(float_output=float_output, lecture=scene.render.color == "lecture")
     items += _target_items(scene, target, depth, why_depth)
     items += _mesh_items(meshes)
     bg = scene.environment.background
-    items.append(
-        Item(
-            "skybox pass",
-            bg,
-            "the background is visible" if bg else "environment.background = false",
-        )
-    )
-    models = sorted({o.material.model for o in objs})
-    items.append(
-        Item(
-            f"pipelines: {', '.join(models) or 'none'}",
-            bool(models),
-            "one variant per material model present (specialization constants)",
-        )
-    )
+    items += _pass_items(scene)
     return Plan(
         cube_size=size,
         cube_levels=levels,

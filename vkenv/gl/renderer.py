@@ -158,8 +158,24 @@ class GLRenderer:
         self.tonemap = prep.tonemap
         self.notes = list(prep.notes)
         self._make_cube(env)
-        r = sc.render
-        target = fmt(target_format(float_output=self.float_output, lecture=prep.lecture))
+        self._make_targets()
+        self._make_draws()
+        self._sky = None
+        if sc.environment.background:
+            prog = self._keep(
+                ctx.program(
+                    vertex_shader=_source("skybox.vert", {}),
+                    fragment_shader=_source("skybox.frag", {"TONEMAP": prep.tonemap_code}),
+                )
+            )
+            self._sky = (prog, self._keep(ctx.vertex_array(prog, [])))
+        del mgl
+
+    def _make_targets(self) -> None:
+        """The colour target (and its multisampled twin) in the registry's GL format."""
+        ctx, r = self.ctx, self.scene.render
+        lecture = self.prepared.lecture
+        target = fmt(target_format(float_output=self.float_output, lecture=lecture))
         color_fmt, dtype = target.gl, ("f4" if target.float else "f1")
         self._srgb_target = target.srgb
         size = (r.width, r.height)
@@ -181,7 +197,22 @@ class GLRenderer:
             )
             ms_depth = self._keep(ctx.depth_renderbuffer(size, samples=r.samples))
             self.msaa_fbo = self._keep(ctx.framebuffer([ms_color], ms_depth))
-        tm = prep.tonemap_code
+
+    def _program(self, model: int) -> Any:
+        """The lecture's shaders for material ``model``, compiled once."""
+        if model not in self._programs:
+            defines = {"MATERIAL": model, "TONEMAP": self.prepared.tonemap_code}
+            self._programs[model] = self._keep(
+                self.ctx.program(
+                    vertex_shader=_source("lecture.vert", {}),
+                    fragment_shader=_source("lecture.frag", defines),
+                )
+            )
+        return self._programs[model]
+
+    def _make_draws(self) -> None:
+        """Buffers, programs and vertex arrays of every object, meshes uploaded once."""
+        ctx, prep = self.ctx, self.prepared
         self._programs: dict[int, Any] = {}
         self._draws = []
         meshes: dict[tuple, Any] = {}
@@ -197,15 +228,7 @@ class GLRenderer:
                     f"the OpenGL comparison runs the lecture's materials "
                     f"({', '.join(GL_MODELS)}); an object uses {spec.name!r}"
                 )
-            model = spec.shader_id
-            if model not in self._programs:
-                self._programs[model] = self._keep(
-                    ctx.program(
-                        vertex_shader=_source("lecture.vert", {}),
-                        fragment_shader=_source("lecture.frag", {"MATERIAL": model, "TONEMAP": tm}),
-                    )
-                )
-            prog = self._programs[model]
+            prog = self._program(spec.shader_id)
             vbo, ibo = meshes[p.mesh_key]
             vao = self._keep(
                 ctx.vertex_array(
@@ -216,16 +239,6 @@ class GLRenderer:
                 )
             )
             self._draws.append((p, prog, vao))
-        self._sky = None
-        if sc.environment.background:
-            prog = self._keep(
-                ctx.program(
-                    vertex_shader=_source("skybox.vert", {}),
-                    fragment_shader=_source("skybox.frag", {"TONEMAP": tm}),
-                )
-            )
-            self._sky = (prog, self._keep(ctx.vertex_array(prog, [])))
-        del mgl
 
     def _make_cube(self, env: CubeFaces) -> None:
         n = env.size
@@ -285,38 +298,9 @@ class GLRenderer:
         # y-up window coordinates.
         ctx.front_face = "cw"
         self.cube.use(0)
-        for p, prog, vao in self._draws:
-            (ctx.enable if p.closed else ctx.disable)(mgl.CULL_FACE)
-            mat = p.obj.material
-            values = {
-                "u_Model": _gl_matrix(p.model),
-                "u_View": _gl_matrix(m.view),
-                "u_Projection": _gl_matrix(proj),
-                "u_IView": _gl_matrix(m.inv_view),
-                "u_texture_Map": 0,
-                "Kr": tuple(mat.kr),
-                "roughness": mat.roughness,
-                "lod": mat.lod,
-                "u_Exposure": sc.render.exposure,
-            }
-            for k, v in values.items():
-                if k in prog:
-                    prog[k].value = v
-            vao.render()
+        self._draw_objects(m, proj)
         if self._sky is not None:
-            prog, vao = self._sky
-            ctx.disable(mgl.CULL_FACE)
-            ctx.depth_mask = False
-            for k, v in {
-                "u_InvView": _gl_matrix(m.inv_view),
-                "u_InvProj": _gl_matrix(m.inv_proj),
-                "u_texture_Map": 0,
-                "u_Exposure": sc.render.exposure,
-            }.items():
-                if k in prog:
-                    prog[k].value = v
-            vao.render(vertices=3)
-            ctx.depth_mask = True
+            self._draw_sky(m)
         if self.msaa_fbo is not None:
             # Mesa's sRGB resolve blit decodes and re-encodes through a lossy path: it
             # moves 46% of even flat pixels by 1/255 (measured; Vulkan's render-pass resolve
@@ -329,6 +313,50 @@ class GLRenderer:
         out = np.frombuffer(raw, np.float32 if self.float_output else np.uint8)
         self.times = FrameTimes(total_ms=(t1 - t0) * 1e3, gpu_ms=(t1 - t0) * 1e3)
         return out.reshape(sc.render.height, sc.render.width, 4).copy()
+
+    @staticmethod
+    def _set(prog: Any, values: dict[str, Any]) -> None:
+        for k, v in values.items():
+            if k in prog:
+                prog[k].value = v
+
+    def _draw_objects(self, m: Any, proj: np.ndarray) -> None:
+        ctx, mgl, sc = self.ctx, self.mgl, self.scene
+        for p, prog, vao in self._draws:
+            (ctx.enable if p.closed else ctx.disable)(mgl.CULL_FACE)
+            mat = p.obj.material
+            self._set(
+                prog,
+                {
+                    "u_Model": _gl_matrix(p.model),
+                    "u_View": _gl_matrix(m.view),
+                    "u_Projection": _gl_matrix(proj),
+                    "u_IView": _gl_matrix(m.inv_view),
+                    "u_texture_Map": 0,
+                    "Kr": tuple(mat.kr),
+                    "roughness": mat.roughness,
+                    "lod": mat.lod,
+                    "u_Exposure": sc.render.exposure,
+                },
+            )
+            vao.render()
+
+    def _draw_sky(self, m: Any) -> None:
+        ctx, sc = self.ctx, self.scene
+        prog, vao = self._sky
+        ctx.disable(self.mgl.CULL_FACE)
+        ctx.depth_mask = False
+        self._set(
+            prog,
+            {
+                "u_InvView": _gl_matrix(m.inv_view),
+                "u_InvProj": _gl_matrix(m.inv_proj),
+                "u_texture_Map": 0,
+                "u_Exposure": sc.render.exposure,
+            },
+        )
+        vao.render(vertices=3)
+        ctx.depth_mask = True
 
     def close(self) -> None:
         for obj in reversed(self._released):

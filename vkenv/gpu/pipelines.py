@@ -222,6 +222,54 @@ class Pipeline(Handle):
         return str(self.key)
 
 
+def _vertex_input(key: GraphicsKey) -> tuple[Any, list]:
+    """Interleaved position and normal, 24 bytes a vertex, or no vertex input at all (the
+    full-screen triangle). Returns the state and what must outlive it."""
+    if key.vertex_input:
+        bindings = [
+            vk.VkVertexInputBindingDescription(
+                binding=0, stride=24, inputRate=vk.VK_VERTEX_INPUT_RATE_VERTEX
+            )
+        ]
+        attributes = [
+            vk.VkVertexInputAttributeDescription(
+                location=0, binding=0, offset=0, format=vk.VK_FORMAT_R32G32B32_SFLOAT
+            ),
+            vk.VkVertexInputAttributeDescription(
+                location=1, binding=0, offset=12, format=vk.VK_FORMAT_R32G32B32_SFLOAT
+            ),
+        ]
+    else:
+        bindings, attributes = [], []
+    state = vk.VkPipelineVertexInputStateCreateInfo(
+        pVertexBindingDescriptions=bindings, pVertexAttributeDescriptions=attributes
+    )
+    return state, [bindings, attributes]
+
+
+def _raster_states(key: GraphicsKey) -> dict[str, Any]:
+    """Rasterisation, multisampling and depth state of ``key``."""
+    return {
+        "pRasterizationState": vk.VkPipelineRasterizationStateCreateInfo(
+            polygonMode=vk.VK_POLYGON_MODE_FILL,
+            cullMode=vk.VK_CULL_MODE_BACK_BIT if key.cull_back else vk.VK_CULL_MODE_NONE,
+            # The projection's y flip and Vulkan's y-down framebuffer cancel out: triangles
+            # counter-clockwise seen from outside stay counter-clockwise.
+            frontFace=vk.VK_FRONT_FACE_COUNTER_CLOCKWISE,
+            lineWidth=1.0,
+        ),
+        "pMultisampleState": vk.VkPipelineMultisampleStateCreateInfo(
+            rasterizationSamples=SAMPLE_COUNTS[key.samples]
+        ),
+        # Reversed depth: cleared to 0 (far), nearer fragments have greater depth.
+        "pDepthStencilState": vk.VkPipelineDepthStencilStateCreateInfo(
+            depthTestEnable=key.depth_test,
+            depthWriteEnable=key.depth_write,
+            depthCompareOp=vk.VK_COMPARE_OP_GREATER_OR_EQUAL,
+        ),
+    }
+
+
 class GraphicsPipeline(Pipeline):
     def __init__(
         self,
@@ -232,6 +280,8 @@ class GraphicsPipeline(Pipeline):
         modules: dict[str, ShaderModule],
     ):
         self.key = key
+        # Every struct is held in a local until vkCreateGraphicsPipelines returns: the
+        # bindings copy a list of structs, but keep nothing the structs point to alive.
         spec, _spec_keep = _specialization(key.constants)
         stage_v = vk.VkPipelineShaderStageCreateInfo(
             stage=STAGES["vert"],
@@ -246,46 +296,12 @@ class GraphicsPipeline(Pipeline):
             pSpecializationInfo=spec,
         )
         stages = [stage_v, stage_f]
-        if key.vertex_input:
-            bindings = [
-                vk.VkVertexInputBindingDescription(
-                    binding=0, stride=24, inputRate=vk.VK_VERTEX_INPUT_RATE_VERTEX
-                )
-            ]
-            attributes = [
-                vk.VkVertexInputAttributeDescription(
-                    location=0, binding=0, offset=0, format=vk.VK_FORMAT_R32G32B32_SFLOAT
-                ),
-                vk.VkVertexInputAttributeDescription(
-                    location=1, binding=0, offset=12, format=vk.VK_FORMAT_R32G32B32_SFLOAT
-                ),
-            ]
-        else:
-            bindings, attributes = [], []
-        vertex_input = vk.VkPipelineVertexInputStateCreateInfo(
-            pVertexBindingDescriptions=bindings, pVertexAttributeDescriptions=attributes
-        )
+        vertex_input, _vertex_keep = _vertex_input(key)
         assembly = vk.VkPipelineInputAssemblyStateCreateInfo(
             topology=vk.VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST
         )
         viewport_state = vk.VkPipelineViewportStateCreateInfo(viewportCount=1, scissorCount=1)
-        raster = vk.VkPipelineRasterizationStateCreateInfo(
-            polygonMode=vk.VK_POLYGON_MODE_FILL,
-            cullMode=vk.VK_CULL_MODE_BACK_BIT if key.cull_back else vk.VK_CULL_MODE_NONE,
-            # The projection's y flip and Vulkan's y-down framebuffer cancel out: triangles
-            # counter-clockwise seen from outside stay counter-clockwise.
-            frontFace=vk.VK_FRONT_FACE_COUNTER_CLOCKWISE,
-            lineWidth=1.0,
-        )
-        multisample = vk.VkPipelineMultisampleStateCreateInfo(
-            rasterizationSamples=SAMPLE_COUNTS[key.samples]
-        )
-        # Reversed depth: cleared to 0 (far), nearer fragments have greater depth.
-        depth = vk.VkPipelineDepthStencilStateCreateInfo(
-            depthTestEnable=key.depth_test,
-            depthWriteEnable=key.depth_write,
-            depthCompareOp=vk.VK_COMPARE_OP_GREATER_OR_EQUAL,
-        )
+        raster = _raster_states(key)
         blend_attachment = vk.VkPipelineColorBlendAttachmentState(
             blendEnable=vk.VK_FALSE, colorWriteMask=0xF
         )
@@ -298,14 +314,12 @@ class GraphicsPipeline(Pipeline):
             pVertexInputState=vertex_input,
             pInputAssemblyState=assembly,
             pViewportState=viewport_state,
-            pRasterizationState=raster,
-            pMultisampleState=multisample,
-            pDepthStencilState=depth,
             pColorBlendState=blend,
             pDynamicState=dynamic,
             layout=layout.handle,
             renderPass=render_pass,
             subpass=0,
+            **raster,
         )
         infos = [info]
         label = f"{key.vertex}+{key.fragment}{list(key.constants)}"

@@ -14,6 +14,19 @@ from .resources import Buffer, Composite, Handle, Image
 from .vk import call, vk
 
 
+def _attachment(fmt: str, samples: int, load: bool, store: bool, final: int) -> Any:
+    return vk.VkAttachmentDescription(
+        format=FORMATS[fmt],
+        samples=SAMPLE_COUNTS[samples],
+        loadOp=vk.VK_ATTACHMENT_LOAD_OP_CLEAR if load else vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
+        storeOp=vk.VK_ATTACHMENT_STORE_OP_STORE if store else vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
+        stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
+        stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
+        initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
+        finalLayout=final,
+    )
+
+
 class RenderPass(Handle):
     """Clear colour (and depth), draw, leave the single-sample colour ready to copy.
     Attachments in order: colour, depth if any, resolve target if multisampled."""
@@ -22,29 +35,11 @@ class RenderPass(Handle):
 
     def __init__(self, ctx: Context, color: str, samples: int, depth: bool = True):
         ms = samples > 1
-        color_att = vk.VkAttachmentDescription(
-            format=FORMATS[color],
-            samples=SAMPLE_COUNTS[samples],
-            loadOp=vk.VK_ATTACHMENT_LOAD_OP_CLEAR,
-            storeOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE if ms else vk.VK_ATTACHMENT_STORE_OP_STORE,
-            stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
-            stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
-            initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
-            finalLayout=(
-                vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL
-                if ms
-                else vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL
-            ),
-        )
-        depth_att = vk.VkAttachmentDescription(
-            format=FORMATS[DEPTH_FORMAT],
-            samples=SAMPLE_COUNTS[samples],
-            loadOp=vk.VK_ATTACHMENT_LOAD_OP_CLEAR,
-            storeOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
-            stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
-            stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
-            initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
-            finalLayout=vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+        transfer = vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL
+        color_final = vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL if ms else transfer
+        color_att = _attachment(color, samples, True, not ms, color_final)
+        depth_att = _attachment(
+            DEPTH_FORMAT, samples, True, False, vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL
         )
         attachments = [color_att, depth_att] if depth else [color_att]
         color_ref = vk.VkAttachmentReference(
@@ -60,18 +55,7 @@ class RenderPass(Handle):
         color_refs = [color_ref]
         resolve_refs = []
         if ms:
-            attachments.append(
-                vk.VkAttachmentDescription(
-                    format=FORMATS[color],
-                    samples=vk.VK_SAMPLE_COUNT_1_BIT,
-                    loadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
-                    storeOp=vk.VK_ATTACHMENT_STORE_OP_STORE,
-                    stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
-                    stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
-                    initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
-                    finalLayout=vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                )
-            )
+            attachments.append(_attachment(color, 1, False, True, transfer))
             resolve_refs = [
                 vk.VkAttachmentReference(
                     attachment=len(attachments) - 1,
