@@ -72,3 +72,25 @@ def test_equirect_must_be_two_to_one(tmp_path):
 def test_unknown_source_lists_the_procedural_names():
     with pytest.raises(ImageError, match="sky, sky-hdr, axes"):
         load_environment("nowhere")
+
+
+def test_a_new_source_kind_is_one_registered_class(monkeypatch):
+    """The registry is the only list: a source class added to it is recognised and loaded
+    by load_environment (here: a solid colour given as a tuple of three ints)."""
+    import numpy as np
+
+    from vkenv import environment
+
+    class Solid(environment.EnvironmentSource):
+        name, description = "solid", "one colour"
+
+        def recognises(self, source):
+            return isinstance(source, tuple) and len(source) == 3
+
+        def load(self, source, base, size):
+            return environment.CubeFaces(np.full((6, 4, 4, 4), (*source, 255), np.uint8), "s")
+
+    monkeypatch.setattr(environment, "SOURCES", (Solid(), *environment.SOURCES))
+    faces = environment.load_environment((10, 20, 30))
+    assert faces.faces[0, 0, 0].tolist() == [10, 20, 30, 255]
+    assert all(s.name and s.description for s in environment.SOURCES)

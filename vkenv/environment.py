@@ -1,6 +1,7 @@
 """Environment sources: six face images, an equirect image, or a procedural sky.
 
-`load_environment` turns a source string into host data the GPU layer uploads:
+Each kind of input is one `EnvironmentSource` class in the `SOURCES` registry;
+`load_environment` turns a source value into host data the GPU layer uploads:
 either six faces (`CubeFaces`) or one equirectangular image (`Equirect`) that the GPU
 converts to a cube. LDR data stays 8-bit sRGB-encoded; HDR data is linear float32.
 """
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -18,7 +20,14 @@ from .envdata import CubeFaces, Equirect
 from .errors import ImageError
 from .images import HDR_SUFFIXES, LDR_SUFFIXES, read_image
 
-__all__ = ["PROCEDURAL", "CubeFaces", "Equirect", "load_environment"]
+__all__ = [
+    "PROCEDURAL",
+    "SOURCES",
+    "CubeFaces",
+    "EnvironmentSource",
+    "Equirect",
+    "load_environment",
+]
 
 PROCEDURAL = {
     "sky": "LDR sky: blue gradient, coloured posts on the horizon, checkered ground",
@@ -177,10 +186,82 @@ def load_faces(paths: list[Path]) -> CubeFaces:
     return CubeFaces(np.stack([_rgba(f) for f in faces]), Path(paths[0]).name)
 
 
+class EnvironmentSource:
+    """One kind of environment input: it says whether it recognises a scene's ``source``
+    value, and loads it into host data. `SOURCES` is the one list, tried in order; a new
+    format (a cross, a strip, KTX2, a numpy array) is one class added to it."""
+
+    name = ""
+    description = ""
+
+    def recognises(self, source: Any) -> bool:
+        raise NotImplementedError
+
+    def load(self, source: Any, base: Path | None, size: int) -> CubeFaces | Equirect:
+        raise NotImplementedError
+
+
+class ProceduralSource(EnvironmentSource):
+    name, description = "procedural", "a built-in sky: " + ", ".join(PROCEDURAL)
+
+    def recognises(self, source: Any) -> bool:
+        return isinstance(source, str) and source in PROCEDURAL
+
+    def load(self, source: Any, base: Path | None, size: int) -> CubeFaces:
+        return procedural_faces(source, size)
+
+
+class FaceListSource(EnvironmentSource):
+    name, description = "face list", "six face files in the order +X, -X, +Y, -Y, +Z, -Z"
+
+    def recognises(self, source: Any) -> bool:
+        return isinstance(source, (list, tuple))
+
+    def load(self, source: Any, base: Path | None, size: int) -> CubeFaces:
+        return load_faces([_resolve(p, base) for p in source])
+
+
+class FacePatternSource(EnvironmentSource):
+    name, description = "face pattern", "a file pattern with {face} for px, nx, py, ny, pz, nz"
+
+    def recognises(self, source: Any) -> bool:
+        return isinstance(source, str) and "{face}" in source
+
+    def load(self, source: Any, base: Path | None, size: int) -> CubeFaces:
+        return load_faces(face_paths(source, base))
+
+
+class EquirectSource(EnvironmentSource):
+    name, description = "equirect file", "one latitude-longitude image, twice as wide as high"
+
+    def recognises(self, source: Any) -> bool:
+        return isinstance(source, str) and Path(source).suffix.lower() in (
+            LDR_SUFFIXES + HDR_SUFFIXES
+        )
+
+    def load(self, source: Any, base: Path | None, size: int) -> Equirect:
+        path = _resolve(source, base)
+        img = read_image(path)
+        h, w = img.shape[:2]
+        if w != 2 * h:
+            raise ImageError(
+                f"{path}: an equirect image must be twice as wide as high, got {w}x{h}"
+            )
+        return Equirect(_rgba(img), path.name)
+
+
+SOURCES: tuple[EnvironmentSource, ...] = (
+    ProceduralSource(),
+    FaceListSource(),
+    FacePatternSource(),
+    EquirectSource(),
+)
+
+
 def load_environment(
     source: str | list[str], base: Path | None = None, size: int = 256
 ) -> CubeFaces | Equirect:
-    """Resolve an environment source.
+    """Resolve an environment source with the first of `SOURCES` that recognises it.
 
     Parameters
     ----------
@@ -189,20 +270,10 @@ def load_environment(
     base : folder that relative paths are relative to (the scene file's).
     size : face size for procedural environments (file faces keep their own size).
     """
-    if isinstance(source, (list, tuple)):
-        return load_faces([_resolve(p, base) for p in source])
-    if source in PROCEDURAL:
-        return procedural_faces(source, size)
-    if "{face}" in source:
-        return load_faces(face_paths(source, base))
-    path = _resolve(source, base)
-    if path.suffix.lower() not in LDR_SUFFIXES + HDR_SUFFIXES:
-        raise ImageError(
-            f"{source}: not a procedural environment ({', '.join(PROCEDURAL)}), "
-            "a face pattern with {face}, or an image file"
-        )
-    img = read_image(path)
-    h, w = img.shape[:2]
-    if w != 2 * h:
-        raise ImageError(f"{path}: an equirect image must be twice as wide as high, got {w}x{h}")
-    return Equirect(_rgba(img), path.name)
+    for kind in SOURCES:
+        if kind.recognises(source):
+            return kind.load(source, base, size)
+    raise ImageError(
+        f"{source}: not a procedural environment ({', '.join(PROCEDURAL)}), "
+        "a face pattern with {face}, or an image file"
+    )
