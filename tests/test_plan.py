@@ -186,3 +186,12 @@ def test_prefiltered_map_reads_without_seams_only_when_the_scene_says_so(ctx):
     # The six solid faces of `axes` meet along seams; per-face filtering clamps there
     # (measured: up to 60/255 apart).
     assert d.max() > 8
+
+
+def test_the_frame_follows_the_plans_draw_order(ctx):
+    """No depth: the skybox first, the one convex object over it; with depth, last."""
+    for objs, first in (([{}], "full-screen"), (CASES["two objects"][0], "mesh")):
+        with Renderer(scene(objs), context=ctx) as r:
+            draws = [p for p in r.info.passes if p.strip().startswith("draw")]
+            assert draws[0].split(":")[0].split()[1] == first, r.info.passes
+            assert r.info.passes[-1] == "copy colour -> readback"

@@ -326,12 +326,20 @@ def make_plan(
     )
 
 
+def frame_passes(plan: Plan) -> list[str]:
+    """The frame in the order the renderer records it."""
+    draws = [d for d in plan.draw_order if d != "skybox" or plan.skybox]
+    resolve = [f"resolve x{plan.samples}"] if plan.samples > 1 else []
+    return ["clear", *draws, *resolve, "copy to readback"]
+
+
 def format_plan(plan: Plan) -> str:
     lines = []
     for it in plan.items:
         mark = "+" if it.present else "-"
         mem = f"{it.bytes / 2**20:9.2f} MiB" if it.bytes else " " * 13
         when = " (while building)" if it.transient else ""
-        lines.append(f"{mark} {it.name:48s} {mem}  {it.why}{when}")
-    lines.append(f"  {'total device memory held':48s} {plan.memory / 2**20:9.2f} MiB")
+        lines.append(f"{mark} {it.name:56s} {mem}  {it.why}{when}")
+    lines.append(f"  {'total device memory held':56s} {plan.memory / 2**20:9.2f} MiB")
+    lines.append(f"  frame: {' -> '.join(frame_passes(plan))}")
     return "\n".join(lines)
