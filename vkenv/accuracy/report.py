@@ -58,6 +58,7 @@ def plot(rows: list[Row], path: Path, title: str) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FormatStrFormatter
 
     from ..images import atomic_write
 
@@ -80,6 +81,9 @@ def plot(rows: list[Row], path: Path, title: str) -> Path:
         ax.plot(*zip(*front, strict=True), "k--", lw=1, alpha=0.6, label="Pareto front")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        # Plain numbers on the time axis: "3" rather than an overlapping "3x10^0".
+        ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
+        ax.xaxis.set_minor_formatter(FormatStrFormatter("%g"))
         ax.set_title(f"roughness {rv:g}")
         ax.set_xlabel("frame time (ms)")
         ax.grid(True, which="both", alpha=0.3)
