@@ -1,5 +1,6 @@
 """A frame as data: pass records (a render pass with its draws, a copy to the readback
-buffer, compute dispatches) and the one recorder that turns a list of them into commands.
+buffer, compute dispatches, layout transitions) and the one recorder that turns a list of
+them into commands. The renderer's frame and the prefilter are both lists of records.
 
 A new pass is a new record type and a branch of `record_passes`; the order of the passes
 and of the draws inside a render pass is decided above this layer (`vkenv.plan`).
@@ -11,7 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .commands import copy_image_to_buffer
+from .commands import copy_image_to_buffer, transition
 from .pipelines import DescriptorSet, Pipeline, PipelineLayout
 from .resources import Buffer, host_bytes
 from .target import RenderTarget
@@ -65,7 +66,18 @@ class DispatchRecord:
     groups: tuple[int, int, int]
 
 
-PassRecord = RenderPassRecord | ReadbackRecord | DispatchRecord
+@dataclass(frozen=True, eq=False)
+class TransitionRecord:
+    """Move ``image`` (its ``levels`` from ``level``, default all) between two layouts."""
+
+    image: Any
+    old: int
+    new: int
+    level: int = 0
+    levels: int | None = None
+
+
+PassRecord = RenderPassRecord | ReadbackRecord | DispatchRecord | TransitionRecord
 
 
 def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
@@ -101,6 +113,8 @@ def record_passes(cb: Any, passes: Sequence[PassRecord]) -> None:
             copy_image_to_buffer(cb, p.target.color, p.target.readback)
         elif isinstance(p, DispatchRecord):
             p.program.record(cb, p.descriptors, p.push, p.groups)
+        elif isinstance(p, TransitionRecord):
+            transition(cb, p.image, p.old, p.new, p.level, p.levels)
         else:
             raise TypeError(f"not a pass record: {p!r}")
 
@@ -116,6 +130,8 @@ def describe(passes: Sequence[PassRecord]) -> list[str]:
                 out.append(f"  draw {kind}: {d.pipeline.key.fragment} {d.pipeline.key.constants}")
         elif isinstance(p, ReadbackRecord):
             out.append("copy colour -> readback")
+        elif isinstance(p, TransitionRecord):
+            out.append(f"transition {p.image.label} {p.old} -> {p.new}")
         else:
             out.append(f"dispatch {p.program.label} {p.groups}")
     return out

@@ -19,9 +19,10 @@ import numpy as np
 from ..envdata import CubeFaces, HostEnvironment, Sanitized
 from ..formats import PREFILTERED_FORMAT, cube_format
 from ..ggx import PREFILTER_LEVELS, level_roughness, lobe_normaliser, split_sun
-from .commands import GENERAL, SHADER_READ, UNDEFINED, transition
+from .commands import GENERAL, SHADER_READ, UNDEFINED
 from .compute import ComputeProgram
 from .context import Context
+from .frame import DispatchRecord, TransitionRecord, record_passes
 from .resources import Buffer, Composite, Image, Sampler
 from .vk import vk
 
@@ -102,16 +103,14 @@ class PrefilteredCube(Composite):
                 w = lobe_normaliser(rough * rough) if rough > 0 else 1.0
                 push = struct.pack(PREFILTER_PUSH, size, self.samples, rough, float(n), count, w)
                 groups = math.ceil(size / GROUP)
-                jobs.append((dset, push, (groups, groups, 6)))
-
-            def record(cb: Any) -> None:
-                transition(cb, self.image, UNDEFINED, GENERAL)
-                for dset, push, groups in jobs:
-                    program.record(cb, dset, push, groups)
-                transition(cb, self.image, GENERAL, SHADER_READ)
-
+                jobs.append(DispatchRecord(program, dset, push, (groups, groups, 6)))
+            passes = [
+                TransitionRecord(self.image, UNDEFINED, GENERAL),
+                *jobs,
+                TransitionRecord(self.image, GENERAL, SHADER_READ),
+            ]
             t0 = time.perf_counter()
-            ctx.submit(f"prefilter {self.label}", record)
+            ctx.submit(f"prefilter {self.label}", lambda cb: record_passes(cb, passes))
             self.build_ms = (time.perf_counter() - t0) * 1e3
         finally:
             for t in reversed(temporary):
