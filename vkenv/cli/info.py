@@ -53,7 +53,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_devices(args: argparse.Namespace) -> int:
-    from ..gpu.context import choose_device, list_devices
+    from ..gpu.devices import choose_device, list_devices
 
     infos = list_devices()
     try:

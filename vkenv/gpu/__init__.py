@@ -4,6 +4,7 @@ Importing it loads ``libvulkan.so.1``; a machine without the loader gets a `GpuE
 that names the package to install.
 """
 
-from .context import Context, DeviceInfo, list_devices
+from .context import Context
+from .devices import DeviceInfo, list_devices
 
 __all__ = ["Context", "DeviceInfo", "list_devices"]

@@ -1,0 +1,156 @@
+"""Physical devices: what each can do, why one cannot be used, and which one is chosen."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import GpuError
+from .formats import FORMATS
+from .instance import _create_instance
+from .vk import api_version_str, cstr, vk
+
+NON_SEAMLESS_EXT = "VK_EXT_non_seamless_cube_map"
+
+_F = vk
+# Format features every path needs: (format name, features, what for).
+REQUIRED_FORMAT_FEATURES = (
+    (
+        "rgba8-srgb",
+        _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_SRC_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_DST_BIT
+        | _F.VK_FORMAT_FEATURE_COLOR_ATTACHMENT_BIT,
+        "LDR cube maps, mip blits and PNG targets",
+    ),
+    (
+        "rgba8",
+        _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_SRC_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_DST_BIT
+        | _F.VK_FORMAT_FEATURE_COLOR_ATTACHMENT_BIT,
+        "the lecture's UNORM mode",
+    ),
+    (
+        "rgba16f",
+        _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_SRC_BIT
+        | _F.VK_FORMAT_FEATURE_BLIT_DST_BIT
+        | _F.VK_FORMAT_FEATURE_STORAGE_IMAGE_BIT,
+        "HDR cube maps and equirect conversion",
+    ),
+    (
+        "rgba32f",
+        _F.VK_FORMAT_FEATURE_COLOR_ATTACHMENT_BIT | _F.VK_FORMAT_FEATURE_SAMPLED_IMAGE_BIT,
+        "float output targets",
+    ),
+    ("d32f", _F.VK_FORMAT_FEATURE_DEPTH_STENCIL_ATTACHMENT_BIT, "the depth buffer"),
+)
+
+DEVICE_TYPES = {
+    vk.VK_PHYSICAL_DEVICE_TYPE_OTHER: "other",
+    vk.VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: "integrated GPU",
+    vk.VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: "discrete GPU",
+    vk.VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: "virtual GPU",
+    vk.VK_PHYSICAL_DEVICE_TYPE_CPU: "CPU",
+}
+
+
+@dataclass(frozen=True)
+class DeviceInfo:
+    """What vkenv knows of one physical device, and why it cannot be used if so."""
+
+    index: int
+    name: str
+    type: str
+    api_version: str
+    queue_family: int | None
+    non_seamless_cube_map: bool
+    reasons: tuple[str, ...]
+
+    @property
+    def suitable(self) -> bool:
+        return not self.reasons
+
+    @property
+    def is_lavapipe(self) -> bool:
+        return self.type == "CPU" and "llvmpipe" in self.name
+
+
+def _assess(index: int, pd: Any, extensions: set[str]) -> DeviceInfo:
+    props = vk.vkGetPhysicalDeviceProperties(pd)
+    reasons = []
+    if props.apiVersion < vk.VK_MAKE_VERSION(1, 1, 0):
+        reasons.append(f"Vulkan {api_version_str(props.apiVersion)} < 1.1")
+    family = None
+    want = vk.VK_QUEUE_GRAPHICS_BIT | vk.VK_QUEUE_COMPUTE_BIT
+    for i, q in enumerate(vk.vkGetPhysicalDeviceQueueFamilyProperties(pd)):
+        if q.queueFlags & want == want:
+            family = i
+            break
+    if family is None:
+        reasons.append("no queue family does both graphics and compute")
+    for name, need, purpose in REQUIRED_FORMAT_FEATURES:
+        have = vk.vkGetPhysicalDeviceFormatProperties(pd, FORMATS[name]).optimalTilingFeatures
+        if have & need != need:
+            reasons.append(f"format {name} lacks features needed for {purpose}")
+    return DeviceInfo(
+        index=index,
+        name=cstr(props.deviceName),
+        type=DEVICE_TYPES.get(props.deviceType, "unknown"),
+        api_version=api_version_str(props.apiVersion),
+        queue_family=family,
+        non_seamless_cube_map=NON_SEAMLESS_EXT in extensions,
+        reasons=tuple(reasons),
+    )
+
+
+def _device_extensions(pd: Any) -> set[str]:
+    return {cstr(e.extensionName) for e in vk.vkEnumerateDeviceExtensionProperties(pd, None)}
+
+
+def list_devices() -> list[DeviceInfo]:
+    """Every Vulkan physical device with its suitability; an instance lives only meanwhile."""
+    instance, _keep = _create_instance(False, 0)
+    try:
+        pds = vk.vkEnumeratePhysicalDevices(instance)
+        return [_assess(i, pd, _device_extensions(pd)) for i, pd in enumerate(pds)]
+    finally:
+        vk.vkDestroyInstance(instance, None)
+
+
+def choose_device(infos: list[DeviceInfo], want: int | str | None) -> DeviceInfo:
+    """The device named by ``want`` (index or part of the name), else lavapipe, else the first
+    suitable one. Raises `GpuError` saying why each candidate was rejected."""
+    if not infos:
+        raise GpuError(
+            "no Vulkan device found; for the CPU driver lavapipe, on Debian: "
+            "apt-get install mesa-vulkan-drivers"
+        )
+    if want is None:
+        want = os.environ.get("VKENV_DEVICE") or None
+    if want is not None:
+        if isinstance(want, int) or str(want).isdigit():
+            idx = int(want)
+            if not 0 <= idx < len(infos):
+                raise GpuError(
+                    f"device index {idx} out of range: {len(infos)} devices (see 'vkenv devices')"
+                )
+            found = [infos[idx]]
+        else:
+            found = [d for d in infos if str(want).lower() in d.name.lower()]
+            if not found:
+                names = ", ".join(repr(d.name) for d in infos)
+                raise GpuError(f"no device matches {want!r}; devices: {names}")
+        dev = found[0]
+        if not dev.suitable:
+            raise GpuError(
+                f"device {dev.index} ({dev.name}) cannot be used: " + "; ".join(dev.reasons)
+            )
+        return dev
+    suitable = [d for d in infos if d.suitable]
+    if not suitable:
+        why = "; ".join(f"{d.name}: {', '.join(d.reasons)}" for d in infos)
+        raise GpuError(f"no Vulkan device can render: {why}")
+    return next((d for d in suitable if d.is_lavapipe), suitable[0])
