@@ -14,8 +14,10 @@ mutant is *caught* when some test fails. The working tree is never touched.
 Why a hand-made list rather than a generator such as mutmut: a generated mutant set for this
 code base is thousands of edits, most of them equivalent or trivially caught, and with a
 60-second suite on two cores it would take days; these are the bugs worth a test each, and
-every shader edit needs a recompile a generic Python tool cannot do. Exit status 1 when the
-caught share is below ``--target`` (95 % by default).
+every shader edit needs a recompile a generic Python tool cannot do. Equivalent mutants
+(edits that cannot change any output) are left out: removing the shader tone map's final
+clamp, for one, changes nothing, since every 8-bit target clamps on store. Exit status 1 when
+the caught share is below ``--target`` (95 % by default).
 """
 
 from __future__ import annotations
@@ -152,7 +154,10 @@ MUTANTS = (
         "Reinhard curve", "shaders/glsl/tonemap.glsl", "x = x / (1.0 + x);", "x = x / (0.5 + x);"
     ),
     Mutant(
-        "tone map clamp", "shaders/glsl/tonemap.glsl", "return clamp(x, 0.0, 1.0);", "return x;"
+        "ACES coefficient",
+        "shaders/glsl/tonemap.glsl",
+        "x = (x * (2.51 * x + 0.03))",
+        "x = (x * (2.51 * x + 0.3))",
     ),
     Mutant(
         "sRGB encode threshold",
