@@ -116,3 +116,15 @@ def test_nothing_links_outside_the_repository():
         if any(n in body for n in needles):
             offenders.append(name)
     assert not offenders
+
+
+@pytest.mark.parametrize(("source", "want"), [(256, 256), (512, 256), (1024, 256), (2048, 256)])
+def test_the_cube_is_shrunk_to_the_smallest_size_the_screen_cannot_tell_apart(source, want):
+    """96 px over 40 degrees: pixels as wide as the texels of a 216² face. A face is halved
+    while it is more than twice that, so every source ends at 256² (never at 128², whose
+    texels the pixels would show)."""
+    env = host_environment(CubeFaces(np.zeros((6, source, source, 4), np.uint8), "black"))
+    sc = scene([{}])
+    plan = prepare(sc, environment=env).plan
+    assert plan.cube_size == want and plan.base_level == (source // want).bit_length() - 1
+    assert prepare(sc, environment=env, everything=True).plan.cube_size == source

@@ -4,7 +4,7 @@
 Each mutant below is one edit a developer could plausibly make by mistake — an exponent,
 an off-by-one, a swapped sign, a forgotten flag, a wrong default — in the Python side or in
 a shader. For each, a copy of the repository gets that one edit (shaders are recompiled),
-the fast suite runs on the copy (``-m "not slow"``, stopping at the first failure), and the
+the whole suite runs on the copy, stopping at the first failure, and the
 mutant is *caught* when some test fails. The working tree is never touched.
 
     .venv/bin/python tools/mutate.py               # all mutants, prints the caught share
@@ -278,7 +278,7 @@ def apply(copy: Path, m: Mutant) -> None:
 def run_suite(copy: Path, timeout: float) -> tuple[bool, str]:
     """(caught, the first failing test or why)."""
     env = {**os.environ, "PYTHONPATH": str(copy), "PYTHONDONTWRITEBYTECODE": "1"}
-    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-m", "not slow", "-p", "no:cacheprovider"]
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider"]
     try:
         res = subprocess.run(
             cmd, cwd=copy, env=env, capture_output=True, text=True, timeout=timeout
