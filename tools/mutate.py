@@ -5,7 +5,9 @@ Each mutant below is one edit a developer could plausibly make by mistake — an
 an off-by-one, a swapped sign, a forgotten flag, a wrong default — in the Python side or in
 a shader. For each, a copy of the repository gets that one edit (shaders are recompiled),
 the whole suite runs on the copy, stopping at the first failure, and the
-mutant is *caught* when some test fails. The working tree is never touched.
+mutant is *caught* when some test fails. The copies are made from the last commit
+(``git archive HEAD``; ``--worktree`` takes the working tree as it is instead), so a run
+measures one consistent snapshot, and the working tree is never touched.
 
     .venv/bin/python tools/mutate.py               # all mutants, prints the caught share
     .venv/bin/python tools/mutate.py -k tonemap    # only those whose name contains it
@@ -261,6 +263,22 @@ IGNORE = shutil.ignore_patterns(
 )
 
 
+def snapshot(dest: Path, worktree: bool) -> Path:
+    """The tree the mutants are made from: the last commit, or the working tree."""
+    if not worktree:
+        dest.mkdir(parents=True)
+        archive = subprocess.run(
+            ["git", "archive", "--format=tar", "HEAD"], cwd=ROOT, capture_output=True
+        )
+        if archive.returncode == 0:
+            subprocess.run(["tar", "-x", "-C", str(dest)], input=archive.stdout, check=True)
+            return dest
+        shutil.rmtree(dest)
+        print("mutate: not a git checkout; using the working tree", file=sys.stderr)
+    shutil.copytree(ROOT, dest, ignore=IGNORE)
+    return dest
+
+
 def apply(copy: Path, m: Mutant) -> None:
     path = copy / m.path
     text = path.read_text()
@@ -297,6 +315,9 @@ def main() -> int:
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")
     ap.add_argument("--target", type=float, default=0.95, help="caught share required")
     ap.add_argument("--timeout", type=float, default=600, help="seconds per mutant")
+    ap.add_argument(
+        "--worktree", action="store_true", help="mutate the working tree, not the last commit"
+    )
     args = ap.parse_args()
     chosen = [m for m in MUTANTS if args.k in m.name]
     if args.list:
@@ -307,9 +328,10 @@ def main() -> int:
     caught, t0 = 0, time.perf_counter()
     survivors = []
     with tempfile.TemporaryDirectory(prefix="vkenv-mutants-") as tmp:
+        base = snapshot(Path(tmp) / "base", args.worktree)
         for i, m in enumerate(chosen, 1):
             copy = Path(tmp) / f"m{i}"
-            shutil.copytree(ROOT, copy, ignore=IGNORE)
+            shutil.copytree(base, copy, ignore=IGNORE)
             apply(copy, m)
             hit, why = run_suite(copy, args.timeout)
             caught += hit
