@@ -128,3 +128,15 @@ def test_the_cube_is_shrunk_to_the_smallest_size_the_screen_cannot_tell_apart(so
     plan = prepare(sc, environment=env).plan
     assert plan.cube_size == want and plan.base_level == (source // want).bit_length() - 1
     assert prepare(sc, environment=env, everything=True).plan.cube_size == source
+
+
+def test_every_negative_and_non_finite_texel_is_zeroed_however_small():
+    faces = np.ones((6, 4, 4, 4), np.float32)
+    faces[0, 0, 0, 0] = -1e-6
+    faces[1, 1, 1, 1] = -0.5
+    faces[2, 2, 2, 2] = np.inf
+    env = host_environment(CubeFaces(faces, "bad"))
+    assert (env.sanitized.negative, env.sanitized.nonfinite) == (2, 1)
+    data = env.data.faces[..., :3]
+    assert np.isfinite(data).all() and (data >= 0).all()
+    assert data[0, 0, 0, 0] == 0 and data[1, 1, 1, 1] == 0 and data[2, 2, 2, 2] == 0

@@ -29,6 +29,18 @@ def test_error_figures_of_a_hand_computed_case():
     assert got["nonfinite"] == 0
 
 
+def test_relative_error_is_relative_to_the_mean_radiance_however_dim():
+    # The same case a hundred times dimmer: the relative figures do not change.
+    ref = np.full((1, 2, 3), 0.01)
+    img = ref.copy()
+    img[0, 0] = 0.02
+    got = measure(img, Reference(0.5, ref, 0.0), np.ones((1, 2), bool), hdr=True)
+    rmse = math.sqrt(0.01**2 / 2)
+    assert got["rmse"] == pytest.approx(rmse, rel=1e-9)
+    assert got["rel_rmse"] == pytest.approx(rmse / 0.01, rel=1e-9)
+    assert got["energy"] == pytest.approx(1.5, rel=1e-9)
+
+
 def test_non_finite_pixels_are_counted_and_not_averaged():
     ref = np.ones((1, 2, 3))
     img = ref.copy()
