@@ -94,3 +94,25 @@ def test_a_new_source_kind_is_one_registered_class(monkeypatch):
     faces = environment.load_environment((10, 20, 30))
     assert faces.faces[0, 0, 0].tolist() == [10, 20, 30, 255]
     assert all(s.name and s.description for s in environment.SOURCES)
+
+
+def test_suns_sky_has_three_sources_of_different_size_and_brightness():
+    from vkenv.cubemap import face_texel_directions
+    from vkenv.environment import SUNS
+
+    faces = generate_faces("suns", 128).faces[..., :3].astype(np.float64)
+    sky = np.median(faces)
+    d = face_texel_directions(128)
+    for direction, radius, scale in SUNS:
+        axis = np.asarray(direction) / np.linalg.norm(direction)
+        inside = d @ axis > np.cos(np.radians(radius * 0.5))
+        if inside.any():  # the 0.5-degree disc is below one 128² texel's 0.7 degrees
+            assert faces[inside].mean() > 0.3 * scale * sky
+
+
+def test_checker_sky_is_two_flat_colours():
+    faces = generate_faces("checker", 32).faces[..., :3]
+    # 2x2 supersampling blends the two colours only along cell edges.
+    dark = (faces < 80).all(axis=-1).mean()  # linear (0.02, 0.03, 0.06) is sRGB (39, 48, 68)
+    light = (faces > 220).all(axis=-1).mean()
+    assert dark > 0.3 and light > 0.3 and dark + light > 0.8

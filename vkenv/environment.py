@@ -34,9 +34,20 @@ PROCEDURAL = {
     "sky-hdr": "HDR sky with a small sun 10^4 times brighter than the sky",
     "axes": "six solid colours, one per face (+X red, -X cyan, +Y green, -Y magenta, "
     "+Z blue, -Z yellow): shows which face a reflection reads",
+    "checker": "a sharp latitude-longitude checkerboard of 24 x 12 cells: every blur shows",
+    "suns": "the sky with three small bright sources of different sizes and brightness "
+    "(radius 0.5, 1.5 and 4 degrees; 10^5, 10^4 and 10^3 times the sky)",
 }
 
-HDR_PROCEDURAL = ("sky-hdr",)
+HDR_PROCEDURAL = ("sky-hdr", "suns")
+
+# The sources of `suns`: unit direction, angular radius in degrees, radiance over the
+# zenith sky's mean. Different sizes, so a lobe is narrower than some and wider than others.
+SUNS = (
+    ((0.5, 0.55, 0.67), 0.5, 1.0e5),
+    ((-0.6, 0.35, 0.72), 1.5, 1.0e4),
+    ((0.1, 0.8, -0.6), 4.0, 1.0e3),
+)
 SHIPPED_SIZE = 256
 
 # The `axes` face colours, sRGB 8-bit, in face order.
@@ -65,6 +76,12 @@ def procedural_radiance(name: str, d: np.ndarray) -> np.ndarray:
         face = cubemap.select_face(d)
         srgb = np.asarray(AXES_COLOURS, np.float64)[face] / 255.0
         return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+    if name == "checker":
+        u, v = cubemap.direction_to_equirect_uv(d)
+        cell = (np.floor(u * 24) + np.floor(v * 12)) % 2
+        return np.where(
+            cell[..., None] > 0, np.array([0.9, 0.9, 0.85]), np.array([0.02, 0.03, 0.06])
+        )
     up = np.clip(y, 0.0, 1.0)[..., None]
     zenith, horizon = np.array([0.10, 0.25, 0.65]), np.array([0.65, 0.78, 0.95])
     sky = horizon + (zenith - horizon) * up**0.6
@@ -102,6 +119,13 @@ def procedural_radiance(name: str, d: np.ndarray) -> np.ndarray:
         # A disc of about 1.5 degrees radius at 10^4 times the zenith sky.
         sun = (cos_sun > np.cos(np.radians(1.5)))[..., None] * 1.0e4 * zenith.mean()
         return rgb + sun
+    if name == "suns":
+        out = rgb.copy()
+        for direction, radius, scale in SUNS:
+            axis = np.asarray(direction) / np.linalg.norm(direction)
+            disc = (d @ axis > np.cos(np.radians(radius)))[..., None]
+            out = out + disc * scale * zenith.mean()
+        return out
     raise ImageError(
         f"unknown procedural environment {name!r}; expected one of {', '.join(PROCEDURAL)}"
     )
