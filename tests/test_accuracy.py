@@ -189,7 +189,7 @@ def test_accuracy_command_writes_table_csv_and_plot(tmp_path):
         "--size",
         "24",
         "--roughness",
-        "0.5",
+        "0.3:0.5:0.2",
         "--methods",
         "lod,mc,prefiltered",
         "--mc-samples",
@@ -207,9 +207,13 @@ def test_accuracy_command_writes_table_csv_and_plot(tmp_path):
     assert res.returncode == 0, res.stderr
     csv_text = (tmp_path / "acc.csv").read_text().splitlines()
     assert csv_text[0].startswith("method,parameter,value,roughness,rmse,rel_rmse")
-    assert len(csv_text) == 1 + 6 + 2 + 1
-    assert "| prefiltered |" in (tmp_path / "acc.md").read_text()
-    assert (tmp_path / "acc.png").stat().st_size > 10000
+    # (6 lod levels + 2 mc sample counts + 1 prefilter) methods at 2 roughness values.
+    assert len(csv_text) == 1 + 2 * (6 + 2 + 1)
+    md = (tmp_path / "acc.md").read_text()
+    assert "## Worst case over the sweep" in md and "| prefiltered |" in md
+    assert "over 2 roughness values from 0.3 to 0.5" in md
+    for png in ("acc.png", "acc-roughness.png"):
+        assert (tmp_path / png).stat().st_size > 10000
 
 
 @pytest.mark.slow

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -69,3 +70,34 @@ def test_every_method_has_a_colour_and_a_sweep():
     assert {m.name for m in methods} == set(ACCURACY_METHODS)
     for m in methods:
         assert m.spec.colour and m.material(0.5).model in ("lod", "blend", "mc", "prefiltered")
+
+
+def test_the_default_sweep_covers_every_level_and_the_space_between():
+    from vkenv.accuracy import roughness_sweep
+    from vkenv.ggx import PREFILTER_LEVELS, level_roughness
+
+    sweep = roughness_sweep()
+    assert sweep[0] == 0.02 and sweep[-1] == 1.0
+    assert max(b - a for a, b in itertools.pairwise(sweep)) <= 0.02 + 1e-9
+    for k in range(1, PREFILTER_LEVELS):
+        assert round(level_roughness(k, PREFILTER_LEVELS), 6) in sweep
+
+
+def test_the_headline_is_the_worst_case_over_the_sweep():
+    from vkenv.accuracy import Row, headline_table, summarise
+
+    def row(method, value, rough, rel):
+        return Row(method, "N", value, rough, rel, rel, rel, 0, 1, 0, 2.0, None)
+
+    rows = [
+        row("mc", 4, 0.2, 0.1),
+        row("mc", 4, 0.4, 0.5),
+        row("mc", 16, 0.2, 0.2),
+        row("mc", 16, 0.4, 0.3),
+    ]
+    s = summarise(rows)
+    assert [(x.value, x.worst, x.worst_at) for x in s] == [(4, 0.5, 0.4), (16, 0.3, 0.4)]
+    assert s[0].mean == pytest.approx(0.3)
+    table = headline_table(s)
+    # N=16 is the better by its worst case (0.3 < 0.5), though N=4 has the better point.
+    assert "| **mc** | N=16 | **0.3000** | 0.4 |" in table

@@ -11,10 +11,20 @@ from .measure import (
     direction_pass,
     measure,
     references,
+    roughness_sweep,
     run_accuracy,
 )
 from .methods import ACCURACY_METHODS, METHOD_NAMES, AccuracyMethod, Method, default_methods
-from .report import markdown_table, pareto, plot, write_csv
+from .report import (
+    Summary,
+    headline_table,
+    markdown_table,
+    pareto,
+    plot,
+    plot_sweep,
+    summarise,
+    write_csv,
+)
 
 __all__ = [
     "ACCURACY_METHODS",
@@ -24,14 +34,19 @@ __all__ = [
     "Method",
     "Reference",
     "Row",
+    "Summary",
     "accuracy_scene",
     "default_methods",
     "direction_pass",
+    "headline_table",
     "markdown_table",
     "measure",
     "pareto",
     "plot",
+    "plot_sweep",
     "references",
+    "roughness_sweep",
     "run_accuracy",
+    "summarise",
     "write_csv",
 ]

@@ -20,7 +20,19 @@ from ..materials import Material
 from ..scene import Scene
 from .methods import Method, default_methods
 
-ROUGHNESS = (0.1, 0.25, 0.5, 0.75, 1.0)
+
+def roughness_sweep(step: float = 0.02) -> tuple[float, ...]:
+    """Every ``step`` from ``step`` to 1, and the roughness each prefiltered level holds:
+    a figure that holds only at the stored levels is not a figure for the method."""
+    from ..ggx import PREFILTER_LEVELS, level_roughness
+
+    n = round(1 / step)
+    dense = {round(step * i, 6) for i in range(1, n + 1)}
+    levels = {round(level_roughness(k, PREFILTER_LEVELS), 6) for k in range(1, PREFILTER_LEVELS)}
+    return tuple(sorted(dense | levels))
+
+
+ROUGHNESS = roughness_sweep()
 
 
 @dataclass

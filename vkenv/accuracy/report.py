@@ -4,10 +4,75 @@ from __future__ import annotations
 
 import csv
 import math
+import statistics
+from dataclasses import dataclass
 from pathlib import Path
 
 from .measure import Reference, Row
 from .methods import ACCURACY_METHODS
+
+
+@dataclass(frozen=True)
+class Summary:
+    """One method at one parameter over the whole roughness sweep: its mean and its worst
+    relative RMSE (the headline figure), where the worst is, and its median frame time."""
+
+    method: str
+    parameter: str
+    value: float
+    mean: float
+    worst: float
+    worst_at: float
+    frame_ms: float
+    prefilter_ms: float | None
+    count: int
+
+
+def summarise(rows: list[Row]) -> list[Summary]:
+    """A `Summary` per (method, parameter value), in the order the rows came."""
+    groups: dict[tuple, list[Row]] = {}
+    for r in rows:
+        groups.setdefault((r.method, r.parameter, r.value), []).append(r)
+    out = []
+    for (method, parameter, value), rs in groups.items():
+        worst = max(rs, key=lambda r: r.rel_rmse if math.isfinite(r.rel_rmse) else math.inf)
+        pre = [r.prefilter_ms for r in rs if r.prefilter_ms is not None]
+        out.append(
+            Summary(
+                method,
+                parameter,
+                value,
+                mean=statistics.fmean(r.rel_rmse for r in rs),
+                worst=worst.rel_rmse,
+                worst_at=worst.roughness,
+                frame_ms=statistics.median(r.frame_ms for r in rs),
+                prefilter_ms=statistics.median(pre) if pre else None,
+                count=len(rs),
+            )
+        )
+    return out
+
+
+def headline_table(summaries: list[Summary]) -> str:
+    """Each method's figures over the sweep, the worst case first: the best parameter of
+    each method (by its worst case) in bold."""
+    best: dict[str, Summary] = {}
+    for s in summaries:
+        if s.method not in best or s.worst < best[s.method].worst:
+            best[s.method] = s
+    lines = [
+        "| method | parameter | worst rel. RMSE | at roughness | mean rel. RMSE | "
+        "frame ms | prefilter ms |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for s in summaries:
+        mark = "**" if best[s.method] is s else ""
+        pre = f"{s.prefilter_ms:.0f}" if s.prefilter_ms is not None else ""
+        lines.append(
+            f"| {mark}{s.method}{mark} | {s.parameter}={s.value:g} | {mark}{s.worst:.4f}{mark} | "
+            f"{s.worst_at:g} | {s.mean:.4f} | {s.frame_ms:.2f} | {pre} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def write_csv(rows: list[Row], path: Path) -> Path:
@@ -41,6 +106,51 @@ def markdown_table(rows: list[Row], refs: list[Reference]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def plot_sweep(rows: list[Row], path: Path, title: str) -> Path:
+    """Relative RMSE against roughness: one panel per method, one curve per parameter."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..images import atomic_write
+
+    names = [n for n in ACCURACY_METHODS if any(r.method == n for r in rows)]
+    cols = min(3, len(names))
+    nrows = math.ceil(len(names) / cols)
+    fig, axes = plt.subplots(
+        nrows, cols, figsize=(4.2 * cols, 3.2 * nrows), sharey=True, squeeze=False
+    )
+    for ax, name in zip(axes.flat, names, strict=False):
+        sel = [r for r in rows if r.method == name]
+        values = sorted({r.value for r in sel})
+        cmap = plt.get_cmap("viridis")
+        for i, v in enumerate(values):
+            pts = sorted((r.roughness, r.rel_rmse) for r in sel if r.value == v)
+            colour = cmap(i / max(1, len(values) - 1))
+            label = f"{sel[0].parameter}={v:g}"
+            ax.plot(*zip(*pts, strict=True), "-", lw=1.2, color=colour, label=label)
+        ax.set_yscale("log")
+        ax.set_title(name, color=ACCURACY_METHODS[name].colour)
+        ax.set_xlabel("roughness")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=6)
+    for ax in axes.flat[len(names) :]:
+        ax.set_visible(False)
+    for row in axes:
+        row[0].set_ylabel("relative RMSE")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+
+    def save(p: Path) -> None:
+        fig.savefig(p, format="png", dpi=110)
+
+    try:
+        return atomic_write(path, save)
+    finally:
+        plt.close(fig)
+
+
 def pareto(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
     """The (time, error) points no other point beats in both, sorted by time."""
     front, best = [], math.inf
@@ -52,8 +162,8 @@ def pareto(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
 
 
 def plot(rows: list[Row], path: Path, title: str) -> Path:
-    """Log-log error against frame time: one panel per roughness, one curve per method
-    (its parameter sweep), the Pareto front dashed."""
+    """Log-log worst-case error over the roughness sweep against frame time: one curve per
+    method (its parameter sweep), the Pareto front dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -62,34 +172,30 @@ def plot(rows: list[Row], path: Path, title: str) -> Path:
 
     from ..images import atomic_write
 
+    summaries = summarise(rows)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for name, spec in ACCURACY_METHODS.items():
+        # In parameter order, so each curve traces its method's sweep.
+        pts = [
+            (s.frame_ms, s.worst)
+            for s in sorted(summaries, key=lambda s: s.value)
+            if s.method == name
+        ]
+        if pts:
+            ax.plot(*zip(*pts, strict=True), "o-", ms=3, lw=1, color=spec.colour, label=name)
+    front = pareto([(s.frame_ms, s.worst) for s in summaries])
+    ax.plot(*zip(*front, strict=True), "k--", lw=1, alpha=0.6, label="Pareto front")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    # Plain numbers on the time axis: "3" rather than an overlapping "3x10^0".
+    ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
+    ax.xaxis.set_minor_formatter(FormatStrFormatter("%g"))
     rough = sorted({r.roughness for r in rows})
-    fig, axes = plt.subplots(
-        1, len(rough), figsize=(3.6 * len(rough), 3.8), sharey=True, squeeze=False
-    )
-    for ax, rv in zip(axes[0], rough, strict=True):
-        sel = [r for r in rows if r.roughness == rv]
-        for name, spec in ACCURACY_METHODS.items():
-            # In parameter order, so each curve traces its method's sweep.
-            pts = [
-                (r.frame_ms, r.rel_rmse)
-                for r in sorted(sel, key=lambda r: r.value)
-                if r.method == name
-            ]
-            if pts:
-                ax.plot(*zip(*pts, strict=True), "o-", ms=3, lw=1, color=spec.colour, label=name)
-        front = pareto([(r.frame_ms, r.rel_rmse) for r in sel])
-        ax.plot(*zip(*front, strict=True), "k--", lw=1, alpha=0.6, label="Pareto front")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        # Plain numbers on the time axis: "3" rather than an overlapping "3x10^0".
-        ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
-        ax.xaxis.set_minor_formatter(FormatStrFormatter("%g"))
-        ax.set_title(f"roughness {rv:g}")
-        ax.set_xlabel("frame time (ms)")
-        ax.grid(True, which="both", alpha=0.3)
-    axes[0][0].set_ylabel("relative RMSE vs GGX ground truth")
-    axes[0][-1].legend(fontsize=7)
-    fig.suptitle(title, fontsize=10)
+    ax.set_xlabel("median frame time (ms)")
+    ax.set_ylabel(f"worst relative RMSE over {len(rough)} roughness values")
+    ax.set_title(f"{title}\nroughness {rough[0]:g} to {rough[-1]:g}", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
     fig.tight_layout()
 
     def save(p: Path) -> None:
