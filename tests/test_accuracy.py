@@ -327,3 +327,39 @@ def test_prefiltered_lookup_at_and_between_levels(ctx):
     # where the 4² last level's seamless edge and corner taps differ from the CPU's. The
     # same comparison with a lookup at roughness^0.6 is 1.2% off, at ^0.5 3.2%.
     assert max(worst.values()) < 0.008, worst
+
+
+def test_supersampling_averages_the_finer_render_in_linear_light(ctx):
+    """render.supersample = 2 is the 2x render, averaged in 2x2 blocks: exactly for float
+    output, and for PNG output the average encoded once (to within the float32 mean)."""
+    from vkenv.colour import to_srgb8
+
+    base = sphere("sky", 64)
+    base = base.with_overrides(render={"width": 40, "height": 32})
+    fine = base.with_overrides(render={"width": 80, "height": 64})
+    two = base.with_overrides(render={"supersample": 2})
+    with Renderer(fine, context=ctx, float_output=True) as r:
+        f = r.render().astype(np.float64)
+    mean = f.reshape(32, 2, 40, 2, 4).mean(axis=(1, 3))
+    with Renderer(two, context=ctx, float_output=True) as r:
+        got = r.render()
+    assert got.shape == (32, 40, 4) and np.allclose(got, mean, atol=1e-6)
+    with Renderer(two, context=ctx) as r:
+        png = r.render()
+    # The LDR sky lies in [0, 1]: the float render is the PNG's tone map ("none") unclamped.
+    assert np.abs(png.astype(int) - to_srgb8(mean).astype(int)).max() <= 1
+
+
+def test_a_supersampled_mirror_is_the_reference_mirror(ctx):
+    """Against the pixel-area average (8x8 sub-samples), on the sky at 64²: the lecture's
+    automatic level of detail and the point-sampled mirror are 10% and 15% off, the 4x4
+    supersampled mirror 3.5% (measured 0.099, 0.150, 0.035)."""
+    from vkenv.accuracy.mirror import mirror_study
+
+    rows = {r.method: r for r in mirror_study(sphere("sky", 256), size=64, factor=8, context=ctx)}
+    auto = rows["mirror (texture, automatic lod)"].rel_rmse
+    point = rows["point-sampled (textureLod 0)"].rel_rmse
+    ss = rows["mirror, render.supersample = 4"].rel_rmse
+    assert ss < 0.5 * min(auto, point), rows
+    assert auto < 0.13 and point < 0.2 and ss < 0.05, rows
+    assert all(abs(r.energy - 1) < 0.01 for r in rows.values()), rows

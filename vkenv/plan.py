@@ -177,7 +177,8 @@ def _environment_items(
 
 def _target_items(scene: Scene, target: str, depth: bool, why_depth: str) -> list[Item]:
     r = scene.render
-    w, h, s = r.width, r.height, r.samples
+    k = r.supersample
+    w, h, s = r.width * k, r.height * k, r.samples
     return [
         Item(
             "depth buffer",
@@ -194,9 +195,11 @@ def _target_items(scene: Scene, target: str, depth: bool, why_depth: str) -> lis
             group="target",
         ),
         Item(
-            f"colour target ({target})",
+            f"colour target {w}x{h} ({target})",
             True,
-            "float output asked for (.exr, .npy)"
+            f"{k}x{k} samples a pixel, averaged on the host in linear light"
+            if k > 1
+            else "float output asked for (.exr, .npy)"
             if target == "rgba32f"
             else "PNG output: 8-bit after tone mapping",
             image_bytes(w, h, target),
@@ -305,7 +308,11 @@ def make_plan(
     prefiltered, pre_levels, item = _prefilter_item(scene, size, levels, everything)
     items.append(item)
     depth, why_depth = _depth(scene, everything)
-    target = target_format(float_output=float_output, lecture=scene.render.color == "lecture")
+    target = target_format(
+        float_output=float_output,
+        lecture=scene.render.color == "lecture",
+        supersample=scene.render.supersample,
+    )
     items += _target_items(scene, target, depth, why_depth)
     items += _mesh_items(meshes)
     bg = scene.environment.background

@@ -145,8 +145,11 @@ class Renderer:
             )
         )
         r = sc.render
+        k = r.supersample
         self.target = self._own(
-            RenderTarget(ctx, r.width, r.height, plan.target_format, r.samples, depth=plan.depth)
+            RenderTarget(
+                ctx, r.width * k, r.height * k, plan.target_format, r.samples, depth=plan.depth
+            )
         )
         self.frame_buffer = self._own(
             Buffer(ctx, "frame-uniforms", FRAME_BYTES, ("uniform",), host=True)
@@ -170,7 +173,9 @@ class Renderer:
         self._frame = None
         self._set_objects(self.prepared)
         self.info.cube = repr(self.cube)
-        self.info.target = f"{r.width}x{r.height} {plan.target_format} samples={r.samples}"
+        self.info.target = (
+            f"{r.width}x{r.height} {plan.target_format} samples={r.samples} supersample={k}"
+        )
         self.info.tonemap = self.tonemap
 
     def _set_prefiltered(self, prepared: Prepared) -> None:
@@ -342,7 +347,7 @@ class Renderer:
         t1 = time.perf_counter()
         self._frame.submit()
         t2 = time.perf_counter()
-        out = self.target.pixels()
+        out = self._resolve(self.target.pixels())
         t3 = time.perf_counter()
         self.times = FrameTimes(
             uniforms_ms=(t1 - t0) * 1e3,
@@ -351,6 +356,22 @@ class Renderer:
             total_ms=(t3 - t0) * 1e3,
         )
         return out
+
+    def _resolve(self, pixels: np.ndarray) -> np.ndarray:
+        """A supersampled frame averaged down to the output size, in linear light, and
+        encoded as the target would have (sRGB 8-bit, or UNORM in the lecture's mode)."""
+        k = self.scene.render.supersample
+        if k == 1:
+            return pixels
+        h, w = self.scene.render.height, self.scene.render.width
+        mean = pixels.reshape(h, k, w, k, 4).mean(axis=(1, 3), dtype=np.float64)
+        if self.float_output:
+            return mean.astype(np.float32)
+        if self.prepared.lecture:
+            return np.round(np.clip(mean, 0, 1) * 255).astype(np.uint8)
+        from .colour import to_srgb8
+
+        return to_srgb8(mean)
 
     def turntable(self, frames: int, degrees: float = 360.0) -> Iterator[np.ndarray]:
         """``frames`` renders with the camera orbiting ``degrees`` about its target's up axis."""

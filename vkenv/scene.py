@@ -164,6 +164,17 @@ class RenderSettings:
             flag="--color",
         ),
     )
+    supersample: int = spec_field(
+        1,
+        Spec(
+            "integer",
+            "k: shade k x k samples a pixel and average them in linear light (an "
+            "anti-aliased reference mirror)",
+            lo=1,
+            hi=8,
+            flag="--supersample",
+        ),
+    )
     clear: tuple[float, float, float] = spec_field(
         (0.0, 0.0, 0.0), Spec("vec3", "background colour where no skybox is drawn")
     )

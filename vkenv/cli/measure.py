@@ -185,6 +185,11 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
         progress=say,
     )
     from ..accuracy import headline_table, plot_sweep, summarise, write_csv
+    from ..accuracy.mirror import mirror_study, mirror_table
+
+    if say:
+        say("mirror: automatic, point-sampled and supersampled against the pixel-area average")
+    mirrors = mirror_table(mirror_study(scene, size=args.size, factor=8), 8)
 
     src = scene.environment.source
     title = f"{scene.name}, environment {src}, {args.size}x{args.size}"
@@ -198,6 +203,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
         f"{headline_table(summarise(rows))}\n"
         f"![worst case against time]({outs['png'].name})\n\n"
         f"![error against roughness]({outs['sweep'].name})\n\n"
+        f"## The mirror's level of detail\n\n{mirrors}\n"
         "## Every measurement\n\n<details><summary>the full table (also in "
         f"{outs['csv'].name})</summary>\n\n{markdown_table(rows, refs)}\n</details>\n"
     )

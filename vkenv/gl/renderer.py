@@ -145,6 +145,10 @@ class GLRenderer:
 
     def _build(self) -> None:
         sc, ctx, mgl, prep = self.scene, self.ctx, self.mgl, self.prepared
+        if sc.render.supersample > 1:
+            raise GpuError(
+                "the OpenGL comparison renders one sample a pixel: render.supersample must be 1"
+            )
         host = prep.environment
         env = host.data
         if not isinstance(env, CubeFaces):
