@@ -363,3 +363,72 @@ def test_a_supersampled_mirror_is_the_reference_mirror(ctx):
     assert ss < 0.5 * min(auto, point), rows
     assert auto < 0.13 and point < 0.2 and ss < 0.05, rows
     assert all(abs(r.energy - 1) < 0.01 for r in rows.values()), rows
+
+
+def test_full_brdf_ground_truth_gpu_against_cpu_quadrature(ctx):
+    """The full-BRDF reference (normal and view apart, Smith shadowing, F = 1) computed two
+    independent ways: randomised quasi-Monte Carlo on the GPU and a float64 quadrature on
+    the CPU. Measured: within 0.4% on the sky, 0.04% on a constant environment."""
+    from vkenv.ggx import brdf_cpu
+    from vkenv.gpu.reference import BrdfIntegrator
+
+    rng = np.random.default_rng(1)
+    n = rng.normal(size=(40, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    t = rng.normal(size=(40, 3))
+    t -= (t * n).sum(1, keepdims=True) * n
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    angle = np.radians(rng.uniform(0, 80, 40))[:, None]
+    v = np.cos(angle) * n + np.sin(angle) * t
+    cube = CubeMap(ctx, host_environment(generate_faces("sky", 32)))
+    integ = BrdfIntegrator(ctx, cube)
+    try:
+        faces = srgb_to_linear(cube.read_level(0)[..., :3] / 255.0)
+        for rough in (0.3, 0.7, 1.0):
+            gpu = integ.integrate(n, v, rough, 16384).astype(np.float64)
+            cpu = brdf_cpu(faces, n, v, rough, grid=128)
+            assert np.abs(gpu - cpu).max() / np.abs(cpu).mean() < 0.01, rough
+    finally:
+        integ.destroy()
+        cube.destroy()
+
+
+def test_full_brdf_keeps_a_white_furnace_at_low_roughness_and_loses_energy_when_rough(ctx):
+    """Seen head-on, a white metal under a constant sky reflects all of it when smooth and
+    loses some to Smith shadowing when rough (single scattering: no energy comes back)."""
+    from vkenv.gpu.reference import BrdfIntegrator
+
+    cube = CubeMap(ctx, host_environment(constant_faces(16, 1.0)))
+    integ = BrdfIntegrator(ctx, cube)
+    try:
+        n = np.tile([0.0, 0.0, 1.0], (8, 1))
+        smooth = integ.integrate(n, n, 0.1, 4096)
+        rough = integ.integrate(n, n, 1.0, 4096)
+        assert np.allclose(smooth, 1.0, atol=2e-3)
+        assert 0.3 < rough.mean() < 0.9
+    finally:
+        integ.destroy()
+        cube.destroy()
+
+
+def test_normals_from_the_reflected_vector_are_the_spheres(ctx):
+    """n is along R - d: on the accuracy sphere (radius 1 at the origin) it matches the
+    ray-traced normal to within 0.25 degree away from the rim (measured 0.11: the mesh's
+    interpolated normals on 128 segments against the analytic sphere)."""
+    from vkenv.accuracy.measure import normals_and_views, view_rays
+
+    sc = accuracy_scene(sphere("sky", 64), 48)
+    with Renderer(sc, context=ctx, float_output=True) as r:
+        directions, mask = direction_pass(r)
+        n, v = normals_and_views(r.scene, directions)
+    d = view_rays(sc)
+    eye = np.asarray(sc.camera.eye)
+    b = d @ eye
+    disc = b * b - (eye @ eye - 1.0)
+    hit = disc > 0.05  # away from the rim
+    t = -b - np.sqrt(np.maximum(disc, 0))
+    p = eye + t[..., None] * d
+    sel = mask & hit
+    cos = np.sum(n[sel] * p[sel], axis=-1)
+    assert sel.sum() > 500 and np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 0.25
+    assert np.allclose(v, -d)

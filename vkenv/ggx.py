@@ -138,3 +138,53 @@ def split_sun(faces: np.ndarray, factor: float = 16.0, limit: int = 65536):
     omega = texel_solid_angles(n)[bright]
     sun = np.concatenate([dirs, np.zeros((len(dirs), 1)), excess, omega[:, None]], axis=1)
     return smooth.astype(np.float32), sun.astype(np.float32)
+
+
+def smith_g1(c: np.ndarray, alpha: float) -> np.ndarray:
+    """Smith's GGX masking of a direction at cosine ``c`` to the normal (separable form)."""
+    a2 = alpha * alpha
+    return 2.0 * c / (c + np.sqrt(a2 + (1.0 - a2) * c * c))
+
+
+def brdf_cpu(
+    faces: np.ndarray,
+    normals: np.ndarray,
+    views: np.ndarray,
+    roughness: float,
+    grid: int | None = None,
+    chunk: int = 64,
+) -> np.ndarray:
+    """The full GGX BRDF's reflected radiance (Smith shadowing, F = 1) by quadrature:
+    the integral of L(l) D(h) G(v, l) / (4 n.v) over n.l > 0, in float64.
+
+    Parameters
+    ----------
+    faces : (6, N, N, C) linear radiance of the environment's level 0.
+    normals, views : (P, 3) unit normals and unit directions to the eye.
+    roughness : GGX roughness, alpha = roughness^2 (> 0).
+    grid : face size of the quadrature grid (default 2 N).
+
+    Returns
+    -------
+    (P, C) float64.
+    """
+    faces = np.asarray(faces, np.float64)
+    n = np.asarray(normals, np.float64).reshape(-1, 3)
+    v = np.asarray(views, np.float64).reshape(-1, 3)
+    grid = grid or 2 * faces.shape[1]
+    alpha = roughness * roughness
+    l_dirs = face_texel_directions(grid).reshape(-1, 3)
+    omega = texel_solid_angles(grid).reshape(-1)
+    radiance = sample_cube_bilinear(faces, l_dirs)
+    out = np.empty((len(n), faces.shape[3]))
+    for start in range(0, len(n), chunk):
+        nn, vv = n[start : start + chunk], v[start : start + chunk]
+        nl = nn @ l_dirs.T
+        nv = np.maximum(np.sum(nn * vv, axis=1, keepdims=True), 1e-4)
+        h = vv[:, None, :] + l_dirs[None, :, :]
+        h /= np.linalg.norm(h, axis=-1, keepdims=True)
+        nh = np.einsum("pk,plk->pl", nn, h)
+        g = smith_g1(nv, alpha) * smith_g1(np.maximum(nl, 0.0), alpha)
+        w = np.where(nl > 0, ggx_d(nh, alpha) * g / (4 * nv), 0.0) * omega
+        out[start : start + chunk] = w @ radiance
+    return out

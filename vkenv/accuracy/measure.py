@@ -49,6 +49,8 @@ class Row:
     nonfinite: int
     frame_ms: float
     prefilter_ms: float | None
+    # Against the full-BRDF ground truth (n and v apart, Smith shadowing, F = 1).
+    rel_rmse_brdf: float = math.nan
 
     FIELDS = (
         "method",
@@ -63,6 +65,7 @@ class Row:
         "nonfinite",
         "frame_ms",
         "prefilter_ms",
+        "rel_rmse_brdf",
     )
 
 
@@ -74,6 +77,11 @@ class Reference:
     roughness: float
     radiance: np.ndarray
     noise: float
+    # The full-BRDF ground truth of the same pixels, and how far the split-sum lobe
+    # (``radiance``) is from it: what the split-sum model itself costs.
+    brdf: np.ndarray | None = None
+    brdf_noise: float = math.nan
+    model_cost: float = math.nan
 
 
 def accuracy_scene(scene: Scene, size: int) -> Scene:
@@ -93,28 +101,79 @@ def direction_pass(renderer: Any) -> tuple[np.ndarray, np.ndarray]:
     return img, mask
 
 
+def view_rays(scene: Scene) -> np.ndarray:
+    """(H, W, 3) unit world-space directions from the eye through each pixel's centre
+    (Vulkan's clip space: row 0 at ndc y = -1)."""
+    from ..prepare import frame_matrices
+
+    r = scene.render
+    m = frame_matrices(scene)
+    y, x = np.meshgrid(
+        (np.arange(r.height) + 0.5) / r.height * 2 - 1,
+        (np.arange(r.width) + 0.5) / r.width * 2 - 1,
+        indexing="ij",
+    )
+    ndc = np.stack([x, y, np.ones_like(x), np.ones_like(x)], axis=-1)
+    eye = ndc @ m.inv_proj.T
+    d = eye[..., :3] / eye[..., 3:4]
+    world = d @ m.inv_view[:3, :3].T
+    return world / np.linalg.norm(world, axis=-1, keepdims=True)
+
+
+def normals_and_views(scene: Scene, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each pixel's normal and direction to the eye, from its reflected vector R and the
+    view ray d: R = d - 2 (d.n) n, so n is along R - d."""
+    d = view_rays(scene)
+    n = directions - d
+    n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-30)
+    return n, -d
+
+
+def _two_seeds(integrate: Callable[[int], np.ndarray], m: np.ndarray) -> tuple[np.ndarray, float]:
+    """The mean of two independent estimates and their relative noise on ``m``."""
+    a = integrate(1).astype(np.float64)
+    b = integrate(2).astype(np.float64)
+    scale = max(float(np.abs(a[m] + b[m]).mean() / 2), 1e-30)
+    return (a + b) / 2, float(np.sqrt(np.mean((a[m] - b[m]) ** 2) / 2) / scale)
+
+
 def references(
     renderer: Any,
     directions: np.ndarray,
     mask: np.ndarray,
     roughness: tuple[float, ...],
     samples: int,
+    brdf: bool = True,
 ) -> list[Reference]:
-    from ..gpu.reference import ReferenceIntegrator
+    """The split-sum ground truth per roughness, and with ``brdf`` the full-BRDF one."""
+    from ..gpu.reference import BrdfIntegrator, ReferenceIntegrator
 
-    integ = ReferenceIntegrator(renderer.ctx, renderer.cube)
+    ctx, cube = renderer.ctx, renderer.cube
+    lobe = ReferenceIntegrator(ctx, cube)
+    full = BrdfIntegrator(ctx, cube) if brdf else None
     flat = np.where(mask[..., None], directions, 0.0).reshape(-1, 3)
+    normals, views = normals_and_views(renderer.scene, directions)
+    normals = np.where(mask[..., None], normals, 0.0).reshape(-1, 3)
+    views = views.reshape(-1, 3)
+    m = mask.reshape(-1)
+    shape = (*mask.shape, 3)
     out = []
     try:
         for rough in roughness:
-            a = integ.integrate(flat, rough, samples, seed=1).astype(np.float64)
-            b = integ.integrate(flat, rough, samples, seed=2).astype(np.float64)
-            m = mask.reshape(-1)
-            scale = max(float(np.abs(a[m] + b[m]).mean() / 2), 1e-30)
-            noise = float(np.sqrt(np.mean((a[m] - b[m]) ** 2) / 2) / scale)
-            out.append(Reference(rough, ((a + b) / 2).reshape(*mask.shape, 3), noise))
+            split, noise = _two_seeds(lambda s, r=rough: lobe.integrate(flat, r, samples, s), m)
+            ref = Reference(rough, split.reshape(shape), noise)
+            if full is not None:
+                b, b_noise = _two_seeds(
+                    lambda s, r=rough: full.integrate(normals, views, r, samples, s), m
+                )
+                ref.brdf, ref.brdf_noise = b.reshape(shape), b_noise
+                err = split[m] - b[m]
+                ref.model_cost = float(np.sqrt(np.mean(err**2)) / max(np.abs(b[m]).mean(), 1e-30))
+            out.append(ref)
     finally:
-        integ.destroy()
+        lobe.destroy()
+        if full is not None:
+            full.destroy()
     return out
 
 
@@ -149,6 +208,12 @@ def measure(image: np.ndarray, ref: Reference, mask: np.ndarray, hdr: bool) -> d
         "energy": float(np.where(finite[:, None], x, 0.0).mean() / max(y.mean(), 1e-30)),
         "nonfinite": int((~finite).sum()),
     }
+
+
+def _rel_rmse(image: np.ndarray, ref: Reference, mask: np.ndarray) -> float:
+    x, y = image[mask], ref.radiance[mask]
+    x = np.where(np.isfinite(x), x, 0.0)
+    return float(np.sqrt(np.mean((x - y) ** 2)) / max(float(np.abs(y).mean()), 1e-30))
 
 
 def run_accuracy(
@@ -201,7 +266,11 @@ def _measure_method(
         for _ in range(frames):
             img = renderer.render()
             times.append(renderer.times.total_ms)
-        figures = measure(img[..., :3].astype(np.float64), ref, mask, hdr)
+        image = img[..., :3].astype(np.float64)
+        figures = measure(image, ref, mask, hdr)
+        if ref.brdf is not None:
+            full = Reference(ref.roughness, ref.brdf, ref.brdf_noise)
+            figures["rel_rmse_brdf"] = _rel_rmse(image, full, mask)
         pre = renderer.info.prefilter_ms if prefiltered else None
         rows.append(
             Row(

@@ -26,6 +26,8 @@ class Summary:
     frame_ms: float
     prefilter_ms: float | None
     count: int
+    worst_brdf: float = math.nan
+    mean_brdf: float = math.nan
 
 
 def summarise(rows: list[Row]) -> list[Summary]:
@@ -37,6 +39,7 @@ def summarise(rows: list[Row]) -> list[Summary]:
     for (method, parameter, value), rs in groups.items():
         worst = max(rs, key=lambda r: r.rel_rmse if math.isfinite(r.rel_rmse) else math.inf)
         pre = [r.prefilter_ms for r in rs if r.prefilter_ms is not None]
+        brdf = [r.rel_rmse_brdf for r in rs if math.isfinite(r.rel_rmse_brdf)]
         out.append(
             Summary(
                 method,
@@ -48,6 +51,8 @@ def summarise(rows: list[Row]) -> list[Summary]:
                 frame_ms=statistics.median(r.frame_ms for r in rs),
                 prefilter_ms=statistics.median(pre) if pre else None,
                 count=len(rs),
+                worst_brdf=max(brdf) if brdf else math.nan,
+                mean_brdf=statistics.fmean(brdf) if brdf else math.nan,
             )
         )
     return out
@@ -62,15 +67,16 @@ def headline_table(summaries: list[Summary]) -> str:
             best[s.method] = s
     lines = [
         "| method | parameter | worst rel. RMSE | at roughness | mean rel. RMSE | "
-        "frame ms | prefilter ms |",
-        "|---|---|---|---|---|---|---|",
+        "worst vs full BRDF | mean vs full BRDF | frame ms | prefilter ms |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summaries:
         mark = "**" if best[s.method] is s else ""
         pre = f"{s.prefilter_ms:.0f}" if s.prefilter_ms is not None else ""
         lines.append(
             f"| {mark}{s.method}{mark} | {s.parameter}={s.value:g} | {mark}{s.worst:.4f}{mark} | "
-            f"{s.worst_at:g} | {s.mean:.4f} | {s.frame_ms:.2f} | {pre} |"
+            f"{s.worst_at:g} | {s.mean:.4f} | {s.worst_brdf:.4f} | {s.mean_brdf:.4f} | "
+            f"{s.frame_ms:.2f} | {pre} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -103,6 +109,25 @@ def markdown_table(rows: list[Row], refs: list[Reference]) -> str:
         )
     noise = ", ".join(f"{ref.roughness:g}: {100 * ref.noise:.3f}%" for ref in refs)
     lines += ["", f"Reference noise (relative RMS, per roughness): {noise}."]
+    return "\n".join(lines) + "\n"
+
+
+def model_cost_table(refs: list[Reference]) -> str:
+    """How far the split-sum lobe (n = v = R) is from the full GGX BRDF (Smith shadowing,
+    F = 1) on the same pixels: the error no split-sum method can remove."""
+    costs = [r for r in refs if math.isfinite(r.model_cost)]
+    if not costs:
+        return ""
+    worst = max(costs, key=lambda r: r.model_cost)
+    lines = [
+        f"The split-sum lobe against the full BRDF: worst {worst.model_cost:.4f} (relative "
+        f"RMSE) at roughness {worst.roughness:g}, mean "
+        f"{statistics.fmean(r.model_cost for r in costs):.4f} over the sweep.",
+        "",
+        "| roughness | split-sum vs full BRDF | full-BRDF reference noise |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {r.roughness:g} | {r.model_cost:.4f} | {r.brdf_noise:.4f} |" for r in costs]
     return "\n".join(lines) + "\n"
 
 

@@ -186,6 +186,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     )
     from ..accuracy import headline_table, plot_sweep, summarise, write_csv
     from ..accuracy.mirror import mirror_study, mirror_table
+    from ..accuracy.report import model_cost_table
 
     if say:
         say("mirror: automatic, point-sampled and supersampled against the pixel-area average")
@@ -203,6 +204,11 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
         f"{headline_table(summarise(rows))}\n"
         f"![worst case against time]({outs['png'].name})\n\n"
         f"![error against roughness]({outs['sweep'].name})\n\n"
+        "## What the split-sum model costs\n\nEvery method above approximates the "
+        "split-sum lobe (normal = view = reflected direction). The second pair of columns "
+        "measures the same renders against the full GGX BRDF (the pixel's own normal and "
+        "view, Smith shadowing, F = 1); the split-sum lobe itself is this far from it:\n\n"
+        f"{model_cost_table(refs)}\n"
         f"## The mirror's level of detail\n\n{mirrors}\n"
         "## Every measurement\n\n<details><summary>the full table (also in "
         f"{outs['csv'].name})</summary>\n\n{markdown_table(rows, refs)}\n</details>\n"
