@@ -51,6 +51,16 @@ def texel_solid_angles(size: int) -> np.ndarray:
     return np.broadcast_to(face, (6, size, size)).copy()
 
 
+def _quadrature(faces: np.ndarray, grid: int | None) -> tuple[np.ndarray, ...]:
+    """The quadrature grid of the CPU integrals: texel-centre directions (M, 3) of a cube of
+    ``grid`` (default twice the faces'), their exact solid angles (M,), and the
+    environment's bilinear radiance there (M, C)."""
+    grid = grid or 2 * faces.shape[1]
+    l_dirs = face_texel_directions(grid).reshape(-1, 3)
+    omega = texel_solid_angles(grid).reshape(-1)
+    return l_dirs, omega, sample_cube_bilinear(faces, l_dirs)
+
+
 def lobe_cpu(
     faces: np.ndarray,
     directions: np.ndarray,
@@ -77,11 +87,8 @@ def lobe_cpu(
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
     if roughness == 0:
         return sample_cube_bilinear(faces, d)
-    grid = grid or 2 * faces.shape[1]
     alpha = roughness * roughness
-    l_dirs = face_texel_directions(grid).reshape(-1, 3)
-    omega = texel_solid_angles(grid).reshape(-1)
-    radiance = sample_cube_bilinear(faces, l_dirs)
+    l_dirs, omega, radiance = _quadrature(faces, grid)
     out = np.empty((len(d), faces.shape[3]))
     for start in range(0, len(d), chunk):
         c = d[start : start + chunk] @ l_dirs.T  # R.l
@@ -171,11 +178,8 @@ def brdf_cpu(
     faces = np.asarray(faces, np.float64)
     n = np.asarray(normals, np.float64).reshape(-1, 3)
     v = np.asarray(views, np.float64).reshape(-1, 3)
-    grid = grid or 2 * faces.shape[1]
     alpha = roughness * roughness
-    l_dirs = face_texel_directions(grid).reshape(-1, 3)
-    omega = texel_solid_angles(grid).reshape(-1)
-    radiance = sample_cube_bilinear(faces, l_dirs)
+    l_dirs, omega, radiance = _quadrature(faces, grid)
     out = np.empty((len(n), faces.shape[3]))
     for start in range(0, len(n), chunk):
         nn, vv = n[start : start + chunk], v[start : start + chunk]

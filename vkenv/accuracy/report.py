@@ -7,6 +7,7 @@ import math
 import statistics
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .measure import Reference, Row
 from .methods import ACCURACY_METHODS
@@ -138,8 +139,6 @@ def plot_sweep(rows: list[Row], path: Path, title: str) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..images import atomic_write
-
     names = [n for n in ACCURACY_METHODS if any(r.method == n for r in rows)]
     cols = min(3, len(names))
     nrows = math.ceil(len(names) / cols)
@@ -166,6 +165,14 @@ def plot_sweep(rows: list[Row], path: Path, title: str) -> Path:
         row[0].set_ylabel("relative RMSE")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
+    return _save_figure(fig, path)
+
+
+def _save_figure(fig: Any, path: Path) -> Path:
+    """Write ``fig`` as a PNG atomically, and release it."""
+    import matplotlib.pyplot as plt
+
+    from ..images import atomic_write
 
     def save(p: Path) -> None:
         fig.savefig(p, format="png", dpi=110)
@@ -195,8 +202,6 @@ def plot(rows: list[Row], path: Path, title: str) -> Path:
     import matplotlib.pyplot as plt
     from matplotlib.ticker import FormatStrFormatter
 
-    from ..images import atomic_write
-
     summaries = summarise(rows)
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     for name, spec in ACCURACY_METHODS.items():
@@ -222,11 +227,4 @@ def plot(rows: list[Row], path: Path, title: str) -> Path:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-
-    def save(p: Path) -> None:
-        fig.savefig(p, format="png", dpi=110)
-
-    try:
-        return atomic_write(path, save)
-    finally:
-        plt.close(fig)
+    return _save_figure(fig, path)
