@@ -218,26 +218,72 @@ def test_accuracy_command_writes_table_csv_and_plot(tmp_path):
 
 @pytest.mark.slow
 def test_sun_split_prefilter_conserves_the_suns_energy(ctx):
-    """The prefilter that takes the sun's texels out and adds them exactly (vkenv/ggx.py
-    split_sun, lobe_normaliser). Measured within 0.05-0.6% per level from 128² up, at 64 and
-    512 samples, where filtered importance sampling alone gains up to +46% and +5%. Bound
-    1%. A 64² source holds a sun of only 11 texels of 1.4°, point-summed against a 0.45°
-    lobe at roughness 0.09: measured -2.0% there, bound 3%."""
+    """With the sun split off, the levels hold the smooth rest and the light list the sun's
+    excess: together they keep the source's energy (each level's solid-angle-weighted sum
+    plus the sum of excess x omega). Bound 1% (3% on a 64² source, whose smooth rest is
+    coarser); filtered importance sampling of the unsplit sun gains up to +46%."""
     for n, samples, rtol in ((256, 64, 1e-2), (64, 512, 3e-2)):
         cube = CubeMap(ctx, host_environment(generate_faces("sky-hdr", n)))
         pre = PrefilteredCube(ctx, cube, samples=samples, split_sun=True)
         try:
-            assert pre.sun_texels > 0
+            assert pre.sun_texels > 0 and len(pre.sun_rows) == pre.sun_texels
             w = texel_solid_angles(n)
             base = (cube.read_level(0)[..., :3].astype(np.float64) * w[..., None]).sum((0, 1, 2))
+            rows = pre.sun_rows.astype(np.float64)
+            sun = (rows[:, 4:7] * rows[:, 7:8]).sum(axis=0)
             for level in range(pre.levels):
                 lv = pre.read_level(level)[..., :3].astype(np.float64)
                 assert np.all(np.isfinite(lv))
                 mean = (lv * texel_solid_angles(lv.shape[1])[..., None]).sum((0, 1, 2))
-                np.testing.assert_allclose(mean, base, rtol=rtol, err_msg=f"{n} level {level}")
+                np.testing.assert_allclose(
+                    mean + sun, base, rtol=rtol, err_msg=f"{n} level {level}"
+                )
         finally:
             pre.destroy()
             cube.destroy()
+
+
+def test_light_list_normaliser_table_is_the_lobe_integral():
+    from vkenv.ggx import lobe_normaliser
+    from vkenv.lights import NORMALISER_STEPS, normaliser_table
+
+    table = normaliser_table()
+    assert len(table) == NORMALISER_STEPS and table[0] == 4.0
+    rng = np.random.default_rng(4)
+    for alpha in rng.uniform(0.01, 1.0, 12):
+        x = alpha * (NORMALISER_STEPS - 1)
+        i = int(x)
+        interp = table[i] + (table[i + 1] - table[i]) * (x - i)
+        assert interp == pytest.approx(lobe_normaliser(float(alpha)), rel=1e-3)
+
+
+@pytest.mark.slow
+def test_bright_sources_per_pixel_hold_over_the_whole_roughness_sweep(ctx):
+    """The small-sun sky, the prefiltered map with the sun split off and added per pixel at
+    the pixel's roughness, against the split-sum ground truth, swept from 0.02 to 0.5. When
+    the levels held the sun it was 20% off at the stored level 0.253 and up to 1058% off
+    between levels (0.18); now the worst over the sweep is 27% (at 0.04, where the lobe is
+    a texel wide) and at most 5% from 0.09 up to 0.5 (measured at 64² with 512 prefilter
+    and 16384 x 2 reference samples). This cheaper run measured 57% at 0.04 and 8% from 0.09
+    up: the narrow-lobe blend is the weak, noise-sensitive range. At 64² over
+    45 degrees the 256² cube is kept whole; a smaller image shrinks it (docs/plan.md), and
+    the narrow-lobe blend is then worse (up to 390% at roughness 0.06 on a 128² cube)."""
+    from vkenv.accuracy import default_methods, run_accuracy
+
+    sc = sphere("sky-hdr", 256)
+    sweep = (0.02, 0.04, 0.06, 0.1, 0.15, 0.18, 0.22, 0.3, 0.36, 0.5)
+    rows, _ = run_accuracy(
+        sc,
+        methods=default_methods(("prefiltered-sun",), prefilter_samples=(256,)),
+        roughness=sweep,
+        size=64,
+        reference_samples=8192,
+        frames=1,
+        context=ctx,
+    )
+    worst = {r.roughness: r.rel_rmse for r in rows}
+    assert max(worst.values()) < 0.8, worst
+    assert max(v for k, v in worst.items() if k >= 0.09) < 0.1, worst
 
 
 def test_lobe_normaliser_matches_a_quadrature():

@@ -14,6 +14,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from . import lights
 from .envdata import HostEnvironment
 from .formats import (
     DEPTH_FORMAT,
@@ -261,6 +262,25 @@ def _prefilter_item(
     return prefiltered, pre_levels, item
 
 
+def lights_rows(scene: Scene, env: HostEnvironment, size: int, prefiltered: bool) -> int:
+    """Rows the light list is allocated with: every texel a bright source could be when
+    the prefiltered map splits the sun off (float sources only), else none."""
+    from .formats import fmt
+
+    split = prefiltered and scene.environment.prefilter == "sun" and fmt(env.format).float
+    return lights.capacity(size) if split else 0
+
+
+def _lights_item(scene: Scene, env: HostEnvironment, size: int, prefiltered: bool) -> Item:
+    rows = lights_rows(scene, env, size, prefiltered)
+    why = (
+        f"bright texels evaluated per pixel (environment.prefilter = sun), up to {rows}"
+        if rows
+        else "the header only: no bright source is split off"
+    )
+    return Item("light list (storage buffer)", True, why, lights.buffer_bytes(rows))
+
+
 def _depth(scene: Scene, everything: bool) -> tuple[bool, str]:
     """A depth buffer, unless one convex object alone cannot hide anything."""
     objs = scene.objects
@@ -307,6 +327,7 @@ def make_plan(
     items += _environment_items(scene, env, size, levels, base, why_levels)
     prefiltered, pre_levels, item = _prefilter_item(scene, size, levels, everything)
     items.append(item)
+    items.append(_lights_item(scene, env, size, prefiltered))
     depth, why_depth = _depth(scene, everything)
     target = target_format(
         float_output=float_output,

@@ -22,11 +22,13 @@ from .scene import Camera, Scene
 from .transforms import orbit
 
 # Mirrors shaders/glsl/frame.glsl and reflect.frag: set 0 binding 0 the Frame block,
-# binding 1 the environment cube, binding 2 the GGX-prefiltered cube (or the environment).
+# binding 1 the environment cube, binding 2 the GGX-prefiltered cube (or the environment),
+# binding 3 the light list (shaders/glsl/lights.glsl, vkenv/lights.py).
 FRAME_BINDINGS = (
     (0, "uniform", ("vert", "frag")),
     (1, "sampler", ("vert", "frag")),
     (2, "sampler", ("frag",)),
+    (3, "storage-buffer", ("frag",)),
 )
 
 
@@ -165,6 +167,8 @@ class Renderer:
         self.descriptors.write_image(1, self.cube.view, self.cube.sampler)
         self.prefiltered = None
         self.descriptors.write_image(2, self.cube.view, self.cube.sampler)
+        self.lights = None
+        self._set_lights(np.zeros((0, 8), np.float32), self.plan_light_rows())
         self._skybox = (
             self._pipeline("skybox", (0, self.prepared.tonemap_code), False)
             if sc.environment.background
@@ -177,6 +181,27 @@ class Renderer:
             f"{r.width}x{r.height} {plan.target_format} samples={r.samples} supersample={k}"
         )
         self.info.tonemap = self.tonemap
+
+    def plan_light_rows(self) -> int:
+        from .plan import lights_rows
+
+        return lights_rows(
+            self.scene, self.prepared.environment, self.plan.cube_size, self.plan.prefiltered
+        )
+
+    def _set_lights(self, rows: np.ndarray, capacity: int) -> None:
+        """Write the light list (binding 3), reallocating it only when it must grow."""
+        from . import lights
+        from .gpu.resources import Buffer
+
+        need = lights.buffer_bytes(max(capacity, len(rows)))
+        if self.lights is None or self.lights.size < lights.buffer_bytes(len(rows)):
+            if self.lights is not None:
+                self._parts.remove(self.lights)
+                self.lights.destroy()
+            self.lights = self._own(Buffer(self.ctx, "lights", need, ("storage",), host=True))
+            self.descriptors.write_uniform(3, self.lights, need, "storage-buffer")
+        self.lights.write(lights.pack(rows))
 
     def _set_prefiltered(self, prepared: Prepared) -> None:
         """Make (or remake, for new prefilter settings) the prefiltered map when the plan
@@ -204,6 +229,8 @@ class Renderer:
             )
             self.info.prefilter_ms = self.prefiltered.build_ms
             self.descriptors.write_image(2, self.prefiltered.view, self.prefiltered.sampler)
+        rows = self.prefiltered.sun_rows if self.prefiltered is not None else np.zeros((0, 8))
+        self._set_lights(rows, 0)
 
     def _set_objects(self, prepared: Prepared) -> None:
         """Build the objects' draws (and the prefiltered map once some material needs it),

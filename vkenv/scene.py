@@ -108,8 +108,10 @@ class Environment:
         "fis",
         Spec(
             "choice",
-            "prefilter: fis, or sun (a small bright sun added exactly)",
+            "prefiltered map: fis, or sun (sources far brighter than the sky split off and "
+            "added per pixel at the pixel's own roughness)",
             choices=("fis", "sun"),
+            flag="--prefilter",
         ),
     )
 

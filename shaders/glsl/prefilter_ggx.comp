@@ -9,13 +9,11 @@
 //   set 0, binding 2: sampler2DArray source_texels, the source's faces as layers: roughness
 //                     0 copies them texel for texel (a filtered lookup at a texel's centre
 //                     is not exact on every device: lavapipe's 8-bit weights leak 1/256)
-//   set 0, binding 3: buffer Sun { vec4 sun[]; } two rows per sun texel: direction, then
-//                     excess radiance rgb and solid angle (vkenv/ggx.py split_sun)
 //   push constant: int size (the level's face size), int samples, float roughness,
-//                  float source_size (face size of the source's level 0), int sun_count,
-//                  float normaliser (the lobe's integral W, vkenv/ggx.py lobe_normaliser)
-// With a sun split off, binding 0 holds the smooth rest: it is filtered by importance
-// sampling as usual, and each sun texel is added exactly, weighted D(h) (R.l) omega / W.
+//                  float source_size (face size of the source's level 0)
+// With a sun split off (environment.prefilter = "sun"), bindings 0 and 2 hold the smooth
+// rest: the sun's texels are added per pixel by reflect.frag (lights.glsl), at the pixel's
+// own roughness, and never enter these levels.
 
 #include "cube_faces.glsl"
 #include "ggx.glsl"
@@ -25,15 +23,12 @@ layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 layout(set = 0, binding = 0) uniform samplerCube env;
 layout(set = 0, binding = 1, rgba16f) uniform writeonly image2DArray level;
 layout(set = 0, binding = 2) uniform sampler2DArray source_texels;
-layout(set = 0, binding = 3, std430) readonly buffer Sun { vec4 sun[]; };
 
 layout(push_constant) uniform Push {
     int size;
     int samples;
     float roughness;
     float source_size;
-    int sun_count;
-    float normaliser;
 } push;
 
 void main() {
@@ -49,14 +44,5 @@ void main() {
     float alpha = push.roughness * push.roughness;
     vec4 lobe = ggx_lobe(env, R, alpha, uint(push.samples), GGX_HAMMERSLEY, uvec2(0u),
                          vec2(0.0), push.source_size);
-    vec3 c = lobe.rgb / max(lobe.a, 1e-30);
-    for (int k = 0; k < push.sun_count; ++k) {
-        vec4 d = sun[2 * k];
-        vec4 e = sun[2 * k + 1];
-        float rl = dot(R, d.xyz);
-        if (rl > 0.0) {
-            c += e.rgb * (ggx_d(sqrt((1.0 + rl) * 0.5), alpha) * rl * e.a / push.normaliser);
-        }
-    }
-    imageStore(level, id, vec4(c, 1.0));
+    imageStore(level, id, vec4(lobe.rgb / max(lobe.a, 1e-30), 1.0));
 }

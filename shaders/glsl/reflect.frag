@@ -17,18 +17,19 @@
 //                  of the reference integrator), unshaded and untone-mapped
 // Constants 2 and 3: SAMPLES and FILTERED of the mc model.
 // Set 0, binding 2: samplerCube prefiltered (the GGX-prefiltered map; the environment
-// itself where the scene has none).
+// itself where the scene has none). Set 0, binding 3: the light list (lights.glsl): with
+// environment.prefilter = "sun" the prefiltered model adds the bright sources per pixel.
 
 #include "frame.glsl"
 #include "object.glsl"
 #include "ggx.glsl"
 #include "reflection.glsl"
+#include "lights.glsl"
 
 layout(constant_id = 0) const int MATERIAL = 0;
 layout(constant_id = 2) const int SAMPLES = 16;
 layout(constant_id = 3) const int FILTERED = 0;
 
-layout(set = 0, binding = 2) uniform samplerCube prefiltered;
 
 
 layout(location = 0) in vec3 eye_position;
@@ -55,6 +56,9 @@ void main() {
     } else if (MATERIAL == 4) {
         float last = float(textureQueryLevels(prefiltered) - 1);
         c = textureLod(prefiltered, str, pow(roughness, 2.0 / 3.0) * last).rgb;
+        if (lights.count > 0u) {
+            c += bright_sources_at(str, roughness * roughness, float(textureSize(env, 0).x));
+        }
     } else if (MATERIAL == 0) {
         c = texture(env, str).rgb;
     } else if (MATERIAL == 1) {

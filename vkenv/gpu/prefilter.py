@@ -18,12 +18,12 @@ import numpy as np
 
 from ..envdata import CubeFaces, HostEnvironment, Sanitized
 from ..formats import PREFILTERED_FORMAT, cube_format
-from ..ggx import PREFILTER_LEVELS, level_roughness, lobe_normaliser, split_sun
+from ..ggx import PREFILTER_LEVELS, level_roughness, split_sun
 from .commands import GENERAL, SHADER_READ, UNDEFINED
 from .compute import ComputeProgram
 from .context import Context
 from .frame import DispatchRecord, TransitionRecord, record_passes
-from .resources import Buffer, Composite, Image, Sampler
+from .resources import Composite, Image, Sampler
 from .vk import vk
 
 # Mirrors prefilter_ggx.comp: binding 0 the source samplerCube, 1 one level as storage,
@@ -32,9 +32,8 @@ PREFILTER_BINDINGS = (
     (0, "sampler", ("comp",)),
     (1, "storage-image", ("comp",)),
     (2, "sampler", ("comp",)),
-    (3, "storage-buffer", ("comp",)),
 )
-PREFILTER_PUSH = "<iiffif"  # size, samples, roughness, source size, sun count, W
+PREFILTER_PUSH = "<iiff"  # size, samples, roughness, source size
 GROUP = 8
 
 
@@ -88,20 +87,18 @@ class PrefilteredCube(Composite):
         )
         temporary: list[Any] = [program]
         try:
-            smooth, sun, count = self._sun_parts(source, temporary)
+            smooth = self._smooth(source, temporary)
             jobs = []
-            texels = source.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, 0, 1)
+            texels = smooth.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, 0, 1)
             for level in range(self.levels):
                 view = self.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, level, 1)
                 dset = program.descriptor_set(f"{self.label}-level{level}")
                 dset.write_image(0, smooth.view, smooth.sampler)
                 dset.write_image(1, view, None, GENERAL)
-                dset.write_image(2, texels, source.sampler)
-                dset.write_uniform(3, sun, sun.size, "storage-buffer")
+                dset.write_image(2, texels, smooth.sampler)
                 size = max(1, n >> level)
                 rough = level_roughness(level, self.levels)
-                w = lobe_normaliser(rough * rough) if rough > 0 else 1.0
-                push = struct.pack(PREFILTER_PUSH, size, self.samples, rough, float(n), count, w)
+                push = struct.pack(PREFILTER_PUSH, size, self.samples, rough, float(n))
                 groups = math.ceil(size / GROUP)
                 jobs.append(DispatchRecord(program, dset, push, (groups, groups, 6)))
             passes = [
@@ -116,33 +113,31 @@ class PrefilteredCube(Composite):
             for t in reversed(temporary):
                 t.destroy()
 
-    def _sun_parts(self, source: Any, temporary: list) -> tuple[Any, Any, int]:
-        """The cube the importance sampling reads, the sun-texel buffer and its count:
-        with ``split_sun``, the source without its sun and the sun's texels; else the
-        source and an empty list."""
-        rows = np.zeros((1, 8), np.float32)
-        smooth = source
-        if self.split_sun and source.format in ("rgba16f", "rgba32f"):
-            faces = source.read_level(0).astype(np.float32)
-            rest, rows = split_sun(faces)
-            if len(rows):
-                from .cube import CubeMap
+    def _smooth(self, source: Any, temporary: list) -> Any:
+        """The cube the levels are filtered from: with ``split_sun``, the source without
+        the texels far brighter than the sky (kept in ``sun_rows`` for the per-pixel
+        light list); else the source itself."""
+        self.sun_rows = np.zeros((0, 8), np.float32)
+        if not (self.split_sun and source.format in ("rgba16f", "rgba32f")):
+            return source
+        faces = source.read_level(0).astype(np.float32)
+        rest, rows = split_sun(faces)
+        self.sun_rows, self.sun_texels = rows, len(rows)
+        if not len(rows):
+            return source
+        from .cube import CubeMap
 
-                peak = float(rest[..., :3].max())
-                env = HostEnvironment(
-                    CubeFaces(rest, "smooth"),
-                    cube_format(hdr=True, lecture=False, peak=peak, equirect=False),
-                    None,
-                    rest.shape[1],
-                    Sanitized(0, 0, peak),
-                )
-                smooth = CubeMap(self.ctx, env, label="smooth-env")
-                temporary.append(smooth)
-            self.sun_texels = len(rows)
-        buf = Buffer(self.ctx, "sun-texels", max(32, rows.nbytes), ("storage",), host=True)
-        temporary.append(buf)
-        buf.write(np.ascontiguousarray(rows if len(rows) else np.zeros((1, 8), np.float32)))
-        return smooth, buf, len(rows) if self.split_sun else 0
+        peak = float(rest[..., :3].max())
+        env = HostEnvironment(
+            CubeFaces(rest, "smooth"),
+            cube_format(hdr=True, lecture=False, peak=peak, equirect=False),
+            None,
+            rest.shape[1],
+            Sanitized(0, 0, peak),
+        )
+        smooth = CubeMap(self.ctx, env, label="smooth-env")
+        temporary.append(smooth)
+        return smooth
 
     @property
     def view(self) -> Any:
