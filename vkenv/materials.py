@@ -227,7 +227,8 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
             "prefiltered",
             4,
             _chain_levels,
-            "Kr * textureLod(GGX-prefiltered map, r, level of roughness)",
+            "Kr * textureLod(GGX-prefiltered map, r, level of roughness) (+ bright sources "
+            "per pixel with environment.prefilter = sun)",
             prefiltered=True,
             fields=("roughness",),
         ),

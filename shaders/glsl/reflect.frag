@@ -12,7 +12,8 @@
 //   3 mc           Kr * GGX lobe around r by SAMPLES importance samples (ggx.glsl), each
 //                  read at level 0, or at its filtered-importance-sampling level if FILTERED
 //   4 prefiltered  Kr * textureLod(prefiltered, r, roughness^(2/3) * (levels - 1)): level
-//                  k holds roughness (k / (levels - 1))^1.5 (vkenv/gpu/prefilter.py)
+//                  k holds roughness (k / (levels - 1))^1.5 (vkenv/ggx.py); plus the bright
+//                  sources of the light list at this roughness (lights.glsl)
 //   5 direction    the world-space reflected direction itself (a diagnostic and the input
 //                  of the reference integrator), unshaded and untone-mapped
 // Constants 2 and 3: SAMPLES and FILTERED of the mc model.
