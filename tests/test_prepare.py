@@ -140,3 +140,28 @@ def test_every_negative_and_non_finite_texel_is_zeroed_however_small():
     data = env.data.faces[..., :3]
     assert np.isfinite(data).all() and (data >= 0).all()
     assert data[0, 0, 0, 0] == 0 and data[1, 1, 1, 1] == 0 and data[2, 2, 2, 2] == 0
+
+
+def test_bright_texels_cluster_per_sun_and_pack_within_their_buffer():
+    """The small sun's 130 texels at 256² form a few clusters (each a light once the lobe is
+    four times wider than it); the suns sky's three discs a few dozen; the packed list fits
+    the buffer the plan allocates for it."""
+    from vkenv import lights
+    from vkenv.environment import generate_faces
+    from vkenv.ggx import split_sun
+
+    for sky, most in (("sky-hdr", 8), ("suns", 40)):
+        _, sun = split_sun(generate_faces(sky, 256).faces.astype(np.float32))
+        groups = lights.clusters(sun)
+        assert 1 <= len(groups) <= most, (sky, len(groups))
+        assert sorted(np.concatenate(groups).tolist()) == list(range(len(sun)))
+        packed = lights.pack(sun)
+        assert len(packed) <= lights.buffer_bytes(len(sun))
+        header = np.frombuffer(packed[:16], np.uint32)
+        assert header[0] == len(sun) and header[1] == len(groups)
+        # Every cluster carries its texels' whole energy.
+        rows = np.frombuffer(packed[lights.HEADER_BYTES :], np.float32)
+        texels = rows[: 8 * len(sun)].reshape(-1, 8)
+        table = rows[8 * len(sun) :].reshape(-1, 12)
+        total = (texels[:, 4:7] * texels[:, 7:8]).sum(axis=0)
+        assert np.allclose(table[:, 4:7].sum(axis=0), total, rtol=1e-5)

@@ -12,10 +12,18 @@ r_k = sqrt(omega_k / pi), not a point: half of it in half-vector angle is added 
 lobe's width in quadrature, so a narrow lobe (a near-mirror) sees a texel-sized disc rather
 than an aliased point, and a wide lobe sees the exact point sum.
 
+Texels close together form clusters (a sun is one or a few): once the lobe is
+`CLUSTER_RATIO` times wider than a cluster's radius, the cluster counts as one light at its
+energy-weighted centre, with its radius as the disc (at roughness 0.5 the small sun is one
+light instead of 130 texels; a narrower lobe still sees every texel).
+
 The buffer (std430, set 0 binding 3 of the frame set; shaders/glsl/lights.glsl):
-    uint count, 3 x uint padding
+    uint count, uint clusters, 2 x uint padding
     float normaliser[NORMALISER_STEPS]   W(alpha) at alpha = i / (NORMALISER_STEPS - 1)
-    vec4 light[2 count]                  (direction xyz, (r / 2)^2), (excess rgb, omega)
+    vec4 light[2 count]                  (direction xyz, (r / 2)^2), (excess rgb, omega),
+                                         sorted by cluster
+    vec4 cluster[3 clusters]             (direction, (r / 2)^2), (excess x omega rgb, r),
+                                         (first texel, texels, 0, 0)
 """
 
 from __future__ import annotations
@@ -27,6 +35,13 @@ import numpy as np
 NORMALISER_STEPS = 256
 HEADER_BYTES = 16 + 4 * NORMALISER_STEPS
 LIGHT_BYTES = 32
+CLUSTER_BYTES = 48
+# Mirrors lights.glsl: a cluster is one light once the lobe is this many times wider.
+CLUSTER_RATIO = 4.0
+# Texels join a cluster within this many of their own widths of its first texel; at most
+# MAX_CLUSTERS clusters are made, else (scattered bright texels) none.
+CLUSTER_JOIN = 6.0
+MAX_CLUSTERS = 64
 # The most bright texels kept (vkenv/ggx.py split_sun's limit): 2 MiB of light rows.
 MAX_LIGHTS = 65536
 
@@ -38,8 +53,34 @@ def capacity(face_size: int) -> int:
 
 
 def buffer_bytes(rows: int) -> int:
-    """Bytes of a light list holding ``rows`` lights (at least the header and one row)."""
-    return HEADER_BYTES + LIGHT_BYTES * max(1, rows)
+    """Bytes of a light list holding ``rows`` lights and their clusters (at least the
+    header and one row)."""
+    clusters = min(MAX_CLUSTERS, rows)
+    return HEADER_BYTES + LIGHT_BYTES * max(1, rows) + CLUSTER_BYTES * clusters
+
+
+def clusters(sun: np.ndarray) -> list[np.ndarray]:
+    """Indices of ``sun``'s rows grouped into clusters (brightest first), or [] when they
+    would make more than `MAX_CLUSTERS`."""
+    if len(sun) == 0 or len(sun) > 16384:
+        return []
+    dirs = sun[:, :3].astype(np.float64)
+    width = np.sqrt(sun[:, 7].astype(np.float64))  # a texel's angular width
+    order = np.argsort(-(sun[:, 4:7] @ np.array([0.2126, 0.7152, 0.0722])) * sun[:, 7])
+    seeds: list[int] = []
+    members: list[list[int]] = []
+    for i in order:
+        if seeds:
+            cos = dirs[seeds] @ dirs[i]
+            j = int(np.argmax(cos))
+            if np.arccos(min(1.0, cos[j])) < CLUSTER_JOIN * width[i]:
+                members[j].append(int(i))
+                continue
+        if len(seeds) == MAX_CLUSTERS:
+            return []
+        seeds.append(int(i))
+        members.append([int(i)])
+    return [np.asarray(m) for m in members]
 
 
 @functools.cache
@@ -55,8 +96,24 @@ def normaliser_table() -> np.ndarray:
 def pack(sun: np.ndarray) -> bytes:
     """The light list of `split_sun`'s (K, 8) rows (direction, 0, excess rgb, omega)."""
     sun = np.asarray(sun, np.float32).reshape(-1, 8)
-    rows = sun.copy()
-    rows[:, 3] = sun[:, 7] / np.pi / 4.0  # (r / 2)^2 with r = sqrt(omega / pi)
-    header = np.array([len(rows), 0, 0, 0], np.uint32).tobytes()
-    body = rows.tobytes() if len(rows) else np.zeros(8, np.float32).tobytes()
-    return header + normaliser_table().tobytes() + body
+    groups = clusters(sun)
+    order = np.concatenate(groups) if groups else np.arange(len(sun))
+    rows = sun[order].astype(np.float64)
+    texel_r = np.sqrt(rows[:, 7] / np.pi)  # the disc of a texel's solid angle
+    rows[:, 3] = (texel_r / 2) ** 2
+    table = []
+    first = 0
+    for g in groups:
+        part = rows[first : first + len(g)]
+        energy = part[:, 4:7] * part[:, 7:8]
+        weight = energy @ np.array([0.2126, 0.7152, 0.0722]) + 1e-30
+        centre = (part[:, :3] * weight[:, None]).sum(axis=0)
+        centre /= np.linalg.norm(centre)
+        spread = np.arccos(np.clip(part[:, :3] @ centre, -1.0, 1.0))
+        radius = float((spread + texel_r[first : first + len(g)]).max())
+        table.append([*centre, (radius / 2) ** 2, *energy.sum(axis=0), radius, first, len(g), 0, 0])
+        first += len(g)
+    header = np.array([len(rows), len(table), 0, 0], np.uint32).tobytes()
+    body = rows.astype(np.float32).tobytes() if len(rows) else np.zeros(8, np.float32).tobytes()
+    extra = np.asarray(table, np.float32).tobytes()
+    return header + normaliser_table().tobytes() + body + extra

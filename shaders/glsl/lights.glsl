@@ -12,13 +12,18 @@ const int NORMALISER_STEPS = 256;
 // The GGX-prefiltered map (set 0, binding 2): its level 0 is the smooth remainder.
 layout(set = 0, binding = 2) uniform samplerCube prefiltered;
 
+// A lobe this many times wider than a cluster of bright texels sees it as one light.
+const float CLUSTER_RATIO = 4.0;
+
 layout(set = 0, binding = 3, std430) readonly buffer Lights {
-    uint count;
-    uint pad0;
+    uint count;     // bright texels: rows 0 .. 2 count - 1
+    uint clusters;  // then 3 rows a cluster
     uint pad1;
     uint pad2;
     float normaliser[NORMALISER_STEPS];  // W(alpha) at alpha = i / (NORMALISER_STEPS - 1)
-    vec4 light[];                        // (direction, (r / 2)^2), (excess rgb, omega)
+    // texel: (direction, (r / 2)^2), (excess rgb, omega)
+    // cluster: (direction, (r / 2)^2), (excess x omega rgb, r), (first texel, texels, 0, 0)
+    vec4 light[];
 } lights;
 
 // W(alpha), the lobe's integral, interpolated from the table.
@@ -28,18 +33,42 @@ float lobe_normaliser(float alpha) {
     return mix(lights.normaliser[i], lights.normaliser[i + 1], x - float(i));
 }
 
-// The sum over the lights of E omega D(h) (R.l) / W, each lobe widened by its texel's disc.
-vec3 bright_sources(vec3 R, float alpha) {
+// One light of energy E omega in direction d.xyz, its lobe widened by d.w = (r / 2)^2.
+vec3 light_term(vec3 R, vec4 d, vec3 energy, float a2) {
+    float rl = dot(R, d.xyz);
+    if (rl <= 0.0) {
+        return vec3(0.0);
+    }
+    float ak = min(sqrt(a2 + d.w), 1.0);
+    float ch = sqrt((1.0 + rl) * 0.5);
+    return energy * (ggx_d(ch, ak) * rl / lobe_normaliser(ak));
+}
+
+vec3 texel_terms(vec3 R, uint first, uint n, float a2) {
     vec3 sum = vec3(0.0);
+    for (uint k = first; k < first + n; ++k) {
+        vec4 e = lights.light[2u * k + 1u];
+        sum += light_term(R, lights.light[2u * k], e.rgb * e.a, a2);
+    }
+    return sum;
+}
+
+// The sum over the lights of E omega D(h) (R.l) / W, each lobe widened by its texel's disc;
+// a cluster of texels counts as one light once the lobe is CLUSTER_RATIO times wider.
+vec3 bright_sources(vec3 R, float alpha) {
     float a2 = alpha * alpha;
-    for (uint k = 0u; k < lights.count; ++k) {
-        vec4 d = lights.light[2u * k];
-        float rl = dot(R, d.xyz);
-        if (rl > 0.0) {
-            vec4 e = lights.light[2u * k + 1u];
-            float ak = min(sqrt(a2 + d.w), 1.0);
-            float ch = sqrt((1.0 + rl) * 0.5);
-            sum += e.rgb * (ggx_d(ch, ak) * rl * e.a / lobe_normaliser(ak));
+    if (lights.clusters == 0u) {
+        return texel_terms(R, 0u, lights.count, a2);
+    }
+    vec3 sum = vec3(0.0);
+    for (uint c = 0u; c < lights.clusters; ++c) {
+        uint base = 2u * lights.count + 3u * c;
+        vec4 e = lights.light[base + 1u];
+        if (alpha > CLUSTER_RATIO * e.w) {
+            sum += light_term(R, lights.light[base], e.rgb, a2);
+        } else {
+            vec4 range = lights.light[base + 2u];
+            sum += texel_terms(R, uint(range.x), uint(range.y), a2);
         }
     }
     return sum;
