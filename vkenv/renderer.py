@@ -168,7 +168,8 @@ class Renderer:
         self.prefiltered = None
         self.descriptors.write_image(2, self.cube.view, self.cube.sampler)
         self.lights = None
-        self._set_lights(np.zeros((0, 8), np.float32), self.plan_light_rows())
+        self._lights_from: Any = None  # the prefiltered map whose bright texels are written
+        self._set_lights(np.zeros((0, 8), np.float32), self._planned_light_rows())
         self._skybox = (
             self._pipeline("skybox", (0, self.prepared.tonemap_code), False)
             if sc.environment.background
@@ -182,7 +183,7 @@ class Renderer:
         )
         self.info.tonemap = self.tonemap
 
-    def plan_light_rows(self) -> int:
+    def _planned_light_rows(self) -> int:
         from .plan import lights_rows
 
         return lights_rows(
@@ -229,8 +230,11 @@ class Renderer:
             )
             self.info.prefilter_ms = self.prefiltered.build_ms
             self.descriptors.write_image(2, self.prefiltered.view, self.prefiltered.sampler)
-        rows = self.prefiltered.sun_rows if self.prefiltered is not None else np.zeros((0, 8))
-        self._set_lights(rows, 0)
+        if self.prefiltered is not self._lights_from:
+            # Packing clusters the texels: only when the map (and so its sun) is new.
+            pre = self.prefiltered
+            self._set_lights(pre.sun_rows if pre is not None else np.zeros((0, 8)), 0)
+            self._lights_from = pre
 
     def _set_objects(self, prepared: Prepared) -> None:
         """Build the objects' draws (and the prefiltered map once some material needs it),

@@ -54,7 +54,8 @@ class PrefilteredCube(Composite):
         seamless: bool = True,
     ):
         self.ctx, self.label, self.samples = ctx, label, samples
-        self.split_sun, self.sun_texels, self.seamless = split_sun, 0, seamless
+        self.split_sun, self.seamless = split_sun, seamless
+        self.sun_rows = np.zeros((0, 8), np.float32)
         self.size = source.size
         self.levels = max(1, min(levels, source.levels))
         super().__init__()
@@ -117,12 +118,11 @@ class PrefilteredCube(Composite):
         """The cube the levels are filtered from: with ``split_sun``, the source without
         the texels far brighter than the sky (kept in ``sun_rows`` for the per-pixel
         light list); else the source itself."""
-        self.sun_rows = np.zeros((0, 8), np.float32)
         if not (self.split_sun and source.format in ("rgba16f", "rgba32f")):
             return source
         faces = source.read_level(0).astype(np.float32)
         rest, rows = split_sun(faces)
-        self.sun_rows, self.sun_texels = rows, len(rows)
+        self.sun_rows = rows
         if not len(rows):
             return source
         from .cube import CubeMap
@@ -138,6 +138,11 @@ class PrefilteredCube(Composite):
         smooth = CubeMap(self.ctx, env, label="smooth-env")
         temporary.append(smooth)
         return smooth
+
+    @property
+    def sun_texels(self) -> int:
+        """Texels split off as bright sources (0 without ``split_sun``)."""
+        return len(self.sun_rows)
 
     @property
     def view(self) -> Any:
