@@ -2,28 +2,34 @@
 
 With ``environment.prefilter = "sun"``, the texels far brighter than the sky are split off
 (`vkenv.ggx.split_sun`); the prefiltered map holds only the smooth remainder, and every
-pixel adds each bright texel with the GGX lobe of its own roughness:
+pixel adds the bright texels' part of the lobe integral at its own roughness. The ground
+truth reads the cube bilinearly, so the bright part is the lobe integrated over the
+bilinear field sum_k E_k T_k(l): E_k a texel's excess radiance and T_k its bilinear tent
+(half-width one texel on its cube face, integral omega_k). lights.glsl evaluates
 
-    sum_k  E_k omega_k D_k(h_k) (R.l_k) / W(alpha_k),    alpha_k^2 = alpha^2 + (r_k / 2)^2,
+    sum_k  E_k integral T_k(l) p(l) dl,     p(l) = D(h) (R.l) / W(alpha),
 
-E_k the texel's excess radiance, omega_k its solid angle, l_k its direction, h_k halfway
-between R and l_k, and W the lobe's integral. A texel is a small disc of angular radius
-r_k = sqrt(omega_k / pi), not a point: half of it in half-vector angle is added to the
-lobe's width in quadrature, so a narrow lobe (a near-mirror) sees a texel-sized disc rather
-than an aliased point, and a wide lobe sees the exact point sum.
+h halfway between R and l, W the lobe's integral. Far from R a tent is its centre with a
+second-order correction (p + var / 2 laplacian p, var = omega / 6 per axis); within a few
+texels, a 3 x 3 quadrature over the tent on its face (moments exact to the fifth). A lobe
+narrower than a texel would alias on any per-texel rule, so there the integral is split by
+a partition of unity in the angle from R: beyond about three texels the texels as above,
+within them rings of bilinear lookups of the bright field (the environment less the smooth
+remainder), which become the bilinear lookup at R as the lobe narrows to a mirror.
 
-Texels close together form clusters (a sun is one or a few): once the lobe is
-`CLUSTER_RATIO` times wider than a cluster's radius, the cluster counts as one light at its
-energy-weighted centre, with its radius as the disc (at roughness 0.5 the small sun is one
-light instead of 130 texels; a narrower lobe still sees every texel).
+Texels close together form clusters (a sun is one or a few): a cluster wholly outside the
+near part counts as one light at its energy-weighted centre once the lobe's width and its
+distance together exceed `CLUSTER_RATIO` times its radius (its energy's spread as the
+variance), so a pixel far from every sun sums a handful of lights, not every texel.
 
 The buffer (std430, set 0 binding 3 of the frame set; shaders/glsl/lights.glsl):
     uint count, uint clusters, 2 x uint padding
     float normaliser[NORMALISER_STEPS]   W(alpha) at alpha = i / (NORMALISER_STEPS - 1)
-    vec4 light[2 count]                  (direction xyz, (r / 2)^2), (excess rgb, omega),
-                                         sorted by cluster
-    vec4 cluster[3 clusters]             (direction, (r / 2)^2), (excess x omega rgb, r),
-                                         (first texel, texels, 0, 0)
+    vec4 light[2 count]                  (direction xyz, var), (excess rgb, omega),
+                                         sorted by cluster; var = omega / 6
+    vec4 cluster[3 clusters]             (direction, var), (excess x omega rgb, r),
+                                         (first texel, texels, 0, 0); var the
+                                         energy's per-axis spread, footprints included
 """
 
 from __future__ import annotations
@@ -36,7 +42,8 @@ NORMALISER_STEPS = 256
 HEADER_BYTES = 16 + 4 * NORMALISER_STEPS
 LIGHT_BYTES = 32
 CLUSTER_BYTES = 48
-# Mirrors lights.glsl: a cluster is one light once the lobe is this many times wider.
+# Mirrors lights.glsl: a cluster far enough from R (lobe width and distance together, in
+# its radii) is one light.
 CLUSTER_RATIO = 4.0
 # Texels join a cluster within this many of their own widths of its first texel; at most
 # MAX_CLUSTERS clusters are made, else (scattered bright texels) none.
@@ -100,7 +107,7 @@ def pack(sun: np.ndarray) -> bytes:
     order = np.concatenate(groups) if groups else np.arange(len(sun))
     rows = sun[order].astype(np.float64)
     texel_r = np.sqrt(rows[:, 7] / np.pi)  # the disc of a texel's solid angle
-    rows[:, 3] = (texel_r / 2) ** 2
+    rows[:, 3] = rows[:, 7] / 6  # per-axis variance of a texel's bilinear footprint
     table = []
     first = 0
     for g in groups:
@@ -111,7 +118,9 @@ def pack(sun: np.ndarray) -> bytes:
         centre /= np.linalg.norm(centre)
         spread = np.arccos(np.clip(part[:, :3] @ centre, -1.0, 1.0))
         radius = float((spread + texel_r[first : first + len(g)]).max())
-        table.append([*centre, (radius / 2) ** 2, *energy.sum(axis=0), radius, first, len(g), 0, 0])
+        # per-axis variance of the cluster's energy about its centre, footprints included
+        variance = float((weight * (spread**2 / 2 + part[:, 3])).sum() / weight.sum())
+        table.append([*centre, variance, *energy.sum(axis=0), radius, first, len(g), 0, 0])
         first += len(g)
     header = np.array([len(rows), len(table), 0, 0], np.uint32).tobytes()
     body = rows.astype(np.float32).tobytes() if len(rows) else np.zeros(8, np.float32).tobytes()
