@@ -336,9 +336,10 @@ def test_every_prefiltered_level_is_the_lobe_integral_in_its_own_orientation(ctx
 
 
 def test_prefiltered_lookup_at_and_between_levels(ctx):
-    """reflect.frag reads level (L - 1) roughness^(2/3) trilinearly: every pixel of a
+    """reflect.frag reads level (L - 1) roughness^(1/p) trilinearly: every pixel of a
     rendered sphere, swept over roughness at and between the stored levels, equals the
-    blend of the two nearest levels (read back from the GPU) at that fraction."""
+    blend of the two nearest levels (read back from the GPU) at that fraction. The renderer
+    is made with everything on, so every level exists from the start."""
     from vkenv.cubemap import sample_cube_bilinear
     from vkenv.prepare import prepare
 
@@ -352,17 +353,22 @@ def test_prefiltered_lookup_at_and_between_levels(ctx):
         }
     )
     # The scene's own environment replaced by the oriented one, through the host stage.
-    prepared = prepare(sc, float_output=True, environment=host_environment(src))
-    with Renderer(sc, context=ctx, float_output=True, prepared=prepared) as r:
+    env = host_environment(src)
+    prepared = prepare(sc, float_output=True, everything=True, environment=env)
+    with Renderer(sc, context=ctx, float_output=True, prepared=prepared, everything=True) as r:
+        layout = r.prefiltered.layout
+        assert (layout.first, layout.stored) == (0, layout.levels)
         levels = [r.prefiltered.read_level(k)[..., :3].astype(np.float64) for k in range(6)]
         directions, mask = direction_pass(r)
         d = directions[mask]
         last = len(levels) - 1
+        pre = r.prefiltered
         worst = {}
         for rough in np.round(np.arange(0.0, 1.0001, 0.05), 2):
             r.set_materials(Material(model="prefiltered", roughness=float(rough)))
+            assert r.prefiltered is pre  # every level was there: nothing is remade
             got = r.render()[..., :3].astype(np.float64)[mask]
-            lod = last * rough ** (2 / 3)
+            lod = layout.lod(float(rough))
             lo = int(np.floor(lod))
             hi, f = min(lo + 1, last), lod - lo
             want = (1 - f) * sample_cube_bilinear(levels[lo], d) + f * sample_cube_bilinear(
@@ -478,3 +484,36 @@ def test_normals_from_the_reflected_vector_are_the_spheres(ctx):
     cos = np.sum(n[sel] * p[sel], axis=-1)
     assert sel.sum() > 500 and np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 0.25
     assert np.allclose(v, -d)
+
+
+def test_prefiltered_map_makes_only_the_levels_its_materials_read(ctx):
+    """A rough sphere reads two neighbouring levels of the mapping: only those are made
+    (the image's face halved to the first of them), the planned bytes are the allocation,
+    and the picture is byte-identical to the one from the full map. A material set later
+    that reads a level never made remakes the map with every level."""
+    from vkenv.ggx import PrefilterLayout
+
+    sc = scene_from_dict(
+        {
+            "camera": {"eye": [0, 0.3, 3.2]},
+            "environment": {"source": "sky", "size": 64, "prefilter_samples": 32},
+            "render": {"width": 40, "height": 40},
+            "objects": [
+                {"shape": "sphere", "material": {"model": "prefiltered", "roughness": 0.6}}
+            ],
+        }
+    )
+    with Renderer(sc, context=ctx) as few, Renderer(sc, context=ctx, everything=True) as full:
+        layout = few.prefiltered.layout
+        assert layout == few.plan.prefilter
+        assert (layout.first, layout.last) == PrefilterLayout().reads(0.6) == (3, 4)
+        assert few.prefiltered.size == 64 >> 3 and few.prefiltered.levels == 2
+        item = next(i for i in few.plan.items if i.name.startswith("GGX-prefiltered"))
+        assert item.bytes == few.prefiltered.image.content_bytes
+        assert "levels 3..4 of 6" in item.why
+        assert full.prefiltered.layout.stored == 6
+        assert np.array_equal(few.render(), full.render())
+        few.set_materials(Material(model="prefiltered", roughness=0.1))
+        assert few.prefiltered.layout == layout.full()
+        full.set_materials(Material(model="prefiltered", roughness=0.1))
+        assert np.array_equal(few.render(), full.render())

@@ -88,7 +88,8 @@ def test_prefiltered_map_is_planned_at_the_cube_actually_sampled():
     plan = prepare(sc).plan
     assert plan.cube_size < 512
     pre = next(i for i in plan.items if i.name.startswith("GGX-prefiltered"))
-    assert pre.bytes == cube_bytes(plan.cube_size, "rgba16f", plan.prefilter_levels)
+    layout = plan.prefilter
+    assert pre.bytes == cube_bytes(plan.cube_size >> layout.first, "rgba16f", layout.stored)
 
 
 def test_every_registered_model_prepares():

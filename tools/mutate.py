@@ -51,26 +51,26 @@ MUTANTS = (
     Mutant(
         "prefilter level mapping exponent",
         "vkenv/ggx.py",
-        "return (level / (levels - 1)) ** 1.5",
-        "return (level / (levels - 1)) ** 1.25",
+        "return (level / (levels - 1)) ** p if levels > 1 else 0.0",
+        "return (level / (levels - 1)) ** (p * 0.8) if levels > 1 else 0.0",
     ),
     Mutant(
         "prefilter lookup exponent",
-        "shaders/glsl/reflect.frag",
-        "pow(roughness, 2.0 / 3.0) * last",
-        "pow(roughness, 0.6) * last",
+        "vkenv/ggx.py",
+        "return (float(self.levels - 1), 1.0 / self.exponent, float(self.first), 0.0)",
+        "return (float(self.levels - 1), 0.6, float(self.first), 0.0)",
     ),
     Mutant(
         "prefilter lookup level count",
         "shaders/glsl/reflect.frag",
-        "float last = float(textureQueryLevels(prefiltered) - 1);",
-        "float last = float(textureQueryLevels(prefiltered));",
+        "c = textureLod(prefiltered, str, max(pow(roughness, m.y) * m.x - m.z, 0.0)).rgb;",
+        "c = textureLod(prefiltered, str, max(pow(roughness, m.y) * m.x, 0.0)).rgb;",
     ),
     Mutant(
         "prefilter level roughness shifted",
         "vkenv/gpu/prefilter.py",
-        "rough = level_roughness(level, self.levels)",
-        "rough = level_roughness(min(level + 1, self.levels - 1), self.levels)",
+        "rough = self.layout.roughness(k)",
+        "rough = self.layout.roughness(min(k + 1, self.layout.levels - 1))",
     ),
     Mutant(
         "FIS level bias dropped",
@@ -86,9 +86,9 @@ MUTANTS = (
     ),
     Mutant(
         "prefiltered levels in the plan",
-        "vkenv/plan.py",
-        "pre_levels = max(1, min(PREFILTER_LEVELS, levels))",
-        "pre_levels = max(1, min(PREFILTER_LEVELS - 1, levels))",
+        "vkenv/ggx.py",
+        "    return replace(full, first=first, last=max(b for _, b in reads))",
+        "    return replace(full, first=first, last=max(a for a, _ in reads))",
     ),
     # -- conventions: faces, equirect, reflection ------------------------------------------
     Mutant(

@@ -13,22 +13,93 @@ exact solid angle, with L read by the same seamless bilinear lookup as the GPU.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
+
 import numpy as np
 
 from .cubemap import face_texel_directions, sample_cube_bilinear
 
-# Levels of the GGX-prefiltered map (vkenv/gpu/prefilter.py): level k of L holds
-# roughness `level_roughness(k, L)`, and reflect.frag reads level (L - 1) roughness^(2/3).
+# The GGX-prefiltered map (vkenv/gpu/prefilter.py): level k of L holds roughness
+# (k / (L - 1))^PREFILTER_EXPONENT, its face the cube's halved k times, and reflect.frag
+# reads level (L - 1) roughness^(1 / PREFILTER_EXPONENT). L and the exponent were chosen
+# from the measured worst case over the roughness sweep (tools/prefilter_layout.py,
+# docs/accuracy.md "Levels where the error is").
 PREFILTER_LEVELS = 6
+PREFILTER_EXPONENT = 1.5
 
 
-def level_roughness(level: int, levels: int) -> float:
-    """The documented mapping: level k of ``levels`` holds roughness (k / (levels - 1))^1.5.
+def level_roughness(level: int, levels: int, exponent: float | None = None) -> float:
+    """The roughness level ``level`` of ``levels`` holds: (level / (levels - 1))^exponent.
 
     A linear mapping put roughness 0.1 halfway between the mirror level and a 0.2 lobe, and
     blending two lobes does not make the lobe between them: 6.1% error at roughness 0.1 on
-    the smooth sky against 1.0% with this one (docs/accuracy.md)."""
-    return (level / (levels - 1)) ** 1.5 if levels > 1 else 0.0
+    the smooth sky against 1.0% with the exponent 1.5 (docs/accuracy.md)."""
+    p = PREFILTER_EXPONENT if exponent is None else exponent
+    return (level / (levels - 1)) ** p if levels > 1 else 0.0
+
+
+@dataclass(frozen=True)
+class PrefilterLayout:
+    """Which levels of the prefiltered map exist. The mapping has ``levels`` levels (level k
+    holds `level_roughness`); only ``first`` .. ``last`` are stored, in an image whose face
+    is the cube's halved ``first`` times: levels no material reads are never made."""
+
+    levels: int = PREFILTER_LEVELS
+    exponent: float = PREFILTER_EXPONENT
+    first: int = 0
+    last: int = PREFILTER_LEVELS - 1
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.first <= self.last < self.levels:
+            raise ValueError(f"prefilter layout: levels {self.first}..{self.last} of {self.levels}")
+
+    @property
+    def stored(self) -> int:
+        return self.last - self.first + 1
+
+    def roughness(self, level: int) -> float:
+        """The roughness of level ``level`` of the whole mapping."""
+        return level_roughness(level, self.levels, self.exponent)
+
+    def lod(self, roughness: float) -> float:
+        """The level of the whole mapping a material of ``roughness`` reads."""
+        return (max(roughness, 0.0) ** (1.0 / self.exponent)) * (self.levels - 1)
+
+    def reads(self, roughness: float) -> tuple[int, int]:
+        """The two levels trilinear filtering blends at ``roughness``."""
+        lod = min(self.lod(roughness), self.levels - 1)
+        return math.floor(lod), math.ceil(lod)
+
+    def holds(self, other: PrefilterLayout) -> bool:
+        """Whether this map has every level ``other`` needs (the same mapping)."""
+        same = (self.levels, self.exponent) == (other.levels, other.exponent)
+        return same and self.first <= other.first and other.last <= self.last
+
+    def full(self) -> PrefilterLayout:
+        """Every level of the same mapping."""
+        return replace(self, first=0, last=self.levels - 1)
+
+    def uniforms(self) -> tuple[float, float, float, float]:
+        """reflect.frag's frame.prefilter: lod = roughness^y * x - z."""
+        return (float(self.levels - 1), 1.0 / self.exponent, float(self.first), 0.0)
+
+
+def prefilter_layout(
+    roughness: Iterable[float], *, keep_level0: bool = False, chain: int | None = None
+) -> PrefilterLayout:
+    """The levels materials of these roughness values read (all of them for none given).
+    ``keep_level0`` keeps the base level (the per-pixel sources read the smooth remainder
+    there); ``chain`` is the most levels the cube's mip chain allows."""
+    levels = PREFILTER_LEVELS if chain is None else max(1, min(PREFILTER_LEVELS, chain))
+    full = PrefilterLayout(levels, PREFILTER_EXPONENT, 0, levels - 1)
+    values = list(roughness)
+    if not values:
+        return full
+    reads = [full.reads(r) for r in values]
+    first = 0 if keep_level0 else min(a for a, _ in reads)
+    return replace(full, first=first, last=max(b for _, b in reads))
 
 
 def ggx_d(cos_h: np.ndarray, alpha: float) -> np.ndarray:

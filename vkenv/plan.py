@@ -25,12 +25,12 @@ from .formats import (
     target_format,
 )
 from .geometry import Mesh
-from .ggx import PREFILTER_LEVELS
+from .ggx import PrefilterLayout, prefilter_layout
 from .scene import Scene
 
 CONVEX_SHAPES = ("sphere", "cube")
 # The Frame uniform block: four mat4 and a vec4 (shaders/glsl/frame.glsl).
-FRAME_BYTES = 4 * 64 + 16
+FRAME_BYTES = 4 * 64 + 2 * 16
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class Plan:
     depth: bool
     skybox: bool
     prefiltered: bool
-    prefilter_levels: int
+    prefilter: PrefilterLayout  # the levels of the prefiltered map that are made
     samples: int
     # The render pass's draws in order: with no depth buffer the background goes first
     # and the one convex object over it; with depth the skybox is drawn last, depth-tested
@@ -243,23 +243,32 @@ def _mesh_items(meshes: Mapping[tuple, Mesh]) -> list[Item]:
 
 def _prefilter_item(
     scene: Scene, size: int, levels: int, everything: bool
-) -> tuple[bool, int, Item]:
-    """Whether the GGX-prefiltered map exists, its level count, and its item."""
-    uses_prefilter = any(o.material.spec.prefiltered for o in scene.objects)
-    prefiltered = uses_prefilter or everything
-    pre_levels = max(1, min(PREFILTER_LEVELS, levels))
+) -> tuple[bool, PrefilterLayout, Item]:
+    """Whether the GGX-prefiltered map exists, the levels it holds, and its item."""
+    readers = [o.material for o in scene.objects if o.material.spec.prefiltered]
+    prefiltered = bool(readers) or everything
+    split = scene.environment.prefilter == "sun"
+    layout = prefilter_layout(
+        [] if everything else [m.roughness for m in readers], keep_level0=split, chain=levels
+    )
     why = (
         "a prefiltered material reads it"
-        if uses_prefilter
+        if readers
         else ("everything on" if everything else "no material reads it")
     )
+    if prefiltered and layout.stored < layout.levels:
+        why += (
+            f"; the materials read levels {layout.first}..{layout.last} of "
+            f"{layout.levels}, the rest are never made"
+        )
+    face = max(1, size >> layout.first)
     item = Item(
-        f"GGX-prefiltered cube {size}² {PREFILTERED_FORMAT}, {pre_levels} levels (compute)",
+        f"GGX-prefiltered cube {face}² {PREFILTERED_FORMAT}, {layout.stored} levels (compute)",
         prefiltered,
         why,
-        cube_bytes(size, PREFILTERED_FORMAT, pre_levels) if prefiltered else 0,
+        cube_bytes(face, PREFILTERED_FORMAT, layout.stored) if prefiltered else 0,
     )
-    return prefiltered, pre_levels, item
+    return prefiltered, layout, item
 
 
 def lights_rows(scene: Scene, env: HostEnvironment, size: int, prefiltered: bool) -> int:
@@ -325,7 +334,7 @@ def make_plan(
         levels, why_levels = needed_levels(scene, size)
     base = int(math.log2(env.size // size))
     items += _environment_items(scene, env, size, levels, base, why_levels)
-    prefiltered, pre_levels, item = _prefilter_item(scene, size, levels, everything)
+    prefiltered, layout, item = _prefilter_item(scene, size, levels, everything)
     items.append(item)
     items.append(_lights_item(scene, env, size, prefiltered))
     depth, why_depth = _depth(scene, everything)
@@ -347,7 +356,7 @@ def make_plan(
         depth=depth,
         skybox=bg,
         prefiltered=prefiltered,
-        prefilter_levels=pre_levels,
+        prefilter=layout,
         samples=scene.render.samples,
         draw_order=("objects", "skybox") if depth else ("skybox", "objects"),
         items=tuple(items),

@@ -20,6 +20,7 @@ from . import geometry
 from .envdata import HostEnvironment, host_environment
 from .environment import load_environment
 from .formats import mip_levels
+from .ggx import PrefilterLayout
 from .plan import Plan, make_plan
 from .scene import Camera, Scene, SceneObject
 from .transforms import look_at, model_matrix, perspective, to_std140
@@ -204,8 +205,16 @@ def frame_matrices(scene: Scene, camera: Camera | None = None) -> FrameMatrices:
     return FrameMatrices(view, proj, np.linalg.inv(view), np.linalg.inv(proj))
 
 
-def frame_uniforms(scene: Scene, camera: Camera | None = None) -> bytes:
-    """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure."""
+def frame_uniforms(
+    scene: Scene, camera: Camera | None = None, prefilter: PrefilterLayout | None = None
+) -> bytes:
+    """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure and
+    the stored levels of the prefiltered map (``prefilter``, the full mapping if None)."""
     m = frame_matrices(scene, camera)
     exposure = np.array([scene.render.exposure, 0, 0, 0], np.float32).tobytes()
-    return to_std140(m.view, m.proj, m.inv_view, m.inv_proj) + exposure
+    layout = (prefilter or PrefilterLayout()).uniforms()
+    return (
+        to_std140(m.view, m.proj, m.inv_view, m.inv_proj)
+        + exposure
+        + np.array(layout, np.float32).tobytes()
+    )

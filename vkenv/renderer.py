@@ -205,12 +205,18 @@ class Renderer:
         self.lights.write(lights.pack(rows))
 
     def _set_prefiltered(self, prepared: Prepared) -> None:
-        """Make (or remake, for new prefilter settings) the prefiltered map when the plan
-        has one or a material reads it."""
+        """Make (or remake, for new prefilter settings or levels no one made yet) the
+        prefiltered map when the plan has one or a material reads it."""
         env = prepared.scene.environment
         want, split = env.prefilter_samples, env.prefilter == "sun"
+        need = prepared.plan.prefilter if prepared.plan.prefiltered else self.plan.prefilter
         pre = self.prefiltered
-        if pre is not None and (pre.samples != want or pre.split_sun != split):
+        layout = need
+        if pre is not None and (
+            pre.samples != want or pre.split_sun != split or not pre.layout.holds(need)
+        ):
+            # keep the levels it had, or (a material reads one never made) make them all
+            layout = pre.layout if pre.layout.holds(need) else need.full()
             self._parts.remove(pre)
             pre.destroy()
             self.prefiltered = None
@@ -223,7 +229,7 @@ class Renderer:
                     self.ctx,
                     self.cube,
                     samples=want,
-                    levels=self.plan.prefilter_levels,
+                    layout=layout,
                     split_sun=split,
                     seamless=env.seamless,
                 )
@@ -362,8 +368,10 @@ class Renderer:
 
     # -- frames -------------------------------------------------------------------------
     def frame_uniforms(self, camera: Camera) -> bytes:
-        """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure."""
-        return frame_uniforms(self.scene, camera)
+        """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure,
+        and the levels the prefiltered map holds."""
+        pre = self.prefiltered.layout if self.prefiltered is not None else None
+        return frame_uniforms(self.scene, camera, pre)
 
     def render(self, camera: Camera | None = None) -> np.ndarray:
         """Render one frame.

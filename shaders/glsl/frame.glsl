@@ -12,6 +12,8 @@ layout(set = 0, binding = 0, std140) uniform Frame {
     mat4 inv_view;   // eye -> world: turns eye-space reflections into lookup vectors
     mat4 inv_proj;
     vec4 exposure;   // x: exposure multiplier
+    vec4 prefilter;  // the prefiltered map's levels (vkenv.ggx.PrefilterLayout.uniforms):
+                     // level of roughness r in the stored map = r^y * x - z
 } frame;
 
 layout(set = 0, binding = 1) uniform samplerCube env;

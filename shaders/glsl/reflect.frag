@@ -11,8 +11,9 @@
 //   2 blend        Kr * (texture(env, r) * (1 - roughness) + textureLod(env, r, lod) * roughness)
 //   3 mc           Kr * GGX lobe around r by SAMPLES importance samples (ggx.glsl), each
 //                  read at level 0, or at its filtered-importance-sampling level if FILTERED
-//   4 prefiltered  Kr * textureLod(prefiltered, r, roughness^(2/3) * (levels - 1)): level
-//                  k holds roughness (k / (levels - 1))^1.5 (vkenv/ggx.py); plus the bright
+//   4 prefiltered  Kr * textureLod(prefiltered, r, roughness^(1/p) * (L - 1) - first): level
+//                  k of L holds roughness (k / (L - 1))^p, levels first.. stored (vkenv/ggx.py
+//                  PrefilterLayout, frame.prefilter); plus the bright
 //                  sources of the light list at this roughness (lights.glsl)
 //   5 direction    the world-space reflected direction itself (a diagnostic and the input
 //                  of the reference integrator), unshaded and untone-mapped
@@ -55,8 +56,8 @@ void main() {
                              uvec2(gl_FragCoord.xy), vec2(0.0), face);
         c = lobe.a > 0.0 ? lobe.rgb / lobe.a : textureLod(env, R, 0.0).rgb;
     } else if (MATERIAL == 4) {
-        float last = float(textureQueryLevels(prefiltered) - 1);
-        c = textureLod(prefiltered, str, pow(roughness, 2.0 / 3.0) * last).rgb;
+        vec4 m = frame.prefilter;
+        c = textureLod(prefiltered, str, max(pow(roughness, m.y) * m.x - m.z, 0.0)).rgb;
         if (lights.count > 0u) {
             c += bright_sources_at(str, roughness * roughness, float(textureSize(env, 0).x));
         }

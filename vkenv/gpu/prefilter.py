@@ -1,10 +1,12 @@
 """The GGX-prefiltered cube map: one mip level per roughness, made by a compute shader once
 per environment (shaders/glsl/prefilter_ggx.comp).
 
-Level k of L holds roughness (k / (L - 1))^1.5: level 0 is the source itself (roughness 0),
-the last level roughness 1, and the levels crowd towards small roughness, where a lobe
-changes fastest (with L = 6: 0, 0.09, 0.25, 0.46, 0.72, 1). Materials read the level
-(L - 1) roughness^(2/3), and trilinear filtering between levels interpolates roughness.
+Level k of L holds roughness (k / (L - 1))^p (vkenv.ggx.PrefilterLayout): level 0 is the
+source itself (roughness 0), the last level roughness 1, and the levels crowd towards
+small roughness, where a lobe changes fastest (with L = 6, p = 1.5: 0, 0.09, 0.25, 0.46,
+0.72, 1). Materials read the level (L - 1) roughness^(1/p), and trilinear filtering between
+levels interpolates roughness. Only the levels a layout names are made: the image's level
+i is the mapping's level first + i, its face the source's halved first + i times.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 
 from ..envdata import CubeFaces, HostEnvironment, Sanitized
 from ..formats import PREFILTERED_FORMAT, cube_format
-from ..ggx import PREFILTER_LEVELS, level_roughness, split_sun
+from ..ggx import PrefilterLayout, split_sun
 from .commands import GENERAL, SHADER_READ, UNDEFINED
 from .compute import ComputeProgram
 from .context import Context
@@ -48,7 +50,7 @@ class PrefilteredCube(Composite):
         source: Any,
         *,
         samples: int = 512,
-        levels: int = PREFILTER_LEVELS,
+        layout: PrefilterLayout | None = None,
         label: str = "prefiltered",
         split_sun: bool = False,
         seamless: bool = True,
@@ -56,8 +58,15 @@ class PrefilteredCube(Composite):
         self.ctx, self.label, self.samples = ctx, label, samples
         self.split_sun, self.seamless = split_sun, seamless
         self.sun_rows = np.zeros((0, 8), np.float32)
-        self.size = source.size
-        self.levels = max(1, min(levels, source.levels))
+        layout = layout or PrefilterLayout()
+        if layout.levels > source.levels:
+            raise ValueError(
+                f"{layout.levels} prefiltered levels from a {source.levels}-level cube"
+            )
+        self.layout = layout
+        self.source_size = source.size
+        self.size = max(1, source.size >> layout.first)
+        self.levels = layout.stored
         super().__init__()
         try:
             self._build(source)
@@ -66,13 +75,13 @@ class PrefilteredCube(Composite):
             raise
 
     def _build(self, source: Any) -> None:
-        ctx, n = self.ctx, self.size
+        ctx, n = self.ctx, self.source_size
         self.image = self._own(
             Image(
                 ctx,
                 self.label,
-                n,
-                n,
+                self.size,
+                self.size,
                 PREFILTERED_FORMAT,
                 ("sampled", "storage", "transfer-src"),
                 layers=6,
@@ -97,8 +106,9 @@ class PrefilteredCube(Composite):
                 dset.write_image(0, smooth.view, smooth.sampler)
                 dset.write_image(1, view, None, GENERAL)
                 dset.write_image(2, texels, smooth.sampler)
-                size = max(1, n >> level)
-                rough = level_roughness(level, self.levels)
+                k = self.layout.first + level
+                size = max(1, n >> k)
+                rough = self.layout.roughness(k)
                 push = struct.pack(PREFILTER_PUSH, size, self.samples, rough, float(n))
                 groups = math.ceil(size / GROUP)
                 jobs.append(DispatchRecord(program, dset, push, (groups, groups, 6)))
