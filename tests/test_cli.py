@@ -123,3 +123,121 @@ def test_turntable_numbered_frames_and_animation(tmp_path):
     assert res.returncode == 0, res.stderr
     with Image.open(tmp_path / "spin.gif") as im:
         assert im.n_frames == 3
+
+
+def test_animations_keep_the_colours_of_the_frames(tmp_path):
+    """The GIF shares one palette over all frames, dithered: averaged over 4x4 blocks (what
+    the eye sees of dithering) no block of any frame is more than 8/255 from the PNG frame
+    (a per-frame median-cut palette was 60/255 off on the thin coloured posts); the WebP is
+    lossless, equal to the PNG frames byte for byte."""
+    from PIL import ImageSequence
+
+    def run(out):
+        res = vkenv("render", "--size", "96x72", "--turntable", "6", "-q", "-o", tmp_path / out)
+        assert res.returncode == 0, res.stderr
+
+    run("f/p.png")
+    run("spin.gif")
+    run("spin.webp")
+    png = [
+        np.asarray(Image.open(tmp_path / f"f/p_{i:04d}.png").convert("RGB"), float)
+        for i in range(6)
+    ]
+
+    def frames(name):
+        with Image.open(tmp_path / name) as im:
+            return [np.asarray(f.convert("RGB"), float) for f in ImageSequence.Iterator(im)]
+
+    def blocks(a):
+        return a.reshape(18, 4, 24, 4, 3).mean(axis=(1, 3))
+
+    gif, webp = frames("spin.gif"), frames("spin.webp")
+    assert len(gif) == len(webp) == 6
+    assert max(np.abs(blocks(g) - blocks(p)).max() for g, p in zip(gif, png, strict=True)) <= 8
+    assert all(np.array_equal(w, p) for w, p in zip(webp, png, strict=True))
+
+
+@pytest.mark.parametrize("fps", ["0", "-5", "nan", "inf"])
+def test_bad_fps_is_refused_before_rendering(tmp_path, fps):
+    res = vkenv("render", "--turntable", "3", "--fps", fps, "-o", tmp_path / "s.gif")
+    assert res.returncode == 1 and "--fps" in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "s.gif").exists()
+
+
+def _device(index, type_, name, reasons=()):
+    from vkenv.gpu.devices import DeviceInfo
+
+    return DeviceInfo(index, name, type_, "1.3", 0, True, tuple(reasons), (1, 4))
+
+
+def test_a_real_gpu_is_preferred_to_lavapipe_unless_one_is_named(monkeypatch):
+    from vkenv.errors import GpuError
+    from vkenv.gpu.devices import choose_device
+
+    monkeypatch.delenv("VKENV_DEVICE", raising=False)
+    lavapipe = _device(0, "CPU", "llvmpipe (LLVM 15)")
+    igpu = _device(1, "integrated GPU", "Intel Iris")
+    dgpu = _device(2, "discrete GPU", "NVIDIA H100")
+    broken = _device(3, "discrete GPU", "Old GPU", ["Vulkan 1.0 < 1.1"])
+    assert choose_device([lavapipe, igpu, dgpu, broken], None) is dgpu
+    assert choose_device([lavapipe, igpu], None) is igpu
+    assert choose_device([lavapipe, broken], None) is lavapipe
+    assert choose_device([lavapipe, dgpu], "llvm") is lavapipe
+    monkeypatch.setenv("VKENV_DEVICE", "0")
+    assert choose_device([lavapipe, dgpu], None) is lavapipe
+    with pytest.raises(GpuError, match="cannot be used"):
+        choose_device([lavapipe, broken], "1")
+
+
+@pytest.mark.vulkan
+def test_help_lists_the_sample_counts_of_this_device():
+    from vkenv.gpu.devices import choose_device, list_devices
+
+    dev = choose_device(list_devices(), None)
+    res = vkenv("render", "--help")
+    assert res.returncode == 0
+    text = " ".join(res.stdout.split())
+    assert f"this device supports {', '.join(map(str, dev.sample_counts))} on" in text
+
+
+@pytest.mark.vulkan
+def test_plan_refuses_samples_the_device_cannot_do():
+    from vkenv.gpu.devices import choose_device, list_devices
+
+    dev = choose_device(list_devices(), None)
+    bad = next(s for s in (1, 2, 4, 8) if s not in dev.sample_counts)
+    res = vkenv("plan", "--samples", str(bad))
+    assert res.returncode == 1
+    assert f"it supports {list(dev.sample_counts)}" in res.stderr
+
+
+@pytest.mark.vulkan
+def test_env_flag_paths_are_relative_to_the_current_folder(tmp_path):
+    """`--env studio.png` with no scene file reads ./studio.png (it used to look in the
+    package's scene folder); a scene file's own source stays relative to the scene file."""
+    rgb = (np.random.default_rng(1).random((16, 32, 3)) * 255).astype(np.uint8)
+    Image.fromarray(rgb).save(tmp_path / "studio.png")
+    res = vkenv("render", "--env", "studio.png", "--size", "24x24", "-o", "o.png", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    (tmp_path / "scenes").mkdir()
+    Image.fromarray(rgb[::-1]).save(tmp_path / "scenes" / "studio.png")
+    (tmp_path / "scenes" / "s.toml").write_text('[environment]\nsource = "studio.png"\n')
+    res = vkenv("render", "scenes/s.toml", "--size", "24x24", "-o", "p.png", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    a = np.asarray(Image.open(tmp_path / "o.png"))
+    b = np.asarray(Image.open(tmp_path / "p.png"))
+    assert not np.array_equal(a, b)  # each read its own file
+
+
+def test_a_closed_pipe_ends_quietly(tmp_path):
+    import subprocess
+    import sys
+
+    p = subprocess.run(
+        f"{sys.executable} -m vkenv.cli render --help | head -1",
+        shell=True,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr

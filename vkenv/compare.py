@@ -135,17 +135,19 @@ def compare_gl(
     vk_context: Any = None,
     gl_context: Any = None,
     flip: bool = True,
+    device: int | str | None = None,
 ) -> Comparison:
     """Render ``scene`` through Vulkan and OpenGL and compare the pictures.
 
-    ``frames`` timed frames each (after one untimed); contexts may be shared (tests).
+    ``frames`` timed frames each (after one untimed); contexts may be shared (tests);
+    ``device`` picks the Vulkan device when no context is given.
     """
     from .gl import GLRenderer
     from .renderer import Renderer
 
     with GLRenderer(scene, context=gl_context) as g:
         gl_img, gl_ms = _median_frame(g, frames)
-    with Renderer(scene, context=vk_context) as r:
+    with Renderer(scene, context=vk_context, device=device) as r:
         vk_img, vk_ms = _median_frame(r, frames)
     return Comparison(vk_img, gl_img, difference(vk_img, gl_img, flip=flip), vk_ms, gl_ms)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+from pathlib import Path
 from typing import Any
 
 from ..errors import SceneError
@@ -42,6 +43,19 @@ def _parse(spec: Spec, text: str, flag: str) -> Any:
             else "X,Y,Z"
         )
         raise SceneError(f"command line: {flag}: expected {want}, got {text!r}") from None
+
+
+def _from_cwd(value: Any) -> Any:
+    """A source given on the command line: file names are relative to the current folder
+    (a scene file's own fields stay relative to the scene file)."""
+    from ..environment import PROCEDURAL
+
+    def one(p: str) -> str:
+        return p if p in PROCEDURAL or Path(p).is_absolute() else str(Path.cwd() / p)
+
+    if isinstance(value, str):
+        return one(value)
+    return type(value)(one(p) for p in value)
 
 
 def _argument(key: str, spec: Spec, default: Any) -> dict[str, Any]:
@@ -90,13 +104,29 @@ def flag_fields() -> list[tuple[str, str, Spec, Any]]:
     return out
 
 
+class _DeviceSamples:
+    """The sample counts the device in use supports, looked up only when help is shown."""
+
+    def __str__(self) -> str:
+        try:
+            from ..gpu.devices import choose_device, list_devices
+
+            dev = choose_device(list_devices(), None)
+        except Exception as exc:  # help must print even without a usable device
+            return f"unknown ({exc})"
+        return f"{', '.join(map(str, dev.sample_counts))} on {dev.name}"
+
+
 def add_scene_flags(p: argparse.ArgumentParser) -> None:
     """Flags that override the scene file, shared by every command that renders."""
     p.add_argument("--size", type=_size, metavar="WxH", help="image size, e.g. 1024x768")
     for section, key, spec, default in flag_fields():
-        p.add_argument(
-            flag_name(spec, default), dest=f"{section}.{key}", **_argument(key, spec, default)
-        )
+        kw = _argument(key, spec, default)
+        if (section, key) == ("render", "samples"):
+            kw["help"] += "; this device supports %(device_samples)s"
+        action = p.add_argument(flag_name(spec, default), dest=f"{section}.{key}", **kw)
+        if (section, key) == ("render", "samples"):
+            action.device_samples = _DeviceSamples()  # type: ignore[attr-defined]
     p.add_argument("--device", help="Vulkan device index or name (see 'vkenv devices')")
     p.add_argument(
         "--everything",
@@ -120,7 +150,8 @@ def apply_flags(args: argparse.Namespace, scene: Scene) -> Scene:
             flag = flag_name(spec, default)
             if spec.kind in ("vec3", "colour"):
                 v = _parse(spec, v, flag)
-            values[section][key] = check_value(spec, v, at, flag)
+            v = check_value(spec, v, at, flag)
+            values[section][key] = _from_cwd(v) if spec.kind == "source" else v
     material = values.pop("material")
     scene = scene.with_overrides(**values)
     if material:

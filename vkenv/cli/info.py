@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ..errors import VkenvError
+from ..errors import SceneError, VkenvError
 from ..images import FLOAT_OUTPUT_SUFFIXES
 from ..scene import default_scene, load_scene
 from .flags import add_scene_flags, apply_flags
@@ -44,9 +44,23 @@ def cmd_plan(args: argparse.Namespace) -> int:
     scene = apply_flags(args, scene)
     floats = Path(args.output).suffix.lower() in FLOAT_OUTPUT_SUFFIXES
     plan = prepare(scene, float_output=floats, everything=args.everything).plan
+    from ..gpu.devices import choose_device, list_devices
+
+    try:
+        dev = choose_device(list_devices(), args.device)
+    except VkenvError as exc:
+        if args.device is not None:
+            raise
+        dev, why = None, str(exc)  # a plan needs no device; say there is none
+    if dev is not None and scene.render.samples not in dev.sample_counts:
+        raise SceneError(
+            f"render.samples = {scene.render.samples} is not supported by {dev.name}; "
+            f"it supports {list(dev.sample_counts)}"
+        )
     print(
         f"plan for {scene.name} ({scene.render.width}x{scene.render.height}, "
-        f"{len(scene.objects)} objects{', everything on' if args.everything else ''}):"
+        f"{len(scene.objects)} objects{', everything on' if args.everything else ''}) "
+        + (f"on {dev.name}:" if dev is not None else f"(no Vulkan device: {why}):")
     )
     print(format_plan(plan))
     return 0
@@ -70,7 +84,8 @@ def cmd_devices(args: argparse.Namespace) -> int:
         print(f"no device used: {reason}")
         return 1
     print(
-        "* = used by default (lavapipe unless --device or VKENV_DEVICE names another)"
+        "* = used by default (a GPU before lavapipe, unless --device or the environment "
+        "variable VKENV_DEVICE names another)"
         if args.device is None
         else f"* = selected by --device {args.device}"
     )

@@ -93,7 +93,7 @@ def cmd_compare_gl(args: argparse.Namespace) -> int:
         check_writable(p)
     if args.frames < 1:
         raise SceneError("command line: --frames: must be at least 1")
-    c = compare_gl(scene, frames=args.frames)
+    c = compare_gl(scene, frames=args.frames, device=args.device)
     d = c.difference
     write_png(outs["vulkan"], c.vulkan)
     write_png(outs["opengl"], c.opengl)
@@ -147,8 +147,10 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
     scene = load_scene(args.scene or assets_dir() / "scenes" / "accuracy.toml")
     if args.env:
+        from .flags import _from_cwd
+
         scene_from_dict({"environment": {"source": args.env}}, "command line")
-        scene = scene.with_overrides(environment={"source": args.env})
+        scene = scene.with_overrides(environment={"source": _from_cwd(args.env)})
     rough = _roughness(args.roughness)
     if not all(0 <= r <= 1 for r in rough):
         raise SceneError(f"command line: --roughness: values must be in [0, 1], got {rough}")
@@ -175,22 +177,26 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     for p in outs.values():
         check_writable(p)
     say = None if args.quiet else (lambda m: print(f"vkenv accuracy: {m}", file=sys.stderr))
-    rows, refs = run_accuracy(
-        scene,
-        methods=default_methods(names, mc, pre),
-        roughness=rough,
-        size=args.size,
-        reference_samples=args.reference_samples,
-        frames=args.frames,
-        progress=say,
-    )
     from ..accuracy import headline_table, plot_sweep, summarise, write_csv
     from ..accuracy.mirror import mirror_study, mirror_table
     from ..accuracy.report import model_cost_table
+    from ..gpu import Context
 
-    if say:
-        say("mirror: automatic, point-sampled and supersampled against the pixel-area average")
-    mirrors = mirror_table(mirror_study(scene, size=args.size, factor=8), 8)
+    with Context(args.device) as ctx:
+        rows, refs = run_accuracy(
+            scene,
+            methods=default_methods(names, mc, pre),
+            roughness=rough,
+            size=args.size,
+            reference_samples=args.reference_samples,
+            frames=args.frames,
+            progress=say,
+            context=ctx,
+        )
+        if say:
+            say("mirror: automatic, point-sampled and supersampled against the pixel-area average")
+        study = mirror_study(scene, size=args.size, factor=8, context=ctx)
+    mirrors = mirror_table(study, 8)
 
     src = scene.environment.source
     title = f"{scene.name}, environment {src}, {args.size}x{args.size}"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -53,6 +54,30 @@ class _Progress:
             sys.stderr.write("\n")
 
 
+def write_animation(path: Path, frames: list[Any], fps: float) -> None:
+    """An animated GIF or WebP of ``frames`` ((H, W, 3) uint8 sRGB). The GIF shares one
+    palette over every frame (chosen from all of them) with Floyd-Steinberg dithering, so
+    colours neither shift nor flicker from frame to frame and gradients do not band; the
+    WebP is lossless."""
+    from PIL import Image
+
+    ims = [Image.fromarray(f) for f in frames]
+    duration = max(1, round(1000 / fps))
+    if path.suffix.lower() == ".gif":
+        step = max(1, len(ims) // 16)  # the palette from up to 16 frames side by side
+        sample = ims[::step]
+        w, h = sample[0].size
+        sheet = Image.new("RGB", (w * len(sample), h))
+        for i, im in enumerate(sample):
+            sheet.paste(im, (i * w, 0))
+        palette = sheet.quantize(256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+        ims = [im.quantize(palette=palette, dither=Image.Dither.FLOYDSTEINBERG) for im in ims]
+        options = {"format": "GIF", "optimize": False, "disposal": 1}
+    else:
+        options = {"format": "WEBP", "lossless": True, "quality": 100, "method": 4}
+    ims[0].save(path, save_all=True, append_images=ims[1:], loop=0, duration=duration, **options)
+
+
 def _turntable(renderer: Any, path: Path, n: int, fps: float, quiet: bool) -> list[Path]:
     progress = _Progress(n, quiet)
     animated = path.suffix.lower() in ANIMATED_SUFFIXES
@@ -67,21 +92,7 @@ def _turntable(renderer: Any, path: Path, n: int, fps: float, quiet: bool) -> li
         progress.step(i)
     progress.done()
     if animated:
-        from PIL import Image
-
-        ims = [Image.fromarray(f) for f in frames]
-        fmt = "GIF" if path.suffix.lower() == ".gif" else "WEBP"
-        atomic_write(
-            path,
-            lambda p: ims[0].save(
-                p,
-                format=fmt,
-                save_all=True,
-                append_images=ims[1:],
-                loop=0,
-                duration=round(1000 / fps),
-            ),
-        )
+        atomic_write(path, lambda p: write_animation(p, frames, fps))
         written.append(path)
     return written
 
@@ -100,10 +111,13 @@ def add_render_parser(sub: Any) -> None:
         "--output",
         default="render.png",
         help="output file: .png (sRGB), .exr or .npy (linear float); with "
-        "--turntable, .gif/.webp for an animation or .png for numbered frames",
+        "--turntable, .gif (one palette, dithered) or .webp (lossless) for an animation, or "
+        ".png for numbered frames (their folder is made)",
     )
     r.add_argument("--turntable", type=int, metavar="N", help="render N frames orbiting 360°")
-    r.add_argument("--fps", type=float, default=24.0, help="animation frame rate (default 24)")
+    r.add_argument(
+        "--fps", type=float, default=24.0, help="animation frame rate, in (0, 1000] (default 24)"
+    )
     r.add_argument("--validation", action="store_true", help="run under the validation layer")
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
@@ -116,6 +130,10 @@ def cmd_render(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if args.turntable is not None and args.turntable < 1:
         raise SceneError("command line: --turntable: must be at least 1")
+    if not (math.isfinite(args.fps) and 0 < args.fps <= 1000):
+        raise SceneError(f"command line: --fps: must be in (0, 1000], got {args.fps:g}")
+    if args.turntable and out.suffix.lower() not in ANIMATED_SUFFIXES and not out.parent.exists():
+        out.parent.mkdir(parents=True)  # numbered frames: their folder is made for them
     _check_output(out, args.turntable)
     float_output = out.suffix.lower() in FLOAT_OUTPUT_SUFFIXES
     t0 = time.perf_counter()

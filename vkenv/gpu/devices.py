@@ -68,6 +68,7 @@ class DeviceInfo:
     queue_family: int | None
     non_seamless_cube_map: bool
     reasons: tuple[str, ...]
+    sample_counts: tuple[int, ...] = (1,)  # multisample counts colour and depth both allow
 
     @property
     def suitable(self) -> bool:
@@ -95,7 +96,10 @@ def _assess(index: int, pd: Any, extensions: set[str]) -> DeviceInfo:
         have = vk.vkGetPhysicalDeviceFormatProperties(pd, FORMATS[name]).optimalTilingFeatures
         if have & need != need:
             reasons.append(f"format {name} lacks features needed for {purpose}")
+    lim = props.limits
+    allowed = lim.framebufferColorSampleCounts & lim.framebufferDepthSampleCounts
     return DeviceInfo(
+        sample_counts=tuple(c for c in (1, 2, 4, 8, 16, 32, 64) if allowed & c),
         index=index,
         name=cstr(props.deviceName),
         type=DEVICE_TYPES.get(props.deviceType, "unknown"),
@@ -120,9 +124,14 @@ def list_devices() -> list[DeviceInfo]:
         vk.vkDestroyInstance(instance, None)
 
 
+# Which suitable device is used when none is named: a real GPU before lavapipe.
+PREFERENCE = ("discrete GPU", "integrated GPU", "virtual GPU", "other", "unknown", "CPU")
+
+
 def choose_device(infos: list[DeviceInfo], want: int | str | None) -> DeviceInfo:
-    """The device named by ``want`` (index or part of the name), else lavapipe, else the first
-    suitable one. Raises `GpuError` saying why each candidate was rejected."""
+    """The device named by ``want`` (index or part of the name) or by the environment
+    variable VKENV_DEVICE, else the first suitable one in `PREFERENCE` order (a discrete
+    GPU first, lavapipe last). Raises `GpuError` saying why each candidate was rejected."""
     if not infos:
         raise GpuError(
             "no Vulkan device found; for the CPU driver lavapipe, on Debian: "
@@ -153,4 +162,4 @@ def choose_device(infos: list[DeviceInfo], want: int | str | None) -> DeviceInfo
     if not suitable:
         why = "; ".join(f"{d.name}: {', '.join(d.reasons)}" for d in infos)
         raise GpuError(f"no Vulkan device can render: {why}")
-    return next((d for d in suitable if d.is_lavapipe), suitable[0])
+    return min(suitable, key=lambda d: (PREFERENCE.index(d.type), d.index))
