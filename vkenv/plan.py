@@ -30,7 +30,7 @@ from .scene import Scene
 
 CONVEX_SHAPES = ("sphere", "cube")
 # The Frame uniform block: four mat4 and a vec4 (shaders/glsl/frame.glsl).
-FRAME_BYTES = 4 * 64 + 2 * 16
+FRAME_BYTES = 5 * 64 + 3 * 16
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from .formats import mip_levels
 from .ggx import PrefilterLayout
 from .plan import Plan, make_plan
 from .scene import Camera, Scene, SceneObject
-from .transforms import look_at, model_matrix, perspective, to_std140
+from .transforms import environment_matrix, look_at, model_matrix, perspective, to_std140
 
 # The tone maps of shaders/glsl/tonemap.glsl, by its TONEMAP specialisation constant.
 TONEMAP_CODES = {"none": 0, "reinhard": 1, "aces": 2, "linear": 3}
@@ -206,15 +206,25 @@ def frame_matrices(scene: Scene, camera: Camera | None = None) -> FrameMatrices:
 
 
 def frame_uniforms(
-    scene: Scene, camera: Camera | None = None, prefilter: PrefilterLayout | None = None
+    scene: Scene,
+    camera: Camera | None = None,
+    prefilter: PrefilterLayout | None = None,
+    turn: np.ndarray | None = None,
 ) -> bytes:
-    """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure and
-    the stored levels of the prefiltered map (``prefilter``, the full mapping if None)."""
+    """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure,
+    the stored levels of the prefiltered map (``prefilter``, the full mapping if None), the
+    environment's lookup matrix (``turn``: a rotation of the world applied first) and its
+    intensity."""
     m = frame_matrices(scene, camera)
     exposure = np.array([scene.render.exposure, 0, 0, 0], np.float32).tobytes()
     layout = (prefilter or PrefilterLayout()).uniforms()
+    lookup = np.eye(4)
+    lookup[:3, :3] = environment_matrix(scene.environment, turn)
+    env = np.array([scene.environment.intensity, 0, 0, 0], np.float32).tobytes()
     return (
         to_std140(m.view, m.proj, m.inv_view, m.inv_proj)
         + exposure
         + np.array(layout, np.float32).tobytes()
+        + to_std140(lookup)
+        + env
     )

@@ -367,13 +367,14 @@ class Renderer:
         return self._pipelines[key]
 
     # -- frames -------------------------------------------------------------------------
-    def frame_uniforms(self, camera: Camera) -> bytes:
+    def frame_uniforms(self, camera: Camera, turn: np.ndarray | None = None) -> bytes:
         """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure,
-        and the levels the prefiltered map holds."""
+        the levels the prefiltered map holds and the environment's lookup (``turn``: a
+        rotation of the world applied before it)."""
         pre = self.prefiltered.layout if self.prefiltered is not None else None
-        return frame_uniforms(self.scene, camera, pre)
+        return frame_uniforms(self.scene, camera, pre, turn)
 
-    def render(self, camera: Camera | None = None) -> np.ndarray:
+    def render(self, camera: Camera | None = None, turn: np.ndarray | None = None) -> np.ndarray:
         """Render one frame.
 
         Returns
@@ -382,7 +383,7 @@ class Renderer:
         linear and unclamped when ``float_output``. Row 0 is the top of the picture.
         """
         t0 = time.perf_counter()
-        self.frame_buffer.write(self.frame_uniforms(camera or self.scene.camera))
+        self.frame_buffer.write(self.frame_uniforms(camera or self.scene.camera, turn))
         t1 = time.perf_counter()
         self._frame.submit()
         t2 = time.perf_counter()
@@ -412,12 +413,20 @@ class Renderer:
 
         return to_srgb8(mean)
 
-    def turntable(self, frames: int, degrees: float = 360.0) -> Iterator[np.ndarray]:
-        """``frames`` renders with the camera orbiting ``degrees`` about its target's up axis."""
+    def turntable(
+        self, frames: int, degrees: float = 360.0, spin: bool = False
+    ) -> Iterator[np.ndarray]:
+        """``frames`` renders with the camera orbiting ``degrees`` about its target's up
+        axis; with ``spin`` the objects turn instead, before a still camera and a still
+        environment (the camera orbits and the environment turns with it)."""
+        from .transforms import rotation
+
         cam = self.scene.camera
         for i in range(frames):
-            eye = orbit(cam.eye, cam.target, cam.up, degrees * i / frames)
-            yield self.render(replace(cam, eye=tuple(eye)))
+            angle = degrees * i / frames
+            eye = orbit(cam.eye, cam.target, cam.up, angle)
+            turn = rotation(cam.up, -angle) if spin else None
+            yield self.render(replace(cam, eye=tuple(eye)), turn)
 
     # -- teardown -----------------------------------------------------------------------
     def close(self) -> None:

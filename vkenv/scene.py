@@ -115,6 +115,51 @@ class Environment:
         ),
     )
 
+    rotation: tuple[float, float, float] = spec_field(
+        (0.0, 0.0, 0.0),
+        Spec(
+            "vec3",
+            "turn the environment: yaw about +Y, pitch about +X, roll about +Z, degrees "
+            "(roll first), in the lookup",
+            lo=-360,
+            hi=360,
+            flag="--env-rotation",
+        ),
+    )
+    up: str = spec_field(
+        "+y",
+        Spec(
+            "choice",
+            "the environment data's up axis (+z for Z-up data such as Blender's)",
+            choices=("+y", "-y", "+z", "-z", "+x", "-x"),
+            flag="--env-up",
+        ),
+    )
+    mirror: bool = spec_field(
+        False, Spec("bool", "mirror the environment left to right", flag="--env-mirror")
+    )
+    intensity: float = spec_field(
+        1.0,
+        Spec(
+            "number",
+            "multiply the environment's radiance",
+            lo=0,
+            lo_open=True,
+            hi=1e30,
+            flag="--env-intensity",
+        ),
+    )
+    convention: str = spec_field(
+        "vkenv",
+        Spec(
+            "choice",
+            "where the equirect image's centre looks: vkenv (-Z), mitsuba (+Z), "
+            "threejs or blender (+X)",
+            choices=("vkenv", "mitsuba", "threejs", "blender"),
+            flag="--env-convention",
+        ),
+    )
+
     def __post_init__(self) -> None:
         check_instance(self)
 

@@ -60,7 +60,9 @@ class Spec:
             return f"{lo}{fmt.format(self.lo)}, {hi}]"
         return {
             "bool": "true, false",
-            "vec3": "[x, y, z]" + (" or one number" if self.scalar_ok else ""),
+            "vec3": "[x, y, z]"
+            + (" or one number" if self.scalar_ok else "")
+            + (f" in [{self.lo:g}, {self.hi:g}]" if math.isfinite(self.lo) else ""),
             "colour": "preset name or [r, g, b] in [0, 1]",
             "text": "file name",
             "source": "name, file, '{face}' pattern or 6 files",
@@ -130,6 +132,8 @@ def _vec3(spec: Spec, v: Any, at: Where, key: str) -> tuple[float, float, float]
         at.fail(f"must be a list of 3 numbers, got {v!r}", key)
     if not all(math.isfinite(x) for x in v):
         at.fail(f"must be finite, got {v!r}", key)
+    if spec.kind == "vec3" and not all(spec.lo <= x <= spec.hi for x in v):
+        at.fail(f"components must be in [{spec.lo:g}, {spec.hi:g}], got {list(v)}", key)
     return tuple(float(x) for x in v)
 
 

@@ -73,6 +73,50 @@ def orbit(eye, target, up, angle_deg: float) -> np.ndarray:
     return p + np.asarray(target, dtype=np.float64)
 
 
+def rotation(axis, angle_deg: float) -> np.ndarray:
+    """The (3, 3) right-handed rotation by ``angle_deg`` about ``axis``."""
+    k = np.asarray(axis, dtype=np.float64)
+    k = k / np.linalg.norm(k)
+    a = np.radians(angle_deg)
+    cross = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(a) * cross + (1 - np.cos(a)) * cross @ cross
+
+
+# The environment data's up axis -> the rotation taking world directions to data ones.
+UP_AXES = {
+    "+y": np.eye(3),
+    "-y": rotation((1, 0, 0), 180),
+    "+z": rotation((1, 0, 0), 90),  # world +Y -> data +Z, world -Z -> data +Y (Blender, glTF)
+    "-z": rotation((1, 0, 0), -90),
+    "+x": rotation((0, 0, 1), -90),
+    "-x": rotation((0, 0, 1), 90),
+}
+
+# Where each tool puts the centre of an equirect image, as a turn of the lookup about +Y
+# (docs/conventions.md derives each from the tool's own direction-to-uv mapping):
+# vkenv's u = 0.5 + atan2(x, -z) / 2pi looks along -Z; Mitsuba 3's envmap drops the 0.5
+# (its centre looks along +Z); three.js's equirectUv, u = 0.5 + atan2(z, x) / 2pi, and
+# Blender's environment texture (once its Z-up world is Y-up) look along +X.
+CONVENTIONS = {
+    "vkenv": np.eye(3),
+    "mitsuba": rotation((0, 1, 0), 180),
+    "threejs": rotation((0, 1, 0), 90),
+    "blender": rotation((0, 1, 0), 90),
+}
+
+
+def environment_matrix(env, turn: np.ndarray | None = None) -> np.ndarray:
+    """The (3, 3) matrix taking a world direction to the direction the environment data is
+    read at: the scene's rotation undone, then the data's up axis, its equirect convention
+    and its mirror. ``turn`` (a rotation of the world, as a turntable's spin) comes first."""
+    yaw, pitch, roll = env.rotation
+    turned = rotation((0, 1, 0), yaw) @ rotation((1, 0, 0), pitch) @ rotation((0, 0, 1), roll)
+    m = CONVENTIONS[env.convention] @ UP_AXES[env.up] @ turned.T
+    if env.mirror:
+        m = np.diag([-1.0, 1.0, 1.0]) @ m
+    return m if turn is None else m @ turn
+
+
 def to_std140(*matrices: np.ndarray) -> bytes:
     """Matrices as float32 column-major bytes, the layout GLSL's ``mat4`` expects."""
     return b"".join(np.ascontiguousarray(m.T, dtype=np.float32).tobytes() for m in matrices)

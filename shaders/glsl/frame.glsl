@@ -14,9 +14,17 @@ layout(set = 0, binding = 0, std140) uniform Frame {
     vec4 exposure;   // x: exposure multiplier
     vec4 prefilter;  // the prefiltered map's levels (vkenv.ggx.PrefilterLayout.uniforms):
                      // level of roughness r in the stored map = r^y * x - z
+    mat4 env_from_world;  // world direction -> where the environment data is read
+                          // (vkenv.transforms.environment_matrix: rotation, up, mirror)
+    vec4 environment;     // x: the environment's intensity
 } frame;
 
 layout(set = 0, binding = 1) uniform samplerCube env;
+
+// The direction the environment (and every map made from it) is read at for a world one.
+vec3 env_lookup(vec3 world) {
+    return mat3(frame.env_from_world) * world;
+}
 
 layout(constant_id = 1) const int TONEMAP = 0;
 

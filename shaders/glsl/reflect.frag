@@ -41,12 +41,13 @@ layout(location = 0) out vec4 out_colour;
 
 void main() {
     vec3 r = safe_reflect(eye_position, eye_normal, gl_FrontFacing);
-    vec3 str = (frame.inv_view * vec4(r, 0.0)).xyz;
+    vec3 world = (frame.inv_view * vec4(r, 0.0)).xyz;
+    vec3 str = env_lookup(world);
 
     vec3 c;
     float roughness = obj.kr_roughness.a;
     if (MATERIAL == 5) {
-        out_colour = vec4(normalize(str), 1.0);
+        out_colour = vec4(normalize(world), 1.0);
         return;
     } else if (MATERIAL == 3) {
         vec3 R = normalize(str);
@@ -69,5 +70,5 @@ void main() {
         c = texture(env, str).rgb * (1.0 - roughness)
           + textureLod(env, str, obj.params.x).rgb * roughness;
     }
-    out_colour = vec4(tonemap(obj.kr_roughness.rgb * c), 1.0);
+    out_colour = vec4(tonemap(obj.kr_roughness.rgb * c * frame.environment.x), 1.0);
 }

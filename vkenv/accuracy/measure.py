@@ -151,21 +151,28 @@ def references(
     ctx, cube = renderer.ctx, renderer.cube
     lobe = ReferenceIntegrator(ctx, cube)
     full = BrdfIntegrator(ctx, cube) if brdf else None
-    flat = np.where(mask[..., None], directions, 0.0).reshape(-1, 3)
+    from ..transforms import environment_matrix
+
+    # The integrators read the environment data: world directions go through its lookup.
+    env = renderer.scene.environment
+    lookup = environment_matrix(env).T
+    flat = np.where(mask[..., None], directions, 0.0).reshape(-1, 3) @ lookup
     normals, views = normals_and_views(renderer.scene, directions)
-    normals = np.where(mask[..., None], normals, 0.0).reshape(-1, 3)
-    views = views.reshape(-1, 3)
+    normals = np.where(mask[..., None], normals, 0.0).reshape(-1, 3) @ lookup
+    views = views.reshape(-1, 3) @ lookup
     m = mask.reshape(-1)
     shape = (*mask.shape, 3)
     out = []
     try:
         for rough in roughness:
             split, noise = _two_seeds(lambda s, r=rough: lobe.integrate(flat, r, samples, s), m)
+            split *= env.intensity
             ref = Reference(rough, split.reshape(shape), noise)
             if full is not None:
                 b, b_noise = _two_seeds(
                     lambda s, r=rough: full.integrate(normals, views, r, samples, s), m
                 )
+                b *= env.intensity
                 ref.brdf, ref.brdf_noise = b.reshape(shape), b_noise
                 err = split[m] - b[m]
                 ref.model_cost = float(np.sqrt(np.mean(err**2)) / max(np.abs(b[m]).mean(), 1e-30))

@@ -78,11 +78,13 @@ def write_animation(path: Path, frames: list[Any], fps: float) -> None:
     ims[0].save(path, save_all=True, append_images=ims[1:], loop=0, duration=duration, **options)
 
 
-def _turntable(renderer: Any, path: Path, n: int, fps: float, quiet: bool) -> list[Path]:
+def _turntable(
+    renderer: Any, path: Path, n: int, fps: float, quiet: bool, spin: bool = False
+) -> list[Path]:
     progress = _Progress(n, quiet)
     animated = path.suffix.lower() in ANIMATED_SUFFIXES
     frames, written = [], []
-    for i, img in enumerate(renderer.turntable(n), 1):
+    for i, img in enumerate(renderer.turntable(n, spin=spin), 1):
         if animated:
             frames.append(img[..., :3].copy())
         else:
@@ -116,6 +118,11 @@ def add_render_parser(sub: Any) -> None:
     )
     r.add_argument("--turntable", type=int, metavar="N", help="render N frames orbiting 360°")
     r.add_argument(
+        "--spin",
+        action="store_true",
+        help="with --turntable: the objects turn before a still camera and environment",
+    )
+    r.add_argument(
         "--fps", type=float, default=24.0, help="animation frame rate, in (0, 1000] (default 24)"
     )
     r.add_argument("--validation", action="store_true", help="run under the validation layer")
@@ -130,6 +137,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if args.turntable is not None and args.turntable < 1:
         raise SceneError("command line: --turntable: must be at least 1")
+    if args.spin and not args.turntable:
+        raise SceneError("command line: --spin: needs --turntable N")
     if not (math.isfinite(args.fps) and 0 < args.fps <= 1000):
         raise SceneError(f"command line: --fps: must be in (0, 1000], got {args.fps:g}")
     if args.turntable and out.suffix.lower() not in ANIMATED_SUFFIXES and not out.parent.exists():
@@ -147,7 +156,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         for note in r.info.notes:
             print(f"vkenv: note: {note}", file=sys.stderr)
         if args.turntable:
-            written = _turntable(r, out, args.turntable, args.fps, args.quiet)
+            written = _turntable(r, out, args.turntable, args.fps, args.quiet, args.spin)
         else:
             _save(out, r.render())
             written = [out]

@@ -23,7 +23,7 @@ from ..formats import fmt, mip_levels, target_format
 from ..materials import GL_MODELS
 from ..prepare import Prepared, frame_matrices, prepare
 from ..renderer import FrameTimes
-from ..scene import Camera, Scene
+from ..scene import Camera, Environment, Scene
 
 GL_TEXTURE_CUBE_MAP_SEAMLESS, GL_FRAMEBUFFER_SRGB = 0x884F, 0x8DB9
 GL_TEXTURE_CUBE_MAP_POSITIVE_X, GL_RGBA = 0x8515, 0x1908
@@ -148,6 +148,18 @@ class GLRenderer:
         if sc.render.supersample > 1:
             raise GpuError(
                 "the OpenGL comparison renders one sample a pixel: render.supersample must be 1"
+            )
+        plain = Environment()
+        turned = [
+            f
+            for f in ("rotation", "up", "mirror", "intensity", "convention")
+            if getattr(sc.environment, f) != getattr(plain, f)
+        ]
+        if turned:
+            raise GpuError(
+                "the OpenGL comparison reads the environment as given: "
+                + ", ".join(f"environment.{f}" for f in turned)
+                + " must keep the default"
             )
         host = prep.environment
         env = host.data
