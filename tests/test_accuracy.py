@@ -358,12 +358,14 @@ def test_prefiltered_lookup_at_and_between_levels(ctx):
     with Renderer(sc, context=ctx, float_output=True, prepared=prepared, everything=True) as r:
         layout = r.prefiltered.layout
         assert (layout.first, layout.stored) == (0, layout.levels)
-        levels = [r.prefiltered.read_level(k)[..., :3].astype(np.float64) for k in range(6)]
+        levels = [
+            r.prefiltered.read_level(k)[..., :3].astype(np.float64) for k in range(layout.levels)
+        ]
         directions, mask = direction_pass(r)
         d = directions[mask]
         last = len(levels) - 1
         pre = r.prefiltered
-        worst = {}
+        worst, small = {}, {}
         for rough in np.round(np.arange(0.0, 1.0001, 0.05), 2):
             r.set_materials(Material(model="prefiltered", roughness=float(rough)))
             assert r.prefiltered is pre  # every level was there: nothing is remade
@@ -375,10 +377,14 @@ def test_prefiltered_lookup_at_and_between_levels(ctx):
                 levels[hi], d
             )
             worst[float(rough)] = float(np.abs(got - want).max() / np.abs(want).mean())
-    # Measured on a 128² source: 1.7e-7 up to level 2, then up to 0.52% at roughness 1,
-    # where the 4² last level's seamless edge and corner taps differ from the CPU's. The
-    # same comparison with a lookup at roughness^0.6 is 1.2% off, at ^0.5 3.2%.
-    assert max(worst.values()) < 0.008, worst
+            small[float(rough)] = src.faces.shape[1] >> hi < 32
+    # Measured on a 128² source (7 levels, the last 2²): 1.7e-7 while both levels read have
+    # faces of 32² or more, then growing as the faces shrink (0.1% reading 16², 1.35% at
+    # roughness 1 on 2²), where more lookups fall on seamless edge and corner taps that
+    # differ from the CPU's. The same comparison with a lookup at
+    # roughness^0.6 is off by more than 1% on the large faces too.
+    assert max(v for k, v in worst.items() if not small[k]) < 1e-5, worst
+    assert max(worst.values()) < 0.02, worst
 
 
 def test_supersampling_averages_the_finer_render_in_linear_light(ctx):
@@ -491,7 +497,7 @@ def test_prefiltered_map_makes_only_the_levels_its_materials_read(ctx):
     (the image's face halved to the first of them), the planned bytes are the allocation,
     and the picture is byte-identical to the one from the full map. A material set later
     that reads a level never made remakes the map with every level."""
-    from vkenv.ggx import PrefilterLayout
+    from vkenv.ggx import prefilter_layout
 
     sc = scene_from_dict(
         {
@@ -506,7 +512,9 @@ def test_prefiltered_map_makes_only_the_levels_its_materials_read(ctx):
     with Renderer(sc, context=ctx) as few, Renderer(sc, context=ctx, everything=True) as full:
         layout = few.prefiltered.layout
         assert layout == few.plan.prefilter
-        assert (layout.first, layout.last) == PrefilterLayout().reads(0.6) == (3, 4)
+        # a 64² cube: 7 mip levels, 6 prefiltered ones, roughness 0.6 between levels 3 and 4
+        assert layout.levels == 6
+        assert (layout.first, layout.last) == prefilter_layout([], chain=7).reads(0.6) == (3, 4)
         assert few.prefiltered.size == 64 >> 3 and few.prefiltered.levels == 2
         item = next(i for i in few.plan.items if i.name.startswith("GGX-prefiltered"))
         assert item.bytes == few.prefiltered.image.content_bytes

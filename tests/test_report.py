@@ -74,13 +74,13 @@ def test_every_method_has_a_colour_and_a_sweep():
 
 def test_the_default_sweep_covers_every_level_and_the_space_between():
     from vkenv.accuracy import roughness_sweep
-    from vkenv.ggx import PREFILTER_LEVELS, level_roughness
+    from vkenv.ggx import DEFAULT_LEVELS, level_roughness
 
     sweep = roughness_sweep()
     assert sweep[0] == 0.02 and sweep[-1] == 1.0
     assert max(b - a for a, b in itertools.pairwise(sweep)) <= 0.02 + 1e-9
-    for k in range(1, PREFILTER_LEVELS):
-        assert round(level_roughness(k, PREFILTER_LEVELS), 6) in sweep
+    for k in range(1, DEFAULT_LEVELS):
+        assert round(level_roughness(k, DEFAULT_LEVELS), 6) in sweep
 
 
 def test_the_headline_is_the_worst_case_over_the_sweep():

@@ -85,6 +85,18 @@ MUTANTS = (
         "float c2 = (1.0 - xi.y) / (1.0 + (alpha - 1.0) * xi.y);",
     ),
     Mutant(
+        "environment lookup transposed",
+        "vkenv/transforms.py",
+        "    m = CONVENTIONS[env.convention] @ UP_AXES[env.up] @ turned.T",
+        "    m = CONVENTIONS[env.convention] @ UP_AXES[env.up] @ turned",
+    ),
+    Mutant(
+        "prefiltered level count",
+        "vkenv/ggx.py",
+        "    return max(1, chain - 1)",
+        "    return max(1, chain - 2)",
+    ),
+    Mutant(
         "prefiltered levels in the plan",
         "vkenv/ggx.py",
         "    return replace(full, first=first, last=max(b for _, b in reads))",
@@ -118,8 +130,8 @@ MUTANTS = (
     Mutant(
         "reflection to world space",
         "shaders/glsl/reflect.frag",
-        "vec3 str = (frame.inv_view * vec4(r, 0.0)).xyz;",
-        "vec3 str = (frame.view * vec4(r, 0.0)).xyz;",
+        "vec3 world = (frame.inv_view * vec4(r, 0.0)).xyz;",
+        "vec3 world = (frame.view * vec4(r, 0.0)).xyz;",
     ),
     Mutant(
         "normal matrix",

@@ -23,11 +23,21 @@ from .cubemap import face_texel_directions, sample_cube_bilinear
 
 # The GGX-prefiltered map (vkenv/gpu/prefilter.py): level k of L holds roughness
 # (k / (L - 1))^PREFILTER_EXPONENT, its face the cube's halved k times, and reflect.frag
-# reads level (L - 1) roughness^(1 / PREFILTER_EXPONENT). L and the exponent were chosen
-# from the measured worst case over the roughness sweep (tools/prefilter_layout.py,
-# docs/accuracy.md "Levels where the error is").
-PREFILTER_LEVELS = 6
+# reads level (L - 1) roughness^(1 / PREFILTER_EXPONENT). L is one level per mip of the
+# cube's chain down to 2 x 2 faces (8 for a 256² cube, 6 for 64²): chosen, with the
+# exponent, from the measured worst case over the roughness sweep (tools/prefilter_layout.py;
+# docs/accuracy.md "Levels where the error is"). PREFILTER_LEVELS set to a number forces
+# that many (the measuring tool does).
+PREFILTER_LEVELS: int | None = None
 PREFILTER_EXPONENT = 1.5
+DEFAULT_LEVELS = 8  # a 256² cube's
+
+
+def prefilter_levels(chain: int) -> int:
+    """Levels of the mapping for a cube whose mip chain has ``chain`` levels."""
+    if PREFILTER_LEVELS is not None:
+        return max(1, min(PREFILTER_LEVELS, chain))
+    return max(1, chain - 1)
 
 
 def level_roughness(level: int, levels: int, exponent: float | None = None) -> float:
@@ -46,10 +56,10 @@ class PrefilterLayout:
     holds `level_roughness`); only ``first`` .. ``last`` are stored, in an image whose face
     is the cube's halved ``first`` times: levels no material reads are never made."""
 
-    levels: int = PREFILTER_LEVELS
+    levels: int = DEFAULT_LEVELS
     exponent: float = PREFILTER_EXPONENT
     first: int = 0
-    last: int = PREFILTER_LEVELS - 1
+    last: int = DEFAULT_LEVELS - 1
 
     def __post_init__(self) -> None:
         if not 0 <= self.first <= self.last < self.levels:
@@ -87,12 +97,12 @@ class PrefilterLayout:
 
 
 def prefilter_layout(
-    roughness: Iterable[float], *, keep_level0: bool = False, chain: int | None = None
+    roughness: Iterable[float], *, chain: int, keep_level0: bool = False
 ) -> PrefilterLayout:
-    """The levels materials of these roughness values read (all of them for none given).
-    ``keep_level0`` keeps the base level (the per-pixel sources read the smooth remainder
-    there); ``chain`` is the most levels the cube's mip chain allows."""
-    levels = PREFILTER_LEVELS if chain is None else max(1, min(PREFILTER_LEVELS, chain))
+    """The levels materials of these roughness values read (all of them for none given),
+    for a cube whose mip chain has ``chain`` levels. ``keep_level0`` keeps the base level
+    (the per-pixel sources read the smooth remainder there)."""
+    levels = prefilter_levels(chain)
     full = PrefilterLayout(levels, PREFILTER_EXPONENT, 0, levels - 1)
     values = list(roughness)
     if not values:

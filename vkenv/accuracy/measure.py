@@ -21,14 +21,17 @@ from ..scene import Scene
 from .methods import Method, default_methods
 
 
-def roughness_sweep(step: float = 0.02) -> tuple[float, ...]:
-    """Every ``step`` from ``step`` to 1, and the roughness each prefiltered level holds:
-    a figure that holds only at the stored levels is not a figure for the method."""
-    from ..ggx import PREFILTER_LEVELS, level_roughness
+def roughness_sweep(step: float = 0.02, face_size: int = 256) -> tuple[float, ...]:
+    """Every ``step`` from ``step`` to 1, and the roughness each prefiltered level of a
+    ``face_size`` cube holds: a figure that holds only at the stored levels is not a figure
+    for the method."""
+    from ..formats import mip_levels
+    from ..ggx import level_roughness, prefilter_levels
 
     n = round(1 / step)
     dense = {round(step * i, 6) for i in range(1, n + 1)}
-    levels = {round(level_roughness(k, PREFILTER_LEVELS), 6) for k in range(1, PREFILTER_LEVELS)}
+    count = prefilter_levels(mip_levels(face_size))
+    levels = {round(level_roughness(k, count), 6) for k in range(1, count)}
     return tuple(sorted(dense | levels))
 
 

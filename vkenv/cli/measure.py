@@ -125,12 +125,13 @@ def _numbers(text: str, flag: str, kind: type = float) -> tuple:
     return values
 
 
-def _roughness(text: str) -> tuple[float, ...]:
-    """``sweep``, a list, or START:STOP:STEP (both ends included)."""
+def _roughness(text: str, face_size: int = 256) -> tuple[float, ...]:
+    """``sweep`` (with the levels of a ``face_size`` cube), a list, or START:STOP:STEP
+    (both ends included)."""
     from ..accuracy import roughness_sweep
 
     if text == "sweep":
-        return roughness_sweep()
+        return roughness_sweep(face_size=face_size)
     if ":" in text:
         parts = _numbers(text.replace(":", ","), "--roughness")
         if len(parts) != 3 or parts[2] <= 0 or parts[1] < parts[0]:
@@ -151,7 +152,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
         scene_from_dict({"environment": {"source": args.env}}, "command line")
         scene = scene.with_overrides(environment={"source": _from_cwd(args.env)})
-    rough = _roughness(args.roughness)
+    rough = _roughness(args.roughness, scene.environment.size)
     if not all(0 <= r <= 1 for r in rough):
         raise SceneError(f"command line: --roughness: values must be in [0, 1], got {rough}")
     names = tuple(args.methods.split(","))

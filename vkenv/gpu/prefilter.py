@@ -20,7 +20,7 @@ import numpy as np
 
 from ..envdata import CubeFaces, HostEnvironment, Sanitized
 from ..formats import PREFILTERED_FORMAT, cube_format
-from ..ggx import PrefilterLayout, split_sun
+from ..ggx import PrefilterLayout, prefilter_layout, split_sun
 from .commands import GENERAL, SHADER_READ, UNDEFINED
 from .compute import ComputeProgram
 from .context import Context
@@ -58,7 +58,7 @@ class PrefilteredCube(Composite):
         self.ctx, self.label, self.samples = ctx, label, samples
         self.split_sun, self.seamless = split_sun, seamless
         self.sun_rows = np.zeros((0, 8), np.float32)
-        layout = layout or PrefilterLayout()
+        layout = layout or prefilter_layout([], chain=source.levels)
         if layout.levels > source.levels:
             raise ValueError(
                 f"{layout.levels} prefiltered levels from a {source.levels}-level cube"
