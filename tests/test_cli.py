@@ -241,3 +241,44 @@ def test_a_closed_pipe_ends_quietly(tmp_path):
         check=False,
     )
     assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr
+
+
+@pytest.mark.vulkan
+def test_png_to_standard_output_is_the_file_it_would_write(tmp_path):
+    import subprocess
+    import sys
+
+    piped = subprocess.run(
+        [sys.executable, "-m", "vkenv.cli", "render", "--size", "40x30", "-o", "-"],
+        capture_output=True,
+        check=False,
+    )
+    assert piped.returncode == 0 and piped.stdout[:8] == b"\x89PNG\r\n\x1a\n"
+    assert b"wrote a PNG to standard output" in piped.stderr
+    res = vkenv("render", "--size", "40x30", "-o", tmp_path / "x.png")
+    assert res.returncode == 0
+    (tmp_path / "piped.png").write_bytes(piped.stdout)
+    a = np.asarray(Image.open(tmp_path / "piped.png"))
+    assert np.array_equal(a, np.asarray(Image.open(tmp_path / "x.png")))
+    res = vkenv("render", "--turntable", "2", "-o", "-")
+    assert res.returncode == 1 and "not with --turntable" in res.stderr
+
+
+@pytest.mark.vulkan
+def test_mp4_turntable_decodes_to_the_frames(tmp_path):
+    """An odd-sized MP4 (padded to even for yuv420p): as many frames as asked, the size
+    padded by one, and each decoded frame within 6/255 on average of the PNG frame
+    (measured 4.5 at 63x47: half-resolution chroma at every edge of so small a picture,
+    and the YUV round trip's rounding)."""
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    res = vkenv("render", "--size", "63x47", "--turntable", "4", "-q", "-o", tmp_path / "s.mp4")
+    assert res.returncode == 0, res.stderr
+    res = vkenv("render", "--size", "63x47", "--turntable", "4", "-q", "-o", tmp_path / "f/p.png")
+    reader = imageio_ffmpeg.read_frames(str(tmp_path / "s.mp4"))
+    meta = next(reader)
+    assert tuple(meta["size"]) == (64, 48) and meta["fps"] == 24
+    frames = [np.frombuffer(f, np.uint8).reshape(48, 64, 3)[:47, :63] for f in reader]
+    assert len(frames) == 4
+    for i, f in enumerate(frames):
+        png = np.asarray(Image.open(tmp_path / f"f/p_{i:04d}.png").convert("RGB"), float)
+        assert np.abs(f.astype(float) - png).mean() < 6

@@ -25,7 +25,8 @@ fi
 
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --disable-pip-version-check --upgrade pip
-extra=""
-[ "${1:-}" = "--test" ] && extra="[test]"
+# report: vkenv accuracy's plots and FLIP; gl: vkenv compare-gl's OpenGL backend; video: MP4
+extra="[report,gl,video]"
+[ "${1:-}" = "--test" ] && extra="[report,gl,video,test]"
 .venv/bin/python -m pip install -q --disable-pip-version-check -e ".${extra}"
 echo "vkenv install: done (.venv/bin/vkenv)"

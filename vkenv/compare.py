@@ -36,7 +36,9 @@ def psnr(a: np.ndarray, b: np.ndarray) -> float:
 
 def flip_mean(reference: np.ndarray, test: np.ndarray) -> float:
     """Mean LDR-FLIP error (NVIDIA's flip-evaluator) of two sRGB 8-bit images."""
-    import flip_evaluator
+    from .errors import optional
+
+    flip_evaluator = optional("flip_evaluator", "gl", "the FLIP figure of compare-gl")
 
     ref = np.ascontiguousarray(reference[..., :3], dtype=np.float32) / 255.0
     tst = np.ascontiguousarray(test[..., :3], dtype=np.float32) / 255.0

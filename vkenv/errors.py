@@ -21,3 +21,17 @@ class MeshError(VkenvError):
 
 class GpuError(VkenvError):
     """Vulkan is missing, no device fits, or a Vulkan call failed."""
+
+
+def optional(module: str, extra: str, what: str):
+    """Import ``module``, an optional dependency; when it is missing, a `VkenvError` saying
+    which extra installs it (``what`` is the feature that needs it)."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise VkenvError(
+            f"{what} needs the Python package {module.split('.')[0]!r}: "
+            f"pip install 'vkenv[{extra}]' (tools/install.sh installs it)"
+        ) from exc

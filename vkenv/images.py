@@ -220,16 +220,32 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     return path
 
 
-def write_png(path: str | Path, srgb8: np.ndarray) -> Path:
-    """Write (H, W, 3 or 4) uint8 sRGB pixels as PNG; alpha is dropped when it is all 255."""
-    from PIL import Image
-
+def _png_pixels(srgb8: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(srgb8)
     if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] not in (3, 4):
         raise ValueError(f"write_png wants (H, W, 3|4) uint8, got {a.shape} {a.dtype}")
     if a.shape[2] == 4 and np.all(a[..., 3] == 255):
         a = np.ascontiguousarray(a[..., :3])
+    return a
+
+
+def write_png(path: str | Path, srgb8: np.ndarray) -> Path:
+    """Write (H, W, 3 or 4) uint8 sRGB pixels as PNG; alpha is dropped when it is all 255."""
+    from PIL import Image
+
+    a = _png_pixels(srgb8)
     return atomic_write(path, lambda p: Image.fromarray(a).save(p, format="PNG"))
+
+
+def png_bytes(srgb8: np.ndarray) -> bytes:
+    """The PNG file of (H, W, 3 or 4) uint8 sRGB pixels, in memory (for ``-o -``)."""
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(_png_pixels(srgb8)).save(buf, format="PNG")
+    return buf.getvalue()
 
 
 def write_float(path: str | Path, linear: np.ndarray) -> Path:

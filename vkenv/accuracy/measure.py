@@ -188,7 +188,9 @@ def references(
 
 
 def _flip(reference: np.ndarray, test: np.ndarray, hdr: bool) -> float:
-    import flip_evaluator
+    from ..errors import optional
+
+    flip_evaluator = optional("flip_evaluator", "report", "the accuracy report's FLIP figure")
 
     if hdr:
         ref = np.ascontiguousarray(np.maximum(reference, 0), np.float32)

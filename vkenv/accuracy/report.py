@@ -134,10 +134,7 @@ def model_cost_table(refs: list[Reference]) -> str:
 
 def plot_sweep(rows: list[Row], path: Path, title: str) -> Path:
     """Relative RMSE against roughness: one panel per method, one curve per parameter."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     names = [n for n in ACCURACY_METHODS if any(r.method == n for r in rows)]
     cols = min(3, len(names))
@@ -168,9 +165,18 @@ def plot_sweep(rows: list[Row], path: Path, title: str) -> Path:
     return _save_figure(fig, path)
 
 
+def _pyplot() -> Any:
+    """matplotlib's pyplot on the Agg backend (no screen), or a `VkenvError` naming the
+    extra that installs it."""
+    from ..errors import optional
+
+    optional("matplotlib", "report", "the accuracy report's plots").use("Agg")
+    return optional("matplotlib.pyplot", "report", "the accuracy report's plots")
+
+
 def _save_figure(fig: Any, path: Path) -> Path:
     """Write ``fig`` as a PNG atomically, and release it."""
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     from ..images import atomic_write
 
@@ -196,10 +202,7 @@ def pareto(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
 def plot(rows: list[Row], path: Path, title: str) -> Path:
     """Log-log worst-case error over the roughness sweep against frame time: one curve per
     method (its parameter sweep), the Pareto front dashed."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     from matplotlib.ticker import FormatStrFormatter
 
     summaries = summarise(rows)

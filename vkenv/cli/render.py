@@ -9,12 +9,21 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..errors import ImageError, SceneError
-from ..images import FLOAT_OUTPUT_SUFFIXES, atomic_write, check_writable, write_float, write_png
+from ..images import (
+    FLOAT_OUTPUT_SUFFIXES,
+    atomic_write,
+    check_writable,
+    png_bytes,
+    write_float,
+    write_png,
+)
 from ..scene import default_scene, load_scene
 from .flags import add_scene_flags, apply_flags
 
-ANIMATED_SUFFIXES = (".gif", ".webp")
+ANIMATED_SUFFIXES = (".gif", ".webp", ".mp4")
 
 
 def _save(path: Path, pixels: Any) -> None:
@@ -58,9 +67,13 @@ def write_animation(path: Path, frames: list[Any], fps: float) -> None:
     """An animated GIF or WebP of ``frames`` ((H, W, 3) uint8 sRGB). The GIF shares one
     palette over every frame (chosen from all of them) with Floyd-Steinberg dithering, so
     colours neither shift nor flicker from frame to frame and gradients do not band; the
-    WebP is lossless."""
+    WebP is lossless; the MP4 is H.264 (yuv420p, CRF 18: what players expect) through
+    imageio-ffmpeg's own ffmpeg binary (the ``video`` extra)."""
     from PIL import Image
 
+    if path.suffix.lower() == ".mp4":
+        _write_mp4(path, frames, fps)
+        return
     ims = [Image.fromarray(f) for f in frames]
     duration = max(1, round(1000 / fps))
     if path.suffix.lower() == ".gif":
@@ -76,6 +89,30 @@ def write_animation(path: Path, frames: list[Any], fps: float) -> None:
     else:
         options = {"format": "WEBP", "lossless": True, "quality": 100, "method": 4}
     ims[0].save(path, save_all=True, append_images=ims[1:], loop=0, duration=duration, **options)
+
+
+def _write_mp4(path: Path, frames: list[Any], fps: float) -> None:
+    from ..errors import optional
+
+    ffmpeg = optional("imageio_ffmpeg", "video", "MP4 output")
+    h, w = frames[0].shape[:2]
+    # yuv420p needs even sizes: an odd last row or column is repeated
+    ph, pw = h + h % 2, w + w % 2
+    writer = ffmpeg.write_frames(
+        str(path),
+        (pw, ph),
+        fps=fps,
+        codec="libx264",
+        pix_fmt_out="yuv420p",
+        quality=None,
+        macro_block_size=1,
+        ffmpeg_log_level="error",
+        output_params=["-crf", "18", "-movflags", "+faststart", "-f", "mp4"],
+    )
+    writer.send(None)
+    for f in frames:
+        writer.send(np.ascontiguousarray(np.pad(f, ((0, ph - h), (0, pw - w), (0, 0)), "edge")))
+    writer.close()
 
 
 def _turntable(
@@ -112,8 +149,10 @@ def add_render_parser(sub: Any) -> None:
         "-o",
         "--output",
         default="render.png",
-        help="output file: .png (sRGB), .exr or .npy (linear float); with "
-        "--turntable, .gif (one palette, dithered) or .webp (lossless) for an animation, or "
+        help="output file: .png (sRGB), .exr or .npy (linear float), or - for a PNG on "
+        "standard output; with "
+        "--turntable, .gif (one palette, dithered), .webp (lossless) or .mp4 (H.264) for an "
+        "animation, or "
         ".png for numbered frames (their folder is made)",
     )
     r.add_argument("--turntable", type=int, metavar="N", help="render N frames orbiting 360°")
@@ -134,7 +173,14 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     scene = load_scene(args.scene) if args.scene else default_scene()
     scene = apply_flags(args, scene)
-    out = Path(args.output)
+    to_stdout = args.output == "-"
+    if to_stdout and (args.turntable or sys.stdout.isatty()):
+        raise ImageError(
+            "-o -: writes one PNG to standard output; not with --turntable"
+            if args.turntable
+            else "-o -: standard output is a terminal; redirect it (vkenv render -o - > x.png)"
+        )
+    out = Path("stdout.png" if to_stdout else args.output)
     if args.turntable is not None and args.turntable < 1:
         raise SceneError("command line: --turntable: must be at least 1")
     if args.spin and not args.turntable:
@@ -143,7 +189,8 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise SceneError(f"command line: --fps: must be in (0, 1000], got {args.fps:g}")
     if args.turntable and out.suffix.lower() not in ANIMATED_SUFFIXES and not out.parent.exists():
         out.parent.mkdir(parents=True)  # numbered frames: their folder is made for them
-    _check_output(out, args.turntable)
+    if not to_stdout:
+        _check_output(out, args.turntable)
     float_output = out.suffix.lower() in FLOAT_OUTPUT_SUFFIXES
     t0 = time.perf_counter()
     with Renderer(
@@ -157,6 +204,11 @@ def cmd_render(args: argparse.Namespace) -> int:
             print(f"vkenv: note: {note}", file=sys.stderr)
         if args.turntable:
             written = _turntable(r, out, args.turntable, args.fps, args.quiet, args.spin)
+        elif to_stdout:
+            data = png_bytes(r.render())
+            sys.stdout.buffer.write(data)
+            sys.stdout.buffer.flush()
+            written = [Path("-")]
         else:
             _save(out, r.render())
             written = [out]
@@ -165,8 +217,11 @@ def cmd_render(args: argparse.Namespace) -> int:
                 print(f"vkenv: validation: {m}", file=sys.stderr)
     if not args.quiet:
         what = written[0] if len(written) == 1 else f"{len(written)} frames ({written[0]} ...)"
+        if to_stdout:
+            what = "a PNG to standard output"
         print(
             f"wrote {what} ({scene.render.width}x{scene.render.height}, "
-            f"{(time.perf_counter() - t0):.2f} s on {r.info.device})"
+            f"{(time.perf_counter() - t0):.2f} s on {r.info.device})",
+            file=sys.stderr if to_stdout else sys.stdout,
         )
     return 0

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..cubemap import equirect_to_cube
 from ..envdata import CubeFaces
-from ..errors import GpuError
+from ..errors import GpuError, optional
 from ..formats import fmt, mip_levels, target_format
 from ..materials import GL_MODELS
 from ..prepare import Prepared, frame_matrices, prepare
@@ -72,12 +72,7 @@ def _source(name: str, defines: dict[str, int]) -> str:
 
 def open_gl() -> Any:
     """A standalone OpenGL 4 context on EGL, or a `GpuError` saying what is missing."""
-    try:
-        import moderngl
-    except ImportError:
-        raise GpuError(
-            "OpenGL comparison needs the Python package moderngl: pip install moderngl"
-        ) from None
+    moderngl = optional("moderngl", "gl", "the OpenGL comparison")
     try:
         return moderngl.create_context(standalone=True, backend="egl", require=400)
     except Exception as exc:  # glcontext raises plain Exceptions with the loader's text
@@ -124,9 +119,7 @@ class GLRenderer:
         context: Any = None,
         prepared: Prepared | None = None,
     ):
-        import moderngl
-
-        self.mgl = moderngl
+        self.mgl = optional("moderngl", "gl", "the OpenGL comparison")
         self.scene, self.float_output = scene, float_output
         self.prepared = prepared or prepare(scene, float_output=float_output, everything=True)
         self._own_context = context is None
