@@ -35,14 +35,21 @@ def knot_obj(tmp_path_factory):
     return str(geometry.write_obj(geometry.torus_knot(segments=128, sides=16), path))
 
 
+@pytest.fixture(scope="session")
+def equirects(tmp_path_factory):
+    from vkenv.compare import write_equirects
+
+    return write_equirects(tmp_path_factory.mktemp("equirect"))
+
+
 def _cases():
-    return [name for name, _ in comparison_matrix("knot.obj")]
+    return [name for name, _ in comparison_matrix("knot.obj", {"ldr": "a", "hdr": "b"})]
 
 
 @opengl
 @pytest.mark.parametrize("name", _cases())
-def test_vulkan_and_opengl_draw_the_same_picture(ctx, gl_context, knot_obj, name):
-    scene = dict(comparison_matrix(knot_obj))[name]
+def test_vulkan_and_opengl_draw_the_same_picture(ctx, gl_context, knot_obj, equirects, name):
+    scene = dict(comparison_matrix(knot_obj, equirects))[name]
     c = compare_gl(scene, frames=0, vk_context=ctx, gl_context=gl_context)
     d = c.difference
     # Both APIs run llvmpipe's own rasterizer and sampler, and the mip chains are equal
@@ -188,3 +195,21 @@ def test_missing_moderngl_is_named(monkeypatch):
     monkeypatch.setattr(builtins, "__import__", fake)
     with pytest.raises(GpuError, match="pip install moderngl"):
         open_gl()
+
+
+@opengl
+def test_compare_gl_thresholds_set_the_exit_status_and_json_holds_the_figures(tmp_path):
+    """For CI: --max-diff / --max-share fail with exit status 3 and say which was exceeded;
+    --json writes every figure (with - the JSON alone on stdout, the summary on stderr)."""
+    import json
+
+    common = ["compare-gl", "--size", "48x36", "--frames", "1", "-o", tmp_path / "c"]
+    ok = run_vkenv(*common, "--max-diff", "255", "--json", tmp_path / "c.json")
+    assert ok.returncode == 0, ok.stderr
+    figures = json.loads((tmp_path / "c.json").read_text())
+    assert figures["passed"] is True and figures["width"] == 48
+    assert {"max_abs", "share_differing", "psnr_db", "flip_mean", "vulkan_ms"} <= set(figures)
+    bad = run_vkenv(*common, "--samples", "4", "--max-diff", "0", "--json", "-")
+    assert bad.returncode == 3 and "--max-diff 0" in bad.stderr
+    assert json.loads(bad.stdout)["passed"] is False
+    assert run_vkenv(*common, "--max-share", "200").returncode == 1

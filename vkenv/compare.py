@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import statistics
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -121,6 +122,27 @@ class Comparison:
     opengl_ms: float
 
 
+def same_faces(host: Any, lecture: bool = False) -> Any:
+    """The environment both backends are given: an equirect image converted to cube faces
+    once, on the CPU (`vkenv.cubemap.equirect_to_cube`, float64), so that the comparison
+    measures the renderers and not two conversions; cube faces as they are."""
+    from .cubemap import equirect_to_cube
+    from .envdata import CubeFaces, Equirect, host_environment
+
+    if not isinstance(host.data, Equirect):
+        return host
+    img = host.data.image[..., :3]
+    if host.data.hdr:
+        linear = img.astype(np.float64)
+    else:
+        from .colour import srgb_to_linear
+
+        linear = srgb_to_linear(img / 255.0)
+    faces = equirect_to_cube(linear, host.size)
+    faces = np.concatenate([faces, np.ones((*faces.shape[:3], 1))], -1).astype(np.float32)
+    return host_environment(CubeFaces(faces, host.data.name), size=host.size, lecture=lecture)
+
+
 def _median_frame(renderer: Any, frames: int) -> tuple[np.ndarray, float]:
     img = renderer.render()  # first frame: shader compilation, not timed
     times = []
@@ -145,11 +167,16 @@ def compare_gl(
     ``device`` picks the Vulkan device when no context is given.
     """
     from .gl import GLRenderer
+    from .prepare import prepare
     from .renderer import Renderer
 
-    with GLRenderer(scene, context=gl_context) as g:
+    lecture = scene.render.color == "lecture"
+    host = same_faces(prepare(scene, everything=True).environment, lecture)
+    gl_prep = prepare(scene, everything=True, environment=host)
+    with GLRenderer(scene, context=gl_context, prepared=gl_prep) as g:
         gl_img, gl_ms = _median_frame(g, frames)
-    with Renderer(scene, context=vk_context, device=device) as r:
+    vk_prep = prepare(scene, environment=host)
+    with Renderer(scene, context=vk_context, device=device, prepared=vk_prep) as r:
         vk_img, vk_ms = _median_frame(r, frames)
     return Comparison(vk_img, gl_img, difference(vk_img, gl_img, flip=flip), vk_ms, gl_ms)
 
@@ -193,11 +220,14 @@ def _case(
     )
 
 
-def comparison_matrix(mesh_file: str | None = None) -> list[tuple[str, Scene]]:
+def comparison_matrix(
+    mesh_file: str | None = None, equirects: dict[str, str] | None = None
+) -> list[tuple[str, Scene]]:
     """The Vulkan/OpenGL comparison cases: every material model and its parameters, Kr
     presets, seams on and off, the lecture's UNORM mode and the sRGB mode, HDR, two
-    sizes, non-convex shapes (and a mesh file when one is given), all single-sampled;
-    `msaa_case` is the one multisampled scene, measured apart."""
+    sizes, non-convex shapes (and a mesh file when one is given; equirect sources when
+    ``equirects`` maps "ldr" and "hdr" to files), all single-sampled; `msaa_case` is the
+    one multisampled scene, measured apart."""
     cases = [_case("mirror")]
     cases += [_case(f"lod {lod}", material={"model": "lod", "lod": lod}) for lod in (0, 3, 6, 9)]
     cases += [
@@ -232,7 +262,34 @@ def comparison_matrix(mesh_file: str | None = None) -> list[tuple[str, Scene]]:
         cases.append(
             _case("mesh file (two-sided)", shape={"mesh": mesh_file, "rotation": [70, 0, 15]})
         )
+    if equirects:
+        cases += [
+            _case("equirect PNG mirror", env={"source": equirects["ldr"], "size": 128}),
+            _case(
+                "equirect HDR blend",
+                material={"model": "blend", "roughness": 0.5, "lod": 4},
+                env={"source": equirects["hdr"], "size": 128},
+            ),
+        ]
     return cases
+
+
+def write_equirects(folder: Path) -> dict[str, str]:
+    """Two equirect sources made from the procedural skies (an LDR PNG, an HDR EXR), for
+    the comparison matrix's equirect cases."""
+    from .colour import linear_to_srgb
+    from .cubemap import equirect_uv_to_direction
+    from .environment import procedural_radiance
+    from .images import write_float, write_png
+
+    h, w = 128, 256
+    v, u = np.meshgrid((np.arange(h) + 0.5) / h, (np.arange(w) + 0.5) / w, indexing="ij")
+    d = equirect_uv_to_direction(u, v)
+    ldr = np.round(linear_to_srgb(procedural_radiance("sky", d)) * 255).astype(np.uint8)
+    out = {"ldr": folder / "sky-equirect.png", "hdr": folder / "sky-hdr-equirect.exr"}
+    write_png(out["ldr"], ldr)
+    write_float(out["hdr"], procedural_radiance("sky-hdr", d).astype(np.float32))
+    return {k: str(p) for k, p in out.items()}
 
 
 def msaa_case() -> tuple[str, Scene]:

@@ -33,6 +33,21 @@ def add_compare_parser(sub: Any) -> None:
         "PREFIX-diff.png (default: compare)",
     )
     c.add_argument("--frames", type=int, default=5, help="timed frames per backend (median)")
+    c.add_argument(
+        "--max-diff",
+        type=int,
+        metavar="N",
+        help="fail (exit status 3) if any pixel differs by more than N/255",
+    )
+    c.add_argument(
+        "--max-share",
+        type=float,
+        metavar="PERCENT",
+        help="fail (exit status 3) if more than PERCENT%% of pixels differ at all",
+    )
+    c.add_argument(
+        "--json", metavar="FILE", help="also write the figures as JSON to FILE (- for stdout)"
+    )
 
 
 def add_accuracy_parser(sub: Any) -> None:
@@ -93,23 +108,68 @@ def cmd_compare_gl(args: argparse.Namespace) -> int:
         check_writable(p)
     if args.frames < 1:
         raise SceneError("command line: --frames: must be at least 1")
+    if args.max_diff is not None and not 0 <= args.max_diff <= 255:
+        raise SceneError(f"command line: --max-diff: must be in [0, 255], got {args.max_diff}")
+    share = args.max_share
+    if share is not None and not (math.isfinite(share) and 0 <= share <= 100):
+        raise SceneError(f"command line: --max-share: must be in [0, 100], got {share:g}")
+    if args.json and args.json != "-":
+        check_writable(args.json)
     c = compare_gl(scene, frames=args.frames, device=args.device)
     d = c.difference
     write_png(outs["vulkan"], c.vulkan)
     write_png(outs["opengl"], c.opengl)
     write_png(outs["diff"], heatmap(d.diff))
     w, h = scene.render.width, scene.render.height
-    print(f"scene {scene.name} {w}x{h}, samples {scene.render.samples}, color {scene.render.color}")
-    print(f"  max |diff|       {d.max_abs}/255")
-    print(f"  mean |diff|      {d.mean_abs:.4f}/255")
-    print(f"  pixels differing {100 * d.share_differing:.3f}%")
-    print(f"  PSNR             {d.psnr_db:.2f} dB")
-    print(f"  FLIP mean        {d.flip_mean:.5f}")
+    out = sys.stderr if args.json == "-" else sys.stdout  # stdout: the JSON only
+    print(
+        f"scene {scene.name} {w}x{h}, samples {scene.render.samples}, color {scene.render.color}",
+        file=out,
+    )
+    print(f"  max |diff|       {d.max_abs}/255", file=out)
+    print(f"  mean |diff|      {d.mean_abs:.4f}/255", file=out)
+    print(f"  pixels differing {100 * d.share_differing:.3f}%", file=out)
+    print(f"  PSNR             {d.psnr_db:.2f} dB", file=out)
+    print(f"  FLIP mean        {d.flip_mean:.5f}", file=out)
     print(
         f"  frame time       Vulkan {c.vulkan_ms:.2f} ms, OpenGL {c.opengl_ms:.2f} ms "
-        f"(median of {args.frames}; ratio {c.opengl_ms / c.vulkan_ms:.2f})"
+        f"(median of {args.frames}; ratio {c.opengl_ms / c.vulkan_ms:.2f})",
+        file=out,
     )
-    print("wrote " + ", ".join(str(p) for p in outs.values()))
+    failed = []
+    if args.max_diff is not None and d.max_abs > args.max_diff:
+        failed.append(f"max |diff| {d.max_abs}/255 > --max-diff {args.max_diff}")
+    if share is not None and 100 * d.share_differing > share:
+        failed.append(f"{100 * d.share_differing:.3f}% of pixels differ > --max-share {share:g}%")
+    if args.json:
+        import json
+
+        figures = {
+            "scene": scene.name,
+            "width": w,
+            "height": h,
+            "samples": scene.render.samples,
+            "max_abs": int(d.max_abs),
+            "mean_abs": float(d.mean_abs),
+            "share_differing": float(d.share_differing),
+            "psnr_db": float(d.psnr_db),
+            "flip_mean": float(d.flip_mean),
+            "vulkan_ms": float(c.vulkan_ms),
+            "opengl_ms": float(c.opengl_ms),
+            "max_diff": args.max_diff,
+            "max_share_percent": share,
+            "passed": not failed,
+            "images": {k: str(p) for k, p in outs.items()},
+        }
+        text = json.dumps(figures, indent=1) + "\n"
+        if args.json == "-":
+            sys.stdout.write(text)
+        else:
+            atomic_write(Path(args.json), lambda p: p.write_text(text))
+    print("wrote " + ", ".join(str(p) for p in outs.values()), file=out)
+    if failed:
+        print("vkenv: compare-gl: " + "; ".join(failed), file=sys.stderr)
+        return 3
     return 0
 
 
