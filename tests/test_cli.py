@@ -282,3 +282,50 @@ def test_mp4_turntable_decodes_to_the_frames(tmp_path):
     for i, f in enumerate(frames):
         png = np.asarray(Image.open(tmp_path / f"f/p_{i:04d}.png").convert("RGB"), float)
         assert np.abs(f.astype(float) - png).mean() < 6
+
+
+@pytest.mark.vulkan
+@pytest.mark.slow
+def test_long_work_shows_progress_on_a_terminal_only(tmp_path):
+    """A 512² procedural sky and its 8-level prefilter take seconds: on a terminal a bar for
+    each appears on stderr; with --quiet, or with stderr not a terminal, nothing does."""
+    import fcntl
+    import os
+    import pty
+    import struct
+    import subprocess
+    import sys
+    import termios
+
+    def run(*extra):
+        master, slave = pty.openpty()
+        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+        args = ["render", "--env", "sky-hdr", "--env-size", "512", "--size", "48x36"]
+        args += ["--material", "prefiltered", "--roughness", "0.5", "--prefilter-samples", "256"]
+        args += ["--everything"]  # the whole 512² cube, so its prefilter takes seconds
+        p = subprocess.Popen(
+            [sys.executable, "-m", "vkenv.cli", *args, *extra, "-o", tmp_path / "p.png"],
+            stdout=subprocess.DEVNULL,
+            stderr=slave,
+        )
+        os.close(slave)
+        chunks = []
+        while True:
+            try:
+                data = os.read(master, 4096)
+            except OSError:
+                break
+            if not data:
+                break
+            chunks.append(data)
+        p.wait(timeout=300)
+        os.close(master)
+        return p.returncode, b"".join(chunks).decode(errors="replace")
+
+    rc, text = run()
+    assert rc == 0, text
+    assert "vkenv: sky sky-hdr 512²" in text and "vkenv: prefilter" in text
+    rc, text = run("-q")
+    assert rc == 0 and "vkenv:" not in text
+    res = vkenv("render", "--env-size", "512", "--size", "48x36", "-o", tmp_path / "q.png")
+    assert res.returncode == 0 and "it/s" not in res.stderr and "row/s" not in res.stderr

@@ -169,11 +169,23 @@ def shipped_faces(name: str) -> CubeFaces | None:
 
 
 def generate_faces(name: str, size: int) -> CubeFaces:
-    """Compute a procedural environment's faces (about 1 s for 256² on one core)."""
+    """Compute a procedural environment's faces (about 1 s for 256² on one core), a band of
+    rows at a time (float64 work of at most about 64 MiB), with a progress bar."""
+    from .progress import progress
+
     ss = 2 if name != "axes" else 1
-    d = cubemap.face_texel_directions(size * ss)
-    lin = procedural_radiance(name, d)
-    lin = lin.reshape(6, size, ss, size, ss, 3).mean(axis=(2, 4))
+    n = size * ss
+    lin = np.empty((6, size, size, 3))
+    rows = max(ss, (2**20 // n) // ss * ss)  # supersampled rows a band
+    c = (np.arange(n) + 0.5) / n
+    with progress(6 * n, f"sky {name} {size}²", unit="row") as bar:
+        for f in range(6):
+            for r0 in range(0, n, rows):
+                t, s = np.meshgrid(c[r0 : r0 + rows], c, indexing="ij")
+                band = procedural_radiance(name, cubemap.face_st_to_direction(f, s, t))
+                k = band.shape[0] // ss
+                lin[f, r0 // ss : r0 // ss + k] = band.reshape(k, ss, size, ss, 3).mean(axis=(1, 3))
+                bar.update(band.shape[0])
     if name in HDR_PROCEDURAL:
         return CubeFaces(_rgba(lin.astype(np.float32)), name)
     srgb = np.round(linear_to_srgb(lin) * 255.0).astype(np.uint8)

@@ -39,6 +39,10 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if getattr(args, "quiet", False):
+        from .. import progress
+
+        progress.QUIET = True
     try:
         commands = {
             "render": cmd_render,

@@ -43,26 +43,6 @@ def _check_output(path: Path, turntable: int | None) -> None:
         )
 
 
-class _Progress:
-    """A one-line progress display on a terminal; silent when stderr is not one."""
-
-    def __init__(self, total: int, quiet: bool):
-        self.total, self.on = total, sys.stderr.isatty() and not quiet
-        self.t0 = time.perf_counter()
-
-    def step(self, i: int) -> None:
-        if self.on:
-            ms = (time.perf_counter() - self.t0) * 1e3 / i
-            sys.stderr.write(
-                f"\rvkenv: frame {i}/{self.total} ({100 * i // self.total}%) {ms:.0f} ms/frame"
-            )
-            sys.stderr.flush()
-
-    def done(self) -> None:
-        if self.on:
-            sys.stderr.write("\n")
-
-
 def write_animation(path: Path, frames: list[Any], fps: float) -> None:
     """An animated GIF or WebP of ``frames`` ((H, W, 3) uint8 sRGB). The GIF shares one
     palette over every frame (chosen from all of them) with Floyd-Steinberg dithering, so
@@ -118,18 +98,19 @@ def _write_mp4(path: Path, frames: list[Any], fps: float) -> None:
 def _turntable(
     renderer: Any, path: Path, n: int, fps: float, quiet: bool, spin: bool = False
 ) -> list[Path]:
-    progress = _Progress(n, quiet)
+    from ..progress import progress
+
     animated = path.suffix.lower() in ANIMATED_SUFFIXES
     frames, written = [], []
-    for i, img in enumerate(renderer.turntable(n, spin=spin), 1):
-        if animated:
-            frames.append(img[..., :3].copy())
-        else:
-            out = path.with_name(f"{path.stem}_{i - 1:04d}{path.suffix}")
-            _save(out, img)
-            written.append(out)
-        progress.step(i)
-    progress.done()
+    with progress(n, f"turntable {path.name}", unit="frame") as bar:
+        for i, img in enumerate(renderer.turntable(n, spin=spin), 1):
+            if animated:
+                frames.append(img[..., :3].copy())
+            else:
+                out = path.with_name(f"{path.stem}_{i - 1:04d}{path.suffix}")
+                _save(out, img)
+                written.append(out)
+            bar.update(1)
     if animated:
         atomic_write(path, lambda p: write_animation(p, frames, fps))
         written.append(path)

@@ -112,13 +112,31 @@ class PrefilteredCube(Composite):
                 push = struct.pack(PREFILTER_PUSH, size, self.samples, rough, float(n))
                 groups = math.ceil(size / GROUP)
                 jobs.append(DispatchRecord(program, dset, push, (groups, groups, 6)))
-            passes = [
-                TransitionRecord(self.image, UNDEFINED, GENERAL),
-                *jobs,
-                TransitionRecord(self.image, GENERAL, SHADER_READ),
-            ]
+            # One submission a level: a progress bar can follow, and Ctrl-C is seen between
+            # levels rather than after the whole map.
+            from ..progress import progress
+
+            work = [max(1, n >> (self.layout.first + i)) ** 2 * 6 for i in range(len(jobs))]
             t0 = time.perf_counter()
-            ctx.submit(f"prefilter {self.label}", lambda cb: record_passes(cb, passes))
+            with progress(sum(work), f"prefilter {self.size}² x{self.samples}", "texel") as bar:
+                ctx.submit(
+                    f"prefilter {self.label} start",
+                    lambda cb: record_passes(
+                        cb, [TransitionRecord(self.image, UNDEFINED, GENERAL)]
+                    ),
+                )
+                for level, (job, texels) in enumerate(zip(jobs, work, strict=True)):
+                    ctx.submit(
+                        f"prefilter {self.label} level {level}",
+                        lambda cb, job=job: record_passes(cb, [job]),
+                    )
+                    bar.update(texels)
+                ctx.submit(
+                    f"prefilter {self.label} end",
+                    lambda cb: record_passes(
+                        cb, [TransitionRecord(self.image, GENERAL, SHADER_READ)]
+                    ),
+                )
             self.build_ms = (time.perf_counter() - t0) * 1e3
         finally:
             for t in reversed(temporary):

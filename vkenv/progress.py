@@ -1,0 +1,43 @@
+"""Progress bars on long work (tqdm), on stderr, only where someone can see them.
+
+A bar appears after a second of work (shorter jobs print nothing), only when stderr is a
+terminal, and never once `quiet` is set (the CLI's ``--quiet``). It is a context manager:
+``with progress(total, "prefilter", unit="texel") as bar: bar.update(n)``.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+# Set by the command line's --quiet; library callers may set it too.
+QUIET = False
+
+
+class _Silent:
+    def update(self, n: float = 1) -> None:
+        pass
+
+    def __enter__(self) -> _Silent:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass
+
+
+def progress(total: float, desc: str, unit: str = "it") -> Any:
+    """A bar counting to ``total`` (or a silent stand-in where no one would see it)."""
+    if QUIET or not sys.stderr.isatty():
+        return _Silent()
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        desc=f"vkenv: {desc}",
+        unit=unit,
+        delay=1.0,
+        leave=False,
+        file=sys.stderr,
+        unit_scale=True,
+        dynamic_ncols=True,
+    )
