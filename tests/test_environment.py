@@ -12,7 +12,9 @@ from vkenv.environment import (
     load_environment,
     shipped_faces,
 )
+from vkenv.errors import SceneError
 from vkenv.images import write_png
+from vkenv.scene import scene_from_dict
 
 
 @pytest.mark.parametrize("name", PROCEDURAL)
@@ -65,7 +67,7 @@ def test_missing_face_is_named(tmp_path):
 
 def test_equirect_must_be_two_to_one(tmp_path):
     write_png(tmp_path / "e.png", np.zeros((10, 30, 3), np.uint8))
-    with pytest.raises(ImageError, match="twice as wide as high"):
+    with pytest.raises(ImageError, match=r"e\.png: a 30x10 image is no layout.*equirect is 2:1"):
         load_environment(str(tmp_path / "e.png"))
 
 
@@ -116,3 +118,130 @@ def test_checker_sky_is_two_flat_colours():
     dark = (faces < 80).all(axis=-1).mean()  # linear (0.02, 0.03, 0.06) is sRGB (39, 48, 68)
     light = (faces > 220).all(axis=-1).mean()
     assert dark > 0.3 and light > 0.3 and dark + light > 0.8
+
+
+def _smooth_faces(n=16):
+    """Faces of a smooth function of direction (uint8), so seams show as jumps."""
+    from vkenv.cubemap import face_texel_directions
+
+    d = face_texel_directions(n)
+    return np.round((d * 0.5 + 0.5) * 255).astype(np.uint8)
+
+
+def _assemble(faces, cells, cols, rows):
+    n = faces.shape[1]
+    img = np.zeros((rows * n, cols * n, 3), np.uint8)
+    for f, (r, c, k) in enumerate(cells):
+        img[r * n : (r + 1) * n, c * n : (c + 1) * n] = np.rot90(faces[f], -k)
+    return img
+
+
+@pytest.mark.parametrize("aspect", [(4, 3), (3, 4), (6, 1), (1, 6)])
+def test_crosses_and_strips_are_read_as_their_faces(aspect):
+    from vkenv.environment import LAYOUTS, split_layout
+
+    faces = _smooth_faces()
+    _name, (cols, rows), cells = LAYOUTS[aspect]
+    got = split_layout(_assemble(faces, cells, cols, rows), "layout")
+    assert np.array_equal(got.faces[..., :3], faces)
+
+
+def test_the_crosses_are_seamless_in_vkenvs_face_convention():
+    """Built from a smooth function of direction, the horizontal cross has no jump across
+    any of its five inner edges (each at most a neighbouring texel's step): its layout is
+    the one that joins up in vkenv's (Vulkan's) face orientation."""
+    from vkenv.environment import LAYOUTS
+
+    faces = _smooth_faces(32).astype(int)
+    _n, (cols, rows), cells = LAYOUTS[(4, 3)]
+    img = _assemble(faces.astype(np.uint8), cells, cols, rows).astype(int)
+    n = 32
+    step = np.abs(np.diff(img[n : 2 * n, :n], axis=1)).max()  # inside a face
+    for x in (n, 2 * n, 3 * n):  # -X|+Z, +Z|+X, +X|-Z
+        assert np.abs(img[n : 2 * n, x] - img[n : 2 * n, x - 1]).max() <= 2 * step + 2
+    for y in (n, 2 * n):  # +Y over +Z, +Z over -Y
+        assert np.abs(img[y, n : 2 * n] - img[y - 1, n : 2 * n]).max() <= 2 * step + 2
+
+
+def test_other_aspects_are_refused_naming_the_layouts():
+    from vkenv.environment import split_layout
+
+    with pytest.raises(ImageError, match="2:1.*4:3 or 3:4.*6:1 or 1:6"):
+        split_layout(np.zeros((30, 50, 3), np.uint8), "odd.png")
+
+
+@pytest.mark.parametrize(
+    "names",
+    [
+        ("posx", "negx", "posy", "negy", "posz", "negz"),
+        ("Right", "LEFT", "top", "Bottom", "front", "back"),
+        ("PX", "NX", "PY", "NY", "PZ", "NZ"),
+    ],
+)
+def test_face_name_schemes_in_any_case(tmp_path, names):
+    from PIL import Image
+
+    from vkenv.environment import load_environment
+
+    faces = _smooth_faces()
+    for f, name in zip(faces, names, strict=True):
+        Image.fromarray(f).save(tmp_path / f"{name}.png")
+    for source in (str(tmp_path) + "/", str(tmp_path / "{face}.png")):
+        got = load_environment(source)
+        assert np.array_equal(got.faces[..., :3], faces), source
+
+
+def test_numpy_arrays_as_environment():
+    from vkenv.environment import load_environment
+
+    faces = _smooth_faces()
+    assert np.array_equal(load_environment(faces).faces[..., :3], faces)
+    eq = np.random.default_rng(0).random((8, 16, 3)).astype(np.float64)
+    got = load_environment(eq)
+    assert got.hdr and got.image.dtype == np.float32 and got.image.shape == (8, 16, 4)
+    with pytest.raises(ImageError, match="shape"):
+        load_environment(np.zeros((4, 4)))
+    with pytest.raises(SceneError, match="environment=array"):
+        scene_from_dict({"environment": {"source": np.zeros((6, 4, 4, 3))}})
+
+
+@pytest.mark.vulkan
+def test_a_numpy_environment_renders_as_its_file(ctx, tmp_path):
+    from PIL import Image
+
+    from vkenv import Renderer
+
+    faces = _smooth_faces(32)
+    for f, name in zip(faces, ("px", "nx", "py", "ny", "pz", "nz"), strict=True):
+        Image.fromarray(f).save(tmp_path / f"{name}.png")
+    sc = scene_from_dict({"render": {"width": 48, "height": 36}})
+    with Renderer(sc, context=ctx, environment=faces) as r:
+        from_array = r.render()
+    sc2 = scene_from_dict(
+        {
+            "render": {"width": 48, "height": 36},
+            "environment": {"source": str(tmp_path / "{face}.png")},
+        }
+    )
+    with Renderer(sc2, context=ctx) as r:
+        assert np.array_equal(from_array, r.render())
+
+
+def test_obj_without_normals_keeps_its_creases(tmp_path):
+    """A cube OBJ with no normals: flat faces (24 vertices, six normals), not a pillow; a
+    sphere's stay smooth (within 3 degrees of the true normal on a 64 x 32 grid)."""
+    from vkenv import geometry
+
+    obj = tmp_path / "cube.obj"
+    obj.write_text(
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+        "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n"
+    )
+    m = geometry.load_mesh(obj)
+    assert len(m.positions) == 24 and len(m.indices) == 12
+    axes = {tuple(v) for v in np.round(m.normals).astype(int)}
+    assert axes == {(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)}
+    s = geometry.sphere(64, 32)
+    p, n, _ = geometry.crease_normals(s.positions, s.indices)
+    true = p / np.linalg.norm(p, axis=1, keepdims=True)
+    assert np.degrees(np.arccos(np.clip((n * true).sum(1), -1, 1))).max() < 3.5

@@ -192,9 +192,86 @@ def generate_faces(name: str, size: int) -> CubeFaces:
     return CubeFaces(_rgba(srgb), name)
 
 
+# Face-name schemes, each in layer order +X, -X, +Y, -Y, +Z, -Z; matched case-insensitively.
+# right/left/top/bottom/front/back is three.js's and Unity's order for the same faces.
+FACE_SCHEMES = (
+    cubemap.FACE_NAMES,
+    ("posx", "negx", "posy", "negy", "posz", "negz"),
+    ("right", "left", "top", "bottom", "front", "back"),
+    ("+x", "-x", "+y", "-y", "+z", "-z"),
+)
+
+
+def _existing(path: Path) -> Path | None:
+    """``path``, or the file in its folder whose name matches it in any case."""
+    if path.is_file():
+        return path
+    try:
+        names = {p.name.lower(): p for p in path.parent.iterdir() if p.is_file()}
+    except OSError:
+        return None
+    return names.get(path.name.lower())
+
+
 def face_paths(pattern: str, base: Path | None = None) -> list[Path]:
-    """The six face files of a pattern holding ``{face}`` (px, nx, py, ny, pz, nz)."""
+    """The six face files of a pattern holding ``{face}``: the first of `FACE_SCHEMES`
+    whose six names all exist (any case), else the px ... nz names."""
+    for scheme in FACE_SCHEMES:
+        found = [_existing(_resolve(pattern.replace("{face}", f), base)) for f in scheme]
+        if all(found):
+            return found  # type: ignore[return-value]
     return [_resolve(pattern.replace("{face}", f), base) for f in cubemap.FACE_NAMES]
+
+
+def folder_faces(folder: Path) -> list[Path]:
+    """The six face images of a folder, named by one of `FACE_SCHEMES` (any case)."""
+    images = {
+        p.stem.lower(): p
+        for p in sorted(folder.iterdir())
+        if p.is_file() and p.suffix.lower() in LDR_SUFFIXES + HDR_SUFFIXES
+    }
+    for scheme in FACE_SCHEMES:
+        if all(n in images for n in scheme):
+            return [images[n] for n in scheme]
+    schemes = "; ".join(", ".join(s) for s in FACE_SCHEMES)
+    raise ImageError(f"{folder}: no six face images named by any of: {schemes}")
+
+
+# Single-image layouts by aspect (width / height), faces in (row, column) of a grid and
+# a rotation in quarter turns: the crosses are seamless in vkenv's face convention
+# (docs/conventions.md), the strips hold +X, -X, +Y, -Y, +Z, -Z in order.
+LAYOUTS = {
+    (4, 3): (
+        "horizontal cross",
+        (4, 3),
+        ((1, 2, 0), (1, 0, 0), (0, 1, 0), (2, 1, 0), (1, 1, 0), (1, 3, 0)),
+    ),
+    (3, 4): (
+        "vertical cross",
+        (3, 4),
+        ((1, 2, 0), (1, 0, 0), (0, 1, 0), (2, 1, 0), (1, 1, 0), (3, 1, 2)),
+    ),
+    (6, 1): ("horizontal strip", (6, 1), tuple((0, i, 0) for i in range(6))),
+    (1, 6): ("vertical strip", (1, 6), tuple((i, 0, 0) for i in range(6))),
+}
+
+
+def split_layout(img: np.ndarray, where: str) -> CubeFaces | Equirect:
+    """One image as an equirect (2:1), a cross (4:3, 3:4) or a strip (6:1, 1:6)."""
+    h, w = img.shape[:2]
+    if w == 2 * h:
+        return Equirect(_rgba(img), where)
+    for (aw, ah), (_name, (cols, _rows), cells) in LAYOUTS.items():
+        if w * ah == h * aw and w % cols == 0:
+            n = w // cols
+            faces = [
+                np.rot90(img[r * n : (r + 1) * n, c * n : (c + 1) * n], k) for r, c, k in cells
+            ]
+            return CubeFaces(np.ascontiguousarray(np.stack([_rgba(f) for f in faces])), where)
+    raise ImageError(
+        f"{where}: a {w}x{h} image is no layout vkenv reads: an equirect is 2:1, a cross "
+        "4:3 or 3:4, a strip 6:1 or 1:6 (of square faces)"
+    )
 
 
 def _resolve(p: str | Path, base: Path | None) -> Path:
@@ -267,30 +344,71 @@ class FacePatternSource(EnvironmentSource):
         return load_faces(face_paths(source, base))
 
 
-class EquirectSource(EnvironmentSource):
-    name, description = "equirect file", "one latitude-longitude image, twice as wide as high"
+class FolderSource(EnvironmentSource):
+    name, description = "face folder", "a folder of six faces (px/posx/right/+x ..., any case)"
+
+    def recognises(self, source: Any) -> bool:
+        return isinstance(source, str) and (source.endswith(("/", "\\")) or Path(source).is_dir())
+
+    def load(self, source: Any, base: Path | None, size: int) -> CubeFaces:
+        folder = _resolve(source, base)
+        if not folder.is_dir():
+            raise ImageError(f"{folder}: no such folder of cube faces")
+        return load_faces(folder_faces(folder))
+
+
+class ImageFileSource(EnvironmentSource):
+    name, description = (
+        "image file",
+        "one image: an equirect (2:1), a cross (4:3, 3:4) or a strip (6:1, 1:6)",
+    )
 
     def recognises(self, source: Any) -> bool:
         return isinstance(source, str) and Path(source).suffix.lower() in (
             LDR_SUFFIXES + HDR_SUFFIXES
         )
 
-    def load(self, source: Any, base: Path | None, size: int) -> Equirect:
+    def load(self, source: Any, base: Path | None, size: int) -> CubeFaces | Equirect:
         path = _resolve(source, base)
-        img = read_image(path)
-        h, w = img.shape[:2]
-        if w != 2 * h:
+        return split_layout(read_image(path), path.name)
+
+
+class ArraySource(EnvironmentSource):
+    name, description = (
+        "numpy array",
+        "(6, N, N, 3|4) faces or one (H, W, 3|4) image as above; uint8 sRGB or float linear",
+    )
+
+    def recognises(self, source: Any) -> bool:
+        return isinstance(source, np.ndarray)
+
+    def load(self, source: Any, base: Path | None, size: int) -> CubeFaces | Equirect:
+        a = source
+        if a.ndim not in (3, 4) or a.shape[-1] not in (3, 4) or a.size == 0:
             raise ImageError(
-                f"{path}: an equirect image must be twice as wide as high, got {w}x{h}"
+                f"environment array: expected (6, N, N, 3|4) faces or an (H, W, 3|4) image, "
+                f"got shape {a.shape}"
             )
-        return Equirect(_rgba(img), path.name)
+        if a.dtype != np.uint8:
+            if not np.issubdtype(a.dtype, np.floating):
+                raise ImageError(
+                    f"environment array: uint8 (sRGB) or float (linear), got {a.dtype}"
+                )
+            a = a.astype(np.float32)
+        if a.ndim == 4:
+            if a.shape[0] != 6 or a.shape[1] != a.shape[2]:
+                raise ImageError(f"environment array: faces must be (6, N, N, C), got {a.shape}")
+            return CubeFaces(np.ascontiguousarray(np.stack([_rgba(f) for f in a])), "array")
+        return split_layout(a, "array")
 
 
 SOURCES: tuple[EnvironmentSource, ...] = (
+    ArraySource(),
     ProceduralSource(),
     FaceListSource(),
     FacePatternSource(),
-    EquirectSource(),
+    FolderSource(),
+    ImageFileSource(),
 )
 
 
@@ -310,6 +428,6 @@ def load_environment(
         if kind.recognises(source):
             return kind.load(source, base, size)
     raise ImageError(
-        f"{source}: not a procedural environment ({', '.join(PROCEDURAL)}), "
-        "a face pattern with {face}, or an image file"
+        f"{source}: not a procedural environment ({', '.join(PROCEDURAL)}), a face pattern "
+        "with {face}, a folder of faces, or an image file"
     )

@@ -198,10 +198,67 @@ def clean_mesh(mesh: Mesh) -> tuple[Mesh, list[str]]:
     return Mesh(mesh.positions, n.astype(np.float32), t.astype(np.uint32), mesh.name), notes
 
 
+# Where a file has no normals: faces meeting at more than this angle keep a sharp edge.
+CREASE_ANGLE = 30.0
+
+
+def crease_normals(
+    positions: np.ndarray, indices: np.ndarray, angle: float = CREASE_ANGLE
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-corner normals for a mesh without any: at each vertex, the area-weighted mean of
+    the normals of the faces around it that lie within ``angle`` degrees of the corner's own
+    face, so a cube keeps flat sides and a sphere stays smooth. Vertices are split where
+    their corners' normals differ. Returns positions, normals and indices (vectorised:
+    the work is the sum over vertices of their valence squared, in chunks)."""
+    p = np.asarray(positions, np.float64)
+    t = np.asarray(indices, np.int64)
+    fn = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])  # length = 2 area
+    unit = fn / np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
+    corner_v = t.reshape(-1)  # corner c = 3 f + k
+    corner_f = np.repeat(np.arange(len(t)), 3)
+    order = np.argsort(corner_v, kind="stable")
+    v_sorted = corner_v[order]
+    starts = np.flatnonzero(np.r_[True, v_sorted[1:] != v_sorted[:-1]])
+    sizes = np.diff(np.r_[starts, len(order)])
+    cos_limit = np.cos(np.radians(angle))
+    normals = np.zeros((len(corner_v), 3))
+    # pairs (corner a, corner b) at the same vertex, a chunk of vertices at a time
+    budget = 1 << 22
+    group = np.repeat(np.arange(len(starts)), sizes)
+    lo = 0
+    while lo < len(starts):
+        hi, cost = lo, 0
+        while hi < len(starts) and (cost == 0 or cost + sizes[hi] ** 2 <= budget):
+            cost += int(sizes[hi]) ** 2
+            hi += 1
+        sel = slice(starts[lo], starts[hi] if hi < len(starts) else len(order))
+        a_idx = np.repeat(np.arange(sel.start, sel.stop), sizes[group[sel]])
+        first = starts[group[a_idx]]
+        b_idx = first + (
+            np.arange(len(a_idx))
+            - np.repeat(np.cumsum(np.r_[0, sizes[group[sel]]])[:-1], sizes[group[sel]])
+        )
+        a, b = order[a_idx], order[b_idx]
+        fa, fb = corner_f[a], corner_f[b]
+        near = np.einsum("ij,ij->i", unit[fa], unit[fb]) >= cos_limit
+        for k in range(3):  # bincount: a scatter-add far faster than np.add.at
+            normals[:, k] += np.bincount(a[near], fn[fb[near], k], minlength=len(normals))
+        lo = hi
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = np.where(length > 0, normals / np.where(length > 0, length, 1), unit[corner_f])
+    # one vertex per distinct (position index, normal)
+    key = np.concatenate([corner_v[:, None].astype(np.float64), np.round(normals, 6)], axis=1)
+    uniq, inverse = np.unique(key, axis=0, return_inverse=True)
+    new_pos = p[uniq[:, 0].astype(np.int64)]
+    new_n = normals[np.unique(inverse, return_index=True)[1]]
+    return new_pos, new_n, inverse.reshape(-1, 3)
+
+
 def load_mesh(path: str | Path) -> Mesh:
     """Load an OBJ, glTF/GLB, PLY or STL file as one mesh (scenes are merged).
 
-    Vertex normals come from the file where it has them, else are computed smooth.
+    Vertex normals come from the file where it has them; where it has none they are made
+    with a crease angle (`crease_normals`: flat where faces meet at more than 30°).
     """
     path = Path(path)
     if not path.is_file():
@@ -224,7 +281,10 @@ def load_mesh(path: str | Path) -> Mesh:
             [np.asarray(p.faces) + o for p, o in zip(parts, offsets[:-1], strict=True)]
         )
         verts = np.concatenate([np.asarray(p.vertices, np.float64) for p in parts])
-        normals = np.concatenate([np.asarray(p.vertex_normals, np.float64) for p in parts])
+        if all("vertex_normals" in p._cache for p in parts):
+            normals = np.concatenate([np.asarray(p.vertex_normals, np.float64) for p in parts])
+        else:  # the file has none: never trimesh's per-vertex fallback (quadratic without scipy)
+            verts, normals, faces = crease_normals(verts, faces)
     except MeshError:
         raise
     except Exception as exc:  # trimesh raises many types for bad files

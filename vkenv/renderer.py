@@ -67,6 +67,10 @@ class Renderer:
     context : an existing `vkenv.gpu.Context` to share (it is then not closed here).
     everything : build everything the plan could leave out (`vkenv plan --everything`).
     prepared : a `Prepared` record of ``scene`` made earlier (the host stage is skipped).
+    environment : the environment as a numpy array instead of the scene's source: six
+        faces (6, N, N, 3|4) in layer order, or one image (equirect 2:1, cross 4:3 or 3:4,
+        strip 6:1 or 1:6); uint8 is sRGB, float is linear radiance. The scene's size and
+        transform (rotation, up, mirror, intensity) still apply.
     """
 
     def __init__(
@@ -79,10 +83,25 @@ class Renderer:
         context: Any = None,
         everything: bool = False,
         prepared: Prepared | None = None,
+        environment: np.ndarray | None = None,
     ):
         self.scene = scene
         self.float_output, self.everything = float_output, everything
-        self.prepared = prepared or prepare(scene, float_output=float_output, everything=everything)
+        if prepared is None:
+            host = None
+            if environment is not None:
+                from .envdata import host_environment
+                from .environment import load_environment
+
+                host = host_environment(
+                    load_environment(environment, None, scene.environment.size),
+                    size=scene.environment.size,
+                    lecture=scene.render.color == "lecture",
+                )
+            prepared = prepare(
+                scene, float_output=float_output, everything=everything, environment=host
+            )
+        self.prepared = prepared
         self.plan = self.prepared.plan
         self.tonemap = self.prepared.tonemap
         self.env_hdr = self.prepared.environment.hdr

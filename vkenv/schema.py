@@ -151,6 +151,12 @@ def _colour(spec: Spec, v: Any, at: Where, key: str) -> tuple[float, float, floa
 
 
 def _source(spec: Spec, v: Any, at: Where, key: str) -> str | tuple[str, ...]:
+    if hasattr(v, "__array__") and not isinstance(v, (str, list, tuple)):
+        at.fail(
+            "an array is not a file name: pass it as Renderer(scene, environment=array) "
+            "or vkenv.render(scene, environment=array)",
+            key,
+        )
     if isinstance(v, (list, tuple)):
         if len(v) != 6 or not all(isinstance(s, str) and s for s in v):
             at.fail("a list of faces must hold 6 file names (+X, -X, +Y, -Y, +Z, -Z)", key)
