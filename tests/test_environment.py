@@ -166,7 +166,7 @@ def test_the_crosses_are_seamless_in_vkenvs_face_convention():
 def test_other_aspects_are_refused_naming_the_layouts():
     from vkenv.environment import split_layout
 
-    with pytest.raises(ImageError, match="2:1.*4:3 or 3:4.*6:1 or 1:6"):
+    with pytest.raises(ImageError, match=r"2:1.*4:3 or 3:4.*6:1 or 1:6"):
         split_layout(np.zeros((30, 50, 3), np.uint8), "odd.png")
 
 
