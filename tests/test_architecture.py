@@ -10,7 +10,15 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parent.parent / "vkenv"
 VULKAN = ("vulkan", "vkenv.gpu.vk")
 # What the GPU layer may import from the rest of vkenv: plain data and pure tables.
-GPU_MAY_IMPORT = {"vkenv.errors", "vkenv.formats", "vkenv.envdata", "vkenv.ggx", "vkenv.cubemap"}
+# Leaf modules the GPU layer may use: errors, formats, host data, GGX maths, progress bars.
+GPU_MAY_IMPORT = {
+    "vkenv.errors",
+    "vkenv.formats",
+    "vkenv.envdata",
+    "vkenv.ggx",
+    "vkenv.cubemap",
+    "vkenv.progress",
+}
 
 
 def module_name(path: Path) -> str:

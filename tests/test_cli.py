@@ -329,3 +329,20 @@ def test_long_work_shows_progress_on_a_terminal_only(tmp_path):
     assert rc == 0 and "vkenv:" not in text
     res = vkenv("render", "--env-size", "512", "--size", "48x36", "-o", tmp_path / "q.png")
     assert res.returncode == 0 and "it/s" not in res.stderr and "row/s" not in res.stderr
+
+
+@pytest.mark.vulkan
+def test_aov_channels_in_exr_and_npy(tmp_path):
+    import OpenEXR
+
+    res = vkenv("render", "--size", "48x36", "--aov", "all", "-o", tmp_path / "a.exr")
+    assert res.returncode == 0, res.stderr
+    names = set(OpenEXR.File(str(tmp_path / "a.exr")).channels())
+    assert {"RGBA", "depth", "object", "normal.X", "direction.Z"} <= names
+    res = vkenv("render", "--size", "48x36", "--aov", "depth,object", "-o", tmp_path / "a.npy")
+    assert res.returncode == 0, res.stderr
+    assert np.load(tmp_path / "a.npy").shape == (36, 48, 5)  # rgb, depth, object
+    bad = vkenv("render", "--aov", "depth", "-o", tmp_path / "a.png")
+    assert bad.returncode == 1 and "--aov" in bad.stderr
+    bad = vkenv("render", "--aov", "zbuffer", "-o", tmp_path / "b.exr")
+    assert bad.returncode == 1 and "zbuffer" in bad.stderr

@@ -247,3 +247,57 @@ def test_turntable_reuses_pipelines_and_textures(ctx):
         assert len(ctx.live_objects()) == objects
     assert np.array_equal(frames[0], first)
     assert not np.array_equal(frames[1], first)
+
+
+def test_aovs_give_coverage_depth_normals_objects_and_directions(ctx):
+    """The default scene's per-pixel data, single-sampled: coverage is 0 or 1; the two
+    objects' masks split it; depth is finite exactly where covered and lies between the
+    camera distance minus and plus the objects' extent; normals are unit and face the eye;
+    the reflected direction is the mirror of the view ray about the normal."""
+    from vkenv import AOVS, default_scene
+    from vkenv.accuracy.measure import view_rays
+
+    sc = default_scene().with_overrides(render={"width": 80, "height": 60, "samples": 1})
+    with Renderer(sc, context=ctx, float_output=True) as r:
+        before = r.render()
+        a = r.aovs()
+        assert np.array_equal(r.render(), before)  # the materials came back
+    assert set(a) == set(AOVS)
+    alpha, obj = a["alpha"], a["object"]
+    assert set(np.unique(alpha)) == {0.0, 1.0}
+    assert set(np.unique(obj)) == {-1.0, 0.0, 1.0}
+    assert np.array_equal(obj >= 0, alpha == 1)
+    assert np.isfinite(a["depth"]).sum() == (alpha == 1).sum()
+    d = a["depth"][alpha == 1]
+    assert d.min() > 2.5 and d.max() < 6
+    n = a["normal"][alpha == 1]
+    assert np.allclose(np.linalg.norm(n, axis=-1), 1, atol=1e-4)
+    v = view_rays(sc)[alpha == 1]
+    assert (np.einsum("ij,ij->i", n, v) < 1e-3).mean() > 0.99  # facing the eye
+    mirror = v - 2 * np.einsum("ij,ij->i", v, n)[:, None] * n
+    got = a["direction"][alpha == 1]
+    assert np.median(np.einsum("ij,ij->i", mirror, got)) > 0.999
+
+
+def test_no_background_is_transparent(ctx):
+    from vkenv import default_scene
+
+    sc = default_scene().with_overrides(
+        render={"width": 80, "height": 60, "samples": 1}, environment={"background": False}
+    )
+    with Renderer(sc, context=ctx) as r:
+        png = r.render()
+    with Renderer(sc, context=ctx, float_output=True) as r:
+        cover = r.aovs(("alpha",))["alpha"]
+    assert np.array_equal(png[..., 3] == 255, cover == 1)
+    assert np.array_equal(png[..., 3] == 0, cover == 0)
+
+
+def test_a_rendered_frame_shows_itself_in_jupyter(ctx):
+    from vkenv import Picture, default_scene
+
+    sc = default_scene().with_overrides(render={"width": 40, "height": 30})
+    with Renderer(sc, context=ctx) as r:
+        pic = r.render()
+    assert isinstance(pic, Picture) and isinstance(pic, np.ndarray)
+    assert pic._repr_png_()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -6,7 +6,7 @@ when a `Renderer` is made.
 
 from .errors import GpuError, ImageError, MeshError, SceneError, VkenvError
 from .materials import KR_PRESETS, Material
-from .renderer import Renderer, render
+from .renderer import AOVS, Picture, Renderer, render
 from .scene import (
     Camera,
     Environment,
@@ -21,6 +21,7 @@ from .scene import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "AOVS",
     "KR_PRESETS",
     "Camera",
     "Environment",
@@ -28,6 +29,7 @@ __all__ = [
     "ImageError",
     "Material",
     "MeshError",
+    "Picture",
     "RenderSettings",
     "Renderer",
     "Scene",

@@ -248,24 +248,43 @@ def png_bytes(srgb8: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def write_float(path: str | Path, linear: np.ndarray) -> Path:
-    """Write (H, W, 3 or 4) linear float pixels, unclamped, as .npy or .exr (float32)."""
+def write_float(
+    path: str | Path, linear: np.ndarray, aovs: dict[str, np.ndarray] | None = None
+) -> Path:
+    """Write (H, W, 3 or 4) linear float pixels, unclamped, as .npy or .exr (float32);
+    alpha is kept where it is not 1 everywhere (a transparent background). ``aovs`` (name
+    -> (H, W) or (H, W, 3) float arrays: depth, normal, ...) become extra EXR channels
+    (``depth``, ``normal.X`` ...) or, in a .npy, extra channels after the colour's, in the
+    order given."""
     path = Path(path)
-    a = np.ascontiguousarray(np.asarray(linear, dtype=np.float32)[..., :3])
+    a = np.asarray(linear, dtype=np.float32)
+    keep = a.shape[-1] == 4 and not np.all(a[..., 3] == 1.0)
+    a = np.ascontiguousarray(a if keep else a[..., :3])
+    extra = {k: np.asarray(v, np.float32) for k, v in (aovs or {}).items()}
     suffix = path.suffix.lower()
     if suffix == ".npy":
+        planes = [a] + [v if v.ndim == 3 else v[..., None] for v in extra.values()]
+        whole = np.ascontiguousarray(np.concatenate(planes, axis=-1))
 
         def save(p: Path) -> None:
             with open(p, "wb") as f:
-                np.save(f, a)
+                np.save(f, whole)
 
         return atomic_write(path, save)
     if suffix == ".exr":
         import OpenEXR
 
+        channels = {c: np.ascontiguousarray(a[..., i]) for i, c in enumerate("RGBA"[: a.shape[-1]])}
+        for name, v in extra.items():
+            if v.ndim == 2:
+                channels[name] = np.ascontiguousarray(v)
+            else:
+                for i, c in enumerate("XYZ"[: v.shape[-1]]):
+                    channels[f"{name}.{c}"] = np.ascontiguousarray(v[..., i])
+
         def save_exr(p: Path) -> None:
             header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-            with OpenEXR.File(header, {"RGB": a}) as f:
+            with OpenEXR.File(header, channels) as f:
                 f.write(str(p))
 
         return atomic_write(path, save_exr)

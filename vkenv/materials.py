@@ -235,6 +235,8 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
         MaterialModel(
             "direction", 5, _one_level, "the world-space reflected direction (diagnostic)"
         ),
+        MaterialModel("normal", 6, _one_level, "the world-space normal (AOV)"),
+        MaterialModel("depth", 7, _one_level, "the view-space depth and object number (AOV)"),
     )
 }
 MODELS = tuple(MATERIAL_MODELS)

@@ -97,16 +97,16 @@ def load_mesh(key: tuple) -> geometry.Mesh:
     return geometry.load_mesh(key[1]) if key[0] == "mesh" else geometry.builtin(*key)
 
 
-def object_push(obj: SceneObject, model: np.ndarray) -> bytes:
-    """The Object push-constant block of one object."""
+def object_push(obj: SceneObject, model: np.ndarray, index: int = 0) -> bytes:
+    """The Object push-constant block of one object (``index``: its number in the scene)."""
     m = obj.material
-    rest = np.array([*m.kr, m.roughness, m.lod, 0, 0, 0], np.float32).tobytes()
+    rest = np.array([*m.kr, m.roughness, m.lod, index, 0, 0], np.float32).tobytes()
     return to_std140(model) + rest
 
 
 def prepare_objects(scene: Scene, tonemap: str) -> tuple[PreparedObject, ...]:
     out = []
-    for o in scene.objects:
+    for index, o in enumerate(scene.objects):
         model = model_matrix(o.position, o.rotation, o.scale)
         spec = o.material.spec
         out.append(
@@ -115,7 +115,7 @@ def prepare_objects(scene: Scene, tonemap: str) -> tuple[PreparedObject, ...]:
                 mesh_key(scene, o),
                 model,
                 closed=o.shape != "mesh",
-                push=object_push(o, model),
+                push=object_push(o, model, index),
                 constants=(spec.shader_id, TONEMAP_CODES[tonemap], *spec.constants(o.material)),
             )
         )

@@ -14,12 +14,30 @@ from typing import Any
 
 import numpy as np
 
-from .errors import GpuError
+from .errors import GpuError, SceneError
 from .materials import Material
 from .plan import FRAME_BYTES
 from .prepare import OBJECT_PUSH_BYTES, Prepared, frame_uniforms, prepare
 from .scene import Camera, Scene
 from .transforms import orbit
+
+
+class Picture(np.ndarray):
+    """A rendered frame: a plain numpy array that also shows itself in Jupyter (IPython
+    calls ``_repr_png_``). Float frames are shown clipped to [0, 1] and sRGB-encoded."""
+
+    def _repr_png_(self) -> bytes:
+        from .colour import to_srgb8
+        from .images import png_bytes
+
+        a = np.asarray(self)
+        if a.dtype != np.uint8:
+            a = to_srgb8(np.clip(np.nan_to_num(a[..., :3]), 0.0, 1.0))
+        return png_bytes(a)
+
+
+# The per-pixel data `Renderer.aovs` gives (and `vkenv render --aov`).
+AOVS = ("alpha", "depth", "normal", "object", "direction")
 
 # Mirrors shaders/glsl/frame.glsl and reflect.frag: set 0 binding 0 the Frame block,
 # binding 1 the environment cube, binding 2 the GGX-prefiltered cube (or the environment),
@@ -187,6 +205,7 @@ class Renderer:
         self.prefiltered = None
         self.descriptors.write_image(2, self.cube.view, self.cube.sampler)
         self.lights = None
+        self._aov = False  # set while aovs() records its passes (no skybox, clear alpha 0)
         self._lights_from: Any = None  # the prefiltered map whose bright texels are written
         self._set_lights(np.zeros((0, 8), np.float32), self._planned_light_rows())
         self._skybox = (
@@ -281,12 +300,15 @@ class Renderer:
             pipeline = self._pipeline("reflect", p.constants, p.closed)
             objects.append(MeshDraw(pipeline, vb, ib, count, p.push))
         draws: dict[str, tuple] = {"objects": tuple(objects), "skybox": ()}
-        if self._skybox is not None:
+        if self._skybox is not None and not self._aov:
             draws["skybox"] = (FullScreenDraw(self._skybox),)
         passes = [
             RenderPassRecord(
                 self.target,
-                self.scene.render.clear,
+                # no background: where no object covers, alpha 0 (a transparent PNG)
+                (0.0, 0.0, 0.0, 0.0)
+                if self._aov
+                else (*self.scene.render.clear, 1.0 if self.scene.environment.background else 0.0),
                 self.layout,
                 self.descriptors,
                 tuple(d for name in self.plan.draw_order for d in draws[name]),
@@ -385,6 +407,54 @@ class Renderer:
             )
         return self._pipelines[key]
 
+    # -- per-pixel data -----------------------------------------------------------------
+    def aovs(
+        self, names: tuple[str, ...] = AOVS, camera: Camera | None = None
+    ) -> dict[str, np.ndarray]:
+        """Per-pixel data of the picture from ``camera``, as float32 arrays: ``alpha``
+        (H, W) coverage, 1 inside an object, 0 where none covers; ``depth`` (H, W) view-
+        space depth, inf where no object; ``normal`` (H, W, 3) world-space unit normal
+        facing the eye, 0 where no object; ``object`` (H, W) the object's number in the
+        scene, -1 where none (a mask per object: ``object == i``); ``direction`` (H, W, 3)
+        the world-space reflected direction, 0 where no object. With multisampling the
+        silhouettes' values are the resolved means divided by the coverage. Needs a renderer
+        made with ``float_output=True``; the objects' materials are restored after."""
+        bad = [n for n in names if n not in AOVS]
+        if bad:
+            raise SceneError(f"unknown AOV {', '.join(bad)}; known: {', '.join(AOVS)}")
+        if not self.float_output:
+            raise GpuError("AOVs need a renderer made with float_output=True")
+        saved = [o.material for o in self.scene.objects]
+        passes = {"depth": "depth", "alpha": "depth", "object": "depth"}
+        passes.update(normal="normal", direction="direction")
+        raw = {}
+        self._aov = True
+        try:
+            for model in dict.fromkeys(passes[n] for n in names):
+                self.set_materials(Material(model=model))
+                raw[model] = self.render(camera).astype(np.float64)
+        finally:
+            self._aov = False
+            self.set_materials(saved)
+        cover = raw["depth"][..., 3] if "depth" in raw else None
+        if cover is None:
+            cover = next(iter(raw.values()))[..., 3]
+        inside = cover >= 0.5
+        safe = np.where(cover > 0, cover, 1.0)
+        out: dict[str, np.ndarray] = {}
+        for n in names:
+            if n == "alpha":
+                out[n] = cover
+            elif n == "depth":
+                out[n] = np.where(inside, raw["depth"][..., 0] / safe, np.inf)
+            elif n == "object":
+                out[n] = np.where(inside, np.rint(raw["depth"][..., 1] / safe) - 1, -1)
+            else:
+                v = raw[n][..., :3]
+                length = np.linalg.norm(v, axis=-1, keepdims=True)
+                out[n] = np.where(inside[..., None], v / np.where(length > 0, length, 1), 0.0)
+        return {k: v.astype(np.float32) for k, v in out.items()}
+
     # -- frames -------------------------------------------------------------------------
     def frame_uniforms(self, camera: Camera, turn: np.ndarray | None = None) -> bytes:
         """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure,
@@ -414,7 +484,7 @@ class Renderer:
             readback_ms=(t3 - t2) * 1e3,
             total_ms=(t3 - t0) * 1e3,
         )
-        return out
+        return out.view(Picture)
 
     def _resolve(self, pixels: np.ndarray) -> np.ndarray:
         """A supersampled frame averaged down to the output size, in linear light, and

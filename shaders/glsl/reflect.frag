@@ -17,6 +17,8 @@
 //                  sources of the light list at this roughness (lights.glsl)
 //   5 direction    the world-space reflected direction itself (a diagnostic and the input
 //                  of the reference integrator), unshaded and untone-mapped
+//   6 normal       the world-space normal facing the eye (an AOV; alpha 1 is coverage)
+//   7 depth        r the view-space depth, g the object's number + 1 (AOVs)
 // Constants 2 and 3: SAMPLES and FILTERED of the mc model.
 // Set 0, binding 2: samplerCube prefiltered (the GGX-prefiltered map; the environment
 // itself where the scene has none). Set 0, binding 3: the light list (lights.glsl): with
@@ -48,6 +50,17 @@ void main() {
     float roughness = obj.kr_roughness.a;
     if (MATERIAL == 5) {
         out_colour = vec4(normalize(world), 1.0);
+        return;
+    } else if (MATERIAL == 6) {
+        // the shading normal in world space, facing the eye; alpha 1 (coverage)
+        float ln = length(eye_normal);
+        vec3 n = ln > 0.0 ? eye_normal / ln : vec3(0.0, 0.0, 1.0);
+        n = gl_FrontFacing ? n : -n;
+        out_colour = vec4(normalize(mat3(frame.inv_view) * n), 1.0);
+        return;
+    } else if (MATERIAL == 7) {
+        // the view-space depth (distance along the view axis) and the object's number + 1
+        out_colour = vec4(-eye_position.z, obj.params.y + 1.0, 0.0, 1.0);
         return;
     } else if (MATERIAL == 3) {
         vec3 R = normalize(str);

@@ -95,6 +95,21 @@ def _write_mp4(path: Path, frames: list[Any], fps: float) -> None:
     writer.close()
 
 
+def _aov_names(text: str | None, out: Path, turntable: int | None) -> tuple[str, ...]:
+    """The --aov list, checked: known names, float output, one picture."""
+    from ..renderer import AOVS
+
+    if not text:
+        return ()
+    names = AOVS if text == "all" else tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names if n not in AOVS]
+    if bad:
+        raise SceneError(f"command line: --aov: unknown {', '.join(bad)}; known: {', '.join(AOVS)}")
+    if out.suffix.lower() not in FLOAT_OUTPUT_SUFFIXES or turntable:
+        raise SceneError("command line: --aov: needs one .exr or .npy output (not a turntable)")
+    return names
+
+
 def _turntable(
     renderer: Any, path: Path, n: int, fps: float, quiet: bool, spin: bool = False
 ) -> list[Path]:
@@ -136,6 +151,12 @@ def add_render_parser(sub: Any) -> None:
         "animation, or "
         ".png for numbered frames (their folder is made)",
     )
+    r.add_argument(
+        "--aov",
+        metavar="NAMES",
+        help="with .exr/.npy output, extra channels: comma-separated alpha, depth, normal, "
+        "object, direction (or all)",
+    )
     r.add_argument("--turntable", type=int, metavar="N", help="render N frames orbiting 360°")
     r.add_argument(
         "--spin",
@@ -172,6 +193,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         out.parent.mkdir(parents=True)  # numbered frames: their folder is made for them
     if not to_stdout:
         _check_output(out, args.turntable)
+    aovs = _aov_names(args.aov, out, args.turntable)
     float_output = out.suffix.lower() in FLOAT_OUTPUT_SUFFIXES
     t0 = time.perf_counter()
     with Renderer(
@@ -190,6 +212,13 @@ def cmd_render(args: argparse.Namespace) -> int:
             sys.stdout.buffer.write(data)
             sys.stdout.buffer.flush()
             written = [Path("-")]
+        elif aovs:
+            pixels = r.render()
+            data = r.aovs(aovs)
+            if "alpha" in data:
+                pixels = np.concatenate([pixels[..., :3], data.pop("alpha")[..., None]], -1)
+            write_float(out, pixels, data)
+            written = [out]
         else:
             _save(out, r.render())
             written = [out]

@@ -43,7 +43,7 @@ class RenderPassRecord:
     a multisampled target is resolved at the end of the pass."""
 
     target: RenderTarget
-    clear: tuple[float, float, float]
+    clear: tuple[float, ...]  # RGB, or RGBA (alpha 0: a transparent background)
     layout: PipelineLayout
     descriptors: DescriptorSet
     draws: tuple[MeshDraw | FullScreenDraw, ...]

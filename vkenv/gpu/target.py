@@ -131,9 +131,11 @@ class RenderTarget(Composite):
             Buffer(ctx, "readback", w * h * self.color.texel_bytes, ("transfer-dst",), host=True)
         )
 
-    def begin(self, cb: Any, clear: tuple[float, float, float]) -> None:
+    def begin(self, cb: Any, clear: tuple[float, ...]) -> None:
+        """Begin the render pass; ``clear`` is RGB (opaque) or RGBA."""
+        alpha = clear[3] if len(clear) > 3 else 1.0
         clear_color = vk.VkClearValue(
-            color=vk.VkClearColorValue(float32=[clear[0], clear[1], clear[2], 1.0])
+            color=vk.VkClearColorValue(float32=[clear[0], clear[1], clear[2], alpha])
         )
         clear_depth = vk.VkClearValue(
             depthStencil=vk.VkClearDepthStencilValue(depth=0.0, stencil=0)
