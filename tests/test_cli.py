@@ -346,3 +346,26 @@ def test_aov_channels_in_exr_and_npy(tmp_path):
     assert bad.returncode == 1 and "--aov" in bad.stderr
     bad = vkenv("render", "--aov", "zbuffer", "-o", tmp_path / "b.exr")
     assert bad.returncode == 1 and "zbuffer" in bad.stderr
+
+
+def test_bash_completion_completes_commands_flags_and_choices(tmp_path):
+    import subprocess
+
+    res = vkenv("completion", "bash")
+    assert res.returncode == 0
+    script = tmp_path / "c.sh"
+    script.write_text(res.stdout)
+
+    def complete(*words):
+        line = " ".join(f'"{w}"' for w in words)
+        cmd = (
+            f"source {script}; COMP_WORDS=({line}); COMP_CWORD={len(words) - 1}; _vkenv; "
+            'echo "${COMPREPLY[@]}"'
+        )
+        out = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, check=True)
+        return out.stdout.split()
+
+    assert "render" in complete("vkenv", "re")
+    assert "--material" in complete("vkenv", "render", "--mat")
+    assert "prefiltered" in complete("vkenv", "render", "--material", "")
+    assert "mitsuba" in complete("vkenv", "render", "--env-convention", "mi")

@@ -34,11 +34,56 @@ def _parser() -> argparse.ArgumentParser:
         add_devices_parser,
     ):
         add(sub)
+    comp = sub.add_parser(
+        "completion",
+        help="print a shell completion script",
+        description="Print a completion script for the shell: "
+        'eval "$(vkenv completion bash)" (or zsh, with bashcompinit).',
+    )
+    comp.add_argument("shell", choices=("bash", "zsh"))
     return ap
 
 
+def completion_script(parser: argparse.ArgumentParser, shell: str) -> str:
+    """A bash (or zsh through bashcompinit) completion script made from the parser: the
+    subcommands, each one's flags, and the choices of flags that have them."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    cases = []
+    for name, p in sub.choices.items():
+        flags = sorted(o for a in p._actions for o in a.option_strings)
+        choice_cases = []
+        for a in p._actions:
+            if a.choices and a.option_strings:
+                pattern = "|".join(a.option_strings)
+                values = " ".join(map(str, a.choices))
+                reply = f'COMPREPLY=($(compgen -W "{values}" -- "$cur"))'
+                choice_cases.append(f"            {pattern}) {reply}; return;;")
+        choices = "\n".join(choice_cases)
+        cases.append(
+            f"        {name})\n"
+            f'          case "$prev" in\n{choices}\n          esac\n'
+            f'          COMPREPLY=($(compgen -W "{" ".join(flags)}" -- "$cur"))\n'
+            '          [ ${#COMPREPLY[@]} -eq 0 ] && COMPREPLY=($(compgen -f -- "$cur"));;'
+        )
+    body = "\n".join(cases)
+    head = "autoload -U +X bashcompinit && bashcompinit\n" if shell == "zsh" else ""
+    return (
+        f"{head}_vkenv() {{\n"
+        '    local cur="${COMP_WORDS[COMP_CWORD]}" prev="${COMP_WORDS[COMP_CWORD-1]}"\n'
+        "    if [ $COMP_CWORD -eq 1 ]; then\n"
+        f'        COMPREPLY=($(compgen -W "{" ".join(sub.choices)} --version --help" -- "$cur"))\n'
+        "        return\n    fi\n"
+        f'    case "${{COMP_WORDS[1]}}" in\n{body}\n    esac\n}}\n'
+        "complete -o filenames -F _vkenv vkenv\n"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.command == "completion":
+        sys.stdout.write(completion_script(parser, args.shell))
+        return 0
     if getattr(args, "quiet", False):
         from .. import progress
 
