@@ -373,6 +373,25 @@ class ImageFileSource(EnvironmentSource):
         return split_layout(read_image(path), path.name)
 
 
+class Ktx2Source(EnvironmentSource):
+    name, description = "KTX2 file", "a KTX 2.0 cube map (uncompressed rgba8, rgba16f, rgba32f)"
+
+    def recognises(self, source: Any) -> bool:
+        return isinstance(source, str) and Path(source).suffix.lower() == ".ktx2"
+
+    def load(self, source: Any, base: Path | None, size: int) -> CubeFaces:
+        from .ktx2 import read_cube
+
+        path = _resolve(source, base)
+        levels, fmt = read_cube(path)
+        faces = levels[0]
+        if fmt == "rgba8":  # UNORM: linear 8-bit values
+            faces = faces.astype(np.float32) / 255.0
+        elif fmt != "rgba8-srgb":
+            faces = faces.astype(np.float32)
+        return CubeFaces(np.ascontiguousarray(faces), path.name)
+
+
 class ArraySource(EnvironmentSource):
     name, description = (
         "numpy array",
@@ -408,6 +427,7 @@ SOURCES: tuple[EnvironmentSource, ...] = (
     FaceListSource(),
     FacePatternSource(),
     FolderSource(),
+    Ktx2Source(),
     ImageFileSource(),
 )
 

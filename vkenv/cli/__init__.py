@@ -13,6 +13,7 @@ import sys
 
 from .. import __version__
 from ..errors import VkenvError
+from .bake import add_bake_parser, cmd_bake
 from .info import add_devices_parser, add_plan_parser, cmd_devices, cmd_plan
 from .measure import add_accuracy_parser, add_compare_parser, cmd_accuracy, cmd_compare_gl
 from .render import add_render_parser, cmd_render
@@ -31,6 +32,7 @@ def _parser() -> argparse.ArgumentParser:
         add_compare_parser,
         add_accuracy_parser,
         add_plan_parser,
+        add_bake_parser,
         add_devices_parser,
     ):
         add(sub)
@@ -95,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
             "plan": cmd_plan,
             "accuracy": cmd_accuracy,
             "devices": cmd_devices,
+            "bake": cmd_bake,
         }
         return commands[args.command](args)
     except VkenvError as exc:
