@@ -380,3 +380,34 @@ def test_the_largest_power_of_two_cube_lavapipe_holds(ctx):
         assert np.all(cube.read_level(cube.levels - 1)[..., :3] == 128)
     finally:
         cube.destroy()
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--eye", "0,0,5", "--target", "0,0,0", "--up", "0,0,1"], "up: .* parallel"),
+        (["--up", "0,0,0"], "up: .* zero or parallel"),
+        (["--fov", "1e-320"], "--fov"),
+        (["-o", "/proc/x.png"], "/proc/x.png: cannot write"),
+        (["--env", "a" * 300 + ".png"], "File name too long|no such"),
+        (["-o", "b" * 300 + ".png"], "File name too long"),
+    ],
+)
+def test_more_bad_inputs_are_one_line_errors(tmp_path, args, message):
+    import re
+
+    from helpers import run_vkenv
+
+    res = run_vkenv("render", "--size", "32x24", *args, cwd=tmp_path)
+    assert res.returncode == 1, res.stderr
+    assert "Traceback" not in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert re.search(message, res.stderr), res.stderr
+
+
+def test_a_scene_nested_too_deeply_is_one_line(tmp_path):
+    from helpers import run_vkenv
+
+    (tmp_path / "deep.toml").write_text("a = " + "[" * 500 + "]" * 500 + "\n")
+    res = run_vkenv("render", tmp_path / "deep.toml")
+    assert res.returncode == 1 and "nested too deeply" in res.stderr
+    assert "Traceback" not in res.stderr

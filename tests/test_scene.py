@@ -29,7 +29,7 @@ def test_default_scene_has_a_mirror_sphere_and_a_non_convex_metal():
     [
         ({"camera": {"fov": 40}}, "camera: unknown key 'fov' (did you mean 'fov_y'?)"),
         ({"camera": {"eye": [0, 1]}}, "camera.eye: must be a list of 3 numbers"),
-        ({"camera": {"near": 0}}, "camera.near: must be in (0, inf]"),
+        ({"camera": {"near": 0}}, "camera.near: must be in [1e-06, inf]"),
         ({"camera": {"near": 2, "far": 1}}, "camera.far: must be greater than near"),
         ({"render": {"width": 0}}, "render.width: must be in [1, 16384]"),
         ({"render": {"samples": 3}}, "render.samples: must be one of 1, 2, 4, 8"),

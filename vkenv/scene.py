@@ -41,9 +41,9 @@ class Camera:
     )
     fov_y: float = spec_field(
         40.0,
-        Spec("number", "vertical field of view, degrees", lo=0, hi=179, lo_open=True, flag="--fov"),
+        Spec("number", "vertical field of view, degrees", lo=0.01, hi=179, flag="--fov"),
     )
-    near: float = spec_field(0.05, Spec("number", "near plane distance", lo=0, lo_open=True))
+    near: float = spec_field(0.05, Spec("number", "near plane distance", lo=1e-6))
     far: float = spec_field(
         100.0,
         Spec(
@@ -62,8 +62,23 @@ class Camera:
         if far <= near:
             at.fail(f"must be greater than near ({near:g}), got {far:g}", "far")
         eye = values.get("eye", d["eye"].default)
-        if math.dist(eye, values.get("target", d["target"].default)) == 0:
+        target = values.get("target", d["target"].default)
+        gap = math.dist(eye, target)
+        if gap <= 1e-9 * max(1.0, *map(abs, eye), *map(abs, target)):
             at.fail("eye and target are the same point", "target")
+        up = values.get("up", d["up"].default)
+        f = [(t - e) / gap for t, e in zip(target, eye, strict=True)]
+        side = (
+            f[1] * up[2] - f[2] * up[1],
+            f[2] * up[0] - f[0] * up[2],
+            f[0] * up[1] - f[1] * up[0],
+        )
+        if math.hypot(*side) <= 1e-9 * max(math.hypot(*up), 1e-300):
+            at.fail(
+                f"{list(up)} is zero or parallel to the view from eye to target; "
+                "choose an up that is not (e.g. [0, 0, -1] for a camera looking down)",
+                "up",
+            )
 
 
 @dataclass(frozen=True)
@@ -358,9 +373,11 @@ def load_scene(path: str | Path) -> Scene:
         raise SceneError(f"{path}: cannot read scene file ({exc})") from None
     try:
         data = tomllib.loads(text)
+        return scene_from_dict(data, str(path), path.resolve().parent)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{path}: TOML syntax error: {exc}") from None
-    return scene_from_dict(data, str(path), path.resolve().parent)
+    except RecursionError:
+        raise SceneError(f"{path}: nested too deeply to be a scene file") from None
 
 
 def default_scene() -> Scene:

@@ -103,6 +103,11 @@ def main(argv: list[str] | None = None) -> int:
     except VkenvError as exc:
         print(f"vkenv: error: {exc}", file=sys.stderr)
         return 1
+    except OSError as exc:
+        # a file the command touches that the library did not name (too long a name, ...)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"vkenv: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("vkenv: interrupted", file=sys.stderr)
         return 130

@@ -228,10 +228,12 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
         and 1 <= args.reference_samples <= 1 << 22
         and args.frames >= 1
         and all(1 <= n <= 4096 for n in mc)
+        and all(1 <= n <= 65536 for n in pre)
     ):
         raise SceneError(
             "command line: --size in [8, 2048], --reference-samples in "
-            "[1, 4194304], --frames >= 1, --mc-samples in [1, 4096]"
+            "[1, 4194304], --frames >= 1, --mc-samples in [1, 4096], --prefilter-samples in "
+            "[1, 65536]"
         )
     outs = {k: Path(f"{args.output}.{k}") for k in ("md", "csv", "png")}
     outs["sweep"] = Path(f"{args.output}-roughness.png")
