@@ -23,6 +23,7 @@ from vkenv.compare import (  # noqa: E402
     comparison_matrix,
     heatmap,
     msaa_case,
+    write_equirects,
 )
 from vkenv.gl import GLRenderer, open_gl  # noqa: E402
 from vkenv.gpu import Context  # noqa: E402
@@ -40,7 +41,8 @@ def main() -> int:
     vk, gl = Context(), open_gl()
     try:
         with tempfile.TemporaryDirectory() as tmp:
-            cases = [*comparison_matrix(knot_obj(Path(tmp))), msaa_case()]
+            files = write_equirects(Path(tmp))
+            cases = [*comparison_matrix(knot_obj(Path(tmp)), files), msaa_case()]
             for name, scene in cases:
                 c = compare_gl(scene, frames=7, vk_context=vk, gl_context=gl)
                 d = c.difference

@@ -216,13 +216,13 @@ vec3 bright_near(vec3 R, float alpha, float core) {
 // at most a texel wide (about 2 alpha), point lights would alias, so the integral is split
 // by a partition of unity in the angle d from R: the far part (d beyond about CORE_TEXELS
 // texels) by the light list, the near part by quadrature of the bilinear field. From a
-// lobe 0.8 texels wide up, the light list alone (each light's footprint corrected to second
-// order) is exact; between 0.6 and 0.8 texels the two are blended.
+// lobe 1.2 texels wide up, the light list alone (each light's footprint corrected to second
+// order) is exact; between 0.8 and 1.2 texels the two are blended.
 vec3 bright_sources_at(vec3 R, float alpha, float face_size) {
     R = normalize(R);
     float texel = 1.5707963 / face_size;  // a texel's angle at the face centre
     float h = 2.0 / face_size;            // a texel's width in face coordinates
-    float t = smoothstep(0.6, 0.8, 2.0 * alpha / texel);
+    float t = smoothstep(0.8, 1.2, 2.0 * alpha / texel);
     bool near;
     vec3 split = vec3(0.0);
     if (t < 1.0) {
