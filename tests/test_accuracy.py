@@ -260,18 +260,18 @@ def test_light_list_normaliser_table_is_the_lobe_integral():
 @pytest.mark.slow
 def test_bright_sources_per_pixel_hold_over_the_whole_roughness_sweep(ctx):
     """The small-sun sky, the prefiltered map with the sun split off and added per pixel at
-    the pixel's roughness, against the split-sum ground truth, swept from 0.02 to 0.5. When
-    the levels held the sun it was 20% off at the stored level 0.253 and up to 1058% off
-    between levels (0.18); now the worst over the sweep is 27% (at 0.04, where the lobe is
-    a texel wide) and at most 5% from 0.09 up to 0.5 (measured at 64² with 512 prefilter
-    and 16384 x 2 reference samples). This cheaper run measured 57% at 0.04 and 8% from 0.09
-    up: the narrow-lobe blend is the weak, noise-sensitive range. At 64² over
-    45 degrees the 256² cube is kept whole; a smaller image shrinks it (docs/plan.md), and
-    the narrow-lobe blend is then worse (up to 390% at roughness 0.06 on a 128² cube)."""
+    the pixel's roughness, against the split-sum ground truth, swept from 0.02 to 0.5 with
+    the narrow-lobe range (lobes 0.3 to 2 texels wide) every 0.005. When the levels held
+    the sun it was 20% off at the stored level 0.253 and up to 1058% between levels; the
+    first per-pixel version was 26% at 0.04 here and 260% on a 128² sphere. Measured now
+    with this cheap run (256 prefilter and 8192 x 2 reference samples, 64²): at most 11.5%
+    (at 0.05, where the near quadrature hands over to the light list) and at most 7.9% from
+    0.055 up, where the reference's own noise reaches 12% by roughness 0.5."""
     from vkenv.accuracy import default_methods, run_accuracy
 
     sc = sphere("sky-hdr", 256)
-    sweep = (0.02, 0.04, 0.06, 0.1, 0.15, 0.18, 0.22, 0.3, 0.36, 0.5)
+    sweep = (0.02, 0.03, 0.04, 0.045, 0.05, 0.055, 0.06, 0.07, 0.08, 0.1, 0.15, 0.18, 0.22)
+    sweep += (0.3, 0.36, 0.5)
     rows, _ = run_accuracy(
         sc,
         methods=default_methods(("prefiltered-sun",), prefilter_samples=(256,)),
@@ -282,8 +282,8 @@ def test_bright_sources_per_pixel_hold_over_the_whole_roughness_sweep(ctx):
         context=ctx,
     )
     worst = {r.roughness: r.rel_rmse for r in rows}
-    assert max(worst.values()) < 0.8, worst
-    assert max(v for k, v in worst.items() if k >= 0.09) < 0.1, worst
+    assert max(worst.values()) < 0.2, worst
+    assert max(v for k, v in worst.items() if k >= 0.055) < 0.12, worst
 
 
 def test_lobe_normaliser_matches_a_quadrature():
