@@ -2,7 +2,8 @@
 
 A bar appears after a second of work (shorter jobs print nothing), only when stderr is a
 terminal, and never once `quiet` is set (the CLI's ``--quiet``). It is a context manager:
-``with progress(total, "prefilter", unit="texel") as bar: bar.update(n)``.
+``with progress(total, "prefilter", unit="texel") as bar: bar.update(n)``, or closed by
+``bar.close()``.
 """
 
 from __future__ import annotations
@@ -16,6 +17,9 @@ QUIET = False
 
 class _Silent:
     def update(self, n: float = 1) -> None:
+        pass
+
+    def close(self) -> None:
         pass
 
     def __enter__(self) -> _Silent:

@@ -166,8 +166,12 @@ def references(
     m = mask.reshape(-1)
     shape = (*mask.shape, 3)
     out = []
+    from ..progress import progress
+
+    bar = progress(len(roughness), "ground truth", "roughness")
     try:
         for rough in roughness:
+            bar.update(1)
             split, noise = _two_seeds(lambda s, r=rough: lobe.integrate(flat, r, samples, s), m)
             split *= env.intensity
             ref = Reference(rough, split.reshape(shape), noise)
@@ -181,6 +185,7 @@ def references(
                 ref.model_cost = float(np.sqrt(np.mean(err**2)) / max(np.abs(b[m]).mean(), 1e-30))
             out.append(ref)
     finally:
+        bar.close()
         lobe.destroy()
         if full is not None:
             full.destroy()
@@ -256,9 +261,13 @@ def run_accuracy(
         refs = references(base, directions, mask, roughness, reference_samples)
         rows: list[Row] = []
         total = len(methods) * len(roughness)
-        for method in methods:
-            rows += _measure_method(base, method, refs, mask, hdr, frames)
-            say(f"{len(rows)}/{total} {method.label}")
+        from ..progress import progress
+
+        with progress(total, "accuracy", "render") as bar:
+            for method in methods:
+                rows += _measure_method(base, method, refs, mask, hdr, frames)
+                bar.update(len(refs))
+                say(f"{len(rows)}/{total} {method.label}")
     return rows, refs
 
 
