@@ -181,19 +181,13 @@ def test_no_egl_gives_a_clear_message_and_vulkan_still_renders(tmp_path):
 
 
 def test_missing_moderngl_is_named(monkeypatch):
-    import builtins
+    import sys
 
+    from vkenv.errors import VkenvError
     from vkenv.gl import open_gl
 
-    real = builtins.__import__
-
-    def fake(name, *args, **kwargs):
-        if name == "moderngl":
-            raise ImportError("no moderngl")
-        return real(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", fake)
-    with pytest.raises(GpuError, match="pip install moderngl"):
+    monkeypatch.setitem(sys.modules, "moderngl", None)  # import moderngl now fails
+    with pytest.raises(VkenvError, match=r"pip install 'vkenv\[gl\]'"):
         open_gl()
 
 
