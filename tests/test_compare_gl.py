@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from helpers import run_vkenv, save_failure
 
-from vkenv import GpuError, Renderer, geometry
+from vkenv import Renderer, geometry
 from vkenv.compare import (
     chain_difference,
     compare_gl,
