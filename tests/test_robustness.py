@@ -411,3 +411,26 @@ def test_a_scene_nested_too_deeply_is_one_line(tmp_path):
     res = run_vkenv("render", tmp_path / "deep.toml")
     assert res.returncode == 1 and "nested too deeply" in res.stderr
     assert "Traceback" not in res.stderr
+
+
+def test_non_regular_files_are_refused_and_modes_kept(tmp_path):
+    """A FIFO or a device as the scene is refused at once (it used to hang or grow to
+    gigabytes); a device as the output is refused; replacing an output keeps its mode."""
+    import os
+    import stat
+
+    from helpers import run_vkenv
+
+    fifo = tmp_path / "s.toml"
+    os.mkfifo(fifo)
+    for scene in (fifo, "/dev/zero"):
+        res = run_vkenv("render", scene)
+        assert res.returncode == 1 and "not a regular file" in res.stderr
+    res = run_vkenv("render", "--size", "16x12", "-o", "/dev/null")
+    assert res.returncode == 1 and "not a regular file" in res.stderr
+    out = tmp_path / "keep.png"
+    out.write_bytes(b"old")
+    out.chmod(0o600)
+    res = run_vkenv("render", "--size", "16x12", "-q", "-o", out)
+    assert res.returncode == 0, res.stderr
+    assert stat.S_IMODE(out.stat().st_mode) == 0o600 and out.read_bytes()[:4] == b"\x89PNG"

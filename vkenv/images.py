@@ -185,6 +185,8 @@ def check_writable(path: str | Path) -> Path:
     path = Path(path)
     if path.is_dir():
         raise ImageError(f"{path}: output path is a directory")
+    if path.exists() and not path.is_file():
+        raise ImageError(f"{path}: output exists and is not a regular file (a device or a FIFO)")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise ImageError(f"{path}: output folder {parent} does not exist")
@@ -207,10 +209,14 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     os.close(fd)
     tmp_path = Path(tmp)
     try:
-        # mkstemp makes the file private; give it the mode a plain open() would have.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp_path, 0o666 & ~umask)
+        # mkstemp makes the file private; give it the mode of the file it replaces, or the
+        # one a plain open() would have
+        if path.is_file():
+            os.chmod(tmp_path, path.stat().st_mode & 0o7777)
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp_path, 0o666 & ~umask)
         write(tmp_path)
         with open(tmp_path, "rb+") as f:
             os.fsync(f.fileno())

@@ -365,6 +365,10 @@ def scene_from_dict(
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a TOML scene file; relative paths in it are relative to its folder."""
     path = Path(path)
+    if path.exists() and not path.is_file():
+        raise SceneError(f"{path}: not a regular file (a scene is a TOML file)")
+    if path.is_file() and path.stat().st_size > 16 * 2**20:
+        raise SceneError(f"{path}: {path.stat().st_size} bytes is no scene file (16 MiB at most)")
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
