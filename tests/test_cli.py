@@ -278,6 +278,7 @@ def test_mp4_turntable_decodes_to_the_frames(tmp_path):
     meta = next(reader)
     assert tuple(meta["size"]) == (64, 48) and meta["fps"] == 24
     frames = [np.frombuffer(f, np.uint8).reshape(48, 64, 3)[:47, :63] for f in reader]
+    reader.close()
     assert len(frames) == 4
     for i, f in enumerate(frames):
         png = np.asarray(Image.open(tmp_path / f"f/p_{i:04d}.png").convert("RGB"), float)
