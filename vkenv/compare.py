@@ -124,23 +124,13 @@ class Comparison:
 
 def same_faces(host: Any, lecture: bool = False) -> Any:
     """The environment both backends are given: an equirect image converted to cube faces
-    once, on the CPU (`vkenv.cubemap.equirect_to_cube`, float64), so that the comparison
-    measures the renderers and not two conversions; cube faces as they are."""
-    from .cubemap import equirect_to_cube
-    from .envdata import CubeFaces, Equirect, host_environment
+    once, on the CPU (`vkenv.envdata.equirect_faces`), so that the comparison measures the
+    renderers and not two conversions; cube faces as they are."""
+    from .envdata import Equirect, equirect_faces, host_environment
 
     if not isinstance(host.data, Equirect):
         return host
-    img = host.data.image[..., :3]
-    if host.data.hdr:
-        linear = img.astype(np.float64)
-    else:
-        from .colour import srgb_to_linear
-
-        linear = srgb_to_linear(img / 255.0)
-    faces = equirect_to_cube(linear, host.size)
-    faces = np.concatenate([faces, np.ones((*faces.shape[:3], 1))], -1).astype(np.float32)
-    return host_environment(CubeFaces(faces, host.data.name), size=host.size, lecture=lecture)
+    return host_environment(equirect_faces(host.data, host.size), size=host.size, lecture=lecture)
 
 
 def _median_frame(renderer: Any, frames: int) -> tuple[np.ndarray, float]:

@@ -112,6 +112,24 @@ class HostEnvironment:
         return self.sanitized.notes(self.name)
 
 
+def equirect_faces(data: Equirect, size: int) -> CubeFaces:
+    """An equirect image as (6, size, size, 4) float32 linear cube faces, converted on the
+    CPU (`vkenv.cubemap.equirect_to_cube`, float64): the OpenGL backend's conversion, and
+    the one compare-gl gives both backends."""
+    from .cubemap import equirect_to_cube
+
+    img = data.image[..., :3]
+    if data.hdr:
+        linear = img.astype(np.float64)
+    else:
+        from .colour import srgb_to_linear
+
+        linear = srgb_to_linear(img / 255.0)
+    faces = equirect_to_cube(linear, size)
+    faces = np.concatenate([faces, np.ones((*faces.shape[:3], 1))], -1)
+    return CubeFaces(faces.astype(np.float32), data.name)
+
+
 def host_environment(
     data: CubeFaces | Equirect, *, size: int = 256, lecture: bool = False
 ) -> HostEnvironment:

@@ -202,22 +202,24 @@ FACE_SCHEMES = (
 )
 
 
-def _existing(path: Path) -> Path | None:
-    """``path``, or the file in its folder whose name matches it in any case."""
-    if path.is_file():
-        return path
-    try:
-        names = {p.name.lower(): p for p in path.parent.iterdir() if p.is_file()}
-    except OSError:
-        return None
-    return names.get(path.name.lower())
-
-
 def face_paths(pattern: str, base: Path | None = None) -> list[Path]:
     """The six face files of a pattern holding ``{face}``: the first of `FACE_SCHEMES`
     whose six names all exist (any case), else the px ... nz names."""
+    listings: dict[Path, dict[str, Path]] = {}
+
+    def existing(path: Path) -> Path | None:
+        if path.is_file():
+            return path
+        if path.parent not in listings:  # each folder listed once, not once a face
+            try:
+                files = [p for p in path.parent.iterdir() if p.is_file()]
+            except OSError:
+                files = []
+            listings[path.parent] = {p.name.lower(): p for p in files}
+        return listings[path.parent].get(path.name.lower())
+
     for scheme in FACE_SCHEMES:
-        found = [_existing(_resolve(pattern.replace("{face}", f), base)) for f in scheme]
+        found = [existing(_resolve(pattern.replace("{face}", f), base)) for f in scheme]
         if all(found):
             return found  # type: ignore[return-value]
     return [_resolve(pattern.replace("{face}", f), base) for f in cubemap.FACE_NAMES]

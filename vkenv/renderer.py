@@ -436,9 +436,7 @@ class Renderer:
         finally:
             self._aov = False
             self.set_materials(saved)
-        cover = raw["depth"][..., 3] if "depth" in raw else None
-        if cover is None:
-            cover = next(iter(raw.values()))[..., 3]
+        cover = next(iter(raw.values()))[..., 3]  # every pass writes alpha 1: coverage
         inside = cover >= 0.5
         safe = np.where(cover > 0, cover, 1.0)
         out: dict[str, np.ndarray] = {}

@@ -16,8 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..cubemap import equirect_to_cube
-from ..envdata import CubeFaces
+from ..envdata import CubeFaces, equirect_faces
 from ..errors import GpuError, optional
 from ..formats import fmt, mip_levels, target_format
 from ..materials import GL_MODELS
@@ -108,7 +107,7 @@ class GLRenderer:
     The scene is prepared as for Vulkan with nothing left out (`vkenv.prepare`): the same
     cube format (sRGB 8-bit, UNORM in the lecture's mode, half or full float for HDR), the
     full chain made by ``glGenerateMipmap``, the same meshes, tone map and notes. An
-    equirect source is converted on the CPU (`vkenv.cubemap.equirect_to_cube`).
+    equirect source is converted on the CPU (`vkenv.envdata.equirect_faces`).
     """
 
     def __init__(
@@ -157,12 +156,7 @@ class GLRenderer:
         host = prep.environment
         env = host.data
         if not isinstance(env, CubeFaces):
-            faces = equirect_to_cube(
-                env.image[..., :3].astype(np.float64) if env.hdr else _decode(env.image),
-                host.size,
-            )
-            faces = np.concatenate([faces, np.ones((*faces.shape[:3], 1))], -1)
-            env = CubeFaces(faces.astype(np.float32), env.name)
+            env = equirect_faces(env, host.size)
         self.cube_format = host.format
         self.tonemap = prep.tonemap
         self.notes = list(prep.notes)
@@ -380,9 +374,3 @@ class GLRenderer:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _decode(srgb8: np.ndarray) -> np.ndarray:
-    from ..colour import srgb_to_linear
-
-    return srgb_to_linear(srgb8[..., :3] / 255.0)
