@@ -1,6 +1,7 @@
 """Shared fixtures: one validated Vulkan context for the whole session.
 
-Every GPU test runs under the Khronos validation layer (with synchronization validation);
+Every GPU test runs under the Khronos validation layer (with synchronization validation),
+and so does every command line a test runs (``VKENV_VALIDATION=1``);
 a test fails if the layer reported anything during it, and the session fails if any object
 is left alive or the teardown itself produced a message.
 """
@@ -14,6 +15,9 @@ import pytest
 
 # Count every repeat of a message, not only the first ten.
 os.environ.setdefault("VK_LAYER_DUPLICATE_MESSAGE_LIMIT", "100000")
+# Every Vulkan device made in a test, or in a command line a test runs, is validated: the
+# command line then prints each message and exits 4 (tests/helpers.run_vkenv fails on any).
+os.environ["VKENV_VALIDATION"] = "1"
 
 # Tests using these fixtures need a Vulkan device: they are marked `vulkan` here.
 VULKAN_FIXTURES = {"ctx", "gpu_session", "render"}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -12,18 +13,25 @@ ROOT = Path(__file__).resolve().parent.parent
 OUTPUT = ROOT / "test-output"
 
 
-def run_vkenv(*args, cwd=None, env=None):
-    """Run the ``vkenv`` command line as a user would: a subprocess of this interpreter.
-    ``env``, when given, is the child's whole environment."""
-    return subprocess.run(
+def run_vkenv(*args, cwd=None, env=None, validation=True):
+    """Run the ``vkenv`` command line as a user would: a subprocess of this interpreter,
+    under the validation layer (``VKENV_VALIDATION=1``: every Vulkan device the command
+    makes) unless ``validation`` is false. ``env``, when given, is the child's whole
+    environment. Fails on any validation message, whatever the exit status."""
+    child = dict(os.environ if env is None else env)
+    if validation:
+        child["VKENV_VALIDATION"] = "1"
+    res = subprocess.run(
         [sys.executable, "-m", "vkenv.cli", *map(str, args)],
         capture_output=True,
         text=True,
         cwd=cwd,
-        env=env,
+        env=child,
         timeout=300,
         check=False,
     )
+    assert "vkenv: validation:" not in res.stderr, res.stderr
+    return res
 
 
 def save_failure(name: str, **images: np.ndarray) -> Path:

@@ -4,7 +4,15 @@
 when a `Renderer` is made.
 """
 
-from .errors import GpuError, ImageError, MeshError, SceneError, VkenvError
+from .errors import (
+    GpuError,
+    ImageError,
+    MemoryBudgetError,
+    MeshError,
+    SceneError,
+    ValidationError,
+    VkenvError,
+)
 from .materials import KR_PRESETS, Material
 from .renderer import AOVS, Picture, Renderer, render
 from .scene import (
@@ -28,6 +36,7 @@ __all__ = [
     "GpuError",
     "ImageError",
     "Material",
+    "MemoryBudgetError",
     "MeshError",
     "Picture",
     "RenderSettings",
@@ -35,6 +44,7 @@ __all__ = [
     "Scene",
     "SceneError",
     "SceneObject",
+    "ValidationError",
     "VkenvError",
     "default_scene",
     "load_scene",

@@ -35,3 +35,28 @@ def optional(module: str, extra: str, what: str):
             f"{what} needs the Python package {module.split('.')[0]!r}: "
             f"pip install 'vkenv[{extra}]' (tools/install.sh installs it)"
         ) from exc
+
+
+class MemoryBudgetError(VkenvError):
+    """An input would need more memory than the budget allows (`vkenv.budget`)."""
+
+
+class ValidationError(VkenvError):
+    """The validation layer reported messages (``messages``) during work asked to run
+    under it; the work's result is in ``result`` where there is one."""
+
+    def __init__(self, messages: list[str], result: object = None):
+        self.messages, self.result = list(messages), result
+        first = messages[0] if messages else ""
+        super().__init__(
+            f"the validation layer reported {len(messages)} message(s); the first: {first}"
+        )
+
+
+class Interrupted(KeyboardInterrupt):
+    """A signal (SIGINT, SIGTERM, SIGHUP) asked the work to stop; ``signum`` says which.
+    The CLI exits 128 + signum, after every temporary file is removed."""
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        super().__init__(f"signal {signum}")

@@ -197,36 +197,85 @@ def check_writable(path: str | Path) -> Path:
     return path
 
 
+class OutputSet:
+    """Output files written together: each to a temporary file beside its target, and all
+    moved into place by `commit`, with signals held off while the names change, so a
+    failure, Ctrl-C or SIGTERM leaves either every file or none, and never a temporary
+    file. As a context manager it commits on success and discards on any exception.
+    Not for sharing between threads."""
+
+    def __init__(self) -> None:
+        self._pending: list[tuple[Path, Path]] = []
+
+    def write(self, path: str | Path, write: Callable[[Path], None]) -> Path:
+        """Call ``write(tmp_path)`` on a temporary file beside ``path`` (moved there by
+        `commit`)."""
+        path = check_writable(path)
+        try:
+            fd, tmp = tempfile.mkstemp(
+                prefix=f".{path.name[:64]}.", suffix=".part" + path.suffix[:16], dir=path.parent
+            )
+        except OSError as exc:  # a folder that takes no new files (/proc, a full disk, ...)
+            raise ImageError(f"{path}: cannot write ({exc.strerror or exc})") from None
+        tmp_path = Path(tmp)
+        self._pending.append((tmp_path, path))
+        try:
+            os.close(fd)
+            # mkstemp makes the file private; give it the mode of the file it replaces, or
+            # the one a plain open() would have
+            if path.is_file():
+                os.chmod(tmp_path, path.stat().st_mode & 0o7777)
+            else:
+                umask = os.umask(0)
+                os.umask(umask)
+                os.chmod(tmp_path, 0o666 & ~umask)
+            write(tmp_path)
+            with open(tmp_path, "rb+") as f:
+                os.fsync(f.fileno())
+        except OSError as exc:
+            self.discard()
+            raise ImageError(f"{path}: cannot write ({exc.strerror or exc})") from None
+        except BaseException:
+            self.discard()
+            raise
+        return path
+
+    def commit(self) -> list[Path]:
+        """Move every written file into place; returns the targets."""
+        from .signals import deferred
+
+        done = []
+        try:
+            with deferred():
+                for tmp, path in self._pending:
+                    os.replace(tmp, path)
+                    done.append(path)
+        except OSError as exc:
+            self.discard()
+            raise ImageError(f"{exc.filename}: cannot write ({exc.strerror or exc})") from None
+        self._pending.clear()
+        return done
+
+    def discard(self) -> None:
+        """Remove every temporary file not yet moved into place."""
+        for tmp, _ in self._pending:
+            tmp.unlink(missing_ok=True)
+        self._pending.clear()
+
+    def __enter__(self) -> OutputSet:
+        return self
+
+    def __exit__(self, kind: object, *exc: object) -> None:
+        if kind is None:
+            self.commit()
+        else:
+            self.discard()
+
+
 def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp_path)`` on a temporary file beside ``path``, then move it into place."""
-    path = check_writable(path)
-    try:
-        fd, tmp = tempfile.mkstemp(
-            prefix=f".{path.name[:64]}.", suffix=".part" + path.suffix[:16], dir=path.parent
-        )
-    except OSError as exc:  # a folder that takes no new files (/proc, a full disk, ...)
-        raise ImageError(f"{path}: cannot write ({exc.strerror or exc})") from None
-    os.close(fd)
-    tmp_path = Path(tmp)
-    try:
-        # mkstemp makes the file private; give it the mode of the file it replaces, or the
-        # one a plain open() would have
-        if path.is_file():
-            os.chmod(tmp_path, path.stat().st_mode & 0o7777)
-        else:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp_path, 0o666 & ~umask)
-        write(tmp_path)
-        with open(tmp_path, "rb+") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp_path, path)
-    except BaseException as exc:
-        tmp_path.unlink(missing_ok=True)
-        if isinstance(exc, OSError):
-            raise ImageError(f"{path}: cannot write ({exc.strerror or exc})") from None
-        raise
-    return path
+    with OutputSet() as out:
+        return out.write(path, write)
 
 
 def _png_pixels(srgb8: np.ndarray) -> np.ndarray:
@@ -238,12 +287,20 @@ def _png_pixels(srgb8: np.ndarray) -> np.ndarray:
     return a
 
 
-def write_png(path: str | Path, srgb8: np.ndarray) -> Path:
-    """Write (H, W, 3 or 4) uint8 sRGB pixels as PNG; alpha is dropped when it is all 255."""
+def write_file(
+    path: str | Path, write: Callable[[Path], None], into: OutputSet | None = None
+) -> Path:
+    """``write(tmp_path)`` as one atomic file, or as a member of ``into``."""
+    return atomic_write(path, write) if into is None else into.write(path, write)
+
+
+def write_png(path: str | Path, srgb8: np.ndarray, into: OutputSet | None = None) -> Path:
+    """Write (H, W, 3 or 4) uint8 sRGB pixels as PNG; alpha is dropped when it is all 255.
+    With ``into``, the file joins that `OutputSet` (in place when it commits)."""
     from PIL import Image
 
     a = _png_pixels(srgb8)
-    return atomic_write(path, lambda p: Image.fromarray(a).save(p, format="PNG"))
+    return write_file(path, lambda p: Image.fromarray(a).save(p, format="PNG"), into)
 
 
 def png_bytes(srgb8: np.ndarray) -> bytes:
@@ -258,7 +315,10 @@ def png_bytes(srgb8: np.ndarray) -> bytes:
 
 
 def write_float(
-    path: str | Path, linear: np.ndarray, aovs: dict[str, np.ndarray] | None = None
+    path: str | Path,
+    linear: np.ndarray,
+    aovs: dict[str, np.ndarray] | None = None,
+    into: OutputSet | None = None,
 ) -> Path:
     """Write (H, W, 3 or 4) linear float pixels, unclamped, as .npy or .exr (float32);
     alpha is kept where it is not 1 everywhere (a transparent background). ``aovs`` (name
@@ -279,7 +339,7 @@ def write_float(
             with open(p, "wb") as f:
                 np.save(f, whole)
 
-        return atomic_write(path, save)
+        return write_file(path, save, into)
     if suffix == ".exr":
         import OpenEXR
 
@@ -293,8 +353,11 @@ def write_float(
 
         def save_exr(p: Path) -> None:
             header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-            with OpenEXR.File(header, channels) as f:
-                f.write(str(p))
+            try:
+                with OpenEXR.File(header, channels) as f:
+                    f.write(str(p))
+            except RuntimeError as exc:  # OpenEXR's own error for a failed write
+                raise ImageError(f"{path}: cannot write ({exc})") from None
 
-        return atomic_write(path, save_exr)
+        return write_file(path, save_exr, into)
     raise ImageError(f"{path}: float output must be one of {', '.join(FLOAT_OUTPUT_SUFFIXES)}")

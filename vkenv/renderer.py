@@ -7,6 +7,7 @@ submit, readback -> numpy array. No Vulkan call is made here: the GPU layer does
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
@@ -80,7 +81,8 @@ class Renderer:
     ----------
     scene : the validated scene.
     device : index or part of a device name (see `vkenv devices`); None picks lavapipe.
-    validation : run under the Khronos validation layer (messages in ``context.messages``).
+    validation : run under the Khronos validation layer (messages in `messages`); None:
+        as ``$VKENV_VALIDATION`` says (1 is on).
     float_output : render linear, unclamped float32 (for EXR/.npy) instead of sRGB 8-bit.
     context : an existing `vkenv.gpu.Context` to share (it is then not closed here).
     everything : build everything the plan could leave out (`vkenv plan --everything`).
@@ -96,7 +98,7 @@ class Renderer:
         scene: Scene,
         *,
         device: int | str | None = None,
-        validation: bool = False,
+        validation: bool | None = None,
         float_output: bool = False,
         context: Any = None,
         everything: bool = False,
@@ -105,6 +107,7 @@ class Renderer:
     ):
         self.scene = scene
         self.float_output, self.everything = float_output, everything
+        self._lock = threading.Lock()  # one frame at a time through this renderer
         if prepared is None:
             host = None
             if environment is not None:
@@ -469,12 +472,14 @@ class Renderer:
         (height, width, 4) uint8 sRGB-encoded (the lecture's mode: unencoded), or float32
         linear and unclamped when ``float_output``. Row 0 is the top of the picture.
         """
-        t0 = time.perf_counter()
-        self.frame_buffer.write(self.frame_uniforms(camera or self.scene.camera, turn))
-        t1 = time.perf_counter()
-        self._frame.submit()
-        t2 = time.perf_counter()
-        out = self._resolve(self.target.pixels())
+        with self._lock:
+            t0 = time.perf_counter()
+            self.frame_buffer.write(self.frame_uniforms(camera or self.scene.camera, turn))
+            t1 = time.perf_counter()
+            self._frame.submit()
+            t2 = time.perf_counter()
+            pixels = self.target.pixels()
+        out = self._resolve(pixels)
         t3 = time.perf_counter()
         self.times = FrameTimes(
             uniforms_ms=(t1 - t0) * 1e3,
@@ -538,6 +543,25 @@ class Renderer:
 
 
 def render(scene: Scene, **options: Any) -> np.ndarray:
-    """Render ``scene`` once and return the pixels (see `Renderer.render`)."""
-    with Renderer(scene, **options) as r:
-        return r.render()
+    """Render ``scene`` once and return the pixels (see `Renderer.render`; ``options`` are
+    `Renderer`'s).
+
+    Calls without a ``context`` share one device per (``device``, ``validation``) for the
+    whole process (`vkenv.gpu.shared_context`, closed at exit), so repeated renders do not
+    grow memory. Under validation, any message the layer reports raises `ValidationError`
+    with the messages (and the pixels in its ``result``).
+    """
+    from .errors import ValidationError
+    from .gpu import shared_context
+
+    ctx = options.pop("context", None)
+    if ctx is None:
+        ctx = shared_context(options.pop("device", None), options.pop("validation", None))
+    start = len(ctx.messages)
+    with Renderer(scene, context=ctx, **options) as r:
+        pixels = r.render()
+    new = ctx.messages[start:]
+    if new:
+        del ctx.messages[start:]
+        raise ValidationError(new, pixels)
+    return pixels

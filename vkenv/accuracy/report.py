@@ -82,8 +82,9 @@ def headline_table(summaries: list[Summary]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_csv(rows: list[Row], path: Path) -> Path:
-    from ..images import atomic_write
+def write_csv(rows: list[Row], path: Path, into: Any = None) -> Path:
+    """Every row as CSV; with ``into`` (an `OutputSet`) the file joins that set."""
+    from ..images import write_file
 
     def save(p: Path) -> None:
         with open(p, "w", newline="") as f:
@@ -92,7 +93,7 @@ def write_csv(rows: list[Row], path: Path) -> Path:
             for r in rows:
                 w.writerow([getattr(r, k) if getattr(r, k) is not None else "" for k in Row.FIELDS])
 
-    return atomic_write(path, save)
+    return write_file(path, save, into)
 
 
 def markdown_table(rows: list[Row], refs: list[Reference]) -> str:
@@ -132,7 +133,7 @@ def model_cost_table(refs: list[Reference]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_sweep(rows: list[Row], path: Path, title: str) -> Path:
+def plot_sweep(rows: list[Row], path: Path, title: str, into: Any = None) -> Path:
     """Relative RMSE against roughness: one panel per method, one curve per parameter."""
     plt = _pyplot()
 
@@ -162,7 +163,7 @@ def plot_sweep(rows: list[Row], path: Path, title: str) -> Path:
         row[0].set_ylabel("relative RMSE")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save_figure(fig, path)
+    return _save_figure(fig, path, into)
 
 
 def _pyplot() -> Any:
@@ -174,17 +175,17 @@ def _pyplot() -> Any:
     return optional("matplotlib.pyplot", "report", "the accuracy report's plots")
 
 
-def _save_figure(fig: Any, path: Path) -> Path:
+def _save_figure(fig: Any, path: Path, into: Any = None) -> Path:
     """Write ``fig`` as a PNG atomically, and release it."""
     plt = _pyplot()
 
-    from ..images import atomic_write
+    from ..images import write_file
 
     def save(p: Path) -> None:
         fig.savefig(p, format="png", dpi=110)
 
     try:
-        return atomic_write(path, save)
+        return write_file(path, save, into)
     finally:
         plt.close(fig)
 
@@ -199,7 +200,7 @@ def pareto(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
     return front
 
 
-def plot(rows: list[Row], path: Path, title: str) -> Path:
+def plot(rows: list[Row], path: Path, title: str, into: Any = None) -> Path:
     """Log-log worst-case error over the roughness sweep against frame time: one curve per
     method (its parameter sweep), the Pareto front dashed."""
     plt = _pyplot()
@@ -230,4 +231,4 @@ def plot(rows: list[Row], path: Path, title: str) -> Path:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    return _save_figure(fig, path)
+    return _save_figure(fig, path, into)

@@ -2,7 +2,8 @@
 ``devices``, one module each by concern (`render`, `measure`, `info`); the flags that
 override a scene come from the scene schema (`flags`).
 
-Every `VkenvError` becomes one line on stderr and exit status 1; usage errors exit 2.
+Every `VkenvError` becomes one line on stderr and exit status 1; usage errors exit 2;
+a signal exits 128 + its number (`vkenv.signals`); validation messages exit 4.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from .bake import add_bake_parser, cmd_bake
 from .info import add_devices_parser, add_plan_parser, cmd_devices, cmd_plan
 from .measure import add_accuracy_parser, add_compare_parser, cmd_accuracy, cmd_compare_gl
 from .render import add_render_parser, cmd_render
+
+VALIDATION_STATUS = 4
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -36,6 +39,14 @@ def _parser() -> argparse.ArgumentParser:
         add_devices_parser,
     ):
         add(sub)
+    for p in sub.choices.values():
+        p.add_argument(
+            "--validation",
+            action="store_true",
+            help="run every Vulkan device under the Khronos validation layer; any message "
+            f"it reports is printed and the exit status is {VALIDATION_STATUS} (also "
+            "VKENV_VALIDATION=1)",
+        )
     comp = sub.add_parser(
         "completion",
         help="print a shell completion script",
@@ -90,28 +101,56 @@ def main(argv: list[str] | None = None) -> int:
         from .. import progress
 
         progress.QUIET = True
+    if getattr(args, "validation", False):
+        os.environ["VKENV_VALIDATION"] = "1"  # every Context the command makes
+    status = _main(args)
+    if os.environ.get("VKENV_VALIDATION") == "1" and "vkenv.gpu.instance" in sys.modules:
+        from ..gpu.instance import reported
+
+        for m in reported.messages:
+            print(f"vkenv: validation: {m}", file=sys.stderr)
+        if reported.count:
+            print(
+                f"vkenv: error: the validation layer reported {reported.count} message(s)",
+                file=sys.stderr,
+            )
+            status = status or VALIDATION_STATUS
+    return status
+
+
+def _main(args: argparse.Namespace) -> int:
+    from ..signals import handled
+
     try:
-        commands = {
-            "render": cmd_render,
-            "compare-gl": cmd_compare_gl,
-            "plan": cmd_plan,
-            "accuracy": cmd_accuracy,
-            "devices": cmd_devices,
-            "bake": cmd_bake,
-        }
-        return commands[args.command](args)
+        with handled():
+            return _run(args)
     except VkenvError as exc:
         print(f"vkenv: error: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:
+        # the reader went away (`vkenv plan | head`): no traceback, and none at exit either
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except OSError as exc:
         # a file the command touches that the library did not name (too long a name, ...)
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"vkenv: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("vkenv: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        # the reader went away (`vkenv plan | head`): no traceback, and none at exit either
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
+    except KeyboardInterrupt as exc:
+        import signal
+
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"vkenv: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+        return 128 + signum
+
+
+def _run(args: argparse.Namespace) -> int:
+    commands = {
+        "render": cmd_render,
+        "compare-gl": cmd_compare_gl,
+        "plan": cmd_plan,
+        "accuracy": cmd_accuracy,
+        "devices": cmd_devices,
+        "bake": cmd_bake,
+    }
+    return commands[args.command](args)

@@ -34,19 +34,21 @@ def add_bake_parser(sub: Any) -> None:
 
 
 def _face_images(folder: Path, levels: list[Any], hdr: bool) -> int:
+    """Every face of every level, landing together (or none on a failure or signal)."""
     from ..cubemap import FACE_NAMES
-    from ..images import write_float, write_png
+    from ..images import OutputSet, write_float, write_png
 
     count = 0
-    for k, level in enumerate(levels):
-        d = folder / str(k)
-        d.mkdir(parents=True, exist_ok=True)
-        for face, name in zip(level, FACE_NAMES, strict=True):
-            if hdr:
-                write_float(d / f"{name}.exr", face[..., :3].astype("float32"))
-            else:
-                write_png(d / f"{name}.png", face[..., :3])
-            count += 1
+    with OutputSet() as faces:
+        for k, level in enumerate(levels):
+            d = folder / str(k)
+            d.mkdir(parents=True, exist_ok=True)
+            for face, name in zip(level, FACE_NAMES, strict=True):
+                if hdr:
+                    write_float(d / f"{name}.exr", face[..., :3].astype("float32"), into=faces)
+                else:
+                    write_png(d / f"{name}.png", face[..., :3], faces)
+                count += 1
     return count
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import SceneError
-from ..images import atomic_write, check_writable, write_png
+from ..images import OutputSet, check_writable, write_png
 from ..scene import default_scene, load_scene, scene_from_dict
 from .flags import add_scene_flags, apply_flags
 
@@ -117,9 +117,10 @@ def cmd_compare_gl(args: argparse.Namespace) -> int:
         check_writable(args.json)
     c = compare_gl(scene, frames=args.frames, device=args.device)
     d = c.difference
-    write_png(outs["vulkan"], c.vulkan)
-    write_png(outs["opengl"], c.opengl)
-    write_png(outs["diff"], heatmap(d.diff))
+    images = OutputSet()  # the three pictures land together or not at all
+    write_png(outs["vulkan"], c.vulkan, images)
+    write_png(outs["opengl"], c.opengl, images)
+    write_png(outs["diff"], heatmap(d.diff), images)
     w, h = scene.render.width, scene.render.height
     out = sys.stderr if args.json == "-" else sys.stdout  # stdout: the JSON only
     print(
@@ -162,10 +163,11 @@ def cmd_compare_gl(args: argparse.Namespace) -> int:
             "images": {k: str(p) for k, p in outs.items()},
         }
         text = json.dumps(figures, indent=1) + "\n"
-        if args.json == "-":
-            sys.stdout.write(text)
-        else:
-            atomic_write(Path(args.json), lambda p: p.write_text(text))
+        if args.json != "-":
+            images.write(Path(args.json), lambda p: p.write_text(text))
+    images.commit()
+    if args.json == "-":
+        sys.stdout.write(text)
     print("wrote " + ", ".join(str(p) for p in outs.values()), file=out)
     if failed:
         print("vkenv: compare-gl: " + "; ".join(failed), file=sys.stderr)
@@ -282,9 +284,10 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
         "## Every measurement\n\n<details><summary>the full table (also in "
         f"{outs['csv'].name})</summary>\n\n{markdown_table(rows, refs)}\n</details>\n"
     )
-    atomic_write(outs["md"], lambda p: p.write_text(text))
-    write_csv(rows, outs["csv"])
-    plot(rows, outs["png"], title)
-    plot_sweep(rows, outs["sweep"], title)
+    with OutputSet() as report:  # the report's four files land together or not at all
+        report.write(outs["md"], lambda p: p.write_text(text))
+        write_csv(rows, outs["csv"], report)
+        plot(rows, outs["png"], title, report)
+        plot_sweep(rows, outs["sweep"], title, report)
     print("wrote " + ", ".join(str(p) for p in outs.values()))
     return 0

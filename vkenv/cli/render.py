@@ -14,6 +14,7 @@ import numpy as np
 from ..errors import ImageError, SceneError
 from ..images import (
     FLOAT_OUTPUT_SUFFIXES,
+    OutputSet,
     atomic_write,
     check_writable,
     png_bytes,
@@ -26,11 +27,11 @@ from .flags import add_scene_flags, apply_flags
 ANIMATED_SUFFIXES = (".gif", ".webp", ".mp4")
 
 
-def _save(path: Path, pixels: Any) -> None:
+def _save(path: Path, pixels: Any, into: OutputSet | None = None) -> None:
     if path.suffix.lower() in FLOAT_OUTPUT_SUFFIXES:
-        write_float(path, pixels)
+        write_float(path, pixels, into=into)
     else:
-        write_png(path, pixels)
+        write_png(path, pixels, into)
 
 
 def _check_output(path: Path, turntable: int | None) -> None:
@@ -117,13 +118,15 @@ def _turntable(
 
     animated = path.suffix.lower() in ANIMATED_SUFFIXES
     frames, written = [], []
-    with progress(n, f"turntable {path.name}", unit="frame") as bar:
+    # numbered frames land together when the last is done: an error, Ctrl-C or SIGTERM
+    # on the way leaves none of them (and no temporary file)
+    with OutputSet() as numbered, progress(n, f"turntable {path.name}", unit="frame") as bar:
         for i, img in enumerate(renderer.turntable(n, spin=spin), 1):
             if animated:
                 frames.append(img[..., :3].copy())
             else:
                 out = path.with_name(f"{path.stem}_{i - 1:04d}{path.suffix}")
-                _save(out, img)
+                _save(out, img, numbered)
                 written.append(out)
             bar.update(1)
     if animated:
@@ -166,12 +169,10 @@ def add_render_parser(sub: Any) -> None:
     r.add_argument(
         "--fps", type=float, default=24.0, help="animation frame rate, in (0, 1000] (default 24)"
     )
-    r.add_argument("--validation", action="store_true", help="run under the validation layer")
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from ..renderer import Renderer
 
     scene = load_scene(args.scene) if args.scene else default_scene()
     scene = apply_flags(args, scene)
@@ -189,8 +190,21 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise SceneError("command line: --spin: needs --turntable N")
     if not (math.isfinite(args.fps) and 0 < args.fps <= 1000):
         raise SceneError(f"command line: --fps: must be in (0, 1000], got {args.fps:g}")
+    made = None
     if args.turntable and out.suffix.lower() not in ANIMATED_SUFFIXES and not out.parent.exists():
-        out.parent.mkdir(parents=True)  # numbered frames: their folder is made for them
+        made = out.parent  # numbered frames: their folder is made for them
+        made.mkdir(parents=True)
+    try:
+        return _render(args, scene, out, to_stdout)
+    except BaseException:
+        if made is not None and not any(made.iterdir()):
+            made.rmdir()  # nothing was written into it: leave no trace
+        raise
+
+
+def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) -> int:
+    from ..renderer import Renderer
+
     if not to_stdout:
         _check_output(out, args.turntable)
     aovs = _aov_names(args.aov, out, args.turntable)
@@ -199,7 +213,6 @@ def cmd_render(args: argparse.Namespace) -> int:
     with Renderer(
         scene,
         device=args.device,
-        validation=args.validation,
         float_output=float_output,
         everything=args.everything,
     ) as r:
@@ -222,9 +235,6 @@ def cmd_render(args: argparse.Namespace) -> int:
         else:
             _save(out, r.render())
             written = [out]
-        if args.validation and r.ctx.messages:
-            for m in r.ctx.messages:
-                print(f"vkenv: validation: {m}", file=sys.stderr)
     if not args.quiet:
         what = written[0] if len(written) == 1 else f"{len(written)} frames ({written[0]} ...)"
         if to_stdout:

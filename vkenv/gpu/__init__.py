@@ -4,7 +4,7 @@ Importing it loads ``libvulkan.so.1``; a machine without the loader gets a `GpuE
 that names the package to install.
 """
 
-from .context import Context
+from .context import Context, close_shared, shared_context
 from .devices import DeviceInfo, list_devices
 
-__all__ = ["Context", "DeviceInfo", "list_devices"]
+__all__ = ["Context", "DeviceInfo", "close_shared", "list_devices", "shared_context"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from .context import Context
@@ -14,6 +15,36 @@ from .pipelines import (
 )
 from .resources import Composite, host_bytes
 from .vk import vk
+
+# The most shader work (invocations x samples each) one submission carries. lavapipe on
+# two cores evaluates some 10^8 prefilter samples a second, so a submission lasts about
+# 0.1 s there (far less on a GPU), and Ctrl-C or SIGTERM is answered within that.
+SUBMIT_WORK = 2**23
+
+
+def dispatch_chunks(
+    groups: tuple[int, int, int], per_group: int
+) -> Iterator[tuple[tuple[int, int, int], tuple[int, int, int]]]:
+    """(base, count) pieces of a dispatch of ``groups`` workgroups, in order, each at most
+    `SUBMIT_WORK` // ``per_group`` groups (one at least): whole z slices, else bands of
+    rows, else runs of one row."""
+    gx, gy, gz = groups
+    budget = max(1, SUBMIT_WORK // max(1, per_group))
+    slice_groups = gx * gy
+    if slice_groups <= budget:
+        k = budget // slice_groups
+        for z in range(0, gz, k):
+            yield (0, 0, z), (gx, gy, min(k, gz - z))
+        return
+    for z in range(gz):
+        if gx <= budget:
+            k = budget // gx
+            for y in range(0, gy, k):
+                yield (0, y, z), (gx, min(k, gy - y), 1)
+        else:
+            for y in range(gy):
+                for x in range(0, gx, budget):
+                    yield (x, y, z), (min(budget, gx - x), 1, 1)
 
 
 class ComputeProgram(Composite):
@@ -40,7 +71,12 @@ class ComputeProgram(Composite):
         return self._own(dset) if owned else dset
 
     def record(
-        self, cb: Any, dset: DescriptorSet, push: bytes, groups: tuple[int, int, int]
+        self,
+        cb: Any,
+        dset: DescriptorSet,
+        push: bytes,
+        groups: tuple[int, int, int],
+        base: tuple[int, int, int] = (0, 0, 0),
     ) -> None:
         vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, self.pipeline.handle)
         sets = [dset.set]
@@ -51,4 +87,24 @@ class ComputeProgram(Composite):
             vk.vkCmdPushConstants(
                 cb, self.layout.handle, self.layout.push_stages, 0, len(push), host_bytes(push)
             )
-        vk.vkCmdDispatch(cb, *groups)
+        if base == (0, 0, 0):
+            vk.vkCmdDispatch(cb, *groups)
+        else:
+            vk.vkCmdDispatchBase(cb, *base, *groups)
+
+    def run(
+        self,
+        what: str,
+        dset: DescriptorSet,
+        push: bytes,
+        groups: tuple[int, int, int],
+        per_group: int,
+        done: Callable[[int], None] | None = None,
+    ) -> None:
+        """Dispatch ``groups`` workgroups in bounded submissions (`dispatch_chunks`; a
+        group costs ``per_group`` invocation-samples), waiting for each; ``done(groups)``
+        after each one (a progress bar)."""
+        for base, count in dispatch_chunks(groups, per_group):
+            self.ctx.submit(what, lambda cb, b=base, c=count: self.record(cb, dset, push, c, b))
+            if done is not None:
+                done(count[0] * count[1] * count[2])

@@ -7,6 +7,9 @@ The context is the one factory of GPU objects: each wrapper registers itself her
 
 from __future__ import annotations
 
+import os
+import threading
+import time
 import warnings
 from collections.abc import Callable
 from typing import Any, Protocol
@@ -14,9 +17,12 @@ from typing import Any, Protocol
 from ..errors import GpuError
 from .devices import NON_SEAMLESS_EXT, _assess, _device_extensions, choose_device
 from .instance import _collectors, _create_instance, _keys, _messenger_info
-from .vk import call, vk
+from .vk import call, gpu_error, vk
 
 FENCE_TIMEOUT_NS = 600 * 10**9
+# A fence is waited for in slices this long, so that a signal (Ctrl-C, SIGTERM) reaches
+# Python between them instead of after the whole submission.
+WAIT_SLICE_NS = 50 * 10**6
 
 
 class GpuObject(Protocol):
@@ -33,14 +39,22 @@ class Context:
     device : index or part of a device name; None picks ``$VKENV_DEVICE``, else lavapipe,
         else the first suitable device.
     validation : enable the Khronos validation layer (with synchronization validation);
-        every warning and error it reports is kept in `messages`.
+        every warning and error it reports is kept in `messages`. None (the default):
+        on when the environment variable ``VKENV_VALIDATION`` is 1.
+
+    A context may be shared between threads: submissions (record, submit, wait) and the
+    object registry are serialised by one lock, so two renderers on one context take turns
+    on its queue. Each thread should use its own `Renderer`.
     """
 
-    def __init__(self, device: int | str | None = None, *, validation: bool = False):
+    def __init__(self, device: int | str | None = None, *, validation: bool | None = None):
+        if validation is None:
+            validation = os.environ.get("VKENV_VALIDATION") == "1"
         self.validation = validation
         self._key = next(_keys)
         self._objects: list[GpuObject] = []
         self._closed = False
+        self._lock = threading.RLock()
         self.messages: list[str] = _collectors.setdefault(self._key, [])
         self.instance, self._keep = _create_instance(validation, self._key)
         self.messenger = None
@@ -114,13 +128,15 @@ class Context:
 
     # -- the object registry ------------------------------------------------------------
     def track(self, obj: GpuObject) -> None:
-        if self._closed:
-            raise GpuError(f"cannot create {obj.label!r}: the context is closed")
-        self._objects.append(obj)
+        with self._lock:
+            if self._closed:
+                raise GpuError(f"cannot create {obj.label!r}: the context is closed")
+            self._objects.append(obj)
 
     def untrack(self, obj: GpuObject) -> None:
-        if obj in self._objects:
-            self._objects.remove(obj)
+        with self._lock:
+            if obj in self._objects:
+                self._objects.remove(obj)
 
     def allocated_bytes(self) -> int:
         """Device memory held now by live buffers and images (their allocations' sizes)."""
@@ -138,31 +154,51 @@ class Context:
     # -- submission ---------------------------------------------------------------------
     def submit(self, what: str, record: Callable[[Any], None]) -> None:
         """Record commands with ``record(command_buffer)``, submit them and wait."""
-        cb = self.command_buffer
-        call("vkResetCommandBuffer", vk.vkResetCommandBuffer, cb, 0)
-        begin = vk.VkCommandBufferBeginInfo(flags=vk.VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT)
-        call("vkBeginCommandBuffer", vk.vkBeginCommandBuffer, cb, begin)
-        record(cb)
-        call("vkEndCommandBuffer", vk.vkEndCommandBuffer, cb)
-        self.submit_recorded(what, cb)
+        with self._lock:
+            cb = self.command_buffer
+            call("vkResetCommandBuffer", vk.vkResetCommandBuffer, cb, 0)
+            begin = vk.VkCommandBufferBeginInfo(
+                flags=vk.VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT
+            )
+            call("vkBeginCommandBuffer", vk.vkBeginCommandBuffer, cb, begin)
+            record(cb)
+            call("vkEndCommandBuffer", vk.vkEndCommandBuffer, cb)
+            self.submit_recorded(what, cb)
 
     def submit_recorded(self, what: str, cb: Any) -> None:
         """Submit an already recorded command buffer and wait for it."""
-        cbs = [cb]
-        submit = vk.VkSubmitInfo(pCommandBuffers=cbs)
-        submits = [submit]
-        call(f"vkQueueSubmit ({what})", vk.vkQueueSubmit, self.queue, 1, submits, self.fence)
-        fences = [self.fence]
-        call(
-            f"vkWaitForFences ({what})",
-            vk.vkWaitForFences,
-            self.device,
-            1,
-            fences,
-            vk.VK_TRUE,
-            FENCE_TIMEOUT_NS,
-        )
-        call("vkResetFences", vk.vkResetFences, self.device, 1, fences)
+        with self._lock:
+            if self._closed:
+                raise GpuError(f"cannot submit {what}: the context is closed")
+            cbs = [cb]
+            submit = vk.VkSubmitInfo(pCommandBuffers=cbs)
+            submits = [submit]
+            call(f"vkQueueSubmit ({what})", vk.vkQueueSubmit, self.queue, 1, submits, self.fence)
+            fences = [self.fence]
+            try:
+                self._wait(what, fences)
+            except BaseException:
+                # interrupted (Ctrl-C, SIGTERM) between slices: the work is bounded, so let
+                # it finish, leaving the fence and command buffer reusable, then go on out
+                vk.vkWaitForFences(self.device, 1, fences, vk.VK_TRUE, FENCE_TIMEOUT_NS)
+                vk.vkResetFences(self.device, 1, fences)
+                raise
+            call("vkResetFences", vk.vkResetFences, self.device, 1, fences)
+
+    def _wait(self, what: str, fences: list) -> None:
+        deadline = time.monotonic() + FENCE_TIMEOUT_NS / 1e9
+        while True:
+            try:
+                vk.vkWaitForFences(self.device, 1, fences, vk.VK_TRUE, WAIT_SLICE_NS)
+                return
+            except vk.VkTimeout:
+                if time.monotonic() > deadline:
+                    raise GpuError(
+                        f"vkWaitForFences ({what}) returned VkTimeout: the GPU did not "
+                        f"finish in {FENCE_TIMEOUT_NS // 10**9} s"
+                    ) from None
+            except vk.VkError as exc:
+                raise gpu_error(f"vkWaitForFences ({what})", exc) from None
 
     def memory_type(self, type_bits: int, want: int, what: str) -> int:
         """Index of a memory type allowed by ``type_bits`` that has all ``want`` flags."""
@@ -185,9 +221,13 @@ class Context:
     def close(self) -> None:
         """Wait for the device, destroy every live object newest first, then the device
         and instance. Safe to call twice."""
-        if self._closed:
-            return
-        self._closed = True
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self._close()
+
+    def _close(self) -> None:
         dev = getattr(self, "device", None)
         if dev is not None:
             vk.vkDeviceWaitIdle(dev)
@@ -203,6 +243,7 @@ class Context:
             destroy(self.instance, self.messenger, None)
         vk.vkDestroyInstance(self.instance, None)
         self._keep.clear()
+        _collectors.pop(self._key, None)  # the messages stay in self.messages
 
     def __enter__(self) -> Context:
         return self
@@ -217,3 +258,36 @@ class Context:
                 ResourceWarning,
                 stacklevel=1,
             )
+
+
+_shared: dict[tuple, Context] = {}
+_shared_lock = threading.Lock()
+_at_exit: list[bool] = []
+
+
+def shared_context(device: int | str | None = None, validation: bool | None = None) -> Context:
+    """One `Context` per (device, validation) for the whole process, made on first use and
+    closed at exit (`close_shared`): what `vkenv.render` renders on, so that repeated calls
+    reuse one device instead of growing memory (lavapipe keeps some 10 MiB of address
+    space per device ever made). Safe to call from any thread."""
+    import atexit
+
+    if validation is None:
+        validation = os.environ.get("VKENV_VALIDATION") == "1"
+    key = (device, validation)
+    with _shared_lock:
+        ctx = _shared.get(key)
+        if ctx is None or ctx._closed:
+            if not _at_exit:
+                atexit.register(close_shared)
+                _at_exit.append(True)
+            ctx = _shared[key] = Context(device, validation=validation)
+        return ctx
+
+
+def close_shared() -> None:
+    """Close every context `shared_context` made."""
+    with _shared_lock:
+        for ctx in _shared.values():
+            ctx.close()
+        _shared.clear()

@@ -18,11 +18,34 @@ _collectors: dict[int, list[str]] = {}
 _keys = itertools.count(1)
 
 
+class Reported:
+    """Every message of every context in this process: a count, and the first
+    `KEEP` texts (what the command line prints at exit)."""
+
+    KEEP = 50
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.messages: list[str] = []
+
+    def add(self, text: str) -> None:
+        self.count += 1
+        if len(self.messages) < self.KEEP:
+            self.messages.append(text)
+
+
+reported = Reported()
+
+
 def _on_message(severity: int, types: int, data: Any, user: Any) -> int:
     key = int(ffi.cast("uintptr_t", user))
     text = cstr(data.pMessage) if data.pMessage != ffi.NULL else "(no message)"
     level = "error" if severity & vk.VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT else "warning"
-    _collectors.setdefault(key, []).append(f"[{level}] {text}")
+    line = f"[{level}] {text}"
+    reported.add(line)
+    messages = _collectors.get(key)
+    if messages is not None:  # a context's collector lives from its creation to its close
+        messages.append(line)
     return vk.VK_FALSE
 
 

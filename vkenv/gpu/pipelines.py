@@ -335,6 +335,10 @@ class GraphicsPipeline(Pipeline):
         super().__init__(ctx, label, handle, vk.vkDestroyPipeline)
 
 
+# VK_PIPELINE_CREATE_DISPATCH_BASE_BIT (core 1.1): the bindings define its alias as None
+PIPELINE_CREATE_DISPATCH_BASE = 0x10
+
+
 class ComputePipeline(Pipeline):
     def __init__(
         self,
@@ -348,7 +352,10 @@ class ComputePipeline(Pipeline):
         stage = vk.VkPipelineShaderStageCreateInfo(
             stage=STAGES["comp"], module=shader.handle, pName="main", pSpecializationInfo=spec
         )
-        info = vk.VkComputePipelineCreateInfo(stage=stage, layout=layout.handle)
+        # dispatch base: long work is split into bounded submissions (compute.dispatch_chunks)
+        info = vk.VkComputePipelineCreateInfo(
+            flags=PIPELINE_CREATE_DISPATCH_BASE, stage=stage, layout=layout.handle
+        )
         infos = [info]
         handle = call(
             f"vkCreateComputePipelines ({shader.label})",

@@ -24,7 +24,7 @@ from ..ggx import PrefilterLayout, prefilter_layout, split_sun
 from .commands import GENERAL, SHADER_READ, UNDEFINED
 from .compute import ComputeProgram
 from .context import Context
-from .frame import DispatchRecord, TransitionRecord, record_passes
+from .frame import TransitionRecord, record_passes
 from .resources import Composite, Image, Sampler
 from .vk import vk
 
@@ -111,26 +111,30 @@ class PrefilteredCube(Composite):
                 rough = self.layout.roughness(k)
                 push = struct.pack(PREFILTER_PUSH, size, self.samples, rough, float(n))
                 groups = math.ceil(size / GROUP)
-                jobs.append(DispatchRecord(program, dset, push, (groups, groups, 6)))
-            # One submission a level: a progress bar can follow, and Ctrl-C is seen between
-            # levels rather than after the whole map.
+                jobs.append((dset, push, (groups, groups, 6)))
+            # Bounded submissions (ComputeProgram.run): a progress bar can follow, and
+            # Ctrl-C or SIGTERM is answered within one of them, not after the whole map.
             from ..progress import progress
 
-            work = [max(1, n >> (self.layout.first + i)) ** 2 * 6 for i in range(len(jobs))]
+            per_group = GROUP * GROUP * max(1, self.samples)
+            work = sum(g[0] * g[1] * g[2] for _, _, g in jobs) * GROUP * GROUP
             t0 = time.perf_counter()
-            with progress(sum(work), f"prefilter {self.size}² x{self.samples}", "texel") as bar:
+            with progress(work, f"prefilter {self.size}² x{self.samples}", "texel") as bar:
                 ctx.submit(
                     f"prefilter {self.label} start",
                     lambda cb: record_passes(
                         cb, [TransitionRecord(self.image, UNDEFINED, GENERAL)]
                     ),
                 )
-                for level, (job, texels) in enumerate(zip(jobs, work, strict=True)):
-                    ctx.submit(
+                for level, (dset, push, groups) in enumerate(jobs):
+                    program.run(
                         f"prefilter {self.label} level {level}",
-                        lambda cb, job=job: record_passes(cb, [job]),
+                        dset,
+                        push,
+                        groups,
+                        per_group,
+                        lambda g: bar.update(g * GROUP * GROUP),
                     )
-                    bar.update(texels)
                 ctx.submit(
                     f"prefilter {self.label} end",
                     lambda cb: record_passes(

@@ -68,9 +68,12 @@ class ReferenceIntegrator:
             dset.write_image(1, self.cube.view, self.cube.sampler)
             dset.write_uniform(2, out, out.size, "storage-buffer")
             push = struct.pack(REFERENCE_PUSH, p, samples, float(roughness), seed)
-            self.ctx.submit(
+            self.program.run(
                 "reference integration",
-                lambda cb: self.program.record(cb, dset, push, (math.ceil(p / GROUP), 1, 1)),
+                dset,
+                push,
+                (math.ceil(p / GROUP), 1, 1),
+                GROUP * max(1, samples),
             )
             return out.read(np.float32, p * 4).reshape(p, 4)[:, :3]
         finally:
@@ -134,9 +137,12 @@ class BrdfIntegrator:
             dset.write_uniform(2, bufs[1], size, "storage-buffer")
             dset.write_uniform(3, bufs[2], size, "storage-buffer")
             push = struct.pack(REFERENCE_PUSH, p, samples, float(roughness), seed)
-            self.ctx.submit(
+            self.program.run(
                 "full-BRDF reference",
-                lambda cb: self.program.record(cb, dset, push, (math.ceil(p / GROUP), 1, 1)),
+                dset,
+                push,
+                (math.ceil(p / GROUP), 1, 1),
+                GROUP * max(1, samples),
             )
             return bufs[1].read(np.float32, p * 4).reshape(p, 4)[:, :3]
         finally:

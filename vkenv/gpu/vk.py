@@ -21,7 +21,7 @@ except OSError as exc:  # the bindings raise OSError when libvulkan.so.1 cannot 
         "apt-get install libvulkan1 mesa-vulkan-drivers"
     ) from exc
 
-__all__ = ["api_version_str", "call", "cstr", "ffi", "vk"]
+__all__ = ["api_version_str", "call", "cstr", "ffi", "gpu_error", "vk"]
 
 _HINTS = {
     "VkErrorOutOfDeviceMemory": "the device is out of memory: use a smaller image or cube",
@@ -41,13 +41,18 @@ def call(what: str, fn: Callable[..., Any], *args: Any) -> Any:
     """Run a Vulkan call; a failure becomes a `GpuError` naming ``what`` and the result code."""
     try:
         return fn(*args)
-    except vk.VkError as exc:
-        name = type(exc).__name__
+    except (vk.VkError, vk.VkException) as exc:
+        raise gpu_error(what, exc) from None
+
+
+def gpu_error(what: str, exc: Exception) -> GpuError:
+    """The `GpuError` for a failed call: an error code (``VkError``) or a positive
+    non-success code (VK_TIMEOUT, ...)."""
+    name = type(exc).__name__
+    if isinstance(exc, vk.VkError):
         hint = _HINTS.get(name, "")
-        raise GpuError(f"{what} failed with {name}" + (f": {hint}" if hint else "")) from None
-    except vk.VkException as exc:  # positive non-success codes (VK_TIMEOUT, ...)
-        name = type(exc).__name__
-        raise GpuError(f"{what} returned {name}: {_HINTS.get(name, 'not ready')}") from None
+        return GpuError(f"{what} failed with {name}" + (f": {hint}" if hint else ""))
+    return GpuError(f"{what} returned {name}: {_HINTS.get(name, 'not ready')}")
 
 
 def cstr(chars: Any) -> str:

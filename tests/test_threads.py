@@ -1,0 +1,97 @@
+"""Threads: two renderers in two threads, on one shared Context and on two, render the
+bytes each renders alone (the context serialises submissions; before it did, two threads
+on one context crashed the process)."""
+
+import threading
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from vkenv import Renderer
+from vkenv.gpu import Context
+from vkenv.scene import default_scene
+
+pytestmark = pytest.mark.vulkan
+
+FRAMES = 6
+
+
+def _scenes():
+    base = default_scene()
+    small = replace(base.render, width=64, height=48, samples=1)
+    a = replace(base, render=small)
+    b = replace(a, environment=replace(a.environment, source="sky-hdr", size=32))
+    return a, b
+
+
+def _in_threads(jobs):
+    """Run each job in its own thread, started together; re-raise the first failure."""
+    results, errors = [None] * len(jobs), []
+    start = threading.Barrier(len(jobs))
+
+    def run(i, job):
+        try:
+            start.wait()
+            results[i] = job()
+        except BaseException as exc:  # handed to the main thread
+            errors.append(exc)
+
+    threads = [threading.Thread(target=run, args=(i, j)) for i, j in enumerate(jobs)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    assert not any(t.is_alive() for t in threads), "a render thread hung"
+    if errors:
+        raise errors[0]
+    return results
+
+
+def _frames(renderer):
+    return [renderer.render(replace(renderer.scene.camera, fov_y=30 + i)) for i in range(FRAMES)]
+
+
+def _alone(ctx, scene):
+    with Renderer(scene, context=ctx) as r:
+        return _frames(r)
+
+
+def test_two_renderers_share_one_context(ctx):
+    scenes = _scenes()
+    expected = [_alone(ctx, s) for s in scenes]
+    renderers = [Renderer(s, context=ctx) for s in scenes]
+    try:
+        got = _in_threads([lambda r=r: _frames(r) for r in renderers])
+    finally:
+        for r in renderers:
+            r.close()
+    for want, have in zip(expected, got, strict=True):
+        for w, h in zip(want, have, strict=True):
+            np.testing.assert_array_equal(w, h)
+
+
+def test_two_renderers_on_two_contexts(ctx):
+    scenes = _scenes()
+    expected = [_alone(ctx, s) for s in scenes]
+
+    def job(scene):
+        with Context(validation=True) as own:
+            frames = _alone(own, scene)
+            assert not own.messages, own.messages
+            return frames
+
+    got = _in_threads([lambda s=s: job(s) for s in scenes])
+    for want, have in zip(expected, got, strict=True):
+        for w, h in zip(want, have, strict=True):
+            np.testing.assert_array_equal(w, h)
+
+
+def test_one_renderer_from_two_threads(ctx):
+    scene = _scenes()[0]
+    with Renderer(scene, context=ctx) as r:
+        want = _frames(r)
+        got = _in_threads([lambda: _frames(r), lambda: _frames(r)])
+    for have in got:
+        for w, h in zip(want, have, strict=True):
+            np.testing.assert_array_equal(w, h)

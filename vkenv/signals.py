@@ -1,0 +1,57 @@
+"""Signals for the command line: SIGTERM and SIGHUP interrupt the work the way Ctrl-C
+does, as an exception, so that every ``finally`` and ``except BaseException`` on the way
+out runs: temporary files are removed and Vulkan objects destroyed. The work answers
+within one bounded GPU submission (`vkenv.gpu.compute.SUBMIT_WORK`) or one band of CPU
+work. A second signal while the first is being handled is ignored, so cleanup is not cut
+short; the CLI exits 128 + the first signal's number (130 for Ctrl-C, 143 for SIGTERM).
+
+Only the CLI installs these handlers (`handled`); importing vkenv changes nothing.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from .errors import Interrupted
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+@contextmanager
+def handled() -> Iterator[None]:
+    """Within the block, SIGINT, SIGTERM and SIGHUP raise `Interrupted` (once)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    seen: list[int] = []
+
+    def on_signal(signum: int, frame: Any) -> None:
+        if seen:
+            return  # already on the way out
+        seen.append(signum)
+        raise Interrupted(signum)
+
+    old = {s: signal.signal(s, on_signal) for s in SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+@contextmanager
+def deferred() -> Iterator[None]:
+    """Within the block, the handled signals wait (a group of renames that must happen
+    all or not at all); one that came meanwhile is delivered when the block ends."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)
