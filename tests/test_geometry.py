@@ -68,3 +68,46 @@ def test_write_obj_round_trips(tmp_path):
     np.testing.assert_allclose(back.positions, m.positions, atol=1e-6)
     np.testing.assert_allclose(back.normals, m.normals, atol=1e-6)
     assert np.array_equal(back.indices, m.indices)
+
+
+def _plain_obj(m, forms="{a}"):
+    lines = ["# a plain OBJ", "o thing", "mtllib none.mtl"]
+    lines += [f"v {x:.7g} {y:.7g} {z:.7g}" for x, y, z in m.positions]
+    lines += ["vt 0 0", "g part", "s 1", "usemtl gold"]
+    for a, b, c in m.indices.astype(np.int64) + 1:
+        lines.append("f " + " ".join(forms.format(a=i) for i in (a, b, c)))
+    return "\r\n".join(lines) + "\r\n"
+
+
+@pytest.mark.parametrize("forms", ["{a}", "{a}/1", "{a}/1/", "\t{a}"])
+def test_the_bulk_obj_reader_matches_trimesh(tmp_path, monkeypatch, forms):
+    """A big OBJ of positions and triangles is parsed in bulk; the result equals what
+    trimesh's reader gives, crease normals included (a knot: smooth; a box: creased)."""
+    for m in (geometry.torus_knot(), geometry.cube()):
+        path = tmp_path / "m.obj"
+        path.write_text(_plain_obj(m, forms))
+        assert geometry.read_plain_obj(path) is not None
+        fast = geometry.load_mesh(path)
+        with monkeypatch.context() as mp:
+            mp.setattr(geometry, "read_plain_obj", lambda p: None)
+            slow = geometry.load_mesh(path)
+        np.testing.assert_array_equal(fast.positions, slow.positions)
+        np.testing.assert_array_equal(fast.normals, slow.normals)
+        np.testing.assert_array_equal(fast.indices, slow.indices)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\n",  # normals
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n",  # a quad
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n",  # relative indices
+        "v 0 0 0 1\nv 1 0 0 1\nv 0 1 0 1\nf 1 2 3\n",  # w coordinates
+        "v 0 0 0\nv 1 0 \\\n0\nv 0 1 0\nf 1 2 3\n",  # a continued line
+    ],
+)
+def test_other_obj_files_go_to_trimesh(tmp_path, text):
+    path = tmp_path / "m.obj"
+    path.write_text(text)
+    assert geometry.read_plain_obj(path) is None
+    assert len(geometry.load_mesh(path).indices) >= 1

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MeshError
+from .schema import MAX_COORDINATE
 
 SHAPES = ("sphere", "cube", "torus", "knot")
 
@@ -202,6 +203,12 @@ def clean_mesh(mesh: Mesh) -> tuple[Mesh, list[str]]:
 CREASE_ANGLE = 30.0
 
 
+def _ranges(sizes: np.ndarray) -> np.ndarray:
+    """0, 1, ..., n - 1 for each n in ``sizes``, concatenated."""
+    ends = np.cumsum(sizes)
+    return np.arange(int(ends[-1]) if len(ends) else 0) - np.repeat(ends - sizes, sizes)
+
+
 def crease_normals(
     positions: np.ndarray, indices: np.ndarray, angle: float = CREASE_ANGLE
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -221,37 +228,106 @@ def crease_normals(
     starts = np.flatnonzero(np.r_[True, v_sorted[1:] != v_sorted[:-1]])
     sizes = np.diff(np.r_[starts, len(order)])
     cos_limit = np.cos(np.radians(angle))
-    normals = np.zeros((len(corner_v), 3))
-    # pairs (corner a, corner b) at the same vertex, a chunk of vertices at a time
-    budget = 1 << 22
-    group = np.repeat(np.arange(len(starts)), sizes)
-    lo = 0
-    while lo < len(starts):
-        hi, cost = lo, 0
-        while hi < len(starts) and (cost == 0 or cost + sizes[hi] ** 2 <= budget):
-            cost += int(sizes[hi]) ** 2
-            hi += 1
-        sel = slice(starts[lo], starts[hi] if hi < len(starts) else len(order))
-        a_idx = np.repeat(np.arange(sel.start, sel.stop), sizes[group[sel]])
-        first = starts[group[a_idx]]
-        b_idx = first + (
-            np.arange(len(a_idx))
-            - np.repeat(np.cumsum(np.r_[0, sizes[group[sel]]])[:-1], sizes[group[sel]])
-        )
+    # A vertex whose faces all lie within angle/2 of their summed normal has every pair of
+    # them within angle: each of its corners takes that sum. Only the others (creases,
+    # cusps) need the pairs.
+    nv = int(corner_v.max()) + 1 if len(corner_v) else 0
+    vsum = np.stack([np.bincount(corner_v, fn[corner_f, k], minlength=nv) for k in range(3)], 1)
+    vlen = np.linalg.norm(vsum, axis=1)
+    vdir = vsum / np.maximum(vlen, 1e-300)[:, None]
+    within = np.einsum("ij,ij->i", unit[corner_f], vdir[corner_v]) >= np.cos(np.radians(angle / 2))
+    smooth = vlen > 0
+    smooth[corner_v[~within]] = False
+    normals = vdir[corner_v]  # the smooth corners' normals; the rough ones' follow
+    rough_c = np.flatnonzero(~smooth[corner_v])
+    slot = np.full(len(corner_v), -1, np.int64)
+    slot[rough_c] = np.arange(len(rough_c))
+    sums = np.zeros((len(rough_c), 3))
+    # pairs (corner a, corner b) at the same rough vertex, a chunk of vertices at a time
+    rough = np.flatnonzero(~smooth[v_sorted[starts]])
+    cost = np.cumsum(sizes[rough].astype(np.int64) ** 2)
+    budget, lo = 1 << 22, 0
+    while lo < len(rough):
+        done = int(cost[lo - 1]) if lo else 0
+        hi = max(lo + 1, int(np.searchsorted(cost, done + budget, side="right")))
+        groups, lo = rough[lo:hi], hi
+        gsize = sizes[groups]
+        a_idx = np.repeat(starts[groups], gsize) + _ranges(gsize)  # every corner of a group
+        reps = np.repeat(gsize, gsize)
+        a_idx = np.repeat(a_idx, reps)
+        b_idx = np.repeat(np.repeat(starts[groups], gsize), reps) + _ranges(reps)
         a, b = order[a_idx], order[b_idx]
         fa, fb = corner_f[a], corner_f[b]
         near = np.einsum("ij,ij->i", unit[fa], unit[fb]) >= cos_limit
         for k in range(3):  # bincount: a scatter-add far faster than np.add.at
-            normals[:, k] += np.bincount(a[near], fn[fb[near], k], minlength=len(normals))
-        lo = hi
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    normals = np.where(length > 0, normals / np.where(length > 0, length, 1), unit[corner_f])
-    # one vertex per distinct (position index, normal)
-    key = np.concatenate([corner_v[:, None].astype(np.float64), np.round(normals, 6)], axis=1)
-    uniq, inverse = np.unique(key, axis=0, return_inverse=True)
-    new_pos = p[uniq[:, 0].astype(np.int64)]
-    new_n = normals[np.unique(inverse, return_index=True)[1]]
+            sums[:, k] += np.bincount(slot[a[near]], fn[fb[near], k], minlength=len(sums))
+    length = np.linalg.norm(sums, axis=1, keepdims=True)
+    normals[rough_c] = np.where(
+        length > 0, sums / np.where(length > 0, length, 1), unit[corner_f[rough_c]]
+    )
+    # one vertex per distinct (position index, normal): the normal quantised to 2^-20 per
+    # component (three 21-bit fields in one integer). A smooth vertex's corners share one
+    # normal; a rough one's are told apart by their normal's rank among the rough corners.
+    q = np.round((normals + 1) * ((1 << 20) - 1)).astype(np.int64)
+    packed = (q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2]
+    second = np.zeros(len(corner_v), np.int64)
+    if len(rough_c):
+        second[rough_c] = np.unique(packed[rough_c], return_inverse=True)[1].reshape(-1) + 1
+    key = corner_v * (int(second.max()) + 1) + second
+    srt = np.argsort(key, kind="stable")
+    ks = key[srt]
+    new_key = np.r_[True, ks[1:] != ks[:-1]]
+    ids = np.cumsum(new_key) - 1
+    inverse = np.empty(len(srt), np.int64)
+    inverse[srt] = ids
+    first = srt[new_key]
+    new_pos = p[corner_v[first]]
+    new_n = normals[first]
     return new_pos, new_n, inverse.reshape(-1, 3)
+
+
+def _check_coordinates(verts: np.ndarray, path: Path) -> None:
+    """Finite coordinates no larger than `MAX_COORDINATE` (squares inside float32)."""
+    if not np.all(np.isfinite(verts)):
+        raise MeshError(f"{path}: vertex positions contain NaN or Inf")
+    big = float(np.abs(verts).max()) if verts.size else 0.0
+    if big > MAX_COORDINATE:
+        raise MeshError(
+            f"{path}: vertex coordinate {big:g} is outside [-{MAX_COORDINATE:g}, "
+            f"{MAX_COORDINATE:g}] (its square would overflow float32)"
+        )
+
+
+def read_plain_obj(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """Positions and triangles of an OBJ file that holds only ``v x y z`` and triangle
+    ``f`` lines (any ``a/b/c`` form, positive indices; comments, groups, materials and
+    ``vt`` ignored), parsed in bulk: several times faster than trimesh's line-by-line
+    reader on big files. None for anything else (normals, polygons, negative indices,
+    ``w`` coordinates, line continuations), which trimesh then reads."""
+    import re
+
+    data = path.read_bytes()
+    if b"\\\n" in data or b"\\\r\n" in data or re.search(rb"(?m)^[ \t]*vn[ \t]", data):
+        return None
+    lines = data.split(b"\n")
+    vs = [ln[2:] for ln in lines if ln[:2] in (b"v ", b"v\t")]
+    fs = [ln[2:] for ln in lines if ln[:2] in (b"f ", b"f\t")]
+    if not vs or not fs:
+        return None
+    ftext = re.sub(rb"/\S*", b"", b" ".join(fs))  # a/b/c and a//c -> a
+    if b"-" in ftext:
+        return None  # relative indices
+    try:
+        verts = np.array(b" ".join(vs).split(), np.float64)
+        faces = np.array(ftext.split(), np.int64)
+    except ValueError:
+        return None
+    if len(verts) != 3 * len(vs) or len(faces) != 3 * len(fs):
+        return None  # w coordinates or polygons
+    faces = faces.reshape(-1, 3) - 1
+    if faces.min() < 0 or faces.max() >= len(vs):
+        return None  # trimesh's reader reports the bad index
+    return verts.reshape(-1, 3), faces
 
 
 def load_mesh(path: str | Path) -> Mesh:
@@ -263,6 +339,12 @@ def load_mesh(path: str | Path) -> Mesh:
     path = Path(path)
     if not path.is_file():
         raise MeshError(f"{path}: no such mesh file")
+    plain = read_plain_obj(path) if path.suffix.lower() == ".obj" else None
+    if plain is not None:
+        verts, faces = plain
+        _check_coordinates(verts, path)
+        verts, normals, faces = crease_normals(verts, faces)
+        return _finish(verts, normals, faces, path)
     import logging
 
     import trimesh  # deferred: trimesh's import costs ~0.2 s and most scenes need no file
@@ -281,6 +363,7 @@ def load_mesh(path: str | Path) -> Mesh:
             [np.asarray(p.faces) + o for p, o in zip(parts, offsets[:-1], strict=True)]
         )
         verts = np.concatenate([np.asarray(p.vertices, np.float64) for p in parts])
+        _check_coordinates(verts, path)
         if all("vertex_normals" in p._cache for p in parts):
             normals = np.concatenate([np.asarray(p.vertex_normals, np.float64) for p in parts])
         else:  # the file has none: never trimesh's per-vertex fallback (quadratic without scipy)
@@ -289,8 +372,12 @@ def load_mesh(path: str | Path) -> Mesh:
         raise
     except Exception as exc:  # trimesh raises many types for bad files
         raise MeshError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
-    if not np.all(np.isfinite(verts)):
-        raise MeshError(f"{path}: vertex positions contain NaN or Inf")
+    return _finish(verts, normals, faces, path)
+
+
+def _finish(verts: np.ndarray, normals: np.ndarray, faces: np.ndarray, path: Path) -> Mesh:
+    """The loaded arrays as a clean, outward-facing `Mesh`, with the notes on what was
+    mended."""
     mesh = Mesh(
         verts.astype(np.float32), normals.astype(np.float32), faces.astype(np.uint32), path.name
     )

@@ -18,7 +18,7 @@ from .colour import TONEMAPS
 from .errors import SceneError
 from .geometry import SHAPES
 from .materials import Material
-from .schema import Spec, Where, build, check_instance, spec_field, table
+from .schema import MAX_COORDINATE, Spec, Where, build, check_instance, spec_field, table
 
 COLOR_MODES = ("srgb", "lecture")
 SAMPLE_COUNTS = (1, 2, 4, 8)
@@ -43,11 +43,15 @@ class Camera:
         40.0,
         Spec("number", "vertical field of view, degrees", lo=0.01, hi=179, flag="--fov"),
     )
-    near: float = spec_field(0.05, Spec("number", "near plane distance", lo=1e-6))
+    near: float = spec_field(0.05, Spec("number", "near plane distance", lo=1e-6, hi=1e18))
     far: float = spec_field(
         100.0,
         Spec(
-            "number", "far plane distance (may be inf: depth is reversed float)", lo=0, lo_open=True
+            "number",
+            "far plane distance (may be inf: depth is reversed float)",
+            lo=0,
+            lo_open=True,
+            inf_ok=True,
         ),
     )
 
@@ -160,7 +164,7 @@ class Environment:
             "multiply the environment's radiance",
             lo=0,
             lo_open=True,
-            hi=1e30,
+            hi=1e9,
             flag="--env-intensity",
         ),
     )
@@ -205,6 +209,7 @@ class RenderSettings:
             "exposure multiplier before tone mapping",
             lo=0,
             lo_open=True,
+            hi=1e9,
             flag="--exposure",
         ),
     )
@@ -291,8 +296,12 @@ class SceneObject:
         if mesh is not None:
             values["shape"] = "mesh"
         scale = values.get("scale", (1.0, 1.0, 1.0))
-        if any(s == 0 for s in scale):
-            at.fail(f"components must be non-zero, got {list(scale)}", "scale")
+        if any(abs(s) < 1 / MAX_COORDINATE for s in scale):
+            at.fail(
+                f"components must be non-zero, at least {1 / MAX_COORDINATE:g} in size "
+                f"(the inverse scale turns normals), got {list(scale)}",
+                "scale",
+            )
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,10 @@ from typing import Any
 
 from .errors import SceneError
 
+# The largest coordinate a scene may hold: its square (lengths, dot products) stays inside
+# float32's range (3.4e38), which the GPU computes in. Scales and mesh coordinates share it.
+MAX_COORDINATE = 1e18
+
 
 @dataclass(frozen=True)
 class Spec:
@@ -30,6 +34,7 @@ class Spec:
     lo, hi, lo_open : the range of numbers (``lo_open``: ``lo`` itself excluded).
     choices : the allowed values of a ``choice``, or a function returning them (a registry
         read when the field is checked, so that it stays the only list).
+    inf_ok : a ``number`` may be +inf (else every number must be finite).
     none_ok : None is allowed (and means "the default of its kind").
     scalar_ok : a ``vec3`` may be given as one number for all three components.
     flag : the command-line flag that overrides it, if any; a ``bool`` whose default is
@@ -41,6 +46,7 @@ class Spec:
     lo: float = -math.inf
     hi: float = math.inf
     lo_open: bool = False
+    inf_ok: bool = False
     choices: tuple | Callable[[], tuple] | None = None
     none_ok: bool = False
     scalar_ok: bool = False
@@ -62,7 +68,7 @@ class Spec:
             "bool": "true, false",
             "vec3": "[x, y, z]"
             + (" or one number" if self.scalar_ok else "")
-            + (f" in [{self.lo:g}, {self.hi:g}]" if math.isfinite(self.lo) else ""),
+            + f" in [{max(self.lo, -MAX_COORDINATE):g}, {min(self.hi, MAX_COORDINATE):g}]",
             "colour": "preset name or [r, g, b] in [0, 1]",
             "text": "file name",
             "source": "name, file, '{face}' pattern or 6 files",
@@ -110,8 +116,8 @@ def _is_number(v: Any) -> bool:
 def _number(spec: Spec, v: Any, at: Where, key: str) -> float:
     if not _is_number(v):
         at.fail(f"must be a number, got {v!r}", key)
-    if math.isnan(v) or (math.isinf(v) and not (v == math.inf and spec.hi == math.inf)):
-        at.fail(f"must be finite, got {v!r}", key)
+    if math.isnan(v) or (math.isinf(v) and not (v == math.inf and spec.inf_ok)):
+        at.fail(f"must be a finite number in {spec.range_text()}, got {v!r}", key)
     if v < spec.lo or v > spec.hi or (spec.lo_open and v == spec.lo):
         at.fail(f"must be in {spec.range_text()}, got {v!r}", key)
     return float(v)
@@ -132,8 +138,9 @@ def _vec3(spec: Spec, v: Any, at: Where, key: str) -> tuple[float, float, float]
         at.fail(f"must be a list of 3 numbers, got {v!r}", key)
     if not all(math.isfinite(x) for x in v):
         at.fail(f"must be finite, got {v!r}", key)
-    if spec.kind == "vec3" and not all(spec.lo <= x <= spec.hi for x in v):
-        at.fail(f"components must be in [{spec.lo:g}, {spec.hi:g}], got {list(v)}", key)
+    lo, hi = max(spec.lo, -MAX_COORDINATE), min(spec.hi, MAX_COORDINATE)
+    if spec.kind == "vec3" and not all(lo <= x <= hi for x in v):
+        at.fail(f"components must be in [{lo:g}, {hi:g}], got {list(v)}", key)
     return tuple(float(x) for x in v)
 
 

@@ -1,0 +1,106 @@
+"""Signals against a real subprocess: SIGINT and SIGTERM end the work promptly, exit
+130 / 143, and leave nothing behind (no temporary file, no partial set of numbered
+frames, an existing output untouched). The response times these tests allow are loose
+(a loaded CI machine); benchmarks/bench_signals.py prints the measured ones."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+SIGNALS = [signal.SIGINT, signal.SIGTERM]
+PROMPT = 5.0  # seconds; measured 0.1-0.2 s on lavapipe (2 cores)
+
+
+def _start(*args, cwd):
+    env = dict(os.environ, VKENV_VALIDATION="0")  # the layer would only slow the work
+    return subprocess.Popen(
+        [sys.executable, "-m", "vkenv.cli", *map(str, args)],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _stop(p, sig):
+    assert p.poll() is None, "the work ended before the signal: make it longer"
+    t0 = time.monotonic()
+    p.send_signal(sig)
+    out, err = p.communicate(timeout=60)
+    return time.monotonic() - t0, err
+
+
+@pytest.mark.vulkan
+@pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
+def test_numbered_frames_all_or_none(tmp_path, sig):
+    frames = tmp_path / "frames"
+    p = _start(
+        "render", "--turntable", "400", "--size", "32x24", "-o", frames / "f.png", cwd=tmp_path
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # until some frames are written (as temporaries)
+        if frames.is_dir() and len(os.listdir(frames)) >= 5:
+            break
+        time.sleep(0.05)
+    took, err = _stop(p, sig)
+    assert p.returncode == 128 + sig, err
+    assert f"interrupted ({sig.name})" in err and "Traceback" not in err, err
+    assert took < PROMPT, f"{took:.2f} s to stop"
+    assert not frames.exists() or not os.listdir(frames), os.listdir(frames)
+
+
+@pytest.mark.vulkan
+@pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
+def test_a_long_prefilter_stops_within_one_submission(tmp_path, sig):
+    """65536 samples a texel over a 256² cube: tens of seconds of GPU work, which used to
+    be one submission a level (37.8 s before Ctrl-C was seen)."""
+    (tmp_path / "p.png").write_bytes(b"old")
+    p = _start(
+        "render", "--material", "prefiltered", "--roughness", "0.05",
+        "--prefilter-samples", "65536", "--env-size", "256", "--size", "32x24",
+        "-o", "p.png", cwd=tmp_path,
+    )  # fmt: skip
+    time.sleep(4)  # past start-up and the sky's bake, into the prefilter
+    took, err = _stop(p, sig)
+    assert p.returncode == 128 + sig, err
+    assert took < PROMPT, f"{took:.2f} s to stop"
+    assert sorted(os.listdir(tmp_path)) == ["p.png"]
+    assert (tmp_path / "p.png").read_bytes() == b"old"
+
+
+@pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
+def test_a_signal_in_the_middle_of_a_write_leaves_no_temporary_file(tmp_path, sig):
+    """The signal arrives while an output is half written (as in a PNG or GIF encode):
+    the temporary file goes, the old output stays as it was."""
+    target = tmp_path / "out.png"
+    target.write_bytes(b"old picture")
+    code = textwrap.dedent(f"""
+        import os, signal, sys, time
+        from vkenv.errors import Interrupted
+        from vkenv.images import atomic_write
+        from vkenv.signals import handled
+
+        def write(p):
+            with open(p, "wb") as f:
+                f.write(b"half a pict")
+                f.flush()
+                os.kill(os.getpid(), {int(sig)})
+                time.sleep(5)
+                f.write(b"ure")
+
+        try:
+            with handled():
+                atomic_write({str(target)!r}, write)
+        except Interrupted as exc:
+            sys.exit(128 + exc.signum)
+    """)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 128 + sig, res.stderr
+    assert os.listdir(tmp_path) == ["out.png"]
+    assert target.read_bytes() == b"old picture"
