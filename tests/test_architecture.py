@@ -18,6 +18,7 @@ GPU_MAY_IMPORT = {
     "vkenv.ggx",
     "vkenv.cubemap",
     "vkenv.progress",
+    "vkenv.budget",  # the memory budget: a policy on numbers, no scene or loader
 }
 
 

@@ -1,5 +1,6 @@
 """Extreme and stiff cases (docs/robustness.md): each renders finite, with its property."""
 
+import os
 import subprocess
 import sys
 
@@ -120,7 +121,8 @@ def test_cube_sizes_from_one_texel_and_not_powers_of_two(render, size, tmp_path)
     np.testing.assert_allclose(img[..., :3], 0.5, rtol=1e-3)
 
 
-def test_cube_larger_than_the_device_heap_is_refused_before_allocation(ctx):
+def test_cube_larger_than_the_device_heap_is_refused_before_allocation(ctx, monkeypatch):
+    monkeypatch.setenv("VKENV_MEMORY_BUDGET", "1T")  # past the host's budget, to the device's
     before = set(ctx.live_objects())
     eq = np.ones((16, 32, 4), np.float32)
     with pytest.raises(GpuError, match=r"needs \d+ MiB; the device's largest memory heap"):
@@ -434,3 +436,196 @@ def test_non_regular_files_are_refused_and_modes_kept(tmp_path):
     res = run_vkenv("render", "--size", "16x12", "-q", "-o", out)
     assert res.returncode == 0, res.stderr
     assert stat.S_IMODE(out.stat().st_mode) == 0o600 and out.read_bytes()[:4] == b"\x89PNG"
+
+
+COORD = r"\[-1e\+18, 1e\+18\]"
+SPHERE = "[[objects]]\nshape = 'sphere'\n"
+
+
+@pytest.mark.parametrize(
+    ("scene", "args", "message"),
+    [
+        ("", ["--exposure", "inf"], r"--exposure: must be a finite number in \(0, 1e\+09\]"),
+        ("", ["--env-intensity", "1e300"], r"--env-intensity: must be in \(0, 1e\+09\]"),
+        ("[camera]\nnear = inf\n", [], r"near: must be a finite number in \[1e-06, 1e\+18\]"),
+        (SPHERE + "scale = 1e300\n", [], "scale: components must be in " + COORD),
+        (SPHERE + "scale = 1e-30\n", [], "scale: components must be non-zero, at least 1e-18"),
+        (SPHERE + "position = [1e300, 0, 0]\n", [], "position: components must be in " + COORD),
+        ("[camera]\neye = [0, 0, 1e-301]\n", ["--target", "0,0,0"], "eye and target are the same"),
+        (
+            "[[objects]]\nmesh = 'big.obj'\n",
+            [],
+            r"big.obj: vertex coordinate 1e\+39 is outside " + COORD,
+        ),
+    ],
+)
+def test_values_that_would_render_garbage_are_refused_with_their_range(
+    tmp_path, scene, args, message
+):
+    """Each of these rendered with exit 0: all white (exposure inf), nothing (scale or
+    position 1e300, coordinates whose squares overflow float32), numpy warnings on stderr."""
+    import re
+
+    from helpers import run_vkenv
+
+    (tmp_path / "big.obj").write_text("v 0 0 0\nv 1e39 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "s.toml").write_text(scene)
+    res = run_vkenv("render", "s.toml", "--size", "16x12", *args, "-o", "x.png", cwd=tmp_path)
+    assert res.returncode == 1, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and "Warning" not in res.stderr, res.stderr
+    assert re.search(message, res.stderr), res.stderr
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_fifo_and_device_inputs_are_refused(tmp_path):
+    """An environment image, a mesh or a KTX2 file that is a FIFO or a device would hang
+    or read for ever."""
+    import os
+
+    from helpers import run_vkenv
+
+    for name in ("env.png", "m.obj", "c.ktx2"):
+        os.mkfifo(tmp_path / name)
+    (tmp_path / "m.toml").write_text("[[objects]]\nmesh = 'm.obj'\n")
+    for args in (["--env", "env.png"], ["m.toml"], ["--env", "c.ktx2"], ["--env", "/dev/zero"]):
+        res = run_vkenv("render", *args, "--size", "16x12", "-o", "x.png", cwd=tmp_path)
+        assert res.returncode == 1 and "not a regular file" in res.stderr, (args, res.stderr)
+
+
+def test_an_exr_write_that_fails_is_one_error_and_leaves_the_old_file(tmp_path, monkeypatch):
+    """OpenEXR reports a full disk as RuntimeError, which used to escape as a traceback."""
+    import OpenEXR
+
+    from vkenv.errors import ImageError
+    from vkenv.images import write_float
+
+    out = tmp_path / "a.exr"
+    out.write_bytes(b"old")
+
+    def full(self, name):
+        with open(name, "wb") as f:
+            f.write(b"partial")
+        raise RuntimeError("Cannot write image file: No space left on device")
+
+    monkeypatch.setattr(OpenEXR.File, "write", full)
+    with pytest.raises(ImageError, match=r"a.exr: cannot write .*No space left"):
+        write_float(out, np.zeros((4, 4, 3), np.float32))
+    assert sorted(os.listdir(tmp_path)) == ["a.exr"] and out.read_bytes() == b"old"
+
+
+def test_an_output_set_lands_whole_or_not_at_all(tmp_path):
+    import errno
+
+    from vkenv.errors import ImageError
+    from vkenv.images import OutputSet
+
+    (tmp_path / "b.txt").write_text("old b")
+
+    def fail(p):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    with pytest.raises(ImageError, match=r"c\.txt: cannot write"), OutputSet() as out:
+        out.write(tmp_path / "a.txt", lambda p: p.write_text("a"))
+        out.write(tmp_path / "b.txt", lambda p: p.write_text("b"))
+        out.write(tmp_path / "c.txt", fail)
+    assert sorted(os.listdir(tmp_path)) == ["b.txt"] and (tmp_path / "b.txt").read_text() == "old b"
+    with OutputSet() as out:
+        out.write(tmp_path / "a.txt", lambda p: p.write_text("a"))
+        out.write(tmp_path / "b.txt", lambda p: p.write_text("b"))
+    assert (
+        sorted(os.listdir(tmp_path)) == ["a.txt", "b.txt"]
+        and (tmp_path / "b.txt").read_text() == "b"
+    )
+
+
+@pytest.mark.vulkan
+def test_numbered_frames_vanish_when_a_frame_fails(tmp_path, monkeypatch, capsys):
+    """An error at frame 3 of 6 leaves no frame and not the folder made for them (2 of
+    3 frames used to stay)."""
+    from vkenv import Renderer
+    from vkenv.cli import main
+    from vkenv.errors import GpuError
+
+    real, count = Renderer.render, [0]
+
+    def flaky(self, *a, **k):
+        count[0] += 1
+        if count[0] == 3:
+            raise GpuError(
+                "vkQueueSubmit (frame) failed with VkErrorDeviceLost: the device was lost"
+            )
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(Renderer, "render", flaky)
+    rc = main(
+        ["render", "--turntable", "6", "--size", "16x12", "-q", "-o", str(tmp_path / "f" / "x.png")]
+    )
+    assert rc == 1 and "device was lost" in capsys.readouterr().err
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.vulkan
+@pytest.mark.opengl
+def test_compare_gl_writes_its_three_pictures_or_none(tmp_path, monkeypatch, capsys):
+    import errno
+
+    import vkenv.compare
+    from vkenv.cli import main
+
+    def no_space(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(vkenv.compare, "heatmap", no_space)
+    rc = main(["compare-gl", "--size", "16x12", "--frames", "1", "-o", str(tmp_path / "c")])
+    assert rc == 1 and "No space left" in capsys.readouterr().err
+    assert os.listdir(tmp_path) == []
+
+
+_BROKEN_DISPATCH = """
+import sys
+import vkenv.gpu.pipelines as p
+p.PIPELINE_CREATE_DISPATCH_BASE = 0  # a bug: split dispatches without the pipeline flag
+{body}
+"""
+
+
+@pytest.mark.vulkan
+def test_validation_messages_fail_the_command_and_the_api(tmp_path):
+    """A (deliberately planted) Vulkan usage error: the command line prints the layer's
+    messages and exits 4; `vkenv.render(validation=True)` raises them."""
+    args = ["render", "--material", "prefiltered", "--roughness", "0.3", "--env-size", "32"]
+    args += ["--prefilter-samples", "65536", "--size", "16x12", "-o", str(tmp_path / "x.png")]
+    cli = f"from vkenv.cli import main\nsys.exit(main({args!r} + ['--validation']))"
+    res = _run(_BROKEN_DISPATCH.format(body=cli))
+    assert res.returncode == 4, res.stderr
+    assert "vkenv: validation: [error]" in res.stderr and "VUID-vkCmdDispatchBase" in res.stderr
+    api = (
+        "import vkenv\n"
+        "s = vkenv.scene_from_dict({'render': {'width': 16, 'height': 12}, 'environment': "
+        "{'size': 32, 'prefilter_samples': 65536}, 'objects': [{'shape': 'sphere', "
+        "'material': {'model': 'prefiltered', 'roughness': 0.3}}]})\n"
+        "try:\n    vkenv.render(s, validation=True)\n"
+        "except vkenv.ValidationError as e:\n"
+        "    print(len(e.messages), e.result.shape); sys.exit(5)\n"
+    )
+    res = _run(_BROKEN_DISPATCH.format(body=api))
+    assert res.returncode == 5, res.stdout + res.stderr
+
+
+@pytest.mark.vulkan
+def test_repeated_renders_reuse_one_device():
+    """`vkenv.render` shares one device per process: 10 renders grow the address space by
+    under 20 MiB (measured 2 MiB; 10 renderers with their own devices grew it by 432)."""
+    code = (
+        "import vkenv\n"
+        "s = vkenv.scene_from_dict({'render': {'width': 32, 'height': 24}})\n"
+        "def vm():\n"
+        "    status = open('/proc/self/status').read().split('VmSize:')[1]\n"
+        "    return int(status.split()[0])\n"
+        "vkenv.render(s); a = vm()\n"
+        "for _ in range(10): vkenv.render(s)\n"
+        "print((vm() - a) // 1024)\n"
+    )
+    res = _run(code)
+    assert res.returncode == 0, res.stderr
+    assert int(res.stdout.split()[-1]) < 20, res.stdout

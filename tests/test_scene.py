@@ -29,7 +29,7 @@ def test_default_scene_has_a_mirror_sphere_and_a_non_convex_metal():
     [
         ({"camera": {"fov": 40}}, "camera: unknown key 'fov' (did you mean 'fov_y'?)"),
         ({"camera": {"eye": [0, 1]}}, "camera.eye: must be a list of 3 numbers"),
-        ({"camera": {"near": 0}}, "camera.near: must be in [1e-06, inf]"),
+        ({"camera": {"near": 0}}, "camera.near: must be in [1e-06, 1e+18]"),
         ({"camera": {"near": 2, "far": 1}}, "camera.far: must be greater than near"),
         ({"render": {"width": 0}}, "render.width: must be in [1, 16384]"),
         ({"render": {"samples": 3}}, "render.samples: must be one of 1, 2, 4, 8"),
@@ -96,7 +96,7 @@ def test_readme_scene_table_is_generated_from_the_schema():
         (lambda: Material(samples=0), "Material: samples: must be in [1, 4096]"),
         (lambda: Camera(eye=(0, 0, 0), target=(0, 0, 0)), "eye and target are the same"),
         (lambda: Camera(near=2, far=1), "Camera: far: must be greater than near"),
-        (lambda: Camera(fov_y=float("nan")), "Camera: fov_y: must be finite"),
+        (lambda: Camera(fov_y=float("nan")), "Camera: fov_y: must be a finite number"),
         (lambda: Environment(size=0), "Environment: size: must be in [1, 16384]"),
         (lambda: RenderSettings(samples=3), "RenderSettings: samples: must be one of 1, 2"),
         (lambda: SceneObject(scale=(1, 0, 1)), "SceneObject: scale: components must be non-zero"),

@@ -32,7 +32,7 @@ def _stop(p, sig):
     assert p.poll() is None, "the work ended before the signal: make it longer"
     t0 = time.monotonic()
     p.send_signal(sig)
-    out, err = p.communicate(timeout=60)
+    _, err = p.communicate(timeout=60)
     return time.monotonic() - t0, err
 
 

@@ -95,3 +95,16 @@ def test_one_renderer_from_two_threads(ctx):
     for have in got:
         for w, h in zip(want, have, strict=True):
             np.testing.assert_array_equal(w, h)
+
+
+def test_closed_contexts_leave_no_message_collector():
+    """Each context's validation messages are collected per context; a closed one's
+    collector goes (it used to stay for the life of the process)."""
+    from vkenv.gpu.instance import _collectors
+
+    before = len(_collectors)
+    for _ in range(3):
+        with Context(validation=True) as c:
+            assert c._key in _collectors
+        assert c._key not in _collectors and c.messages == []
+    assert len(_collectors) == before

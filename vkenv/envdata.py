@@ -137,6 +137,15 @@ def host_environment(
     image is converted to (faces keep their own)."""
     from .formats import cube_format, equirect_format
 
+    if isinstance(data, Equirect):
+        from . import budget
+
+        h, w = data.image.shape[:2]
+        budget.check(
+            "environment.size",
+            budget.equirect_cube_bytes(w, h, size, data.hdr),
+            f"a {w}x{h} equirect made into a {size}² cube",
+        )
     data, clean = sanitize(data)
     equirect = isinstance(data, Equirect)
     return HostEnvironment(

@@ -144,6 +144,10 @@ def procedural_faces(name: str, size: int) -> CubeFaces:
     shipped = shipped_faces(name) if size == SHIPPED_SIZE else None
     if shipped is not None:
         return shipped
+    from . import budget
+
+    hdr = name in HDR_PROCEDURAL
+    budget.check("environment.size", budget.sky_bytes(size, hdr), f"a {size}² procedural sky")
     return _generated(name, size)
 
 
@@ -170,13 +174,17 @@ def shipped_faces(name: str) -> CubeFaces | None:
 
 def generate_faces(name: str, size: int) -> CubeFaces:
     """Compute a procedural environment's faces (about 1 s for 256² on one core), a band of
-    rows at a time (float64 work of at most about 64 MiB), with a progress bar."""
+    rows at a time, each band encoded (sRGB 8-bit, or float32 for HDR) as it is made, so
+    the float64 work is bounded (some 6 MiB a band) and the whole cube is held only in its
+    final format (`vkenv.budget.sky_bytes`); with a progress bar."""
     from .progress import progress
 
+    hdr = name in HDR_PROCEDURAL
     ss = 2 if name != "axes" else 1
     n = size * ss
-    lin = np.empty((6, size, size, 3))
-    rows = max(ss, (2**20 // n) // ss * ss)  # supersampled rows a band
+    out = np.empty((6, size, size, 4), np.float32 if hdr else np.uint8)
+    out[..., 3] = 1.0 if hdr else 255
+    rows = max(ss, (2**18 // n) // ss * ss)  # supersampled rows a band
     c = (np.arange(n) + 0.5) / n
     with progress(6 * n, f"sky {name} {size}²", unit="row") as bar:
         for f in range(6):
@@ -184,12 +192,11 @@ def generate_faces(name: str, size: int) -> CubeFaces:
                 t, s = np.meshgrid(c[r0 : r0 + rows], c, indexing="ij")
                 band = procedural_radiance(name, cubemap.face_st_to_direction(f, s, t))
                 k = band.shape[0] // ss
-                lin[f, r0 // ss : r0 // ss + k] = band.reshape(k, ss, size, ss, 3).mean(axis=(1, 3))
+                lin = band.reshape(k, ss, size, ss, 3).mean(axis=(1, 3))
+                rgb = lin if hdr else np.round(linear_to_srgb(lin) * 255.0)
+                out[f, r0 // ss : r0 // ss + k, :, :3] = rgb
                 bar.update(band.shape[0])
-    if name in HDR_PROCEDURAL:
-        return CubeFaces(_rgba(lin.astype(np.float32)), name)
-    srgb = np.round(linear_to_srgb(lin) * 255.0).astype(np.uint8)
-    return CubeFaces(_rgba(srgb), name)
+    return CubeFaces(out, name)
 
 
 # Face-name schemes, each in layer order +X, -X, +Y, -Y, +Z, -Z; matched case-insensitively.
@@ -449,6 +456,9 @@ def load_environment(
     for kind in SOURCES:
         if kind.recognises(source):
             return kind.load(source, base, size)
+    path = _resolve(source, base) if isinstance(source, str) else None
+    if path is not None and path.exists() and not path.is_dir():
+        raise ImageError(f"{source}: not a regular file (a FIFO or a device)")
     raise ImageError(
         f"{source}: not a procedural environment ({', '.join(PROCEDURAL)}), a face pattern "
         "with {face}, a folder of faces, or an image file"

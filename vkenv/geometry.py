@@ -55,11 +55,12 @@ def sphere(segments: int = 128, rings: int = 64, radius: float = 1.0) -> Mesh:
     phi = np.linspace(0, 2 * np.pi, segments + 1)
     th, ph = np.meshgrid(theta, phi, indexing="ij")
     n = np.stack([np.sin(th) * np.sin(ph), np.cos(th), np.sin(th) * np.cos(ph)], -1).reshape(-1, 3)
-    idx = _grid_indices(rings, segments, wrap_cols=False)
-    # Each pole row has one triangle of every cell collapsed to a point: drop those.
-    p = n[idx]
-    area = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
-    idx = np.ascontiguousarray(idx[area > 1e-12])
+    idx = _grid_indices(rings, segments, wrap_cols=False).reshape(rings, segments, 2, 3)
+    # Each pole row has one triangle of every cell collapsed to a point (two corners on
+    # the pole): the first of each cell in the top row, the second in the bottom row.
+    keep = np.ones((rings, segments, 2), bool)
+    keep[0, :, 0] = keep[-1, :, 1] = False
+    idx = np.ascontiguousarray(idx[keep])
     return _outward(Mesh((n * radius).astype(np.float32), n.astype(np.float32), idx, "sphere"))
 
 
@@ -123,8 +124,12 @@ def _tube(center: np.ndarray, radius: float, sides: int, name: str) -> Mesh:
 def _outward(mesh: Mesh) -> Mesh:
     """Flip the winding if the triangles face against their vertex normals."""
     p, n, t = mesh.positions, mesh.normals, mesh.indices
-    face_n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
-    if np.sum(face_n * n[t[:, 0]]) < 0:
+    total = 0.0
+    for lo in range(0, len(t), 1 << 20):  # a million triangles at a time: bounded memory
+        c = t[lo : lo + (1 << 20)]
+        face_n = np.cross(p[c[:, 1]] - p[c[:, 0]], p[c[:, 2]] - p[c[:, 0]])
+        total += float(np.sum(face_n * n[c[:, 0]], dtype=np.float64))
+    if total < 0:
         return Mesh(p, n, np.ascontiguousarray(t[:, [0, 2, 1]]), mesh.name)
     return mesh
 
@@ -147,7 +152,18 @@ def torus_knot(
 
 
 def builtin(shape: str, segments: int | None = None) -> Mesh:
-    """A built-in shape by name; ``segments`` sets the tessellation where it applies."""
+    """A built-in shape by name; ``segments`` sets the tessellation where it applies
+    (within the memory budget: `vkenv.budget.shape_bytes`)."""
+    if segments:
+        from . import budget
+
+        grid = {"sphere": (segments + 1) * (segments // 2 + 1), "torus": segments**2 // 2}
+        vertices = grid.get(shape, segments * 32)  # the knot: 32 sides a ring
+        budget.check(
+            "objects.segments",
+            budget.shape_bytes(vertices, 2 * vertices),
+            f"a {shape} of {segments} segments ({2 * vertices / 1e6:.1f}M triangles)",
+        )
     if shape == "sphere":
         return sphere(segments or 128, max(2, (segments or 128) // 2))
     if shape == "cube":
@@ -338,7 +354,12 @@ def load_mesh(path: str | Path) -> Mesh:
     """
     path = Path(path)
     if not path.is_file():
-        raise MeshError(f"{path}: no such mesh file")
+        kind = "not a regular file (a FIFO or a device)" if path.exists() else "no such mesh file"
+        raise MeshError(f"{path}: {kind}")
+    from . import budget
+
+    size = path.stat().st_size
+    budget.check(str(path), budget.mesh_file_bytes(path), f"a {size / 2**20:.1f} MiB mesh file")
     plain = read_plain_obj(path) if path.suffix.lower() == ".obj" else None
     if plain is not None:
         verts, faces = plain

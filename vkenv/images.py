@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ImageError
+from .errors import ImageError, MemoryBudgetError
 
 LDR_SUFFIXES = (".png", ".jpg", ".jpeg")
 HDR_SUFFIXES = (".hdr", ".exr")
@@ -32,7 +32,8 @@ def read_image(path: str | Path) -> np.ndarray:
     """
     path = Path(path)
     if not path.is_file():
-        raise ImageError(f"{path}: no such image file")
+        kind = "not a regular file (a FIFO or a device)" if path.exists() else "no such image file"
+        raise ImageError(f"{path}: {kind}")
     suffix = path.suffix.lower()
     if suffix in LDR_SUFFIXES:
         return _read_ldr(path)
@@ -46,6 +47,13 @@ def read_image(path: str | Path) -> np.ndarray:
     )
 
 
+def _check_decode(path: Path, w: int, h: int, hdr: bool) -> None:
+    """The memory budget's word on decoding a ``w`` x ``h`` image, before decoding it."""
+    from . import budget
+
+    budget.check(str(path), budget.image_bytes(w, h, hdr), f"decoding a {w}x{h} image")
+
+
 def _read_ldr(path: Path) -> np.ndarray:
     from PIL import Image
 
@@ -54,9 +62,10 @@ def _read_ldr(path: Path) -> np.ndarray:
             w, h = im.size
             if w * h > MAX_PIXELS:
                 raise ImageError(f"{path}: declared size {w}x{h} exceeds {MAX_PIXELS} pixels")
+            _check_decode(path, w, h, hdr=False)
             im.load()
             return np.asarray(im.convert("RGBA"))
-    except ImageError:
+    except (ImageError, MemoryBudgetError):
         raise
     except Exception as exc:  # Pillow raises OSError, SyntaxError, DecompressionBombError...
         raise ImageError(f"{path}: cannot decode image ({exc})") from None
@@ -73,6 +82,7 @@ def _read_exr(path: Path) -> np.ndarray:
             raise ImageError(
                 f"{path}: declared size {w}x{h} is empty or exceeds {MAX_PIXELS} pixels"
             )
+        _check_decode(path, w, h, hdr=True)
         with OpenEXR.File(str(path)) as f:
             channels = f.channels()
             if "RGB" in channels:
@@ -83,7 +93,7 @@ def _read_exr(path: Path) -> np.ndarray:
                 rgb = np.stack([channels[c].pixels for c in "RGB"], -1).astype(np.float32)
             else:
                 raise ImageError(f"{path}: no R, G, B channels (has {', '.join(channels)})")
-    except ImageError:
+    except (ImageError, MemoryBudgetError):
         raise
     except Exception as exc:
         raise ImageError(f"{path}: cannot read OpenEXR file ({exc})") from None
@@ -119,6 +129,7 @@ def read_rgbe(path: str | Path) -> np.ndarray:
     h, w = size
     if h * w > MAX_PIXELS or h == 0 or w == 0:
         raise ImageError(f"{path}: declared size {w}x{h} is empty or exceeds {MAX_PIXELS} pixels")
+    _check_decode(path, w, h, hdr=True)
     rgbe = _decode_rgbe_scanlines(data, pos, h, w, path)
     e = rgbe[..., 3].astype(np.int32)
     scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0).astype(np.float32)

@@ -132,6 +132,8 @@ def write_cube(
 def read_cube(path: str | Path) -> tuple[list[np.ndarray], str]:
     """The levels ((6, n, n, 4) arrays, level 0 first) and format of a KTX2 cube map."""
     path = Path(path)
+    if path.exists() and not path.is_file():
+        raise ImageError(f"{path}: not a regular file (a FIFO or a device)")
     try:
         raw = path.read_bytes()
     except OSError as exc:

@@ -153,12 +153,21 @@ class Renderer:
         limit = ctx.limits.maxImageDimension2D
         if max(r.width, r.height) > limit:
             raise GpuError(f"image size {r.width}x{r.height} exceeds the device's limit {limit}")
-        need = self.plan.target_bytes
-        if need > ctx.largest_heap() // 2:
+        from . import budget
+
+        k = r.supersample
+        budget.check(
+            "render.width x render.height",
+            budget.target_bytes(r.width * k, r.height * k, self.float_output),
+            f"a {r.width * k}x{r.height * k} picture",
+        )
+        need, heap = self.plan.target_bytes, ctx.largest_heap()
+        allowed, source = budget.device_budget(heap)
+        if need > allowed:
             raise GpuError(
                 f"a {r.width}x{r.height} target with {r.samples} samples needs "
                 f"{need / 2**20:.0f} MiB; the device's largest memory heap is "
-                f"{ctx.largest_heap() / 2**20:.0f} MiB (vkenv uses at most half)"
+                f"{heap / 2**20:.0f} MiB (vkenv uses at most {source})"
             )
         lim = ctx.limits
         allowed = lim.framebufferColorSampleCounts & lim.framebufferDepthSampleCounts

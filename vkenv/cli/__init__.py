@@ -47,6 +47,13 @@ def _parser() -> argparse.ArgumentParser:
             f"it reports is printed and the exit status is {VALIDATION_STATUS} (also "
             "VKENV_VALIDATION=1)",
         )
+    for p in sub.choices.values():
+        p.add_argument(
+            "--memory-budget",
+            metavar="SIZE",
+            help="host memory the inputs may take: bytes, 512M, 8G, or a share of the "
+            "available memory such as 25%% (default 50%%; also VKENV_MEMORY_BUDGET)",
+        )
     comp = sub.add_parser(
         "completion",
         help="print a shell completion script",
@@ -103,6 +110,15 @@ def main(argv: list[str] | None = None) -> int:
         progress.QUIET = True
     if getattr(args, "validation", False):
         os.environ["VKENV_VALIDATION"] = "1"  # every Context the command makes
+    if getattr(args, "memory_budget", None):
+        from ..budget import HOST_ENV, available_bytes, parse_size
+
+        try:
+            parse_size(args.memory_budget, available_bytes(), "--memory-budget")
+        except VkenvError as exc:
+            print(f"vkenv: error: {exc}", file=sys.stderr)
+            return 1
+        os.environ[HOST_ENV] = args.memory_budget
     status = _main(args)
     if os.environ.get("VKENV_VALIDATION") == "1" and "vkenv.gpu.instance" in sys.modules:
         from ..gpu.instance import reported

@@ -117,55 +117,57 @@ def cmd_compare_gl(args: argparse.Namespace) -> int:
         check_writable(args.json)
     c = compare_gl(scene, frames=args.frames, device=args.device)
     d = c.difference
-    images = OutputSet()  # the three pictures land together or not at all
-    write_png(outs["vulkan"], c.vulkan, images)
-    write_png(outs["opengl"], c.opengl, images)
-    write_png(outs["diff"], heatmap(d.diff), images)
-    w, h = scene.render.width, scene.render.height
-    out = sys.stderr if args.json == "-" else sys.stdout  # stdout: the JSON only
-    print(
-        f"scene {scene.name} {w}x{h}, samples {scene.render.samples}, color {scene.render.color}",
-        file=out,
-    )
-    print(f"  max |diff|       {d.max_abs}/255", file=out)
-    print(f"  mean |diff|      {d.mean_abs:.4f}/255", file=out)
-    print(f"  pixels differing {100 * d.share_differing:.3f}%", file=out)
-    print(f"  PSNR             {d.psnr_db:.2f} dB", file=out)
-    print(f"  FLIP mean        {d.flip_mean:.5f}", file=out)
-    print(
-        f"  frame time       Vulkan {c.vulkan_ms:.2f} ms, OpenGL {c.opengl_ms:.2f} ms "
-        f"(median of {args.frames}; ratio {c.opengl_ms / c.vulkan_ms:.2f})",
-        file=out,
-    )
-    failed = []
-    if args.max_diff is not None and d.max_abs > args.max_diff:
-        failed.append(f"max |diff| {d.max_abs}/255 > --max-diff {args.max_diff}")
-    if share is not None and 100 * d.share_differing > share:
-        failed.append(f"{100 * d.share_differing:.3f}% of pixels differ > --max-share {share:g}%")
-    if args.json:
-        import json
+    with OutputSet() as images:  # the pictures (and the JSON) land together or none
+        write_png(outs["vulkan"], c.vulkan, images)
+        write_png(outs["opengl"], c.opengl, images)
+        write_png(outs["diff"], heatmap(d.diff), images)
+        w, h = scene.render.width, scene.render.height
+        out = sys.stderr if args.json == "-" else sys.stdout  # stdout: the JSON only
+        print(
+            f"scene {scene.name} {w}x{h}, samples {scene.render.samples}, "
+            f"color {scene.render.color}",
+            file=out,
+        )
+        print(f"  max |diff|       {d.max_abs}/255", file=out)
+        print(f"  mean |diff|      {d.mean_abs:.4f}/255", file=out)
+        print(f"  pixels differing {100 * d.share_differing:.3f}%", file=out)
+        print(f"  PSNR             {d.psnr_db:.2f} dB", file=out)
+        print(f"  FLIP mean        {d.flip_mean:.5f}", file=out)
+        print(
+            f"  frame time       Vulkan {c.vulkan_ms:.2f} ms, OpenGL {c.opengl_ms:.2f} ms "
+            f"(median of {args.frames}; ratio {c.opengl_ms / c.vulkan_ms:.2f})",
+            file=out,
+        )
+        failed = []
+        if args.max_diff is not None and d.max_abs > args.max_diff:
+            failed.append(f"max |diff| {d.max_abs}/255 > --max-diff {args.max_diff}")
+        if share is not None and 100 * d.share_differing > share:
+            failed.append(
+                f"{100 * d.share_differing:.3f}% of pixels differ > --max-share {share:g}%"
+            )
+        if args.json:
+            import json
 
-        figures = {
-            "scene": scene.name,
-            "width": w,
-            "height": h,
-            "samples": scene.render.samples,
-            "max_abs": int(d.max_abs),
-            "mean_abs": float(d.mean_abs),
-            "share_differing": float(d.share_differing),
-            "psnr_db": float(d.psnr_db),
-            "flip_mean": float(d.flip_mean),
-            "vulkan_ms": float(c.vulkan_ms),
-            "opengl_ms": float(c.opengl_ms),
-            "max_diff": args.max_diff,
-            "max_share_percent": share,
-            "passed": not failed,
-            "images": {k: str(p) for k, p in outs.items()},
-        }
-        text = json.dumps(figures, indent=1) + "\n"
-        if args.json != "-":
-            images.write(Path(args.json), lambda p: p.write_text(text))
-    images.commit()
+            figures = {
+                "scene": scene.name,
+                "width": w,
+                "height": h,
+                "samples": scene.render.samples,
+                "max_abs": int(d.max_abs),
+                "mean_abs": float(d.mean_abs),
+                "share_differing": float(d.share_differing),
+                "psnr_db": float(d.psnr_db),
+                "flip_mean": float(d.flip_mean),
+                "vulkan_ms": float(c.vulkan_ms),
+                "opengl_ms": float(c.opengl_ms),
+                "max_diff": args.max_diff,
+                "max_share_percent": share,
+                "passed": not failed,
+                "images": {k: str(p) for k, p in outs.items()},
+            }
+            text = json.dumps(figures, indent=1) + "\n"
+            if args.json != "-":
+                images.write(Path(args.json), lambda p: p.write_text(text))
     if args.json == "-":
         sys.stdout.write(text)
     print("wrote " + ", ".join(str(p) for p in outs.values()), file=out)

@@ -168,14 +168,17 @@ class CubeMap(Composite):
         limit = ctx.limits.maxImageDimensionCube
         if self.size > limit:
             raise GpuError(f"cube size {self.size} exceeds the device's limit of {limit}")
+        from ..budget import device_budget
+
         need = cube_bytes(self.size, self.format)
         heap = ctx.largest_heap()
-        if need > heap // 2:
+        allowed, source = device_budget(heap)
+        if need > allowed:
             raise GpuError(
                 f"a {self.size}x{self.size} {self.format} cube with its mip chain "
                 f"needs {need / 2**20:.0f} MiB; the device's largest memory heap "
-                f"is {heap / 2**20:.0f} MiB (vkenv uses at most half): use a "
-                "smaller environment.size"
+                f"is {heap / 2**20:.0f} MiB (vkenv uses at most "
+                f"{source}): use a smaller environment.size"
             )
 
     def _from_faces(self, src: CubeFaces) -> None:

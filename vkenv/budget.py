@@ -1,0 +1,172 @@
+"""The memory budget: every input that can make vkenv allocate a lot (a procedural sky's
+face size, an equirect or face image's pixels, a mesh file, a built-in shape's
+tessellation, the picture's size) is estimated here, before anything big is allocated,
+and refused with a one-line error naming the field and the estimate when it exceeds the
+budget.
+
+The host budget is half the memory available when first asked (``MemAvailable`` in
+/proc/meminfo), or what ``VKENV_MEMORY_BUDGET`` says: bytes with an optional K, M, G or
+T suffix (``512M``, ``8G``), or a share of the available memory (``25%``). The command
+line's ``--memory-budget`` sets it. The device budget is half of the device's largest
+memory heap, or ``VKENV_DEVICE_BUDGET`` in the same form (a share is of the heap).
+
+Each estimate is an upper bound on the peak the work adds to the process, calibrated on
+the largest inputs by benchmarks/bench_limits.py (which prints estimate against measured
+peak; docs/robustness.md has the table). On lavapipe device memory is host memory, so the
+host estimates include the upload and the device copy.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+import threading
+from pathlib import Path
+
+from .errors import MemoryBudgetError
+
+HOST_ENV = "VKENV_MEMORY_BUDGET"
+DEVICE_ENV = "VKENV_DEVICE_BUDGET"
+REPORT_ENV = "VKENV_BUDGET_REPORT"  # 1: print every estimate to stderr (the benchmark)
+DEFAULT_SHARE = 0.5
+MiB = 2**20
+
+_UNITS = {"": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
+_available: list[int] = []
+_lock = threading.Lock()
+
+
+def parse_size(text: str, whole: int, what: str) -> int:
+    """Bytes from ``512M``, ``8G``, ``1.5GiB``, ``1000000`` or ``25%`` (of ``whole``)."""
+    m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*(%|[KMGT]?)(i?B)?\s*", text, re.IGNORECASE)
+    if not m or (m.group(2) == "%" and m.group(3)):
+        raise MemoryBudgetError(
+            f"{what}: {text!r} is not a size (bytes, 512M, 8G or a share such as 25%)"
+        )
+    value, unit = float(m.group(1)), m.group(2).upper()
+    size = int(whole * value / 100) if unit == "%" else int(value * _UNITS[unit])
+    if size <= 0:
+        raise MemoryBudgetError(f"{what}: must be more than 0 bytes, got {text!r}")
+    return size
+
+
+def available_bytes() -> int:
+    """Memory the machine has available now (read once; then kept for the process)."""
+    with _lock:
+        if not _available:
+            _available.append(_read_available())
+        return _available[0]
+
+
+def _read_available() -> int:
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:  # not Linux: the physical memory
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError):
+        return 8 * 2**30
+
+
+def host_budget() -> tuple[int, str]:
+    """The host budget in bytes, and where it comes from (for the error message)."""
+    text = os.environ.get(HOST_ENV)
+    avail = available_bytes()
+    if text:
+        return parse_size(text, avail, HOST_ENV), f"{HOST_ENV}={text}"
+    return int(avail * DEFAULT_SHARE), "half the available memory"
+
+
+def device_budget(heap: int) -> tuple[int, str]:
+    """The device budget for a device whose largest heap is ``heap`` bytes."""
+    text = os.environ.get(DEVICE_ENV)
+    if text:
+        return parse_size(text, heap, DEVICE_ENV), f"{DEVICE_ENV}={text}"
+    return int(heap * DEFAULT_SHARE), "half the device's largest heap"
+
+
+def check(field: str, need: int, what: str) -> None:
+    """Refuse ``what`` (which ``field`` asks for) when its estimate ``need`` bytes exceeds
+    the host budget."""
+    budget, source = host_budget()
+    if os.environ.get(REPORT_ENV) == "1":
+        print(f"vkenv: budget: {field} ~{need / MiB:.0f} MiB", file=sys.stderr)
+    if need > budget:
+        raise MemoryBudgetError(
+            f"{field}: {what} needs about {need / MiB:.0f} MiB of memory, over the budget "
+            f"of {budget / MiB:.0f} MiB ({source}); make it smaller, or set the budget with "
+            f"--memory-budget or {HOST_ENV}"
+        )
+
+
+def check_device(field: str, need: int, what: str, heap: int) -> None:
+    """Refuse ``what`` when its ``need`` bytes of device memory exceed the device budget."""
+    budget, source = device_budget(heap)
+    if need > budget:
+        raise MemoryBudgetError(
+            f"{field}: {what} needs {need / MiB:.0f} MiB of device memory, over the "
+            f"device budget of {budget / MiB:.0f} MiB ({source}; the largest heap is "
+            f"{heap / MiB:.0f} MiB); make it smaller, or set {DEVICE_ENV}"
+        )
+
+
+# -- the estimates ------------------------------------------------------------------------
+# Each counts the arrays the work holds at its peak, in bytes, plus a margin for the
+# temporaries numpy makes on the way; the factors are measured (bench_limits.py).
+
+BAND_BYTES = 48 * MiB  # a procedural sky's float64 work on one band of rows, at most
+MIP = 4 / 3  # a full mip chain over its level 0
+
+
+def cube_upload_bytes(size: int, texel_bytes: int) -> int:
+    """A cube's faces as uploaded (staging copy) and held on a device whose memory is the
+    host's (lavapipe): level 0 in the staging buffer, the image with its chain."""
+    return int(6 * size * size * texel_bytes * (1 + MIP))
+
+
+def sky_bytes(size: int, hdr: bool) -> int:
+    """A procedural sky of ``size``² faces: the faces in their final format (sRGB 8-bit
+    or float32 RGBA), one band of float64 work, and the cube made from them."""
+    faces = 6 * size * size * (16 if hdr else 4)
+    return faces + BAND_BYTES + cube_upload_bytes(size, 8 if hdr else 4)
+
+
+def image_bytes(width: int, height: int, hdr: bool) -> int:
+    """A decoded image: the decoder's own buffer, the RGB(A) float32 or uint8 copies made
+    from it and the sanitising pass over HDR data (about five float32 copies)."""
+    px = width * height
+    return px * (5 * 16 if hdr else 3 * 4)
+
+
+def equirect_cube_bytes(width: int, height: int, size: int, hdr: bool) -> int:
+    """An equirect's conversion to a ``size``² cube on the GPU: the decoded image, its
+    sanitised copy, the staging copy and the device image (float32 RGBA or sRGB 8-bit:
+    measured 62 bytes a pixel for a 16384x8192 EXR), and the cube."""
+    px = width * height
+    return px * (16 if hdr else 4) * 4 + cube_upload_bytes(size, 16 if hdr else 4)
+
+
+def mesh_file_bytes(path: Path) -> int:
+    """A mesh file's load: measured 14.5 times the file for a 76 MB OBJ without normals
+    (its text, the parsed arrays and the crease normals' float64 work); binary formats
+    hold more triangles a byte, so they count more."""
+    size = path.stat().st_size
+    factor = 16 if path.suffix.lower() in (".obj", ".ply", ".off") else 48
+    return size * factor
+
+
+def shape_bytes(vertices: int, triangles: int) -> int:
+    """A built-in shape: float64 construction (some 80 bytes a vertex), float32 positions
+    and normals, uint32 indices, the interleaved upload and its device copy."""
+    return vertices * (80 + 24 + 24 * 2) + triangles * (12 * 3 + 24)
+
+
+def target_bytes(width: int, height: int, float_output: bool) -> int:
+    """The host side of a picture of ``width`` x ``height`` (supersampled already): the
+    read-back pixels and their float64 resolve."""
+    px = width * height
+    return px * ((16 if float_output else 4) + 32)
