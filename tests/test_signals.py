@@ -104,3 +104,18 @@ def test_a_signal_in_the_middle_of_a_write_leaves_no_temporary_file(tmp_path, si
     assert res.returncode == 128 + sig, res.stderr
     assert os.listdir(tmp_path) == ["out.png"]
     assert target.read_bytes() == b"old picture"
+
+
+@pytest.mark.vulkan
+def test_a_heavy_frame_stops_within_one_band(tmp_path):
+    """One mc frame with 4096 samples a pixel takes over a minute here; drawn in bands of
+    rows (one bounded submission each) it answers Ctrl-C within one (measured 0.6 s)."""
+    p = _start(
+        "render", "--material", "mc", "--mc-samples", "4096", "--roughness", "0.3",
+        "-o", "mc.png", cwd=tmp_path,
+    )  # fmt: skip
+    time.sleep(4)
+    took, err = _stop(p, signal.SIGINT)
+    assert p.returncode == 130, err
+    assert took < PROMPT, f"{took:.2f} s to stop"
+    assert os.listdir(tmp_path) == []

@@ -108,3 +108,39 @@ def test_closed_contexts_leave_no_message_collector():
             assert c._key in _collectors
         assert c._key not in _collectors and c.messages == []
     assert len(_collectors) == before
+
+
+@pytest.mark.parametrize(
+    "render_settings",
+    [
+        {"samples": 1},
+        {"samples": 4},
+        {"samples": 4, "supersample": 2},
+    ],
+)
+def test_a_frame_drawn_in_bands_is_the_frame_drawn_whole(ctx, monkeypatch, render_settings):
+    """Heavy frames (mc with many samples) are drawn in bands of rows, one bounded
+    submission each (vkenv.budget.frame_bands): the bytes are those of the whole frame,
+    multisampled, supersampled and with a transparent background alike."""
+    from vkenv import budget
+    from vkenv.scene import scene_from_dict
+
+    scene = scene_from_dict(
+        {
+            "render": {"width": 48, "height": 37, **render_settings},
+            "environment": {"source": "sky-hdr", "size": 32, "background": False},
+            "objects": [
+                {"shape": "sphere", "material": {"model": "mc", "roughness": 0.3, "samples": 8}},
+                {"shape": "knot", "position": [0.5, 0, 0.5], "scale": 0.4},
+            ],
+        }
+    )
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        whole = r.render()
+        assert len(r._frames) == 1
+    monkeypatch.setattr(budget, "SUBMIT_WORK", 48 * 2 * 8 * 5)  # five rows a band
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        banded = r.render()
+        assert len(r._frames) > 3
+        assert any("rows 0-" in p for p in r.info.passes)
+    np.testing.assert_array_equal(whole, banded)

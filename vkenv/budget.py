@@ -114,6 +114,23 @@ def check_device(field: str, need: int, what: str, heap: int) -> None:
         )
 
 
+# -- work ---------------------------------------------------------------------------------
+# The most shader work (invocations x environment samples each) one GPU submission
+# carries. lavapipe on two cores evaluates 10^7 to 10^8 samples a second (an mc pixel's
+# GGX samples are the slowest), so a submission lasts 0.1 to 0.6 s there (far less on a
+# GPU), and Ctrl-C or SIGTERM is answered within it: compute dispatches are cut into
+# pieces of this size (`vkenv.gpu.compute.dispatch_chunks`), frames into bands of rows
+# (`frame_bands`).
+SUBMIT_WORK = 2**23
+
+
+def frame_bands(rows: int, work_per_row: int) -> list[tuple[int, int]]:
+    """(first, end) bands of ``rows`` rows, each at most `SUBMIT_WORK` of work (one row
+    at least); one band for any frame of the cheap models."""
+    per = max(1, SUBMIT_WORK // max(1, work_per_row))
+    return [(y, min(rows, y + per)) for y in range(0, rows, per)]
+
+
 # -- the estimates ------------------------------------------------------------------------
 # Each counts the arrays the work holds at its peak, in bytes, plus a margin for the
 # temporaries numpy makes on the way; the factors are measured (bench_limits.py).

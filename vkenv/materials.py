@@ -180,6 +180,8 @@ class MaterialModel:
     gl : the OpenGL comparison backend runs it (the lecture's GLSL 400 shaders).
     fields : the material fields it reads, besides ``model`` and ``kr``.
     constants : its extra specialisation constants (ids 2, 3, ... of reflect.frag).
+    work : environment samples a pixel takes (bounds a frame's submissions:
+        `vkenv.budget.frame_bands`).
     summary : one line for ``--help`` and the docs.
     """
 
@@ -192,6 +194,7 @@ class MaterialModel:
     gl: bool = False
     fields: tuple[str, ...] = ()
     constants: Callable[[Material], tuple[int, ...]] = field(default=_no_constants)
+    work: Callable[[Material], int] = field(default=lambda m: 1)
 
 
 # The lecture's three models, then the alternatives measured against the ground truth
@@ -222,6 +225,7 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
             "Kr * GGX lobe by per-pixel importance sampling",
             fields=("roughness", "samples", "filtered"),
             constants=_mc_constants,
+            work=lambda m: m.samples,
         ),
         MaterialModel(
             "prefiltered",

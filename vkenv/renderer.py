@@ -225,7 +225,7 @@ class Renderer:
             if sc.environment.background
             else None
         )
-        self._frame = None
+        self._frames: list[Any] = []
         self._set_objects(self.prepared)
         self.info.cube = repr(self.cube)
         self.info.target = (
@@ -314,27 +314,38 @@ class Renderer:
         draws: dict[str, tuple] = {"objects": tuple(objects), "skybox": ()}
         if self._skybox is not None and not self._aov:
             draws["skybox"] = (FullScreenDraw(self._skybox),)
-        passes = [
-            RenderPassRecord(
-                self.target,
-                # no background: where no object covers, alpha 0 (a transparent PNG)
-                (0.0, 0.0, 0.0, 0.0)
-                if self._aov
-                else (*self.scene.render.clear, 1.0 if self.scene.environment.background else 0.0),
-                self.layout,
-                self.descriptors,
-                tuple(d for name in self.plan.draw_order for d in draws[name]),
-            ),
-            ReadbackRecord(self.target),
-        ]
-        self.info.notes = list(prepared.notes)
-        self.info.passes = describe(passes)
-        if self._frame is not None:
-            self._parts.remove(self._frame)
-            self._frame.destroy()
-        self._frame = self._own(
-            RecordedCommands(self.ctx, "frame", lambda cb: record_passes(cb, passes))
+        # no background: where no object covers, alpha 0 (a transparent PNG)
+        clear = (
+            (0.0, 0.0, 0.0, 0.0)
+            if self._aov
+            else (*self.scene.render.clear, 1.0 if self.scene.environment.background else 0.0)
         )
+        ordered = tuple(d for name in self.plan.draw_order for d in draws[name])
+        # a frame of heavy shading (mc with many samples) is drawn in bands of rows, one
+        # submission each, so that no submission outlasts SUBMIT_WORK
+        from .budget import frame_bands
+        from .materials import MATERIAL_MODELS
+
+        objs = self.scene.objects
+        work = max((MATERIAL_MODELS[o.material.model].work(o.material) for o in objs), default=1)
+        bands = frame_bands(self.target.height, self.target.width * work)
+        rows = [None] if len(bands) == 1 else bands
+        frames = [
+            [RenderPassRecord(self.target, clear, self.layout, self.descriptors, ordered, band)]
+            for band in rows
+        ]
+        frames[-1].append(ReadbackRecord(self.target))
+        self.info.notes = list(prepared.notes)
+        self.info.passes = describe([p for f in frames for p in f])
+        for old in self._frames:
+            self._parts.remove(old)
+            old.destroy()
+        self._frames = [
+            self._own(
+                RecordedCommands(self.ctx, f"frame band {i}", lambda cb, f=f: record_passes(cb, f))
+            )
+            for i, f in enumerate(frames)
+        ]
 
     def set_materials(
         self,
@@ -485,7 +496,8 @@ class Renderer:
             t0 = time.perf_counter()
             self.frame_buffer.write(self.frame_uniforms(camera or self.scene.camera, turn))
             t1 = time.perf_counter()
-            self._frame.submit()
+            for band in self._frames:
+                band.submit()
             t2 = time.perf_counter()
             pixels = self.target.pixels()
         out = self._resolve(pixels)

@@ -1,7 +1,7 @@
 """Signals for the command line: SIGTERM and SIGHUP interrupt the work the way Ctrl-C
 does, as an exception, so that every ``finally`` and ``except BaseException`` on the way
 out runs: temporary files are removed and Vulkan objects destroyed. The work answers
-within one bounded GPU submission (`vkenv.gpu.compute.SUBMIT_WORK`) or one band of CPU
+within one bounded GPU submission (`vkenv.budget.SUBMIT_WORK`) or one band of CPU
 work. A second signal while the first is being handled is ignored, so cleanup is not cut
 short; the CLI exits 128 + the first signal's number (130 for Ctrl-C, 143 for SIGTERM).
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from typing import Any
 
+from ..budget import SUBMIT_WORK
 from .context import Context
 from .pipelines import (
     ComputePipeline,
@@ -15,11 +16,6 @@ from .pipelines import (
 )
 from .resources import Composite, host_bytes
 from .vk import vk
-
-# The most shader work (invocations x samples each) one submission carries. lavapipe on
-# two cores evaluates some 10^8 prefilter samples a second, so a submission lasts about
-# 0.1 s there (far less on a GPU), and Ctrl-C or SIGTERM is answered within that.
-SUBMIT_WORK = 2**23
 
 
 def dispatch_chunks(

@@ -47,6 +47,7 @@ class RenderPassRecord:
     layout: PipelineLayout
     descriptors: DescriptorSet
     draws: tuple[MeshDraw | FullScreenDraw, ...]
+    rows: tuple[int, int] | None = None  # a band of rows (first, end); None: all
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,7 +82,7 @@ PassRecord = RenderPassRecord | ReadbackRecord | DispatchRecord | TransitionReco
 
 
 def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
-    rp.target.begin(cb, rp.clear)
+    rp.target.begin(cb, rp.clear, rp.rows)
     sets = [rp.descriptors.set]
     vk.vkCmdBindDescriptorSets(
         cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, rp.layout.handle, 0, 1, sets, 0, None
@@ -124,7 +125,8 @@ def describe(passes: Sequence[PassRecord]) -> list[str]:
     out = []
     for p in passes:
         if isinstance(p, RenderPassRecord):
-            out.append(f"render pass {p.target.color_format} x{p.target.samples}")
+            band = f" rows {p.rows[0]}-{p.rows[1]}" if p.rows else ""
+            out.append(f"render pass {p.target.color_format} x{p.target.samples}{band}")
             for d in p.draws:
                 kind = "full-screen" if isinstance(d, FullScreenDraw) else f"mesh {d.count}"
                 out.append(f"  draw {kind}: {d.pipeline.key.fragment} {d.pipeline.key.constants}")

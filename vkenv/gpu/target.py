@@ -14,7 +14,9 @@ from .resources import Buffer, Composite, Handle, Image
 from .vk import call, vk
 
 
-def _attachment(fmt: str, samples: int, load: bool, store: bool, final: int) -> Any:
+def _attachment(
+    fmt: str, samples: int, load: bool, store: bool, final: int, initial: int | None = None
+) -> Any:
     return vk.VkAttachmentDescription(
         format=FORMATS[fmt],
         samples=SAMPLE_COUNTS[samples],
@@ -22,22 +24,27 @@ def _attachment(fmt: str, samples: int, load: bool, store: bool, final: int) -> 
         storeOp=vk.VK_ATTACHMENT_STORE_OP_STORE if store else vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
         stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
         stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
-        initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
+        initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED if initial is None else initial,
         finalLayout=final,
     )
 
 
 class RenderPass(Handle):
     """Clear colour (and depth), draw, leave the single-sample colour ready to copy.
-    Attachments in order: colour, depth if any, resolve target if multisampled."""
+    Attachments in order: colour, depth if any, resolve target if multisampled. With
+    ``keep`` the single-sample colour keeps what an earlier pass left outside the render
+    area (a frame drawn in bands: `RenderTarget.begin`)."""
 
     kind = "RenderPass"
 
-    def __init__(self, ctx: Context, color: str, samples: int, depth: bool = True):
+    def __init__(
+        self, ctx: Context, color: str, samples: int, depth: bool = True, keep: bool = False
+    ):
         ms = samples > 1
         transfer = vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL
+        kept = transfer if keep else None
         color_final = vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL if ms else transfer
-        color_att = _attachment(color, samples, True, not ms, color_final)
+        color_att = _attachment(color, samples, True, not ms, color_final, None if ms else kept)
         depth_att = _attachment(
             DEPTH_FORMAT, samples, True, False, vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL
         )
@@ -55,7 +62,7 @@ class RenderPass(Handle):
         color_refs = [color_ref]
         resolve_refs = []
         if ms:
-            attachments.append(_attachment(color, 1, False, True, transfer))
+            attachments.append(_attachment(color, 1, False, True, transfer, kept))
             resolve_refs = [
                 vk.VkAttachmentReference(
                     attachment=len(attachments) - 1,
@@ -79,11 +86,30 @@ class RenderPass(Handle):
             dstAccessMask=vk.VK_ACCESS_TRANSFER_READ_BIT,
         )
         dependencies = [dependency]
+        # What came before (the band above, the last frame and its copy) wrote the colour
+        # and depth; the same in every pass, as compatible render passes need.
+        dependencies.append(
+            vk.VkSubpassDependency(
+                srcSubpass=vk.VK_SUBPASS_EXTERNAL,
+                dstSubpass=0,
+                srcStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT
+                | vk.VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT
+                | vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+                dstStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT
+                | vk.VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT,
+                srcAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT
+                | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
+                dstAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT
+                | vk.VK_ACCESS_COLOR_ATTACHMENT_READ_BIT
+                | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_READ_BIT
+                | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
+            )
+        )
         info = vk.VkRenderPassCreateInfo(
             pAttachments=attachments, pSubpasses=subpasses, pDependencies=dependencies
         )
         handle = call("vkCreateRenderPass", vk.vkCreateRenderPass, ctx.device, info, None)
-        label = f"pass-{color}-x{samples}{'' if depth else '-nodepth'}"
+        label = f"pass-{color}-x{samples}{'' if depth else '-nodepth'}{'-keep' if keep else ''}"
         super().__init__(ctx, label, handle, vk.vkDestroyRenderPass)
 
 
@@ -106,6 +132,7 @@ class RenderTarget(Composite):
     def _build(self) -> None:
         ctx, w, h, s = self.ctx, self.width, self.height, self.samples
         self.render_pass = self._own(RenderPass(ctx, self.color_format, s, self.has_depth))
+        self.keep_pass: RenderPass | None = None  # made for the first frame drawn in bands
         if s > 1:
             self.msaa = self._own(
                 Image(ctx, "color-msaa", w, h, self.color_format, ("color", "transient"), samples=s)
@@ -131,8 +158,18 @@ class RenderTarget(Composite):
             Buffer(ctx, "readback", w * h * self.color.texel_bytes, ("transfer-dst",), host=True)
         )
 
-    def begin(self, cb: Any, clear: tuple[float, ...]) -> None:
-        """Begin the render pass; ``clear`` is RGB (opaque) or RGBA."""
+    def begin(self, cb: Any, clear: tuple[float, ...], rows: tuple[int, int] | None = None) -> None:
+        """Begin the render pass; ``clear`` is RGB (opaque) or RGBA. ``rows`` (first,
+        end) limits the pass to a band of rows (render area and scissor): the first band
+        starts the frame, a later one keeps what the bands before drew."""
+        y0, y1 = rows if rows is not None else (0, self.height)
+        render_pass = self.render_pass
+        if y0 > 0:
+            if self.keep_pass is None:
+                self.keep_pass = self._own(
+                    RenderPass(self.ctx, self.color_format, self.samples, self.has_depth, keep=True)
+                )
+            render_pass = self.keep_pass
         alpha = clear[3] if len(clear) > 3 else 1.0
         clear_color = vk.VkClearValue(
             color=vk.VkClearColorValue(float32=[clear[0], clear[1], clear[2], alpha])
@@ -141,13 +178,14 @@ class RenderTarget(Composite):
             depthStencil=vk.VkClearDepthStencilValue(depth=0.0, stencil=0)
         )
         clears = [clear_color, clear_depth] if self.has_depth else [clear_color]
+        area = vk.VkRect2D(
+            offset=vk.VkOffset2D(x=0, y=y0),
+            extent=vk.VkExtent2D(width=self.width, height=y1 - y0),
+        )
         info = vk.VkRenderPassBeginInfo(
-            renderPass=self.render_pass.handle,
+            renderPass=render_pass.handle,
             framebuffer=self.framebuffer.handle,
-            renderArea=vk.VkRect2D(
-                offset=vk.VkOffset2D(x=0, y=0),
-                extent=vk.VkExtent2D(width=self.width, height=self.height),
-            ),
+            renderArea=area,
             pClearValues=clears,
         )
         vk.vkCmdBeginRenderPass(cb, info, vk.VK_SUBPASS_CONTENTS_INLINE)
@@ -161,11 +199,7 @@ class RenderTarget(Composite):
         )
         viewports = [viewport]
         vk.vkCmdSetViewport(cb, 0, 1, viewports)
-        scissor = vk.VkRect2D(
-            offset=vk.VkOffset2D(x=0, y=0),
-            extent=vk.VkExtent2D(width=self.width, height=self.height),
-        )
-        scissors = [scissor]
+        scissors = [area]
         vk.vkCmdSetScissor(cb, 0, 1, scissors)
 
     def pixels(self) -> np.ndarray:
