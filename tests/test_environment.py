@@ -245,3 +245,30 @@ def test_obj_without_normals_keeps_its_creases(tmp_path):
     p, n, _ = geometry.crease_normals(s.positions, s.indices)
     true = p / np.linalg.norm(p, axis=1, keepdims=True)
     assert np.degrees(np.arccos(np.clip((n * true).sum(1), -1, 1))).max() < 3.5
+
+
+def test_a_big_hdr_equirect_is_box_filtered_for_a_small_cube():
+    """A 1024x512 HDR equirect for a 16² cube is cut by 4 (16 texels a face texel) before
+    anything else: means kept, a one-texel sun's energy kept, NaN/negative values zeroed
+    and still counted in the notes; small cubes of big equirects no longer take the
+    whole image to the GPU."""
+    from vkenv.envdata import host_environment, shrink_factor
+    from vkenv.environment import split_layout
+
+    rng = np.random.default_rng(3)
+    img = rng.uniform(0, 2, (512, 1024, 3)).astype(np.float32)
+    img[100, 200] = 1e5  # a one-texel sun
+    img[10, 10, 0] = np.nan
+    img[20, 20, 1] = -1
+    assert shrink_factor(1024, 16) == 4 and shrink_factor(1024, 64) == 1
+    eq = split_layout(img, "big", size=16)
+    assert eq.image.shape == (128, 256, 4) and eq.image.dtype == np.float32
+    clean = np.where(np.isfinite(img) & (img >= 0), img, 0)
+    np.testing.assert_allclose(eq.image[..., :3].mean(), clean.mean(), rtol=1e-6)
+    np.testing.assert_allclose(
+        eq.image[25, 50, :3].sum() * 16, clean[100:104, 200:204].sum(), rtol=1e-6
+    )
+    host = host_environment(eq, size=16)
+    notes = " ".join(host.sanitized.notes("big"))
+    assert "1 NaN or Inf" in notes and "1 negative" in notes
+    assert split_layout(img, "big", size=64).image.shape == (512, 1024, 4)  # kept

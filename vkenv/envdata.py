@@ -29,10 +29,13 @@ class CubeFaces:
 
 @dataclass(frozen=True, eq=False)
 class Equirect:
-    """A latitude-longitude image: (H, W, 4) uint8 sRGB or float32 linear."""
+    """A latitude-longitude image: (H, W, 4) uint8 sRGB or float32 linear. ``mended``:
+    the NaN or Inf and the negative values already set to 0 (`shrink_equirect` did it on
+    the way; `sanitize` counts them in)."""
 
     image: np.ndarray
     name: str
+    mended: tuple[int, int] = (0, 0)
 
     @property
     def hdr(self) -> bool:
@@ -68,6 +71,7 @@ def sanitize(env: CubeFaces | Equirect) -> tuple[CubeFaces | Equirect, Sanitized
     data = env.faces if isinstance(env, CubeFaces) else env.image
     if data.dtype == np.uint8:
         return env, Sanitized(0, 0, 1.0)
+    was_bad, was_neg = env.mended if isinstance(env, Equirect) else (0, 0)
     rgb = data[..., :3]
     bad = ~np.isfinite(rgb)
     neg = (rgb < 0) & ~bad
@@ -76,7 +80,46 @@ def sanitize(env: CubeFaces | Equirect) -> tuple[CubeFaces | Equirect, Sanitized
         rgb = np.where(bad | neg, 0.0, rgb).astype(np.float32)
         data = np.concatenate([rgb, np.ones_like(rgb[..., :1])], axis=-1)
         env = CubeFaces(data, env.name) if isinstance(env, CubeFaces) else Equirect(data, env.name)
-    return env, Sanitized(n_bad, n_neg, float(rgb.max()) if rgb.size else 0.0)
+    peak = float(rgb.max()) if rgb.size else 0.0
+    return env, Sanitized(n_bad + was_bad, n_neg + was_neg, peak)
+
+
+# An HDR equirect wider than this many times the cube's face is box-filtered down (by a
+# whole factor) before anything else: a 16384x8192 image for a 256² cube becomes
+# 4096x2048. A face texel spans 2/N radians at the face's centre and 2/(3N) at its
+# corners; an equirect W wide has texels of 2π/W: at W = 16 N that is 5 equirect texels
+# a face texel at the centres and 1.7 at the corners, so nothing the cube could hold is
+# lost, and the cube's bilinear taps read area means instead of missing what lies
+# between them. The upload's memory falls with the square of the factor.
+EQUIRECT_OVERSAMPLE = 16
+
+
+def shrink_factor(width: int, size: int) -> int:
+    """The whole factor an equirect ``width`` wide is box-filtered by for a ``size``² cube
+    (1: kept as it is)."""
+    return max(1, width // (EQUIRECT_OVERSAMPLE * size))
+
+
+def shrink_equirect(rgb: np.ndarray, k: int) -> tuple[np.ndarray, int, int]:
+    """(H, W, 3) float radiance box-filtered by ``k`` (H and W cut to multiples of it), a
+    band of rows at a time; NaN, Inf and negative values become 0 first (as `sanitize`
+    does), and their counts are returned with the image."""
+    h, w = (rgb.shape[0] // k) * k, (rgb.shape[1] // k) * k
+    out = np.empty((h // k, w // k, 3), np.float32)
+    bad = neg = 0
+    step = max(k, (1 << 22) // (w * 3) // k * k)  # ~16 MiB of float32 a band
+    for y in range(0, h, step):
+        band = np.array(rgb[y : y + step, :w, :3], np.float32)
+        nonfinite = ~np.isfinite(band)
+        negative = band < 0
+        bad += int(nonfinite.sum())
+        neg += int((negative & ~nonfinite).sum())
+        band[nonfinite | negative] = 0.0
+        rows = band.shape[0] // k
+        out[y // k : y // k + rows] = band.reshape(rows, k, w // k, k, 3).mean(
+            axis=(1, 3), dtype=np.float64
+        )
+    return out, bad, neg
 
 
 @dataclass(frozen=True, eq=False)

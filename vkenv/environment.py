@@ -16,7 +16,7 @@ import numpy as np
 
 from . import cubemap
 from .colour import linear_to_srgb
-from .envdata import CubeFaces, Equirect
+from .envdata import CubeFaces, Equirect, shrink_equirect, shrink_factor
 from .errors import ImageError
 from .images import HDR_SUFFIXES, LDR_SUFFIXES, read_image
 
@@ -265,10 +265,16 @@ LAYOUTS = {
 }
 
 
-def split_layout(img: np.ndarray, where: str) -> CubeFaces | Equirect:
-    """One image as an equirect (2:1), a cross (4:3, 3:4) or a strip (6:1, 1:6)."""
+def split_layout(img: np.ndarray, where: str, size: int | None = None) -> CubeFaces | Equirect:
+    """One image as an equirect (2:1), a cross (4:3, 3:4) or a strip (6:1, 1:6). An HDR
+    equirect far wider than a ``size``² cube needs is box-filtered down first
+    (`vkenv.envdata.shrink_factor`)."""
     h, w = img.shape[:2]
     if w == 2 * h:
+        k = shrink_factor(w, size) if size and img.dtype != np.uint8 else 1
+        if k > 1:
+            small, bad, neg = shrink_equirect(img, k)
+            return Equirect(_rgba(small), where, (bad, neg))
         return Equirect(_rgba(img), where)
     for (aw, ah), (_name, (cols, _rows), cells) in LAYOUTS.items():
         if w * ah == h * aw and w % cols == 0:
@@ -379,7 +385,7 @@ class ImageFileSource(EnvironmentSource):
 
     def load(self, source: Any, base: Path | None, size: int) -> CubeFaces | Equirect:
         path = _resolve(source, base)
-        return split_layout(read_image(path), path.name)
+        return split_layout(read_image(path), path.name, size)
 
 
 class Ktx2Source(EnvironmentSource):
@@ -427,7 +433,7 @@ class ArraySource(EnvironmentSource):
             if a.shape[0] != 6 or a.shape[1] != a.shape[2]:
                 raise ImageError(f"environment array: faces must be (6, N, N, C), got {a.shape}")
             return CubeFaces(np.ascontiguousarray(np.stack([_rgba(f) for f in a])), "array")
-        return split_layout(a, "array")
+        return split_layout(a, "array", size)
 
 
 SOURCES: tuple[EnvironmentSource, ...] = (
