@@ -107,7 +107,7 @@ def main() -> None:
         tri = make_obj(tmp / "big.obj")
         (tmp / "mesh.toml").write_text(f'[[objects]]\nmesh = "{tmp / "big.obj"}"\n')
         case(f"obj-2M ({tri} triangles, no normals)", [str(tmp / "mesh.toml"), *small])
-    for n in (512, 768, 1024, 2048, 4096):
+    for n in (512, 768, 1024, 2048, 4096, 16384):
         case(f"sky {n}²", ["render", "--env", "sky", "--env-size", str(n), *small])
     case("sky-hdr 1024²", ["render", "--env", "sky-hdr", "--env-size", "1024", *small])
     (tmp / "seg.toml").write_text('[[objects]]\nshape = "sphere"\nsegments = 4096\n')

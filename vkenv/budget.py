@@ -153,10 +153,11 @@ def sky_bytes(size: int, hdr: bool) -> int:
 
 
 def image_bytes(width: int, height: int, hdr: bool) -> int:
-    """A decoded image: the decoder's own buffer, the RGB(A) float32 or uint8 copies made
-    from it and the sanitising pass over HDR data (about five float32 copies)."""
-    px = width * height
-    return px * (5 * 16 if hdr else 3 * 4)
+    """A decoded image: for HDR the decoder's own buffer (half or float) and the float32
+    RGB made from it, and for the RGBE reader its bytes (24 bytes a pixel; measured 12.6
+    for a 16384x8192 EXR, 16 for the same as RGBE); for 8-bit images the decoded RGBA and
+    its conversion (12)."""
+    return width * height * (24 if hdr else 12)
 
 
 def equirect_cube_bytes(width: int, height: int, size: int, hdr: bool) -> int:

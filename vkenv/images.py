@@ -131,11 +131,16 @@ def read_rgbe(path: str | Path) -> np.ndarray:
         raise ImageError(f"{path}: declared size {w}x{h} is empty or exceeds {MAX_PIXELS} pixels")
     _check_decode(path, w, h, hdr=True)
     rgbe = _decode_rgbe_scanlines(data, pos, h, w, path)
-    e = rgbe[..., 3].astype(np.int32)
-    scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0).astype(np.float32)
-    return (
-        rgbe[..., :3].astype(np.float32) + np.where(e > 0, 0.5, 0.0)[..., None].astype(np.float32)
-    ) * scale[..., None]
+    del data
+    out = np.empty((h, w, 3), np.float32)
+    step = max(1, (1 << 20) // w)  # a band of rows at a time: no full-size temporaries
+    for y in range(0, h, step):
+        band = rgbe[y : y + step]
+        e = band[..., 3].astype(np.int32)
+        scale = np.where(e > 0, np.ldexp(np.float32(1.0), e - 136), 0).astype(np.float32)
+        half = np.where(e > 0, np.float32(0.5), np.float32(0.0))
+        out[y : y + step] = (band[..., :3].astype(np.float32) + half[..., None]) * scale[..., None]
+    return out
 
 
 def _decode_rgbe_scanlines(data: bytes, pos: int, h: int, w: int, path: Path) -> np.ndarray:
