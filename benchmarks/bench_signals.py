@@ -6,7 +6,9 @@
 
 Cases: a 400-frame turntable of numbered PNGs, signalled once frames are being written;
 a 65536-sample GGX prefilter of a 256² cube (tens of seconds of GPU work, which was one
-submission a level and took 37.8 s to answer Ctrl-C), signalled 4 s in. Each run also
+submission a level and took 37.8 s to answer Ctrl-C), signalled 4 s in; one frame of the
+default scene with the mc model at 4096 samples a pixel (over a minute, drawn in bands
+of rows), signalled 4 s in. Each run also
 checks what the signal must leave: exit 130 / 143 and no file in the output folder.
 """
 
@@ -27,6 +29,9 @@ CASES = {
     "prefilter 65536 samples": [
         "--material", "prefiltered", "--roughness", "0.05", "--prefilter-samples", "65536",
         "--env-size", "256", "--size", "32x24", "-o", "p.png",
+    ],
+    "mc frame 4096 samples": [
+        "--material", "mc", "--mc-samples", "4096", "--roughness", "0.3", "-o", "mc.png",
     ],
 }  # fmt: skip
 
@@ -57,9 +62,12 @@ def once(args: list[str], sig: int) -> tuple[float, bool]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--only", help="one case name")
     a = ap.parse_args()
     print(f"{'case':28s} {'signal':8s} {'median s':>9s} {'worst s':>8s}  clean")
     for name, args in CASES.items():
+        if a.only and name != a.only:
+            continue
         for sig in (signal.SIGINT, signal.SIGTERM):
             runs = [once(args, sig) for _ in range(a.repeat)]
             times = [t for t, _ in runs]

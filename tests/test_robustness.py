@@ -629,3 +629,14 @@ def test_repeated_renders_reuse_one_device():
     res = _run(code)
     assert res.returncode == 0, res.stderr
     assert int(res.stdout.split()[-1]) < 20, res.stdout
+
+
+def test_a_replaced_output_keeps_its_hard_links(tmp_path):
+    from vkenv.images import atomic_write
+
+    out, other = tmp_path / "out.txt", tmp_path / "link.txt"
+    out.write_text("old")
+    os.link(out, other)
+    atomic_write(out, lambda p: p.write_text("new"))
+    assert other.read_text() == "new" and out.stat().st_ino == other.stat().st_ino
+    assert sorted(os.listdir(tmp_path)) == ["link.txt", "out.txt"]

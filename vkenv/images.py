@@ -2,6 +2,9 @@
 
 Every writer is atomic: data goes to a temporary file beside the target, which replaces the
 target only once complete, so a failure never leaves a partial file or clobbers an old one.
+A target with other hard links is overwritten in place once the new data is complete, so
+its other names see the new file too (only a failure during that last copy could leave it
+partial).
 """
 
 from __future__ import annotations
@@ -264,7 +267,10 @@ class OutputSet:
         try:
             with deferred():
                 for tmp, path in self._pending:
-                    os.replace(tmp, path)
+                    if path.is_file() and path.stat().st_nlink > 1:
+                        _copy_into(tmp, path)  # keep the inode its other names share
+                    else:
+                        os.replace(tmp, path)
                     done.append(path)
         except OSError as exc:
             self.discard()
@@ -286,6 +292,19 @@ class OutputSet:
             self.commit()
         else:
             self.discard()
+
+
+def _copy_into(tmp: Path, path: Path) -> None:
+    """Write the finished ``tmp`` over ``path`` in place, then remove it: a file with
+    other hard links keeps them (a rename would leave them on the old contents)."""
+    import shutil
+
+    with open(tmp, "rb") as src, open(path, "r+b") as dst:
+        dst.truncate(0)
+        shutil.copyfileobj(src, dst, 1 << 20)
+        dst.flush()
+        os.fsync(dst.fileno())
+    tmp.unlink()
 
 
 def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:

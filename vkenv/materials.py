@@ -225,7 +225,9 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
             "Kr * GGX lobe by per-pixel importance sampling",
             fields=("roughness", "samples", "filtered"),
             constants=_mc_constants,
-            work=lambda m: m.samples,
+            # an mc sample (importance sampling, its level, the lookup) costs about two
+            # prefilter samples: bands of half the rows keep a band near 0.5 s on lavapipe
+            work=lambda m: 2 * m.samples,
         ),
         MaterialModel(
             "prefiltered",
