@@ -29,8 +29,8 @@ from .ggx import PrefilterLayout, prefilter_layout
 from .scene import Scene
 
 CONVEX_SHAPES = ("sphere", "cube")
-# The Frame uniform block: four mat4 and a vec4 (shaders/glsl/frame.glsl).
-FRAME_BYTES = 5 * 64 + 3 * 16
+# The Frame uniform block (shaders/glsl/frame.glsl): five mat4 and six vec4.
+FRAME_BYTES = 5 * 64 + 6 * 16
 
 
 @dataclass(frozen=True)

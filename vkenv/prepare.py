@@ -227,4 +227,15 @@ def frame_uniforms(
         + np.array(layout, np.float32).tobytes()
         + to_std140(lookup)
         + env
+        + box_uniforms(scene)
     )
+
+
+def box_uniforms(scene: Scene) -> bytes:
+    """The local environment's box (lowest corner, w 1 when there is one; highest corner;
+    capture point) for frame.glsl's box_project; zeros for a distant environment."""
+    box = scene.environment.box
+    if box is None:
+        return bytes(48)
+    lo, hi, capture = box
+    return np.array([*lo, 1.0, *hi, 0.0, *capture, 0.0], np.float32).tobytes()

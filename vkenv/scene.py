@@ -178,13 +178,57 @@ class Environment:
             flag="--env-convention",
         ),
     )
+    box_min: tuple[float, float, float] | None = spec_field(
+        None,
+        Spec(
+            "vec3",
+            "a local environment (a room): its box's lowest corner in the world; "
+            "reflections are box-projected (parallax-corrected)",
+            none_ok=True,
+        ),
+    )
+    box_max: tuple[float, float, float] | None = spec_field(
+        None, Spec("vec3", "the local environment's highest corner", none_ok=True)
+    )
+    capture: tuple[float, float, float] | None = spec_field(
+        None,
+        Spec(
+            "vec3",
+            "where the local environment was captured from (default: the box's centre)",
+            none_ok=True,
+        ),
+    )
 
     def __post_init__(self) -> None:
         check_instance(self)
 
+    @property
+    def box(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None:
+        """(lowest corner, highest corner, capture point) of a local environment, or None
+        for one infinitely far away (the lecture's)."""
+        if self.box_min is None or self.box_max is None:
+            return None
+        lo, hi = self.box_min, self.box_max
+        capture = self.capture or tuple((a + b) / 2 for a, b in zip(lo, hi, strict=True))
+        return lo, hi, capture
+
     @classmethod
     def cross_check(cls, values: dict, at: Where) -> None:
-        pass
+        lo, hi, capture = values.get("box_min"), values.get("box_max"), values.get("capture")
+        if (lo is None) != (hi is None):
+            at.fail("a local environment needs both box_min and box_max", "box_max")
+        if lo is None:
+            if capture is not None:
+                at.fail("capture needs a box (box_min and box_max)", "capture")
+            return
+        if not all(a < b for a, b in zip(lo, hi, strict=True)):
+            at.fail(f"must exceed box_min {list(lo)} in every component, got {list(hi)}", "box_max")
+        if capture is not None and not all(
+            a < c < b for a, c, b in zip(lo, capture, hi, strict=True)
+        ):
+            at.fail(
+                f"must lie inside the box {list(lo)} .. {list(hi)}, got {list(capture)}", "capture"
+            )
 
 
 @dataclass(frozen=True)

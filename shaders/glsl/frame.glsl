@@ -17,6 +17,9 @@ layout(set = 0, binding = 0, std140) uniform Frame {
     mat4 env_from_world;  // world direction -> where the environment data is read
                           // (vkenv.transforms.environment_matrix: rotation, up, mirror)
     vec4 environment;     // x: the environment's intensity
+    vec4 box_min;         // a local environment (vkenv.prepare.box_uniforms): its box's
+    vec4 box_max;         // lowest corner (w 1 when there is one), highest corner,
+    vec4 capture;         // and the point it was captured from; all 0 when it is distant
 } frame;
 
 layout(set = 0, binding = 1) uniform samplerCube env;
@@ -24,6 +27,21 @@ layout(set = 0, binding = 1) uniform samplerCube env;
 // The direction the environment (and every map made from it) is read at for a world one.
 vec3 env_lookup(vec3 world) {
     return mat3(frame.env_from_world) * world;
+}
+
+// Box projection (parallax correction, Lagarde & Zanuttini 2012): a ray from world point
+// p along d meets the local environment's box where it leaves it; the environment holds
+// what the capture point sees in that direction. A distant environment: d itself. A
+// point outside the box looks from where it is (t clamped at 0).
+vec3 box_project(vec3 p, vec3 d) {
+    if (frame.box_min.w == 0.0) {
+        return d;
+    }
+    vec3 safe = mix(vec3(1e-20), vec3(-1e-20), lessThan(d, vec3(0.0)));
+    vec3 inv = 1.0 / mix(d, safe, lessThan(abs(d), vec3(1e-20)));
+    vec3 far_t = max((frame.box_max.xyz - p) * inv, (frame.box_min.xyz - p) * inv);
+    float t = max(min(min(far_t.x, far_t.y), far_t.z), 0.0);
+    return p + d * t - frame.capture.xyz;
 }
 
 layout(constant_id = 1) const int TONEMAP = 0;

@@ -15,7 +15,8 @@
 //                  k of L holds roughness (k / (L - 1))^p, levels first.. stored (vkenv/ggx.py
 //                  PrefilterLayout, frame.prefilter); plus the bright
 //                  sources of the light list at this roughness (lights.glsl)
-//   5 direction    the world-space reflected direction itself (a diagnostic and the input
+//   5 direction    the world-space direction the environment is read at: the reflected one,
+//                  box-projected in a local environment (a diagnostic and the input
 //                  of the reference integrator), unshaded and untone-mapped
 //   6 normal       the world-space normal facing the eye (an AOV; alpha 1 is coverage)
 //   7 depth        r the view-space depth, g the object's number + 1 (AOVs)
@@ -44,6 +45,8 @@ layout(location = 0) out vec4 out_colour;
 void main() {
     vec3 r = safe_reflect(eye_position, eye_normal, gl_FrontFacing);
     vec3 world = (frame.inv_view * vec4(r, 0.0)).xyz;
+    // a local environment: the reflected ray's hit on its box, seen from the capture point
+    world = box_project((frame.inv_view * vec4(eye_position, 1.0)).xyz, world);
     vec3 str = env_lookup(world);
 
     vec3 c;

@@ -144,7 +144,7 @@ class GLRenderer:
         plain = Environment()
         turned = [
             f
-            for f in ("rotation", "up", "mirror", "intensity", "convention")
+            for f in ("rotation", "up", "mirror", "intensity", "convention", "box_min")
             if getattr(sc.environment, f) != getattr(plain, f)
         ]
         if turned:

@@ -1,0 +1,159 @@
+"""Box-projected (parallax-corrected) lookups of a local environment
+(`environment.box_min`, `box_max`, `capture`): the mirror sphere and the skybox against a
+CPU ray tracer that intersects each reflected ray with the box and reads the cube in the
+direction the capture point sees the hit in."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import save_failure
+from reference import pixel_rays, trace_sphere
+from test_gpu_render import near_corner, random_faces
+
+from vkenv import Renderer, SceneError, scene_from_dict
+from vkenv.colour import linear_to_srgb, srgb_to_linear
+from vkenv.cubemap import sample_cube_bilinear
+from vkenv.scene import Environment
+
+BOX = ((-3.0, -1.0, -4.0), (2.5, 3.0, 5.0))
+CAPTURE = (0.4, 0.6, -0.5)
+CENTER, RADIUS = (0.3, 0.2, -0.4), 0.9
+
+
+def box_project(p, d, lo, hi, capture):
+    """The numpy twin of frame.glsl's box_project."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.maximum((hi - p) / d, (lo - p) / d)
+    t = np.nan_to_num(t, nan=np.inf, posinf=np.inf)
+    far = np.maximum(np.min(t, axis=-1, keepdims=True), 0)
+    return p + d * far - np.asarray(capture, float)
+
+
+def room_scene(pattern, capture=CAPTURE, background=True):
+    return scene_from_dict(
+        {
+            "camera": {"eye": [0.2, 0.8, 3.6], "target": [0.3, 0.2, -0.4], "fov_y": 60},
+            "environment": {
+                "source": pattern,
+                "seamless": True,
+                "box_min": list(BOX[0]),
+                "box_max": list(BOX[1]),
+                "capture": list(capture) if capture is not None else None,
+                "background": background,
+            },
+            "render": {"width": 192, "height": 160, "samples": 1},
+            "objects": [
+                {
+                    "shape": "sphere",
+                    "segments": 256,
+                    "position": list(CENTER),
+                    "scale": RADIUS,
+                    "material": {"model": "lod", "lod": 0},
+                }
+            ],
+        }
+    )
+
+
+@pytest.mark.vulkan
+def test_mirror_sphere_and_skybox_in_a_box_match_a_ray_tracer(render, tmp_path):
+    """Every lookup is the ray's exit from the box seen from the capture point: within
+    2/255 of the CPU ray tracer where the mirror reads level 0, and on the skybox."""
+    n = 32
+    pattern, faces = random_faces(tmp_path, n)
+    scene = room_scene(pattern)
+    w, h = scene.render.width, scene.render.height
+    img = render(scene)
+    hit, ndv, r, _ = trace_sphere(scene.camera, w, h, CENTER, RADIUS)
+    rays, eye = pixel_rays(scene.camera, w, h)
+    oc = eye - np.asarray(CENTER)
+    b = rays @ oc
+    t = -b - np.sqrt(np.maximum(b * b - (oc @ oc - RADIUS**2), 0))
+    p = eye + t[..., None] * rays
+    dirs = np.where(
+        hit[..., None],
+        box_project(p, r, *BOX, CAPTURE),
+        box_project(np.broadcast_to(eye, rays.shape), rays, *BOX, CAPTURE),
+    )
+    lin = srgb_to_linear(faces / 255.0)
+    ref8 = np.round(linear_to_srgb(sample_cube_bilinear(lin, dirs)) * 255).astype(np.int32)
+    diff = np.abs(img[..., :3].astype(np.int32) - ref8).max(axis=-1)
+    core = hit & (ndv > 0.5) & ~near_corner(dirs, n)
+    # where the skybox's lookup turns by more than ~0.7 texel a pixel (the floor just under
+    # the capture point, seen from it at steep angles; box edges) texture() rightly reads a
+    # blurred level; the reference reads level 0, so compare where the GPU does too
+    unit = dirs / np.linalg.norm(dirs, axis=-1, keepdims=True)
+    turn = np.zeros(hit.shape)
+    for axis in (0, 1):
+        a = np.take(unit, range(unit.shape[axis] - 1), axis)
+        b = np.take(unit, range(1, unit.shape[axis]), axis)
+        step = np.arccos(np.clip(np.sum(a * b, axis=-1), -1, 1))
+        pad = [(0, 1), (0, 0)] if axis == 0 else [(0, 0), (0, 1)]
+        turn = np.maximum(turn, np.pad(step, pad, mode="edge"))
+    # a texel of a face of n spans 2/n of its plane, 2 / (n (1 + s² + t²)) radians at (s, t)
+    a = np.sort(np.abs(unit), axis=-1)
+    texel = 2 / n / (1 + (a[..., 0] / a[..., 2]) ** 2 + (a[..., 1] / a[..., 2]) ** 2)
+    sky = ~hit & ~near_corner(dirs, n) & (turn < 0.7 * texel)
+    # the same bound as the distant mirror test: 8-bit bilinear weights, 8-bit re-encode
+    ok = diff[core].max() <= 2 and diff[sky].max() <= 2
+    if not ok:
+        folder = save_failure(
+            "box_projection",
+            actual=img,
+            expected=ref8.astype(np.uint8),
+            difference=np.clip(diff * 60, 0, 255).astype(np.uint8)[..., None].repeat(3, -1),
+        )
+        pytest.fail(f"max diff core {diff[core].max()}, sky {diff[sky].max()}: {folder}")
+    # and the correction matters here: the distant lookup differs by far more
+    far = np.round(
+        linear_to_srgb(sample_cube_bilinear(lin, np.where(hit[..., None], r, rays))) * 255
+    )
+    assert np.abs(far - ref8).max(axis=-1)[core].mean() > 10
+
+
+@pytest.mark.vulkan
+def test_every_model_reads_the_corrected_direction(ctx, tmp_path):
+    """The direction AOV (what every model looks up) is the box-projected direction, and
+    without a box the plain reflection: the capture point moves the lookups."""
+    pattern, _ = random_faces(tmp_path, 16)
+    dirs = {}
+    for name, capture in (("centre", None), ("moved", CAPTURE)):
+        scene = room_scene(pattern, capture)
+        from dataclasses import replace
+
+        from vkenv import Material
+
+        with Renderer(scene, context=ctx, float_output=True) as rr:
+            rr.set_materials(Material(model="direction"))
+            dirs[name] = rr.render()[..., :3]
+    moved = np.linalg.norm(dirs["centre"] - dirs["moved"], axis=-1)
+    assert moved.max() > 0.1
+    distant = replace(
+        scene, environment=replace(scene.environment, box_min=None, box_max=None, capture=None)
+    )
+    with Renderer(distant, context=ctx, float_output=True) as rr:
+        rr.set_materials(Material(model="direction"))
+        plain = rr.render()[..., :3]
+    assert np.linalg.norm(plain - dirs["moved"], axis=-1).max() > 0.1
+
+
+@pytest.mark.parametrize(
+    ("env", "message"),
+    [
+        ({"box_min": [0, 0, 0]}, "needs both box_min and box_max"),
+        ({"box_min": [0, 0, 0], "box_max": [1, 0, 1]}, "must exceed box_min"),
+        ({"box_min": [0, 0, 0], "box_max": [1, 1, 1], "capture": [2, 0.5, 0.5]}, "inside the box"),
+        ({"capture": [0, 0, 0]}, "capture needs a box"),
+    ],
+)
+def test_bad_boxes_are_named(env, message):
+    with pytest.raises(SceneError, match=message):
+        scene_from_dict({"environment": env})
+
+
+def test_the_capture_point_defaults_to_the_box_centre():
+    e = Environment(box_min=(-1, 0, -2), box_max=(3, 2, 2))
+    assert e.box == ((-1, 0, -2), (3, 2, 2), (1.0, 1.0, 0.0))
+    assert Environment().box is None
