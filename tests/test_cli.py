@@ -265,6 +265,8 @@ def test_png_to_standard_output_is_the_file_it_would_write(tmp_path):
 
 
 @pytest.mark.vulkan
+# imageio-ffmpeg's reader leaves its ffmpeg pipes to the garbage collector
+@pytest.mark.filterwarnings("ignore::ResourceWarning")
 def test_mp4_turntable_decodes_to_the_frames(tmp_path):
     """An odd-sized MP4 (padded to even for yuv420p): as many frames as asked, the size
     padded by one, and each decoded frame within 6/255 on average of the PNG frame

@@ -59,6 +59,7 @@ def folder(tmp_path_factory):
 
     d = tmp_path_factory.mktemp("readme")
     shutil.copy(ROOT / "assets" / "scenes" / "default.toml", d / "scene.toml")
+    shutil.copytree(ROOT / "assets" / "scenes", d / "assets" / "scenes")  # as in a clone
     (d / "cube").mkdir()
     dirs = face_texel_directions(32)
     for i, name in enumerate(FACE_NAMES):

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Render the pictures in docs/: the default scene, the seam comparison, the LOD row.
+"""Render the pictures in docs/: the default scene, the seam comparison, the LOD row, the
+metals, the room with and without box projection.
 
 .venv/bin/python tools/make_docs_images.py
 """
@@ -15,7 +16,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from vkenv import Renderer, default_scene, scene_from_dict  # noqa: E402
+from vkenv import Renderer, default_scene, load_scene, scene_from_dict  # noqa: E402
 from vkenv.images import write_png  # noqa: E402
 
 DOCS = ROOT / "docs"
@@ -61,7 +62,17 @@ def main() -> int:
         for k in ("silver", "gold", "copper", "chrome", "titanium")
     ]
     write_png(DOCS / "metals.png", np.concatenate(kr, axis=1))
-    print("wrote docs/default.png, default-hdr.png, lod-row.png, seams.png, metals.png")
+    # The room: box-projected (left) and read as infinitely far away (right)
+    room = load_scene(ROOT / "assets" / "scenes" / "room.toml")
+    distant = replace(
+        room, environment=replace(room.environment, box_min=None, box_max=None, capture=None)
+    )
+    pair = []
+    for scene in (room, distant):
+        with Renderer(scene) as r:
+            pair.append(r.render()[..., :3])
+    write_png(DOCS / "room.png", np.concatenate(pair, axis=1))
+    print("wrote docs/default.png, default-hdr.png, lod-row.png, seams.png, metals.png, room.png")
     return 0
 
 

@@ -37,6 +37,9 @@ PROCEDURAL = {
     "checker": "a sharp latitude-longitude checkerboard of 24 x 12 cells: every blur shows",
     "suns": "the sky with three small bright sources of different sizes and brightness "
     "(radius 0.5, 1.5 and 4 degrees; 10^5, 10^4 and 10^3 times the sky)",
+    "room": "a room 8 x 4 x 8 m seen from (0, 1, 0): tiled floor, a window, a door, a ceiling "
+    "light, a 1 m grid on the walls; a local environment (ROOM_BOX: use it with "
+    "environment.box_min, box_max and capture, assets/scenes/room.toml)",
 }
 
 HDR_PROCEDURAL = ("sky-hdr", "suns")
@@ -49,6 +52,12 @@ SUNS = (
     ((0.1, 0.8, -0.6), 4.0, 1.0e3),
 )
 SHIPPED_SIZE = 256
+
+# The `room` environment's box (lowest and highest corner, metres) and the point it is
+# seen from: a scene that uses it as a local environment gives these as
+# environment.box_min, box_max and capture.
+ROOM_BOX = ((-4.0, -1.0, -4.0), (4.0, 3.0, 4.0))
+ROOM_CAPTURE = (0.0, 1.0, 0.0)
 
 # The `axes` face colours, sRGB 8-bit, in face order.
 AXES_COLOURS = ((255, 0, 0), (0, 255, 255), (0, 255, 0), (255, 0, 255), (0, 0, 255), (255, 255, 0))
@@ -76,6 +85,8 @@ def procedural_radiance(name: str, d: np.ndarray) -> np.ndarray:
         face = cubemap.select_face(d)
         srgb = np.asarray(AXES_COLOURS, np.float64)[face] / 255.0
         return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+    if name == "room":
+        return _room_radiance(d)
     if name == "checker":
         u, v = cubemap.direction_to_equirect_uv(d)
         cell = (np.floor(u * 24) + np.floor(v * 12)) % 2
@@ -159,6 +170,44 @@ def _generated(name: str, size: int) -> CubeFaces:
     faces = generate_faces(name, size)
     faces.faces.flags.writeable = False
     return faces
+
+
+def _room_radiance(d: np.ndarray) -> np.ndarray:
+    """What `ROOM_CAPTURE` sees along unit ``d``: the point where the ray leaves
+    `ROOM_BOX`, coloured by the surface it is on (linear RGB, at most 1)."""
+    lo, hi, c = (np.asarray(v, np.float64) for v in (*ROOM_BOX, ROOM_CAPTURE))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.maximum((hi - c) / d, (lo - c) / d)
+    t = np.where(np.isfinite(t), t, np.inf)
+    axis = np.argmin(t, axis=-1)
+    q = c + d * np.min(t, axis=-1, keepdims=True)
+    x, y, z = q[..., 0], q[..., 1], q[..., 2]
+    # floor: 1 m tiles of two woods, thin dark joints
+    tile = (np.floor(x) + np.floor(z)) % 2
+    floor = np.where(tile[..., None] > 0, [0.42, 0.27, 0.15], [0.22, 0.13, 0.07])
+    joint = (np.abs(x - np.round(x)) < 0.02) | (np.abs(z - np.round(z)) < 0.02)
+    floor = np.where(joint[..., None], [0.05, 0.04, 0.03], floor)
+    # ceiling: off-white with a bright panel light in the middle
+    light = (np.abs(x) < 1.2) & (np.abs(z) < 0.6)
+    ceiling = np.where(light[..., None], [1.0, 1.0, 1.0], [0.62, 0.62, 0.6])
+    # walls: one tint each, a 1 m grid, a dark skirting; a window on -Z, a door on +Z
+    across = np.where(axis == 0, z, x)
+    tint = np.empty(d.shape)
+    tint[:] = [0.55, 0.55, 0.55]  # +Z
+    tint[(axis == 0) & (d[..., 0] > 0)] = [0.35, 0.45, 0.6]  # +X: blue-grey
+    tint[(axis == 0) & (d[..., 0] <= 0)] = [0.6, 0.4, 0.28]  # -X: terracotta
+    tint[(axis == 2) & (d[..., 2] < 0)] = [0.45, 0.5, 0.38]  # -Z: sage
+    grid = (np.abs(across - np.round(across)) < 0.015) | (np.abs(y - np.round(y)) < 0.015)
+    wall = np.where(grid[..., None], tint * 0.55, tint)
+    wall = np.where((y < -0.85)[..., None], [0.08, 0.08, 0.08], wall)
+    window = (axis == 2) & (d[..., 2] < 0) & (np.abs(x) < 1.6) & (y > 0.4) & (y < 2.4)
+    pane = 0.55 + 0.4 * np.clip((y - 0.4) / 2.0, 0, 1)[..., None] * np.array([0.0, 0.3, 0.8])
+    frame_bar = (np.abs(x) < 0.04) | (np.abs(y - 1.4) < 0.04)
+    wall = np.where(window[..., None], np.where(frame_bar[..., None], 0.9, pane), wall)
+    door = (axis == 2) & (d[..., 2] > 0) & (np.abs(x - 1.5) < 0.5) & (y < 1.2)
+    wall = np.where(door[..., None], [0.3, 0.17, 0.08], wall)
+    flat = np.where((d[..., 1] < 0)[..., None], floor, ceiling)
+    return np.where((axis == 1)[..., None], flat, wall)
 
 
 def shipped_faces(name: str) -> CubeFaces | None:
