@@ -25,8 +25,9 @@ fi
 
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --disable-pip-version-check --upgrade pip
-# report: vkenv accuracy's plots and FLIP; gl: vkenv compare-gl's OpenGL backend; video: MP4
-extra="[report,gl,video]"
-[ "${1:-}" = "--test" ] && extra="[report,gl,video,test]"
+# report: vkenv accuracy's plots and FLIP; gl: vkenv compare-gl's OpenGL backend; video: MP4;
+# truth: Mitsuba 3, the path-traced ground truth of whole scenes (vkenv.truth)
+extra="[report,gl,video,truth]"
+[ "${1:-}" = "--test" ] && extra="[report,gl,video,truth,test]"
 .venv/bin/python -m pip install -q --disable-pip-version-check -e ".${extra}"
 echo "vkenv install: done (.venv/bin/vkenv)"

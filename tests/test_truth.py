@@ -1,0 +1,92 @@
+"""The path-traced ground truth (vkenv.truth, Mitsuba 3): its conventions checked where
+the answer is known — a mirror sphere against vkenv's own mirror, rough GGX spheres
+against vkenv's full-BRDF integrator (alpha = roughness², Smith shadowing, F = 1)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mitsuba")
+
+from vkenv import Material, Renderer, SceneError, scene_from_dict
+from vkenv.accuracy.measure import direction_pass, references
+from vkenv.truth import path_trace
+
+pytestmark = pytest.mark.vulkan
+
+
+def _sphere(source="sky", **render):
+    return scene_from_dict(
+        {
+            "camera": {"eye": [0.0, 0.3, 3.0], "target": [0, 0, 0], "fov_y": 40},
+            "environment": {"source": source, "size": 64, "background": False},
+            "render": {"width": 64, "height": 48, "samples": 1, **render},
+            "objects": [{"shape": "sphere", "segments": 256, "material": {"model": "mirror"}}],
+        }
+    )
+
+
+def _interior(mask):
+    m = mask.copy()
+    m[1:] &= mask[:-1]
+    m[:-1] &= mask[1:]
+    m[:, 1:] &= mask[:, :-1]
+    m[:, :-1] &= mask[:, 1:]
+    return m
+
+
+def _rel_rmse(a, b, m):
+    return float(np.sqrt(np.mean((a[m] - b[m]) ** 2)) / np.abs(b[m]).mean())
+
+
+def test_a_mirror_sphere_agrees_with_vkenvs_mirror(ctx):
+    """Camera, handedness and the envmap's orientation: vkenv's mirror, supersampled 4x4
+    (a pixel's area, as Mitsuba's box filter integrates), against 64 paths a pixel.
+    Measured: 2.3% relative RMSE (the path tracer's noise and the tessellated sphere),
+    means within 0.12%; the picture mirrored left to right is 56% off."""
+    scene = _sphere(supersample=4)
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        vk = r.render()
+        mask = _interior(vk[..., 3] > 0.999)
+        vk = vk[..., :3]
+    truth = path_trace(scene, samples=64, max_depth=2)
+    assert mask.sum() > 1000
+    assert _rel_rmse(truth, vk, mask) < 0.04
+    assert abs(truth[mask].mean() / vk[mask].mean() - 1) < 0.01
+    # and a turned camera would not agree: the check can fail
+    flipped = truth[:, ::-1]
+    assert _rel_rmse(flipped, vk, mask) > 0.1
+
+
+@pytest.mark.parametrize("rough", [0.3, 0.6])
+def test_rough_spheres_agree_with_the_full_brdf_integrator(ctx, rough):
+    """Mitsuba's rough conductor (GGX, alpha = roughness², Fresnel off) against vkenv's
+    own full-BRDF Monte Carlo on the same pixels (4096 x 2 samples, 0.2% noise). Measured:
+    relative RMSE 2.8% / 4.0% (256 paths a pixel: the path tracer's noise), means within
+    0.07% / 0.23%; alpha = roughness instead of its square is 24% / 27% off."""
+    scene = _sphere()
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        dirs, mask = direction_pass(r)
+        ref = references(r, dirs, mask, (rough,), 4096)[0]
+    rough_scene = replace(
+        scene, objects=(replace(scene.objects[0], material=Material(model="mc", roughness=rough)),)
+    )
+    truth = path_trace(rough_scene, samples=256, max_depth=2)
+    m = _interior(mask)
+    assert _rel_rmse(truth, ref.brdf, m) < 0.06
+    assert abs(truth[m].mean() / ref.brdf[m].mean() - 1) < 0.01
+    # alpha = roughness (not its square) would be far off
+    wrong = replace(
+        scene,
+        objects=(replace(scene.objects[0], material=Material(model="mc", roughness=rough**0.5)),),
+    )
+    assert _rel_rmse(path_trace(wrong, samples=64, max_depth=2), ref.brdf, m) > 0.15
+
+
+def test_a_local_environment_is_refused():
+    scene = scene_from_dict({"environment": {"box_min": [-1, -1, -1], "box_max": [1, 1, 1]}})
+    with pytest.raises(SceneError, match="no room geometry"):
+        path_trace(scene, samples=1)

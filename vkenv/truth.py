@@ -1,0 +1,164 @@
+"""A path-traced ground truth of a whole scene, by Mitsuba 3 (the ``truth`` extra).
+
+The same scene as vkenv renders — its meshes and transforms, its camera, its environment
+as an infinitely distant emitter — with every object a conductor whose specular
+reflectance is ``Kr`` and whose Fresnel term is 1 (Mitsuba's ``material = "none"``): a
+perfect mirror where the roughness is 0, rough GGX with alpha = roughness² elsewhere. The
+path tracer follows rays between objects and back into themselves, which no cube map
+does: the difference to a vkenv render is what the lecture's two assumptions cost.
+
+Conventions (docs/conventions.md; `tests/test_truth.py` checks them on a mirror sphere):
+Mitsuba's ``look_at`` camera with the vertical field of view; its ``envmap`` reads
+direction d at u = atan2(d.x, -d.z) / 2π, v = acos(d.y) / π, so the emitter's image is
+made here by reading vkenv's own cube map (level 0, bilinear, through the environment's
+lookup matrix) at the direction of each of its pixels; radiance is linear Rec. 709 RGB in
+both. Mitsuba's scalar variant needs no LLVM.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import SceneError, optional
+from .prepare import Prepared, prepare
+from .scene import Scene
+
+VARIANT = "scalar_rgb"
+
+
+def _mitsuba() -> Any:
+    mi = optional("mitsuba", "truth", "the path-traced ground truth")
+    if mi.variant() is None:
+        mi.set_variant(VARIANT)
+    return mi
+
+
+def environment_image(prepared: Prepared, width: int = 1024) -> np.ndarray:
+    """The environment as Mitsuba's envmap reads it: (width / 2, width, 3) float32 linear
+    radiance, each pixel the vkenv cube's bilinear level-0 value in the direction Mitsuba
+    gives that pixel, through the scene's environment transform and intensity."""
+    from .colour import srgb_to_linear
+    from .cubemap import sample_cube_bilinear
+    from .envdata import CubeFaces, equirect_faces
+    from .transforms import environment_matrix
+
+    host = prepared.environment
+    data = host.data if isinstance(host.data, CubeFaces) else equirect_faces(host.data, host.size)
+    faces = data.faces[..., :3]
+    lin = srgb_to_linear(faces / 255.0) if faces.dtype == np.uint8 else faces.astype(np.float64)
+    h = width // 2
+    v, u = np.meshgrid((np.arange(h) + 0.5) / h, (np.arange(width) + 0.5) / width, indexing="ij")
+    theta, phi = np.pi * v, 2 * np.pi * u
+    d = np.stack([np.sin(phi) * np.sin(theta), np.cos(theta), -np.cos(phi) * np.sin(theta)], -1)
+    m = environment_matrix(prepared.scene.environment)
+    rgb = sample_cube_bilinear(lin, d @ m.T) * prepared.scene.environment.intensity
+    return rgb.astype(np.float32)
+
+
+def _write_ply(path: Path, positions: np.ndarray, normals: np.ndarray, indices: np.ndarray) -> None:
+    """A binary little-endian PLY of positions, vertex normals and triangles."""
+    v = len(positions)
+    head = (
+        "ply\nformat binary_little_endian 1.0\n"
+        f"element vertex {v}\nproperty float x\nproperty float y\nproperty float z\n"
+        "property float nx\nproperty float ny\nproperty float nz\n"
+        f"element face {len(indices)}\nproperty list uchar int vertex_indices\nend_header\n"
+    )
+    verts = np.concatenate([positions, normals], axis=1).astype("<f4")
+    faces = np.empty(len(indices), dtype=[("n", "u1"), ("i", "<i4", (3,))])
+    faces["n"], faces["i"] = 3, indices.astype(np.int64)
+    with open(path, "wb") as f:
+        f.write(head.encode("ascii"))
+        f.write(verts.tobytes())
+        f.write(faces.tobytes())
+
+
+def _bsdf(material: Any) -> dict:
+    kr = {"type": "rgb", "value": [float(c) for c in material.kr]}
+    rough = float(material.roughness) if material.model in ("mc", "prefiltered", "blend") else 0.0
+    if rough <= 0.0:
+        return {"type": "conductor", "material": "none", "specular_reflectance": kr}
+    return {
+        "type": "roughconductor",
+        "material": "none",
+        "distribution": "ggx",
+        "alpha": rough * rough,
+        "specular_reflectance": kr,
+    }
+
+
+def mitsuba_scene(
+    scene: Scene, folder: Path, *, samples: int = 64, max_depth: int = 16, seed: int = 0
+) -> dict:
+    """The Mitsuba 3 scene dictionary of ``scene`` (mesh files written into ``folder``):
+    ``max_depth`` 2 follows each camera ray to one surface and on to the environment
+    (what environment mapping computes), more lets objects reflect each other."""
+    mi = _mitsuba()
+    if scene.environment.box is not None:
+        raise SceneError(
+            "environment.box_min: the path-traced truth has no room geometry; it renders "
+            "distant environments only"
+        )
+    prepared = prepare(scene, float_output=True)
+    cam, r = scene.camera, scene.render
+    T = mi.ScalarTransform4f
+    out: dict[str, Any] = {
+        "type": "scene",
+        "integrator": {
+            "type": "path",
+            "max_depth": max_depth,
+            "hide_emitters": not scene.environment.background,
+        },
+        "sensor": {
+            "type": "perspective",
+            "fov": float(cam.fov_y),
+            "fov_axis": "y",
+            "near_clip": float(cam.near),
+            "far_clip": float(min(cam.far, 1e7)),
+            "to_world": T().look_at(
+                origin=[float(x) for x in cam.eye],
+                target=[float(x) for x in cam.target],
+                up=[float(x) for x in cam.up],
+            ),
+            "film": {
+                "type": "hdrfilm",
+                "width": r.width,
+                "height": r.height,
+                "pixel_format": "rgb",
+                "rfilter": {"type": "box"},
+            },
+            "sampler": {"type": "independent", "sample_count": samples, "seed": seed},
+        },
+        "environment": {
+            "type": "envmap",
+            "bitmap": mi.Bitmap(environment_image(prepared)),
+        },
+    }
+    for i, p in enumerate(prepared.objects):
+        mesh = prepared.meshes[p.mesh_key]
+        path = folder / f"object{i}.ply"
+        _write_ply(path, mesh.positions, mesh.normals, mesh.indices)
+        out[f"object{i}"] = {
+            "type": "ply",
+            "filename": str(path),
+            "to_world": T(p.model.tolist()),
+            "face_normals": False,
+            "bsdf": _bsdf(p.obj.material),
+        }
+    return out
+
+
+def path_trace(
+    scene: Scene, *, samples: int = 64, max_depth: int = 16, seed: int = 0
+) -> np.ndarray:
+    """The scene path-traced by Mitsuba 3: (height, width, 3) float32 linear radiance,
+    row 0 at the top, as vkenv's float output."""
+    mi = _mitsuba()
+    with tempfile.TemporaryDirectory(prefix="vkenv-truth-") as tmp:
+        desc = mitsuba_scene(scene, Path(tmp), samples=samples, max_depth=max_depth, seed=seed)
+        image = mi.render(mi.load_dict(desc), spp=samples, seed=seed)
+        return np.array(image, np.float32)[..., :3]
