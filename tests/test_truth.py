@@ -90,3 +90,33 @@ def test_a_local_environment_is_refused():
     scene = scene_from_dict({"environment": {"box_min": [-1, -1, -1], "box_max": [1, 1, 1]}})
     with pytest.raises(SceneError, match="no room geometry"):
         path_trace(scene, samples=1)
+
+
+def test_the_scene_truth_tool_finds_who_reflects_whom(ctx):
+    """tools/scene_truth.py's mask: of two spheres side by side each shows the other near
+    its inner edge, and neither (convex) ever reflects itself."""
+    import importlib.util
+
+    from helpers import ROOT
+
+    spec = importlib.util.spec_from_file_location("scene_truth", ROOT / "tools" / "scene_truth.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    scene = scene_from_dict(
+        {
+            "camera": {"eye": [0, 0.5, 4], "target": [0, 0, 0], "fov_y": 40},
+            "render": {"width": 128, "height": 96, "samples": 1},
+            "objects": [
+                {"shape": "sphere", "position": [-0.75, 0, 0], "scale": 0.7},
+                {"shape": "sphere", "position": [0.75, 0, 0], "scale": 0.7},
+            ],
+        }
+    )
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        shown, hit = tool.seen_objects(scene, r)
+    assert (hit[shown == 0] == 1).sum() > 5 and (hit[shown == 1] == 0).sum() > 5
+    assert not (hit[shown >= 0] == shown[shown >= 0]).any()
+    assert (hit[shown < 0] == -1).all()
+    # the left sphere sees the right one on its right half only
+    xs = np.nonzero((shown == 0) & (hit == 1))[1]
+    assert xs.min() > np.nonzero(shown == 0)[1].mean()

@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""How wrong is the lecture's picture of a whole scene: vkenv's render against Mitsuba 3's
+path-traced truth (vkenv.truth), overall and on the pixels where the lecture's two
+assumptions fail — an object whose reflected ray hits another object, or itself.
+
+    .venv/bin/python tools/scene_truth.py [scene.toml] [--size 320x240] [--paths 256]
+                                          [-o docs/scene-truth]
+
+Writes <output>.png (vkenv | path traced | |difference| with the masked pixels outlined)
+and prints the table docs/accuracy.md quotes. The mask comes from the scene itself: each
+covered pixel's surface point (from the depth AOV) and reflected direction (the direction
+AOV) are traced against the scene's meshes by Mitsuba's ray caster.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from vkenv import Renderer, default_scene, load_scene  # noqa: E402
+from vkenv.accuracy.measure import view_rays  # noqa: E402
+from vkenv.colour import to_srgb8  # noqa: E402
+from vkenv.images import write_png  # noqa: E402
+from vkenv.truth import _mitsuba, mitsuba_scene, path_trace  # noqa: E402
+
+
+def seen_objects(scene, renderer) -> tuple[np.ndarray, np.ndarray]:
+    """Per pixel: the object it shows (-1: none) and the object its reflected ray hits
+    first (-1: the environment), from the depth and direction AOVs."""
+    import tempfile
+
+    mi = _mitsuba()
+    a = renderer.aovs(("depth", "object", "direction"))
+    rays = view_rays(scene)
+    cam = scene.camera
+    forward = np.asarray(cam.target, float) - np.asarray(cam.eye, float)
+    forward /= np.linalg.norm(forward)
+    t = a["depth"] / np.maximum(rays @ forward, 1e-9)
+    covered = a["object"] >= 0
+    hit = np.full(covered.shape, -1)
+    with tempfile.TemporaryDirectory() as tmp:
+        # optimize=False: Mitsuba would merge meshes that share a BSDF into one shape
+        mscene = mi.load_dict(mitsuba_scene(scene, Path(tmp), samples=1), optimize=False)
+        ys, xs = np.nonzero(covered)
+        for y, x in zip(ys, xs, strict=True):
+            p = np.asarray(cam.eye, float) + rays[y, x] * t[y, x]
+            d = a["direction"][y, x].astype(float)
+            ray = mi.Ray3f(mi.Point3f(*(p + d * 1e-3)), mi.Vector3f(*d))
+            si = mscene.ray_intersect(ray)
+            if si.is_valid():
+                name = si.shape.id()
+                hit[y, x] = int(name[len("object") :]) if name.startswith("object") else -2
+    return a["object"].astype(int), hit
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("scene", nargs="?")
+    ap.add_argument("--size", default="320x240")
+    ap.add_argument("--paths", type=int, default=256, help="path-traced samples a pixel")
+    ap.add_argument("-o", "--output", default="docs/scene-truth")
+    args = ap.parse_args()
+    scene = load_scene(args.scene) if args.scene else default_scene()
+    w, h = (int(v) for v in args.size.split("x"))
+    scene = replace(scene, render=replace(scene.render, width=w, height=h, samples=1))
+    t0 = time.perf_counter()
+    with Renderer(scene, float_output=True) as r:
+        t1 = time.perf_counter()
+        vk = r.render()[..., :3]
+        frame_ms = (time.perf_counter() - t1) * 1e3
+        shown, hit = seen_objects(scene, r)
+    t2 = time.perf_counter()
+    truth = path_trace(scene, samples=args.paths, max_depth=16)
+    t3 = time.perf_counter()
+    covered = shown >= 0
+    other = covered & (hit >= 0) & (hit != shown)
+    own = covered & (hit == shown)
+    far = covered & (hit < 0)
+    rel = np.abs(vk - truth).sum(-1) / np.maximum(truth.sum(-1), 1e-6)
+
+    def share(m: np.ndarray) -> str:
+        if not m.any():
+            return "–"
+        return f"{100 * float(np.abs(vk[m] - truth[m]).sum() / truth[m].sum()):.1f}%"
+
+    print(
+        f"scene {scene.name} {w}x{h}: vkenv frame {frame_ms:.1f} ms, "
+        f"path traced {t3 - t2:.0f} s ({args.paths} paths a pixel, max depth 16)"
+    )
+    print(
+        "| pixels | share of the picture | mean relative error (sum |vkenv - truth| / sum truth) |"
+    )
+    print("|---|---|---|")
+    for name, m in (
+        ("all covered", covered),
+        ("reflecting another object", other),
+        ("reflecting itself", own),
+        ("reflecting only the environment", far),
+    ):
+        print(f"| {name} | {100 * m.mean():.1f}% | {share(m)} |")
+    heat = np.clip(rel / 0.5, 0, 1)
+    diff = np.stack([heat, heat * 0.6, 1 - heat], -1) * covered[..., None]
+    edge = (other | own) & ~np.roll(other | own, 1, 0)
+    diff[edge] = [1, 1, 1]
+    out = Path(args.output).with_suffix(".png")
+    pictures = [to_srgb8(vk)[..., :3], to_srgb8(truth)[..., :3], (diff * 255).astype(np.uint8)]
+    write_png(out, np.concatenate(pictures, axis=1))
+    print(f"wrote {out} ({t3 - t0:.0f} s in all)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
