@@ -148,6 +148,8 @@ MEMORY_CASES = {
         {"color": "lecture", "samples": 4},
     ),
     "big source, small image": ([{}], {"source": "axes", "size": 512}, {"width": 48, "height": 48}),
+    "dynamic cube maps, 1 round": (CASES["two objects"][0], {}, {"bounces": 1, "probe_size": 16}),
+    "dynamic cube maps, 3 rounds": (CASES["two objects"][0], {}, {"bounces": 3, "probe_size": 8}),
 }
 
 

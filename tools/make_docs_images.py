@@ -72,7 +72,29 @@ def main() -> int:
         with Renderer(scene) as r:
             pair.append(r.render()[..., :3])
     write_png(DOCS / "room.png", np.concatenate(pair, axis=1))
-    print("wrote docs/default.png, default-hdr.png, lod-row.png, seams.png, metals.png, room.png")
+    # Dynamic cube maps: the default scene as the lecture renders it, with 1 and 2 rounds,
+    # and path-traced; the facing mirrors with 0 to 3 rounds
+    small = replace(default_scene(), render=replace(default_scene().render, width=320, height=240))
+    row = []
+    for bounces in (0, 1, 2):
+        with Renderer(replace(small, render=replace(small.render, bounces=bounces))) as r:
+            row.append(r.render()[..., :3])
+    from vkenv.colour import to_srgb8
+    from vkenv.truth import path_trace
+
+    row.append(to_srgb8(path_trace(small, samples=256, max_depth=16))[..., :3])
+    write_png(DOCS / "bounces.png", np.concatenate(row, axis=1))
+    mirrors = load_scene(ROOT / "assets" / "scenes" / "facing-mirrors.toml")
+    row = []
+    for bounces in (0, 1, 2, 3):
+        m = replace(mirrors, render=replace(mirrors.render, bounces=bounces, width=320, height=240))
+        with Renderer(m) as r:
+            row.append(r.render()[..., :3])
+    write_png(DOCS / "facing-mirrors.png", np.concatenate(row, axis=1))
+    print(
+        "wrote docs/default.png, default-hdr.png, lod-row.png, seams.png, metals.png, room.png, "
+        "bounces.png, facing-mirrors.png"
+    )
     return 0
 
 

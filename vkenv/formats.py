@@ -122,3 +122,5 @@ def target_format(*, float_output: bool, lecture: bool, supersample: int = 1) ->
 # The prefiltered map is half float (prefilter_ggx.comp's storage image is declared
 # rgba16f). A full-float source above 65504 overflows its level 0: a known limit.
 PREFILTERED_FORMAT = "rgba16f"
+# Dynamic cube maps (vkenv.gpu.probe): linear radiance, the range of the HDR cubes.
+PROBE_FORMAT = "rgba16f"

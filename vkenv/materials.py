@@ -182,6 +182,9 @@ class MaterialModel:
     constants : its extra specialisation constants (ids 2, 3, ... of reflect.frag).
     work : environment samples a pixel takes (bounds a frame's submissions:
         `vkenv.budget.frame_bands`).
+    probes : it can read a dynamic cube map of the scene in place of the environment (it
+        reads the cube and its mip chain; the prefiltered map is made of the environment
+        only).
     summary : one line for ``--help`` and the docs.
     """
 
@@ -195,6 +198,7 @@ class MaterialModel:
     fields: tuple[str, ...] = ()
     constants: Callable[[Material], tuple[int, ...]] = field(default=_no_constants)
     work: Callable[[Material], int] = field(default=lambda m: 1)
+    probes: bool = False
 
 
 # The lecture's three models, then the alternatives measured against the ground truth
@@ -204,10 +208,22 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
     m.name: m
     for m in (
         MaterialModel(
-            "mirror", 0, _implicit_levels, "Kr * texture(env, r)", footprint=True, gl=True
+            "mirror",
+            0,
+            _implicit_levels,
+            "Kr * texture(env, r)",
+            footprint=True,
+            gl=True,
+            probes=True,
         ),
         MaterialModel(
-            "lod", 1, _lod_levels, "Kr * textureLod(env, r, lod)", gl=True, fields=("lod",)
+            "lod",
+            1,
+            _lod_levels,
+            "Kr * textureLod(env, r, lod)",
+            gl=True,
+            fields=("lod",),
+            probes=True,
         ),
         MaterialModel(
             "blend",
@@ -217,6 +233,7 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
             footprint=True,
             gl=True,
             fields=("lod", "roughness"),
+            probes=True,
         ),
         MaterialModel(
             "mc",
@@ -228,6 +245,7 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
             # an mc sample (importance sampling, its level, the lookup) costs about two
             # prefilter samples: bands of half the rows keep a band near 0.5 s on lavapipe
             work=lambda m: 2 * m.samples,
+            probes=True,
         ),
         MaterialModel(
             "prefiltered",

@@ -19,6 +19,7 @@ from .envdata import HostEnvironment
 from .formats import (
     DEPTH_FORMAT,
     PREFILTERED_FORMAT,
+    PROBE_FORMAT,
     cube_bytes,
     image_bytes,
     mip_levels,
@@ -63,6 +64,10 @@ class Plan:
     # against the cleared far plane, so it shades only the pixels no object covers.
     draw_order: tuple[str, ...] = ("objects", "skybox")
     items: tuple[Item, ...] = field(default=())
+    # Objects (their indices) that read a dynamic cube map rendered from their centre,
+    # and the rounds rendered (render.bounces); none when no object can see another.
+    probes: tuple[int, ...] = ()
+    rounds: int = 0
 
     @property
     def base_level(self) -> int:
@@ -319,6 +324,62 @@ def _pass_items(scene: Scene) -> list[Item]:
     ]
 
 
+def probed_objects(scene: Scene) -> tuple[tuple[int, ...], str]:
+    """The objects that get a dynamic cube map, and why (or why none)."""
+    objs = scene.objects
+    if scene.render.bounces == 0:
+        return (), "render.bounces = 0: every object reads the environment (the lecture's)"
+    if len(objs) < 2:
+        return (), "no object can see another (one object)"
+    if scene.render.color == "lecture":
+        return (), "render.color = lecture: its UNORM mode reads the environment only"
+    if scene.environment.box is not None:
+        return (), "a local environment (box_min, box_max): not combined with dynamic maps yet"
+    picked = tuple(i for i, o in enumerate(objs) if o.material.spec.probes)
+    if not picked:
+        return (), "no object's material reads a cube map (prefiltered reads the environment's)"
+    return picked, f"{len(objs)} objects see each other; {scene.render.bounces} round(s)"
+
+
+def probe_sets(rounds: int) -> int:
+    """Cube maps a probe needs: one, or two taking turns (each round reads the last)."""
+    return 1 if rounds <= 1 else 2
+
+
+def _probe_items(scene: Scene, probes: tuple[int, ...], why: str) -> list[Item]:
+    if not probes:
+        return [Item("dynamic cube maps", False, why)]
+    n, rounds = scene.render.probe_size, scene.render.bounces
+    sets = probe_sets(rounds)
+    items = [
+        Item(
+            f"dynamic cube map {n}² {PROBE_FORMAT} of object {i} ({scene.objects[i].shape})"
+            + (" x2" if sets > 1 else ""),
+            True,
+            why + (": two maps take turns" if sets > 1 else ""),
+            sets * cube_bytes(n, PROBE_FORMAT),
+        )
+        for i in probes
+    ]
+    items.append(
+        Item(
+            f"probe face target {n}x{n} ({PROBE_FORMAT}, depth, readback)",
+            True,
+            "each face is drawn here, then copied into its cube",
+            2 * image_bytes(n, n, PROBE_FORMAT) + image_bytes(n, n, DEPTH_FORMAT),
+        )
+    )
+    items.append(
+        Item(
+            "probe face uniforms",
+            True,
+            "a camera for each face of each dynamic cube map",
+            6 * len(probes) * FRAME_BYTES,
+        )
+    )
+    return items
+
+
 def make_plan(
     scene: Scene,
     env: HostEnvironment,
@@ -347,6 +408,8 @@ def make_plan(
     items += _mesh_items(meshes)
     bg = scene.environment.background
     items += _pass_items(scene)
+    probes, why_probes = probed_objects(scene)
+    items += _probe_items(scene, probes, why_probes)
     return Plan(
         cube_size=size,
         cube_levels=levels,
@@ -360,6 +423,8 @@ def make_plan(
         samples=scene.render.samples,
         draw_order=("objects", "skybox") if depth else ("skybox", "objects"),
         items=tuple(items),
+        probes=probes,
+        rounds=scene.render.bounces if probes else 0,
     )
 
 
@@ -367,7 +432,12 @@ def frame_passes(plan: Plan) -> list[str]:
     """The frame in the order the renderer records it."""
     draws = [d for d in plan.draw_order if d != "skybox" or plan.skybox]
     resolve = [f"resolve x{plan.samples}"] if plan.samples > 1 else []
-    return ["clear", *draws, *resolve, "copy to readback"]
+    probes = (
+        [f"dynamic cube maps ({plan.rounds} round(s) x {len(plan.probes)} x 6 faces, mips)"]
+        if plan.probes
+        else []
+    )
+    return [*probes, "clear", *draws, *resolve, "copy to readback"]
 
 
 def format_plan(plan: Plan) -> str:

@@ -226,12 +226,119 @@ class Renderer:
             else None
         )
         self._frames: list[Any] = []
+        self._probes: list[list[Any]] = []  # per set (rounds take turns), per probed object
+        self._probe_frame: Any = None
+        if plan.probes:
+            self._build_probes()
         self._set_objects(self.prepared)
         self.info.cube = repr(self.cube)
         self.info.target = (
             f"{r.width}x{r.height} {plan.target_format} samples={r.samples} supersample={k}"
         )
         self.info.tonemap = self.tonemap
+
+    def _build_probes(self) -> None:
+        """The dynamic cube maps (`vkenv.gpu.probe`), their face target and one uniform
+        buffer a face: the cameras sit at the objects' centres and never move."""
+        from .gpu.probe import ProbeCube
+        from .gpu.resources import Buffer
+        from .gpu.target import RenderTarget
+        from .plan import probe_sets
+
+        n = self.scene.render.probe_size
+        self._probe_target = self._own(RenderTarget(self.ctx, n, n, "rgba16f", 1, depth=True))
+        self._probes = [
+            [self._own(ProbeCube(self.ctx, n, f"probe{i}-{s}")) for i in self.plan.probes]
+            for s in range(probe_sets(self.plan.rounds))
+        ]
+        self._probe_uniforms = {
+            (i, f): self._own(
+                Buffer(self.ctx, f"probe{i}-face{f}", FRAME_BYTES, ("uniform",), host=True)
+            )
+            for i in self.plan.probes
+            for f in range(6)
+        }
+        self._probe_sets: dict[tuple, Any] = {}
+
+    def _write_probe_uniforms(self) -> None:
+        """Each face's camera: at the object's centre, 90°, along the face's axis."""
+        from .gpu.probe import face_camera
+
+        sc, n = self.scene, self.scene.render.probe_size
+        face_scene = replace(
+            sc, render=replace(sc.render, width=n, height=n, exposure=1.0, supersample=1)
+        )
+        pre = self.prefiltered.layout if self.prefiltered is not None else None
+        for i in self.plan.probes:
+            centre = np.asarray(self.prepared.objects[i].model)[:3, 3]
+            for f in range(6):
+                forward, up = face_camera(f)
+                cam = replace(
+                    sc.camera,
+                    eye=tuple(centre),
+                    target=tuple(centre + forward),
+                    up=tuple(up),
+                    fov_y=90.0,
+                    near=min(sc.camera.near, 1e-3),
+                )
+                self._probe_uniforms[i, f].write(frame_uniforms(face_scene, cam, pre))
+
+    def _set_for(self, uniforms: Any, cube: Any) -> Any:
+        """The descriptor set reading ``uniforms`` and the cube ``cube`` (a probe, or the
+        environment), made once and kept."""
+        from .gpu.pipelines import DescriptorSet
+
+        key = (id(uniforms), id(cube))
+        if key not in self._probe_sets:
+            d = self._own(DescriptorSet(self.ctx, "probe-descriptors", self.set_layout))
+            d.write_uniform(0, uniforms, FRAME_BYTES)
+            d.write_image(1, cube.view, cube.sampler)
+            pre = self.prefiltered or self.cube
+            d.write_image(2, pre.view, pre.sampler)
+            d.write_uniform(3, self.lights, self.lights.size, "storage-buffer")
+            self._probe_sets[key] = d
+        return self._probe_sets[key]
+
+    def _probe_passes(self, prepared: Prepared, meshes: list[tuple]) -> list[Any]:
+        """Every round of every probe: six face passes (all other objects, each reading
+        its own map of the round before, or the environment in the first round, and the
+        skybox), each copied into its face, then the map's mip chain."""
+        from .gpu.frame import FullScreenDraw, MeshDraw, ProbeFaceRecord, RenderPassRecord
+        from .prepare import TONEMAP_CODES
+
+        target, probes = self._probe_target, self.plan.probes
+        linear = TONEMAP_CODES["none"]
+        sky = self._pipeline("skybox", (0, linear), False, target)
+        passes: list[Any] = []
+        for k in range(self.plan.rounds):
+            write = self._probes[k % len(self._probes)]
+            read = self._probes[(k - 1) % len(self._probes)] if k else None
+            for slot, i in enumerate(probes):
+                for f in range(6):
+                    ubo = self._probe_uniforms[i, f]
+                    draws: list[Any] = []
+                    for j, p in enumerate(prepared.objects):
+                        if j == i:
+                            continue
+                        vb, ib, count = meshes[j]
+                        src = (
+                            read[probes.index(j)] if read is not None and j in probes else self.cube
+                        )
+                        constants = (p.constants[0], linear, *p.constants[2:])
+                        pipe = self._pipeline("reflect", constants, p.closed, target)
+                        draws.append(MeshDraw(pipe, vb, ib, count, p.push, self._set_for(ubo, src)))
+                    if self._skybox is not None:
+                        draws.append(FullScreenDraw(sky))
+                    base = self._set_for(ubo, self.cube)
+                    passes.append(
+                        RenderPassRecord(
+                            target, (0.0, 0.0, 0.0, 1.0), self.layout, base, tuple(draws)
+                        )
+                    )
+                    passes.append(
+                        ProbeFaceRecord(write[slot], target, f, start=f == 0, chain=f == 5)
+                    )
+        return passes
 
     def _planned_light_rows(self) -> int:
         from .plan import lights_rows
@@ -306,11 +413,22 @@ class Renderer:
         )
 
         self._set_prefiltered(prepared)
-        objects = []
-        for p in prepared.objects:
+        for d in self._probe_sets.values() if self._probes else ():
+            self._parts.remove(d)  # they name the prefiltered map and the light list
+            d.destroy()
+        if self._probes:
+            self._probe_sets.clear()
+            self._write_probe_uniforms()
+        objects, meshes = [], []
+        final = self._probes[(self.plan.rounds - 1) % len(self._probes)] if self._probes else []
+        for i, p in enumerate(prepared.objects):
             vb, ib, count = self._mesh(prepared, p.mesh_key)
+            meshes.append((vb, ib, count))
             pipeline = self._pipeline("reflect", p.constants, p.closed)
-            objects.append(MeshDraw(pipeline, vb, ib, count, p.push))
+            own = None
+            if i in self.plan.probes:  # reads its own dynamic cube map
+                own = self._set_for(self.frame_buffer, final[self.plan.probes.index(i)])
+            objects.append(MeshDraw(pipeline, vb, ib, count, p.push, own))
         draws: dict[str, tuple] = {"objects": tuple(objects), "skybox": ()}
         if self._skybox is not None and not self._aov:
             draws["skybox"] = (FullScreenDraw(self._skybox),)
@@ -337,9 +455,18 @@ class Renderer:
         frames[-1].append(ReadbackRecord(self.target))
         self.info.notes = list(prepared.notes)
         self.info.passes = describe([p for f in frames for p in f])
-        for old in self._frames:
+        for old in self._frames + ([self._probe_frame] if self._probe_frame else []):
             self._parts.remove(old)
             old.destroy()
+        self._probe_frame = None
+        if self.plan.probes and not self._aov:
+            probe_passes = self._probe_passes(prepared, meshes)
+            self.info.passes = describe(probe_passes) + self.info.passes
+            self._probe_frame = self._own(
+                RecordedCommands(
+                    self.ctx, "dynamic cube maps", lambda cb: record_passes(cb, probe_passes)
+                )
+            )
         self._frames = [
             self._own(
                 RecordedCommands(self.ctx, f"frame band {i}", lambda cb, f=f: record_passes(cb, f))
@@ -402,19 +529,25 @@ class Renderer:
             self._meshes[key] = (vb, ib, mesh.indices.size)
         return self._meshes[key]
 
-    def _pipeline(self, program: str, constants: tuple[int, ...], cull_back: bool) -> Any:
+    def _pipeline(
+        self, program: str, constants: tuple[int, ...], cull_back: bool, target: Any = None
+    ) -> Any:
+        """A pipeline for the main target, or for ``target`` (a probe's face target,
+        always with depth)."""
         from .gpu.pipelines import GraphicsKey, GraphicsPipeline, ShaderModule
 
+        target = target or self.target
+        depth = self.plan.depth if target is self.target else True
         key = GraphicsKey(
             vertex=f"{program}.vert",
             fragment=f"{program}.frag",
             constants=constants,
-            color_format=self.target.color_format,
-            samples=self.target.samples,
+            color_format=target.color_format,
+            samples=target.samples,
             vertex_input=program == "reflect",
             cull_back=cull_back,
-            depth_test=self.plan.depth,
-            depth_write=self.plan.depth and program == "reflect",
+            depth_test=depth,
+            depth_write=depth and program == "reflect",
         )
         if key not in self._pipelines:
             modules = {}
@@ -424,9 +557,7 @@ class Renderer:
                     self._pipelines[mkey] = self._own(ShaderModule(self.ctx, name))
                 modules[name] = self._pipelines[mkey]
             self._pipelines[key] = self._own(
-                GraphicsPipeline(
-                    self.ctx, key, self.layout, self.target.render_pass.handle, modules
-                )
+                GraphicsPipeline(self.ctx, key, self.layout, target.render_pass.handle, modules)
             )
         return self._pipelines[key]
 
@@ -496,6 +627,8 @@ class Renderer:
             t0 = time.perf_counter()
             self.frame_buffer.write(self.frame_uniforms(camera or self.scene.camera, turn))
             t1 = time.perf_counter()
+            if self._probe_frame is not None:
+                self._probe_frame.submit()
             for band in self._frames:
                 band.submit()
             t2 = time.perf_counter()

@@ -290,6 +290,22 @@ class RenderSettings:
         (0.0, 0.0, 0.0), Spec("vec3", "background colour where no skybox is drawn")
     )
 
+    bounces: int = spec_field(
+        0,
+        Spec(
+            "integer",
+            "dynamic cube maps: each object that can see another gets its own, rendered from "
+            "its centre; k rounds show k reflections between objects (0: the lecture's "
+            "environment only)",
+            lo=0,
+            hi=4,
+            flag="--bounces",
+        ),
+    )
+    probe_size: int = spec_field(
+        128, Spec("integer", "face size of the dynamic cube maps", lo=4, hi=2048)
+    )
+
     def __post_init__(self) -> None:
         check_instance(self)
 

@@ -39,11 +39,19 @@ UNDEFINED = vk.VK_IMAGE_LAYOUT_UNDEFINED
 
 
 def transition(
-    cb: Any, image: Image, old: int, new: int, level: int = 0, levels: int | None = None
+    cb: Any,
+    image: Image,
+    old: int,
+    new: int,
+    level: int = 0,
+    levels: int | None = None,
+    after: int | None = None,
 ) -> None:
     """Move mip levels of ``image`` from layout ``old`` to ``new``; the barrier waits for
-    the accesses that ``old`` implies and blocks those that ``new`` implies."""
-    src_access, src_stage = _LAYOUT_USE[old]
+    the accesses that ``old`` implies (or, ``after``, those of that layout: an image
+    discarded, UNDEFINED, once the reads of its last contents are done) and blocks those
+    that ``new`` implies."""
+    src_access, src_stage = _LAYOUT_USE[old if after is None else after]
     dst_access, dst_stage = _LAYOUT_USE[new]
     barrier = vk.VkImageMemoryBarrier(
         srcAccessMask=src_access,

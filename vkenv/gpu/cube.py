@@ -28,15 +28,18 @@ EQUIRECT_PUSH_BYTES = 4
 EQUIRECT_GROUP = 8
 
 
-def record_mip_chain(cb: Any, image: Image) -> None:
+def record_mip_chain(cb: Any, image: Image, after: int | None = None) -> None:
     """Fill levels 1.. of all six faces by blitting each level from the one above.
 
-    Expects level 0 in TRANSFER_DST and levels 1.. undefined; leaves all in SHADER_READ.
+    Expects level 0 in TRANSFER_DST and levels 1.. undefined (``after``: the layout whose
+    uses of their old contents must end first, for an image made again every frame);
+    leaves all in SHADER_READ.
     """
     if image.levels == 1:
         transition(cb, image, TRANSFER_DST, SHADER_READ, 0, 1)
         return
-    transition(cb, image, vk.VK_IMAGE_LAYOUT_UNDEFINED, TRANSFER_DST, 1, image.levels - 1)
+    undefined = vk.VK_IMAGE_LAYOUT_UNDEFINED
+    transition(cb, image, undefined, TRANSFER_DST, 1, image.levels - 1, after)
     for level in range(1, image.levels):
         # The source level was just written (upload or previous blit): make it readable.
         transition(cb, image, TRANSFER_DST, TRANSFER_SRC, level - 1, 1)

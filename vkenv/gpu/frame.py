@@ -21,13 +21,16 @@ from .vk import vk
 
 @dataclass(frozen=True, eq=False)
 class MeshDraw:
-    """An indexed triangle mesh: its pipeline, buffers, index count and push block."""
+    """An indexed triangle mesh: its pipeline, buffers, index count and push block;
+    ``descriptors`` its own set 0 (an object reading its dynamic cube map), else the
+    pass's."""
 
     pipeline: Pipeline
     vertices: Buffer
     indices: Buffer
     count: int
     push: bytes
+    descriptors: DescriptorSet | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,17 +81,32 @@ class TransitionRecord:
     levels: int | None = None
 
 
-PassRecord = RenderPassRecord | ReadbackRecord | DispatchRecord | TransitionRecord
+@dataclass(frozen=True, eq=False)
+class ProbeFaceRecord:
+    """Copy a scratch target's picture into one face of a dynamic cube map (``start``:
+    first make its level 0 writable; ``chain``: after the copy, filter its mip chain)."""
+
+    probe: Any
+    scratch: RenderTarget
+    face: int
+    start: bool = False
+    chain: bool = False
+
+
+PassRecord = RenderPassRecord | ReadbackRecord | DispatchRecord | TransitionRecord | ProbeFaceRecord
 
 
 def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
     rp.target.begin(cb, rp.clear, rp.rows)
-    sets = [rp.descriptors.set]
-    vk.vkCmdBindDescriptorSets(
-        cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, rp.layout.handle, 0, 1, sets, 0, None
-    )
-    bound = None
+    bound, bound_set = None, None
     for d in rp.draws:
+        want = getattr(d, "descriptors", None) or rp.descriptors
+        if want is not bound_set:
+            sets = [want.set]
+            vk.vkCmdBindDescriptorSets(
+                cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, rp.layout.handle, 0, 1, sets, 0, None
+            )
+            bound_set = want
         if d.pipeline is not bound:
             vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, d.pipeline.handle)
             bound = d.pipeline
@@ -116,6 +134,12 @@ def record_passes(cb: Any, passes: Sequence[PassRecord]) -> None:
             p.program.record(cb, p.descriptors, p.push, p.groups)
         elif isinstance(p, TransitionRecord):
             transition(cb, p.image, p.old, p.new, p.level, p.levels)
+        elif isinstance(p, ProbeFaceRecord):
+            if p.start:
+                p.probe.record_start(cb)
+            p.probe.record_face(cb, p.scratch, p.face)
+            if p.chain:
+                p.probe.record_chain(cb)
         else:
             raise TypeError(f"not a pass record: {p!r}")
 
@@ -134,6 +158,9 @@ def describe(passes: Sequence[PassRecord]) -> list[str]:
             out.append("copy colour -> readback")
         elif isinstance(p, TransitionRecord):
             out.append(f"transition {p.image.label} {p.old} -> {p.new}")
+        elif isinstance(p, ProbeFaceRecord):
+            chain = " + mip chain" if p.chain else ""
+            out.append(f"copy -> {p.probe.label} face {p.face}{chain}")
         else:
             out.append(f"dispatch {p.program.label} {p.groups}")
     return out
