@@ -128,3 +128,28 @@ def test_a_dynamic_map_beats_the_environment_where_objects_reflect_each_other(ct
             img = r.render()[..., :3]
         errors.append(float(np.abs(img[other] - truth[other]).sum() / truth[other].sum()))
     assert errors[1] < 0.9 * errors[0], errors
+
+
+def test_a_spinning_turntable_turns_the_maps_environment_too(ctx):
+    """With --spin the world's lookup turns each frame; the dynamic maps turn with it: a
+    spinning frame equals the same frame rendered from a fresh renderer."""
+    from vkenv.transforms import rotation
+
+    scene = _two({"source": "sky", "size": 32}, bounces=1)
+    turn = rotation(scene.camera.up, -40.0)
+    with Renderer(scene, context=ctx) as r:
+        r.render()
+        spun = r.render(turn=turn)
+    with Renderer(scene, context=ctx) as fresh:
+        want = fresh.render(turn=turn)
+    assert np.array_equal(spun, want)
+
+
+@pytest.mark.opengl
+def test_the_opengl_comparison_refuses_bounces():
+    from vkenv.compare import compare_gl
+    from vkenv.errors import GpuError
+
+    scene = _two({"source": "sky", "size": 32}, bounces=1)
+    with pytest.raises(GpuError, match=r"render\.bounces must be 0"):
+        compare_gl(scene, frames=1)

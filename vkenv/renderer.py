@@ -260,8 +260,10 @@ class Renderer:
         }
         self._probe_sets: dict[tuple, Any] = {}
 
-    def _write_probe_uniforms(self) -> None:
-        """Each face's camera: at the object's centre, 90°, along the face's axis."""
+    def _write_probe_uniforms(self, turn: np.ndarray | None = None) -> None:
+        """Each face's camera: at the object's centre, 90°, along the face's axis; the
+        environment turned by ``turn`` as the frame's is (a spinning turntable)."""
+        self._probe_turn = turn
         from .gpu.probe import face_camera
 
         sc, n = self.scene, self.scene.render.probe_size
@@ -281,7 +283,7 @@ class Renderer:
                     fov_y=90.0,
                     near=min(sc.camera.near, 1e-3),
                 )
-                self._probe_uniforms[i, f].write(frame_uniforms(face_scene, cam, pre))
+                self._probe_uniforms[i, f].write(frame_uniforms(face_scene, cam, pre, turn))
 
     def _set_for(self, uniforms: Any, cube: Any) -> Any:
         """The descriptor set reading ``uniforms`` and the cube ``cube`` (a probe, or the
@@ -628,6 +630,11 @@ class Renderer:
             self.frame_buffer.write(self.frame_uniforms(camera or self.scene.camera, turn))
             t1 = time.perf_counter()
             if self._probe_frame is not None:
+                last = self._probe_turn
+                if (turn is None) != (last is None) or (
+                    turn is not None and not np.array_equal(turn, last)
+                ):
+                    self._write_probe_uniforms(turn)
                 self._probe_frame.submit()
             for band in self._frames:
                 band.submit()

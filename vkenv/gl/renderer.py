@@ -141,6 +141,11 @@ class GLRenderer:
             raise GpuError(
                 "the OpenGL comparison renders one sample a pixel: render.supersample must be 1"
             )
+        if prep.plan.probes:
+            raise GpuError(
+                "the OpenGL comparison renders the lecture's environment lookup only: "
+                "render.bounces must be 0"
+            )
         plain = Environment()
         turned = [
             f
