@@ -120,3 +120,26 @@ def test_the_scene_truth_tool_finds_who_reflects_whom(ctx):
     # the left sphere sees the right one on its right half only
     xs = np.nonzero((shown == 0) & (hit == 1))[1]
     assert xs.min() > np.nonzero(shown == 0)[1].mean()
+
+
+def test_scene_accuracy_writes_its_report(tmp_path):
+    """`vkenv accuracy --scene`: the table of every approximation, a CSV and a plot, and
+    the dynamic maps' error where objects see each other below the lecture's."""
+    import csv
+
+    from helpers import run_vkenv
+
+    out = tmp_path / "s"
+    res = run_vkenv(
+        "accuracy", "--scene", "--size", "64", "--paths", "8", "--frames", "1", "-q", "-o", out
+    )
+    assert res.returncode == 0, res.stderr
+    text = (tmp_path / "s.md").read_text()
+    assert "| environment only (the lecture) |" in text and "| dynamic maps, 3 bounces |" in text
+    with open(tmp_path / "s.csv") as f:
+        rows = {r["approximation"]: r for r in csv.DictReader(f)}
+    assert len(rows) == 6
+    lecture = float(rows["environment only (the lecture)"]["error_other"])
+    dynamic = float(rows["dynamic maps, 1 bounce"]["error_other"])
+    assert dynamic < lecture
+    assert (tmp_path / "s.png").stat().st_size > 10_000

@@ -26,39 +26,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from vkenv import Renderer, default_scene, load_scene  # noqa: E402
-from vkenv.accuracy.measure import view_rays  # noqa: E402
+from vkenv.accuracy.scene import seen_objects  # noqa: E402
 from vkenv.colour import to_srgb8  # noqa: E402
 from vkenv.images import write_png  # noqa: E402
-from vkenv.truth import _mitsuba, mitsuba_scene, path_trace  # noqa: E402
-
-
-def seen_objects(scene, renderer) -> tuple[np.ndarray, np.ndarray]:
-    """Per pixel: the object it shows (-1: none) and the object its reflected ray hits
-    first (-1: the environment), from the depth and direction AOVs."""
-    import tempfile
-
-    mi = _mitsuba()
-    a = renderer.aovs(("depth", "object", "direction"))
-    rays = view_rays(scene)
-    cam = scene.camera
-    forward = np.asarray(cam.target, float) - np.asarray(cam.eye, float)
-    forward /= np.linalg.norm(forward)
-    t = a["depth"] / np.maximum(rays @ forward, 1e-9)
-    covered = a["object"] >= 0
-    hit = np.full(covered.shape, -1)
-    with tempfile.TemporaryDirectory() as tmp:
-        # optimize=False: Mitsuba would merge meshes that share a BSDF into one shape
-        mscene = mi.load_dict(mitsuba_scene(scene, Path(tmp), samples=1), optimize=False)
-        ys, xs = np.nonzero(covered)
-        for y, x in zip(ys, xs, strict=True):
-            p = np.asarray(cam.eye, float) + rays[y, x] * t[y, x]
-            d = a["direction"][y, x].astype(float)
-            ray = mi.Ray3f(mi.Point3f(*(p + d * 1e-3)), mi.Vector3f(*d))
-            si = mscene.ray_intersect(ray)
-            if si.is_valid():
-                name = si.shape.id()
-                hit[y, x] = int(name[len("object") :]) if name.startswith("object") else -2
-    return a["object"].astype(int), hit
+from vkenv.truth import path_trace  # noqa: E402
 
 
 def main() -> int:

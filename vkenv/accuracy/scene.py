@@ -1,0 +1,189 @@
+"""A whole scene against its path-traced truth (`vkenv.truth`): each approximation —
+the environment alone (the lecture), with the lecture's mips or the GGX-prefiltered map,
+and dynamic cube maps with 1, 2, 3 bounces — rendered, timed, and its error measured
+overall and on the pixels where the lecture's two assumptions fail: where a pixel's
+reflected ray meets another object, or the object itself. `vkenv accuracy --scene`
+writes the table, a CSV and the error-against-time plot.
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..materials import Material
+from ..scene import Scene
+
+# (name, bounces, how rough materials read: "lecture" as the scene says, "prefiltered")
+APPROXIMATIONS = (
+    ("environment only (the lecture)", 0, "lecture"),
+    ("environment only, prefiltered", 0, "prefiltered"),
+    ("dynamic maps, 1 bounce", 1, "lecture"),
+    ("dynamic maps, 2 bounces", 2, "lecture"),
+    ("dynamic maps, 3 bounces", 3, "lecture"),
+    ("dynamic maps, 1 bounce, prefiltered", 1, "prefiltered"),
+)
+MASKS = ("all", "other", "self", "environment")
+
+
+@dataclass
+class SceneRow:
+    name: str
+    bounces: int
+    rough: str
+    frame_ms: float
+    errors: dict[str, float]  # mask -> sum |vkenv - truth| / sum truth
+
+
+def prefiltered_materials(scene: Scene) -> Scene:
+    """The scene with each rough material (blend, mc with roughness > 0) read from the
+    GGX-prefiltered map at its roughness; mirrors and lod stay as they are."""
+    objs = []
+    for o in scene.objects:
+        m = o.material
+        if m.model in ("blend", "mc") and m.roughness > 0:
+            m = Material(model="prefiltered", kr=m.kr, roughness=m.roughness)
+        objs.append(replace(o, material=m))
+    return replace(scene, objects=tuple(objs))
+
+
+def seen_objects(scene: Scene, renderer: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Per pixel: the object it shows (-1: none) and the object its reflected ray meets
+    first (-1: the environment), from the depth and direction AOVs traced through the
+    scene's meshes by Mitsuba's ray caster."""
+    from ..truth import _mitsuba, mitsuba_scene
+    from .measure import view_rays
+
+    mi = _mitsuba()
+    a = renderer.aovs(("depth", "object", "direction"))
+    rays = view_rays(scene)
+    cam = scene.camera
+    forward = np.asarray(cam.target, float) - np.asarray(cam.eye, float)
+    forward /= np.linalg.norm(forward)
+    t = a["depth"] / np.maximum(rays @ forward, 1e-9)
+    hit = np.full(a["object"].shape, -1)
+    with tempfile.TemporaryDirectory() as tmp:
+        # optimize=False: Mitsuba would merge meshes that share a BSDF into one shape
+        mscene = mi.load_dict(mitsuba_scene(scene, Path(tmp), samples=1), optimize=False)
+        for y, x in zip(*np.nonzero(a["object"] >= 0), strict=True):
+            p = np.asarray(cam.eye, float) + rays[y, x] * t[y, x]
+            d = a["direction"][y, x].astype(float)
+            si = mscene.ray_intersect(mi.Ray3f(mi.Point3f(*(p + d * 1e-3)), mi.Vector3f(*d)))
+            if si.is_valid():
+                name = si.shape.id()
+                hit[y, x] = int(name[len("object") :]) if name.startswith("object") else -2
+    return a["object"].astype(int), hit
+
+
+def masks(shown: np.ndarray, hit: np.ndarray) -> dict[str, np.ndarray]:
+    covered = shown >= 0
+    return {
+        "all": covered,
+        "other": covered & (hit >= 0) & (hit != shown),
+        "self": covered & (hit == shown),
+        "environment": covered & (hit < 0),
+    }
+
+
+def relative_error(image: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> float:
+    if not mask.any():
+        return float("nan")
+    return float(np.abs(image[mask] - truth[mask]).sum() / max(truth[mask].sum(), 1e-30))
+
+
+def scene_accuracy(
+    scene: Scene, *, paths: int = 256, frames: int = 3, context: Any = None, progress: Any = None
+) -> tuple[list[SceneRow], dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Every approximation of `APPROXIMATIONS` against the path-traced ``scene``: the
+    rows, the masks, and the pictures (linear float: each approximation's, ``truth``)."""
+    from ..renderer import Renderer
+    from ..truth import path_trace
+
+    base = replace(scene, render=replace(scene.render, samples=1, supersample=1))
+    say = progress or (lambda m: None)
+    say(f"path tracing {base.render.width}x{base.render.height}, {paths} paths a pixel")
+    truth = path_trace(base, samples=paths, max_depth=16)
+    with Renderer(base, context=context, float_output=True) as r:
+        m = masks(*seen_objects(base, r))
+    rows, pictures = [], {"truth": truth}
+    for name, bounces, rough in APPROXIMATIONS:
+        say(name)
+        s = prefiltered_materials(base) if rough == "prefiltered" else base
+        s = replace(s, render=replace(s.render, bounces=bounces))
+        with Renderer(s, context=context, float_output=True) as r:
+            img = r.render()[..., :3]
+            times = []
+            for _ in range(frames):
+                r.render()
+                times.append(r.times.total_ms)
+        pictures[name] = img
+        errors = {k: relative_error(img, truth, v) for k, v in m.items()}
+        rows.append(SceneRow(name, bounces, rough, statistics.median(times), errors))
+    return rows, m, pictures
+
+
+def scene_table(rows: list[SceneRow], m: dict[str, np.ndarray]) -> str:
+    share = {k: 100 * float(v.mean()) for k, v in m.items()}
+    head = (
+        "| approximation | frame ms | all covered | reflecting another object | reflecting "
+        "itself | reflecting the environment |\n|---|---|---|---|---|---|\n"
+        f"| (share of the picture) | | {share['all']:.1f}% | {share['other']:.1f}% | "
+        f"{share['self']:.1f}% | {share['environment']:.1f}% |\n"
+    )
+    body = "".join(
+        f"| {r.name} | {r.frame_ms:.1f} | "
+        + " | ".join(
+            "–" if r.errors[k] != r.errors[k] else f"{100 * r.errors[k]:.1f}%" for k in MASKS
+        )
+        + " |\n"
+        for r in rows
+    )
+    return head + body
+
+
+def write_scene_csv(rows: list[SceneRow], path: Path, into: Any = None) -> Path:
+    from ..images import write_file
+
+    def save(p: Path) -> None:
+        lines = ["approximation,bounces,rough,frame_ms," + ",".join(f"error_{k}" for k in MASKS)]
+        for r in rows:
+            errs = ",".join(f"{r.errors[k]:.6f}" for k in MASKS)
+            lines.append(f'"{r.name}",{r.bounces},{r.rough},{r.frame_ms:.3f},{errs}')
+        p.write_text("\n".join(lines) + "\n")
+
+    return write_file(path, save, into)
+
+
+def plot_scene(rows: list[SceneRow], path: Path, title: str, into: Any = None) -> Path:
+    """Error against frame time, overall and where objects see each other."""
+    from .report import _pyplot, _save_figure
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for key, marker, label in (
+        ("all", "o", "all covered pixels"),
+        ("other", "s", "reflecting another object"),
+    ):
+        xs = [r.frame_ms for r in rows]
+        ys = [100 * r.errors[key] for r in rows]
+        ax.scatter(xs, ys, marker=marker, label=label)
+        for r, x, y in zip(rows, xs, ys, strict=True) if key == "other" else ():
+            ax.annotate(
+                r.name.replace("dynamic maps, ", "").replace("environment only", "env"),
+                (x, y),
+                fontsize=7,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
+    ax.set_xlabel("frame time, ms (lavapipe)")
+    ax.set_ylabel("error against the path tracer, %")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save_figure(fig, path, into)
