@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import SceneError, optional
+from .errors import optional
 from .prepare import Prepared, prepare
 from .scene import Scene
 
@@ -57,6 +57,63 @@ def environment_image(prepared: Prepared, width: int = 1024) -> np.ndarray:
     m = environment_matrix(prepared.scene.environment)
     rgb = sample_cube_bilinear(lin, d @ m.T) * prepared.scene.environment.intensity
     return rgb.astype(np.float32)
+
+
+def room_walls(prepared: Prepared, texels_per_unit: float = 64.0) -> dict[str, dict]:
+    """A local environment as geometry: the six walls of its box as Mitsuba rectangles,
+    facing in, black and emitting what the capture point sees of each wall point (the
+    cube read in the direction from the capture point, through the environment's
+    transform): what the box projection assumes the room is."""
+    from .colour import srgb_to_linear
+    from .cubemap import sample_cube_bilinear
+    from .envdata import CubeFaces, equirect_faces
+    from .transforms import environment_matrix
+
+    mi = _mitsuba()
+    env = prepared.scene.environment
+    lo, hi, capture = (np.asarray(v, np.float64) for v in env.box)
+    host = prepared.environment
+    data = host.data if isinstance(host.data, CubeFaces) else equirect_faces(host.data, host.size)
+    faces = data.faces[..., :3]
+    lin = srgb_to_linear(faces / 255.0) if faces.dtype == np.uint8 else faces.astype(np.float64)
+    m = environment_matrix(env)
+    centre, half = (lo + hi) / 2, (hi - lo) / 2
+    walls = {}
+    for axis in range(3):
+        a, b = [k for k in range(3) if k != axis]
+        for side, plane, inward in (("lo", lo[axis], 1.0), ("hi", hi[axis], -1.0)):
+            w = max(2, round(float(2 * half[a] * texels_per_unit)))
+            h = max(2, round(float(2 * half[b] * texels_per_unit)))
+            # texel (row r, column k): local x along axis a, local y along axis b (row 0
+            # at local y = -1, as Mitsuba's rectangle reads a bitmap)
+            y, x = np.meshgrid(
+                -1 + (2 * np.arange(h) + 1) / h, -1 + (2 * np.arange(w) + 1) / w, indexing="ij"
+            )
+            q = np.empty((h, w, 3))
+            q[..., axis] = plane
+            q[..., a] = centre[a] + half[a] * x
+            q[..., b] = centre[b] + half[b] * y
+            rgb = sample_cube_bilinear(lin, (q - capture) @ m.T) * env.intensity
+            frame = np.eye(4)
+            frame[:3, 0] = np.eye(3)[a] * half[a]
+            frame[:3, 1] = np.eye(3)[b] * half[b]
+            frame[:3, 2] = np.eye(3)[axis] * inward
+            frame[:3, 3] = centre
+            frame[axis, 3] = plane
+            walls[f"wall{axis}{side}"] = {
+                "type": "rectangle",
+                "to_world": mi.ScalarTransform4f(frame.tolist()),
+                "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": 0.0}},
+                "emitter": {
+                    "type": "area",
+                    "radiance": {
+                        "type": "bitmap",
+                        "bitmap": mi.Bitmap(rgb.astype(np.float32)),
+                        "raw": True,
+                    },
+                },
+            }
+    return walls
 
 
 def _write_ply(path: Path, positions: np.ndarray, normals: np.ndarray, indices: np.ndarray) -> None:
@@ -98,11 +155,6 @@ def mitsuba_scene(
     ``max_depth`` 2 follows each camera ray to one surface and on to the environment
     (what environment mapping computes), more lets objects reflect each other."""
     mi = _mitsuba()
-    if scene.environment.box is not None:
-        raise SceneError(
-            "environment.box_min: the path-traced truth has no room geometry; it renders "
-            "distant environments only"
-        )
     prepared = prepare(scene, float_output=True)
     cam, r = scene.camera, scene.render
     T = mi.ScalarTransform4f
@@ -133,11 +185,11 @@ def mitsuba_scene(
             },
             "sampler": {"type": "independent", "sample_count": samples, "seed": seed},
         },
-        "environment": {
-            "type": "envmap",
-            "bitmap": mi.Bitmap(environment_image(prepared)),
-        },
     }
+    if scene.environment.box is None:
+        out["environment"] = {"type": "envmap", "bitmap": mi.Bitmap(environment_image(prepared))}
+    else:  # a local environment is its box's walls
+        out.update(room_walls(prepared))
     for i, p in enumerate(prepared.objects):
         mesh = prepared.meshes[p.mesh_key]
         path = folder / f"object{i}.ply"

@@ -19,16 +19,27 @@ import numpy as np
 from ..materials import Material
 from ..scene import Scene
 
-# (name, bounces, how rough materials read: "lecture" as the scene says, "prefiltered")
+# (name, bounces, how rough materials read: "lecture" as the scene says, "prefiltered",
+# whether a local environment's box is used)
 APPROXIMATIONS = (
-    ("environment only (the lecture)", 0, "lecture"),
-    ("environment only, prefiltered", 0, "prefiltered"),
-    ("dynamic maps, 1 bounce", 1, "lecture"),
-    ("dynamic maps, 2 bounces", 2, "lecture"),
-    ("dynamic maps, 3 bounces", 3, "lecture"),
-    ("dynamic maps, 1 bounce, prefiltered", 1, "prefiltered"),
+    ("environment only (the lecture)", 0, "lecture", False),
+    ("environment only, prefiltered", 0, "prefiltered", False),
+    ("dynamic maps, 1 bounce", 1, "lecture", False),
+    ("dynamic maps, 2 bounces", 2, "lecture", False),
+    ("dynamic maps, 3 bounces", 3, "lecture", False),
+    ("dynamic maps, 1 bounce, prefiltered", 1, "prefiltered", False),
+)
+# a scene with a local environment: read as distant (the lecture) and box-projected; its
+# dynamic maps read the environment as distant (the two are not combined yet)
+BOX_APPROXIMATIONS = (
+    ("environment read as distant (the lecture)", 0, "lecture", False),
+    ("box-projected", 0, "lecture", True),
+    ("box-projected, prefiltered", 0, "prefiltered", True),
+    ("dynamic maps, 1 bounce, distant", 1, "lecture", False),
+    ("dynamic maps, 2 bounces, distant", 2, "lecture", False),
 )
 MASKS = ("all", "other", "self", "environment")
+BOX_MASKS = (*MASKS, "background")
 
 
 @dataclass
@@ -108,12 +119,19 @@ def scene_accuracy(
     say = progress or (lambda m: None)
     say(f"path tracing {base.render.width}x{base.render.height}, {paths} paths a pixel")
     truth = path_trace(base, samples=paths, max_depth=16)
+    boxed = base.environment.box is not None
     with Renderer(base, context=context, float_output=True) as r:
         m = masks(*seen_objects(base, r))
+    if boxed:  # the room's walls are in the picture too: what the box projection models
+        m["background"] = ~m["all"]
     rows, pictures = [], {"truth": truth}
-    for name, bounces, rough in APPROXIMATIONS:
+    distant = replace(
+        base, environment=replace(base.environment, box_min=None, box_max=None, capture=None)
+    )
+    for name, bounces, rough, box in BOX_APPROXIMATIONS if boxed else APPROXIMATIONS:
         say(name)
-        s = prefiltered_materials(base) if rough == "prefiltered" else base
+        s = base if box else distant
+        s = prefiltered_materials(s) if rough == "prefiltered" else s
         s = replace(s, render=replace(s.render, bounces=bounces))
         with Renderer(s, context=context, float_output=True) as r:
             img = r.render()[..., :3]
@@ -128,19 +146,29 @@ def scene_accuracy(
 
 
 def scene_table(rows: list[SceneRow], m: dict[str, np.ndarray]) -> str:
-    share = {k: 100 * float(v.mean()) for k, v in m.items()}
+    keys = [k for k in BOX_MASKS if k in m]
+    titles = {
+        "all": "all covered",
+        "other": "reflecting another object",
+        "self": "reflecting itself",
+        "environment": "reflecting the environment",
+        "background": "the room behind (no object)",
+    }
     head = (
-        "| approximation | frame ms | all covered | reflecting another object | reflecting "
-        "itself | reflecting the environment |\n|---|---|---|---|---|---|\n"
-        f"| (share of the picture) | | {share['all']:.1f}% | {share['other']:.1f}% | "
-        f"{share['self']:.1f}% | {share['environment']:.1f}% |\n"
-    )
-    body = "".join(
-        f"| {r.name} | {r.frame_ms:.1f} | "
-        + " | ".join(
-            "–" if r.errors[k] != r.errors[k] else f"{100 * r.errors[k]:.1f}%" for k in MASKS
-        )
+        "| approximation | frame ms | "
+        + " | ".join(titles[k] for k in keys)
+        + " |\n|---|---|"
+        + "---|" * len(keys)
+        + "\n| (share of the picture) | | "
+        + " | ".join(f"{100 * float(m[k].mean()):.1f}%" for k in keys)
         + " |\n"
+    )
+
+    def cell(e: float) -> str:
+        return "–" if e != e else f"{100 * e:.1f}%"
+
+    body = "".join(
+        f"| {r.name} | {r.frame_ms:.1f} | " + " | ".join(cell(r.errors[k]) for k in keys) + " |\n"
         for r in rows
     )
     return head + body
@@ -149,10 +177,12 @@ def scene_table(rows: list[SceneRow], m: dict[str, np.ndarray]) -> str:
 def write_scene_csv(rows: list[SceneRow], path: Path, into: Any = None) -> Path:
     from ..images import write_file
 
+    keys = [k for k in BOX_MASKS if k in rows[0].errors]
+
     def save(p: Path) -> None:
-        lines = ["approximation,bounces,rough,frame_ms," + ",".join(f"error_{k}" for k in MASKS)]
+        lines = ["approximation,bounces,rough,frame_ms," + ",".join(f"error_{k}" for k in keys)]
         for r in rows:
-            errs = ",".join(f"{r.errors[k]:.6f}" for k in MASKS)
+            errs = ",".join(f"{r.errors[k]:.6f}" for k in keys)
             lines.append(f'"{r.name}",{r.bounces},{r.rough},{r.frame_ms:.3f},{errs}')
         p.write_text("\n".join(lines) + "\n")
 
