@@ -153,3 +153,24 @@ def test_the_opengl_comparison_refuses_bounces():
     scene = _two({"source": "sky", "size": 32}, bounces=1)
     with pytest.raises(GpuError, match=r"render\.bounces must be 0"):
         compare_gl(scene, frames=1)
+
+
+@pytest.mark.parametrize("name", ["default", "facing-mirrors", "room"])
+def test_dynamic_maps_beat_the_environment_alone_in_every_scene(ctx, name):
+    """Each committed scene report's claim at a smaller size: where a pixel's reflected
+    ray meets another object, one round of dynamic maps is closer to the path tracer than
+    the environment alone (read as distant in the room: the two are not combined yet).
+    Measured at 320x240, 256 paths: 63.9 -> 52.8%, 70.2 -> 51.8%, 34.4 -> 30.9%."""
+    pytest.importorskip("mitsuba")
+    from vkenv import load_scene
+    from vkenv.accuracy.scene import scene_accuracy
+    from vkenv.environment import assets_dir
+
+    path = assets_dir() / "scenes" / f"{name}.toml"
+    scene = default_scene() if name == "default" else load_scene(path)
+    scene = replace(scene, render=replace(scene.render, width=160, height=120))
+    rows, masks, _ = scene_accuracy(scene, paths=16, frames=1, context=ctx)
+    assert masks["other"].sum() >= 20
+    by = {r.bounces: r for r in rows if r.rough == "lecture" and r.bounces in (0, 1)}
+    plain = next(r for r in rows if r.bounces == 0 and r.rough == "lecture" and "box" not in r.name)
+    assert by[1].errors["other"] < 0.95 * plain.errors["other"], (by[1].errors, plain.errors)

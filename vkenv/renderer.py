@@ -428,7 +428,7 @@ class Renderer:
             meshes.append((vb, ib, count))
             pipeline = self._pipeline("reflect", p.constants, p.closed)
             own = None
-            if i in self.plan.probes:  # reads its own dynamic cube map
+            if i in self.plan.probes and not self._aov:  # reads its own dynamic cube map
                 own = self._set_for(self.frame_buffer, final[self.plan.probes.index(i)])
             objects.append(MeshDraw(pipeline, vb, ib, count, p.push, own))
         draws: dict[str, tuple] = {"objects": tuple(objects), "skybox": ()}
