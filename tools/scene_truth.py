@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from vkenv import Renderer, default_scene, load_scene  # noqa: E402
-from vkenv.accuracy.scene import seen_objects  # noqa: E402
+from vkenv.accuracy.scene import masks, relative_error, seen_objects  # noqa: E402
 from vkenv.colour import to_srgb8  # noqa: E402
 from vkenv.images import write_png  # noqa: E402
 from vkenv.truth import path_trace  # noqa: E402
@@ -51,16 +51,13 @@ def main() -> int:
     t2 = time.perf_counter()
     truth = path_trace(scene, samples=args.paths, max_depth=16)
     t3 = time.perf_counter()
-    covered = shown >= 0
-    other = covered & (hit >= 0) & (hit != shown)
-    own = covered & (hit == shown)
-    far = covered & (hit < 0)
+    m = masks(shown, hit)
+    covered, other, own = m["all"], m["other"], m["self"]
     rel = np.abs(vk - truth).sum(-1) / np.maximum(truth.sum(-1), 1e-6)
 
-    def share(m: np.ndarray) -> str:
-        if not m.any():
-            return "–"
-        return f"{100 * float(np.abs(vk[m] - truth[m]).sum() / truth[m].sum()):.1f}%"
+    def share(mask: np.ndarray) -> str:
+        e = relative_error(vk, truth, mask)
+        return "–" if e != e else f"{100 * e:.1f}%"
 
     print(
         f"scene {scene.name} {w}x{h}: vkenv frame {frame_ms:.1f} ms, "
@@ -70,13 +67,13 @@ def main() -> int:
         "| pixels | share of the picture | mean relative error (sum |vkenv - truth| / sum truth) |"
     )
     print("|---|---|---|")
-    for name, m in (
-        ("all covered", covered),
-        ("reflecting another object", other),
-        ("reflecting itself", own),
-        ("reflecting only the environment", far),
+    for name, key in (
+        ("all covered", "all"),
+        ("reflecting another object", "other"),
+        ("reflecting itself", "self"),
+        ("reflecting only the environment", "environment"),
     ):
-        print(f"| {name} | {100 * m.mean():.1f}% | {share(m)} |")
+        print(f"| {name} | {100 * m[key].mean():.1f}% | {share(m[key])} |")
     heat = np.clip(rel / 0.5, 0, 1)
     diff = np.stack([heat, heat * 0.6, 1 - heat], -1) * covered[..., None]
     edge = (other | own) & ~np.roll(other | own, 1, 0)

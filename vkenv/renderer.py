@@ -311,6 +311,11 @@ class Renderer:
         target, probes = self._probe_target, self.plan.probes
         linear = TONEMAP_CODES["none"]
         sky = self._pipeline("skybox", (0, linear), False, target)
+        # each object's pipeline for the face target: its model, untone-mapped
+        pipes = [
+            self._pipeline("reflect", (p.constants[0], linear, *p.constants[2:]), p.closed, target)
+            for p in prepared.objects
+        ]
         passes: list[Any] = []
         for k in range(self.plan.rounds):
             write = self._probes[k % len(self._probes)]
@@ -326,9 +331,8 @@ class Renderer:
                         src = (
                             read[probes.index(j)] if read is not None and j in probes else self.cube
                         )
-                        constants = (p.constants[0], linear, *p.constants[2:])
-                        pipe = self._pipeline("reflect", constants, p.closed, target)
-                        draws.append(MeshDraw(pipe, vb, ib, count, p.push, self._set_for(ubo, src)))
+                        own = self._set_for(ubo, src)
+                        draws.append(MeshDraw(pipes[j], vb, ib, count, p.push, own))
                     if self._skybox is not None:
                         draws.append(FullScreenDraw(sky))
                     base = self._set_for(ubo, self.cube)
@@ -415,10 +419,10 @@ class Renderer:
         )
 
         self._set_prefiltered(prepared)
-        for d in self._probe_sets.values() if self._probes else ():
-            self._parts.remove(d)  # they name the prefiltered map and the light list
-            d.destroy()
         if self._probes:
+            for d in self._probe_sets.values():  # they name the prefiltered map and lights
+                self._parts.remove(d)
+                d.destroy()
             self._probe_sets.clear()
             self._write_probe_uniforms()
         objects, meshes = [], []

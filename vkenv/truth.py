@@ -37,46 +37,40 @@ def _mitsuba() -> Any:
     return mi
 
 
-def environment_image(prepared: Prepared, width: int = 1024) -> np.ndarray:
-    """The environment as Mitsuba's envmap reads it: (width / 2, width, 3) float32 linear
-    radiance, each pixel the vkenv cube's bilinear level-0 value in the direction Mitsuba
-    gives that pixel, through the scene's environment transform and intensity."""
+def _radiance(prepared: Prepared) -> Any:
+    """``read(d)``: the linear radiance vkenv's cube holds in world directions ``d``
+    (level 0, bilinear, through the environment's transform and intensity)."""
     from .colour import srgb_to_linear
     from .cubemap import sample_cube_bilinear
     from .envdata import CubeFaces, equirect_faces
     from .transforms import environment_matrix
 
-    host = prepared.environment
+    env, host = prepared.scene.environment, prepared.environment
     data = host.data if isinstance(host.data, CubeFaces) else equirect_faces(host.data, host.size)
     faces = data.faces[..., :3]
     lin = srgb_to_linear(faces / 255.0) if faces.dtype == np.uint8 else faces.astype(np.float64)
+    m = environment_matrix(env)
+    return lambda d: sample_cube_bilinear(lin, d @ m.T) * env.intensity
+
+
+def environment_image(prepared: Prepared, width: int = 1024) -> np.ndarray:
+    """The environment as Mitsuba's envmap reads it: (width / 2, width, 3) float32 linear
+    radiance, each pixel the vkenv cube's value in the direction Mitsuba gives it."""
     h = width // 2
     v, u = np.meshgrid((np.arange(h) + 0.5) / h, (np.arange(width) + 0.5) / width, indexing="ij")
     theta, phi = np.pi * v, 2 * np.pi * u
     d = np.stack([np.sin(phi) * np.sin(theta), np.cos(theta), -np.cos(phi) * np.sin(theta)], -1)
-    m = environment_matrix(prepared.scene.environment)
-    rgb = sample_cube_bilinear(lin, d @ m.T) * prepared.scene.environment.intensity
-    return rgb.astype(np.float32)
+    return _radiance(prepared)(d).astype(np.float32)
 
 
 def room_walls(prepared: Prepared, texels_per_unit: float = 64.0) -> dict[str, dict]:
     """A local environment as geometry: the six walls of its box as Mitsuba rectangles,
     facing in, black and emitting what the capture point sees of each wall point (the
-    cube read in the direction from the capture point, through the environment's
-    transform): what the box projection assumes the room is."""
-    from .colour import srgb_to_linear
-    from .cubemap import sample_cube_bilinear
-    from .envdata import CubeFaces, equirect_faces
-    from .transforms import environment_matrix
-
+    cube read in the direction from the capture point): what the box projection assumes
+    the room is."""
     mi = _mitsuba()
-    env = prepared.scene.environment
-    lo, hi, capture = (np.asarray(v, np.float64) for v in env.box)
-    host = prepared.environment
-    data = host.data if isinstance(host.data, CubeFaces) else equirect_faces(host.data, host.size)
-    faces = data.faces[..., :3]
-    lin = srgb_to_linear(faces / 255.0) if faces.dtype == np.uint8 else faces.astype(np.float64)
-    m = environment_matrix(env)
+    lo, hi, capture = (np.asarray(v, np.float64) for v in prepared.scene.environment.box)
+    read = _radiance(prepared)
     centre, half = (lo + hi) / 2, (hi - lo) / 2
     walls = {}
     for axis in range(3):
@@ -93,7 +87,7 @@ def room_walls(prepared: Prepared, texels_per_unit: float = 64.0) -> dict[str, d
             q[..., axis] = plane
             q[..., a] = centre[a] + half[a] * x
             q[..., b] = centre[b] + half[b] * y
-            rgb = sample_cube_bilinear(lin, (q - capture) @ m.T) * env.intensity
+            rgb = read(q - capture)
             frame = np.eye(4)
             frame[:3, 0] = np.eye(3)[a] * half[a]
             frame[:3, 1] = np.eye(3)[b] * half[b]
@@ -204,13 +198,18 @@ def mitsuba_scene(
     return out
 
 
+def render_description(desc: dict, *, samples: int, seed: int = 0) -> np.ndarray:
+    """A `mitsuba_scene` description path-traced: (height, width, 3) float32 linear
+    radiance, row 0 at the top, as vkenv's float output."""
+    mi = _mitsuba()
+    image = mi.render(mi.load_dict(desc), spp=samples, seed=seed)
+    return np.array(image, np.float32)[..., :3]
+
+
 def path_trace(
     scene: Scene, *, samples: int = 64, max_depth: int = 16, seed: int = 0
 ) -> np.ndarray:
-    """The scene path-traced by Mitsuba 3: (height, width, 3) float32 linear radiance,
-    row 0 at the top, as vkenv's float output."""
-    mi = _mitsuba()
+    """The scene path-traced by Mitsuba 3 (`render_description` of `mitsuba_scene`)."""
     with tempfile.TemporaryDirectory(prefix="vkenv-truth-") as tmp:
         desc = mitsuba_scene(scene, Path(tmp), samples=samples, max_depth=max_depth, seed=seed)
-        image = mi.render(mi.load_dict(desc), spp=samples, seed=seed)
-        return np.array(image, np.float32)[..., :3]
+        return render_description(desc, samples=samples, seed=seed)

@@ -63,10 +63,13 @@ def prefiltered_materials(scene: Scene) -> Scene:
     return replace(scene, objects=tuple(objs))
 
 
-def seen_objects(scene: Scene, renderer: Any) -> tuple[np.ndarray, np.ndarray]:
+def seen_objects(
+    scene: Scene, renderer: Any, desc: dict | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Per pixel: the object it shows (-1: none) and the object its reflected ray meets
     first (-1: the environment), from the depth and direction AOVs traced through the
-    scene's meshes by Mitsuba's ray caster."""
+    scene's meshes by Mitsuba's ray caster (``desc``: the scene's `mitsuba_scene`
+    description, if it is made already)."""
     from ..truth import _mitsuba, mitsuba_scene
     from .measure import view_rays
 
@@ -79,8 +82,9 @@ def seen_objects(scene: Scene, renderer: Any) -> tuple[np.ndarray, np.ndarray]:
     t = a["depth"] / np.maximum(rays @ forward, 1e-9)
     hit = np.full(a["object"].shape, -1)
     with tempfile.TemporaryDirectory() as tmp:
+        desc = desc or mitsuba_scene(scene, Path(tmp), samples=1)
         # optimize=False: Mitsuba would merge meshes that share a BSDF into one shape
-        mscene = mi.load_dict(mitsuba_scene(scene, Path(tmp), samples=1), optimize=False)
+        mscene = mi.load_dict(desc, optimize=False)
         for y, x in zip(*np.nonzero(a["object"] >= 0), strict=True):
             p = np.asarray(cam.eye, float) + rays[y, x] * t[y, x]
             d = a["direction"][y, x].astype(float)
@@ -113,15 +117,18 @@ def scene_accuracy(
     """Every approximation of `APPROXIMATIONS` against the path-traced ``scene``: the
     rows, the masks, and the pictures (linear float: each approximation's, ``truth``)."""
     from ..renderer import Renderer
-    from ..truth import path_trace
+    from ..truth import mitsuba_scene, render_description
 
     base = replace(scene, render=replace(scene.render, samples=1, supersample=1))
     say = progress or (lambda m: None)
     say(f"path tracing {base.render.width}x{base.render.height}, {paths} paths a pixel")
-    truth = path_trace(base, samples=paths, max_depth=16)
     boxed = base.environment.box is not None
-    with Renderer(base, context=context, float_output=True) as r:
-        m = masks(*seen_objects(base, r))
+    with tempfile.TemporaryDirectory(prefix="vkenv-truth-") as tmp:
+        # one description (meshes, walls) for the path tracer and the ray caster
+        desc = mitsuba_scene(base, Path(tmp), samples=paths, max_depth=16)
+        truth = render_description(desc, samples=paths)
+        with Renderer(base, context=context, float_output=True) as r:
+            m = masks(*seen_objects(base, r, desc))
     if boxed:  # the room's walls are in the picture too: what the box projection models
         m["background"] = ~m["all"]
     rows, pictures = [], {"truth": truth}
