@@ -103,17 +103,6 @@ def check(field: str, need: int, what: str) -> None:
         )
 
 
-def check_device(field: str, need: int, what: str, heap: int) -> None:
-    """Refuse ``what`` when its ``need`` bytes of device memory exceed the device budget."""
-    budget, source = device_budget(heap)
-    if need > budget:
-        raise MemoryBudgetError(
-            f"{field}: {what} needs {need / MiB:.0f} MiB of device memory, over the "
-            f"device budget of {budget / MiB:.0f} MiB ({source}; the largest heap is "
-            f"{heap / MiB:.0f} MiB); make it smaller, or set {DEVICE_ENV}"
-        )
-
-
 # -- work ---------------------------------------------------------------------------------
 # The most shader work (invocations x environment samples each) one GPU submission
 # carries. lavapipe on two cores evaluates 10^7 to 10^8 samples a second (an mc pixel's
