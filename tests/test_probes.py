@@ -58,6 +58,49 @@ def test_a_probe_shows_the_environment_in_every_direction(ctx, tmp_path):
     assert mirrored.mean() > 10 * err.mean()
 
 
+def test_each_round_draws_a_map_in_one_pass_and_an_object_only_where_it_is_seen(ctx):
+    """All six faces of a map in one render pass over a six-layer target; the speck far
+    down -z is drawn only into the sphere's -z face, the sphere only into the speck's +z."""
+    with Renderer(_two({"source": "sky", "size": 16}, bounces=2), context=ctx) as r:
+        passes = r.info.passes
+    layered = [p for p in passes if p.startswith("render pass") and "6 layers" in p]
+    assert len(layered) == 2 * 2  # rounds x probes
+    assert len([p for p in passes if p.startswith("copy 6 layers")]) == 4
+    meshes = [p for p in passes if "reflect.layered" in p]
+    assert [m.split("layers ")[1].split(":")[0] for m in meshes] == ["5", "4", "5", "4"]
+
+
+def test_a_device_that_cannot_route_draws_to_layers_refuses_bounces(ctx, monkeypatch):
+    from vkenv.errors import GpuError
+
+    before = ctx.content_bytes()
+    monkeypatch.setattr(ctx, "info", replace(ctx.info, layer_output=False))
+    with pytest.raises(GpuError, match=r"render\.bounces: .*VK_EXT_shader_viewport_index_layer"):
+        Renderer(_two({"source": "sky", "size": 16}), context=ctx)
+    assert ctx.content_bytes() == before  # what it had made is destroyed
+
+
+def test_faces_seen_holds_every_point_of_the_sphere():
+    """Points on and in random spheres, each in the face of its major axis: that face is
+    always among those the sphere is drawn into; a small far sphere gets one face."""
+    from vkenv.cubemap import direction_to_face_st
+    from vkenv.gpu.probe import faces_seen
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        centre = rng.normal(size=3) * rng.uniform(0.1, 5.0)
+        radius = float(rng.uniform(0.01, 2.0))
+        seen = set(faces_seen(centre, radius))
+        u = rng.normal(size=(400, 3))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        pts = centre + u * radius * rng.uniform(0, 1, size=(400, 1)) ** (1 / 3)
+        pts = pts[np.linalg.norm(pts, axis=1) > 1e-9]
+        faces, _, _ = direction_to_face_st(pts)
+        assert set(np.unique(faces).tolist()) <= seen, (centre, radius)
+    assert faces_seen(np.array([10.0, 0.3, -0.2]), 0.5) == (0,)
+    assert faces_seen(np.array([0.0, 0.0, 0.1]), 0.5) == tuple(range(6))
+
+
 def test_no_object_can_see_another_no_probes(ctx):
     one = scene_from_dict({"render": {"bounces": 2}, "objects": [{"shape": "knot"}]})
     with Renderer(one, context=ctx) as r:
@@ -174,3 +217,80 @@ def test_dynamic_maps_beat_the_environment_alone_in_every_scene(ctx, name):
     by = {r.bounces: r for r in rows if r.rough == "lecture" and r.bounces in (0, 1)}
     plain = next(r for r in rows if r.bounces == 0 and r.rough == "lecture" and "box" not in r.name)
     assert by[1].errors["other"] < 0.95 * plain.errors["other"], (by[1].errors, plain.errors)
+
+
+def _room_pair(**render):
+    """A mirror sphere off the room's capture point and a speck it cannot see much of."""
+    return scene_from_dict(
+        {
+            "camera": {"eye": [1.2, 1.0, 3.4], "target": [1.4, 0.4, 0.8], "fov_y": 45},
+            "environment": {"source": "room", "size": 64, "box_min": [-4, -1, -4],
+                            "box_max": [4, 3, 4], "capture": [0, 1, 0]},
+            "render": {"width": 96, "height": 72, "samples": 1, "probe_size": 64, **render},
+            "objects": [
+                {"shape": "sphere", "position": [1.5, 0.3, 1.0], "scale": 0.8,
+                 "material": {"model": "mirror"}},
+                {"shape": "sphere", "position": [-3.5, 2.5, -3.5], "scale": 0.02},
+            ],
+        }
+    )  # fmt: skip
+
+
+def test_a_dynamic_map_in_a_room_is_read_box_projected_from_its_objects_centre(ctx):
+    """Inside a local environment a dynamic map (captured at the sphere's centre, off the
+    room's capture point) read in the room's box gives the box-projected environment back:
+    the probe sees the walls the room's cube shows, from where it is. Read as distant
+    (probe_box = none) the same map puts the walls in the wrong place."""
+    alone = _room_pair()  # bounces 0: the environment, box-projected
+    pics = {}
+    for name, scene in {
+        "environment": alone,
+        "auto": replace(alone, render=replace(alone.render, bounces=1)),
+        "none": replace(alone, render=replace(alone.render, bounces=1, probe_box="none")),
+    }.items():
+        with Renderer(scene, context=ctx, float_output=True) as r:
+            pics[name] = r.render()
+            if name != "environment":
+                assert r.plan.probes == (0, 1)
+    sphere = pics["environment"][..., 3] > 0.999
+    ref = pics["environment"][..., :3]
+    err = {k: np.abs(pics[k][..., :3] - ref).max(axis=-1)[sphere] for k in ("auto", "none")}
+    # the probe's 64² faces against the room's 64² cube: resolution at the grid lines
+    # (measured: mean 0.0036, 1.0% of the pixels off by > 0.05; as distant 0.022, 14.4%)
+    off = {k: float((v > 0.05).mean()) for k, v in err.items()}
+    assert err["auto"].mean() < 0.006 and off["auto"] < 0.02, (err["auto"].mean(), off)
+    assert off["auto"] * 5 < off["none"], off
+    assert err["auto"].mean() * 4 < err["none"].mean()
+
+
+def test_the_probe_box_is_the_environments_the_objects_bounds_or_a_given_one():
+    from vkenv.prepare import prepare, probe_box
+
+    scene = _room_pair(bounces=1)
+    p = prepare(scene)
+    assert probe_box(scene, p.objects, p.meshes) == ((-4.0, -1.0, -4.0), (4.0, 3.0, 4.0))
+    bounds = replace(scene, render=replace(scene.render, probe_box="bounds"))
+    lo, hi = probe_box(bounds, p.objects, p.meshes)
+    assert np.allclose(lo, (-3.52, -0.5, -3.52), atol=1e-6)
+    assert np.allclose(hi, (2.3, 2.52, 1.8), atol=1e-6)
+    given = replace(scene, render=replace(scene.render, probe_box_min=(-1, -1, -1),
+                                          probe_box_max=(5, 5, 5)))  # fmt: skip
+    assert probe_box(given, p.objects, p.meshes) == ((-1, -1, -1), (5, 5, 5))
+    assert probe_box(replace(scene, render=replace(scene.render, probe_box="none")),
+                     p.objects, p.meshes) is None  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "render, field",
+    [
+        ({"probe_box_min": [0, 0, 0]}, "probe_box_max"),
+        ({"probe_box_min": [0, 0, 0], "probe_box_max": [1, -1, 1]}, "probe_box_max"),
+        ({"probe_box_min": [0, 0, 0], "probe_box_max": [1, 1, 1], "probe_box": "none"},
+         "probe_box"),
+    ],
+)  # fmt: skip
+def test_a_bad_probe_box_is_refused_naming_the_field(render, field):
+    from vkenv import SceneError
+
+    with pytest.raises(SceneError, match=f"render.{field}"):
+        scene_from_dict({"render": render})

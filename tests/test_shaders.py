@@ -65,7 +65,7 @@ def reflected(program: str) -> list[list]:
 
 
 def test_graphics_interface_matches_the_renderer():
-    from vkenv.plan import FRAME_BYTES
+    from vkenv.plan import CAPTURE_BYTES, FRAME_BYTES
     from vkenv.prepare import OBJECT_PUSH_BYTES
     from vkenv.renderer import FRAME_BINDINGS
 
@@ -78,7 +78,11 @@ def test_graphics_interface_matches_the_renderer():
         assert set(map(tuple, reflected(program))) <= set(map(tuple, used)), program
     assert frag["push_bytes"] == manifest_interface("reflect.vert")["push_bytes"]
     assert frag["push_bytes"] == OBJECT_PUSH_BYTES
-    assert frag["uniform_blocks"] == {"Frame": FRAME_BYTES}
+    assert frag["uniform_blocks"] == {"Frame": FRAME_BYTES, "Capture": CAPTURE_BYTES}
+    # the layered variant (a dynamic cube map's six faces at once) holds six frames
+    layered = manifest_interface("reflect.layered.frag")
+    assert layered["uniform_blocks"] == {"Frame": 6 * FRAME_BYTES, "Capture": CAPTURE_BYTES}
+    assert reflected("reflect.layered.frag") == binding_kinds(FRAME_BINDINGS)
     assert frag["specialization"] == {"MATERIAL": 0, "TONEMAP": 1, "SAMPLES": 2, "FILTERED": 3}
     assert manifest_interface("skybox.frag")["specialization"] == {"TONEMAP": 1}
 

@@ -151,7 +151,9 @@ def test_scene_accuracy_writes_its_report(tmp_path):
     assert "| environment only (the lecture) |" in text and "| dynamic maps, 3 bounces |" in text
     with open(tmp_path / "s.csv") as f:
         rows = {r["approximation"]: r for r in csv.DictReader(f)}
-    assert len(rows) == 6
+    from vkenv.accuracy.scene import APPROXIMATIONS
+
+    assert list(rows) == [a[0] for a in APPROXIMATIONS]
     lecture = float(rows["environment only (the lecture)"]["error_other"])
     dynamic = float(rows["dynamic maps, 1 bounce"]["error_other"])
     assert dynamic < lecture

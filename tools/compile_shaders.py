@@ -11,6 +11,11 @@ interface as SPIR-V reflection (`spirv-cross --reflect`) sees it: descriptor bin
 push-constant bytes, uniform block sizes and specialisation constant ids. tests/test_shaders.py
 holds the Python side against that interface. `--check` needs neither glslang nor
 spirv-cross, so CI can run it anywhere.
+
+Every graphics stage is also compiled with ``-DLAYERED -DLAYERED_VERT`` (or ``_FRAG``) as
+``NAME.layered.STAGE``: the variant the renderer draws the six faces of a dynamic cube map
+with, in one render pass over a six-layer target, each draw instanced six times; instance
+f goes to layer f and reads face f's frame (frame.glsl).
 """
 
 from __future__ import annotations
@@ -34,8 +39,25 @@ TARGET_ENV = "vulkan1.1"
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
 
 
-def programs() -> list[Path]:
-    return sorted(p for p in GLSL.iterdir() if p.suffix in STAGE_SUFFIXES)
+GRAPHICS_SUFFIXES = (".vert", ".frag")
+VARIANTS = {"layered": ("LAYERED",)}  # variant -> its defines, and VARIANT_STAGE (LAYERED_VERT)
+
+
+class Program:
+    """One SPIR-V program: a stage file compiled with some defines, named ``name``."""
+
+    def __init__(self, stage: Path, variant: str | None = None):
+        self.stage, self.variant = stage, variant
+        stage_define = f"{variant.upper()}_{stage.suffix[1:].upper()}" if variant else ""
+        self.defines = (*VARIANTS[variant], stage_define) if variant else ()
+        self.name = f"{stage.stem}.{variant}{stage.suffix}" if variant else stage.name
+
+
+def programs() -> list[Program]:
+    stages = sorted(p for p in GLSL.iterdir() if p.suffix in STAGE_SUFFIXES)
+    out = [Program(s) for s in stages]
+    out += [Program(s, v) for s in stages if s.suffix in GRAPHICS_SUFFIXES for v in VARIANTS]
+    return sorted(out, key=lambda p: p.name)
 
 
 def sources(stage: Path) -> list[Path]:
@@ -51,28 +73,31 @@ def sources(stage: Path) -> list[Path]:
     return seen
 
 
-def source_hash(stage: Path) -> str:
+def source_hash(prog: Program) -> str:
     h = hashlib.sha256()
-    for p in sources(stage):
+    for d in prog.defines:
+        h.update(b"-D" + d.encode() + b"\0")
+    for p in sources(prog.stage):
         h.update(p.relative_to(GLSL).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()
 
 
-def compile_one(stage: Path, out: Path) -> None:
+def compile_one(prog: Program, out: Path) -> None:
     glslang = shutil.which("glslangValidator")
     if glslang is None:
         sys.exit("glslangValidator not found: apt-get install glslang-tools")
-    cmd = [glslang, "-V", "--target-env", TARGET_ENV, "-o", str(out), str(stage)]
+    defines = [f"-D{d}" for d in prog.defines]
+    cmd = [glslang, "-V", "--target-env", TARGET_ENV, *defines, "-o", str(out), str(prog.stage)]
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
-        sys.exit(f"{stage.name}: glslang failed:\n{res.stdout}{res.stderr}")
+        sys.exit(f"{prog.name}: glslang failed:\n{res.stdout}{res.stderr}")
     val = shutil.which("spirv-val")
     if val:
         res = subprocess.run(
             [val, "--target-env", TARGET_ENV, str(out)], capture_output=True, text=True, check=False
         )
         if res.returncode != 0:
-            sys.exit(f"{stage.name}: spirv-val failed:\n{res.stdout}{res.stderr}")
+            sys.exit(f"{prog.name}: spirv-val failed:\n{res.stdout}{res.stderr}")
 
 
 # spirv-cross's reflection lists, and vkenv's name of each descriptor kind.
@@ -119,15 +144,15 @@ def check() -> int:
     manifest = load_manifest()
     stale = []
     names = {p.name for p in programs()}
-    for stage in programs():
-        entry = manifest.get(stage.name)
-        spv = SPV / f"{stage.name}.spv"
+    for prog in programs():
+        entry = manifest.get(prog.name)
+        spv = SPV / f"{prog.name}.spv"
         if entry is None or not spv.is_file():
-            stale.append(f"{stage.name}: no compiled SPIR-V")
-        elif entry["source_sha256"] != source_hash(stage):
-            stale.append(f"{stage.name}: source changed since it was compiled")
+            stale.append(f"{prog.name}: no compiled SPIR-V")
+        elif entry["source_sha256"] != source_hash(prog):
+            stale.append(f"{prog.name}: source changed since it was compiled")
         elif entry["spv_sha256"] != hashlib.sha256(spv.read_bytes()).hexdigest():
-            stale.append(f"{stage.name}.spv: edited by hand or corrupt")
+            stale.append(f"{prog.name}.spv: edited by hand or corrupt")
     stale += [f"{n}: compiled program has no source" for n in manifest if n not in names]
     for line in stale:
         print(f"stale: {line}")
@@ -142,24 +167,25 @@ def build(force: bool) -> int:
     SPV.mkdir(parents=True, exist_ok=True)
     manifest = load_manifest()
     fresh = {}
-    for stage in programs():
-        digest = source_hash(stage)
-        spv = SPV / f"{stage.name}.spv"
-        old = manifest.get(stage.name)
+    for prog in programs():
+        digest = source_hash(prog)
+        spv = SPV / f"{prog.name}.spv"
+        old = manifest.get(prog.name)
         if not force and old and old["source_sha256"] == digest and spv.is_file():
-            fresh[stage.name] = old
+            fresh[prog.name] = old
             continue
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / spv.name
-            compile_one(stage, out)
+            compile_one(prog, out)
             shutil.copyfile(out, spv)
-        fresh[stage.name] = {
-            "sources": [p.relative_to(GLSL).as_posix() for p in sources(stage)],
+        fresh[prog.name] = {
+            "sources": [p.relative_to(GLSL).as_posix() for p in sources(prog.stage)],
+            "defines": list(prog.defines),
             "source_sha256": digest,
             "spv_sha256": hashlib.sha256(spv.read_bytes()).hexdigest(),
             "interface": interface(spv),
         }
-        print(f"compiled {stage.name} -> shaders/spv/{spv.name}")
+        print(f"compiled {prog.name} -> shaders/spv/{spv.name}")
     for name in set(manifest) - set(fresh):
         (SPV / f"{name}.spv").unlink(missing_ok=True)
     MANIFEST.write_text(json.dumps(fresh, indent=2, sort_keys=True) + "\n")

@@ -31,7 +31,8 @@ from .scene import Scene
 
 CONVEX_SHAPES = ("sphere", "cube")
 # The Frame uniform block (shaders/glsl/frame.glsl): five mat4 and six vec4.
-FRAME_BYTES = 5 * 64 + 6 * 16
+FRAME_BYTES = 5 * 64 + 3 * 16
+CAPTURE_BYTES = 3 * 16  # frame.glsl's Capture block: where a set's cube maps were captured
 
 
 @dataclass(frozen=True)
@@ -219,6 +220,12 @@ def _target_items(scene: Scene, target: str, depth: bool, why_depth: str) -> lis
             group="target",
         ),
         Item("frame uniforms", True, "camera matrices and exposure", FRAME_BYTES),
+        Item(
+            "environment capture block",
+            True,
+            "its box and capture point (zeros: distant)",
+            CAPTURE_BYTES,
+        ),
     ]
 
 
@@ -333,12 +340,22 @@ def probed_objects(scene: Scene) -> tuple[tuple[int, ...], str]:
         return (), "no object can see another (one object)"
     if scene.render.color == "lecture":
         return (), "render.color = lecture: its UNORM mode reads the environment only"
-    if scene.environment.box is not None:
-        return (), "a local environment (box_min, box_max): not combined with dynamic maps yet"
     picked = tuple(i for i, o in enumerate(objs) if o.material.spec.probes)
     if not picked:
         return (), "no object's material reads a cube map (prefiltered reads the environment's)"
     return picked, f"{len(objs)} objects see each other; {scene.render.bounces} round(s)"
+
+
+def probe_box_rule(scene: Scene) -> str:
+    """How the dynamic cube maps are read (`vkenv.prepare.probe_box` computes the box)."""
+    r = scene.render
+    if r.probe_box_min is not None:
+        return f"box projected in the given box {list(r.probe_box_min)} .. {list(r.probe_box_max)}"
+    if r.probe_box == "bounds":
+        return "box projected in the box holding every object"
+    if r.probe_box == "auto" and scene.environment.box is not None:
+        return "box projected in the environment's box"
+    return "read as distant"
 
 
 def probe_sets(rounds: int) -> int:
@@ -363,18 +380,19 @@ def _probe_items(scene: Scene, probes: tuple[int, ...], why: str) -> list[Item]:
     ]
     items.append(
         Item(
-            f"probe face target {n}x{n} ({PROBE_FORMAT}, depth, readback)",
+            f"probe face target {n}x{n}x6 ({PROBE_FORMAT}, depth)",
             True,
-            "each face is drawn here, then copied into its cube",
-            2 * image_bytes(n, n, PROBE_FORMAT) + image_bytes(n, n, DEPTH_FORMAT),
+            "the six faces are drawn here in one pass, then copied into the cube",
+            6 * (image_bytes(n, n, PROBE_FORMAT) + image_bytes(n, n, DEPTH_FORMAT)),
         )
     )
     items.append(
         Item(
-            "probe face uniforms",
+            "probe face uniforms and capture blocks",
             True,
-            "a camera for each face of each dynamic cube map",
-            6 * len(probes) * FRAME_BYTES,
+            "a camera for each face of each dynamic cube map, and the box it is read as "
+            f"({probe_box_rule(scene)})",
+            len(probes) * (6 * FRAME_BYTES + CAPTURE_BYTES),
         )
     )
     return items
@@ -433,7 +451,10 @@ def frame_passes(plan: Plan) -> list[str]:
     draws = [d for d in plan.draw_order if d != "skybox" or plan.skybox]
     resolve = [f"resolve x{plan.samples}"] if plan.samples > 1 else []
     probes = (
-        [f"dynamic cube maps ({plan.rounds} round(s) x {len(plan.probes)} x 6 faces, mips)"]
+        [
+            f"dynamic cube maps ({plan.rounds} round(s) x {len(plan.probes)}: "
+            "6 faces in one pass, mips)"
+        ]
         if plan.probes
         else []
     )

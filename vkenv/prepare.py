@@ -9,7 +9,7 @@ they drive, and nothing below this stage loads a file or makes a choice of its o
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -21,7 +21,7 @@ from .envdata import HostEnvironment, host_environment
 from .environment import load_environment
 from .formats import mip_levels
 from .ggx import PrefilterLayout
-from .plan import Plan, make_plan
+from .plan import CAPTURE_BYTES, Plan, make_plan
 from .scene import Camera, Scene, SceneObject
 from .transforms import environment_matrix, look_at, model_matrix, perspective, to_std140
 
@@ -227,15 +227,44 @@ def frame_uniforms(
         + np.array(layout, np.float32).tobytes()
         + to_std140(lookup)
         + env
-        + box_uniforms(scene)
     )
 
 
-def box_uniforms(scene: Scene) -> bytes:
-    """The local environment's box (lowest corner, w 1 when there is one; highest corner;
-    capture point) for frame.glsl's box_project; zeros for a distant environment."""
-    box = scene.environment.box
+def capture_uniforms(box: tuple | None) -> bytes:
+    """frame.glsl's Capture block for a map captured inside ``box`` = (lowest corner,
+    highest corner, capture point): w 1 on the lowest corner when there is a box; zeros
+    for a distant one (None)."""
     if box is None:
-        return bytes(48)
-    lo, hi, capture = box
-    return np.array([*lo, 1.0, *hi, 0.0, *capture, 0.0], np.float32).tobytes()
+        return bytes(CAPTURE_BYTES)
+    lo, hi, point = box
+    return np.array([*lo, 1.0, *hi, 0.0, *point, 0.0], np.float32).tobytes()
+
+
+def box_uniforms(scene: Scene) -> bytes:
+    """The Capture block of the scene's environment (its box, if it is a local one)."""
+    return capture_uniforms(scene.environment.box)
+
+
+def world_corners(positions: np.ndarray, model: np.ndarray) -> np.ndarray:
+    """(8, 3) float64: the corners of the mesh ``positions``' bounding box placed by
+    ``model`` (the world-space box they span holds the placed mesh)."""
+    lo, hi = positions.min(axis=0).astype(np.float64), positions.max(axis=0).astype(np.float64)
+    corners = np.array([[(lo, hi)[(k >> a) & 1][a] for a in range(3)] for k in range(8)])
+    m = np.asarray(model, np.float64)
+    return corners @ m[:3, :3].T + m[:3, 3]
+
+
+def probe_box(scene: Scene, objects: Sequence[PreparedObject], meshes: Mapping) -> tuple | None:
+    """(lowest, highest corner) of the box the dynamic cube maps are read as, or None
+    (distant): render.probe_box_min/max if given; else render.probe_box: auto, the
+    environment's box if it has one; bounds, the box holding every placed object."""
+    r = scene.render
+    if r.probe_box_min is not None:
+        return tuple(r.probe_box_min), tuple(r.probe_box_max)
+    if r.probe_box == "none":
+        return None
+    if r.probe_box == "auto":
+        box = scene.environment.box
+        return (tuple(box[0]), tuple(box[1])) if box is not None else None
+    pts = np.concatenate([world_corners(meshes[o.mesh_key].positions, o.model) for o in objects])
+    return tuple(pts.min(axis=0).tolist()), tuple(pts.max(axis=0).tolist())

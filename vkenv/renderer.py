@@ -17,8 +17,8 @@ import numpy as np
 
 from .errors import GpuError, SceneError
 from .materials import Material
-from .plan import FRAME_BYTES
-from .prepare import OBJECT_PUSH_BYTES, Prepared, frame_uniforms, prepare
+from .plan import CAPTURE_BYTES, FRAME_BYTES
+from .prepare import OBJECT_PUSH_BYTES, Prepared, box_uniforms, frame_uniforms, prepare
 from .scene import Camera, Scene
 from .transforms import orbit
 
@@ -48,6 +48,7 @@ FRAME_BINDINGS = (
     (1, "sampler", ("vert", "frag")),
     (2, "sampler", ("frag",)),
     (3, "storage-buffer", ("frag",)),
+    (4, "uniform", ("vert", "frag")),
 )
 
 
@@ -216,6 +217,11 @@ class Renderer:
         self.descriptors.write_image(1, self.cube.view, self.cube.sampler)
         self.prefiltered = None
         self.descriptors.write_image(2, self.cube.view, self.cube.sampler)
+        self.env_capture = self._own(
+            Buffer(ctx, "environment-capture", CAPTURE_BYTES, ("uniform",), host=True)
+        )
+        self.env_capture.write(box_uniforms(sc))
+        self.descriptors.write_uniform(4, self.env_capture, CAPTURE_BYTES)
         self.lights = None
         self._aov = False  # set while aovs() records its passes (no skybox, clear alpha 0)
         self._lights_from: Any = None  # the prefiltered map whose bright texels are written
@@ -238,25 +244,39 @@ class Renderer:
         self.info.tonemap = self.tonemap
 
     def _build_probes(self) -> None:
-        """The dynamic cube maps (`vkenv.gpu.probe`), their face target and one uniform
-        buffer a face: the cameras sit at the objects' centres and never move."""
+        """The dynamic cube maps (`vkenv.gpu.probe`), their six-layer face target and one
+        uniform buffer a probe holding its six faces' frames: the cameras sit at the
+        objects' centres and never move."""
+        if not self.ctx.info.layer_output:
+            raise GpuError(
+                f"render.bounces: device {self.ctx.info.name} cannot route a draw to a layer "
+                "(no VK_EXT_shader_viewport_index_layer), which dynamic cube maps need"
+            )
+        from .formats import PROBE_FORMAT
         from .gpu.probe import ProbeCube
         from .gpu.resources import Buffer
         from .gpu.target import RenderTarget
         from .plan import probe_sets
 
         n = self.scene.render.probe_size
-        self._probe_target = self._own(RenderTarget(self.ctx, n, n, "rgba16f", 1, depth=True))
+        self._probe_target = self._own(
+            RenderTarget(self.ctx, n, n, PROBE_FORMAT, 1, depth=True, layers=6)
+        )
         self._probes = [
             [self._own(ProbeCube(self.ctx, n, f"probe{i}-{s}")) for i in self.plan.probes]
             for s in range(probe_sets(self.plan.rounds))
         ]
         self._probe_uniforms = {
-            (i, f): self._own(
-                Buffer(self.ctx, f"probe{i}-face{f}", FRAME_BYTES, ("uniform",), host=True)
+            i: self._own(
+                Buffer(self.ctx, f"probe{i}-faces", 6 * FRAME_BYTES, ("uniform",), host=True)
             )
             for i in self.plan.probes
-            for f in range(6)
+        }
+        self._probe_captures = {
+            i: self._own(
+                Buffer(self.ctx, f"probe{i}-capture", CAPTURE_BYTES, ("uniform",), host=True)
+            )
+            for i in self.plan.probes
         }
         self._probe_sets: dict[tuple, Any] = {}
 
@@ -265,14 +285,19 @@ class Renderer:
         environment turned by ``turn`` as the frame's is (a spinning turntable)."""
         self._probe_turn = turn
         from .gpu.probe import face_camera
+        from .prepare import capture_uniforms, probe_box
 
         sc, n = self.scene, self.scene.render.probe_size
         face_scene = replace(
             sc, render=replace(sc.render, width=n, height=n, exposure=1.0, supersample=1)
         )
         pre = self.prefiltered.layout if self.prefiltered is not None else None
+        box = probe_box(sc, self.prepared.objects, self.prepared.meshes)
         for i in self.plan.probes:
             centre = np.asarray(self.prepared.objects[i].model)[:3, 3]
+            at = (*box, tuple(centre.tolist())) if box is not None else None
+            self._probe_captures[i].write(capture_uniforms(at))
+            faces = []
             for f in range(6):
                 forward, up = face_camera(f)
                 cam = replace(
@@ -283,30 +308,33 @@ class Renderer:
                     fov_y=90.0,
                     near=min(sc.camera.near, 1e-3),
                 )
-                self._probe_uniforms[i, f].write(frame_uniforms(face_scene, cam, pre, turn))
+                faces.append(frame_uniforms(face_scene, cam, pre, turn))
+            self._probe_uniforms[i].write(b"".join(faces))
 
-    def _set_for(self, uniforms: Any, cube: Any) -> Any:
+    def _set_for(self, uniforms: Any, cube: Any, capture: Any) -> Any:
         """The descriptor set reading ``uniforms`` and the cube ``cube`` (a probe, or the
-        environment), made once and kept."""
+        environment) captured as ``capture`` says, made once and kept."""
         from .gpu.pipelines import DescriptorSet
 
-        key = (id(uniforms), id(cube))
+        key = (id(uniforms), id(cube), id(capture))
         if key not in self._probe_sets:
             d = self._own(DescriptorSet(self.ctx, "probe-descriptors", self.set_layout))
-            d.write_uniform(0, uniforms, FRAME_BYTES)
+            d.write_uniform(0, uniforms, uniforms.size)
             d.write_image(1, cube.view, cube.sampler)
             pre = self.prefiltered or self.cube
             d.write_image(2, pre.view, pre.sampler)
             d.write_uniform(3, self.lights, self.lights.size, "storage-buffer")
+            d.write_uniform(4, capture, CAPTURE_BYTES)
             self._probe_sets[key] = d
         return self._probe_sets[key]
 
     def _probe_passes(self, prepared: Prepared, meshes: list[tuple]) -> list[Any]:
-        """Every round of every probe: six face passes (all other objects, each reading
-        its own map of the round before, or the environment in the first round, and the
-        skybox), each copied into its face, then the map's mip chain."""
-        from .gpu.frame import FullScreenDraw, MeshDraw, ProbeFaceRecord, RenderPassRecord
-        from .prepare import TONEMAP_CODES
+        """Every round of every probe: one pass drawing its six faces at once (all other
+        objects, each reading its own map of the round before, or the environment in the
+        first round, and the skybox), copied into the cube, then the map's mip chain."""
+        from .gpu.frame import FullScreenDraw, MeshDraw, ProbeUpdateRecord, RenderPassRecord
+        from .gpu.probe import bounding_sphere, faces_seen
+        from .prepare import TONEMAP_CODES, world_corners
 
         target, probes = self._probe_target, self.plan.probes
         linear = TONEMAP_CODES["none"]
@@ -316,34 +344,34 @@ class Renderer:
             self._pipeline("reflect", (p.constants[0], linear, *p.constants[2:]), p.closed, target)
             for p in prepared.objects
         ]
+        # each object is drawn only into the faces it can be seen in from each probe
+        spheres = [bounding_sphere(world_corners(prepared.meshes[p.mesh_key].positions, p.model))
+                   for p in prepared.objects]  # fmt: skip
+        centres = [np.asarray(p.model)[:3, 3] for p in prepared.objects]
         passes: list[Any] = []
         for k in range(self.plan.rounds):
             write = self._probes[k % len(self._probes)]
             read = self._probes[(k - 1) % len(self._probes)] if k else None
             for slot, i in enumerate(probes):
-                for f in range(6):
-                    ubo = self._probe_uniforms[i, f]
-                    draws: list[Any] = []
-                    for j, p in enumerate(prepared.objects):
-                        if j == i:
-                            continue
-                        vb, ib, count = meshes[j]
-                        src = (
-                            read[probes.index(j)] if read is not None and j in probes else self.cube
-                        )
-                        own = self._set_for(ubo, src)
-                        draws.append(MeshDraw(pipes[j], vb, ib, count, p.push, own))
-                    if self._skybox is not None:
-                        draws.append(FullScreenDraw(sky))
-                    base = self._set_for(ubo, self.cube)
-                    passes.append(
-                        RenderPassRecord(
-                            target, (0.0, 0.0, 0.0, 1.0), self.layout, base, tuple(draws)
-                        )
-                    )
-                    passes.append(
-                        ProbeFaceRecord(write[slot], target, f, start=f == 0, chain=f == 5)
-                    )
+                ubo = self._probe_uniforms[i]
+                draws: list[Any] = []
+                for j, p in enumerate(prepared.objects):
+                    faces = faces_seen(spheres[j][0] - centres[i], spheres[j][1])
+                    if j == i or not faces:
+                        continue
+                    vb, ib, count = meshes[j]
+                    if read is not None and j in probes:  # its map of the round before
+                        own = self._set_for(ubo, read[probes.index(j)], self._probe_captures[j])
+                    else:
+                        own = self._set_for(ubo, self.cube, self.env_capture)
+                    draws.append(MeshDraw(pipes[j], vb, ib, count, p.push, own, faces))
+                if self._skybox is not None:
+                    draws.append(FullScreenDraw(sky))
+                base = self._set_for(ubo, self.cube, self.env_capture)
+                passes.append(
+                    RenderPassRecord(target, (0.0, 0.0, 0.0, 1.0), self.layout, base, tuple(draws))
+                )
+                passes.append(ProbeUpdateRecord(write[slot], target))
         return passes
 
     def _planned_light_rows(self) -> int:
@@ -433,7 +461,8 @@ class Renderer:
             pipeline = self._pipeline("reflect", p.constants, p.closed)
             own = None
             if i in self.plan.probes and not self._aov:  # reads its own dynamic cube map
-                own = self._set_for(self.frame_buffer, final[self.plan.probes.index(i)])
+                probe = final[self.plan.probes.index(i)]
+                own = self._set_for(self.frame_buffer, probe, self._probe_captures[i])
             objects.append(MeshDraw(pipeline, vb, ib, count, p.push, own))
         draws: dict[str, tuple] = {"objects": tuple(objects), "skybox": ()}
         if self._skybox is not None and not self._aov:
@@ -544,16 +573,19 @@ class Renderer:
 
         target = target or self.target
         depth = self.plan.depth if target is self.target else True
+        mesh = program == "reflect"
+        # a layered target is drawn with the variants that route each instance to a layer
+        program = f"{program}.layered" if target.layers > 1 else program
         key = GraphicsKey(
             vertex=f"{program}.vert",
             fragment=f"{program}.frag",
             constants=constants,
             color_format=target.color_format,
             samples=target.samples,
-            vertex_input=program == "reflect",
+            vertex_input=mesh,
             cull_back=cull_back,
             depth_test=depth,
-            depth_write=depth and program == "reflect",
+            depth_write=depth and mesh,
         )
         if key not in self._pipelines:
             modules = {}

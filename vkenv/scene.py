@@ -305,13 +305,40 @@ class RenderSettings:
     probe_size: int = spec_field(
         128, Spec("integer", "face size of the dynamic cube maps", lo=4, hi=2048)
     )
+    probe_box: str = spec_field(
+        "auto",
+        Spec(
+            "choice",
+            "the box a dynamic cube map is read as (box projection from its object's centre): "
+            "auto, the environment's box if it has one, else none; bounds, the box holding "
+            "every object; none, read as distant",
+            choices=("auto", "bounds", "none"),
+        ),
+    )
+    probe_box_min: tuple[float, float, float] | None = spec_field(
+        None, Spec("vec3", "a given box for the dynamic cube maps: lowest corner", none_ok=True)
+    )
+    probe_box_max: tuple[float, float, float] | None = spec_field(
+        None, Spec("vec3", "a given box for the dynamic cube maps: highest corner", none_ok=True)
+    )
 
     def __post_init__(self) -> None:
         check_instance(self)
 
     @classmethod
     def cross_check(cls, values: dict, at: Where) -> None:
-        pass
+        lo, hi = values.get("probe_box_min"), values.get("probe_box_max")
+        if (lo is None) != (hi is None):
+            at.fail("a given probe box needs both probe_box_min and probe_box_max", "probe_box_max")
+        if lo is None:
+            return
+        if not all(a < b for a, b in zip(lo, hi, strict=True)):
+            at.fail(
+                f"must exceed probe_box_min {list(lo)} in every component, got {list(hi)}",
+                "probe_box_max",
+            )
+        if values.get("probe_box", "auto") != "auto":
+            at.fail("a given box (probe_box_min, probe_box_max) goes with auto", "probe_box")
 
 
 @dataclass(frozen=True)

@@ -1,12 +1,34 @@
 // Shared interface of the graphics shaders (mirrored by vkenv/renderer.py FRAME_BINDINGS,
 // checked against SPIR-V reflection by tests/test_shaders.py):
-//   set 0, binding 0: Frame uniform block (std140), per frame
+//   set 0, binding 0: Frame uniform block (std140), per frame (per face: LAYERED)
 //   set 0, binding 1: samplerCube env, the environment with its full mip chain
+//   set 0, binding 4: Capture uniform block, where binding 1's map was captured
 // Specialization constant 1: TONEMAP (tonemap.glsl), applied after exposure.
 #ifndef VKENV_FRAME_GLSL
 #define VKENV_FRAME_GLSL
 
-layout(set = 0, binding = 0, std140) uniform Frame {
+// Compiled with LAYERED (tools/compile_shaders.py) for the six faces of a dynamic cube map
+// drawn at once: every draw is instanced six times, the vertex stage sends instance f to
+// layer f (ROUTE_TO_LAYER), and both stages read face f's camera from a block of six
+// frames. Otherwise the block holds the one frame.
+#ifdef LAYERED
+#define FRAME_VIEWS 6
+#ifdef LAYERED_VERT
+#extension GL_ARB_shader_viewport_layer_array : require
+layout(location = 7) flat out int frame_layer;
+#define FRAME_VIEW gl_InstanceIndex
+#define ROUTE_TO_LAYER() gl_Layer = gl_InstanceIndex; frame_layer = gl_InstanceIndex
+#else
+layout(location = 7) flat in int frame_layer;
+#define FRAME_VIEW frame_layer
+#endif
+#else
+#define FRAME_VIEWS 1
+#define FRAME_VIEW 0
+#define ROUTE_TO_LAYER()
+#endif
+
+struct FrameData {
     mat4 view;       // world -> eye
     mat4 proj;       // eye -> Vulkan clip (y down, reversed depth)
     mat4 inv_view;   // eye -> world: turns eye-space reflections into lookup vectors
@@ -17,12 +39,30 @@ layout(set = 0, binding = 0, std140) uniform Frame {
     mat4 env_from_world;  // world direction -> where the environment data is read
                           // (vkenv.transforms.environment_matrix: rotation, up, mirror)
     vec4 environment;     // x: the environment's intensity
-    vec4 box_min;         // a local environment (vkenv.prepare.box_uniforms): its box's
-    vec4 box_max;         // lowest corner (w 1 when there is one), highest corner,
-    vec4 capture;         // and the point it was captured from; all 0 when it is distant
-} frame;
+};
+
+layout(set = 0, binding = 0, std140) uniform Frame {
+    FrameData views[FRAME_VIEWS];
+} frames;
+
+// `camera` is the camera (view, proj, inv_view, inv_proj) of the face being drawn, `frame`
+// everything the faces share (the first's): in the layered variant only the camera is
+// read at the face's index, which a fragment shader pays for on every read.
+#define camera frames.views[FRAME_VIEW]
+#define frame frames.views[0]
 
 layout(set = 0, binding = 1) uniform samplerCube env;
+
+// Where the cube maps of this set (binding 1, and 2 made from it) were captured, when
+// they hold a local environment (vkenv.prepare.box_uniforms): the box's lowest corner
+// (w 1 when there is one), highest corner, and the capture point; all 0 when distant.
+// The environment's for the skybox and what reads the environment; a dynamic cube
+// map's (its box, captured at its object's centre) for the object that reads it.
+layout(set = 0, binding = 4, std140) uniform Capture {
+    vec4 box_min;
+    vec4 box_max;
+    vec4 point;
+} capture;
 
 // The direction the environment (and every map made from it) is read at for a world one.
 vec3 env_lookup(vec3 world) {
@@ -34,14 +74,14 @@ vec3 env_lookup(vec3 world) {
 // what the capture point sees in that direction. A distant environment: d itself. A
 // point outside the box looks from where it is (t clamped at 0).
 vec3 box_project(vec3 p, vec3 d) {
-    if (frame.box_min.w == 0.0) {
+    if (capture.box_min.w == 0.0) {
         return d;
     }
     vec3 safe = mix(vec3(1e-20), vec3(-1e-20), lessThan(d, vec3(0.0)));
     vec3 inv = 1.0 / mix(d, safe, lessThan(abs(d), vec3(1e-20)));
-    vec3 far_t = max((frame.box_max.xyz - p) * inv, (frame.box_min.xyz - p) * inv);
+    vec3 far_t = max((capture.box_max.xyz - p) * inv, (capture.box_min.xyz - p) * inv);
     float t = max(min(min(far_t.x, far_t.y), far_t.z), 0.0);
-    return p + d * t - frame.capture.xyz;
+    return p + d * t - capture.point.xyz;
 }
 
 layout(constant_id = 1) const int TONEMAP = 0;

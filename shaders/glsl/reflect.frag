@@ -44,9 +44,9 @@ layout(location = 0) out vec4 out_colour;
 
 void main() {
     vec3 r = safe_reflect(eye_position, eye_normal, gl_FrontFacing);
-    vec3 world = (frame.inv_view * vec4(r, 0.0)).xyz;
+    vec3 world = (camera.inv_view * vec4(r, 0.0)).xyz;
     // a local environment: the reflected ray's hit on its box, seen from the capture point
-    world = box_project((frame.inv_view * vec4(eye_position, 1.0)).xyz, world);
+    world = box_project((camera.inv_view * vec4(eye_position, 1.0)).xyz, world);
     vec3 str = env_lookup(world);
 
     vec3 c;
@@ -59,7 +59,7 @@ void main() {
         float ln = length(eye_normal);
         vec3 n = ln > 0.0 ? eye_normal / ln : vec3(0.0, 0.0, 1.0);
         n = gl_FrontFacing ? n : -n;
-        out_colour = vec4(normalize(mat3(frame.inv_view) * n), 1.0);
+        out_colour = vec4(normalize(mat3(camera.inv_view) * n), 1.0);
         return;
     } else if (MATERIAL == 7) {
         // the view-space depth (distance along the view axis) and the object's number + 1

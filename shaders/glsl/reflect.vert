@@ -15,11 +15,12 @@ layout(location = 0) out vec3 eye_position;
 layout(location = 1) out vec3 eye_normal;
 
 void main() {
-    mat4 model_view = frame.view * obj.model;
+    mat4 model_view = camera.view * obj.model;
     vec4 p = model_view * vec4(in_position, 1.0);
     eye_position = p.xyz;
     // The lecture transforms normals by the model-view matrix itself; its inverse transpose
     // is the same for rotations and uniform scale and stays correct for non-uniform scale.
     eye_normal = transpose(inverse(mat3(model_view))) * in_normal;
-    gl_Position = frame.proj * p;
+    gl_Position = camera.proj * p;
+    ROUTE_TO_LAYER();
 }

@@ -10,8 +10,8 @@ layout(location = 0) out vec4 out_colour;
 
 void main() {
     // A point on the near plane (depth 1 with reversed depth), back to eye space.
-    vec4 p = frame.inv_proj * vec4(ndc, 1.0, 1.0);
-    vec3 dir = mat3(frame.inv_view) * (p.xyz / p.w);
-    dir = box_project(frame.inv_view[3].xyz, dir);  // a local environment, seen from the eye
+    vec4 p = camera.inv_proj * vec4(ndc, 1.0, 1.0);
+    vec3 dir = mat3(camera.inv_view) * (p.xyz / p.w);
+    dir = box_project(camera.inv_view[3].xyz, dir);  // a local environment, seen from the eye
     out_colour = vec4(tonemap(texture(env, env_lookup(dir)).rgb * frame.environment.x), 1.0);
 }

@@ -20,23 +20,27 @@ from ..materials import Material
 from ..scene import Scene
 
 # (name, bounces, how rough materials read: "lecture" as the scene says, "prefiltered",
-# whether a local environment's box is used)
+# whether a local environment's box is used, render.probe_box: the box the dynamic maps are
+# read as)
 APPROXIMATIONS = (
-    ("environment only (the lecture)", 0, "lecture", False),
-    ("environment only, prefiltered", 0, "prefiltered", False),
-    ("dynamic maps, 1 bounce", 1, "lecture", False),
-    ("dynamic maps, 2 bounces", 2, "lecture", False),
-    ("dynamic maps, 3 bounces", 3, "lecture", False),
-    ("dynamic maps, 1 bounce, prefiltered", 1, "prefiltered", False),
+    ("environment only (the lecture)", 0, "lecture", False, "auto"),
+    ("environment only, prefiltered", 0, "prefiltered", False, "auto"),
+    ("dynamic maps, 1 bounce", 1, "lecture", False, "auto"),
+    ("dynamic maps, 2 bounces", 2, "lecture", False, "auto"),
+    ("dynamic maps, 3 bounces", 3, "lecture", False, "auto"),
+    ("dynamic maps, 1 bounce, prefiltered", 1, "prefiltered", False, "auto"),
+    ("dynamic maps, 1 bounce, in the objects' bounds", 1, "lecture", False, "bounds"),
+    ("dynamic maps, 2 bounces, in the objects' bounds", 2, "lecture", False, "bounds"),
 )
 # a scene with a local environment: read as distant (the lecture) and box-projected; its
-# dynamic maps read the environment as distant (the two are not combined yet)
+# dynamic maps read in the room's box, and as distant
 BOX_APPROXIMATIONS = (
-    ("environment read as distant (the lecture)", 0, "lecture", False),
-    ("box-projected", 0, "lecture", True),
-    ("box-projected, prefiltered", 0, "prefiltered", True),
-    ("dynamic maps, 1 bounce, distant", 1, "lecture", False),
-    ("dynamic maps, 2 bounces, distant", 2, "lecture", False),
+    ("environment read as distant (the lecture)", 0, "lecture", False, "auto"),
+    ("box-projected", 0, "lecture", True, "auto"),
+    ("box-projected, prefiltered", 0, "prefiltered", True, "auto"),
+    ("dynamic maps, 1 bounce, box-projected", 1, "lecture", True, "auto"),
+    ("dynamic maps, 2 bounces, box-projected", 2, "lecture", True, "auto"),
+    ("dynamic maps, 1 bounce, distant", 1, "lecture", False, "auto"),
 )
 MASKS = ("all", "other", "self", "environment")
 BOX_MASKS = (*MASKS, "background")
@@ -135,11 +139,11 @@ def scene_accuracy(
     distant = replace(
         base, environment=replace(base.environment, box_min=None, box_max=None, capture=None)
     )
-    for name, bounces, rough, box in BOX_APPROXIMATIONS if boxed else APPROXIMATIONS:
+    for name, bounces, rough, box, probe_box in BOX_APPROXIMATIONS if boxed else APPROXIMATIONS:
         say(name)
         s = base if box else distant
         s = prefiltered_materials(s) if rough == "prefiltered" else s
-        s = replace(s, render=replace(s.render, bounces=bounces))
+        s = replace(s, render=replace(s.render, bounces=bounces, probe_box=probe_box))
         with Renderer(s, context=context, float_output=True) as r:
             img = r.render()[..., :3]
             times = []
@@ -197,26 +201,41 @@ def write_scene_csv(rows: list[SceneRow], path: Path, into: Any = None) -> Path:
 
 
 def plot_scene(rows: list[SceneRow], path: Path, title: str, into: Any = None) -> Path:
-    """Error against frame time, overall and where objects see each other."""
+    """Error against frame time, overall and where objects see each other; each
+    approximation is numbered at its point (points that fall together share one label)
+    and named in the key beside the plot."""
     from .report import _pyplot, _save_figure
 
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(9.5, 4.5))
+    xs = [r.frame_ms for r in rows]
     for key, marker, label in (
         ("all", "o", "all covered pixels"),
         ("other", "s", "reflecting another object"),
     ):
-        xs = [r.frame_ms for r in rows]
         ys = [100 * r.errors[key] for r in rows]
         ax.scatter(xs, ys, marker=marker, label=label)
-        for r, x, y in zip(rows, xs, ys, strict=True) if key == "other" else ():
+        # points closer than 3% of either axis' span share a label
+        spans = (max(xs) - min(xs) or 1.0, max(ys) - min(ys) or 1.0)
+        groups: list[list[int]] = []
+        for i, (x, y) in enumerate(zip(xs, ys, strict=True)):
+            for g in groups:
+                gx, gy = xs[g[0]], ys[g[0]]
+                if abs(x - gx) < 0.03 * spans[0] and abs(y - gy) < 0.03 * spans[1]:
+                    g.append(i)
+                    break
+            else:
+                groups.append([i])
+        for g in groups:
             ax.annotate(
-                r.name.replace("dynamic maps, ", "").replace("environment only", "env"),
-                (x, y),
+                ",".join(str(i + 1) for i in g),
+                (xs[g[0]], ys[g[0]]),
                 fontsize=7,
-                xytext=(3, 3),
+                xytext=(4, 3),
                 textcoords="offset points",
             )
+    key = "\n".join(f"{i + 1}  {r.name}" for i, r in enumerate(rows))
+    ax.text(1.03, 1.0, key, transform=ax.transAxes, fontsize=7, va="top", family="monospace")
     ax.set_xlabel("frame time, ms (lavapipe)")
     ax.set_ylabel("error against the path tracer, %")
     ax.set_title(title, fontsize=9)

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 from ..errors import GpuError
-from .devices import NON_SEAMLESS_EXT, _assess, _device_extensions, choose_device
+from .devices import LAYER_OUTPUT_EXT, NON_SEAMLESS_EXT, _assess, _device_extensions, choose_device
 from .instance import _collectors, _create_instance, _keys, _messenger_info
 from .vk import call, gpu_error, vk
 
@@ -90,6 +90,8 @@ class Context:
         if self.info.non_seamless_cube_map:
             extensions.append(NON_SEAMLESS_EXT)
             chain = vk.VkPhysicalDeviceNonSeamlessCubeMapFeaturesEXT(nonSeamlessCubeMap=vk.VK_TRUE)
+        if self.info.layer_output:  # the six faces of a dynamic cube map in one pass
+            extensions.append(LAYER_OUTPUT_EXT)
         features = vk.VkPhysicalDeviceFeatures()
         info = vk.VkDeviceCreateInfo(
             pQueueCreateInfos=queue_infos,

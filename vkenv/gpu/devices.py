@@ -12,6 +12,8 @@ from .instance import _create_instance
 from .vk import api_version_str, cstr, vk
 
 NON_SEAMLESS_EXT = "VK_EXT_non_seamless_cube_map"
+# a vertex shader may write gl_Layer: a dynamic cube map's six faces drawn in one pass
+LAYER_OUTPUT_EXT = "VK_EXT_shader_viewport_index_layer"
 
 _F = vk
 # Format features every path needs: (format name, features, what for).
@@ -69,6 +71,7 @@ class DeviceInfo:
     non_seamless_cube_map: bool
     reasons: tuple[str, ...]
     sample_counts: tuple[int, ...] = (1,)  # multisample counts colour and depth both allow
+    layer_output: bool = False  # LAYER_OUTPUT_EXT: what render.bounces needs
 
     @property
     def suitable(self) -> bool:
@@ -106,6 +109,7 @@ def _assess(index: int, pd: Any, extensions: set[str]) -> DeviceInfo:
         api_version=api_version_str(props.apiVersion),
         queue_family=family,
         non_seamless_cube_map=NON_SEAMLESS_EXT in extensions,
+        layer_output=LAYER_OUTPUT_EXT in extensions,
         reasons=tuple(reasons),
     )
 

@@ -23,7 +23,8 @@ from .vk import vk
 class MeshDraw:
     """An indexed triangle mesh: its pipeline, buffers, index count and push block;
     ``descriptors`` its own set 0 (an object reading its dynamic cube map), else the
-    pass's."""
+    pass's; ``layers`` the layers of a layered target it is drawn into (those whose
+    face it can be seen in), None for all."""
 
     pipeline: Pipeline
     vertices: Buffer
@@ -31,6 +32,7 @@ class MeshDraw:
     count: int
     push: bytes
     descriptors: DescriptorSet | None = None
+    layers: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,7 +45,8 @@ class FullScreenDraw:
 @dataclass(frozen=True, eq=False)
 class RenderPassRecord:
     """Clear ``target``, then draw ``draws`` in order with ``descriptors`` bound at set 0;
-    a multisampled target is resolved at the end of the pass."""
+    a multisampled target is resolved at the end of the pass. Into a layered target every
+    draw is instanced once a layer (`RenderTarget`)."""
 
     target: RenderTarget
     clear: tuple[float, ...]  # RGB, or RGBA (alpha 0: a transparent background)
@@ -82,22 +85,33 @@ class TransitionRecord:
 
 
 @dataclass(frozen=True, eq=False)
-class ProbeFaceRecord:
-    """Copy a scratch target's picture into one face of a dynamic cube map (``start``:
-    first make its level 0 writable; ``chain``: after the copy, filter its mip chain)."""
+class ProbeUpdateRecord:
+    """Copy a six-layer scratch target's picture into the faces of a dynamic cube map,
+    then filter its mip chain (`vkenv.gpu.probe.ProbeCube.record_update`)."""
 
     probe: Any
     scratch: RenderTarget
-    face: int
-    start: bool = False
-    chain: bool = False
 
 
-PassRecord = RenderPassRecord | ReadbackRecord | DispatchRecord | TransitionRecord | ProbeFaceRecord
+PassRecord = (
+    RenderPassRecord | ReadbackRecord | DispatchRecord | TransitionRecord | ProbeUpdateRecord
+)
+
+
+def layer_runs(layers: Sequence[int]) -> list[tuple[int, int]]:
+    """(first, count) runs of consecutive layers: the instanced draws that cover them."""
+    runs: list[list[int]] = []
+    for k in sorted(layers):
+        if runs and runs[-1][0] + runs[-1][1] == k:
+            runs[-1][1] += 1
+        else:
+            runs.append([k, 1])
+    return [(a, n) for a, n in runs]
 
 
 def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
     rp.target.begin(cb, rp.clear, rp.rows)
+    instances = rp.target.layers
     bound, bound_set = None, None
     for d in rp.draws:
         want = getattr(d, "descriptors", None) or rp.descriptors
@@ -111,7 +125,7 @@ def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
             vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, d.pipeline.handle)
             bound = d.pipeline
         if isinstance(d, FullScreenDraw):
-            vk.vkCmdDraw(cb, 3, 1, 0, 0)
+            vk.vkCmdDraw(cb, 3, instances, 0, 0)
             continue
         vk.vkCmdPushConstants(
             cb, rp.layout.handle, rp.layout.push_stages, 0, len(d.push), host_bytes(d.push)
@@ -119,7 +133,9 @@ def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
         buffers, offsets = [d.vertices.handle], [0]
         vk.vkCmdBindVertexBuffers(cb, 0, 1, buffers, offsets)
         vk.vkCmdBindIndexBuffer(cb, d.indices.handle, 0, vk.VK_INDEX_TYPE_UINT32)
-        vk.vkCmdDrawIndexed(cb, d.count, 1, 0, 0, 0)
+        runs = [(0, instances)] if d.layers is None else layer_runs(d.layers)
+        for first, n in runs:  # gl_InstanceIndex counts from first: the layer
+            vk.vkCmdDrawIndexed(cb, d.count, n, 0, 0, first)
     vk.vkCmdEndRenderPass(cb)
 
 
@@ -134,12 +150,8 @@ def record_passes(cb: Any, passes: Sequence[PassRecord]) -> None:
             p.program.record(cb, p.descriptors, p.push, p.groups)
         elif isinstance(p, TransitionRecord):
             transition(cb, p.image, p.old, p.new, p.level, p.levels)
-        elif isinstance(p, ProbeFaceRecord):
-            if p.start:
-                p.probe.record_start(cb)
-            p.probe.record_face(cb, p.scratch, p.face)
-            if p.chain:
-                p.probe.record_chain(cb)
+        elif isinstance(p, ProbeUpdateRecord):
+            p.probe.record_update(cb, p.scratch)
         else:
             raise TypeError(f"not a pass record: {p!r}")
 
@@ -150,17 +162,19 @@ def describe(passes: Sequence[PassRecord]) -> list[str]:
     for p in passes:
         if isinstance(p, RenderPassRecord):
             band = f" rows {p.rows[0]}-{p.rows[1]}" if p.rows else ""
-            out.append(f"render pass {p.target.color_format} x{p.target.samples}{band}")
+            layers = f" {p.target.layers} layers" if p.target.layers > 1 else ""
+            out.append(f"render pass {p.target.color_format} x{p.target.samples}{band}{layers}")
             for d in p.draws:
                 kind = "full-screen" if isinstance(d, FullScreenDraw) else f"mesh {d.count}"
+                if getattr(d, "layers", None) is not None:
+                    kind += f" layers {','.join(map(str, d.layers))}"
                 out.append(f"  draw {kind}: {d.pipeline.key.fragment} {d.pipeline.key.constants}")
         elif isinstance(p, ReadbackRecord):
             out.append("copy colour -> readback")
         elif isinstance(p, TransitionRecord):
             out.append(f"transition {p.image.label} {p.old} -> {p.new}")
-        elif isinstance(p, ProbeFaceRecord):
-            chain = " + mip chain" if p.chain else ""
-            out.append(f"copy -> {p.probe.label} face {p.face}{chain}")
+        elif isinstance(p, ProbeUpdateRecord):
+            out.append(f"copy 6 layers -> {p.probe.label} faces + mip chain")
         else:
             out.append(f"dispatch {p.program.label} {p.groups}")
     return out

@@ -2,11 +2,13 @@
 image with its mip chain, so that an object can reflect the others (the lecture's "each
 object has its own environment map").
 
-Each face is drawn into a square scratch target with an ordinary camera at the probe's
-centre looking along the face's axis, then copied into the cube's face mirrored left to
-right: a cube face seen from inside is the mirror image of what a camera sees (its s axis
-runs against the camera's right, docs/conventions.md), and mirroring in the copy keeps
-every triangle's winding, culling and gl_FrontFacing as in any other pass.
+All six faces are drawn in one render pass into a six-layer scratch target, each draw
+instanced six times: the shaders' `.layered` variants send instance f to layer f and draw
+it with an ordinary 90° camera at the probe's centre looking along face f's axis. The six
+layers are then copied into the cube's faces in one blit, mirrored left to right: a cube
+face seen from inside is the mirror image of what a camera sees (its s axis runs against
+the camera's right, docs/conventions.md), and mirroring in the copy keeps every
+triangle's winding, culling and gl_FrontFacing as in any other pass.
 """
 
 from __future__ import annotations
@@ -24,6 +26,35 @@ from .resources import Composite, Image, Sampler
 from .vk import vk
 
 
+def bounding_sphere(corners: np.ndarray) -> tuple[np.ndarray, float]:
+    """A sphere (centre, radius) around a placed mesh's box ``corners``
+    (`vkenv.prepare.world_corners`): it holds the mesh."""
+    centre = corners.mean(axis=0)
+    return centre, float(np.linalg.norm(corners - centre, axis=1).max())
+
+
+def faces_seen(centre: np.ndarray, radius: float) -> tuple[int, ...]:
+    """The cube faces whose 90° pyramid (from the origin, the probe's centre) a sphere
+    may reach: each face's four side planes, the sphere kept unless wholly outside one
+    (conservative, as frustum culling is). A sphere holding the centre reaches all six."""
+    c = np.asarray(centre, np.float64)
+    if np.linalg.norm(c) <= radius:
+        return tuple(range(6))
+    seen = []
+    for f in range(6):
+        axis, sign = divmod(f, 2)
+        a = np.zeros(3)
+        a[axis] = -1.0 if sign else 1.0
+        others = [k for k in range(3) if k != axis]
+        # the side planes d·a = ±d·e, normals (a ∓ e)/√2 pointing into the pyramid
+        inside = all(
+            (c @ a + s * c[k]) / np.sqrt(2.0) >= -radius for k in others for s in (1.0, -1.0)
+        )
+        if inside:
+            seen.append(f)
+    return tuple(seen)
+
+
 def face_camera(face: int) -> tuple[np.ndarray, np.ndarray]:
     """(forward, up) of the camera that sees cube face ``face`` mirrored: forward through
     the face's centre, up against the face's t axis (t grows down the face's rows)."""
@@ -33,8 +64,8 @@ def face_camera(face: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 class ProbeCube(Composite):
-    """A cube image of ``size``² faces with its full mip chain, written face by face from
-    a scratch `RenderTarget` (`record_face`), then filtered (`record_chain`)."""
+    """A cube image of ``size``² faces with its full mip chain, written from a six-layer
+    scratch `RenderTarget` and filtered (`record_update`)."""
 
     def __init__(self, ctx: Context, size: int, label: str = "probe"):
         self.ctx, self.label, self.size = ctx, label, size
@@ -65,27 +96,24 @@ class ProbeCube(Composite):
     def view(self) -> Any:
         return self.image.view
 
-    def record_start(self, cb: Any) -> None:
-        """Level 0 ready to be written (what it held is discarded, once every read of it
-        by the passes before has ended)."""
+    def record_update(self, cb: Any, scratch: Any) -> None:
+        """Copy the scratch target's six layers (in TRANSFER_SRC, as its render pass leaves
+        them) into the faces of level 0, mirrored left to right, once every read of the
+        map by the passes before has ended; then the mip chain by blits, and every level
+        ready to be sampled."""
         undefined = vk.VK_IMAGE_LAYOUT_UNDEFINED
         transition(cb, self.image, undefined, TRANSFER_DST, 0, 1, after=SHADER_READ)
-
-    def record_face(self, cb: Any, scratch: Any, face: int) -> None:
-        """Copy the scratch target's colour (in TRANSFER_SRC, as its render pass leaves
-        it) into ``face`` of level 0, mirrored left to right."""
         n = self.size
+
+        def layers() -> Any:
+            return vk.VkImageSubresourceLayers(
+                aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT, mipLevel=0, baseArrayLayer=0, layerCount=6
+            )
+
         blit = vk.VkImageBlit(
-            srcSubresource=vk.VkImageSubresourceLayers(
-                aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT, mipLevel=0, baseArrayLayer=0, layerCount=1
-            ),
+            srcSubresource=layers(),
             srcOffsets=[vk.VkOffset3D(x=0, y=0, z=0), vk.VkOffset3D(x=n, y=n, z=1)],
-            dstSubresource=vk.VkImageSubresourceLayers(
-                aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
-                mipLevel=0,
-                baseArrayLayer=face,
-                layerCount=1,
-            ),
+            dstSubresource=layers(),
             dstOffsets=[vk.VkOffset3D(x=n, y=0, z=0), vk.VkOffset3D(x=0, y=n, z=1)],
         )
         blits = [blit]
@@ -99,9 +127,6 @@ class ProbeCube(Composite):
             blits,
             vk.VK_FILTER_NEAREST,
         )
-
-    def record_chain(self, cb: Any) -> None:
-        """The mip chain by blits, then every level ready to be sampled."""
         record_mip_chain(cb, self.image, after=SHADER_READ)
 
     def read_level(self, level: int) -> Any:

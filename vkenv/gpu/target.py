@@ -38,7 +38,12 @@ class RenderPass(Handle):
     kind = "RenderPass"
 
     def __init__(
-        self, ctx: Context, color: str, samples: int, depth: bool = True, keep: bool = False
+        self,
+        ctx: Context,
+        color: str,
+        samples: int,
+        depth: bool = True,
+        keep: bool = False,
     ):
         ms = samples > 1
         transfer = vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL
@@ -114,13 +119,24 @@ class RenderPass(Handle):
 
 
 class RenderTarget(Composite):
-    """Images, framebuffer and readback buffer of one size, format and sample count."""
+    """Images, framebuffer and readback buffer of one size, format and sample count. With
+    ``layers`` > 1 its images and framebuffer have that many layers, every draw recorded
+    into it is instanced once a layer (the `.layered` shaders send instance i to layer i),
+    and it has no readback buffer (a dynamic cube map's faces: `vkenv.gpu.probe`)."""
 
     def __init__(
-        self, ctx: Context, width: int, height: int, color: str, samples: int, depth: bool = True
+        self,
+        ctx: Context,
+        width: int,
+        height: int,
+        color: str,
+        samples: int,
+        depth: bool = True,
+        layers: int = 1,
     ):
         self.ctx, self.width, self.height = ctx, width, height
         self.color_format, self.samples, self.has_depth = color, samples, depth
+        self.layers = layers
         self.dtype = fmt(color).dtype
         super().__init__()
         try:
@@ -130,33 +146,43 @@ class RenderTarget(Composite):
             raise
 
     def _build(self) -> None:
-        ctx, w, h, s = self.ctx, self.width, self.height, self.samples
+        ctx, w, h, s, n = self.ctx, self.width, self.height, self.samples, self.layers
         self.render_pass = self._own(RenderPass(ctx, self.color_format, s, self.has_depth))
         self.keep_pass: RenderPass | None = None  # made for the first frame drawn in bands
         if s > 1:
             self.msaa = self._own(
-                Image(ctx, "color-msaa", w, h, self.color_format, ("color", "transient"), samples=s)
+                Image(
+                    ctx,
+                    "color-msaa",
+                    w,
+                    h,
+                    self.color_format,
+                    ("color", "transient"),
+                    layers=n,
+                    samples=s,
+                )
             )
         self.color = self._own(
-            Image(ctx, "color", w, h, self.color_format, ("color", "transfer-src"))
+            Image(ctx, "color", w, h, self.color_format, ("color", "transfer-src"), layers=n)
         )
         views = [self.msaa.view] if s > 1 else [self.color.view]
         self.depth = None
         if self.has_depth:
             self.depth = self._own(
-                Image(ctx, "depth", w, h, DEPTH_FORMAT, ("depth", "transient"), samples=s)
+                Image(ctx, "depth", w, h, DEPTH_FORMAT, ("depth", "transient"), layers=n, samples=s)
             )
             views.append(self.depth.view)
         if s > 1:
             views.append(self.color.view)
         info = vk.VkFramebufferCreateInfo(
-            renderPass=self.render_pass.handle, pAttachments=views, width=w, height=h, layers=1
+            renderPass=self.render_pass.handle, pAttachments=views, width=w, height=h, layers=n
         )
         fb = call("vkCreateFramebuffer", vk.vkCreateFramebuffer, ctx.device, info, None)
         self.framebuffer = self._own(Handle(ctx, "framebuffer", fb, vk.vkDestroyFramebuffer))
-        self.readback = self._own(
-            Buffer(ctx, "readback", w * h * self.color.texel_bytes, ("transfer-dst",), host=True)
-        )
+        self.readback = None
+        if n == 1:
+            size = w * h * self.color.texel_bytes
+            self.readback = self._own(Buffer(ctx, "readback", size, ("transfer-dst",), host=True))
 
     def begin(self, cb: Any, clear: tuple[float, ...], rows: tuple[int, int] | None = None) -> None:
         """Begin the render pass; ``clear`` is RGB (opaque) or RGBA. ``rows`` (first,
@@ -167,7 +193,13 @@ class RenderTarget(Composite):
         if y0 > 0:
             if self.keep_pass is None:
                 self.keep_pass = self._own(
-                    RenderPass(self.ctx, self.color_format, self.samples, self.has_depth, keep=True)
+                    RenderPass(
+                        self.ctx,
+                        self.color_format,
+                        self.samples,
+                        self.has_depth,
+                        keep=True,
+                    )
                 )
             render_pass = self.keep_pass
         alpha = clear[3] if len(clear) > 3 else 1.0
