@@ -14,7 +14,7 @@ import pytest
 from helpers import ROOT
 from test_gpu_render import near_corner, random_faces
 
-from vkenv import Renderer, default_scene, scene_from_dict
+from vkenv import Renderer, SceneObject, default_scene, scene_from_dict
 from vkenv.colour import srgb_to_linear
 from vkenv.cubemap import face_texel_directions, sample_cube_bilinear
 
@@ -294,3 +294,36 @@ def test_a_bad_probe_box_is_refused_naming_the_field(render, field):
 
     with pytest.raises(SceneError, match=f"render.{field}"):
         scene_from_dict({"render": render})
+
+
+def test_a_prefiltered_material_reads_its_dynamic_maps_prefiltered_levels(ctx):
+    """A rough prefiltered sphere beside a speck: its dynamic map, prefiltered every round
+    (render.probe_samples 64 a texel, 64² faces), gives the environment's prefiltered picture back
+    (512 samples, the 64² cube); the levels are remade in the dynamic maps' frame. With a
+    second sphere close by instead of the speck, the blurred sphere shows it."""
+
+    def pictures(second):
+        pics = {}
+        for bounces in (0, 1):
+            scene = _two({"source": "sky", "size": 64}, bounces=bounces, probe=64)
+            rough = replace(scene.objects[0].material, model="prefiltered", roughness=0.35)
+            objs = (replace(scene.objects[0], material=rough), second or scene.objects[1])
+            with Renderer(replace(scene, objects=objs), context=ctx, float_output=True) as r:
+                pics[bounces] = r.render()
+                first = r.aovs(("object",))["object"] == 0
+                if bounces:
+                    assert r.plan.probes == (0, 1)
+                    assert any("prefilter_ggx" in p for p in r.info.passes)
+                    names = [i.name for i in r.plan.items if i.present]
+                    assert any("GGX-prefiltered levels" in n for n in names)
+        sphere = first & (pics[0][..., 3] > 0.999)  # the first sphere's inner pixels
+        return np.abs(pics[1][..., :3] - pics[0][..., :3]).max(axis=-1)[sphere]
+
+    err = pictures(None)
+    # measured (64 samples, 64² faces): mean 0.004 of a mean radiance 0.40, 99th pct 0.013;
+    # 256 samples: 0.0006 (the prefilter's noise, not a misplaced level)
+    p99 = np.percentile(err, 99)
+    assert err.mean() < 0.01 and p99 < 0.04, (err.mean(), p99)
+    near = SceneObject(shape="sphere", position=(2.0, 0.0, 0.4), scale=0.8)
+    seen = pictures(near)
+    assert np.percentile(seen, 99) > 5 * p99, (np.percentile(seen, 99), p99)

@@ -182,9 +182,8 @@ class MaterialModel:
     constants : its extra specialisation constants (ids 2, 3, ... of reflect.frag).
     work : environment samples a pixel takes (bounds a frame's submissions:
         `vkenv.budget.frame_bands`).
-    probes : it can read a dynamic cube map of the scene in place of the environment (it
-        reads the cube and its mip chain; the prefiltered map is made of the environment
-        only).
+    probes : it can read a dynamic cube map of the scene in place of the environment (its
+        mip chain, or with ``prefiltered`` its prefiltered levels, remade every round).
     summary : one line for ``--help`` and the docs.
     """
 
@@ -255,6 +254,7 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
             "per pixel with environment.prefilter = sun)",
             prefiltered=True,
             fields=("roughness",),
+            probes=True,
         ),
         MaterialModel(
             "direction", 5, _one_level, "the world-space reflected direction (diagnostic)"

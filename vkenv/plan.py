@@ -31,8 +31,8 @@ from .scene import Scene
 
 CONVEX_SHAPES = ("sphere", "cube")
 # The Frame uniform block (shaders/glsl/frame.glsl): five mat4 and six vec4.
-FRAME_BYTES = 5 * 64 + 3 * 16
-CAPTURE_BYTES = 3 * 16  # frame.glsl's Capture block: where a set's cube maps were captured
+FRAME_BYTES = 5 * 64 + 2 * 16
+CAPTURE_BYTES = 4 * 16  # frame.glsl's Capture block: where a set's maps were captured
 
 
 @dataclass(frozen=True)
@@ -223,7 +223,7 @@ def _target_items(scene: Scene, target: str, depth: bool, why_depth: str) -> lis
         Item(
             "environment capture block",
             True,
-            "its box and capture point (zeros: distant)",
+            "its box and capture point (zeros: distant), its prefiltered levels",
             CAPTURE_BYTES,
         ),
     ]
@@ -342,7 +342,7 @@ def probed_objects(scene: Scene) -> tuple[tuple[int, ...], str]:
         return (), "render.color = lecture: its UNORM mode reads the environment only"
     picked = tuple(i for i, o in enumerate(objs) if o.material.spec.probes)
     if not picked:
-        return (), "no object's material reads a cube map (prefiltered reads the environment's)"
+        return (), "no object's material reads a cube map"
     return picked, f"{len(objs)} objects see each other; {scene.render.bounces} round(s)"
 
 
@@ -363,21 +363,54 @@ def probe_sets(rounds: int) -> int:
     return 1 if rounds <= 1 else 2
 
 
+def probe_prefilter(scene: Scene, i: int) -> PrefilterLayout | None:
+    """The prefiltered levels object ``i``'s dynamic map needs: the levels its material
+    reads of a cube of probe_size (None: its material reads the map itself)."""
+    m = scene.objects[i].material
+    if not m.spec.prefiltered:
+        return None
+    return prefilter_layout([m.roughness], chain=mip_levels(scene.render.probe_size))
+
+
 def _probe_items(scene: Scene, probes: tuple[int, ...], why: str) -> list[Item]:
     if not probes:
         return [Item("dynamic cube maps", False, why)]
     n, rounds = scene.render.probe_size, scene.render.bounces
     sets = probe_sets(rounds)
-    items = [
-        Item(
-            f"dynamic cube map {n}² {PROBE_FORMAT} of object {i} ({scene.objects[i].shape})"
-            + (" x2" if sets > 1 else ""),
-            True,
-            why + (": two maps take turns" if sets > 1 else ""),
-            sets * cube_bytes(n, PROBE_FORMAT),
+    twice = " x2" if sets > 1 else ""
+    items = []
+    for i in probes:
+        items.append(
+            Item(
+                f"dynamic cube map {n}² {PROBE_FORMAT} of object {i} ({scene.objects[i].shape})"
+                + twice,
+                True,
+                why + (": two maps take turns" if sets > 1 else ""),
+                sets * cube_bytes(n, PROBE_FORMAT),
+            )
         )
-        for i in probes
-    ]
+        layout = probe_prefilter(scene, i)
+        if layout is not None:
+            face = max(1, n >> layout.first)
+            items.append(
+                Item(
+                    f"its GGX-prefiltered levels {face}² {PREFILTERED_FORMAT}, "
+                    f"{layout.stored} levels{twice}",
+                    True,
+                    f"a prefiltered material: remade from the map every round "
+                    f"({scene.render.probe_samples} samples a texel, compute)",
+                    sets * cube_bytes(face, PREFILTERED_FORMAT, layout.stored),
+                )
+            )
+    if any(probe_prefilter(scene, i) is not None for i in probes):
+        items.append(
+            Item(
+                "empty light list",
+                True,
+                "a dynamic map's prefiltered levels hold the sun already",
+                lights.buffer_bytes(0),
+            )
+        )
     items.append(
         Item(
             f"probe face target {n}x{n}x6 ({PROBE_FORMAT}, depth)",

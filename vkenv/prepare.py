@@ -21,7 +21,7 @@ from .envdata import HostEnvironment, host_environment
 from .environment import load_environment
 from .formats import mip_levels
 from .ggx import PrefilterLayout
-from .plan import CAPTURE_BYTES, Plan, make_plan
+from .plan import Plan, make_plan
 from .scene import Camera, Scene, SceneObject
 from .transforms import environment_matrix, look_at, model_matrix, perspective, to_std140
 
@@ -208,41 +208,34 @@ def frame_matrices(scene: Scene, camera: Camera | None = None) -> FrameMatrices:
 def frame_uniforms(
     scene: Scene,
     camera: Camera | None = None,
-    prefilter: PrefilterLayout | None = None,
     turn: np.ndarray | None = None,
 ) -> bytes:
     """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure,
-    the stored levels of the prefiltered map (``prefilter``, the full mapping if None), the
-    environment's lookup matrix (``turn``: a rotation of the world applied first) and its
-    intensity."""
+    the environment's lookup matrix (``turn``: a rotation of the world applied first) and
+    its intensity."""
     m = frame_matrices(scene, camera)
     exposure = np.array([scene.render.exposure, 0, 0, 0], np.float32).tobytes()
-    layout = (prefilter or PrefilterLayout()).uniforms()
     lookup = np.eye(4)
     lookup[:3, :3] = environment_matrix(scene.environment, turn)
     env = np.array([scene.environment.intensity, 0, 0, 0], np.float32).tobytes()
-    return (
-        to_std140(m.view, m.proj, m.inv_view, m.inv_proj)
-        + exposure
-        + np.array(layout, np.float32).tobytes()
-        + to_std140(lookup)
-        + env
-    )
+    return to_std140(m.view, m.proj, m.inv_view, m.inv_proj) + exposure + to_std140(lookup) + env
 
 
-def capture_uniforms(box: tuple | None) -> bytes:
-    """frame.glsl's Capture block for a map captured inside ``box`` = (lowest corner,
-    highest corner, capture point): w 1 on the lowest corner when there is a box; zeros
-    for a distant one (None)."""
+def capture_uniforms(box: tuple | None, prefilter: PrefilterLayout | None = None) -> bytes:
+    """frame.glsl's Capture block of a set's cube maps: captured inside ``box`` =
+    (lowest corner, highest corner, capture point), w 1 on the lowest corner; zeros for a
+    distant one (None); and the levels its prefiltered map holds (``prefilter``, the full
+    mapping if None)."""
+    layout = np.array((prefilter or PrefilterLayout()).uniforms(), np.float32).tobytes()
     if box is None:
-        return bytes(CAPTURE_BYTES)
+        return bytes(3 * 16) + layout
     lo, hi, point = box
-    return np.array([*lo, 1.0, *hi, 0.0, *point, 0.0], np.float32).tobytes()
+    return np.array([*lo, 1.0, *hi, 0.0, *point, 0.0], np.float32).tobytes() + layout
 
 
-def box_uniforms(scene: Scene) -> bytes:
+def box_uniforms(scene: Scene, prefilter: PrefilterLayout | None = None) -> bytes:
     """The Capture block of the scene's environment (its box, if it is a local one)."""
-    return capture_uniforms(scene.environment.box)
+    return capture_uniforms(scene.environment.box, prefilter)
 
 
 def world_corners(positions: np.ndarray, model: np.ndarray) -> np.ndarray:

@@ -256,7 +256,7 @@ class Renderer:
         from .gpu.probe import ProbeCube
         from .gpu.resources import Buffer
         from .gpu.target import RenderTarget
-        from .plan import probe_sets
+        from .plan import probe_prefilter, probe_sets
 
         n = self.scene.render.probe_size
         self._probe_target = self._own(
@@ -266,6 +266,41 @@ class Renderer:
             [self._own(ProbeCube(self.ctx, n, f"probe{i}-{s}")) for i in self.plan.probes]
             for s in range(probe_sets(self.plan.rounds))
         ]
+        # a prefiltered material's map gets its prefiltered levels, remade from it every
+        # round by the records of a recorded PrefilteredCube; the light list of what reads
+        # them is empty (the map holds the sun already)
+        self._probe_pre: list[list[Any]] = []
+        self._no_lights = None
+        layouts = [probe_prefilter(self.scene, i) for i in self.plan.probes]
+        if any(layouts):
+            from . import lights
+            from .gpu.prefilter import PrefilteredCube
+
+            samples, seamless = self.scene.render.probe_samples, self.scene.environment.seamless
+            self._probe_pre = [
+                [
+                    None
+                    if layout is None
+                    else self._own(
+                        PrefilteredCube(
+                            self.ctx,
+                            cube,
+                            samples=samples,
+                            layout=layout,
+                            label=f"{cube.label}-prefiltered",
+                            seamless=seamless,
+                            recorded=True,
+                        )
+                    )
+                    for cube, layout in zip(maps, layouts, strict=True)
+                ]
+                for maps in self._probes
+            ]
+            empty = lights.buffer_bytes(0)
+            self._no_lights = self._own(
+                Buffer(self.ctx, "no-lights", empty, ("storage",), host=True)
+            )
+            self._no_lights.write(lights.pack(np.zeros((0, 8), np.float32)))
         self._probe_uniforms = {
             i: self._own(
                 Buffer(self.ctx, f"probe{i}-faces", 6 * FRAME_BYTES, ("uniform",), host=True)
@@ -291,12 +326,12 @@ class Renderer:
         face_scene = replace(
             sc, render=replace(sc.render, width=n, height=n, exposure=1.0, supersample=1)
         )
-        pre = self.prefiltered.layout if self.prefiltered is not None else None
         box = probe_box(sc, self.prepared.objects, self.prepared.meshes)
-        for i in self.plan.probes:
+        for slot, i in enumerate(self.plan.probes):
             centre = np.asarray(self.prepared.objects[i].model)[:3, 3]
             at = (*box, tuple(centre.tolist())) if box is not None else None
-            self._probe_captures[i].write(capture_uniforms(at))
+            pre = self._probe_pre[0][slot] if self._probe_pre else None
+            self._probe_captures[i].write(capture_uniforms(at, pre.layout if pre else None))
             faces = []
             for f in range(6):
                 forward, up = face_camera(f)
@@ -308,25 +343,35 @@ class Renderer:
                     fov_y=90.0,
                     near=min(sc.camera.near, 1e-3),
                 )
-                faces.append(frame_uniforms(face_scene, cam, pre, turn))
+                faces.append(frame_uniforms(face_scene, cam, turn))
             self._probe_uniforms[i].write(b"".join(faces))
 
-    def _set_for(self, uniforms: Any, cube: Any, capture: Any) -> Any:
+    def _set_for(self, uniforms: Any, cube: Any, capture: Any, pre: Any = None) -> Any:
         """The descriptor set reading ``uniforms`` and the cube ``cube`` (a probe, or the
-        environment) captured as ``capture`` says, made once and kept."""
+        environment) captured as ``capture`` says, with ``pre`` its prefiltered levels
+        (a probe's; None: the environment's and its light list), made once and kept."""
         from .gpu.pipelines import DescriptorSet
 
-        key = (id(uniforms), id(cube), id(capture))
+        key = (id(uniforms), id(cube), id(capture), id(pre))
         if key not in self._probe_sets:
             d = self._own(DescriptorSet(self.ctx, "probe-descriptors", self.set_layout))
             d.write_uniform(0, uniforms, uniforms.size)
             d.write_image(1, cube.view, cube.sampler)
-            pre = self.prefiltered or self.cube
-            d.write_image(2, pre.view, pre.sampler)
-            d.write_uniform(3, self.lights, self.lights.size, "storage-buffer")
+            filtered = pre or self.prefiltered or self.cube
+            d.write_image(2, filtered.view, filtered.sampler)
+            light_list = self._no_lights if pre is not None else self.lights
+            d.write_uniform(3, light_list, light_list.size, "storage-buffer")
             d.write_uniform(4, capture, CAPTURE_BYTES)
             self._probe_sets[key] = d
         return self._probe_sets[key]
+
+    def _probe_set(self, uniforms: Any, k: int, slot: int) -> Any:
+        """The set that reads probe ``slot``'s map of round ``k`` (and its prefiltered
+        levels, if it has them) through ``uniforms``."""
+        s = k % len(self._probes)
+        pre = self._probe_pre[s][slot] if self._probe_pre else None
+        i = self.plan.probes[slot]
+        return self._set_for(uniforms, self._probes[s][slot], self._probe_captures[i], pre)
 
     def _probe_passes(self, prepared: Prepared, meshes: list[tuple]) -> list[Any]:
         """Every round of every probe: one pass drawing its six faces at once (all other
@@ -350,8 +395,7 @@ class Renderer:
         centres = [np.asarray(p.model)[:3, 3] for p in prepared.objects]
         passes: list[Any] = []
         for k in range(self.plan.rounds):
-            write = self._probes[k % len(self._probes)]
-            read = self._probes[(k - 1) % len(self._probes)] if k else None
+            s = k % len(self._probes)
             for slot, i in enumerate(probes):
                 ubo = self._probe_uniforms[i]
                 draws: list[Any] = []
@@ -360,8 +404,8 @@ class Renderer:
                     if j == i or not faces:
                         continue
                     vb, ib, count = meshes[j]
-                    if read is not None and j in probes:  # its map of the round before
-                        own = self._set_for(ubo, read[probes.index(j)], self._probe_captures[j])
+                    if k and j in probes:  # its map of the round before
+                        own = self._probe_set(ubo, k - 1, probes.index(j))
                     else:
                         own = self._set_for(ubo, self.cube, self.env_capture)
                     draws.append(MeshDraw(pipes[j], vb, ib, count, p.push, own, faces))
@@ -371,7 +415,9 @@ class Renderer:
                 passes.append(
                     RenderPassRecord(target, (0.0, 0.0, 0.0, 1.0), self.layout, base, tuple(draws))
                 )
-                passes.append(ProbeUpdateRecord(write[slot], target))
+                passes.append(ProbeUpdateRecord(self._probes[s][slot], target))
+                if self._probe_pre and self._probe_pre[s][slot] is not None:
+                    passes += self._probe_pre[s][slot].records
         return passes
 
     def _planned_light_rows(self) -> int:
@@ -427,6 +473,8 @@ class Renderer:
             )
             self.info.prefilter_ms = self.prefiltered.build_ms
             self.descriptors.write_image(2, self.prefiltered.view, self.prefiltered.sampler)
+        pre = self.prefiltered
+        self.env_capture.write(box_uniforms(self.scene, pre.layout if pre is not None else None))
         if self.prefiltered is not self._lights_from:
             # Packing clusters the texels: only when the map (and so its sun) is new.
             pre = self.prefiltered
@@ -454,15 +502,14 @@ class Renderer:
             self._probe_sets.clear()
             self._write_probe_uniforms()
         objects, meshes = [], []
-        final = self._probes[(self.plan.rounds - 1) % len(self._probes)] if self._probes else []
         for i, p in enumerate(prepared.objects):
             vb, ib, count = self._mesh(prepared, p.mesh_key)
             meshes.append((vb, ib, count))
             pipeline = self._pipeline("reflect", p.constants, p.closed)
             own = None
             if i in self.plan.probes and not self._aov:  # reads its own dynamic cube map
-                probe = final[self.plan.probes.index(i)]
-                own = self._set_for(self.frame_buffer, probe, self._probe_captures[i])
+                slot = self.plan.probes.index(i)
+                own = self._probe_set(self.frame_buffer, self.plan.rounds - 1, slot)
             objects.append(MeshDraw(pipeline, vb, ib, count, p.push, own))
         draws: dict[str, tuple] = {"objects": tuple(objects), "skybox": ()}
         if self._skybox is not None and not self._aov:
@@ -647,11 +694,9 @@ class Renderer:
 
     # -- frames -------------------------------------------------------------------------
     def frame_uniforms(self, camera: Camera, turn: np.ndarray | None = None) -> bytes:
-        """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure,
-        the levels the prefiltered map holds and the environment's lookup (``turn``: a
-        rotation of the world applied before it)."""
-        pre = self.prefiltered.layout if self.prefiltered is not None else None
-        return frame_uniforms(self.scene, camera, pre, turn)
+        """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure
+        and the environment's lookup (``turn``: a rotation of the world applied before it)."""
+        return frame_uniforms(self.scene, camera, turn)
 
     def render(self, camera: Camera | None = None, turn: np.ndarray | None = None) -> np.ndarray:
         """Render one frame.

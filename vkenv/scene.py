@@ -305,6 +305,16 @@ class RenderSettings:
     probe_size: int = spec_field(
         128, Spec("integer", "face size of the dynamic cube maps", lo=4, hi=2048)
     )
+    probe_samples: int = spec_field(
+        64,
+        Spec(
+            "integer",
+            "GGX samples a texel of a dynamic map's prefiltered levels (objects with a "
+            "prefiltered material), remade every round",
+            lo=1,
+            hi=4096,
+        ),
+    )
     probe_box: str = spec_field(
         "auto",
         Spec(

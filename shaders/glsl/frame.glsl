@@ -34,8 +34,6 @@ struct FrameData {
     mat4 inv_view;   // eye -> world: turns eye-space reflections into lookup vectors
     mat4 inv_proj;
     vec4 exposure;   // x: exposure multiplier
-    vec4 prefilter;  // the prefiltered map's levels (vkenv.ggx.PrefilterLayout.uniforms):
-                     // level of roughness r in the stored map = r^y * x - z
     mat4 env_from_world;  // world direction -> where the environment data is read
                           // (vkenv.transforms.environment_matrix: rotation, up, mirror)
     vec4 environment;     // x: the environment's intensity
@@ -53,15 +51,19 @@ layout(set = 0, binding = 0, std140) uniform Frame {
 
 layout(set = 0, binding = 1) uniform samplerCube env;
 
-// Where the cube maps of this set (binding 1, and 2 made from it) were captured, when
-// they hold a local environment (vkenv.prepare.box_uniforms): the box's lowest corner
-// (w 1 when there is one), highest corner, and the capture point; all 0 when distant.
-// The environment's for the skybox and what reads the environment; a dynamic cube
-// map's (its box, captured at its object's centre) for the object that reads it.
+// The cube maps of this set (binding 1, and binding 2's prefiltered map made from it):
+// where they were captured, when they hold a local environment (vkenv.prepare.
+// capture_uniforms): the box's lowest corner (w 1 when there is one), highest corner, and
+// the capture point, all 0 when distant; and the prefiltered map's levels
+// (vkenv.ggx.PrefilterLayout.uniforms: level of roughness r in the stored map =
+// r^y * x - z). The environment's for the skybox and what reads the environment; a
+// dynamic cube map's (its box, captured at its object's centre, its own levels) for the
+// object that reads it.
 layout(set = 0, binding = 4, std140) uniform Capture {
     vec4 box_min;
     vec4 box_max;
     vec4 point;
+    vec4 prefilter;
 } capture;
 
 // The direction the environment (and every map made from it) is read at for a world one.

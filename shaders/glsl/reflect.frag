@@ -13,7 +13,7 @@
 //                  read at level 0, or at its filtered-importance-sampling level if FILTERED
 //   4 prefiltered  Kr * textureLod(prefiltered, r, roughness^(1/p) * (L - 1) - first): level
 //                  k of L holds roughness (k / (L - 1))^p, levels first.. stored (vkenv/ggx.py
-//                  PrefilterLayout, frame.prefilter); plus the bright
+//                  PrefilterLayout, capture.prefilter); plus the bright
 //                  sources of the light list at this roughness (lights.glsl)
 //   5 direction    the world-space direction the environment is read at: the reflected one,
 //                  box-projected in a local environment (a diagnostic and the input
@@ -73,7 +73,7 @@ void main() {
                              uvec2(gl_FragCoord.xy), vec2(0.0), face);
         c = lobe.a > 0.0 ? lobe.rgb / lobe.a : textureLod(env, R, 0.0).rgb;
     } else if (MATERIAL == 4) {
-        vec4 m = frame.prefilter;
+        vec4 m = capture.prefilter;
         c = textureLod(prefiltered, str, max(pow(roughness, m.y) * m.x - m.z, 0.0)).rgb;
         if (lights.count > 0u) {
             c += bright_sources_at(str, roughness * roughness, float(textureSize(env, 0).x));

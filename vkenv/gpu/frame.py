@@ -75,13 +75,15 @@ class DispatchRecord:
 
 @dataclass(frozen=True, eq=False)
 class TransitionRecord:
-    """Move ``image`` (its ``levels`` from ``level``, default all) between two layouts."""
+    """Move ``image`` (its ``levels`` from ``level``, default all) between two layouts
+    (``after``: once the accesses of that layout are done, as `transition` says)."""
 
     image: Any
     old: int
     new: int
     level: int = 0
     levels: int | None = None
+    after: int | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,7 +151,7 @@ def record_passes(cb: Any, passes: Sequence[PassRecord]) -> None:
         elif isinstance(p, DispatchRecord):
             p.program.record(cb, p.descriptors, p.push, p.groups)
         elif isinstance(p, TransitionRecord):
-            transition(cb, p.image, p.old, p.new, p.level, p.levels)
+            transition(cb, p.image, p.old, p.new, p.level, p.levels, p.after)
         elif isinstance(p, ProbeUpdateRecord):
             p.probe.record_update(cb, p.scratch)
         else:

@@ -24,7 +24,7 @@ from ..ggx import PrefilterLayout, prefilter_layout, split_sun
 from .commands import GENERAL, SHADER_READ, UNDEFINED
 from .compute import ComputeProgram
 from .context import Context
-from .frame import TransitionRecord, record_passes
+from .frame import DispatchRecord, TransitionRecord, record_passes
 from .resources import Composite, Image, Sampler
 from .vk import vk
 
@@ -42,7 +42,9 @@ GROUP = 8
 class PrefilteredCube(Composite):
     """``source`` must be a cube map in SHADER_READ layout with its full mip chain (the
     filtered importance sampling reads its blurred levels). ``seamless`` is the
-    environment's: a non-seamless scene reads this map per face too."""
+    environment's: a non-seamless scene reads this map per face too. Made at once, or
+    with ``recorded`` kept as pass records (`records`) that remake it from whatever the
+    source holds when they run: a dynamic cube map's, in every frame that redraws it."""
 
     def __init__(
         self,
@@ -54,8 +56,14 @@ class PrefilteredCube(Composite):
         label: str = "prefiltered",
         split_sun: bool = False,
         seamless: bool = True,
+        recorded: bool = False,
     ):
+        if recorded and split_sun:
+            raise ValueError("a recorded prefiltered map cannot split the sun off (read back)")
         self.ctx, self.label, self.samples = ctx, label, samples
+        self.recorded = recorded
+        self.records: list[Any] = []
+        self.build_ms = 0.0
         self.split_sun, self.seamless = split_sun, seamless
         self.sun_rows = np.zeros((0, 8), np.float32)
         layout = layout or prefilter_layout([], chain=source.levels)
@@ -95,7 +103,11 @@ class PrefilteredCube(Composite):
         program = ComputeProgram(
             ctx, "prefilter_ggx.comp", PREFILTER_BINDINGS, struct.calcsize(PREFILTER_PUSH)
         )
-        temporary: list[Any] = [program]
+        temporary: list[Any] = []
+        if self.recorded:  # its descriptor sets live as long as the records
+            self._own(program)
+        else:
+            temporary.append(program)
         try:
             smooth = self._smooth(source, temporary)
             jobs = []
@@ -112,6 +124,13 @@ class PrefilteredCube(Composite):
                 push = struct.pack(PREFILTER_PUSH, size, self.samples, rough, float(n))
                 groups = math.ceil(size / GROUP)
                 jobs.append((dset, push, (groups, groups, 6)))
+            if self.recorded:
+                self.records = [
+                    TransitionRecord(self.image, UNDEFINED, GENERAL, after=SHADER_READ),
+                    *(DispatchRecord(program, d, push, g) for d, push, g in jobs),
+                    TransitionRecord(self.image, GENERAL, SHADER_READ),
+                ]
+                return
             # Bounded submissions (ComputeProgram.run): a progress bar can follow, and
             # Ctrl-C or SIGTERM is answered within one of them, not after the whole map.
             from ..progress import progress
