@@ -29,6 +29,8 @@ APPROXIMATIONS = (
     ("dynamic maps, 2 bounces", 2, "lecture", False, "auto"),
     ("dynamic maps, 3 bounces", 3, "lecture", False, "auto"),
     ("dynamic maps, 1 bounce, prefiltered", 1, "prefiltered", False, "auto"),
+    ("dynamic maps, 2 bounces, prefiltered", 2, "prefiltered", False, "auto"),
+    ("dynamic maps, 3 bounces, prefiltered", 3, "prefiltered", False, "auto"),
     ("dynamic maps, 1 bounce, in the objects' bounds", 1, "lecture", False, "bounds"),
     ("dynamic maps, 2 bounces, in the objects' bounds", 2, "lecture", False, "bounds"),
 )
