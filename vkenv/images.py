@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import re
 import tempfile
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -216,15 +217,26 @@ def check_writable(path: str | Path) -> Path:
     return path
 
 
+DURABILITY = ("set", "file", "none")
+
+
 class OutputSet:
     """Output files written together: each to a temporary file beside its target, and all
     moved into place by `commit`, with signals held off while the names change, so a
     failure, Ctrl-C or SIGTERM leaves either every file or none, and never a temporary
     file. As a context manager it commits on success and discards on any exception.
-    Not for sharing between threads."""
+    ``durability``: "set" (the default) flushes the files to disk once, when the set
+    commits (one syncfs a file system, before the renames); "file" flushes each file as it
+    is written; "none" leaves it to the operating system (a crash may lose the newest
+    files, never leave half of one under its name). `write` may be called from several
+    threads at once (frames encoded in workers); `commit` and `discard` from one."""
 
-    def __init__(self) -> None:
+    def __init__(self, durability: str = "set") -> None:
+        if durability not in DURABILITY:
+            raise ValueError(f"durability must be one of {DURABILITY}, got {durability!r}")
+        self.durability = durability
         self._pending: list[tuple[Path, Path]] = []
+        self._lock = threading.Lock()
 
     def write(self, path: str | Path, write: Callable[[Path], None]) -> Path:
         """Call ``write(tmp_path)`` on a temporary file beside ``path`` (moved there by
@@ -237,7 +249,8 @@ class OutputSet:
         except OSError as exc:  # a folder that takes no new files (/proc, a full disk, ...)
             raise ImageError(f"{path}: cannot write ({exc.strerror or exc})") from None
         tmp_path = Path(tmp)
-        self._pending.append((tmp_path, path))
+        with self._lock:
+            self._pending.append((tmp_path, path))
         try:
             os.close(fd)
             # mkstemp makes the file private; give it the mode of the file it replaces, or
@@ -245,12 +258,10 @@ class OutputSet:
             if path.is_file():
                 os.chmod(tmp_path, path.stat().st_mode & 0o7777)
             else:
-                umask = os.umask(0)
-                os.umask(umask)
-                os.chmod(tmp_path, 0o666 & ~umask)
+                os.chmod(tmp_path, 0o666 & ~_umask())
             write(tmp_path)
-            with open(tmp_path, "rb+") as f:
-                os.fsync(f.fileno())
+            if self.durability == "file":
+                _fsync_path(tmp_path)
         except OSError as exc:
             self.discard()
             raise ImageError(f"{path}: cannot write ({exc.strerror or exc})") from None
@@ -259,12 +270,24 @@ class OutputSet:
             raise
         return path
 
+    def _flush(self) -> None:
+        """Durability "set": every pending file on disk before any takes its name."""
+        if self.durability != "set" or not self._pending:
+            return
+        folders = {tmp.parent for tmp, _ in self._pending}
+        for folder in folders:
+            if not _syncfs(folder):  # no syncfs here: each file of that folder
+                for tmp, _ in self._pending:
+                    if tmp.parent == folder:
+                        _fsync_path(tmp)
+
     def commit(self) -> list[Path]:
         """Move every written file into place; returns the targets."""
         from .signals import deferred
 
         done = []
         try:
+            self._flush()
             with deferred():
                 for tmp, path in self._pending:
                     if path.is_file() and path.stat().st_nlink > 1:
@@ -280,9 +303,10 @@ class OutputSet:
 
     def discard(self) -> None:
         """Remove every temporary file not yet moved into place."""
-        for tmp, _ in self._pending:
+        with self._lock:
+            pending, self._pending = self._pending, []
+        for tmp, _ in pending:
             tmp.unlink(missing_ok=True)
-        self._pending.clear()
 
     def __enter__(self) -> OutputSet:
         return self
@@ -292,6 +316,43 @@ class OutputSet:
             self.commit()
         else:
             self.discard()
+
+
+_UMASK_LOCK = threading.Lock()
+
+
+def _umask() -> int:
+    """The process's umask (read by setting it: under a lock, as threads may write)."""
+    with _UMASK_LOCK:
+        mask = os.umask(0)
+        os.umask(mask)
+    return mask
+
+
+def _fsync_path(path: Path) -> None:
+    with open(path, "rb+") as f:
+        os.fsync(f.fileno())
+
+
+def _syncfs(folder: Path) -> bool:
+    """Flush the file system holding ``folder`` to disk (Linux's syncfs: one call for
+    every file written there); False where there is no syncfs."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        syncfs = libc.syncfs
+    except (OSError, AttributeError):
+        return False
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        if syncfs(fd) != 0:
+            err = ctypes.get_errno()
+            raise OSError(err, os.strerror(err), str(folder))
+    finally:
+        os.close(fd)
+    return True
 
 
 def _copy_into(tmp: Path, path: Path) -> None:
@@ -329,24 +390,68 @@ def write_file(
     return atomic_write(path, write) if into is None else into.write(path, write)
 
 
-def write_png(path: str | Path, srgb8: np.ndarray, into: OutputSet | None = None) -> Path:
-    """Write (H, W, 3 or 4) uint8 sRGB pixels as PNG; alpha is dropped when it is all 255.
-    With ``into``, the file joins that `OutputSet` (in place when it commits)."""
-    from PIL import Image
+# zlib level of PNG files (--png-level): 1 writes a 640x480 frame in about 8 ms, 162 KiB;
+# 6 in 27 ms, 141 KiB (Pillow's encoder: 19 ms at 1, 42 ms at 6; benchmarks/bench_frames.py)
+PNG_LEVEL = 1
+
+
+def encode_png(srgb8: np.ndarray, level: int = PNG_LEVEL) -> bytes:
+    """The PNG file of (H, W, 3 or 4) uint8 sRGB pixels (alpha dropped when it is all
+    255): every row filtered by Sub (each byte less the one a pixel before, which suits
+    rendered gradients), deflated at zlib ``level``. numpy and zlib do the work without
+    the GIL, so frames encode in worker threads while the next render. Any PNG reader
+    decodes it (tests/test_frames.py holds it against Pillow's)."""
+    import struct
+    import zlib
 
     a = _png_pixels(srgb8)
-    return write_file(path, lambda p: Image.fromarray(a).save(p, format="PNG"), into)
+    h, w, c = a.shape
+    rows = a.reshape(h, w * c)
+    data = np.empty((h, w * c + 1), np.uint8)
+    data[:, 0] = 1  # filter type Sub
+    data[:, 1 : c + 1] = rows[:, :c]
+    np.subtract(rows[:, c:], rows[:, :-c], out=data[:, c + 1 :])
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        crc = zlib.crc32(kind + body) & 0xFFFFFFFF
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", crc)
+
+    header = struct.pack(">IIBBBBB", w, h, 8, 6 if c == 4 else 2, 0, 0, 0)
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", zlib.compress(data.tobytes(), level))
+        + chunk(b"IEND", b"")
+    )
 
 
-def png_bytes(srgb8: np.ndarray) -> bytes:
+def write_png(
+    path: str | Path, srgb8: np.ndarray, into: OutputSet | None = None, level: int = PNG_LEVEL
+) -> Path:
+    """Write (H, W, 3 or 4) uint8 sRGB pixels as PNG (`encode_png`, zlib ``level`` 0-9);
+    alpha is dropped when it is all 255. With ``into``, the file joins that `OutputSet`
+    (in place when it commits)."""
+    data = encode_png(srgb8, level)
+    return write_file(path, lambda p: p.write_bytes(data), into)
+
+
+def write_image(
+    path: str | Path,
+    pixels: np.ndarray,
+    into: OutputSet | None = None,
+    *,
+    png_level: int = PNG_LEVEL,
+    aovs: dict[str, np.ndarray] | None = None,
+) -> Path:
+    """A picture as its suffix says: .exr or .npy linear float (with ``aovs``), else PNG."""
+    if Path(path).suffix.lower() in FLOAT_OUTPUT_SUFFIXES:
+        return write_float(path, pixels, aovs, into=into)
+    return write_png(path, pixels, into, png_level)
+
+
+def png_bytes(srgb8: np.ndarray, level: int = PNG_LEVEL) -> bytes:
     """The PNG file of (H, W, 3 or 4) uint8 sRGB pixels, in memory (for ``-o -``)."""
-    import io
-
-    from PIL import Image
-
-    buf = io.BytesIO()
-    Image.fromarray(_png_pixels(srgb8)).save(buf, format="PNG")
-    return buf.getvalue()
+    return encode_png(srgb8, level)
 
 
 def write_float(

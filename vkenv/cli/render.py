@@ -13,25 +13,20 @@ import numpy as np
 
 from ..errors import ImageError, SceneError
 from ..images import (
+    DURABILITY,
     FLOAT_OUTPUT_SUFFIXES,
+    PNG_LEVEL,
     OutputSet,
     atomic_write,
     check_writable,
     png_bytes,
     write_float,
-    write_png,
+    write_image,
 )
 from ..scene import default_scene, load_scene
 from .flags import add_scene_flags, apply_flags
 
 ANIMATED_SUFFIXES = (".gif", ".webp", ".mp4")
-
-
-def _save(path: Path, pixels: Any, into: OutputSet | None = None) -> None:
-    if path.suffix.lower() in FLOAT_OUTPUT_SUFFIXES:
-        write_float(path, pixels, into=into)
-    else:
-        write_png(path, pixels, into)
 
 
 def _check_output(path: Path, turntable: int | None) -> None:
@@ -111,28 +106,53 @@ def _aov_names(text: str | None, out: Path, turntable: int | None) -> tuple[str,
     return names
 
 
-def _turntable(
-    renderer: Any, path: Path, n: int, fps: float, quiet: bool, spin: bool = False
-) -> list[Path]:
+def _turntable(renderer: Any, path: Path, n: int, args: argparse.Namespace) -> list[Path]:
+    """Numbered frames, encoded and written by worker threads while the next ones render
+    (`vkenv.frames`), landing together when the last is done: an error, Ctrl-C or SIGTERM
+    on the way leaves none of them (and no temporary file); or one animation."""
+    from ..frames import FrameWriter
     from ..progress import progress
 
     animated = path.suffix.lower() in ANIMATED_SUFFIXES
-    frames, written = [], []
-    # numbered frames land together when the last is done: an error, Ctrl-C or SIGTERM
-    # on the way leaves none of them (and no temporary file)
-    with OutputSet() as numbered, progress(n, f"turntable {path.name}", unit="frame") as bar:
-        for i, img in enumerate(renderer.turntable(n, spin=spin), 1):
+    frames = []
+    with (
+        OutputSet(args.durability) as numbered,
+        FrameWriter(numbered, png_level=args.png_level) as writer,
+        progress(n, f"turntable {path.name}", unit="frame") as bar,
+    ):
+        for i, img in enumerate(renderer.turntable(n, spin=args.spin), 1):
             if animated:
                 frames.append(img[..., :3].copy())
             else:
-                out = path.with_name(f"{path.stem}_{i - 1:04d}{path.suffix}")
-                _save(out, img, numbered)
-                written.append(out)
+                writer.put(path.with_name(f"{path.stem}_{i - 1:04d}{path.suffix}"), img)
             bar.update(1)
     if animated:
-        atomic_write(path, lambda p: write_animation(p, frames, fps))
-        written.append(path)
-    return written
+        atomic_write(path, lambda p: write_animation(p, frames, args.fps))
+        return [path]
+    return writer.written
+
+
+def add_output_flags(p: Any) -> None:
+    """How image files are written: PNG compression and durability."""
+    p.add_argument(
+        "--png-level",
+        type=int,
+        default=PNG_LEVEL,
+        metavar="N",
+        help=f"PNG zlib level 0-9 (default {PNG_LEVEL}: fast; 6-9 smaller and slower)",
+    )
+    p.add_argument(
+        "--durability",
+        choices=DURABILITY,
+        default="set",
+        help="when written files are flushed to disk: once for the whole set of outputs "
+        "(set, the default), each file as it is written (file), or by the system (none)",
+    )
+
+
+def check_output_flags(args: argparse.Namespace) -> None:
+    if not 0 <= args.png_level <= 9:
+        raise SceneError(f"command line: --png-level: must be in [0, 9], got {args.png_level}")
 
 
 def add_render_parser(sub: Any) -> None:
@@ -169,11 +189,12 @@ def add_render_parser(sub: Any) -> None:
     r.add_argument(
         "--fps", type=float, default=24.0, help="animation frame rate, in (0, 1000] (default 24)"
     )
+    add_output_flags(r)
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-
+    check_output_flags(args)
     scene = load_scene(args.scene) if args.scene else default_scene()
     scene = apply_flags(args, scene)
     to_stdout = args.output == "-"
@@ -219,9 +240,9 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
         for note in r.info.notes:
             print(f"vkenv: note: {note}", file=sys.stderr)
         if args.turntable:
-            written = _turntable(r, out, args.turntable, args.fps, args.quiet, args.spin)
+            written = _turntable(r, out, args.turntable, args)
         elif to_stdout:
-            data = png_bytes(r.render())
+            data = png_bytes(r.render(), args.png_level)
             sys.stdout.buffer.write(data)
             sys.stdout.buffer.flush()
             written = [Path("-")]
@@ -230,10 +251,12 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
             data = r.aovs(aovs)
             if "alpha" in data:
                 pixels = np.concatenate([pixels[..., :3], data.pop("alpha")[..., None]], -1)
-            write_float(out, pixels, data)
+            with OutputSet(args.durability) as one:
+                write_float(out, pixels, data, into=one)
             written = [out]
         else:
-            _save(out, r.render())
+            with OutputSet(args.durability) as one:
+                write_image(out, r.render(), one, png_level=args.png_level)
             written = [out]
     if not args.quiet:
         what = written[0] if len(written) == 1 else f"{len(written)} frames ({written[0]} ...)"
