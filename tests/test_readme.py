@@ -50,7 +50,8 @@ def test_the_readme_has_commands_to_run():
 
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
-    """What the README's examples refer to: scene.toml, cube/{face}.jpg, studio.hdr."""
+    """What the README's examples refer to: scene.toml, cube/{face}.jpg, studio.hdr,
+    sweep.toml."""
     from PIL import Image
 
     from vkenv.cubemap import FACE_NAMES, face_texel_directions
@@ -68,6 +69,10 @@ def folder(tmp_path_factory):
     v, u = np.meshgrid(np.linspace(0, 1, 32), np.linspace(0, 1, 64), indexing="ij")
     equirect = np.stack([u, v, 1 - u], axis=-1).astype(np.float32) * 4
     (d / "studio.hdr").write_bytes(encode_rgbe(equirect))
+    (d / "sweep.toml").write_text(  # docs/batch.md's format, small
+        'scene = "scene.toml"\naovs = ["depth"]\n[cameras]\norbit = 2\n'
+        '[[materials]]\nmodel = "mirror"\nkr = "gold"\n'
+    )
     return d
 
 

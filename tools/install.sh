@@ -26,8 +26,9 @@ fi
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --disable-pip-version-check --upgrade pip
 # report: vkenv accuracy's plots and FLIP; gl: vkenv compare-gl's OpenGL backend; video: MP4;
-# truth: Mitsuba 3, the path-traced ground truth of whole scenes (vkenv.truth)
-extra="[report,gl,video,truth]"
-[ "${1:-}" = "--test" ] && extra="[report,gl,video,truth,test]"
+# truth: Mitsuba 3, the path-traced ground truth of whole scenes (vkenv.truth); cluster: Ray,
+# for vkenv batch --ray
+extra="[report,gl,video,truth,cluster]"
+[ "${1:-}" = "--test" ] && extra="[report,gl,video,truth,cluster,test]"
 .venv/bin/python -m pip install -q --disable-pip-version-check -e ".${extra}"
 echo "vkenv install: done (.venv/bin/vkenv)"

@@ -456,7 +456,7 @@ def png_bytes(srgb8: np.ndarray, level: int = PNG_LEVEL) -> bytes:
 
 def write_float(
     path: str | Path,
-    linear: np.ndarray,
+    linear: np.ndarray | None,
     aovs: dict[str, np.ndarray] | None = None,
     into: OutputSet | None = None,
 ) -> Path:
@@ -464,13 +464,19 @@ def write_float(
     alpha is kept where it is not 1 everywhere (a transparent background). ``aovs`` (name
     -> (H, W) or (H, W, 3) float arrays: depth, normal, ...) become extra EXR channels
     (``depth``, ``normal.X`` ...) or, in a .npy, extra channels after the colour's, in the
-    order given."""
+    order given. ``linear`` None: an EXR of the AOVs alone (a dataset's frame beside its
+    PNG)."""
     path = Path(path)
-    a = np.asarray(linear, dtype=np.float32)
-    keep = a.shape[-1] == 4 and not np.all(a[..., 3] == 1.0)
-    a = np.ascontiguousarray(a if keep else a[..., :3])
     extra = {k: np.asarray(v, np.float32) for k, v in (aovs or {}).items()}
     suffix = path.suffix.lower()
+    if linear is None:
+        if suffix != ".exr" or not extra:
+            raise ImageError(f"{path}: AOVs alone are written as .exr, and need one AOV")
+        a = np.zeros((*next(iter(extra.values())).shape[:2], 0), np.float32)
+    else:
+        a = np.asarray(linear, dtype=np.float32)
+        keep = a.shape[-1] == 4 and not np.all(a[..., 3] == 1.0)
+        a = np.ascontiguousarray(a if keep else a[..., :3])
     if suffix == ".npy":
         planes = [a] + [v if v.ndim == 3 else v[..., None] for v in extra.values()]
         whole = np.ascontiguousarray(np.concatenate(planes, axis=-1))

@@ -1,5 +1,6 @@
-"""The ``vkenv`` command line: ``render``, ``plan``, ``compare-gl``, ``accuracy`` and
-``devices``, one module each by concern (`render`, `measure`, `info`); the flags that
+"""The ``vkenv`` command line: ``render``, ``batch``, ``plan``, ``compare-gl``,
+``accuracy``, ``bake`` and ``devices``, one module each by concern (`render`, `batch`,
+`measure`, `info`, `bake`); the flags that
 override a scene come from the scene schema (`flags`).
 
 Every `VkenvError` becomes one line on stderr and exit status 1; usage errors exit 2;
@@ -15,6 +16,7 @@ import sys
 from .. import __version__
 from ..errors import VkenvError
 from .bake import add_bake_parser, cmd_bake
+from .batch import add_batch_parser, cmd_batch
 from .info import add_devices_parser, add_plan_parser, cmd_devices, cmd_plan
 from .measure import add_accuracy_parser, add_compare_parser, cmd_accuracy, cmd_compare_gl
 from .render import add_render_parser, cmd_render
@@ -32,6 +34,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     for add in (
         add_render_parser,
+        add_batch_parser,
         add_compare_parser,
         add_accuracy_parser,
         add_plan_parser,
@@ -168,5 +171,6 @@ def _run(args: argparse.Namespace) -> int:
         "accuracy": cmd_accuracy,
         "devices": cmd_devices,
         "bake": cmd_bake,
+        "batch": cmd_batch,
     }
     return commands[args.command](args)

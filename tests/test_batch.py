@@ -1,0 +1,237 @@
+"""`vkenv batch`: a sweep rendered into a dataset folder, on the local pool and on a local
+Ray head: every frame the same pixels as a direct render, the manifest's cameras true to
+the pictures (a ray through a pixel meets the sphere at the depth the AOV says),
+resumable, and refusing what it cannot do with one line naming the file or field."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import ROOT, run_vkenv
+from PIL import Image
+
+from vkenv import Renderer, SceneError
+from vkenv.batch import load_sweep
+
+pytestmark = pytest.mark.vulkan
+
+SCENE = """
+[camera]
+eye = [0.3, 0.5, 3.0]
+target = [0.0, 0.0, 0.0]
+fov_y = 45
+[environment]
+source = "sky"
+size = 32
+[render]
+width = 80
+height = 60
+samples = 1
+[[objects]]
+shape = "sphere"
+"""
+
+
+def sweep_file(folder: Path, body: str) -> Path:
+    (folder / "scene.toml").write_text(SCENE)
+    path = folder / "sweep.toml"
+    path.write_text('scene = "scene.toml"\n' + body)
+    return path
+
+
+SWEEP = """aovs = ["depth"]
+objects = ["sphere", "cube"]
+[cameras]
+orbit = 3
+elevations = [0.0, 35.0]
+[[materials]]
+model = "mirror"
+kr = "gold"
+"""
+
+
+def pixels(path: Path) -> np.ndarray:
+    return np.asarray(Image.open(path).convert("RGBA"))
+
+
+def test_a_sweep_renders_every_frame_as_a_direct_render_would(tmp_path):
+    sweep_path = sweep_file(tmp_path, SWEEP)
+    out = tmp_path / "out"
+    res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "2", "--chunk", "2")
+    assert res.returncode == 0, res.stderr
+    assert "rendered 12 frames locally, skipped 0" in res.stdout
+    sweep = load_sweep(sweep_path)
+    names = sorted(p.name for p in out.iterdir())
+    want = sorted([f"frame_{i:05d}.{x}" for i in range(12) for x in ("png", "exr")])
+    assert names == sorted([*want, ".vkenv-batch.json", "transforms.json"])
+    for f in (sweep.frames[0], sweep.frames[4], sweep.frames[11]):  # both shapes, elevations
+        with Renderer(sweep.scenes[f.variant]) as r:
+            direct = r.render(f.camera)
+        assert np.array_equal(pixels(out / f"{f.name}.png"), direct), f.name
+
+
+def test_the_manifest_cameras_meet_the_sphere_where_the_depth_aov_says(tmp_path):
+    """NeRF's convention end to end: a ray through pixel (u, v) of frame k, from the
+    manifest's intrinsics and camera-to-world matrix, meets the unit sphere at the view
+    depth the frame's EXR holds there."""
+    import OpenEXR
+
+    out = tmp_path / "out"
+    res = run_vkenv("batch", sweep_file(tmp_path, SWEEP), "-o", out, "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    m = json.loads((out / "transforms.json").read_text())
+    assert (m["w"], m["h"]) == (80, 60) and m["fl_x"] == m["fl_y"]
+    assert m["camera_angle_y"] == pytest.approx(np.radians(45))
+    checked = 0
+    for frame in m["frames"][:6]:  # the sphere's
+        with OpenEXR.File(str(out / frame["aov_path"])) as f:
+            depth = f.channels()["depth"].pixels
+        c2w = np.array(frame["transform_matrix"])
+        for v, u in ((30, 40), (22, 33), (37, 47), (26, 45)):
+            d_cam = np.array(
+                [(u + 0.5 - m["cx"]) / m["fl_x"], -(v + 0.5 - m["cy"]) / m["fl_y"], -1]
+            )
+            o, d = c2w[:3, 3], c2w[:3, :3] @ d_cam
+            # |o + t d| = 1: the nearer root; depth is along the view axis (-z), t·1
+            a, b, c = d @ d, 2 * o @ d, o @ o - 1
+            t = (-b - np.sqrt(b * b - 4 * a * c)) / (2 * a)
+            assert depth[v, u] == pytest.approx(t, rel=2e-3), (frame["file_path"], u, v)
+            checked += 1
+    assert checked == 24
+
+
+def test_a_second_run_renders_only_what_is_missing(tmp_path):
+    sweep_path = sweep_file(tmp_path, SWEEP)
+    out = tmp_path / "out"
+    assert run_vkenv("batch", sweep_path, "-o", out, "--workers", "1").returncode == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    for n in ("frame_00003.png", "frame_00007.exr", "transforms.json"):
+        (out / n).unlink()
+    (out / ".frame_00009.png.abc.part.png").write_bytes(b"half")  # what a kill leaves
+    res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    assert "rendered 2 frames locally, skipped 10" in res.stdout
+    after = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert after == before  # the same bytes, and the temporary file gone
+
+
+def test_a_folder_of_another_sweep_is_refused(tmp_path):
+    out = tmp_path / "out"
+    assert run_vkenv("batch", sweep_file(tmp_path, SWEEP), "-o", out, "-q").returncode == 0
+    other = sweep_file(tmp_path, SWEEP.replace("orbit = 3", "orbit = 4"))
+    res = run_vkenv("batch", other, "-o", out)
+    assert res.returncode == 1
+    assert f"{out}: holds the frames of another sweep" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ("[cameras]\norbit = 0\n", "cameras.orbit: must be an integer in [1, 1000000]"),
+        ("[cameras]\nelevations = [95]\n", "cameras.elevations.0: must be a number of degrees"),
+        ("[cameras]\norbit = 2\nlist = [{eye = [0, 0, 3]}]\n", "cameras.list: give a list"),
+        ('objects = ["teapot"]\n', "objects.0: unknown shape 'teapot'"),
+        ('aovs = ["albedo"]\n', "aovs.0: unknown AOV 'albedo'"),
+        ("frames = 3\n", "unknown key 'frames'"),
+        ('[[environments]]\nsource = "sky"\nsize = 0\n', "environments[0].size"),
+        ('[[materials]]\nmodel = "glass"\n', "materials[0].model"),
+    ],
+)
+def test_a_bad_sweep_is_one_line_naming_the_field(tmp_path, body, message):
+    out = tmp_path / "out"
+    res = run_vkenv("batch", sweep_file(tmp_path, body), "-o", out)
+    assert res.returncode == 1, res.stdout
+    assert message in res.stderr and "sweep.toml" in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("signum, workers", [(signal.SIGINT, 2), (signal.SIGTERM, 1)])
+def test_an_interrupted_batch_leaves_whole_frames_and_resumes(tmp_path, signum, workers):
+    """A signal part way (the pool's processes, or one worker in the command itself):
+    exit 128 + signal, every frame there is whole (decodes) with all its files, no
+    temporary file, no manifest; the next run renders the rest."""
+    sweep_path = sweep_file(tmp_path, SWEEP.replace("orbit = 3", "orbit = 20"))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "vkenv.cli", "batch", str(sweep_path), "-o", str(out),
+           "--workers", str(workers), "--chunk", "1"]  # fmt: skip
+    env = {**os.environ, "VKENV_VALIDATION": "0"}
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=ROOT)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list(out.glob("frame_*.png"))) < 5:
+        time.sleep(0.05)
+    p.send_signal(signum)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 128 + signum, err
+    pngs = sorted(out.glob("frame_*.png"))
+    assert 5 <= len(pngs) < 80
+    for png in pngs:
+        assert pixels(png).shape == (60, 80, 4)
+        assert (out / png.name.replace(".png", ".exr")).is_file()  # a frame's files together
+    assert not [n for n in os.listdir(out) if ".part" in n]
+    assert not (out / "transforms.json").exists()
+    res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    assert f"skipped {len(pngs)}" in res.stdout
+    assert len(json.loads((out / "transforms.json").read_text())["frames"]) == 80
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.skipif(shutil.which("ray", path=str(Path(sys.executable).parent)) is None,
+                    reason="needs Ray (the cluster extra)")  # fmt: skip
+def test_a_sweep_sharded_over_a_local_ray_head_gives_the_same_dataset(tmp_path):
+    import tempfile
+
+    ray = str(Path(sys.executable).parent / "ray")
+    port = _free_port()
+    ray_tmp = tempfile.mkdtemp(prefix="vkr-")  # short: its sockets' paths are limited
+    import secrets
+
+    # Ray's token authentication: the head and every client share the token
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "token",
+           "RAY_AUTH_TOKEN": secrets.token_hex(16)}  # fmt: skip
+    start = [ray, "start", "--head", f"--port={port}", "--num-cpus=2",
+             "--include-dashboard=false", "--disable-usage-stats",
+             f"--temp-dir={ray_tmp}", "--object-store-memory=200000000"]  # fmt: skip
+    up = subprocess.run(start, capture_output=True, text=True, env=env, timeout=180)
+    assert up.returncode == 0, up.stdout + up.stderr
+    try:
+        sweep_path = sweep_file(tmp_path, SWEEP)
+        res = run_vkenv(
+            "batch", sweep_path, "-o", tmp_path / "ray-out", "--ray", f"127.0.0.1:{port}",
+            env=env,
+        )  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        assert "rendered 12 frames on Ray" in res.stdout
+    finally:
+        subprocess.run([ray, "stop", "--force"], capture_output=True, env=env, timeout=120)
+        shutil.rmtree(ray_tmp, ignore_errors=True)
+    res = run_vkenv("batch", sweep_path, "-o", tmp_path / "local-out", "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    for name in sorted(os.listdir(tmp_path / "local-out")):
+        a, b = tmp_path / "local-out" / name, tmp_path / "ray-out" / name
+        if name.endswith(".png"):
+            assert np.array_equal(pixels(a), pixels(b)), name
+        elif name == "transforms.json":
+            assert a.read_text() == b.read_text()
+
+
+def test_load_sweep_names_a_missing_file(tmp_path):
+    with pytest.raises(SceneError, match="no such sweep file"):
+        load_sweep(tmp_path / "nope.toml")
