@@ -162,3 +162,17 @@ def test_vkenvs_png_encoder_round_trips_through_pillow(level):
     opaque[..., 3] = 255
     back = np.asarray(Image.open(io.BytesIO(encode_png(opaque, level))))
     assert back.shape == (9, 11, 3) and np.array_equal(back, opaque[..., :3])
+
+
+def test_a_signal_while_the_set_is_flushed_leaves_nothing(tmp_path, monkeypatch):
+    """Ctrl-C or SIGTERM (raised as an exception) during the one flush of the set: no file
+    lands and no temporary file stays (a batch run caught this: it left .part files)."""
+
+    def interrupted(self):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(OutputSet, "_flush", interrupted)
+    with pytest.raises(KeyboardInterrupt), OutputSet() as out:
+        for i, f in enumerate(_frames(3)):
+            images.write_png(tmp_path / f"f_{i}.png", f, out)
+    assert not list(tmp_path.iterdir())

@@ -65,10 +65,12 @@ def test_planned_render_equals_everything_on(ctx, name):
 
 
 def test_depth_only_where_visibility_needs_it(ctx):
-    one, _, p1 = built(ctx, scene([{}]))
+    one, _, p1 = built(ctx, scene([{}], {"background": False}))
+    sky, _, p0 = built(ctx, scene([{}]))  # the skybox is kept off the sphere by the test
     two, _, p2 = built(ctx, scene(CASES["two objects"][0]))
     knot, _, p3 = built(ctx, scene([{"shape": "knot"}]))
     assert not p1.depth and not has(one, "'depth'")
+    assert p0.depth and has(sky, "'depth'")
     assert p2.depth and has(two, "'depth'")
     assert p3.depth and has(knot, "'depth'")  # non-convex: it hides parts of itself
 
@@ -196,9 +198,30 @@ def test_prefiltered_map_reads_without_seams_only_when_the_scene_says_so(ctx):
 
 
 def test_the_frame_follows_the_plans_draw_order(ctx):
-    """No depth: the skybox first, the one convex object over it; with depth, last."""
-    for objs, first in (([{}], "full-screen"), (CASES["two objects"][0], "mesh")):
+    """The objects first, the skybox last (depth-tested: only where no object is)."""
+    for objs in ([{}], CASES["two objects"][0]):
         with Renderer(scene(objs), context=ctx) as r:
-            draws = [p for p in r.info.passes if p.strip().startswith("draw")]
-            assert draws[0].split(":")[0].split()[1] == first, r.info.passes
+            draws = [p.split(":")[0].split()[1] for p in r.info.passes if "draw" in p]
+            assert draws[0] == "mesh" and draws[-1] == "full-screen", r.info.passes
             assert r.info.passes[-1] == "copy colour -> readback"
+
+
+@pytest.mark.parametrize(
+    "objects, background, depth, order",
+    [
+        ([{}], True, True, ["clear", "objects", "skybox", "copy to readback"]),
+        ([{}], False, False, ["clear", "objects", "copy to readback"]),
+        ([{"shape": "cube"}], True, True, ["clear", "objects", "skybox", "copy to readback"]),
+        ([{"shape": "knot"}], False, True, ["clear", "objects", "copy to readback"]),
+    ],
+)
+def test_the_sky_is_drawn_after_the_objects_where_they_are_not(objects, background, depth,
+                                                               order):  # fmt: skip
+    """One convex object keeps a depth buffer when there is a skybox, so the sky (drawn
+    last, depth-tested) is never shaded under the object; with no sky it needs none."""
+    from vkenv.plan import frame_passes
+    from vkenv.prepare import prepare
+
+    p = prepare(scene(objects, {"background": background})).plan
+    assert p.depth is depth
+    assert frame_passes(p) == order

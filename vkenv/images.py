@@ -298,6 +298,9 @@ class OutputSet:
         except OSError as exc:
             self.discard()
             raise ImageError(f"{exc.filename}: cannot write ({exc.strerror or exc})") from None
+        except BaseException:  # a signal while the set is flushed: none of it lands
+            self.discard()
+            raise
         self._pending.clear()
         return done
 

@@ -303,15 +303,19 @@ def _lights_item(scene: Scene, env: HostEnvironment, size: int, prefiltered: boo
 
 
 def _depth(scene: Scene, everything: bool) -> tuple[bool, str]:
-    """A depth buffer, unless one convex object alone cannot hide anything."""
+    """A depth buffer, unless one convex object alone cannot hide anything and no skybox
+    is drawn: with a skybox the depth test keeps the sky, drawn after the objects, off
+    their pixels (without it the sky went first and the object's pixels were shaded
+    twice: 9-17% of the frame, benchmarks/bench_plan.py)."""
     objs = scene.objects
     convex_alone = len(objs) <= 1 and all(o.shape in CONVEX_SHAPES for o in objs)
-    depth = everything or not convex_alone
-    if not depth:
-        return False, "one convex object, back faces culled: nothing can hide anything"
-    if everything and convex_alone:
+    if everything:
         return True, "everything on"
-    return True, "objects can hide each other or themselves"
+    if not convex_alone:
+        return True, "objects can hide each other or themselves"
+    if scene.environment.background:
+        return True, "the skybox is drawn after the object, only where the object is not"
+    return False, "one convex object, back faces culled, no skybox: nothing can hide anything"
 
 
 def _pass_items(scene: Scene) -> list[Item]:
@@ -472,7 +476,7 @@ def make_plan(
         prefiltered=prefiltered,
         prefilter=layout,
         samples=scene.render.samples,
-        draw_order=("objects", "skybox") if depth else ("skybox", "objects"),
+        draw_order=("objects", "skybox"),  # depth-tested: the sky only where no object is
         items=tuple(items),
         probes=probes,
         rounds=scene.render.bounces if probes else 0,
