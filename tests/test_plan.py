@@ -225,3 +225,15 @@ def test_the_sky_is_drawn_after_the_objects_where_they_are_not(objects, backgrou
     p = prepare(scene(objects, {"background": background})).plan
     assert p.depth is depth
     assert frame_passes(p) == order
+
+
+def test_the_light_list_is_compiled_in_only_where_the_sun_can_be_split_off():
+    """reflect.frag's LIGHTS constant: 1 for a prefiltered material with
+    environment.prefilter = "sun", else 0 (the code left in cost lavapipe 13x the frame)."""
+    from vkenv.prepare import prepare
+
+    pre = [{"material": {"model": "prefiltered", "roughness": 0.4}}]
+    fis = prepare(scene(pre)).objects[0].constants
+    sun = prepare(scene(pre, {"source": "sky-hdr", "prefilter": "sun"})).objects[0].constants
+    assert fis == (4, fis[1], 16, 0, 0) and sun[4] == 1
+    assert len(prepare(scene([{}])).objects[0].constants) == 2  # a mirror has no extra

@@ -83,7 +83,9 @@ def test_graphics_interface_matches_the_renderer():
     layered = manifest_interface("reflect.layered.frag")
     assert layered["uniform_blocks"] == {"Frame": 6 * FRAME_BYTES, "Capture": CAPTURE_BYTES}
     assert reflected("reflect.layered.frag") == binding_kinds(FRAME_BINDINGS)
-    assert frag["specialization"] == {"MATERIAL": 0, "TONEMAP": 1, "SAMPLES": 2, "FILTERED": 3}
+    assert frag["specialization"] == {
+        "MATERIAL": 0, "TONEMAP": 1, "SAMPLES": 2, "FILTERED": 3, "LIGHTS": 4
+    }  # fmt: skip
     assert manifest_interface("skybox.frag")["specialization"] == {"TONEMAP": 1}
 
 

@@ -104,11 +104,22 @@ def object_push(obj: SceneObject, model: np.ndarray, index: int = 0) -> bytes:
     return to_std140(model) + rest
 
 
+def material_constants(scene: Scene, o: SceneObject, tonemap: str) -> tuple[int, ...]:
+    """reflect.frag's specialisation constants by id: 0 MATERIAL, 1 TONEMAP, 2-3 the mc
+    model's (SAMPLES, FILTERED), 4 LIGHTS: whether the prefiltered model evaluates the light
+    list (only where environment.prefilter = "sun" can split bright sources off)."""
+    spec = o.material.spec
+    head = (spec.shader_id, TONEMAP_CODES[tonemap], *spec.constants(o.material))
+    if not spec.prefiltered:
+        return head
+    mc_defaults = (16, 0)  # ids 2 and 3, unread by this model
+    return (*head, *mc_defaults[len(head) - 2 :], int(scene.environment.prefilter == "sun"))
+
+
 def prepare_objects(scene: Scene, tonemap: str) -> tuple[PreparedObject, ...]:
     out = []
     for index, o in enumerate(scene.objects):
         model = model_matrix(o.position, o.rotation, o.scale)
-        spec = o.material.spec
         out.append(
             PreparedObject(
                 o,
@@ -116,7 +127,7 @@ def prepare_objects(scene: Scene, tonemap: str) -> tuple[PreparedObject, ...]:
                 model,
                 closed=o.shape != "mesh",
                 push=object_push(o, model, index),
-                constants=(spec.shader_id, TONEMAP_CODES[tonemap], *spec.constants(o.material)),
+                constants=material_constants(scene, o, tonemap),
             )
         )
     return tuple(out)

@@ -20,7 +20,7 @@
 //                  of the reference integrator), unshaded and untone-mapped
 //   6 normal       the world-space normal facing the eye (an AOV; alpha 1 is coverage)
 //   7 depth        r the view-space depth, g the object's number + 1 (AOVs)
-// Constants 2 and 3: SAMPLES and FILTERED of the mc model.
+// Constants 2 and 3: SAMPLES and FILTERED of the mc model; 4: LIGHTS of the prefiltered one.
 // Set 0, binding 2: samplerCube prefiltered (the GGX-prefiltered map; the environment
 // itself where the scene has none). Set 0, binding 3: the light list (lights.glsl): with
 // environment.prefilter = "sun" the prefiltered model adds the bright sources per pixel.
@@ -34,6 +34,11 @@
 layout(constant_id = 0) const int MATERIAL = 0;
 layout(constant_id = 2) const int SAMPLES = 16;
 layout(constant_id = 3) const int FILTERED = 0;
+// Constant 4: LIGHTS, 1 when the scene may split bright sources off (environment.prefilter
+// = "sun"): without it the light-list code is compiled out. (Left in, unused, it cost
+// lavapipe a 512² prefiltered sphere 329 ms a frame instead of 24: llvmpipe runs a
+// branch it cannot prove untaken.)
+layout(constant_id = 4) const int LIGHTS = 1;
 
 
 
@@ -75,7 +80,7 @@ void main() {
     } else if (MATERIAL == 4) {
         vec4 m = capture.prefilter;
         c = textureLod(prefiltered, str, max(pow(roughness, m.y) * m.x - m.z, 0.0)).rgb;
-        if (lights.count > 0u) {
+        if (LIGHTS != 0 && lights.count > 0u) {
             c += bright_sources_at(str, roughness * roughness, float(textureSize(env, 0).x));
         }
     } else if (MATERIAL == 0) {
