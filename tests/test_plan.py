@@ -235,5 +235,24 @@ def test_the_light_list_is_compiled_in_only_where_the_sun_can_be_split_off():
     pre = [{"material": {"model": "prefiltered", "roughness": 0.4}}]
     fis = prepare(scene(pre)).objects[0].constants
     sun = prepare(scene(pre, {"source": "sky-hdr", "prefilter": "sun"})).objects[0].constants
-    assert fis == (4, fis[1], 16, 0, 0) and sun[4] == 1
-    assert len(prepare(scene([{}])).objects[0].constants) == 2  # a mirror has no extra
+    assert fis == (4, fis[1], 16, 0, 0, 0) and sun[4] == 1
+    mirror = prepare(scene([{}])).objects[0].constants
+    assert mirror[4] == 0 and mirror[5] == 0  # no light list, no box_project
+
+
+@pytest.mark.parametrize(
+    "env, render, boxed",
+    [
+        ({}, {}, False),
+        ({"box_min": [-4, -1, -4], "box_max": [4, 3, 4]}, {}, True),
+        ({}, {"bounces": 1, "probe_box": "bounds"}, True),
+        ({}, {"bounces": 1}, False),  # distant maps of a distant environment
+        ({}, {"probe_box": "bounds"}, False),  # no dynamic maps to read in it
+    ],
+)
+def test_box_project_is_compiled_in_only_where_a_lookup_is_box_projected(env, render, boxed):
+    from vkenv.prepare import prepare
+
+    two = [{}, {"shape": "cube", "position": [2, 0, 0]}]
+    p = prepare(scene(two, env, render))
+    assert all(o.constants[5] == int(boxed) for o in p.objects)

@@ -84,9 +84,9 @@ def test_graphics_interface_matches_the_renderer():
     assert layered["uniform_blocks"] == {"Frame": 6 * FRAME_BYTES, "Capture": CAPTURE_BYTES}
     assert reflected("reflect.layered.frag") == binding_kinds(FRAME_BINDINGS)
     assert frag["specialization"] == {
-        "MATERIAL": 0, "TONEMAP": 1, "SAMPLES": 2, "FILTERED": 3, "LIGHTS": 4
+        "MATERIAL": 0, "TONEMAP": 1, "SAMPLES": 2, "FILTERED": 3, "LIGHTS": 4, "BOXED": 5
     }  # fmt: skip
-    assert manifest_interface("skybox.frag")["specialization"] == {"TONEMAP": 1}
+    assert manifest_interface("skybox.frag")["specialization"] == {"TONEMAP": 1, "BOXED": 5}
 
 
 def test_compute_interfaces_match_their_programs():

@@ -362,6 +362,14 @@ def probe_box_rule(scene: Scene) -> str:
     return "read as distant"
 
 
+def box_projected(scene: Scene) -> bool:
+    """Whether any lookup of the scene is box-projected (the environment has a box, or
+    its dynamic maps are read in one): shaders compile box_project in only then."""
+    if scene.environment.box is not None:
+        return True
+    return bool(probed_objects(scene)[0]) and probe_box_rule(scene) != "read as distant"
+
+
 def probe_sets(rounds: int) -> int:
     """Cube maps a probe needs: one, or two taking turns (each round reads the last)."""
     return 1 if rounds <= 1 else 2

@@ -21,7 +21,8 @@ from .envdata import HostEnvironment, host_environment
 from .environment import load_environment
 from .formats import mip_levels
 from .ggx import PrefilterLayout
-from .plan import Plan, make_plan
+from .materials import Material
+from .plan import Plan, box_projected, make_plan
 from .scene import Camera, Scene, SceneObject
 from .transforms import environment_matrix, look_at, model_matrix, perspective, to_std140
 
@@ -104,16 +105,23 @@ def object_push(obj: SceneObject, model: np.ndarray, index: int = 0) -> bytes:
     return to_std140(model) + rest
 
 
-def material_constants(scene: Scene, o: SceneObject, tonemap: str) -> tuple[int, ...]:
-    """reflect.frag's specialisation constants by id: 0 MATERIAL, 1 TONEMAP, 2-3 the mc
-    model's (SAMPLES, FILTERED), 4 LIGHTS: whether the prefiltered model evaluates the light
-    list (only where environment.prefilter = "sun" can split bright sources off)."""
-    spec = o.material.spec
-    head = (spec.shader_id, TONEMAP_CODES[tonemap], *spec.constants(o.material))
-    if not spec.prefiltered:
-        return head
-    mc_defaults = (16, 0)  # ids 2 and 3, unread by this model
-    return (*head, *mc_defaults[len(head) - 2 :], int(scene.environment.prefilter == "sun"))
+def shader_constants(scene: Scene, material: Material | None, tonemap_code: int) -> tuple:
+    """The graphics shaders' specialisation constants, by id: 0 MATERIAL (reflect.frag's
+    model; 0 for the skybox), 1 TONEMAP, 2-3 the mc model's SAMPLES and FILTERED (its
+    defaults elsewhere), 4 LIGHTS (the prefiltered model evaluates the light list: only
+    where environment.prefilter = "sun" can split bright sources off), 5 BOXED (lookups
+    may be box-projected). Code a constant turns off is compiled out: left in, untaken,
+    llvmpipe still runs it (the light list cost a 512² prefiltered sphere 329 ms a frame
+    against 24.8; box_project a 512² mirror sphere 23 ms against 16)."""
+    mc = (16, 0)
+    lights = 0
+    shader_id = 0
+    if material is not None:
+        spec = material.spec
+        shader_id = spec.shader_id
+        mc = spec.constants(material) or mc
+        lights = int(spec.prefiltered and scene.environment.prefilter == "sun")
+    return (shader_id, tonemap_code, *mc, lights, int(box_projected(scene)))
 
 
 def prepare_objects(scene: Scene, tonemap: str) -> tuple[PreparedObject, ...]:
@@ -127,7 +135,7 @@ def prepare_objects(scene: Scene, tonemap: str) -> tuple[PreparedObject, ...]:
                 model,
                 closed=o.shape != "mesh",
                 push=object_push(o, model, index),
-                constants=material_constants(scene, o, tonemap),
+                constants=shader_constants(scene, o.material, TONEMAP_CODES[tonemap]),
             )
         )
     return tuple(out)

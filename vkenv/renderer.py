@@ -18,7 +18,14 @@ import numpy as np
 from .errors import GpuError, SceneError
 from .materials import Material
 from .plan import CAPTURE_BYTES, FRAME_BYTES
-from .prepare import OBJECT_PUSH_BYTES, Prepared, box_uniforms, frame_uniforms, prepare
+from .prepare import (
+    OBJECT_PUSH_BYTES,
+    Prepared,
+    box_uniforms,
+    frame_uniforms,
+    prepare,
+    shader_constants,
+)
 from .scene import Camera, Scene
 from .transforms import orbit
 
@@ -227,7 +234,7 @@ class Renderer:
         self._lights_from: Any = None  # the prefiltered map whose bright texels are written
         self._set_lights(np.zeros((0, 8), np.float32), self._planned_light_rows())
         self._skybox = (
-            self._pipeline("skybox", (0, self.prepared.tonemap_code), False)
+            self._pipeline("skybox", shader_constants(sc, None, self.prepared.tonemap_code), False)
             if sc.environment.background
             else None
         )
@@ -383,7 +390,7 @@ class Renderer:
 
         target, probes = self._probe_target, self.plan.probes
         linear = TONEMAP_CODES["none"]
-        sky = self._pipeline("skybox", (0, linear), False, target)
+        sky = self._pipeline("skybox", shader_constants(self.scene, None, linear), False, target)
         # each object's pipeline for the face target: its model, untone-mapped
         pipes = [
             self._pipeline("reflect", (p.constants[0], linear, *p.constants[2:]), p.closed, target)

@@ -3,7 +3,7 @@
 //   set 0, binding 0: Frame uniform block (std140), per frame (per face: LAYERED)
 //   set 0, binding 1: samplerCube env, the environment with its full mip chain
 //   set 0, binding 4: Capture uniform block, where binding 1's map was captured
-// Specialization constant 1: TONEMAP (tonemap.glsl), applied after exposure.
+// Specialization constant 1: TONEMAP (tonemap.glsl), applied after exposure; 5: BOXED.
 #ifndef VKENV_FRAME_GLSL
 #define VKENV_FRAME_GLSL
 
@@ -71,12 +71,17 @@ vec3 env_lookup(vec3 world) {
     return mat3(frame.env_from_world) * world;
 }
 
+// Specialisation constant 5: BOXED, 0 where no lookup of the scene is box-projected
+// (vkenv.plan.box_projected): box_project is then compiled out, which llvmpipe would
+// otherwise run whether or not a box is bound.
+layout(constant_id = 5) const int BOXED = 1;
+
 // Box projection (parallax correction, Lagarde & Zanuttini 2012): a ray from world point
 // p along d meets the local environment's box where it leaves it; the environment holds
 // what the capture point sees in that direction. A distant environment: d itself. A
 // point outside the box looks from where it is (t clamped at 0).
 vec3 box_project(vec3 p, vec3 d) {
-    if (capture.box_min.w == 0.0) {
+    if (BOXED == 0 || capture.box_min.w == 0.0) {
         return d;
     }
     vec3 safe = mix(vec3(1e-20), vec3(-1e-20), lessThan(d, vec3(0.0)));
