@@ -55,26 +55,48 @@ def cold_start(repeat: int) -> list[float]:
     return out
 
 
-def frame_times(scene, size: int, frames: int, device, gl: bool = False):
-    """Per-frame totals (ms) and the median of each part, after two untimed frames."""
+def _make(scene, size: int, device, gl: bool):
     scene = replace(scene, render=replace(scene.render, width=size, height=size))
     if gl:
         from vkenv.gl import GLRenderer
 
-        make = GLRenderer(scene)
-    else:
-        make = Renderer(scene, device=device)
-    with make as r:
-        r.render()  # the first draw compiles the shaders (LLVM on lavapipe)
-        r.render()
-        totals, parts = [], {"uniforms": [], "gpu": [], "readback": []}
-        for _ in range(frames):
+        return GLRenderer(scene)
+    return Renderer(scene, device=device)
+
+
+def paired_times(scene, size: int, frames: int, device):
+    """Vulkan and OpenGL frames of ``scene`` interleaved (A, B, A, B ...) after two untimed
+    frames each: their totals (ms), the Vulkan frame's median parts, and each pair's
+    Vulkan/OpenGL ratio; OpenGL's None where it is unavailable."""
+    vk_r = _make(scene, size, device, gl=False)
+    try:
+        gl_r = _make(scene, size, None, gl=True)
+    except VkenvError as exc:
+        gl_r, why = None, exc
+    try:
+        for r in (vk_r, gl_r) if gl_r is not None else (vk_r,):
+            r.render()  # the first draw compiles the shaders (LLVM on lavapipe)
             r.render()
-            totals.append(r.times.total_ms)
-            parts["uniforms"].append(r.times.uniforms_ms)
-            parts["gpu"].append(r.times.gpu_ms)
-            parts["readback"].append(r.times.readback_ms)
-        return totals, {k: statistics.median(v) for k, v in parts.items()}
+        totals, gl_totals, ratios = [], [], []
+        parts = {"uniforms": [], "gpu": [], "readback": []}
+        for _ in range(frames):
+            vk_r.render()
+            totals.append(vk_r.times.total_ms)
+            parts["uniforms"].append(vk_r.times.uniforms_ms)
+            parts["gpu"].append(vk_r.times.gpu_ms)
+            parts["readback"].append(vk_r.times.readback_ms)
+            if gl_r is not None:
+                gl_r.render()
+                gl_totals.append(gl_r.times.total_ms)
+                ratios.append(totals[-1] / gl_totals[-1])
+        split = {k: statistics.median(v) for k, v in parts.items()}
+        if gl_r is None:
+            return totals, split, None, str(why)
+        return totals, split, gl_totals, ratios
+    finally:
+        vk_r.close()
+        if gl_r is not None:
+            gl_r.close()
 
 
 def mip_chain_ms(size: int, repeat: int, device) -> list[float]:
@@ -125,6 +147,13 @@ def main() -> int:
     print(f"cold start, vkenv render to PNG    {median_ms(cold_start(max(3, n // 3)))}")
     lecture_unorm = scene_from_dict({**LECTURE_SCENE, "render": {"samples": 1, "color": "lecture"}})
     default_1x = replace(default_scene(), render=replace(default_scene().render, samples=1))
+    import os
+
+    print(
+        f"{time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}; "
+        f"Vulkan and OpenGL frames interleaved, {n} pairs a row"
+    )
+    rows = []
     for label, scene in (
         ("default scene, MSAA 4x", default_scene()),
         ("default scene, 1x", default_1x),
@@ -132,19 +161,25 @@ def main() -> int:
         ("lecture sphere, UNORM", lecture_unorm),
     ):
         for size in (512, 1024):
-            totals, parts = frame_times(scene, size, n, args.device)
+            totals, parts, gl_totals, ratios = paired_times(scene, size, n, args.device)
             split = ", ".join(f"{k} {v:.2f}" for k, v in parts.items())
             print(f"Vulkan {label:22s} {size:4d}²  {median_ms(totals)}  [{split}]")
-            try:
-                gl_totals, _ = frame_times(scene, size, n, None, gl=True)
-            except VkenvError as exc:
-                print(f"OpenGL {label:22s} {size:4d}²  unavailable: {exc}")
+            if gl_totals is None:
+                print(f"OpenGL {label:22s} {size:4d}²  unavailable: {ratios}")
                 continue
-            ratio = statistics.median(totals) / statistics.median(gl_totals)
             print(
-                f"OpenGL {label:22s} {size:4d}²  {median_ms(gl_totals)}  "
-                f"[Vulkan/OpenGL {ratio:.2f}]"
+                f"OpenGL {label:22s} {size:4d}²  {median_ms(gl_totals)}  [Vulkan/OpenGL "
+                f"median {statistics.median(ratios):.2f}, min {min(ratios):.2f} of the pairs]"
             )
+            rows.append((f"{label} {size}²", totals, gl_totals, ratios))
+    print("\n| scene | Vulkan (median, min) | OpenGL (median, min) | Vulkan/OpenGL (median, min) |")
+    print("|---|---|---|---|")
+    for name, a, b, r in rows:
+        print(
+            f"| {name} | {statistics.median(a):.1f}, {min(a):.1f} ms | "
+            f"{statistics.median(b):.1f}, {min(b):.1f} ms | "
+            f"{statistics.median(r):.2f}, {min(r):.2f} |"
+        )
     print(f"mip chain, 1024² cube, 6 faces     {median_ms(mip_chain_ms(1024, n, args.device))}")
     print(f"turntable frame, default 512²      {median_ms(turntable_ms(n, args.device))}")
     return 0
