@@ -23,7 +23,7 @@ import numpy as np
 from .images import PNG_LEVEL, OutputSet, write_image
 
 
-def default_workers() -> int:
+def default_writers() -> int:
     """Encoding threads: one a core, at most four (the renderer needs the rest)."""
     return max(1, min(4, os.cpu_count() or 1))
 
@@ -41,7 +41,7 @@ class FrameWriter:
         png_level: int = PNG_LEVEL,
     ):
         self.out, self.png_level = out, png_level
-        self.workers = workers or default_workers()
+        self.workers = workers or default_writers()
         self.depth = depth or self.workers + 1
         self._slots = threading.BoundedSemaphore(self.depth)
         self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="vkenv-write")
