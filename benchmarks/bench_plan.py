@@ -3,9 +3,11 @@
 
     .venv/bin/python benchmarks/bench_plan.py [--repeat N] [--markdown docs/plan.md]
 
-Memory is what the renderer's live buffers and images hold (allocation sizes); build is
-the renderer's construction (cube, mip chain, prefilter, pipelines); frame is the median
-of N frames after two untimed ones. Medians of several runs on a shared 2-core machine.
+Memory is what the renderer's allocations grew by (the driver's sizes); build is the
+renderer's construction (cube, mip chain, prefilter, pipelines), three of each interleaved;
+frame is the median of N frames after two untimed ones, the planned and everything-on
+renderers drawing alternate frames, with the median of the paired ratios. ``--markdown
+FILE`` replaces the table in FILE (the rest of it kept).
 """
 
 from __future__ import annotations
@@ -66,18 +68,52 @@ def scenes(tmp: Path) -> list[tuple[str, object]]:
     ]
 
 
-def measure(ctx, scene, everything: bool, frames: int) -> tuple[int, float, float]:
+def build(ctx, scene, everything: bool) -> tuple[Renderer, int, float]:
+    before = ctx.allocated_bytes()
     t0 = time.perf_counter()
-    with Renderer(scene, context=ctx, everything=everything) as r:
-        build = (time.perf_counter() - t0) * 1e3
-        memory = ctx.allocated_bytes()
-        r.render()
-        r.render()
-        times = []
-        for _ in range(frames):
+    r = Renderer(scene, context=ctx, everything=everything)
+    return r, ctx.allocated_bytes() - before, (time.perf_counter() - t0) * 1e3
+
+
+def measure(ctx, scene, frames: int) -> tuple[list, list, list, list]:
+    """Planned and everything-on, interleaved: three builds of each in turn (memory, build
+    ms), then both renderers side by side drawing alternate frames (frame ms each)."""
+    mem, builds = {False: [], True: []}, {False: [], True: []}
+    for _ in range(3):
+        for everything in (False, True):
+            r, m, b = build(ctx, scene, everything)
+            r.close()
+            mem[everything].append(m)
+            builds[everything].append(b)
+    planned, full = build(ctx, scene, False)[0], build(ctx, scene, True)[0]
+    try:
+        for r in (planned, full):
             r.render()
-            times.append(r.times.total_ms)
-    return memory, build, statistics.median(times)
+            r.render()
+        frames_ms = {False: [], True: []}
+        for _ in range(frames):
+            for everything, r in ((False, planned), (True, full)):
+                r.render()
+                frames_ms[everything].append(r.times.total_ms)
+    finally:
+        planned.close()
+        full.close()
+    return mem, builds, frames_ms
+
+
+def replace_table(path: Path, table: str) -> None:
+    """Put ``table`` in ``path`` in place of the Markdown table whose header starts with
+    the same two column names (the rest of the file kept), or write it to a new file."""
+    if not path.is_file():
+        path.write_text(table)
+        return
+    lines = path.read_text().splitlines(keepends=True)
+    key = "|".join(table.splitlines()[0].split("|")[:3])  # its first two column names
+    start = next(i for i, line in enumerate(lines) if line.startswith(key))
+    end = start
+    while end < len(lines) and lines[end].startswith("|"):
+        end += 1
+    path.write_text("".join(lines[:start]) + table + "".join(lines[end:]))
 
 
 def main() -> int:
@@ -88,29 +124,31 @@ def main() -> int:
     rows = []
     with tempfile.TemporaryDirectory() as tmp, Context() as ctx:
         for name, scene in scenes(Path(tmp)):
-            figs = {}
-            for everything in (False, True):
-                runs = [measure(ctx, scene, everything, args.repeat) for _ in range(3)]
-                figs[everything] = [statistics.median(x) for x in zip(*runs, strict=True)]
-            (pm, pb, pf), (em, eb, ef) = figs[False], figs[True]
-            rows.append((name, pm, em, pb, eb, pf, ef))
+            mem, builds, frames = measure(ctx, scene, args.repeat)
+            pm, em = (statistics.median(mem[e]) for e in (False, True))
+            pb, eb = (statistics.median(builds[e]) for e in (False, True))
+            pf, ef = (statistics.median(frames[e]) for e in (False, True))
+            ratio = statistics.median(
+                [a / b for a, b in zip(frames[False], frames[True], strict=True)]
+            )
+            rows.append((name, pm, em, pb, eb, pf, ef, ratio))
             print(
                 f"{name:40s} memory {pm / 2**20:7.2f} / {em / 2**20:7.2f} MiB  "
-                f"build {pb:7.1f} / {eb:7.1f} ms  frame {pf:6.2f} / {ef:6.2f} ms "
-                "(planned / everything on)"
+                f"build {pb:7.1f} / {eb:7.1f} ms  frame {pf:6.2f} / {ef:6.2f} ms, "
+                f"paired ratio {ratio:.2f} (planned / everything on)"
             )
     if args.markdown:
         lines = [
             "| scene | memory planned | everything on | build planned | everything on |"
-            " frame planned | everything on |",
-            "|---|---|---|---|---|---|---|",
+            " frame planned | everything on | frame ratio |",
+            "|---|---|---|---|---|---|---|---|",
         ]
-        for name, pm, em, pb, eb, pf, ef in rows:
+        for name, pm, em, pb, eb, pf, ef, ratio in rows:
             lines.append(
                 f"| {name} | {pm / 2**20:.2f} MiB | {em / 2**20:.2f} MiB | "
-                f"{pb:.0f} ms | {eb:.0f} ms | {pf:.2f} ms | {ef:.2f} ms |"
+                f"{pb:.0f} ms | {eb:.0f} ms | {pf:.2f} ms | {ef:.2f} ms | {ratio:.2f} |"
             )
-        Path(args.markdown).write_text("\n".join(lines) + "\n")
+        replace_table(Path(args.markdown), "\n".join(lines) + "\n")
     return 0
 
 
