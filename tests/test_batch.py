@@ -235,3 +235,18 @@ def test_a_sweep_sharded_over_a_local_ray_head_gives_the_same_dataset(tmp_path):
 def test_load_sweep_names_a_missing_file(tmp_path):
     with pytest.raises(SceneError, match="no such sweep file"):
         load_sweep(tmp_path / "nope.toml")
+
+
+@pytest.mark.parametrize(
+    "address, message",
+    [("127.0.0.1:9", "nothing answers there"), ("nowhere", "not an address")],
+)
+def test_a_ray_address_where_nothing_answers_is_one_line_at_once(tmp_path, address, message):
+    """Ray itself retries an address for minutes; the batch checks it first, and makes no
+    folder."""
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    res = run_vkenv("batch", sweep_file(tmp_path, SWEEP), "-o", out, "--ray", address)
+    assert res.returncode == 1 and f"--ray {address}: {message}" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and not out.exists()
+    assert time.monotonic() - t0 < 30

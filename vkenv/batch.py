@@ -439,6 +439,8 @@ def run(
     from .images import OutputSet, atomic_write
 
     _intrinsics_check(sweep)
+    if ray_address:
+        _check_address(ray_address)
     claim(sweep, folder)
     todo = pending(sweep, folder)
     t0 = time.perf_counter()
@@ -531,6 +533,22 @@ def _local_results(
             p.join(30)
 
 
+def _check_address(address: str) -> None:
+    """A host:port Ray address answers, or a one-line error now (Ray itself retries for
+    minutes before it gives up on an address where nothing listens)."""
+    import socket
+
+    if address in ("auto", "local"):
+        return
+    host, _, port = address.rpartition(":")
+    if not host or not port.isdigit():
+        raise SceneError(f"--ray {address}: not an address (host:port, auto or local)")
+    try:
+        socket.create_connection((host, int(port)), timeout=5).close()
+    except OSError as exc:
+        raise SceneError(f"--ray {address}: nothing answers there ({exc})") from None
+
+
 def _ray_results(
     sweep: Sweep,
     runs: list[list[Frame]],
@@ -541,7 +559,7 @@ def _ray_results(
     """The frames rendered by Ray actors on the cluster at ``address`` ("auto": the one
     this machine runs; "local": a new one in this process), one device each; each actor
     takes two CPUs (one where the cluster has fewer) and draws with that many threads."""
-    from .errors import optional
+    from .errors import GpuError, VkenvError, optional
 
     ray = optional("ray", "cluster", "vkenv batch --ray")
     if not runs:
@@ -573,8 +591,19 @@ def _ray_results(
             def close(self) -> list[str]:
                 return self.worker.close()
 
+        def get(refs: Any) -> Any:
+            """ray.get, a worker's failure as one line (vkenv's own errors as they were)."""
+            try:
+                return ray.get(refs)
+            except ray.exceptions.RayError as exc:
+                cause = getattr(exc, "cause", None)
+                if isinstance(cause, VkenvError):
+                    raise cause from None
+                first = str(exc).strip().splitlines()[0] if str(exc).strip() else repr(exc)
+                raise GpuError(f"--ray {address}: a worker failed: {first}") from None
+
         handle = ray.put(sweep)
-        actors = [Actor.remote(handle, png_level) for _ in range(n)]
+        actors = [Actor.remote(handle, png_level) for _ in range(min(n, len(runs)))]
         queue = list(runs)
         running = {}
         for a in actors:
@@ -584,10 +613,10 @@ def _ray_results(
             ready, _ = ray.wait(list(running), num_returns=1)
             for ref in ready:
                 actor = running.pop(ref)
-                yield from ray.get(ref)
+                yield from get(ref)
                 if queue:
                     running[actor.render.remote(queue.pop(0))] = actor
-        leaks = [m for ms in ray.get([a.close.remote() for a in actors]) for m in ms]
+        leaks = [m for ms in get([a.close.remote() for a in actors]) for m in ms]
         if leaks:
             from .errors import ValidationError
 
