@@ -154,11 +154,17 @@ def main() -> int:
         f"Vulkan and OpenGL frames interleaved, {n} pairs a row"
     )
     rows = []
+    # the floor of a lookup a pixel: the skybox alone, full screen (no object, no depth)
+    floor = scene_from_dict(
+        {**LECTURE_SCENE, "environment": {**LECTURE_SCENE["environment"], "background": True},
+         "objects": []}
+    )  # fmt: skip
     for label, scene in (
         ("default scene, MSAA 4x", default_scene()),
         ("default scene, 1x", default_1x),
         ("lecture sphere, sRGB", lecture),
         ("lecture sphere, UNORM", lecture_unorm),
+        ("floor: skybox alone", floor),
     ):
         for size in (512, 1024):
             totals, parts, gl_totals, ratios = paired_times(scene, size, n, args.device)
