@@ -9,12 +9,14 @@ partial).
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 import tempfile
 import threading
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -337,16 +339,25 @@ def _fsync_path(path: Path) -> None:
         os.fsync(f.fileno())
 
 
-def _syncfs(folder: Path) -> bool:
-    """Flush the file system holding ``folder`` to disk (Linux's syncfs: one call for
-    every file written there); False where there is no syncfs."""
+@functools.cache
+def _syncfs_call() -> Any:
+    """libc's syncfs, looked up once (find_library runs ldconfig), or None."""
     import ctypes
     import ctypes.util
 
     try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-        syncfs = libc.syncfs
+        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True).syncfs
     except (OSError, AttributeError):
+        return None
+
+
+def _syncfs(folder: Path) -> bool:
+    """Flush the file system holding ``folder`` to disk (Linux's syncfs: one call for
+    every file written there); False where there is no syncfs."""
+    import ctypes
+
+    syncfs = _syncfs_call()
+    if syncfs is None:
         return False
     fd = os.open(folder, os.O_RDONLY)
     try:

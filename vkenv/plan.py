@@ -350,16 +350,30 @@ def probed_objects(scene: Scene) -> tuple[tuple[int, ...], str]:
     return picked, f"{len(objs)} objects see each other; {scene.render.bounces} round(s)"
 
 
-def probe_box_rule(scene: Scene) -> str:
-    """How the dynamic cube maps are read (`vkenv.prepare.probe_box` computes the box)."""
+def probe_box_kind(scene: Scene) -> str | None:
+    """The box the dynamic cube maps are read in: "given" (render.probe_box_min/max),
+    "bounds" (the box holding every object), "environment" (auto, where the environment
+    has one), or None: read as distant. `vkenv.prepare.probe_box` computes its corners."""
     r = scene.render
     if r.probe_box_min is not None:
-        return f"box projected in the given box {list(r.probe_box_min)} .. {list(r.probe_box_max)}"
+        return "given"
     if r.probe_box == "bounds":
-        return "box projected in the box holding every object"
+        return "bounds"
     if r.probe_box == "auto" and scene.environment.box is not None:
-        return "box projected in the environment's box"
-    return "read as distant"
+        return "environment"
+    return None
+
+
+def probe_box_rule(scene: Scene) -> str:
+    """How the dynamic cube maps are read, in words (the plan's item)."""
+    r = scene.render
+    return {
+        "given": f"box projected in the given box {list(r.probe_box_min or ())} .. "
+        f"{list(r.probe_box_max or ())}",
+        "bounds": "box projected in the box holding every object",
+        "environment": "box projected in the environment's box",
+        None: "read as distant",
+    }[probe_box_kind(scene)]
 
 
 def box_projected(scene: Scene) -> bool:
@@ -367,7 +381,7 @@ def box_projected(scene: Scene) -> bool:
     its dynamic maps are read in one): shaders compile box_project in only then."""
     if scene.environment.box is not None:
         return True
-    return bool(probed_objects(scene)[0]) and probe_box_rule(scene) != "read as distant"
+    return bool(probed_objects(scene)[0]) and probe_box_kind(scene) is not None
 
 
 def probe_sets(rounds: int) -> int:

@@ -22,7 +22,7 @@ from .environment import load_environment
 from .formats import mip_levels
 from .ggx import PrefilterLayout
 from .materials import Material
-from .plan import Plan, box_projected, make_plan
+from .plan import Plan, box_projected, make_plan, probe_box_kind
 from .scene import Camera, Scene, SceneObject
 from .transforms import environment_matrix, look_at, model_matrix, perspective, to_std140
 
@@ -267,16 +267,15 @@ def world_corners(positions: np.ndarray, model: np.ndarray) -> np.ndarray:
 
 
 def probe_box(scene: Scene, objects: Sequence[PreparedObject], meshes: Mapping) -> tuple | None:
-    """(lowest, highest corner) of the box the dynamic cube maps are read as, or None
-    (distant): render.probe_box_min/max if given; else render.probe_box: auto, the
-    environment's box if it has one; bounds, the box holding every placed object."""
-    r = scene.render
-    if r.probe_box_min is not None:
-        return tuple(r.probe_box_min), tuple(r.probe_box_max)
-    if r.probe_box == "none":
+    """(lowest, highest corner) of the box the dynamic cube maps are read as
+    (`vkenv.plan.probe_box_kind` says which), or None (distant)."""
+    kind = probe_box_kind(scene)
+    if kind is None:
         return None
-    if r.probe_box == "auto":
-        box = scene.environment.box
-        return (tuple(box[0]), tuple(box[1])) if box is not None else None
+    if kind == "given":
+        return tuple(scene.render.probe_box_min), tuple(scene.render.probe_box_max)
+    if kind == "environment":
+        lo, hi, _ = scene.environment.box
+        return tuple(lo), tuple(hi)
     pts = np.concatenate([world_corners(meshes[o.mesh_key].positions, o.model) for o in objects])
     return tuple(pts.min(axis=0).tolist()), tuple(pts.max(axis=0).tolist())

@@ -322,23 +322,30 @@ class Renderer:
         }
         self._probe_sets: dict[tuple, Any] = {}
 
-    def _write_probe_uniforms(self, turn: np.ndarray | None = None) -> None:
-        """Each face's camera: at the object's centre, 90°, along the face's axis; the
-        environment turned by ``turn`` as the frame's is (a spinning turntable)."""
-        self._probe_turn = turn
-        from .gpu.probe import face_camera
+    def _write_probe_captures(self) -> None:
+        """Each map's Capture block: the box it is read in, from its object's centre, and
+        its prefiltered levels (the objects never move: written with the frame's record)."""
         from .prepare import capture_uniforms, probe_box
 
-        sc, n = self.scene, self.scene.render.probe_size
-        face_scene = replace(
-            sc, render=replace(sc.render, width=n, height=n, exposure=1.0, supersample=1)
-        )
-        box = probe_box(sc, self.prepared.objects, self.prepared.meshes)
+        box = probe_box(self.scene, self.prepared.objects, self.prepared.meshes)
         for slot, i in enumerate(self.plan.probes):
             centre = np.asarray(self.prepared.objects[i].model)[:3, 3]
             at = (*box, tuple(centre.tolist())) if box is not None else None
             pre = self._probe_pre[0][slot] if self._probe_pre else None
             self._probe_captures[i].write(capture_uniforms(at, pre.layout if pre else None))
+
+    def _write_probe_uniforms(self, turn: np.ndarray | None = None) -> None:
+        """Each face's camera: at the object's centre, 90°, along the face's axis; the
+        environment turned by ``turn`` as the frame's is (a spinning turntable)."""
+        self._probe_turn = turn
+        from .gpu.probe import face_camera
+
+        sc, n = self.scene, self.scene.render.probe_size
+        face_scene = replace(
+            sc, render=replace(sc.render, width=n, height=n, exposure=1.0, supersample=1)
+        )
+        for i in self.plan.probes:
+            centre = np.asarray(self.prepared.objects[i].model)[:3, 3]
             faces = []
             for f in range(6):
                 forward, up = face_camera(f)
@@ -507,6 +514,7 @@ class Renderer:
                 self._parts.remove(d)
                 d.destroy()
             self._probe_sets.clear()
+            self._write_probe_captures()
             self._write_probe_uniforms()
         objects, meshes = [], []
         for i, p in enumerate(prepared.objects):
