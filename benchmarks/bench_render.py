@@ -8,9 +8,12 @@ and 1024²; the lecture's reference scene (one mirror sphere, 128x64 segments, 2
 seamless, mipmapped, no skybox) at 512² and 1024², to compare with the lecture's OpenGL
 shaders through moderngl on the same llvmpipe (about 24 ms and 57-69 ms on a 2-core
 machine); mip-chain generation for a 1024² cube; per-frame time inside a turntable; and
-where a frame's time goes (uniforms, GPU, readback). Every scene is also drawn through the
-OpenGL backend (the lecture's GLSL 400 shaders, moderngl on EGL) in the same run, so the
-Vulkan/OpenGL ratios compare like with like.
+where a frame's time goes (uniforms, GPU, readback). Every row pairs two renderers and
+interleaves their frames: a scene with the OpenGL backend (the lecture's GLSL 400 shaders,
+moderngl on EGL; meshes even where Vulkan ray-casts the spheres, render.spheres =
+analytic), the lecture's sphere before its skybox with the analytic floor (one full-screen
+pass ray-casting the sphere, one lookup a pixel: shaders/glsl/floor_sphere.frag), and the
+skybox alone, the floor of one lookup a pixel.
 """
 
 from __future__ import annotations
@@ -55,48 +58,74 @@ def cold_start(repeat: int) -> list[float]:
     return out
 
 
-def _make(scene, size: int, device, gl: bool):
-    scene = replace(scene, render=replace(scene.render, width=size, height=size))
-    if gl:
+def _sized(scene, size: int):
+    return replace(scene, render=replace(scene.render, width=size, height=size))
+
+
+def vulkan(scene, device=None):
+    return lambda size: Renderer(_sized(scene, size), device=device)
+
+
+def opengl(scene):
+    def make(size: int):
         from vkenv.gl import GLRenderer
 
-        return GLRenderer(scene)
-    return Renderer(scene, device=device)
+        return GLRenderer(_sized(scene, size))
+
+    return make
 
 
-def paired_times(scene, size: int, frames: int, device):
-    """Vulkan and OpenGL frames of ``scene`` interleaved (A, B, A, B ...) after two untimed
-    frames each: their totals (ms), the Vulkan frame's median parts, and each pair's
-    Vulkan/OpenGL ratio; OpenGL's None where it is unavailable."""
-    vk_r = _make(scene, size, device, gl=False)
+def analytic_floor(scene, device=None):
+    """The floor of a mirror sphere and its skybox: ``scene``'s skybox alone, its fragment
+    stage swapped for shaders/glsl/floor_sphere.frag (one full-screen pass, one lookup a
+    pixel, the unit sphere at the origin ray-cast in it). It reaches into the renderer:
+    a yardstick, not a way to render."""
+
+    def make(size: int):
+        from vkenv.prepare import shader_constants
+
+        r = Renderer(_sized(scene, size), device=device)
+        consts = shader_constants(r.scene, None, r.prepared.tonemap_code)
+        r._skybox = r._pipeline("skybox", consts, False, fragment="floor_sphere")
+        r._set_objects(r.prepared)
+        return r
+
+    return make
+
+
+def paired_times(make_a, make_b, size: int, frames: int):
+    """A's and B's frames interleaved (A, B, A, B ...) after two untimed frames each:
+    their totals (ms), A's median parts, and each pair's A/B ratio; B's totals None (and
+    the reason in place of the ratios) where B cannot be made."""
+    a = make_a(size)
     try:
-        gl_r = _make(scene, size, None, gl=True)
+        b = make_b(size)
     except VkenvError as exc:
-        gl_r, why = None, exc
+        b, why = None, exc
     try:
-        for r in (vk_r, gl_r) if gl_r is not None else (vk_r,):
+        for r in (a, b) if b is not None else (a,):
             r.render()  # the first draw compiles the shaders (LLVM on lavapipe)
             r.render()
-        totals, gl_totals, ratios = [], [], []
+        totals, b_totals, ratios = [], [], []
         parts = {"uniforms": [], "gpu": [], "readback": []}
         for _ in range(frames):
-            vk_r.render()
-            totals.append(vk_r.times.total_ms)
-            parts["uniforms"].append(vk_r.times.uniforms_ms)
-            parts["gpu"].append(vk_r.times.gpu_ms)
-            parts["readback"].append(vk_r.times.readback_ms)
-            if gl_r is not None:
-                gl_r.render()
-                gl_totals.append(gl_r.times.total_ms)
-                ratios.append(totals[-1] / gl_totals[-1])
+            a.render()
+            totals.append(a.times.total_ms)
+            parts["uniforms"].append(a.times.uniforms_ms)
+            parts["gpu"].append(a.times.gpu_ms)
+            parts["readback"].append(a.times.readback_ms)
+            if b is not None:
+                b.render()
+                b_totals.append(b.times.total_ms)
+                ratios.append(totals[-1] / b_totals[-1])
         split = {k: statistics.median(v) for k, v in parts.items()}
-        if gl_r is None:
+        if b is None:
             return totals, split, None, str(why)
-        return totals, split, gl_totals, ratios
+        return totals, split, b_totals, ratios
     finally:
-        vk_r.close()
-        if gl_r is not None:
-            gl_r.close()
+        a.close()
+        if b is not None:
+            b.close()
 
 
 def mip_chain_ms(size: int, repeat: int, device) -> list[float]:
@@ -154,35 +183,74 @@ def main() -> int:
         f"Vulkan and OpenGL frames interleaved, {n} pairs a row"
     )
     rows = []
+
+    def with_(scene, render=None, environment=None, objects=None):
+        return replace(
+            scene,
+            render=replace(scene.render, **(render or {})),
+            environment=replace(scene.environment, **(environment or {})),
+            objects=scene.objects if objects is None else objects,
+        )
+
+    analytic = {"spheres": "analytic"}
+    default = default_scene()
+    # the lecture's sphere in front of its skybox, against the floor of that picture
+    lecture_sky = with_(lecture, environment={"background": True})
     # the floor of a lookup a pixel: the skybox alone, full screen (no object, no depth)
-    floor = scene_from_dict(
-        {**LECTURE_SCENE, "environment": {**LECTURE_SCENE["environment"], "background": True},
-         "objects": []}
-    )  # fmt: skip
-    for label, scene in (
-        ("default scene, MSAA 4x", default_scene()),
-        ("default scene, 1x", default_1x),
-        ("lecture sphere, sRGB", lecture),
-        ("lecture sphere, UNORM", lecture_unorm),
-        ("floor: skybox alone", floor),
+    sky_alone = with_(lecture_sky, objects=())
+    for label, a, b, versus in (
+        ("default scene, MSAA 4x", vulkan(default), opengl(default), "OpenGL"),
+        ("default scene, 1x", vulkan(default_1x), opengl(default_1x), "OpenGL"),
+        (
+            "default, analytic, 4x",
+            vulkan(with_(default, analytic)),
+            opengl(default),
+            "OpenGL (mesh)",
+        ),
+        (
+            "default, analytic, 1x",
+            vulkan(with_(default_1x, analytic)),
+            opengl(default_1x),
+            "OpenGL (mesh)",
+        ),
+        ("lecture sphere, sRGB", vulkan(lecture), opengl(lecture), "OpenGL"),
+        ("lecture sphere, UNORM", vulkan(lecture_unorm), opengl(lecture_unorm), "OpenGL"),
+        (
+            "lecture, analytic",
+            vulkan(with_(lecture, analytic)),
+            opengl(lecture),
+            "OpenGL (mesh)",
+        ),
+        ("lecture + sky, mesh", vulkan(lecture_sky), analytic_floor(sky_alone), "analytic floor"),
+        (
+            "lecture + sky, analytic",
+            vulkan(with_(lecture_sky, analytic)),
+            analytic_floor(sky_alone),
+            "analytic floor",
+        ),
+        ("floor: analytic sphere", analytic_floor(sky_alone), opengl(lecture_sky), "OpenGL (mesh)"),
+        ("floor: skybox alone", vulkan(sky_alone), opengl(sky_alone), "OpenGL"),
     ):
         for size in (512, 1024):
-            totals, parts, gl_totals, ratios = paired_times(scene, size, n, args.device)
+            totals, parts, b_totals, ratios = paired_times(a, b, size, n)
             split = ", ".join(f"{k} {v:.2f}" for k, v in parts.items())
-            print(f"Vulkan {label:22s} {size:4d}²  {median_ms(totals)}  [{split}]")
-            if gl_totals is None:
-                print(f"OpenGL {label:22s} {size:4d}²  unavailable: {ratios}")
+            print(f"Vulkan {label:24s} {size:4d}²  {median_ms(totals)}  [{split}]")
+            if b_totals is None:
+                print(f"  {versus:22s} {size:4d}²  unavailable: {ratios}")
                 continue
             print(
-                f"OpenGL {label:22s} {size:4d}²  {median_ms(gl_totals)}  [Vulkan/OpenGL "
+                f"  {versus:22s} {size:4d}²  {median_ms(b_totals)}  [ratio "
                 f"median {statistics.median(ratios):.2f}, min {min(ratios):.2f} of the pairs]"
             )
-            rows.append((f"{label} {size}²", totals, gl_totals, ratios))
-    print("\n| scene | Vulkan (median, min) | OpenGL (median, min) | Vulkan/OpenGL (median, min) |")
-    print("|---|---|---|---|")
-    for name, a, b, r in rows:
+            rows.append((f"{label} {size}²", totals, versus, b_totals, ratios))
+    print(
+        "\n| scene | Vulkan (median, min) | against | its time (median, min) "
+        + "| ratio (median, min) |"
+    )
+    print("|---|---|---|---|---|")
+    for name, a, versus, b, r in rows:
         print(
-            f"| {name} | {statistics.median(a):.1f}, {min(a):.1f} ms | "
+            f"| {name} | {statistics.median(a):.1f}, {min(a):.1f} ms | {versus} | "
             f"{statistics.median(b):.1f}, {min(b):.1f} ms | "
             f"{statistics.median(r):.2f}, {min(r):.2f} |"
         )

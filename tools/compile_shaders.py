@@ -12,10 +12,13 @@ push-constant bytes, uniform block sizes and specialisation constant ids. tests/
 holds the Python side against that interface. `--check` needs neither glslang nor
 spirv-cross, so CI can run it anywhere.
 
-Every graphics stage is also compiled with ``-DLAYERED -DLAYERED_VERT`` (or ``_FRAG``) as
-``NAME.layered.STAGE``: the variant the renderer draws the six faces of a dynamic cube map
-with, in one render pass over a six-layer target, each draw instanced six times; instance
-f goes to layer f and reads face f's frame (frame.glsl).
+The renderer's graphics stages (reflect, skybox) are also compiled with ``-DLAYERED
+-DLAYERED_VERT`` (or ``_FRAG``) as ``NAME.layered.STAGE``: the variant the renderer draws
+the six faces of a dynamic cube map with, in one render pass over a six-layer target, each
+draw instanced six times; instance f goes to layer f and reads face f's frame
+(frame.glsl). reflect's stages are compiled with ``-DANALYTIC`` too
+(``reflect.analytic.STAGE``, and ``.analytic.layered``): the sphere ray-cast per pixel
+(analytic.glsl, ``render.spheres = "analytic"``).
 """
 
 from __future__ import annotations
@@ -40,7 +43,13 @@ _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
 
 
 GRAPHICS_SUFFIXES = (".vert", ".frag")
-VARIANTS = {"layered": ("LAYERED",)}  # variant -> its defines, and VARIANT_STAGE (LAYERED_VERT)
+# variant -> its defines (each also as DEFINE_VERT or DEFINE_FRAG by stage) and the stage
+# files it is made of
+VARIANTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "layered": (("LAYERED",), ("reflect", "skybox")),
+    "analytic": (("ANALYTIC",), ("reflect",)),
+    "analytic.layered": (("ANALYTIC", "LAYERED"), ("reflect",)),
+}
 
 
 class Program:
@@ -48,15 +57,22 @@ class Program:
 
     def __init__(self, stage: Path, variant: str | None = None):
         self.stage, self.variant = stage, variant
-        stage_define = f"{variant.upper()}_{stage.suffix[1:].upper()}" if variant else ""
-        self.defines = (*VARIANTS[variant], stage_define) if variant else ()
+        defines = VARIANTS[variant][0] if variant else ()
+        suffix = stage.suffix[1:].upper()
+        self.defines = tuple(x for d in defines for x in (d, f"{d}_{suffix}"))
         self.name = f"{stage.stem}.{variant}{stage.suffix}" if variant else stage.name
 
 
 def programs() -> list[Program]:
     stages = sorted(p for p in GLSL.iterdir() if p.suffix in STAGE_SUFFIXES)
     out = [Program(s) for s in stages]
-    out += [Program(s, v) for s in stages if s.suffix in GRAPHICS_SUFFIXES for v in VARIANTS]
+    out += [
+        Program(s, v)
+        for s in stages
+        if s.suffix in GRAPHICS_SUFFIXES
+        for v, (_, files) in VARIANTS.items()
+        if s.stem in files
+    ]
     return sorted(out, key=lambda p: p.name)
 
 

@@ -84,6 +84,20 @@ def cube(size: float = 1.5) -> Mesh:
     )
 
 
+def sphere_proxy() -> Mesh:
+    """The box an analytic sphere is ray-cast in (``render.spheres = "analytic"``): the
+    cube [-1, 1]^3 around the unit sphere, 8 corners, its triangles wound to face inward so
+    that culling back faces keeps the far side, which stays on screen with the eye inside
+    the box (reflect.frag ANALYTIC finds the sphere along each pixel's ray). Normals are
+    the corners' directions (unused)."""
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], np.float32)
+    # each face's corners counter-clockwise seen from outside; its triangles run the other way
+    quads = ((0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3))
+    idx = np.array([(a, c, b) for a, b, c, d in quads] + [(a, d, c) for a, b, c, d in quads])
+    normals = corners / np.linalg.norm(corners, axis=1, keepdims=True)
+    return Mesh(corners, normals.astype(np.float32), idx.astype(np.uint32), "sphere-proxy")
+
+
 def _tube(center: np.ndarray, radius: float, sides: int, name: str) -> Mesh:
     """A closed tube of ``radius`` around a closed polyline ``center`` (M, 3)."""
     m = len(center)

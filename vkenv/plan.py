@@ -332,7 +332,27 @@ def _pass_items(scene: Scene) -> list[Item]:
             bool(models),
             "one variant per material model present (specialization constants)",
         ),
+        _spheres_item(scene),
     ]
+
+
+def _spheres_item(scene: Scene) -> Item:
+    spheres = sum(o.shape == "sphere" for o in scene.objects)
+    if scene.render.spheres == "analytic":
+        return Item(
+            f"analytic spheres ({spheres})",
+            spheres > 0,
+            "render.spheres = analytic: ray-cast in the box around each, no tessellation"
+            if spheres
+            else "render.spheres = analytic, but the scene has no sphere",
+        )
+    return Item(
+        "analytic spheres",
+        False,
+        "render.spheres = mesh: spheres are tessellated (the lecture's)"
+        if spheres
+        else "no sphere in the scene",
+    )
 
 
 def probed_objects(scene: Scene) -> tuple[tuple[int, ...], str]:

@@ -43,6 +43,8 @@ class PreparedObject:
     closed : its mesh is closed (back faces may be culled).
     push : the Object push-constant block, OBJECT_PUSH_BYTES bytes.
     constants : reflect.frag's specialisation constants: (MATERIAL, TONEMAP, extra...).
+    program : the shader program it is drawn with: ``reflect`` (the mesh, interpolated) or
+        ``reflect.analytic`` (a sphere ray-cast inside its box, ``render.spheres``).
     """
 
     obj: SceneObject
@@ -51,6 +53,7 @@ class PreparedObject:
     closed: bool
     push: bytes
     constants: tuple[int, ...]
+    program: str = "reflect"
 
 
 @dataclass(frozen=True)
@@ -87,14 +90,23 @@ class Prepared:
         return TONEMAP_CODES[self.tonemap]
 
 
+def analytic(scene: Scene, obj: SceneObject) -> bool:
+    """The object is ray-cast, not tessellated: a sphere with ``render.spheres = analytic``."""
+    return obj.shape == "sphere" and scene.render.spheres == "analytic"
+
+
 def mesh_key(scene: Scene, obj: SceneObject) -> tuple:
     if obj.shape == "mesh":
         path = Path(obj.mesh) if scene.base_dir is None else scene.base_dir / obj.mesh
         return ("mesh", str(path))
+    if analytic(scene, obj):
+        return ("sphere-proxy", None)  # its box: geometry.sphere_proxy
     return (obj.shape, obj.segments)
 
 
 def load_mesh(key: tuple) -> geometry.Mesh:
+    if key[0] == "sphere-proxy":
+        return geometry.sphere_proxy()
     return geometry.load_mesh(key[1]) if key[0] == "mesh" else geometry.builtin(*key)
 
 
@@ -124,6 +136,19 @@ def shader_constants(scene: Scene, material: Material | None, tonemap_code: int)
     return (shader_id, tonemap_code, *mc, lights, int(box_projected(scene)))
 
 
+# The id of analytic.glsl's RASTER_SAMPLES, which follows the ids of `shader_constants`.
+RASTER_SAMPLES_ID = 6
+
+
+def pipeline_constants(constants: tuple[int, ...], samples: int) -> tuple[int, ...]:
+    """``constants`` (ids 0-5, `shader_constants`) with id 6, RASTER_SAMPLES: the samples
+    a pixel of the target the pipeline draws into (an analytic sphere finds its
+    silhouette's coverage at them; a probe's faces have one, the picture its own)."""
+    if len(constants) != RASTER_SAMPLES_ID:
+        raise ValueError(f"expected {RASTER_SAMPLES_ID} shader constants, got {constants}")
+    return (*constants, samples)
+
+
 def prepare_objects(scene: Scene, tonemap: str) -> tuple[PreparedObject, ...]:
     out = []
     for index, o in enumerate(scene.objects):
@@ -136,6 +161,7 @@ def prepare_objects(scene: Scene, tonemap: str) -> tuple[PreparedObject, ...]:
                 closed=o.shape != "mesh",
                 push=object_push(o, model, index),
                 constants=shader_constants(scene, o.material, TONEMAP_CODES[tonemap]),
+                program="reflect.analytic" if analytic(scene, o) else "reflect",
             )
         )
     return tuple(out)

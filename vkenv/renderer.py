@@ -23,6 +23,7 @@ from .prepare import (
     Prepared,
     box_uniforms,
     frame_uniforms,
+    pipeline_constants,
     prepare,
     shader_constants,
 )
@@ -400,7 +401,7 @@ class Renderer:
         sky = self._pipeline("skybox", shader_constants(self.scene, None, linear), False, target)
         # each object's pipeline for the face target: its model, untone-mapped
         pipes = [
-            self._pipeline("reflect", (p.constants[0], linear, *p.constants[2:]), p.closed, target)
+            self._pipeline(p.program, (p.constants[0], linear, *p.constants[2:]), p.closed, target)
             for p in prepared.objects
         ]
         # each object is drawn only into the faces it can be seen in from each probe
@@ -520,7 +521,7 @@ class Renderer:
         for i, p in enumerate(prepared.objects):
             vb, ib, count = self._mesh(prepared, p.mesh_key)
             meshes.append((vb, ib, count))
-            pipeline = self._pipeline("reflect", p.constants, p.closed)
+            pipeline = self._pipeline(p.program, p.constants, p.closed)
             own = None
             if i in self.plan.probes and not self._aov:  # reads its own dynamic cube map
                 slot = self.plan.probes.index(i)
@@ -627,21 +628,27 @@ class Renderer:
         return self._meshes[key]
 
     def _pipeline(
-        self, program: str, constants: tuple[int, ...], cull_back: bool, target: Any = None
+        self,
+        program: str,
+        constants: tuple[int, ...],
+        cull_back: bool,
+        target: Any = None,
+        fragment: str | None = None,
     ) -> Any:
         """A pipeline for the main target, or for ``target`` (a probe's face target,
-        always with depth)."""
+        always with depth); ``fragment`` another fragment stage than the program's own
+        (bench_render's floor)."""
         from .gpu.pipelines import GraphicsKey, GraphicsPipeline, ShaderModule
 
         target = target or self.target
         depth = self.plan.depth if target is self.target else True
-        mesh = program == "reflect"
+        mesh = program.startswith("reflect")
         # a layered target is drawn with the variants that route each instance to a layer
         program = f"{program}.layered" if target.layers > 1 else program
         key = GraphicsKey(
             vertex=f"{program}.vert",
-            fragment=f"{program}.frag",
-            constants=constants,
+            fragment=f"{fragment or program}.frag",
+            constants=pipeline_constants(constants, target.samples),
             color_format=target.color_format,
             samples=target.samples,
             vertex_input=mesh,

@@ -289,6 +289,17 @@ class RenderSettings:
     clear: tuple[float, float, float] = spec_field(
         (0.0, 0.0, 0.0), Spec("vec3", "background colour where no skybox is drawn")
     )
+    spheres: str = spec_field(
+        "mesh",
+        Spec(
+            "choice",
+            "how sphere objects are drawn: mesh, the tessellated sphere (the lecture's); "
+            "analytic, ray-cast per pixel inside a box around it (exact silhouette, normals "
+            "and depth, no tessellation; docs/analytic.md)",
+            choices=("mesh", "analytic"),
+            flag="--spheres",
+        ),
+    )
 
     bounces: int = spec_field(
         0,

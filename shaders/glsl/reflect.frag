@@ -5,6 +5,8 @@
 // and read the environment. No (-1, -1, 1) flip: vkenv's cube map is addressed by the
 // world direction itself (docs/conventions.md).
 // Interface: frame.glsl (set 0), object.glsl (push constant Object).
+// Compiled with ANALYTIC (tools/compile_shaders.py) as reflect.analytic.frag: the object is
+// the unit sphere ray-cast per pixel (analytic.glsl) instead of the interpolated mesh.
 // Specialization constant 0: MATERIAL, the lecture's models and the measured alternatives:
 //   0 mirror       Kr * texture(env, r)
 //   1 lod          Kr * textureLod(env, r, lod)
@@ -47,11 +49,45 @@ layout(location = 1) in vec3 eye_normal;
 
 layout(location = 0) out vec4 out_colour;
 
+#ifdef ANALYTIC
+// The sphere ray-cast inside its box (analytic.glsl): the surface, its depth and its
+// coverage come from the hit, not from the box's triangles.
+#include "analytic.glsl"
+layout(location = 2) in vec3 obj_point;
+layout(location = 3) flat in vec3 obj_eye;
+layout(location = 4) flat in vec3 normal_x;  // the columns of the normal matrix
+layout(location = 5) flat in vec3 normal_y;
+layout(location = 6) flat in vec3 normal_z;
+// the hit lies nearer than the box's far side: reversed depth, greater
+layout(depth_greater) out float gl_FragDepth;
+#endif
+
 void main() {
-    vec3 r = safe_reflect(eye_position, eye_normal, gl_FrontFacing);
+#ifdef ANALYTIC
+    float t;
+    vec3 hit;
+    bool keep = sphere_hit(obj_eye, obj_point, t, hit);
+    vec3 position = t * eye_position;
+    vec4 clip = camera.proj * vec4(position, 1.0);
+    float depth = clip.z / clip.w;
+    if (!keep || !(depth <= 1.0)) {  // no sample covered, or nearer than the near plane
+        discard;
+    }
+    gl_FragDepth = depth;
+    vec3 normal = mat3(normal_x, normal_y, normal_z) * hit;
+    bool front = true;
+    // the normal is exact and faces the eye wherever the ray meets the sphere (at a
+    // grazing pixel it is perpendicular to the ray): no guard is needed
+    vec3 r = reflect(normalize(position), normalize(normal));
+#else
+    vec3 position = eye_position;
+    vec3 normal = eye_normal;
+    bool front = gl_FrontFacing;
+    vec3 r = safe_reflect(position, normal, front);
+#endif
     vec3 world = (camera.inv_view * vec4(r, 0.0)).xyz;
     // a local environment: the reflected ray's hit on its box, seen from the capture point
-    world = box_project((camera.inv_view * vec4(eye_position, 1.0)).xyz, world);
+    world = box_project((camera.inv_view * vec4(position, 1.0)).xyz, world);
     vec3 str = env_lookup(world);
 
     vec3 c;
@@ -61,14 +97,14 @@ void main() {
         return;
     } else if (MATERIAL == 6) {
         // the shading normal in world space, facing the eye; alpha 1 (coverage)
-        float ln = length(eye_normal);
-        vec3 n = ln > 0.0 ? eye_normal / ln : vec3(0.0, 0.0, 1.0);
-        n = gl_FrontFacing ? n : -n;
+        float ln = length(normal);
+        vec3 n = ln > 0.0 ? normal / ln : vec3(0.0, 0.0, 1.0);
+        n = front ? n : -n;
         out_colour = vec4(normalize(mat3(camera.inv_view) * n), 1.0);
         return;
     } else if (MATERIAL == 7) {
         // the view-space depth (distance along the view axis) and the object's number + 1
-        out_colour = vec4(-eye_position.z, obj.params.y + 1.0, 0.0, 1.0);
+        out_colour = vec4(-position.z, obj.params.y + 1.0, 0.0, 1.0);
         return;
     } else if (MATERIAL == 3) {
         vec3 R = normalize(str);

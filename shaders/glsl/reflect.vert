@@ -14,6 +14,16 @@ layout(location = 1) in vec3 in_normal;
 layout(location = 0) out vec3 eye_position;
 layout(location = 1) out vec3 eye_normal;
 
+#ifdef ANALYTIC
+// reflect.analytic.vert: the box around the unit sphere (analytic.glsl); each fragment
+// gets the ray from the eye through it in the object's frame and the normal matrix.
+layout(location = 2) out vec3 obj_point;
+layout(location = 3) flat out vec3 obj_eye;
+layout(location = 4) flat out vec3 normal_x;
+layout(location = 5) flat out vec3 normal_y;
+layout(location = 6) flat out vec3 normal_z;
+#endif
+
 void main() {
     mat4 model_view = camera.view * obj.model;
     vec4 p = model_view * vec4(in_position, 1.0);
@@ -21,6 +31,14 @@ void main() {
     // The lecture transforms normals by the model-view matrix itself; its inverse transpose
     // is the same for rotations and uniform scale and stays correct for non-uniform scale.
     eye_normal = transpose(inverse(mat3(model_view))) * in_normal;
+#ifdef ANALYTIC
+    mat3 normal_matrix = transpose(inverse(mat3(model_view)));
+    obj_point = in_position;
+    obj_eye = (inverse(model_view) * vec4(0.0, 0.0, 0.0, 1.0)).xyz;
+    normal_x = normal_matrix[0];
+    normal_y = normal_matrix[1];
+    normal_z = normal_matrix[2];
+#endif
     gl_Position = camera.proj * p;
     ROUTE_TO_LAYER();
 }

@@ -141,6 +141,10 @@ class GLRenderer:
             raise GpuError(
                 "the OpenGL comparison renders one sample a pixel: render.supersample must be 1"
             )
+        if any(p.program != "reflect" for p in prep.objects):
+            raise GpuError(
+                "the OpenGL comparison draws the lecture's meshes: render.spheres must be mesh"
+            )
         if prep.plan.probes:
             raise GpuError(
                 "the OpenGL comparison renders the lecture's environment lookup only: "

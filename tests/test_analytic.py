@@ -1,0 +1,195 @@
+"""Analytic spheres (render.spheres = "analytic"): the sphere ray-cast per pixel inside
+the box around it, held against the exact sphere traced on the CPU, against a finely
+tessellated mesh (coverage, depth, normals, reflected directions; 1 and 4 samples, a
+stretched and turned sphere), with the eye near it, inside its box and inside it, hidden
+by and hiding other objects, and in dynamic cube maps."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from helpers import run_vkenv, save_failure
+from reference import mirror_sphere, trace_sphere
+from test_gpu_render import near_corner, random_faces, sphere_scene
+
+from vkenv import Renderer, default_scene, scene_from_dict
+from vkenv.colour import linear_to_srgb, srgb_to_linear
+from vkenv.errors import GpuError
+
+pytestmark = pytest.mark.vulkan
+
+STRETCHED = {"scale": [1.4, 0.6, 0.9], "rotation": [30, 40, 10], "position": [0.2, -0.1, 0.3]}
+
+
+def _scene(spheres, samples=1, obj=None, camera=None, others=(), size=(160, 120)):
+    sphere = {"shape": "sphere", **(obj or {})}
+    if spheres == "mesh":
+        sphere["segments"] = 2048  # within a hundredth of a pixel of the true sphere here
+    return scene_from_dict(
+        {
+            "camera": {"eye": [0.3, 0.8, 4.0], "target": [0, 0, 0], "fov_y": 35, **(camera or {})},
+            "environment": {"source": "sky"},
+            "render": {
+                "width": size[0],
+                "height": size[1],
+                "samples": samples,
+                "spheres": spheres,
+            },
+            "objects": [sphere, *others],
+        }
+    )
+
+
+def _aovs(ctx, scene):
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        return r.aovs()
+
+
+def _dot(a, b):
+    return np.einsum("...i,...i->...", a, b)
+
+
+def test_the_analytic_sphere_is_exact_to_its_rim(render, tmp_path):
+    """Against the sphere traced on the CPU (tests/reference.py), level 0 read everywhere
+    (a lod 0 material: no implicit level near the rim): every pixel the ray meets is within
+    one 8-bit step, the rim included, and the same pixels are covered. (The 256-segment
+    mesh is 9 steps off at its rim: its interpolated normals are not the sphere's.)"""
+    n = 32
+    pattern, faces = random_faces(tmp_path, n)
+    scene = sphere_scene(
+        pattern, size=256, material={"model": "lod", "lod": 0}, render={"spheres": "analytic"}
+    )
+    img = render(scene)
+    ref, hit, ndv = mirror_sphere(scene.camera, 256, 256, srgb_to_linear(faces / 255.0))
+    ref8 = np.round(linear_to_srgb(ref) * 255).astype(np.int32)
+    diff = np.abs(img[..., :3].astype(np.int32) - ref8).max(axis=-1)
+    _, _, r, _ = trace_sphere(scene.camera, 256, 256, (0, 0, 0), 1.0)
+    sphere = hit & ~near_corner(r, n)
+    rim = sphere & (ndv < 0.3)
+    assert rim.sum() > 1000
+    if diff[sphere].max() > 2 or diff[~hit].max() > 2:
+        folder = save_failure(
+            "analytic_rim",
+            actual=img,
+            expected=ref8.astype(np.uint8),
+            difference=np.clip(diff * 60, 0, 255).astype(np.uint8)[..., None].repeat(3, -1),
+        )
+        pytest.fail(
+            f"max diff {diff[sphere].max()} on the sphere ({diff[rim].max()} at the rim), "
+            f"{diff[~hit].max()} off it; images in {folder}"
+        )
+    assert diff[sphere].mean() < 0.6
+
+
+@pytest.mark.parametrize("obj", [{}, STRETCHED], ids=["sphere", "stretched"])
+def test_one_sample_aovs_equal_a_fine_mesh(ctx, obj):
+    """Single-sampled, coverage is the same pixel for pixel as a 2048-segment mesh's, and
+    where both cover: depth within 0.1%, normals and reflected directions within 2 degrees
+    (measured: 9e-5 of the depth, cosines above 0.99999)."""
+    a = _aovs(ctx, _scene("mesh", obj=obj))
+    b = _aovs(ctx, _scene("analytic", obj=obj))
+    assert np.array_equal(a["alpha"], b["alpha"])
+    both = a["alpha"] == 1
+    assert both.sum() > 5000
+    assert np.abs(a["depth"][both] / b["depth"][both] - 1).max() < 1e-3
+    assert _dot(a["normal"], b["normal"])[both].min() > 0.9995
+    assert _dot(a["direction"], b["direction"])[both].min() > 0.9995
+
+
+@pytest.mark.parametrize("obj", [{}, STRETCHED], ids=["sphere", "stretched"])
+def test_multisampled_coverage_is_found_per_sample(ctx, obj):
+    """At 4 samples the silhouette's coverage is counted per sample, as the rasteriser
+    counts a mesh's: no pixel is off by more than one sample of four, and the covered
+    area agrees to 0.1%. The silhouette is taken as straight across a pixel, its slope
+    from a difference over the pixel quad: for a silhouette of radius R pixels that
+    places it within about 1/(2R) of a pixel's width of the true one (0.01 here), so a
+    few samples that close to the edge fall the other way (measured: 6-8 pixels of 250
+    on the silhouette; the bound, 5%)."""
+    a = _aovs(ctx, _scene("mesh", samples=4, obj=obj))
+    b = _aovs(ctx, _scene("analytic", samples=4, obj=obj))
+    edge = ((a["alpha"] > 0) & (a["alpha"] < 1)) | ((b["alpha"] > 0) & (b["alpha"] < 1))
+    assert edge.sum() > 100  # partly covered pixels exist: coverage is per sample
+    off = np.abs(a["alpha"] - b["alpha"])
+    assert off.max() <= 0.25
+    assert (off > 0).sum() < 0.05 * edge.sum()
+    assert abs(a["alpha"].sum() / b["alpha"].sum() - 1) < 1e-3
+
+
+@pytest.mark.parametrize(
+    "eye",
+    [[0.8, 0.7, 0.8], [0.0, 0.0, 1.05], [0.2, 0.1, 0.3]],
+    ids=["inside-box", "near-surface", "inside-sphere"],
+)
+def test_the_eye_near_inside_the_box_and_inside_the_sphere(ctx, eye):
+    """With the eye inside the box the far side of the box still carries the sphere;
+    with the eye just off the surface it fills most of the picture; inside the sphere
+    nothing is drawn (the mesh's faces are culled from inside, the ray's hit lies
+    behind). Coverage agrees with the fine mesh's to a few pixels."""
+    cam = {"eye": eye, "target": [0.0, 0.0, 0.0], "fov_y": 70}
+    a = _aovs(ctx, _scene("mesh", camera=cam))
+    b = _aovs(ctx, _scene("analytic", camera=cam))
+    covered = a["alpha"].mean()
+    if eye == [0.2, 0.1, 0.3]:
+        assert covered == 0 and b["alpha"].max() == 0
+        return
+    assert covered > 0.3
+    assert (a["alpha"] != b["alpha"]).mean() < 0.002
+
+
+def test_the_depth_it_writes_hides_and_is_hidden(ctx):
+    """A cube through the sphere: which object each pixel shows (the depth test between
+    the ray's depth and the cube's triangles) is the same as with the fine mesh, but for
+    the pixels where the two surfaces cross."""
+    cube = {"shape": "cube", "position": [0.9, 0.2, 0.4], "rotation": [20, 30, 0]}
+    a = _aovs(ctx, _scene("mesh", others=[cube]))
+    b = _aovs(ctx, _scene("analytic", others=[cube]))
+    assert set(np.unique(b["object"])) == {-1.0, 0.0, 1.0}
+    seen = (a["object"] == 1).sum(), (b["object"] == 1).sum()
+    assert seen[0] > 2000
+    assert (a["object"] != b["object"]).mean() < 0.003
+
+
+def test_same_bytes_every_time_and_mirror_close_to_the_mesh(render):
+    """Multisampled, the picture is the same bytes twice, and differs from the fine
+    mesh's only at the silhouette and where the reflection changes fast (measured on the
+    lecture's sphere: 0.2% of pixels by more than 8 steps)."""
+    scene = _scene("analytic", samples=4, size=(200, 150))
+    one, two = render(scene), render(scene)
+    assert np.array_equal(one, two)
+    mesh = render(_scene("mesh", samples=4, size=(200, 150)))
+    d = np.abs(one[..., :3].astype(int) - mesh[..., :3].astype(int)).max(-1)
+    assert (d > 8).mean() < 0.01 and d.mean() < 0.5
+
+
+def test_analytic_spheres_in_dynamic_cube_maps(ctx):
+    """The default scene with one round of dynamic maps: the layered variant ray-casts
+    the sphere into the knot's map as the mesh is drawn there (the picture agrees with
+    the mesh sphere's to 0.6 steps on average), and the sphere reads its own map."""
+    sc = default_scene().with_overrides(
+        render={"width": 160, "height": 120, "samples": 1, "bounces": 1, "probe_size": 32}
+    )
+    pics = {}
+    for spheres in ("mesh", "analytic"):
+        s = replace(sc, render=replace(sc.render, spheres=spheres))
+        with Renderer(s, context=ctx) as r:
+            assert r.plan.probes == (0, 1)
+            pics[spheres] = r.render()[..., :3].astype(int)
+    d = np.abs(pics["mesh"] - pics["analytic"]).max(-1)
+    assert d.mean() < 0.6 and (d > 16).mean() < 0.01
+
+
+def test_the_command_line_takes_spheres(tmp_path):
+    out = tmp_path / "a.png"
+    res = run_vkenv("render", "--size", "64x48", "--spheres", "analytic", "-o", out, "-q")
+    assert res.returncode == 0, res.stderr
+    assert out.is_file()
+    res = run_vkenv("plan", "--spheres", "analytic")
+    assert "+ analytic spheres (1)" in res.stdout, res.stdout
+
+
+@pytest.mark.opengl
+def test_the_opengl_comparison_refuses_analytic_spheres():
+    from vkenv.gl import GLRenderer
+
+    with pytest.raises(GpuError, match=r"render\.spheres must be mesh"):
+        GLRenderer(_scene("analytic"))
