@@ -37,6 +37,28 @@ def trace_sphere(camera: Camera, width: int, height: int, center, radius: float)
     return hit, np.where(hit, n_dot_v, 0), r, d
 
 
+def trace_ellipsoid(camera: Camera, width: int, height: int, model: np.ndarray):
+    """The unit sphere placed by ``model`` (an ellipsoid), traced through every pixel
+    centre in float64: how far each centre lies inside the silhouette (in pixels, < 0
+    outside), and where its ray meets the surface the view-space depth and the world
+    normal."""
+    d, eye = pixel_rays(camera, width, height)
+    inv = np.linalg.inv(model)
+    o = inv[:3, :3] @ eye + inv[:3, 3]
+    dd = d @ inv[:3, :3].T
+    a = np.sum(dd * dd, axis=-1)
+    tc = -(dd @ o) / a
+    q = o + tc[..., None] * dd
+    h2 = 1 - np.sum(q * q, axis=-1)  # > 0 where the ray meets the sphere
+    gy, gx = np.gradient(h2)
+    inside = h2 / np.hypot(gx, gy)
+    t = tc - np.sqrt(np.maximum(h2, 0) / a)
+    forward = -look_at(camera.eye, camera.target, camera.up)[2, :3]
+    depth = (t[..., None] * d) @ forward
+    n = (o + t[..., None] * dd) @ inv[:3, :3]
+    return inside, depth, n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+
 def mirror_sphere(
     camera: Camera,
     width: int,

@@ -9,12 +9,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from helpers import run_vkenv, save_failure
-from reference import mirror_sphere, trace_sphere
+from reference import mirror_sphere, trace_ellipsoid, trace_sphere
 from test_gpu_render import near_corner, random_faces, sphere_scene
 
 from vkenv import Renderer, default_scene, scene_from_dict
 from vkenv.colour import linear_to_srgb, srgb_to_linear
 from vkenv.errors import GpuError
+from vkenv.transforms import model_matrix
 
 pytestmark = pytest.mark.vulkan
 
@@ -82,18 +83,25 @@ def test_the_analytic_sphere_is_exact_to_its_rim(render, tmp_path):
 
 
 @pytest.mark.parametrize("obj", [{}, STRETCHED], ids=["sphere", "stretched"])
-def test_one_sample_aovs_equal_a_fine_mesh(ctx, obj):
-    """Single-sampled, coverage is the same pixel for pixel as a 2048-segment mesh's, and
-    where both cover: depth within 0.1%, normals and reflected directions within 2 degrees
-    (measured: 9e-5 of the depth, cosines above 0.99999)."""
-    a = _aovs(ctx, _scene("mesh", obj=obj))
-    b = _aovs(ctx, _scene("analytic", obj=obj))
-    assert np.array_equal(a["alpha"], b["alpha"])
-    both = a["alpha"] == 1
+def test_one_sample_aovs_are_the_traced_surfaces(ctx, obj):
+    """Single-sampled, against the surface traced in float64 (tests/reference.py): the
+    same pixels are covered but for those whose centre lies within a thousandth of a
+    pixel of the silhouette, and where covered the depth is within 1e-4 and the normal
+    within 0.1 degree (cosine 1 - 1.5e-6). Measured: 2e-6 and 9e-6 of the depth, cosines
+    above 1 - 5e-8; a 256-segment mesh is 1e-3 and 1.6e-3 off in depth, 1 - 5e-5 in
+    cosine, and fails both bounds."""
+    scene = _scene("analytic", obj=obj)
+    got = _aovs(ctx, scene)
+    o = scene.objects[0]
+    model = model_matrix(o.position, o.rotation, o.scale)
+    inside, depth, normal = trace_ellipsoid(scene.camera, 160, 120, model)
+    covered = got["alpha"] == 1
+    sure = np.abs(inside) > 1e-3
+    assert np.array_equal(covered[sure], (inside > 0)[sure])
+    both = covered & (inside > 0)
     assert both.sum() > 5000
-    assert np.abs(a["depth"][both] / b["depth"][both] - 1).max() < 1e-3
-    assert _dot(a["normal"], b["normal"])[both].min() > 0.9995
-    assert _dot(a["direction"], b["direction"])[both].min() > 0.9995
+    assert np.abs(got["depth"][both] / depth[both] - 1).max() < 1e-4
+    assert _dot(got["normal"], normal)[both].min() > 1 - 1.5e-6
 
 
 @pytest.mark.parametrize("obj", [{}, STRETCHED], ids=["sphere", "stretched"])

@@ -152,6 +152,11 @@ MEMORY_CASES = {
     "big source, small image": ([{}], {"source": "axes", "size": 512}, {"width": 48, "height": 48}),
     "dynamic cube maps, 1 round": (CASES["two objects"][0], {}, {"bounces": 1, "probe_size": 16}),
     "dynamic cube maps, 3 rounds": (CASES["two objects"][0], {}, {"bounces": 3, "probe_size": 8}),
+    "analytic spheres with dynamic maps": (
+        CASES["two objects"][0],
+        {},
+        {"bounces": 1, "probe_size": 8, "spheres": "analytic", "samples": 4},
+    ),
     "dynamic prefiltered maps, 2 rounds, sun": (
         [{"material": {"model": "prefiltered", "roughness": 0.4}}, {"position": [2.5, 0, 0]}],
         {"source": "sky-hdr", "prefilter": "sun", "prefilter_samples": 16},

@@ -42,12 +42,19 @@ def _rel_rmse(a, b, m):
     return float(np.sqrt(np.mean((a[m] - b[m]) ** 2)) / np.abs(b[m]).mean())
 
 
-def test_a_mirror_sphere_agrees_with_vkenvs_mirror(ctx):
+@pytest.mark.parametrize(
+    "spheres, scale",
+    [("mesh", (1.0, 1.0, 1.0)), ("analytic", (1.0, 1.0, 1.0)), ("analytic", (1.2, 0.7, 0.9))],
+    ids=["mesh", "analytic", "analytic-ellipsoid"],
+)
+def test_a_mirror_sphere_agrees_with_vkenvs_mirror(ctx, spheres, scale):
     """Camera, handedness and the envmap's orientation: vkenv's mirror, supersampled 4x4
     (a pixel's area, as Mitsuba's box filter integrates), against 64 paths a pixel.
     Measured: 2.3% relative RMSE (the path tracer's noise and the tessellated sphere),
-    means within 0.12%; the picture mirrored left to right is 56% off."""
-    scene = _sphere(supersample=4)
+    means within 0.12%; the picture mirrored left to right is 56% off. An analytic
+    sphere goes to Mitsuba as its exact sphere, stretched as a fine mesh."""
+    scene = _sphere(supersample=4, spheres=spheres)
+    scene = replace(scene, objects=(replace(scene.objects[0], scale=scale),))
     with Renderer(scene, context=ctx, float_output=True) as r:
         vk = r.render()
         mask = _interior(vk[..., 3] > 0.999)

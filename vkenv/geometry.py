@@ -84,18 +84,30 @@ def cube(size: float = 1.5) -> Mesh:
     )
 
 
-def sphere_proxy() -> Mesh:
-    """The box an analytic sphere is ray-cast in (``render.spheres = "analytic"``): the
-    cube [-1, 1]^3 around the unit sphere, 8 corners, its triangles wound to face inward so
-    that culling back faces keeps the far side, which stays on screen with the eye inside
-    the box (reflect.frag ANALYTIC finds the sphere along each pixel's ray). Normals are
-    the corners' directions (unused)."""
-    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], np.float32)
-    # each face's corners counter-clockwise seen from outside; its triangles run the other way
-    quads = ((0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3))
-    idx = np.array([(a, c, b) for a, b, c, d in quads] + [(a, d, c) for a, b, c, d in quads])
-    normals = corners / np.linalg.norm(corners, axis=1, keepdims=True)
-    return Mesh(corners, normals.astype(np.float32), idx.astype(np.uint32), "sphere-proxy")
+# The proxy's tessellation: a 16 x 8 UV sphere pushed out until every face lies outside
+# the unit sphere, 224 triangles. Its outline is within 4% of the sphere's (about 8% more
+# fragments than the sphere covers; the box [-1, 1]^3 had 2.5x seen face on), and its
+# vertex work stays negligible.
+PROXY_SEGMENTS = 16
+
+
+def sphere_proxy(segments: int = PROXY_SEGMENTS) -> Mesh:
+    """The hull an analytic sphere is ray-cast in (``render.spheres = "analytic"``): a
+    coarse UV sphere scaled so that each face's plane lies at least 1 from the centre (so
+    it holds the unit sphere), its triangles wound to face inward, so that culling back
+    faces keeps the far side, which stays on screen with the eye inside the hull
+    (reflect.frag ANALYTIC finds the sphere along each pixel's ray). Normals unused."""
+    inner = sphere(segments, max(2, segments // 2))
+    tri = inner.positions[inner.indices].astype(np.float64)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    plane = np.abs(np.einsum("ij,ij->i", n, tri[:, 0])) / np.linalg.norm(n, axis=1)
+    positions = inner.positions / (plane.min() * (1 - 1e-5))  # a margin for rounding
+    return Mesh(
+        positions.astype(np.float32),
+        inner.normals,
+        np.ascontiguousarray(inner.indices[:, ::-1]),
+        "sphere-proxy",
+    )
 
 
 def _tube(center: np.ndarray, radius: float, sides: int, name: str) -> Mesh:

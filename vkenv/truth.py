@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from . import geometry
 from .errors import optional
 from .prepare import Prepared, prepare
 from .scene import Scene
@@ -185,17 +186,38 @@ def mitsuba_scene(
     else:  # a local environment is its box's walls
         out.update(room_walls(prepared))
     for i, p in enumerate(prepared.objects):
-        mesh = prepared.meshes[p.mesh_key]
-        path = folder / f"object{i}.ply"
-        _write_ply(path, mesh.positions, mesh.normals, mesh.indices)
         out[f"object{i}"] = {
-            "type": "ply",
-            "filename": str(path),
-            "to_world": T(p.model.tolist()),
-            "face_normals": False,
+            **_shape(p, folder / f"object{i}.ply", prepared),
             "bsdf": _bsdf(p.obj.material),
         }
     return out
+
+
+# An analytic sphere stretched unevenly (an ellipsoid) goes to Mitsuba as this fine a mesh:
+# 0.5M triangles, within 5e-6 of its radius.
+ELLIPSOID_SEGMENTS = 1024
+
+
+def _shape(p: Any, path: Path, prepared: Prepared) -> dict:
+    """The Mitsuba shape of one prepared object: its mesh as a PLY file, or, for an
+    analytic sphere, Mitsuba's exact sphere where the scale is even (an ellipsoid, a fine
+    mesh: Mitsuba's sphere takes no uneven scale)."""
+    T = _mitsuba().ScalarTransform4f
+    if p.program == "reflect.analytic":
+        scale = np.abs(np.asarray(p.obj.scale, float))
+        if np.ptp(scale) <= 1e-9 * scale.max():
+            centre = [float(x) for x in p.model[:3, 3]]
+            return {"type": "sphere", "center": centre, "radius": float(scale[0])}
+        mesh = geometry.sphere(ELLIPSOID_SEGMENTS, ELLIPSOID_SEGMENTS // 2)
+    else:
+        mesh = prepared.meshes[p.mesh_key]
+    _write_ply(path, mesh.positions, mesh.normals, mesh.indices)
+    return {
+        "type": "ply",
+        "filename": str(path),
+        "to_world": T(p.model.tolist()),
+        "face_normals": False,
+    }
 
 
 def render_description(desc: dict, *, samples: int, seed: int = 0) -> np.ndarray:
