@@ -14,13 +14,14 @@ layout(location = 0) in vec2 ndc;
 layout(location = 0) out vec4 out_colour;
 
 void main() {
+    // in the eye's frame: the ray from the origin along d, the sphere's centre at c
     vec4 p = camera.inv_proj * vec4(ndc, 1.0, 1.0);
-    vec3 eye = camera.inv_view[3].xyz;
-    vec3 d = normalize(mat3(camera.inv_view) * (p.xyz / p.w));
-    float b = dot(eye, d);
-    vec3 q = eye - b * d;
+    vec3 d = normalize(p.xyz / p.w);
+    vec3 c = camera.view[3].xyz;
+    float b = dot(c, d);
+    vec3 q = b * d - c;
     float h2 = 1.0 - dot(q, q);
-    float t = -b - sqrt(max(h2, 0.0));
-    vec3 dir = h2 > 0.0 && t > 0.0 ? reflect(d, eye + t * d) : d;
-    out_colour = vec4(tonemap(texture(env, env_lookup(dir)).rgb * frame.environment.x), 1.0);
+    float t = b - sqrt(max(h2, 0.0));
+    vec3 dir = h2 > 0.0 && t > 0.0 ? reflect(d, t * d - c) : d;
+    out_colour = vec4(tonemap(texture(env, mat3(camera.env_from_eye) * dir).rgb), 1.0);
 }

@@ -33,10 +33,13 @@ struct FrameData {
     mat4 proj;       // eye -> Vulkan clip (y down, reversed depth)
     mat4 inv_view;   // eye -> world: turns eye-space reflections into lookup vectors
     mat4 inv_proj;
-    vec4 exposure;   // x: exposure multiplier
+    vec4 exposure;   // x: exposure multiplier times the environment's intensity (all
+                     // light comes from the environment, so one factor scales it)
     mat4 env_from_world;  // world direction -> where the environment data is read
                           // (vkenv.transforms.environment_matrix: rotation, up, mirror)
-    vec4 environment;     // x: the environment's intensity
+    vec4 environment;     // x: the environment's intensity (already in exposure.x)
+    mat4 env_from_eye;    // env_from_world * inv_view: an eye-space direction straight to
+                          // where the environment is read (one product a pixel, not two)
 };
 
 layout(set = 0, binding = 0, std140) uniform Frame {
@@ -67,9 +70,6 @@ layout(set = 0, binding = 4, std140) uniform Capture {
 } capture;
 
 // The direction the environment (and every map made from it) is read at for a world one.
-vec3 env_lookup(vec3 world) {
-    return mat3(frame.env_from_world) * world;
-}
 
 // Specialisation constant 5: BOXED, 0 where no lookup of the scene is box-projected
 // (vkenv.plan.box_projected): box_project is then compiled out, which llvmpipe would
@@ -89,6 +89,24 @@ vec3 box_project(vec3 p, vec3 d) {
     vec3 far_t = max((capture.box_max.xyz - p) * inv, (capture.box_min.xyz - p) * inv);
     float t = max(min(min(far_t.x, far_t.y), far_t.z), 0.0);
     return p + d * t - capture.point.xyz;
+}
+
+// The direction the environment (and every map made from it) is read at for a world one.
+vec3 env_lookup(vec3 world) {
+    return mat3(frame.env_from_world) * world;
+}
+
+// The world direction a ray from eye-space point p along eye-space d is read at: d in the
+// world, box-projected in a local environment (seen from the capture point).
+vec3 world_lookup(vec3 p, vec3 d) {
+    vec3 world = mat3(camera.inv_view) * d;
+    return BOXED != 0 ? box_project((camera.inv_view * vec4(p, 1.0)).xyz, world) : world;
+}
+
+// Where the environment's data is read for that ray: distant, one matrix product from the
+// eye's frame (env_from_eye); box-projected, through the world.
+vec3 env_direction(vec3 p, vec3 d) {
+    return BOXED != 0 ? env_lookup(world_lookup(p, d)) : mat3(camera.env_from_eye) * d;
 }
 
 layout(constant_id = 1) const int TONEMAP = 0;

@@ -85,15 +85,13 @@ void main() {
     bool front = gl_FrontFacing;
     vec3 r = safe_reflect(position, normal, front);
 #endif
-    vec3 world = (camera.inv_view * vec4(r, 0.0)).xyz;
     // a local environment: the reflected ray's hit on its box, seen from the capture point
-    world = box_project((camera.inv_view * vec4(position, 1.0)).xyz, world);
-    vec3 str = env_lookup(world);
+    vec3 str = env_direction(position, r);
 
     vec3 c;
     float roughness = obj.kr_roughness.a;
     if (MATERIAL == 5) {
-        out_colour = vec4(normalize(world), 1.0);
+        out_colour = vec4(normalize(world_lookup(position, r)), 1.0);
         return;
     } else if (MATERIAL == 6) {
         // the shading normal in world space, facing the eye; alpha 1 (coverage)
@@ -127,5 +125,5 @@ void main() {
         c = texture(env, str).rgb * (1.0 - roughness)
           + textureLod(env, str, obj.params.x).rgb * roughness;
     }
-    out_colour = vec4(tonemap(obj.kr_roughness.rgb * c * frame.environment.x), 1.0);
+    out_colour = vec4(tonemap(obj.kr_roughness.rgb * c), 1.0);
 }

@@ -11,7 +11,7 @@ layout(location = 0) out vec4 out_colour;
 void main() {
     // A point on the near plane (depth 1 with reversed depth), back to eye space.
     vec4 p = camera.inv_proj * vec4(ndc, 1.0, 1.0);
-    vec3 dir = mat3(camera.inv_view) * (p.xyz / p.w);
-    dir = box_project(camera.inv_view[3].xyz, dir);  // a local environment, seen from the eye
-    out_colour = vec4(tonemap(texture(env, env_lookup(dir)).rgb * frame.environment.x), 1.0);
+    // from the eye (eye-space origin); a local environment is box-projected from there
+    vec3 str = env_direction(vec3(0.0), p.xyz / p.w);
+    out_colour = vec4(tonemap(texture(env, str).rgb), 1.0);
 }
