@@ -6,7 +6,17 @@ so that a float depth buffer keeps its precision over large near/far ratios.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The cross product of two 3-vectors (np.cross's generality costs ~0.1 ms a call,
+    twice a frame's uniforms)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def look_at(eye, target, up) -> np.ndarray:
@@ -14,12 +24,12 @@ def look_at(eye, target, up) -> np.ndarray:
     eye = np.asarray(eye, dtype=np.float64)
     f = np.asarray(target, dtype=np.float64) - eye
     f /= np.linalg.norm(f)
-    s = np.cross(f, np.asarray(up, dtype=np.float64))
+    s = _cross(f, np.asarray(up, dtype=np.float64))
     sn = np.linalg.norm(s)
     if sn < 1e-12:
         raise ValueError("camera up is parallel to the viewing direction")
     s /= sn
-    u = np.cross(s, f)
+    u = _cross(s, f)
     m = np.eye(4)
     m[0, :3], m[1, :3], m[2, :3] = s, u, -f
     m[:3, 3] = -m[:3, :3] @ eye
@@ -109,12 +119,21 @@ def environment_matrix(env, turn: np.ndarray | None = None) -> np.ndarray:
     """The (3, 3) matrix taking a world direction to the direction the environment data is
     read at: the scene's rotation undone, then the data's up axis, its equirect convention
     and its mirror. ``turn`` (a rotation of the world, as a turntable's spin) comes first."""
-    yaw, pitch, roll = env.rotation
+    m = _lookup(tuple(env.rotation), env.up, env.convention, bool(env.mirror))
+    return m.copy() if turn is None else m @ turn
+
+
+@lru_cache(maxsize=64)
+def _lookup(rotation_deg: tuple, up: str, convention: str, mirror: bool) -> np.ndarray:
+    """`environment_matrix` without a turn, made once per environment (every frame's
+    uniforms need it)."""
+    yaw, pitch, roll = rotation_deg
     turned = rotation((0, 1, 0), yaw) @ rotation((1, 0, 0), pitch) @ rotation((0, 0, 1), roll)
-    m = CONVENTIONS[env.convention] @ UP_AXES[env.up] @ turned.T
-    if env.mirror:
+    m = CONVENTIONS[convention] @ UP_AXES[up] @ turned.T
+    if mirror:
         m = np.diag([-1.0, 1.0, 1.0]) @ m
-    return m if turn is None else m @ turn
+    m.flags.writeable = False
+    return m
 
 
 def to_std140(*matrices: np.ndarray) -> bytes:
