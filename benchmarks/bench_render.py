@@ -194,6 +194,7 @@ def main() -> int:
 
     analytic = {"spheres": "analytic"}
     default = default_scene()
+    default_unorm = with_(default, {"color": "lecture"})
     # the lecture's sphere in front of its skybox, against the floor of that picture
     lecture_sky = with_(lecture, environment={"background": True})
     # the floor of a lookup a pixel: the skybox alone, full screen (no object, no depth)
@@ -201,6 +202,8 @@ def main() -> int:
     for label, a, b, versus in (
         ("default scene, MSAA 4x", vulkan(default), opengl(default), "OpenGL"),
         ("default scene, 1x", vulkan(default_1x), opengl(default_1x), "OpenGL"),
+        # the lecture's UNORM formats: lavapipe's sRGB decode, encode and resolve left out
+        ("default, UNORM, 4x", vulkan(default_unorm), opengl(default_unorm), "OpenGL"),
         (
             "default, analytic, 4x",
             vulkan(with_(default, analytic)),
