@@ -35,6 +35,27 @@ def sphere(material: dict, env: dict | None = None, size: int = 256) -> np.ndarr
         return r.render()[..., :3]
 
 
+def analytic_rim() -> np.ndarray:
+    """The default sphere's rim (1x, the checkerboard reflected at grazing angles), as the
+    128-segment mesh draws it and ray-cast (render.spheres = analytic), magnified 4x,
+    with their difference x8 between them."""
+    sc = scene_from_dict(
+        {
+            "camera": {"eye": [0, 0.3, 3.2], "target": [0, 0, 0], "fov_y": 45},
+            "render": {"width": 256, "height": 256, "samples": 1},
+            "objects": [{"shape": "sphere"}],
+        }
+    )
+    crops = []
+    for spheres in ("mesh", "analytic"):
+        with Renderer(replace(sc, render=replace(sc.render, spheres=spheres))) as r:
+            crops.append(r.render()[150:214, 150:214, :3].astype(np.int32))
+    diff = np.clip(np.abs(crops[0] - crops[1]) * 8, 0, 255)
+    tiles = [crops[0], diff, crops[1]]
+    big = [np.repeat(np.repeat(t, 4, axis=0), 4, axis=1) for t in tiles]
+    return np.ascontiguousarray(np.concatenate(big, axis=1).astype(np.uint8))
+
+
 def main() -> int:
     DOCS.mkdir(exist_ok=True)
     with Renderer(default_scene()) as r:
@@ -91,9 +112,10 @@ def main() -> int:
         with Renderer(m) as r:
             row.append(r.render()[..., :3])
     write_png(DOCS / "facing-mirrors.png", np.concatenate(row, axis=1))
+    write_png(DOCS / "analytic.png", analytic_rim())
     print(
         "wrote docs/default.png, default-hdr.png, lod-row.png, seams.png, metals.png, room.png, "
-        "bounces.png, facing-mirrors.png"
+        "bounces.png, facing-mirrors.png, analytic.png"
     )
     return 0
 
