@@ -47,3 +47,17 @@ def save_failure(name: str, **images: np.ndarray) -> Path:
             a = to_srgb8(a[..., :3])
         write_png(folder / f"{key}.png", np.ascontiguousarray(a[..., :3]))
     return folder
+
+
+def fail_with_difference(name: str, actual: np.ndarray, expected: np.ndarray, diff, why: str):
+    """Fail the test, saving the 8-bit picture, the expected one and their per-pixel
+    difference (x60) to test-output/<name>/; ``why`` leads the message."""
+    import pytest
+
+    folder = save_failure(
+        name,
+        actual=actual,
+        expected=np.asarray(expected).astype(np.uint8),
+        difference=np.clip(diff * 60, 0, 255).astype(np.uint8)[..., None].repeat(3, -1),
+    )
+    pytest.fail(f"{why}; images in {folder}")

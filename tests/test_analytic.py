@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers import run_vkenv, save_failure
+from helpers import fail_with_difference, run_vkenv
 from reference import mirror_sphere, trace_ellipsoid, trace_sphere
 from test_gpu_render import near_corner, random_faces, sphere_scene
 
@@ -69,15 +69,13 @@ def test_the_analytic_sphere_is_exact_to_its_rim(render, tmp_path):
     rim = sphere & (ndv < 0.3)
     assert rim.sum() > 1000
     if diff[sphere].max() > 2 or diff[~hit].max() > 2:
-        folder = save_failure(
+        fail_with_difference(
             "analytic_rim",
-            actual=img,
-            expected=ref8.astype(np.uint8),
-            difference=np.clip(diff * 60, 0, 255).astype(np.uint8)[..., None].repeat(3, -1),
-        )
-        pytest.fail(
+            img,
+            ref8,
+            diff,
             f"max diff {diff[sphere].max()} on the sphere ({diff[rim].max()} at the rim), "
-            f"{diff[~hit].max()} off it; images in {folder}"
+            f"{diff[~hit].max()} off it",
         )
     assert diff[sphere].mean() < 0.6
 

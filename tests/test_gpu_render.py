@@ -4,7 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers import save_failure
+from helpers import fail_with_difference
 from reference import mirror_sphere, trace_sphere
 
 from vkenv import Renderer, default_scene, scene_from_dict
@@ -128,15 +128,13 @@ def test_mirror_sphere_matches_cpu_ray_traced_reference(render, tmp_path):
         and (chan[core] == 0).mean() > 0.7
     )
     if not ok:
-        folder = save_failure(
+        fail_with_difference(
             "mirror_sphere",
-            actual=img,
-            expected=ref8.astype(np.uint8),
-            difference=np.clip(diff * 60, 0, 255).astype(np.uint8)[..., None].repeat(3, -1),
-        )
-        pytest.fail(
+            img,
+            ref8,
+            diff,
             f"max diff {diff[core].max()} (core), {diff[background].max()} "
-            f"(background), mean {chan[core].mean():.3f}; images in {folder}"
+            f"(background), mean {chan[core].mean():.3f}",
         )
 
 
