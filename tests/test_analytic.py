@@ -1,7 +1,7 @@
 """Analytic spheres (render.spheres = "analytic"): the sphere ray-cast per pixel inside
-the box around it, held against the exact sphere traced on the CPU, against a finely
+a coarse hull around it, held against the exact sphere traced on the CPU, against a finely
 tessellated mesh (coverage, depth, normals, reflected directions; 1 and 4 samples, a
-stretched and turned sphere), with the eye near it, inside its box and inside it, hidden
+stretched and turned sphere), with the eye near it, inside its hull and inside it, hidden
 by and hiding other objects, and in dynamic cube maps."""
 
 from dataclasses import replace
@@ -122,23 +122,29 @@ def test_multisampled_coverage_is_found_per_sample(ctx, obj):
 
 
 @pytest.mark.parametrize(
-    "eye",
-    [[0.8, 0.7, 0.8], [0.0, 0.0, 1.05], [0.2, 0.1, 0.3]],
-    ids=["inside-box", "near-surface", "inside-sphere"],
-)
-def test_the_eye_near_inside_the_box_and_inside_the_sphere(ctx, eye):
-    """With the eye inside the box the far side of the box still carries the sphere;
-    with the eye just off the surface it fills most of the picture; inside the sphere
-    nothing is drawn (the mesh's faces are culled from inside, the ray's hit lies
-    behind). Coverage agrees with the fine mesh's to a few pixels."""
-    cam = {"eye": eye, "target": [0.0, 0.0, 0.0], "fov_y": 70}
+    "eye, near, fov",
+    [([0.0, 0.0, 1.03], 0.001, 70), ([0.0, 0.0, 1.1], 0.104, 120), ([0.8, 0.7, 0.8], 0.05, 70),
+     ([0.2, 0.1, 0.3], 0.05, 70)],
+    ids=["inside-hull", "near-plane-cut", "close", "inside-sphere"],
+)  # fmt: skip
+def test_the_eye_near_inside_the_hull_and_inside_the_sphere(ctx, eye, near, fov):
+    """The eye inside the hull (which reaches 1.039 from the centre at its corners; here
+    at 1.03 below one): the hull's far side still carries the sphere, which fills the
+    picture; with the surface (0.1 away) nearer than the near plane (0.104) out to 41
+    degrees off the axis, the same hole is cut as in the mesh; close by, the sphere fills
+    much of the picture; inside the sphere nothing is drawn (the mesh's faces are culled
+    from inside, the ray's hit lies behind). Coverage agrees with the fine mesh's to 0.2%
+    of the pixels."""
+    cam = {"eye": eye, "target": [0.0, 0.0, 0.0], "fov_y": fov, "near": near}
     a = _aovs(ctx, _scene("mesh", camera=cam))
     b = _aovs(ctx, _scene("analytic", camera=cam))
     covered = a["alpha"].mean()
-    if eye == [0.2, 0.1, 0.3]:
+    if np.linalg.norm(eye) < 1:
         assert covered == 0 and b["alpha"].max() == 0
         return
     assert covered > 0.3
+    if fov == 120:  # the hole in the middle, and the sphere around it
+        assert a["alpha"][60, 80] == 0 and b["alpha"][60, 80] == 0 and covered < 0.9
     assert (a["alpha"] != b["alpha"]).mean() < 0.002
 
 

@@ -342,7 +342,7 @@ def _spheres_item(scene: Scene) -> Item:
         return Item(
             f"analytic spheres ({spheres})",
             spheres > 0,
-            "render.spheres = analytic: ray-cast in the box around each, no tessellation"
+            "render.spheres = analytic: ray-cast in a hull around each, no tessellation"
             if spheres
             else "render.spheres = analytic, but the scene has no sphere",
         )

@@ -44,7 +44,7 @@ class PreparedObject:
     push : the Object push-constant block, OBJECT_PUSH_BYTES bytes.
     constants : reflect.frag's specialisation constants: (MATERIAL, TONEMAP, extra...).
     program : the shader program it is drawn with: ``reflect`` (the mesh, interpolated) or
-        ``reflect.analytic`` (a sphere ray-cast inside its box, ``render.spheres``).
+        ``reflect.analytic`` (a sphere ray-cast inside its hull, ``render.spheres``).
     """
 
     obj: SceneObject
@@ -100,7 +100,7 @@ def mesh_key(scene: Scene, obj: SceneObject) -> tuple:
         path = Path(obj.mesh) if scene.base_dir is None else scene.base_dir / obj.mesh
         return ("mesh", str(path))
     if analytic(scene, obj):
-        return ("sphere-proxy", None)  # its box: geometry.sphere_proxy
+        return ("sphere-proxy", None)  # its hull: geometry.sphere_proxy
     return (obj.shape, obj.segments)
 
 

@@ -294,8 +294,8 @@ class RenderSettings:
         Spec(
             "choice",
             "how sphere objects are drawn: mesh, the tessellated sphere (the lecture's); "
-            "analytic, ray-cast per pixel inside a box around it (exact silhouette, normals "
-            "and depth, no tessellation; docs/analytic.md)",
+            "analytic, ray-cast per pixel inside a coarse hull around it (exact silhouette, "
+            "normals and depth, no tessellation; docs/analytic.md)",
             choices=("mesh", "analytic"),
             flag="--spheres",
         ),

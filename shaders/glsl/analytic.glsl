@@ -1,9 +1,9 @@
 // The analytic sphere of reflect.frag's ANALYTIC variant (render.spheres = "analytic"):
 // the object's unit sphere, placed by its model matrix (any scale, so an ellipsoid in the
 // world), found along each pixel's ray instead of rasterised from triangles. The draw is
-// the box around it (vkenv/geometry.py sphere_proxy, its far side); reflect.vert gives each
+// the hull around it (vkenv/geometry.py sphere_proxy, its far side); reflect.vert gives each
 // fragment the ray in the object's frame: from obj_eye (the eye there) through obj_point
-// (the box's point under the pixel, at ray parameter t = 1, where the eye-space point is
+// (the hull's point under the pixel, at ray parameter t = 1, where the eye-space point is
 // the interpolated eye_position), so a hit at parameter t lies at t * eye_position in eye
 // space.
 #ifndef VKENV_ANALYTIC_GLSL

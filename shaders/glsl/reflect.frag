@@ -50,7 +50,7 @@ layout(location = 1) in vec3 eye_normal;
 layout(location = 0) out vec4 out_colour;
 
 #ifdef ANALYTIC
-// The sphere ray-cast inside its box (analytic.glsl): the surface, its depth and its
+// The sphere ray-cast inside its hull (analytic.glsl): the surface, its depth and its
 // coverage come from the hit, not from the box's triangles.
 #include "analytic.glsl"
 layout(location = 2) in vec3 obj_point;

@@ -15,8 +15,8 @@ layout(location = 0) out vec3 eye_position;
 layout(location = 1) out vec3 eye_normal;
 
 #ifdef ANALYTIC
-// reflect.analytic.vert: the box around the unit sphere (analytic.glsl); each fragment
-// gets the ray from the eye through it in the object's frame and the normal matrix.
+// reflect.analytic.vert: the hull around the unit sphere (analytic.glsl); each fragment
+// gets the ray from the eye through the hull in the object's frame, and the normal matrix.
 layout(location = 2) out vec3 obj_point;
 layout(location = 3) flat out vec3 obj_eye;
 layout(location = 4) flat out vec3 normal_x;
