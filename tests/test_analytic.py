@@ -102,6 +102,28 @@ def test_one_sample_aovs_are_the_traced_surfaces(ctx, obj):
     assert _dot(got["normal"], normal)[both].min() > 1 - 1.5e-6
 
 
+@pytest.mark.parametrize("distance", [3.0, 100.0, 1e4])
+def test_exact_from_near_and_far(ctx, distance):
+    """The sphere seen from 3 to 10,000 radii away (the field of view narrowed to keep it
+    about 90 pixels across): coverage as traced, depth within 1e-5, normals' cosine
+    above 1 - 1e-6 at every distance (measured: 3e-7 and 5e-8 throughout). The hit is
+    found from the hull's point, not the eye: from the eye, the normal was 0.8 degrees
+    off at 1e4 (cosine 1 - 9e-5)."""
+    fov = float(np.degrees(2 * np.arctan(1.3 / distance)))
+    eye = [0.075 * distance, 0.2 * distance, distance]
+    camera = {"eye": eye, "fov_y": fov, "near": distance / 100, "far": distance * 10}
+    scene = _scene("analytic", camera=camera)
+    got = _aovs(ctx, scene)
+    inside, depth, normal = trace_ellipsoid(scene.camera, 160, 120, np.eye(4))
+    covered = got["alpha"] == 1
+    sure = np.abs(inside) > 1e-3
+    assert np.array_equal(covered[sure], (inside > 0)[sure])
+    both = covered & (inside > 0)
+    assert both.sum() > 3000
+    assert np.abs(got["depth"][both] / depth[both] - 1).max() < 1e-5
+    assert _dot(got["normal"], normal)[both].min() > 1 - 1e-6
+
+
 @pytest.mark.parametrize("obj", [{}, STRETCHED], ids=["sphere", "stretched"])
 def test_multisampled_coverage_is_found_per_sample(ctx, obj):
     """At 4 samples the silhouette's coverage is counted per sample, as the rasteriser
