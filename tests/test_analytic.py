@@ -124,23 +124,29 @@ def test_exact_from_near_and_far(ctx, distance):
     assert _dot(got["normal"], normal)[both].min() > 1 - 1e-6
 
 
-@pytest.mark.parametrize("obj", [{}, STRETCHED], ids=["sphere", "stretched"])
-def test_multisampled_coverage_is_found_per_sample(ctx, obj):
-    """At 4 samples the silhouette's coverage is counted per sample, as the rasteriser
-    counts a mesh's: no pixel is off by more than one sample of four, and the covered
-    area agrees to 0.1%. The silhouette is taken as straight across a pixel, its slope
-    from a difference over the pixel quad: for a silhouette of radius R pixels that
-    places it within about 1/(2R) of a pixel's width of the true one (0.01 here), so a
-    few samples that close to the edge fall the other way (measured: 6-8 pixels of 250
-    on the silhouette; the bound, 5%)."""
-    a = _aovs(ctx, _scene("mesh", samples=4, obj=obj))
-    b = _aovs(ctx, _scene("analytic", samples=4, obj=obj))
+@pytest.mark.parametrize(
+    "obj, fov",
+    [({}, 35.0), (STRETCHED, 35.0), ({}, 100.0), ({}, 160.0)],
+    ids=["sphere", "stretched", "small", "tiny"],
+)
+def test_multisampled_coverage_is_found_per_sample(ctx, obj, fov):
+    """At 4 samples each sample's own ray is tested (its direction from the pixel quad's
+    differences of the ray direction at unit depth, which is affine on the screen, so
+    exact), as the rasteriser tests a mesh's samples: against a 2048-segment mesh from a
+    sphere 300 pixels across down to one 5 across, no pixel is off by more than one sample
+    of four, under 1% of the silhouette's pixels by that, and the covered area agrees to
+    0.1% (to one sample in the 5-pixel one). Measured: no pixel off at any size; taking
+    the silhouette as straight across the pixel instead put 6-8 of 250 silhouette pixels
+    and 4 of the tiny sphere's 16 one sample off."""
+    cam = {"fov_y": fov}
+    a = _aovs(ctx, _scene("mesh", samples=4, obj=obj, camera=cam))
+    b = _aovs(ctx, _scene("analytic", samples=4, obj=obj, camera=cam))
     edge = ((a["alpha"] > 0) & (a["alpha"] < 1)) | ((b["alpha"] > 0) & (b["alpha"] < 1))
-    assert edge.sum() > 100  # partly covered pixels exist: coverage is per sample
+    assert edge.sum() > 10  # partly covered pixels exist: coverage is per sample
     off = np.abs(a["alpha"] - b["alpha"])
     assert off.max() <= 0.25
-    assert (off > 0).sum() < 0.05 * edge.sum()
-    assert abs(a["alpha"].sum() / b["alpha"].sum() - 1) < 1e-3
+    assert (off > 0).sum() <= 0.01 * edge.sum()
+    assert abs(a["alpha"].sum() - b["alpha"].sum()) <= max(1e-3 * a["alpha"].sum(), 0.25)
 
 
 @pytest.mark.parametrize(

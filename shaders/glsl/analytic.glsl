@@ -32,30 +32,40 @@ vec2 sample_offset(int k) {
     return at8[k & 7];
 }
 
+// 1 - (distance from the centre)^2 of the line through point p along d: > 0 where it meets
+// the unit sphere. p lies near the surface (the hull's point), so nothing cancels.
+float meets(vec3 p, vec3 d, out float sc) {
+    sc = -dot(p, d) / dot(d, d);  // the line's closest approach to the centre, from p
+    vec3 q = p + sc * d;
+    return 1.0 - dot(q, q);
+}
+
 // The nearer hit of the ray with the unit sphere: returns false where the pixel keeps
 // nothing (no sample's ray meets it, or the hit is behind the eye), else its parameter t
-// and its point in the object's frame (the sphere's normal there). Near the silhouette a
-// pixel whose centre misses but some sample meets the sphere is shaded at the ray's
-// closest approach (a grazing view), as a rasterised edge shades its covered samples
-// with the values at the pixel's centre.
-bool sphere_hit(vec3 obj_eye, vec3 obj_point, out float t, out vec3 hit) {
+// from the eye (the hull's point at t = 1) and its point in the object's frame (the
+// sphere's normal there). Everything is measured from the hull's point, not the eye:
+// with the eye far away the closest approach would be a small difference of large
+// vectors (a normal 0.8 degrees off at 1e4 radii). Near the silhouette a pixel whose
+// centre misses but some sample meets the sphere is shaded at the ray's closest approach
+// (a grazing view), as a rasterised edge shades its covered samples with the values at
+// the pixel's centre. eye_z is the hull point's eye-space depth (negative).
+bool sphere_hit(vec3 obj_eye, vec3 obj_point, float eye_z, out float t, out vec3 hit) {
     vec3 d = obj_point - obj_eye;
-    float a = dot(d, d);
-    // Measured from the hull's point (|obj_point| about 1), not from the eye: with the eye
-    // far away the closest approach would otherwise be the small difference of two large
-    // vectors (a normal 0.8 degrees off at 1e4 radii; now 1e-7 of a radian).
-    float sc = -dot(obj_point, d) / a;  // the ray's closest approach to the centre, from there
-    vec3 q = obj_point + sc * d;
-    // > 0 where the ray meets the sphere: 1 - (distance from the centre)^2
-    float h2 = 1.0 - dot(q, q);
-    // derivatives before any discard (uniform control flow)
-    vec2 slope = vec2(dFdx(h2), dFdy(h2));
+    float sc;
+    float h2 = meets(obj_point, d, sc);
+    // The ray's direction scaled to unit eye-space depth is affine in the screen's
+    // coordinates, so its differences across the pixel quad are exact wherever the
+    // quad's pixels fall on the hull; each sample's ray follows from them exactly.
+    vec3 unit_d = d / -eye_z;
+    vec3 ddx = dFdx(unit_d), ddy = dFdy(unit_d);  // before any discard
     bool keep;
     if (RASTER_SAMPLES > 1) {
-        // the silhouette is straight across a pixel: each sample's h2 to first order
         int mask = 0;
         for (int k = 0; k < RASTER_SAMPLES; ++k) {
-            mask |= h2 + dot(sample_offset(k), slope) > 0.0 ? 1 << k : 0;
+            vec3 step = sample_offset(k).x * ddx + sample_offset(k).y * ddy;
+            float unused;
+            // the point of sample k's ray at the hull point's depth, and its direction
+            mask |= meets(obj_point - eye_z * step, unit_d + step, unused) > 0.0 ? 1 << k : 0;
         }
         gl_SampleMask[0] = mask;
         keep = mask != 0;
@@ -63,9 +73,9 @@ bool sphere_hit(vec3 obj_eye, vec3 obj_point, out float t, out vec3 hit) {
         keep = h2 > 0.0;
         gl_SampleMask[0] = keep ? 1 : 0;  // written on every path, as the mask must be
     }
-    float s = sc - sqrt(max(h2, 0.0) / a);  // the nearer hit, from the hull's point
+    float s = sc - sqrt(max(h2, 0.0) / dot(d, d));  // the nearer hit, from the hull's point
     hit = obj_point + s * d;
-    t = 1.0 + s;  // from the eye: the hull's point is at t = 1
+    t = 1.0 + s;
     return keep && t > 0.0;
 }
 

@@ -66,7 +66,7 @@ void main() {
 #ifdef ANALYTIC
     float t;
     vec3 hit;
-    bool keep = sphere_hit(obj_eye, obj_point, t, hit);
+    bool keep = sphere_hit(obj_eye, obj_point, eye_position.z, t, hit);
     vec3 position = t * eye_position;
     vec4 clip = camera.proj * vec4(position, 1.0);
     float depth = clip.z / clip.w;
