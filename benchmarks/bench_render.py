@@ -12,8 +12,9 @@ where a frame's time goes (uniforms, GPU, readback). Every row pairs two rendere
 interleaves their frames: a scene with the OpenGL backend (the lecture's GLSL 400 shaders,
 moderngl on EGL; meshes even where Vulkan ray-casts the spheres, render.spheres =
 analytic), the lecture's sphere before its skybox with the analytic floor (one full-screen
-pass ray-casting the sphere, one lookup a pixel: shaders/glsl/floor_sphere.frag), and the
-skybox alone, the floor of one lookup a pixel.
+pass ray-casting the sphere, one lookup a pixel: shaders/glsl/floor_sphere.frag), the
+skybox alone, the floor of one lookup a pixel, and the planned renderer with one that
+builds everything (`--everything`, docs/plan.md).
 """
 
 from __future__ import annotations
@@ -62,8 +63,9 @@ def _sized(scene, size: int):
     return replace(scene, render=replace(scene.render, width=size, height=size))
 
 
-def vulkan(scene, device=None):
-    return lambda size: Renderer(_sized(scene, size), device=device)
+def vulkan(scene, device=None, everything=False):
+    """A Vulkan renderer of ``scene`` at a size: as planned, or with everything on."""
+    return lambda size: Renderer(_sized(scene, size), device=device, everything=everything)
 
 
 def opengl(scene):
@@ -180,7 +182,7 @@ def main() -> int:
 
     print(
         f"{time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}; "
-        f"Vulkan and OpenGL frames interleaved, {n} pairs a row"
+        f"two renderers' frames interleaved, {n} pairs a row"
     )
     rows = []
 
@@ -233,6 +235,19 @@ def main() -> int:
         ),
         ("floor: analytic sphere", analytic_floor(sky_alone), opengl(lecture_sky), "OpenGL (mesh)"),
         ("floor: skybox alone", vulkan(sky_alone), opengl(sky_alone), "OpenGL"),
+        # what the plan saves (docs/plan.md): the same scenes with every resource built
+        (
+            "default scene, planned",
+            vulkan(default),
+            vulkan(default, everything=True),
+            "everything on",
+        ),
+        (
+            "lecture sphere, planned",
+            vulkan(lecture),
+            vulkan(lecture, everything=True),
+            "everything on",
+        ),
     ):
         for size in (512, 1024):
             totals, parts, b_totals, ratios = paired_times(a, b, size, n)
