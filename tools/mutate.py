@@ -268,6 +268,43 @@ MUTANTS = (
         '"rel_rmse": rmse / max(mean_ref, 1e-30),',
         '"rel_rmse": rmse / max(mean_ref, 1.0),',
     ),
+    # -- analytic spheres ------------------------------------------------------------------
+    Mutant(
+        "analytic far hit",
+        "shaders/glsl/analytic.glsl",
+        "float s = sc - sqrt(max(h2, 0.0) / dot(d, d));",
+        "float s = sc + sqrt(max(h2, 0.0) / dot(d, d));",
+    ),
+    Mutant(
+        "analytic sample position",
+        "shaders/glsl/analytic.glsl",
+        "const vec2 at[4] = vec2[4](vec2(-0.125, -0.375), vec2(0.375, -0.125),",
+        "const vec2 at[4] = vec2[4](vec2(-0.125, 0.375), vec2(0.375, -0.125),",
+    ),
+    Mutant(
+        "analytic normal matrix transposed",
+        "shaders/glsl/reflect.frag",
+        "vec3 normal = mat3(normal_x, normal_y, normal_z) * hit;",
+        "vec3 normal = transpose(mat3(normal_x, normal_y, normal_z)) * hit;",
+    ),
+    Mutant(
+        "analytic depth of the hull",
+        "shaders/glsl/reflect.frag",
+        "gl_FragDepth = depth;",
+        "gl_FragDepth = gl_FragCoord.z;",
+    ),
+    Mutant(
+        "analytic hull inside the sphere",
+        "vkenv/geometry.py",
+        "positions = inner.positions / (plane.min() * (1 - 1e-5))",
+        "positions = inner.positions * 1.0",
+    ),
+    Mutant(
+        "analytic samples not passed",
+        "vkenv/prepare.py",
+        "    return (*constants, samples)",
+        "    return (*constants, 1)",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(
