@@ -50,6 +50,24 @@ def _dot(a, b):
     return np.einsum("...i,...i->...", a, b)
 
 
+def _as_traced(ctx, scene, pixels: int, depth: float, cosine: float) -> None:
+    """The scene's one analytic sphere against its surface traced in float64: the same
+    pixels covered but for centres within 1e-3 of a pixel of the silhouette, at least
+    ``pixels`` of them, the depth within ``depth`` (relative), the normals' cosine above
+    1 - ``cosine``."""
+    got = _aovs(ctx, scene)
+    o, r = scene.objects[0], scene.render
+    model = model_matrix(o.position, o.rotation, o.scale)
+    inside, traced_depth, normal = trace_ellipsoid(scene.camera, r.width, r.height, model)
+    covered = got["alpha"] == 1
+    sure = np.abs(inside) > 1e-3
+    assert np.array_equal(covered[sure], (inside > 0)[sure])
+    both = covered & (inside > 0)
+    assert both.sum() > pixels
+    assert np.abs(got["depth"][both] / traced_depth[both] - 1).max() < depth
+    assert _dot(got["normal"], normal)[both].min() > 1 - cosine
+
+
 def test_the_analytic_sphere_is_exact_to_its_rim(render, tmp_path):
     """Against the sphere traced on the CPU (tests/reference.py), level 0 read everywhere
     (a lod 0 material: no implicit level near the rim): every pixel the ray meets is within
@@ -88,18 +106,7 @@ def test_one_sample_aovs_are_the_traced_surfaces(ctx, obj):
     within 0.1 degree (cosine 1 - 1.5e-6). Measured: 2e-6 and 9e-6 of the depth, cosines
     above 1 - 5e-8; a 256-segment mesh is 1e-3 and 1.6e-3 off in depth, 1 - 5e-5 in
     cosine, and fails both bounds."""
-    scene = _scene("analytic", obj=obj)
-    got = _aovs(ctx, scene)
-    o = scene.objects[0]
-    model = model_matrix(o.position, o.rotation, o.scale)
-    inside, depth, normal = trace_ellipsoid(scene.camera, 160, 120, model)
-    covered = got["alpha"] == 1
-    sure = np.abs(inside) > 1e-3
-    assert np.array_equal(covered[sure], (inside > 0)[sure])
-    both = covered & (inside > 0)
-    assert both.sum() > 5000
-    assert np.abs(got["depth"][both] / depth[both] - 1).max() < 1e-4
-    assert _dot(got["normal"], normal)[both].min() > 1 - 1.5e-6
+    _as_traced(ctx, _scene("analytic", obj=obj), 5000, depth=1e-4, cosine=1.5e-6)
 
 
 @pytest.mark.parametrize("distance", [3.0, 100.0, 1e4])
@@ -112,16 +119,7 @@ def test_exact_from_near_and_far(ctx, distance):
     fov = float(np.degrees(2 * np.arctan(1.3 / distance)))
     eye = [0.075 * distance, 0.2 * distance, distance]
     camera = {"eye": eye, "fov_y": fov, "near": distance / 100, "far": distance * 10}
-    scene = _scene("analytic", camera=camera)
-    got = _aovs(ctx, scene)
-    inside, depth, normal = trace_ellipsoid(scene.camera, 160, 120, np.eye(4))
-    covered = got["alpha"] == 1
-    sure = np.abs(inside) > 1e-3
-    assert np.array_equal(covered[sure], (inside > 0)[sure])
-    both = covered & (inside > 0)
-    assert both.sum() > 3000
-    assert np.abs(got["depth"][both] / depth[both] - 1).max() < 1e-5
-    assert _dot(got["normal"], normal)[both].min() > 1 - 1e-6
+    _as_traced(ctx, _scene("analytic", camera=camera), 3000, depth=1e-5, cosine=1e-6)
 
 
 @pytest.mark.parametrize(
