@@ -30,8 +30,8 @@ from .ggx import PrefilterLayout, prefilter_layout
 from .scene import Scene
 
 CONVEX_SHAPES = ("sphere", "cube")
-# The Frame uniform block (shaders/glsl/frame.glsl): six mat4 and two vec4.
-FRAME_BYTES = 6 * 64 + 2 * 16
+# The Frame uniform block (shaders/glsl/frame.glsl): six mat4 and a vec4.
+FRAME_BYTES = 6 * 64 + 16
 CAPTURE_BYTES = 4 * 16  # frame.glsl's Capture block: where a set's maps were captured
 
 

@@ -257,24 +257,18 @@ def frame_uniforms(
 ) -> bytes:
     """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure
     (times the environment's intensity), the environment's lookup matrix (``turn``: a
-    rotation of the world applied first), its intensity, and the lookup from eye space
-    (the lookup matrix times the inverse view)."""
+    rotation of the world applied first), and the lookup from eye space (the lookup
+    matrix times the inverse view)."""
     m = frame_matrices(scene, camera)
     # every colour a shader writes is environment light: the intensity rides on the exposure
     gain = scene.render.exposure * scene.environment.intensity
     exposure = np.array([gain, 0, 0, 0], np.float32).tobytes()
     lookup = np.eye(4)
     lookup[:3, :3] = environment_matrix(scene.environment, turn)
-    env = np.array([scene.environment.intensity, 0, 0, 0], np.float32).tobytes()
     from_eye = lookup @ m.inv_view
     from_eye[:3, 3] = 0.0  # a direction's matrix
-    return (
-        to_std140(m.view, m.proj, m.inv_view, m.inv_proj)
-        + exposure
-        + to_std140(lookup)
-        + env
-        + to_std140(from_eye)
-    )
+    matrices = to_std140(m.view, m.proj, m.inv_view, m.inv_proj)
+    return matrices + exposure + to_std140(lookup, from_eye)
 
 
 def capture_uniforms(box: tuple | None, prefilter: PrefilterLayout | None = None) -> bytes:

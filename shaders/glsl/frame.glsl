@@ -37,7 +37,6 @@ struct FrameData {
                      // light comes from the environment, so one factor scales it)
     mat4 env_from_world;  // world direction -> where the environment data is read
                           // (vkenv.transforms.environment_matrix: rotation, up, mirror)
-    vec4 environment;     // x: the environment's intensity (already in exposure.x)
     mat4 env_from_eye;    // env_from_world * inv_view: an eye-space direction straight to
                           // where the environment is read (one product a pixel, not two)
 };

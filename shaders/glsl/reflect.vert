@@ -30,14 +30,16 @@ void main() {
     eye_position = p.xyz;
     // The lecture transforms normals by the model-view matrix itself; its inverse transpose
     // is the same for rotations and uniform scale and stays correct for non-uniform scale.
-    eye_normal = transpose(inverse(mat3(model_view))) * in_normal;
 #ifdef ANALYTIC
     mat3 normal_matrix = transpose(inverse(mat3(model_view)));
+    eye_normal = normal_matrix * in_normal;
     obj_point = in_position;
     obj_eye = (inverse(model_view) * vec4(0.0, 0.0, 0.0, 1.0)).xyz;
     normal_x = normal_matrix[0];
     normal_y = normal_matrix[1];
     normal_z = normal_matrix[2];
+#else
+    eye_normal = transpose(inverse(mat3(model_view))) * in_normal;
 #endif
     gl_Position = camera.proj * p;
     ROUTE_TO_LAYER();
