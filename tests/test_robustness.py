@@ -538,6 +538,46 @@ def test_an_output_set_lands_whole_or_not_at_all(tmp_path):
     )
 
 
+@pytest.mark.parametrize("moment", ["file made", "file written", "set flushed"])
+def test_a_signal_anywhere_in_an_output_set_leaves_no_temporary_file(tmp_path, monkeypatch, moment):
+    """Ctrl-C at each step of writing a set (the temporary file just made, being written,
+    the set being flushed before its renames): Interrupted, the old file kept, nothing
+    else in the folder. A signal just after mkstemp used to leave its file (a batch run
+    interrupted in CI kept a `.frame_00009.png.*.part.png`)."""
+    import signal
+    import tempfile
+
+    from vkenv import images
+    from vkenv.errors import Interrupted
+    from vkenv.signals import handled
+
+    (tmp_path / "b.txt").write_text("old b")
+    real_mkstemp, real_syncfs = tempfile.mkstemp, images._syncfs
+
+    def mkstemp(*a, **k):
+        made = real_mkstemp(*a, **k)
+        signal.raise_signal(signal.SIGINT)  # the handler runs at the next bytecode
+        return made
+
+    def syncfs(folder):
+        signal.raise_signal(signal.SIGINT)
+        return real_syncfs(folder)
+
+    def write(p):
+        if moment == "file written":
+            signal.raise_signal(signal.SIGINT)
+        p.write_text("new")
+
+    if moment == "file made":
+        monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    if moment == "set flushed":
+        monkeypatch.setattr(images, "_syncfs", syncfs)
+    with pytest.raises(Interrupted), handled(), images.OutputSet() as out:
+        out.write(tmp_path / "a.txt", write)
+        out.write(tmp_path / "b.txt", write)
+    assert sorted(os.listdir(tmp_path)) == ["b.txt"] and (tmp_path / "b.txt").read_text() == "old b"
+
+
 @pytest.mark.vulkan
 def test_numbered_frames_vanish_when_a_frame_fails(tmp_path, monkeypatch, capsys):
     """An error at frame 3 of 6 leaves no frame and not the folder made for them (2 of

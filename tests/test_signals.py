@@ -119,3 +119,54 @@ def test_a_heavy_frame_stops_within_one_band(tmp_path):
     assert p.returncode == 130, err
     assert took < PROMPT, f"{took:.2f} s to stop"
     assert os.listdir(tmp_path) == []
+
+
+def test_a_deferred_signal_comes_once_when_the_block_ends():
+    """Inside `deferred` a signal is noted, not raised; as the block ends it goes to the
+    handler that was there (ours, or Python's own KeyboardInterrupt), once."""
+    from vkenv.errors import Interrupted
+    from vkenv.signals import deferred, handled
+
+    got = []
+    with pytest.raises(Interrupted), handled():
+        with deferred():
+            signal.raise_signal(signal.SIGTERM)
+            signal.raise_signal(signal.SIGTERM)
+            got.append("after the signals")
+        got.append("never")
+    assert got == ["after the signals"]
+    with pytest.raises(KeyboardInterrupt), deferred():
+        signal.raise_signal(signal.SIGINT)
+        got.append("held")
+    assert got[-1] == "held" and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_signals_at_random_moments_never_leave_a_temporary_file(tmp_path):
+    """Ctrl-C at 300 random moments while sets of two files are written over and over:
+    never a temporary file left. Blocking the signals round the renames and the making
+    of a temporary file left one in 18 of 400 tries (Python runs a handler some bytecodes
+    after the signal came, by then inside the block); a batch interrupted in CI kept one."""
+    import random
+    import threading
+
+    from vkenv.errors import Interrupted
+    from vkenv.images import OutputSet
+    from vkenv.signals import handled
+
+    data, rng, left = os.urandom(20000), random.Random(7), []
+    for _ in range(300):
+        timer = threading.Timer(rng.uniform(0.001, 0.006), os.kill, (os.getpid(), signal.SIGINT))
+        try:
+            with handled():
+                try:
+                    timer.start()
+                    for i in range(100000):
+                        with OutputSet("none") as out:
+                            out.write(tmp_path / f"f{i % 5}.png", lambda p: p.write_bytes(data))
+                            out.write(tmp_path / f"f{i % 5}.exr", lambda p: p.write_bytes(data))
+                except Interrupted:
+                    pass
+        finally:
+            timer.join()
+        left += [n for n in os.listdir(tmp_path) if ".part" in n]
+    assert not left, left

@@ -243,18 +243,26 @@ class OutputSet:
     def write(self, path: str | Path, write: Callable[[Path], None]) -> Path:
         """Call ``write(tmp_path)`` on a temporary file beside ``path`` (moved there by
         `commit`)."""
+        from .signals import deferred
+
         path = check_writable(path)
         try:
-            fd, tmp = tempfile.mkstemp(
-                prefix=f".{path.name[:64]}.", suffix=".part" + path.suffix[:16], dir=path.parent
-            )
+            # the file made and its name listed with signals held off: a Ctrl-C between
+            # the two would leave a temporary file that no discard knows of
+            with deferred():
+                fd, tmp = tempfile.mkstemp(
+                    prefix=f".{path.name[:64]}.", suffix=".part" + path.suffix[:16], dir=path.parent
+                )
+                os.close(fd)
+                tmp_path = Path(tmp)
+                with self._lock:
+                    self._pending.append((tmp_path, path))
         except OSError as exc:  # a folder that takes no new files (/proc, a full disk, ...)
             raise ImageError(f"{path}: cannot write ({exc.strerror or exc})") from None
-        tmp_path = Path(tmp)
-        with self._lock:
-            self._pending.append((tmp_path, path))
+        except BaseException:  # the held signal, delivered as the block ends
+            self.discard()
+            raise
         try:
-            os.close(fd)
             # mkstemp makes the file private; give it the mode of the file it replaces, or
             # the one a plain open() would have
             if path.is_file():

@@ -46,12 +46,30 @@ def handled() -> Iterator[None]:
 @contextmanager
 def deferred() -> Iterator[None]:
     """Within the block, the handled signals wait (a group of renames that must happen
-    all or not at all); one that came meanwhile is delivered when the block ends."""
+    all or not at all); one that came meanwhile goes to the handler that was there when
+    the block ends. The handlers are swapped for one that only notes the signal, rather
+    than the signals blocked: Python runs a handler at some bytecode after the signal
+    came, so a signal that arrived just before a block would still interrupt it."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+    if any(signal.getsignal(s) is None for s in SIGNALS):  # a handler set outside Python
+        signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)  # cannot be put back: block
+        try:
+            yield
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)
+        return
+    came: list[int] = []
+
+    def note(signum: int, frame: Any) -> None:
+        came.append(signum)
+
+    old = {s: signal.signal(s, note) for s in SIGNALS}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)
+        for s, h in old.items():
+            signal.signal(s, h)
+        for s in dict.fromkeys(came):  # each once, in the order they came
+            signal.raise_signal(s)  # the restored handler runs it (raises, or ends us)
