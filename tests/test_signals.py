@@ -141,6 +141,9 @@ def test_a_deferred_signal_comes_once_when_the_block_ends():
     assert got[-1] == "held" and signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
+# pathlib's write_bytes, interrupted between its open and its with, leaves the file object
+# to the garbage collector (CPython's, not ours: the file itself is removed)
+@pytest.mark.filterwarnings("ignore::ResourceWarning")
 def test_signals_at_random_moments_never_leave_a_temporary_file(tmp_path):
     """Ctrl-C at 300 random moments while sets of two files are written over and over:
     never a temporary file left. Blocking the signals round the renames and the making
