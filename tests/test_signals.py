@@ -173,3 +173,30 @@ def test_signals_at_random_moments_never_leave_a_temporary_file(tmp_path):
             timer.join()
         left += [n for n in os.listdir(tmp_path) if ".part" in n]
     assert not left, left
+
+
+@pytest.mark.parametrize("at", range(6))
+def test_handlers_come_back_even_when_a_signal_lands_mid_swap(monkeypatch, at):
+    """A handler runs some bytecodes after its signal came, so it may raise while the
+    handlers are being swapped in or put back: the `at`-th change of a handler (of the
+    three swapped in, then the three put back) raises here, and every handler is still
+    the one it was before the block (one swapped in and never put back would swallow
+    every later Ctrl-C)."""
+    from vkenv import signals
+
+    before = {s: signal.getsignal(s) for s in signals.SIGNALS}
+    real, calls = signal.signal, [0]
+
+    def flaky(s, h):
+        calls[0] += 1
+        result = real(s, h)
+        if calls[0] == at + 1:
+            raise KeyboardInterrupt  # as a pending SIGINT's handler would
+        return result
+
+    monkeypatch.setattr(signal, "signal", flaky)
+    for block in (signals.deferred, signals.handled):
+        calls[0] = 0
+        with pytest.raises(KeyboardInterrupt), block():
+            pass
+        assert {s: signal.getsignal(s) for s in signals.SIGNALS} == before, block.__name__

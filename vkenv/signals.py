@@ -22,6 +22,29 @@ SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 @contextmanager
+def _handlers(handler: Any) -> Iterator[None]:
+    """``handler`` for every one of `SIGNALS` within the block; the old ones back after it,
+    every one of them, even when a signal's handler raises while they are swapped (a
+    handler runs at some bytecode after its signal came, which may be mid-swap)."""
+    old = {s: signal.getsignal(s) for s in SIGNALS}  # read before any is changed
+    try:
+        for s in SIGNALS:
+            signal.signal(s, handler)
+        yield
+    finally:
+        _put_back(list(old.items()))
+
+
+def _put_back(handlers: list[tuple[int, Any]]) -> None:
+    if handlers:
+        s, h = handlers[0]
+        try:  # None: a handler set outside Python, which Python cannot put back
+            signal.signal(s, signal.SIG_DFL if h is None else h)
+        finally:  # the rest too, whatever the old handler of this one does meanwhile
+            _put_back(handlers[1:])
+
+
+@contextmanager
 def handled() -> Iterator[None]:
     """Within the block, SIGINT, SIGTERM and SIGHUP raise `Interrupted` (once)."""
     if threading.current_thread() is not threading.main_thread():
@@ -35,12 +58,8 @@ def handled() -> Iterator[None]:
         seen.append(signum)
         raise Interrupted(signum)
 
-    old = {s: signal.signal(s, on_signal) for s in SIGNALS}
-    try:
+    with _handlers(on_signal):
         yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
 
 
 @contextmanager
@@ -65,11 +84,9 @@ def deferred() -> Iterator[None]:
     def note(signum: int, frame: Any) -> None:
         came.append(signum)
 
-    old = {s: signal.signal(s, note) for s in SIGNALS}
     try:
-        yield
+        with _handlers(note):
+            yield
     finally:
-        for s, h in old.items():
-            signal.signal(s, h)
         for s in dict.fromkeys(came):  # each once, in the order they came
             signal.raise_signal(s)  # the restored handler runs it (raises, or ends us)
