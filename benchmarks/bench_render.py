@@ -20,6 +20,7 @@ builds everything (`--everything`, docs/plan.md).
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -45,16 +46,18 @@ def median_ms(samples: list[float]) -> str:
     return f"{statistics.median(samples):7.2f} ms (min {min(samples):.2f}, n={len(samples)})"
 
 
-def cold_start(repeat: int) -> list[float]:
+def cold_start(repeat: int, device=None) -> list[float]:
     out = []
+    chosen = ["--device", str(device)] if device is not None else []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeat):
             t0 = time.perf_counter()
             subprocess.run(
-                [sys.executable, "-m", "vkenv.cli", "render", "-q", "-o", str(Path(tmp) / "a.png")],
+                [sys.executable, "-m", "vkenv.cli", "render", "-q", "-o", str(Path(tmp) / "a.png"),
+                 *chosen],
                 check=True,
                 cwd=ROOT,
-            )
+            )  # fmt: skip
             out.append((time.perf_counter() - t0) * 1e3)
     return out
 
@@ -173,13 +176,8 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=15, help="runs per figure")
     ap.add_argument("--device", help="Vulkan device index or name")
     args = ap.parse_args()
-    n = args.repeat
-    lecture = scene_from_dict(LECTURE_SCENE)
-    print(f"cold start, vkenv render to PNG    {median_ms(cold_start(max(3, n // 3)))}")
-    lecture_unorm = scene_from_dict({**LECTURE_SCENE, "render": {"samples": 1, "color": "lecture"}})
-    default_1x = replace(default_scene(), render=replace(default_scene().render, samples=1))
-    import os
-
+    n, device = args.repeat, args.device
+    print(f"cold start, vkenv render to PNG    {median_ms(cold_start(max(3, n // 3), device))}")
     print(
         f"{time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}; "
         f"two renderers' frames interleaved, {n} pairs a row"
@@ -194,58 +192,74 @@ def main() -> int:
             objects=scene.objects if objects is None else objects,
         )
 
+    def vulkan_on(scene, everything=False):  # on the device asked for
+        return vulkan(scene, device, everything)
+
     analytic = {"spheres": "analytic"}
+    lecture = scene_from_dict(LECTURE_SCENE)
+    lecture_unorm = with_(lecture, {"color": "lecture"})
     default = default_scene()
+    default_1x = with_(default, {"samples": 1})
     default_unorm = with_(default, {"color": "lecture"})
     # the lecture's sphere in front of its skybox, against the floor of that picture
     lecture_sky = with_(lecture, environment={"background": True})
     # the floor of a lookup a pixel: the skybox alone, full screen (no object, no depth)
     sky_alone = with_(lecture_sky, objects=())
     for label, a, b, versus in (
-        ("default scene, MSAA 4x", vulkan(default), opengl(default), "OpenGL"),
-        ("default scene, 1x", vulkan(default_1x), opengl(default_1x), "OpenGL"),
+        ("default scene, MSAA 4x", vulkan_on(default), opengl(default), "OpenGL"),
+        ("default scene, 1x", vulkan_on(default_1x), opengl(default_1x), "OpenGL"),
         # the lecture's UNORM formats: lavapipe's sRGB decode, encode and resolve left out
-        ("default, UNORM, 4x", vulkan(default_unorm), opengl(default_unorm), "OpenGL"),
+        ("default, UNORM, 4x", vulkan_on(default_unorm), opengl(default_unorm), "OpenGL"),
         (
             "default, analytic, 4x",
-            vulkan(with_(default, analytic)),
+            vulkan_on(with_(default, analytic)),
             opengl(default),
             "OpenGL (mesh)",
         ),
         (
             "default, analytic, 1x",
-            vulkan(with_(default_1x, analytic)),
+            vulkan_on(with_(default_1x, analytic)),
             opengl(default_1x),
             "OpenGL (mesh)",
         ),
-        ("lecture sphere, sRGB", vulkan(lecture), opengl(lecture), "OpenGL"),
-        ("lecture sphere, UNORM", vulkan(lecture_unorm), opengl(lecture_unorm), "OpenGL"),
+        ("lecture sphere, sRGB", vulkan_on(lecture), opengl(lecture), "OpenGL"),
+        ("lecture sphere, UNORM", vulkan_on(lecture_unorm), opengl(lecture_unorm), "OpenGL"),
         (
             "lecture, analytic",
-            vulkan(with_(lecture, analytic)),
+            vulkan_on(with_(lecture, analytic)),
             opengl(lecture),
             "OpenGL (mesh)",
         ),
-        ("lecture + sky, mesh", vulkan(lecture_sky), analytic_floor(sky_alone), "analytic floor"),
         (
-            "lecture + sky, analytic",
-            vulkan(with_(lecture_sky, analytic)),
-            analytic_floor(sky_alone),
+            "lecture + sky, mesh",
+            vulkan_on(lecture_sky),
+            analytic_floor(sky_alone, device),
             "analytic floor",
         ),
-        ("floor: analytic sphere", analytic_floor(sky_alone), opengl(lecture_sky), "OpenGL (mesh)"),
-        ("floor: skybox alone", vulkan(sky_alone), opengl(sky_alone), "OpenGL"),
+        (
+            "lecture + sky, analytic",
+            vulkan_on(with_(lecture_sky, analytic)),
+            analytic_floor(sky_alone, device),
+            "analytic floor",
+        ),
+        (
+            "floor: analytic sphere",
+            analytic_floor(sky_alone, device),
+            opengl(lecture_sky),
+            "OpenGL (mesh)",
+        ),
+        ("floor: skybox alone", vulkan_on(sky_alone), opengl(sky_alone), "OpenGL"),
         # what the plan saves (docs/plan.md): the same scenes with every resource built
         (
             "default scene, planned",
-            vulkan(default),
-            vulkan(default, everything=True),
+            vulkan_on(default),
+            vulkan_on(default, everything=True),
             "everything on",
         ),
         (
             "lecture sphere, planned",
-            vulkan(lecture),
-            vulkan(lecture, everything=True),
+            vulkan_on(lecture),
+            vulkan_on(lecture, everything=True),
             "everything on",
         ),
     ):

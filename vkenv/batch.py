@@ -197,15 +197,14 @@ def _cameras(data: Any, scene: Scene, at: Where) -> list[Camera]:
     if not isinstance(elevations, list) or not elevations:
         at.fail("must be a non-empty array of angles in degrees", "elevations")
     cam = scene.camera
-    up = np.asarray(cam.up, float)
+    rel = np.asarray(cam.eye, float) - np.asarray(cam.target, float)
+    side = np.cross(np.asarray(cam.up, float), rel)
     out = []
     for i, e in enumerate(elevations):
         if not isinstance(e, (int, float)) or isinstance(e, bool) or not -89 <= e <= 89:
             Where(at.origin, f"{at.where}.elevations").fail(
                 f"must be a number of degrees in [-89, 89], got {e!r}", str(i)
             )
-        rel = np.asarray(cam.eye, float) - np.asarray(cam.target, float)
-        side = np.cross(up, rel)
         if np.linalg.norm(side) < 1e-9:
             at.fail("the scene's camera looks along its up vector: no orbit", "orbit")
         # raise the eye by e degrees towards up (about the axis across the view)
@@ -503,12 +502,17 @@ def _local_results(
     for p in procs:
         p.start()
     queue, closed, leaks = list(runs), 0, []
-    try:
-        for _ in range(min(len(queue), 2 * len(procs))):
-            tasks.put(queue.pop(0))
+
+    def feed() -> None:
+        """The next chunk to the pool; after the last, a stop for every process."""
+        tasks.put(queue.pop(0))
         if not queue:
             for _ in procs:
                 tasks.put(None)
+
+    try:
+        for _ in range(min(len(queue), 2 * len(procs))):
+            feed()
         while closed < len(procs):
             kind, value = results.get()
             if kind == "error":
@@ -519,10 +523,7 @@ def _local_results(
                 continue
             yield from value
             if queue:
-                tasks.put(queue.pop(0))
-                if not queue:
-                    for _ in procs:
-                        tasks.put(None)
+                feed()
         if leaks:
             raise ValidationError(leaks)
     finally:

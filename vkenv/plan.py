@@ -386,14 +386,14 @@ def probe_box_kind(scene: Scene) -> str | None:
 
 def probe_box_rule(scene: Scene) -> str:
     """How the dynamic cube maps are read, in words (the plan's item)."""
-    r = scene.render
-    return {
-        "given": f"box projected in the given box {list(r.probe_box_min or ())} .. "
-        f"{list(r.probe_box_max or ())}",
-        "bounds": "box projected in the box holding every object",
-        "environment": "box projected in the environment's box",
-        None: "read as distant",
-    }[probe_box_kind(scene)]
+    kind, r = probe_box_kind(scene), scene.render
+    if kind == "given":
+        return f"box projected in the given box {list(r.probe_box_min)} .. {list(r.probe_box_max)}"
+    if kind == "bounds":
+        return "box projected in the box holding every object"
+    if kind == "environment":
+        return "box projected in the environment's box"
+    return "read as distant"
 
 
 def box_projected(scene: Scene) -> bool:

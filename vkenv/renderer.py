@@ -398,10 +398,13 @@ class Renderer:
 
         target, probes = self._probe_target, self.plan.probes
         linear = TONEMAP_CODES["none"]
-        sky = self._pipeline("skybox", shader_constants(self.scene, None, linear), False, target)
+        sc = prepared.scene
+        sky = self._pipeline("skybox", shader_constants(sc, None, linear), False, target)
         # each object's pipeline for the face target: its model, untone-mapped
         pipes = [
-            self._pipeline(p.program, (p.constants[0], linear, *p.constants[2:]), p.closed, target)
+            self._pipeline(
+                p.program, shader_constants(sc, p.obj.material, linear), p.closed, target
+            )
             for p in prepared.objects
         ]
         # each object is drawn only into the faces it can be seen in from each probe

@@ -68,8 +68,6 @@ layout(set = 0, binding = 4, std140) uniform Capture {
     vec4 prefilter;
 } capture;
 
-// The direction the environment (and every map made from it) is read at for a world one.
-
 // Specialisation constant 5: BOXED, 0 where no lookup of the scene is box-projected
 // (vkenv.plan.box_projected): box_project is then compiled out, which llvmpipe would
 // otherwise run whether or not a box is bound.

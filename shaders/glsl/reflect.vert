@@ -32,7 +32,7 @@ void main() {
     // is the same for rotations and uniform scale and stays correct for non-uniform scale.
 #ifdef ANALYTIC
     mat3 normal_matrix = transpose(inverse(mat3(model_view)));
-    eye_normal = normal_matrix * in_normal;
+    eye_normal = vec3(0.0);  // the fragment stage takes its normal from the hit
     obj_point = in_position;
     obj_eye = (inverse(model_view) * vec4(0.0, 0.0, 0.0, 1.0)).xyz;
     normal_x = normal_matrix[0];
