@@ -327,3 +327,70 @@ def test_a_prefiltered_material_reads_its_dynamic_maps_prefiltered_levels(ctx):
     near = SceneObject(shape="sphere", position=(2.0, 0.0, 0.4), scale=0.8)
     seen = pictures(near)
     assert np.percentile(seen, 99) > 5 * p99, (np.percentile(seen, 99), p99)
+
+
+# What users bring: HDR skies with bright sources, dimmed, brightened, turned, mirrored,
+# Z-up. The turns are the cube's own symmetries (quarter turns; Z-up is one), so a dynamic
+# map's texels lie where the environment's do and the map adds no resampling: what is left
+# is what the map got wrong. A general turn is the next test's.
+HDR_VARIANTS = {
+    "sky-hdr": {"source": "sky-hdr"},
+    "suns dimmed": {"source": "suns", "intensity": 0.3},
+    "sky-hdr quarter turns": {"source": "sky-hdr", "rotation": [90, 90, 0]},
+    "suns turned mirrored z-up bright": {
+        "source": "suns", "rotation": [-90, 0, 90], "mirror": True, "up": "+z", "intensity": 4,
+    },
+}  # fmt: skip
+
+
+def _env_only_pictures(ctx, env, model, **render):
+    """The first sphere's pixels of `_two` in ``env``, without and with dynamic maps."""
+    pics = {}
+    for bounces in (0, 1):
+        scene = _two({"size": 64, **env}, bounces=bounces, probe=64, **render)
+        mat = replace(scene.objects[0].material, model=model, roughness=0.3)
+        objs = (replace(scene.objects[0], material=mat), scene.objects[1])
+        with Renderer(replace(scene, objects=objs), context=ctx, float_output=True) as r:
+            pics[bounces] = r.render()[..., :3].astype(np.float64)
+            if bounces:
+                assert 0 in r.plan.probes
+            else:
+                sphere = r.aovs(("object",))["object"] == 0
+    return pics[0][sphere], pics[1][sphere]
+
+
+def _robust_error(a, b):
+    """The relative L1 difference of all but the 1% most different pixels."""
+    diff = np.sort(np.abs(a - b).sum(axis=-1))[: int(0.99 * len(a))]
+    return diff.sum() / a.sum()
+
+
+@pytest.mark.parametrize("model", ["mirror", "prefiltered"])
+@pytest.mark.parametrize("variant", list(HDR_VARIANTS))
+def test_a_dynamic_map_carries_the_environments_light_unchanged(ctx, variant, model):
+    """Where a sphere's dynamic map shows only the environment, the picture is the one
+    without dynamic maps: the map holds linear, unclamped light (suns of 10^4), and the
+    environment's intensity, rotation, up axis and mirror are applied once, not again
+    when the map is read."""
+    # the map's own prefiltered levels with as many samples as the environment's (fewer
+    # leave noise that a sun of 10^4 makes large: 64 samples, 9% on sky-hdr)
+    a, b = _env_only_pictures(ctx, HDR_VARIANTS[variant], model, probe_samples=512)
+    # clipped to [0, 1], the suns' reflections lose everything above 1 (peak 1675 -> 0.94)
+    assert b.max() > 0.8 * a.max(), (b.max(), a.max())
+    # intensity applied twice scales every pixel by it once more
+    energy = b.sum() / a.sum()
+    assert 0.97 < energy < 1.03, energy
+    # measured: mirror 1e-4 (the half-float faces' rounding), prefiltered 1.6% (the map's
+    # prefilter and the environment's draw different samples); a turn applied twice, 20%+
+    err = _robust_error(a, b)
+    assert err < (0.002 if model == "mirror" else 0.03), err
+
+
+def test_a_dynamic_map_in_a_turned_environment_is_read_turned_once(ctx):
+    """A general turn (not a symmetry of the cube): the map resamples the
+    environment once more, and nothing else changes."""
+    a, b = _env_only_pictures(ctx, {"source": "sky", "rotation": [37, 23, -11]}, "mirror")
+    err = _robust_error(a, b)
+    # measured 3.6% (bilinear resampling of the 64² sky's checker edges and posts once
+    # more); the turn applied twice, 31%
+    assert err < 0.07, err

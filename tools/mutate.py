@@ -12,6 +12,7 @@ measures one consistent snapshot, and the working tree is never touched.
     .venv/bin/python tools/mutate.py               # all mutants, prints the caught share
     .venv/bin/python tools/mutate.py -k tonemap    # only those whose name contains it
     .venv/bin/python tools/mutate.py --list        # list them
+    .venv/bin/python tools/mutate.py -k probe --worktree --tests tests/test_probes.py
 
 Why a hand-made list rather than a generator such as mutmut: a generated mutant set for this
 code base is thousands of edits, most of them equivalent or trivially caught, and with a
@@ -305,6 +306,25 @@ MUTANTS = (
         "    return (*constants, samples)",
         "    return (*constants, 1)",
     ),
+    # -- dynamic maps: what light their faces hold ---------------------------------------
+    Mutant(
+        "probe faces clipped",
+        "vkenv/renderer.py",
+        'linear = TONEMAP_CODES["linear"]',
+        'linear = TONEMAP_CODES["none"]',
+    ),
+    Mutant(
+        "probe faces take the intensity",
+        "vkenv/prepare.py",
+        "gain = 1.0 if face else scene.render.exposure * scene.environment.intensity",
+        "gain = scene.environment.intensity if face else scene.render.exposure * scene.environment.intensity",
+    ),
+    Mutant(
+        "probe maps read turned",
+        "vkenv/prepare.py",
+        "    if not world_maps:\n        lookup[:3, :3]",
+        "    if True:\n        lookup[:3, :3]",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(
@@ -342,10 +362,10 @@ def apply(copy: Path, m: Mutant) -> None:
             raise SystemExit(f"mutant {m.name!r}: does not compile:\n{res.stdout}{res.stderr}")
 
 
-def run_suite(copy: Path, timeout: float) -> tuple[bool, str]:
-    """(caught, the first failing test or why)."""
+def run_suite(copy: Path, timeout: float, tests: list[str]) -> tuple[bool, str]:
+    """(caught, the first failing test or why); ``tests`` the pytest paths (all if empty)."""
     env = {**os.environ, "PYTHONPATH": str(copy), "PYTHONDONTWRITEBYTECODE": "1"}
-    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider"]
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
     try:
         res = subprocess.run(
             cmd, cwd=copy, env=env, capture_output=True, text=True, timeout=timeout
@@ -367,6 +387,9 @@ def main() -> int:
     ap.add_argument(
         "--worktree", action="store_true", help="mutate the working tree, not the last commit"
     )
+    ap.add_argument(
+        "--tests", nargs="*", default=[], help="run only these test paths (a quick look)"
+    )
     args = ap.parse_args()
     chosen = [m for m in MUTANTS if args.k in m.name]
     if args.list:
@@ -382,7 +405,7 @@ def main() -> int:
             copy = Path(tmp) / f"m{i}"
             shutil.copytree(base, copy, ignore=IGNORE)
             apply(copy, m)
-            hit, why = run_suite(copy, args.timeout)
+            hit, why = run_suite(copy, args.timeout, args.tests)
             caught += hit
             if not hit:
                 survivors.append(m)

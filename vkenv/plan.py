@@ -469,9 +469,10 @@ def _probe_items(scene: Scene, probes: tuple[int, ...], why: str) -> list[Item]:
         Item(
             "probe face uniforms and capture blocks",
             True,
-            "a camera for each face of each dynamic cube map, and the box it is read as "
-            f"({probe_box_rule(scene)})",
-            len(probes) * (6 * FRAME_BYTES + CAPTURE_BYTES),
+            "a camera for each face of each dynamic cube map (twice: reading the "
+            "environment, and the world-space maps of the round before), the box it is "
+            f"read as ({probe_box_rule(scene)}), and the frame's block for reading the maps",
+            len(probes) * (2 * 6 * FRAME_BYTES + CAPTURE_BYTES) + FRAME_BYTES,
         )
     )
     return items

@@ -254,17 +254,27 @@ def frame_uniforms(
     scene: Scene,
     camera: Camera | None = None,
     turn: np.ndarray | None = None,
+    *,
+    world_maps: bool = False,
+    face: bool = False,
 ) -> bytes:
     """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure
     (times the environment's intensity), the environment's lookup matrix (``turn``: a
     rotation of the world applied first), and the lookup from eye space (the lookup
-    matrix times the inverse view)."""
+    matrix times the inverse view).
+
+    ``world_maps``: the block of a set whose cube maps are dynamic ones, which hold the
+    scene's light by world direction (the environment's rotation, up axis and mirror are
+    in them already): its lookup is the identity. ``face``: the block of a dynamic map's
+    face, which holds linear light as the environment's data does (exposure 1, no
+    intensity: the picture that reads the map applies them once)."""
     m = frame_matrices(scene, camera)
     # every colour a shader writes is environment light: the intensity rides on the exposure
-    gain = scene.render.exposure * scene.environment.intensity
+    gain = 1.0 if face else scene.render.exposure * scene.environment.intensity
     exposure = np.array([gain, 0, 0, 0], np.float32).tobytes()
     lookup = np.eye(4)
-    lookup[:3, :3] = environment_matrix(scene.environment, turn)
+    if not world_maps:
+        lookup[:3, :3] = environment_matrix(scene.environment, turn)
     from_eye = lookup @ m.inv_view
     from_eye[:3, 3] = 0.0  # a direction's matrix
     matrices = to_std140(m.view, m.proj, m.inv_view, m.inv_proj)

@@ -309,12 +309,25 @@ class Renderer:
                 Buffer(self.ctx, "no-lights", empty, ("storage",), host=True)
             )
             self._no_lights.write(lights.pack(np.zeros((0, 8), np.float32)))
+        # each probe's six faces' frames, twice: to read the environment through, and (the
+        # world_maps block) to read the dynamic maps of the round before through
         self._probe_uniforms = {
-            i: self._own(
-                Buffer(self.ctx, f"probe{i}-faces", 6 * FRAME_BYTES, ("uniform",), host=True)
+            (i, world): self._own(
+                Buffer(
+                    self.ctx,
+                    f"probe{i}-faces{'-world' if world else ''}",
+                    6 * FRAME_BYTES,
+                    ("uniform",),
+                    host=True,
+                )
             )
             for i in self.plan.probes
+            for world in (False, True)
         }
+        # the frame's block for the objects that read their dynamic map
+        self.world_frame_buffer = self._own(
+            Buffer(self.ctx, "frame-uniforms-world", FRAME_BYTES, ("uniform",), host=True)
+        )
         self._probe_captures = {
             i: self._own(
                 Buffer(self.ctx, f"probe{i}-capture", CAPTURE_BYTES, ("uniform",), host=True)
@@ -342,9 +355,7 @@ class Renderer:
         from .gpu.probe import face_camera
 
         sc, n = self.scene, self.scene.render.probe_size
-        face_scene = replace(
-            sc, render=replace(sc.render, width=n, height=n, exposure=1.0, supersample=1)
-        )
+        face_scene = replace(sc, render=replace(sc.render, width=n, height=n, supersample=1))
         for i in self.plan.probes:
             centre = np.asarray(self.prepared.objects[i].model)[:3, 3]
             faces = []
@@ -358,8 +369,13 @@ class Renderer:
                     fov_y=90.0,
                     near=min(sc.camera.near, 1e-3),
                 )
-                faces.append(frame_uniforms(face_scene, cam, turn))
-            self._probe_uniforms[i].write(b"".join(faces))
+                faces.append(cam)
+            for world in (False, True):
+                blocks = [
+                    frame_uniforms(face_scene, cam, turn, world_maps=world, face=True)
+                    for cam in faces
+                ]
+                self._probe_uniforms[i, world].write(b"".join(blocks))
 
     def _set_for(self, uniforms: Any, cube: Any, capture: Any, pre: Any = None) -> Any:
         """The descriptor set reading ``uniforms`` and the cube ``cube`` (a probe, or the
@@ -397,7 +413,8 @@ class Renderer:
         from .prepare import TONEMAP_CODES, world_corners
 
         target, probes = self._probe_target, self.plan.probes
-        linear = TONEMAP_CODES["none"]
+        # the faces hold linear, unclamped light (as the environment's data does)
+        linear = TONEMAP_CODES["linear"]
         sc = prepared.scene
         sky = self._pipeline("skybox", shader_constants(sc, None, linear), False, target)
         # each object's pipeline for the face target: its model, untone-mapped
@@ -415,7 +432,7 @@ class Renderer:
         for k in range(self.plan.rounds):
             s = k % len(self._probes)
             for slot, i in enumerate(probes):
-                ubo = self._probe_uniforms[i]
+                ubo, ubo_world = self._probe_uniforms[i, False], self._probe_uniforms[i, True]
                 draws: list[Any] = []
                 for j, p in enumerate(prepared.objects):
                     faces = faces_seen(spheres[j][0] - centres[i], spheres[j][1])
@@ -423,7 +440,7 @@ class Renderer:
                         continue
                     vb, ib, count = meshes[j]
                     if k and j in probes:  # its map of the round before
-                        own = self._probe_set(ubo, k - 1, probes.index(j))
+                        own = self._probe_set(ubo_world, k - 1, probes.index(j))
                     else:
                         own = self._set_for(ubo, self.cube, self.env_capture)
                     draws.append(MeshDraw(pipes[j], vb, ib, count, p.push, own, faces))
@@ -528,7 +545,7 @@ class Renderer:
             own = None
             if i in self.plan.probes and not self._aov:  # reads its own dynamic cube map
                 slot = self.plan.probes.index(i)
-                own = self._probe_set(self.frame_buffer, self.plan.rounds - 1, slot)
+                own = self._probe_set(self.world_frame_buffer, self.plan.rounds - 1, slot)
             objects.append(MeshDraw(pipeline, vb, ib, count, p.push, own))
         draws: dict[str, tuple] = {"objects": tuple(objects), "skybox": ()}
         if self._skybox is not None and not self._aov:
@@ -733,9 +750,11 @@ class Renderer:
         """
         with self._lock:
             t0 = time.perf_counter()
-            self.frame_buffer.write(self.frame_uniforms(camera or self.scene.camera, turn))
+            cam = camera or self.scene.camera
+            self.frame_buffer.write(self.frame_uniforms(cam, turn))
             t1 = time.perf_counter()
             if self._probe_frame is not None:
+                self.world_frame_buffer.write(frame_uniforms(self.scene, cam, world_maps=True))
                 last = self._probe_turn
                 if (turn is None) != (last is None) or (
                     turn is not None and not np.array_equal(turn, last)
