@@ -316,8 +316,8 @@ MUTANTS = (
     Mutant(
         "probe faces take the intensity",
         "vkenv/prepare.py",
-        "gain = 1.0 if face else scene.render.exposure * scene.environment.intensity",
-        "gain = scene.environment.intensity if face else scene.render.exposure * scene.environment.intensity",
+        "gain = 1.0 if face else",
+        "gain = scene.environment.intensity if face else",
     ),
     Mutant(
         "probe maps read turned",
