@@ -104,3 +104,39 @@ def test_output_path_that_is_a_directory(tmp_path):
 def test_written_files_get_normal_permissions(tmp_path):
     p = write_png(tmp_path / "a.png", np.zeros((2, 2, 3), np.uint8))
     assert p.stat().st_mode & 0o044  # readable by group/others as with open(), not 0600
+
+
+def _png16(path, values, colour_type):
+    """A PNG of 16 bits a channel (grey: colour type 0, RGB: 2), made without Pillow's
+    writer (which cannot write 16-bit RGB): the truth the reader must give back."""
+    import struct
+    import zlib
+
+    h, w = values.shape[:2]
+    rows = values.astype(">u2").reshape(h, -1).tobytes()
+    stride = len(rows) // h
+    raw = b"".join(b"\0" + rows[i * stride : (i + 1) * stride] for i in range(h))
+
+    def chunk(kind, body):
+        return (
+            struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+        )
+
+    head = struct.pack(">IIBBBBB", w, h, 16, colour_type, 0, 0, 0)
+    data = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", head) + chunk(b"IDAT", zlib.compress(raw))
+    path.write_bytes(data + chunk(b"IEND", b""))
+
+
+@pytest.mark.parametrize("colour_type", [0, 2], ids=["grey", "rgb"])
+def test_a_16_bit_png_reads_as_its_8_bit_copy(tmp_path, colour_type):
+    """A 16-bit PNG (grey or RGB) gives the code values of its 8-bit copy (to within the
+    rounding of 65535 / 255): 16-bit grey once came out almost white (clipped at 255)."""
+    rng = np.random.default_rng(16)
+    shape = (24, 40) if colour_type == 0 else (24, 40, 3)
+    values = rng.integers(0, 65536, shape, dtype=np.uint16)
+    _png16(tmp_path / "wide.png", values, colour_type)
+    got = read_image(tmp_path / "wide.png").astype(int)
+    want = np.rint(values / 257.0).astype(int)
+    want = np.repeat(want[..., None], 3, axis=-1) if colour_type == 0 else want
+    assert got.shape == (24, 40, 4) and (got[..., 3] == 255).all()
+    assert np.abs(got[..., :3] - want).max() <= 1

@@ -70,11 +70,29 @@ def _read_ldr(path: Path) -> np.ndarray:
                 raise ImageError(f"{path}: declared size {w}x{h} exceeds {MAX_PIXELS} pixels")
             _check_decode(path, w, h, hdr=False)
             im.load()
+            if im.mode in WIDE_MODES:
+                return _wide_to_rgba8(np.asarray(im), im.mode)
             return np.asarray(im.convert("RGBA"))
     except (ImageError, MemoryBudgetError):
         raise
     except Exception as exc:  # Pillow raises OSError, SyntaxError, DecompressionBombError...
         raise ImageError(f"{path}: cannot decode image ({exc})") from None
+
+
+# Pillow's modes of one channel wider than 8 bits (16-bit grayscale PNGs open as I;16 or
+# I), with the value of full scale: its convert() to RGBA clips them at 255, so a 16-bit
+# sky came out almost white.
+WIDE_MODES = {"I;16": 65535, "I;16B": 65535, "I;16L": 65535, "I": 65535, "F": 1.0}
+
+
+def _wide_to_rgba8(values: np.ndarray, mode: str) -> np.ndarray:
+    """(H, W) grey of a wide mode -> (H, W, 4) uint8, the same sRGB code values scaled."""
+    full = WIDE_MODES[mode]
+    grey = np.rint(np.clip(values.astype(np.float32) / full, 0.0, 1.0) * 255).astype(np.uint8)
+    out = np.empty((*grey.shape, 4), np.uint8)
+    out[..., :3] = grey[..., None]
+    out[..., 3] = 255
+    return out
 
 
 def _read_exr(path: Path) -> np.ndarray:
