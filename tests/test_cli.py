@@ -372,3 +372,47 @@ def test_bash_completion_completes_commands_flags_and_choices(tmp_path):
     assert "--material" in complete("vkenv", "render", "--mat")
     assert "prefiltered" in complete("vkenv", "render", "--material", "")
     assert "mitsuba" in complete("vkenv", "render", "--env-convention", "mi")
+
+
+def _one_line_failure(res):
+    """A command that failed with one line on stderr, no traceback."""
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert res.returncode == 1 and len(lines) == 1, res.stderr
+    assert lines[0].startswith("vkenv: error: "), lines
+    return lines[0]
+
+
+@pytest.mark.vulkan
+def test_png_to_a_reader_that_stops_early_is_an_error():
+    """`vkenv render -o - | head -c 10`: the pipe takes the whole PNG, but its reader
+    leaves with most of it unread: one line and exit 1, not 'wrote a PNG'."""
+    import subprocess
+    import sys
+
+    cmd = f"{sys.executable} -m vkenv.cli render --size 320x240 -o - | head -c 10 >/dev/null"
+    res = subprocess.run(
+        ["bash", "-c", cmd + "; exit ${PIPESTATUS[0]}"], capture_output=True, text=True
+    )
+    assert "unread" in _one_line_failure(res) or "reader closed" in res.stderr
+
+
+@pytest.mark.parametrize(
+    "args, redirect",
+    [
+        (["render", "--size", "40x30", "-o", "-"], ">&-"),
+        pytest.param(
+            ["render", "--size", "40x30", "-o", "-"], ">/dev/full", marks=pytest.mark.vulkan
+        ),
+        (["completion", "bash"], ">/dev/full"),
+        (["completion", "bash"], ">&-"),
+    ],
+    ids=["png-closed", "png-full", "completion-full", "completion-closed"],
+)
+def test_standard_output_closed_or_full_is_one_line(args, redirect):
+    import shlex
+    import subprocess
+    import sys
+
+    cmd = " ".join([sys.executable, "-m", "vkenv.cli", *map(shlex.quote, args), redirect])
+    res = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True)
+    assert "standard output" in _one_line_failure(res)

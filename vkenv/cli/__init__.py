@@ -14,7 +14,7 @@ import os
 import sys
 
 from .. import __version__
-from ..errors import VkenvError
+from ..errors import ImageError, VkenvError
 from .bake import add_bake_parser, cmd_bake
 from .batch import add_batch_parser, cmd_batch
 from .info import add_devices_parser, add_plan_parser, cmd_devices, cmd_plan
@@ -105,8 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     if args.command == "completion":
-        sys.stdout.write(completion_script(parser, args.shell))
-        return 0
+        args.completion = completion_script(parser, args.shell)
     if getattr(args, "quiet", False):
         from .. import progress
 
@@ -163,6 +162,18 @@ def _main(args: argparse.Namespace) -> int:
         return 128 + signum
 
 
+def cmd_completion(args: argparse.Namespace) -> int:
+    if sys.stdout is None:
+        raise ImageError("completion: standard output is closed; redirect it to a file")
+    try:
+        sys.stdout.write(args.completion)
+        sys.stdout.flush()
+    except OSError as exc:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing at exit
+        raise ImageError(f"completion: cannot write standard output ({exc.strerror})") from None
+    return 0
+
+
 def _run(args: argparse.Namespace) -> int:
     commands = {
         "render": cmd_render,
@@ -172,5 +183,6 @@ def _run(args: argparse.Namespace) -> int:
         "devices": cmd_devices,
         "bake": cmd_bake,
         "batch": cmd_batch,
+        "completion": cmd_completion,
     }
     return commands[args.command](args)

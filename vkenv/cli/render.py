@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -198,6 +199,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene) if args.scene else default_scene()
     scene = apply_flags(args, scene)
     to_stdout = args.output == "-"
+    if to_stdout and sys.stdout is None:
+        raise ImageError("-o -: standard output is closed; redirect it (vkenv render -o - > x.png)")
     if to_stdout and (args.turntable or sys.stdout.isatty()):
         raise ImageError(
             "-o -: writes one PNG to standard output; not with --turntable"
@@ -242,9 +245,7 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
         if args.turntable:
             written = _turntable(r, out, args.turntable, args)
         elif to_stdout:
-            data = png_bytes(r.render(), args.png_level)
-            sys.stdout.buffer.write(data)
-            sys.stdout.buffer.flush()
+            write_stdout(png_bytes(r.render(), args.png_level))
             written = [Path("-")]
         elif aovs:
             pixels = r.render()
@@ -268,3 +269,47 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
             file=sys.stderr if to_stdout else sys.stdout,
         )
     return 0
+
+
+def write_stdout(data: bytes) -> None:
+    """Write ``data`` (one whole file) to standard output, and into a pipe wait until its
+    reader has taken all of it: a pipe holds what a reader never reads, so a reader that
+    stops early (``| head -c 10``) would otherwise leave the command saying it wrote a
+    PNG. A reader gone before the end is a one-line error."""
+    import select
+    import stat
+
+    fd = sys.stdout.fileno()
+    try:
+        sys.stdout.buffer.write(data)
+        sys.stdout.buffer.flush()
+    except OSError as exc:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), fd)  # the rest is not flushed at exit
+        why = "its reader closed it" if isinstance(exc, BrokenPipeError) else exc.strerror
+        raise ImageError(f"-o -: cannot write the PNG to standard output ({why})") from None
+    if not stat.S_ISFIFO(os.fstat(fd).st_mode):
+        return
+    poll = select.poll()
+    poll.register(fd, select.POLLERR | select.POLLHUP)
+    while (left := _unread(fd)) > 0:
+        if poll.poll(50):  # the reader closed its end (signals are answered between polls)
+            left = _unread(fd)
+            if left > 0:
+                raise ImageError(
+                    f"-o -: the reader of standard output closed it with {left} of the "
+                    f"PNG's {len(data)} bytes unread"
+                )
+
+
+def _unread(fd: int) -> int:
+    """Bytes written into the pipe ``fd`` that its reader has not taken yet."""
+    import array
+    import fcntl
+    import termios
+
+    n = array.array("i", [0])
+    try:
+        fcntl.ioctl(fd, termios.FIONREAD, n)
+    except OSError:  # a pipe that cannot say: trust the write
+        return 0
+    return n[0]
