@@ -36,7 +36,6 @@ import itertools
 import json
 import math
 import os
-import tomllib
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -45,7 +44,15 @@ from typing import Any
 import numpy as np
 
 from .errors import SceneError
-from .scene import Camera, Environment, Scene, default_scene, load_scene, parse_material
+from .scene import (
+    Camera,
+    Environment,
+    Scene,
+    default_scene,
+    load_scene,
+    parse_material,
+    read_toml,
+)
 from .schema import Where, build, table
 
 SWEEP_KEYS = ("scene", "aovs", "objects", "cameras", "environments", "materials")
@@ -86,15 +93,11 @@ class Sweep:
 def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep file; errors name the file and the field."""
     path = Path(path)
+    data = read_toml(path, "sweep")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SceneError(f"{path}: no such sweep file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError(f"{path}: cannot read sweep file ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{path}: TOML syntax error: {exc}") from None
-    return sweep_from_dict(data, str(path), path.resolve().parent)
+        return sweep_from_dict(data, str(path), path.resolve().parent)
+    except RecursionError:
+        raise SceneError(f"{path}: nested too deeply to be a sweep file") from None
 
 
 def _list(data: dict, key: str, at: Where) -> list:
@@ -148,7 +151,10 @@ def sweep_from_dict(data: dict, origin: str = "<sweep>", base: Path | None = Non
             Where(origin, "objects").fail(f"unknown shape {s!r}; allowed: {allowed}", str(i))
     if not scene.objects and shapes != [None]:
         at.fail("the scene has no object to give a shape", "objects")
-    cameras = _cameras(data.get("cameras", {}), scene, Where(origin, "cameras"))
+    # the frame limit, before a camera is made (a sweep of 10^9 is refused at once)
+    count = len(envs) * len(materials) * len(shapes)
+    cams = data.get("cameras", {})
+    cameras = _cameras(cams, scene, Where(origin, "cameras"), MAX_FRAMES // count)
     scenes, variants = [], []
     for (ei, env), (mi, mat), shape in itertools.product(
         enumerate(envs), enumerate(materials), shapes
@@ -166,19 +172,30 @@ def sweep_from_dict(data: dict, origin: str = "<sweep>", base: Path | None = Non
                 "shape": shape or (objs[0].shape if objs else None),
             }
         )
-    total = len(scenes) * len(cameras)
-    if total > MAX_FRAMES:
-        at.fail(f"{total} frames; a sweep has at most {MAX_FRAMES}")
     frames = tuple(
         Frame(i, v, cam)
         for i, (v, cam) in enumerate(itertools.product(range(len(scenes)), cameras))
     )
-    digest = hashlib.sha256(repr((scenes, frames, tuple(aovs), scene.render)).encode()).hexdigest()
+    # what the frames depend on: the variants' scenes, the AOVs, and every camera's numbers
+    # as bytes (a repr of 10^6 cameras took most of a minute)
+    numbers = np.array([(*c.eye, *c.target, *c.up, c.fov_y, c.near, c.far) for c in cameras])
+    described = repr((scenes, tuple(aovs))).encode()
+    digest = hashlib.sha256(described + numbers.astype(np.float64).tobytes()).hexdigest()
     return Sweep(tuple(scenes), tuple(variants), frames, tuple(aovs), digest, origin)
 
 
-def _cameras(data: Any, scene: Scene, at: Where) -> list[Camera]:
+def _cameras(data: Any, scene: Scene, at: Where, limit: int = MAX_FRAMES) -> list[Camera]:
+    """The sweep's cameras; at most ``limit`` of them (the frame limit over the variants),
+    refused before any is made."""
     from .transforms import orbit, rotation
+
+    def too_many(n: int, key: str) -> None:
+        if n > limit:
+            at.fail(
+                f"{n} cameras make over {MAX_FRAMES} frames with the sweep's variants "
+                f"(a sweep has at most {MAX_FRAMES} frames)",
+                key,
+            )
 
     data = table(data, at, ("orbit", "elevations", "list"))
     if "list" in data:
@@ -187,6 +204,7 @@ def _cameras(data: Any, scene: Scene, at: Where) -> list[Camera]:
         given = data["list"]
         if not isinstance(given, list) or not given:
             at.fail("must be a non-empty array of camera tables", "list")
+        too_many(len(given), "list")
         return [
             build(Camera, c, Where(at.origin, f"cameras.list[{i}]")) for i, c in enumerate(given)
         ]
@@ -196,6 +214,7 @@ def _cameras(data: Any, scene: Scene, at: Where) -> list[Camera]:
     elevations = data.get("elevations", [0.0])
     if not isinstance(elevations, list) or not elevations:
         at.fail("must be a non-empty array of angles in degrees", "elevations")
+    too_many(n * len(elevations), "orbit")
     cam = scene.camera
     rel = np.asarray(cam.eye, float) - np.asarray(cam.target, float)
     side = np.cross(np.asarray(cam.up, float), rel)
@@ -209,10 +228,18 @@ def _cameras(data: Any, scene: Scene, at: Where) -> list[Camera]:
             at.fail("the scene's camera looks along its up vector: no orbit", "orbit")
         # raise the eye by e degrees towards up (about the axis across the view)
         lifted = rotation(side, -float(e)) @ rel + np.asarray(cam.target, float)
-        for k in range(n):
-            eye = orbit(lifted, cam.target, cam.up, 360.0 * k / n)
-            out.append(replace(cam, eye=tuple(float(x) for x in eye)))
+        eyes = orbit(lifted, cam.target, cam.up, 360.0 * np.arange(n) / n)
+        out += [_orbit_camera(cam, eye) for eye in eyes.tolist()]
     return out
+
+
+def _orbit_camera(cam: Camera, eye: list[float]) -> Camera:
+    """``cam`` moved to ``eye`` on its orbit, without validating it again: turning the eye
+    about the up axis through the target keeps its distance and its angle to up, so what
+    made ``cam`` valid holds (validation cost 0.1 ms a camera: a 10^6-frame sweep's 100 s)."""
+    moved = object.__new__(Camera)
+    moved.__dict__.update(cam.__dict__, eye=tuple(eye))
+    return moved
 
 
 # -- what is written --------------------------------------------------------------------

@@ -17,7 +17,7 @@ import numpy as np
 from . import cubemap
 from .colour import linear_to_srgb
 from .envdata import CubeFaces, Equirect, shrink_equirect, shrink_factor
-from .errors import ImageError
+from .errors import ImageError, not_a_file
 from .images import HDR_SUFFIXES, LDR_SUFFIXES, read_image
 
 __all__ = [
@@ -513,7 +513,7 @@ def load_environment(
             return kind.load(source, base, size)
     path = _resolve(source, base) if isinstance(source, str) else None
     if path is not None and path.exists() and not path.is_dir():
-        raise ImageError(f"{source}: not a regular file (a FIFO or a device)")
+        raise ImageError(f"{source}: {not_a_file(path)}")
     raise ImageError(
         f"{source}: not a procedural environment ({', '.join(PROCEDURAL)}), a face pattern "
         "with {face}, a folder of faces, or an image file"

@@ -23,6 +23,30 @@ class GpuError(VkenvError):
     """Vulkan is missing, no device fits, or a Vulkan call failed."""
 
 
+def not_a_file(path) -> str | None:
+    """What ``path`` is when it is not a regular file one can read ("a folder", "a FIFO",
+    "a device", "a socket", "no such file"), or None when it is one: the words of every
+    reader's refusal."""
+    import os
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return "no such file"
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror})"
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return "a folder, not a file"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO, not a regular file"
+    if stat.S_ISSOCK(mode):
+        return "a socket, not a regular file"
+    return "a device, not a regular file"
+
+
 def optional(module: str, extra: str, what: str):
     """Import ``module``, an optional dependency; when it is missing, a `VkenvError` saying
     which extra installs it (``what`` is the feature that needs it)."""

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MeshError
+from .errors import MeshError, not_a_file
 from .schema import MAX_COORDINATE
 
 SHAPES = ("sphere", "cube", "torus", "knot")
@@ -379,9 +379,8 @@ def load_mesh(path: str | Path) -> Mesh:
     with a crease angle (`crease_normals`: flat where faces meet at more than 30°).
     """
     path = Path(path)
-    if not path.is_file():
-        kind = "not a regular file (a FIFO or a device)" if path.exists() else "no such mesh file"
-        raise MeshError(f"{path}: {kind}")
+    if kind := not_a_file(path):
+        raise MeshError(f"{path}: {'no such mesh file' if kind == 'no such file' else kind}")
     from . import budget
 
     size = path.stat().st_size

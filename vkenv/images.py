@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ImageError, MemoryBudgetError
+from .errors import ImageError, MemoryBudgetError, not_a_file
 
 LDR_SUFFIXES = (".png", ".jpg", ".jpeg")
 HDR_SUFFIXES = (".hdr", ".exr")
@@ -37,9 +37,8 @@ def read_image(path: str | Path) -> np.ndarray:
     (H, W, 4) uint8 sRGB-encoded for PNG/JPEG, or (H, W, 3) float32 linear for .hdr/.exr.
     """
     path = Path(path)
-    if not path.is_file():
-        kind = "not a regular file (a FIFO or a device)" if path.exists() else "no such image file"
-        raise ImageError(f"{path}: {kind}")
+    if kind := not_a_file(path):
+        raise ImageError(f"{path}: {'no such image file' if kind == 'no such file' else kind}")
     suffix = path.suffix.lower()
     if suffix in LDR_SUFFIXES:
         return _read_ldr(path)
@@ -225,8 +224,8 @@ def check_writable(path: str | Path) -> Path:
     path = Path(path)
     if path.is_dir():
         raise ImageError(f"{path}: output path is a directory")
-    if path.exists() and not path.is_file():
-        raise ImageError(f"{path}: output exists and is not a regular file (a device or a FIFO)")
+    if path.exists() and (kind := not_a_file(path)):
+        raise ImageError(f"{path}: output exists and is {kind}")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise ImageError(f"{path}: output folder {parent} does not exist")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ImageError
+from .errors import ImageError, not_a_file
 
 IDENTIFIER = bytes([0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A])
 # vkFormat values of the formats vkenv reads and writes, with their channel type.
@@ -132,8 +132,8 @@ def write_cube(
 def read_cube(path: str | Path) -> tuple[list[np.ndarray], str]:
     """The levels ((6, n, n, 4) arrays, level 0 first) and format of a KTX2 cube map."""
     path = Path(path)
-    if path.exists() and not path.is_file():
-        raise ImageError(f"{path}: not a regular file (a FIFO or a device)")
+    if path.exists() and (kind := not_a_file(path)):
+        raise ImageError(f"{path}: {kind}")
     try:
         raw = path.read_bytes()
     except OSError as exc:

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .colour import TONEMAPS
-from .errors import SceneError
+from .errors import SceneError, not_a_file
 from .geometry import SHAPES
 from .materials import Material
 from .schema import MAX_COORDINATE, Spec, Where, build, check_instance, spec_field, table
@@ -479,24 +479,42 @@ def scene_from_dict(
     )
 
 
+MAX_TOML_BYTES = 16 * 2**20
+
+
+def read_toml(path: str | Path, kind: str) -> dict:
+    """The TOML structure of the ``kind`` file (scene, sweep) at ``path``, with its guards:
+    a regular file (not a FIFO, which would hang, nor a device such as /dev/zero, which
+    never ends) of at most 16 MiB, read no further than that, and not nested so deeply
+    that parsing it recurses past Python's limit. Errors name the file."""
+    path = Path(path)
+    what = not_a_file(path)
+    if what and what != "no such file":
+        raise SceneError(f"{path}: {what}; a {kind} is a TOML file")
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(MAX_TOML_BYTES + 1)
+        if len(raw) > MAX_TOML_BYTES:
+            raise SceneError(f"{path}: over {MAX_TOML_BYTES >> 20} MiB: no {kind} file")
+        text = raw.decode("utf-8")
+    except FileNotFoundError:
+        raise SceneError(f"{path}: no such {kind} file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(f"{path}: cannot read {kind} file ({exc})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{path}: TOML syntax error: {exc}") from None
+    except RecursionError:
+        raise SceneError(f"{path}: nested too deeply to be a {kind} file") from None
+
+
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a TOML scene file; relative paths in it are relative to its folder."""
     path = Path(path)
-    if path.exists() and not path.is_file():
-        raise SceneError(f"{path}: not a regular file (a scene is a TOML file)")
-    if path.is_file() and path.stat().st_size > 16 * 2**20:
-        raise SceneError(f"{path}: {path.stat().st_size} bytes is no scene file (16 MiB at most)")
+    data = read_toml(path, "scene")
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SceneError(f"{path}: no such scene file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError(f"{path}: cannot read scene file ({exc})") from None
-    try:
-        data = tomllib.loads(text)
         return scene_from_dict(data, str(path), path.resolve().parent)
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{path}: TOML syntax error: {exc}") from None
     except RecursionError:
         raise SceneError(f"{path}: nested too deeply to be a scene file") from None
 

@@ -72,14 +72,16 @@ def model_matrix(position, rotation_deg, scale) -> np.ndarray:
     return m
 
 
-def orbit(eye, target, up, angle_deg: float) -> np.ndarray:
-    """``eye`` turned by ``angle_deg`` about the axis through ``target`` along ``up``; (3,)."""
+def orbit(eye, target, up, angle_deg) -> np.ndarray:
+    """``eye`` turned by ``angle_deg`` about the axis through ``target`` along ``up``: (3,)
+    for one angle, (N, 3) for an array of N."""
     k = np.asarray(up, dtype=np.float64)
     k = k / np.linalg.norm(k)
     p = np.asarray(eye, dtype=np.float64) - np.asarray(target, dtype=np.float64)
-    a = np.radians(angle_deg)
+    a = np.radians(np.asarray(angle_deg, dtype=np.float64))[..., None]
     # Rodrigues' rotation formula.
-    p = p * np.cos(a) + np.cross(k, p) * np.sin(a) + k * np.dot(k, p) * (1 - np.cos(a))
+    kxp = _cross(k, p)
+    p = p * np.cos(a) + kxp * np.sin(a) + k * float(k @ p) * (1 - np.cos(a))
     return p + np.asarray(target, dtype=np.float64)
 
 
