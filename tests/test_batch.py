@@ -239,7 +239,12 @@ def test_load_sweep_names_a_missing_file(tmp_path):
 
 @pytest.mark.parametrize(
     "address, message",
-    [("127.0.0.1:9", "nothing answers there"), ("nowhere", "not an address")],
+    [
+        ("127.0.0.1:9", "nothing answers there"),
+        ("nowhere", "not an address"),
+        ("127.0.0.1:\u00b2", "not an address"),  # a digit to str.isdigit, not to int()
+        ("127.0.0.1:99999", "not an address"),
+    ],
 )
 def test_a_ray_address_where_nothing_answers_is_one_line_at_once(tmp_path, address, message):
     """Ray itself retries an address for minutes; the batch checks it first, and makes no
@@ -250,3 +255,49 @@ def test_a_ray_address_where_nothing_answers_is_one_line_at_once(tmp_path, addre
     assert res.returncode == 1 and f"--ray {address}: {message}" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1 and not out.exists()
     assert time.monotonic() - t0 < 30
+
+
+def _workers_of(pid: int) -> list[int]:
+    """The pool's worker processes under ``pid`` (spawned: their command line says so;
+    multiprocessing's resource tracker is not one)."""
+    kids = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        kids += [int(k) for k in (task / "children").read_text().split()]
+    out = []
+    for k in kids:
+        try:
+            cmd = Path(f"/proc/{k}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"spawn_main" in cmd and b"resource_tracker" not in cmd:
+            out.append(k)
+    return out
+
+
+def test_a_batch_whose_worker_dies_stops_with_one_line_and_resumes(tmp_path):
+    """A worker killed part way (as the OOM killer does): the batch hung for ever waiting
+    for it. Now one line naming the worker and its signal, exit 1, whole frames only; the
+    next run renders the rest."""
+    sweep_path = sweep_file(tmp_path, SWEEP.replace("orbit = 3", "orbit = 20"))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "vkenv.cli", "batch", str(sweep_path), "-o", str(out),
+           "--workers", "2", "--chunk", "1"]  # fmt: skip
+    env = {**os.environ, "VKENV_VALIDATION": "0"}
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=ROOT)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list(out.glob("frame_*.png"))) < 3:
+        time.sleep(0.05)
+    workers = _workers_of(p.pid)
+    assert len(workers) == 2, workers
+    os.kill(workers[0], signal.SIGKILL)
+    _, err = p.communicate(timeout=60)
+    lines = err.decode().strip().splitlines()
+    assert p.returncode == 1 and len(lines) == 1, err
+    assert f"worker process {workers[0]} died (SIGKILL)" in lines[0], lines
+    pngs = sorted(out.glob("frame_*.png"))
+    for png in pngs:
+        assert pixels(png).shape == (60, 80, 4)
+    assert not [n for n in os.listdir(out) if ".part" in n]
+    res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    assert len(json.loads((out / "transforms.json").read_text())["frames"]) == 80

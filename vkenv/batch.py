@@ -541,7 +541,7 @@ def _local_results(
         for _ in range(min(len(queue), 2 * len(procs))):
             feed()
         while closed < len(procs):
-            kind, value = results.get()
+            kind, value = _next_result(results, procs, closed)
             if kind == "error":
                 raise value
             if kind == "closed":
@@ -561,6 +561,37 @@ def _local_results(
             p.join(30)
 
 
+def _next_result(results: Any, procs: list, closed: int) -> tuple[str, Any]:
+    """The pool's next message; a worker that died without closing (the OOM killer, a
+    driver's crash) is a one-line error instead of a wait for ever."""
+    import queue
+
+    from .errors import GpuError
+
+    while True:
+        try:
+            return results.get(timeout=0.25)
+        except queue.Empty:
+            pass
+        dead = [p for p in procs if p.exitcode not in (None, 0)]
+        gone = [p for p in procs if p.exitcode == 0]
+        if dead or len(gone) > closed:  # one ended with no word: what it held is lost
+            try:  # its last words may have come in the meantime
+                return results.get(timeout=0.25)
+            except queue.Empty:
+                pass
+            p = (dead or gone)[0]
+            how = f"exit status {p.exitcode}"
+            if p.exitcode < 0:
+                import signal
+
+                how = signal.Signals(-p.exitcode).name
+            raise GpuError(
+                f"batch: worker process {p.pid} died ({how}) before its frames were done; "
+                "the frames written so far are kept: run the batch again to resume"
+            )
+
+
 def _check_address(address: str) -> None:
     """A host:port Ray address answers, or a one-line error now (Ray itself retries for
     minutes before it gives up on an address where nothing listens)."""
@@ -569,7 +600,7 @@ def _check_address(address: str) -> None:
     if address in ("auto", "local"):
         return
     host, _, port = address.rpartition(":")
-    if not host or not port.isdigit():
+    if not host or not (port.isascii() and port.isdigit() and 0 < int(port) < 65536):
         raise SceneError(f"--ray {address}: not an address (host:port, auto or local)")
     try:
         socket.create_connection((host, int(port)), timeout=5).close()
