@@ -81,3 +81,128 @@ def test_a_sweep_of_a_million_frames_has_the_orbits_cameras():
     for k in (0, 1, 123_457, 999_999):
         want = orbit(cam.eye, cam.target, cam.up, 360.0 * k / 1_000_000)
         assert np.allclose(sweep.frames[k].camera.eye, want, atol=1e-12)
+
+
+# -- environments and images -------------------------------------------------------------
+
+
+def _peak_mib_of(fn):
+    """``fn()``'s result (or exception) and the most memory Python allocated meanwhile
+    (tracemalloc: numpy's arrays are counted)."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        try:
+            out = fn()
+        except Exception as exc:  # the refusal is the result
+            out = exc
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    return out, peak / 2**20
+
+
+def _ktx2_header(path, face, vk_format=109, levels=1, pad=0):
+    """A KTX2 cube header declaring ``face``² faces of rgba32f (109), its level index
+    pointing past the header, then ``pad`` zero bytes: the file can be small or sparse."""
+    import struct
+
+    from vkenv.ktx2 import IDENTIFIER
+
+    item = 4 if vk_format == 109 else 1
+    head = IDENTIFIER + struct.pack("<9I", vk_format, item, face, face, 0, 0, 6, levels, 0)
+    head += struct.pack("<4I2Q", 0, 0, 0, 0, 0, 0)
+    start = len(head) + 24 * levels
+    size = 6 * face * face * 4 * item
+    head += struct.pack("<3Q", start, size, size)
+    with open(path, "wb") as f:
+        f.write(head)
+        f.truncate(start + size + pad)  # sparse: holds no disk space
+
+
+@pytest.mark.parametrize("budget", ["300M"])
+def test_big_environment_inputs_are_refused_before_they_are_read(tmp_path, monkeypatch, budget):
+    """Under a 300 MiB budget: a KTX2 file of 16384² faces read 6 GiB before failing; six
+    4096² faces passed one by one (1.26 GiB together); a (6, 4096, 4096, 3) numpy
+    environment was never checked (+4.2 GiB). Each is now refused with one line naming it,
+    having allocated almost nothing."""
+    from PIL import Image
+
+    from vkenv.envdata import host_environment
+    from vkenv.environment import load_environment
+    from vkenv.errors import MemoryBudgetError
+
+    monkeypatch.setenv("VKENV_MEMORY_BUDGET", budget)
+    _ktx2_header(tmp_path / "big.ktx2", 16384, vk_format=37)  # rgba8: 6 GiB of level 0
+    faces = tmp_path / "faces"
+    faces.mkdir()
+    blank = Image.new("RGB", (4096, 4096))
+    for name in ("px", "nx", "py", "ny", "pz", "nz"):
+        blank.save(faces / f"{name}.png", compress_level=1)
+    array = _big_array()  # the caller's: only what vkenv adds is counted
+    cases = {
+        "KTX2": lambda: load_environment(str(tmp_path / "big.ktx2")),
+        "six faces": lambda: load_environment(str(faces)),
+        "numpy": lambda: host_environment(load_environment(array)),
+    }
+    for name, fn in cases.items():
+        out, peak = _peak_mib_of(fn)
+        assert isinstance(out, MemoryBudgetError), (name, out)
+        assert "over the budget of 300 MiB" in str(out) and "\n" not in str(out)
+        assert peak < 64, (name, peak)
+
+
+def _big_array():
+    import numpy as np
+
+    return np.zeros((6, 4096, 4096, 3), np.float32)
+
+
+def test_an_rgbe_file_padded_past_its_pixels_is_not_read_whole(tmp_path):
+    """A 2x1 Radiance file followed by 512 MiB of zeros (sparse) was read whole: now the
+    bytes its declared size can take, and the same pixels as unpadded."""
+    import numpy as np
+
+    from vkenv.images import encode_rgbe, read_rgbe
+
+    rgb = np.array([[[1.0, 0.5, 0.25], [4.0, 2.0, 1.0]]], np.float32)
+    (tmp_path / "a.hdr").write_bytes(encode_rgbe(rgb))
+    with open(tmp_path / "padded.hdr", "wb") as f:
+        f.write(encode_rgbe(rgb))
+        f.truncate(512 * 2**20)
+    plain = read_rgbe(tmp_path / "a.hdr")
+    padded, peak = _peak_mib_of(lambda: read_rgbe(tmp_path / "padded.hdr"))
+    assert np.array_equal(plain, padded) and peak < 1, peak
+
+
+def test_two_files_naming_one_face_are_refused(tmp_path):
+    """px.png beside PX.png: one was taken silently."""
+    from PIL import Image
+
+    from vkenv.environment import load_environment
+    from vkenv.errors import ImageError
+
+    for name in ("px", "PX", "nx", "py", "ny", "pz", "nz"):
+        Image.new("RGB", (4, 4)).save(tmp_path / f"{name}.png")
+    with pytest.raises(ImageError, match=r"face px is named by PX\.png, px\.png; keep one"):
+        load_environment(str(tmp_path))
+
+
+@pytest.mark.parametrize(
+    "source, words",
+    [
+        ([[1.0]], ["environment array", "got shape (1, 1)"]),
+        ([[1.0], [1.0, 2.0]], ["environment array", "not an array of numbers"]),
+        (["px.png", 3, "py.png", "ny.png", "pz.png", "nz.png"], ["file names, not 3"]),
+    ],
+)
+def test_environment_values_that_are_no_environment_are_one_error(source, words):
+    """A list [[1.0]] as the environment gave a TypeError traceback."""
+    from vkenv.environment import load_environment
+    from vkenv.errors import ImageError
+
+    with pytest.raises(ImageError) as e:
+        load_environment(source)
+    for w in words:
+        assert w in str(e.value)

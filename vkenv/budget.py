@@ -157,6 +157,13 @@ def equirect_cube_bytes(width: int, height: int, size: int, hdr: bool) -> int:
     return px * (16 if hdr else 4) * 4 + cube_upload_bytes(size, 16 if hdr else 4)
 
 
+def ktx2_bytes(size: int, levels: int, texel_item: int) -> int:
+    """A KTX2 cube of ``size``² faces read: its levels as stored (4 channels of
+    ``texel_item`` bytes), level 0 converted to float32 RGBA, and the cube made of it."""
+    stored = int(6 * size * size * 4 * texel_item * (MIP if levels > 1 else 1))
+    return stored + 6 * size * size * 16 + cube_upload_bytes(size, 8 if texel_item > 1 else 4)
+
+
 def mesh_file_bytes(path: Path) -> int:
     """A mesh file's load: measured 14.5 times the file for a 76 MB OBJ without normals
     (its text, the parsed arrays and the crease normals' float64 work); binary formats

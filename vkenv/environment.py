@@ -9,6 +9,7 @@ converts to a cube. LDR data stays 8-bit sRGB-encoded; HDR data is linear float3
 from __future__ import annotations
 
 import functools
+import os
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ from . import cubemap
 from .colour import linear_to_srgb
 from .envdata import CubeFaces, Equirect, shrink_equirect, shrink_factor
 from .errors import ImageError, not_a_file
-from .images import HDR_SUFFIXES, LDR_SUFFIXES, read_image
+from .images import HDR_SUFFIXES, LDR_SUFFIXES, image_size, read_image
 
 __all__ = [
     "PROCEDURAL",
@@ -283,14 +284,17 @@ def face_paths(pattern: str, base: Path | None = None) -> list[Path]:
 
 def folder_faces(folder: Path) -> list[Path]:
     """The six face images of a folder, named by one of `FACE_SCHEMES` (any case)."""
-    images = {
-        p.stem.lower(): p
-        for p in sorted(folder.iterdir())
-        if p.is_file() and p.suffix.lower() in LDR_SUFFIXES + HDR_SUFFIXES
-    }
+    named: dict[str, list[Path]] = {}
+    for p in sorted(folder.iterdir()):
+        if p.is_file() and p.suffix.lower() in LDR_SUFFIXES + HDR_SUFFIXES:
+            named.setdefault(p.stem.lower(), []).append(p)
     for scheme in FACE_SCHEMES:
-        if all(n in images for n in scheme):
-            return [images[n] for n in scheme]
+        if all(n in named for n in scheme):
+            for n in scheme:  # px.png beside PX.png or px.hdr: which is meant is not known
+                if len(named[n]) > 1:
+                    files = ", ".join(p.name for p in named[n])
+                    raise ImageError(f"{folder}: face {n} is named by {files}; keep one")
+            return [named[n][0] for n in scheme]
     schemes = "; ".join(", ".join(s) for s in FACE_SCHEMES)
     raise ImageError(f"{folder}: no six face images named by any of: {schemes}")
 
@@ -350,6 +354,15 @@ def load_faces(paths: list[Path]) -> CubeFaces:
     kinds = {Path(p).suffix.lower() in HDR_SUFFIXES for p in paths}
     if len(kinds) > 1:
         raise ImageError("cube faces mix LDR and HDR files: " + ", ".join(map(str, paths)))
+    # the six together against the budget, from their headers, before any is decoded
+    from . import budget
+
+    hdr = kinds == {True}
+    sizes = [image_size(p) for p in paths]
+    n = max(w for w, _ in sizes)
+    need = sum(budget.image_bytes(w, h, hdr) for w, h in sizes)
+    need += 6 * n * n * (16 if hdr else 4) + budget.cube_upload_bytes(n, 8 if hdr else 4)
+    budget.check(str(Path(paths[0]).parent), need, f"six faces of up to {n}²")
     faces = [read_image(p) for p in paths]
     first = faces[0].shape[:2]
     for p, f in zip(paths, faces, strict=True):
@@ -395,6 +408,9 @@ class FaceListSource(EnvironmentSource):
         return isinstance(source, (list, tuple))
 
     def load(self, source: Any, base: Path | None, size: int) -> CubeFaces:
+        bad = [p for p in source if not isinstance(p, (str, os.PathLike))]
+        if bad:
+            raise ImageError(f"environment: a list of faces holds file names, not {bad[0]!r}")
         return load_faces([_resolve(p, base) for p in source])
 
 
@@ -433,7 +449,19 @@ class ImageFileSource(EnvironmentSource):
         )
 
     def load(self, source: Any, base: Path | None, size: int) -> CubeFaces | Equirect:
+        from . import budget
+
         path = _resolve(source, base)
+        # decoding and what is made of it, against the budget before any pixel is decoded
+        w, h = image_size(path)
+        hdr = path.suffix.lower() in HDR_SUFFIXES
+        then = (
+            budget.equirect_cube_bytes(w, h, size, hdr)
+            if w == 2 * h
+            else w * h * (16 if hdr else 4) + budget.cube_upload_bytes(max(w, h) // 3, 8)
+        )
+        need = budget.image_bytes(w, h, hdr) + then
+        budget.check(str(path), need, f"a {w}x{h} environment image")
         return split_layout(read_image(path), path.name, size)
 
 
@@ -463,20 +491,34 @@ class ArraySource(EnvironmentSource):
     )
 
     def recognises(self, source: Any) -> bool:
-        return isinstance(source, np.ndarray)
+        # nested lists of numbers are an array too (a list of file names is not)
+        nested = isinstance(source, (list, tuple)) and not any(
+            isinstance(x, (str, os.PathLike)) for x in source
+        )
+        return isinstance(source, np.ndarray) or nested
 
     def load(self, source: Any, base: Path | None, size: int) -> CubeFaces | Equirect:
-        a = source
+        from . import budget
+
+        try:
+            a = np.asarray(source)
+        except (ValueError, TypeError) as exc:
+            raise ImageError(f"environment array: not an array of numbers ({exc})") from None
         if a.ndim not in (3, 4) or a.shape[-1] not in (3, 4) or a.size == 0:
             raise ImageError(
                 f"environment array: expected (6, N, N, 3|4) faces or an (H, W, 3|4) image, "
                 f"got shape {a.shape}"
             )
-        if a.dtype != np.uint8:
-            if not np.issubdtype(a.dtype, np.floating):
-                raise ImageError(
-                    f"environment array: uint8 (sRGB) or float (linear), got {a.dtype}"
-                )
+        if a.dtype != np.uint8 and not np.issubdtype(a.dtype, np.floating):
+            raise ImageError(f"environment array: uint8 (sRGB) or float (linear), got {a.dtype}")
+        # what the copies below and the upload hold (the caller's array is theirs)
+        px = a.size // a.shape[-1]
+        hdr = a.dtype != np.uint8
+        need = px * ((16 + 4 * a.shape[-1]) if hdr else 8) + budget.cube_upload_bytes(
+            a.shape[1] if a.ndim == 4 else max(1, a.shape[1] // 4), 8 if hdr else 4
+        )
+        budget.check("environment array", need, f"a {'x'.join(map(str, a.shape))} array")
+        if hdr:
             a = a.astype(np.float32)
         if a.ndim == 4:
             if a.shape[0] != 6 or a.shape[1] != a.shape[2]:

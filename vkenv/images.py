@@ -52,6 +52,34 @@ def read_image(path: str | Path) -> np.ndarray:
     )
 
 
+def image_size(path: str | Path) -> tuple[int, int]:
+    """(width, height) an image file declares, from its header alone (nothing decoded):
+    what the memory budget is asked about before a reader commits to the pixels."""
+    path = Path(path)
+    if kind := not_a_file(path):
+        raise ImageError(f"{path}: {'no such image file' if kind == 'no such file' else kind}")
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".hdr":
+            with open(path, "rb") as f:
+                h, w, _ = _rgbe_header(f.read(RGBE_HEADER_BYTES), path)
+            return w, h
+        if suffix == ".exr":
+            import OpenEXR
+
+            with OpenEXR.File(str(path), header_only=True) as f:
+                lo, hi = f.header()["dataWindow"]
+            return int(hi[0]) - int(lo[0]) + 1, int(hi[1]) - int(lo[1]) + 1
+        from PIL import Image
+
+        with Image.open(path) as im:
+            return im.size
+    except ImageError:
+        raise
+    except Exception as exc:
+        raise ImageError(f"{path}: cannot read the image's header ({exc})") from None
+
+
 def _check_decode(path: Path, w: int, h: int, hdr: bool) -> None:
     """The memory budget's word on decoding a ``w`` x ``h`` image, before decoding it."""
     from . import budget
@@ -128,10 +156,9 @@ def _read_exr(path: Path) -> np.ndarray:
 _RGBE_SIZE = re.compile(rb"^([-+])Y (\d+) ([-+])X (\d+)$")
 
 
-def read_rgbe(path: str | Path) -> np.ndarray:
-    """Read a Radiance RGBE (.hdr) file, flat or run-length encoded; (H, W, 3) float32."""
-    path = Path(path)
-    data = path.read_bytes()
+def _rgbe_header(data: bytes, path: Path) -> tuple[int, int, int]:
+    """(height, width, where the scanlines start) of a Radiance file that starts with
+    ``data`` (its header fits in `RGBE_HEADER_BYTES`)."""
     if not (data.startswith(b"#?RADIANCE") or data.startswith(b"#?RGBE")):
         raise ImageError(f"{path}: not a Radiance .hdr file (missing '#?RADIANCE' header)")
     pos = 0
@@ -152,7 +179,25 @@ def read_rgbe(path: str | Path) -> np.ndarray:
     h, w = size
     if h * w > MAX_PIXELS or h == 0 or w == 0:
         raise ImageError(f"{path}: declared size {w}x{h} is empty or exceeds {MAX_PIXELS} pixels")
-    _check_decode(path, w, h, hdr=True)
+    return h, w, pos
+
+
+RGBE_HEADER_BYTES = 1 << 16
+
+
+def read_rgbe(path: str | Path) -> np.ndarray:
+    """Read a Radiance RGBE (.hdr) file, flat or run-length encoded; (H, W, 3) float32.
+    Only as many bytes as the declared size can take are read (a file padded past its
+    pixels is not read whole)."""
+    path = Path(path)
+    with open(path, "rb") as f:
+        head = f.read(RGBE_HEADER_BYTES)
+        h, w, pos = _rgbe_header(head, path)
+        _check_decode(path, w, h, hdr=True)
+        # the longest a scanline can be: run-length encoded with no run, a count byte for
+        # every 128 values of each of its 4 channels, and its 4-byte start
+        most = pos + h * (4 + 4 * (w + -(-w // 128)))
+        data = head[:most] + f.read(max(0, most - len(head)))
     rgbe = _decode_rgbe_scanlines(data, pos, h, w, path)
     del data
     out = np.empty((h, w, 3), np.float32)

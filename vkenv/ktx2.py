@@ -12,8 +12,10 @@ rows top to bottom as vkenv stores them.
 
 from __future__ import annotations
 
+import os
 import struct
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -130,14 +132,25 @@ def write_cube(
 
 
 def read_cube(path: str | Path) -> tuple[list[np.ndarray], str]:
-    """The levels ((6, n, n, 4) arrays, level 0 first) and format of a KTX2 cube map."""
+    """The levels ((6, n, n, 4) arrays, level 0 first) and format of a KTX2 cube map.
+
+    Only the header is read before the memory budget's word on the levels (and their
+    conversion to float and upload, `vkenv.budget.ktx2_bytes`); then each level is read
+    straight into its array, so a file padded past its levels is never read whole."""
     path = Path(path)
     if path.exists() and (kind := not_a_file(path)):
         raise ImageError(f"{path}: {kind}")
     try:
-        raw = path.read_bytes()
+        with open(path, "rb") as f:
+            return _read_cube(f, path, os.fstat(f.fileno()).st_size)
     except OSError as exc:
         raise ImageError(f"{path}: cannot read ({exc.strerror})") from None
+
+
+def _read_cube(f: Any, path: Path, file_size: int) -> tuple[list[np.ndarray], str]:
+    from . import budget
+
+    raw = f.read(12 + _HEADER.size + _INDEX.size)
     if raw[:12] != IDENTIFIER:
         raise ImageError(f"{path}: not a KTX 2.0 file (no KTX2 identifier)")
     if len(raw) < 12 + _HEADER.size + _INDEX.size:
@@ -158,15 +171,30 @@ def read_cube(path: str | Path) -> tuple[list[np.ndarray], str]:
         raise ImageError(f"{path}: face size {w} outside [1, 16384]")
     fmt, dtype = VK_FORMATS[code]
     count = max(1, count)
-    base = 12 + _HEADER.size + _INDEX.size
-    if len(raw) < base + _LEVEL.size * count:
+    if count > 15:  # a 16384² face has 15 levels
+        raise ImageError(f"{path}: {count} levels; a {w}² face has at most {w.bit_length()}")
+    index = f.read(_LEVEL.size * count)
+    if len(index) < _LEVEL.size * count:
         raise ImageError(f"{path}: truncated KTX2 level index")
-    levels = []
+    item = np.dtype(dtype).itemsize
+    placed = []
     for k in range(count):
-        off, length, _ = _LEVEL.unpack_from(raw, base + _LEVEL.size * k)
+        off, length, _ = _LEVEL.unpack_from(index, _LEVEL.size * k)
         n = max(1, w >> k)
-        want = 6 * n * n * 4 * np.dtype(dtype).itemsize
-        if length != want or off + length > len(raw):
+        want = 6 * n * n * 4 * item
+        if length != want or off + length > file_size:
             raise ImageError(f"{path}: KTX2 level {k} holds {length} bytes, expected {want}")
-        levels.append(np.frombuffer(raw, dtype, 6 * n * n * 4, off).reshape(6, n, n, 4).copy())
+        placed.append((off, n))
+    budget.check(
+        str(path),
+        budget.ktx2_bytes(w, count, item),
+        f"a KTX2 cube of {w}² faces ({fmt}, {count} levels)",
+    )
+    levels = []
+    for off, n in placed:
+        f.seek(off)
+        a = np.fromfile(f, dtype, 6 * n * n * 4)
+        if a.size != 6 * n * n * 4:
+            raise ImageError(f"{path}: truncated KTX2 level of {n}² faces")
+        levels.append(a.reshape(6, n, n, 4))
     return levels, fmt
