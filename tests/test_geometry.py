@@ -111,3 +111,81 @@ def test_other_obj_files_go_to_trimesh(tmp_path, text):
     path.write_text(text)
     assert geometry.read_plain_obj(path) is None
     assert len(geometry.load_mesh(path).indices) >= 1
+
+
+def _cone(n):
+    """A cone of ``n`` sides: an apex of valence n (its faces' normals all differ), a
+    base centre of valence n (all alike)."""
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    ring = np.stack([np.cos(a), np.zeros(n), np.sin(a)], 1)
+    pos = np.vstack([[0, 1, 0], ring, [0, 0, 0]])
+    i = np.arange(n)
+    side = np.stack([np.zeros(n, int), 1 + (i + 1) % n, 1 + i], 1)
+    base = np.stack([np.full(n, n + 1), 1 + i, 1 + (i + 1) % n], 1)
+    return pos, np.concatenate([side, base])
+
+
+def test_crease_normals_of_a_vertex_of_many_faces_are_the_pairs_rule(monkeypatch):
+    """A vertex of more than MANY_FACES faces takes the blocked matrix product; it gives
+    what listing its pairs gives."""
+    from vkenv import geometry
+
+    pos, tri = _cone(700)
+    blocked = geometry.crease_normals(pos, tri)
+    monkeypatch.setattr(geometry, "MANY_FACES", 10**9)
+    paired = geometry.crease_normals(pos, tri)
+    for a, b in zip(blocked, paired, strict=True):
+        assert a.shape == b.shape and np.allclose(a, b, atol=1e-12)
+
+
+def test_crease_normals_at_a_cone_apex_of_20000_faces_stay_in_memory():
+    """A 0.96 MB OBJ cone whose apex has 20,000 neighbours asked for 9.2 GiB (pairs are the
+    valence squared); blocked, it stays under 256 MiB (measured 81)."""
+    import tracemalloc
+
+    from vkenv.geometry import crease_normals
+
+    pos, tri = _cone(20000)
+    tracemalloc.start()
+    try:
+        _, normals, _ = crease_normals(pos, tri)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 256 * 2**20, peak / 2**20
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+
+
+def test_the_crease_rule_where_smooth_and_sharp_faces_meet():
+    """One vertex shared by a gently folded strip (faces 10° apart: smooth) and a wall at
+    90° to them (sharp). Each corner averages the faces within 30° of its own face:
+    the strip's corners the strip's faces (area-weighted), the wall's its own, and no
+    corner of the one takes the other's normal. Known truth worked by hand."""
+    from vkenv.geometry import crease_normals
+
+    def unit(v):
+        v = np.asarray(v, float)
+        return v / np.linalg.norm(v)
+
+    t = np.radians(10.0)
+    # vertex 0 at the origin; the strip's two faces tilt +-5 degrees about the x axis
+    pos = np.array(
+        [
+            [0, 0, 0],
+            [1, 0, 0],
+            [0, np.sin(t / 2), -np.cos(t / 2)],
+            [0, np.sin(t / 2), np.cos(t / 2)],
+            [0, -1, 0],
+        ]
+    )
+    tri = np.array([[0, 1, 2], [0, 3, 1], [0, 2, 4]])  # strip, strip, wall (x = 0 plane)
+    p, n, idx = crease_normals(pos, tri)
+    corner = {(f, k): n[idx[f, k]] for f in range(3) for k in range(3)}
+    f0 = np.cross(pos[1] - pos[0], pos[2] - pos[0])
+    f1 = np.cross(pos[3] - pos[0], pos[1] - pos[0])
+    strip = unit(f0 + f1)  # equal areas: the mean of the two
+    for f in (0, 1):
+        assert np.allclose(corner[f, 0], strip, atol=1e-9), (f, corner[f, 0], strip)
+    wall = unit(np.cross(pos[2] - pos[0], pos[4] - pos[0]))
+    assert np.allclose(corner[2, 0], wall, atol=1e-9)
+    assert abs(float(corner[2, 0] @ strip)) < 0.2  # not blended across the crease

@@ -206,3 +206,25 @@ def test_environment_values_that_are_no_environment_are_one_error(source, words)
         load_environment(source)
     for w in words:
         assert w in str(e.value)
+
+
+# -- meshes ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "obj, words",
+    [
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 100000000000000000000000\n", ["m.obj"]),
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", ["m.obj"]),
+        ("v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n", ["m.obj", "NaN"]),
+        ("", ["m.obj"]),
+    ],
+    ids=["index-1e23", "index-past-the-end", "nan", "empty"],
+)
+def test_a_bad_mesh_file_is_one_line(tmp_path, obj, words):
+    """A face index of 1e23 gave an OverflowError traceback."""
+    (tmp_path / "m.obj").write_text(obj)
+    (tmp_path / "s.toml").write_text("[[objects]]\nmesh = 'm.obj'\n")
+    res = run_vkenv("render", "s.toml", "--size", "16x12", "-o", "x.png", cwd=tmp_path)
+    _refused(res, *words)
+    assert not (tmp_path / "x.png").exists()

@@ -251,6 +251,11 @@ def _ranges(sizes: np.ndarray) -> np.ndarray:
     return np.arange(int(ends[-1]) if len(ends) else 0) - np.repeat(ends - sizes, sizes)
 
 
+# Above this many faces a vertex's crease normals are found by blocks of a matrix product
+# (memory bounded, time its valence squared in BLAS), below it by listing its pairs.
+MANY_FACES = 512
+
+
 def crease_normals(
     positions: np.ndarray, indices: np.ndarray, angle: float = CREASE_ANGLE
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -287,8 +292,19 @@ def crease_normals(
     sums = np.zeros((len(rough_c), 3))
     # pairs (corner a, corner b) at the same rough vertex, a chunk of vertices at a time
     rough = np.flatnonzero(~smooth[v_sorted[starts]])
-    cost = np.cumsum(sizes[rough].astype(np.int64) ** 2)
     budget, lo = 1 << 22, 0
+    # a vertex of many faces (a cone's apex, a fan's centre) in blocks of a matrix product
+    # instead of its pairs listed (its valence squared: 20,000 faces took 9 GiB)
+    many = sizes[rough] > MANY_FACES
+    for g in rough[many]:
+        corners = order[starts[g] : starts[g] + sizes[g]]
+        u, w = unit[corner_f[corners]], fn[corner_f[corners]]
+        step = max(1, budget // len(corners))
+        for b in range(0, len(corners), step):
+            near = (u[b : b + step] @ u.T >= cos_limit).astype(np.float64)
+            sums[slot[corners[b : b + step]]] = near @ w
+    rough = rough[~many]
+    cost = np.cumsum(sizes[rough].astype(np.int64) ** 2)
     while lo < len(rough):
         done = int(cost[lo - 1]) if lo else 0
         hi = max(lo + 1, int(np.searchsorted(cost, done + budget, side="right")))
@@ -362,7 +378,7 @@ def read_plain_obj(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
     try:
         verts = np.array(b" ".join(vs).split(), np.float64)
         faces = np.array(ftext.split(), np.int64)
-    except ValueError:
+    except (ValueError, OverflowError):  # an index past int64 (1e23) is a bad index too
         return None
     if len(verts) != 3 * len(vs) or len(faces) != 3 * len(fs):
         return None  # w coordinates or polygons
