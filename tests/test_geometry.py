@@ -179,7 +179,7 @@ def test_the_crease_rule_where_smooth_and_sharp_faces_meet():
         ]
     )
     tri = np.array([[0, 1, 2], [0, 3, 1], [0, 2, 4]])  # strip, strip, wall (x = 0 plane)
-    p, n, idx = crease_normals(pos, tri)
+    _, n, idx = crease_normals(pos, tri)
     corner = {(f, k): n[idx[f, k]] for f in range(3) for k in range(3)}
     f0 = np.cross(pos[1] - pos[0], pos[2] - pos[0])
     f1 = np.cross(pos[3] - pos[0], pos[1] - pos[0])
