@@ -286,6 +286,33 @@ def test_bright_sources_per_pixel_hold_over_the_whole_roughness_sweep(ctx):
     assert max(v for k, v in worst.items() if k >= 0.055) < 0.12, worst
 
 
+@pytest.mark.slow
+def test_a_studio_hdri_with_large_bright_areas_is_bounded_and_holds(ctx):
+    """The studio: three softboxes of thousands of texels and a bulb. Splitting every
+    bright texel made 28,000 lights at 256² (a 320x180 frame: 17 minutes); now the compact
+    sources (the bulb) are lights and the softboxes stay in the prefiltered map. Measured
+    with this run (128² cube, 256 prefilter and 8192 x 2 reference samples, 64²): 29% and
+    28% at roughness 0.05 and 0.1 (the softboxes' edges in the map's low levels; all
+    texels split gave 1.5%, at 7.5 times the time and no bound), 7-10% from 0.2 up; the
+    prefiltered map with nothing split: 99% and 141%, the bulb aliasing."""
+    from vkenv.accuracy import default_methods, run_accuracy
+
+    rows, _ = run_accuracy(
+        sphere("studio", 128),
+        methods=default_methods(("prefiltered-sun", "prefiltered"), prefilter_samples=(256,)),
+        roughness=(0.05, 0.1, 0.2, 0.35, 0.5),
+        size=64,
+        reference_samples=8192,
+        frames=1,
+        context=ctx,
+    )
+    sun = {r.roughness: r.rel_rmse for r in rows if r.method == "prefiltered-sun"}
+    fis = {r.roughness: r.rel_rmse for r in rows if r.method == "prefiltered"}
+    assert max(sun.values()) < 0.4, sun
+    assert max(v for k, v in sun.items() if k >= 0.2) < 0.15, sun
+    assert all(sun[k] < fis[k] for k in sun), (sun, fis)
+
+
 def test_lobe_normaliser_matches_a_quadrature():
     from vkenv.cubemap import face_texel_directions
     from vkenv.ggx import ggx_d, lobe_normaliser
@@ -525,3 +552,25 @@ def test_prefiltered_map_makes_only_the_levels_its_materials_read(ctx):
         assert few.prefiltered.layout == layout.full()
         full.set_materials(Material(model="prefiltered", roughness=0.1))
         assert np.array_equal(few.render(), full.render())
+
+
+def test_a_frame_that_sums_many_lights_is_drawn_in_bands(ctx):
+    """A prefiltered pixel also sums the split-off lights: the frame's work counts them,
+    so a frame of the suns sky (652 lights at 256²) is drawn in bands of rows, each a
+    submission, and a signal is answered between bands (before: one submission, however
+    many lights)."""
+    from dataclasses import replace
+
+    from vkenv import Renderer, default_scene
+    from vkenv.budget import SUBMIT_WORK
+
+    sc = default_scene()
+    env = replace(sc.environment, source="suns", prefilter="sun")
+    rough = [replace(o.material, model="prefiltered", roughness=0.3) for o in sc.objects]
+    objs = tuple(replace(o, material=m) for o, m in zip(sc.objects, rough, strict=True))
+    with Renderer(replace(sc, environment=env, objects=objs), context=ctx) as r:
+        lights = len(r.prefiltered.sun_rows)
+        bands = [p for p in r.info.passes if p.startswith("render pass")]
+    assert lights == 652
+    per_band = SUBMIT_WORK // (sc.render.width * (1 + lights))
+    assert len(bands) == -(-sc.render.height // per_band), (len(bands), per_band)

@@ -152,7 +152,8 @@ def test_bright_texels_cluster_per_sun_and_pack_within_their_buffer():
     from vkenv.ggx import split_sun
 
     for sky, most in (("sky-hdr", 8), ("suns", 40)):
-        _, sun = split_sun(generate_faces(sky, 256).faces.astype(np.float32))
+        _, split = split_sun(generate_faces(sky, 256).faces.astype(np.float32))
+        sun = split.rows
         groups = lights.clusters(sun)
         assert 1 <= len(groups) <= most, (sky, len(groups))
         assert sorted(np.concatenate(groups).tolist()) == list(range(len(sun)))
@@ -166,3 +167,36 @@ def test_bright_texels_cluster_per_sun_and_pack_within_their_buffer():
         table = rows[8 * len(sun) :].reshape(-1, 12)
         total = (texels[:, 4:7] * texels[:, 7:8]).sum(axis=0)
         assert np.allclose(table[:, 4:7].sum(axis=0), total, rtol=1e-5)
+
+
+@pytest.mark.parametrize("sky", ["sky-hdr", "suns", "studio"])
+def test_split_sun_splits_only_compact_sources_and_loses_nothing(sky):
+    """The smooth part plus the lights is the environment, texel for texel; only compact
+    sources are lights (each within SOURCE_SR, at most SPLIT_SOURCES, SPLIT_TEXELS texels
+    together). The studio's softboxes (thousands of texels each) stay in the smooth part:
+    split texel by texel they were 28,000 lights summed by every pixel."""
+    from vkenv.cubemap import face_texel_directions
+    from vkenv.environment import generate_faces
+    from vkenv.ggx import SOURCE_SR, SPLIT_SOURCES, SPLIT_TEXELS, split_sun, texel_solid_angles
+
+    faces = generate_faces(sky, 128).faces.astype(np.float32)
+    smooth, split = split_sun(faces)
+    rows = split.rows
+    assert len(rows) <= SPLIT_TEXELS and split.sources <= SPLIT_SOURCES
+    # put each light's excess back on its texel: the environment again
+    dirs = face_texel_directions(128).reshape(-1, 3)
+    where = {tuple(np.round(d, 6)): i for i, d in enumerate(dirs.astype(np.float32))}
+    back = smooth[..., :3].reshape(-1, 3).astype(np.float64)
+    for r in rows:
+        back[where[tuple(np.round(r[:3], 6))]] += r[4:7]
+    assert np.allclose(back, faces[..., :3].reshape(-1, 3), rtol=1e-5, atol=1e-6)
+    assert rows[:, 7].sum() <= split.sources * SOURCE_SR + 1e-9
+    omega = texel_solid_angles(128)
+    assert np.isclose(
+        rows[:, 7].sum(), omega.reshape(-1)[[where[tuple(np.round(r[:3], 6))] for r in rows]].sum()
+    )
+    if sky == "studio":
+        assert split.left > 5000 and split.areas >= 3, split  # the softboxes stay
+        assert 1 <= split.sources <= 4  # the bulb (and softbox pieces a face edge cut off)
+    else:
+        assert split.left == 0  # every sun is compact: the same split as before

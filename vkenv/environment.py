@@ -38,12 +38,25 @@ PROCEDURAL = {
     "checker": "a sharp latitude-longitude checkerboard of 24 x 12 cells: every blur shows",
     "suns": "the sky with three small bright sources of different sizes and brightness "
     "(radius 0.5, 1.5 and 4 degrees; 10^5, 10^4 and 10^3 times the sky)",
+    "studio": "an HDR photo studio: a dim grey room, three large softboxes (key, fill and a "
+    "rim strip, 10^2 to 10^3 times the walls) and one bare bulb (10^5): bright areas of "
+    "thousands of texels beside a small source",
     "room": "a room 8 x 4 x 8 m seen from (0, 1, 0): tiled floor, a window, a door, a ceiling "
     "light, a 1 m grid on the walls; a local environment (ROOM_BOX: use it with "
     "environment.box_min, box_max and capture, assets/scenes/room.toml)",
 }
 
-HDR_PROCEDURAL = ("sky-hdr", "suns")
+HDR_PROCEDURAL = ("sky-hdr", "suns", "studio")
+
+# The `studio`'s softboxes: centre azimuth (degrees from -Z towards +X) and elevation,
+# half-width and half-height in degrees, linear RGB radiance; and its bulb: direction,
+# angular radius, radiance. The walls are about 0.05.
+SOFTBOXES = (
+    (-40.0, 25.0, 22.0, 14.0, (40.0, 38.0, 35.0)),  # key: warm, large, above left
+    (55.0, 10.0, 16.0, 16.0, (6.0, 6.5, 7.5)),  # fill: cool, square, right
+    (170.0, 20.0, 4.0, 25.0, (60.0, 60.0, 60.0)),  # rim: a tall strip behind
+)
+BULB = ((0.2, 0.9, 0.38), 0.8, (5.0e3, 4.6e3, 3.8e3))
 
 # The sources of `suns`: unit direction, angular radius in degrees, radiance over the
 # zenith sky's mean. Different sizes, so a lobe is narrower than some and wider than others.
@@ -88,6 +101,8 @@ def procedural_radiance(name: str, d: np.ndarray) -> np.ndarray:
         return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
     if name == "room":
         return _room_radiance(d)
+    if name == "studio":
+        return _studio_radiance(d)
     if name == "checker":
         u, v = cubemap.direction_to_equirect_uv(d)
         cell = (np.floor(u * 24) + np.floor(v * 12)) % 2
@@ -171,6 +186,24 @@ def _generated(name: str, size: int) -> CubeFaces:
     faces = generate_faces(name, size)
     faces.faces.flags.writeable = False
     return faces
+
+
+def _studio_radiance(d: np.ndarray) -> np.ndarray:
+    """The `studio` along unit ``d``: walls brightening gently upwards, a darker floor,
+    `SOFTBOXES` and `BULB` (linear RGB)."""
+    y = d[..., 1]
+    az = np.degrees(np.arctan2(d[..., 0], -d[..., 2]))
+    el = np.degrees(np.arcsin(np.clip(y, -1.0, 1.0)))
+    out = (0.035 + 0.03 * np.clip(y, 0, 1))[..., None] * np.array([1.0, 1.0, 0.95])
+    out = np.where((y < -0.15)[..., None], np.array([0.02, 0.018, 0.016]), out)
+    for a0, e0, hw, hh, rgb in SOFTBOXES:
+        da = (az - a0 + 180.0) % 360.0 - 180.0
+        inside = (np.abs(da) < hw) & (np.abs(el - e0) < hh)
+        out = np.where(inside[..., None], np.asarray(rgb), out)
+    axis, radius, rgb = BULB
+    axis = np.asarray(axis) / np.linalg.norm(axis)
+    bulb = d @ axis > np.cos(np.radians(radius))
+    return np.where(bulb[..., None], np.asarray(rgb), out)
 
 
 def _room_radiance(d: np.ndarray) -> np.ndarray:

@@ -191,22 +191,86 @@ def lobe_normaliser(alpha: float, steps: int = 20000) -> float:
     return float(2 * np.pi * np.sum((f[1:] + f[:-1]) / 2 * np.diff(t)))
 
 
-def split_sun(faces: np.ndarray, factor: float = 16.0, limit: int = 65536):
-    """Separate the texels far brighter than the sky (a sun) from the rest.
+# The bright sources split off as per-pixel lights are the compact ones: a region of
+# bright texels (connected on its face) of at most SOURCE_SR steradians (a disc of about
+# 5 degrees' radius), brightest first, at most SPLIT_SOURCES of them and SPLIT_TEXELS
+# texels together. Larger bright areas (a studio's softboxes) stay in the prefiltered map,
+# which filters wide sources well; a pixel then sums a light a cluster, or the texels of
+# the few clusters near its lobe (a studio HDRI split every texel over the threshold,
+# 65,536 lights summed by every pixel: a 320x180 frame ran for 17 minutes).
+SOURCE_SR = 0.025
+SPLIT_SOURCES = 64  # lights.MAX_CLUSTERS: more and no cluster is made
+SPLIT_TEXELS = 16384  # lights.clusters' limit likewise
+
+
+@dataclass(frozen=True)
+class SunSplit:
+    """What `split_sun` split off: ``rows`` the lights, ``sources`` how many compact
+    sources they are, ``left`` the bright texels of larger areas left in the smooth part
+    (in ``areas`` regions)."""
+
+    rows: np.ndarray
+    sources: int
+    left: int
+    areas: int
+
+    def describe(self) -> str:
+        what = f"{len(self.rows)} bright texels in {self.sources} compact sources as lights"
+        if self.left:
+            what += (
+                f"; {self.left} texels of {self.areas} larger bright areas left in the "
+                "prefiltered map"
+            )
+        return what
+
+
+def _regions(mask: np.ndarray) -> np.ndarray:
+    """Labels of ``mask``'s 4-connected regions on each face of (6, N, N): -1 off the
+    mask, else the flat index of a texel of the region (the smallest)."""
+    n = mask.shape[1]
+    big = mask.size
+    labels = np.where(mask.reshape(-1), np.arange(big), big)
+    grid = labels.reshape(mask.shape)
+    while True:
+        best = grid.copy()
+        for axis in (1, 2):
+            for shift in (1, -1):
+                moved = np.roll(grid, shift, axis=axis)
+                edge = [slice(None)] * 3
+                edge[axis] = 0 if shift == 1 else n - 1
+                moved[tuple(edge)] = big  # no wrap across a face's edge
+                best = np.minimum(best, np.where(mask, moved, big))
+        flat = best.reshape(-1)
+        on = flat < big
+        flat[on] = flat[flat[on]]  # pointer jumping: a label to its label's label
+        if np.array_equal(best, grid):
+            break
+        grid = best
+    return np.where(mask, grid, -1)
+
+
+def split_sun(
+    faces: np.ndarray,
+    factor: float = 16.0,
+    limit: int = SPLIT_TEXELS,
+    source_sr: float = SOURCE_SR,
+) -> tuple[np.ndarray, SunSplit]:
+    """Separate the compact sources far brighter than the sky (a sun, a bulb) from the rest.
 
     Parameters
     ----------
     faces : (6, N, N, 4) float linear radiance.
-    factor : a texel is part of the sun when its luminance exceeds ``factor`` times the
-        median luminance.
-    limit : at most this many sun texels (the brightest); the rest stay in the smooth part.
+    factor : a texel is bright when its luminance exceeds ``factor`` times the median.
+    limit : at most this many texels split off (whole sources, the brightest first, at
+        most `SPLIT_SOURCES` of them).
+    source_sr : a region of bright texels of a larger solid angle stays in the smooth part.
 
     Returns
     -------
-    smooth : the faces with every sun texel replaced by the threshold's radiance in the
+    smooth : the faces with every split texel replaced by the threshold's radiance in the
         texel's own colour ratio (so the smooth part holds no stiff values);
-    sun : (K, 8) float32 rows: unit direction xyz, 0, the excess radiance rgb (texel minus
-        its smooth replacement), its solid angle.
+    split : `SunSplit`, its ``rows`` (K, 8) float32: unit direction xyz, 0, the excess
+        radiance rgb (texel minus its smooth replacement), its solid angle.
     """
     from .cubemap import face_texel_directions
 
@@ -215,17 +279,33 @@ def split_sun(faces: np.ndarray, factor: float = 16.0, limit: int = 65536):
     lum = faces[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
     threshold = factor * max(float(np.median(lum)), 1e-12)
     bright = lum > threshold
-    if bright.sum() > limit:
-        cut = np.sort(lum[bright])[-limit]
-        bright &= lum >= cut
+    omega_all = texel_solid_angles(n)
+    regions = _regions(bright)
+    ids, inverse, counts = np.unique(regions[bright], return_inverse=True, return_counts=True)
+    energy = np.bincount(inverse, (lum * omega_all)[bright], minlength=len(ids))
+    area = np.bincount(inverse, omega_all[bright], minlength=len(ids))
+    keep = np.zeros(len(ids), bool)
+    total = 0
+    for r in np.argsort(-energy):
+        if keep.sum() == SPLIT_SOURCES:
+            break
+        if area[r] <= source_sr and total + counts[r] <= limit:
+            keep[r] = True
+            total += int(counts[r])
+    split = np.zeros_like(bright)
+    split[bright] = keep[inverse]
     smooth = faces.copy()
-    scale = np.where(bright, threshold / np.maximum(lum, 1e-30), 1.0)
+    scale = np.where(split, threshold / np.maximum(lum, 1e-30), 1.0)
     smooth[..., :3] = faces[..., :3] * scale[..., None]
-    dirs = face_texel_directions(n)[bright]
-    excess = (faces[..., :3] - smooth[..., :3])[bright]
-    omega = texel_solid_angles(n)[bright]
+    dirs = face_texel_directions(n)[split]
+    excess = (faces[..., :3] - smooth[..., :3])[split]
+    omega = omega_all[split]
     sun = np.concatenate([dirs, np.zeros((len(dirs), 1)), excess, omega[:, None]], axis=1)
-    return smooth.astype(np.float32), sun.astype(np.float32)
+    rest = ~keep
+    info = SunSplit(
+        sun.astype(np.float32), int(keep.sum()), int(counts[rest].sum()), int(rest.sum())
+    )
+    return smooth.astype(np.float32), info
 
 
 def smith_g1(c: np.ndarray, alpha: float) -> np.ndarray:

@@ -49,8 +49,9 @@ CLUSTER_RATIO = 4.0
 # MAX_CLUSTERS clusters are made, else (scattered bright texels) none.
 CLUSTER_JOIN = 6.0
 MAX_CLUSTERS = 64
-# The most bright texels kept (vkenv/ggx.py split_sun's limit): 2 MiB of light rows.
-MAX_LIGHTS = 65536
+# The most bright texels kept (vkenv/ggx.py SPLIT_TEXELS, split_sun's limit): 512 KiB of
+# light rows.
+MAX_LIGHTS = 16384
 
 
 def capacity(face_size: int) -> int:

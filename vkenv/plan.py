@@ -14,6 +14,8 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from . import lights
 from .envdata import HostEnvironment
 from .formats import (
@@ -26,7 +28,7 @@ from .formats import (
     target_format,
 )
 from .geometry import Mesh
-from .ggx import PrefilterLayout, prefilter_layout
+from .ggx import PrefilterLayout, SunSplit, prefilter_layout
 from .scene import Scene
 
 CONVEX_SHAPES = ("sphere", "cube")
@@ -294,12 +296,35 @@ def lights_rows(scene: Scene, env: HostEnvironment, size: int, prefiltered: bool
 
 def _lights_item(scene: Scene, env: HostEnvironment, size: int, prefiltered: bool) -> Item:
     rows = lights_rows(scene, env, size, prefiltered)
-    why = (
-        f"bright texels evaluated per pixel (environment.prefilter = sun), up to {rows}"
-        if rows
-        else "the header only: no bright source is split off"
-    )
+    if not rows:
+        why = "the header only: no bright source is split off"
+    else:
+        from .ggx import SOURCE_SR, SPLIT_SOURCES
+
+        why = (
+            "bright texels evaluated per pixel (environment.prefilter = sun): the compact "
+            f"sources (at most {SPLIT_SOURCES}, each within {SOURCE_SR} sr), up to {rows} "
+            "texels; larger bright areas stay in the prefiltered map"
+        )
+        counted = _split_of(env, size)
+        if counted is not None:
+            why += f"; here {counted.describe()}"
     return Item("light list (storage buffer)", True, why, lights.buffer_bytes(rows))
+
+
+def _split_of(env: HostEnvironment, size: int) -> SunSplit | None:
+    """What `vkenv.ggx.split_sun` makes of the environment, where its faces are on the host
+    at the cube's size (an equirect is made into faces on the GPU: None)."""
+    from .envdata import CubeFaces
+    from .ggx import split_sun
+
+    data = env.data
+    if not isinstance(data, CubeFaces) or data.size != size:
+        return None
+    faces = np.asarray(data.faces, np.float32)
+    if env.format == "rgba16f":  # the split is of what the GPU reads back
+        faces = faces.astype(np.float16).astype(np.float32)
+    return split_sun(faces)[1]
 
 
 def _depth(scene: Scene, everything: bool) -> tuple[bool, str]:

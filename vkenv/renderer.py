@@ -563,7 +563,17 @@ class Renderer:
         from .materials import MATERIAL_MODELS
 
         objs = self.scene.objects
-        work = max((MATERIAL_MODELS[o.material.model].work(o.material) for o in objs), default=1)
+        # a prefiltered pixel also sums the bright sources split off (at most one term a
+        # light): a frame of many is banded too, so a signal is answered within a band
+        lights = len(self.prefiltered.sun_rows) if self.prefiltered is not None else 0
+        work = max(
+            (
+                MATERIAL_MODELS[o.material.model].work(o.material)
+                + (lights if MATERIAL_MODELS[o.material.model].prefiltered else 0)
+                for o in objs
+            ),
+            default=1,
+        )
         bands = frame_bands(self.target.height, self.target.width * work)
         rows = [None] if len(bands) == 1 else bands
         frames = [
@@ -572,6 +582,9 @@ class Renderer:
         ]
         frames[-1].append(ReadbackRecord(self.target))
         self.info.notes = list(prepared.notes)
+        split = getattr(self.prefiltered, "sun_split", None)
+        if split is not None and split.left:
+            self.info.notes.append(f"environment.prefilter = sun: {split.describe()}")
         self.info.passes = describe([p for f in frames for p in f])
         for old in self._frames + ([self._probe_frame] if self._probe_frame else []):
             self._parts.remove(old)

@@ -66,6 +66,7 @@ class PrefilteredCube(Composite):
         self.build_ms = 0.0
         self.split_sun, self.seamless = split_sun, seamless
         self.sun_rows = np.zeros((0, 8), np.float32)
+        self.sun_split: Any = None  # vkenv.ggx.SunSplit, when split_sun made one
         layout = layout or prefilter_layout([], chain=source.levels)
         if layout.levels > source.levels:
             raise ValueError(
@@ -172,8 +173,8 @@ class PrefilteredCube(Composite):
         if not (self.split_sun and source.format in ("rgba16f", "rgba32f")):
             return source
         faces = source.read_level(0).astype(np.float32)
-        rest, rows = split_sun(faces)
-        self.sun_rows = rows
+        rest, self.sun_split = split_sun(faces)
+        rows = self.sun_rows = self.sun_split.rows
         if not len(rows):
             return source
         from .cube import CubeMap
