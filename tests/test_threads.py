@@ -144,3 +144,29 @@ def test_a_frame_drawn_in_bands_is_the_frame_drawn_whole(ctx, monkeypatch, rende
         assert len(r._frames) > 3
         assert any("rows 0-" in p for p in r.info.passes)
     np.testing.assert_array_equal(whole, banded)
+
+
+def test_four_threads_build_render_and_close_renderers_on_one_context(ctx):
+    """Renderers made, drawn and closed from four threads at once on one shared context,
+    under the validation layer (the ctx fixture fails on any message): nine messages
+    before (vkQueueSubmit on one queue from two threads at once, vkDeviceWaitIdle during
+    another's submit, vkAllocateCommandBuffers / vkFreeCommandBuffers on one pool). Each
+    thread's frames are the bytes a renderer alone makes."""
+    a, b = _scenes()
+    want = {id(s): _alone(ctx, s)[:2] for s in (a, b)}
+
+    def job(scene):
+        def run():
+            out = []
+            for _ in range(3):
+                with Renderer(scene, context=ctx) as r:
+                    out.append(_frames(r)[:2])
+            return out
+
+        return run
+
+    results = _in_threads([job(s) for s in (a, b, a, b)])
+    for scene, got in zip((a, b, a, b), results, strict=True):
+        for frames in got:
+            for x, y in zip(frames, want[id(scene)], strict=True):
+                assert np.array_equal(x, y)

@@ -191,22 +191,26 @@ class RecordedCommands(Handle):
             level=vk.VK_COMMAND_BUFFER_LEVEL_PRIMARY,
             commandBufferCount=1,
         )
-        cb = call(
-            f"vkAllocateCommandBuffers ({label})", vk.vkAllocateCommandBuffers, ctx.device, alloc
-        )[0]
-        super().__init__(ctx, label, cb)
-        try:
-            call(
-                f"vkBeginCommandBuffer ({label})",
-                vk.vkBeginCommandBuffer,
-                cb,
-                vk.VkCommandBufferBeginInfo(),
-            )
-            record(cb)
-            call(f"vkEndCommandBuffer ({label})", vk.vkEndCommandBuffer, cb)
-        except BaseException:
-            self.destroy()
-            raise
+        with ctx.exclusive():  # the pool is the context's, shared by threads
+            cb = call(
+                f"vkAllocateCommandBuffers ({label})",
+                vk.vkAllocateCommandBuffers,
+                ctx.device,
+                alloc,
+            )[0]
+            super().__init__(ctx, label, cb)
+            try:
+                call(
+                    f"vkBeginCommandBuffer ({label})",
+                    vk.vkBeginCommandBuffer,
+                    cb,
+                    vk.VkCommandBufferBeginInfo(),
+                )
+                record(cb)
+                call(f"vkEndCommandBuffer ({label})", vk.vkEndCommandBuffer, cb)
+            except BaseException:
+                self.destroy()
+                raise
 
     def submit(self) -> None:
         """Run the commands and wait for them to finish."""
@@ -214,4 +218,5 @@ class RecordedCommands(Handle):
 
     def _release(self) -> None:
         handles = [self.handle]
-        vk.vkFreeCommandBuffers(self.ctx.device, self.ctx.command_pool, 1, handles)
+        with self.ctx.exclusive():
+            vk.vkFreeCommandBuffers(self.ctx.device, self.ctx.command_pool, 1, handles)

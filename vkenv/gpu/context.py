@@ -211,8 +211,17 @@ class Context:
         raise GpuError(f"no memory type for {what} with flags {want:#x}")
 
     def wait_idle(self) -> None:
-        """Wait until the device has finished everything submitted to it."""
-        call("vkDeviceWaitIdle", vk.vkDeviceWaitIdle, self.device)
+        """Wait until the device has finished everything submitted to it (holding the
+        queue, as vkDeviceWaitIdle requires: another thread's submit waits)."""
+        with self._lock:
+            call("vkDeviceWaitIdle", vk.vkDeviceWaitIdle, self.device)
+
+    def exclusive(self) -> threading.RLock:
+        """The lock that serialises the context's queue and command pool: held while a
+        command buffer of the pool is allocated, recorded or freed, and around every
+        submission (Vulkan requires the host to synchronise them; threads sharing one
+        context each build and close renderers)."""
+        return self._lock
 
     def largest_heap(self) -> int:
         """Bytes of the device's largest memory heap."""
