@@ -200,3 +200,31 @@ def test_handlers_come_back_even_when_a_signal_lands_mid_swap(monkeypatch, at):
         with pytest.raises(KeyboardInterrupt), block():
             pass
         assert {s: signal.getsignal(s) for s in signals.SIGNALS} == before, block.__name__
+
+
+def test_a_signal_whose_handler_runs_inside_a_finaliser_is_not_lost():
+    """A SIGTERM whose handler ran inside a weakref callback or a __del__ (where Python
+    prints "Exception ignored" and goes on) was lost: a batch exited 0 instead of 143. The
+    swallowed Interrupted reaches sys.unraisablehook, which sends the signal again: it
+    lands in the ordinary code that follows."""
+    import signal
+
+    from vkenv.errors import Interrupted
+    from vkenv.signals import handled
+
+    class Dies:
+        def __del__(self):
+            signal.raise_signal(signal.SIGTERM)
+            total = 0
+            for i in range(10_000):  # the handler runs here, inside the finaliser
+                total += i
+
+    reached = []
+    with pytest.raises(Interrupted) as e:
+        with handled():
+            Dies()  # its finaliser runs at once
+            until = time.monotonic() + 2.0
+            while time.monotonic() < until:  # the signal sent again lands here
+                pass
+            reached.append(until)
+    assert e.value.signum == signal.SIGTERM and not reached

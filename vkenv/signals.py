@@ -10,7 +10,9 @@ Only the CLI installs these handlers (`handled`); importing vkenv changes nothin
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -58,8 +60,34 @@ def handled() -> Iterator[None]:
         seen.append(signum)
         raise Interrupted(signum)
 
-    with _handlers(on_signal):
-        yield
+    # A handler runs at whatever bytecode comes next, which may be inside a finaliser or a
+    # weakref callback (a WeakSet's removal), where Python prints "Exception ignored" and
+    # goes on: the signal would be lost and the command exit 0. Such an exception comes to
+    # sys.unraisablehook: the signal is then sent again, from a thread, so that it lands
+    # once the finaliser (and the hook, where it would be swallowed too) has returned; one
+    # that lands in another finaliser comes back here and is sent once more.
+    previous = sys.unraisablehook
+
+    def on_unraisable(unraisable: Any) -> None:
+        exc = unraisable.exc_value
+        if isinstance(exc, Interrupted) and seen:
+            seen.clear()
+            # a few ms later: Thread.start waits for the thread, and a signal landing
+            # before start returns would land in this hook
+            again = threading.Timer(0.005, os.kill, (os.getpid(), exc.signum))
+            again.daemon = True
+            again.start()
+            return
+        previous(unraisable)
+
+    sys.unraisablehook = on_unraisable
+    try:
+        with _handlers(on_signal):
+            yield
+            if seen:  # swallowed where not even the hook saw it: act on it here
+                raise Interrupted(seen[0])
+    finally:
+        sys.unraisablehook = previous
 
 
 @contextmanager
