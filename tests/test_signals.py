@@ -220,11 +220,10 @@ def test_a_signal_whose_handler_runs_inside_a_finaliser_is_not_lost():
                 total += i
 
     reached = []
-    with pytest.raises(Interrupted) as e:
-        with handled():
-            Dies()  # its finaliser runs at once
-            until = time.monotonic() + 2.0
-            while time.monotonic() < until:  # the signal sent again lands here
-                pass
-            reached.append(until)
+    with pytest.raises(Interrupted) as e, handled():
+        Dies()  # its finaliser runs at once
+        until = time.monotonic() + 2.0
+        while time.monotonic() < until:  # the signal sent again lands here
+            pass
+        reached.append(until)
     assert e.value.signum == signal.SIGTERM and not reached

@@ -84,8 +84,6 @@ def handled() -> Iterator[None]:
     try:
         with _handlers(on_signal):
             yield
-            if seen:  # swallowed where not even the hook saw it: act on it here
-                raise Interrupted(seen[0])
     finally:
         sys.unraisablehook = previous
 
