@@ -301,3 +301,36 @@ def test_a_batch_whose_worker_dies_stops_with_one_line_and_resumes(tmp_path):
     res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "1")
     assert res.returncode == 0, res.stderr
     assert len(json.loads((out / "transforms.json").read_text())["frames"]) == 80
+
+
+def test_a_changed_input_file_makes_another_sweep(tmp_path):
+    """A resumed batch whose environment file changed between runs mixed old and new
+    frames silently: the sweep's digest now holds what its files hold."""
+    from vkenv.batch import claim
+
+    env = tmp_path / "env.png"
+    Image.new("RGB", (64, 32), (40, 80, 160)).save(env)
+    path = sweep_file(tmp_path, '[[environments]]\nsource = "env.png"\n')
+    first = load_sweep(path)
+    assert load_sweep(path).digest == first.digest  # the same files, the same sweep
+    out = tmp_path / "out"
+    claim(first, out)
+    (out / "frame_00000.png").write_bytes(b"a frame of the first run")
+    Image.new("RGB", (64, 32), (160, 80, 40)).save(env)  # the sky changed
+    second = load_sweep(path)
+    assert second.digest != first.digest
+    with pytest.raises(SceneError, match="before a file it reads changed"):
+        claim(second, out)
+
+
+def test_a_batch_that_failed_before_any_frame_leaves_its_folder_free(tmp_path):
+    """A failed batch left its state file, so the corrected sweep was refused ("holds
+    the frames of another sweep") in a folder with no frame in it."""
+    from vkenv.batch import STATE, claim
+
+    out = tmp_path / "out"
+    claim(load_sweep(sweep_file(tmp_path, SWEEP)), out)
+    assert (out / STATE).is_file() and not list(out.glob("frame_*"))
+    corrected = load_sweep(sweep_file(tmp_path, SWEEP.replace("orbit = 3", "orbit = 4")))
+    claim(corrected, out)  # not refused
+    assert json.loads((out / STATE).read_text())["sweep"] == corrected.digest

@@ -179,9 +179,37 @@ def sweep_from_dict(data: dict, origin: str = "<sweep>", base: Path | None = Non
     # what the frames depend on: the variants' scenes, the AOVs, and every camera's numbers
     # as bytes (a repr of 10^6 cameras took most of a minute)
     numbers = np.array([(*c.eye, *c.target, *c.up, c.fov_y, c.near, c.far) for c in cameras])
-    described = repr((scenes, tuple(aovs))).encode()
+    described = repr((scenes, tuple(aovs), _input_files(scenes))).encode()
     digest = hashlib.sha256(described + numbers.astype(np.float64).tobytes()).hexdigest()
     return Sweep(tuple(scenes), tuple(variants), frames, tuple(aovs), digest, origin)
+
+
+def _input_files(scenes: Sequence[Scene]) -> list[tuple[str, str]]:
+    """(path, content digest) of every file the scenes read (environment images, face
+    folders and patterns, KTX2 files, meshes): a frame depends on what the files hold,
+    so a file changed between two runs makes another sweep (the resumed run mixed old
+    and new frames)."""
+    paths: set[Path] = set()
+    for sc in scenes:
+        sources = sc.environment.source
+        for src in (sources,) if isinstance(sources, str) else sources:
+            if "{face}" in src:
+                p = Path(src)
+                paths.update(p.parent.glob(p.name.replace("{face}", "*")))
+            elif Path(src).is_dir():
+                paths.update(q for q in Path(src).iterdir() if q.is_file())
+            elif Path(src).is_file():
+                paths.add(Path(src))
+        paths.update(Path(o.mesh) for o in sc.objects if o.mesh and Path(o.mesh).is_file())
+    return [(str(p), _file_digest(p)) for p in sorted(paths)]
+
+
+def _file_digest(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 20):
+            h.update(chunk)
+    return h.hexdigest()
 
 
 def _cameras(data: Any, scene: Scene, at: Where, limit: int = MAX_FRAMES) -> list[Camera]:
@@ -258,6 +286,9 @@ def claim(sweep: Sweep, folder: Path) -> None:
 
     folder.mkdir(parents=True, exist_ok=True)
     state = folder / STATE
+    frames_there = any(n.startswith("frame_") for n in os.listdir(folder))
+    if state.is_file() and not frames_there:
+        state.unlink()  # a run that failed before its first frame: the folder is free
     if state.is_file():
         try:
             theirs = json.loads(state.read_text()).get("sweep")
@@ -265,10 +296,10 @@ def claim(sweep: Sweep, folder: Path) -> None:
             theirs = None
         if theirs != sweep.digest:
             raise SceneError(
-                f"{folder}: holds the frames of another sweep ({STATE}); write this one "
-                "into a new folder"
+                f"{folder}: holds the frames of another sweep ({STATE}), or of this one "
+                "before a file it reads changed; write this one into a new folder"
             )
-    elif any(n.startswith("frame_") for n in os.listdir(folder)):
+    elif frames_there:
         raise SceneError(f"{folder}: holds frames of no known sweep; use an empty folder")
     for n in os.listdir(folder):
         if n.startswith(".frame_") and ".part" in n:
