@@ -1,5 +1,7 @@
 """The command line, run as a user runs it: a subprocess, its exit code and its output."""
 
+import os
+
 import numpy as np
 import pytest
 from helpers import run_vkenv
@@ -416,3 +418,35 @@ def test_standard_output_closed_or_full_is_one_line(args, redirect):
     cmd = " ".join([sys.executable, "-m", "vkenv.cli", *map(shlex.quote, args), redirect])
     res = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True)
     assert "standard output" in _one_line_failure(res)
+
+
+@pytest.mark.vulkan
+def test_a_shorter_turntable_replaces_an_older_one_in_its_folder(tmp_path):
+    """Four frames over an older six: frames 4 and 5 of the old one stayed beside the new
+    ones, and a reader of the folder took them as part of it. Other files stay."""
+    out = tmp_path / "t" / "spin.png"
+    out.parent.mkdir()
+    for i in range(6):
+        (out.parent / f"spin_{i:04d}.png").write_bytes(b"old frame")
+    (out.parent / "spin_notes.png").write_bytes(b"not a frame")
+    (out.parent / "other_0007.png").write_bytes(b"another turntable")
+    res = run_vkenv("render", "--size", "24x18", "--turntable", "4", "-o", out)
+    assert res.returncode == 0, res.stderr
+    names = sorted(p.name for p in out.parent.iterdir())
+    assert names == ["other_0007.png", "spin_0000.png", "spin_0001.png", "spin_0002.png",
+                     "spin_0003.png", "spin_notes.png"]  # fmt: skip
+    assert all((out.parent / f"spin_{i:04d}.png").read_bytes()[:4] == b"\x89PNG" for i in range(4))
+    assert "removed 2 frames of an older turntable" in res.stderr
+
+
+@pytest.mark.parametrize("given", ["sky.png", "./sky.png", "link.png"])
+def test_an_output_that_is_an_input_is_refused_and_kept(tmp_path, given):
+    """`--env sky.png -o sky.png` overwrote the sky with its own picture; through another
+    spelling or a hard link it is the same file."""
+    Image.new("RGB", (64, 32), (40, 80, 160)).save(tmp_path / "sky.png")
+    os.link(tmp_path / "sky.png", tmp_path / "link.png")
+    before = (tmp_path / "sky.png").read_bytes()
+    res = run_vkenv("render", "--env", "sky.png", "--size", "16x12", "-o", given, cwd=tmp_path)
+    assert res.returncode == 1 and "is an input of this render" in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert (tmp_path / "sky.png").read_bytes() == before

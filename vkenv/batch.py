@@ -49,6 +49,7 @@ from .scene import (
     Environment,
     Scene,
     default_scene,
+    input_files,
     load_scene,
     parse_material,
     read_toml,
@@ -185,22 +186,10 @@ def sweep_from_dict(data: dict, origin: str = "<sweep>", base: Path | None = Non
 
 
 def _input_files(scenes: Sequence[Scene]) -> list[tuple[str, str]]:
-    """(path, content digest) of every file the scenes read (environment images, face
-    folders and patterns, KTX2 files, meshes): a frame depends on what the files hold,
-    so a file changed between two runs makes another sweep (the resumed run mixed old
-    and new frames)."""
-    paths: set[Path] = set()
-    for sc in scenes:
-        sources = sc.environment.source
-        for src in (sources,) if isinstance(sources, str) else sources:
-            if "{face}" in src:
-                p = Path(src)
-                paths.update(p.parent.glob(p.name.replace("{face}", "*")))
-            elif Path(src).is_dir():
-                paths.update(q for q in Path(src).iterdir() if q.is_file())
-            elif Path(src).is_file():
-                paths.add(Path(src))
-        paths.update(Path(o.mesh) for o in sc.objects if o.mesh and Path(o.mesh).is_file())
+    """(path, content digest) of every file the scenes read (`vkenv.scene.input_files`):
+    a frame depends on what the files hold, so a file changed between two runs makes
+    another sweep (the resumed run mixed old and new frames)."""
+    paths = {p for sc in scenes for p in input_files(sc)}
     return [(str(p), _file_digest(p)) for p in sorted(paths)]
 
 

@@ -479,6 +479,24 @@ def scene_from_dict(
     )
 
 
+def input_files(scene: Scene) -> list[Path]:
+    """The files ``scene`` reads: environment images, the files of a face folder or
+    pattern, a KTX2 file, meshes (for refusing an output that would overwrite one, and for
+    a batch's digest of what its frames depend on)."""
+    paths: set[Path] = set()
+    sources = scene.environment.source
+    for src in (sources,) if isinstance(sources, str) else sources:
+        p = Path(src)
+        if "{face}" in src:
+            paths.update(q for q in p.parent.glob(p.name.replace("{face}", "*")) if q.is_file())
+        elif p.is_dir():
+            paths.update(q for q in p.iterdir() if q.is_file())
+        elif p.is_file():
+            paths.add(p)
+    paths.update(Path(o.mesh) for o in scene.objects if o.mesh and Path(o.mesh).is_file())
+    return sorted(paths)
+
+
 MAX_TOML_BYTES = 16 * 2**20
 
 

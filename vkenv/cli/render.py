@@ -40,6 +40,24 @@ def _check_output(path: Path, turntable: int | None) -> None:
         )
 
 
+def _check_not_an_input(out: Path, scene: Any, args: argparse.Namespace) -> None:
+    """Refuse an output that is one of the files the render reads (the scene file, an
+    environment image, a mesh): it would be overwritten with the picture made from it."""
+    from ..scene import input_files
+
+    inputs = input_files(scene) + ([Path(args.scene)] if args.scene else [])
+    if args.turntable and out.suffix.lower() not in ANIMATED_SUFFIXES:
+        # numbered frames beside the name: the ones this turntable writes
+        names = {f"{out.stem}_{i:04d}{out.suffix}" for i in range(args.turntable)}
+        targets = [out.with_name(n) for n in names]
+    else:
+        targets = [out]
+    for t in targets:
+        for p in inputs:
+            if t.exists() and p.exists() and os.path.samefile(t, p):
+                raise ImageError(f"{t}: is an input of this render ({p}); write elsewhere")
+
+
 def write_animation(path: Path, frames: list[Any], fps: float) -> None:
     """An animated GIF or WebP of ``frames`` ((H, W, 3) uint8 sRGB). The GIF shares one
     palette over every frame (chosen from all of them) with Floyd-Steinberg dithering, so
@@ -130,7 +148,27 @@ def _turntable(renderer: Any, path: Path, n: int, args: argparse.Namespace) -> l
     if animated:
         atomic_write(path, lambda p: write_animation(p, frames, args.fps))
         return [path]
+    _remove_stale_frames(path, writer.written)
     return writer.written
+
+
+def _remove_stale_frames(path: Path, written: list[Path]) -> None:
+    """Frames of an older, longer turntable of the same name (``x_0040.png`` beside a new
+    one of 40 frames) would be read as part of the new one: they go, once the new frames
+    have landed."""
+    import re
+
+    pattern = re.compile(rf"{re.escape(path.stem)}_\d{{4,}}{re.escape(path.suffix)}")
+    keep = {p.name for p in written}
+    stale = [
+        p
+        for p in (path.parent if str(path.parent) else Path(".")).iterdir()
+        if pattern.fullmatch(p.name) and p.name not in keep and p.is_file()
+    ]
+    for p in stale:
+        p.unlink(missing_ok=True)
+    if stale:
+        print(f"vkenv: note: removed {len(stale)} frames of an older turntable", file=sys.stderr)
 
 
 def add_output_flags(p: Any) -> None:
@@ -231,6 +269,7 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
 
     if not to_stdout:
         _check_output(out, args.turntable)
+        _check_not_an_input(out, scene, args)
     aovs = _aov_names(args.aov, out, args.turntable)
     float_output = out.suffix.lower() in FLOAT_OUTPUT_SUFFIXES
     t0 = time.perf_counter()
