@@ -157,3 +157,40 @@ def test_the_capture_point_defaults_to_the_box_centre():
     e = Environment(box_min=(-1, 0, -2), box_max=(3, 2, 2))
     assert e.box == ((-1, 0, -2), (3, 2, 2), (1.0, 1.0, 0.0))
     assert Environment().box is None
+
+
+@pytest.mark.vulkan
+def test_a_lookup_from_a_point_outside_the_box_looks_from_where_it_is(ctx):
+    """A sphere that pokes out of the box through +X, seen by an eye outside the box: the
+    direction every model reads (the direction AOV) is box_project's, inside the box and
+    out of it (where the ray's exit lies behind the point and t is clamped at 0: the
+    point looks from where it is). Nothing checked a point outside the box before."""
+    center, radius = (2.2, 0.6, 0.5), 0.9  # x up to 3.1, the box's side at 2.5
+    scene = scene_from_dict(
+        {
+            "camera": {"eye": [1.5, 1.0, 7.0], "target": list(center), "fov_y": 30},
+            "environment": {"source": "sky", "size": 16, "box_min": list(BOX[0]),
+                            "box_max": list(BOX[1]), "capture": list(CAPTURE)},
+            "render": {"width": 96, "height": 96, "samples": 1},
+            "objects": [{"shape": "sphere", "segments": 256, "position": list(center),
+                         "scale": radius}],
+        }
+    )  # fmt: skip
+    w, h = scene.render.width, scene.render.height
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        got = r.aovs(("direction",))["direction"].astype(np.float64)
+    hit, ndv, refl, rays = trace_sphere(scene.camera, w, h, center, radius)
+    eye = np.asarray(scene.camera.eye, float)
+    oc = eye - np.asarray(center)
+    b = rays @ oc
+    t = -b - np.sqrt(np.maximum(b * b - (oc @ oc - radius**2), 0))
+    p = eye + t[..., None] * rays
+    want = box_project(p, refl, *BOX, CAPTURE)
+    want /= np.linalg.norm(want, axis=-1, keepdims=True)
+    outside = hit & (ndv > 0.3) & (p[..., 0] > BOX[1][0] + 0.05)
+    inside = hit & (ndv > 0.3) & (p[..., 0] < BOX[1][0] - 0.05)
+    assert outside.sum() > 100 and inside.sum() > 100
+    cos = np.sum(got * want, axis=-1)
+    # the 256-segment sphere's normals against the exact sphere's: within half a degree
+    assert cos[outside].min() > np.cos(np.radians(0.5)), cos[outside].min()
+    assert cos[inside].min() > np.cos(np.radians(0.5)), cos[inside].min()

@@ -113,3 +113,41 @@ def test_the_command_line_refuses_with_one_line(tmp_path):
     assert not list(tmp_path.iterdir())
     res = run_vkenv("render", "--memory-budget", "lots", "-o", tmp_path / "x.png")
     assert res.returncode == 1 and "--memory-budget: 'lots' is not a size" in res.stderr
+
+
+def test_the_device_budget_is_its_share_of_the_largest_heap(monkeypatch):
+    """Half the heap by default; VKENV_DEVICE_BUDGET as bytes or a share of the heap (not
+    of the host's memory). Nothing held the share before."""
+    from vkenv.budget import DEVICE_ENV, device_budget
+
+    monkeypatch.delenv(DEVICE_ENV, raising=False)
+    assert device_budget(8 * 2**30) == (4 * 2**30, "half the device's largest heap")
+    monkeypatch.setenv(DEVICE_ENV, "25%")
+    assert device_budget(8 * 2**30)[0] == 2 * 2**30
+    monkeypatch.setenv(DEVICE_ENV, "300M")
+    assert device_budget(8 * 2**30)[0] == 300 * 2**20
+
+
+@pytest.mark.vulkan
+def test_a_target_over_the_devices_share_is_refused_before_allocation(ctx, monkeypatch):
+    """A heap of 1.5 times what the picture's target needs: refused under the default half
+    (nothing left allocated), made under a 100% share."""
+    from dataclasses import replace
+
+    from vkenv import Renderer, default_scene
+    from vkenv.budget import DEVICE_ENV
+    from vkenv.errors import GpuError
+
+    scene = default_scene()
+    # a target far bigger than the cube, so the cube's own check passes on the same heap
+    scene = replace(scene, render=replace(scene.render, width=2048, height=1536, samples=1))
+    with Renderer(scene, context=ctx) as r:
+        need = r.plan.target_bytes
+    monkeypatch.setattr(ctx, "largest_heap", lambda: int(need * 1.5))
+    before = ctx.content_bytes()
+    monkeypatch.delenv(DEVICE_ENV, raising=False)
+    with pytest.raises(GpuError, match="half the device's largest heap"):
+        Renderer(scene, context=ctx)
+    assert ctx.content_bytes() == before
+    monkeypatch.setenv(DEVICE_ENV, "100%")
+    Renderer(scene, context=ctx).close()

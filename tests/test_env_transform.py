@@ -192,3 +192,17 @@ def test_the_gl_comparison_refuses_a_turned_environment():
     sc = scene_from_dict({"environment": {"rotation": [10, 0, 0]}})
     with pytest.raises(GpuError, match=r"environment\.rotation"):
         GLRenderer(sc)
+
+
+@pytest.mark.vulkan
+def test_mirror_flips_the_file_and_the_rotation_then_turns_it(ctx, tmp_path, image):
+    """Mirror and yaw together: the file is flipped first (the mirror is the data's), then
+    the flipped sky is turned by the yaw in the world; the other order is the flipped
+    file turned the other way (the two do not commute), which nothing checked."""
+    path = _equirect(tmp_path, "e.hdr", image)
+    both = _render(ctx, path, mirror=True, rotation=[90, 0, 0])
+    flipped = image[:, ::-1]
+    right = _render(ctx, _equirect(tmp_path, "fr.hdr", np.roll(flipped, -32, axis=1)))
+    wrong = _render(ctx, _equirect(tmp_path, "fw.hdr", np.roll(flipped, 32, axis=1)))
+    assert np.abs(both - right).max() / right.mean() < 1e-3
+    assert np.abs(both - wrong).max() / wrong.mean() > 0.1

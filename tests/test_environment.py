@@ -163,6 +163,48 @@ def test_the_crosses_are_seamless_in_vkenvs_face_convention():
         assert np.abs(img[y, n : 2 * n] - img[y - 1, n : 2 * n]).max() <= 2 * step + 2
 
 
+def _folded_vertical_cross(n):
+    """A 3n x 4n vertical cross made by folding paper, not from vkenv's layout table: the
+    cross lies on the plane z = 1 with the middle cell the +Z face (Vulkan's table: s
+    along +x, t along -y); every other cell is turned 90 degrees about the edge it shares
+    with its neighbour towards the middle, and the bottom cell once more, onto z = -1.
+    Each pixel holds the direction it folds onto, as (H, W, 3) float."""
+    y, x = np.mgrid[0 : 4 * n, 0 : 3 * n] + 0.5
+    u, v = (x - 1.5 * n) / (n / 2), (y - 1.5 * n) / (n / 2)  # the middle cell is [-1, 1]^2
+    col, row = (x // n).astype(int), (y // n).astype(int)
+    d = np.zeros((4 * n, 3 * n, 3))
+    middle = (row == 1) & (col == 1)
+    d[middle] = np.stack([u, -v, np.ones_like(u)], -1)[middle]
+    right, left = (row == 1) & (col == 2), (row == 1) & (col == 0)
+    d[right] = np.stack([np.ones_like(u), -v, 2 - u], -1)[right]  # about x = 1, z = 1
+    d[left] = np.stack([-np.ones_like(u), -v, 2 + u], -1)[left]  # about x = -1, z = 1
+    top, below = (row == 0) & (col == 1), (row == 2) & (col == 1)
+    d[top] = np.stack([u, np.ones_like(u), 2 + v], -1)[top]  # about y = 1, z = 1
+    d[below] = np.stack([u, -np.ones_like(u), 2 - v], -1)[below]  # about y = -1, z = 1
+    last = (row == 3) & (col == 1)  # on from -Y about y = -1, z = -1
+    d[last] = np.stack([u, v - 4, -np.ones_like(u)], -1)[last]
+    cells = middle | right | left | top | below | last
+    return d / np.where(cells, np.linalg.norm(d, axis=-1), 1)[..., None], cells
+
+
+def test_a_vertical_cross_folded_by_hand_reads_as_the_cube_it_folds_into():
+    """Each face of a vertical cross against an independently made one: the cross is
+    folded by hand (`_folded_vertical_cross`) and filled with a smooth colour of the
+    direction each pixel folds onto; every face vkenv reads from it holds, at each texel,
+    the colour of that texel's own direction. A face turned or mirrored by the layout
+    table (the -Z cell, upside down in a vertical cross, is the usual slip) fails."""
+    from vkenv.cubemap import face_texel_directions
+    from vkenv.environment import load_environment
+
+    n = 16
+    dirs, cells = _folded_vertical_cross(n)
+    colour = np.where(cells[..., None], 0.5 + 0.45 * dirs, 0.0).astype(np.float32)
+    faces = load_environment(colour).faces[..., :3]
+    want = 0.5 + 0.45 * face_texel_directions(n)
+    for f in range(6):
+        assert np.abs(faces[f] - want[f]).max() < 1e-6, f
+
+
 def test_other_aspects_are_refused_naming_the_layouts():
     from vkenv.environment import split_layout
 

@@ -86,3 +86,60 @@ def test_bake_writes_what_the_renderer_reads(tmp_path):
     b = run_vkenv("render", "--env-size", "32", *args, "-o", tmp_path / "b.png")
     assert a.returncode == 0 and b.returncode == 0, a.stderr + b.stderr
     assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+
+
+def _read_dfd(raw: bytes) -> dict:
+    """The basic data format descriptor of a KTX2 file, read by the Khronos Data Format
+    specification's layout (not vkenv's writer): what an independent reader trusts."""
+    import struct
+
+    vk_format = struct.unpack_from("<I", raw, 12)[0]
+    dfd_offset, dfd_length = struct.unpack_from("<2I", raw, 12 + 36)
+    total = struct.unpack_from("<I", raw, dfd_offset)[0]
+    word0, word1 = struct.unpack_from("<2I", raw, dfd_offset + 4)
+    block = raw[dfd_offset + 4 :]
+    model, primaries, transfer, flags = block[8:12]
+    samples = []
+    for i in range(((word1 >> 16) - 24) // 16):
+        bit_offset, bit_length, channel = struct.unpack_from("<HBB", block, 24 + 16 * i)
+        samples.append({"offset": bit_offset, "length": bit_length + 1,
+                        "channel": channel & 0xF, "qualifiers": channel >> 4})  # fmt: skip
+    return {
+        "vk_format": vk_format, "total": total, "length": dfd_length,
+        "vendor": word0 & 0x1FFFF, "type": word0 >> 17, "version": word1 & 0xFFFF,
+        "block": word1 >> 16, "model": model, "primaries": primaries,
+        "transfer": transfer, "flags": flags, "plane0": block[16], "samples": samples,
+    }  # fmt: skip
+
+
+KTX2_FORMATS = [
+    ("rgba8", np.uint8),
+    ("rgba8-srgb", np.uint8),
+    ("rgba16f", np.float16),
+    ("rgba32f", np.float32),
+]
+
+
+@pytest.mark.parametrize("fmt, dtype", KTX2_FORMATS)
+def test_a_written_ktx2_declares_the_transfer_its_format_has(tmp_path, fmt, dtype):
+    """By the KTX2 specification's rules: an _SRGB vkFormat declares the sRGB transfer
+    (KHR_DF_TRANSFER_SRGB, 2) with a linear alpha sample, every other format linear (1);
+    float samples are float and signed of the format's width; the block sizes add up.
+    A reader that trusts the descriptor would decode a wrong transfer twice."""
+    levels = [np.zeros((6, 4, 4, 4), dtype), np.zeros((6, 2, 2, 4), dtype)]
+    write_cube(tmp_path / "c.ktx2", levels, fmt)
+    d = _read_dfd((tmp_path / "c.ktx2").read_bytes())
+    srgb = d["vk_format"] == 43
+    assert srgb == (fmt == "rgba8-srgb")
+    assert d["transfer"] == (2 if srgb else 1), d
+    assert (d["vendor"], d["type"], d["version"], d["model"], d["primaries"]) == (0, 0, 2, 1, 1)
+    assert d["block"] == 24 + 16 * 4 and d["total"] == d["length"] == 4 + d["block"]
+    size = np.dtype(dtype).itemsize
+    assert d["plane0"] == 4 * size
+    assert [s["channel"] for s in d["samples"]] == [0, 1, 2, 15]
+    for k, s in enumerate(d["samples"]):
+        assert s["offset"] == 8 * size * k and s["length"] == 8 * size
+        if dtype == np.uint8:  # sRGB: only alpha linear (qualifier bit 0x1 of the nibble)
+            assert s["qualifiers"] == (0x1 if srgb and s["channel"] == 15 else 0), s
+        else:  # float and signed
+            assert s["qualifiers"] == 0xC, s

@@ -325,6 +325,91 @@ MUTANTS = (
         "    if not world_maps:\n        lookup[:3, :3]",
         "    if True:\n        lookup[:3, :3]",
     ),
+    # -- inputs people bring (issue 21's blind spots) -------------------------------------
+    Mutant(
+        "box projection from outside the box",
+        "shaders/glsl/frame.glsl",
+        "float t = max(min(min(far_t.x, far_t.y), far_t.z), 0.0);",
+        "float t = min(min(far_t.x, far_t.y), far_t.z);",
+    ),
+    Mutant(
+        "mirror before the rotation",
+        "vkenv/transforms.py",
+        "m = np.diag([-1.0, 1.0, 1.0]) @ m",
+        "m = m @ np.diag([-1.0, 1.0, 1.0])",
+    ),
+    Mutant(
+        "device budget's share",
+        "vkenv/budget.py",
+        "return int(heap * DEFAULT_SHARE), \"half the device's largest heap\"",
+        "return int(heap), \"half the device's largest heap\"",
+    ),
+    Mutant(
+        "KTX2 declares a linear transfer",
+        "vkenv/ktx2.py",
+        "2 if srgb else 1,  # transfer: sRGB or linear",
+        "1,  # transfer: sRGB or linear",
+    ),
+    Mutant(
+        "vertical cross -Z upright",
+        "vkenv/environment.py",
+        "(1, 1, 0), (3, 1, 2)),",
+        "(1, 1, 0), (3, 1, 0)),",
+    ),
+    Mutant(
+        "crease angle halved",
+        "vkenv/geometry.py",
+        "cos_limit = np.cos(np.radians(angle))",
+        "cos_limit = np.cos(np.radians(angle / 2))",
+    ),
+    Mutant(
+        "16-bit grey clipped",
+        "vkenv/images.py",
+        'WIDE_MODES = {"I;16": 65535,',
+        'WIDE_MODES = {"I;16": 255,',
+    ),
+    Mutant(
+        "every bright area a light",
+        "vkenv/ggx.py",
+        "if area[r] <= source_sr and total + counts[r] <= limit:",
+        "if total + counts[r] <= limit:",
+    ),
+    Mutant(
+        "lights not counted as work",
+        "vkenv/renderer.py",
+        "+ (lights if MATERIAL_MODELS[o.material.model].prefiltered else 0)",
+        "+ 0",
+    ),
+    Mutant(
+        "a swallowed signal stays lost",
+        "vkenv/signals.py",
+        "if isinstance(exc, Interrupted) and seen:",
+        "if False:",
+    ),
+    Mutant(
+        "a dead worker unseen",
+        "vkenv/batch.py",
+        "dead = [p for p in procs if p.exitcode not in (None, 0)]",
+        "dead = []",
+    ),
+    Mutant(
+        "a sweep's files not in its digest",
+        "vkenv/batch.py",
+        "described = repr((scenes, tuple(aovs), _input_files(scenes))).encode()",
+        "described = repr((scenes, tuple(aovs))).encode()",
+    ),
+    Mutant(
+        "the frame limit after the cameras",
+        "vkenv/batch.py",
+        "    too_many(n * len(elevations), \"orbit\")\n",
+        "\n",
+    ),
+    Mutant(
+        "the command pool shared unlocked",
+        "vkenv/gpu/commands.py",
+        "with ctx.exclusive():  # the pool is the context's, shared by threads",
+        "if True:  # the pool is the context's, shared by threads",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(
