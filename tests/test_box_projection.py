@@ -58,12 +58,24 @@ def room_scene(pattern, capture=CAPTURE, background=True):
 
 
 @pytest.mark.vulkan
-def test_mirror_sphere_and_skybox_in_a_box_match_a_ray_tracer(render, tmp_path):
+@pytest.mark.parametrize(
+    "transform",
+    [{}, {"intensity": 0.3}, {"rotation": [90.0, 0.0, 0.0], "mirror": True}],
+    ids=["plain", "dimmed", "turned-mirrored"],
+)
+def test_mirror_sphere_and_skybox_in_a_box_match_a_ray_tracer(render, tmp_path, transform):
     """Every lookup is the ray's exit from the box seen from the capture point: within
-    2/255 of the CPU ray tracer where the mirror reads level 0, and on the skybox."""
+    2/255 of the CPU ray tracer where the mirror reads level 0, and on the skybox; dimmed,
+    and with the environment's data turned a quarter and mirrored (the box stays in the
+    world: the data is read at the transform of the box-projected direction)."""
+    from dataclasses import replace
+
+    from vkenv.transforms import environment_matrix
+
     n = 32
     pattern, faces = random_faces(tmp_path, n)
     scene = room_scene(pattern)
+    scene = replace(scene, environment=replace(scene.environment, **transform))
     w, h = scene.render.width, scene.render.height
     img = render(scene)
     hit, ndv, r, _ = trace_sphere(scene.camera, w, h, CENTER, RADIUS)
@@ -77,8 +89,9 @@ def test_mirror_sphere_and_skybox_in_a_box_match_a_ray_tracer(render, tmp_path):
         box_project(p, r, *BOX, CAPTURE),
         box_project(np.broadcast_to(eye, rays.shape), rays, *BOX, CAPTURE),
     )
-    lin = srgb_to_linear(faces / 255.0)
-    ref8 = np.round(linear_to_srgb(sample_cube_bilinear(lin, dirs)) * 255).astype(np.int32)
+    lin = srgb_to_linear(faces / 255.0) * transform.get("intensity", 1.0)
+    data = dirs @ environment_matrix(scene.environment).T
+    ref8 = np.round(linear_to_srgb(sample_cube_bilinear(lin, data)) * 255).astype(np.int32)
     diff = np.abs(img[..., :3].astype(np.int32) - ref8).max(axis=-1)
     core = hit & (ndv > 0.5) & ~near_corner(dirs, n)
     # where the skybox's lookup turns by more than ~0.7 texel a pixel (the floor just under
@@ -107,9 +120,8 @@ def test_mirror_sphere_and_skybox_in_a_box_match_a_ray_tracer(render, tmp_path):
         )
         pytest.fail(f"max diff core {diff[core].max()}, sky {diff[sky].max()}: {folder}")
     # and the correction matters here: the distant lookup differs by far more
-    far = np.round(
-        linear_to_srgb(sample_cube_bilinear(lin, np.where(hit[..., None], r, rays))) * 255
-    )
+    far_dirs = np.where(hit[..., None], r, rays) @ environment_matrix(scene.environment).T
+    far = np.round(linear_to_srgb(sample_cube_bilinear(lin, far_dirs)) * 255)
     assert np.abs(far - ref8).max(axis=-1)[core].mean() > 10
 
 

@@ -155,22 +155,27 @@ def test_spin_keeps_camera_and_environment_still(ctx):
 
 
 @pytest.mark.vulkan
-def test_accuracy_references_follow_the_turned_environment(ctx):
-    """The ground truth reads the same turned data as the render: the prefiltered map is as
-    close to it with a turned, mirrored, scaled environment as without."""
+@pytest.mark.parametrize(
+    "source, method",
+    [("sky", "prefiltered"), ("suns", "prefiltered-sun"), ("studio", "prefiltered-sun")],
+)
+def test_accuracy_references_follow_the_turned_environment(ctx, source, method):
+    """The ground truth reads the same turned data as the render: the prefiltered map (and
+    with HDR skies the suns split off per pixel) is as close to it with a turned,
+    mirrored, scaled environment as without."""
     from vkenv.accuracy import default_methods, run_accuracy
 
     def worst(**env):
         sc = scene_from_dict(
             {
                 "camera": {"eye": [0, 0.3, 3.2]},
-                "environment": {"source": "sky", "size": 64, **env},
+                "environment": {"source": source, "size": 64, **env},
                 "objects": [{"shape": "sphere"}],
             }
         )
         rows, _ = run_accuracy(
             sc,
-            methods=default_methods(("prefiltered",), prefilter_samples=(64,)),
+            methods=default_methods((method,), prefilter_samples=(64,)),
             roughness=(0.3,),
             size=32,
             reference_samples=2048,
@@ -181,7 +186,10 @@ def test_accuracy_references_follow_the_turned_environment(ctx):
 
     plain = worst()
     turned = worst(rotation=[37, 20, 0], mirror=True, intensity=3.0)
-    assert turned[0] < max(2 * plain[0], 0.03) and turned[1] < 1.5 * plain[1] + 0.02
+    dimmed = worst(rotation=[-120, 0, 15], up="+z", intensity=0.2)
+    for other in (turned, dimmed):
+        assert other[0] < max(2 * plain[0], 0.03), (plain, other)
+        assert other[1] < 1.5 * plain[1] + 0.02, (plain, other)
 
 
 @pytest.mark.opengl
