@@ -157,18 +157,19 @@ def test_crease_normals_at_a_cone_apex_of_20000_faces_stay_in_memory():
 
 
 def test_the_crease_rule_where_smooth_and_sharp_faces_meet():
-    """One vertex shared by a gently folded strip (faces 10° apart: smooth) and a wall at
-    90° to them (sharp). Each corner averages the faces within 30° of its own face:
-    the strip's corners the strip's faces (area-weighted), the wall's its own, and no
-    corner of the one takes the other's normal. Known truth worked by hand."""
+    """One vertex shared by a folded strip (faces 20° apart: within the 30° crease angle,
+    so smooth, but not within half of it) and a wall at 90° to them (sharp). Each corner
+    averages the faces within 30° of its own face: the strip's corners the strip's faces
+    (area-weighted), the wall's its own, and no corner of the one takes the other's
+    normal. Known truth worked by hand."""
     from vkenv.geometry import crease_normals
 
     def unit(v):
         v = np.asarray(v, float)
         return v / np.linalg.norm(v)
 
-    t = np.radians(10.0)
-    # vertex 0 at the origin; the strip's two faces tilt +-5 degrees about the x axis
+    t = np.radians(20.0)
+    # vertex 0 at the origin; the strip's two faces tilt +-10 degrees about the x axis
     pos = np.array(
         [
             [0, 0, 0],

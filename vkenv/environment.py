@@ -488,12 +488,13 @@ class ImageFileSource(EnvironmentSource):
         # decoding and what is made of it, against the budget before any pixel is decoded
         w, h = image_size(path)
         hdr = path.suffix.lower() in HDR_SUFFIXES
-        then = (
-            budget.equirect_cube_bytes(w, h, size, hdr)
+        decoded = budget.image_bytes(w, h, hdr)
+        need = (
+            # the conversion's estimate holds the decoded image (measured 62 bytes a pixel)
+            max(decoded, budget.equirect_cube_bytes(w, h, size, hdr))
             if w == 2 * h
-            else w * h * (16 if hdr else 4) + budget.cube_upload_bytes(max(w, h) // 3, 8)
+            else decoded + w * h * (16 if hdr else 4) + budget.cube_upload_bytes(max(w, h) // 3, 8)
         )
-        need = budget.image_bytes(w, h, hdr) + then
         budget.check(str(path), need, f"a {w}x{h} environment image")
         return split_layout(read_image(path), path.name, size)
 
