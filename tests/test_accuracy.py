@@ -574,3 +574,31 @@ def test_a_frame_that_sums_many_lights_is_drawn_in_bands(ctx):
     assert lights == 652
     per_band = SUBMIT_WORK // (sc.render.width * (1 + lights))
     assert len(bands) == -(-sc.render.height // per_band), (len(bands), per_band)
+
+
+@pytest.mark.parametrize("source", ["sky-hdr", "suns", "studio"])
+def test_a_mirror_with_the_suns_split_off_reads_the_environment_itself(ctx, source):
+    """At roughness 0 the split-off suns come back as the bilinear field at R, so the
+    picture is the environment's level 0, as the unsplit prefiltered map's level 0 gives
+    it. At alpha 0 exactly the near quadrature divided 0 by 0: every sun's reflection was
+    NaN (81 pixels of a sky-hdr sphere, 357 of the suns', drawn black)."""
+    from dataclasses import replace
+
+    from vkenv import Renderer
+
+    sc = sphere(source, 128)
+    sc = replace(sc, render=replace(sc.render, width=96, height=96, samples=1))
+    pics = {}
+    for split in ("sun", "fis"):
+        mat = replace(sc.objects[0].material, model="prefiltered", roughness=0.0)
+        s = replace(
+            sc,
+            environment=replace(sc.environment, prefilter=split),
+            objects=(replace(sc.objects[0], material=mat),),
+        )
+        with Renderer(s, context=ctx, float_output=True) as r:
+            pics[split] = r.render()[..., :3].astype(np.float64)
+    assert not np.isnan(pics["sun"]).any()
+    err = np.abs(pics["sun"] - pics["fis"]).sum() / pics["fis"].sum()
+    # measured below 1e-3: the smooth part plus the field at R, in half floats
+    assert err < 0.01, err

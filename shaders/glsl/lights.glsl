@@ -220,6 +220,9 @@ vec3 bright_near(vec3 R, float alpha, float core) {
 // order) is exact; between 0.8 and 1.2 texels the two are blended.
 vec3 bright_sources_at(vec3 R, float alpha, float face_size) {
     R = normalize(R);
+    // a mirror (roughness 0) as a lobe far narrower than any texel: at alpha 0 exactly the
+    // near quadrature's band masses are 0 / 0, and every sun's reflection came out NaN
+    alpha = max(alpha, 1e-4);
     float texel = 1.5707963 / face_size;  // a texel's angle at the face centre
     float h = 2.0 / face_size;            // a texel's width in face coordinates
     float t = smoothstep(0.8, 1.2, 2.0 * alpha / texel);
