@@ -228,3 +228,75 @@ def test_a_bad_mesh_file_is_one_line(tmp_path, obj, words):
     res = run_vkenv("render", "s.toml", "--size", "16x12", "-o", "x.png", cwd=tmp_path)
     _refused(res, *words)
     assert not (tmp_path / "x.png").exists()
+
+
+# -- fuzz: every reader on damaged files ---------------------------------------------------
+
+
+def _valid_files(tmp_path):
+    """One small valid file for each reader."""
+    import numpy as np
+    from PIL import Image
+
+    from vkenv.images import encode_rgbe, write_float
+    from vkenv.ktx2 import write_cube
+
+    rng = np.random.default_rng(21)
+    Image.fromarray(rng.integers(0, 255, (8, 16, 3), dtype=np.uint8)).save(tmp_path / "a.png")
+    write_float(tmp_path / "a.exr", rng.random((8, 16, 3)).astype(np.float32))
+    (tmp_path / "a.hdr").write_bytes(encode_rgbe(rng.random((8, 16, 3)).astype(np.float32)))
+    write_cube(tmp_path / "a.ktx2", [rng.random((6, 4, 4, 4)).astype(np.float16)], "rgba16f")
+    (tmp_path / "a.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 3 4\n")
+    (tmp_path / "a.toml").write_text(
+        "[camera]\neye = [0, 0.5, 3]\n[environment]\nsource = 'sky'\nsize = 8\n"
+        "[[objects]]\nshape = 'sphere'\n[objects.material]\nmodel = 'lod'\nlod = 1\n"
+    )
+    (tmp_path / "s.toml").write_text("[cameras]\norbit = 3\n[[materials]]\nmodel = 'mirror'\n")
+
+
+def _readers():
+    from vkenv.batch import load_sweep
+    from vkenv.geometry import load_mesh
+    from vkenv.images import read_image
+    from vkenv.ktx2 import read_cube
+    from vkenv.scene import load_scene
+
+    return {
+        "a.png": read_image,
+        "a.exr": read_image,
+        "a.hdr": read_image,
+        "a.ktx2": read_cube,
+        "a.obj": load_mesh,
+        "a.toml": load_scene,
+        "s.toml": load_sweep,
+    }
+
+
+@pytest.mark.parametrize("name", list(_readers()))
+def test_every_reader_on_damaged_files_reads_or_refuses_in_one_line(tmp_path, name):
+    """Each file cut short at 12 points and with bytes flipped in 24 ways (seeded): the
+    reader returns or raises vkenv's own error, one line naming the file; never another
+    exception, never a traceback."""
+    import random
+
+    from vkenv.errors import VkenvError
+
+    _valid_files(tmp_path)
+    reader = _readers()[name]
+    good = (tmp_path / name).read_bytes()
+    reader(tmp_path / name)  # the valid file reads
+    rng = random.Random(name)
+    damaged = [good[: rng.randrange(len(good))] for _ in range(12)]
+    for _ in range(24):
+        b = bytearray(good)
+        for _ in range(rng.choice((1, 3, 8))):
+            b[rng.randrange(len(b))] = rng.randrange(256)
+        damaged.append(bytes(b))
+    bad = tmp_path / f"bad{name[1:]}" if not name.startswith("s.") else tmp_path / "bad_s.toml"
+    for data in damaged:
+        bad.write_bytes(data)
+        try:
+            reader(bad)
+        except VkenvError as exc:
+            text = str(exc)
+            assert "\n" not in text and bad.name in text, text
