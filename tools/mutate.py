@@ -410,6 +410,12 @@ MUTANTS = (
         "with ctx.exclusive():  # the pool is the context's, shared by threads",
         "if True:  # the pool is the context's, shared by threads",
     ),
+    Mutant(
+        "a mirror's suns at alpha 0",
+        "shaders/glsl/lights.glsl",
+        "    alpha = max(alpha, 1e-4);\n",
+        "\n",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(
