@@ -261,3 +261,24 @@ def test_box_project_is_compiled_in_only_where_a_lookup_is_box_projected(env, re
     two = [{}, {"shape": "cube", "position": [2, 0, 0]}]
     p = prepare(scene(two, env, render))
     assert all(o.constants[5] == int(boxed) for o in p.objects)
+
+
+@pytest.mark.vulkan
+def test_the_plan_says_how_many_lights_the_split_makes(ctx):
+    """`vkenv plan` said "up to 65536" bright texels; now what the split makes of the
+    environment: for faces on the host the same count the renderer's split gives."""
+    from dataclasses import replace
+
+    from vkenv import Renderer, default_scene
+
+    sc = default_scene()
+    env = replace(sc.environment, source="studio", size=64, prefilter="sun")
+    rough = [replace(o.material, model="prefiltered", roughness=0.3) for o in sc.objects]
+    objs = tuple(replace(o, material=m) for o, m in zip(sc.objects, rough, strict=True))
+    sc = replace(sc, environment=env, objects=objs)
+    sc = replace(sc, render=replace(sc.render, width=32, height=24))
+    with Renderer(sc, context=ctx) as r:
+        item = next(i for i in r.plan.items if i.name.startswith("light list"))
+        split = r.prefiltered.sun_split
+    assert f"here {split.describe()}" in item.why, (item.why, split.describe())
+    assert split.left > 0 and "larger bright areas left" in item.why

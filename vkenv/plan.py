@@ -308,17 +308,22 @@ def _lights_item(scene: Scene, env: HostEnvironment, size: int, prefiltered: boo
         )
         counted = _split_of(env, size)
         if counted is not None:
-            why += f"; here {counted.describe()}"
+            about = "about " if env.equirect else ""
+            why += f"; here {about}{counted.describe()}"
     return Item("light list (storage buffer)", True, why, lights.buffer_bytes(rows))
 
 
 def _split_of(env: HostEnvironment, size: int) -> SunSplit | None:
-    """What `vkenv.ggx.split_sun` makes of the environment, where its faces are on the host
-    at the cube's size (an equirect is made into faces on the GPU: None)."""
-    from .envdata import CubeFaces
+    """What `vkenv.ggx.split_sun` makes of the environment: of its faces where they are on
+    the host at the cube's size; of an equirect's conversion on the CPU up to 512² faces
+    (the GPU's differs in the last bits, so texels at the threshold may differ); else
+    None."""
+    from .envdata import CubeFaces, Equirect, equirect_faces
     from .ggx import split_sun
 
     data = env.data
+    if isinstance(data, Equirect) and size <= 512:
+        data = equirect_faces(data, size)
     if not isinstance(data, CubeFaces) or data.size != size:
         return None
     faces = np.asarray(data.faces, np.float32)
