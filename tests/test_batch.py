@@ -284,13 +284,20 @@ def test_a_batch_whose_worker_dies_stops_with_one_line_and_resumes(tmp_path):
            "--workers", "2", "--chunk", "1"]  # fmt: skip
     env = {**os.environ, "VKENV_VALIDATION": "0"}
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=ROOT)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and len(list(out.glob("frame_*.png"))) < 3:
-        time.sleep(0.05)
-    workers = _workers_of(p.pid)
-    assert len(workers) == 2, workers
-    os.kill(workers[0], signal.SIGKILL)
-    _, err = p.communicate(timeout=60)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(list(out.glob("frame_*.png"))) < 3:
+            time.sleep(0.05)
+        workers = _workers_of(p.pid)
+        assert len(workers) == 2, workers
+        os.kill(workers[0], signal.SIGKILL)
+        _, err = p.communicate(timeout=60)
+    finally:  # a batch that hangs is ended, and its workers (they hold its pipes open)
+        if p.poll() is None:
+            for w in _workers_of(p.pid):
+                os.kill(w, signal.SIGKILL)
+            p.kill()
+            p.communicate()
     lines = err.decode().strip().splitlines()
     assert p.returncode == 1 and len(lines) == 1, err
     assert f"worker process {workers[0]} died (SIGKILL)" in lines[0], lines
@@ -334,3 +341,38 @@ def test_a_batch_that_failed_before_any_frame_leaves_its_folder_free(tmp_path):
     corrected = load_sweep(sweep_file(tmp_path, SWEEP.replace("orbit = 3", "orbit = 4")))
     claim(corrected, out)  # not refused
     assert json.loads((out / STATE).read_text())["sweep"] == corrected.digest
+
+
+def test_the_workers_of_a_killed_batch_stop(tmp_path):
+    """The batch itself killed (SIGKILL: no cleanup of its own): its pool's workers, which
+    would wait on the task queue for ever holding their devices, see their parent gone
+    and stop within seconds."""
+    sweep_path = sweep_file(tmp_path, SWEEP.replace("orbit = 3", "orbit = 40"))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "vkenv.cli", "batch", str(sweep_path), "-o", str(out),
+           "--workers", "2", "--chunk", "1"]  # fmt: skip
+    env = {**os.environ, "VKENV_VALIDATION": "0"}
+    # no pipes: workers that outlived the batch would hold them open
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    p = subprocess.Popen(cmd, env=env, cwd=ROOT, **quiet)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list(out.glob("frame_*.png"))) < 2:
+        time.sleep(0.05)
+    workers = _workers_of(p.pid)
+    assert len(workers) == 2, workers
+    p.kill()
+    p.wait()
+
+    def running(pid: int) -> bool:  # a zombie waiting to be reaped has stopped
+        try:
+            return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] != "Z"
+        except (OSError, IndexError):
+            return False
+
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(running(w) for w in workers):
+        time.sleep(0.1)
+    alive = [w for w in workers if running(w)]
+    for w in alive:
+        os.kill(w, signal.SIGKILL)
+    assert not alive, "workers outlived their batch"

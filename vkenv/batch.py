@@ -439,7 +439,22 @@ def aov_exr(aovs: dict[str, np.ndarray]) -> bytes:
         return p.read_bytes()
 
 
-def _pool_worker(sweep: Sweep, png_level: int, threads: int, tasks: Any, results: Any) -> None:
+def _next_task(tasks: Any, parent: int) -> Any:
+    """The next chunk, or None to stop: also when the parent has gone (killed: no one
+    would read what this worker renders, and it would wait on the queue for ever)."""
+    import queue
+
+    while True:
+        try:
+            return tasks.get(timeout=1.0)
+        except queue.Empty:
+            if os.getppid() != parent:
+                return None
+
+
+def _pool_worker(
+    sweep: Sweep, png_level: int, threads: int, tasks: Any, results: Any, parent: int
+) -> None:
     """A process of the local pool: chunks of frames in, their files out, until told to
     stop; then its validation messages of the teardown. The parent decides on signals."""
     import signal
@@ -448,7 +463,7 @@ def _pool_worker(sweep: Sweep, png_level: int, threads: int, tasks: Any, results
     os.environ["LP_NUM_THREADS"] = str(threads)
     worker = FrameRenderer(sweep, png_level)
     try:
-        while (chunk := tasks.get()) is not None:
+        while (chunk := _next_task(tasks, parent)) is not None:
             try:
                 results.put(("frames", worker.render(chunk)))
             except Exception as exc:  # the parent raises it
@@ -543,7 +558,9 @@ def _local_results(
     tasks, results = mp.Queue(), mp.Queue()
     threads = max(1, (os.cpu_count() or 1) // workers)
     procs = [
-        mp.Process(target=_pool_worker, args=(sweep, png_level, threads, tasks, results))
+        mp.Process(
+            target=_pool_worker, args=(sweep, png_level, threads, tasks, results, os.getpid())
+        )
         for _ in range(min(workers, len(runs)))
     ]
     for p in procs:
