@@ -314,15 +314,18 @@ def _lights_item(scene: Scene, env: HostEnvironment, size: int, prefiltered: boo
 
 
 def _split_of(env: HostEnvironment, size: int) -> SunSplit | None:
-    """What `vkenv.ggx.split_sun` makes of the environment: of its faces where they are on
-    the host at the cube's size; of an equirect's conversion on the CPU up to 512² faces
-    (the GPU's differs in the last bits, so texels at the threshold may differ); else
-    None."""
+    """What `vkenv.ggx.split_sun` makes of the environment, up to 512² faces (the split of
+    a 1024² cube takes seconds, which the plan would add to every renderer's start): of
+    its faces where they are on the host at the cube's size; of an equirect's conversion
+    on the CPU (the GPU's differs in the last bits, so texels at the threshold may
+    differ); else None."""
     from .envdata import CubeFaces, Equirect, equirect_faces
     from .ggx import split_sun
 
     data = env.data
-    if isinstance(data, Equirect) and size <= 512:
+    if size > 512:
+        return None
+    if isinstance(data, Equirect):
         data = equirect_faces(data, size)
     if not isinstance(data, CubeFaces) or data.size != size:
         return None
