@@ -341,8 +341,8 @@ MUTANTS = (
     Mutant(
         "device budget's share",
         "vkenv/budget.py",
-        "return int(heap * DEFAULT_SHARE), \"half the device's largest heap\"",
-        "return int(heap), \"half the device's largest heap\"",
+        'return int(heap * DEFAULT_SHARE), "half the device\'s largest heap"',
+        'return int(heap), "half the device\'s largest heap"',
     ),
     Mutant(
         "KTX2 declares a linear transfer",
@@ -401,7 +401,7 @@ MUTANTS = (
     Mutant(
         "the frame limit after the cameras",
         "vkenv/batch.py",
-        "    too_many(n * len(elevations), \"orbit\")\n",
+        '    too_many(n * len(elevations), "orbit")\n',
         "\n",
     ),
     Mutant(
