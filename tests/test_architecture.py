@@ -96,3 +96,24 @@ def test_the_check_sees_a_violation():
 
 def reaches_any(names: set[str], targets: tuple[str, ...]) -> bool:
     return any(reaches(n, targets) for n in names)
+
+
+def test_every_mutant_still_applies():
+    """Each of tools/mutate.py's one-line bugs names a line its file holds exactly once:
+    seven had gone stale as the code moved on (the run stops at a mutant that does not
+    apply), so the mutation score quoted was not measuring them."""
+    import importlib.util
+    import sys
+
+    root = PACKAGE.parent
+    spec = importlib.util.spec_from_file_location("vkenv_mutate", root / "tools" / "mutate.py")
+    mutate = importlib.util.module_from_spec(spec)
+    sys.modules["vkenv_mutate"] = mutate  # dataclasses look their module up by name
+    try:
+        spec.loader.exec_module(mutate)
+    finally:
+        del sys.modules["vkenv_mutate"]
+    stale = [
+        (m.name, m.path) for m in mutate.MUTANTS if (root / m.path).read_text().count(m.old) != 1
+    ]
+    assert not stale, stale

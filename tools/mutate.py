@@ -88,8 +88,8 @@ MUTANTS = (
     Mutant(
         "environment lookup transposed",
         "vkenv/transforms.py",
-        "    m = CONVENTIONS[env.convention] @ UP_AXES[env.up] @ turned.T",
-        "    m = CONVENTIONS[env.convention] @ UP_AXES[env.up] @ turned",
+        "    m = CONVENTIONS[convention] @ UP_AXES[up] @ turned.T",
+        "    m = CONVENTIONS[convention] @ UP_AXES[up] @ turned",
     ),
     Mutant(
         "prefiltered level count",
@@ -130,9 +130,9 @@ MUTANTS = (
     ),
     Mutant(
         "reflection to world space",
-        "shaders/glsl/reflect.frag",
-        "vec3 world = (frame.inv_view * vec4(r, 0.0)).xyz;",
-        "vec3 world = (frame.view * vec4(r, 0.0)).xyz;",
+        "vkenv/prepare.py",
+        "from_eye = lookup @ m.inv_view",
+        "from_eye = lookup @ m.view",
     ),
     Mutant(
         "normal matrix",
@@ -149,14 +149,14 @@ MUTANTS = (
     Mutant(
         "geometric normal faces away",
         "shaders/glsl/reflection.glsl",
-        "return dot(ng, eye_position) > 0.0 ? -ng : ng;",
-        "return dot(ng, eye_position) > 0.0 ? ng : -ng;",
+        "return dot(ng, eye_position) > 0.0 ? -s * ng : s * ng;",
+        "return dot(ng, eye_position) > 0.0 ? s * ng : -s * ng;",
     ),
     Mutant(
         "skybox near plane",
         "shaders/glsl/skybox.frag",
-        "vec4 p = frame.inv_proj * vec4(ndc, 1.0, 1.0);",
-        "vec4 p = frame.inv_proj * vec4(ndc.x, -ndc.y, 1.0, 1.0);",
+        "vec4 p = camera.inv_proj * vec4(ndc, 1.0, 1.0);",
+        "vec4 p = camera.inv_proj * vec4(ndc.x, -ndc.y, 1.0, 1.0);",
     ),
     # -- colour ------------------------------------------------------------------------
     Mutant(
@@ -227,22 +227,22 @@ MUTANTS = (
     Mutant(
         "depth dropped for two objects",
         "vkenv/plan.py",
-        "depth = everything or not convex_alone",
-        "depth = everything",
+        'return True, "objects can hide each other or themselves"',
+        'return False, "objects can hide each other or themselves"',
     ),
     Mutant(
         "draw order without depth",
         "vkenv/plan.py",
-        'draw_order=("objects", "skybox") if depth else ("skybox", "objects"),',
-        'draw_order=("objects", "skybox"),',
+        'draw_order=("objects", "skybox"),  # depth-tested: the sky only where no object is',
+        'draw_order=("skybox", "objects"),  # depth-tested: the sky only where no object is',
     ),
     Mutant("open meshes culled", "vkenv/prepare.py", 'closed=o.shape != "mesh",', "closed=True,"),
     # -- materials, schema ---------------------------------------------------------------
     Mutant(
         "push block field order",
         "vkenv/prepare.py",
-        "rest = np.array([*m.kr, m.roughness, m.lod, 0, 0, 0], np.float32).tobytes()",
-        "rest = np.array([*m.kr, m.lod, m.roughness, 0, 0, 0], np.float32).tobytes()",
+        "rest = np.array([*m.kr, m.roughness, m.lod, index, 0, 0], np.float32).tobytes()",
+        "rest = np.array([*m.kr, m.lod, m.roughness, index, 0, 0], np.float32).tobytes()",
     ),
     Mutant(
         "open range check",
