@@ -765,9 +765,10 @@ class Renderer:
             t0 = time.perf_counter()
             cam = camera or self.scene.camera
             self.frame_buffer.write(self.frame_uniforms(cam, turn))
+            if self._probe_frame is not None:  # the maps are by world direction: no turn
+                self.world_frame_buffer.write(frame_uniforms(self.scene, cam, world_maps=True))
             t1 = time.perf_counter()
             if self._probe_frame is not None:
-                self.world_frame_buffer.write(frame_uniforms(self.scene, cam, world_maps=True))
                 last = self._probe_turn
                 if (turn is None) != (last is None) or (
                     turn is not None and not np.array_equal(turn, last)
