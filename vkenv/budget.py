@@ -157,6 +157,36 @@ def equirect_cube_bytes(width: int, height: int, size: int, hdr: bool) -> int:
     return px * (16 if hdr else 4) * 4 + cube_upload_bytes(size, 16 if hdr else 4)
 
 
+def environment_image_bytes(width: int, height: int, size: int, hdr: bool) -> int:
+    """One environment image file made into a cube: an equirect's conversion to ``size``²
+    faces (whose estimate holds the decoded image), or a cross's or strip's decode, its
+    faces in their final format and the cube of them."""
+    decoded = image_bytes(width, height, hdr)
+    if width == 2 * height:
+        return max(decoded, equirect_cube_bytes(width, height, size, hdr))
+    faces = width * height * (16 if hdr else 4)
+    return decoded + faces + cube_upload_bytes(max(width, height) // 3, 8 if hdr else 4)
+
+
+def face_files_bytes(sizes: list[tuple[int, int]], hdr: bool) -> int:
+    """Six face files of (width, height) ``sizes``: each decoded, the six stacked in their
+    final format, and the cube of them."""
+    n = max(w for w, _ in sizes)
+    decoded = sum(image_bytes(w, h, hdr) for w, h in sizes)
+    return decoded + 6 * n * n * (16 if hdr else 4) + cube_upload_bytes(n, 8 if hdr else 4)
+
+
+def array_environment_bytes(shape: tuple[int, ...], hdr: bool) -> int:
+    """A numpy environment of ``shape`` ((6, N, N, C) faces or an (H, W, C) image): the
+    float32 copy and RGBA faces made from it (the caller's array is theirs), and the cube."""
+    px = 1
+    for d in shape[:-1]:
+        px *= d
+    face = shape[1] if len(shape) == 4 else max(1, shape[1] // 4)
+    copies = px * ((16 + 4 * shape[-1]) if hdr else 8)
+    return copies + cube_upload_bytes(face, 8 if hdr else 4)
+
+
 def ktx2_bytes(size: int, levels: int, texel_item: int) -> int:
     """A KTX2 cube of ``size``² faces read: its levels as stored (4 channels of
     ``texel_item`` bytes), level 0 converted to float32 RGBA, and the cube made of it."""

@@ -390,11 +390,9 @@ def load_faces(paths: list[Path]) -> CubeFaces:
     # the six together against the budget, from their headers, before any is decoded
     from . import budget
 
-    hdr = kinds == {True}
     sizes = [image_size(p) for p in paths]
+    need = budget.face_files_bytes(sizes, hdr=kinds == {True})
     n = max(w for w, _ in sizes)
-    need = sum(budget.image_bytes(w, h, hdr) for w, h in sizes)
-    need += 6 * n * n * (16 if hdr else 4) + budget.cube_upload_bytes(n, 8 if hdr else 4)
     budget.check(str(Path(paths[0]).parent), need, f"six faces of up to {n}²")
     faces = [read_image(p) for p in paths]
     first = faces[0].shape[:2]
@@ -487,14 +485,7 @@ class ImageFileSource(EnvironmentSource):
         path = _resolve(source, base)
         # decoding and what is made of it, against the budget before any pixel is decoded
         w, h = image_size(path)
-        hdr = path.suffix.lower() in HDR_SUFFIXES
-        decoded = budget.image_bytes(w, h, hdr)
-        need = (
-            # the conversion's estimate holds the decoded image (measured 62 bytes a pixel)
-            max(decoded, budget.equirect_cube_bytes(w, h, size, hdr))
-            if w == 2 * h
-            else decoded + w * h * (16 if hdr else 4) + budget.cube_upload_bytes(max(w, h) // 3, 8)
-        )
+        need = budget.environment_image_bytes(w, h, size, path.suffix.lower() in HDR_SUFFIXES)
         budget.check(str(path), need, f"a {w}x{h} environment image")
         return split_layout(read_image(path), path.name, size)
 
@@ -545,12 +536,8 @@ class ArraySource(EnvironmentSource):
             )
         if a.dtype != np.uint8 and not np.issubdtype(a.dtype, np.floating):
             raise ImageError(f"environment array: uint8 (sRGB) or float (linear), got {a.dtype}")
-        # what the copies below and the upload hold (the caller's array is theirs)
-        px = a.size // a.shape[-1]
         hdr = a.dtype != np.uint8
-        need = px * ((16 + 4 * a.shape[-1]) if hdr else 8) + budget.cube_upload_bytes(
-            a.shape[1] if a.ndim == 4 else max(1, a.shape[1] // 4), 8 if hdr else 4
-        )
+        need = budget.array_environment_bytes(a.shape, hdr)
         budget.check("environment array", need, f"a {'x'.join(map(str, a.shape))} array")
         if hdr:
             a = a.astype(np.float32)

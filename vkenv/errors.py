@@ -23,9 +23,9 @@ class GpuError(VkenvError):
     """Vulkan is missing, no device fits, or a Vulkan call failed."""
 
 
-def not_a_file(path) -> str | None:
+def not_a_file(path, kind: str = "file") -> str | None:
     """What ``path`` is when it is not a regular file one can read ("a folder", "a FIFO",
-    "a device", "a socket", "no such file"), or None when it is one: the words of every
+    "a device", "a socket", "no such {kind}"), or None when it is one: the words of every
     reader's refusal."""
     import os
     import stat
@@ -33,7 +33,7 @@ def not_a_file(path) -> str | None:
     try:
         mode = os.stat(path).st_mode
     except FileNotFoundError:
-        return "no such file"
+        return f"no such {kind}"
     except OSError as exc:
         return f"cannot be read ({exc.strerror})"
     if stat.S_ISREG(mode):

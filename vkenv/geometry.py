@@ -395,8 +395,8 @@ def load_mesh(path: str | Path) -> Mesh:
     with a crease angle (`crease_normals`: flat where faces meet at more than 30°).
     """
     path = Path(path)
-    if kind := not_a_file(path):
-        raise MeshError(f"{path}: {'no such mesh file' if kind == 'no such file' else kind}")
+    if kind := not_a_file(path, "mesh file"):
+        raise MeshError(f"{path}: {kind}")
     from . import budget
 
     size = path.stat().st_size

@@ -199,8 +199,8 @@ def lobe_normaliser(alpha: float, steps: int = 20000) -> float:
 # the few clusters near its lobe (a studio HDRI split every texel over the threshold,
 # 65,536 lights summed by every pixel: a 320x180 frame ran for 17 minutes).
 SOURCE_SR = 0.025
-SPLIT_SOURCES = 64  # lights.MAX_CLUSTERS: more and no cluster is made
-SPLIT_TEXELS = 16384  # lights.clusters' limit likewise
+SPLIT_SOURCES = 64  # vkenv.lights.MAX_CLUSTERS: more and no cluster is made
+SPLIT_TEXELS = 16384  # vkenv.lights.MAX_LIGHTS: the light list's rows
 
 
 @dataclass(frozen=True)

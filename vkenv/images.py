@@ -37,8 +37,8 @@ def read_image(path: str | Path) -> np.ndarray:
     (H, W, 4) uint8 sRGB-encoded for PNG/JPEG, or (H, W, 3) float32 linear for .hdr/.exr.
     """
     path = Path(path)
-    if kind := not_a_file(path):
-        raise ImageError(f"{path}: {'no such image file' if kind == 'no such file' else kind}")
+    if kind := not_a_file(path, "image file"):
+        raise ImageError(f"{path}: {kind}")
     suffix = path.suffix.lower()
     if suffix in LDR_SUFFIXES:
         return _read_ldr(path)
@@ -56,8 +56,8 @@ def image_size(path: str | Path) -> tuple[int, int]:
     """(width, height) an image file declares, from its header alone (nothing decoded):
     what the memory budget is asked about before a reader commits to the pixels."""
     path = Path(path)
-    if kind := not_a_file(path):
-        raise ImageError(f"{path}: {'no such image file' if kind == 'no such file' else kind}")
+    if kind := not_a_file(path, "image file"):
+        raise ImageError(f"{path}: {kind}")
     suffix = path.suffix.lower()
     try:
         if suffix == ".hdr":
@@ -65,11 +65,7 @@ def image_size(path: str | Path) -> tuple[int, int]:
                 h, w, _ = _rgbe_header(f.read(RGBE_HEADER_BYTES), path)
             return w, h
         if suffix == ".exr":
-            import OpenEXR
-
-            with OpenEXR.File(str(path), header_only=True) as f:
-                lo, hi = f.header()["dataWindow"]
-            return int(hi[0]) - int(lo[0]) + 1, int(hi[1]) - int(lo[1]) + 1
+            return _exr_size(path)
         from PIL import Image
 
         with Image.open(path) as im:
@@ -122,13 +118,20 @@ def _wide_to_rgba8(values: np.ndarray, mode: str) -> np.ndarray:
     return out
 
 
+def _exr_size(path: Path) -> tuple[int, int]:
+    """(width, height) of an OpenEXR file's data window, from its header."""
+    import OpenEXR
+
+    with OpenEXR.File(str(path), header_only=True) as f:
+        lo, hi = f.header()["dataWindow"]
+    return int(hi[0]) - int(lo[0]) + 1, int(hi[1]) - int(lo[1]) + 1
+
+
 def _read_exr(path: Path) -> np.ndarray:
     import OpenEXR
 
     try:
-        with OpenEXR.File(str(path), header_only=True) as f:
-            lo, hi = f.header()["dataWindow"]
-        w, h = int(hi[0]) - int(lo[0]) + 1, int(hi[1]) - int(lo[1]) + 1
+        w, h = _exr_size(path)
         if w <= 0 or h <= 0 or w * h > MAX_PIXELS:
             raise ImageError(
                 f"{path}: declared size {w}x{h} is empty or exceeds {MAX_PIXELS} pixels"

@@ -38,6 +38,8 @@ import functools
 
 import numpy as np
 
+from .ggx import SPLIT_SOURCES, SPLIT_TEXELS
+
 NORMALISER_STEPS = 256
 HEADER_BYTES = 16 + 4 * NORMALISER_STEPS
 LIGHT_BYTES = 32
@@ -48,10 +50,10 @@ CLUSTER_RATIO = 4.0
 # Texels join a cluster within this many of their own widths of its first texel; at most
 # MAX_CLUSTERS clusters are made, else (scattered bright texels) none.
 CLUSTER_JOIN = 6.0
-MAX_CLUSTERS = 64
-# The most bright texels kept (vkenv/ggx.py SPLIT_TEXELS, split_sun's limit): 512 KiB of
-# light rows.
-MAX_LIGHTS = 16384
+# The most clusters and bright texels: what vkenv/ggx.py split_sun keeps at most (512 KiB
+# of light rows).
+MAX_CLUSTERS = SPLIT_SOURCES
+MAX_LIGHTS = SPLIT_TEXELS
 
 
 def capacity(face_size: int) -> int:
@@ -70,7 +72,7 @@ def buffer_bytes(rows: int) -> int:
 def clusters(sun: np.ndarray) -> list[np.ndarray]:
     """Indices of ``sun``'s rows grouped into clusters (brightest first), or [] when they
     would make more than `MAX_CLUSTERS`."""
-    if len(sun) == 0 or len(sun) > 16384:
+    if len(sun) == 0 or len(sun) > MAX_LIGHTS:
         return []
     dirs = sun[:, :3].astype(np.float64)
     width = np.sqrt(sun[:, 7].astype(np.float64))  # a texel's angular width

@@ -11,8 +11,10 @@ that the GPU layer's images report, so the plan cannot disagree with the allocat
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -325,6 +327,9 @@ def _split_of(env: HostEnvironment, size: int) -> SunSplit | None:
     data = env.data
     if size > 512:
         return None
+    for held, held_size, held_format, split in _SPLITS:  # set_materials plans again
+        if held() is data and (held_size, held_format) == (size, env.format):
+            return split
     if isinstance(data, Equirect):
         data = equirect_faces(data, size)
     if not isinstance(data, CubeFaces) or data.size != size:
@@ -332,7 +337,14 @@ def _split_of(env: HostEnvironment, size: int) -> SunSplit | None:
     faces = np.asarray(data.faces, np.float32)
     if env.format == "rgba16f":  # the split is of what the GPU reads back
         faces = faces.astype(np.float16).astype(np.float32)
-    return split_sun(faces)[1]
+    split = split_sun(faces)[1]
+    _SPLITS[:] = [(weakref.ref(env.data), size, env.format, split), *_SPLITS[:3]]
+    return split
+
+
+# The last few environments' splits (by the identity of their host data, held weakly), so
+# that a plan made again for new materials does not split the same faces again.
+_SPLITS: list[tuple[Any, int, str, SunSplit]] = []
 
 
 def _depth(scene: Scene, everything: bool) -> tuple[bool, str]:

@@ -506,8 +506,8 @@ def read_toml(path: str | Path, kind: str) -> dict:
     never ends) of at most 16 MiB, read no further than that, and not nested so deeply
     that parsing it recurses past Python's limit. Errors name the file."""
     path = Path(path)
-    what = not_a_file(path)
-    if what and what != "no such file":
+    what = not_a_file(path, f"{kind} file")
+    if what and not what.startswith("no such"):  # a missing file: the open below says so
         raise SceneError(f"{path}: {what}; a {kind} is a TOML file")
     try:
         with open(path, "rb") as f:

@@ -19,7 +19,7 @@ from .bake import add_bake_parser, cmd_bake
 from .batch import add_batch_parser, cmd_batch
 from .info import add_devices_parser, add_plan_parser, cmd_devices, cmd_plan
 from .measure import add_accuracy_parser, add_compare_parser, cmd_accuracy, cmd_compare_gl
-from .render import add_render_parser, cmd_render
+from .render import add_render_parser, cmd_render, silence_stdout
 
 VALIDATION_STATUS = 4
 
@@ -147,7 +147,7 @@ def _main(args: argparse.Namespace) -> int:
         return 1
     except BrokenPipeError:
         # the reader went away (`vkenv plan | head`): no traceback, and none at exit either
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        silence_stdout()
         return 141
     except OSError as exc:
         # a file the command touches that the library did not name (too long a name, ...)
@@ -169,7 +169,7 @@ def cmd_completion(args: argparse.Namespace) -> int:
         sys.stdout.write(args.completion)
         sys.stdout.flush()
     except OSError as exc:
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing at exit
+        silence_stdout()
         raise ImageError(f"completion: cannot write standard output ({exc.strerror})") from None
     return 0
 

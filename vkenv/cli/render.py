@@ -52,10 +52,15 @@ def _check_not_an_input(out: Path, scene: Any, args: argparse.Namespace) -> None
         targets = [out.with_name(n) for n in names]
     else:
         targets = [out]
+    # the same file whatever its name (another spelling, a hard link): its device and inode
+    ids = {}
+    for p in inputs:
+        if p.exists():
+            st = p.stat()
+            ids[st.st_dev, st.st_ino] = p
     for t in targets:
-        for p in inputs:
-            if t.exists() and p.exists() and os.path.samefile(t, p):
-                raise ImageError(f"{t}: is an input of this render ({p}); write elsewhere")
+        if t.exists() and (p := ids.get((t.stat().st_dev, t.stat().st_ino))) is not None:
+            raise ImageError(f"{t}: is an input of this render ({p}); write elsewhere")
 
 
 def write_animation(path: Path, frames: list[Any], fps: float) -> None:
@@ -310,6 +315,12 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
     return 0
 
 
+def silence_stdout() -> None:
+    """Point standard output at /dev/null: what is left in its buffer after a failed or
+    broken write must not be flushed (and fail again, a traceback) at exit."""
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
 def write_stdout(data: bytes) -> None:
     """Write ``data`` (one whole file) to standard output, and into a pipe wait until its
     reader has taken all of it: a pipe holds what a reader never reads, so a reader that
@@ -323,7 +334,7 @@ def write_stdout(data: bytes) -> None:
         sys.stdout.buffer.write(data)
         sys.stdout.buffer.flush()
     except OSError as exc:
-        os.dup2(os.open(os.devnull, os.O_WRONLY), fd)  # the rest is not flushed at exit
+        silence_stdout()
         why = "its reader closed it" if isinstance(exc, BrokenPipeError) else exc.strerror
         raise ImageError(f"-o -: cannot write the PNG to standard output ({why})") from None
     if not stat.S_ISFIFO(os.fstat(fd).st_mode):
