@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Frame time of the prefiltered map with the bright sources per pixel against the plain
-prefiltered map, on the HDR skies, interleaved in one process.
+prefiltered map, on the HDR skies (sky-hdr, suns, and the studio whose softboxes stay in
+the prefiltered map), interleaved in one process.
 
     .venv/bin/python benchmarks/bench_lights.py [--repeat 7] [--size 64]
 
@@ -31,7 +32,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--size", type=int, default=64, help="image size (square)")
-    ap.add_argument("--skies", default="sky-hdr,suns")
+    ap.add_argument("--skies", default="sky-hdr,suns,studio")
     args = ap.parse_args()
     print(
         f"| sky | roughness | plain ms | per-pixel sources ms | ratio |  ({args.size}², "
