@@ -83,17 +83,28 @@ def opengl(scene):
 def analytic_floor(scene, device=None):
     """The floor of a mirror sphere and its skybox: ``scene``'s skybox alone, its fragment
     stage swapped for shaders/glsl/floor_sphere.frag (one full-screen pass, one lookup a
-    pixel, the unit sphere at the origin ray-cast in it). It reaches into the renderer:
-    a yardstick, not a way to render."""
+    pixel, the unit sphere at the origin ray-cast in it), a pass of its own put in the
+    skybox's place: a yardstick, not a way to render."""
+
+    from vkenv.passes import PASSES
+    from vkenv.passes.scene import SkyboxPass
+    from vkenv.prepare import prepare
+
+    class FloorPass(SkyboxPass):
+        """The skybox's pass with floor_sphere.frag for its fragment stage."""
+
+        def draw_list(self, frame):
+            from vkenv.gpu.frame import FullScreenDraw
+
+            constants = frame.prepared.skybox_constants
+            pipeline = frame.pipeline("skybox", constants, False, fragment="floor_sphere")
+            return [FullScreenDraw(pipeline)]
+
+    passes = tuple(FloorPass() if p.name == "skybox" else p for p in PASSES)
 
     def make(size: int):
-        from vkenv.prepare import shader_constants
-
-        r = Renderer(_sized(scene, size), device=device)
-        consts = shader_constants(r.scene, None, r.prepared.tonemap_code)
-        r._skybox = r._pipeline("skybox", consts, False, fragment="floor_sphere")
-        r._set_objects(r.prepared)
-        return r
+        sized = _sized(scene, size)
+        return Renderer(sized, device=device, prepared=prepare(sized, passes=passes))
 
     return make
 

@@ -117,3 +117,106 @@ def test_every_mutant_still_applies():
         (m.name, m.path) for m in mutate.MUTANTS if (root / m.path).read_text().count(m.old) != 1
     ]
     assert not stale, stale
+
+
+# The decisions of the host stage: what prepare() and the plan compute, and the pass
+# modules' own policy (which objects get dynamic maps, the box they are read in, ...).
+# Once a `Prepared` exists, the frame reads its fields; it never asks again.
+DECISION_MODULES = ("vkenv.prepare", "vkenv.plan", "vkenv.techniques")
+PASS_DECISIONS = {
+    "probed_objects",
+    "probe_box_kind",
+    "probe_box",
+    "probe_prefilter",
+    "split_of",
+    "probe_box_rule",
+}
+# The methods that run after prepare(): building, updating and recording a frame.
+FRAME_METHODS = {"check", "build", "update", "records", "draw_list", "per_frame", "work"}
+
+
+def _decision_names() -> set[str]:
+    names = set(PASS_DECISIONS)
+    for mod in DECISION_MODULES:
+        path = PACKAGE.parent / (mod.replace(".", "/") + ".py")
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.FunctionDef):
+                names.add(node.name)
+    return names
+
+
+def calls_after_prepare(source: str, decisions: set[str]) -> list[str]:
+    """Calls of ``decisions`` inside the frame-building methods of ``source``'s classes,
+    and anywhere in a module that is wholly below prepare() (``whole``)."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.FunctionDef) and node.name in FRAME_METHODS | {"__init__"}:
+            for call in ast.walk(node):
+                if isinstance(call, ast.Call):
+                    f = call.func
+                    name = f.id if isinstance(f, ast.Name) else getattr(f, "attr", "")
+                    if name in decisions:
+                        found.append(f"{node.name} calls {name}")
+    return found
+
+
+def test_nothing_after_prepare_calls_back_into_prepare_or_the_plan():
+    """The frame (vkenv/frame.py), the passes' device side and the GPU layer read the
+    `Prepared` record: no call of prepare()'s or the plan's functions, nor of the passes'
+    own policy, once it exists (the renderer called back about a dozen times). The
+    facade calls prepare() itself only to make a record: for a new scene, or new
+    materials."""
+    decisions = _decision_names()
+    assert {"prepare", "make_plan", "shader_constants", "probed_objects"} <= decisions
+    offenders = {}
+    below = [PACKAGE / "frame.py", *sorted((PACKAGE / "passes").glob("*.py"))]
+    for path in below:
+        bad = calls_after_prepare(path.read_text(), decisions)
+        if bad:
+            offenders[path.name] = bad
+    assert not offenders
+    for path in [*below, *sorted((PACKAGE / "gpu").glob("*.py"))]:
+        names = imports(path)
+        up = {n for n in names if reaches(n, DECISION_MODULES)}
+        # the record's types may be named (for annotations); nothing else
+        allowed = {"vkenv.prepare", "vkenv.prepare.Prepared", "vkenv.plan", "vkenv.plan.Plan"}
+        allowed |= {"vkenv.techniques", "vkenv.techniques.TECHNIQUES"}  # the registry's table
+        assert up <= allowed, (path.name, up - allowed)
+    renderer = (PACKAGE / "renderer.py").read_text()
+    calls = [c for c in calls_after_prepare(renderer, decisions) if not c.endswith("prepare")]
+    assert not calls
+
+
+def test_the_after_prepare_check_sees_a_violation():
+    """The checker itself, on the call the renderer used to make when it built its
+    light list."""
+    snippet = (
+        "class LightListPass:\n"
+        "    def build(self, frame):\n"
+        "        rows = lights_rows(frame.scene, frame.env, 64, True)\n"
+    )
+    assert calls_after_prepare(snippet, {"lights_rows"}) == ["build calls lights_rows"]
+    assert not calls_after_prepare(snippet.replace("def build", "def items"), {"lights_rows"})
+
+
+def test_every_pass_lists_its_plan_items_and_declares_what_it_touches():
+    """Each pass of the registry gives the plan at least one item whether kept or not (a
+    pass added without items fails here, not silently in `vkenv plan`), and names only
+    known resources; a pass without items is refused by the plan."""
+    import pytest
+
+    from vkenv import default_scene
+    from vkenv.passes import PASSES, Pass
+    from vkenv.passes.base import RESOURCES
+    from vkenv.prepare import prepare
+
+    prepared = prepare(default_scene())
+    for p in PASSES:
+        assert p.items(prepared), p.name
+        assert set(p.reads(prepared)) | set(p.writes(prepared)) <= set(RESOURCES), p.name
+
+    class Forgotten(Pass):
+        name = "forgotten"
+
+    with pytest.raises(NotImplementedError, match="forgotten"):
+        prepare(default_scene(), passes=(*PASSES, Forgotten()))

@@ -214,22 +214,23 @@ def test_the_frame_follows_the_plans_draw_order(ctx):
 @pytest.mark.parametrize(
     "objects, background, depth, order",
     [
-        ([{}], True, True, ["clear", "objects", "skybox", "copy to readback"]),
-        ([{}], False, False, ["clear", "objects", "copy to readback"]),
-        ([{"shape": "cube"}], True, True, ["clear", "objects", "skybox", "copy to readback"]),
-        ([{"shape": "knot"}], False, True, ["clear", "objects", "copy to readback"]),
+        ([{}], True, True, ["objects", "skybox", "readback"]),
+        ([{}], False, False, ["objects", "readback"]),
+        ([{"shape": "cube"}], True, True, ["objects", "skybox", "readback"]),
+        ([{"shape": "knot"}], False, True, ["objects", "readback"]),
     ],
 )
 def test_the_sky_is_drawn_after_the_objects_where_they_are_not(objects, background, depth,
                                                                order):  # fmt: skip
     """One convex object keeps a depth buffer when there is a skybox, so the sky (drawn
-    last, depth-tested) is never shaded under the object; with no sky it needs none."""
-    from vkenv.plan import frame_passes
+    last, depth-tested: it reads the depth the objects write) is never shaded under the
+    object; with no sky it needs none."""
     from vkenv.prepare import prepare
 
     p = prepare(scene(objects, {"background": background})).plan
     assert p.depth is depth
-    assert frame_passes(p) == order
+    assert [q.name for q in p.passes if q.stage == "frame"] == order
+    assert [q.name for q in p.passes if q.stage == "build"] == ["environment", "light list"]
 
 
 def test_the_light_list_is_compiled_in_only_where_the_sun_can_be_split_off():
@@ -240,9 +241,9 @@ def test_the_light_list_is_compiled_in_only_where_the_sun_can_be_split_off():
     pre = [{"material": {"model": "prefiltered", "roughness": 0.4}}]
     fis = prepare(scene(pre)).objects[0].constants
     sun = prepare(scene(pre, {"source": "sky-hdr", "prefilter": "sun"})).objects[0].constants
-    assert fis == (4, fis[1], 16, 0, 0, 0) and sun[4] == 1
+    assert fis._replace(tonemap=0) == (4, 0, 16, 0, 0, 0, 1) and sun.lights == 1
     mirror = prepare(scene([{}])).objects[0].constants
-    assert mirror[4] == 0 and mirror[5] == 0  # no light list, no box_project
+    assert mirror.lights == 0 and mirror.boxed == 0  # no light list, no box_project
 
 
 @pytest.mark.parametrize(
@@ -260,7 +261,7 @@ def test_box_project_is_compiled_in_only_where_a_lookup_is_box_projected(env, re
 
     two = [{}, {"shape": "cube", "position": [2, 0, 0]}]
     p = prepare(scene(two, env, render))
-    assert all(o.constants[5] == int(boxed) for o in p.objects)
+    assert all(o.constants.boxed == int(boxed) for o in p.objects)
 
 
 @pytest.mark.vulkan

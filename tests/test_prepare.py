@@ -11,8 +11,9 @@ from vkenv import scene_from_dict
 from vkenv.envdata import CubeFaces, Equirect, host_environment
 from vkenv.formats import HALF_MAX, cube_bytes, cube_format, image_bytes
 from vkenv.materials import MATERIAL_MODELS
-from vkenv.prepare import TONEMAP_CODES, prepare
+from vkenv.prepare import prepare
 from vkenv.scene import Scene
+from vkenv.uniforms import TONEMAP_CODES
 
 
 def scene(objects, env=None, render=None) -> Scene:
@@ -49,7 +50,7 @@ def test_tone_map_default_and_its_shader_code(env, render, float_output, tonemap
     p = prepare(scene([{}], env, render), float_output=float_output)
     assert p.tonemap == tonemap
     # The TONEMAP specialisation constant (id 1) every object's pipeline gets.
-    assert all(o.constants[1] == TONEMAP_CODES[tonemap] for o in p.objects)
+    assert all(o.constants.tonemap == TONEMAP_CODES[tonemap] for o in p.objects)
 
 
 def test_the_cube_format_decision():
@@ -95,7 +96,7 @@ def test_prefiltered_map_is_planned_at_the_cube_actually_sampled():
 def test_every_registered_model_prepares():
     for name, model in MATERIAL_MODELS.items():
         p = prepare(scene([{"material": {"model": name}}]))
-        assert p.objects[0].constants[0] == model.shader_id
+        assert p.objects[0].constants.material == model.shader_id
         assert p.plan.prefiltered == model.prefiltered
 
 

@@ -45,7 +45,7 @@ def test_a_probe_shows_the_environment_in_every_direction(ctx, tmp_path):
     scene = _two({"source": pattern, "size": n})
     with Renderer(scene, context=ctx, float_output=True) as r:
         r.render()
-        probe = r._probes[0][0].read_level(0)[..., :3].astype(np.float64)
+        probe = r.probes[0][0].read_level(0)[..., :3].astype(np.float64)
     dirs = face_texel_directions(n)
     want = sample_cube_bilinear(srgb_to_linear(faces / 255.0), dirs)
     speck = np.arccos(np.clip(-dirs[..., 2] / np.linalg.norm(dirs, axis=-1), -1, 1)) < 0.02
@@ -84,7 +84,7 @@ def test_faces_seen_holds_every_point_of_the_sphere():
     """Points on and in random spheres, each in the face of its major axis: that face is
     always among those the sphere is drawn into; a small far sphere gets one face."""
     from vkenv.cubemap import direction_to_face_st
-    from vkenv.gpu.probe import faces_seen
+    from vkenv.passes.probes import faces_seen
 
     rng = np.random.default_rng(7)
     for _ in range(300):
@@ -104,7 +104,7 @@ def test_faces_seen_holds_every_point_of_the_sphere():
 def test_no_object_can_see_another_no_probes(ctx):
     one = scene_from_dict({"render": {"bounces": 2}, "objects": [{"shape": "knot"}]})
     with Renderer(one, context=ctx) as r:
-        assert r.plan.probes == () and not r._probes
+        assert r.plan.probes == () and not r.probes
         assert not any("probe" in o for o in ctx.live_objects())
         item = next(i for i in r.plan.items if i.name == "dynamic cube maps")
         assert not item.present and "no object can see another" in item.why
@@ -264,7 +264,8 @@ def test_a_dynamic_map_in_a_room_is_read_box_projected_from_its_objects_centre(c
 
 
 def test_the_probe_box_is_the_environments_the_objects_bounds_or_a_given_one():
-    from vkenv.prepare import prepare, probe_box
+    from vkenv.passes.probes import probe_box
+    from vkenv.prepare import prepare
 
     scene = _room_pair(bounces=1)
     p = prepare(scene)

@@ -65,9 +65,8 @@ def reflected(program: str) -> list[list]:
 
 
 def test_graphics_interface_matches_the_renderer():
-    from vkenv.plan import CAPTURE_BYTES, FRAME_BYTES
-    from vkenv.prepare import OBJECT_PUSH_BYTES
-    from vkenv.renderer import FRAME_BINDINGS
+    from vkenv.frame import FRAME_BINDINGS
+    from vkenv.uniforms import CAPTURE_BYTES, FRAME_BYTES, OBJECT_PUSH_BYTES
 
     frag = manifest_interface("reflect.frag")
     assert reflected("reflect.frag") == binding_kinds(FRAME_BINDINGS)
@@ -106,25 +105,78 @@ def test_compute_interfaces_match_their_programs():
         assert manifest_interface(program)["push_bytes"] == push, program
 
 
-def test_the_shaders_model_table_is_the_registry():
-    """reflect.frag's header table and its MATERIAL branches name exactly the registry's
-    models with their shader ids; the GL shader's three are the GL models."""
+MODEL_ROW = r"^//\s+(\d+)\s+([a-z]+)\s"
+BRANCH = r"MATERIAL == (\d+)"
+
+
+def model_table(src: str) -> dict[str, int]:
+    """reflect.frag's header table of models: name -> id (ids of any number of digits)."""
     import re
 
+    return {name: int(i) for i, name in re.findall(MODEL_ROW, src, re.M)}
+
+
+def branches(src: str) -> set[int]:
+    import re
+
+    return {int(i) for i in re.findall(BRANCH, src)}
+
+
+def test_the_shaders_model_table_is_the_registry():
+    """reflect.frag's header table and its MATERIAL branches name exactly the registry's
+    models with their shader ids, every one tested by id (the final else is no model:
+    magenta); the GL shader's three are the GL models, the lecture's blend its else."""
     from vkenv.materials import GL_MODELS, MATERIAL_MODELS
 
     src = (ROOT / "shaders" / "glsl" / "reflect.frag").read_text()
-    header = dict((name, int(i)) for i, name in re.findall(r"^//\s+(\d)\s+([a-z]+)\s", src, re.M))
+    header = model_table(src)
     assert header == {n: m.shader_id for n, m in MATERIAL_MODELS.items()}
-    # Every model has a branch: all but one are tested by id, the last is the final else
-    # (blend, in both shaders); no branch tests an id the registry does not have.
-    branches = {int(i) for i in re.findall(r"MATERIAL == (\d)", src)}
-    ids = set(header.values())
-    assert branches <= ids and ids - branches == {MATERIAL_MODELS["blend"].shader_id}
+    assert branches(src) == set(header.values())
+    assert "c = vec3(1.0, 0.0, 1.0);  // no model has this id" in src
     gl = (ROOT / "shaders" / "gl" / "lecture.frag").read_text()
-    gl_ids = {int(i) for i in re.findall(r"MATERIAL == (\d)", gl)}
     gl_models = {MATERIAL_MODELS[n].shader_id for n in GL_MODELS}
+    gl_ids = branches(gl)
     assert gl_ids <= gl_models and gl_models - gl_ids == {MATERIAL_MODELS["blend"].shader_id}
+
+
+def test_the_model_table_reads_ids_of_two_digits():
+    """An eleventh model (id 10) is read as 10, not as 1 (the pattern matched one digit,
+    so a model past 9 broke the table test for the wrong reason)."""
+    src = "//   10 glossy      a rough lobe\n//   3 mc   Kr * GGX\nif (MATERIAL == 10) {}\n"
+    assert model_table(src) == {"glossy": 10, "mc": 3}
+    assert branches(src) == {10}
+
+
+def test_the_constant_table_is_the_shaders():
+    """The one table of specialisation constants (`ShaderConstants`: a field's position
+    is its id) names every constant of every graphics shader at its SPIR-V id."""
+    from vkenv.uniforms import ShaderConstants
+
+    table = ShaderConstants.shader_names()
+    assert list(table) == ["MATERIAL", "TONEMAP", "SAMPLES", "FILTERED", "LIGHTS", "BOXED",
+                           "RASTER_SAMPLES"]  # fmt: skip
+    for program in ("reflect.frag", "reflect.analytic.frag", "skybox.frag", "reflect.vert"):
+        for name, i in manifest_interface(program)["specialization"].items():
+            assert table[name] == i, (program, name)
+
+
+def test_a_material_model_must_say_what_the_path_tracer_renders():
+    """A model record without its ground-truth mapping cannot be made (the Mitsuba truth
+    once treated every unknown model as a mirror); every model that gathers light has
+    one, and the truth refuses a diagnostic in one line."""
+    from vkenv.errors import SceneError
+    from vkenv.materials import MATERIAL_MODELS, Material, MaterialModel, Reach
+    from vkenv.truth import _bsdf
+
+    with pytest.raises(TypeError, match="truth"):
+        MaterialModel("glossy", 10, lambda m, c, f: Reach(1, None), "a rough lobe")
+    for name, model in MATERIAL_MODELS.items():
+        assert (model.truth is not None) == model.gathers, name
+    rough = _bsdf(Material(model="prefiltered", roughness=0.5))
+    assert rough["type"] == "roughconductor" and rough["alpha"] == 0.25
+    assert _bsdf(Material(model="lod", roughness=0.5))["type"] == "conductor"
+    with pytest.raises(SceneError, match=r"objects\[2\]\.material\.model = 'normal'"):
+        _bsdf(Material(model="normal"), "objects[2].material")
 
 
 @pytest.mark.skipif(shutil.which("spirv-cross") is None, reason="needs spirv-cross")

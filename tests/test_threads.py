@@ -137,11 +137,11 @@ def test_a_frame_drawn_in_bands_is_the_frame_drawn_whole(ctx, monkeypatch, rende
     )
     with Renderer(scene, context=ctx, float_output=True) as r:
         whole = r.render()
-        assert len(r._frames) == 1
+        assert len([p for p in r.info.passes if p.startswith("render pass")]) == 1
     monkeypatch.setattr(budget, "SUBMIT_WORK", 48 * 2 * 8 * 5)  # five rows a band
     with Renderer(scene, context=ctx, float_output=True) as r:
         banded = r.render()
-        assert len(r._frames) > 3
+        assert len([p for p in r.info.passes if p.startswith("render pass")]) > 3
         assert any("rows 0-" in p for p in r.info.passes)
     np.testing.assert_array_equal(whole, banded)
 

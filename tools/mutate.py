@@ -130,7 +130,7 @@ MUTANTS = (
     ),
     Mutant(
         "reflection to world space",
-        "vkenv/prepare.py",
+        "vkenv/uniforms.py",
         "from_eye = lookup @ m.inv_view",
         "from_eye = lookup @ m.view",
     ),
@@ -231,18 +231,18 @@ MUTANTS = (
         'return False, "objects can hide each other or themselves"',
     ),
     Mutant(
-        "draw order without depth",
-        "vkenv/plan.py",
-        'draw_order=("objects", "skybox"),  # depth-tested: the sky only where no object is',
-        'draw_order=("skybox", "objects"),  # depth-tested: the sky only where no object is',
+        "pass order inverted",
+        "vkenv/passes/base.py",
+        "if q is not p and writes[q.name] & reads[p.name]",
+        "if q is not p and reads[q.name] & writes[p.name]",
     ),
     Mutant("open meshes culled", "vkenv/prepare.py", 'closed=o.shape != "mesh",', "closed=True,"),
     # -- materials, schema ---------------------------------------------------------------
     Mutant(
         "push block field order",
-        "vkenv/prepare.py",
-        "rest = np.array([*m.kr, m.roughness, m.lod, index, 0, 0], np.float32).tobytes()",
-        "rest = np.array([*m.kr, m.lod, m.roughness, index, 0, 0], np.float32).tobytes()",
+        "vkenv/uniforms.py",
+        "rest = np.array([*kr, roughness, lod, index, 0, 0], np.float32).tobytes()",
+        "rest = np.array([*kr, lod, roughness, index, 0, 0], np.float32).tobytes()",
     ),
     Mutant(
         "open range check",
@@ -253,8 +253,8 @@ MUTANTS = (
     Mutant(
         "mc filtered constant",
         "vkenv/materials.py",
-        "return (m.samples, int(m.filtered))",
-        "return (m.samples, 1)",
+        'return {"samples": m.samples, "filtered": int(m.filtered)}',
+        'return {"samples": m.samples, "filtered": 1}',
     ),
     # -- the accuracy report's own metric ------------------------------------------------
     Mutant(
@@ -302,26 +302,26 @@ MUTANTS = (
     ),
     Mutant(
         "analytic samples not passed",
-        "vkenv/prepare.py",
-        "    return (*constants, samples)",
-        "    return (*constants, 1)",
+        "vkenv/uniforms.py",
+        "return self._replace(raster_samples=samples)",
+        "return self._replace(raster_samples=1)",
     ),
     # -- dynamic maps: what light their faces hold ---------------------------------------
     Mutant(
         "probe faces clipped",
-        "vkenv/renderer.py",
-        'linear = TONEMAP_CODES["linear"]',
-        'linear = TONEMAP_CODES["none"]',
+        "vkenv/prepare.py",
+        'face_constants=shader_constants(scene, m, "linear", boxed),',
+        'face_constants=shader_constants(scene, m, "none", boxed),',
     ),
     Mutant(
         "probe faces take the intensity",
-        "vkenv/prepare.py",
+        "vkenv/uniforms.py",
         "gain = 1.0 if face else",
         "gain = scene.environment.intensity if face else",
     ),
     Mutant(
         "probe maps read turned",
-        "vkenv/prepare.py",
+        "vkenv/uniforms.py",
         "    if not world_maps:\n        lookup[:3, :3]",
         "    if True:\n        lookup[:3, :3]",
     ),
@@ -376,8 +376,8 @@ MUTANTS = (
     ),
     Mutant(
         "lights not counted as work",
-        "vkenv/renderer.py",
-        "+ (lights if MATERIAL_MODELS[o.material.model].prefiltered else 0)",
+        "vkenv/passes/scene.py",
+        "+ (lights if o.material.spec.prefiltered else 0)",
         "+ 0",
     ),
     Mutant(

@@ -47,8 +47,10 @@ def _presets() -> dict[str, tuple[float, float, float]]:
 class Material:
     """One object's reflection model.
 
-    model : ``mirror`` is ``texture(env, r)``; ``lod`` is ``textureLod(env, r, lod)``;
-        ``blend`` is ``texture * (1 - roughness) + textureLod(.., lod) * roughness``.
+    model : how the reflected light is read, one of `MATERIAL_MODELS` (each record's
+        ``summary`` says what it computes): the lecture's ``mirror``, ``lod`` and
+        ``blend``; the GGX lobe by importance sampling (``mc``) or from the prefiltered
+        map (``prefiltered``); the diagnostics ``direction``, ``normal`` and ``depth``.
     kr : linear RGB reflectance multiplying the result.
     lod : the blurred mip level read by ``lod`` and ``blend`` (clamped to the chain).
     roughness : blend weight of the blurred level (``blend``), the GGX roughness (``mc``,
@@ -110,10 +112,6 @@ class Material:
         pass
 
     @property
-    def model_index(self) -> int:
-        return MATERIAL_MODELS[self.model].shader_id
-
-    @property
     def spec(self) -> MaterialModel:
         """This material's model record."""
         return MATERIAL_MODELS[self.model]
@@ -159,12 +157,20 @@ def _one_level(m: Material, curved: bool, full: int) -> Reach:
     return Reach(1, None)
 
 
-def _no_constants(m: Material) -> tuple[int, ...]:
-    return ()
+def _no_constants(m: Material) -> dict[str, int]:
+    return {}
 
 
-def _mc_constants(m: Material) -> tuple[int, ...]:
-    return (m.samples, int(m.filtered))
+def _mc_constants(m: Material) -> dict[str, int]:
+    return {"samples": m.samples, "filtered": int(m.filtered)}
+
+
+def _mirror_truth(m: Material) -> float:
+    return 0.0
+
+
+def _rough_truth(m: Material) -> float:
+    return m.roughness
 
 
 @dataclass(frozen=True)
@@ -178,12 +184,17 @@ class MaterialModel:
         flat (the implicit level of detail of ``texture()``), as the skybox does.
     prefiltered : it reads the GGX-prefiltered map.
     gl : the OpenGL comparison backend runs it (the lecture's GLSL 400 shaders).
+    truth : what the path tracer renders for it (`vkenv.truth`): the GGX roughness of a
+        conductor with reflectance Kr and Fresnel 1 (0: a perfect mirror); None for a
+        diagnostic, which has no truth. Required: a new model must say.
     fields : the material fields it reads, besides ``model`` and ``kr``.
-    constants : its extra specialisation constants (ids 2, 3, ... of reflect.frag).
+    constants : its specialisation constants by `vkenv.uniforms.ShaderConstants` field
+        (the mc model's samples and filtered).
     work : environment samples a pixel takes (bounds a frame's submissions:
         `vkenv.budget.frame_bands`).
-    probes : it can read a dynamic cube map of the scene in place of the environment (its
-        mip chain, or with ``prefiltered`` its prefiltered levels, remade every round).
+    gathers : it gathers reflected light (a reflection technique serves it: it reads
+        the environment or a dynamic map, its mip chain or prefiltered levels); the
+        diagnostics do not.
     summary : one line for ``--help`` and the docs.
     """
 
@@ -191,13 +202,14 @@ class MaterialModel:
     shader_id: int
     reach: Callable[[Material, bool, int], Reach]
     summary: str
+    truth: Callable[[Material], float] | None
     footprint: bool = False
     prefiltered: bool = False
     gl: bool = False
     fields: tuple[str, ...] = ()
-    constants: Callable[[Material], tuple[int, ...]] = field(default=_no_constants)
+    constants: Callable[[Material], dict[str, int]] = field(default=_no_constants)
     work: Callable[[Material], int] = field(default=lambda m: 1)
-    probes: bool = False
+    gathers: bool = False
 
 
 # The lecture's three models, then the alternatives measured against the ground truth
@@ -211,40 +223,44 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
             0,
             _implicit_levels,
             "Kr * texture(env, r)",
+            _mirror_truth,
             footprint=True,
             gl=True,
-            probes=True,
+            gathers=True,
         ),
         MaterialModel(
             "lod",
             1,
             _lod_levels,
             "Kr * textureLod(env, r, lod)",
+            _mirror_truth,  # a fixed blur of a mirror: the truth it approximates
             gl=True,
             fields=("lod",),
-            probes=True,
+            gathers=True,
         ),
         MaterialModel(
             "blend",
             2,
             _blend_levels,
             "Kr * (texture * (1 - roughness) + textureLod(.., lod) * roughness)",
+            _rough_truth,
             footprint=True,
             gl=True,
             fields=("lod", "roughness"),
-            probes=True,
+            gathers=True,
         ),
         MaterialModel(
             "mc",
             3,
             _mc_levels,
             "Kr * GGX lobe by per-pixel importance sampling",
+            _rough_truth,
             fields=("roughness", "samples", "filtered"),
             constants=_mc_constants,
             # an mc sample (importance sampling, its level, the lookup) costs about two
             # prefilter samples: bands of half the rows keep a band near 0.5 s on lavapipe
             work=lambda m: 2 * m.samples,
-            probes=True,
+            gathers=True,
         ),
         MaterialModel(
             "prefiltered",
@@ -252,16 +268,16 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
             _chain_levels,
             "Kr * textureLod(GGX-prefiltered map, r, level of roughness) (+ bright sources "
             "per pixel with environment.prefilter = sun)",
+            _rough_truth,
             prefiltered=True,
             fields=("roughness",),
-            probes=True,
+            gathers=True,
         ),
         MaterialModel(
-            "direction", 5, _one_level, "the world-space reflected direction (diagnostic)"
+            "direction", 5, _one_level, "the world-space reflected direction (diagnostic)", None
         ),
-        MaterialModel("normal", 6, _one_level, "the world-space normal (AOV)"),
-        MaterialModel("depth", 7, _one_level, "the view-space depth and object number (AOV)"),
+        MaterialModel("normal", 6, _one_level, "the world-space normal (AOV)", None),
+        MaterialModel("depth", 7, _one_level, "the view-space depth and object number (AOV)", None),
     )
 }
-MODELS = tuple(MATERIAL_MODELS)
 GL_MODELS = tuple(n for n, m in MATERIAL_MODELS.items() if m.gl)

@@ -9,8 +9,8 @@ they drive, and nothing below this stage loads a file or makes a choice of its o
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
 
@@ -20,17 +20,17 @@ from . import geometry
 from .envdata import HostEnvironment, host_environment
 from .environment import load_environment
 from .formats import mip_levels
-from .ggx import PrefilterLayout
 from .materials import Material
-from .plan import Plan, box_projected, make_plan, probe_box_kind
-from .scene import Camera, Scene, SceneObject
-from .transforms import environment_matrix, look_at, model_matrix, perspective, to_std140
+from .passes import PASSES, Pass
+from .passes.probes import probed_objects
+from .plan import Plan, make_plan, plan_passes
+from .scene import Scene, SceneObject
+from .techniques import box_projected, technique_of
+from .transforms import model_matrix
+from .uniforms import TONEMAP_CODES, ShaderConstants, object_push
 
-# The tone maps of shaders/glsl/tonemap.glsl, by its TONEMAP specialisation constant.
-TONEMAP_CODES = {"none": 0, "reinhard": 1, "aces": 2, "linear": 3}
-# The Object push block of reflect.vert / reflect.frag: mat4 model, vec4 (Kr, roughness),
-# vec4 (lod, 0, 0, 0).
-OBJECT_PUSH_BYTES = 64 + 16 + 16
+# The diagnostic models `vkenv.Renderer.aovs` draws in place of the shading.
+AOV_MODELS = ("depth", "normal", "direction")
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,8 +41,11 @@ class PreparedObject:
     mesh_key : which entry of `Prepared.meshes` it draws (shared meshes are uploaded once).
     model : (4, 4) float64 model matrix.
     closed : its mesh is closed (back faces may be culled).
-    push : the Object push-constant block, OBJECT_PUSH_BYTES bytes.
-    constants : reflect.frag's specialisation constants: (MATERIAL, TONEMAP, extra...).
+    push : the Object push-constant block (`vkenv.uniforms.OBJECT_PUSH_BYTES`).
+    constants : its pipeline's specialisation constants in the picture
+        (`vkenv.uniforms.ShaderConstants`); ``face_constants`` in a dynamic map's faces
+        (linear light, untone-mapped).
+    technique : where its reflected light comes from (`vkenv.techniques`).
     program : the shader program it is drawn with: ``reflect`` (the mesh, interpolated) or
         ``reflect.analytic`` (a sphere ray-cast inside its hull, ``render.spheres``).
     """
@@ -52,24 +55,18 @@ class PreparedObject:
     model: np.ndarray
     closed: bool
     push: bytes
-    constants: tuple[int, ...]
+    constants: ShaderConstants
+    face_constants: ShaderConstants
+    technique: str
     program: str = "reflect"
-
-
-@dataclass(frozen=True)
-class FrameMatrices:
-    """float64 (4, 4) matrices of one camera, Vulkan clip conventions (y down, depth
-    reversed into [0, 1])."""
-
-    view: np.ndarray
-    proj: np.ndarray
-    inv_view: np.ndarray
-    inv_proj: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
 class Prepared:
-    """What a backend builds a scene from (see the module docstring)."""
+    """What a backend builds a scene from (see the module docstring). ``skybox_constants``
+    and ``face_skybox_constants``: the skybox's pipeline in the picture and in a dynamic
+    map's faces; ``aov_constants``: each AOV model's (`AOV_MODELS`); ``passes``: the
+    passes it was planned with (`vkenv.passes.PASSES`, or another list of them)."""
 
     scene: Scene
     float_output: bool
@@ -80,6 +77,10 @@ class Prepared:
     tonemap: str
     plan: Plan
     notes: tuple[str, ...]
+    skybox_constants: ShaderConstants
+    face_skybox_constants: ShaderConstants
+    aov_constants: Mapping[str, ShaderConstants]
+    passes: tuple[Pass, ...] = PASSES
 
     @property
     def lecture(self) -> bool:
@@ -110,48 +111,27 @@ def load_mesh(key: tuple) -> geometry.Mesh:
     return geometry.load_mesh(key[1]) if key[0] == "mesh" else geometry.builtin(*key)
 
 
-def object_push(obj: SceneObject, model: np.ndarray, index: int = 0) -> bytes:
-    """The Object push-constant block of one object (``index``: its number in the scene)."""
-    m = obj.material
-    rest = np.array([*m.kr, m.roughness, m.lod, index, 0, 0], np.float32).tobytes()
-    return to_std140(model) + rest
+def shader_constants(
+    scene: Scene, material: Material | None, tonemap: str, boxed: bool
+) -> ShaderConstants:
+    """The specialisation constants of a pipeline drawing ``material`` (None: the
+    skybox) tone-mapped by ``tonemap``: the light list only where environment.prefilter
+    = "sun" can split bright sources off, box_project only where a lookup is boxed."""
+    base = ShaderConstants(tonemap=TONEMAP_CODES[tonemap], boxed=int(boxed))
+    if material is None:
+        return base
+    spec = material.spec
+    lights = int(spec.prefiltered and scene.environment.prefilter == "sun")
+    return base._replace(material=spec.shader_id, lights=lights, **spec.constants(material))
 
 
-def shader_constants(scene: Scene, material: Material | None, tonemap_code: int) -> tuple:
-    """The graphics shaders' specialisation constants, by id: 0 MATERIAL (reflect.frag's
-    model; 0 for the skybox), 1 TONEMAP, 2-3 the mc model's SAMPLES and FILTERED (its
-    defaults elsewhere), 4 LIGHTS (the prefiltered model evaluates the light list: only
-    where environment.prefilter = "sun" can split bright sources off), 5 BOXED (lookups
-    may be box-projected). Code a constant turns off is compiled out: left in, untaken,
-    llvmpipe still runs it (the light list cost a 512² prefiltered sphere 329 ms a frame
-    against 24.8; box_project a 512² mirror sphere 23 ms against 16)."""
-    mc = (16, 0)
-    lights = 0
-    shader_id = 0
-    if material is not None:
-        spec = material.spec
-        shader_id = spec.shader_id
-        mc = spec.constants(material) or mc
-        lights = int(spec.prefiltered and scene.environment.prefilter == "sun")
-    return (shader_id, tonemap_code, *mc, lights, int(box_projected(scene)))
-
-
-# The id of analytic.glsl's RASTER_SAMPLES, which follows the ids of `shader_constants`.
-RASTER_SAMPLES_ID = 6
-
-
-def pipeline_constants(constants: tuple[int, ...], samples: int) -> tuple[int, ...]:
-    """``constants`` (ids 0-5, `shader_constants`) with id 6, RASTER_SAMPLES: the samples
-    a pixel of the target the pipeline draws into (an analytic sphere finds its
-    silhouette's coverage at them; a probe's faces have one, the picture its own)."""
-    if len(constants) != RASTER_SAMPLES_ID:
-        raise ValueError(f"expected {RASTER_SAMPLES_ID} shader constants, got {constants}")
-    return (*constants, samples)
-
-
-def prepare_objects(scene: Scene, tonemap: str) -> tuple[PreparedObject, ...]:
+def prepare_objects(
+    scene: Scene, tonemap: str, probes: tuple[int, ...]
+) -> tuple[PreparedObject, ...]:
+    boxed = box_projected(scene, probes)
     out = []
     for index, o in enumerate(scene.objects):
+        m = o.material
         model = model_matrix(o.position, o.rotation, o.scale)
         out.append(
             PreparedObject(
@@ -159,8 +139,10 @@ def prepare_objects(scene: Scene, tonemap: str) -> tuple[PreparedObject, ...]:
                 mesh_key(scene, o),
                 model,
                 closed=o.shape != "mesh",
-                push=object_push(o, model, index),
-                constants=shader_constants(scene, o.material, TONEMAP_CODES[tonemap]),
+                push=object_push(m.kr, m.roughness, m.lod, model, index),
+                constants=shader_constants(scene, m, tonemap, boxed),
+                face_constants=shader_constants(scene, m, "linear", boxed),
+                technique=technique_of(scene, index, probes),
                 program="reflect.analytic" if analytic(scene, o) else "reflect",
             )
         )
@@ -213,23 +195,32 @@ def prepare(
     everything: bool = False,
     environment: HostEnvironment | None = None,
     meshes: Mapping[tuple, geometry.Mesh] | None = None,
+    passes: tuple[Pass, ...] = PASSES,
 ) -> Prepared:
     """Everything a backend needs to render ``scene`` (see `Prepared`).
 
     ``environment`` and ``meshes`` reuse what an earlier `Prepared` loaded (new materials,
-    same sky and shapes); meshes it lacks are loaded.
+    same sky and shapes); meshes it lacks are loaded. ``passes``: the passes to plan the
+    frame with (a tool may add one, or put its own in the place of one).
     """
     env = environment if environment is not None else prepare_environment(scene)
     tonemap = resolve_tonemap(scene, env.hdr, float_output)
-    objects = prepare_objects(scene, tonemap)
+    probes = probed_objects(scene)
+    objects = prepare_objects(scene, tonemap, probes[0])
     meshes = load_meshes(objects, meshes or {})
-    plan = make_plan(scene, env, meshes, float_output=float_output, everything=everything)
+    plan = make_plan(
+        scene, env, objects, meshes, probes, float_output=float_output, everything=everything
+    )
     notes = [
         *env.notes(),
         *(n for m in meshes.values() for n in m.notes),
         *lod_notes(scene, mip_levels(plan.cube_size)),
     ]
-    return Prepared(
+    boxed = box_projected(scene, probes[0])
+    aov = {
+        name: shader_constants(scene, Material(model=name), tonemap, boxed) for name in AOV_MODELS
+    }
+    prepared = Prepared(
         scene=scene,
         float_output=float_output,
         everything=everything,
@@ -239,84 +230,9 @@ def prepare(
         tonemap=tonemap,
         plan=plan,
         notes=tuple(notes),
+        skybox_constants=shader_constants(scene, None, tonemap, boxed),
+        face_skybox_constants=shader_constants(scene, None, "linear", boxed),
+        aov_constants=MappingProxyType(aov),
+        passes=tuple(passes),
     )
-
-
-def frame_matrices(scene: Scene, camera: Camera | None = None) -> FrameMatrices:
-    cam = camera or scene.camera
-    r = scene.render
-    view = look_at(cam.eye, cam.target, cam.up)
-    proj = perspective(cam.fov_y, r.width / r.height, cam.near, cam.far)
-    return FrameMatrices(view, proj, np.linalg.inv(view), np.linalg.inv(proj))
-
-
-def frame_uniforms(
-    scene: Scene,
-    camera: Camera | None = None,
-    turn: np.ndarray | None = None,
-    *,
-    world_maps: bool = False,
-    face: bool = False,
-) -> bytes:
-    """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure
-    (times the environment's intensity), the environment's lookup matrix (``turn``: a
-    rotation of the world applied first), and the lookup from eye space (the lookup
-    matrix times the inverse view).
-
-    ``world_maps``: the block of a set whose cube maps are dynamic ones, which hold the
-    scene's light by world direction (the environment's rotation, up axis and mirror are
-    in them already): its lookup is the identity. ``face``: the block of a dynamic map's
-    face, which holds linear light as the environment's data does (exposure 1, no
-    intensity: the picture that reads the map applies them once)."""
-    m = frame_matrices(scene, camera)
-    # every colour a shader writes is environment light: the intensity rides on the exposure
-    gain = 1.0 if face else scene.render.exposure * scene.environment.intensity
-    exposure = np.array([gain, 0, 0, 0], np.float32).tobytes()
-    lookup = np.eye(4)
-    if not world_maps:
-        lookup[:3, :3] = environment_matrix(scene.environment, turn)
-    from_eye = lookup @ m.inv_view
-    from_eye[:3, 3] = 0.0  # a direction's matrix
-    matrices = to_std140(m.view, m.proj, m.inv_view, m.inv_proj)
-    return matrices + exposure + to_std140(lookup, from_eye)
-
-
-def capture_uniforms(box: tuple | None, prefilter: PrefilterLayout | None = None) -> bytes:
-    """frame.glsl's Capture block of a set's cube maps: captured inside ``box`` =
-    (lowest corner, highest corner, capture point), w 1 on the lowest corner; zeros for a
-    distant one (None); and the levels its prefiltered map holds (``prefilter``, the full
-    mapping if None)."""
-    layout = np.array((prefilter or PrefilterLayout()).uniforms(), np.float32).tobytes()
-    if box is None:
-        return bytes(3 * 16) + layout
-    lo, hi, point = box
-    return np.array([*lo, 1.0, *hi, 0.0, *point, 0.0], np.float32).tobytes() + layout
-
-
-def box_uniforms(scene: Scene, prefilter: PrefilterLayout | None = None) -> bytes:
-    """The Capture block of the scene's environment (its box, if it is a local one)."""
-    return capture_uniforms(scene.environment.box, prefilter)
-
-
-def world_corners(positions: np.ndarray, model: np.ndarray) -> np.ndarray:
-    """(8, 3) float64: the corners of the mesh ``positions``' bounding box placed by
-    ``model`` (the world-space box they span holds the placed mesh)."""
-    lo, hi = positions.min(axis=0).astype(np.float64), positions.max(axis=0).astype(np.float64)
-    corners = np.array([[(lo, hi)[(k >> a) & 1][a] for a in range(3)] for k in range(8)])
-    m = np.asarray(model, np.float64)
-    return corners @ m[:3, :3].T + m[:3, 3]
-
-
-def probe_box(scene: Scene, objects: Sequence[PreparedObject], meshes: Mapping) -> tuple | None:
-    """(lowest, highest corner) of the box the dynamic cube maps are read as
-    (`vkenv.plan.probe_box_kind` says which), or None (distant)."""
-    kind = probe_box_kind(scene)
-    if kind is None:
-        return None
-    if kind == "given":
-        return tuple(scene.render.probe_box_min), tuple(scene.render.probe_box_max)
-    if kind == "environment":
-        lo, hi, _ = scene.environment.box
-        return tuple(lo), tuple(hi)
-    pts = np.concatenate([world_corners(meshes[o.mesh_key].positions, o.model) for o in objects])
-    return tuple(pts.min(axis=0).tolist()), tuple(pts.max(axis=0).tolist())
+    return replace(prepared, plan=plan_passes(prepared))

@@ -129,9 +129,18 @@ def _write_ply(path: Path, positions: np.ndarray, normals: np.ndarray, indices: 
         f.write(faces.tobytes())
 
 
-def _bsdf(material: Any) -> dict:
+def _bsdf(material: Any, at: str = "material") -> dict:
+    """The Mitsuba BSDF of ``material``, as its model's record says (`MaterialModel.truth`):
+    a conductor with Fresnel 1 and reflectance Kr, smooth or rough GGX."""
+    from .errors import SceneError
+
+    truth = material.spec.truth
+    if truth is None:
+        raise SceneError(
+            f"{at}.model = {material.model!r} is a diagnostic: the path tracer has no truth for it"
+        )
     kr = {"type": "rgb", "value": [float(c) for c in material.kr]}
-    rough = float(material.roughness) if material.model in ("mc", "prefiltered", "blend") else 0.0
+    rough = float(truth(material))
     if rough <= 0.0:
         return {"type": "conductor", "material": "none", "specular_reflectance": kr}
     return {
@@ -188,7 +197,7 @@ def mitsuba_scene(
     for i, p in enumerate(prepared.objects):
         out[f"object{i}"] = {
             **_shape(p, folder / f"object{i}.ply", prepared),
-            "bsdf": _bsdf(p.obj.material),
+            "bsdf": _bsdf(p.obj.material, f"objects[{i}].material"),
         }
     return out
 

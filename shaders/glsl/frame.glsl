@@ -1,9 +1,12 @@
-// Shared interface of the graphics shaders (mirrored by vkenv/renderer.py FRAME_BINDINGS,
+// Shared interface of the graphics shaders (mirrored by vkenv/frame.py FRAME_BINDINGS,
 // checked against SPIR-V reflection by tests/test_shaders.py):
 //   set 0, binding 0: Frame uniform block (std140), per frame (per face: LAYERED)
-//   set 0, binding 1: samplerCube env, the environment with its full mip chain
+//   set 0, binding 1: samplerCube env, the environment (or a dynamic map) with its mip chain
+//   set 0, binding 2: samplerCube prefiltered (reflect.frag), binding 1's GGX-prefiltered map
+//   set 0, binding 3: the light list (lights.glsl)
 //   set 0, binding 4: Capture uniform block, where binding 1's map was captured
-// Specialization constant 1: TONEMAP (tonemap.glsl), applied after exposure; 5: BOXED.
+// Specialization constant 1: TONEMAP (tonemap.glsl), applied after exposure; 5: BOXED
+// (the table of every constant: vkenv/uniforms.py ShaderConstants).
 #ifndef VKENV_FRAME_GLSL
 #define VKENV_FRAME_GLSL
 
@@ -54,7 +57,7 @@ layout(set = 0, binding = 0, std140) uniform Frame {
 layout(set = 0, binding = 1) uniform samplerCube env;
 
 // The cube maps of this set (binding 1, and binding 2's prefiltered map made from it):
-// where they were captured, when they hold a local environment (vkenv.prepare.
+// where they were captured, when they hold a local environment (vkenv.uniforms.
 // capture_uniforms): the box's lowest corner (w 1 when there is one), highest corner, and
 // the capture point, all 0 when distant; and the prefiltered map's levels
 // (vkenv.ggx.PrefilterLayout.uniforms: level of roughness r in the stored map =

@@ -1,5 +1,5 @@
 // The Object push-constant block of reflect.vert and reflect.frag, one per draw
-// (vkenv/prepare.py object_push packs it; OBJECT_PUSH_BYTES is its size).
+// (vkenv/uniforms.py object_push packs it; OBJECT_PUSH_BYTES is its size).
 #ifndef VKENV_OBJECT_GLSL
 #define VKENV_OBJECT_GLSL
 

@@ -22,7 +22,11 @@
 //                  of the reference integrator), unshaded and untone-mapped
 //   6 normal       the world-space normal facing the eye (an AOV; alpha 1 is coverage)
 //   7 depth        r the view-space depth, g the object's number + 1 (AOVs)
-// Constants 2 and 3: SAMPLES and FILTERED of the mc model; 4: LIGHTS of the prefiltered one.
+// The specialization constants are named in one table, vkenv/uniforms.py ShaderConstants
+// (its field order is their ids; tests/test_shaders.py checks it against the SPIR-V):
+// 0 MATERIAL, 1 TONEMAP, 2 SAMPLES and 3 FILTERED of the mc model, 4 LIGHTS of the
+// prefiltered one, 5 BOXED (frame.glsl), 6 RASTER_SAMPLES (analytic.glsl). Every model has
+// its branch below; an id with none shows magenta (and fails tests/test_shaders.py).
 // Set 0, binding 2: samplerCube prefiltered (the GGX-prefiltered map; the environment
 // itself where the scene has none). Set 0, binding 3: the light list (lights.glsl): with
 // environment.prefilter = "sun" the prefiltered model adds the bright sources per pixel.
@@ -121,9 +125,11 @@ void main() {
         c = texture(env, str).rgb;
     } else if (MATERIAL == 1) {
         c = textureLod(env, str, obj.params.x).rgb;
-    } else {
+    } else if (MATERIAL == 2) {
         c = texture(env, str).rgb * (1.0 - roughness)
           + textureLod(env, str, obj.params.x).rgb * roughness;
+    } else {
+        c = vec3(1.0, 0.0, 1.0);  // no model has this id
     }
     out_colour = vec4(tonemap(obj.kr_roughness.rgb * c), 1.0);
 }

@@ -1,7 +1,7 @@
 // Exposure and tone mapping, for the Vulkan shaders (TONEMAP a specialisation constant,
 // frame.glsl) and the OpenGL comparison shaders (TONEMAP a #define): 0 clip to [0, 1],
 // 1 Reinhard, 2 ACES (Narkowicz 2015 fit), 3 linear and unclamped (float targets).
-// vkenv/colour.py tonemap is the CPU side; vkenv/prepare.py TONEMAP_CODES names the codes.
+// vkenv/colour.py tonemap is the CPU side; vkenv/uniforms.py TONEMAP_CODES names the codes.
 #ifndef VKENV_TONEMAP_GLSL
 #define VKENV_TONEMAP_GLSL
 

@@ -107,7 +107,7 @@ def direction_pass(renderer: Any) -> tuple[np.ndarray, np.ndarray]:
 def view_rays(scene: Scene) -> np.ndarray:
     """(H, W, 3) unit world-space directions from the eye through each pixel's centre
     (Vulkan's clip space: row 0 at ndc y = -1)."""
-    from ..prepare import frame_matrices
+    from ..uniforms import frame_matrices
 
     r = scene.render
     m = frame_matrices(scene)

@@ -20,9 +20,10 @@ from ..envdata import CubeFaces, equirect_faces
 from ..errors import GpuError, optional
 from ..formats import fmt, mip_levels, target_format
 from ..materials import GL_MODELS
-from ..prepare import Prepared, frame_matrices, prepare
+from ..prepare import Prepared, prepare
 from ..renderer import FrameTimes
 from ..scene import Camera, Environment, Scene
+from ..uniforms import frame_matrices
 
 GL_TEXTURE_CUBE_MAP_SEAMLESS, GL_FRAMEBUFFER_SRGB = 0x884F, 0x8DB9
 GL_TEXTURE_CUBE_MAP_POSITIVE_X, GL_RGBA = 0x8515, 0x1908

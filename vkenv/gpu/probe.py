@@ -17,50 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from ..cubemap import face_st_to_direction, mip_levels
-from ..formats import PROBE_FORMAT
+from ..formats import PROBE_FORMAT, mip_levels
 from .commands import SHADER_READ, TRANSFER_DST, transition
 from .context import Context
 from .cube import record_mip_chain
 from .resources import Composite, Image, Sampler
 from .vk import vk
-
-
-def bounding_sphere(corners: np.ndarray) -> tuple[np.ndarray, float]:
-    """A sphere (centre, radius) around a placed mesh's box ``corners``
-    (`vkenv.prepare.world_corners`): it holds the mesh."""
-    centre = corners.mean(axis=0)
-    return centre, float(np.linalg.norm(corners - centre, axis=1).max())
-
-
-def faces_seen(centre: np.ndarray, radius: float) -> tuple[int, ...]:
-    """The cube faces whose 90° pyramid (from the origin, the probe's centre) a sphere
-    may reach: each face's four side planes, the sphere kept unless wholly outside one
-    (conservative, as frustum culling is). A sphere holding the centre reaches all six."""
-    c = np.asarray(centre, np.float64)
-    if np.linalg.norm(c) <= radius:
-        return tuple(range(6))
-    seen = []
-    for f in range(6):
-        axis, sign = divmod(f, 2)
-        a = np.zeros(3)
-        a[axis] = -1.0 if sign else 1.0
-        others = [k for k in range(3) if k != axis]
-        # the side planes d·a = ±d·e, normals (a ∓ e)/√2 pointing into the pyramid
-        inside = all(
-            (c @ a + s * c[k]) / np.sqrt(2.0) >= -radius for k in others for s in (1.0, -1.0)
-        )
-        if inside:
-            seen.append(f)
-    return tuple(seen)
-
-
-def face_camera(face: int) -> tuple[np.ndarray, np.ndarray]:
-    """(forward, up) of the camera that sees cube face ``face`` mirrored: forward through
-    the face's centre, up against the face's t axis (t grows down the face's rows)."""
-    c = face_st_to_direction(face, np.array(0.5), np.array(0.5))
-    t = face_st_to_direction(face, np.array(0.5), np.array(1.0)) - c
-    return c / np.linalg.norm(c), -t / np.linalg.norm(t)
 
 
 class ProbeCube(Composite):

@@ -1,0 +1,258 @@
+"""The frame on the device: the renderer's kept passes (`vkenv.passes`) built in the
+plan's order, their records recorded once into command buffers, and what they share —
+the frame's set-0 interface (shaders/glsl/frame.glsl), descriptor sets, pipelines and
+meshes, each made once and kept.
+
+Nothing here decides: the passes, their order, the constants and sizes are the
+`Prepared` record's.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .budget import frame_bands
+from .gpu.commands import RecordedCommands, upload_buffer
+from .gpu.frame import RenderPassRecord, describe, record_passes
+from .gpu.pipelines import (
+    DescriptorSet,
+    DescriptorSetLayout,
+    GraphicsKey,
+    GraphicsPipeline,
+    PipelineLayout,
+    ShaderModule,
+)
+from .passes import Pass, order
+from .prepare import Prepared
+from .uniforms import CAPTURE_BYTES, OBJECT_PUSH_BYTES, ShaderConstants, capture_uniforms
+
+# frame.glsl's set 0, which every graphics pass reads: binding 0 the Frame block, 1 the
+# environment cube (or a dynamic map), 2 the GGX-prefiltered cube (or the environment),
+# 3 the light list (shaders/glsl/lights.glsl), 4 the Capture block (where the set's maps
+# were captured, their prefiltered levels).
+FRAME_BINDINGS = (
+    (0, "uniform", ("vert", "frag")),
+    (1, "sampler", ("vert", "frag")),
+    (2, "sampler", ("frag",)),
+    (3, "storage-buffer", ("frag",)),
+    (4, "uniform", ("vert", "frag")),
+)
+
+
+class Frame:
+    """Builds ``prepared``'s kept passes on ``ctx`` and records them. ``res`` holds the
+    passes' resources by name; ``info`` (a `vkenv.renderer.RenderInfo`) gets the notes
+    and the recorded passes. Not thread-safe: the renderer holds its lock around it."""
+
+    def __init__(self, ctx: Any, prepared: Prepared, info: Any):
+        self.ctx, self.prepared, self.info = ctx, prepared, info
+        self.parts: list[Any] = []
+        self.res: dict[str, Any] = {}
+        self.target: Any = None
+        self.lights_from: Any = None  # the prefiltered map whose sources are written
+        self._pipelines: dict[Any, Any] = {}
+        self._meshes: dict[tuple, tuple[Any, Any, int]] = {}
+        self._sets: dict[tuple, Any] = {}
+        self._frames: dict[str | None, list[Any]] = {}  # recorded: picture (None), AOVs
+        by_name = {p.name: p for p in prepared.passes}
+        self.passes: list[Pass] = [by_name[p.name] for p in prepared.plan.passes]
+        try:
+            self._build()
+        except BaseException:
+            self.destroy()  # nothing it made outlives a failed build
+            raise
+
+    def _build(self) -> None:
+        for p in self.passes:
+            p.check(self)
+        ctx = self.ctx
+        self.set_layout = self.own(DescriptorSetLayout(ctx, "frame-set", FRAME_BINDINGS))
+        self.layout = self.own(
+            PipelineLayout(
+                ctx, "reflect-layout", self.set_layout, OBJECT_PUSH_BYTES, ("vert", "frag")
+            )
+        )
+        for p in self.passes:
+            p.build(self)
+        self._rebind()
+
+    # -- ownership ----------------------------------------------------------------------
+    def own(self, obj: Any) -> Any:
+        self.parts.append(obj)
+        return obj
+
+    def drop(self, obj: Any) -> None:
+        self.parts.remove(obj)
+        obj.destroy()
+
+    def destroy(self) -> None:
+        for part in reversed(self.parts):
+            part.destroy()
+        self.parts.clear()
+        self._pipelines.clear()
+        self._meshes.clear()
+        self._sets.clear()
+        self._frames.clear()
+
+    # -- shared objects -----------------------------------------------------------------
+    def mesh(self, key: tuple) -> tuple[Any, Any, int]:
+        """The mesh's vertex and index buffers, uploaded once."""
+        if key not in self._meshes:
+            mesh = self.prepared.meshes[key]
+            vb = self.own(
+                upload_buffer(self.ctx, f"{mesh.name}-vertices", mesh.interleaved(), ("vertex",))
+            )
+            indices = np.ascontiguousarray(mesh.indices).tobytes()
+            ib = self.own(upload_buffer(self.ctx, f"{mesh.name}-indices", indices, ("index",)))
+            self._meshes[key] = (vb, ib, mesh.indices.size)
+        return self._meshes[key]
+
+    def pipeline(
+        self,
+        program: str,
+        constants: ShaderConstants,
+        cull_back: bool,
+        target: Any = None,
+        fragment: str | None = None,
+    ) -> Any:
+        """A pipeline for the picture's target, or for ``target`` (a probe's face target,
+        always with depth); ``fragment`` another fragment stage than the program's own."""
+        target = target or self.target
+        depth = self.prepared.plan.depth if target is self.target else True
+        mesh = program.startswith("reflect")
+        # a layered target is drawn with the variants that route each instance to a layer
+        program = f"{program}.layered" if target.layers > 1 else program
+        key = GraphicsKey(
+            vertex=f"{program}.vert",
+            fragment=f"{fragment or program}.frag",
+            constants=tuple(constants.for_target(target.samples)),
+            color_format=target.color_format,
+            samples=target.samples,
+            vertex_input=mesh,
+            cull_back=cull_back,
+            depth_test=depth,
+            depth_write=depth and mesh,
+        )
+        if key not in self._pipelines:
+            modules = {}
+            for name in (key.vertex, key.fragment):
+                mkey = ("module", name)
+                if mkey not in self._pipelines:
+                    self._pipelines[mkey] = self.own(ShaderModule(self.ctx, name))
+                modules[name] = self._pipelines[mkey]
+            self._pipelines[key] = self.own(
+                GraphicsPipeline(self.ctx, key, self.layout, target.render_pass.handle, modules)
+            )
+        return self._pipelines[key]
+
+    def descriptor_set(
+        self, uniforms: Any, cube: Any, capture: Any, pre: Any = None, light_list: Any = None
+    ) -> Any:
+        """The set reading the Frame block ``uniforms`` and the cube ``cube`` (a dynamic
+        map, or the environment) captured as ``capture`` says, with ``pre`` its
+        prefiltered levels (None: the environment's prefiltered map, or the environment)
+        and ``light_list`` (None: the environment's), made once and kept."""
+        key = (id(uniforms), id(cube), id(capture), id(pre), id(light_list))
+        if key not in self._sets:
+            d = self.own(DescriptorSet(self.ctx, "frame-descriptors", self.set_layout))
+            d.write_uniform(0, uniforms, uniforms.size)
+            d.write_image(1, cube.view, cube.sampler)
+            filtered = pre or self.res.get("prefiltered") or self.res["environment"]
+            d.write_image(2, filtered.view, filtered.sampler)
+            lights = light_list or self.res["light-list"]
+            d.write_uniform(3, lights, lights.size, "storage-buffer")
+            d.write_uniform(4, capture, CAPTURE_BYTES)
+            self._sets[key] = d
+        return self._sets[key]
+
+    def environment_set(self, uniforms: Any) -> Any:
+        """The set reading the environment (its prefiltered map, light list and capture
+        block) through the Frame block ``uniforms``."""
+        return self.descriptor_set(uniforms, self.res["environment"], self.res["capture"])
+
+    # -- recording ----------------------------------------------------------------------
+    def _rebind(self) -> None:
+        """Forget the sets and recorded frames (they name the prefiltered map and the
+        light list) and write the environment's capture block."""
+        for d in self._sets.values():
+            self.drop(d)
+        self._sets.clear()
+        for frames in self._frames.values():
+            for f in frames:
+                self.drop(f)
+        self._frames.clear()
+        pre = self.res.get("prefiltered")
+        box = self.prepared.scene.environment.box
+        self.res["capture"].write(capture_uniforms(box, pre.layout if pre else None))
+
+    def update(self, prepared: Prepared) -> None:
+        """New materials (``prepared`` has the same environment, meshes and plan shape):
+        each pass remakes what depends on them, and the frame is recorded again."""
+        self.prepared = prepared
+        by_name = {p.name: p for p in prepared.passes}
+        # a pass the new materials keep that the old did not (a prefiltered map once a
+        # material reads one) joins the frame; none is dropped (what exists stays valid)
+        kept = [p.name for p in self.passes]
+        for planned in prepared.plan.passes:
+            if planned.name not in kept:
+                self.passes.append(by_name[planned.name])
+        self.passes = order(self.passes, prepared)
+        for p in self.passes:
+            p.update(self)
+        self._rebind()
+
+    def commands(self, aov: str | None = None) -> list[Any]:
+        """The recorded command buffers of the picture (or of the AOV model ``aov``), in
+        submission order: the passes before the render pass, then one a band of rows."""
+        if aov not in self._frames:
+            if aov is None:
+                passes = self.passes
+            else:
+                from .passes import AovPass
+
+                readback = [p for p in self.passes if p.name == "readback"]
+                passes = order([AovPass(aov), *readback], self.prepared)
+            commands, lines = self._record(passes)
+            if aov is None:
+                self.info.passes = lines
+            self._frames[aov] = commands
+        return self._frames[aov]
+
+    def _record(self, passes: list[Pass]) -> tuple[list[Any], list[str]]:
+        frame = [p for p in passes if p.stage == "frame"]
+        drawing = [p for p in frame if p.draws]
+        first = frame.index(drawing[0])
+        last = frame.index(drawing[-1])
+        if any(not p.draws for p in frame[first:last]):
+            raise ValueError("the passes drawing into the picture are not consecutive")
+        before = [r for p in frame[:first] for r in p.records(self)]
+        after = [r for p in frame[last + 1 :] for r in p.records(self)]
+        draws = tuple(d for p in drawing for d in p.draw_list(self))
+        work = max(p.work(self) for p in drawing)
+        # a frame of heavy shading (mc with many samples, many bright sources) is drawn in
+        # bands of rows, one submission each, so that no submission outlasts SUBMIT_WORK
+        bands = frame_bands(self.target.height, self.target.width * work)
+        rows = [None] if len(bands) == 1 else bands
+        clear = drawing[0].clear(self.prepared)
+        base = self.environment_set(self.res["frame-uniforms"])
+        banded = [
+            [RenderPassRecord(self.target, clear, self.layout, base, draws, band)] for band in rows
+        ]
+        banded[-1] += after
+        lines = describe(before) + describe([r for b in banded for r in b])
+        out = []
+        if before:
+            out.append(self.own(RecordedCommands(
+                self.ctx, "dynamic cube maps", lambda cb: record_passes(cb, before))))  # fmt: skip
+        for i, b in enumerate(banded):
+            out.append(self.own(RecordedCommands(
+                self.ctx, f"frame band {i}", lambda cb, b=b: record_passes(cb, b))))  # fmt: skip
+        return out, lines
+
+    def per_frame(self, camera: Any, turn: np.ndarray | None, aov: str | None) -> None:
+        """Write the blocks that follow the camera (and the probes' faces a turn)."""
+        for p in self.passes:
+            if aov is None or p.name == "objects":
+                p.per_frame(self, camera, turn)

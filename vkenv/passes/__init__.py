@@ -1,0 +1,23 @@
+"""The passes a frame can hold (`vkenv.passes.base.Pass`), in the order they are listed
+in a plan. A new pass is a class in this package and its entry here: its items join the
+plan, and `vkenv.passes.base.order` places it by what it reads and writes."""
+
+from __future__ import annotations
+
+from .base import Item, Pass, order
+from .environment import EnvironmentPass, LightListPass, PrefilterPass
+from .probes import ProbePass
+from .scene import AovPass, ObjectsPass, ReadbackPass, SkyboxPass
+
+PASSES: tuple[Pass, ...] = (
+    EnvironmentPass(),
+    PrefilterPass(),
+    LightListPass(),
+    ProbePass(),
+    ObjectsPass(),
+    SkyboxPass(),
+    ReadbackPass(),
+)
+BY_NAME = {p.name: p for p in PASSES}
+
+__all__ = ["BY_NAME", "PASSES", "AovPass", "Item", "Pass", "order"]

@@ -1,0 +1,155 @@
+"""The dynamic maps' device side: their cubes, face target, blocks and records (the
+renderer's layer: imported by `ProbePass` only when a frame is built)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import lights
+from ..formats import PROBE_FORMAT
+from ..gpu.frame import FullScreenDraw, MeshDraw, ProbeUpdateRecord, RenderPassRecord
+from ..gpu.prefilter import PrefilteredCube
+from ..gpu.probe import ProbeCube
+from ..gpu.resources import Buffer
+from ..gpu.target import RenderTarget
+from ..uniforms import CAPTURE_BYTES, FRAME_BYTES
+from .probes import bounding_sphere, faces_seen, probe_sets, world_corners
+
+
+@dataclass
+class ProbeMaps:
+    """What the dynamic maps hold on the device: ``cubes[set][slot]`` (two sets take
+    turns when rounds read the round before), their prefiltered levels (same shape, None
+    where the material reads the map itself; empty when none has them), the six-layer
+    face target, each probe's face blocks (reading the environment, and reading the
+    world-space maps), its capture block, and the frame's block for reading the maps."""
+
+    target: Any
+    cubes: list[list[Any]]
+    prefiltered: list[list[Any]]
+    no_lights: Any
+    uniforms: dict[tuple[int, bool], Any]
+    captures: dict[int, Any]
+    world_frame: Any
+    turn: np.ndarray | None = field(default=None)
+
+
+def build_probes(frame: Any) -> ProbeMaps:
+    ctx, prepared = frame.ctx, frame.prepared
+    plan, scene = prepared.plan, prepared.scene
+    n = scene.render.probe_size
+    target = frame.own(RenderTarget(ctx, n, n, PROBE_FORMAT, 1, depth=True, layers=6))
+    cubes = [
+        [frame.own(ProbeCube(ctx, n, f"probe{i}-{s}")) for i in plan.probes]
+        for s in range(probe_sets(plan.rounds))
+    ]
+    # a prefiltered material's map gets its prefiltered levels, remade from it every
+    # round by the records of a recorded PrefilteredCube; the light list of what reads
+    # them is empty (the map holds the sun already)
+    pre: list[list[Any]] = []
+    no_lights = None
+    if any(plan.probe_layouts):
+        samples, seamless = scene.render.probe_samples, scene.environment.seamless
+        pre = [
+            [
+                None
+                if layout is None
+                else frame.own(
+                    PrefilteredCube(
+                        ctx,
+                        cube,
+                        samples=samples,
+                        layout=layout,
+                        label=f"{cube.label}-prefiltered",
+                        seamless=seamless,
+                        recorded=True,
+                    )
+                )
+                for cube, layout in zip(maps, plan.probe_layouts, strict=True)
+            ]
+            for maps in cubes
+        ]
+        empty = lights.buffer_bytes(0)
+        no_lights = frame.own(Buffer(ctx, "no-lights", empty, ("storage",), host=True))
+        no_lights.write(lights.pack(np.zeros((0, 8), np.float32)))
+    uniforms = {
+        (i, world): frame.own(
+            Buffer(
+                ctx,
+                f"probe{i}-faces{'-world' if world else ''}",
+                6 * FRAME_BYTES,
+                ("uniform",),
+                host=True,
+            )
+        )
+        for i in plan.probes
+        for world in (False, True)
+    }
+    world_frame = frame.own(
+        Buffer(ctx, "frame-uniforms-world", FRAME_BYTES, ("uniform",), host=True)
+    )
+    captures = {
+        i: frame.own(Buffer(ctx, f"probe{i}-capture", CAPTURE_BYTES, ("uniform",), host=True))
+        for i in plan.probes
+    }
+    return ProbeMaps(target, cubes, pre, no_lights, uniforms, captures, world_frame)
+
+
+def probe_set(frame: Any, uniforms: Any, k: int, slot: int) -> Any:
+    """The set that reads probe ``slot``'s map of round ``k`` (and its prefiltered
+    levels, if it has them) through ``uniforms``."""
+    maps = frame.res["probes"]
+    s = k % len(maps.cubes)
+    pre = maps.prefiltered[s][slot] if maps.prefiltered else None
+    i = frame.prepared.plan.probes[slot]
+    return frame.descriptor_set(uniforms, maps.cubes[s][slot], maps.captures[i], pre,
+                                maps.no_lights if pre is not None else None)  # fmt: skip
+
+
+def probe_records(frame: Any) -> list[Any]:
+    """Every round of every probe: one pass drawing its six faces at once (all other
+    objects, each reading its own map of the round before, or the environment in the
+    first round, and the skybox), copied into the cube, then the map's mip chain."""
+    prepared, maps = frame.prepared, frame.res["probes"]
+    target, probes = maps.target, prepared.plan.probes
+    sky = None
+    if prepared.plan.skybox:
+        sky = frame.pipeline("skybox", prepared.face_skybox_constants, False, target)
+    # each object's pipeline for the face target: its model, untone-mapped
+    pipes = [frame.pipeline(p.program, p.face_constants, p.closed, target)
+             for p in prepared.objects]  # fmt: skip
+    # each object is drawn only into the faces it can be seen in from each probe
+    spheres = [bounding_sphere(world_corners(prepared.meshes[p.mesh_key].positions, p.model))
+               for p in prepared.objects]  # fmt: skip
+    centres = [np.asarray(p.model)[:3, 3] for p in prepared.objects]
+    meshes = [frame.mesh(p.mesh_key) for p in prepared.objects]
+    env_set = frame.environment_set
+    passes: list[Any] = []
+    for k in range(prepared.plan.rounds):
+        s = k % len(maps.cubes)
+        for slot, i in enumerate(probes):
+            ubo, ubo_world = maps.uniforms[i, False], maps.uniforms[i, True]
+            draws: list[Any] = []
+            for j, p in enumerate(prepared.objects):
+                faces = faces_seen(spheres[j][0] - centres[i], spheres[j][1])
+                if j == i or not faces:
+                    continue
+                vb, ib, count = meshes[j]
+                if k and j in probes:  # its map of the round before
+                    own = probe_set(frame, ubo_world, k - 1, probes.index(j))
+                else:
+                    own = env_set(ubo)
+                draws.append(MeshDraw(pipes[j], vb, ib, count, p.push, own, faces))
+            if sky is not None:
+                draws.append(FullScreenDraw(sky))
+            base = env_set(ubo)
+            passes.append(
+                RenderPassRecord(target, (0.0, 0.0, 0.0, 1.0), frame.layout, base, tuple(draws))
+            )
+            passes.append(ProbeUpdateRecord(maps.cubes[s][slot], target))
+            if maps.prefiltered and maps.prefiltered[s][slot] is not None:
+                passes += maps.prefiltered[s][slot].records
+    return passes

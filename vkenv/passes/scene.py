@@ -1,0 +1,326 @@
+"""The passes that make the picture: the objects, the skybox behind them, the copy to the
+host, and the per-pixel data (AOVs) drawn in place of the shading."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from ..budget import check, device_budget, target_bytes
+from ..formats import DEPTH_FORMAT, image_bytes
+from ..uniforms import CAPTURE_BYTES, FRAME_BYTES, frame_uniforms
+from .base import Item, Pass
+
+if TYPE_CHECKING:
+    from ..prepare import Prepared
+
+
+def _target_size(prepared: Prepared) -> tuple[int, int, int]:
+    r = prepared.scene.render
+    k = r.supersample
+    return r.width * k, r.height * k, r.samples
+
+
+class ObjectsPass(Pass):
+    """Clear the picture and draw every object with its material's pipeline, each
+    reading where its reflection technique says its light comes from (the frame's set:
+    the environment; or its own dynamic map). Makes the picture's target and the frame's
+    uniform blocks."""
+
+    name = "objects"
+    draws = True
+
+    def reads(self, prepared: Prepared) -> tuple[str, ...]:
+        from ..techniques import TECHNIQUES
+
+        used = {o.technique for o in prepared.objects}
+        return tuple(dict.fromkeys(r for t in sorted(used) for r in TECHNIQUES[t].reads))
+
+    def writes(self, prepared: Prepared) -> tuple[str, ...]:
+        return ("colour", "depth") if prepared.plan.depth else ("colour",)
+
+    def items(self, prepared: Prepared) -> list[Item]:
+        plan, scene = prepared.plan, prepared.scene
+        w, h, s = _target_size(prepared)
+        k, target, depth = scene.render.supersample, plan.target_format, plan.depth
+        models = sorted({o.material.model for o in scene.objects})
+        items = [
+            Item(
+                "depth buffer",
+                depth,
+                plan.why_depth,
+                image_bytes(w, h, DEPTH_FORMAT, samples=s) if depth else 0,
+                group="target",
+            ),
+            Item(
+                f"multisampled colour x{s}",
+                s > 1,
+                "asked for (render.samples); resolved at the end of the render pass"
+                if s > 1
+                else "not asked for",
+                image_bytes(w, h, target, samples=s) if s > 1 else 0,
+                group="target",
+            ),
+            Item(
+                f"colour target {w}x{h} ({target})",
+                True,
+                f"{k}x{k} samples a pixel, averaged on the host in linear light"
+                if k > 1
+                else "float output asked for (.exr, .npy)"
+                if target == "rgba32f"
+                else "PNG output: 8-bit after tone mapping",
+                image_bytes(w, h, target),
+                group="target",
+            ),
+            Item("frame uniforms", True, "camera matrices and exposure", FRAME_BYTES),
+            Item(
+                "environment capture block",
+                True,
+                "its box and capture point (zeros: distant), its prefiltered levels",
+                CAPTURE_BYTES,
+            ),
+        ]
+        for mesh in prepared.meshes.values():
+            v, i = len(mesh.positions) * 24, mesh.indices.nbytes
+            items.append(
+                Item(
+                    f"mesh {mesh.name}: vertices and indices",
+                    True,
+                    f"{len(mesh.positions)} vertices, {len(mesh.indices)} triangles",
+                    v + i,
+                )
+            )
+            items.append(
+                Item(
+                    f"staging buffers ({mesh.name})",
+                    True,
+                    "host data copied over",
+                    max(v, i),
+                    transient=True,
+                )
+            )
+        items.append(
+            Item(
+                f"pipelines: {', '.join(models) or 'none'}",
+                bool(models),
+                "one variant per material model present (specialization constants)",
+            )
+        )
+        items.append(_spheres_item(prepared))
+        techniques = sorted({o.technique for o in prepared.objects})
+        items.append(
+            Item(
+                f"reflections: {', '.join(techniques) or 'none'}",
+                bool(techniques),
+                "where each object's reflected light comes from (vkenv/techniques.py)",
+            )
+        )
+        return items
+
+    def check(self, frame: Any) -> None:
+        """Refuse, before any allocation, a target the device cannot hold."""
+        from ..errors import GpuError
+
+        prepared, ctx = frame.prepared, frame.ctx
+        r = prepared.scene.render
+        limit = ctx.limits.maxImageDimension2D
+        if max(r.width, r.height) > limit:
+            raise GpuError(f"image size {r.width}x{r.height} exceeds the device's limit {limit}")
+        w, h, _ = _target_size(prepared)
+        check(
+            "render.width x render.height",
+            target_bytes(w, h, prepared.float_output),
+            f"a {w}x{h} picture",
+        )
+        need, heap = prepared.plan.target_bytes, ctx.largest_heap()
+        allowed, source = device_budget(heap)
+        if need > allowed:
+            raise GpuError(
+                f"a {r.width}x{r.height} target with {r.samples} samples needs "
+                f"{need / 2**20:.0f} MiB; the device's largest memory heap is "
+                f"{heap / 2**20:.0f} MiB (vkenv uses at most {source})"
+            )
+        lim = ctx.limits
+        allowed = lim.framebufferColorSampleCounts & lim.framebufferDepthSampleCounts
+        if not allowed & r.samples:
+            ok = [s for s in (1, 2, 4, 8) if allowed & s]
+            raise GpuError(
+                f"render.samples = {r.samples} is not supported by {ctx.info.name}; "
+                f"it supports {ok}"
+            )
+
+    def build(self, frame: Any) -> None:
+        from ..gpu.resources import Buffer
+        from ..gpu.target import RenderTarget
+
+        plan = frame.prepared.plan
+        w, h, s = _target_size(frame.prepared)
+        ctx = frame.ctx
+        frame.target = frame.own(RenderTarget(ctx, w, h, plan.target_format, s, depth=plan.depth))
+        frame.res["frame-uniforms"] = frame.own(
+            Buffer(ctx, "frame-uniforms", FRAME_BYTES, ("uniform",), host=True)
+        )
+        frame.res["capture"] = frame.own(
+            Buffer(ctx, "environment-capture", CAPTURE_BYTES, ("uniform",), host=True)
+        )
+
+    def per_frame(self, frame: Any, camera: Any, turn: Any) -> None:
+        frame.res["frame-uniforms"].write(frame_uniforms(frame.prepared.scene, camera, turn))
+
+    def clear(self, prepared: Prepared) -> tuple[float, ...]:
+        # no background: where no object covers, alpha 0 (a transparent PNG)
+        sc = prepared.scene
+        return (*sc.render.clear, 1.0 if sc.environment.background else 0.0)
+
+    def work(self, frame: Any) -> int:
+        """Environment samples a pixel takes at most: a prefiltered pixel also sums the
+        bright sources split off (at most one term a light)."""
+        pre = frame.res.get("prefiltered")
+        lights = len(pre.sun_rows) if pre is not None else 0
+        objs = frame.prepared.scene.objects
+        return max(
+            (o.material.spec.work(o.material) + (lights if o.material.spec.prefiltered else 0)
+             for o in objs),
+            default=1,
+        )  # fmt: skip
+
+    def draw_list(self, frame: Any) -> list[Any]:
+        from ..gpu.frame import MeshDraw
+        from .probe_build import probe_set
+
+        prepared = frame.prepared
+        draws = []
+        for p in prepared.objects:
+            vb, ib, count = frame.mesh(p.mesh_key)
+            pipeline = frame.pipeline(p.program, p.constants, p.closed)
+            own = None
+            if p.technique == "dynamic":  # reads its own dynamic cube map
+                plan = prepared.plan
+                slot = plan.probes.index(prepared.objects.index(p))
+                own = probe_set(frame, frame.res["probes"].world_frame, plan.rounds - 1, slot)
+            draws.append(MeshDraw(pipeline, vb, ib, count, p.push, own))
+        return draws
+
+
+def _spheres_item(prepared: Prepared) -> Item:
+    scene = prepared.scene
+    spheres = sum(o.shape == "sphere" for o in scene.objects)
+    if scene.render.spheres == "analytic":
+        return Item(
+            f"analytic spheres ({spheres})",
+            spheres > 0,
+            "render.spheres = analytic: ray-cast in a hull around each, no tessellation"
+            if spheres
+            else "render.spheres = analytic, but the scene has no sphere",
+        )
+    return Item(
+        "analytic spheres",
+        False,
+        "render.spheres = mesh: spheres are tessellated (the lecture's)"
+        if spheres
+        else "no sphere in the scene",
+    )
+
+
+class SkyboxPass(Pass):
+    """The environment behind the objects: one full-screen triangle, depth-tested
+    against the cleared far plane, so it shades only the pixels no object covers (it
+    reads the depth the objects wrote: it comes after them)."""
+
+    name = "skybox"
+    draws = True
+
+    def kept(self, prepared: Prepared) -> bool:
+        return prepared.plan.skybox
+
+    def reads(self, prepared: Prepared) -> tuple[str, ...]:
+        return ("environment", "depth")
+
+    def writes(self, prepared: Prepared) -> tuple[str, ...]:
+        return ("colour",)
+
+    def items(self, prepared: Prepared) -> list[Item]:
+        bg = prepared.plan.skybox
+        why = "the background is visible" if bg else "environment.background = false"
+        return [Item("skybox pass", bg, why)]
+
+    def draw_list(self, frame: Any) -> list[Any]:
+        from ..gpu.frame import FullScreenDraw
+
+        return [FullScreenDraw(frame.pipeline("skybox", frame.prepared.skybox_constants, False))]
+
+
+class ReadbackPass(Pass):
+    """Copy the finished picture's single-sample colour to a host-visible buffer."""
+
+    name = "readback"
+
+    def reads(self, prepared: Prepared) -> tuple[str, ...]:
+        return ("colour",)
+
+    def writes(self, prepared: Prepared) -> tuple[str, ...]:
+        return ("readback",)
+
+    def items(self, prepared: Prepared) -> list[Item]:
+        w, h, _ = _target_size(prepared)
+        return [
+            Item(
+                "readback buffer",
+                True,
+                "the finished image, read by the host",
+                image_bytes(w, h, prepared.plan.target_format),
+                group="target",
+            )
+        ]
+
+    def records(self, frame: Any) -> list[Any]:
+        from ..gpu.frame import ReadbackRecord
+
+        return [ReadbackRecord(frame.target)]
+
+
+class AovPass(Pass):
+    """Per-pixel data in place of the shading: every object drawn with the diagnostic
+    model ``model`` (depth, normal, direction) reading the environment, no skybox, alpha
+    0 where no object covers. Made when `Renderer.aovs` asks, not part of the plan's
+    picture."""
+
+    draws = True
+
+    def __init__(self, model: str):
+        self.model = model
+        self.name = f"aov {model}"
+
+    def kept(self, prepared: Prepared) -> bool:
+        return prepared.float_output
+
+    def reads(self, prepared: Prepared) -> tuple[str, ...]:
+        return ("environment",)
+
+    def writes(self, prepared: Prepared) -> tuple[str, ...]:
+        return ("colour", "depth") if prepared.plan.depth else ("colour",)
+
+    def items(self, prepared: Prepared) -> list[Item]:
+        return [
+            Item(
+                f"AOV pipelines ({self.model})",
+                False,
+                "made on demand by Renderer.aovs, drawn into the picture's target",
+            )
+        ]
+
+    def clear(self, prepared: Prepared) -> tuple[float, ...]:
+        return (0.0, 0.0, 0.0, 0.0)
+
+    def work(self, frame: Any) -> int:
+        return 1
+
+    def draw_list(self, frame: Any) -> list[Any]:
+        from ..gpu.frame import MeshDraw
+
+        constants = frame.prepared.aov_constants[self.model]
+        draws = []
+        for p in frame.prepared.objects:
+            vb, ib, count = frame.mesh(p.mesh_key)
+            pipeline = frame.pipeline(p.program, constants, p.closed)
+            draws.append(MeshDraw(pipeline, vb, ib, count, p.push))
+        return draws

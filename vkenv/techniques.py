@@ -1,0 +1,80 @@
+"""Reflection techniques: where an object's reflected light comes from, apart from how its
+material's lobe reads that light (`vkenv.materials`). Each object gets the first technique
+of the registry that applies to it; a new technique is one record here and what it reads
+(`vkenv.passes`)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .scene import Scene
+
+
+@dataclass(frozen=True)
+class Technique:
+    """name : `PreparedObject.technique`.
+    summary : one line for the plan and the docs.
+    reads : the frame resources its lookups read (`vkenv.passes.base.RESOURCES`).
+    applies : whether it serves object ``i`` of ``scene``, given the objects that have a
+        dynamic map (``probes``).
+    boxed : whether its lookups may be box-projected in ``scene`` (box_project is
+        compiled into the shaders only where some technique's are)."""
+
+    name: str
+    summary: str
+    reads: tuple[str, ...]
+    applies: Callable[[Scene, int, tuple[int, ...]], bool]
+    boxed: Callable[[Scene], bool]
+
+
+def _environment_box(scene: Scene) -> bool:
+    return scene.environment.box is not None
+
+
+def _probe_box(scene: Scene) -> bool:
+    from .passes.probes import probe_box_kind
+
+    return probe_box_kind(scene) is not None
+
+
+_DISTANT = ("environment", "prefiltered", "light-list")
+
+TECHNIQUES: dict[str, Technique] = {
+    t.name: t
+    for t in (
+        Technique(
+            "dynamic",
+            "its own dynamic cube map of the scene, captured at its centre (render.bounces)",
+            ("probe-maps",),
+            lambda scene, i, probes: i in probes,
+            _probe_box,
+        ),
+        Technique(
+            "box",
+            "the environment box-projected: a local environment (environment.box_min/max)",
+            _DISTANT,
+            lambda scene, i, probes: scene.environment.box is not None,
+            _environment_box,
+        ),
+        Technique(
+            "environment",
+            "the distant environment (the lecture's)",
+            _DISTANT,
+            lambda scene, i, probes: True,
+            lambda scene: False,
+        ),
+    )
+}
+
+
+def technique_of(scene: Scene, i: int, probes: tuple[int, ...]) -> str:
+    """The technique object ``i`` reflects by: the first that applies."""
+    return next(t.name for t in TECHNIQUES.values() if t.applies(scene, i, probes))
+
+
+def box_projected(scene: Scene, probes: tuple[int, ...]) -> bool:
+    """Whether any lookup of the scene is box-projected: the environment's (which the
+    first round of dynamic maps reads too), or a technique in use that projects its own."""
+    used = {technique_of(scene, i, probes) for i in range(len(scene.objects))}
+    return _environment_box(scene) or any(TECHNIQUES[t].boxed(scene) for t in used)

@@ -1,0 +1,167 @@
+"""What the shaders read, packed: the uniform blocks, the push block and the named table
+of specialisation constants. Pure packing of decisions made above (`vkenv.prepare`,
+`vkenv.plan`): nothing here chooses.
+
+The byte sizes and constant ids are the shaders' (shaders/glsl/frame.glsl, object.glsl,
+reflect.frag); tests/test_shaders.py checks them against the SPIR-V's own reflection.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import NamedTuple
+
+import numpy as np
+
+from .cubemap import face_st_to_direction
+from .ggx import PrefilterLayout
+from .scene import Camera, Scene
+from .transforms import environment_matrix, look_at, perspective, to_std140
+
+# frame.glsl's Frame block: six mat4 (view, proj, their inverses, the environment's lookup
+# and the lookup from eye space) and a vec4 (exposure).
+FRAME_BYTES = 6 * 64 + 16
+# frame.glsl's Capture block: where a set's maps were captured, and their prefiltered levels.
+CAPTURE_BYTES = 4 * 16
+# object.glsl's Object push block: mat4 model, vec4 (Kr, roughness), vec4 (lod, index, 0, 0).
+OBJECT_PUSH_BYTES = 64 + 16 + 16
+
+# The tone maps of shaders/glsl/tonemap.glsl, by its TONEMAP specialisation constant.
+TONEMAP_CODES = {"none": 0, "reinhard": 1, "aces": 2, "linear": 3}
+
+
+class ShaderConstants(NamedTuple):
+    """The graphics shaders' specialisation constants, one table: a field's position is
+    its ``constant_id``, its name upper-cased the shader's (MATERIAL, TONEMAP, ...).
+
+    material : reflect.frag's model (`vkenv.materials.MaterialModel.shader_id`; 0 for
+        the skybox, which reads no material).
+    tonemap : `TONEMAP_CODES`.
+    samples, filtered : the mc model's SAMPLES and FILTERED (defaults elsewhere).
+    lights : the prefiltered model evaluates the light list (only where
+        environment.prefilter = "sun" can split bright sources off).
+    boxed : lookups may be box-projected.
+    raster_samples : samples a pixel of the target the pipeline draws into (an analytic
+        sphere finds its silhouette's coverage at them), set per target
+        (`for_target`).
+
+    Code a constant turns off is compiled out: left in, untaken, llvmpipe still runs it
+    (the light list cost a 512² prefiltered sphere 329 ms a frame against 24.8;
+    box_project a 512² mirror sphere 23 ms against 16).
+    """
+
+    material: int = 0
+    tonemap: int = 0
+    samples: int = 16
+    filtered: int = 0
+    lights: int = 0
+    boxed: int = 0
+    raster_samples: int = 1
+
+    def for_target(self, samples: int) -> ShaderConstants:
+        return self._replace(raster_samples=samples)
+
+    @classmethod
+    def shader_names(cls) -> dict[str, int]:
+        """The shaders' names of the constants, by id."""
+        return {name.upper(): i for i, name in enumerate(cls._fields)}
+
+
+def object_push(kr: tuple, roughness: float, lod: float, model: np.ndarray, index: int) -> bytes:
+    """The Object push-constant block of one object (``index``: its number in the scene)."""
+    rest = np.array([*kr, roughness, lod, index, 0, 0], np.float32).tobytes()
+    return to_std140(model) + rest
+
+
+@dataclass(frozen=True)
+class FrameMatrices:
+    """float64 (4, 4) matrices of one camera, Vulkan clip conventions (y down, depth
+    reversed into [0, 1])."""
+
+    view: np.ndarray
+    proj: np.ndarray
+    inv_view: np.ndarray
+    inv_proj: np.ndarray
+
+
+def frame_matrices(scene: Scene, camera: Camera | None = None) -> FrameMatrices:
+    cam = camera or scene.camera
+    r = scene.render
+    view = look_at(cam.eye, cam.target, cam.up)
+    proj = perspective(cam.fov_y, r.width / r.height, cam.near, cam.far)
+    return FrameMatrices(view, proj, np.linalg.inv(view), np.linalg.inv(proj))
+
+
+def frame_uniforms(
+    scene: Scene,
+    camera: Camera | None = None,
+    turn: np.ndarray | None = None,
+    *,
+    world_maps: bool = False,
+    face: bool = False,
+) -> bytes:
+    """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure
+    (times the environment's intensity), the environment's lookup matrix (``turn``: a
+    rotation of the world applied first), and the lookup from eye space (the lookup
+    matrix times the inverse view).
+
+    ``world_maps``: the block of a set whose cube maps are dynamic ones, which hold the
+    scene's light by world direction (the environment's rotation, up axis and mirror are
+    in them already): its lookup is the identity. ``face``: the block of a dynamic map's
+    face, which holds linear light as the environment's data does (exposure 1, no
+    intensity: the picture that reads the map applies them once)."""
+    m = frame_matrices(scene, camera)
+    # every colour a shader writes is environment light: the intensity rides on the exposure
+    gain = 1.0 if face else scene.render.exposure * scene.environment.intensity
+    exposure = np.array([gain, 0, 0, 0], np.float32).tobytes()
+    lookup = np.eye(4)
+    if not world_maps:
+        lookup[:3, :3] = environment_matrix(scene.environment, turn)
+    from_eye = lookup @ m.inv_view
+    from_eye[:3, 3] = 0.0  # a direction's matrix
+    matrices = to_std140(m.view, m.proj, m.inv_view, m.inv_proj)
+    return matrices + exposure + to_std140(lookup, from_eye)
+
+
+def face_camera(face: int) -> tuple[np.ndarray, np.ndarray]:
+    """(forward, up) of the camera that sees cube face ``face`` mirrored: forward through
+    the face's centre, up against the face's t axis (t grows down the face's rows)."""
+    c = face_st_to_direction(face, np.array(0.5), np.array(0.5))
+    t = face_st_to_direction(face, np.array(0.5), np.array(1.0)) - c
+    return c / np.linalg.norm(c), -t / np.linalg.norm(t)
+
+
+def face_blocks(
+    scene: Scene, centre: np.ndarray, size: int, turn: np.ndarray | None, world_maps: bool
+) -> bytes:
+    """The six Frame blocks of a dynamic map captured at ``centre`` with ``size``² faces:
+    90° cameras along the faces' axes, the environment turned by ``turn`` as the frame's
+    is (a spinning turntable)."""
+    face_scene = replace(
+        scene, render=replace(scene.render, width=size, height=size, supersample=1)
+    )
+    blocks = []
+    for f in range(6):
+        forward, up = face_camera(f)
+        cam = replace(
+            scene.camera,
+            eye=tuple(centre),
+            target=tuple(centre + forward),
+            up=tuple(up),
+            fov_y=90.0,
+            near=min(scene.camera.near, 1e-3),
+        )
+        blocks.append(frame_uniforms(face_scene, cam, turn, world_maps=world_maps, face=True))
+    return b"".join(blocks)
+
+
+def capture_uniforms(box: tuple | None, prefilter: PrefilterLayout | None = None) -> bytes:
+    """frame.glsl's Capture block of a set's cube maps: captured inside ``box`` =
+    (lowest corner, highest corner, capture point), w 1 on the lowest corner; zeros for a
+    distant one (None); and the levels its prefiltered map holds (``prefilter``, the full
+    mapping if None)."""
+    layout = np.array((prefilter or PrefilterLayout()).uniforms(), np.float32).tobytes()
+    if box is None:
+        return bytes(3 * 16) + layout
+    lo, hi, point = box
+    return np.array([*lo, 1.0, *hi, 0.0, *point, 0.0], np.float32).tobytes() + layout
