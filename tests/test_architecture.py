@@ -161,7 +161,7 @@ def calls_after_prepare(source: str, decisions: set[str]) -> list[str]:
 
 
 def test_nothing_after_prepare_calls_back_into_prepare_or_the_plan():
-    """The frame (vkenv/frame.py), the passes' device side and the GPU layer read the
+    """The frame (vkenv/framegraph.py), the passes' device side and the GPU layer read the
     `Prepared` record: no call of prepare()'s or the plan's functions, nor of the passes'
     own policy, once it exists (the renderer called back about a dozen times). The
     facade calls prepare() itself only to make a record: for a new scene, or new
@@ -169,7 +169,7 @@ def test_nothing_after_prepare_calls_back_into_prepare_or_the_plan():
     decisions = _decision_names()
     assert {"prepare", "make_plan", "shader_constants", "probed_objects"} <= decisions
     offenders = {}
-    below = [PACKAGE / "frame.py", *sorted((PACKAGE / "passes").glob("*.py"))]
+    below = [PACKAGE / "framegraph.py", *sorted((PACKAGE / "passes").glob("*.py"))]
     for path in below:
         bad = calls_after_prepare(path.read_text(), decisions)
         if bad:

@@ -95,7 +95,7 @@ def test_images_too_big_to_decode(monkeypatch, tmp_path):
 
 def test_a_picture_too_big(monkeypatch):
     from vkenv import Renderer
-    from vkenv.scene import scene_from_dict
+    from vkenv.scenefile import scene_from_dict
 
     scene = scene_from_dict({"render": {"width": 8192, "height": 8192, "samples": 1}})
     monkeypatch.setenv(budget.HOST_ENV, "1G")

@@ -14,7 +14,7 @@ from vkenv.compare import (
     heatmap,
     msaa_case,
 )
-from vkenv.scene import scene_from_dict
+from vkenv.scenefile import scene_from_dict
 
 pytestmark = pytest.mark.vulkan
 opengl = pytest.mark.opengl

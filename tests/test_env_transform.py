@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from vkenv.cubemap import direction_to_equirect_uv
-from vkenv.scene import Environment, scene_from_dict
+from vkenv.scene import Environment
+from vkenv.scenefile import scene_from_dict
 from vkenv.transforms import environment_matrix, rotation
 
 

@@ -14,7 +14,7 @@ from vkenv.environment import (
 )
 from vkenv.errors import SceneError
 from vkenv.images import write_png
-from vkenv.scene import scene_from_dict
+from vkenv.scenefile import scene_from_dict
 
 
 @pytest.mark.parametrize("name", PROCEDURAL)
@@ -92,7 +92,9 @@ def test_a_new_source_kind_is_one_registered_class(monkeypatch):
         def load(self, source, base, size):
             return environment.CubeFaces(np.full((6, 4, 4, 4), (*source, 255), np.uint8), "s")
 
-    monkeypatch.setattr(environment, "SOURCES", (Solid(), *environment.SOURCES))
+    from vkenv.environment import sources
+
+    monkeypatch.setattr(sources, "SOURCES", (Solid(), *sources.SOURCES))
     faces = environment.load_environment((10, 20, 30))
     assert faces.faces[0, 0, 0].tolist() == [10, 20, 30, 255]
     assert all(s.name and s.description for s in environment.SOURCES)

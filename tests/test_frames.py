@@ -13,7 +13,7 @@ from PIL import Image
 
 from vkenv import images
 from vkenv.frames import FrameWriter
-from vkenv.images import OutputSet
+from vkenv.images import OutputSet, output
 
 
 def _frames(n: int, h: int = 24, w: int = 32) -> list[np.ndarray]:
@@ -86,7 +86,7 @@ def test_no_more_than_depth_frames_wait(tmp_path, monkeypatch):
 def test_a_set_is_flushed_once_a_file_system_not_once_a_file(tmp_path, monkeypatch, durability,
                                                               syncs, fsyncs):  # fmt: skip
     calls = {"syncfs": 0, "fsync": 0}
-    real_syncfs, real_fsync = images._syncfs, images._fsync_path
+    real_syncfs, real_fsync = output._syncfs, output._fsync_path
 
     def count_syncfs(folder):
         calls["syncfs"] += 1
@@ -96,8 +96,8 @@ def test_a_set_is_flushed_once_a_file_system_not_once_a_file(tmp_path, monkeypat
         calls["fsync"] += 1
         return real_fsync(path)
 
-    monkeypatch.setattr(images, "_syncfs", count_syncfs)
-    monkeypatch.setattr(images, "_fsync_path", count_fsync)
+    monkeypatch.setattr(output, "_syncfs", count_syncfs)
+    monkeypatch.setattr(output, "_fsync_path", count_fsync)
     with OutputSet(durability) as out:
         for i, f in enumerate(_frames(5)):
             images.write_png(tmp_path / f"f_{i}.png", f, out)
@@ -107,8 +107,8 @@ def test_a_set_is_flushed_once_a_file_system_not_once_a_file(tmp_path, monkeypat
 
 def test_without_syncfs_a_set_flushes_each_file(tmp_path, monkeypatch):
     done = []
-    monkeypatch.setattr(images, "_syncfs", lambda folder: False)
-    monkeypatch.setattr(images, "_fsync_path", lambda p: done.append(p))
+    monkeypatch.setattr(output, "_syncfs", lambda folder: False)
+    monkeypatch.setattr(output, "_fsync_path", lambda p: done.append(p))
     with OutputSet() as out:
         for i, f in enumerate(_frames(3)):
             images.write_png(tmp_path / f"f_{i}.png", f, out)

@@ -55,7 +55,7 @@ def test_a_hostile_sweep_is_one_line_at_once_and_makes_no_folder(tmp_path, sweep
 
 
 def test_a_sweep_over_the_frame_limit_is_refused_before_a_camera_is_made(monkeypatch):
-    from vkenv import batch
+    from vkenv.batch import sweep as batch
     from vkenv.errors import SceneError
 
     made = []
@@ -259,7 +259,7 @@ def _readers():
     from vkenv.geometry import load_mesh
     from vkenv.images import read_image
     from vkenv.ktx2 import read_cube
-    from vkenv.scene import load_scene
+    from vkenv.scenefile import load_scene
 
     return {
         "a.png": read_image,

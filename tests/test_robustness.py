@@ -547,8 +547,8 @@ def test_a_signal_anywhere_in_an_output_set_leaves_no_temporary_file(tmp_path, m
     import signal
     import tempfile
 
-    from vkenv import images
     from vkenv.errors import Interrupted
+    from vkenv.images import output as images  # the atomic writers
     from vkenv.signals import handled
 
     (tmp_path / "b.txt").write_text("old b")

@@ -65,7 +65,7 @@ def reflected(program: str) -> list[list]:
 
 
 def test_graphics_interface_matches_the_renderer():
-    from vkenv.frame import FRAME_BINDINGS
+    from vkenv.framegraph import FRAME_BINDINGS
     from vkenv.uniforms import CAPTURE_BYTES, FRAME_BYTES, OBJECT_PUSH_BYTES
 
     frag = manifest_interface("reflect.frag")

@@ -10,7 +10,7 @@ import pytest
 
 from vkenv import Renderer
 from vkenv.gpu import Context
-from vkenv.scene import default_scene
+from vkenv.scenefile import default_scene
 
 pytestmark = pytest.mark.vulkan
 
@@ -123,7 +123,7 @@ def test_a_frame_drawn_in_bands_is_the_frame_drawn_whole(ctx, monkeypatch, rende
     submission each (vkenv.budget.frame_bands): the bytes are those of the whole frame,
     multisampled, supersampled and with a transparent background alike."""
     from vkenv import budget
-    from vkenv.scene import scene_from_dict
+    from vkenv.scenefile import scene_from_dict
 
     scene = scene_from_dict(
         {

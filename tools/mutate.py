@@ -352,7 +352,7 @@ MUTANTS = (
     ),
     Mutant(
         "vertical cross -Z upright",
-        "vkenv/environment.py",
+        "vkenv/environment/layouts.py",
         "(1, 1, 0), (3, 1, 2)),",
         "(1, 1, 0), (3, 1, 0)),",
     ),
@@ -364,7 +364,7 @@ MUTANTS = (
     ),
     Mutant(
         "16-bit grey clipped",
-        "vkenv/images.py",
+        "vkenv/images/read.py",
         'WIDE_MODES = {"I;16": 65535,',
         'WIDE_MODES = {"I;16": 255,',
     ),
@@ -388,19 +388,19 @@ MUTANTS = (
     ),
     Mutant(
         "a dead worker unseen",
-        "vkenv/batch.py",
+        "vkenv/batch/pools.py",
         "dead = [p for p in procs if p.exitcode not in (None, 0)]",
         "dead = []",
     ),
     Mutant(
         "a sweep's files not in its digest",
-        "vkenv/batch.py",
+        "vkenv/batch/sweep.py",
         "described = repr((scenes, tuple(aovs), _input_files(scenes))).encode()",
         "described = repr((scenes, tuple(aovs))).encode()",
     ),
     Mutant(
         "the frame limit after the cameras",
-        "vkenv/batch.py",
+        "vkenv/batch/sweep.py",
         '    too_many(n * len(elevations), "orbit")\n',
         "\n",
     ),

@@ -35,7 +35,7 @@ from vkenv.accuracy.measure import (  # noqa: E402
 )
 from vkenv.materials import Material  # noqa: E402
 from vkenv.renderer import Renderer  # noqa: E402
-from vkenv.scene import scene_from_dict  # noqa: E402
+from vkenv.scenefile import scene_from_dict  # noqa: E402
 
 CASES = (
     ("sky", 256),

@@ -15,16 +15,8 @@ from .errors import (
 )
 from .materials import KR_PRESETS, Material
 from .renderer import AOVS, Picture, Renderer, render
-from .scene import (
-    Camera,
-    Environment,
-    RenderSettings,
-    Scene,
-    SceneObject,
-    default_scene,
-    load_scene,
-    scene_from_dict,
-)
+from .scene import Camera, Environment, RenderSettings, Scene, SceneObject
+from .scenefile import default_scene, load_scene, scene_from_dict
 
 __version__ = "0.1.0"
 

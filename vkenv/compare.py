@@ -197,7 +197,7 @@ def _case(
     render: dict | None = None,
     shape: dict | None = None,
 ) -> tuple[str, Scene]:
-    from .scene import scene_from_dict
+    from .scenefile import scene_from_dict
 
     obj = {**(shape or {"shape": "sphere"}), "material": material or {"model": "mirror"}}
     return name, scene_from_dict(

@@ -1,6 +1,6 @@
 """The renderer: a facade over the prepared scene and the frame built from it.
 
-Scene -> `prepare` (host data, formats, the plan with its passes) -> `vkenv.frame.Frame`
+Scene -> `prepare` (host data, formats, the plan with its passes) -> `vkenv.framegraph.Frame`
 (the kept passes built on the device in the plan's order, recorded once) -> per frame:
 the camera's blocks, submit, readback -> numpy array. No Vulkan call is made here, and
 nothing here decides what the plan has decided.
@@ -64,7 +64,7 @@ class RenderInfo:
 
 class Renderer:
     """Renders one scene, many times: its passes (`vkenv.passes`) are built once on the
-    device by a `vkenv.frame.Frame` and recorded; a frame writes the camera's blocks,
+    device by a `vkenv.framegraph.Frame` and recorded; a frame writes the camera's blocks,
     submits and reads back.
 
     Parameters
@@ -121,7 +121,7 @@ class Renderer:
         self.times = FrameTimes()
         self._frame: Any = None
         try:
-            from .frame import Frame  # the device side: imported when a renderer is made
+            from .framegraph import Frame  # the device side: imported when a renderer is made
 
             self._frame = Frame(self.ctx, prepared, self.info)
             self._frame.commands()

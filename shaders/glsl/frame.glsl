@@ -1,4 +1,4 @@
-// Shared interface of the graphics shaders (mirrored by vkenv/frame.py FRAME_BINDINGS,
+// Shared interface of the graphics shaders (mirrored by vkenv/framegraph.py FRAME_BINDINGS,
 // checked against SPIR-V reflection by tests/test_shaders.py):
 //   set 0, binding 0: Frame uniform block (std140), per frame (per face: LAYERED)
 //   set 0, binding 1: samplerCube env, the environment (or a dynamic map) with its mip chain

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ImageError
-from ..scene import default_scene, load_scene
+from ..scenefile import default_scene, load_scene
 from .flags import add_scene_flags, apply_flags
 
 

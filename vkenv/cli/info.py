@@ -8,7 +8,7 @@ from typing import Any
 
 from ..errors import SceneError, VkenvError
 from ..images import FLOAT_OUTPUT_SUFFIXES
-from ..scene import default_scene, load_scene
+from ..scenefile import default_scene, load_scene
 from .flags import add_scene_flags, apply_flags
 
 

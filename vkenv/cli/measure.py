@@ -11,7 +11,7 @@ from typing import Any
 
 from ..errors import SceneError
 from ..images import OutputSet, check_writable, write_png
-from ..scene import default_scene, load_scene, scene_from_dict
+from ..scenefile import default_scene, load_scene, scene_from_dict
 from .flags import add_scene_flags, apply_flags
 
 

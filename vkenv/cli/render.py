@@ -24,7 +24,7 @@ from ..images import (
     write_float,
     write_image,
 )
-from ..scene import default_scene, load_scene
+from ..scenefile import default_scene, load_scene
 from .flags import add_scene_flags, apply_flags
 
 ANIMATED_SUFFIXES = (".gif", ".webp", ".mp4")
@@ -43,7 +43,7 @@ def _check_output(path: Path, turntable: int | None) -> None:
 def _check_not_an_input(out: Path, scene: Any, args: argparse.Namespace) -> None:
     """Refuse an output that is one of the files the render reads (the scene file, an
     environment image, a mesh): it would be overwritten with the picture made from it."""
-    from ..scene import input_files
+    from ..scenefile import input_files
 
     inputs = input_files(scene) + ([Path(args.scene)] if args.scene else [])
     if args.turntable and out.suffix.lower() not in ANIMATED_SUFFIXES:

@@ -6,7 +6,7 @@ comes after every kept pass that writes what it reads. The plan's items are the 
 items, one list, so what `vkenv plan` prints is what the renderer builds.
 
 Passes are pure here: their ``build`` and ``records`` take the renderer's `Frame`
-(`vkenv.frame`), which holds the device, and import the GPU layer only when called, so
+(`vkenv.framegraph`), which holds the device, and import the GPU layer only when called, so
 ``import vkenv`` and `vkenv plan` need no Vulkan loader.
 """
 

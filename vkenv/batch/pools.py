@@ -1,0 +1,265 @@
+"""Running a sweep: frames handed to a local pool of processes or to Ray actors, their files
+written by the caller as each frame comes back (a dead worker is one line, not a hang).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+from ..errors import SceneError
+from .manifest import MANIFEST, _intrinsics_check, manifest
+from .state import chunks, claim, pending
+from .sweep import Frame, Sweep
+from .worker import FrameRenderer, _pool_worker
+
+
+def default_workers(frames: int) -> int:
+    """Local worker processes: one a core, each drawing with one thread, for a sweep long
+    enough to pay for starting them (16 frames a core); else one, drawing with every core.
+    Measured on 2 cores, 640x480 (benchmarks/bench_batch.py): 96 frames 10.2 frames/s with
+    two workers against 8.9 with one; 24 frames 6.9 against 7.9."""
+    cores = os.cpu_count() or 1
+    return cores if frames >= 16 * cores else 1
+
+
+def run(
+    sweep: Sweep,
+    folder: Path,
+    *,
+    workers: int | None = None,
+    ray_address: str | None = None,
+    png_level: int = 1,
+    durability: str = "set",
+    chunk: int = 4,
+    on_frame: Callable[[int], None] | None = None,
+) -> dict:
+    """Render every frame of ``sweep`` not yet in ``folder`` and write the manifest;
+    returns a summary (frames rendered, skipped, seconds, frames a second)."""
+    import time
+
+    from ..images import OutputSet, atomic_write
+
+    _intrinsics_check(sweep)
+    if ray_address:
+        _check_address(ray_address)
+    claim(sweep, folder)
+    todo = pending(sweep, folder)
+    t0 = time.perf_counter()
+    runs = chunks(sweep, todo, chunk)
+    source = (
+        _ray_results(sweep, runs, ray_address, workers, png_level)
+        if ray_address
+        else _local_results(sweep, runs, workers or default_workers(len(todo)), png_level)
+    )
+    done = 0
+    for index, files in source:
+        with OutputSet(durability) as out:  # one frame's files: all or none
+            for name, data in files.items():
+                out.write(folder / name, lambda p, d=data: p.write_bytes(d))
+        done += 1
+        if on_frame:
+            on_frame(index)
+    seconds = time.perf_counter() - t0
+    if pending(sweep, folder):
+        raise SceneError(f"{folder}: frames are missing after the run")
+    text = json.dumps(manifest(sweep), indent=2) + "\n"
+    atomic_write(folder / MANIFEST, lambda p: p.write_text(text))
+    return {
+        "rendered": done,
+        "skipped": len(sweep.frames) - len(todo),
+        "seconds": seconds,
+        "frames_per_second": done / seconds if done and seconds > 0 else 0.0,
+    }
+
+
+def _local_results(
+    sweep: Sweep, runs: list[list[Frame]], workers: int, png_level: int
+) -> Iterator[tuple[int, dict[str, bytes]]]:
+    """The frames rendered by ``workers`` processes (spawned: a Vulkan device does not
+    survive fork), each drawing with its share of the cores; at most two chunks a worker
+    wait at once, so memory stays bounded. An error or a signal here stops them."""
+    from ..errors import ValidationError
+
+    if not runs:
+        return
+    if workers == 1:  # no process to start: render here
+        worker = FrameRenderer(sweep, png_level)
+        try:
+            for r in runs:
+                yield from worker.render(r)
+        finally:
+            leaks = worker.close()
+        if leaks:
+            raise ValidationError(leaks)
+        return
+    import multiprocessing
+
+    mp = multiprocessing.get_context("spawn")
+    tasks, results = mp.Queue(), mp.Queue()
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    procs = [
+        mp.Process(
+            target=_pool_worker, args=(sweep, png_level, threads, tasks, results, os.getpid())
+        )
+        for _ in range(min(workers, len(runs)))
+    ]
+    for p in procs:
+        p.start()
+    queue, closed, leaks = list(runs), 0, []
+
+    def feed() -> None:
+        """The next chunk to the pool; after the last, a stop for every process."""
+        tasks.put(queue.pop(0))
+        if not queue:
+            for _ in procs:
+                tasks.put(None)
+
+    try:
+        for _ in range(min(len(queue), 2 * len(procs))):
+            feed()
+        while closed < len(procs):
+            kind, value = _next_result(results, procs, closed)
+            if kind == "error":
+                raise value
+            if kind == "closed":
+                closed += 1
+                leaks += value
+                continue
+            yield from value
+            if queue:
+                feed()
+        if leaks:
+            raise ValidationError(leaks)
+    finally:
+        for p in procs:
+            if p.is_alive() and closed < len(procs):
+                p.terminate()  # stopped part way: what they render is never written
+        for p in procs:
+            p.join(30)
+
+
+def _next_result(results: Any, procs: list, closed: int) -> tuple[str, Any]:
+    """The pool's next message; a worker that died without closing (the OOM killer, a
+    driver's crash) is a one-line error instead of a wait for ever."""
+    import queue
+
+    from ..errors import GpuError
+
+    while True:
+        try:
+            return results.get(timeout=0.25)
+        except queue.Empty:
+            pass
+        dead = [p for p in procs if p.exitcode not in (None, 0)]
+        gone = [p for p in procs if p.exitcode == 0]
+        if dead or len(gone) > closed:  # one ended with no word: what it held is lost
+            try:  # its last words may have come in the meantime
+                return results.get(timeout=0.25)
+            except queue.Empty:
+                pass
+            p = (dead or gone)[0]
+            how = f"exit status {p.exitcode}"
+            if p.exitcode < 0:
+                import signal
+
+                how = signal.Signals(-p.exitcode).name
+            raise GpuError(
+                f"batch: worker process {p.pid} died ({how}) before its frames were done; "
+                "the frames written so far are kept: run the batch again to resume"
+            )
+
+
+def _check_address(address: str) -> None:
+    """A host:port Ray address answers, or a one-line error now (Ray itself retries for
+    minutes before it gives up on an address where nothing listens)."""
+    import socket
+
+    if address in ("auto", "local"):
+        return
+    host, _, port = address.rpartition(":")
+    if not host or not (port.isascii() and port.isdigit() and 0 < int(port) < 65536):
+        raise SceneError(f"--ray {address}: not an address (host:port, auto or local)")
+    try:
+        socket.create_connection((host, int(port)), timeout=5).close()
+    except OSError as exc:
+        raise SceneError(f"--ray {address}: nothing answers there ({exc})") from None
+
+
+def _ray_results(
+    sweep: Sweep,
+    runs: list[list[Frame]],
+    address: str,
+    workers: int | None,
+    png_level: int,
+) -> Iterator[tuple[int, dict[str, bytes]]]:
+    """The frames rendered by Ray actors on the cluster at ``address`` ("auto": the one
+    this machine runs; "local": a new one in this process), one device each; each actor
+    takes two CPUs (one where the cluster has fewer) and draws with that many threads."""
+    from ..errors import GpuError, VkenvError, optional
+
+    ray = optional("ray", "cluster", "vkenv batch --ray")
+    if not runs:
+        return
+    kwargs: dict[str, Any] = {"log_to_driver": False, "include_dashboard": False}
+    if address != "local":
+        kwargs["address"] = address
+    try:
+        ray.init(**kwargs)
+    except (ConnectionError, ValueError, RuntimeError) as exc:
+        raise SceneError(f"--ray {address}: cannot join the cluster ({exc})") from None
+    try:
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        per = 2 if cpus >= 2 else 1
+        n = workers or max(1, cpus // per)
+
+        env = {"LP_NUM_THREADS": str(per)}
+        if os.environ.get("VKENV_VALIDATION"):  # the actors' devices run under it too
+            env["VKENV_VALIDATION"] = os.environ["VKENV_VALIDATION"]
+
+        @ray.remote(num_cpus=per, runtime_env={"env_vars": env})
+        class Actor:
+            def __init__(self, sweep: Sweep, png_level: int):
+                self.worker = FrameRenderer(sweep, png_level)
+
+            def render(self, frames: list[Frame]) -> list:
+                return self.worker.render(frames)
+
+            def close(self) -> list[str]:
+                return self.worker.close()
+
+        def get(refs: Any) -> Any:
+            """ray.get, a worker's failure as one line (vkenv's own errors as they were)."""
+            try:
+                return ray.get(refs)
+            except ray.exceptions.RayError as exc:
+                cause = getattr(exc, "cause", None)
+                if isinstance(cause, VkenvError):
+                    raise cause from None
+                first = str(exc).strip().splitlines()[0] if str(exc).strip() else repr(exc)
+                raise GpuError(f"--ray {address}: a worker failed: {first}") from None
+
+        handle = ray.put(sweep)
+        actors = [Actor.remote(handle, png_level) for _ in range(min(n, len(runs)))]
+        queue = list(runs)
+        running = {}
+        for a in actors:
+            if queue:
+                running[a.render.remote(queue.pop(0))] = a
+        while running:
+            ready, _ = ray.wait(list(running), num_returns=1)
+            for ref in ready:
+                actor = running.pop(ref)
+                yield from get(ref)
+                if queue:
+                    running[actor.render.remote(queue.pop(0))] = actor
+        leaks = [m for ms in get([a.close.remote() for a in actors]) for m in ms]
+        if leaks:
+            from ..errors import ValidationError
+
+            raise ValidationError(leaks)
+    finally:
+        ray.shutdown()

@@ -1,0 +1,62 @@
+"""A folder's state: which sweep its frames belong to (``.vkenv-batch.json``), which frames
+are missing, and the chunks they are handed out in.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..errors import SceneError
+from .sweep import Frame, Sweep
+
+STATE = ".vkenv-batch.json"  # which sweep a folder's frames belong to
+
+
+def pending(sweep: Sweep, folder: Path) -> list[Frame]:
+    """The frames whose files are not all in ``folder``."""
+    have = set(os.listdir(folder)) if folder.is_dir() else set()
+    return [f for f in sweep.frames if not all(n in have for n in sweep.files(f))]
+
+
+def claim(sweep: Sweep, folder: Path) -> None:
+    """Make ``folder`` this sweep's (made if missing): refuse one holding another sweep's
+    frames; remove what a killed run left half-written (temporary files)."""
+    from ..images import atomic_write
+
+    folder.mkdir(parents=True, exist_ok=True)
+    state = folder / STATE
+    frames_there = any(n.startswith("frame_") for n in os.listdir(folder))
+    if state.is_file() and not frames_there:
+        state.unlink()  # a run that failed before its first frame: the folder is free
+    if state.is_file():
+        try:
+            theirs = json.loads(state.read_text()).get("sweep")
+        except (OSError, ValueError):
+            theirs = None
+        if theirs != sweep.digest:
+            raise SceneError(
+                f"{folder}: holds the frames of another sweep ({STATE}), or of this one "
+                "before a file it reads changed; write this one into a new folder"
+            )
+    elif frames_there:
+        raise SceneError(f"{folder}: holds frames of no known sweep; use an empty folder")
+    for n in os.listdir(folder):
+        if n.startswith(".frame_") and ".part" in n:
+            (folder / n).unlink(missing_ok=True)
+    if not state.is_file():
+        info = {"sweep": sweep.digest, "origin": sweep.origin, "frames": len(sweep.frames)}
+        atomic_write(state, lambda p: p.write_text(json.dumps(info, indent=2) + "\n"))
+
+
+def chunks(sweep: Sweep, frames: Sequence[Frame], size: int) -> list[list[Frame]]:
+    """``frames`` in runs of at most ``size`` of one variant (a worker keeps one renderer
+    a variant)."""
+    out: list[list[Frame]] = []
+    for _, group in itertools.groupby(sorted(frames, key=lambda f: f.index), lambda f: f.variant):
+        group = list(group)
+        out += [group[i : i + size] for i in range(0, len(group), size)]
+    return out
