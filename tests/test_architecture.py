@@ -199,6 +199,22 @@ def test_the_after_prepare_check_sees_a_violation():
     assert not calls_after_prepare(snippet.replace("def build", "def items"), {"lights_rows"})
 
 
+def test_modules_and_functions_stay_small():
+    """No module of the package over 450 lines, no function over 60 (the renderer was
+    one class of 724 lines, and its frame assembly one function of 88)."""
+    big, long = [], []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        src = path.read_text()
+        if src.count("\n") > 450:
+            big.append((path.name, src.count("\n")))
+        for node in ast.walk(ast.parse(src)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                if n > 60:
+                    long.append((path.name, node.name, n))
+    assert not big and not long, (big, long)
+
+
 def test_every_pass_lists_its_plan_items_and_declares_what_it_touches():
     """Each pass of the registry gives the plan at least one item whether kept or not (a
     pass added without items fails here, not silently in `vkenv plan`), and names only

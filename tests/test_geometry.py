@@ -128,12 +128,12 @@ def _cone(n):
 def test_crease_normals_of_a_vertex_of_many_faces_are_the_pairs_rule(monkeypatch):
     """A vertex of more than MANY_FACES faces takes the blocked matrix product; it gives
     what listing its pairs gives."""
-    from vkenv import geometry
+    from vkenv import normals
 
     pos, tri = _cone(700)
-    blocked = geometry.crease_normals(pos, tri)
-    monkeypatch.setattr(geometry, "MANY_FACES", 10**9)
-    paired = geometry.crease_normals(pos, tri)
+    blocked = normals.crease_normals(pos, tri)
+    monkeypatch.setattr(normals, "MANY_FACES", 10**9)
+    paired = normals.crease_normals(pos, tri)
     for a, b in zip(blocked, paired, strict=True):
         assert a.shape == b.shape and np.allclose(a, b, atol=1e-12)
 

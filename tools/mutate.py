@@ -358,7 +358,7 @@ MUTANTS = (
     ),
     Mutant(
         "crease angle halved",
-        "vkenv/geometry.py",
+        "vkenv/normals.py",
         "cos_limit = np.cos(np.radians(angle))",
         "cos_limit = np.cos(np.radians(angle / 2))",
     ),

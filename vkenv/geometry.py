@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MeshError, not_a_file
+from .normals import crease_normals
 from .schema import MAX_COORDINATE
 
 SHAPES = ("sphere", "cube", "torus", "knot")
@@ -239,109 +240,6 @@ def clean_mesh(mesh: Mesh) -> tuple[Mesh, list[str]]:
         n = np.where(bad[:, None], rebuilt, n / np.where(length > 0, length, 1)[:, None])
         notes.append(f"mesh {mesh.name}: {int(bad.sum())} zero or non-finite normals rebuilt")
     return Mesh(mesh.positions, n.astype(np.float32), t.astype(np.uint32), mesh.name), notes
-
-
-# Where a file has no normals: faces meeting at more than this angle keep a sharp edge.
-CREASE_ANGLE = 30.0
-
-
-def _ranges(sizes: np.ndarray) -> np.ndarray:
-    """0, 1, ..., n - 1 for each n in ``sizes``, concatenated."""
-    ends = np.cumsum(sizes)
-    return np.arange(int(ends[-1]) if len(ends) else 0) - np.repeat(ends - sizes, sizes)
-
-
-# Above this many faces a vertex's crease normals are found by blocks of a matrix product
-# (memory bounded, time its valence squared in BLAS), below it by listing its pairs.
-MANY_FACES = 512
-
-
-def crease_normals(
-    positions: np.ndarray, indices: np.ndarray, angle: float = CREASE_ANGLE
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per-corner normals for a mesh without any: at each vertex, the area-weighted mean of
-    the normals of the faces around it that lie within ``angle`` degrees of the corner's own
-    face, so a cube keeps flat sides and a sphere stays smooth. Vertices are split where
-    their corners' normals differ. Returns positions, normals and indices (vectorised:
-    the work is the sum over vertices of their valence squared, in chunks)."""
-    p = np.asarray(positions, np.float64)
-    t = np.asarray(indices, np.int64)
-    fn = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])  # length = 2 area
-    unit = fn / np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
-    corner_v = t.reshape(-1)  # corner c = 3 f + k
-    corner_f = np.repeat(np.arange(len(t)), 3)
-    order = np.argsort(corner_v, kind="stable")
-    v_sorted = corner_v[order]
-    starts = np.flatnonzero(np.r_[True, v_sorted[1:] != v_sorted[:-1]])
-    sizes = np.diff(np.r_[starts, len(order)])
-    cos_limit = np.cos(np.radians(angle))
-    # A vertex whose faces all lie within angle/2 of their summed normal has every pair of
-    # them within angle: each of its corners takes that sum. Only the others (creases,
-    # cusps) need the pairs.
-    nv = int(corner_v.max()) + 1 if len(corner_v) else 0
-    vsum = np.stack([np.bincount(corner_v, fn[corner_f, k], minlength=nv) for k in range(3)], 1)
-    vlen = np.linalg.norm(vsum, axis=1)
-    vdir = vsum / np.maximum(vlen, 1e-300)[:, None]
-    within = np.einsum("ij,ij->i", unit[corner_f], vdir[corner_v]) >= np.cos(np.radians(angle / 2))
-    smooth = vlen > 0
-    smooth[corner_v[~within]] = False
-    normals = vdir[corner_v]  # the smooth corners' normals; the rough ones' follow
-    rough_c = np.flatnonzero(~smooth[corner_v])
-    slot = np.full(len(corner_v), -1, np.int64)
-    slot[rough_c] = np.arange(len(rough_c))
-    sums = np.zeros((len(rough_c), 3))
-    # pairs (corner a, corner b) at the same rough vertex, a chunk of vertices at a time
-    rough = np.flatnonzero(~smooth[v_sorted[starts]])
-    budget, lo = 1 << 22, 0
-    # a vertex of many faces (a cone's apex, a fan's centre) in blocks of a matrix product
-    # instead of its pairs listed (its valence squared: 20,000 faces took 9 GiB)
-    many = sizes[rough] > MANY_FACES
-    for g in rough[many]:
-        corners = order[starts[g] : starts[g] + sizes[g]]
-        u, w = unit[corner_f[corners]], fn[corner_f[corners]]
-        step = max(1, budget // len(corners))
-        for b in range(0, len(corners), step):
-            near = (u[b : b + step] @ u.T >= cos_limit).astype(np.float64)
-            sums[slot[corners[b : b + step]]] = near @ w
-    rough = rough[~many]
-    cost = np.cumsum(sizes[rough].astype(np.int64) ** 2)
-    while lo < len(rough):
-        done = int(cost[lo - 1]) if lo else 0
-        hi = max(lo + 1, int(np.searchsorted(cost, done + budget, side="right")))
-        groups, lo = rough[lo:hi], hi
-        gsize = sizes[groups]
-        a_idx = np.repeat(starts[groups], gsize) + _ranges(gsize)  # every corner of a group
-        reps = np.repeat(gsize, gsize)
-        a_idx = np.repeat(a_idx, reps)
-        b_idx = np.repeat(np.repeat(starts[groups], gsize), reps) + _ranges(reps)
-        a, b = order[a_idx], order[b_idx]
-        fa, fb = corner_f[a], corner_f[b]
-        near = np.einsum("ij,ij->i", unit[fa], unit[fb]) >= cos_limit
-        for k in range(3):  # bincount: a scatter-add far faster than np.add.at
-            sums[:, k] += np.bincount(slot[a[near]], fn[fb[near], k], minlength=len(sums))
-    length = np.linalg.norm(sums, axis=1, keepdims=True)
-    normals[rough_c] = np.where(
-        length > 0, sums / np.where(length > 0, length, 1), unit[corner_f[rough_c]]
-    )
-    # one vertex per distinct (position index, normal): the normal quantised to 2^-20 per
-    # component (three 21-bit fields in one integer). A smooth vertex's corners share one
-    # normal; a rough one's are told apart by their normal's rank among the rough corners.
-    q = np.round((normals + 1) * ((1 << 20) - 1)).astype(np.int64)
-    packed = (q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2]
-    second = np.zeros(len(corner_v), np.int64)
-    if len(rough_c):
-        second[rough_c] = np.unique(packed[rough_c], return_inverse=True)[1].reshape(-1) + 1
-    key = corner_v * (int(second.max()) + 1) + second
-    srt = np.argsort(key, kind="stable")
-    ks = key[srt]
-    new_key = np.r_[True, ks[1:] != ks[:-1]]
-    ids = np.cumsum(new_key) - 1
-    inverse = np.empty(len(srt), np.int64)
-    inverse[srt] = ids
-    first = srt[new_key]
-    new_pos = p[corner_v[first]]
-    new_n = normals[first]
-    return new_pos, new_n, inverse.reshape(-1, 3)
 
 
 def _check_coordinates(verts: np.ndarray, path: Path) -> None:

@@ -76,6 +76,22 @@ def run(
     }
 
 
+def _here(
+    sweep: Sweep, runs: list[list[Frame]], png_level: int
+) -> Iterator[tuple[int, dict[str, bytes]]]:
+    """The frames rendered in this process, by one renderer closed after the last."""
+    from ..errors import ValidationError
+
+    worker = FrameRenderer(sweep, png_level)
+    try:
+        for r in runs:
+            yield from worker.render(r)
+    finally:
+        leaks = worker.close()
+    if leaks:
+        raise ValidationError(leaks)
+
+
 def _local_results(
     sweep: Sweep, runs: list[list[Frame]], workers: int, png_level: int
 ) -> Iterator[tuple[int, dict[str, bytes]]]:
@@ -87,14 +103,7 @@ def _local_results(
     if not runs:
         return
     if workers == 1:  # no process to start: render here
-        worker = FrameRenderer(sweep, png_level)
-        try:
-            for r in runs:
-                yield from worker.render(r)
-        finally:
-            leaks = worker.close()
-        if leaks:
-            raise ValidationError(leaks)
+        yield from _here(sweep, runs, png_level)
         return
     import multiprocessing
 
@@ -189,6 +198,40 @@ def _check_address(address: str) -> None:
         raise SceneError(f"--ray {address}: nothing answers there ({exc})") from None
 
 
+def _actor_class(ray: Any, per: int) -> Any:
+    """The Ray actor: a `FrameRenderer` on ``per`` CPUs drawing with that many threads."""
+    env = {"LP_NUM_THREADS": str(per)}
+    if os.environ.get("VKENV_VALIDATION"):  # the actors' devices run under it too
+        env["VKENV_VALIDATION"] = os.environ["VKENV_VALIDATION"]
+
+    @ray.remote(num_cpus=per, runtime_env={"env_vars": env})
+    class Actor:
+        def __init__(self, sweep: Sweep, png_level: int):
+            self.worker = FrameRenderer(sweep, png_level)
+
+        def render(self, frames: list[Frame]) -> list:
+            return self.worker.render(frames)
+
+        def close(self) -> list[str]:
+            return self.worker.close()
+
+    return Actor
+
+
+def _ray_get(ray: Any, refs: Any, address: str) -> Any:
+    """ray.get, a worker's failure as one line (vkenv's own errors as they were)."""
+    from ..errors import GpuError, VkenvError
+
+    try:
+        return ray.get(refs)
+    except ray.exceptions.RayError as exc:
+        cause = getattr(exc, "cause", None)
+        if isinstance(cause, VkenvError):
+            raise cause from None
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else repr(exc)
+        raise GpuError(f"--ray {address}: a worker failed: {first}") from None
+
+
 def _ray_results(
     sweep: Sweep,
     runs: list[list[Frame]],
@@ -199,7 +242,7 @@ def _ray_results(
     """The frames rendered by Ray actors on the cluster at ``address`` ("auto": the one
     this machine runs; "local": a new one in this process), one device each; each actor
     takes two CPUs (one where the cluster has fewer) and draws with that many threads."""
-    from ..errors import GpuError, VkenvError, optional
+    from ..errors import optional
 
     ray = optional("ray", "cluster", "vkenv batch --ray")
     if not runs:
@@ -216,31 +259,10 @@ def _ray_results(
         per = 2 if cpus >= 2 else 1
         n = workers or max(1, cpus // per)
 
-        env = {"LP_NUM_THREADS": str(per)}
-        if os.environ.get("VKENV_VALIDATION"):  # the actors' devices run under it too
-            env["VKENV_VALIDATION"] = os.environ["VKENV_VALIDATION"]
-
-        @ray.remote(num_cpus=per, runtime_env={"env_vars": env})
-        class Actor:
-            def __init__(self, sweep: Sweep, png_level: int):
-                self.worker = FrameRenderer(sweep, png_level)
-
-            def render(self, frames: list[Frame]) -> list:
-                return self.worker.render(frames)
-
-            def close(self) -> list[str]:
-                return self.worker.close()
+        Actor = _actor_class(ray, per)
 
         def get(refs: Any) -> Any:
-            """ray.get, a worker's failure as one line (vkenv's own errors as they were)."""
-            try:
-                return ray.get(refs)
-            except ray.exceptions.RayError as exc:
-                cause = getattr(exc, "cause", None)
-                if isinstance(cause, VkenvError):
-                    raise cause from None
-                first = str(exc).strip().splitlines()[0] if str(exc).strip() else repr(exc)
-                raise GpuError(f"--ray {address}: a worker failed: {first}") from None
+            return _ray_get(ray, refs, address)
 
         handle = ray.put(sweep)
         actors = [Actor.remote(handle, png_level) for _ in range(min(n, len(runs)))]

@@ -79,9 +79,6 @@ def _local(value: Any, base: Path) -> Any:
 
 def sweep_from_dict(data: dict, origin: str = "<sweep>", base: Path | None = None) -> Sweep:
     """A `Sweep` from the TOML structure (see the module's docstring)."""
-    from ..geometry import SHAPES
-    from ..renderer import AOVS
-
     base = base or Path.cwd()
     at = Where(origin, "")
     data = table(data, at, SWEEP_KEYS)
@@ -91,29 +88,7 @@ def sweep_from_dict(data: dict, origin: str = "<sweep>", base: Path | None = Non
         scene = load_scene(_local(data["scene"], base))
     else:
         scene = default_scene()
-    aovs = _list(data, "aovs", at)
-    for i, name in enumerate(aovs):
-        if name not in AOVS:
-            Where(origin, "aovs").fail(f"unknown AOV {name!r}; allowed: {', '.join(AOVS)}", str(i))
-    envs = []
-    for i, e in enumerate(_list(data, "environments", at)):
-        where = Where(origin, f"environments[{i}]")
-        if not isinstance(e, dict):
-            where.fail("must be an environment table")
-        envs.append(build(Environment, {**e, "source": _local(e.get("source"), base)}
-                          if "source" in e else e, where))  # fmt: skip
-    envs = envs or [scene.environment]
-    materials = [
-        parse_material(m, f"materials[{i}]", origin)
-        for i, m in enumerate(_list(data, "materials", at))
-    ] or [None]
-    shapes = _list(data, "objects", at) or [None]
-    for i, s in enumerate(shapes):
-        if s is not None and s not in SHAPES:
-            allowed = ", ".join(SHAPES)
-            Where(origin, "objects").fail(f"unknown shape {s!r}; allowed: {allowed}", str(i))
-    if not scene.objects and shapes != [None]:
-        at.fail("the scene has no object to give a shape", "objects")
+    aovs, envs, materials, shapes = _sweep_lists(data, scene, origin, base)
     # the frame limit, before a camera is made (a sweep of 10^9 is refused at once)
     count = len(envs) * len(materials) * len(shapes)
     cams = data.get("cameras", {})
@@ -145,6 +120,38 @@ def sweep_from_dict(data: dict, origin: str = "<sweep>", base: Path | None = Non
     described = repr((scenes, tuple(aovs), _input_files(scenes))).encode()
     digest = hashlib.sha256(described + numbers.astype(np.float64).tobytes()).hexdigest()
     return Sweep(tuple(scenes), tuple(variants), frames, tuple(aovs), digest, origin)
+
+
+def _sweep_lists(data: dict, scene: Scene, origin: str, base: Path) -> tuple[list, ...]:
+    """The sweep's AOVs, environments, materials and shapes, each checked (None: the
+    scene's own material or shape)."""
+    from ..aovs import AOVS
+    from ..geometry import SHAPES
+
+    at = Where(origin, "")
+    aovs = _list(data, "aovs", at)
+    for i, name in enumerate(aovs):
+        if name not in AOVS:
+            Where(origin, "aovs").fail(f"unknown AOV {name!r}; allowed: {', '.join(AOVS)}", str(i))
+    envs = []
+    for i, e in enumerate(_list(data, "environments", at)):
+        where = Where(origin, f"environments[{i}]")
+        if not isinstance(e, dict):
+            where.fail("must be an environment table")
+        envs.append(build(Environment, {**e, "source": _local(e.get("source"), base)}
+                          if "source" in e else e, where))  # fmt: skip
+    materials = [
+        parse_material(m, f"materials[{i}]", origin)
+        for i, m in enumerate(_list(data, "materials", at))
+    ] or [None]
+    shapes = _list(data, "objects", at) or [None]
+    for i, s in enumerate(shapes):
+        if s is not None and s not in SHAPES:
+            allowed = ", ".join(SHAPES)
+            Where(origin, "objects").fail(f"unknown shape {s!r}; allowed: {allowed}", str(i))
+    if not scene.objects and shapes != [None]:
+        at.fail("the scene has no object to give a shape", "objects")
+    return aovs, envs or [scene.environment], materials, shapes
 
 
 def _input_files(scenes: Sequence[Scene]) -> list[tuple[str, str]]:

@@ -108,6 +108,48 @@ def add_accuracy_parser(sub: Any) -> None:
     a.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
 
 
+def _print_comparison(scene: Any, c: Any, frames: int, out: Any) -> None:
+    d, r = c.difference, scene.render
+    print(f"scene {scene.name} {r.width}x{r.height}, samples {r.samples}, color {r.color}",
+          file=out)  # fmt: skip
+    print(f"  max |diff|       {d.max_abs}/255", file=out)
+    print(f"  mean |diff|      {d.mean_abs:.4f}/255", file=out)
+    print(f"  pixels differing {100 * d.share_differing:.3f}%", file=out)
+    print(f"  PSNR             {d.psnr_db:.2f} dB", file=out)
+    print(f"  FLIP mean        {d.flip_mean:.5f}", file=out)
+    print(
+        f"  frame time       Vulkan {c.vulkan_ms:.2f} ms, OpenGL {c.opengl_ms:.2f} ms "
+        f"(median of {frames}; ratio {c.opengl_ms / c.vulkan_ms:.2f})",
+        file=out,
+    )
+
+
+def _comparison_json(
+    scene: Any, c: Any, max_diff: Any, share: Any, passed: bool, outs: dict
+) -> str:
+    import json
+
+    d = c.difference
+    figures = {
+        "scene": scene.name,
+        "width": scene.render.width,
+        "height": scene.render.height,
+        "samples": scene.render.samples,
+        "max_abs": int(d.max_abs),
+        "mean_abs": float(d.mean_abs),
+        "share_differing": float(d.share_differing),
+        "psnr_db": float(d.psnr_db),
+        "flip_mean": float(d.flip_mean),
+        "vulkan_ms": float(c.vulkan_ms),
+        "opengl_ms": float(c.opengl_ms),
+        "max_diff": max_diff,
+        "max_share_percent": share,
+        "passed": passed,
+        "images": {k: str(p) for k, p in outs.items()},
+    }
+    return json.dumps(figures, indent=1) + "\n"
+
+
 def cmd_compare_gl(args: argparse.Namespace) -> int:
     from ..compare import compare_gl, heatmap
 
@@ -131,23 +173,8 @@ def cmd_compare_gl(args: argparse.Namespace) -> int:
         write_png(outs["vulkan"], c.vulkan, images)
         write_png(outs["opengl"], c.opengl, images)
         write_png(outs["diff"], heatmap(d.diff), images)
-        w, h = scene.render.width, scene.render.height
         out = sys.stderr if args.json == "-" else sys.stdout  # stdout: the JSON only
-        print(
-            f"scene {scene.name} {w}x{h}, samples {scene.render.samples}, "
-            f"color {scene.render.color}",
-            file=out,
-        )
-        print(f"  max |diff|       {d.max_abs}/255", file=out)
-        print(f"  mean |diff|      {d.mean_abs:.4f}/255", file=out)
-        print(f"  pixels differing {100 * d.share_differing:.3f}%", file=out)
-        print(f"  PSNR             {d.psnr_db:.2f} dB", file=out)
-        print(f"  FLIP mean        {d.flip_mean:.5f}", file=out)
-        print(
-            f"  frame time       Vulkan {c.vulkan_ms:.2f} ms, OpenGL {c.opengl_ms:.2f} ms "
-            f"(median of {args.frames}; ratio {c.opengl_ms / c.vulkan_ms:.2f})",
-            file=out,
-        )
+        _print_comparison(scene, c, args.frames, out)
         failed = []
         if args.max_diff is not None and d.max_abs > args.max_diff:
             failed.append(f"max |diff| {d.max_abs}/255 > --max-diff {args.max_diff}")
@@ -156,26 +183,7 @@ def cmd_compare_gl(args: argparse.Namespace) -> int:
                 f"{100 * d.share_differing:.3f}% of pixels differ > --max-share {share:g}%"
             )
         if args.json:
-            import json
-
-            figures = {
-                "scene": scene.name,
-                "width": w,
-                "height": h,
-                "samples": scene.render.samples,
-                "max_abs": int(d.max_abs),
-                "mean_abs": float(d.mean_abs),
-                "share_differing": float(d.share_differing),
-                "psnr_db": float(d.psnr_db),
-                "flip_mean": float(d.flip_mean),
-                "vulkan_ms": float(c.vulkan_ms),
-                "opengl_ms": float(c.opengl_ms),
-                "max_diff": args.max_diff,
-                "max_share_percent": share,
-                "passed": not failed,
-                "images": {k: str(p) for k, p in outs.items()},
-            }
-            text = json.dumps(figures, indent=1) + "\n"
+            text = _comparison_json(scene, c, args.max_diff, share, not failed, outs)
             if args.json != "-":
                 images.write(Path(args.json), lambda p: p.write_text(text))
     if args.json == "-":
@@ -251,19 +259,10 @@ def cmd_scene_accuracy(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_accuracy(args: argparse.Namespace) -> int:
-    from ..accuracy import METHOD_NAMES, default_methods, markdown_table, plot, run_accuracy
-    from ..environment import assets_dir
+def _accuracy_inputs(args: argparse.Namespace, scene: Any) -> tuple:
+    """The roughness sweep, method names and sample counts the flags give, each checked."""
+    from ..accuracy import METHOD_NAMES
 
-    if args.whole_scene:
-        return cmd_scene_accuracy(args)
-
-    scene = load_scene(args.scene or assets_dir() / "scenes" / "accuracy.toml")
-    if args.env:
-        from .flags import _from_cwd
-
-        scene_from_dict({"environment": {"source": args.env}}, "command line")
-        scene = scene.with_overrides(environment={"source": _from_cwd(args.env)})
     rough = _roughness(args.roughness, scene.environment.size)
     if not all(0 <= r <= 1 for r in rough):
         raise SceneError(f"command line: --roughness: values must be in [0, 1], got {rough}")
@@ -287,14 +286,60 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
             "[1, 4194304], --frames >= 1, --mc-samples in [1, 4096], --prefilter-samples in "
             "[1, 65536]"
         )
+    return rough, names, mc, pre
+
+
+def _accuracy_text(
+    args: argparse.Namespace, title: str, rough: tuple, rows: Any, refs: Any, mirrors: str,
+    outs: dict,
+) -> str:  # fmt: skip
+    """The report's Markdown: the worst case, the split-sum model's cost, the mirror's level
+    of detail, every measurement."""
+    from ..accuracy import headline_table, markdown_table, summarise
+    from ..accuracy.report import model_cost_table
+
+    return (
+        f"# Accuracy: {title}\n\nGenerated by `vkenv accuracy` (reference: "
+        f"{args.reference_samples} x 2 samples; frame times: median of {args.frames}), "
+        f"over {len(rough)} roughness values from {min(rough):g} to {max(rough):g}.\n\n"
+        "## Worst case over the sweep\n\nA method's headline figure is its worst relative "
+        "RMSE over every roughness measured; each method's best parameter by that figure is "
+        "in bold.\n\n"
+        f"{headline_table(summarise(rows))}\n"
+        f"![worst case against time]({outs['png'].name})\n\n"
+        f"![error against roughness]({outs['sweep'].name})\n\n"
+        "## What the split-sum model costs\n\nEvery method above approximates the "
+        "split-sum lobe (normal = view = reflected direction). The second pair of columns "
+        "measures the same renders against the full GGX BRDF (the pixel's own normal and "
+        "view, Smith shadowing, F = 1); the split-sum lobe itself is this far from it:\n\n"
+        f"{model_cost_table(refs)}\n"
+        f"## The mirror's level of detail\n\n{mirrors}\n"
+        "## Every measurement\n\n<details><summary>the full table (also in "
+        f"{outs['csv'].name})</summary>\n\n{markdown_table(rows, refs)}\n</details>\n"
+    )
+
+
+def cmd_accuracy(args: argparse.Namespace) -> int:
+    from ..accuracy import default_methods, plot, run_accuracy
+    from ..environment import assets_dir
+
+    if args.whole_scene:
+        return cmd_scene_accuracy(args)
+
+    scene = load_scene(args.scene or assets_dir() / "scenes" / "accuracy.toml")
+    if args.env:
+        from .flags import _from_cwd
+
+        scene_from_dict({"environment": {"source": args.env}}, "command line")
+        scene = scene.with_overrides(environment={"source": _from_cwd(args.env)})
+    rough, names, mc, pre = _accuracy_inputs(args, scene)
     outs = {k: Path(f"{args.output}.{k}") for k in ("md", "csv", "png")}
     outs["sweep"] = Path(f"{args.output}-roughness.png")
     for p in outs.values():
         check_writable(p)
     say = None if args.quiet else (lambda m: print(f"vkenv accuracy: {m}", file=sys.stderr))
-    from ..accuracy import headline_table, plot_sweep, summarise, write_csv
+    from ..accuracy import plot_sweep, write_csv
     from ..accuracy.mirror import mirror_study, mirror_table
-    from ..accuracy.report import model_cost_table
     from ..gpu import Context
 
     with Context(args.device) as ctx:
@@ -315,25 +360,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
     src = scene.environment.source
     title = f"{scene.name}, environment {src}, {args.size}x{args.size}"
-    text = (
-        f"# Accuracy: {title}\n\nGenerated by `vkenv accuracy` (reference: "
-        f"{args.reference_samples} x 2 samples; frame times: median of {args.frames}), "
-        f"over {len(rough)} roughness values from {min(rough):g} to {max(rough):g}.\n\n"
-        "## Worst case over the sweep\n\nA method's headline figure is its worst relative "
-        "RMSE over every roughness measured; each method's best parameter by that figure is "
-        "in bold.\n\n"
-        f"{headline_table(summarise(rows))}\n"
-        f"![worst case against time]({outs['png'].name})\n\n"
-        f"![error against roughness]({outs['sweep'].name})\n\n"
-        "## What the split-sum model costs\n\nEvery method above approximates the "
-        "split-sum lobe (normal = view = reflected direction). The second pair of columns "
-        "measures the same renders against the full GGX BRDF (the pixel's own normal and "
-        "view, Smith shadowing, F = 1); the split-sum lobe itself is this far from it:\n\n"
-        f"{model_cost_table(refs)}\n"
-        f"## The mirror's level of detail\n\n{mirrors}\n"
-        "## Every measurement\n\n<details><summary>the full table (also in "
-        f"{outs['csv'].name})</summary>\n\n{markdown_table(rows, refs)}\n</details>\n"
-    )
+    text = _accuracy_text(args, title, rough, rows, refs, mirrors, outs)
     with OutputSet() as report:  # the report's four files land together or not at all
         report.write(outs["md"], lambda p: p.write_text(text))
         write_csv(rows, outs["csv"], report)

@@ -283,29 +283,22 @@ class GraphicsPipeline(Pipeline):
         # Every struct is held in a local until vkCreateGraphicsPipelines returns: the
         # bindings copy a list of structs, but keep nothing the structs point to alive.
         spec, _spec_keep = _specialization(key.constants)
-        stage_v = vk.VkPipelineShaderStageCreateInfo(
-            stage=STAGES["vert"],
-            module=modules[key.vertex].handle,
-            pName="main",
-            pSpecializationInfo=spec,
-        )
-        stage_f = vk.VkPipelineShaderStageCreateInfo(
-            stage=STAGES["frag"],
-            module=modules[key.fragment].handle,
-            pName="main",
-            pSpecializationInfo=spec,
-        )
-        stages = [stage_v, stage_f]
+        stages = [
+            vk.VkPipelineShaderStageCreateInfo(
+                stage=STAGES[stage], module=modules[name].handle, pName="main",
+                pSpecializationInfo=spec,
+            )
+            for stage, name in (("vert", key.vertex), ("frag", key.fragment))
+        ]  # fmt: skip
         vertex_input, _vertex_keep = _vertex_input(key)
         assembly = vk.VkPipelineInputAssemblyStateCreateInfo(
             topology=vk.VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST
         )
         viewport_state = vk.VkPipelineViewportStateCreateInfo(viewportCount=1, scissorCount=1)
         raster = _raster_states(key)
-        blend_attachment = vk.VkPipelineColorBlendAttachmentState(
-            blendEnable=vk.VK_FALSE, colorWriteMask=0xF
-        )
-        blend_attachments = [blend_attachment]
+        blend_attachments = [
+            vk.VkPipelineColorBlendAttachmentState(blendEnable=vk.VK_FALSE, colorWriteMask=0xF)
+        ]
         blend = vk.VkPipelineColorBlendStateCreateInfo(pAttachments=blend_attachments)
         dynamic_states = [vk.VK_DYNAMIC_STATE_VIEWPORT, vk.VK_DYNAMIC_STATE_SCISSOR]
         dynamic = vk.VkPipelineDynamicStateCreateInfo(pDynamicStates=dynamic_states)

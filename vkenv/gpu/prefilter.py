@@ -132,39 +132,41 @@ class PrefilteredCube(Composite):
                     TransitionRecord(self.image, GENERAL, SHADER_READ),
                 ]
                 return
-            # Bounded submissions (ComputeProgram.run): a progress bar can follow, and
-            # Ctrl-C or SIGTERM is answered within one of them, not after the whole map.
-            from ..progress import progress
-
-            per_group = GROUP * GROUP * max(1, self.samples)
-            work = sum(g[0] * g[1] * g[2] for _, _, g in jobs) * GROUP * GROUP
-            t0 = time.perf_counter()
-            with progress(work, f"prefilter {self.size}² x{self.samples}", "texel") as bar:
-                ctx.submit(
-                    f"prefilter {self.label} start",
-                    lambda cb: record_passes(
-                        cb, [TransitionRecord(self.image, UNDEFINED, GENERAL)]
-                    ),
-                )
-                for level, (dset, push, groups) in enumerate(jobs):
-                    program.run(
-                        f"prefilter {self.label} level {level}",
-                        dset,
-                        push,
-                        groups,
-                        per_group,
-                        lambda g: bar.update(g * GROUP * GROUP),
-                    )
-                ctx.submit(
-                    f"prefilter {self.label} end",
-                    lambda cb: record_passes(
-                        cb, [TransitionRecord(self.image, GENERAL, SHADER_READ)]
-                    ),
-                )
-            self.build_ms = (time.perf_counter() - t0) * 1e3
+            self._run(program, jobs)
         finally:
             for t in reversed(temporary):
                 t.destroy()
+
+    def _run(self, program: Any, jobs: list) -> None:
+        """Filter every level now, each dispatch of ``jobs`` (set, push, groups) in bounded
+        submissions, timed into ``build_ms``."""
+        ctx = self.ctx
+        # Bounded submissions (ComputeProgram.run): a progress bar can follow, and
+        # Ctrl-C or SIGTERM is answered within one of them, not after the whole map.
+        from ..progress import progress
+
+        per_group = GROUP * GROUP * max(1, self.samples)
+        work = sum(g[0] * g[1] * g[2] for _, _, g in jobs) * GROUP * GROUP
+        t0 = time.perf_counter()
+        with progress(work, f"prefilter {self.size}² x{self.samples}", "texel") as bar:
+            ctx.submit(
+                f"prefilter {self.label} start",
+                lambda cb: record_passes(cb, [TransitionRecord(self.image, UNDEFINED, GENERAL)]),
+            )
+            for level, (dset, push, groups) in enumerate(jobs):
+                program.run(
+                    f"prefilter {self.label} level {level}",
+                    dset,
+                    push,
+                    groups,
+                    per_group,
+                    lambda g: bar.update(g * GROUP * GROUP),
+                )
+            ctx.submit(
+                f"prefilter {self.label} end",
+                lambda cb: record_passes(cb, [TransitionRecord(self.image, GENERAL, SHADER_READ)]),
+            )
+        self.build_ms = (time.perf_counter() - t0) * 1e3
 
     def _smooth(self, source: Any, temporary: list) -> Any:
         """The cube the levels are filtered from: with ``split_sun``, the source without

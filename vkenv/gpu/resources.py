@@ -68,6 +68,13 @@ class Handle:
         return f"<{self.kind} {self.label!r}{' ' + extra if extra else ''}{state}>"
 
 
+def _view_type(cube: bool, layers: int) -> int:
+    """The view an image is sampled or drawn through: a cube, an array of layers, or 2D."""
+    if cube:
+        return vk.VK_IMAGE_VIEW_TYPE_CUBE
+    return vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY if layers > 1 else vk.VK_IMAGE_VIEW_TYPE_2D
+
+
 def _allocate(ctx: Context, req: Any, want: int, label: str) -> Any:
     index = ctx.memory_type(req.memoryTypeBits, want, label)
     info = vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=index)
@@ -163,17 +170,12 @@ class Image(Handle):
         )
         info = vk.VkImageCreateInfo(
             flags=vk.VK_IMAGE_CREATE_CUBE_COMPATIBLE_BIT if cube else 0,
-            imageType=vk.VK_IMAGE_TYPE_2D,
-            format=self.vk_format,
-            extent=vk.VkExtent3D(width=width, height=height, depth=1),
-            mipLevels=levels,
-            arrayLayers=layers,
-            samples=SAMPLE_COUNTS[samples],
-            tiling=vk.VK_IMAGE_TILING_OPTIMAL,
-            usage=flags(IMAGE_USAGES, usage),
-            sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE,
-            initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
-        )
+            imageType=vk.VK_IMAGE_TYPE_2D, format=self.vk_format,
+            extent=vk.VkExtent3D(width=width, height=height, depth=1), mipLevels=levels,
+            arrayLayers=layers, samples=SAMPLE_COUNTS[samples],
+            tiling=vk.VK_IMAGE_TILING_OPTIMAL, usage=flags(IMAGE_USAGES, usage),
+            sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE, initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
+        )  # fmt: skip
         handle = call(
             f"vkCreateImage ({label} {width}x{height}x{layers} {fmt})",
             vk.vkCreateImage,
@@ -188,14 +190,7 @@ class Image(Handle):
             self.memory_size = req.size
             self.memory = _allocate(ctx, req, DEVICE, label)
             call("vkBindImageMemory", vk.vkBindImageMemory, ctx.device, handle, self.memory, 0)
-            view_type = (
-                vk.VK_IMAGE_VIEW_TYPE_CUBE
-                if cube
-                else vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY
-                if layers > 1
-                else vk.VK_IMAGE_VIEW_TYPE_2D
-            )
-            self.view = self.make_view(view_type)
+            self.view = self.make_view(_view_type(cube, layers))
         except BaseException:
             self.destroy()
             raise

@@ -29,6 +29,41 @@ def _attachment(
     )
 
 
+def _dependencies() -> list[Any]:
+    """The render pass's external dependencies, the same in every pass (as compatible
+    render passes need)."""
+    # The copy to the readback buffer after the pass waits for the colour writes.
+    dependency = vk.VkSubpassDependency(
+        srcSubpass=0,
+        dstSubpass=vk.VK_SUBPASS_EXTERNAL,
+        srcStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT,
+        dstStageMask=vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+        srcAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT,
+        dstAccessMask=vk.VK_ACCESS_TRANSFER_READ_BIT,
+    )
+    dependencies = [dependency]
+    # What came before (the band above, the last frame and its copy) wrote the colour
+    # and depth; the same in every pass, as compatible render passes need.
+    dependencies.append(
+        vk.VkSubpassDependency(
+            srcSubpass=vk.VK_SUBPASS_EXTERNAL,
+            dstSubpass=0,
+            srcStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT
+            | vk.VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT
+            | vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+            dstStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT
+            | vk.VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT,
+            srcAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT
+            | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
+            dstAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT
+            | vk.VK_ACCESS_COLOR_ATTACHMENT_READ_BIT
+            | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_READ_BIT
+            | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
+        )
+    )
+    return dependencies
+
+
 class RenderPass(Handle):
     """Clear colour (and depth), draw, leave the single-sample colour ready to copy.
     Attachments in order: colour, depth if any, resolve target if multisampled. With
@@ -81,35 +116,7 @@ class RenderPass(Handle):
             pDepthStencilAttachment=depth_ref,
         )
         subpasses = [subpass]
-        # The copy to the readback buffer after the pass waits for the colour writes.
-        dependency = vk.VkSubpassDependency(
-            srcSubpass=0,
-            dstSubpass=vk.VK_SUBPASS_EXTERNAL,
-            srcStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT,
-            dstStageMask=vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-            srcAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT,
-            dstAccessMask=vk.VK_ACCESS_TRANSFER_READ_BIT,
-        )
-        dependencies = [dependency]
-        # What came before (the band above, the last frame and its copy) wrote the colour
-        # and depth; the same in every pass, as compatible render passes need.
-        dependencies.append(
-            vk.VkSubpassDependency(
-                srcSubpass=vk.VK_SUBPASS_EXTERNAL,
-                dstSubpass=0,
-                srcStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT
-                | vk.VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT
-                | vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-                dstStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT
-                | vk.VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT,
-                srcAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT
-                | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
-                dstAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT
-                | vk.VK_ACCESS_COLOR_ATTACHMENT_READ_BIT
-                | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_READ_BIT
-                | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
-            )
-        )
+        dependencies = _dependencies()
         info = vk.VkRenderPassCreateInfo(
             pAttachments=attachments, pSubpasses=subpasses, pDependencies=dependencies
         )

@@ -39,82 +39,23 @@ class ObjectsPass(Pass):
         return ("colour", "depth") if prepared.plan.depth else ("colour",)
 
     def items(self, prepared: Prepared) -> list[Item]:
-        plan, scene = prepared.plan, prepared.scene
-        w, h, s = _target_size(prepared)
-        k, target, depth = scene.render.supersample, plan.target_format, plan.depth
-        models = sorted({o.material.model for o in scene.objects})
-        items = [
-            Item(
-                "depth buffer",
-                depth,
-                plan.why_depth,
-                image_bytes(w, h, DEPTH_FORMAT, samples=s) if depth else 0,
-                group="target",
-            ),
-            Item(
-                f"multisampled colour x{s}",
-                s > 1,
-                "asked for (render.samples); resolved at the end of the render pass"
-                if s > 1
-                else "not asked for",
-                image_bytes(w, h, target, samples=s) if s > 1 else 0,
-                group="target",
-            ),
-            Item(
-                f"colour target {w}x{h} ({target})",
-                True,
-                f"{k}x{k} samples a pixel, averaged on the host in linear light"
-                if k > 1
-                else "float output asked for (.exr, .npy)"
-                if target == "rgba32f"
-                else "PNG output: 8-bit after tone mapping",
-                image_bytes(w, h, target),
-                group="target",
-            ),
-            Item("frame uniforms", True, "camera matrices and exposure", FRAME_BYTES),
-            Item(
-                "environment capture block",
-                True,
-                "its box and capture point (zeros: distant), its prefiltered levels",
-                CAPTURE_BYTES,
-            ),
-        ]
-        for mesh in prepared.meshes.values():
-            v, i = len(mesh.positions) * 24, mesh.indices.nbytes
-            items.append(
-                Item(
-                    f"mesh {mesh.name}: vertices and indices",
-                    True,
-                    f"{len(mesh.positions)} vertices, {len(mesh.indices)} triangles",
-                    v + i,
-                )
-            )
-            items.append(
-                Item(
-                    f"staging buffers ({mesh.name})",
-                    True,
-                    "host data copied over",
-                    max(v, i),
-                    transient=True,
-                )
-            )
-        items.append(
+        models = sorted({o.material.model for o in prepared.scene.objects})
+        techniques = sorted({o.technique for o in prepared.objects})
+        return [
+            *_target_items(prepared),
+            *_mesh_items(prepared),
             Item(
                 f"pipelines: {', '.join(models) or 'none'}",
                 bool(models),
                 "one variant per material model present (specialization constants)",
-            )
-        )
-        items.append(_spheres_item(prepared))
-        techniques = sorted({o.technique for o in prepared.objects})
-        items.append(
+            ),
+            _spheres_item(prepared),
             Item(
                 f"reflections: {', '.join(techniques) or 'none'}",
                 bool(techniques),
                 "where each object's reflected light comes from (vkenv/techniques.py)",
-            )
-        )
-        return items
+            ),
+        ]
 
     def check(self, frame: Any) -> None:
         """Refuse, before any allocation, a target the device cannot hold."""
@@ -199,6 +140,71 @@ class ObjectsPass(Pass):
                 own = probe_set(frame, frame.res["probes"].world_frame, plan.rounds - 1, slot)
             draws.append(MeshDraw(pipeline, vb, ib, count, p.push, own))
         return draws
+
+
+def _target_items(prepared: Prepared) -> list[Item]:
+    """The picture's target and the frame's uniform blocks."""
+    plan, scene = prepared.plan, prepared.scene
+    w, h, s = _target_size(prepared)
+    k, target, depth = scene.render.supersample, plan.target_format, plan.depth
+    return [
+        Item(
+            "depth buffer",
+            depth,
+            plan.why_depth,
+            image_bytes(w, h, DEPTH_FORMAT, samples=s) if depth else 0,
+            group="target",
+        ),
+        Item(
+            f"multisampled colour x{s}",
+            s > 1,
+            "asked for (render.samples); resolved at the end of the render pass"
+            if s > 1
+            else "not asked for",
+            image_bytes(w, h, target, samples=s) if s > 1 else 0,
+            group="target",
+        ),
+        Item(
+            f"colour target {w}x{h} ({target})",
+            True,
+            f"{k}x{k} samples a pixel, averaged on the host in linear light"
+            if k > 1
+            else "float output asked for (.exr, .npy)"
+            if target == "rgba32f"
+            else "PNG output: 8-bit after tone mapping",
+            image_bytes(w, h, target),
+            group="target",
+        ),
+        Item("frame uniforms", True, "camera matrices and exposure", FRAME_BYTES),
+        Item(
+            "environment capture block",
+            True,
+            "its box and capture point (zeros: distant), its prefiltered levels",
+            CAPTURE_BYTES,
+        ),
+    ]
+
+
+def _mesh_items(prepared: Prepared) -> list[Item]:
+    """Each mesh's buffers, and the staging they are uploaded through."""
+    items = []
+    for mesh in prepared.meshes.values():
+        v, i = len(mesh.positions) * 24, mesh.indices.nbytes
+        items.append(
+            Item(
+                f"mesh {mesh.name}: vertices and indices",
+                True,
+                f"{len(mesh.positions)} vertices, {len(mesh.indices)} triangles",
+                v + i,
+            )
+        )
+        items.append(
+            Item(
+                f"staging buffers ({mesh.name})", True, "host data copied over", max(v, i),
+                transient=True,
+            )
+        )  # fmt: skip
+    return items
 
 
 def _spheres_item(prepared: Prepared) -> Item:
