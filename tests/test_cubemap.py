@@ -68,7 +68,11 @@ def test_equirect_round_trip():
 
 
 def test_mip_levels_is_log2_plus_one():
-    assert [cubemap.mip_levels(n) for n in (1, 2, 3, 256, 1000, 1024)] == [1, 2, 2, 9, 10, 11]
+    from vkenv.formats import mip_levels
+
+    assert [mip_levels(n) for n in (1, 2, 3, 256, 1000, 1024)] == [1, 2, 2, 9, 10, 11]
+    with pytest.raises(ValueError):
+        mip_levels(0)
 
 
 def test_bilinear_lookup_is_exact_at_texel_centres_and_seamless_at_edges():

@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from vkenv.colour import linear_to_srgb, srgb_to_linear
-from vkenv.cubemap import equirect_to_cube, mip_levels
+from vkenv.cubemap import equirect_to_cube
 from vkenv.envdata import host_environment
 from vkenv.environment import CubeFaces, Equirect
+from vkenv.formats import mip_levels
 from vkenv.gpu.cube import CubeMap
 
 pytestmark = pytest.mark.vulkan

@@ -70,14 +70,60 @@ def test_each_round_draws_a_map_in_one_pass_and_an_object_only_where_it_is_seen(
     assert [m.split("layers ")[1].split(":")[0] for m in meshes] == ["5", "4", "5", "4"]
 
 
-def test_a_device_that_cannot_route_draws_to_layers_refuses_bounces(ctx, monkeypatch):
+def test_a_device_that_cannot_draw_six_faces_in_a_pass_refuses_bounces(ctx, monkeypatch):
+    """Neither layered drawing (VK_EXT_shader_viewport_index_layer) nor a six-view
+    multiview pass: bounces are refused in one line, before anything is left made."""
     from vkenv.errors import GpuError
 
     before = ctx.content_bytes()
-    monkeypatch.setattr(ctx, "info", replace(ctx.info, layer_output=False))
+    monkeypatch.setattr(ctx, "info", replace(ctx.info, layer_output=False, multiview=0))
     with pytest.raises(GpuError, match=r"render\.bounces: .*VK_EXT_shader_viewport_index_layer"):
         Renderer(_two({"source": "sky", "size": 16}), context=ctx)
     assert ctx.content_bytes() == before  # what it had made is destroyed
+
+
+def _probe_faces(ctx, monkeypatch, way: str) -> tuple[np.ndarray, list[str]]:
+    """The `axes` environment's six faces in a dynamic map drawn ``way`` (a far speck is
+    the other object), and the frame's passes."""
+    from vkenv.passes import probe_build
+
+    monkeypatch.setattr(probe_build, "FACE_DRAWING", (way,))
+    sc = scene_from_dict(
+        {
+            "render": {"width": 16, "height": 16, "bounces": 1, "probe_size": 16},
+            "environment": {"source": "axes", "size": 16},
+            "objects": [{}, {"shape": "cube", "position": [30, 0, 0], "scale": 0.01}],
+        }
+    )
+    with Renderer(sc, context=ctx) as r:
+        r.render()
+        faces = r.probes[0][0].read_level(0)[..., :3].astype(np.float64)
+        return faces, r.info.passes
+
+
+def test_multiview_is_used_only_where_it_draws_every_face(ctx, monkeypatch):
+    """A six-view multiview pass into the six-layer face target (render pass, depth,
+    view mask 0x3f), against the layered pass that draws the maps: measured on this
+    machine's lavapipe 22.3.6, it clears every view but draws only the lowest (face 0 is
+    the environment's +X red, faces 1-5 stay the clear colour; with mask 0b110 face 1 is
+    drawn, face 2 is not), so the layered pass comes first (`FACE_DRAWING`) and multiview
+    is only the way for a device without VK_EXT_shader_viewport_index_layer. Where a
+    driver draws every view (a newer Mesa, a GPU), this test says so: both ways then give
+    the same faces and the preference can follow the cheaper."""
+    from vkenv.environment import AXES_COLOURS
+
+    layered, lines = _probe_faces(ctx, monkeypatch, "layered")
+    want = srgb_to_linear(np.asarray(AXES_COLOURS, np.float64) / 255.0)
+    assert np.abs(layered.mean(axis=(1, 2)) - want).max() < 0.02
+    assert any(p.endswith("6 layers") for p in lines), lines
+    multiview, lines = _probe_faces(ctx, monkeypatch, "multiview")
+    assert any(p.endswith("6 layers multiview") for p in lines), lines
+    means = multiview.mean(axis=(1, 2))
+    if np.abs(means - want).max() < 0.02:  # every view drawn: the same faces
+        np.testing.assert_allclose(multiview, layered, atol=2e-3)
+    else:  # the lowest view alone drawn, the others cleared: what lavapipe 22.3 does
+        assert "llvmpipe" in ctx.info.name, means
+        assert np.abs(means[0] - want[0]).max() < 0.02 and np.abs(means[1:]).max() == 0.0
 
 
 def test_faces_seen_holds_every_point_of_the_sphere():

@@ -79,9 +79,10 @@ def test_graphics_interface_matches_the_renderer():
     assert frag["push_bytes"] == OBJECT_PUSH_BYTES
     assert frag["uniform_blocks"] == {"Frame": FRAME_BYTES, "Capture": CAPTURE_BYTES}
     # the layered variant (a dynamic cube map's six faces at once) holds six frames
-    layered = manifest_interface("reflect.layered.frag")
-    assert layered["uniform_blocks"] == {"Frame": 6 * FRAME_BYTES, "Capture": CAPTURE_BYTES}
-    assert reflected("reflect.layered.frag") == binding_kinds(FRAME_BINDINGS)
+    for variant in ("layered", "multiview", "analytic.layered", "analytic.multiview"):
+        faces = manifest_interface(f"reflect.{variant}.frag")
+        assert faces["uniform_blocks"] == {"Frame": 6 * FRAME_BYTES, "Capture": CAPTURE_BYTES}
+        assert reflected(f"reflect.{variant}.frag") == binding_kinds(FRAME_BINDINGS)
     assert frag["specialization"] == {
         "MATERIAL": 0, "TONEMAP": 1, "SAMPLES": 2, "FILTERED": 3, "LIGHTS": 4, "BOXED": 5
     }  # fmt: skip

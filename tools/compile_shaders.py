@@ -16,9 +16,11 @@ The renderer's graphics stages (reflect, skybox) are also compiled with ``-DLAYE
 -DLAYERED_VERT`` (or ``_FRAG``) as ``NAME.layered.STAGE``: the variant the renderer draws
 the six faces of a dynamic cube map with, in one render pass over a six-layer target, each
 draw instanced six times; instance f goes to layer f and reads face f's frame
-(frame.glsl). reflect's stages are compiled with ``-DANALYTIC`` too
-(``reflect.analytic.STAGE``, and ``.analytic.layered``): the sphere ray-cast per pixel
-(analytic.glsl, ``render.spheres = "analytic"``).
+(frame.glsl); and with ``-DMULTIVIEW`` as ``NAME.multiview.STAGE``: the same faces as
+the six views of a multiview pass, each view reading its frame at gl_ViewIndex (for a
+device without layered drawing). reflect's stages are compiled with ``-DANALYTIC`` too
+(``reflect.analytic.STAGE``, ``.analytic.layered``, ``.analytic.multiview``): the sphere
+ray-cast per pixel (analytic.glsl, ``render.spheres = "analytic"``).
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ VARIANTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "layered": (("LAYERED",), ("reflect", "skybox")),
     "analytic": (("ANALYTIC",), ("reflect",)),
     "analytic.layered": (("ANALYTIC", "LAYERED"), ("reflect",)),
+    "multiview": (("MULTIVIEW",), ("reflect", "skybox")),
+    "analytic.multiview": (("ANALYTIC", "MULTIVIEW"), ("reflect",)),
 }
 
 

@@ -23,23 +23,6 @@ _FACE_TABLE = (
 )
 
 
-# Bytes per texel of each cube or target format vkenv uses (names as in vkenv/gpu/formats.py).
-TEXEL_BYTES = {"rgba8": 4, "rgba8-srgb": 4, "rgba16f": 8, "rgba32f": 16, "d32f": 4}
-
-
-def cube_bytes(size: int, fmt: str, levels: int | None = None) -> int:
-    """Texel bytes of a cube of ``size`` in ``fmt`` with ``levels`` levels (default: all)."""
-    n = mip_levels(size) if levels is None else levels
-    return sum(6 * max(1, size >> lv) ** 2 for lv in range(n)) * TEXEL_BYTES[fmt]
-
-
-def mip_levels(size: int) -> int:
-    """Number of levels of a full mip chain for a square face of ``size``: log2(size) + 1."""
-    if size < 1:
-        raise ValueError(f"cube size must be >= 1, got {size}")
-    return int(size).bit_length()
-
-
 def select_face(d: np.ndarray) -> np.ndarray:
     """Face index (0..5) for each direction; ties go to x, then y, then z.
 

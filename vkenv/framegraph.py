@@ -122,8 +122,10 @@ class Frame:
         target = target or self.target
         depth = self.prepared.plan.depth if target is self.target else True
         mesh = program.startswith("reflect")
-        # a layered target is drawn with the variants that route each instance to a layer
-        program = f"{program}.layered" if target.layers > 1 else program
+        # a six-face target is drawn with the variants that read each view's camera: of a
+        # multiview pass, or routing each instance to a layer
+        if target.layers > 1:
+            program = f"{program}.{'multiview' if target.multiview else 'layered'}"
         key = GraphicsKey(
             vertex=f"{program}.vert",
             fragment=f"{fragment or program}.frag",

@@ -13,8 +13,15 @@
 // Compiled with LAYERED (tools/compile_shaders.py) for the six faces of a dynamic cube map
 // drawn at once: every draw is instanced six times, the vertex stage sends instance f to
 // layer f (ROUTE_TO_LAYER), and both stages read face f's camera from a block of six
-// frames. Otherwise the block holds the one frame.
-#ifdef LAYERED
+// frames. Compiled with MULTIVIEW instead, the faces are the six views of a multiview
+// render pass: every draw is drawn once, into every view, and both stages read the camera
+// of view gl_ViewIndex. Otherwise the block holds the one frame.
+#if defined(MULTIVIEW)
+#extension GL_EXT_multiview : require
+#define FRAME_VIEWS 6
+#define FRAME_VIEW gl_ViewIndex
+#define ROUTE_TO_LAYER()
+#elif defined(LAYERED)
 #define FRAME_VIEWS 6
 #ifdef LAYERED_VERT
 #extension GL_ARB_shader_viewport_layer_array : require

@@ -92,6 +92,9 @@ class Context:
             chain = vk.VkPhysicalDeviceNonSeamlessCubeMapFeaturesEXT(nonSeamlessCubeMap=vk.VK_TRUE)
         if self.info.layer_output:  # the six faces of a dynamic cube map in one pass
             extensions.append(LAYER_OUTPUT_EXT)
+        inner = chain  # held while the device is made: the outer struct keeps no reference
+        if self.info.multiview:  # or the same, as six views of a multiview pass
+            chain = vk.VkPhysicalDeviceMultiviewFeatures(multiview=vk.VK_TRUE, pNext=inner)
         features = vk.VkPhysicalDeviceFeatures()
         info = vk.VkDeviceCreateInfo(
             pQueueCreateInfos=queue_infos,
@@ -100,6 +103,7 @@ class Context:
             pNext=chain,
         )
         self.device = call("vkCreateDevice", vk.vkCreateDevice, self.physical, info, None)
+        del inner
         self.queue = vk.vkGetDeviceQueue(self.device, self.queue_family, 0)
         pool_info = vk.VkCommandPoolCreateInfo(
             queueFamilyIndex=self.queue_family,

@@ -71,15 +71,12 @@ class DeviceInfo:
     non_seamless_cube_map: bool
     reasons: tuple[str, ...]
     sample_counts: tuple[int, ...] = (1,)  # multisample counts colour and depth both allow
-    layer_output: bool = False  # LAYER_OUTPUT_EXT: what render.bounces needs
+    layer_output: bool = False  # LAYER_OUTPUT_EXT: one way to draw six faces in a pass
+    multiview: int = 0  # views a multiview render pass may have (0: no multiview)
 
     @property
     def suitable(self) -> bool:
         return not self.reasons
-
-    @property
-    def is_lavapipe(self) -> bool:
-        return self.type == "CPU" and "llvmpipe" in self.name
 
 
 def _assess(index: int, pd: Any, extensions: set[str]) -> DeviceInfo:
@@ -110,8 +107,23 @@ def _assess(index: int, pd: Any, extensions: set[str]) -> DeviceInfo:
         queue_family=family,
         non_seamless_cube_map=NON_SEAMLESS_EXT in extensions,
         layer_output=LAYER_OUTPUT_EXT in extensions,
+        multiview=_multiview_views(pd, props.apiVersion),
         reasons=tuple(reasons),
     )
+
+
+def _multiview_views(pd: Any, api: int) -> int:
+    """The views of a multiview render pass the device draws (core in Vulkan 1.1), 0 if
+    it has no multiview."""
+    if api < vk.VK_MAKE_VERSION(1, 1, 0):
+        return 0
+    features = vk.VkPhysicalDeviceMultiviewFeatures()
+    vk.vkGetPhysicalDeviceFeatures2(pd, vk.VkPhysicalDeviceFeatures2(pNext=features))
+    if not features.multiview:
+        return 0
+    props = vk.VkPhysicalDeviceMultiviewProperties()
+    vk.vkGetPhysicalDeviceProperties2(pd, vk.VkPhysicalDeviceProperties2(pNext=props))
+    return int(props.maxMultiviewViewCount)
 
 
 def _device_extensions(pd: Any) -> set[str]:

@@ -2,8 +2,9 @@
 buffer, compute dispatches, layout transitions) and the one recorder that turns a list of
 them into commands. The renderer's frame and the prefilter are both lists of records.
 
-A new pass is a new record type and a branch of `record_passes`; the order of the passes
-and of the draws inside a render pass is decided above this layer (`vkenv.plan`).
+A new kind of record is a new record type and a branch of `record_passes`; which records
+a frame holds and in what order is the passes' (`vkenv.passes`), ordered by what they
+declare they read and write, above this layer.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ class FullScreenDraw:
 class RenderPassRecord:
     """Clear ``target``, then draw ``draws`` in order with ``descriptors`` bound at set 0;
     a multisampled target is resolved at the end of the pass. Into a layered target every
-    draw is instanced once a layer (`RenderTarget`)."""
+    draw is instanced once a layer (`RenderTarget`), into a multiview one drawn once."""
 
     target: RenderTarget
     clear: tuple[float, ...]  # RGB, or RGBA (alpha 0: a transparent background)
@@ -113,7 +114,9 @@ def layer_runs(layers: Sequence[int]) -> list[tuple[int, int]]:
 
 def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
     rp.target.begin(cb, rp.clear, rp.rows)
-    instances = rp.target.layers
+    # a layered target's draws are instanced once a layer; a multiview one's drawn once
+    multiview = rp.target.multiview
+    instances = 1 if multiview else rp.target.layers
     bound, bound_set = None, None
     for d in rp.draws:
         want = getattr(d, "descriptors", None) or rp.descriptors
@@ -135,7 +138,7 @@ def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
         buffers, offsets = [d.vertices.handle], [0]
         vk.vkCmdBindVertexBuffers(cb, 0, 1, buffers, offsets)
         vk.vkCmdBindIndexBuffer(cb, d.indices.handle, 0, vk.VK_INDEX_TYPE_UINT32)
-        runs = [(0, instances)] if d.layers is None else layer_runs(d.layers)
+        runs = [(0, instances)] if d.layers is None or multiview else layer_runs(d.layers)
         for first, n in runs:  # gl_InstanceIndex counts from first: the layer
             vk.vkCmdDrawIndexed(cb, d.count, n, 0, 0, first)
     vk.vkCmdEndRenderPass(cb)
@@ -165,10 +168,11 @@ def describe(passes: Sequence[PassRecord]) -> list[str]:
         if isinstance(p, RenderPassRecord):
             band = f" rows {p.rows[0]}-{p.rows[1]}" if p.rows else ""
             layers = f" {p.target.layers} layers" if p.target.layers > 1 else ""
+            layers += " multiview" if p.target.multiview else ""
             out.append(f"render pass {p.target.color_format} x{p.target.samples}{band}{layers}")
             for d in p.draws:
                 kind = "full-screen" if isinstance(d, FullScreenDraw) else f"mesh {d.count}"
-                if getattr(d, "layers", None) is not None:
+                if getattr(d, "layers", None) is not None and not p.target.multiview:
                     kind += f" layers {','.join(map(str, d.layers))}"
                 out.append(f"  draw {kind}: {d.pipeline.key.fragment} {d.pipeline.key.constants}")
         elif isinstance(p, ReadbackRecord):

@@ -29,6 +29,18 @@ def _attachment(
     )
 
 
+def _multiview(views: int) -> tuple[Any, Any]:
+    """The view masks (C data, to hold across the call: the bindings keep no nested array
+    alive) and the multiview info of a pass drawing ``views`` views (None for one)."""
+    masks = vk.ffi.new("uint32_t[1]", [(1 << views) - 1])
+    if views <= 1:
+        return masks, None
+    info = vk.VkRenderPassMultiviewCreateInfo(
+        subpassCount=1, pViewMasks=masks, correlationMaskCount=1, pCorrelationMasks=masks
+    )
+    return masks, info
+
+
 def _dependencies() -> list[Any]:
     """The render pass's external dependencies, the same in every pass (as compatible
     render passes need)."""
@@ -68,7 +80,9 @@ class RenderPass(Handle):
     """Clear colour (and depth), draw, leave the single-sample colour ready to copy.
     Attachments in order: colour, depth if any, resolve target if multisampled. With
     ``keep`` the single-sample colour keeps what an earlier pass left outside the render
-    area (a frame drawn in bands: `RenderTarget.begin`)."""
+    area (a frame drawn in bands: `RenderTarget.begin`). With ``views`` > 1 it is a
+    multiview pass: every draw is drawn into layers 0..views-1 of the attachments, the
+    shaders reading gl_ViewIndex."""
 
     kind = "RenderPass"
 
@@ -79,6 +93,7 @@ class RenderPass(Handle):
         samples: int,
         depth: bool = True,
         keep: bool = False,
+        views: int = 1,
     ):
         ms = samples > 1
         transfer = vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL
@@ -117,11 +132,17 @@ class RenderPass(Handle):
         )
         subpasses = [subpass]
         dependencies = _dependencies()
+        _masks, multiview = _multiview(views)  # the masks held until the call returns
         info = vk.VkRenderPassCreateInfo(
-            pAttachments=attachments, pSubpasses=subpasses, pDependencies=dependencies
+            pAttachments=attachments,
+            pSubpasses=subpasses,
+            pDependencies=dependencies,
+            pNext=multiview,
         )
         handle = call("vkCreateRenderPass", vk.vkCreateRenderPass, ctx.device, info, None)
+        del _masks
         label = f"pass-{color}-x{samples}{'' if depth else '-nodepth'}{'-keep' if keep else ''}"
+        label += f"-{views}views" if views > 1 else ""
         super().__init__(ctx, label, handle, vk.vkDestroyRenderPass)
 
 
@@ -129,7 +150,9 @@ class RenderTarget(Composite):
     """Images, framebuffer and readback buffer of one size, format and sample count. With
     ``layers`` > 1 its images and framebuffer have that many layers, every draw recorded
     into it is instanced once a layer (the `.layered` shaders send instance i to layer i),
-    and it has no readback buffer (a dynamic cube map's faces: `vkenv.gpu.probe`)."""
+    or with ``multiview`` drawn once into every layer as the views of a multiview pass (the
+    `.multiview` shaders read gl_ViewIndex), and it has no readback buffer (a dynamic cube
+    map's faces: `vkenv.gpu.probe`)."""
 
     def __init__(
         self,
@@ -140,10 +163,11 @@ class RenderTarget(Composite):
         samples: int,
         depth: bool = True,
         layers: int = 1,
+        multiview: bool = False,
     ):
         self.ctx, self.width, self.height = ctx, width, height
         self.color_format, self.samples, self.has_depth = color, samples, depth
-        self.layers = layers
+        self.layers, self.multiview = layers, multiview and layers > 1
         self.dtype = fmt(color).dtype
         super().__init__()
         try:
@@ -154,7 +178,10 @@ class RenderTarget(Composite):
 
     def _build(self) -> None:
         ctx, w, h, s, n = self.ctx, self.width, self.height, self.samples, self.layers
-        self.render_pass = self._own(RenderPass(ctx, self.color_format, s, self.has_depth))
+        views = n if self.multiview else 1
+        self.render_pass = self._own(
+            RenderPass(ctx, self.color_format, s, self.has_depth, views=views)
+        )
         self.keep_pass: RenderPass | None = None  # made for the first frame drawn in bands
         if s > 1:
             self.msaa = self._own(
@@ -172,17 +199,21 @@ class RenderTarget(Composite):
         self.color = self._own(
             Image(ctx, "color", w, h, self.color_format, ("color", "transfer-src"), layers=n)
         )
-        views = [self.msaa.view] if s > 1 else [self.color.view]
+        attachments = [self.msaa.view] if s > 1 else [self.color.view]
         self.depth = None
         if self.has_depth:
             self.depth = self._own(
                 Image(ctx, "depth", w, h, DEPTH_FORMAT, ("depth", "transient"), layers=n, samples=s)
             )
-            views.append(self.depth.view)
+            attachments.append(self.depth.view)
         if s > 1:
-            views.append(self.color.view)
+            attachments.append(self.color.view)
         info = vk.VkFramebufferCreateInfo(
-            renderPass=self.render_pass.handle, pAttachments=views, width=w, height=h, layers=n
+            renderPass=self.render_pass.handle,
+            pAttachments=attachments,
+            width=w,
+            height=h,
+            layers=1 if self.multiview else n,  # a multiview pass's views are the layers
         )
         fb = call("vkCreateFramebuffer", vk.vkCreateFramebuffer, ctx.device, info, None)
         self.framebuffer = self._own(Handle(ctx, "framebuffer", fb, vk.vkDestroyFramebuffer))
@@ -206,6 +237,7 @@ class RenderTarget(Composite):
                         self.samples,
                         self.has_depth,
                         keep=True,
+                        views=self.layers if self.multiview else 1,
                     )
                 )
             render_pass = self.keep_pass

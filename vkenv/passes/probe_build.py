@@ -37,15 +37,26 @@ class ProbeMaps:
     turn: np.ndarray | None = field(default=None)
 
 
-def build_probes(frame: Any) -> ProbeMaps:
+# How the six faces of a map are drawn in one render pass, in order of preference, each
+# where the device can: into six layers, each draw instanced once a face it can be seen in
+# (VK_EXT_shader_viewport_index_layer), or as the six views of a multiview pass (every
+# draw into every view). Layered first: lavapipe 22.3.6 clears every view of a multiview
+# pass but draws only the lowest one (tests/test_probes.py records it; docs/conventions.md).
+FACE_DRAWING = ("layered", "multiview")
+
+
+def face_drawing(info: Any) -> str | None:
+    """The first of `FACE_DRAWING` the device ``info`` (`vkenv.gpu.devices.DeviceInfo`)
+    can do, or None."""
+    can = {"multiview": info.multiview >= 6, "layered": info.layer_output}
+    return next((way for way in FACE_DRAWING if can[way]), None)
+
+
+def _prefiltered_maps(frame: Any, cubes: list[list[Any]]) -> tuple[list[list[Any]], Any]:
+    """Each map's prefiltered levels where its material reads them, and the empty light
+    list the sets reading them bind."""
     ctx, prepared = frame.ctx, frame.prepared
     plan, scene = prepared.plan, prepared.scene
-    n = scene.render.probe_size
-    target = frame.own(RenderTarget(ctx, n, n, PROBE_FORMAT, 1, depth=True, layers=6))
-    cubes = [
-        [frame.own(ProbeCube(ctx, n, f"probe{i}-{s}")) for i in plan.probes]
-        for s in range(probe_sets(plan.rounds))
-    ]
     # a prefiltered material's map gets its prefiltered levels, remade from it every
     # round by the records of a recorded PrefilteredCube; the light list of what reads
     # them is empty (the map holds the sun already)
@@ -75,6 +86,22 @@ def build_probes(frame: Any) -> ProbeMaps:
         empty = lights.buffer_bytes(0)
         no_lights = frame.own(Buffer(ctx, "no-lights", empty, ("storage",), host=True))
         no_lights.write(lights.pack(np.zeros((0, 8), np.float32)))
+    return pre, no_lights
+
+
+def build_probes(frame: Any) -> ProbeMaps:
+    ctx, prepared = frame.ctx, frame.prepared
+    plan, scene = prepared.plan, prepared.scene
+    n = scene.render.probe_size
+    multiview = face_drawing(ctx.info) == "multiview"
+    target = frame.own(
+        RenderTarget(ctx, n, n, PROBE_FORMAT, 1, depth=True, layers=6, multiview=multiview)
+    )
+    cubes = [
+        [frame.own(ProbeCube(ctx, n, f"probe{i}-{s}")) for i in plan.probes]
+        for s in range(probe_sets(plan.rounds))
+    ]
+    pre, no_lights = _prefiltered_maps(frame, cubes)
     uniforms = {
         (i, world): frame.own(
             Buffer(

@@ -148,7 +148,8 @@ class ProbePass(Pass):
         return bool(prepared.plan.probes)
 
     def reads(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("environment", "prefiltered", "light-list")
+        pre = ("prefiltered",) if prepared.plan.prefiltered else ()
+        return ("environment", *pre, "light-list")
 
     def writes(self, prepared: Prepared) -> tuple[str, ...]:
         return ("probe-maps",)
@@ -214,17 +215,22 @@ class ProbePass(Pass):
         return items
 
     def build(self, frame: Any) -> None:
-        from ..errors import GpuError
         from .probe_build import build_probes
 
-        if not frame.ctx.info.layer_output:
-            raise GpuError(
-                f"render.bounces: device {frame.ctx.info.name} cannot route a draw to a layer "
-                "(no VK_EXT_shader_viewport_index_layer), which dynamic cube maps need"
-            )
         frame.res["probes"] = build_probes(frame)
         self.write_captures(frame)
         self.write_faces(frame, None)
+
+    def check(self, frame: Any) -> None:
+        from ..errors import GpuError
+        from .probe_build import face_drawing
+
+        if face_drawing(frame.ctx.info) is None:
+            raise GpuError(
+                f"render.bounces: device {frame.ctx.info.name} can neither draw a multiview "
+                "pass of six views nor route a draw to a layer (no "
+                "VK_EXT_shader_viewport_index_layer), one of which dynamic cube maps need"
+            )
 
     def update(self, frame: Any) -> None:
         self.write_captures(frame)

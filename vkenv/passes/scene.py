@@ -33,7 +33,10 @@ class ObjectsPass(Pass):
         from ..techniques import TECHNIQUES
 
         used = {o.technique for o in prepared.objects}
-        return tuple(dict.fromkeys(r for t in sorted(used) for r in TECHNIQUES[t].reads))
+        reads = dict.fromkeys(r for t in sorted(used) for r in TECHNIQUES[t].reads)
+        if not prepared.plan.prefiltered:  # the set binds the environment in its place
+            reads.pop("prefiltered", None)
+        return tuple(reads)
 
     def writes(self, prepared: Prepared) -> tuple[str, ...]:
         return ("colour", "depth") if prepared.plan.depth else ("colour",)
