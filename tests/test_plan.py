@@ -134,6 +134,46 @@ def test_plan_command_lists_what_is_left_out(tmp_path):
     assert "- GGX-prefiltered cube" in out and "no material reads it" in out
     assert "- skybox pass" in out and "+ depth buffer" in out  # the knot hides itself
     assert "total device memory" in out
+    # the frame's passes, in order, with what each reads and writes
+    passes = [line.split()[1] for line in out.splitlines() if line.startswith("    frame ")]
+    assert passes == ["objects", "readback"], out
+    assert "frame objects              reads environment, light-list; writes colour, depth" in out
+
+
+def test_the_frame_is_the_plans_passes_and_a_new_pass_joins_it(ctx):
+    """The renderer builds exactly the passes the plan keeps, in its order; a pass of a
+    tool's own (here one that draws nothing after the objects) is planned, ordered by
+    what it declares and built without touching the renderer."""
+    from vkenv.passes import PASSES, Item, Pass
+    from vkenv.prepare import prepare
+
+    built = []
+
+    class Marker(Pass):
+        name = "marker"
+        draws = True
+
+        def reads(self, prepared):
+            return ("depth",)  # after the objects, which write it
+
+        def writes(self, prepared):
+            return ("colour",)
+
+        def items(self, prepared):
+            return [Item("marker pass", True, "a test's own pass")]
+
+        def build(self, frame):
+            built.append(frame.prepared.plan.passes)
+
+    sc = scene([{}, {"shape": "cube", "position": [2, 0, 0]}])
+    prepared = prepare(sc, passes=(*PASSES, Marker()))
+    names = [p.name for p in prepared.plan.passes]
+    assert names == ["environment", "light list", "objects", "skybox", "marker", "readback"]
+    assert any(i.name == "marker pass" for i in prepared.plan.items)
+    with Renderer(sc, context=ctx, prepared=prepared) as r:
+        assert built == [prepared.plan.passes]
+        assert "marker" in repr(r) and repr(r).startswith("<Renderer 'scene' ")
+        assert r.info.passes[-1] == "copy colour -> readback"
 
 
 MEMORY_CASES = {

@@ -310,8 +310,8 @@ MUTANTS = (
     Mutant(
         "probe faces clipped",
         "vkenv/prepare.py",
-        'face_constants=shader_constants(scene, m, "linear", boxed),',
-        'face_constants=shader_constants(scene, m, "none", boxed),',
+        'FACE_TONEMAP = "linear"',
+        'FACE_TONEMAP = "none"',
     ),
     Mutant(
         "probe faces take the intensity",

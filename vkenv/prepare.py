@@ -31,6 +31,9 @@ from .uniforms import TONEMAP_CODES, ShaderConstants, object_push
 
 # The diagnostic models `vkenv.Renderer.aovs` draws in place of the shading.
 AOV_MODELS = ("depth", "normal", "direction")
+# A dynamic map's faces hold linear, unclamped light, as the environment's data does: the
+# picture that reads the map tone-maps once.
+FACE_TONEMAP = "linear"
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,7 +144,7 @@ def prepare_objects(
                 closed=o.shape != "mesh",
                 push=object_push(m.kr, m.roughness, m.lod, model, index),
                 constants=shader_constants(scene, m, tonemap, boxed),
-                face_constants=shader_constants(scene, m, "linear", boxed),
+                face_constants=shader_constants(scene, m, FACE_TONEMAP, boxed),
                 technique=technique_of(scene, index, probes),
                 program="reflect.analytic" if analytic(scene, o) else "reflect",
             )
@@ -231,7 +234,7 @@ def prepare(
         plan=plan,
         notes=tuple(notes),
         skybox_constants=shader_constants(scene, None, tonemap, boxed),
-        face_skybox_constants=shader_constants(scene, None, "linear", boxed),
+        face_skybox_constants=shader_constants(scene, None, FACE_TONEMAP, boxed),
         aov_constants=MappingProxyType(aov),
         passes=tuple(passes),
     )

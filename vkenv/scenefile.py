@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -98,14 +99,20 @@ def read_toml(path: str | Path, kind: str) -> dict:
         raise SceneError(f"{path}: nested too deeply to be a {kind} file") from None
 
 
+def load_toml(path: str | Path, kind: str, parse: Callable[[dict, str, Path], Any]) -> Any:
+    """The ``kind`` file (scene, sweep) at ``path`` read (`read_toml`) and validated by
+    ``parse(data, origin, folder)``; relative paths in it are relative to its folder."""
+    path = Path(path)
+    data = read_toml(path, kind)
+    try:
+        return parse(data, str(path), path.resolve().parent)
+    except RecursionError:
+        raise SceneError(f"{path}: nested too deeply to be a {kind} file") from None
+
+
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a TOML scene file; relative paths in it are relative to its folder."""
-    path = Path(path)
-    data = read_toml(path, "scene")
-    try:
-        return scene_from_dict(data, str(path), path.resolve().parent)
-    except RecursionError:
-        raise SceneError(f"{path}: nested too deeply to be a scene file") from None
+    return load_toml(path, "scene", scene_from_dict)
 
 
 def default_scene() -> Scene:

@@ -13,9 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import SceneError
 from ..scene import Camera, Environment, Scene
-from ..scenefile import default_scene, input_files, load_scene, parse_material, read_toml
+from ..scenefile import default_scene, input_files, load_scene, load_toml, parse_material
 from ..schema import Where, build, table
 
 SWEEP_KEYS = ("scene", "aovs", "objects", "cameras", "environments", "materials")
@@ -55,12 +54,7 @@ class Sweep:
 
 def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep file; errors name the file and the field."""
-    path = Path(path)
-    data = read_toml(path, "sweep")
-    try:
-        return sweep_from_dict(data, str(path), path.resolve().parent)
-    except RecursionError:
-        raise SceneError(f"{path}: nested too deeply to be a sweep file") from None
+    return load_toml(path, "sweep", sweep_from_dict)
 
 
 def _list(data: dict, key: str, at: Where) -> list:
