@@ -416,6 +416,25 @@ MUTANTS = (
         "    alpha = max(alpha, 1e-4);\n",
         "\n",
     ),
+    # -- the frame as passes ---------------------------------------------------------------
+    Mutant(
+        "a dynamic map not read",
+        "vkenv/passes/scene.py",
+        'if p.technique == "dynamic":  # reads its own dynamic cube map',
+        "if False:",
+    ),
+    Mutant(
+        "left-out passes unlisted",
+        "vkenv/plan.py",
+        "items = tuple(i for p in prepared.passes for i in p.items(prepared))",
+        "items = tuple(i for p in kept for i in p.items(prepared))",
+    ),
+    Mutant(
+        "a pass new materials need not built",
+        "vkenv/framegraph.py",
+        "if planned.name not in kept:",
+        "if False:",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(
