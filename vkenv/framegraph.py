@@ -244,13 +244,14 @@ class Frame:
         ]
         banded[-1] += after
         lines = describe(before) + describe([r for b in banded for r in b])
-        out = []
-        if before:
-            out.append(self.own(RecordedCommands(
-                self.ctx, "dynamic cube maps", lambda cb: record_passes(cb, before))))  # fmt: skip
-        for i, b in enumerate(banded):
-            out.append(self.own(RecordedCommands(
-                self.ctx, f"frame band {i}", lambda cb, b=b: record_passes(cb, b))))  # fmt: skip
+        # the passes before the picture's (the dynamic maps) in one submission, then a band
+        # of rows each
+        parts = [(", ".join(p.name for p in frame[:first]), before)] if before else []
+        parts += [(f"frame band {i}", b) for i, b in enumerate(banded)]
+        out = [
+            self.own(RecordedCommands(self.ctx, label, lambda cb, r=r: record_passes(cb, r)))
+            for label, r in parts
+        ]
         return out, lines
 
     def per_frame(self, camera: Any, turn: np.ndarray | None, aov: str | None) -> None:

@@ -65,9 +65,14 @@ def crease_normals(
 
 
 def _rough_sums(
-    unit: np.ndarray, fn: np.ndarray, corner_f: np.ndarray, slot: np.ndarray, count: int,
-    groups: tuple, cos_limit: float,
-) -> np.ndarray:  # fmt: skip
+    unit: np.ndarray,
+    fn: np.ndarray,
+    corner_f: np.ndarray,
+    slot: np.ndarray,
+    count: int,
+    groups: tuple,
+    cos_limit: float,
+) -> np.ndarray:
     """For each of the ``count`` rough corners (``slot``: its row), the sum of the face
     normals ``fn`` at its vertex within the crease angle of its own face's ``unit``
     normal; ``groups`` = (corner order by vertex, each vertex's first corner in it, its

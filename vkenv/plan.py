@@ -222,8 +222,17 @@ def plan_passes(prepared: Prepared) -> Plan:
     their reads and writes allow: the one description of the frame."""
     kept = order([p for p in prepared.passes if p.kept(prepared)], prepared)
     items = tuple(i for p in prepared.passes for i in p.items(prepared))
+    # a read of what no kept pass writes is no dependency (the objects' set binds the
+    # environment where there is no prefiltered map): the plan lists the ones there are
+    written = {w for p in kept for w in p.writes(prepared)}
     passes = tuple(
-        PlannedPass(p.name, p.stage, p.reads(prepared), p.writes(prepared)) for p in kept
+        PlannedPass(
+            p.name,
+            p.stage,
+            tuple(r for r in p.reads(prepared) if r in written),
+            p.writes(prepared),
+        )
+        for p in kept
     )
     return replace(prepared.plan, items=items, passes=passes)
 

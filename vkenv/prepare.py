@@ -129,9 +129,10 @@ def shader_constants(
 
 
 def prepare_objects(
-    scene: Scene, tonemap: str, probes: tuple[int, ...]
+    scene: Scene, tonemap: str, techniques: tuple[str, ...], boxed: bool
 ) -> tuple[PreparedObject, ...]:
-    boxed = box_projected(scene, probes)
+    """Each object with its mesh, placement, push block, constants and ``techniques``
+    entry; ``boxed``: the scene's lookups may be box-projected."""
     out = []
     for index, o in enumerate(scene.objects):
         m = o.material
@@ -145,7 +146,7 @@ def prepare_objects(
                 push=object_push(m.kr, m.roughness, m.lod, model, index),
                 constants=shader_constants(scene, m, tonemap, boxed),
                 face_constants=shader_constants(scene, m, FACE_TONEMAP, boxed),
-                technique=technique_of(scene, index, probes),
+                technique=techniques[index],
                 program="reflect.analytic" if analytic(scene, o) else "reflect",
             )
         )
@@ -209,7 +210,9 @@ def prepare(
     env = environment if environment is not None else prepare_environment(scene)
     tonemap = resolve_tonemap(scene, env.hdr, float_output)
     probes = probed_objects(scene)
-    objects = prepare_objects(scene, tonemap, probes[0])
+    techniques = tuple(technique_of(scene, i, probes[0]) for i in range(len(scene.objects)))
+    boxed = box_projected(scene, techniques)
+    objects = prepare_objects(scene, tonemap, techniques, boxed)
     meshes = load_meshes(objects, meshes or {})
     plan = make_plan(
         scene, env, objects, meshes, probes, float_output=float_output, everything=everything
@@ -219,7 +222,6 @@ def prepare(
         *(n for m in meshes.values() for n in m.notes),
         *lod_notes(scene, mip_levels(plan.cube_size)),
     ]
-    boxed = box_projected(scene, probes[0])
     aov = {
         name: shader_constants(scene, Material(model=name), tonemap, boxed) for name in AOV_MODELS
     }

@@ -73,8 +73,8 @@ def technique_of(scene: Scene, i: int, probes: tuple[int, ...]) -> str:
     return next(t.name for t in TECHNIQUES.values() if t.applies(scene, i, probes))
 
 
-def box_projected(scene: Scene, probes: tuple[int, ...]) -> bool:
+def box_projected(scene: Scene, used: tuple[str, ...]) -> bool:
     """Whether any lookup of the scene is box-projected: the environment's (which the
-    first round of dynamic maps reads too), or a technique in use that projects its own."""
-    used = {technique_of(scene, i, probes) for i in range(len(scene.objects))}
-    return _environment_box(scene) or any(TECHNIQUES[t].boxed(scene) for t in used)
+    first round of dynamic maps reads too), or one of the techniques ``used`` that
+    projects its own."""
+    return _environment_box(scene) or any(TECHNIQUES[t].boxed(scene) for t in set(used))

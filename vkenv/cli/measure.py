@@ -110,8 +110,9 @@ def add_accuracy_parser(sub: Any) -> None:
 
 def _print_comparison(scene: Any, c: Any, frames: int, out: Any) -> None:
     d, r = c.difference, scene.render
-    print(f"scene {scene.name} {r.width}x{r.height}, samples {r.samples}, color {r.color}",
-          file=out)  # fmt: skip
+    print(
+        f"scene {scene.name} {r.width}x{r.height}, samples {r.samples}, color {r.color}", file=out
+    )
     print(f"  max |diff|       {d.max_abs}/255", file=out)
     print(f"  mean |diff|      {d.mean_abs:.4f}/255", file=out)
     print(f"  pixels differing {100 * d.share_differing:.3f}%", file=out)
@@ -290,9 +291,14 @@ def _accuracy_inputs(args: argparse.Namespace, scene: Any) -> tuple:
 
 
 def _accuracy_text(
-    args: argparse.Namespace, title: str, rough: tuple, rows: Any, refs: Any, mirrors: str,
+    args: argparse.Namespace,
+    title: str,
+    rough: tuple,
+    rows: Any,
+    refs: Any,
+    mirrors: str,
     outs: dict,
-) -> str:  # fmt: skip
+) -> str:
     """The report's Markdown: the worst case, the split-sum model's cost, the mirror's level
     of detail, every measurement."""
     from ..accuracy import headline_table, markdown_table, summarise

@@ -53,14 +53,19 @@ def _check_not_an_input(out: Path, scene: Any, args: argparse.Namespace) -> None
     else:
         targets = [out]
     # the same file whatever its name (another spelling, a hard link): its device and inode
-    ids = {}
-    for p in inputs:
-        if p.exists():
-            st = p.stat()
-            ids[st.st_dev, st.st_ino] = p
+    ids = {key: p for p in inputs if (key := _file_id(p)) is not None}
     for t in targets:
-        if t.exists() and (p := ids.get((t.stat().st_dev, t.stat().st_ino))) is not None:
+        if (p := ids.get(_file_id(t))) is not None:
             raise ImageError(f"{t}: is an input of this render ({p}); write elsewhere")
+
+
+def _file_id(path: Path) -> tuple[int, int] | None:
+    """(device, inode) of ``path``, one stat; None where there is no such file."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_dev, st.st_ino
 
 
 def write_animation(path: Path, frames: list[Any], fps: float) -> None:

@@ -285,11 +285,13 @@ class GraphicsPipeline(Pipeline):
         spec, _spec_keep = _specialization(key.constants)
         stages = [
             vk.VkPipelineShaderStageCreateInfo(
-                stage=STAGES[stage], module=modules[name].handle, pName="main",
+                stage=STAGES[stage],
+                module=modules[name].handle,
+                pName="main",
                 pSpecializationInfo=spec,
             )
             for stage, name in (("vert", key.vertex), ("frag", key.fragment))
-        ]  # fmt: skip
+        ]
         vertex_input, _vertex_keep = _vertex_input(key)
         assembly = vk.VkPipelineInputAssemblyStateCreateInfo(
             topology=vk.VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST

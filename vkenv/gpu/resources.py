@@ -75,6 +75,24 @@ def _view_type(cube: bool, layers: int) -> int:
     return vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY if layers > 1 else vk.VK_IMAGE_VIEW_TYPE_2D
 
 
+def _image_info(image: Image, usage: tuple[str, ...]) -> Any:
+    """The create info of ``image`` (its size, format, layers, levels, samples) with
+    ``usage``."""
+    return vk.VkImageCreateInfo(
+        flags=vk.VK_IMAGE_CREATE_CUBE_COMPATIBLE_BIT if image.cube else 0,
+        imageType=vk.VK_IMAGE_TYPE_2D,
+        format=image.vk_format,
+        extent=vk.VkExtent3D(width=image.width, height=image.height, depth=1),
+        mipLevels=image.levels,
+        arrayLayers=image.layers,
+        samples=SAMPLE_COUNTS[image.samples],
+        tiling=vk.VK_IMAGE_TILING_OPTIMAL,
+        usage=flags(IMAGE_USAGES, usage),
+        sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE,
+        initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
+    )
+
+
 def _allocate(ctx: Context, req: Any, want: int, label: str) -> Any:
     index = ctx.memory_type(req.memoryTypeBits, want, label)
     info = vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=index)
@@ -168,14 +186,7 @@ class Image(Handle):
         self.aspect = (
             vk.VK_IMAGE_ASPECT_DEPTH_BIT if fmt.startswith("d") else vk.VK_IMAGE_ASPECT_COLOR_BIT
         )
-        info = vk.VkImageCreateInfo(
-            flags=vk.VK_IMAGE_CREATE_CUBE_COMPATIBLE_BIT if cube else 0,
-            imageType=vk.VK_IMAGE_TYPE_2D, format=self.vk_format,
-            extent=vk.VkExtent3D(width=width, height=height, depth=1), mipLevels=levels,
-            arrayLayers=layers, samples=SAMPLE_COUNTS[samples],
-            tiling=vk.VK_IMAGE_TILING_OPTIMAL, usage=flags(IMAGE_USAGES, usage),
-            sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE, initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
-        )  # fmt: skip
+        info = _image_info(self, usage)
         handle = call(
             f"vkCreateImage ({label} {width}x{height}x{layers} {fmt})",
             vk.vkCreateImage,

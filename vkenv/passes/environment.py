@@ -188,7 +188,7 @@ class LightListPass(Pass):
     stage = "build"
 
     def reads(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("prefiltered",) if prepared.plan.prefiltered else ()
+        return ("prefiltered",)
 
     def writes(self, prepared: Prepared) -> tuple[str, ...]:
         return ("light-list",)

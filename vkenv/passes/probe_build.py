@@ -132,8 +132,8 @@ def probe_set(frame: Any, uniforms: Any, k: int, slot: int) -> Any:
     s = k % len(maps.cubes)
     pre = maps.prefiltered[s][slot] if maps.prefiltered else None
     i = frame.prepared.plan.probes[slot]
-    return frame.descriptor_set(uniforms, maps.cubes[s][slot], maps.captures[i], pre,
-                                maps.no_lights if pre is not None else None)  # fmt: skip
+    lights = maps.no_lights if pre is not None else None
+    return frame.descriptor_set(uniforms, maps.cubes[s][slot], maps.captures[i], pre, lights)
 
 
 def probe_records(frame: Any) -> list[Any]:
@@ -146,11 +146,14 @@ def probe_records(frame: Any) -> list[Any]:
     if prepared.plan.skybox:
         sky = frame.pipeline("skybox", prepared.face_skybox_constants, False, target)
     # each object's pipeline for the face target: its model, untone-mapped
-    pipes = [frame.pipeline(p.program, p.face_constants, p.closed, target)
-             for p in prepared.objects]  # fmt: skip
+    pipes = [
+        frame.pipeline(p.program, p.face_constants, p.closed, target) for p in prepared.objects
+    ]
     # each object is drawn only into the faces it can be seen in from each probe
-    spheres = [bounding_sphere(world_corners(prepared.meshes[p.mesh_key].positions, p.model))
-               for p in prepared.objects]  # fmt: skip
+    corners = [
+        world_corners(prepared.meshes[p.mesh_key].positions, p.model) for p in prepared.objects
+    ]
+    spheres = [bounding_sphere(c) for c in corners]
     centres = [np.asarray(p.model)[:3, 3] for p in prepared.objects]
     meshes = [frame.mesh(p.mesh_key) for p in prepared.objects]
     env_set = frame.environment_set

@@ -148,8 +148,7 @@ class ProbePass(Pass):
         return bool(prepared.plan.probes)
 
     def reads(self, prepared: Prepared) -> tuple[str, ...]:
-        pre = ("prefiltered",) if prepared.plan.prefiltered else ()
-        return ("environment", *pre, "light-list")
+        return ("environment", "prefiltered", "light-list")
 
     def writes(self, prepared: Prepared) -> tuple[str, ...]:
         return ("probe-maps",)

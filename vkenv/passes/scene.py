@@ -33,10 +33,7 @@ class ObjectsPass(Pass):
         from ..techniques import TECHNIQUES
 
         used = {o.technique for o in prepared.objects}
-        reads = dict.fromkeys(r for t in sorted(used) for r in TECHNIQUES[t].reads)
-        if not prepared.plan.prefiltered:  # the set binds the environment in its place
-            reads.pop("prefiltered", None)
-        return tuple(reads)
+        return tuple(dict.fromkeys(r for t in sorted(used) for r in TECHNIQUES[t].reads))
 
     def writes(self, prepared: Prepared) -> tuple[str, ...]:
         return ("colour", "depth") if prepared.plan.depth else ("colour",)
@@ -131,15 +128,14 @@ class ObjectsPass(Pass):
         from ..gpu.frame import MeshDraw
         from .probe_build import probe_set
 
-        prepared = frame.prepared
+        plan = frame.prepared.plan
         draws = []
-        for p in prepared.objects:
+        for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
             pipeline = frame.pipeline(p.program, p.constants, p.closed)
             own = None
             if p.technique == "dynamic":  # reads its own dynamic cube map
-                plan = prepared.plan
-                slot = plan.probes.index(prepared.objects.index(p))
+                slot = plan.probes.index(i)
                 own = probe_set(frame, frame.res["probes"].world_frame, plan.rounds - 1, slot)
             draws.append(MeshDraw(pipeline, vb, ib, count, p.push, own))
         return draws
@@ -203,10 +199,13 @@ def _mesh_items(prepared: Prepared) -> list[Item]:
         )
         items.append(
             Item(
-                f"staging buffers ({mesh.name})", True, "host data copied over", max(v, i),
+                f"staging buffers ({mesh.name})",
+                True,
+                "host data copied over",
+                max(v, i),
                 transient=True,
             )
-        )  # fmt: skip
+        )
     return items
 
 
