@@ -153,6 +153,12 @@ def digest(pixels: np.ndarray) -> str:
     return hashlib.sha256(f"{a.dtype}{a.shape}".encode() + a.tobytes()).hexdigest()
 
 
+def device_name(info) -> str:
+    """The device the hashes hold for: its name and its driver's version (lavapipe 22.3
+    and 25.0 share a name and round some pixels apart)."""
+    return f"{info.name}, driver {info.driver}"
+
+
 def machine() -> dict[str, str]:
     """What the bytes depend on besides vkenv: llvmpipe's code depends on the CPU's
     vector features (AVX2 against SSE4.1 moves a few pixels by 1/255)."""

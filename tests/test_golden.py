@@ -24,7 +24,7 @@ def equirects(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def same_machine(gpu_session):
-    here = {**golden.machine(), "device": gpu_session.info.name}
+    here = {**golden.machine(), "device": golden.device_name(gpu_session.info)}
     recorded = {k: RECORD[k] for k in here}
     if here != recorded:
         pytest.skip(f"hashes were recorded on {recorded}, this is {here}")

@@ -258,7 +258,9 @@ def test_dynamic_maps_beat_the_environment_alone_in_every_scene(ctx, name):
     path = assets_dir() / "scenes" / f"{name}.toml"
     scene = default_scene() if name == "default" else load_scene(path)
     scene = replace(scene, render=replace(scene.render, width=160, height=120))
-    rows, masks, _ = scene_accuracy(scene, paths=16, frames=1, context=ctx)
+    rows, masks, _ = scene_accuracy(
+        scene, paths=16, frames=1, context=ctx, rows="maps", truth_noise=False
+    )
     assert masks["other"].sum() >= 20
     by = {r.bounces: r for r in rows if r.rough == "lecture" and r.bounces in (0, 1)}
     plain = next(r for r in rows if r.bounces == 0 and r.rough == "lecture" and "box" not in r.name)

@@ -155,8 +155,10 @@ def test_the_constant_table_is_the_shaders():
 
     table = ShaderConstants.shader_names()
     assert list(table) == ["MATERIAL", "TONEMAP", "SAMPLES", "FILTERED", "LIGHTS", "BOXED",
-                           "RASTER_SAMPLES"]  # fmt: skip
-    for program in ("reflect.frag", "reflect.analytic.frag", "skybox.frag", "reflect.vert"):
+                           "RASTER_SAMPLES", "BOUNCES", "TRACE_SAMPLES"]  # fmt: skip
+    programs = ("reflect.frag", "reflect.analytic.frag", "skybox.frag", "reflect.vert",
+                "reflect.traced.frag", "reflect.analytic.traced.rq.frag")  # fmt: skip
+    for program in programs:
         for name, i in manifest_interface(program)["specialization"].items():
             assert table[name] == i, (program, name)
 

@@ -151,16 +151,18 @@ def test_scene_accuracy_writes_its_report(tmp_path):
 
     out = tmp_path / "s"
     res = run_vkenv(
-        "accuracy", "--scene", "--size", "64", "--paths", "8", "--frames", "1", "-q", "-o", out
-    )
+        "accuracy", "--scene", "--size", "64", "--paths", "8", "--frames", "1", "--rows", "maps",
+        "-q", "-o", out,
+    )  # fmt: skip
     assert res.returncode == 0, res.stderr
     text = (tmp_path / "s.md").read_text()
     assert "| environment only (the lecture) |" in text and "| dynamic maps, 3 bounces |" in text
     with open(tmp_path / "s.csv") as f:
         rows = {r["approximation"]: r for r in csv.DictReader(f)}
-    from vkenv.accuracy.scene import APPROXIMATIONS
+    from vkenv.accuracy.scene import APPROXIMATIONS, TRUTH_NOISE
 
-    assert list(rows) == [a[0] for a in APPROXIMATIONS]
+    maps = [a.name for a in APPROXIMATIONS if a.reflections == "maps"]
+    assert list(rows) == [TRUTH_NOISE, *maps]
     lecture = float(rows["environment only (the lecture)"]["error_other"])
     dynamic = float(rows["dynamic maps, 1 bounce"]["error_other"])
     assert dynamic < lecture

@@ -46,14 +46,20 @@ _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
 
 GRAPHICS_SUFFIXES = (".vert", ".frag")
 # variant -> its defines (each also as DEFINE_VERT or DEFINE_FRAG by stage) and the stage
-# files it is made of
+# files it is made of (a stem: both stages; a file name: that stage)
 VARIANTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "layered": (("LAYERED",), ("reflect", "skybox")),
     "analytic": (("ANALYTIC",), ("reflect",)),
     "analytic.layered": (("ANALYTIC", "LAYERED"), ("reflect",)),
     "multiview": (("MULTIVIEW",), ("reflect", "skybox")),
     "analytic.multiview": (("ANALYTIC", "MULTIVIEW"), ("reflect",)),
+    "traced": (("TRACED",), ("reflect.frag",)),
+    "analytic.traced": (("ANALYTIC", "TRACED"), ("reflect.frag",)),
+    "traced.rq": (("TRACED", "RAY_QUERY"), ("reflect.frag",)),
+    "analytic.traced.rq": (("ANALYTIC", "TRACED", "RAY_QUERY"), ("reflect.frag",)),
 }
+# variants that need a newer SPIR-V than TARGET_ENV (ray queries: SPIR-V 1.4, Vulkan 1.2)
+VARIANT_TARGET_ENV = {"traced.rq": "vulkan1.2", "analytic.traced.rq": "vulkan1.2"}
 
 
 class Program:
@@ -65,6 +71,7 @@ class Program:
         suffix = stage.suffix[1:].upper()
         self.defines = tuple(x for d in defines for x in (d, f"{d}_{suffix}"))
         self.name = f"{stage.stem}.{variant}{stage.suffix}" if variant else stage.name
+        self.target_env = VARIANT_TARGET_ENV.get(variant or "", TARGET_ENV)
 
 
 def programs() -> list[Program]:
@@ -75,7 +82,7 @@ def programs() -> list[Program]:
         for s in stages
         if s.suffix in GRAPHICS_SUFFIXES
         for v, (_, files) in VARIANTS.items()
-        if s.stem in files
+        if s.stem in files or s.name in files
     ]
     return sorted(out, key=lambda p: p.name)
 
@@ -107,14 +114,15 @@ def compile_one(prog: Program, out: Path) -> None:
     if glslang is None:
         sys.exit("glslangValidator not found: apt-get install glslang-tools")
     defines = [f"-D{d}" for d in prog.defines]
-    cmd = [glslang, "-V", "--target-env", TARGET_ENV, *defines, "-o", str(out), str(prog.stage)]
+    env = prog.target_env
+    cmd = [glslang, "-V", "--target-env", env, *defines, "-o", str(out), str(prog.stage)]
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
         sys.exit(f"{prog.name}: glslang failed:\n{res.stdout}{res.stderr}")
     val = shutil.which("spirv-val")
     if val:
         res = subprocess.run(
-            [val, "--target-env", TARGET_ENV, str(out)], capture_output=True, text=True, check=False
+            [val, "--target-env", env, str(out)], capture_output=True, text=True, check=False
         )
         if res.returncode != 0:
             sys.exit(f"{prog.name}: spirv-val failed:\n{res.stdout}{res.stderr}")

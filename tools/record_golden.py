@@ -26,7 +26,7 @@ from vkenv.gpu import Context  # noqa: E402
 def main() -> int:
     hashes = {}
     with tempfile.TemporaryDirectory() as tmp, Context() as ctx:
-        device = ctx.info.name
+        device = golden.device_name(ctx.info)
         for name, scene, options in golden.cases(golden.write_equirects(Path(tmp))):
             with Renderer(scene, context=ctx, **options) as r:
                 hashes[name] = golden.digest(r.render())

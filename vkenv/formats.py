@@ -110,11 +110,13 @@ def equirect_format(*, hdr: bool, lecture: bool) -> str:
     return "rgba8" if lecture else "rgba8-srgb"
 
 
-def target_format(*, float_output: bool, lecture: bool, supersample: int = 1) -> str:
+def target_format(
+    *, float_output: bool, lecture: bool, supersample: int = 1, accumulate: int = 1
+) -> str:
     """The colour target: linear float for EXR/npy, else 8-bit (sRGB-encoding on store,
     or UNORM in the lecture's mode). A supersampled target is float too: its samples are
-    averaged in linear light on the host, then encoded."""
-    if float_output or supersample > 1:
+    averaged in linear light on the host, then encoded; so is one of accumulated passes."""
+    if float_output or supersample > 1 or accumulate > 1:
         return "rgba32f"
     return "rgba8" if lecture else "rgba8-srgb"
 

@@ -56,6 +56,9 @@ class Frame:
         self._meshes: dict[tuple, tuple[Any, Any, int]] = {}
         self._sets: dict[tuple, Any] = {}
         self._frames: dict[str | None, list[Any]] = {}  # recorded: picture (None), AOVs
+        self._layout: Any = None
+        # which of render.accumulate passes is drawn (None: a picture not accumulated)
+        self.sample_pass: int | None = None
         by_name = {p.name: p for p in prepared.passes}
         self.passes: list[Pass] = [by_name[p.name] for p in prepared.plan.passes]
         try:
@@ -69,14 +72,26 @@ class Frame:
             p.check(self)
         ctx = self.ctx
         self.set_layout = self.own(DescriptorSetLayout(ctx, "frame-set", FRAME_BINDINGS))
-        self.layout = self.own(
-            PipelineLayout(
-                ctx, "reflect-layout", self.set_layout, OBJECT_PUSH_BYTES, ("vert", "frag")
-            )
-        )
         for p in self.passes:
             p.build(self)
         self._rebind()
+
+    @property
+    def layout(self) -> Any:
+        """The graphics passes' pipeline layout: set 0 (`FRAME_BINDINGS`), and set 1 where
+        rays are traced (what they hit: `vkenv.passes.trace`), made once the passes that
+        make set 1's layout are built."""
+        if self._layout is None:
+            sets = (self.set_layout,)
+            rays = self.res.get("scene-rays")
+            if rays is not None:
+                sets += (rays.set_layout,)
+            self._layout = self.own(
+                PipelineLayout(
+                    self.ctx, "reflect-layout", sets, OBJECT_PUSH_BYTES, ("vert", "frag")
+                )
+            )
+        return self._layout
 
     # -- ownership ----------------------------------------------------------------------
     def own(self, obj: Any) -> Any:
@@ -91,6 +106,7 @@ class Frame:
         for part in reversed(self.parts):
             part.destroy()
         self.parts.clear()
+        self._layout = None
         self._pipelines.clear()
         self._meshes.clear()
         self._sets.clear()
@@ -239,8 +255,11 @@ class Frame:
         rows = [None] if len(bands) == 1 else bands
         clear = drawing[0].clear(self.prepared)
         base = self.environment_set(self.res["frame-uniforms"])
+        rays = self.res.get("scene-rays")
+        scene = rays.descriptors if rays is not None else None
         banded = [
-            [RenderPassRecord(self.target, clear, self.layout, base, draws, band)] for band in rows
+            [RenderPassRecord(self.target, clear, self.layout, base, draws, band, scene)]
+            for band in rows
         ]
         banded[-1] += after
         lines = describe(before) + describe([r for b in banded for r in b])

@@ -192,6 +192,7 @@ def make_plan(
         float_output=float_output,
         lecture=scene.render.color == "lecture",
         supersample=scene.render.supersample,
+        accumulate=scene.render.accumulate,
     )
     picked, why_probes = probes
     return Plan(

@@ -26,6 +26,7 @@ from .passes.probes import probed_objects
 from .plan import Plan, make_plan, plan_passes
 from .scene import Scene, SceneObject
 from .techniques import box_projected, technique_of
+from .trace import TracedObjects, TraceScene, trace_scene, traced_objects
 from .transforms import model_matrix
 from .uniforms import TONEMAP_CODES, ShaderConstants, object_push
 
@@ -51,6 +52,9 @@ class PreparedObject:
     technique : where its reflected light comes from (`vkenv.techniques`).
     program : the shader program it is drawn with: ``reflect`` (the mesh, interpolated) or
         ``reflect.analytic`` (a sphere ray-cast inside its hull, ``render.spheres``).
+    fragment : its fragment stage where it is another than the program's: traced
+        reflections' ``PROGRAM.traced`` (``.rq`` added where rays are traced by ray
+        queries: the device decides, `vkenv.passes.trace.traversal`).
     """
 
     obj: SceneObject
@@ -62,6 +66,7 @@ class PreparedObject:
     face_constants: ShaderConstants
     technique: str
     program: str = "reflect"
+    fragment: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,6 +88,8 @@ class Prepared:
     skybox_constants: ShaderConstants
     face_skybox_constants: ShaderConstants
     aov_constants: Mapping[str, ShaderConstants]
+    traced: TracedObjects
+    trace: TraceScene | None
     passes: tuple[Pass, ...] = PASSES
 
     @property
@@ -128,15 +135,35 @@ def shader_constants(
     return base._replace(material=spec.shader_id, lights=lights, **spec.constants(material))
 
 
+def trace_samples(scene: Scene, traced: TracedObjects, i: int) -> int:
+    """Paths a pixel of traced object ``i``: one where every surface its rays can meet
+    (itself, and what it can hit) is a mirror (every path the same), else
+    render.trace_samples."""
+    objs = scene.objects
+    rough = any(objs[j].material.spec.truth(objs[j].material) > 0 for j in (i, *traced.hittable))
+    return scene.render.trace_samples if rough else 1
+
+
 def prepare_objects(
-    scene: Scene, tonemap: str, techniques: tuple[str, ...], boxed: bool
+    scene: Scene,
+    tonemap: str,
+    techniques: tuple[str, ...],
+    boxed: bool,
+    traced: TracedObjects,
 ) -> tuple[PreparedObject, ...]:
     """Each object with its mesh, placement, push block, constants and ``techniques``
-    entry; ``boxed``: the scene's lookups may be box-projected."""
+    entry; ``boxed``: the scene's lookups may be box-projected; ``traced``: which trace."""
     out = []
     for index, o in enumerate(scene.objects):
         m = o.material
         model = model_matrix(o.position, o.rotation, o.scale)
+        program = "reflect.analytic" if analytic(scene, o) else "reflect"
+        constants = shader_constants(scene, m, tonemap, boxed)
+        fragment = None
+        if index in traced.traced:
+            fragment = f"{program}.traced"
+            samples = trace_samples(scene, traced, index)
+            constants = constants._replace(bounces=scene.render.bounces, trace_samples=samples)
         out.append(
             PreparedObject(
                 o,
@@ -144,23 +171,25 @@ def prepare_objects(
                 model,
                 closed=o.shape != "mesh",
                 push=object_push(m.kr, m.roughness, m.lod, model, index),
-                constants=shader_constants(scene, m, tonemap, boxed),
+                constants=constants,
                 face_constants=shader_constants(scene, m, FACE_TONEMAP, boxed),
                 technique=techniques[index],
-                program="reflect.analytic" if analytic(scene, o) else "reflect",
+                program=program,
+                fragment=fragment,
             )
         )
     return tuple(out)
 
 
 def load_meshes(
-    objects: tuple[PreparedObject, ...], loaded: Mapping[tuple, geometry.Mesh]
+    keys: tuple[tuple, ...], loaded: Mapping[tuple, geometry.Mesh]
 ) -> dict[tuple, geometry.Mesh]:
-    """The meshes the objects draw, in order of first use, reusing ``loaded`` ones."""
+    """The meshes of ``keys`` (the objects' `mesh_key`), in order of first use, reusing
+    ``loaded`` ones."""
     meshes: dict[tuple, geometry.Mesh] = {}
-    for p in objects:
-        if p.mesh_key not in meshes:
-            meshes[p.mesh_key] = loaded.get(p.mesh_key) or load_mesh(p.mesh_key)
+    for key in keys:
+        if key not in meshes:
+            meshes[key] = loaded.get(key) or load_mesh(key)
     return meshes
 
 
@@ -186,6 +215,18 @@ def lod_notes(scene: Scene, levels: int) -> list[str]:
     return notes
 
 
+def choose_techniques(
+    scene: Scene, meshes: list[geometry.Mesh], probes: tuple[int, ...]
+) -> tuple[TracedObjects, tuple[str, ...]]:
+    """Which objects trace (`vkenv.trace.traced_objects`) and each object's technique,
+    given its mesh and the objects with dynamic maps."""
+    casts = [analytic(scene, o) for o in scene.objects]
+    models = [model_matrix(o.position, o.rotation, o.scale) for o in scene.objects]
+    traced = traced_objects(scene, meshes, casts, models)
+    chosen = {"dynamic": probes, "traced": traced.traced}
+    return traced, tuple(technique_of(scene, i, chosen) for i in range(len(scene.objects)))
+
+
 def prepare_environment(scene: Scene) -> HostEnvironment:
     env = scene.environment
     data = load_environment(env.source, scene.base_dir, env.size)
@@ -209,11 +250,17 @@ def prepare(
     """
     env = environment if environment is not None else prepare_environment(scene)
     tonemap = resolve_tonemap(scene, env.hdr, float_output)
+    keys = tuple(mesh_key(scene, o) for o in scene.objects)
+    meshes = load_meshes(keys, meshes or {})
     probes = probed_objects(scene)
-    techniques = tuple(technique_of(scene, i, probes[0]) for i in range(len(scene.objects)))
+    traced, techniques = choose_techniques(scene, [meshes[k] for k in keys], probes[0])
     boxed = box_projected(scene, techniques)
-    objects = prepare_objects(scene, tonemap, techniques, boxed)
-    meshes = load_meshes(objects, meshes or {})
+    objects = prepare_objects(scene, tonemap, techniques, boxed, traced)
+    trace = None
+    if traced.traced:
+        casts = [analytic(scene, o) for o in scene.objects]
+        models = [p.model for p in objects]
+        trace = trace_scene(scene, models, [meshes[k] for k in keys], casts, traced)
     plan = make_plan(
         scene, env, objects, meshes, probes, float_output=float_output, everything=everything
     )
@@ -238,6 +285,8 @@ def prepare(
         skybox_constants=shader_constants(scene, None, tonemap, boxed),
         face_skybox_constants=shader_constants(scene, None, FACE_TONEMAP, boxed),
         aov_constants=MappingProxyType(aov),
+        traced=traced,
+        trace=trace,
         passes=tuple(passes),
     )
     return replace(prepared, plan=plan_passes(prepared))

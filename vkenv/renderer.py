@@ -58,6 +58,8 @@ class RenderInfo:
     target: str = ""
     tonemap: str = ""
     prefilter_ms: float | None = None
+    traversal: str = ""  # traced reflections: "ray-query" or "bvh" ("" where none)
+    trace_build_ms: float | None = None  # the BVH's or acceleration structures' build
     notes: list[str] = field(default_factory=list)
     passes: list[str] = field(default_factory=list)
 
@@ -177,6 +179,13 @@ class Renderer:
 
     def _note(self) -> None:
         self.info.notes = list(self.prepared.notes)
+        rays = self._frame.res.get("scene-rays")
+        if rays is not None:
+            self.info.traversal, self.info.trace_build_ms = rays.traversal, rays.build_ms
+            self.info.notes.append(
+                f"traced reflections: {rays.traversal}, {rays.triangles} triangles, "
+                f"built in {rays.build_ms:.1f} ms"
+            )
         split = getattr(self.prefiltered, "sun_split", None)
         if split is not None and split.left:
             self.info.notes.append(f"environment.prefilter = sun: {split.describe()}")
@@ -239,6 +248,12 @@ class Renderer:
                 f"the new materials need {new.plan.cube_levels} mip levels ({why}); "
                 f"this renderer planned {self.cube.levels}: make it with everything=True"
             )
+        if (old.traced.traced, old.traced.hittable) != (new.traced.traced, new.traced.hittable):
+            raise GpuError(
+                f"the new materials trace objects {list(new.traced.traced)} and can hit "
+                f"{list(new.traced.hittable)}; this renderer traces {list(old.traced.traced)} "
+                f"and hits {list(old.traced.hittable)}: make a new renderer for them"
+            )
         was = [p.name for p in old.plan.passes if p.name != "prefilter"]
         now = [p.name for p in new.plan.passes if p.name != "prefilter"]
         if was != now:
@@ -284,32 +299,49 @@ class Renderer:
         return self._render(camera, turn, None).view(Picture)
 
     def _render(self, camera: Camera | None, turn: np.ndarray | None, aov: str | None) -> Any:
+        # traced reflections: render.accumulate passes, each with new samples, averaged
+        passes = self.scene.render.accumulate if aov is None else 1
+        spent = [0.0, 0.0, 0.0]  # writing the blocks, the GPU, reading back
+        total = None
         with self._lock:
-            t0 = time.perf_counter()
             frame = self._frame
-            frame.per_frame(camera or self.scene.camera, turn, aov)
-            t1 = time.perf_counter()
-            for commands in frame.commands(aov):
-                commands.submit()
-            t2 = time.perf_counter()
-            pixels = frame.target.pixels()
-        out = self._resolve(pixels)
+            for k in range(passes):
+                t0 = time.perf_counter()
+                frame.sample_pass = k if passes > 1 else None
+                frame.per_frame(camera or self.scene.camera, turn, aov)
+                t1 = time.perf_counter()
+                for commands in frame.commands(aov):
+                    commands.submit()
+                t2 = time.perf_counter()
+                pixels = frame.target.pixels()
+                if passes > 1:
+                    total = pixels.astype(np.float64) if total is None else total + pixels
+                spent = [
+                    spent[0] + t1 - t0,
+                    spent[1] + t2 - t1,
+                    spent[2] + time.perf_counter() - t2,
+                ]
+            frame.sample_pass = None
         t3 = time.perf_counter()
+        out = self._resolve(pixels if total is None else (total / passes).astype(np.float32))
+        spent[2] += time.perf_counter() - t3
         self.times = FrameTimes(
-            uniforms_ms=(t1 - t0) * 1e3,
-            gpu_ms=(t2 - t1) * 1e3,
-            readback_ms=(t3 - t2) * 1e3,
-            total_ms=(t3 - t0) * 1e3,
+            uniforms_ms=spent[0] * 1e3,
+            gpu_ms=spent[1] * 1e3,
+            readback_ms=spent[2] * 1e3,
+            total_ms=sum(spent) * 1e3,
         )
         return out
 
     def _resolve(self, pixels: np.ndarray) -> np.ndarray:
         """A supersampled frame averaged down to the output size, in linear light, and
-        encoded as the target would have (sRGB 8-bit, or UNORM in the lecture's mode)."""
-        k = self.scene.render.supersample
-        if k == 1:
+        encoded as the target would have (sRGB 8-bit, or UNORM in the lecture's mode); an
+        accumulated one (a float target, `vkenv.formats.target_format`) encoded too."""
+        r = self.scene.render
+        k = r.supersample
+        if k == 1 and (r.accumulate == 1 or pixels.dtype == np.uint8):
             return pixels
-        h, w = self.scene.render.height, self.scene.render.width
+        h, w = r.height, r.width
         mean = pixels.reshape(h, k, w, k, 4).mean(axis=(1, 3), dtype=np.float64)
         if self.float_output:
             return mean.astype(np.float32)

@@ -13,16 +13,13 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from .colour import TONEMAPS
 from .environment.skies import PROCEDURAL
 from .errors import SceneError
 from .geometry import SHAPES
 from .materials import Material
 from .schema import MAX_COORDINATE, Spec, Where, check_instance, spec_field
+from .settings import RenderSettings
 
-COLOR_MODES = ("srgb", "lecture")
-SAMPLE_COUNTS = (1, 2, 4, 8)
-MAX_IMAGE_SIZE = 16384
 MAX_CUBE_SIZE = 16384
 
 
@@ -230,137 +227,6 @@ class Environment:
             at.fail(
                 f"must lie inside the box {list(lo)} .. {list(hi)}, got {list(capture)}", "capture"
             )
-
-
-@dataclass(frozen=True)
-class RenderSettings:
-    """The picture: size, multisampling, exposure, tone map, colour mode."""
-
-    width: int = spec_field(640, Spec("integer", "image width", lo=1, hi=MAX_IMAGE_SIZE))
-    height: int = spec_field(480, Spec("integer", "image height", lo=1, hi=MAX_IMAGE_SIZE))
-    samples: int = spec_field(
-        1,
-        Spec(
-            "choice",
-            "multisampling (the device may support fewer)",
-            choices=SAMPLE_COUNTS,
-            flag="--samples",
-        ),
-    )
-    exposure: float = spec_field(
-        1.0,
-        Spec(
-            "number",
-            "exposure multiplier before tone mapping",
-            lo=0,
-            lo_open=True,
-            hi=1e9,
-            flag="--exposure",
-        ),
-    )
-    tonemap: str = spec_field(
-        "auto",
-        Spec(
-            "choice",
-            "tone map of PNG output (auto: aces for HDR, else none)",
-            choices=("auto", *TONEMAPS),
-            flag="--tonemap",
-        ),
-    )
-    color: str = spec_field(
-        "srgb",
-        Spec(
-            "choice",
-            "srgb, or lecture (UNORM textures, as the lecture's shaders)",
-            choices=COLOR_MODES,
-            flag="--color",
-        ),
-    )
-    supersample: int = spec_field(
-        1,
-        Spec(
-            "integer",
-            "k: shade k x k samples a pixel and average them in linear light (an "
-            "anti-aliased reference mirror)",
-            lo=1,
-            hi=8,
-            flag="--supersample",
-        ),
-    )
-    clear: tuple[float, float, float] = spec_field(
-        (0.0, 0.0, 0.0), Spec("vec3", "background colour where no skybox is drawn")
-    )
-    spheres: str = spec_field(
-        "mesh",
-        Spec(
-            "choice",
-            "how sphere objects are drawn: mesh, the tessellated sphere (the lecture's); "
-            "analytic, ray-cast per pixel inside a coarse hull around it (exact silhouette, "
-            "normals and depth, no tessellation; docs/analytic.md)",
-            choices=("mesh", "analytic"),
-            flag="--spheres",
-        ),
-    )
-
-    bounces: int = spec_field(
-        0,
-        Spec(
-            "integer",
-            "dynamic cube maps: each object that can see another gets its own, rendered from "
-            "its centre; k rounds show k reflections between objects (0: the lecture's "
-            "environment only)",
-            lo=0,
-            hi=4,
-            flag="--bounces",
-        ),
-    )
-    probe_size: int = spec_field(
-        128, Spec("integer", "face size of the dynamic cube maps", lo=4, hi=2048)
-    )
-    probe_samples: int = spec_field(
-        64,
-        Spec(
-            "integer",
-            "GGX samples a texel of a dynamic map's prefiltered levels (objects with a "
-            "prefiltered material), remade every round",
-            lo=1,
-            hi=4096,
-        ),
-    )
-    probe_box: str = spec_field(
-        "auto",
-        Spec(
-            "choice",
-            "the box a dynamic cube map is read as (box projection from its object's centre): "
-            "auto, the environment's box if it has one, else none; bounds, the box holding "
-            "every object; none, read as distant",
-            choices=("auto", "bounds", "none"),
-        ),
-    )
-    probe_box_min: tuple[float, float, float] | None = spec_field(
-        None, Spec("vec3", "a given box for the dynamic cube maps: lowest corner", none_ok=True)
-    )
-    probe_box_max: tuple[float, float, float] | None = spec_field(
-        None, Spec("vec3", "a given box for the dynamic cube maps: highest corner", none_ok=True)
-    )
-
-    def __post_init__(self) -> None:
-        check_instance(self)
-
-    @classmethod
-    def cross_check(cls, values: dict, at: Where) -> None:
-        lo, hi = values.get("probe_box_min"), values.get("probe_box_max")
-        if (lo is None) != (hi is None):
-            at.fail("a given probe box needs both probe_box_min and probe_box_max", "probe_box_max")
-        if lo is None:
-            return
-        if not all(a < b for a, b in zip(lo, hi, strict=True)):
-            at.fail(
-                f"must exceed probe_box_min {list(lo)} in every component, got {list(hi)}",
-                "probe_box_max",
-            )
-        if values.get("probe_box", "auto") != "auto":
-            at.fail("a given box (probe_box_min, probe_box_max) goes with auto", "probe_box")
 
 
 @dataclass(frozen=True)

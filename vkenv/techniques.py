@@ -5,7 +5,7 @@ of the registry that applies to it; a new technique is one record here and what 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from .scene import Scene
@@ -16,15 +16,16 @@ class Technique:
     """name : `PreparedObject.technique`.
     summary : one line for the plan and the docs.
     reads : the frame resources its lookups read (`vkenv.passes.base.RESOURCES`).
-    applies : whether it serves object ``i`` of ``scene``, given the objects that have a
-        dynamic map (``probes``).
+    applies : whether it serves object ``i`` of ``scene``, given the objects chosen for
+        the techniques that choose (``chosen``: "dynamic", the objects that have a
+        dynamic map; "traced", those that trace their rays).
     boxed : whether its lookups may be box-projected in ``scene`` (box_project is
         compiled into the shaders only where some technique's are)."""
 
     name: str
     summary: str
     reads: tuple[str, ...]
-    applies: Callable[[Scene, int, tuple[int, ...]], bool]
+    applies: Callable[[Scene, int, Mapping[str, tuple[int, ...]]], bool]
     boxed: Callable[[Scene], bool]
 
 
@@ -44,33 +45,42 @@ TECHNIQUES: dict[str, Technique] = {
     t.name: t
     for t in (
         Technique(
+            "traced",
+            "rays traced through the scene's triangles and spheres (render.reflections = "
+            "traced), the environment where they meet nothing",
+            ("scene-rays", *_DISTANT[:1]),
+            lambda scene, i, chosen: i in chosen["traced"],
+            _environment_box,
+        ),
+        Technique(
             "dynamic",
             "its own dynamic cube map of the scene, captured at its centre (render.bounces)",
             ("probe-maps",),
-            lambda scene, i, probes: i in probes,
+            lambda scene, i, chosen: i in chosen["dynamic"],
             _probe_box,
         ),
         Technique(
             "box",
             "the environment box-projected: a local environment (environment.box_min/max)",
             _DISTANT,
-            lambda scene, i, probes: scene.environment.box is not None,
+            lambda scene, i, chosen: scene.environment.box is not None,
             _environment_box,
         ),
         Technique(
             "environment",
             "the distant environment (the lecture's)",
             _DISTANT,
-            lambda scene, i, probes: True,
+            lambda scene, i, chosen: True,
             lambda scene: False,
         ),
     )
 }
 
 
-def technique_of(scene: Scene, i: int, probes: tuple[int, ...]) -> str:
-    """The technique object ``i`` reflects by: the first that applies."""
-    return next(t.name for t in TECHNIQUES.values() if t.applies(scene, i, probes))
+def technique_of(scene: Scene, i: int, chosen: Mapping[str, tuple[int, ...]]) -> str:
+    """The technique object ``i`` reflects by: the first that applies (``chosen``: see
+    `Technique.applies`)."""
+    return next(t.name for t in TECHNIQUES.values() if t.applies(scene, i, chosen))
 
 
 def box_projected(scene: Scene, used: tuple[str, ...]) -> bool:

@@ -44,6 +44,8 @@ class ShaderConstants(NamedTuple):
     raster_samples : samples a pixel of the target the pipeline draws into (an analytic
         sphere finds its silhouette's coverage at them), set per target
         (`for_target`).
+    bounces, trace_samples : traced reflections (shaders/glsl/trace.glsl): rays traced
+        in turn from a pixel, and paths a pixel.
 
     Code a constant turns off is compiled out: left in, untaken, llvmpipe still runs it
     (the light list cost a 512² prefiltered sphere 329 ms a frame against 24.8;
@@ -57,6 +59,8 @@ class ShaderConstants(NamedTuple):
     lights: int = 0
     boxed: int = 0
     raster_samples: int = 1
+    bounces: int = 1
+    trace_samples: int = 1
 
     def for_target(self, samples: int) -> ShaderConstants:
         return self._replace(raster_samples=samples)
@@ -84,12 +88,35 @@ class FrameMatrices:
     inv_proj: np.ndarray
 
 
-def frame_matrices(scene: Scene, camera: Camera | None = None) -> FrameMatrices:
+def frame_matrices(
+    scene: Scene, camera: Camera | None = None, jitter: tuple[float, float] = (0.0, 0.0)
+) -> FrameMatrices:
+    """``jitter``: the picture moved by this many pixels (x right, y down)."""
     cam = camera or scene.camera
     r = scene.render
     view = look_at(cam.eye, cam.target, cam.up)
     proj = perspective(cam.fov_y, r.width / r.height, cam.near, cam.far)
+    if jitter != (0.0, 0.0):  # a shift in clip space, w times the shift in NDC
+        proj = proj.copy()
+        proj[0] += 2.0 * jitter[0] / r.width * proj[3]
+        proj[1] += 2.0 * jitter[1] / r.height * proj[3]
     return FrameMatrices(view, proj, np.linalg.inv(view), np.linalg.inv(proj))
+
+
+def _radical_inverse(i: int, base: int) -> float:
+    out, f = 0.0, 1.0 / base
+    while i:
+        out += f * (i % base)
+        i //= base
+        f /= base
+    return out
+
+
+def pass_jitter(k: int) -> tuple[float, float]:
+    """Where accumulated pass ``k`` samples its pixels, from their centres, in pixels: the
+    Halton (2, 3) points spread over the pixel's square, so that the passes' mean is the
+    pixel's average over its area (the box filter the path tracer's film uses)."""
+    return (_radical_inverse(k + 1, 2) - 0.5, _radical_inverse(k + 1, 3) - 0.5)
 
 
 def frame_uniforms(
@@ -99,6 +126,7 @@ def frame_uniforms(
     *,
     world_maps: bool = False,
     face: bool = False,
+    sample_pass: int | None = None,
 ) -> bytes:
     """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure
     (times the environment's intensity), the environment's lookup matrix (``turn``: a
@@ -109,11 +137,14 @@ def frame_uniforms(
     scene's light by world direction (the environment's rotation, up axis and mirror are
     in them already): its lookup is the identity. ``face``: the block of a dynamic map's
     face, which holds linear light as the environment's data does (exposure 1, no
-    intensity: the picture that reads the map applies them once)."""
-    m = frame_matrices(scene, camera)
+    intensity: the picture that reads the map applies them once). ``sample_pass``: which
+    of render.accumulate passes this is (traced rays draw new samples in each, and the
+    pixels are sampled at `pass_jitter`), None for a picture not accumulated."""
+    jitter = pass_jitter(sample_pass) if sample_pass is not None else (0.0, 0.0)
+    m = frame_matrices(scene, camera, jitter)
     # every colour a shader writes is environment light: the intensity rides on the exposure
     gain = 1.0 if face else scene.render.exposure * scene.environment.intensity
-    exposure = np.array([gain, 0, 0, 0], np.float32).tobytes()
+    exposure = np.array([gain, sample_pass or 0, 0, 0], np.float32).tobytes()
     lookup = np.eye(4)
     if not world_maps:
         lookup[:3, :3] = environment_matrix(scene.environment, turn)

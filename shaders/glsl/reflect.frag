@@ -1,5 +1,9 @@
-#version 450
+#version 460
 #extension GL_GOOGLE_include_directive : require
+#ifdef RAY_QUERY
+// (ray queries need GLSL 460, and an extension comes before any declaration)
+#extension GL_EXT_ray_query : require
+#endif
 // The lecture's reflection fragment shader: reflect the eye-space view vector about the
 // normal, turn the result into a world-space lookup vector with the inverse view matrix,
 // and read the environment. No (-1, -1, 1) flip: vkenv's cube map is addressed by the
@@ -36,6 +40,12 @@
 #include "ggx.glsl"
 #include "reflection.glsl"
 #include "lights.glsl"
+#ifdef TRACED
+// Compiled with TRACED (reflect.traced.frag, .analytic.traced; with RAY_QUERY
+// .traced.rq): the reflection is traced through the scene (trace.glsl) instead of read
+// from a map; the material's model only names its GGX roughness (the object's record).
+#include "trace.glsl"
+#endif
 
 layout(constant_id = 0) const int MATERIAL = 0;
 layout(constant_id = 2) const int SAMPLES = 16;
@@ -88,6 +98,29 @@ void main() {
     vec3 normal = eye_normal;
     bool front = gl_FrontFacing;
     vec3 r = safe_reflect(position, normal, front);
+#endif
+#ifdef TRACED
+    {
+        // the surface in the world: its point, shading normal and the triangle's own,
+        // both facing the eye; the light reflected to the eye from there, traced
+        Surface s;
+        s.p = (camera.inv_view * vec4(position, 1.0)).xyz;
+        s.object = int(obj.params.y);
+        float ln = length(normal);
+        vec3 n = ln > 0.0 ? normal / ln : -normalize(position);
+        s.n = normalize(mat3(camera.inv_view) * (front ? n : -n));
+#ifdef ANALYTIC
+        s.ng = s.n;
+#else
+        vec3 fg = face_normal(position);
+        s.ng = dot(fg, fg) > 0.0 ? normalize(mat3(camera.inv_view) * fg) : s.n;
+#endif
+        vec3 v = -normalize(mat3(camera.inv_view) * position);
+        vec3 light = traced_light(s, v, uvec2(gl_FragCoord.xy), uint(frame.exposure.y),
+                                  length(position));
+        out_colour = vec4(tonemap(light), 1.0);
+        return;
+    }
 #endif
     // a local environment: the reflected ray's hit on its box, seen from the capture point
     vec3 str = env_direction(position, r);

@@ -19,30 +19,68 @@ import numpy as np
 from ..materials import Material
 from ..scene import Scene
 
-# (name, bounces, how rough materials read: "lecture" as the scene says, "prefiltered",
-# whether a local environment's box is used, render.probe_box: the box the dynamic maps are
-# read as)
+
+@dataclass(frozen=True)
+class Approximation:
+    """One row of the report: ``bounces`` (dynamic-map rounds, or rays in turn where
+    ``reflections`` is "traced"); ``rough``: how rough materials read, "lecture" as the
+    scene says or "prefiltered"; ``box``: a local environment is box-projected (else read
+    as distant); ``probe_box``: render.probe_box, the box dynamic maps are read in;
+    ``samples`` and ``passes``: traced paths a pixel and passes accumulated."""
+
+    name: str
+    bounces: int
+    rough: str = "lecture"
+    box: bool = False
+    probe_box: str = "auto"
+    reflections: str = "maps"
+    samples: int = 1
+    passes: int = 1
+
+    @property
+    def paths(self) -> int:
+        """Traced paths a pixel (0: none traced)."""
+        return self.samples * self.passes if self.reflections == "traced" else 0
+
+
+def _traced_rows(box: bool) -> tuple[Approximation, ...]:
+    """Traced reflections: 1, 2, 4 rays in turn at one path a pixel, then 4 bounces with
+    4, 16, 64 paths, and 64 paths x 4 passes accumulated (as many as the truth's 256)."""
+    rows = [(1, 1, 1), (2, 1, 1), (4, 1, 1), (4, 4, 1), (4, 16, 1), (4, 64, 1), (4, 64, 4)]
+    out = []
+    for bounces, samples, passes in rows:
+        name = f"traced, {bounces} bounce{'s' if bounces > 1 else ''}, {samples} sample"
+        name += "s" if samples > 1 else ""
+        name += f" x {passes} passes" if passes > 1 else ""
+        out.append(Approximation(name, bounces, box=box, reflections="traced", samples=samples,
+                                 passes=passes))  # fmt: skip
+    return tuple(out)
+
+
 APPROXIMATIONS = (
-    ("environment only (the lecture)", 0, "lecture", False, "auto"),
-    ("environment only, prefiltered", 0, "prefiltered", False, "auto"),
-    ("dynamic maps, 1 bounce", 1, "lecture", False, "auto"),
-    ("dynamic maps, 2 bounces", 2, "lecture", False, "auto"),
-    ("dynamic maps, 3 bounces", 3, "lecture", False, "auto"),
-    ("dynamic maps, 1 bounce, prefiltered", 1, "prefiltered", False, "auto"),
-    ("dynamic maps, 2 bounces, prefiltered", 2, "prefiltered", False, "auto"),
-    ("dynamic maps, 3 bounces, prefiltered", 3, "prefiltered", False, "auto"),
-    ("dynamic maps, 1 bounce, in the objects' bounds", 1, "lecture", False, "bounds"),
-    ("dynamic maps, 2 bounces, in the objects' bounds", 2, "lecture", False, "bounds"),
+    Approximation("environment only (the lecture)", 0),
+    Approximation("environment only, prefiltered", 0, "prefiltered"),
+    Approximation("dynamic maps, 1 bounce", 1),
+    Approximation("dynamic maps, 2 bounces", 2),
+    Approximation("dynamic maps, 3 bounces", 3),
+    Approximation("dynamic maps, 1 bounce, prefiltered", 1, "prefiltered"),
+    Approximation("dynamic maps, 2 bounces, prefiltered", 2, "prefiltered"),
+    Approximation("dynamic maps, 3 bounces, prefiltered", 3, "prefiltered"),
+    Approximation("dynamic maps, 1 bounce, in the objects' bounds", 1, probe_box="bounds"),
+    Approximation("dynamic maps, 2 bounces, in the objects' bounds", 2, probe_box="bounds"),
+    *_traced_rows(False),
 )
 # a scene with a local environment: read as distant (the lecture) and box-projected; its
-# dynamic maps read in the room's box, and as distant
+# dynamic maps read in the room's box, and as distant; traced rays that meet nothing read
+# it box-projected
 BOX_APPROXIMATIONS = (
-    ("environment read as distant (the lecture)", 0, "lecture", False, "auto"),
-    ("box-projected", 0, "lecture", True, "auto"),
-    ("box-projected, prefiltered", 0, "prefiltered", True, "auto"),
-    ("dynamic maps, 1 bounce, box-projected", 1, "lecture", True, "auto"),
-    ("dynamic maps, 2 bounces, box-projected", 2, "lecture", True, "auto"),
-    ("dynamic maps, 1 bounce, distant", 1, "lecture", False, "auto"),
+    Approximation("environment read as distant (the lecture)", 0),
+    Approximation("box-projected", 0, box=True),
+    Approximation("box-projected, prefiltered", 0, "prefiltered", box=True),
+    Approximation("dynamic maps, 1 bounce, box-projected", 1, box=True),
+    Approximation("dynamic maps, 2 bounces, box-projected", 2, box=True),
+    Approximation("dynamic maps, 1 bounce, distant", 1),
+    *_traced_rows(True),
 )
 MASKS = ("all", "other", "self", "environment")
 BOX_MASKS = (*MASKS, "background")
@@ -55,6 +93,7 @@ class SceneRow:
     rough: str
     frame_ms: float
     errors: dict[str, float]  # mask -> sum |vkenv - truth| / sum truth
+    paths: int = 0  # traced paths a pixel (0: none traced)
 
 
 def prefiltered_materials(scene: Scene) -> Scene:
@@ -117,45 +156,89 @@ def relative_error(image: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> fl
     return float(np.abs(image[mask] - truth[mask]).sum() / max(truth[mask].sum(), 1e-30))
 
 
+# a row's first frame slower than this is timed once more, not ``frames`` times
+SLOW_FRAME_MS = 1000.0
+TRUTH_NOISE = "path tracer again, another seed (its own noise)"
+
+
+def approximations_of(scene: Scene, rows: str = "all") -> tuple[Approximation, ...]:
+    """The report's rows for ``scene`` (a local environment has its own): "all", "maps"
+    (no traced row) or "traced" (the environment alone and the traced rows)."""
+    table = BOX_APPROXIMATIONS if scene.environment.box is not None else APPROXIMATIONS
+    if rows == "maps":
+        return tuple(a for a in table if a.reflections == "maps")
+    if rows == "traced":
+        return (table[0], *(a for a in table if a.reflections == "traced"))
+    return table
+
+
+def _render_row(base: Scene, a: Approximation, frames: int, context: Any) -> tuple:
+    """The approximation's picture (linear float) and its median frame time."""
+    from ..renderer import Renderer
+
+    distant = replace(
+        base, environment=replace(base.environment, box_min=None, box_max=None, capture=None)
+    )
+    s = base if a.box else distant
+    s = prefiltered_materials(s) if a.rough == "prefiltered" else s
+    settings = {"bounces": a.bounces, "probe_box": a.probe_box, "reflections": a.reflections}
+    if a.reflections == "traced":
+        settings.update(trace_samples=a.samples, accumulate=a.passes)
+    s = replace(s, render=replace(s.render, **settings))
+    with Renderer(s, context=context, float_output=True) as r:
+        img = r.render()[..., :3]
+        first = r.times.total_ms
+        times = []
+        for _ in range(frames if first < SLOW_FRAME_MS else 1):
+            r.render()
+            times.append(r.times.total_ms)
+    return img, statistics.median(times)
+
+
 def scene_accuracy(
-    scene: Scene, *, paths: int = 256, frames: int = 3, context: Any = None, progress: Any = None
+    scene: Scene,
+    *,
+    paths: int = 256,
+    frames: int = 3,
+    context: Any = None,
+    progress: Any = None,
+    rows: str = "all",
+    truth_noise: bool = True,
 ) -> tuple[list[SceneRow], dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Every approximation of `APPROXIMATIONS` against the path-traced ``scene``: the
-    rows, the masks, and the pictures (linear float: each approximation's, ``truth``)."""
+    """Every approximation of ``rows`` (`approximations_of`) against the path-traced
+    ``scene``: the rows, the masks, and the pictures (linear float: each approximation's,
+    ``truth``). ``truth_noise``: a first row, a second truth with another seed against
+    the first (the truth's own noise, the floor of every other row's error)."""
     from ..renderer import Renderer
     from ..truth import mitsuba_scene, render_description
 
     base = replace(scene, render=replace(scene.render, samples=1, supersample=1))
     say = progress or (lambda m: None)
     say(f"path tracing {base.render.width}x{base.render.height}, {paths} paths a pixel")
-    boxed = base.environment.box is not None
     with tempfile.TemporaryDirectory(prefix="vkenv-truth-") as tmp:
         # one description (meshes, walls) for the path tracer and the ray caster
         desc = mitsuba_scene(base, Path(tmp), samples=paths, max_depth=16)
         truth = render_description(desc, samples=paths)
         with Renderer(base, context=context, float_output=True) as r:
             m = masks(*seen_objects(base, r, desc))
-    if boxed:  # the room's walls are in the picture too: what the box projection models
+        again = None
+        if truth_noise:
+            say(TRUTH_NOISE)
+            other = mitsuba_scene(base, Path(tmp), samples=paths, max_depth=16, seed=1)
+            again = render_description(other, samples=paths, seed=1)
+    if base.environment.box is not None:  # the room's walls: what box projection models
         m["background"] = ~m["all"]
-    rows, pictures = [], {"truth": truth}
-    distant = replace(
-        base, environment=replace(base.environment, box_min=None, box_max=None, capture=None)
-    )
-    for name, bounces, rough, box, probe_box in BOX_APPROXIMATIONS if boxed else APPROXIMATIONS:
-        say(name)
-        s = base if box else distant
-        s = prefiltered_materials(s) if rough == "prefiltered" else s
-        s = replace(s, render=replace(s.render, bounces=bounces, probe_box=probe_box))
-        with Renderer(s, context=context, float_output=True) as r:
-            img = r.render()[..., :3]
-            times = []
-            for _ in range(frames):
-                r.render()
-                times.append(r.times.total_ms)
-        pictures[name] = img
+    out, pictures = [], {"truth": truth}
+    if again is not None:
+        errors = {k: relative_error(again, truth, v) for k, v in m.items()}
+        out.append(SceneRow(TRUTH_NOISE, 16, "truth", float("nan"), errors, paths))
+    for a in approximations_of(base, rows):
+        say(a.name)
+        img, ms = _render_row(base, a, frames, context)
+        pictures[a.name] = img
         errors = {k: relative_error(img, truth, v) for k, v in m.items()}
-        rows.append(SceneRow(name, bounces, rough, statistics.median(times), errors))
-    return rows, m, pictures
+        out.append(SceneRow(a.name, a.bounces, a.rough, ms, errors, a.paths))
+    return out, m, pictures
 
 
 def scene_table(rows: list[SceneRow], m: dict[str, np.ndarray]) -> str:
@@ -180,8 +263,11 @@ def scene_table(rows: list[SceneRow], m: dict[str, np.ndarray]) -> str:
     def cell(e: float) -> str:
         return "–" if e != e else f"{100 * e:.1f}%"
 
+    def ms(t: float) -> str:
+        return "–" if t != t else f"{t:.1f}"
+
     body = "".join(
-        f"| {r.name} | {r.frame_ms:.1f} | " + " | ".join(cell(r.errors[k]) for k in keys) + " |\n"
+        f"| {r.name} | {ms(r.frame_ms)} | " + " | ".join(cell(r.errors[k]) for k in keys) + " |\n"
         for r in rows
     )
     return head + body
@@ -193,42 +279,56 @@ def write_scene_csv(rows: list[SceneRow], path: Path, into: Any = None) -> Path:
     keys = [k for k in BOX_MASKS if k in rows[0].errors]
 
     def save(p: Path) -> None:
-        lines = ["approximation,bounces,rough,frame_ms," + ",".join(f"error_{k}" for k in keys)]
+        head = "approximation,bounces,rough,paths,frame_ms,"
+        lines = [head + ",".join(f"error_{k}" for k in keys)]
         for r in rows:
             errs = ",".join(f"{r.errors[k]:.6f}" for k in keys)
-            lines.append(f'"{r.name}",{r.bounces},{r.rough},{r.frame_ms:.3f},{errs}')
+            lines.append(f'"{r.name}",{r.bounces},{r.rough},{r.paths},{r.frame_ms:.3f},{errs}')
         p.write_text("\n".join(lines) + "\n")
 
     return write_file(path, save, into)
 
 
+def _label_groups(xs: list[float], ys: list[float]) -> list[list[int]]:
+    """Points closer than 3% of either axis' span (x on a log scale) share a label."""
+    lx = [float(np.log10(x)) for x in xs]
+    spans = (max(lx) - min(lx) or 1.0, max(ys) - min(ys) or 1.0)
+    groups: list[list[int]] = []
+    for i, (x, y) in enumerate(zip(lx, ys, strict=True)):
+        for g in groups:
+            if abs(x - lx[g[0]]) < 0.03 * spans[0] and abs(y - ys[g[0]]) < 0.03 * spans[1]:
+                g.append(i)
+                break
+        else:
+            groups.append([i])
+    return groups
+
+
 def plot_scene(rows: list[SceneRow], path: Path, title: str, into: Any = None) -> Path:
-    """Error against frame time, overall and where objects see each other; each
-    approximation is numbered at its point (points that fall together share one label)
-    and named in the key beside the plot."""
+    """Error against frame time (log), overall, where objects see each other and where
+    they see themselves; each approximation is numbered at its point (points that fall
+    together share one label) and named in the key beside the plot; the path tracer's
+    own noise (a second truth against the first), where measured, as dashed lines."""
     from .report import _pyplot, _save_figure
 
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(9.5, 4.5))
-    xs = [r.frame_ms for r in rows]
-    for key, marker, label in (
+    fig, ax = plt.subplots(figsize=(10.5, 5.0))
+    timed = [r for r in rows if r.frame_ms == r.frame_ms]
+    noise = [r for r in rows if r.frame_ms != r.frame_ms]
+    xs = [r.frame_ms for r in timed]
+    classes = (
         ("all", "o", "all covered pixels"),
         ("other", "s", "reflecting another object"),
-    ):
-        ys = [100 * r.errors[key] for r in rows]
-        ax.scatter(xs, ys, marker=marker, label=label)
-        # points closer than 3% of either axis' span share a label
-        spans = (max(xs) - min(xs) or 1.0, max(ys) - min(ys) or 1.0)
-        groups: list[list[int]] = []
-        for i, (x, y) in enumerate(zip(xs, ys, strict=True)):
-            for g in groups:
-                gx, gy = xs[g[0]], ys[g[0]]
-                if abs(x - gx) < 0.03 * spans[0] and abs(y - gy) < 0.03 * spans[1]:
-                    g.append(i)
-                    break
-            else:
-                groups.append([i])
-        for g in groups:
+        ("self", "^", "reflecting itself"),
+    )
+    for key, marker, label in classes:
+        ys = [100 * r.errors[key] for r in timed]
+        if not all(y == y for y in ys):
+            continue
+        dots = ax.scatter(xs, ys, marker=marker, label=label)
+        for r in noise:
+            ax.axhline(100 * r.errors[key], ls="--", lw=0.8, color=dots.get_facecolor()[0])
+        for g in _label_groups(xs, ys):
             ax.annotate(
                 ",".join(str(i + 1) for i in g),
                 (xs[g[0]], ys[g[0]]),
@@ -236,9 +336,12 @@ def plot_scene(rows: list[SceneRow], path: Path, title: str, into: Any = None) -
                 xytext=(4, 3),
                 textcoords="offset points",
             )
-    key = "\n".join(f"{i + 1}  {r.name}" for i, r in enumerate(rows))
-    ax.text(1.03, 1.0, key, transform=ax.transAxes, fontsize=7, va="top", family="monospace")
-    ax.set_xlabel("frame time, ms (lavapipe)")
+    key = "\n".join(f"{i + 1}  {r.name}" for i, r in enumerate(timed))
+    if noise:
+        key += "\n--  the path tracer's own noise"
+    ax.text(1.02, 1.0, key, transform=ax.transAxes, fontsize=7, va="top", family="monospace")
+    ax.set_xscale("log")
+    ax.set_xlabel("frame time, ms (lavapipe, log scale)")
     ax.set_ylabel("error against the path tracer, %")
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)

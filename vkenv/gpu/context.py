@@ -15,7 +15,14 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 from ..errors import GpuError
-from .devices import LAYER_OUTPUT_EXT, NON_SEAMLESS_EXT, _assess, _device_extensions, choose_device
+from .devices import (
+    LAYER_OUTPUT_EXT,
+    NON_SEAMLESS_EXT,
+    RAY_QUERY_EXTS,
+    _assess,
+    _device_extensions,
+    choose_device,
+)
 from .instance import _collectors, _create_instance, _keys, _messenger_info
 from .vk import call, gpu_error, vk
 
@@ -85,16 +92,7 @@ class Context:
             queueFamilyIndex=self.queue_family, queueCount=1, pQueuePriorities=priorities
         )
         queue_infos = [queue_info]
-        extensions: list[str] = []
-        chain = None
-        if self.info.non_seamless_cube_map:
-            extensions.append(NON_SEAMLESS_EXT)
-            chain = vk.VkPhysicalDeviceNonSeamlessCubeMapFeaturesEXT(nonSeamlessCubeMap=vk.VK_TRUE)
-        if self.info.layer_output:  # the six faces of a dynamic cube map in one pass
-            extensions.append(LAYER_OUTPUT_EXT)
-        inner = chain  # held while the device is made: the outer struct keeps no reference
-        if self.info.multiview:  # or the same, as six views of a multiview pass
-            chain = vk.VkPhysicalDeviceMultiviewFeatures(multiview=vk.VK_TRUE, pNext=inner)
+        extensions, chain, held = self._device_features()
         features = vk.VkPhysicalDeviceFeatures()
         info = vk.VkDeviceCreateInfo(
             pQueueCreateInfos=queue_infos,
@@ -103,7 +101,7 @@ class Context:
             pNext=chain,
         )
         self.device = call("vkCreateDevice", vk.vkCreateDevice, self.physical, info, None)
-        del inner
+        del held
         self.queue = vk.vkGetDeviceQueue(self.device, self.queue_family, 0)
         pool_info = vk.VkCommandPoolCreateInfo(
             queueFamilyIndex=self.queue_family,
@@ -123,6 +121,40 @@ class Context:
         self.fence = call(
             "vkCreateFence", vk.vkCreateFence, self.device, vk.VkFenceCreateInfo(), None
         )
+
+    def _device_features(self) -> tuple[list[str], Any, list[Any]]:
+        """The extensions to enable and the chain of feature structs that turns on what
+        the device has and vkenv uses, with every struct of the chain (the outer ones
+        keep no reference to the inner: they must be held until the device is made)."""
+        extensions: list[str] = []
+        chain = None
+        if self.info.non_seamless_cube_map:
+            extensions.append(NON_SEAMLESS_EXT)
+            chain = vk.VkPhysicalDeviceNonSeamlessCubeMapFeaturesEXT(nonSeamlessCubeMap=vk.VK_TRUE)
+        if self.info.layer_output:  # the six faces of a dynamic cube map in one pass
+            extensions.append(LAYER_OUTPUT_EXT)
+        inner = chain
+        if self.info.multiview:  # or the same, as six views of a multiview pass
+            chain = vk.VkPhysicalDeviceMultiviewFeatures(multiview=vk.VK_TRUE, pNext=inner)
+        held = [inner, chain]  # each struct of the chain, alive until the device is made
+        if self.info.ray_query:  # traced reflections: ray queries, their structures
+            extensions += list(RAY_QUERY_EXTS)
+            rq = vk.VkPhysicalDeviceRayQueryFeaturesKHR(rayQuery=vk.VK_TRUE, pNext=chain)
+            accel = vk.VkPhysicalDeviceAccelerationStructureFeaturesKHR(
+                accelerationStructure=vk.VK_TRUE, pNext=rq
+            )
+            # with this struct in the chain, the layer extension's features are named here
+            # too (a device with the extension has them)
+            layer = vk.VK_TRUE if self.info.layer_output else vk.VK_FALSE
+            chain = vk.VkPhysicalDeviceVulkan12Features(
+                sType=vk.VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES,
+                bufferDeviceAddress=vk.VK_TRUE,
+                shaderOutputViewportIndex=layer,
+                shaderOutputLayer=layer,
+                pNext=accel,
+            )
+            held += [rq, accel, chain]
+        return extensions, chain, held
 
     def __repr__(self) -> str:
         state = "closed" if self._closed else f"{len(self._objects)} objects"
@@ -231,6 +263,23 @@ class Context:
         """Bytes of the device's largest memory heap."""
         mp = self.memory_properties
         return max(mp.memoryHeaps[i].size for i in range(mp.memoryHeapCount))
+
+    def largest_image(self, fmt: str, samples: int) -> int:
+        """Bytes of the largest colour target of format ``fmt`` with ``samples`` the device
+        makes (its maxResourceSize: lavapipe's is 4 GiB less a byte)."""
+        from .formats import FORMATS, SAMPLE_COUNTS
+
+        props = vk.vkGetPhysicalDeviceImageFormatProperties(
+            self.physical,
+            FORMATS[fmt],
+            vk.VK_IMAGE_TYPE_2D,
+            vk.VK_IMAGE_TILING_OPTIMAL,
+            vk.VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | vk.VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
+            0,
+        )
+        if not props.sampleCounts & SAMPLE_COUNTS[samples]:
+            return 0
+        return int(props.maxResourceSize)
 
     # -- teardown -----------------------------------------------------------------------
     def close(self) -> None:

@@ -13,6 +13,12 @@ from .vk import api_version_str, cstr, vk
 
 NON_SEAMLESS_EXT = "VK_EXT_non_seamless_cube_map"
 # a vertex shader may write gl_Layer: a dynamic cube map's six faces drawn in one pass
+# ray queries: the query, the structures it needs, and the deferred operations they need
+RAY_QUERY_EXTS = (
+    "VK_KHR_ray_query",
+    "VK_KHR_acceleration_structure",
+    "VK_KHR_deferred_host_operations",
+)
 LAYER_OUTPUT_EXT = "VK_EXT_shader_viewport_index_layer"
 
 _F = vk
@@ -73,6 +79,10 @@ class DeviceInfo:
     sample_counts: tuple[int, ...] = (1,)  # multisample counts colour and depth both allow
     layer_output: bool = False  # LAYER_OUTPUT_EXT: one way to draw six faces in a pass
     multiview: int = 0  # views a multiview render pass may have (0: no multiview)
+    # ray queries against acceleration structures (traced reflections' faster traversal);
+    # VKENV_RAY_QUERY=0 hides them (the BVH path, as on a device without them)
+    ray_query: bool = False
+    driver: str = ""  # the driver's own words on its version ("Mesa 25.0.7 (LLVM 15.0.6)")
 
     @property
     def suitable(self) -> bool:
@@ -108,6 +118,8 @@ def _assess(index: int, pd: Any, extensions: set[str]) -> DeviceInfo:
         non_seamless_cube_map=NON_SEAMLESS_EXT in extensions,
         layer_output=LAYER_OUTPUT_EXT in extensions,
         multiview=_multiview_views(pd, props.apiVersion),
+        ray_query=_ray_query(pd, props.apiVersion, extensions),
+        driver=_driver_info(pd, props),
         reasons=tuple(reasons),
     )
 
@@ -124,6 +136,34 @@ def _multiview_views(pd: Any, api: int) -> int:
     props = vk.VkPhysicalDeviceMultiviewProperties()
     vk.vkGetPhysicalDeviceProperties2(pd, vk.VkPhysicalDeviceProperties2(pNext=props))
     return int(props.maxMultiviewViewCount)
+
+
+def _driver_info(pd: Any, props: Any) -> str:
+    """The driver's name and version as it gives them (Vulkan 1.2's driver properties),
+    else its version number."""
+    if props.apiVersion < vk.VK_MAKE_VERSION(1, 2, 0):
+        return api_version_str(props.driverVersion)
+    driver = vk.VkPhysicalDeviceDriverProperties(
+        sType=vk.VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES
+    )
+    vk.vkGetPhysicalDeviceProperties2(pd, vk.VkPhysicalDeviceProperties2(pNext=driver))
+    return f"{cstr(driver.driverName)} {cstr(driver.driverInfo)}".strip()
+
+
+def _ray_query(pd: Any, api: int, extensions: set[str]) -> bool:
+    """Whether the device can trace ray queries from a fragment shader: Vulkan 1.2 (buffer
+    device addresses), the three extensions and their features."""
+    if os.environ.get("VKENV_RAY_QUERY", "1") == "0":
+        return False
+    if api < vk.VK_MAKE_VERSION(1, 2, 0) or not set(RAY_QUERY_EXTS) <= extensions:
+        return False
+    rq = vk.VkPhysicalDeviceRayQueryFeaturesKHR()
+    accel = vk.VkPhysicalDeviceAccelerationStructureFeaturesKHR(pNext=rq)
+    v12 = vk.VkPhysicalDeviceVulkan12Features(
+        sType=vk.VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES, pNext=accel
+    )
+    vk.vkGetPhysicalDeviceFeatures2(pd, vk.VkPhysicalDeviceFeatures2(pNext=v12))
+    return bool(v12.bufferDeviceAddress and accel.accelerationStructure and rq.rayQuery)
 
 
 def _device_extensions(pd: Any) -> set[str]:

@@ -25,7 +25,14 @@ BUFFER_USAGES = {
     "storage": vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
     "transfer-src": vk.VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
     "transfer-dst": vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+    # ray queries (VK_KHR_acceleration_structure); the bindings lack the core address bit
+    "device-address": 0x20000,  # VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT
+    "accel-input": vk.VK_BUFFER_USAGE_ACCELERATION_STRUCTURE_BUILD_INPUT_READ_ONLY_BIT_KHR,
+    "accel-storage": vk.VK_BUFFER_USAGE_ACCELERATION_STRUCTURE_STORAGE_BIT_KHR,
 }
+# VkMemoryAllocateFlagsInfo's VK_MEMORY_ALLOCATE_DEVICE_ADDRESS_BIT (missing from the
+# bindings): memory of a buffer whose device address is taken
+MEMORY_DEVICE_ADDRESS = 0x2
 
 SAMPLE_COUNTS = {
     1: vk.VK_SAMPLE_COUNT_1_BIT,

@@ -55,6 +55,7 @@ class RenderPassRecord:
     descriptors: DescriptorSet
     draws: tuple[MeshDraw | FullScreenDraw, ...]
     rows: tuple[int, int] | None = None  # a band of rows (first, end); None: all
+    scene: DescriptorSet | None = None  # set 1 of every draw: what traced rays hit
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,6 +119,11 @@ def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
     multiview = rp.target.multiview
     instances = 1 if multiview else rp.target.layers
     bound, bound_set = None, None
+    if rp.scene is not None:
+        scene_sets = [rp.scene.set]
+        vk.vkCmdBindDescriptorSets(
+            cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, rp.layout.handle, 1, 1, scene_sets, 0, None
+        )
     for d in rp.draws:
         want = getattr(d, "descriptors", None) or rp.descriptors
         if want is not bound_set:

@@ -56,7 +56,9 @@ def _create_instance(validation: bool, key: int) -> tuple[Any, list[Any]]:
         applicationVersion=1,
         pEngineName="vkenv",
         engineVersion=1,
-        apiVersion=vk.VK_MAKE_VERSION(1, 1, 0),
+        # 1.2: ray queries need its buffer device addresses; a 1.1 device still runs at
+        # 1.1 (the version used is the lower of the two), which is all vkenv needs else
+        apiVersion=vk.VK_MAKE_VERSION(1, 2, 0),
     )
     layers: list[str] = []
     extensions: list[str] = []

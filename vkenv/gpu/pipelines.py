@@ -27,6 +27,7 @@ DESCRIPTOR_TYPES = {
     "sampler": vk.VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
     "storage-image": vk.VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,
     "storage-buffer": vk.VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+    "acceleration-structure": vk.VK_DESCRIPTOR_TYPE_ACCELERATION_STRUCTURE_KHR,
 }
 
 
@@ -101,11 +102,13 @@ class PipelineLayout(Handle):
         self,
         ctx: Context,
         label: str,
-        set_layout: DescriptorSetLayout,
+        set_layout: DescriptorSetLayout | tuple[DescriptorSetLayout, ...],
         push_size: int = 0,
         push_stages: tuple[str, ...] = (),
     ):
-        layouts = [set_layout.handle]
+        """``set_layout``: set 0's layout, or the layouts of sets 0, 1, ... in order."""
+        sets = set_layout if isinstance(set_layout, tuple) else (set_layout,)
+        layouts = [s.handle for s in sets]
         ranges = (
             [vk.VkPushConstantRange(stageFlags=_stages(push_stages), offset=0, size=push_size)]
             if push_size
@@ -156,6 +159,23 @@ class DescriptorSet(Handle):
                 pBufferInfo=infos,
             ),
             infos,
+        )
+
+    def write_acceleration_structure(self, binding: int, structure: Any) -> None:
+        """Point ``binding`` at the acceleration structure ``structure`` (a handle)."""
+        handles = ffi.new("VkAccelerationStructureKHR[1]", [structure])
+        info = vk.VkWriteDescriptorSetAccelerationStructureKHR(
+            accelerationStructureCount=1, pAccelerationStructures=handles
+        )
+        self._write(
+            vk.VkWriteDescriptorSet(
+                dstSet=self.set,
+                dstBinding=binding,
+                descriptorCount=1,
+                descriptorType=DESCRIPTOR_TYPES["acceleration-structure"],
+                pNext=info,
+            ),
+            (info, handles),
         )
 
     def write_image(

@@ -10,7 +10,14 @@ from ..errors import GpuError
 from ..formats import fmt as format_info
 from ..formats import image_bytes
 from .context import Context
-from .formats import BUFFER_USAGES, FORMATS, IMAGE_USAGES, SAMPLE_COUNTS, flags
+from .formats import (
+    BUFFER_USAGES,
+    FORMATS,
+    IMAGE_USAGES,
+    MEMORY_DEVICE_ADDRESS,
+    SAMPLE_COUNTS,
+    flags,
+)
 from .vk import call, ffi, vk
 
 HOST = vk.VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | vk.VK_MEMORY_PROPERTY_HOST_COHERENT_BIT
@@ -93,9 +100,13 @@ def _image_info(image: Image, usage: tuple[str, ...]) -> Any:
     )
 
 
-def _allocate(ctx: Context, req: Any, want: int, label: str) -> Any:
+def _allocate(ctx: Context, req: Any, want: int, label: str, address: bool = False) -> Any:
+    """Memory for ``req``; ``address``: a buffer whose device address is taken."""
     index = ctx.memory_type(req.memoryTypeBits, want, label)
-    info = vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=index)
+    chain = (
+        vk.VkMemoryAllocateFlagsInfo(flags=MEMORY_DEVICE_ADDRESS, deviceMask=0) if address else None
+    )
+    info = vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=index, pNext=chain)
     return call(
         f"vkAllocateMemory ({label}, {req.size} bytes)", vk.vkAllocateMemory, ctx.device, info, None
     )
@@ -122,7 +133,8 @@ class Buffer(Handle):
         try:
             req = vk.vkGetBufferMemoryRequirements(ctx.device, handle)
             self.memory_size = req.size
-            self.memory = _allocate(ctx, req, HOST if host else DEVICE, label)
+            address = "device-address" in usage
+            self.memory = _allocate(ctx, req, HOST if host else DEVICE, label, address)
             call("vkBindBufferMemory", vk.vkBindBufferMemory, ctx.device, handle, self.memory, 0)
             if host:
                 self.mapped = call(

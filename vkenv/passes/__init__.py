@@ -8,12 +8,14 @@ from .base import Item, Pass, order
 from .environment import EnvironmentPass, LightListPass, PrefilterPass
 from .probes import ProbePass
 from .scene import AovPass, ObjectsPass, ReadbackPass, SkyboxPass
+from .trace import TracePass
 
 PASSES: tuple[Pass, ...] = (
     EnvironmentPass(),
     PrefilterPass(),
     LightListPass(),
     ProbePass(),
+    TracePass(),
     ObjectsPass(),
     SkyboxPass(),
     ReadbackPass(),

@@ -24,6 +24,8 @@ if TYPE_CHECKING:
 #   prefiltered  the GGX-prefiltered map (and the bright sources split off it)
 #   light-list   the bright sources evaluated per pixel (a storage buffer)
 #   probe-maps   the objects' dynamic cube maps, every round
+#   scene-rays   what traced rays find their hits in: the scene's triangles, objects and
+#                BVH or acceleration structures
 #   colour       the picture's colour target (resolved, when multisampled)
 #   depth        the picture's depth buffer
 #   readback     the host-visible copy of the picture
@@ -32,6 +34,7 @@ RESOURCES = (
     "prefiltered",
     "light-list",
     "probe-maps",
+    "scene-rays",
     "colour",
     "depth",
     "readback",

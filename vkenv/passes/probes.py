@@ -31,6 +31,8 @@ if TYPE_CHECKING:
 def probed_objects(scene: Scene) -> tuple[tuple[int, ...], str]:
     """The objects that get a dynamic cube map, and why (or why none)."""
     objs = scene.objects
+    if scene.render.reflections == "traced":
+        return (), "render.reflections = traced: rays instead of dynamic maps"
     if scene.render.bounces == 0:
         return (), "render.bounces = 0: every object reads the environment (the lecture's)"
     if len(objs) < 2:

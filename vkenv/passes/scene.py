@@ -9,6 +9,7 @@ from ..budget import check, device_budget, target_bytes
 from ..formats import DEPTH_FORMAT, image_bytes
 from ..uniforms import CAPTURE_BYTES, FRAME_BYTES, frame_uniforms
 from .base import Item, Pass
+from .trace import FRAGMENT_SUFFIX
 
 if TYPE_CHECKING:
     from ..prepare import Prepared
@@ -66,7 +67,8 @@ class ObjectsPass(Pass):
         limit = ctx.limits.maxImageDimension2D
         if max(r.width, r.height) > limit:
             raise GpuError(f"image size {r.width}x{r.height} exceeds the device's limit {limit}")
-        w, h, _ = _target_size(prepared)
+        w, h, s = _target_size(prepared)
+        plan = prepared.plan
         check(
             "render.width x render.height",
             target_bytes(w, h, prepared.float_output),
@@ -88,6 +90,14 @@ class ObjectsPass(Pass):
                 f"render.samples = {r.samples} is not supported by {ctx.info.name}; "
                 f"it supports {ok}"
             )
+        one = image_bytes(w, h, plan.target_format, samples=s)
+        largest = ctx.largest_image(plan.target_format, s)
+        if one > largest:
+            raise GpuError(
+                f"a {r.width}x{r.height} target with {r.samples} samples needs "
+                f"{one / 2**20:.0f} MiB in one image; the device makes images of at most "
+                f"{largest / 2**20:.0f} MiB"
+            )
 
     def build(self, frame: Any) -> None:
         from ..gpu.resources import Buffer
@@ -105,7 +115,8 @@ class ObjectsPass(Pass):
         )
 
     def per_frame(self, frame: Any, camera: Any, turn: Any) -> None:
-        frame.res["frame-uniforms"].write(frame_uniforms(frame.prepared.scene, camera, turn))
+        block = frame_uniforms(frame.prepared.scene, camera, turn, sample_pass=frame.sample_pass)
+        frame.res["frame-uniforms"].write(block)
 
     def clear(self, prepared: Prepared) -> tuple[float, ...]:
         # no background: where no object covers, alpha 0 (a transparent PNG)
@@ -130,9 +141,13 @@ class ObjectsPass(Pass):
 
         plan = frame.prepared.plan
         draws = []
+        rays = frame.res.get("scene-rays")
         for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
-            pipeline = frame.pipeline(p.program, p.constants, p.closed)
+            fragment = p.fragment
+            if fragment is not None:  # traced: the stage of the traversal the device took
+                fragment += FRAGMENT_SUFFIX[rays.traversal]
+            pipeline = frame.pipeline(p.program, p.constants, p.closed, fragment=fragment)
             own = None
             if p.technique == "dynamic":  # reads its own dynamic cube map
                 slot = plan.probes.index(i)

@@ -1,0 +1,377 @@
+"""Traced reflections (render.reflections = "traced"): which objects trace and what can be
+hit, the picture against an independent CPU tracer, the two traversals against each
+other, and the edges: scales, grazing rays, many bounces between mirrors, the inside of a
+closed mirror, noise against samples."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from helpers import run_vkenv
+from reference_trace import reference_mirrors
+
+from vkenv import default_scene, geometry
+from vkenv.bvh import build_bvh, scene_bvh
+from vkenv.errors import SceneError
+from vkenv.materials import Material
+from vkenv.prepare import prepare
+from vkenv.renderer import Renderer
+from vkenv.scene import Camera, Environment, RenderSettings, Scene, SceneObject
+from vkenv.trace import convex
+
+
+def traced(scene: Scene, **render) -> Scene:
+    settings = {"reflections": "traced", "bounces": 1, "samples": 1, **render}
+    return replace(scene, render=replace(scene.render, **settings))
+
+
+def small_default(width: int = 64, height: int = 48, mirrors: bool = False) -> Scene:
+    """The default scene, small and coarsely tessellated (the CPU reference is brute
+    force), its objects mirrors of their Kr where ``mirrors``."""
+    sc = default_scene()
+    objs = []
+    for o in sc.objects:
+        o = replace(o, segments=48 if o.shape == "knot" else 24)
+        if mirrors:
+            o = replace(o, material=Material(model="mirror", kr=o.material.kr))
+        objs.append(o)
+    r = replace(sc.render, width=width, height=height, samples=1)
+    return replace(sc, objects=tuple(objs), render=r)
+
+
+def interior(shown: np.ndarray) -> np.ndarray:
+    """Pixels showing a surface whose four neighbours show one too (no silhouette)."""
+    c = shown >= 0
+    inner = c.copy()
+    inner[1:] &= c[:-1]
+    inner[:-1] &= c[1:]
+    inner[:, 1:] &= c[:, :-1]
+    inner[:, :-1] &= c[:, 1:]
+    return inner
+
+
+def needs_ray_query(ctx) -> None:
+    if not ctx.info.ray_query:
+        pytest.skip("the device has no ray queries (VK_KHR_ray_query)")
+
+
+# -- which objects trace --------------------------------------------------------------
+
+
+def test_convexity_of_shapes_and_broken_ones():
+    assert convex(geometry.builtin("sphere", None))
+    assert convex(geometry.builtin("sphere", 7))
+    assert convex(geometry.builtin("cube", None))
+    assert not convex(geometry.builtin("knot", None))
+    assert not convex(geometry.builtin("torus", None))
+    m = geometry.builtin("sphere", None)
+    dented = m.positions.copy()
+    dented[100] *= 0.9  # one vertex pushed in: a dimple the sphere can see
+    assert not convex(geometry.Mesh(dented, m.normals, m.indices, "dented"))
+    half = geometry.Mesh(m.positions, m.normals, m.indices[: len(m.indices) // 2], "open")
+    assert not convex(half)  # open: its inside sees itself
+    two = geometry.Mesh(
+        np.concatenate([m.positions, m.positions + 3]),
+        np.concatenate([m.normals, m.normals]),
+        np.concatenate([m.indices, m.indices + len(m.positions)]),
+        "two",
+    )
+    assert not convex(two)  # two convex pieces see each other
+
+
+def one(shape: str, **more) -> Scene:
+    obj = SceneObject(shape=shape, material=Material(model="mirror"), **more)
+    return Scene(objects=(obj,), render=RenderSettings(reflections="traced", bounces=1))
+
+
+def test_the_plan_traces_only_objects_that_can_see_another_or_themselves():
+    lone = prepare(one("sphere"))
+    assert lone.trace is None and not lone.traced.traced
+    assert "trace" not in [p.name for p in lone.plan.passes]
+    assert "one convex object" in lone.traced.why
+    assert [o.technique for o in lone.objects] == ["environment"]
+    knot = prepare(one("knot"))
+    assert knot.traced.traced == (0,) and knot.traced.hittable == (0,)
+    assert "can see themselves" in knot.traced.why
+    both = prepare(traced(default_scene()))
+    assert both.traced.traced == (0, 1) and both.traced.hittable == (0, 1)
+    assert [o.technique for o in both.objects] == ["traced", "traced"]
+    assert [p.fragment for p in both.objects] == ["reflect.traced", "reflect.traced"]
+    # the mesh sphere's triangles and the knot's are what rays can hit
+    n = sum(len(both.meshes[p.mesh_key].indices) for p in both.objects)
+    assert both.trace.triangle_count == n
+    maps = prepare(default_scene())
+    assert maps.trace is None and "reflections = maps" in maps.traced.why
+
+
+def test_an_analytic_sphere_is_hit_as_a_sphere_not_as_triangles():
+    sc = traced(default_scene(), spheres="analytic")
+    p = prepare(sc)
+    assert p.trace.spheres == (0,) and p.trace.count[0] == 0
+    assert p.objects[0].fragment == "reflect.analytic.traced"
+
+
+def test_plan_names_the_traced_objects_and_the_structures(tmp_path):
+    res = run_vkenv("plan", "--reflections", "traced", "--bounces", "2", validation=False)
+    assert res.returncode == 0, res.stderr
+    assert "traced reflections: objects 0, 1" in res.stdout
+    assert "scene for rays:" in res.stdout
+    lone = tmp_path / "lone.toml"
+    lone.write_text(
+        '[render]\nreflections = "traced"\nbounces = 1\n[[objects]]\nshape = "sphere"\n'
+    )
+    res = run_vkenv("plan", str(lone), validation=False)
+    assert res.returncode == 0, res.stderr
+    assert "one convex object" in res.stdout
+
+
+@pytest.mark.parametrize(
+    "settings, field",
+    [
+        ({"bounces": 5}, "bounces"),
+        ({"reflections": "traced", "bounces": 0}, "bounces"),
+        ({"accumulate": 4}, "accumulate"),
+        ({"reflections": "traced", "bounces": 1, "trace_samples": 0}, "trace_samples"),
+        ({"reflections": "traced", "bounces": 17}, "bounces"),
+    ],
+)
+def test_bad_trace_settings_are_refused_naming_the_field(settings, field):
+    with pytest.raises(SceneError, match=field):
+        RenderSettings(**settings)
+
+
+# -- the BVH ----------------------------------------------------------------------------
+
+
+def test_every_bvh_box_holds_what_is_below_it():
+    rng = np.random.default_rng(3)
+    tri = (rng.random((5000, 1, 3)) + 0.02 * rng.standard_normal((5000, 3, 3))).astype(np.float32)
+    b = build_bvh(tri)
+    count = b.nodes[:, 1, 3].view(np.uint32)
+    ref = b.nodes[:, 0, 3].view(np.uint32)
+    assert count.sum() == len(tri) and sorted(b.order) == list(range(len(tri)))
+    for k in np.nonzero(count)[0]:
+        t = tri[b.order[ref[k] : ref[k] + count[k]]]
+        assert (t.min(axis=(0, 1)) >= b.nodes[k, 0, :3]).all()
+        assert (t.max(axis=(0, 1)) <= b.nodes[k, 1, :3]).all()
+    inner = np.nonzero(count == 0)[0]
+    for c in (ref[inner], ref[inner] + 1):
+        assert (b.nodes[c, 0, :3] >= b.nodes[inner, 0, :3]).all()
+        assert (b.nodes[c, 1, :3] <= b.nodes[inner, 1, :3]).all()
+
+
+def test_the_scene_bvh_keeps_each_objects_tree_apart():
+    p = prepare(traced(small_default()))
+    s = scene_bvh(p.trace, p.traced.hittable)
+    assert s.parts[0, 0] == 2 and list(s.parts[1:, 0]) == [0, 1]
+    for row, i in zip(s.parts[1:], (0, 1), strict=True):
+        root = int(row[1])
+        first, count = p.trace.first[i], p.trace.count[i]
+        corners = p.trace.triangles[first : first + count, :3, :3]
+        assert np.allclose(s.nodes[root, 0, :3], corners.min(axis=(0, 1)))
+        assert np.allclose(s.nodes[root, 1, :3], corners.max(axis=(0, 1)))
+    # every leaf entry names a triangle of its own object
+    owner = p.trace.triangles[s.leaves, 0, 3].view(np.uint32)
+    assert sorted(np.unique(owner)) == [0, 1]
+
+
+# -- the picture ------------------------------------------------------------------------
+
+
+def turned_dim_hdr(scene: Scene) -> Scene:
+    env = replace(
+        scene.environment, source="studio", rotation=(0.0, 75.0, 0.0), intensity=0.3, mirror=True
+    )
+    return replace(scene, environment=env)
+
+
+# (variant, bounces): what each pixel's error may be against the CPU tracer. Pixel centres
+# meet the same triangles on both; what differs is rounding (of the reflected vector, and
+# the sampler's against float64 bilinear), which sharp edges of the environment (the sky's
+# checker floor; the studio's one-texel bulb, 10^5 times the walls) make large at a few
+# pixels. Elsewhere the two agree to a few tenths of a percent (smooth studio walls: 0.03%
+# at the median, 0.07% at the 95th percentile).
+CPU_CASES = {
+    ("sky", 1): {"median": 0.005, "over 10%": 0.10, "total": 0.03},
+    ("sky", 3): {"median": 0.005, "over 10%": 0.10, "total": 0.03},
+    ("studio turned dimmed mirrored", 2): {"median": 0.002, "95%": 0.01, "over 10%": 0.03},
+}
+
+
+@pytest.mark.parametrize("traversal", ["bvh", "ray-query"])
+@pytest.mark.parametrize("variant, bounces", list(CPU_CASES))
+def test_traced_mirrors_match_an_independent_cpu_tracer(ctx, traversal, variant, bounces):
+    if traversal == "ray-query":
+        needs_ray_query(ctx)
+    sc = small_default(mirrors=True)
+    if variant != "sky":
+        sc = turned_dim_hdr(sc)
+    sc = traced(sc, bounces=bounces, traversal=traversal)
+    p = prepare(sc, float_output=True)
+    ref, shown = reference_mirrors(p, bounces)
+    with Renderer(sc, context=ctx, float_output=True, prepared=p) as r:
+        img = r.render()[..., :3]
+    inner = interior(shown)
+    assert inner.sum() > 500
+    rel = np.abs(img - ref).sum(-1)[inner] / np.maximum(ref.sum(-1)[inner], 1e-9)
+    got = {
+        "median": np.median(rel),
+        "95%": np.percentile(rel, 95),
+        "over 10%": (rel > 0.1).mean(),
+        "total": np.abs(img - ref)[inner].sum() / ref[inner].sum(),
+    }
+    for key, limit in CPU_CASES[variant, bounces].items():
+        assert got[key] < limit, (key, got)
+
+
+def test_both_traversals_give_the_same_picture(ctx):
+    needs_ray_query(ctx)
+    sc = traced(small_default(96, 72), bounces=2, trace_samples=4)
+    pictures = []
+    for kind in ("bvh", "ray-query"):
+        with Renderer(replace(sc, render=replace(sc.render, traversal=kind)), context=ctx,
+                      float_output=True) as r:  # fmt: skip
+            pictures.append(r.render()[..., :3])
+    d = np.abs(pictures[0] - pictures[1])
+    assert np.isfinite(pictures[0]).all()
+    # the same samples meet the same hits; at most a ray on an edge goes the other way
+    assert d.mean() < 1e-3 and (d.max(-1) > 0.02).mean() < 0.002, (d.mean(), d.max())
+
+
+def test_ray_query_asked_of_a_device_without_is_refused(ctx, monkeypatch):
+    from vkenv.errors import GpuError
+
+    monkeypatch.setattr(type(ctx.info), "ray_query", property(lambda self: False), raising=False)
+    sc = traced(small_default(), traversal="ray-query")
+    with pytest.raises(GpuError, match="no VK_KHR_ray_query"):
+        Renderer(sc, context=ctx)
+
+
+def test_a_scene_with_nothing_to_trace_renders_as_with_maps(ctx):
+    sc = one("sphere")
+    sc = replace(sc, render=replace(sc.render, width=64, height=48))
+    with Renderer(sc, context=ctx) as r:
+        a = r.render()
+    plain = replace(sc, render=replace(sc.render, reflections="maps", bounces=0))
+    with Renderer(plain, context=ctx) as r:
+        b = r.render()
+    assert np.array_equal(a, b)
+
+
+def test_traced_frames_are_the_same_bytes(ctx):
+    sc = traced(small_default(), bounces=2, trace_samples=2)
+    with Renderer(sc, context=ctx) as r:
+        a, b = r.render(), r.render()
+    assert np.array_equal(a, b)
+
+
+# -- the edges --------------------------------------------------------------------------
+
+
+def scaled(scene: Scene, s: float) -> Scene:
+    cam = scene.camera
+    camera = replace(
+        cam,
+        eye=tuple(s * v for v in cam.eye),
+        target=tuple(s * v for v in cam.target),
+        near=cam.near * s,
+        far=cam.far * s if np.isfinite(cam.far) else cam.far,
+    )
+    objs = tuple(
+        replace(o, position=tuple(s * v for v in o.position), scale=tuple(s * v for v in o.scale))
+        for o in scene.objects
+    )
+    return replace(scene, camera=camera, objects=objs)
+
+
+@pytest.mark.parametrize("scale", [1e-4, 1e-2, 1e2, 1e4])
+def test_a_ray_never_meets_the_surface_it_leaves_at_any_scale(ctx, scale):
+    """The whole scene scaled: the picture is the same (a distant environment), so no
+    ray hits its own surface (acne darkens) and none slips through a neighbour."""
+    sc = traced(small_default(96, 72, mirrors=True), bounces=3)
+    with Renderer(sc, context=ctx, float_output=True) as r:
+        base = r.render()[..., :3]
+    with Renderer(scaled(sc, scale), context=ctx, float_output=True) as r:
+        img = r.render()[..., :3]
+    d = np.abs(img - base).sum(-1)
+    assert np.abs(img - base).sum() / base.sum() < 0.01
+    assert (d > 0.05).mean() < 0.003, (d > 0.05).mean()
+
+
+def test_mirrors_facing_each_other_stay_bounded_however_many_bounces(ctx):
+    """Two white mirrors (Kr 1) face each other, 16 bounces: light is only passed on,
+    never made, so no pixel is brighter than the brightest of the environment."""
+    sc = Scene(
+        camera=Camera(eye=(0.0, 0.3, 3.0), target=(0.0, 0.0, 0.0)),
+        environment=Environment(source="sky-hdr"),
+        objects=(
+            SceneObject(
+                shape="sphere",
+                position=(-1.0, 0, 0),
+                scale=(0.9, 0.9, 0.9),
+                material=Material(model="mirror", kr=(1.0, 1.0, 1.0)),
+            ),
+            SceneObject(
+                shape="cube",
+                position=(1.0, 0, 0),
+                rotation=(0, 45, 0),
+                scale=(1.0, 1.0, 1.0),
+                material=Material(model="mirror", kr=(1.0, 1.0, 1.0)),
+            ),
+        ),
+        render=RenderSettings(width=64, height=48, reflections="traced", bounces=16),
+    )
+    faces = prepare(sc, float_output=True).environment.data.faces
+    brightest = float(faces[..., :3].max())
+    for bounces in (1, 4, 16):
+        s = replace(sc, render=replace(sc.render, bounces=bounces))
+        with Renderer(s, context=ctx, float_output=True) as r:
+            img = r.render()[..., :3]
+        assert np.isfinite(img).all()
+        assert img.max() <= brightest * 1.001, (bounces, img.max(), brightest)
+
+
+def test_inside_a_closed_mirror_and_at_grazing_angles_every_pixel_is_finite(ctx):
+    inside = Scene(
+        camera=Camera(eye=(0.0, 0.0, 0.2), target=(0.3, 0.1, -1.0)),
+        objects=(
+            SceneObject(
+                shape="sphere", scale=(2.0, 2.0, 2.0), material=Material(model="mirror", kr="gold")
+            ),
+        ),
+        render=RenderSettings(width=48, height=36, reflections="traced", bounces=16),
+    )
+    p = prepare(inside)
+    assert p.traced.traced == (0,)  # seen from inside, a closed sphere sees itself
+    with Renderer(inside, context=ctx, float_output=True) as r:
+        img = r.render()[..., :3]
+    assert np.isfinite(img).all() and img.min() >= 0
+    # every pixel shows the inside; gold loses light at each bounce: dark, not black
+    assert 0 < img.mean() < 1.0
+    # a camera skimming the knot's surface: rays at grazing angles
+    sc = traced(small_default(64, 48), bounces=4, trace_samples=4)
+    graze = replace(sc, camera=Camera(eye=(1.05, 0.62 * 0.35, 1.2), target=(1.05, 0.0, -3.0)))
+    with Renderer(graze, context=ctx, float_output=True) as r:
+        img = r.render()
+    assert np.isfinite(img).all() and img.min() >= 0
+
+
+def test_accumulated_noise_falls_as_one_over_the_root_of_the_samples(ctx):
+    sc = traced(small_default(64, 48), bounces=1, trace_samples=1)
+    with Renderer(replace(sc, render=replace(sc.render, trace_samples=64, accumulate=16)),
+                  context=ctx, float_output=True) as r:  # fmt: skip
+        truth = r.render()[..., :3]
+        shown = r.aovs(("object",))["object"]
+    knot = interior(np.where(shown == 1, 1, -1))
+    rms = []
+    for acc in (1, 4, 16):
+        with Renderer(replace(sc, render=replace(sc.render, accumulate=acc)), context=ctx,
+                      float_output=True) as r:  # fmt: skip
+            img = r.render()[..., :3]
+        rms.append(float(np.sqrt(((img - truth)[knot] ** 2).mean())))
+    # 4x the samples: half the noise (the reference's own noise is 1/32 of one sample's)
+    for a, b in itertools.pairwise(rms):
+        assert 1.6 < a / b < 2.5, rms

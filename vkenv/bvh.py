@@ -1,0 +1,149 @@
+"""A bounding-volume hierarchy over triangles, for devices without ray queries: built on
+the host in numpy, walked by shaders/glsl/trace_bvh.glsl from storage buffers.
+
+The triangles are sorted along a Morton curve of their centroids and the tree halves
+each range of that order until a range holds `vkenv.trace.LEAF_TRIANGLES` or fewer: every
+level is a few array operations, so a million triangles build in seconds without a
+Python loop per node. Nodes are stored level by level; a node's two children are
+adjacent. Node record (two vec4s): (lo.xyz, first child or first leaf entry as uint bits),
+(hi.xyz, triangles in the leaf as uint bits; 0 for an inner node).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .trace import LEAF_TRIANGLES
+
+
+@dataclass(frozen=True)
+class Bvh:
+    """nodes : (N, 2, 4) float32 node records (the module docstring).
+    order : (T,) uint32: leaf entry k is triangle order[k].
+    depth : levels of the tree (the shader's traversal stack holds one per level)."""
+
+    nodes: np.ndarray
+    order: np.ndarray
+    depth: int
+
+
+def _morton(points: np.ndarray) -> np.ndarray:
+    """30-bit Morton codes of (T, 3) points in [0, 1]."""
+    q = np.clip((points * 1023.0).astype(np.int64), 0, 1023)
+
+    def spread(v: np.ndarray) -> np.ndarray:
+        v = (v | (v << 16)) & 0x030000FF
+        v = (v | (v << 8)) & 0x0300F00F
+        v = (v | (v << 4)) & 0x030C30C3
+        return (v | (v << 2)) & 0x09249249
+
+    return (spread(q[:, 0]) << 2) | (spread(q[:, 1]) << 1) | spread(q[:, 2])
+
+
+def _bits(values: np.ndarray) -> np.ndarray:
+    return values.astype(np.uint32).view(np.float32)
+
+
+def build_bvh(triangles: np.ndarray, leaf: int = LEAF_TRIANGLES) -> Bvh:
+    """The hierarchy over (T, 3, 3) triangle corners (world space)."""
+    t = len(triangles)
+    if t == 0:  # one empty leaf: its box contains nothing
+        node = np.array([[[np.inf] * 3 + [0.0], [-np.inf] * 3 + [0.0]]], np.float32)
+        return Bvh(node, np.zeros(1, np.uint32), 1)
+    lo = triangles.min(axis=1).astype(np.float64)
+    hi = triangles.max(axis=1).astype(np.float64)
+    centre = (lo + hi) / 2
+    span = np.maximum(centre.max(axis=0) - centre.min(axis=0), 1e-30)
+    order = np.argsort(_morton((centre - centre.min(axis=0)) / span), kind="stable")
+    lo, hi = lo[order], hi[order]
+    # level by level: each range [start, end) of the sorted triangles is a node
+    starts, ends = np.array([0]), np.array([t])
+    levels = []  # per level: (starts, ends, is_leaf)
+    while len(starts):
+        is_leaf = ends - starts <= leaf
+        levels.append((starts, ends, is_leaf))
+        s, e = starts[~is_leaf], ends[~is_leaf]
+        mid = (s + e) // 2
+        starts = np.stack([s, mid], axis=1).reshape(-1)
+        ends = np.stack([mid, e], axis=1).reshape(-1)
+    offsets = np.cumsum([0] + [len(s) for s, _, _ in levels])
+    n = int(offsets[-1])
+    nodes = np.zeros((n, 2, 4), np.float32)
+    box_lo = np.empty((n, 3))
+    box_hi = np.empty((n, 3))
+    # leaves: the min and max over their ranges (all leaves partition the sorted order)
+    leaf_ids = np.concatenate([offsets[k] + np.nonzero(f)[0] for k, (_, _, f) in enumerate(levels)])
+    leaf_starts = np.concatenate([s[f] for s, _, f in levels])
+    leaf_ends = np.concatenate([e[f] for _, e, f in levels])
+    by_start = np.argsort(leaf_starts)
+    cut = leaf_starts[by_start]
+    box_lo[leaf_ids[by_start]] = np.minimum.reduceat(lo, cut, axis=0)
+    box_hi[leaf_ids[by_start]] = np.maximum.reduceat(hi, cut, axis=0)
+    nodes[leaf_ids, 0, 3] = _bits(leaf_starts)
+    nodes[leaf_ids, 1, 3] = _bits(leaf_ends - leaf_starts)
+    # inner nodes, from the deepest level up: their children are the next level's pairs
+    for k in range(len(levels) - 2, -1, -1):
+        _, _, f = levels[k]
+        inner = offsets[k] + np.nonzero(~f)[0]
+        child = offsets[k + 1] + 2 * np.arange(len(inner))
+        box_lo[inner] = np.minimum(box_lo[child], box_lo[child + 1])
+        box_hi[inner] = np.maximum(box_hi[child], box_hi[child + 1])
+        nodes[inner, 0, 3] = _bits(child)
+        nodes[inner, 1, 3] = _bits(np.zeros(len(inner)))
+    nodes[:, 0, :3] = box_lo
+    nodes[:, 1, :3] = box_hi
+    return Bvh(nodes, order.astype(np.uint32), len(levels))
+
+
+@dataclass(frozen=True)
+class SceneBvh:
+    """The BVH of each hittable object, in one set of buffers (trace_bvh.glsl).
+
+    nodes : every object's nodes, concatenated (child and leaf references global).
+    leaves : the leaves' triangle numbers (global: `vkenv.trace.TraceScene.triangles`).
+    parts : (P + 1, 4) uint32: row 0 holds the count P; row 1 + k the k-th hittable
+        object's number and its root node (`NO_ROOT` for an analytic sphere).
+    depth : the deepest tree's levels.
+    """
+
+    nodes: np.ndarray
+    leaves: np.ndarray
+    parts: np.ndarray
+    depth: int
+
+
+NO_ROOT = 0xFFFFFFFF
+
+
+def scene_bvh(trace: Any, hittable: tuple[int, ...], leaf: int = LEAF_TRIANGLES) -> SceneBvh:
+    """One BVH a hittable object of ``trace`` (a `vkenv.trace.TraceScene`); analytic
+    spheres are parts without a tree."""
+    nodes, leaves, parts = [], [], []
+    n_nodes = n_leaves = depth = 0
+    for i in hittable:
+        if i in trace.spheres:
+            parts.append((i, NO_ROOT, 0, 0))
+            continue
+        first, count = trace.first[i], trace.count[i]
+        tree = build_bvh(trace.triangles[first : first + count, :3, :3], leaf)
+        n = tree.nodes.copy()
+        refs = n[:, 0, 3].view(np.uint32)
+        inner = n[:, 1, 3].view(np.uint32) == 0
+        refs += np.where(inner, n_nodes, n_leaves).astype(np.uint32)
+        nodes.append(n)
+        leaves.append(tree.order + np.uint32(first))
+        parts.append((i, n_nodes, 0, 0))
+        n_nodes += len(n)
+        n_leaves += len(tree.order)
+        depth = max(depth, tree.depth)
+    empty = np.zeros((0, 2, 4), np.float32)
+    table = np.array([(len(parts), 0, 0, 0), *parts], np.uint32)
+    return SceneBvh(
+        np.concatenate(nodes) if nodes else empty,
+        np.concatenate(leaves) if leaves else np.zeros(0, np.uint32),
+        table,
+        depth,
+    )

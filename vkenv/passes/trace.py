@@ -1,0 +1,166 @@
+"""The scene as traced rays see it (`vkenv.trace`): the triangle and object records in
+storage buffers, and what rays find their hits in — a BVH walked in the shader
+(shaders/glsl/trace_bvh.glsl), or acceleration structures for ray queries
+(trace_rq.glsl, `vkenv.gpu.accel`) — bound as set 1 of the graphics passes.
+
+Which traversal: ``render.traversal``; ``auto`` takes ray queries where the device has
+them (`traversal`), the one choice made with the device in hand, as the dynamic maps'
+way of drawing six faces is (`vkenv.passes.probe_build.face_drawing`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..trace import LEAF_TRIANGLES, NODE_VEC4, OBJECT_VEC4, TRIANGLE_VEC4, trace_bytes
+from .base import Item, Pass
+
+if TYPE_CHECKING:
+    from ..prepare import Prepared
+
+# set 1 of a traced pipeline, by traversal: binding, descriptor kind, stages
+TRACE_BINDINGS = {
+    "bvh": (
+        (0, "storage-buffer", ("frag",)),  # triangles
+        (1, "storage-buffer", ("frag",)),  # objects
+        (2, "storage-buffer", ("frag",)),  # BVH nodes
+        (3, "storage-buffer", ("frag",)),  # the leaves' triangle numbers
+        (4, "storage-buffer", ("frag",)),  # the parts: one an object that can be hit
+    ),
+    "ray-query": (
+        (0, "storage-buffer", ("frag",)),
+        (1, "storage-buffer", ("frag",)),
+        (2, "acceleration-structure", ("frag",)),  # the TLAS
+    ),
+}
+# the fragment stage's suffix by traversal (tools/compile_shaders.py VARIANTS)
+FRAGMENT_SUFFIX = {"bvh": "", "ray-query": ".rq"}
+
+
+def traversal(asked: str, ray_query: bool) -> str:
+    """The traversal for ``asked`` (render.traversal) on a device that has ray queries
+    or not; refuses ray-query where the device has none."""
+    from ..errors import GpuError
+
+    if asked == "ray-query" and not ray_query:
+        raise GpuError(
+            "render.traversal = ray-query: the device has no VK_KHR_ray_query "
+            "(Mesa 25's lavapipe has; bvh works on any device)"
+        )
+    if asked == "auto":
+        return "ray-query" if ray_query else "bvh"
+    return asked
+
+
+@dataclass
+class SceneRays:
+    """What the traced pipelines bind at set 1, and how they were made."""
+
+    traversal: str
+    set_layout: Any
+    descriptors: Any
+    triangles: int
+    build_ms: float  # the BVH's or the acceleration structures' build
+    objects: Any = None  # the object records' buffer (new materials write new ones)
+
+
+class TracePass(Pass):
+    """Upload the traced scene and build what its rays find hits in."""
+
+    name = "trace"
+    stage = "build"
+
+    def kept(self, prepared: Prepared) -> bool:
+        return prepared.trace is not None
+
+    def reads(self, prepared: Prepared) -> tuple[str, ...]:
+        return ()
+
+    def writes(self, prepared: Prepared) -> tuple[str, ...]:
+        return ("scene-rays",)
+
+    def items(self, prepared: Prepared) -> list[Item]:
+        t, r = prepared.traced, prepared.scene.render
+        if prepared.trace is None:
+            why = t.why or "render.reflections = maps: no ray is traced"
+            return [Item("traced reflections", False, why)]
+        n = prepared.trace.triangle_count
+        objects = len(prepared.scene.objects)
+        spheres = len(prepared.trace.spheres)
+        kinds = ("bvh", "ray-query") if r.traversal == "auto" else (r.traversal,)
+        need = max(trace_bytes(n, objects, k) for k in kinds)
+        how = {
+            "auto": "ray queries where the device has them (VK_KHR_ray_query), else a BVH "
+            "walked in the shader",
+            "bvh": "a BVH walked in the shader (render.traversal = bvh)",
+            "ray-query": "ray queries (render.traversal = ray-query)",
+        }[r.traversal]
+        return [
+            Item(
+                f"traced reflections: objects {', '.join(map(str, t.traced))}",
+                True,
+                f"{t.why}; {r.bounces} bounce(s), up to {r.trace_samples} ray(s) a pixel"
+                + (f", {r.accumulate} passes averaged" if r.accumulate > 1 else ""),
+            ),
+            Item(
+                f"scene for rays: {n} triangles, {spheres} analytic sphere(s)",
+                True,
+                f"what the rays can hit: objects {', '.join(map(str, t.hittable))}; {how}",
+                need,
+            ),
+        ]
+
+    def build(self, frame: Any) -> None:
+        import time
+
+        from ..gpu.commands import upload_buffer
+        from ..gpu.pipelines import DescriptorSet, DescriptorSetLayout
+
+        prepared, ctx = frame.prepared, frame.ctx
+        trace = prepared.trace
+        kind = traversal(prepared.scene.render.traversal, ctx.info.ray_query)
+        layout = frame.own(DescriptorSetLayout(ctx, "trace-set", TRACE_BINDINGS[kind]))
+        d = frame.own(DescriptorSet(ctx, "trace-descriptors", layout))
+
+        def storage(binding: int, label: str, data: np.ndarray) -> Any:
+            raw = np.ascontiguousarray(data).tobytes() or bytes(16)
+            buf = frame.own(upload_buffer(ctx, label, raw, ("storage",)))
+            d.write_uniform(binding, buf, len(raw), "storage-buffer")
+            return buf
+
+        tris = trace.triangles if len(trace.triangles) else np.zeros((1, TRIANGLE_VEC4, 4))
+        storage(0, "trace-triangles", tris.astype(np.float32))
+        records = storage(1, "trace-objects", trace.objects.reshape(-1, OBJECT_VEC4, 4))
+        t0 = time.perf_counter()
+        if kind == "bvh":
+            from ..bvh import scene_bvh
+
+            bvh = scene_bvh(trace, prepared.traced.hittable, LEAF_TRIANGLES)
+            storage(2, "trace-bvh-nodes", bvh.nodes.reshape(-1, NODE_VEC4, 4))
+            storage(3, "trace-bvh-leaves", bvh.leaves)
+            storage(4, "trace-parts", bvh.parts)
+        else:
+            from ..gpu.accel import SceneStructure
+
+            structure = frame.own(SceneStructure(ctx, prepared))
+            d.write_acceleration_structure(2, structure.tlas)
+        build_ms = (time.perf_counter() - t0) * 1e3
+        frame.res["scene-rays"] = SceneRays(
+            kind, layout, d, trace.triangle_count, build_ms, records
+        )
+
+    def update(self, frame: Any) -> None:
+        """New materials: the object records hold Kr and roughness, so they are written
+        again (the geometry is the same: `Renderer.set_materials` keeps the shapes)."""
+        from ..gpu.commands import upload_buffer
+
+        rays = frame.res["scene-rays"]
+        raw = np.ascontiguousarray(frame.prepared.trace.objects).tobytes()
+        buf = frame.own(upload_buffer(frame.ctx, "trace-objects", raw, ("storage",)))
+        rays.descriptors.write_uniform(1, buf, len(raw), "storage-buffer")
+        frame.ctx.wait_idle()  # no recorded frame reads the old records any more
+        frame.drop(rays.objects)
+        rays.objects = buf

@@ -1,0 +1,262 @@
+"""Traced reflections, the host side: which objects trace their reflected rays through the
+scene (`render.reflections = "traced"`), what those rays can hit, and the scene as the
+shaders read it (shaders/glsl/trace.glsl): every hittable triangle in world space with its
+vertex normals, and each object's material and transforms.
+
+An object traces where a cube map is wrong for it: where it can see another object, or
+itself. A lone object that is convex and seen from outside cannot (a sphere, a cube): it
+reads the environment as today, and a scene of such objects builds no ray structure at
+all. What can be hit:
+every other object of a traced one, and a traced object itself where it is not convex.
+Diagnostic models (no truth: `MaterialModel.truth`) neither trace nor are hit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import Mesh
+from .scene import Scene
+
+# A mesh is convex when no neighbouring corner lies in front of a face's plane by more than
+# this share of the mesh's size (flat tessellations wobble by rounding); vertices closer
+# than WELD of it are one.
+CONVEXITY_SLACK = 1e-5
+WELD = 1e-6
+
+# The shaders' records (std430 vec4s): a triangle is 6 (three corners, w of the first
+# the object's number; three vertex normals), an object 8 (Kr and the GGX alpha; flags;
+# world_from_object rows; object_from_world rows), a BVH node 2.
+TRIANGLE_VEC4 = 6
+OBJECT_VEC4 = 8
+NODE_VEC4 = 2
+# Leaves of the BVH hold at most this many triangles.
+LEAF_TRIANGLES = 4
+# flags of an object record (x of its second vec4)
+FLAG_SPHERE = 1  # ray-cast as the unit sphere in object space (render.spheres = analytic)
+FLAG_CONVEX = 2  # cannot be hit by its own rays
+
+
+def convex(mesh: Mesh) -> bool:
+    """The mesh bounds one convex solid: welded at equal positions it is closed (each edge
+    shared by two faces), one piece with the topology of a sphere (V - E + F = 2), and
+    convex at every edge (each face's neighbour bends away from it, within
+    `CONVEXITY_SLACK` of the mesh's size): a closed, connected surface convex at every
+    edge bounds a convex solid. Anything else counts as able to see itself."""
+    raw = mesh.positions.astype(np.float64)
+    size = max(float(np.ptp(raw, axis=0).max()), 1e-30) if len(raw) else 1.0
+    # welded on a grid of a millionth of the size: a seam's two copies of a vertex meet
+    _, first, inverse = np.unique(
+        np.round(raw / (size * WELD)), axis=0, return_index=True, return_inverse=True
+    )
+    pos = raw[first]
+    tri = inverse.reshape(-1)[mesh.indices.astype(np.int64)]
+    tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 0] != tri[:, 2])]
+    if len(tri) == 0:
+        return False
+    # each directed edge (a -> b) of a face, with the face and the corner opposite it
+    a = tri.reshape(-1)
+    b = np.roll(tri, -1, axis=1).reshape(-1)
+    opposite = np.roll(tri, -2, axis=1).reshape(-1)
+    face = np.repeat(np.arange(len(tri)), 3)
+    key = np.minimum(a, b) * len(pos) + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    key, face, opposite = key[order], face[order], opposite[order]
+    edges, counts = np.unique(key, return_counts=True)
+    if (counts != 2).any() or len(pos) - len(edges) + len(tri) != 2:
+        return False
+    p = pos[tri]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    # face A of each edge against the corner of face B opposite the edge, and back
+    fa, fb = face[0::2], face[1::2]
+    oa, ob = opposite[0::2], opposite[1::2]
+    slack = CONVEXITY_SLACK * size
+    length = np.maximum(np.linalg.norm(n, axis=1), 1e-300)
+    ahead_b = np.einsum("ek,ek->e", pos[ob] - p[fa, 0], n[fa]) / length[fa]
+    ahead_a = np.einsum("ek,ek->e", pos[oa] - p[fb, 0], n[fb]) / length[fb]
+    return bool((ahead_b <= slack).all() and (ahead_a <= slack).all())
+
+
+@dataclass(frozen=True)
+class TracedObjects:
+    """traced : the objects whose reflections are traced.
+    hittable : the objects their rays can hit.
+    convex : per scene object, whether its rays cannot meet itself (convex, and seen
+        only from outside).
+    why : the plan's reason, in words."""
+
+    traced: tuple[int, ...]
+    hittable: tuple[int, ...]
+    convex: tuple[bool, ...]
+    why: str
+
+
+def world_bounds(mesh: Mesh, model: np.ndarray, analytic: bool) -> np.ndarray:
+    """(2, 3) lowest and highest corner of the object in the world (an analytic sphere:
+    the box around its unit sphere, placed)."""
+    p = (
+        np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], np.float64)
+        if analytic
+        else mesh.positions.astype(np.float64)
+    )
+    w = p @ model[:3, :3].T + model[:3, 3]
+    return np.stack([w.min(axis=0), w.max(axis=0)])
+
+
+def seen_from_outside(scene: Scene, bounds: Sequence[np.ndarray], i: int) -> bool:
+    """Nothing can see object ``i`` from inside: the eye lies outside its box and no
+    other object's box meets it (inside a convex mirror, its rays meet it again)."""
+    lo, hi = bounds[i]
+    eye = np.asarray(scene.camera.eye, np.float64)
+    if (eye >= lo).all() and (eye <= hi).all():
+        return False
+    return not any(
+        (b[0] <= hi).all() and (b[1] >= lo).all() for j, b in enumerate(bounds) if j != i
+    )
+
+
+def traced_objects(
+    scene: Scene,
+    meshes: Sequence[Mesh],
+    analytic: Sequence[bool],
+    models: Sequence[np.ndarray],
+) -> TracedObjects:
+    """Which objects trace and what can be hit (module docstring); ``meshes``,
+    ``analytic`` and ``models``: each object's mesh, whether it is ray-cast as a sphere,
+    its model matrix. A convex object cannot see itself only while it is seen from
+    outside (`seen_from_outside`)."""
+    r = scene.render
+    if r.reflections != "traced":
+        return TracedObjects((), (), (), "render.reflections = maps: no ray is traced")
+    if r.color == "lecture":
+        why = "render.color = lecture: its UNORM mode reads the environment only"
+        return TracedObjects((), (), (), why)
+    objs = scene.objects
+    real = [i for i, o in enumerate(objs) if o.material.spec.truth is not None]
+    shapes: dict[int, bool] = {}  # by mesh: objects that share one are tested once
+    for i, mesh in enumerate(meshes):
+        if not analytic[i] and id(mesh) not in shapes:
+            shapes[id(mesh)] = convex(mesh)
+    # an analytic sphere (an ellipsoid under uneven scale) is convex
+    bounds = [world_bounds(m, models[i], analytic[i]) for i, m in enumerate(meshes)]
+    flags = [
+        (analytic[i] or shapes[id(m)]) and seen_from_outside(scene, bounds, i)
+        for i, m in enumerate(meshes)
+    ]
+    traced = tuple(i for i in real if len(real) > 1 or not flags[i])
+    if not traced:
+        why = (
+            "no object can see another or itself (one convex object)"
+            if real
+            else "no object's material has a truth to trace (diagnostics)"
+        )
+        return TracedObjects((), (), tuple(flags), why)
+    hit = {j for i in traced for j in real if j != i}
+    hit |= {i for i in traced if not flags[i]}
+    selfish = [i for i in traced if not flags[i]]
+    why = f"{len(traced)} object(s) see another or themselves"
+    if selfish:
+        why += f" (objects {', '.join(map(str, selfish))} can see themselves)"
+    return TracedObjects(traced, tuple(sorted(hit)), tuple(flags), why)
+
+
+def ray_masks(objects: TracedObjects) -> list[int]:
+    """Each object's instance mask (bits 0-7) and its rays' cull mask (bits 8-15), for ray
+    queries: the first eight convex objects that can be hit get a bit of their own, which
+    their own rays leave out (they cannot meet themselves); every other object has all
+    eight bits, so no ray leaves it out."""
+    own = [i for i in objects.hittable if objects.convex[i]][:8]
+    out = []
+    for i in range(len(objects.convex)):
+        instance = 1 << own.index(i) if i in own else 0xFF
+        rays = 0xFF & ~instance if i in own else 0xFF
+        out.append(instance | rays << 8)
+    return out
+
+
+@dataclass(frozen=True)
+class TraceScene:
+    """The scene as the traced shaders read it (shaders/glsl/trace.glsl).
+
+    triangles : (T, 6, 4) float32, world space: corners (w of the first: the object's
+        number, as float bits), then vertex normals.
+    objects : (O, 8, 4) float32: (Kr, alpha); (flags, first triangle, triangles, masks:
+        `ray_masks`) as uint bits; world_from_object's three rows, object_from_world's.
+    spheres : the objects ray-cast as spheres among the hittable ones.
+    first, count : each object's first triangle in ``triangles`` and how many (0 for a
+        sphere and for an object nothing hits).
+    """
+
+    triangles: np.ndarray
+    objects: np.ndarray
+    spheres: tuple[int, ...]
+    first: tuple[int, ...]
+    count: tuple[int, ...]
+
+    @property
+    def triangle_count(self) -> int:
+        return len(self.triangles)
+
+
+def _rows(m: np.ndarray) -> np.ndarray:
+    return m[:3, :4].astype(np.float32)
+
+
+def trace_scene(
+    scene: Scene,
+    models: Sequence[np.ndarray],
+    meshes: Sequence[Mesh],
+    analytic: Sequence[bool],
+    objects: TracedObjects,
+) -> TraceScene:
+    """The hittable objects' triangles in world space and every object's record."""
+    tris, first, count, spheres = [], [], [], []
+    total = 0
+    records = np.zeros((len(scene.objects), OBJECT_VEC4, 4), np.float32)
+    masks = ray_masks(objects)
+    for i, o in enumerate(scene.objects):
+        m = o.material
+        truth = m.spec.truth
+        rough = float(truth(m)) if truth is not None else 0.0
+        model = np.asarray(models[i], np.float64)
+        records[i, 0] = (*m.kr, rough * rough)
+        flags = (FLAG_SPHERE if analytic[i] else 0) | (FLAG_CONVEX if objects.convex[i] else 0)
+        records[i, 2:5] = _rows(model)
+        records[i, 5:8] = _rows(np.linalg.inv(model))
+        first.append(total)
+        n_tri = 0 if i not in objects.hittable or analytic[i] else len(meshes[i].indices)
+        head = np.array([flags, total, n_tri, masks[i]], np.uint32)
+        records[i, 1] = head.view(np.float32)
+        if n_tri == 0:
+            count.append(0)
+            if i in objects.hittable:
+                spheres.append(i)
+            continue
+        mesh = meshes[i]
+        idx = mesh.indices.astype(np.int64)
+        p = mesh.positions.astype(np.float64) @ model[:3, :3].T + model[:3, 3]
+        normal_matrix = np.linalg.inv(model[:3, :3]).T
+        n = mesh.normals.astype(np.float64) @ normal_matrix.T
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+        t = np.zeros((len(idx), TRIANGLE_VEC4, 4), np.float32)
+        t[:, 0:3, :3] = p[idx]
+        t[:, 3:6, :3] = n[idx]
+        t[:, 0, 3] = np.array([i], np.uint32).view(np.float32)[0]
+        tris.append(t)
+        count.append(len(idx))
+        total += len(idx)
+    triangles = np.concatenate(tris) if tris else np.zeros((0, TRIANGLE_VEC4, 4), np.float32)
+    return TraceScene(triangles, records, tuple(spheres), tuple(first), tuple(count))
+
+
+def trace_bytes(triangles: int, objects: int, traversal: str) -> int:
+    """Device bytes of the traced scene: the triangle records and objects, and the BVH
+    (``bvh``) or the acceleration structures (about 104 bytes a triangle on lavapipe)."""
+    base = 16 * (TRIANGLE_VEC4 * max(triangles, 1) + OBJECT_VEC4 * max(objects, 1)) + 16 * 64
+    if traversal == "bvh":
+        nodes = 2 * max(1, -(-triangles // LEAF_TRIANGLES))
+        return base + 16 * NODE_VEC4 * nodes + 4 * max(triangles, 1)
+    return base + 104 * max(triangles, 1) + 4096
