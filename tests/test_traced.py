@@ -375,3 +375,41 @@ def test_accumulated_noise_falls_as_one_over_the_root_of_the_samples(ctx):
     # 4x the samples: half the noise (the reference's own noise is 1/32 of one sample's)
     for a, b in itertools.pairwise(rms):
         assert 1.6 < a / b < 2.5, rms
+
+
+def test_without_ray_queries_auto_takes_the_bvh(monkeypatch):
+    """VKENV_RAY_QUERY=0 hides ray queries (as on lavapipe 22.3 and many GPUs): auto then
+    walks the BVH, and the picture is the ray queries' within their agreement."""
+    from vkenv.gpu import Context
+
+    sc = traced(small_default(), bounces=2)
+    monkeypatch.setenv("VKENV_RAY_QUERY", "0")
+    with Context(validation=True) as own:
+        assert not own.info.ray_query
+        with Renderer(sc, context=own, float_output=True) as r:
+            assert r.info.traversal == "bvh"
+            bvh = r.render()[..., :3]
+        assert not own.messages, own.messages
+    monkeypatch.delenv("VKENV_RAY_QUERY")
+    with Context(validation=True) as own:
+        if not own.info.ray_query:
+            pytest.skip("the device has no ray queries (VK_KHR_ray_query)")
+        with Renderer(sc, context=own, float_output=True) as r:
+            assert r.info.traversal == "ray-query"
+            rq = r.render()[..., :3]
+        assert not own.messages, own.messages
+    assert np.abs(bvh - rq).mean() < 1e-3
+
+
+def test_new_materials_trace_with_the_new_records(ctx):
+    """set_materials on a traced scene: the hit objects' records (Kr, roughness) are the
+    new ones, as a renderer made for them draws."""
+    sc = traced(small_default(), bounces=2)
+    objs = sc.objects
+    copper = (objs[0], replace(objs[1], material=Material(model="mirror", kr="copper")))
+    with Renderer(sc, context=ctx) as r:
+        r.set_materials([o.material for o in copper])
+        changed = r.render()
+    with Renderer(replace(sc, objects=copper), context=ctx) as r:
+        fresh = r.render()
+    assert np.array_equal(changed, fresh)

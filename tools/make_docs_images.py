@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Render the pictures in docs/: the default scene, the seam comparison, the LOD row, the
-metals, the room with and without box projection.
+metals, the room with and without box projection, dynamic maps and traced reflections
+beside the path tracer.
 
 .venv/bin/python tools/make_docs_images.py
 """
@@ -105,6 +106,18 @@ def main() -> int:
 
     row.append(to_srgb8(path_trace(small, samples=256, max_depth=16))[..., :3])
     write_png(DOCS / "bounces.png", np.concatenate(row, axis=1))
+    # Traced reflections: the environment alone, dynamic maps (2 rounds), traced (4
+    # bounces, 64 paths x 4 passes) and the path tracer, side by side (the README's figures
+    # under each are docs/scene-default.md's)
+    traced = replace(
+        small,
+        render=replace(
+            small.render, reflections="traced", bounces=4, trace_samples=64, accumulate=4
+        ),
+    )
+    with Renderer(traced) as r:
+        side = [row[0], row[2], r.render()[..., :3], row[3]]
+    write_png(DOCS / "traced.png", np.concatenate(side, axis=1))
     mirrors = load_scene(ROOT / "assets" / "scenes" / "facing-mirrors.toml")
     row = []
     for bounces in (0, 1, 2, 3):
@@ -115,7 +128,7 @@ def main() -> int:
     write_png(DOCS / "analytic.png", analytic_rim())
     print(
         "wrote docs/default.png, default-hdr.png, lod-row.png, seams.png, metals.png, room.png, "
-        "bounces.png, facing-mirrors.png, analytic.png"
+        "bounces.png, traced.png, facing-mirrors.png, analytic.png"
     )
     return 0
 
