@@ -116,6 +116,12 @@ void main() {
         s.ng = dot(fg, fg) > 0.0 ? normalize(mat3(camera.inv_view) * fg) : s.n;
 #endif
         vec3 v = -normalize(mat3(camera.inv_view) * position);
+        // a helper invocation (a lane run only for its neighbours' derivatives, taken
+        // above) traces nothing: its colour is never stored
+        if (gl_HelperInvocation) {
+            out_colour = vec4(0.0);
+            return;
+        }
         vec3 light = traced_light(s, v, uvec2(gl_FragCoord.xy), uint(frame.exposure.y),
                                   length(position));
         out_colour = vec4(tonemap(light), 1.0);

@@ -45,8 +45,9 @@ class Approximation:
 
 def _traced_rows(box: bool) -> tuple[Approximation, ...]:
     """Traced reflections: 1, 2, 4 rays in turn at one path a pixel, then 4 bounces with
-    4, 16, 64 paths, and 64 paths x 4 passes accumulated (as many as the truth's 256)."""
-    rows = [(1, 1, 1), (2, 1, 1), (4, 1, 1), (4, 4, 1), (4, 16, 1), (4, 64, 1), (4, 64, 4)]
+    4, 16, 64 paths, and 64 paths x 16 passes accumulated (1024 paths, each pass at its
+    own point of the pixel: the box filter of the path tracer's film)."""
+    rows = [(1, 1, 1), (2, 1, 1), (4, 1, 1), (4, 4, 1), (4, 16, 1), (4, 64, 1), (4, 64, 16)]
     out = []
     for bounces, samples, passes in rows:
         name = f"traced, {bounces} bounce{'s' if bounces > 1 else ''}, {samples} sample"
@@ -156,7 +157,8 @@ def relative_error(image: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> fl
     return float(np.abs(image[mask] - truth[mask]).sum() / max(truth[mask].sum(), 1e-30))
 
 
-# a row's first frame slower than this is timed once more, not ``frames`` times
+# a row whose first frame is slower than this is timed by that frame alone (its shader
+# compilation is a small share of it), not by ``frames`` more
 SLOW_FRAME_MS = 1000.0
 TRUTH_NOISE = "path tracer again, another seed (its own noise)"
 
@@ -187,11 +189,12 @@ def _render_row(base: Scene, a: Approximation, frames: int, context: Any) -> tup
     s = replace(s, render=replace(s.render, **settings))
     with Renderer(s, context=context, float_output=True) as r:
         img = r.render()[..., :3]
-        first = r.times.total_ms
-        times = []
-        for _ in range(frames if first < SLOW_FRAME_MS else 1):
-            r.render()
-            times.append(r.times.total_ms)
+        times = [r.times.total_ms]
+        if times[0] < SLOW_FRAME_MS:
+            times = []
+            for _ in range(frames):
+                r.render()
+                times.append(r.times.total_ms)
     return img, statistics.median(times)
 
 

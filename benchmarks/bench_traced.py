@@ -1,0 +1,136 @@
+#!/usr/bin/env python3
+"""What traced reflections cost (docs/traced.md):
+
+1. the default scene traced (1 bounce, 1 path a pixel) against its environment-only
+   frame, by each traversal, frames interleaved (A, B, A, B ...) so each pair's ratio
+   comes from one moment of the machine's load;
+2. rays a second and the structures' build times as triangles grow (16 k to 1 M): a
+   mirror torus that sees itself, traced at one bounce (a mirror: one ray a covered
+   pixel), its frame less its environment-only frame.
+
+    .venv/bin/python benchmarks/bench_traced.py [--pairs 9] [--size 320x240]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from vkenv import Renderer, default_scene  # noqa: E402
+from vkenv.gpu import Context  # noqa: E402
+from vkenv.materials import Material  # noqa: E402
+from vkenv.scene import Camera, RenderSettings, Scene, SceneObject  # noqa: E402
+
+
+def pairs(ctx, a: Scene, b: Scene, n: int) -> tuple[list[float], list[float]]:
+    """``n`` interleaved frame times (ms) of two renderers built side by side."""
+    with Renderer(a, context=ctx) as ra, Renderer(b, context=ctx) as rb:
+        ra.render()
+        rb.render()
+        ta, tb = [], []
+        for _ in range(n):
+            ra.render()
+            ta.append(ra.times.total_ms)
+            rb.render()
+            tb.append(rb.times.total_ms)
+    return ta, tb
+
+
+def ratio_rows(ctx, n: int, size: tuple[int, int] | None) -> None:
+    sc = default_scene()
+    if size:
+        sc = replace(sc, render=replace(sc.render, width=size[0], height=size[1]))
+    r = sc.render
+    print(f"default scene {r.width}x{r.height}, {r.samples}x MSAA, {n} pairs")
+    print(
+        "| traced | environment only (median, min) | traced (median, min) | ratio (median, min) |"
+    )
+    print("|---|---|---|---|")
+    kinds = ("ray-query", "bvh") if ctx.info.ray_query else ("bvh",)
+    for kind in kinds:
+        for bounces, samples in ((1, 1), (2, 1), (1, 4)):
+            t = replace(sc, render=replace(r, reflections="traced", bounces=bounces,
+                                           trace_samples=samples, traversal=kind))  # fmt: skip
+            ta, tb = pairs(ctx, sc, t, n)
+            q = [b / a for a, b in zip(ta, tb, strict=True)]
+            print(
+                f"| {kind}, {bounces} bounce(s), {samples} path(s) | "
+                f"{statistics.median(ta):.1f}, {min(ta):.1f} ms | "
+                f"{statistics.median(tb):.1f}, {min(tb):.1f} ms | "
+                f"{statistics.median(q):.2f}, {min(q):.2f} |"
+            )
+
+
+def torus(segments: int, **render) -> Scene:
+    return Scene(
+        camera=Camera(eye=(0.0, 1.6, 2.6), target=(0.0, 0.0, 0.0)),
+        objects=(
+            SceneObject(
+                shape="torus",
+                segments=segments,
+                rotation=(20.0, 0.0, 0.0),
+                material=Material(model="mirror", kr="silver"),
+            ),
+        ),  # fmt: skip
+        render=RenderSettings(width=320, height=240, **render),
+    )
+
+
+def growth_rows(ctx, n: int) -> None:
+    print(f"\nmirror torus 320x240, 1 bounce, {n} frames each (medians)")
+    print("| triangles | traversal | build ms | frame ms | env-only ms | rays | rays a second |")
+    print("|---|---|---|---|---|---|---|")
+    kinds = ("ray-query", "bvh") if ctx.info.ray_query else ("bvh",)
+    for segments in (128, 320, 1024):
+        plain = torus(segments)
+        with Renderer(plain, context=ctx, float_output=True) as r:
+            shown = int((r.aovs(("object",))["object"] >= 0).sum())
+        with Renderer(plain, context=ctx) as r:
+            r.render()
+            env = statistics.median(_times(r, n))
+        for kind in kinds:
+            t = torus(segments, reflections="traced", bounces=1, traversal=kind)
+            with Renderer(t, context=ctx) as r:
+                built = r.info.trace_build_ms
+                tris = r.prepared.trace.triangle_count
+                r.render()
+                ms = statistics.median(_times(r, n))
+            rate = shown / max(ms - env, 1e-3) * 1e3
+            print(
+                f"| {tris} | {kind} | {built:.1f} | {ms:.1f} | {env:.1f} | {shown} | "
+                f"{rate / 1e6:.2f} M |"
+            )
+
+
+def _times(r: Renderer, n: int) -> list[float]:
+    out = []
+    for _ in range(n):
+        r.render()
+        out.append(r.times.total_ms)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--pairs", type=int, default=9)
+    ap.add_argument("--only", choices=("ratio", "growth"), help="one of the two tables")
+    ap.add_argument("--size", help="WxH of the default scene (default: the scene's 640x480)")
+    ap.add_argument("--device")
+    args = ap.parse_args()
+    size = tuple(int(v) for v in args.size.split("x")) if args.size else None
+    with Context(args.device) as ctx:
+        print(f"{ctx.info.name}, {ctx.info.driver}")
+        if args.only != "growth":
+            ratio_rows(ctx, args.pairs, size)
+        if args.only != "ratio":
+            growth_rows(ctx, max(3, args.pairs // 3))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
