@@ -21,10 +21,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from vkenv import Renderer, default_scene  # noqa: E402
-from vkenv.gpu import Context  # noqa: E402
-from vkenv.materials import Material  # noqa: E402
-from vkenv.scene import Camera, RenderSettings, Scene, SceneObject  # noqa: E402
+from vkenv import Renderer, default_scene
+from vkenv.gpu import Context
+from vkenv.materials import Material
+from vkenv.scene import Camera, RenderSettings, Scene, SceneObject
 
 
 def pairs(ctx, a: Scene, b: Scene, n: int) -> tuple[list[float], list[float]]:
@@ -76,7 +76,7 @@ def torus(segments: int, **render) -> Scene:
                 rotation=(20.0, 0.0, 0.0),
                 material=Material(model="mirror", kr="silver"),
             ),
-        ),  # fmt: skip
+        ),
         render=RenderSettings(width=320, height=240, **render),
     )
 
