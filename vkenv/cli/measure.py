@@ -263,8 +263,9 @@ def cmd_scene_accuracy(args: argparse.Namespace) -> int:
         "of |vkenv - truth| over the sum of the truth, on the pixels each column names (what "
         "each pixel's reflected ray meets first, traced through the scene's meshes). Frame "
         f"times: median of {args.frames} on {ctx.info.name} (the first frame alone where it "
-        "takes over a second). The first row is a second path-traced truth with another seed against "
-        "the first: the truth's own noise, below which no row's error can be measured."
+        "takes over a second). The first row is a second path-traced truth with another "
+        "seed against the first: the truth's own noise, below which no row's error can be "
+        "measured."
         f"\n\n{scene_table(rows, m)}\n"
         f"![error against frame time]({outs['png'].name})\n"
     )
