@@ -197,6 +197,16 @@ MEMORY_CASES = {
         {},
         {"bounces": 1, "probe_size": 8, "spheres": "analytic", "samples": 4},
     ),
+    "traced, BVH": (
+        [{"shape": "knot", "segments": 64}, {"position": [2.5, 0, 0]}],
+        {},
+        {"reflections": "traced", "bounces": 2, "traversal": "bvh"},
+    ),
+    "traced, BVH, analytic sphere alone but seen from inside": (
+        [{"scale": 5.0}],
+        {},
+        {"reflections": "traced", "bounces": 2, "traversal": "bvh", "spheres": "analytic"},
+    ),
     "dynamic prefiltered maps, 2 rounds, sun": (
         [{"material": {"model": "prefiltered", "roughness": 0.4}}, {"position": [2.5, 0, 0]}],
         {"source": "sky-hdr", "prefilter": "sun", "prefilter_samples": 16},
@@ -323,3 +333,19 @@ def test_the_plan_says_how_many_lights_the_split_makes(ctx):
         split = r.prefiltered.sun_split
     assert f"here {split.describe()}" in item.why, (item.why, split.describe())
     assert split.left > 0 and "larger bright areas left" in item.why
+
+
+@pytest.mark.parametrize("spheres", ["mesh", "analytic"])
+def test_planned_acceleration_structures_are_within_a_few_percent(ctx, spheres):
+    """Ray queries' structures are the driver's size (the plan estimates them per
+    triangle and instance): the plan holds the whole within 3% of what is held."""
+    if not ctx.info.ray_query:
+        pytest.skip("the device has no ray queries (VK_KHR_ray_query)")
+    objs = [{"shape": "knot", "segments": 128}, {"position": [2.5, 0, 0]}]
+    render = {"reflections": "traced", "bounces": 1, "traversal": "ray-query", "spheres": spheres}
+    sc = scene(objs, {}, render)
+    before = ctx.content_bytes()
+    with Renderer(sc, context=ctx) as r:
+        held = ctx.content_bytes() - before
+        assert r.info.traversal == "ray-query"
+        assert abs(held - r.plan.memory) <= 0.03 * r.plan.memory, (held, r.plan.memory)

@@ -95,7 +95,7 @@ def test_the_plan_traces_only_objects_that_can_see_another_or_themselves():
     assert [o.technique for o in lone.objects] == ["environment"]
     knot = prepare(one("knot"))
     assert knot.traced.traced == (0,) and knot.traced.hittable == (0,)
-    assert "can see themselves" in knot.traced.why
+    assert "object 0 can see itself" in knot.traced.why
     both = prepare(traced(default_scene()))
     assert both.traced.traced == (0, 1) and both.traced.hittable == (0, 1)
     assert [o.technique for o in both.objects] == ["traced", "traced"]

@@ -30,6 +30,19 @@ class Bvh:
     depth: int
 
 
+def node_count(triangles: int, leaf: int = LEAF_TRIANGLES) -> int:
+    """The nodes `build_bvh` makes over ``triangles`` (the same halving, counted only:
+    what the plan reserves)."""
+    if triangles == 0:
+        return 1
+    total, sizes = 0, np.array([triangles])
+    while len(sizes):
+        total += len(sizes)
+        inner = sizes[sizes > leaf]
+        sizes = np.concatenate([inner // 2, inner - inner // 2])
+    return int(total)
+
+
 def _morton(points: np.ndarray) -> np.ndarray:
     """30-bit Morton codes of (T, 3) points in [0, 1]."""
     q = np.clip((points * 1023.0).astype(np.int64), 0, 1023)

@@ -35,6 +35,11 @@ OBJECT_VEC4 = 8
 NODE_VEC4 = 2
 # Leaves of the BVH hold at most this many triangles.
 LEAF_TRIANGLES = 4
+# What lavapipe 25.0's acceleration structures take (measured: VkAccelerationStructureBuildSizes
+# of the shipped meshes): per triangle of a bottom level, per instance of the top level
+# (with a bottom level's own header).
+ACCEL_BYTES_PER_TRIANGLE = 122
+ACCEL_BYTES_PER_INSTANCE = 256
 # flags of an object record (x of its second vec4)
 FLAG_SPHERE = 1  # ray-cast as the unit sphere in object space (render.spheres = analytic)
 FLAG_CONVEX = 2  # cannot be hit by its own rays
@@ -159,7 +164,12 @@ def traced_objects(
     selfish = [i for i in traced if not flags[i]]
     why = f"{len(traced)} object(s) see another or themselves"
     if selfish:
-        why += f" (objects {', '.join(map(str, selfish))} can see themselves)"
+        names = ", ".join(map(str, selfish))
+        why += (
+            f" (object {names} can see itself)"
+            if len(selfish) == 1
+            else (f" (objects {names} can see themselves)")
+        )
     return TracedObjects(traced, tuple(sorted(hit)), tuple(flags), why)
 
 
@@ -252,11 +262,23 @@ def trace_scene(
     return TraceScene(triangles, records, tuple(spheres), tuple(first), tuple(count))
 
 
-def trace_bytes(triangles: int, objects: int, traversal: str) -> int:
-    """Device bytes of the traced scene: the triangle records and objects, and the BVH
-    (``bvh``) or the acceleration structures (about 104 bytes a triangle on lavapipe)."""
-    base = 16 * (TRIANGLE_VEC4 * max(triangles, 1) + OBJECT_VEC4 * max(objects, 1)) + 16 * 64
+def trace_bytes(trace: TraceScene, hittable: Sequence[int], traversal: str) -> int:
+    """Device bytes the traced scene holds: the triangle and object records, and the BVH
+    (``bvh``: exact) or the acceleration structures (``ray-query``: the driver's sizes,
+    estimated at `ACCEL_BYTES_PER_TRIANGLE` and `ACCEL_BYTES_PER_INSTANCE`)."""
+    from .bvh import node_count
+
+    records = 16 * (TRIANGLE_VEC4 * max(trace.triangle_count, 1) + OBJECT_VEC4 * len(trace.objects))
+    meshes = [i for i in hittable if i not in trace.spheres]
     if traversal == "bvh":
-        nodes = 2 * max(1, -(-triangles // LEAF_TRIANGLES))
-        return base + 16 * NODE_VEC4 * nodes + 4 * max(triangles, 1)
-    return base + 104 * max(triangles, 1) + 4096
+        nodes = sum(node_count(trace.count[i], LEAF_TRIANGLES) for i in meshes)
+        leaves = 4 * sum(trace.count[i] for i in meshes)
+        # each buffer holds at least 16 bytes (none is empty)
+        return (
+            records + max(16, 16 * NODE_VEC4 * nodes) + max(16, leaves) + 16 * (len(hittable) + 1)
+        )
+    return (
+        records
+        + ACCEL_BYTES_PER_TRIANGLE * trace.triangle_count
+        + ACCEL_BYTES_PER_INSTANCE * (len(hittable) + 1)
+    )

@@ -3,7 +3,8 @@ queries (shaders/glsl/trace_rq.glsl): a bottom-level structure a mesh that can b
 (object space, opaque triangles, shared by the objects that draw it), one of the unit
 sphere's box for analytic spheres (its hits are the shader's), and a top-level structure
 of the hittable objects, each instance placed by its model matrix with its object number
-as custom index. Built once, on the device, in one submission.
+as custom index. Built once, on the device, in one submission; the builds' inputs and
+scratch are freed once it is done.
 
 Traps of the bindings met here: the address calls' wrappers return their input, so the
 addresses come from the C functions; the size query gets a struct of ours with its sType;
@@ -106,7 +107,7 @@ class _Build:
             AccelerationStructure(ctx, label, kind, int(sizes.accelerationStructureSize))
         )
         align = 256  # above any device's minAccelerationStructureScratchOffsetAlignment
-        scratch = owner._own(
+        scratch = owner._input(
             Buffer(
                 ctx,
                 f"{label}-scratch",
@@ -153,11 +154,20 @@ class SceneStructure(Composite):
     def __init__(self, ctx: Any, prepared: Any):
         super().__init__()
         self.ctx = ctx
+        self._inputs: list[Any] = []  # the builds' inputs and scratch: gone once built
         try:
             self._build(prepared)
         except BaseException:
-            self.destroy()
+            self.destroy()  # a failed build leaves nothing
             raise
+        finally:
+            for b in reversed(self._inputs):
+                b.destroy()
+            self._inputs.clear()
+
+    def _input(self, buffer: Any) -> Any:
+        self._inputs.append(buffer)
+        return buffer
 
     def _triangles(self, key: tuple, mesh: Any) -> _Build:
         ctx = self.ctx
@@ -192,7 +202,7 @@ class SceneStructure(Composite):
     def _sphere(self) -> _Build:
         ctx = self.ctx
         box = np.array([-1, -1, -1, 1, 1, 1], "<f4").tobytes()
-        b = self._own(upload_buffer(ctx, "unit-sphere-box", box, INPUT))
+        b = self._input(upload_buffer(ctx, "unit-sphere-box", box, INPUT))
         aabbs = vk.VkAccelerationStructureGeometryAabbsDataKHR(
             data={"deviceAddress": buffer_address(ctx, b)}, stride=24
         )
@@ -228,7 +238,7 @@ class SceneStructure(Composite):
             rec["blas"] = bottoms[key].structure.address
             rows.append(rec)
         data = np.array(rows, INSTANCE).tobytes()
-        inst = self._own(upload_buffer(self.ctx, "tlas-instances", data, INPUT))
+        inst = self._input(upload_buffer(self.ctx, "tlas-instances", data, INPUT))
         instances = vk.VkAccelerationStructureGeometryInstancesDataKHR(
             arrayOfPointers=vk.VK_FALSE, data={"deviceAddress": buffer_address(self.ctx, inst)}
         )

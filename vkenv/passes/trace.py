@@ -88,10 +88,9 @@ class TracePass(Pass):
             why = t.why or "render.reflections = maps: no ray is traced"
             return [Item("traced reflections", False, why)]
         n = prepared.trace.triangle_count
-        objects = len(prepared.scene.objects)
         spheres = len(prepared.trace.spheres)
         kinds = ("bvh", "ray-query") if r.traversal == "auto" else (r.traversal,)
-        need = max(trace_bytes(n, objects, k) for k in kinds)
+        need = max(trace_bytes(prepared.trace, t.hittable, k) for k in kinds)
         how = {
             "auto": "ray queries where the device has them (VK_KHR_ray_query), else a BVH "
             "walked in the shader",
@@ -126,7 +125,7 @@ class TracePass(Pass):
         d = frame.own(DescriptorSet(ctx, "trace-descriptors", layout))
 
         def storage(binding: int, label: str, data: np.ndarray) -> Any:
-            raw = np.ascontiguousarray(data).tobytes() or bytes(16)
+            raw = np.ascontiguousarray(data).tobytes().ljust(16, b"\0")  # none is empty
             buf = frame.own(upload_buffer(ctx, label, raw, ("storage",)))
             d.write_uniform(binding, buf, len(raw), "storage-buffer")
             return buf
