@@ -157,8 +157,8 @@ def relative_error(image: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> fl
     return float(np.abs(image[mask] - truth[mask]).sum() / max(truth[mask].sum(), 1e-30))
 
 
-# a row whose first frame is slower than this is timed by that frame alone (its shader
-# compilation is a small share of it), not by ``frames`` more
+# a row whose first (untimed) frame is slower than this is timed by one more frame, not
+# by ``frames`` more
 SLOW_FRAME_MS = 1000.0
 TRUTH_NOISE = "path tracer again, another seed (its own noise)"
 
@@ -189,12 +189,12 @@ def _render_row(base: Scene, a: Approximation, frames: int, context: Any) -> tup
     s = replace(s, render=replace(s.render, **settings))
     with Renderer(s, context=context, float_output=True) as r:
         img = r.render()[..., :3]
-        times = [r.times.total_ms]
-        if times[0] < SLOW_FRAME_MS:
-            times = []
-            for _ in range(frames):
-                r.render()
-                times.append(r.times.total_ms)
+        # the first frame also compiles what llvmpipe compiles on first use: not timed
+        first = r.times.total_ms
+        times = []
+        for _ in range(frames if first < SLOW_FRAME_MS else 1):
+            r.render()
+            times.append(r.times.total_ms)
     return img, statistics.median(times)
 
 
