@@ -46,24 +46,26 @@ def ratio_rows(ctx, n: int, size: tuple[int, int] | None) -> None:
     if size:
         sc = replace(sc, render=replace(sc.render, width=size[0], height=size[1]))
     r = sc.render
-    print(f"default scene {r.width}x{r.height}, {r.samples}x MSAA, {n} pairs")
+    print(f"default scene {r.width}x{r.height}, {n} pairs")
     print(
         "| traced | environment only (median, min) | traced (median, min) | ratio (median, min) |"
     )
     print("|---|---|---|---|")
     kinds = ("ray-query", "bvh") if ctx.info.ray_query else ("bvh",)
-    for kind in kinds:
-        for bounces, samples in ((1, 1), (2, 1), (1, 4)):
-            t = replace(sc, render=replace(r, reflections="traced", bounces=bounces,
-                                           trace_samples=samples, traversal=kind))  # fmt: skip
-            ta, tb = pairs(ctx, sc, t, n)
-            q = [b / a for a, b in zip(ta, tb, strict=True)]
-            print(
-                f"| {kind}, {bounces} bounce(s), {samples} path(s) | "
-                f"{statistics.median(ta):.1f}, {min(ta):.1f} ms | "
-                f"{statistics.median(tb):.1f}, {min(tb):.1f} ms | "
-                f"{statistics.median(q):.2f}, {min(q):.2f} |"
-            )
+    rows = [(kind, b, k, r.samples) for kind in kinds for b, k in ((1, 1), (2, 1), (1, 4))]
+    rows += [(kind, 1, 1, 1) for kind in kinds if r.samples > 1]  # without MSAA
+    for kind, bounces, samples, msaa in rows:
+        plain = replace(sc, render=replace(r, samples=msaa))
+        traced = {"reflections": "traced", "bounces": bounces, "trace_samples": samples}
+        t = replace(plain, render=replace(plain.render, traversal=kind, **traced))
+        ta, tb = pairs(ctx, plain, t, n)
+        q = [b / a for a, b in zip(ta, tb, strict=True)]
+        print(
+            f"| {kind}, {bounces} bounce(s), {samples} path(s), {msaa}x MSAA | "
+            f"{statistics.median(ta):.1f}, {min(ta):.1f} ms | "
+            f"{statistics.median(tb):.1f}, {min(tb):.1f} ms | "
+            f"{statistics.median(q):.2f}, {min(q):.2f} |"
+        )
 
 
 def torus(segments: int, **render) -> Scene:

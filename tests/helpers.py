@@ -61,3 +61,13 @@ def fail_with_difference(name: str, actual: np.ndarray, expected: np.ndarray, di
         difference=np.clip(diff * 60, 0, 255).astype(np.uint8)[..., None].repeat(3, -1),
     )
     pytest.fail(f"{why}; images in {folder}")
+
+
+def interior(mask: np.ndarray) -> np.ndarray:
+    """The pixels of ``mask`` whose four neighbours are in it too (no silhouette)."""
+    m = mask.copy()
+    m[1:] &= mask[:-1]
+    m[:-1] &= mask[1:]
+    m[:, 1:] &= mask[:, :-1]
+    m[:, :-1] &= mask[:, 1:]
+    return m

@@ -10,6 +10,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from helpers import interior as inside
 from helpers import run_vkenv
 from reference_trace import reference_mirrors
 
@@ -44,13 +45,7 @@ def small_default(width: int = 64, height: int = 48, mirrors: bool = False) -> S
 
 def interior(shown: np.ndarray) -> np.ndarray:
     """Pixels showing a surface whose four neighbours show one too (no silhouette)."""
-    c = shown >= 0
-    inner = c.copy()
-    inner[1:] &= c[:-1]
-    inner[:-1] &= c[1:]
-    inner[:, 1:] &= c[:, :-1]
-    inner[:, :-1] &= c[:, 1:]
-    return inner
+    return inside(shown >= 0)
 
 
 def needs_ray_query(ctx) -> None:

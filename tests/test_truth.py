@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from helpers import interior as _interior
 
 pytest.importorskip("mitsuba")
 
@@ -27,15 +28,6 @@ def _sphere(source="sky", **render):
             "objects": [{"shape": "sphere", "segments": 256, "material": {"model": "mirror"}}],
         }
     )
-
-
-def _interior(mask):
-    m = mask.copy()
-    m[1:] &= mask[:-1]
-    m[:-1] &= mask[1:]
-    m[:, 1:] &= mask[:, :-1]
-    m[:, :-1] &= mask[:, 1:]
-    return m
 
 
 def _rel_rmse(a, b, m):

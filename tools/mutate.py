@@ -435,6 +435,43 @@ MUTANTS = (
         "if planned.name not in kept:",
         "if False:",
     ),
+    # -- traced reflections -----------------------------------------------------------------
+    Mutant(
+        "a traced ray starts on the wrong side of its surface",
+        "shaders/glsl/trace.glsl",
+        "return p + (dot(ng, d) >= 0.0 ? off : -off) * ng;",
+        "return p + (dot(ng, d) >= 0.0 ? -off : off) * ng;",
+    ),
+    Mutant(
+        "a rough lobe's weight without Smith's masking",
+        "shaders/glsl/trace.glsl",
+        "weight *= smith_g1(l, n, m.a);",
+        "weight *= 1.0;",
+    ),
+    Mutant(
+        "a hit seen from where the ray came, not from the ray",
+        "shaders/glsl/trace.glsl",
+        "view = -d;",
+        "view = d;",
+    ),
+    Mutant(
+        "a non-convex object cannot be hit by its own rays",
+        "vkenv/trace.py",
+        "hit |= {i for i in traced if not flags[i]}",
+        "hit |= set()",
+    ),
+    Mutant(
+        "the objects' BVHs share their first node",
+        "vkenv/bvh.py",
+        "refs += np.where(inner, n_nodes, n_leaves).astype(np.uint32)",
+        "refs += np.where(inner, 0, n_leaves).astype(np.uint32)",
+    ),
+    Mutant(
+        "a convex object's rays see only itself",
+        "vkenv/trace.py",
+        "rays = 0xFF & ~instance if i in own else 0xFF",
+        "rays = instance if i in own else 0xFF",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(

@@ -30,6 +30,22 @@ CULL_DISABLE = vk.VK_GEOMETRY_INSTANCE_TRIANGLE_FACING_CULL_DISABLE_BIT_KHR
 INPUT = ("accel-input", "device-address")
 
 
+def _geometry(kind: int, field: str, data: Any, flags: int = 0) -> Any:
+    """A one-element array of VkAccelerationStructureGeometryKHR of ``kind`` whose union
+    member ``field`` holds ``data`` (triangles, aabbs or instances)."""
+    return ffi.new(
+        "VkAccelerationStructureGeometryKHR[1]",
+        [
+            {
+                "sType": vk.VK_STRUCTURE_TYPE_ACCELERATION_STRUCTURE_GEOMETRY_KHR,
+                "geometryType": kind,
+                "geometry": {field: data},
+                "flags": flags,
+            }
+        ],
+    )
+
+
 def _ext(ctx: Any, name: str) -> Any:
     return vk.vkGetDeviceProcAddr(ctx.device, name)
 
@@ -189,13 +205,9 @@ class SceneStructure(Composite):
             indexType=vk.VK_INDEX_TYPE_UINT32,
             indexData={"deviceAddress": buffer_address(ctx, i)},
         )
-        geometry = ffi.new(
-            "VkAccelerationStructureGeometryKHR[1]",
-            [{"sType": vk.VK_STRUCTURE_TYPE_ACCELERATION_STRUCTURE_GEOMETRY_KHR,
-              "geometryType": vk.VK_GEOMETRY_TYPE_TRIANGLES_KHR,
-              "geometry": {"triangles": tri},
-              "flags": vk.VK_GEOMETRY_OPAQUE_BIT_KHR}],
-        )  # fmt: skip
+        geometry = _geometry(
+            vk.VK_GEOMETRY_TYPE_TRIANGLES_KHR, "triangles", tri, vk.VK_GEOMETRY_OPAQUE_BIT_KHR
+        )
         bottom = vk.VK_ACCELERATION_STRUCTURE_TYPE_BOTTOM_LEVEL_KHR
         return _Build(ctx, self, f"blas-{mesh.name}", bottom, (geometry[0], tri), len(mesh.indices))
 
@@ -206,13 +218,7 @@ class SceneStructure(Composite):
         aabbs = vk.VkAccelerationStructureGeometryAabbsDataKHR(
             data={"deviceAddress": buffer_address(ctx, b)}, stride=24
         )
-        geometry = ffi.new(
-            "VkAccelerationStructureGeometryKHR[1]",
-            [{"sType": vk.VK_STRUCTURE_TYPE_ACCELERATION_STRUCTURE_GEOMETRY_KHR,
-              "geometryType": vk.VK_GEOMETRY_TYPE_AABBS_KHR,
-              "geometry": {"aabbs": aabbs},
-              "flags": 0}],
-        )  # fmt: skip
+        geometry = _geometry(vk.VK_GEOMETRY_TYPE_AABBS_KHR, "aabbs", aabbs)
         bottom = vk.VK_ACCELERATION_STRUCTURE_TYPE_BOTTOM_LEVEL_KHR
         return _Build(ctx, self, "blas-unit-sphere", bottom, (geometry[0], aabbs), 1)
 
@@ -242,13 +248,7 @@ class SceneStructure(Composite):
         instances = vk.VkAccelerationStructureGeometryInstancesDataKHR(
             arrayOfPointers=vk.VK_FALSE, data={"deviceAddress": buffer_address(self.ctx, inst)}
         )
-        geometry = ffi.new(
-            "VkAccelerationStructureGeometryKHR[1]",
-            [{"sType": vk.VK_STRUCTURE_TYPE_ACCELERATION_STRUCTURE_GEOMETRY_KHR,
-              "geometryType": vk.VK_GEOMETRY_TYPE_INSTANCES_KHR,
-              "geometry": {"instances": instances},
-              "flags": 0}],
-        )  # fmt: skip
+        geometry = _geometry(vk.VK_GEOMETRY_TYPE_INSTANCES_KHR, "instances", instances)
         top = _Build(
             self.ctx,
             self,
