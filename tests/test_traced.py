@@ -193,7 +193,19 @@ CPU_CASES = {
     ("sky", 1): {"median": 0.005, "over 10%": 0.10, "total": 0.03},
     ("sky", 3): {"median": 0.005, "over 10%": 0.10, "total": 0.03},
     ("studio turned dimmed mirrored", 2): {"median": 0.002, "95%": 0.01, "over 10%": 0.03},
+    ("facing mirrors", 3): {"median": 0.005, "over 10%": 0.10, "total": 0.03},
 }
+
+
+def facing_mirrors() -> Scene:
+    """Two convex mirrors facing each other (assets/scenes/facing-mirrors.toml, small):
+    each sees the other, neither itself."""
+    from vkenv import load_scene
+    from vkenv.environment import assets_dir
+
+    sc = load_scene(assets_dir() / "scenes" / "facing-mirrors.toml")
+    objs = tuple(replace(o, segments=24) for o in sc.objects)
+    return replace(sc, objects=objs, render=replace(sc.render, width=64, height=48, samples=1))
 
 
 @pytest.mark.parametrize("traversal", ["bvh", "ray-query"])
@@ -201,8 +213,8 @@ CPU_CASES = {
 def test_traced_mirrors_match_an_independent_cpu_tracer(ctx, traversal, variant, bounces):
     if traversal == "ray-query":
         needs_ray_query(ctx)
-    sc = small_default(mirrors=True)
-    if variant != "sky":
+    sc = facing_mirrors() if variant == "facing mirrors" else small_default(mirrors=True)
+    if variant.startswith("studio"):
         sc = turned_dim_hdr(sc)
     sc = traced(sc, bounces=bounces, traversal=traversal)
     p = prepare(sc, float_output=True)
@@ -408,3 +420,42 @@ def test_new_materials_trace_with_the_new_records(ctx):
     with Renderer(replace(sc, objects=copper), context=ctx) as r:
         fresh = r.render()
     assert np.array_equal(changed, fresh)
+
+
+@pytest.mark.parametrize("roughness", [0.3, 0.6])
+def test_a_traced_rough_lobe_is_the_full_ggx_brdf(ctx, roughness):
+    """A rough sphere (a speck far behind the camera makes it trace) against the full
+    GGX BRDF integrator (Smith shadowing, Fresnel 1: shaders/glsl/reference_brdf.comp):
+    the mean agrees within 0.5% (measured 0.01-0.03%); the pixels differ by the noise."""
+    from vkenv import scene_from_dict
+    from vkenv.accuracy.measure import view_rays
+    from vkenv.gpu.reference import BrdfIntegrator
+
+    sc = scene_from_dict(
+        {
+            "camera": {"eye": [0, 0.3, 3.2], "target": [0, 0, 0], "fov_y": 45},
+            "environment": {"source": "sky", "size": 64},
+            "render": {"width": 48, "height": 48, "samples": 1, "reflections": "traced",
+                       "bounces": 1, "trace_samples": 32, "accumulate": 4},
+            "objects": [
+                {"shape": "sphere", "material": {"model": "prefiltered", "roughness": roughness}},
+                {"shape": "sphere", "position": [0, 0, 40], "scale": 0.01},
+            ],
+        }
+    )  # fmt: skip
+    with Renderer(replace(sc, render=replace(sc.render, accumulate=1)), context=ctx,
+                  float_output=True) as r:  # fmt: skip
+        a = r.aovs(("normal", "object"))  # AOVs at the pixel centres: no jitter
+    shown = a["object"] == 0
+    inner = inside(shown)
+    with Renderer(sc, context=ctx, float_output=True) as r:
+        img = r.render()[..., :3]
+        brdf = BrdfIntegrator(ctx, r.cube)
+        try:
+            n = np.where(shown[..., None], a["normal"], 0).reshape(-1, 3)
+            ref = brdf.integrate(n, -view_rays(sc).reshape(-1, 3), roughness, 2048)
+        finally:
+            brdf.destroy()
+    ref = ref.reshape(img.shape)
+    bias = (img - ref)[inner].sum() / ref[inner].sum()
+    assert abs(bias) < 0.005, bias
