@@ -24,7 +24,7 @@ from .devices import (
     choose_device,
 )
 from .instance import _collectors, _create_instance, _keys, _messenger_info
-from .vk import call, gpu_error, vk
+from .vk import LIFECYCLE, call, gpu_error, vk
 
 FENCE_TIMEOUT_NS = 600 * 10**9
 # A fence is waited for in slices this long, so that a signal (Ctrl-C, SIGTERM) reaches
@@ -63,7 +63,8 @@ class Context:
         self._closed = False
         self._lock = threading.RLock()
         self.messages: list[str] = _collectors.setdefault(self._key, [])
-        self.instance, self._keep = _create_instance(validation, self._key)
+        with LIFECYCLE:
+            self.instance, self._keep = _create_instance(validation, self._key)
         self.messenger = None
         try:
             self._init_device(device)
@@ -100,7 +101,8 @@ class Context:
             pEnabledFeatures=features,
             pNext=chain,
         )
-        self.device = call("vkCreateDevice", vk.vkCreateDevice, self.physical, info, None)
+        with LIFECYCLE:
+            self.device = call("vkCreateDevice", vk.vkCreateDevice, self.physical, info, None)
         del held
         self.queue = vk.vkGetDeviceQueue(self.device, self.queue_family, 0)
         pool_info = vk.VkCommandPoolCreateInfo(
@@ -292,6 +294,10 @@ class Context:
             self._close()
 
     def _close(self) -> None:
+        with LIFECYCLE:  # takes turns with every other context's (vk.LIFECYCLE)
+            self._destroy_all()
+
+    def _destroy_all(self) -> None:
         dev = getattr(self, "device", None)
         if dev is not None:
             vk.vkDeviceWaitIdle(dev)

@@ -9,7 +9,7 @@ from typing import Any
 from ..errors import GpuError
 from .formats import FORMATS
 from .instance import _create_instance
-from .vk import api_version_str, cstr, vk
+from .vk import LIFECYCLE, api_version_str, cstr, vk
 
 NON_SEAMLESS_EXT = "VK_EXT_non_seamless_cube_map"
 # a vertex shader may write gl_Layer: a dynamic cube map's six faces drawn in one pass
@@ -172,12 +172,14 @@ def _device_extensions(pd: Any) -> set[str]:
 
 def list_devices() -> list[DeviceInfo]:
     """Every Vulkan physical device with its suitability; an instance lives only meanwhile."""
-    instance, _keep = _create_instance(False, 0)
+    with LIFECYCLE:
+        instance, _keep = _create_instance(False, 0)
     try:
         pds = vk.vkEnumeratePhysicalDevices(instance)
         return [_assess(i, pd, _device_extensions(pd)) for i, pd in enumerate(pds)]
     finally:
-        vk.vkDestroyInstance(instance, None)
+        with LIFECYCLE:
+            vk.vkDestroyInstance(instance, None)
 
 
 # Which suitable device is used when none is named: a real GPU before lavapipe.

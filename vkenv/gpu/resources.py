@@ -18,7 +18,7 @@ from .formats import (
     SAMPLE_COUNTS,
     flags,
 )
-from .vk import call, ffi, vk
+from .vk import LIFECYCLE, call, ffi, vk
 
 HOST = vk.VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | vk.VK_MEMORY_PROPERTY_HOST_COHERENT_BIT
 DEVICE = vk.VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT
@@ -62,7 +62,8 @@ class Handle:
     def destroy(self) -> None:
         if self.handle is None:
             return
-        self._release()
+        with LIFECYCLE:
+            self._release()
         self.handle = None
         self.ctx.untrack(self)
 

@@ -7,6 +7,7 @@ bound to a local name in the function that makes the call, so it outlives the ca
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -21,7 +22,14 @@ except OSError as exc:  # the bindings raise OSError when libvulkan.so.1 cannot 
         "apt-get install libvulkan1 mesa-vulkan-drivers"
     ) from exc
 
-__all__ = ["api_version_str", "call", "cstr", "ffi", "gpu_error", "vk"]
+__all__ = ["LIFECYCLE", "api_version_str", "call", "cstr", "ffi", "gpu_error", "vk"]
+
+# Creating and destroying instances, devices and objects take turns across every context
+# of the process: on lavapipe 25.0.7 under the validation layer, one thread's
+# vkDestroyInstance while another thread destroyed a buffer of its own device crashed the
+# process (once in five runs of the suite). The calls are few; the lock costs nothing.
+LIFECYCLE = threading.RLock()
+
 
 _HINTS = {
     "VkErrorOutOfDeviceMemory": "the device is out of memory: use a smaller image or cube",
