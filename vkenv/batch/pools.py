@@ -144,11 +144,31 @@ def _local_results(
         if leaks:
             raise ValidationError(leaks)
     finally:
+        _stop(procs, results, part_way=closed < len(procs))
+
+
+def _stop(procs: list, results: Any, part_way: bool) -> None:
+    """Wait for the pool's processes to end; stopped ``part_way``, terminate them first
+    (what they render is never written). Meanwhile the results are drained: a process
+    cannot exit while its last words still wait in the queue's pipe (a terminated worker
+    that cleans up puts its teardown's messages there, and the parent that stopped reading
+    waited 30 s a worker for it). One still alive after 30 s is killed."""
+    import contextlib
+    import queue
+    import time
+
+    if part_way:
         for p in procs:
-            if p.is_alive() and closed < len(procs):
-                p.terminate()  # stopped part way: what they render is never written
-        for p in procs:
-            p.join(30)
+            if p.is_alive():
+                p.terminate()
+    deadline = time.monotonic() + 30
+    while any(p.is_alive() for p in procs) and time.monotonic() < deadline:
+        with contextlib.suppress(queue.Empty):
+            results.get(timeout=0.1)
+    for p in procs:
+        if p.is_alive():
+            p.kill()
+        p.join(5)
 
 
 def _next_result(results: Any, procs: list, closed: int) -> tuple[str, Any]:
