@@ -22,12 +22,10 @@ from .trace import LEAF_TRIANGLES
 @dataclass(frozen=True)
 class Bvh:
     """nodes : (N, 2, 4) float32 node records (the module docstring).
-    order : (T,) uint32: leaf entry k is triangle order[k].
-    depth : levels of the tree (the shader's traversal stack holds one per level)."""
+    order : (T,) uint32: leaf entry k is triangle order[k]."""
 
     nodes: np.ndarray
     order: np.ndarray
-    depth: int
 
 
 def node_count(triangles: int, leaf: int = LEAF_TRIANGLES) -> int:
@@ -65,7 +63,7 @@ def build_bvh(triangles: np.ndarray, leaf: int = LEAF_TRIANGLES) -> Bvh:
     t = len(triangles)
     if t == 0:  # one empty leaf: its box contains nothing
         node = np.array([[[np.inf] * 3 + [0.0], [-np.inf] * 3 + [0.0]]], np.float32)
-        return Bvh(node, np.zeros(1, np.uint32), 1)
+        return Bvh(node, np.zeros(1, np.uint32))
     lo = triangles.min(axis=1).astype(np.float64)
     hi = triangles.max(axis=1).astype(np.float64)
     centre = (lo + hi) / 2
@@ -108,7 +106,7 @@ def build_bvh(triangles: np.ndarray, leaf: int = LEAF_TRIANGLES) -> Bvh:
         nodes[inner, 1, 3] = _bits(np.zeros(len(inner)))
     nodes[:, 0, :3] = box_lo
     nodes[:, 1, :3] = box_hi
-    return Bvh(nodes, order.astype(np.uint32), len(levels))
+    return Bvh(nodes, order.astype(np.uint32))
 
 
 @dataclass(frozen=True)
@@ -119,13 +117,11 @@ class SceneBvh:
     leaves : the leaves' triangle numbers (global: `vkenv.trace.TraceScene.triangles`).
     parts : (P + 1, 4) uint32: row 0 holds the count P; row 1 + k the k-th hittable
         object's number and its root node (`NO_ROOT` for an analytic sphere).
-    depth : the deepest tree's levels.
     """
 
     nodes: np.ndarray
     leaves: np.ndarray
     parts: np.ndarray
-    depth: int
 
 
 NO_ROOT = 0xFFFFFFFF
@@ -135,7 +131,7 @@ def scene_bvh(trace: Any, hittable: tuple[int, ...], leaf: int = LEAF_TRIANGLES)
     """One BVH a hittable object of ``trace`` (a `vkenv.trace.TraceScene`); analytic
     spheres are parts without a tree."""
     nodes, leaves, parts = [], [], []
-    n_nodes = n_leaves = depth = 0
+    n_nodes = n_leaves = 0
     for i in hittable:
         if i in trace.spheres:
             parts.append((i, NO_ROOT, 0, 0))
@@ -151,12 +147,10 @@ def scene_bvh(trace: Any, hittable: tuple[int, ...], leaf: int = LEAF_TRIANGLES)
         parts.append((i, n_nodes, 0, 0))
         n_nodes += len(n)
         n_leaves += len(tree.order)
-        depth = max(depth, tree.depth)
     empty = np.zeros((0, 2, 4), np.float32)
     table = np.array([(len(parts), 0, 0, 0), *parts], np.uint32)
     return SceneBvh(
         np.concatenate(nodes) if nodes else empty,
         np.concatenate(leaves) if leaves else np.zeros(0, np.uint32),
         table,
-        depth,
     )

@@ -150,14 +150,17 @@ def prepare_objects(
     techniques: tuple[str, ...],
     boxed: bool,
     traced: TracedObjects,
+    models: list[np.ndarray],
+    casts: list[bool],
 ) -> tuple[PreparedObject, ...]:
-    """Each object with its mesh, placement, push block, constants and ``techniques``
-    entry; ``boxed``: the scene's lookups may be box-projected; ``traced``: which trace."""
+    """Each object with its mesh, placement (``models``), push block, constants and
+    ``techniques`` entry; ``boxed``: the scene's lookups may be box-projected;
+    ``traced``: which trace; ``casts``: which are ray-cast spheres."""
     out = []
     for index, o in enumerate(scene.objects):
         m = o.material
-        model = model_matrix(o.position, o.rotation, o.scale)
-        program = "reflect.analytic" if analytic(scene, o) else "reflect"
+        model = models[index]
+        program = "reflect.analytic" if casts[index] else "reflect"
         constants = shader_constants(scene, m, tonemap, boxed)
         fragment = None
         if index in traced.traced:
@@ -216,12 +219,15 @@ def lod_notes(scene: Scene, levels: int) -> list[str]:
 
 
 def choose_techniques(
-    scene: Scene, meshes: list[geometry.Mesh], probes: tuple[int, ...]
+    scene: Scene,
+    meshes: list[geometry.Mesh],
+    casts: list[bool],
+    models: list[np.ndarray],
+    probes: tuple[int, ...],
 ) -> tuple[TracedObjects, tuple[str, ...]]:
     """Which objects trace (`vkenv.trace.traced_objects`) and each object's technique,
-    given its mesh and the objects with dynamic maps."""
-    casts = [analytic(scene, o) for o in scene.objects]
-    models = [model_matrix(o.position, o.rotation, o.scale) for o in scene.objects]
+    given its mesh, whether it is ray-cast, its model matrix and the objects with dynamic
+    maps."""
     traced = traced_objects(scene, meshes, casts, models)
     chosen = {"dynamic": probes, "traced": traced.traced}
     return traced, tuple(technique_of(scene, i, chosen) for i in range(len(scene.objects)))
@@ -252,15 +258,14 @@ def prepare(
     tonemap = resolve_tonemap(scene, env.hdr, float_output)
     keys = tuple(mesh_key(scene, o) for o in scene.objects)
     meshes = load_meshes(keys, meshes or {})
+    shapes = [meshes[k] for k in keys]
+    casts = [analytic(scene, o) for o in scene.objects]
+    models = [model_matrix(o.position, o.rotation, o.scale) for o in scene.objects]
     probes = probed_objects(scene)
-    traced, techniques = choose_techniques(scene, [meshes[k] for k in keys], probes[0])
+    traced, techniques = choose_techniques(scene, shapes, casts, models, probes[0])
     boxed = box_projected(scene, techniques)
-    objects = prepare_objects(scene, tonemap, techniques, boxed, traced)
-    trace = None
-    if traced.traced:
-        casts = [analytic(scene, o) for o in scene.objects]
-        models = [p.model for p in objects]
-        trace = trace_scene(scene, models, [meshes[k] for k in keys], casts, traced)
+    objects = prepare_objects(scene, tonemap, techniques, boxed, traced, models, casts)
+    trace = trace_scene(scene, models, shapes, casts, traced) if traced.traced else None
     plan = make_plan(
         scene, env, objects, meshes, probes, float_output=float_output, everything=everything
     )

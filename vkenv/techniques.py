@@ -48,7 +48,7 @@ TECHNIQUES: dict[str, Technique] = {
             "traced",
             "rays traced through the scene's triangles and spheres (render.reflections = "
             "traced), the environment where they meet nothing",
-            ("scene-rays", *_DISTANT[:1]),
+            ("scene-rays", "environment"),
             lambda scene, i, chosen: i in chosen["traced"],
             _environment_box,
         ),

@@ -13,6 +13,7 @@ Diagnostic models (no truth: `MaterialModel.truth`) neither trace nor are hit.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -45,7 +46,19 @@ FLAG_SPHERE = 1  # ray-cast as the unit sphere in object space (render.spheres =
 FLAG_CONVEX = 2  # cannot be hit by its own rays
 
 
+# Convexity by mesh, kept while the mesh lives: new materials prepare the scene again with
+# the same meshes (`Renderer.set_materials`), and a big mesh's test takes a second.
+_CONVEX: weakref.WeakKeyDictionary[Mesh, bool] = weakref.WeakKeyDictionary()
+
+
 def convex(mesh: Mesh) -> bool:
+    """`mesh_convex`, once a mesh."""
+    if mesh not in _CONVEX:
+        _CONVEX[mesh] = mesh_convex(mesh)
+    return _CONVEX[mesh]
+
+
+def mesh_convex(mesh: Mesh) -> bool:
     """The mesh bounds one convex solid: welded at equal positions it is closed (each edge
     shared by two faces), one piece with the topology of a sphere (V - E + F = 2), and
     convex at every edge (each face's neighbour bends away from it, within
@@ -141,14 +154,10 @@ def traced_objects(
         return TracedObjects((), (), (), why)
     objs = scene.objects
     real = [i for i, o in enumerate(objs) if o.material.spec.truth is not None]
-    shapes: dict[int, bool] = {}  # by mesh: objects that share one are tested once
-    for i, mesh in enumerate(meshes):
-        if not analytic[i] and id(mesh) not in shapes:
-            shapes[id(mesh)] = convex(mesh)
     # an analytic sphere (an ellipsoid under uneven scale) is convex
     bounds = [world_bounds(m, models[i], analytic[i]) for i, m in enumerate(meshes)]
     flags = [
-        (analytic[i] or shapes[id(m)]) and seen_from_outside(scene, bounds, i)
+        (analytic[i] or convex(m)) and seen_from_outside(scene, bounds, i)
         for i, m in enumerate(meshes)
     ]
     traced = tuple(i for i in real if len(real) > 1 or not flags[i])

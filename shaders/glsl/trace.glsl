@@ -16,6 +16,7 @@
 
 #include "math.glsl"
 #include "ggx.glsl"
+#include "reflection.glsl"
 
 layout(constant_id = 7) const int BOUNCES = 1;
 layout(constant_id = 8) const int TRACE_SAMPLES = 1;
@@ -161,8 +162,8 @@ vec3 scatter(int i, vec3 v, vec3 n, vec3 ng, vec2 xi, out vec3 weight) {
         n = -n;
     }
     float nv = dot(n, v);
-    if (nv < 1e-4) {  // an interpolated normal turned away: tilt it back (reflection.glsl)
-        n = normalize(n - (nv - 1e-4) * v);
+    if (nv < GRAZING) {  // an interpolated normal turned away: tilt it back (reflection.glsl)
+        n = normalize(n - (nv - GRAZING) * v);
     }
     weight = m.rgb;
     vec3 l;
@@ -175,8 +176,8 @@ vec3 scatter(int i, vec3 v, vec3 n, vec3 ng, vec2 xi, out vec3 weight) {
     // a direction below the triangle's own plane (interpolated normals differ from the
     // facets) is lifted back above it, as reflection.glsl's safe_reflect does
     float lg = dot(l, ng);
-    if (lg < 1e-4) {
-        l = normalize(l + (1e-4 - lg) * ng);
+    if (lg < GRAZING) {
+        l = normalize(l + (GRAZING - lg) * ng);
     }
     return l;
 }

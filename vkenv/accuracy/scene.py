@@ -174,13 +174,11 @@ def approximations_of(scene: Scene, rows: str = "all") -> tuple[Approximation, .
     return table
 
 
-def _render_row(base: Scene, a: Approximation, frames: int, context: Any) -> tuple:
-    """The approximation's picture (linear float) and its median frame time."""
+def _render_row(base: Scene, distant: Scene, a: Approximation, frames: int, context: Any) -> tuple:
+    """The approximation's picture (linear float) and its median frame time, of ``base``
+    or, where it is not box-projected, of ``distant`` (its environment read as distant)."""
     from ..renderer import Renderer
 
-    distant = replace(
-        base, environment=replace(base.environment, box_min=None, box_max=None, capture=None)
-    )
     s = base if a.box else distant
     s = prefiltered_materials(s) if a.rough == "prefiltered" else s
     settings = {"bounces": a.bounces, "probe_box": a.probe_box, "reflections": a.reflections}
@@ -235,9 +233,12 @@ def scene_accuracy(
     if again is not None:
         errors = {k: relative_error(again, truth, v) for k, v in m.items()}
         out.append(SceneRow(TRUTH_NOISE, 16, "truth", float("nan"), errors, paths))
+    distant = replace(
+        base, environment=replace(base.environment, box_min=None, box_max=None, capture=None)
+    )
     for a in approximations_of(base, rows):
         say(a.name)
-        img, ms = _render_row(base, a, frames, context)
+        img, ms = _render_row(base, distant, a, frames, context)
         pictures[a.name] = img
         errors = {k: relative_error(img, truth, v) for k, v in m.items()}
         out.append(SceneRow(a.name, a.bounces, a.rough, ms, errors, a.paths))
