@@ -126,13 +126,16 @@ def branches(src: str) -> set[int]:
 def test_the_shaders_model_table_is_the_registry():
     """reflect.frag's header table and its MATERIAL branches name exactly the registry's
     models with their shader ids, every one tested by id (the final else is no model:
-    magenta); the GL shader's three are the GL models, the lecture's blend its else."""
+    magenta) but the glTF material, which is its own variant (PBR); the GL shader's three
+    are the GL models, the lecture's blend its else."""
     from vkenv.materials import GL_MODELS, MATERIAL_MODELS
 
     src = (ROOT / "shaders" / "glsl" / "reflect.frag").read_text()
     header = model_table(src)
     assert header == {n: m.shader_id for n, m in MATERIAL_MODELS.items()}
-    assert branches(src) == set(header.values())
+    variants = {m.shader_id for m in MATERIAL_MODELS.values() if m.principled}
+    assert variants and "#ifdef PBR" in src
+    assert branches(src) == set(header.values()) - variants
     assert "c = vec3(1.0, 0.0, 1.0);  // no model has this id" in src
     gl = (ROOT / "shaders" / "gl" / "lecture.frag").read_text()
     gl_models = {MATERIAL_MODELS[n].shader_id for n in GL_MODELS}

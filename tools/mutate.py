@@ -241,8 +241,8 @@ MUTANTS = (
     Mutant(
         "push block field order",
         "vkenv/uniforms.py",
-        "rest = np.array([*kr, roughness, lod, index, 0, 0], np.float32).tobytes()",
-        "rest = np.array([*kr, lod, roughness, index, 0, 0], np.float32).tobytes()",
+        "block = [*kr, roughness, lod, index, 0, 0, *base, 0, *rest]",
+        "block = [*kr, lod, roughness, index, 0, 0, *base, 0, *rest]",
     ),
     Mutant(
         "open range check",

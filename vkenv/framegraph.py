@@ -25,6 +25,7 @@ from .gpu.pipelines import (
     ShaderModule,
 )
 from .passes import Pass, order
+from .passes.surfaces import SURFACE_BINDINGS
 from .prepare import Prepared
 from .uniforms import CAPTURE_BYTES, OBJECT_PUSH_BYTES, ShaderConstants, capture_uniforms
 
@@ -72,20 +73,24 @@ class Frame:
             p.check(self)
         ctx = self.ctx
         self.set_layout = self.own(DescriptorSetLayout(ctx, "frame-set", FRAME_BINDINGS))
+        self.surface_layout = self.own(DescriptorSetLayout(ctx, "surface-set", SURFACE_BINDINGS))
         for p in self.passes:
             p.build(self)
         self._rebind()
 
     @property
     def layout(self) -> Any:
-        """The graphics passes' pipeline layout: set 0 (`FRAME_BINDINGS`), and set 1 where
-        rays are traced (what they hit: `vkenv.passes.trace`), made once the passes that
-        make set 1's layout are built."""
+        """The graphics passes' pipeline layout: set 0 (`FRAME_BINDINGS`), set 1 where
+        rays are traced (what they hit: `vkenv.passes.trace`; else an empty one), set 2
+        the pbr model's (`vkenv.passes.surfaces`), made once the passes that make set 1's
+        layout are built."""
         if self._layout is None:
-            sets = (self.set_layout,)
             rays = self.res.get("scene-rays")
             if rays is not None:
-                sets += (rays.set_layout,)
+                middle = rays.set_layout
+            else:
+                middle = self.own(DescriptorSetLayout(self.ctx, "no-rays-set", ()))
+            sets = (self.set_layout, middle, self.surface_layout)
             self._layout = self.own(
                 PipelineLayout(
                     self.ctx, "reflect-layout", sets, OBJECT_PUSH_BYTES, ("vert", "frag")
@@ -113,6 +118,16 @@ class Frame:
         self._frames.clear()
 
     # -- shared objects -----------------------------------------------------------------
+    def surface(self, key: tuple) -> Any:
+        """The mesh's second vertex buffer (uv and tangent: `Mesh.surface_attributes`),
+        uploaded once, for the pbr model."""
+        if ("surface", key) not in self._meshes:
+            mesh = self.prepared.meshes[key]
+            data = mesh.surface_attributes()
+            buf = self.own(upload_buffer(self.ctx, f"{mesh.name}-surface", data, ("vertex",)))
+            self._meshes[("surface", key)] = buf
+        return self._meshes[("surface", key)]
+
     def mesh(self, key: tuple) -> tuple[Any, Any, int]:
         """The mesh's vertex and index buffers, uploaded once."""
         if key not in self._meshes:
@@ -149,6 +164,7 @@ class Frame:
             color_format=target.color_format,
             samples=target.samples,
             vertex_input=mesh,
+            surface=program.endswith(".pbr"),
             cull_back=cull_back,
             depth_test=depth,
             depth_write=depth and mesh,

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -12,6 +13,8 @@ from .normals import crease_normals
 from .schema import MAX_COORDINATE
 
 SHAPES = ("sphere", "cube", "torus", "knot")
+VERTEX_STRIDE = 24  # position, normal
+SURFACE_STRIDE = 24  # uv, tangent (Mesh.surface_attributes)
 
 
 @dataclass(frozen=True, eq=False)
@@ -19,7 +22,9 @@ class Mesh:
     """Indexed triangles with per-vertex normals.
 
     positions : (V, 3) float32; normals : (V, 3) float32 unit; indices : (T, 3) uint32,
-    counter-clockwise seen from outside.
+    counter-clockwise seen from outside. A glTF part also has uv : (V, 2) float32,
+    tangents : (V, 4) float32 (w: the bitangent's sign) and surface : its file's material
+    (`vkenv.gltf.GltfMaterial`, with its textures).
     """
 
     positions: np.ndarray
@@ -27,10 +32,26 @@ class Mesh:
     indices: np.ndarray
     name: str = "mesh"
     notes: tuple[str, ...] = ()  # repairs made when the mesh was loaded
+    uv: np.ndarray | None = None
+    tangents: np.ndarray | None = None
+    surface: Any = None
 
     def interleaved(self) -> bytes:
         """Vertex buffer contents: position then normal, 24 bytes a vertex."""
         v = np.concatenate([self.positions, self.normals], axis=1).astype(np.float32)
+        return np.ascontiguousarray(v).tobytes()
+
+    def surface_attributes(self) -> bytes:
+        """The second vertex buffer of a textured material (`SURFACE_STRIDE` bytes a
+        vertex): uv, then the tangent and its sign; made up (uv 0, any tangent
+        perpendicular to the normal) where the mesh has none."""
+        uv = self.uv if self.uv is not None else np.zeros((len(self.positions), 2))
+        tan = self.tangents
+        if tan is None:
+            from .normals import orthonormal_tangents
+
+            tan = orthonormal_tangents(self.normals, np.zeros_like(self.normals))
+        v = np.concatenate([uv, tan], axis=1).astype(np.float32)
         return np.ascontiguousarray(v).tobytes()
 
     def __repr__(self) -> str:
@@ -157,7 +178,7 @@ def _outward(mesh: Mesh) -> Mesh:
         face_n = np.cross(p[c[:, 1]] - p[c[:, 0]], p[c[:, 2]] - p[c[:, 0]])
         total += float(np.sum(face_n * n[c[:, 0]], dtype=np.float64))
     if total < 0:
-        return Mesh(p, n, np.ascontiguousarray(t[:, [0, 2, 1]]), mesh.name)
+        return replace(mesh, indices=np.ascontiguousarray(t[:, [0, 2, 1]]))
     return mesh
 
 
@@ -239,7 +260,7 @@ def clean_mesh(mesh: Mesh) -> tuple[Mesh, list[str]]:
         rebuilt = np.where(rl > 0, rebuilt / np.where(rl > 0, rl, 1), [0.0, 1.0, 0.0])
         n = np.where(bad[:, None], rebuilt, n / np.where(length > 0, length, 1)[:, None])
         notes.append(f"mesh {mesh.name}: {int(bad.sum())} zero or non-finite normals rebuilt")
-    return Mesh(mesh.positions, n.astype(np.float32), t.astype(np.uint32), mesh.name), notes
+    return replace(mesh, normals=n.astype(np.float32), indices=t.astype(np.uint32)), notes
 
 
 def _check_coordinates(verts: np.ndarray, path: Path) -> None:
@@ -286,13 +307,20 @@ def read_plain_obj(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
     return verts.reshape(-1, 3), faces
 
 
-def load_mesh(path: str | Path) -> Mesh:
-    """Load an OBJ, glTF/GLB, PLY or STL file as one mesh (scenes are merged).
+def load_mesh(path: str | Path, part: int | None = None) -> Mesh:
+    """Load an OBJ, glTF/GLB, PLY or STL file as one mesh; ``part``: one primitive of a
+    glTF file (`vkenv.gltf`), with its uv, tangents and material; None merges them all.
 
     Vertex normals come from the file where it has them; where it has none they are made
     with a crease angle (`crease_normals`: flat where faces meet at more than 30°).
     """
     path = Path(path)
+    from .gltf import is_gltf
+
+    if is_gltf(path):
+        return _gltf_mesh(path, part)
+    if part is not None:
+        raise MeshError(f"{path}: part {part}: only a glTF file has parts")
     if kind := not_a_file(path, "mesh file"):
         raise MeshError(f"{path}: {kind}")
     from . import budget
@@ -304,7 +332,39 @@ def load_mesh(path: str | Path) -> Mesh:
         verts, faces = plain
         _check_coordinates(verts, path)
         verts, normals, faces = crease_normals(verts, faces)
-        return _finish(verts, normals, faces, path)
+        return _finish(Mesh(verts, normals, faces, path.name))
+    return _finish(_trimesh_mesh(path))
+
+
+def _gltf_mesh(path: Path, part: int | None) -> Mesh:
+    """Part ``part`` of a glTF file in world space, or all its parts merged."""
+    from .gltf import part_arrays, read_gltf
+
+    asset = read_gltf(path)
+    if part is not None and not 0 <= part < len(asset.parts):
+        raise MeshError(f"{path}: part {part}: the file has {len(asset.parts)} parts")
+    chosen = asset.parts if part is None else (asset.parts[part],)
+    arrays = [part_arrays(p, asset.material(p)) for p in chosen]
+    for a in arrays:
+        _check_coordinates(a[0], path)
+    if part is not None:
+        p, n, uv, tan, tri = arrays[0]
+        name = f"{path.name}:{chosen[0].name}"
+        mesh = Mesh(p, n, tri, name, (), uv.astype(np.float32), tan.astype(np.float32))
+        mesh = _finish(replace(mesh, surface=asset.material(chosen[0])), outward=False)
+        return replace(mesh, notes=(*asset.notes, *mesh.notes))
+    offsets = np.cumsum([0] + [len(a[0]) for a in arrays])
+    mesh = Mesh(
+        np.concatenate([a[0] for a in arrays]),
+        np.concatenate([a[1] for a in arrays]),
+        np.concatenate([a[4] + o for a, o in zip(arrays, offsets[:-1], strict=True)]),
+        path.name,
+    )
+    mesh = _finish(mesh, outward=False)
+    return replace(mesh, notes=(*asset.notes, *mesh.notes))
+
+
+def _trimesh_mesh(path: Path) -> Mesh:
     import logging
 
     import trimesh  # deferred: trimesh's import costs ~0.2 s and most scenes need no file
@@ -332,15 +392,19 @@ def load_mesh(path: str | Path) -> Mesh:
         raise
     except Exception as exc:  # trimesh raises many types for bad files
         raise MeshError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
-    return _finish(verts, normals, faces, path)
+    return Mesh(verts, normals, faces, path.name)
 
 
-def _finish(verts: np.ndarray, normals: np.ndarray, faces: np.ndarray, path: Path) -> Mesh:
-    """The loaded arrays as a clean, outward-facing `Mesh`, with the notes on what was
-    mended."""
-    mesh = Mesh(
-        verts.astype(np.float32), normals.astype(np.float32), faces.astype(np.uint32), path.name
+def _finish(mesh: Mesh, outward: bool = True) -> Mesh:
+    """The loaded arrays as a clean `Mesh` in float32/uint32 (outward-facing unless the
+    file says which side is the front, as glTF does), with the notes on what was mended."""
+    mesh = replace(
+        mesh,
+        positions=np.asarray(mesh.positions, np.float32),
+        normals=np.asarray(mesh.normals, np.float32),
+        indices=np.asarray(mesh.indices, np.uint32),
     )
     mesh, notes = clean_mesh(mesh)
-    mesh = _outward(mesh)
-    return Mesh(mesh.positions, mesh.normals, mesh.indices, mesh.name, tuple(notes))
+    if outward:
+        mesh = _outward(mesh)
+    return replace(mesh, notes=tuple(notes))

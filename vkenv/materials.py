@@ -58,6 +58,10 @@ class Material:
     samples : GGX importance samples per pixel of ``mc``.
     filtered : ``mc`` reads each sample at its filtered-importance-sampling mip level
         (Krivanek and Colbert 2008) instead of level 0.
+    base_colour, metallic : the glTF metallic-roughness material (``pbr``): linear RGB
+        base colour and metalness, multiplied by the glTF file's textures where ``maps``.
+    maps : ``pbr`` reads the textures (base colour, metallic-roughness, normal, occlusion)
+        of the object's glTF material; a shape or a file without them reads none.
     """
 
     model: str = spec_field(
@@ -102,6 +106,24 @@ class Material:
     filtered: bool = spec_field(
         True,
         Spec("bool", "read each mc sample at its filtered-importance-sampling level", flag="--fis"),
+    )
+    base_colour: tuple[float, float, float] = spec_field(
+        (1.0, 1.0, 1.0),
+        Spec(
+            "colour",
+            "base colour (pbr): a metal's reflectance at normal incidence, a dielectric's "
+            "diffuse albedo; linear RGB or a metal preset",
+            choices=_presets,
+            flag="--base-colour",
+        ),
+    )
+    metallic: float = spec_field(
+        1.0,
+        Spec("number", "metalness (pbr): 0 a dielectric, 1 a metal", lo=0, hi=1, flag="--metallic"),
+    )
+    maps: bool = spec_field(
+        True,
+        Spec("bool", "read the textures of the object's glTF material (pbr)", flag="--maps"),
     )
 
     def __post_init__(self) -> None:
@@ -195,6 +217,9 @@ class MaterialModel:
     gathers : it gathers reflected light (a reflection technique serves it: it reads
         the environment or a dynamic map, its mip chain or prefiltered levels); the
         diagnostics do not.
+    principled : it is the glTF metallic-roughness material: drawn by the ``.pbr``
+        shader variants with its textures (`vkenv.passes.surfaces`), path-traced as
+        Mitsuba's principled BSDF (`vkenv.truth`); ``truth`` gives its roughness.
     summary : one line for ``--help`` and the docs.
     """
 
@@ -210,6 +235,7 @@ class MaterialModel:
     constants: Callable[[Material], dict[str, int]] = field(default=_no_constants)
     work: Callable[[Material], int] = field(default=lambda m: 1)
     gathers: bool = False
+    principled: bool = False
 
 
 # The lecture's three models, then the alternatives measured against the ground truth
@@ -278,6 +304,19 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
         ),
         MaterialModel("normal", 6, _one_level, "the world-space normal (AOV)", None),
         MaterialModel("depth", 7, _one_level, "the view-space depth and object number (AOV)", None),
+        MaterialModel(
+            "pbr",
+            8,
+            _chain_levels,
+            "glTF metallic-roughness: base colour, metallic, roughness (and the glTF "
+            "file's textures, normal and occlusion maps); GGX specular from the prefiltered "
+            "map with multiple scattering, diffuse from the irradiance (docs/pbr.md)",
+            _rough_truth,
+            prefiltered=True,
+            fields=("roughness", "base_colour", "metallic", "maps"),
+            gathers=True,
+            principled=True,
+        ),
     )
 }
 GL_MODELS = tuple(n for n, m in MATERIAL_MODELS.items() if m.gl)

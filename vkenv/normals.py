@@ -134,3 +134,43 @@ def _split_vertices(
     new_pos = p[corner_v[first]]
     new_n = normals[first]
     return new_pos, new_n, inverse.reshape(-1, 3)
+
+
+def uv_tangents(
+    positions: np.ndarray, normals: np.ndarray, uv: np.ndarray, indices: np.ndarray
+) -> np.ndarray:
+    """(V, 4) tangents from the UV gradients of the triangles around each vertex
+    (area-weighted, then made orthogonal to the normal; w the handedness), for a file with
+    a normal map and no tangents. glTF asks for MikkTSpace there; this is its basis
+    without MikkTSpace's splitting of vertices at UV seams."""
+    p, t = positions.astype(np.float64), indices.astype(np.int64)
+    e1, e2 = p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]]
+    d1, d2 = uv[t[:, 1]] - uv[t[:, 0]], uv[t[:, 2]] - uv[t[:, 0]]
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    r = np.where(np.abs(det) > 1e-20, 1.0 / np.where(det == 0, 1, det), 0.0)[:, None]
+    sdir = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r
+    tdir = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r
+    tan, bit = np.zeros_like(p), np.zeros_like(p)
+    for k in range(3):
+        for axis in range(3):
+            tan[:, axis] += np.bincount(t[:, k], sdir[:, axis], len(p))
+            bit[:, axis] += np.bincount(t[:, k], tdir[:, axis], len(p))
+    return orthonormal_tangents(normals, tan, bit)
+
+
+def orthonormal_tangents(
+    normals: np.ndarray, tan: np.ndarray, bit: np.ndarray | None = None
+) -> np.ndarray:
+    """(V, 4): ``tan`` made unit and orthogonal to the unit ``normals`` (any perpendicular
+    where it is zero or along the normal), w = +1, or the sign of ``bit`` against n x t."""
+    n = normals.astype(np.float64)
+    t = tan - n * np.sum(n * tan, 1, keepdims=True)
+    length = np.linalg.norm(t, axis=1)
+    other = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    fallback = np.cross(n, other)
+    t = np.where((length > 1e-12)[:, None], t, fallback)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    w = np.ones(len(n))
+    if bit is not None:
+        w = np.where(np.sum(np.cross(n, t) * bit, 1) < 0, -1.0, 1.0)
+    return np.concatenate([t, w[:, None]], 1)

@@ -51,10 +51,13 @@ class PreparedObject:
         (linear light, untone-mapped).
     technique : where its reflected light comes from (`vkenv.techniques`).
     program : the shader program it is drawn with: ``reflect`` (the mesh, interpolated) or
-        ``reflect.analytic`` (a sphere ray-cast inside its hull, ``render.spheres``).
+        ``reflect.analytic`` (a sphere ray-cast inside its hull, ``render.spheres``);
+        ``reflect.pbr`` for a mesh of the pbr model (its vertex stage passes uv and
+        tangent on).
     fragment : its fragment stage where it is another than the program's: traced
         reflections' ``PROGRAM.traced`` (``.rq`` added where rays are traced by ray
-        queries: the device decides, `vkenv.passes.trace.traversal`).
+        queries: the device decides, `vkenv.passes.trace.traversal`); an analytic
+        sphere's ``reflect.analytic.pbr``.
     """
 
     obj: SceneObject
@@ -67,6 +70,16 @@ class PreparedObject:
     technique: str
     program: str = "reflect"
     fragment: str | None = None
+
+    @property
+    def surface(self) -> bool:
+        """It is drawn with the pbr model's set 2 (`vkenv.passes.surfaces`)."""
+        return self.obj.material.spec.principled
+
+    @property
+    def aov_program(self) -> str:
+        """The program its AOVs (and other diagnostics) are drawn with."""
+        return self.program.removesuffix(".pbr")
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,7 +122,7 @@ def analytic(scene: Scene, obj: SceneObject) -> bool:
 def mesh_key(scene: Scene, obj: SceneObject) -> tuple:
     if obj.shape == "mesh":
         path = Path(obj.mesh) if scene.base_dir is None else scene.base_dir / obj.mesh
-        return ("mesh", str(path))
+        return ("mesh", str(path), obj.part)
     if analytic(scene, obj):
         return ("sphere-proxy", None)  # its hull: geometry.sphere_proxy
     return (obj.shape, obj.segments)
@@ -118,7 +131,7 @@ def mesh_key(scene: Scene, obj: SceneObject) -> tuple:
 def load_mesh(key: tuple) -> geometry.Mesh:
     if key[0] == "sphere-proxy":
         return geometry.sphere_proxy()
-    return geometry.load_mesh(key[1]) if key[0] == "mesh" else geometry.builtin(*key)
+    return geometry.load_mesh(key[1], key[2]) if key[0] == "mesh" else geometry.builtin(*key)
 
 
 def shader_constants(
@@ -144,6 +157,31 @@ def trace_samples(scene: Scene, traced: TracedObjects, i: int) -> int:
     return scene.render.trace_samples if rough else 1
 
 
+def surface_values(m: Material, mesh: geometry.Mesh) -> tuple[float, ...]:
+    """The pbr model's part of the push block (`vkenv.uniforms.object_push`): base colour,
+    metallic, and the glTF file's normal scale, occlusion strength and whether a normal
+    map is bound (only where the material reads the file's maps)."""
+    s = mesh.surface if m.maps else None
+    normal = s is not None and s.normal_map is not None
+    scale = s.normal_scale if normal else 1.0
+    occlusion = s.occlusion_strength if s is not None and s.occlusion_map is not None else 0.0
+    return (*m.base_colour, m.metallic, scale, occlusion, float(normal))
+
+
+def check_principled(scene: Scene, probes: tuple[int, ...]) -> None:
+    """Refuse what the pbr model is not drawn with yet, naming the first object using it."""
+    from .errors import SceneError
+
+    first = next((i for i, o in enumerate(scene.objects) if o.material.spec.principled), None)
+    if first is None:
+        return
+    at = f"objects[{first}].material.model = 'pbr'"
+    if scene.render.reflections == "traced":
+        raise SceneError(f"{at}: not traced yet; use render.reflections = maps")
+    if probes:
+        raise SceneError(f"{at}: not drawn into dynamic cube maps yet; use render.bounces = 0")
+
+
 def prepare_objects(
     scene: Scene,
     tonemap: str,
@@ -152,10 +190,11 @@ def prepare_objects(
     traced: TracedObjects,
     models: list[np.ndarray],
     casts: list[bool],
+    shapes: list[geometry.Mesh],
 ) -> tuple[PreparedObject, ...]:
-    """Each object with its mesh, placement (``models``), push block, constants and
-    ``techniques`` entry; ``boxed``: the scene's lookups may be box-projected;
-    ``traced``: which trace; ``casts``: which are ray-cast spheres."""
+    """Each object with its mesh (``shapes``), placement (``models``), push block,
+    constants and ``techniques`` entry; ``boxed``: the scene's lookups may be
+    box-projected; ``traced``: which trace; ``casts``: which are ray-cast spheres."""
     out = []
     for index, o in enumerate(scene.objects):
         m = o.material
@@ -163,6 +202,11 @@ def prepare_objects(
         program = "reflect.analytic" if casts[index] else "reflect"
         constants = shader_constants(scene, m, tonemap, boxed)
         fragment = None
+        surface = surface_values(m, shapes[index])
+        if m.spec.principled:  # the .pbr variants: a mesh's vertex stage feeds its uv
+            program, fragment = (
+                (program, f"{program}.pbr") if casts[index] else (f"{program}.pbr", None)
+            )
         if index in traced.traced:
             fragment = f"{program}.traced"
             samples = trace_samples(scene, traced, index)
@@ -173,7 +217,7 @@ def prepare_objects(
                 mesh_key(scene, o),
                 model,
                 closed=o.shape != "mesh",
-                push=object_push(m.kr, m.roughness, m.lod, model, index),
+                push=object_push(m.kr, m.roughness, m.lod, model, index, surface),
                 constants=constants,
                 face_constants=shader_constants(scene, m, FACE_TONEMAP, boxed),
                 technique=techniques[index],
@@ -264,16 +308,19 @@ def prepare(
     probes = probed_objects(scene)
     traced, techniques = choose_techniques(scene, shapes, casts, models, probes[0])
     boxed = box_projected(scene, techniques)
-    objects = prepare_objects(scene, tonemap, techniques, boxed, traced, models, casts)
+    check_principled(scene, probes[0])
+    objects = prepare_objects(scene, tonemap, techniques, boxed, traced, models, casts, shapes)
     trace = trace_scene(scene, models, shapes, casts, traced) if traced.traced else None
     plan = make_plan(
         scene, env, objects, meshes, probes, float_output=float_output, everything=everything
     )
-    notes = [
-        *env.notes(),
-        *(n for m in meshes.values() for n in m.notes),
-        *lod_notes(scene, mip_levels(plan.cube_size)),
-    ]
+    notes = dict.fromkeys(
+        [
+            *env.notes(),
+            *(n for m in meshes.values() for n in m.notes),
+            *lod_notes(scene, mip_levels(plan.cube_size)),
+        ]
+    )
     aov = {
         name: shader_constants(scene, Material(model=name), tonemap, boxed) for name in AOV_MODELS
     }

@@ -237,6 +237,17 @@ class SceneObject:
     mesh: str | None = spec_field(
         None, Spec("text", "OBJ or glTF file (instead of shape)", none_ok=True)
     )
+    part: int | None = spec_field(
+        None,
+        Spec(
+            "integer",
+            "one primitive of a glTF mesh (a scene file makes one object a part; none: "
+            "all parts merged as one object)",
+            lo=0,
+            hi=2**31 - 1,
+            none_ok=True,
+        ),
+    )
     segments: int | None = spec_field(
         None, Spec("integer", "tessellation of built-in shapes", lo=3, hi=4096, none_ok=True)
     )
@@ -270,6 +281,10 @@ class SceneObject:
             at.fail("shape 'mesh' needs a mesh file", "shape")
         if mesh is not None:
             values["shape"] = "mesh"
+        if values.get("part") is not None and not str(mesh or "").lower().endswith(
+            (".gltf", ".glb")
+        ):
+            at.fail("part needs a glTF mesh (.gltf, .glb)", "part")
         scale = values.get("scale", (1.0, 1.0, 1.0))
         if any(abs(s) < 1 / MAX_COORDINATE for s in scale):
             at.fail(

@@ -6,7 +6,10 @@
 layout(push_constant, std430) uniform Object {
     mat4 model;
     vec4 kr_roughness;  // rgb: Kr, a: roughness
-    vec4 params;        // x: blurred mip level
+    vec4 params;        // x: blurred mip level, y: the object's number
+    vec4 base_colour;   // the pbr model: rgb linear base colour
+    vec4 surface;       // the pbr model: x metallic, y normal scale, z occlusion strength,
+                        // w 1 where a normal map is bound
 } obj;
 
 #endif

@@ -26,6 +26,8 @@
 //                  of the reference integrator), unshaded and untone-mapped
 //   6 normal       the world-space normal facing the eye (an AOV; alpha 1 is coverage)
 //   7 depth        r the view-space depth, g the object's number + 1 (AOVs)
+//   8 pbr          the glTF metallic-roughness material: compiled as its own variant (PBR
+//                  below, pbr.glsl); in this switch it has no branch
 // The specialization constants are named in one table, vkenv/uniforms.py ShaderConstants
 // (its field order is their ids; tests/test_shaders.py checks it against the SPIR-V):
 // 0 MATERIAL, 1 TONEMAP, 2 SAMPLES and 3 FILTERED of the mc model, 4 LIGHTS of the
@@ -56,6 +58,16 @@ layout(constant_id = 3) const int FILTERED = 0;
 // branch it cannot prove untaken.)
 layout(constant_id = 4) const int LIGHTS = 1;
 
+#ifdef PBR
+// Compiled with PBR (reflect.pbr.frag, reflect.analytic.pbr.frag): the glTF
+// metallic-roughness material (pbr.glsl) in place of the model switch, reading set 2
+// (material.glsl) and, on a mesh, the texture coordinate and tangent of reflect.pbr.vert.
+#include "pbr.glsl"
+#ifndef ANALYTIC
+layout(location = 2) in vec2 surface_uv;
+layout(location = 3) in vec4 eye_tangent;
+#endif
+#endif
 
 
 layout(location = 0) in vec3 eye_position;
@@ -127,6 +139,16 @@ void main() {
         out_colour = vec4(tonemap(light), 1.0);
         return;
     }
+#endif
+#ifdef PBR
+#ifdef ANALYTIC
+    vec3 light = pbr_light(position, normal, front, vec3(0.0), vec4(0.0), vec2(0.5));
+#else
+    vec3 light = pbr_light(position, normal, front, face_normal(position), eye_tangent,
+                           surface_uv);
+#endif
+    out_colour = vec4(tonemap(obj.kr_roughness.rgb * light), 1.0);
+    return;
 #endif
     // a local environment: the reflected ray's hit on its box, seen from the capture point
     vec3 str = env_direction(position, r);

@@ -14,6 +14,15 @@ layout(location = 1) in vec3 in_normal;
 layout(location = 0) out vec3 eye_position;
 layout(location = 1) out vec3 eye_normal;
 
+#ifdef PBR
+// reflect.pbr.vert: a second vertex buffer (binding 1, 24 bytes a vertex) with the
+// texture coordinate and the tangent (w: the bitangent's sign), passed on in eye space.
+layout(location = 2) in vec2 in_uv;
+layout(location = 3) in vec4 in_tangent;
+layout(location = 2) out vec2 surface_uv;
+layout(location = 3) out vec4 eye_tangent;
+#endif
+
 #ifdef ANALYTIC
 // reflect.analytic.vert: the hull around the unit sphere (analytic.glsl); each fragment
 // gets the ray from the eye through the hull in the object's frame, and the normal matrix.
@@ -40,6 +49,13 @@ void main() {
     normal_z = normal_matrix[2];
 #else
     eye_normal = transpose(inverse(mat3(model_view))) * in_normal;
+#endif
+#ifdef PBR
+    surface_uv = in_uv;
+    // a tangent lies in the surface: it turns with the model-view matrix itself
+    // (a mirroring placement turns the bitangent's side)
+    float handed = determinant(mat3(model_view)) < 0.0 ? -1.0 : 1.0;
+    eye_tangent = vec4(mat3(model_view) * in_tangent.xyz, in_tangent.w * handed);
 #endif
     gl_Position = camera.proj * p;
     ROUTE_TO_LAYER();

@@ -28,10 +28,9 @@ vec3 face_normal(vec3 eye_position) {
     return dot(ng, eye_position) > 0.0 ? -s * ng : s * ng;
 }
 
-vec3 safe_reflect(vec3 eye_position, vec3 eye_normal, bool front) {
-    vec3 ng = face_normal(eye_position);
-    float v2 = dot(eye_position, eye_position);
-    vec3 v = v2 > 0.0 ? eye_position * inversesqrt(v2) : vec3(0.0, 0.0, -1.0);
+// The unit normal the rules above take (a usable one, turned to the side facing us, tilted
+// until it faces the viewer) for the unit view vector v (eye to point).
+vec3 facing_normal(vec3 v, vec3 eye_normal, bool front) {
     float n2 = dot(eye_normal, eye_normal);
     // a NaN component makes n2 NaN, an infinite one inf: both fail the test
     bool usable = n2 > 0.0 && n2 <= FLT_MAX;
@@ -41,12 +40,28 @@ vec3 safe_reflect(vec3 eye_position, vec3 eye_normal, bool front) {
     if (nv > -GRAZING) {
         n = normalize(n - (nv + GRAZING) * v);
     }
+    return n;
+}
+
+// v reflected about n, lifted above the plane of the triangle's normal ng (zero: none).
+vec3 reflect_above(vec3 v, vec3 n, vec3 ng) {
     vec3 r = reflect(v, n);
     float rg = dot(r, ng);
     if (rg < GRAZING && dot(ng, ng) > 0.0) {
         r = normalize(r + (GRAZING - rg) * ng);
     }
     return r;
+}
+
+vec3 view_vector(vec3 eye_position) {
+    float v2 = dot(eye_position, eye_position);
+    return v2 > 0.0 ? eye_position * inversesqrt(v2) : vec3(0.0, 0.0, -1.0);
+}
+
+vec3 safe_reflect(vec3 eye_position, vec3 eye_normal, bool front) {
+    vec3 ng = face_normal(eye_position);
+    vec3 v = view_vector(eye_position);
+    return reflect_above(v, facing_normal(v, eye_normal, front), ng);
 }
 
 #endif

@@ -9,8 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ImageError
-from ..scenefile import default_scene, load_scene
-from .flags import add_scene_flags, apply_flags
+from .flags import add_scene_flags, apply_flags, base_scene
 
 
 def add_bake_parser(sub: Any) -> None:
@@ -22,7 +21,9 @@ def add_bake_parser(sub: Any) -> None:
         "levels, their roughness in the key 'vkenv.roughness'), and with --faces one image "
         "per face and level under DIR/cube/LEVEL/ and DIR/prefiltered/LEVEL/.",
     )
-    b.add_argument("scene", nargs="?", help="scene TOML file (default: the shipped scene)")
+    b.add_argument(
+        "scene", nargs="?", help="scene TOML file or glTF file (default: the shipped scene)"
+    )
     add_scene_flags(b)
     b.add_argument("-o", "--output", default="bake", help="output folder (made if missing)")
     b.add_argument(
@@ -56,7 +57,7 @@ def cmd_bake(args: argparse.Namespace) -> int:
     from ..ktx2 import write_cube
     from ..renderer import Renderer
 
-    scene = load_scene(args.scene) if args.scene else default_scene()
+    scene = base_scene(args)
     scene = apply_flags(args, scene)
     out = Path(args.output)
     if out.exists() and not out.is_dir():

@@ -127,12 +127,34 @@ def add_scene_flags(p: argparse.ArgumentParser) -> None:
         action = p.add_argument(flag_name(spec, default), dest=f"{section}.{key}", **kw)
         if (section, key) == ("render", "samples"):
             action.device_samples = _DeviceSamples()  # type: ignore[attr-defined]
+    p.add_argument(
+        "--mesh",
+        metavar="FILE",
+        help="put a mesh file (glTF with its materials, OBJ, PLY, STL) in place of the "
+        "scene's objects, centred and scaled to them",
+    )
+    p.add_argument("--camera", metavar="NAME", help="a glTF scene's camera (default: its first)")
     p.add_argument("--device", help="Vulkan device index or name (see 'vkenv devices')")
     p.add_argument(
         "--everything",
         action="store_true",
         help="build every resource and pass, not only what the scene needs (see 'vkenv plan')",
     )
+
+
+def base_scene(args: argparse.Namespace) -> Scene:
+    """The scene the command line names: its scene file or glTF file (``--camera``), or
+    the default scene; with ``--mesh``, that file's objects in place of its own."""
+    from ..scenefile import default_scene, load_scene, with_mesh
+
+    camera = getattr(args, "camera", None)
+    scene_path = getattr(args, "scene", None)
+    if camera is not None and not scene_path:
+        raise SceneError("command line: --camera: names a camera of a glTF file given as the scene")
+    scene = load_scene(scene_path, camera) if scene_path else default_scene()
+    if getattr(args, "mesh", None):
+        scene = with_mesh(scene, args.mesh)
+    return scene
 
 
 def apply_flags(args: argparse.Namespace, scene: Scene) -> Scene:

@@ -8,8 +8,7 @@ from typing import Any
 
 from ..errors import SceneError, VkenvError
 from ..images import FLOAT_OUTPUT_SUFFIXES
-from ..scenefile import default_scene, load_scene
-from .flags import add_scene_flags, apply_flags
+from .flags import add_scene_flags, apply_flags, base_scene
 
 
 def add_plan_parser(sub: Any) -> None:
@@ -20,7 +19,9 @@ def add_plan_parser(sub: Any) -> None:
         description="Print each resource and pass the scene needs, why, "
         "and its memory; and what is left out, and why.",
     )
-    pl.add_argument("scene", nargs="?", help="scene TOML file (default: the shipped scene)")
+    pl.add_argument(
+        "scene", nargs="?", help="scene TOML file or glTF file (default: the shipped scene)"
+    )
     add_scene_flags(pl)
     pl.add_argument(
         "-o",
@@ -40,7 +41,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from ..plan import format_plan
     from ..prepare import prepare
 
-    scene = load_scene(args.scene) if args.scene else default_scene()
+    scene = base_scene(args)
     scene = apply_flags(args, scene)
     floats = Path(args.output).suffix.lower() in FLOAT_OUTPUT_SUFFIXES
     plan = prepare(scene, float_output=floats, everything=args.everything).plan

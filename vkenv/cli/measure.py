@@ -11,8 +11,8 @@ from typing import Any
 
 from ..errors import SceneError
 from ..images import OutputSet, check_writable, write_png
-from ..scenefile import default_scene, load_scene, scene_from_dict
-from .flags import add_scene_flags, apply_flags
+from ..scenefile import load_scene, scene_from_dict
+from .flags import add_scene_flags, apply_flags, base_scene
 
 
 def add_compare_parser(sub: Any) -> None:
@@ -24,7 +24,7 @@ def add_compare_parser(sub: Any) -> None:
         "GLSL 400 shaders on OpenGL (EGL), write both images and their "
         "difference, and print the figures and both frame times.",
     )
-    c.add_argument("scene", nargs="?", help="scene TOML file")
+    c.add_argument("scene", nargs="?", help="scene TOML file or glTF file (.gltf, .glb)")
     add_scene_flags(c)
     c.add_argument(
         "-o",
@@ -167,7 +167,7 @@ def _comparison_json(
 def cmd_compare_gl(args: argparse.Namespace) -> int:
     from ..compare import compare_gl, heatmap
 
-    scene = load_scene(args.scene) if args.scene else default_scene()
+    scene = base_scene(args)
     scene = apply_flags(args, scene)
     outs = {k: Path(f"{args.output}-{k}.png") for k in ("vulkan", "opengl", "diff")}
     for p in outs.values():
@@ -243,7 +243,7 @@ def cmd_scene_accuracy(args: argparse.Namespace) -> int:
     from ..accuracy.scene import plot_scene, scene_accuracy, scene_table, write_scene_csv
     from ..gpu import Context
 
-    scene = load_scene(args.scene) if args.scene else default_scene()
+    scene = base_scene(args)
     if not (8 <= args.size <= 2048 and 1 <= args.paths <= 1 << 16 and args.frames >= 1):
         raise SceneError("command line: --size in [8, 2048], --paths in [1, 65536], --frames >= 1")
     w = args.size

@@ -24,8 +24,7 @@ from ..images import (
     write_float,
     write_image,
 )
-from ..scenefile import default_scene, load_scene
-from .flags import add_scene_flags, apply_flags
+from .flags import add_scene_flags, apply_flags, base_scene
 
 ANIMATED_SUFFIXES = (".gif", ".webp", ".mp4")
 
@@ -211,7 +210,7 @@ def add_render_parser(sub: Any) -> None:
         help="render a scene to an image",
         description="Render a scene file (default: the shipped scene).",
     )
-    r.add_argument("scene", nargs="?", help="scene TOML file")
+    r.add_argument("scene", nargs="?", help="scene TOML file or glTF file (.gltf, .glb)")
     add_scene_flags(r)
     r.add_argument(
         "-o",
@@ -244,7 +243,7 @@ def add_render_parser(sub: Any) -> None:
 
 def cmd_render(args: argparse.Namespace) -> int:
     check_output_flags(args)
-    scene = load_scene(args.scene) if args.scene else default_scene()
+    scene = base_scene(args)
     scene = apply_flags(args, scene)
     to_stdout = args.output == "-"
     if to_stdout and sys.stdout is None:

@@ -29,7 +29,8 @@ EQUIRECT_GROUP = 8
 
 
 def record_mip_chain(cb: Any, image: Image, after: int | None = None) -> None:
-    """Fill levels 1.. of all six faces by blitting each level from the one above.
+    """Fill levels 1.. of every layer (a cube's six faces; a texture's one, of any
+    aspect) by blitting each level from the one above.
 
     Expects level 0 in TRANSFER_DST and levels 1.. undefined (``after``: the layout whose
     uses of their old contents must end first, for an image made again every frame);
@@ -44,6 +45,7 @@ def record_mip_chain(cb: Any, image: Image, after: int | None = None) -> None:
         # The source level was just written (upload or previous blit): make it readable.
         transition(cb, image, TRANSFER_DST, TRANSFER_SRC, level - 1, 1)
         sw, dw = max(1, image.width >> (level - 1)), max(1, image.width >> level)
+        sh, dh = max(1, image.height >> (level - 1)), max(1, image.height >> level)
         blit = vk.VkImageBlit(
             srcSubresource=vk.VkImageSubresourceLayers(
                 aspectMask=image.aspect,
@@ -51,11 +53,11 @@ def record_mip_chain(cb: Any, image: Image, after: int | None = None) -> None:
                 baseArrayLayer=0,
                 layerCount=image.layers,
             ),
-            srcOffsets=[vk.VkOffset3D(x=0, y=0, z=0), vk.VkOffset3D(x=sw, y=sw, z=1)],
+            srcOffsets=[vk.VkOffset3D(x=0, y=0, z=0), vk.VkOffset3D(x=sw, y=sh, z=1)],
             dstSubresource=vk.VkImageSubresourceLayers(
                 aspectMask=image.aspect, mipLevel=level, baseArrayLayer=0, layerCount=image.layers
             ),
-            dstOffsets=[vk.VkOffset3D(x=0, y=0, z=0), vk.VkOffset3D(x=dw, y=dw, z=1)],
+            dstOffsets=[vk.VkOffset3D(x=0, y=0, z=0), vk.VkOffset3D(x=dw, y=dh, z=1)],
         )
         blits = [blit]
         vk.vkCmdBlitImage(

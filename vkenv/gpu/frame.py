@@ -25,7 +25,8 @@ class MeshDraw:
     """An indexed triangle mesh: its pipeline, buffers, index count and push block;
     ``descriptors`` its own set 0 (an object reading its dynamic cube map), else the
     pass's; ``layers`` the layers of a layered target it is drawn into (those whose
-    face it can be seen in), None for all."""
+    face it can be seen in), None for all; ``surface`` and ``material`` the pbr model's
+    second vertex buffer and set 2."""
 
     pipeline: Pipeline
     vertices: Buffer
@@ -34,6 +35,8 @@ class MeshDraw:
     push: bytes
     descriptors: DescriptorSet | None = None
     layers: tuple[int, ...] | None = None
+    surface: Buffer | None = None  # vertex binding 1: uv and tangent (the pbr model)
+    material: DescriptorSet | None = None  # set 2: the pbr model's textures
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,8 +144,16 @@ def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
         vk.vkCmdPushConstants(
             cb, rp.layout.handle, rp.layout.push_stages, 0, len(d.push), host_bytes(d.push)
         )
+        if d.material is not None:
+            material_sets = [d.material.set]
+            vk.vkCmdBindDescriptorSets(
+                cb, vk.VK_PIPELINE_BIND_POINT_GRAPHICS, rp.layout.handle, 2, 1, material_sets,
+                0, None,
+            )  # fmt: skip
         buffers, offsets = [d.vertices.handle], [0]
-        vk.vkCmdBindVertexBuffers(cb, 0, 1, buffers, offsets)
+        if d.surface is not None:
+            buffers, offsets = [d.vertices.handle, d.surface.handle], [0, 0]
+        vk.vkCmdBindVertexBuffers(cb, 0, len(buffers), buffers, offsets)
         vk.vkCmdBindIndexBuffer(cb, d.indices.handle, 0, vk.VK_INDEX_TYPE_UINT32)
         runs = [(0, instances)] if d.layers is None or multiview else layer_runs(d.layers)
         for first, n in runs:  # gl_InstanceIndex counts from first: the layer

@@ -233,6 +233,7 @@ class GraphicsKey:
     cull_back: bool
     depth_test: bool
     depth_write: bool
+    surface: bool = False  # a second vertex buffer: uv and tangent (reflect.pbr.vert)
 
 
 class Pipeline(Handle):
@@ -243,7 +244,8 @@ class Pipeline(Handle):
 
 
 def _vertex_input(key: GraphicsKey) -> tuple[Any, list]:
-    """Interleaved position and normal, 24 bytes a vertex, or no vertex input at all (the
+    """Interleaved position and normal, 24 bytes a vertex (and, for the pbr model, uv
+    and tangent from a second buffer, 24 bytes a vertex), or no vertex input at all (the
     full-screen triangle). Returns the state and what must outlive it."""
     if key.vertex_input:
         bindings = [
@@ -259,6 +261,20 @@ def _vertex_input(key: GraphicsKey) -> tuple[Any, list]:
                 location=1, binding=0, offset=12, format=vk.VK_FORMAT_R32G32B32_SFLOAT
             ),
         ]
+        if key.surface:
+            bindings.append(
+                vk.VkVertexInputBindingDescription(
+                    binding=1, stride=24, inputRate=vk.VK_VERTEX_INPUT_RATE_VERTEX
+                )
+            )
+            attributes += [
+                vk.VkVertexInputAttributeDescription(
+                    location=2, binding=1, offset=0, format=vk.VK_FORMAT_R32G32_SFLOAT
+                ),
+                vk.VkVertexInputAttributeDescription(
+                    location=3, binding=1, offset=8, format=vk.VK_FORMAT_R32G32B32A32_SFLOAT
+                ),
+            ]
     else:
         bindings, attributes = [], []
     state = vk.VkPipelineVertexInputStateCreateInfo(

@@ -265,7 +265,8 @@ class Image(Handle):
 
 class Sampler(Handle):
     """Trilinear sampler; ``seamless=False`` turns off filtering across cube faces
-    (``VK_EXT_non_seamless_cube_map``), ``repeat_u`` wraps u for equirect images."""
+    (``VK_EXT_non_seamless_cube_map``), ``repeat_u`` wraps u for equirect images,
+    ``repeat`` u and v (a glTF texture's default)."""
 
     kind = "Sampler"
 
@@ -277,6 +278,7 @@ class Sampler(Handle):
         max_lod: float,
         seamless: bool = True,
         repeat_u: bool = False,
+        repeat: bool = False,
     ):
         flags_ = 0
         if not seamless:
@@ -292,8 +294,8 @@ class Sampler(Handle):
             magFilter=vk.VK_FILTER_LINEAR,
             minFilter=vk.VK_FILTER_LINEAR,
             mipmapMode=vk.VK_SAMPLER_MIPMAP_MODE_LINEAR,
-            addressModeU=vk.VK_SAMPLER_ADDRESS_MODE_REPEAT if repeat_u else clamp,
-            addressModeV=clamp,
+            addressModeU=vk.VK_SAMPLER_ADDRESS_MODE_REPEAT if repeat_u or repeat else clamp,
+            addressModeV=vk.VK_SAMPLER_ADDRESS_MODE_REPEAT if repeat else clamp,
             addressModeW=clamp,
             minLod=0.0,
             maxLod=float(max_lod),

@@ -8,6 +8,7 @@ from .base import Item, Pass, order
 from .environment import EnvironmentPass, LightListPass, PrefilterPass
 from .probes import ProbePass
 from .scene import AovPass, ObjectsPass, ReadbackPass, SkyboxPass
+from .surfaces import SurfacesPass
 from .trace import TracePass
 
 PASSES: tuple[Pass, ...] = (
@@ -16,6 +17,7 @@ PASSES: tuple[Pass, ...] = (
     LightListPass(),
     ProbePass(),
     TracePass(),
+    SurfacesPass(),
     ObjectsPass(),
     SkyboxPass(),
     ReadbackPass(),

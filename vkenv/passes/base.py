@@ -26,6 +26,7 @@ if TYPE_CHECKING:
 #   probe-maps   the objects' dynamic cube maps, every round
 #   scene-rays   what traced rays find their hits in: the scene's triangles, objects and
 #                BVH or acceleration structures
+#   surface-maps the pbr objects' textures, the split-sum table and the irradiance cube
 #   colour       the picture's colour target (resolved, when multisampled)
 #   depth        the picture's depth buffer
 #   readback     the host-visible copy of the picture
@@ -35,6 +36,7 @@ RESOURCES = (
     "light-list",
     "probe-maps",
     "scene-rays",
+    "surface-maps",
     "colour",
     "depth",
     "readback",

@@ -34,7 +34,8 @@ class ObjectsPass(Pass):
         from ..techniques import TECHNIQUES
 
         used = {o.technique for o in prepared.objects}
-        return tuple(dict.fromkeys(r for t in sorted(used) for r in TECHNIQUES[t].reads))
+        reads = tuple(dict.fromkeys(r for t in sorted(used) for r in TECHNIQUES[t].reads))
+        return reads + (("surface-maps",) if any(o.surface for o in prepared.objects) else ())
 
     def writes(self, prepared: Prepared) -> tuple[str, ...]:
         return ("colour", "depth") if prepared.plan.depth else ("colour",)
@@ -142,6 +143,7 @@ class ObjectsPass(Pass):
         plan = frame.prepared.plan
         draws = []
         rays = frame.res.get("scene-rays")
+        surfaces = frame.res.get("surface-maps")
         for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
             fragment = p.fragment
@@ -152,7 +154,12 @@ class ObjectsPass(Pass):
             if p.technique == "dynamic":  # reads its own dynamic cube map
                 slot = plan.probes.index(i)
                 own = probe_set(frame, frame.res["probes"].world_frame, plan.rounds - 1, slot)
-            draws.append(MeshDraw(pipeline, vb, ib, count, p.push, own))
+            extra = {}
+            if p.surface:  # the pbr model: its set 2, and uv and tangent on a mesh
+                extra["material"] = surfaces.sets[i]
+                if p.program.endswith(".pbr"):
+                    extra["surface"] = frame.surface(p.mesh_key)
+            draws.append(MeshDraw(pipeline, vb, ib, count, p.push, own, **extra))
         return draws
 
 
@@ -200,10 +207,15 @@ def _target_items(prepared: Prepared) -> list[Item]:
 
 
 def _mesh_items(prepared: Prepared) -> list[Item]:
-    """Each mesh's buffers, and the staging they are uploaded through."""
+    """Each mesh's buffers (with uv and tangents where the pbr model draws it), and the
+    staging they are uploaded through."""
+    from ..geometry import SURFACE_STRIDE, VERTEX_STRIDE
+
     items = []
-    for mesh in prepared.meshes.values():
-        v, i = len(mesh.positions) * 24, mesh.indices.nbytes
+    textured = {p.mesh_key for p in prepared.objects if p.program.endswith(".pbr")}
+    for key, mesh in prepared.meshes.items():
+        stride = VERTEX_STRIDE + (SURFACE_STRIDE if key in textured else 0)
+        v, i = len(mesh.positions) * stride, mesh.indices.nbytes
         items.append(
             Item(
                 f"mesh {mesh.name}: vertices and indices",
@@ -344,6 +356,6 @@ class AovPass(Pass):
         draws = []
         for p in frame.prepared.objects:
             vb, ib, count = frame.mesh(p.mesh_key)
-            pipeline = frame.pipeline(p.program, constants, p.closed)
+            pipeline = frame.pipeline(p.aov_program, constants, p.closed)
             draws.append(MeshDraw(pipeline, vb, ib, count, p.push))
         return draws

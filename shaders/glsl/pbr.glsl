@@ -1,0 +1,63 @@
+// The glTF metallic-roughness material (the pbr model, vkenv/pbr.py is its CPU reference
+// and says where each term comes from): the GGX lobe read from the prefiltered map (and the
+// bright sources split off it) scaled by the split-sum table, Fdez-Aguera's
+// multiple-scattering compensation, a Lambertian diffuse lit by the irradiance cube; the
+// metal's and the dielectric's results mixed by metalness as glTF 2.0's BRDF mixes them.
+#ifndef VKENV_PBR_GLSL
+#define VKENV_PBR_GLSL
+
+#include "material.glsl"
+
+const float DIELECTRIC_F0 = 0.04;
+
+// single scattering F_ss E_ss (rgb) and multiple scattering F_ms E_ms of normal
+// reflectance f0 from the table's A, B
+void ggx_energy(vec3 f0, vec2 ab, out vec3 single, out vec3 multiple) {
+    float ess = ab.x + ab.y;
+    single = f0 * ab.x + ab.y;
+    float ems = 1.0 - ess;
+    vec3 f_avg = f0 + (1.0 - f0) / 21.0;
+    multiple = ems * single * f_avg / (1.0 - ems * f_avg);
+}
+
+// Light reflected to the eye from eye-space point p with interpolated normal normal
+// (front: the triangle faces the eye; ng its own normal, zero for none), tangent
+// (xyz, w the bitangent's sign) and texture coordinate uv.
+vec3 pbr_light(vec3 p, vec3 normal, bool front, vec3 ng, vec4 tangent, vec2 uv) {
+    vec3 v = view_vector(p);
+    vec3 n = facing_normal(v, normal, front);
+    if (obj.surface.w > 0.5) {
+        vec3 t = tangent.xyz - n * dot(n, tangent.xyz);
+        float t2 = dot(t, t);
+        if (t2 > 1e-20) {
+            t *= inversesqrt(t2);
+            vec3 b = cross(n, t) * (tangent.w < 0.0 ? -1.0 : 1.0);
+            vec3 m = texture(normal_map, uv).xyz * 2.0 - 1.0;
+            m.xy *= obj.surface.y;
+            n = facing_normal(v, t * m.x + b * m.y + n * m.z, true);
+        }
+    }
+    vec3 base = obj.base_colour.rgb * texture(base_colour_map, uv).rgb;
+    vec4 mr = texture(metallic_roughness_map, uv);
+    float rough = clamp(obj.kr_roughness.a * mr.g, 0.0, 1.0);
+    float metal = clamp(obj.surface.x * mr.b, 0.0, 1.0);
+    float ao = 1.0 + obj.surface.z * (texture(occlusion_map, uv).r - 1.0);
+    float nv = clamp(-dot(n, v), 1e-4, 1.0);
+    vec3 r = reflect_above(v, n, ng);
+    vec3 str = env_direction(p, r);
+    vec4 m = capture.prefilter;
+    vec3 radiance = textureLod(prefiltered, str, max(pow(rough, m.y) * m.x - m.z, 0.0)).rgb;
+    if (LIGHTS != 0 && lights.count > 0u) {
+        radiance += bright_sources_at(str, rough * rough, float(textureSize(env, 0).x));
+    }
+    vec3 e = textureLod(irradiance, env_lookup(mat3(camera.inv_view) * n), 0.0).rgb;
+    vec2 ab = texture(split_sum, vec2(nv, rough)).rg;
+    vec3 single, multiple;
+    ggx_energy(base, ab, single, multiple);
+    vec3 metal_light = single * radiance + multiple * e;
+    ggx_energy(vec3(DIELECTRIC_F0), ab, single, multiple);
+    vec3 dielectric = single * radiance + (multiple + base * (1.0 - single - multiple)) * e;
+    return ao * mix(dielectric, metal_light, metal);
+}
+
+#endif

@@ -1,0 +1,171 @@
+"""The pbr model's set 2 (shaders/glsl/material.glsl): each object's glTF textures, the
+split-sum table and the environment's irradiance cube, made where an object uses the
+model (`vkenv.pbr` computes the table and the cube on the host)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..formats import image_bytes, mip_levels
+from ..pbr import IRRADIANCE_SIZE, TABLE_SIZE
+from .base import Item, Pass
+
+if TYPE_CHECKING:
+    from ..prepare import Prepared
+
+# material.glsl's set 2, mirrored: four material textures, the table, the irradiance.
+SURFACE_BINDINGS = tuple((b, "sampler", ("frag",)) for b in range(6))
+# the slots of bindings 0-3, each with its format (glTF 2.0: base colour is sRGB-encoded)
+SLOTS = (
+    ("base_colour", "rgba8-srgb"),
+    ("metallic_roughness", "rgba8"),
+    ("normal", "rgba8"),
+    ("occlusion", "rgba8"),
+)
+TABLE_FORMAT = IRRADIANCE_FORMAT = "rgba32f"
+
+
+def maps_of(prepared: Prepared, i: int) -> dict[str, Any]:
+    """The textures object ``i`` reads, by slot: its glTF material's where its material
+    reads them (``maps``), else none."""
+    p = prepared.objects[i]
+    mesh = prepared.meshes[p.mesh_key]
+    if not p.surface or not p.obj.material.maps or mesh.surface is None:
+        return {}
+    return mesh.surface.maps()
+
+
+def textures(prepared: Prepared) -> dict[tuple[int, str], tuple[np.ndarray, str]]:
+    """Every texture the frame holds, once: by (id of its texels, format)."""
+    out = {}
+    for i in range(len(prepared.objects)):
+        for slot, fmt in SLOTS:
+            tex = maps_of(prepared, i).get(slot)
+            if tex is not None:
+                out[(id(tex.texels), fmt)] = (tex.texels, fmt)
+    return out
+
+
+def texture_bytes(texels: np.ndarray, fmt: str) -> int:
+    h, w = texels.shape[:2]
+    return image_bytes(w, h, fmt, levels=mip_levels(max(w, h)))
+
+
+@dataclass(frozen=True, eq=False)
+class SurfaceMaps:
+    """What the frame holds for set 2: its layout and one set an object (None for an
+    object of another model)."""
+
+    set_layout: Any
+    sets: tuple[Any, ...]
+    owned: tuple[Any, ...]  # the textures and sets, dropped when materials change
+
+
+class SurfacesPass(Pass):
+    """Upload the pbr objects' textures (with their mip chains), the split-sum table and
+    the irradiance cube, and write one set 2 an object."""
+
+    name = "surfaces"
+    stage = "build"
+
+    def kept(self, prepared: Prepared) -> bool:
+        return any(p.surface for p in prepared.objects)
+
+    def writes(self, prepared: Prepared) -> tuple[str, ...]:
+        return ("surface-maps",)
+
+    def items(self, prepared: Prepared) -> list[Item]:
+        if not self.kept(prepared):
+            return [Item("pbr surfaces", False, "no object's material is pbr")]
+        texs = textures(prepared)
+        sizes = [texture_bytes(t, f) for t, f in texs.values()]
+        table = image_bytes(TABLE_SIZE, TABLE_SIZE, TABLE_FORMAT)
+        cube = image_bytes(IRRADIANCE_SIZE, IRRADIANCE_SIZE, IRRADIANCE_FORMAT, layers=6)
+        staging = max([t.nbytes for t, _ in texs.values()] + [table, cube])
+        return [
+            Item(
+                f"split-sum table {TABLE_SIZE}x{TABLE_SIZE}",
+                True,
+                "the GGX lobe's scale and bias by n.v and roughness (vkenv/pbr.py)",
+                table,
+            ),
+            Item(
+                f"irradiance cube {IRRADIANCE_SIZE}x{IRRADIANCE_SIZE}",
+                True,
+                "the environment's irradiance, summed on the host",
+                cube,
+            ),
+            Item(
+                f"glTF textures ({len(texs)})",
+                bool(texs),
+                "the pbr objects' base colour, metallic-roughness, normal and occlusion "
+                "maps, with mip chains"
+                if texs
+                else "no pbr object has a textured glTF material",
+                sum(sizes),
+            ),
+            Item("white texture", True, "the slots of a material without a map", 4),
+            Item("texture staging", True, "host data copied over", staging, transient=True),
+        ]
+
+    def build(self, frame: Any) -> None:
+        from ..gpu.pipelines import DescriptorSet
+        from ..gpu.texture import Texture
+        from ..pbr import irradiance_cube, split_sum_table
+
+        prepared, ctx = frame.prepared, frame.ctx
+        owned: list[Any] = []
+
+        def own(obj: Any) -> Any:
+            owned.append(frame.own(obj))
+            return obj
+
+        made: dict[tuple[int, str], Any] = {}
+        for key, (texels, fmt) in textures(prepared).items():
+            made[key] = own(Texture(ctx, "gltf-texture", texels[None], fmt, mips=True, wrap=True))
+        white = np.full((1, 1, 1, 4), 255, np.uint8)
+        blank = own(Texture(ctx, "white-texture", white, "rgba8"))
+        table = own(Texture(ctx, "split-sum", split_sum_table()[None], TABLE_FORMAT))
+        faces = irradiance_cube(environment_faces(prepared))
+        cube = own(Texture(ctx, "irradiance", faces, IRRADIANCE_FORMAT))
+        sets = []
+        for i, p in enumerate(prepared.objects):
+            if not p.surface:
+                sets.append(None)
+                continue
+            d = own(DescriptorSet(ctx, f"surface-{i}", frame.surface_layout))
+            maps = maps_of(prepared, i)
+            for b, (slot, fmt) in enumerate(SLOTS):
+                tex = maps.get(slot)
+                t = made[(id(tex.texels), fmt)] if tex is not None else blank
+                d.write_image(b, t.view, t.sampler)
+            d.write_image(4, table.view, table.sampler)
+            d.write_image(5, cube.view, cube.sampler)
+            sets.append(d)
+        frame.res["surface-maps"] = SurfaceMaps(frame.surface_layout, tuple(sets), tuple(owned))
+
+    def update(self, frame: Any) -> None:
+        """New materials: everything of set 2 made again (a material may now read its maps,
+        or be pbr where it was not)."""
+        old = frame.res.pop("surface-maps", None)
+        for obj in reversed(old.owned if old is not None else ()):
+            frame.drop(obj)
+        if self.kept(frame.prepared):
+            self.build(frame)
+
+
+def environment_faces(prepared: Prepared) -> np.ndarray:
+    """The environment's level 0 as (6, N, N, 3) linear radiance in its data's directions
+    (no rotation, no intensity: the shader applies both as it does to every lookup)."""
+    from ..colour import srgb_to_linear
+    from ..envdata import CubeFaces, equirect_faces
+
+    host = prepared.environment
+    data = host.data if isinstance(host.data, CubeFaces) else equirect_faces(host.data, host.size)
+    faces = data.faces[..., :3]
+    if faces.dtype == np.uint8:
+        return srgb_to_linear(faces / 255.0)
+    return faces.astype(np.float64)
