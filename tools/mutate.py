@@ -241,8 +241,8 @@ MUTANTS = (
     Mutant(
         "push block field order",
         "vkenv/uniforms.py",
-        "block = [*kr, roughness, lod, index, 0, 0, *base, 0, *rest]",
-        "block = [*kr, lod, roughness, index, 0, 0, *base, 0, *rest]",
+        "block = [*kr, roughness, lod, index, 0, 0, *base, *rest]",
+        "block = [*kr, lod, roughness, index, 0, 0, *base, *rest]",
     ),
     Mutant(
         "open range check",

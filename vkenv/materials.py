@@ -62,6 +62,9 @@ class Material:
         base colour and metalness, multiplied by the glTF file's textures where ``maps``.
     maps : ``pbr`` reads the textures (base colour, metallic-roughness, normal, occlusion)
         of the object's glTF material; a shape or a file without them reads none.
+    multiscatter : ``pbr`` adds the light a rough lobe loses to single scattering
+        (Fdez-Agüera 2019: a white furnace stays white); off, the single-scattering lobe
+        the path tracer's microfacet BSDFs compute.
     """
 
     model: str = spec_field(
@@ -124,6 +127,15 @@ class Material:
     maps: bool = spec_field(
         True,
         Spec("bool", "read the textures of the object's glTF material (pbr)", flag="--maps"),
+    )
+    multiscatter: bool = spec_field(
+        True,
+        Spec(
+            "bool",
+            "add the energy of multiple scattering between microfacets (pbr; off: single "
+            "scattering, what the path tracer's BSDFs compute)",
+            flag="--multiscatter",
+        ),
     )
 
     def __post_init__(self) -> None:
@@ -313,7 +325,7 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
             "map with multiple scattering, diffuse from the irradiance (docs/pbr.md)",
             _rough_truth,
             prefiltered=True,
-            fields=("roughness", "base_colour", "metallic", "maps"),
+            fields=("roughness", "base_colour", "metallic", "maps", "multiscatter"),
             gathers=True,
             principled=True,
         ),

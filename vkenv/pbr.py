@@ -37,43 +37,62 @@ def _hammersley(n: int) -> np.ndarray:
 
 
 def split_sum(n_dot_v: np.ndarray, roughness: float, samples: int = TABLE_SAMPLES) -> np.ndarray:
-    """(len(n_dot_v), 2) the split-sum terms A, B of the GGX BRDF (Smith masking, F =
-    Schlick's): the BRDF's directional albedo is F0 A + B. By importance sampling the
-    half vector with a Hammersley set: float64."""
+    """(len(n_dot_v), 2) the split-sum terms A, B of the GGX BRDF (separable Smith masking,
+    F = Schlick's): the BRDF's directional albedo is F0 A + B. By sampling the visible
+    normals (Heitz 2018) on a Hammersley set, whose weight is the masking of the reflected
+    direction alone (low variance at grazing views): float64."""
     alpha = max(roughness * roughness, MIN_ALPHA)
     nv = np.clip(np.asarray(n_dot_v, np.float64), 1e-4, 1.0)
     u = _hammersley(samples)
-    phi = 2 * np.pi * u[:, 1]
-    cos_h = np.sqrt((1 - u[:, 0]) / (1 + (alpha * alpha - 1) * u[:, 0]))
-    sin_h = np.sqrt(1 - cos_h * cos_h)
-    h = np.stack([sin_h * np.cos(phi), sin_h * np.sin(phi), cos_h], 1)  # (S, 3)
-    v = np.stack([np.sqrt(1 - nv * nv), np.zeros_like(nv), nv], 1)  # (P, 3)
-    v_h = v @ h.T  # (P, S)
-    l_z = 2 * v_h * h[None, :, 2] - v[:, None, 2]
-    ok = (l_z > 0) & (v_h > 0)
-    g = smith_g1(nv[:, None], alpha) * smith_g1(np.maximum(l_z, 1e-12), alpha)
-    g_vis = np.where(ok, g * v_h / (h[None, :, 2] * nv[:, None]), 0.0)
+    v = np.stack([np.sqrt(1 - nv * nv), np.zeros_like(nv), nv], 1)  # (P, 3), in x-z
+    vh = np.stack([alpha * v[:, 0], np.zeros_like(nv), v[:, 2]], 1)
+    vh /= np.linalg.norm(vh, axis=1, keepdims=True)
+    # the frame of the stretched view: T1 along +y (v lies in x-z), T2 = vh x T1
+    t2_axis = np.stack([-vh[:, 2], np.zeros_like(nv), vh[:, 0]], 1)
+    r, phi = np.sqrt(u[:, 0]), 2 * np.pi * u[:, 1]
+    p1, p2 = r * np.cos(phi), r * np.sin(phi)
+    s = 0.5 * (1 + vh[:, 2:3])
+    p2 = (1 - s) * np.sqrt(1 - p1 * p1)[None, :] + s * p2[None, :]  # (P, S)
+    p1 = np.broadcast_to(p1, p2.shape)
+    pz = np.sqrt(np.maximum(0.0, 1 - p1 * p1 - p2 * p2))
+    nh = p1[..., None] * np.array([0.0, 1.0, 0.0]) + p2[..., None] * t2_axis[:, None, :]
+    nh = nh + pz[..., None] * vh[:, None, :]
+    h = np.stack([alpha * nh[..., 0], alpha * nh[..., 1], np.maximum(nh[..., 2], 0.0)], -1)
+    h /= np.linalg.norm(h, axis=-1, keepdims=True)
+    v_h = np.einsum("pk,psk->ps", v, h)
+    l_z = 2 * v_h * h[..., 2] - v[:, None, 2]
+    weight = np.where(l_z > 0, smith_g1(np.maximum(l_z, 1e-12), alpha), 0.0)
     fc = (1 - np.clip(v_h, 0, 1)) ** 5
-    return np.stack([np.mean((1 - fc) * g_vis, 1), np.mean(fc * g_vis, 1)], 1)
+    return np.stack([np.mean((1 - fc) * weight, 1), np.mean(fc * weight, 1)], 1)
 
 
 @lru_cache(maxsize=2)
 def split_sum_table(size: int = TABLE_SIZE, samples: int = TABLE_SAMPLES) -> np.ndarray:
-    """(size, size, 4) float32: texel (row j, column i) holds A, B at n.v = (i + 0.5) /
-    size and roughness = (j + 0.5) / size (read linearly, clamped at the edges); 0, 0."""
-    c = (np.arange(size) + 0.5) / size
+    """(size, size, 4) float32: texel (row j, column i) holds A, B (then 0, 0) at
+    roughness j / (size - 1) and n.v = (i / (size - 1))^2: samples on the edges, so that
+    a mirror and roughness 1 are read exactly, and closer together at grazing views,
+    where the terms change fastest. Read it with `table_coordinates`."""
+    x = np.arange(size) / (size - 1)
     table = np.zeros((size, size, 4), np.float32)
-    for j, r in enumerate(c):
-        table[j, :, :2] = split_sum(c, float(r), samples)
+    for j, r in enumerate(x):
+        table[j, :, :2] = split_sum(x * x, float(r), samples)
     table.flags.writeable = False
     return table
+
+
+def table_coordinates(size: int, n_dot_v: np.ndarray, roughness: np.ndarray) -> np.ndarray:
+    """(..., 2) the texture coordinates the shader reads the table at (pbr.glsl's
+    split_sum_at): through texel centres, sqrt(n.v) across."""
+    x = np.sqrt(np.clip(n_dot_v, 0.0, 1.0))
+    return (np.stack(np.broadcast_arrays(x, roughness), -1) * (size - 1) + 0.5) / size
 
 
 def table_lookup(table: np.ndarray, n_dot_v: np.ndarray, roughness: np.ndarray) -> np.ndarray:
     """Bilinear read of `split_sum_table` as the sampler does it: (..., 2)."""
     size = table.shape[0]
-    x = np.clip(np.asarray(n_dot_v) * size - 0.5, 0, size - 1)
-    y = np.clip(np.asarray(roughness) * size - 0.5, 0, size - 1)
+    uv = table_coordinates(size, np.asarray(n_dot_v), np.asarray(roughness))
+    x = np.clip(uv[..., 0] * size - 0.5, 0, size - 1)
+    y = np.clip(uv[..., 1] * size - 0.5, 0, size - 1)
     x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
     x1, y1 = np.minimum(x0 + 1, size - 1), np.minimum(y0 + 1, size - 1)
     fx, fy = (x - x0)[..., None], (y - y0)[..., None]
@@ -144,16 +163,17 @@ def irradiance_cube(faces: np.ndarray, size: int = IRRADIANCE_SIZE) -> np.ndarra
 
 
 # --- the shading, on the CPU --------------------------------------------------------
-def _lobe(f0: np.ndarray, ab: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Single-scattering F_ss E_ss and the multiple-scattering F_ms E_ms of a GGX lobe of
-    normal reflectance ``f0`` (..., 3) from the table's A, B (..., 2)."""
+def _lobe(f0: np.ndarray, ab: np.ndarray, multiscatter: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Single-scattering F_ss E_ss and the multiple-scattering F_ms E_ms (0 without
+    ``multiscatter``) of a GGX lobe of normal reflectance ``f0`` (..., 3) from the
+    table's A, B (..., 2)."""
     a, b = ab[..., :1], ab[..., 1:2]
     ess = a + b
     fss_ess = f0 * a + b
     ems = 1.0 - ess
     f_avg = f0 + (1.0 - f0) / 21.0
     fms_ems = ems * fss_ess * f_avg / (1.0 - ems * f_avg)
-    return fss_ess, fms_ems
+    return fss_ess, fms_ems * float(multiscatter)
 
 
 def shade(
@@ -162,14 +182,15 @@ def shade(
     ab: np.ndarray,
     radiance: np.ndarray,
     irradiance: np.ndarray,
+    multiscatter: bool = True,
 ) -> np.ndarray:
     """(..., 3) light reflected by the pbr model: ``radiance`` the prefiltered lobe's
     (..., 3), ``irradiance`` over pi (..., 3), ``ab`` the table's terms at the pixel's n.v
     and roughness; the metal's and the dielectric's results mixed by ``metallic``."""
     base = np.asarray(base_colour, np.float64)
     m = np.asarray(metallic, np.float64)[..., None] if np.ndim(metallic) else float(metallic)
-    ss_m, ms_m = _lobe(base, ab)
+    ss_m, ms_m = _lobe(base, ab, multiscatter)
     metal = ss_m * radiance + ms_m * irradiance
-    ss_d, ms_d = _lobe(np.full_like(base, DIELECTRIC_F0), ab)
+    ss_d, ms_d = _lobe(np.full_like(base, DIELECTRIC_F0), ab, multiscatter)
     dielectric = ss_d * radiance + (ms_d + base * (1.0 - ss_d - ms_d)) * irradiance
     return metal * m + dielectric * (1 - m)

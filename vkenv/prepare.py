@@ -159,13 +159,14 @@ def trace_samples(scene: Scene, traced: TracedObjects, i: int) -> int:
 
 def surface_values(m: Material, mesh: geometry.Mesh) -> tuple[float, ...]:
     """The pbr model's part of the push block (`vkenv.uniforms.object_push`): base colour,
-    metallic, and the glTF file's normal scale, occlusion strength and whether a normal
-    map is bound (only where the material reads the file's maps)."""
+    whether multiple scattering is added, metallic, and the glTF file's normal scale,
+    occlusion strength and whether a normal map is bound (where the material reads the
+    file's maps)."""
     s = mesh.surface if m.maps else None
     normal = s is not None and s.normal_map is not None
     scale = s.normal_scale if normal else 1.0
     occlusion = s.occlusion_strength if s is not None and s.occlusion_map is not None else 0.0
-    return (*m.base_colour, m.metallic, scale, occlusion, float(normal))
+    return (*m.base_colour, float(m.multiscatter), m.metallic, scale, occlusion, float(normal))
 
 
 def check_principled(scene: Scene, probes: tuple[int, ...]) -> None:

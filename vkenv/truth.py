@@ -111,16 +111,25 @@ def room_walls(prepared: Prepared, texels_per_unit: float = 64.0) -> dict[str, d
     return walls
 
 
-def _write_ply(path: Path, positions: np.ndarray, normals: np.ndarray, indices: np.ndarray) -> None:
-    """A binary little-endian PLY of positions, vertex normals and triangles."""
+def _write_ply(
+    path: Path,
+    positions: np.ndarray,
+    normals: np.ndarray,
+    indices: np.ndarray,
+    uv: np.ndarray | None = None,
+) -> None:
+    """A binary little-endian PLY of positions, vertex normals (and texture coordinates,
+    glTF's: v down the image, as Mitsuba's bitmaps read them) and triangles."""
     v = len(positions)
     head = (
         "ply\nformat binary_little_endian 1.0\n"
         f"element vertex {v}\nproperty float x\nproperty float y\nproperty float z\n"
         "property float nx\nproperty float ny\nproperty float nz\n"
-        f"element face {len(indices)}\nproperty list uchar int vertex_indices\nend_header\n"
+        + ("property float u\nproperty float v\n" if uv is not None else "")
+        + f"element face {len(indices)}\nproperty list uchar int vertex_indices\nend_header\n"
     )
-    verts = np.concatenate([positions, normals], axis=1).astype("<f4")
+    columns = [positions, normals] + ([uv] if uv is not None else [])
+    verts = np.concatenate(columns, axis=1).astype("<f4")
     faces = np.empty(len(indices), dtype=[("n", "u1"), ("i", "<i4", (3,))])
     faces["n"], faces["i"] = 3, indices.astype(np.int64)
     with open(path, "wb") as f:
@@ -129,9 +138,10 @@ def _write_ply(path: Path, positions: np.ndarray, normals: np.ndarray, indices: 
         f.write(faces.tobytes())
 
 
-def _bsdf(material: Any, at: str = "material") -> dict:
+def _bsdf(material: Any, at: str = "material", mesh: Any = None) -> dict:
     """The Mitsuba BSDF of ``material``, as its model's record says (`MaterialModel.truth`):
-    a conductor with Fresnel 1 and reflectance Kr, smooth or rough GGX."""
+    a conductor with Fresnel 1 and reflectance Kr, smooth or rough GGX; the glTF
+    material Mitsuba's principled BSDF (`principled_bsdf`, with ``mesh``'s textures)."""
     from .errors import SceneError
 
     truth = material.spec.truth
@@ -139,6 +149,10 @@ def _bsdf(material: Any, at: str = "material") -> dict:
         raise SceneError(
             f"{at}.model = {material.model!r} is a diagnostic: the path tracer has no truth for it"
         )
+    if material.spec.principled:
+        from .truth_pbr import principled_bsdf
+
+        return principled_bsdf(material, mesh)
     kr = {"type": "rgb", "value": [float(c) for c in material.kr]}
     rough = float(truth(material))
     if rough <= 0.0:
@@ -197,7 +211,7 @@ def mitsuba_scene(
     for i, p in enumerate(prepared.objects):
         out[f"object{i}"] = {
             **_shape(p, folder / f"object{i}.ply", prepared),
-            "bsdf": _bsdf(p.obj.material, f"objects[{i}].material"),
+            "bsdf": _bsdf(p.obj.material, f"objects[{i}].material", prepared.meshes[p.mesh_key]),
         }
     return out
 
@@ -220,7 +234,8 @@ def _shape(p: Any, path: Path, prepared: Prepared) -> dict:
         mesh = geometry.sphere(ELLIPSOID_SEGMENTS, ELLIPSOID_SEGMENTS // 2)
     else:
         mesh = prepared.meshes[p.mesh_key]
-    _write_ply(path, mesh.positions, mesh.normals, mesh.indices)
+    uv = mesh.uv if p.obj.material.spec.principled else None
+    _write_ply(path, mesh.positions, mesh.normals, mesh.indices, uv)
     return {
         "type": "ply",
         "filename": str(path),

@@ -24,7 +24,8 @@ FRAME_BYTES = 6 * 64 + 16
 # frame.glsl's Capture block: where a set's maps were captured, and their prefiltered levels.
 CAPTURE_BYTES = 4 * 16
 # object.glsl's Object push block: mat4 model, vec4 (Kr, roughness), vec4 (lod, index, 0, 0),
-# vec4 base colour, vec4 (metallic, normal scale, occlusion strength, normal map bound).
+# vec4 (base colour, multiple scattering), vec4 (metallic, normal scale, occlusion strength,
+# normal map bound).
 OBJECT_PUSH_BYTES = 64 + 4 * 16
 
 # The tone maps of shaders/glsl/tonemap.glsl, by its TONEMAP specialisation constant.
@@ -78,13 +79,13 @@ def object_push(
     lod: float,
     model: np.ndarray,
     index: int,
-    surface: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0),
+    surface: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0),
 ) -> bytes:
     """The Object push-constant block of one object (``index``: its number in the scene;
-    ``surface``: the pbr model's base colour rgb, metallic, normal scale, occlusion
-    strength and 1 where a normal map is bound)."""
-    base, rest = surface[:3], surface[3:]
-    block = [*kr, roughness, lod, index, 0, 0, *base, 0, *rest]
+    ``surface``: the pbr model's base colour rgb, 1 where multiple scattering is added,
+    metallic, normal scale, occlusion strength and 1 where a normal map is bound)."""
+    base, rest = surface[:4], surface[4:]
+    block = [*kr, roughness, lod, index, 0, 0, *base, *rest]
     return to_std140(model) + np.array(block, np.float32).tobytes()
 
 

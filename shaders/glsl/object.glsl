@@ -7,7 +7,8 @@ layout(push_constant, std430) uniform Object {
     mat4 model;
     vec4 kr_roughness;  // rgb: Kr, a: roughness
     vec4 params;        // x: blurred mip level, y: the object's number
-    vec4 base_colour;   // the pbr model: rgb linear base colour
+    vec4 base_colour;   // the pbr model: rgb linear base colour, a 1 to add multiple
+                        // scattering (0: the single-scattering lobe)
     vec4 surface;       // the pbr model: x metallic, y normal scale, z occlusion strength,
                         // w 1 where a normal map is bound
 } obj;

@@ -10,6 +10,7 @@
 
 const float DIELECTRIC_F0 = 0.04;
 
+
 // single scattering F_ss E_ss (rgb) and multiple scattering F_ms E_ms of normal
 // reflectance f0 from the table's A, B
 void ggx_energy(vec3 f0, vec2 ab, out vec3 single, out vec3 multiple) {
@@ -17,7 +18,15 @@ void ggx_energy(vec3 f0, vec2 ab, out vec3 single, out vec3 multiple) {
     single = f0 * ab.x + ab.y;
     float ems = 1.0 - ess;
     vec3 f_avg = f0 + (1.0 - f0) / 21.0;
-    multiple = ems * single * f_avg / (1.0 - ems * f_avg);
+    multiple = obj.base_colour.a * ems * single * f_avg / (1.0 - ems * f_avg);
+}
+
+// The table's A, B at n.v and roughness: texel centres on the samples (the edges hold n.v
+// 0 and 1, roughness 0 and 1), sqrt(n.v) across (vkenv/pbr.py table_coordinates).
+vec2 split_sum_at(float nv, float rough) {
+    float size = float(textureSize(split_sum, 0).x);
+    vec2 x = vec2(sqrt(clamp(nv, 0.0, 1.0)), rough);
+    return textureLod(split_sum, (x * (size - 1.0) + 0.5) / size, 0.0).rg;
 }
 
 // Light reflected to the eye from eye-space point p with interpolated normal normal
@@ -43,7 +52,11 @@ vec3 pbr_light(vec3 p, vec3 normal, bool front, vec3 ng, vec4 tangent, vec2 uv) 
     float metal = clamp(obj.surface.x * mr.b, 0.0, 1.0);
     float ao = 1.0 + obj.surface.z * (texture(occlusion_map, uv).r - 1.0);
     float nv = clamp(-dot(n, v), 1e-4, 1.0);
-    vec3 r = reflect_above(v, n, ng);
+    // the GGX lobe's dominant direction: bent from the mirror direction towards the normal
+    // as the lobe widens (Lagarde and de Rousiers 2014, their fit for alpha = rough^2)
+    float a = rough * rough;
+    float bend = (1.0 - a) * (sqrt(1.0 - a) + a);
+    vec3 r = normalize(mix(n, reflect_above(v, n, ng), bend));
     vec3 str = env_direction(p, r);
     vec4 m = capture.prefilter;
     vec3 radiance = textureLod(prefiltered, str, max(pow(rough, m.y) * m.x - m.z, 0.0)).rgb;
@@ -51,7 +64,7 @@ vec3 pbr_light(vec3 p, vec3 normal, bool front, vec3 ng, vec4 tangent, vec2 uv) 
         radiance += bright_sources_at(str, rough * rough, float(textureSize(env, 0).x));
     }
     vec3 e = textureLod(irradiance, env_lookup(mat3(camera.inv_view) * n), 0.0).rgb;
-    vec2 ab = texture(split_sum, vec2(nv, rough)).rg;
+    vec2 ab = split_sum_at(nv, rough);
     vec3 single, multiple;
     ggx_energy(base, ab, single, multiple);
     vec3 metal_light = single * radiance + multiple * e;

@@ -134,7 +134,7 @@ def _node_matrix(node) -> np.ndarray:
 def _walk(doc) -> list[tuple[int, np.ndarray]]:
     """(node, world matrix) of every node of the default scene (or the first)."""
     roots = (doc.scenes[doc.scene or 0].nodes or []) if doc.scenes else range(len(doc.nodes))
-    out, stack, seen = [], [(int(n), np.eye(4)) for n in roots], set()
+    out, stack, seen = [], [(int(n), np.eye(4)) for n in reversed(roots)], set()
     while stack:
         n, parent = stack.pop()
         if n in seen:

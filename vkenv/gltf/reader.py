@@ -75,12 +75,13 @@ class Reader:
         return file.read_bytes()
 
     def view(self, i: int) -> tuple[bytes, int, int | None]:
+        """Buffer view ``i``: its bytes (up to its end only), where it starts, its stride."""
         bv = self.doc.bufferViews[i]
         data = self.buffer(bv.buffer)
         start = bv.byteOffset or 0
         if start + bv.byteLength > len(data):
             raise fail(self.path, f"bufferViews[{i}] reaches past its buffer")
-        return data, start, bv.byteStride
+        return memoryview(data)[: start + bv.byteLength], start, bv.byteStride
 
     def accessor(self, i: int) -> np.ndarray:
         """Accessor ``i`` as (count, width) float64 (normalised integers scaled to
@@ -98,7 +99,7 @@ class Reader:
             stride = stride or item
             end = start + stride * (count - 1) + item if count else start
             if end > len(data):
-                raise fail(self.path, f"accessors[{i}] reaches past its buffer")
+                raise fail(self.path, f"accessors[{i}] reaches past its buffer view")
             raw = np.frombuffer(data, np.uint8, end - start, start)
             if count:
                 rows = np.lib.stride_tricks.as_strided(raw, (count, item), (stride, 1))

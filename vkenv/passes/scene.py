@@ -147,7 +147,7 @@ class ObjectsPass(Pass):
         for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
             fragment = p.fragment
-            if fragment is not None:  # traced: the stage of the traversal the device took
+            if p.technique == "traced":  # the stage of the traversal the device took
                 fragment += FRAGMENT_SUFFIX[rays.traversal]
             pipeline = frame.pipeline(p.program, p.constants, p.closed, fragment=fragment)
             own = None
