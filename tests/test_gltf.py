@@ -321,3 +321,24 @@ def test_normalised_and_strided_accessors_decode_as_the_specification_says(tmp_p
     doc.save_binary(str(tmp_path / "strided.glb"))  # (attributes: POSITION 0, TEXCOORD_0 1)
     part = read_gltf(tmp_path / "strided.glb").parts[0]
     np.testing.assert_allclose(part.uv, [[0, 0], [1, 0], [0, 32768 / 65535]], atol=1e-9)
+
+
+def test_the_shipped_asset_has_its_nodes_textures_and_cameras():
+    """assets/models/showcase.glb (tools/make_gltf_asset.py): four parts under a node
+    hierarchy, the tiles' three maps, the gold's metallic-roughness, two cameras; the knot,
+    which has no TANGENT, gets tangents made from its UVs."""
+    from vkenv.environment import assets_dir
+
+    path = assets_dir() / "models" / "showcase.glb"
+    asset = read_gltf(path)
+    assert [p.name.split("/")[0] for p in asset.parts] == [
+        "pedestal", "gold ball", "copper knot", "red ball"
+    ]  # fmt: skip
+    tiles = asset.material(asset.parts[0])
+    assert set(tiles.maps()) == {"base_colour", "normal", "occlusion"}
+    assert set(asset.material(asset.parts[1]).maps()) == {"metallic_roughness"}
+    assert [c.name for c in asset.cameras] == ["front", "above"]
+    knot = geometry.load_mesh(path, 2)
+    assert knot.tangents is not None and np.all(np.isfinite(knot.tangents))
+    # the knot is a child of "group" (turned -25° about y, scaled 0.8): its centre moved
+    assert np.linalg.norm(knot.positions.mean(0) - [0.75, 0.14, -0.1]) < 0.1

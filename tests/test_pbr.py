@@ -256,3 +256,30 @@ def test_pbr_is_refused_where_it_is_not_drawn_yet(tmp_path):
         scene = scene_from_dict({"render": render, "objects": [pbr_obj, {"position": [3, 0, 0]}]})
         with pytest.raises(SceneError, match=why):
             prepare(scene)
+
+
+@pytest.mark.slow
+def test_a_gltf_file_renders_from_the_command_line(tmp_path):
+    """`vkenv render model.glb` (its first camera), `--camera NAME`, `--mesh FILE` into
+    the default scene: each a picture under the validation layer; a camera the file lacks
+    and a pbr scene for the OpenGL comparison are one line and exit 1."""
+    from PIL import Image
+
+    from tests.helpers import run_vkenv
+    from vkenv.environment import assets_dir
+
+    asset = assets_dir() / "models" / "showcase.glb"
+    for extra in ((), ("--camera", "above"), ("--mesh", asset)):
+        out = tmp_path / f"out{len(extra)}.png"
+        args = ("render", *(() if extra and extra[0] == "--mesh" else (asset,)), *extra)
+        res = run_vkenv(*args, "--size", "96x72", "-o", out)
+        assert res.returncode == 0, res.stderr
+        img = np.asarray(Image.open(out))
+        assert img.shape[:2] == (72, 96) and img[..., :3].std() > 5
+    for args in (
+        ("render", asset, "--camera", "top", "-o", tmp_path / "x.png"),
+        ("compare-gl", asset, "-o", tmp_path / "cmp"),
+    ):
+        res = run_vkenv(*args)
+        assert res.returncode == 1 and res.stderr.count("\n") == 1, res.stderr
+        assert not (tmp_path / "x.png").exists()

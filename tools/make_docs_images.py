@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Render the pictures in docs/: the default scene, the seam comparison, the LOD row, the
 metals, the room with and without box projection, dynamic maps and traced reflections
-beside the path tracer.
+beside the path tracer, the glTF asset beside the path tracer.
 
-.venv/bin/python tools/make_docs_images.py
+.venv/bin/python tools/make_docs_images.py          # every picture
+.venv/bin/python tools/make_docs_images.py gltf     # docs/gltf.png alone
 """
 
 from __future__ import annotations
@@ -57,8 +58,28 @@ def analytic_rim() -> np.ndarray:
     return np.ascontiguousarray(np.concatenate(big, axis=1).astype(np.uint8))
 
 
+def gltf_pair(paths: int = 1024) -> None:
+    """The glTF scene (assets/scenes/gltf.toml) as vkenv's pbr model draws it and as the
+    path tracer does (its principled BSDF, 16 bounces: the tiles reflect the objects, the
+    objects each other), both through the same ACES tone map."""
+    from vkenv.colour import to_srgb8, tonemap
+    from vkenv.truth import path_trace
+
+    scene = load_scene(ROOT / "assets" / "scenes" / "gltf.toml")
+    scene = replace(scene, render=replace(scene.render, width=320, height=240))
+    with Renderer(scene, float_output=True) as r:
+        mine = r.render()[..., :3]
+    truth = path_trace(scene, samples=paths, max_depth=16)
+    pair = [to_srgb8(tonemap(x, "aces"))[..., :3] for x in (mine, truth)]
+    write_png(DOCS / "gltf.png", np.concatenate(pair, axis=1))
+
+
 def main() -> int:
     DOCS.mkdir(exist_ok=True)
+    if sys.argv[1:] == ["gltf"]:
+        gltf_pair()
+        print("wrote docs/gltf.png")
+        return 0
     with Renderer(default_scene()) as r:
         write_png(DOCS / "default.png", r.render())
     hdr = replace(
@@ -126,9 +147,10 @@ def main() -> int:
             row.append(r.render()[..., :3])
     write_png(DOCS / "facing-mirrors.png", np.concatenate(row, axis=1))
     write_png(DOCS / "analytic.png", analytic_rim())
+    gltf_pair()
     print(
         "wrote docs/default.png, default-hdr.png, lod-row.png, seams.png, metals.png, room.png, "
-        "bounces.png, traced.png, facing-mirrors.png, analytic.png"
+        "bounces.png, traced.png, facing-mirrors.png, analytic.png, gltf.png"
     )
     return 0
 

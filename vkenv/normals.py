@@ -155,7 +155,8 @@ def uv_tangents(
         for axis in range(3):
             tan[:, axis] += np.bincount(t[:, k], sdir[:, axis], len(p))
             bit[:, axis] += np.bincount(t[:, k], tdir[:, axis], len(p))
-    return orthonormal_tangents(normals, tan, bit)
+    # glTF's bitangent points up the image, against +v (its v runs down the image)
+    return orthonormal_tangents(normals, tan, -bit)
 
 
 def orthonormal_tangents(

@@ -154,8 +154,14 @@ def _prefilter(scene: Scene, levels: int, everything: bool) -> tuple[bool, Prefi
     """Whether the GGX-prefiltered map exists, and the levels it holds: those its
     materials read (all, everything on)."""
     readers = [o.material for o in scene.objects if o.material.spec.prefiltered]
+    # a glTF material's roughness texture scales its factor down, to 0 at the least
+    textured = [
+        0.0
+        for o in scene.objects
+        if o.material.spec.principled and o.material.maps and o.shape == "mesh"
+    ]
     layout = prefilter_layout(
-        [] if everything else [m.roughness for m in readers],
+        [] if everything else [m.roughness for m in readers] + textured,
         keep_level0=scene.environment.prefilter == "sun",
         chain=levels,
     )

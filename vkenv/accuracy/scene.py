@@ -165,8 +165,11 @@ TRUTH_NOISE = "path tracer again, another seed (its own noise)"
 
 def approximations_of(scene: Scene, rows: str = "all") -> tuple[Approximation, ...]:
     """The report's rows for ``scene`` (a local environment has its own): "all", "maps"
-    (no traced row) or "traced" (the environment alone and the traced rows)."""
+    (no traced row) or "traced" (the environment alone and the traced rows); a scene
+    with the glTF material (pbr), the environment alone, which is all it is drawn with."""
     table = BOX_APPROXIMATIONS if scene.environment.box is not None else APPROXIMATIONS
+    if any(o.material.spec.principled for o in scene.objects):
+        return (table[0],)  # the glTF material is drawn with the environment alone (yet)
     if rows == "maps":
         return tuple(a for a in table if a.reflections == "maps")
     if rows == "traced":

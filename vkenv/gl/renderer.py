@@ -142,6 +142,12 @@ class GLRenderer:
             raise GpuError(
                 "the OpenGL comparison renders one sample a pixel: render.supersample must be 1"
             )
+        for i, p in enumerate(prep.objects):
+            if not p.obj.material.spec.gl:  # said before the program it needs
+                raise GpuError(
+                    f"objects[{i}].material.model = {p.obj.material.model!r}: the OpenGL "
+                    f"comparison runs the lecture's materials ({', '.join(GL_MODELS)})"
+                )
         if any(p.program != "reflect" for p in prep.objects):
             raise GpuError(
                 "the OpenGL comparison draws the lecture's meshes: render.spheres must be mesh"
@@ -235,13 +241,7 @@ class GLRenderer:
                 vbo = self._keep(ctx.buffer(mesh.interleaved()))
                 ibo = self._keep(ctx.buffer(np.ascontiguousarray(mesh.indices).tobytes()))
                 meshes[p.mesh_key] = (vbo, ibo)
-            spec = p.obj.material.spec
-            if not spec.gl:
-                raise GpuError(
-                    f"the OpenGL comparison runs the lecture's materials "
-                    f"({', '.join(GL_MODELS)}); an object uses {spec.name!r}"
-                )
-            prog = self._program(spec.shader_id)
+            prog = self._program(p.obj.material.spec.shader_id)
             vbo, ibo = meshes[p.mesh_key]
             vao = self._keep(
                 ctx.vertex_array(

@@ -1,0 +1,176 @@
+"""The glTF material (pbr) against its path-traced truth, Mitsuba's principled BSDF
+(`vkenv.truth_pbr`), over the roughness range: a metal and a dielectric sphere alone in
+the environment (what a sphere reflects is all environment: the "direct environment"
+class), with and without the multiple-scattering energy, beside the path tracer's own
+noise. `vkenv accuracy --pbr` writes the table, a CSV and the plot.
+"""
+
+from __future__ import annotations
+
+import statistics
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..materials import KR_PRESETS
+from ..scene import Scene
+from ..scenefile import scene_from_dict
+
+ROUGHNESS = tuple(round(0.1 * k, 1) for k in range(11))
+# (name, metallic, base colour)
+SURFACES = (
+    ("gold metal", 1.0, KR_PRESETS["gold"]),
+    ("red dielectric", 0.0, (0.7, 0.05, 0.04)),
+)
+# vkenv's side is supersampled 4x4 a pixel: the path tracer's film averages each pixel
+# (box filter), and a small bright source reflected sharply is otherwise a point sample's
+# hit or miss (a mirror in the studio measured 27% off at 1 sample, 4.6% at 16)
+SUPERSAMPLE = 4
+
+
+@dataclass
+class PbrRow:
+    surface: str
+    metallic: float
+    roughness: float
+    error: float  # sum |vkenv - truth| / sum truth, multiple scattering added
+    single: float  # the same without it (multiscatter = false: the truth's lobe)
+    noise: float  # a second truth with another seed against the first
+    frame_ms: float
+
+
+def sphere_scene(env: str, metallic: float, base: tuple, roughness: float, size: int) -> Scene:
+    """A pbr sphere alone in ``env``, filling most of a ``size``² picture."""
+    return scene_from_dict(
+        {
+            "camera": {"eye": [0, 0, 4], "target": [0, 0, 0], "fov_y": 34},
+            "environment": {"source": env, "background": False, "prefilter": "sun"},
+            "render": {"width": size, "height": size, "samples": 1, "spheres": "analytic"},
+            "objects": [
+                {
+                    "material": {
+                        "model": "pbr",
+                        "base_colour": list(base),
+                        "metallic": metallic,
+                        "roughness": roughness,
+                    }
+                }
+            ],
+        },
+        "pbr sweep",
+    )
+
+
+def _render(scene: Scene, multiscatter: bool, context: Any) -> tuple[np.ndarray, float]:
+    from ..renderer import Renderer
+
+    o = scene.objects[0]
+    s = replace(
+        scene,
+        render=replace(scene.render, supersample=SUPERSAMPLE),
+        objects=(replace(o, material=replace(o.material, multiscatter=multiscatter)),),
+    )
+    with Renderer(s, context=context, float_output=True) as r:
+        img = r.render()[..., :3]
+        times = []
+        for _ in range(3):
+            r.render()
+            times.append(r.times.total_ms)
+    return img, statistics.median(times)
+
+
+def _error(image: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> float:
+    return float(np.abs(image[mask] - truth[mask]).sum() / max(truth[mask].sum(), 1e-30))
+
+
+def pbr_sweep(
+    env: str = "studio",
+    *,
+    size: int = 64,
+    paths: int = 1024,
+    roughness: tuple[float, ...] = ROUGHNESS,
+    context: Any = None,
+    progress: Any = None,
+) -> list[PbrRow]:
+    """Every surface of `SURFACES` at every ``roughness`` against the path tracer
+    (``paths`` a pixel, the environment reached after one bounce: max_depth 2)."""
+    from ..truth import path_trace
+
+    say = progress or (lambda m: None)
+    rows = []
+    for name, metallic, base in SURFACES:
+        for r in roughness:
+            say(f"{name}, roughness {r:g}")
+            scene = sphere_scene(env, metallic, base, r, size)
+            truth = path_trace(scene, samples=paths, max_depth=2)
+            again = path_trace(scene, samples=paths, max_depth=2, seed=1)
+            mask = truth.sum(-1) > 0  # the sphere (no background)
+            img, ms = _render(scene, True, context)
+            single, _ = _render(scene, False, context)
+            rows.append(
+                PbrRow(
+                    name,
+                    metallic,
+                    r,
+                    _error(img, truth, mask),
+                    _error(single, truth, mask),
+                    _error(again, truth, mask),
+                    ms,
+                )
+            )
+    return rows
+
+
+def pbr_table(rows: list[PbrRow]) -> str:
+    head = (
+        "| surface | roughness | error | single scattering | path tracer's noise | frame ms |\n"
+        "|---|---|---|---|---|---|\n"
+    )
+    body = "".join(
+        f"| {r.surface} | {r.roughness:g} | {100 * r.error:.1f}% | {100 * r.single:.1f}% | "
+        f"{100 * r.noise:.1f}% | {r.frame_ms:.1f} |\n"
+        for r in rows
+    )
+    return head + body
+
+
+def write_pbr_csv(rows: list[PbrRow], path: Path, into: Any = None) -> Path:
+    from ..images import write_file
+
+    def save(p: Path) -> None:
+        lines = ["surface,metallic,roughness,error,error_single_scattering,truth_noise,frame_ms"]
+        lines += [
+            f'"{r.surface}",{r.metallic:g},{r.roughness:g},{r.error:.6f},{r.single:.6f},'
+            f"{r.noise:.6f},{r.frame_ms:.3f}"
+            for r in rows
+        ]
+        p.write_text("\n".join(lines) + "\n")
+
+    return write_file(path, save, into)
+
+
+def plot_pbr(rows: list[PbrRow], path: Path, title: str, into: Any = None) -> Path:
+    """Error against roughness, a line a surface (solid: as rendered; dotted: single
+    scattering), the path tracer's noise dashed."""
+    from .report import _pyplot, _save_figure
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    for name in dict.fromkeys(r.surface for r in rows):
+        mine = [r for r in rows if r.surface == name]
+        x = [r.roughness for r in mine]
+        (line,) = ax.plot(x, [100 * r.error for r in mine], "o-", label=name)
+        c = line.get_color()
+        single = [100 * r.single for r in mine]
+        ax.plot(x, single, "o:", color=c, label=f"{name}, single scattering")
+        noise = [100 * r.noise for r in mine]
+        ax.plot(x, noise, "--", color=c, lw=0.8, label=f"{name}, path tracer's noise")
+    ax.set_xlabel("roughness")
+    ax.set_ylabel("error against the path tracer, %")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return _save_figure(fig, path, into)
