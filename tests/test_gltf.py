@@ -342,3 +342,43 @@ def test_the_shipped_asset_has_its_nodes_textures_and_cameras():
     assert knot.tangents is not None and np.all(np.isfinite(knot.tangents))
     # the knot is a child of "group" (turned -25° about y, scaled 0.8): its centre moved
     assert np.linalg.norm(knot.positions.mean(0) - [0.75, 0.14, -0.1]) < 0.1
+
+
+def test_a_gltf_json_file_reads_its_buffers_and_images_beside_it_or_in_data_uris(tmp_path):
+    """The .gltf form: a buffer in a .bin file whose name needs URI escaping, an image as a
+    PNG beside it, and the same file with the buffer as a base64 data URI: the same part,
+    normals and texture as the GLB."""
+    import base64
+    import io
+    import json
+
+    from PIL import Image
+
+    glb = tmp_path / "two.glb"
+    _two_node_file(glb)
+    import pygltflib
+
+    doc = pygltflib.GLTF2().load(str(glb))
+    blob = doc.binary_blob()
+    (tmp_path / "my data.bin").write_bytes(blob)
+    view = doc.bufferViews[doc.images[0].bufferView]
+    png = blob[view.byteOffset : view.byteOffset + view.byteLength]
+    Image.open(io.BytesIO(png)).save(tmp_path / "tex.png")
+    data = json.loads(doc.to_json())
+    data["images"] = [{"uri": "tex.png"}]
+    data["buffers"] = [{"byteLength": len(blob), "uri": "my%20data.bin"}]
+    (tmp_path / "two.gltf").write_text(json.dumps(data))
+    data["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(
+        blob
+    ).decode("ascii")
+    (tmp_path / "inline.gltf").write_text(json.dumps(data))
+    want = read_gltf(glb)
+    for name in ("two.gltf", "inline.gltf"):
+        got = read_gltf(tmp_path / name)
+        np.testing.assert_array_equal(got.parts[1].positions, want.parts[1].positions)
+        np.testing.assert_array_equal(got.parts[1].normals, want.parts[1].normals)
+        tex = got.material(got.parts[0]).base_colour_map.texels
+        np.testing.assert_array_equal(tex, want.material(want.parts[0]).base_colour_map.texels)
+    (tmp_path / "tex.png").unlink()
+    with pytest.raises(MeshError, match=r"images\[0\]: tex.png: no such file"):
+        read_gltf(tmp_path / "two.gltf")

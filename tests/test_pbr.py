@@ -147,17 +147,20 @@ def _pixel_rays(scene) -> np.ndarray:
 
 
 def test_the_shader_is_its_cpu_reference(ctx, tmp_path):
-    """Grey spheres (base 0.5) of metallic 0, 0.5, 1 and roughness 0..1 in a sky of 0.7:
-    every pixel within 1% of vkenv.pbr.shade at its own n.v (from the normal AOV),
-    roughness and metalness: the table, the energy terms and the mix read as the CPU's."""
+    """Grey spheres (base 0.5) of metallic 0, 0.5, 1 and roughness 0..1, with and without
+    multiple scattering, in a sky of 0.7: every pixel within 1% of vkenv.pbr.shade at its
+    own n.v (from the normal AOV), roughness and metalness (measured: 0.024%): the table,
+    the energy terms and the mix read as the CPU's."""
     from vkenv import Renderer
 
     mats = [
-        {"model": "pbr", "base_colour": [0.5, 0.5, 0.5], "metallic": m, "roughness": float(r)}
+        {"model": "pbr", "base_colour": [0.5] * 3, "metallic": m, "roughness": float(r),
+         "multiscatter": ms}
+        for ms in (True, False)
         for m in METALLIC
         for r in ROUGHNESS
-    ]
-    scene = _grid_scene(_env(tmp_path, 0.7), mats, size=(440, 130))
+    ]  # fmt: skip
+    scene = _grid_scene(_env(tmp_path, 0.7), mats, size=(440, 240))
     with Renderer(scene, context=ctx, float_output=True) as r:
         img = r.render()[..., :3]
         a = r.aovs(("object", "normal"))
@@ -166,7 +169,8 @@ def test_the_shader_is_its_cpu_reference(ctx, tmp_path):
     for k, m in enumerate(mats):
         sel = (a["object"] == k) & (nv > 0.05)  # a silhouette pixel's normal is its centre's
         ab = pbr.table_lookup(table, nv[sel], np.full(sel.sum(), m["roughness"]))
-        want = pbr.shade(np.full(3, 0.5), m["metallic"], ab, np.full(3, 0.7), np.full(3, 0.7))
+        light = np.full(3, 0.7)
+        want = pbr.shade(np.full(3, 0.5), m["metallic"], ab, light, light, m["multiscatter"])
         err = np.abs(img[sel] - want).max() / 0.7
         assert err < 0.01, (m, err)
 

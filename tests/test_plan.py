@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from helpers import run_vkenv
+from helpers import ROOT, run_vkenv
 
 from vkenv import Renderer, scene_from_dict
 from vkenv.images import write_png
@@ -206,6 +206,19 @@ MEMORY_CASES = {
         [{"scale": 5.0}],
         {},
         {"reflections": "traced", "bounces": 2, "traversal": "bvh", "spheres": "analytic"},
+    ),
+    "pbr, analytic and mesh": (
+        [
+            {"material": {"model": "pbr", "roughness": 0.4}},
+            {"shape": "torus", "position": [2.5, 0, 0], "material": {"model": "pbr"}},
+        ],
+        {"source": "sky-hdr", "prefilter": "sun"},
+        {"spheres": "analytic", "samples": 4},
+    ),
+    "glTF asset with textures": (
+        [{"mesh": str(ROOT / "assets" / "models" / "showcase.glb")}],
+        {},
+        {"width": 64, "height": 48},
     ),
     "dynamic prefiltered maps, 2 rounds, sun": (
         [{"material": {"model": "prefiltered", "roughness": 0.4}}, {"position": [2.5, 0, 0]}],

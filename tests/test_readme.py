@@ -51,7 +51,7 @@ def test_the_readme_has_commands_to_run():
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
     """What the README's examples refer to: scene.toml, cube/{face}.jpg, studio.hdr,
-    sweep.toml."""
+    sweep.toml, model.glb (the shipped glTF asset)."""
     from PIL import Image
 
     from vkenv.cubemap import FACE_NAMES, face_texel_directions
@@ -61,6 +61,8 @@ def folder(tmp_path_factory):
     d = tmp_path_factory.mktemp("readme")
     shutil.copy(ROOT / "assets" / "scenes" / "default.toml", d / "scene.toml")
     shutil.copytree(ROOT / "assets" / "scenes", d / "assets" / "scenes")  # as in a clone
+    shutil.copytree(ROOT / "assets" / "models", d / "assets" / "models")
+    shutil.copy(ROOT / "assets" / "models" / "showcase.glb", d / "model.glb")
     (d / "cube").mkdir()
     dirs = face_texel_directions(32)
     for i, name in enumerate(FACE_NAMES):

@@ -83,8 +83,8 @@ def scene_from_dict(
 
 def input_files(scene: Scene) -> list[Path]:
     """The files ``scene`` reads: environment images, the files of a face folder or
-    pattern, a KTX2 file, meshes (for refusing an output that would overwrite one, and for
-    a batch's digest of what its frames depend on)."""
+    pattern, a KTX2 file, meshes and the files a glTF file names (for refusing an output
+    that would overwrite one, and for a batch's digest of what its frames depend on)."""
     paths: set[Path] = set()
     sources = scene.environment.source
     for src in (sources,) if isinstance(sources, str) else sources:
@@ -95,7 +95,13 @@ def input_files(scene: Scene) -> list[Path]:
             paths.update(q for q in p.iterdir() if q.is_file())
         elif p.is_file():
             paths.add(p)
-    paths.update(Path(o.mesh) for o in scene.objects if o.mesh and Path(o.mesh).is_file())
+    meshes = {Path(o.mesh) for o in scene.objects if o.mesh and Path(o.mesh).is_file()}
+    paths.update(meshes)
+    from .gltf import is_gltf
+    from .gltf.reader import external_uris
+
+    for m in (m for m in meshes if is_gltf(m)):  # its buffers and images beside it
+        paths.update(q for u in external_uris(m) if (q := m.parent / u).is_file())
     return sorted(paths)
 
 

@@ -263,7 +263,7 @@ def _camera(doc, c: int, world: np.ndarray, name: str) -> GltfCamera | None:
 
 
 @lru_cache(maxsize=8)
-def _read_cached(path: str, mtime: int, size: int) -> Asset:
+def _read_cached(path: str, stamp: tuple) -> Asset:
     p = Path(path)
     doc = open_document(p)
     r = Reader(doc, p)
@@ -301,8 +301,23 @@ def read_gltf(path: str | Path) -> Asset:
 
     size = p.stat().st_size
     budget.check(str(p), budget.mesh_file_bytes(p), f"a {size / 2**20:.1f} MiB glTF file")
-    st = p.stat()
-    return _read_cached(str(p.resolve()), st.st_mtime_ns, st.st_size)
+    return _read_cached(str(p.resolve()), file_stamp(p))
+
+
+def file_stamp(path: Path) -> tuple:
+    """What the file and the files its URIs name (buffers, images beside it) are now:
+    (name, modification time, size) each, None for one missing. Its read is kept while
+    this is the same."""
+    from .reader import external_uris
+
+    out = []
+    for q in (path, *(path.parent / u for u in external_uris(path))):
+        try:
+            st = q.stat()
+            out.append((str(q), st.st_mtime_ns, st.st_size))
+        except OSError:
+            out.append((str(q), None))
+    return tuple(out)
 
 
 def part_arrays(part: Part, material: GltfMaterial) -> tuple[np.ndarray, ...]:

@@ -142,3 +142,27 @@ class Reader:
                 return np.asarray(im.convert("RGBA"), np.uint8)
         except Exception as exc:
             raise fail(self.path, f"images[{i}]: cannot decode ({exc})") from None
+
+
+def external_uris(path: Path) -> list[str]:
+    """The file names (unescaped) a glTF file's buffers and images refer to, read from its
+    JSON (the GLB's first chunk) without decoding anything; [] where it cannot be read
+    (the reader then says why)."""
+    import json
+    import struct
+    from urllib.parse import unquote
+
+    try:
+        with open(path, "rb") as f:
+            head = f.read(12)
+            if head[:4] == b"glTF":
+                length, kind = struct.unpack("<II", f.read(8))
+                text = f.read(length) if kind == 0x4E4F534A and length < 1 << 28 else b"{}"
+            else:
+                text = head + f.read(1 << 28)
+        doc = json.loads(text)
+        items = list(doc.get("buffers") or []) + list(doc.get("images") or [])
+        uris = [i.get("uri") for i in items if isinstance(i, dict)]
+    except (OSError, ValueError, AttributeError, struct.error):
+        return []
+    return [unquote(u) for u in uris if isinstance(u, str) and not u.startswith("data:")]

@@ -111,6 +111,19 @@ class SurfacesPass(Pass):
             Item("texture staging", True, "host data copied over", staging, transient=True),
         ]
 
+    def check(self, frame: Any) -> None:
+        """Refuse, before anything is allocated, a texture past the device's image size."""
+        from ..errors import GpuError
+
+        limit = frame.ctx.limits.maxImageDimension2D
+        for texels, _ in textures(frame.prepared).values():
+            h, w = texels.shape[:2]
+            if max(w, h) > limit:
+                raise GpuError(
+                    f"a {w}x{h} glTF texture exceeds the device's image size limit {limit}; "
+                    "scale it down in the file"
+                )
+
     def build(self, frame: Any) -> None:
         from ..gpu.pipelines import DescriptorSet
         from ..gpu.texture import Texture
