@@ -382,3 +382,25 @@ def test_a_gltf_json_file_reads_its_buffers_and_images_beside_it_or_in_data_uris
     (tmp_path / "tex.png").unlink()
     with pytest.raises(MeshError, match=r"images\[0\]: tex.png: no such file"):
         read_gltf(tmp_path / "two.gltf")
+
+
+def test_what_is_ignored_is_said_once_in_a_note(tmp_path):
+    """Emission, alpha blending, a texture transform, an animation: each a note naming the
+    material or file (the render prints them), the rest of the file read."""
+    import pygltflib
+
+    path = tmp_path / "two.glb"
+    _two_node_file(path)
+    doc = pygltflib.GLTF2().load(str(path))
+    doc.materials[0].emissiveFactor = [1.0, 0.5, 0.0]
+    doc.materials[1].alphaMode = "BLEND"
+    doc.materials[0].pbrMetallicRoughness.baseColorTexture.extensions = {
+        "KHR_texture_transform": {"scale": [2, 2]}
+    }
+    doc.save_binary(str(tmp_path / "noted.glb"))
+    notes = read_gltf(tmp_path / "noted.glb").notes
+    assert "red: emission ignored (vkenv lights by the environment only)" in notes
+    assert "gold: alphaMode BLEND drawn opaque" in notes
+    assert "baseColor: KHR_texture_transform ignored" in notes
+    mesh = geometry.load_mesh(tmp_path / "noted.glb", 0)
+    assert "red: emission ignored (vkenv lights by the environment only)" in mesh.notes

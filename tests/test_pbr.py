@@ -148,8 +148,9 @@ def _pixel_rays(scene) -> np.ndarray:
 
 def test_the_shader_is_its_cpu_reference(ctx, tmp_path):
     """Grey spheres (base 0.5) of metallic 0, 0.5, 1 and roughness 0..1, with and without
-    multiple scattering, in a sky of 0.7: every pixel within 1% of vkenv.pbr.shade at its
-    own n.v (from the normal AOV), roughness and metalness (measured: 0.024%): the table,
+    multiple scattering, in a sky of 0.7: every pixel within 0.2% of vkenv.pbr.shade at its
+    own n.v (from the normal AOV), roughness and metalness (measured: 0.024%; the bound
+    leaves 8x for float rounding and the sampler's 8-bit filtering weights): the table,
     the energy terms and the mix read as the CPU's."""
     from vkenv import Renderer
 
@@ -172,7 +173,7 @@ def test_the_shader_is_its_cpu_reference(ctx, tmp_path):
         light = np.full(3, 0.7)
         want = pbr.shade(np.full(3, 0.5), m["metallic"], ab, light, light, m["multiscatter"])
         err = np.abs(img[sel] - want).max() / 0.7
-        assert err < 0.01, (m, err)
+        assert err < 2e-3, (m, err)
 
 
 def test_fresnel_rises_to_one_at_grazing_angles(ctx, tmp_path):

@@ -472,6 +472,67 @@ MUTANTS = (
         "rays = 0xFF & ~instance if i in own else 0xFF",
         "rays = instance if i in own else 0xFF",
     ),
+    # -- glTF files and the pbr model ------------------------------------------------------
+    Mutant(
+        "glTF node transforms composed child first",
+        "vkenv/gltf/__init__.py",
+        "world = parent @ _node_matrix(doc.nodes[n])",
+        "world = _node_matrix(doc.nodes[n]) @ parent",
+    ),
+    Mutant(
+        "glTF normals turned by the matrix, not its inverse transpose",
+        "vkenv/gltf/__init__.py",
+        "n = r.accessor(attrs.NORMAL)[:, :3] @ np.linalg.inv(m3)  # the inverse transpose",
+        "n = r.accessor(attrs.NORMAL)[:, :3] @ m3.T",
+    ),
+    Mutant(
+        "glTF mirrored node keeps its winding",
+        "vkenv/gltf/__init__.py",
+        "flip = np.linalg.det(m3) < 0  # a mirroring transform turns the front face (§3.7.4)",
+        "flip = False",
+    ),
+    Mutant(
+        "glTF base colour texture read as linear",
+        "vkenv/passes/surfaces.py",
+        '("base_colour", "rgba8-srgb"),',
+        '("base_colour", "rgba8"),',
+    ),
+    Mutant(
+        "pbr average Fresnel",
+        "shaders/glsl/pbr.glsl",
+        "vec3 f_avg = f0 + (1.0 - f0) / 21.0;",
+        "vec3 f_avg = f0 + (1.0 - f0) / 20.0;",
+    ),
+    Mutant(
+        "pbr metal and dielectric mixed the wrong way",
+        "shaders/glsl/pbr.glsl",
+        "return ao * mix(dielectric, metal_light, metal);",
+        "return ao * mix(metal_light, dielectric, metal);",
+    ),
+    Mutant(
+        "pbr split-sum table read at n.v, not its square root",
+        "shaders/glsl/pbr.glsl",
+        "vec2 x = vec2(sqrt(clamp(nv, 0.0, 1.0)), rough);",
+        "vec2 x = vec2(clamp(nv, 0.0, 1.0), rough);",
+    ),
+    Mutant(
+        "pbr diffuse not reduced by the specular",
+        "shaders/glsl/pbr.glsl",
+        "vec3 dielectric = single * radiance + (multiple + base * (1.0 - single - multiple)) * e;",
+        "vec3 dielectric = single * radiance + (multiple + base) * e;",
+    ),
+    Mutant(
+        "split-sum Fresnel exponent",
+        "vkenv/pbr.py",
+        "fc = (1 - np.clip(v_h, 0, 1)) ** 5",
+        "fc = (1 - np.clip(v_h, 0, 1)) ** 4",
+    ),
+    Mutant(
+        "irradiance convolution without the cosine",
+        "vkenv/pbr.py",
+        "out[lo : lo + chunk] = np.maximum(normals[lo : lo + chunk] @ dirs.T, 0.0) @ energy",
+        "out[lo : lo + chunk] = (normals[lo : lo + chunk] @ dirs.T > 0.0) @ energy",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(

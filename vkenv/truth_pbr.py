@@ -6,7 +6,8 @@ roughness -> metallic and roughness (the texture's blue and green channels times
 factors; Mitsuba's alpha is roughness², as glTF's); a dielectric's ior 1.5 -> specular 0.5
 (Mitsuba's default, F0 = 0.04); no specular tint, sheen, clearcoat or transmission; the
 normal map -> a ``normalmap`` wrapper (its scale baked into its texels). Occlusion is not
-mapped: the path tracer traces the occlusion the map stands for. Mitsuba's BSDFs scatter
+mapped: the path tracer traces the occlusion of the geometry itself (detail baked into a
+map, as the shipped tiles' grooves, is missing from the truth). Mitsuba's BSDFs scatter
 once between microfacets (no multiple-scattering energy) and its diffuse is Disney's,
 with a retro-reflection at grazing angles, not glTF's Lambert: both differences are in the
 errors quoted against it.
