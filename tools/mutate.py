@@ -497,11 +497,18 @@ MUTANTS = (
         '("base_colour", "rgba8-srgb"),',
         '("base_colour", "rgba8"),',
     ),
+    # (f_avg's 21 made 20 moves a pixel by at most 0.1%: within the rounding the tests allow)
     Mutant(
-        "pbr average Fresnel",
+        "pbr multiple scattering left out",
         "shaders/glsl/pbr.glsl",
-        "vec3 f_avg = f0 + (1.0 - f0) / 21.0;",
-        "vec3 f_avg = f0 + (1.0 - f0) / 20.0;",
+        "multiple = obj.base_colour.a * ems * single * f_avg / (1.0 - ems * f_avg);",
+        "multiple = vec3(0.0);",
+    ),
+    Mutant(
+        "pbr multiscatter switch ignored",
+        "shaders/glsl/pbr.glsl",
+        "multiple = obj.base_colour.a * ems * single * f_avg / (1.0 - ems * f_avg);",
+        "multiple = ems * single * f_avg / (1.0 - ems * f_avg);",
     ),
     Mutant(
         "pbr metal and dielectric mixed the wrong way",
