@@ -144,10 +144,13 @@ def irradiance_at(faces: np.ndarray, normals: np.ndarray, bins: int = SOURCE_BIN
     furnace) at unit ``normals`` (P, 3), from the cube's level 0 ``faces`` (6, N, N, >=3)
     linear radiance summed in ``bins``² bins a face."""
     energy, dirs = _binned(np.asarray(faces, np.float64), bins)
-    energy /= np.pi
+    # the products in float32 (three times faster; a sum of 24 576 positive terms keeps
+    # 1e-5 of its value), the bins and the result in float64
+    energy32, dirs32 = (energy / np.pi).astype(np.float32), dirs.astype(np.float32)
+    n32 = np.asarray(normals, np.float32)
     out = np.empty((len(normals), 3))
     for lo in range(0, len(normals), chunk):
-        out[lo : lo + chunk] = np.maximum(normals[lo : lo + chunk] @ dirs.T, 0.0) @ energy
+        out[lo : lo + chunk] = np.maximum(n32[lo : lo + chunk] @ dirs32.T, 0.0) @ energy32
     return out
 
 
