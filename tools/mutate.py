@@ -537,8 +537,8 @@ MUTANTS = (
     Mutant(
         "irradiance convolution without the cosine",
         "vkenv/pbr.py",
-        "out[lo : lo + chunk] = np.maximum(normals[lo : lo + chunk] @ dirs.T, 0.0) @ energy",
-        "out[lo : lo + chunk] = (normals[lo : lo + chunk] @ dirs.T > 0.0) @ energy",
+        "out[lo : lo + chunk] = np.maximum(n32[lo : lo + chunk] @ dirs32.T, 0.0) @ energy32",
+        "out[lo : lo + chunk] = (n32[lo : lo + chunk] @ dirs32.T > 0.0) @ energy32",
     ),
 )
 
