@@ -5,6 +5,7 @@ CPU reference, Fresnel at grazing angles, textures read as glTF says."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -257,6 +258,7 @@ def test_pbr_is_refused_where_it_is_not_drawn_yet(tmp_path):
     for render, why in (
         ({"reflections": "traced", "bounces": 1}, "not traced yet"),
         ({"bounces": 1}, "not drawn into dynamic cube maps yet"),
+        ({"color": "lecture"}, "needs linear light"),
     ):
         scene = scene_from_dict({"render": render, "objects": [pbr_obj, {"position": [3, 0, 0]}]})
         with pytest.raises(SceneError, match=why):
@@ -288,3 +290,33 @@ def test_a_gltf_file_renders_from_the_command_line(tmp_path):
         res = run_vkenv(*args)
         assert res.returncode == 1 and res.stderr.count("\n") == 1, res.stderr
         assert not (tmp_path / "x.png").exists()
+
+
+def test_materials_turn_pbr_and_back_on_a_built_renderer(ctx):
+    """Renderer.set_materials from mirrors to pbr and back on a renderer built with
+    everything (the textures' pass among them): each frame as a fresh renderer draws it,
+    byte for byte; on one built for mirrors alone, a one-line refusal to make a new one."""
+    from vkenv import Renderer
+    from vkenv.errors import GpuError
+    from vkenv.materials import Material
+
+    scene = scene_from_dict(
+        {
+            "render": {"width": 64, "height": 48, "samples": 1},
+            "objects": [{}, {"shape": "torus", "position": [2.5, 0, 0]}],
+        }
+    )
+    pbr_mat = Material(model="pbr", base_colour=(1.0, 0.78, 0.34), roughness=0.3)
+    with Renderer(scene, context=ctx, everything=True) as r:
+        first = r.render()
+        r.set_materials(pbr_mat)
+        turned = r.render()
+        r.set_materials(Material())
+        back = r.render()
+    objs = tuple(replace(o, material=pbr_mat) for o in scene.objects)
+    with Renderer(replace(scene, objects=objs), context=ctx, everything=True) as r:
+        fresh = r.render()
+    np.testing.assert_array_equal(turned, fresh)
+    np.testing.assert_array_equal(back, first)
+    with Renderer(scene, context=ctx) as r, pytest.raises(GpuError, match="make a new renderer"):
+        r.set_materials(pbr_mat)

@@ -181,6 +181,10 @@ def check_principled(scene: Scene, probes: tuple[int, ...]) -> None:
         raise SceneError(f"{at}: not traced yet; use render.reflections = maps")
     if probes:
         raise SceneError(f"{at}: not drawn into dynamic cube maps yet; use render.bounces = 0")
+    if scene.render.color == "lecture":
+        raise SceneError(
+            f"{at}: needs linear light; render.color = lecture reads the environment undecoded"
+        )
 
 
 def prepare_objects(

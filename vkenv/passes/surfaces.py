@@ -72,7 +72,8 @@ class SurfacesPass(Pass):
     stage = "build"
 
     def kept(self, prepared: Prepared) -> bool:
-        return any(p.surface for p in prepared.objects)
+        """Where an object is pbr, or everything is built (new materials may be pbr)."""
+        return prepared.everything or any(p.surface for p in prepared.objects)
 
     def writes(self, prepared: Prepared) -> tuple[str, ...]:
         return ("surface-maps",)
