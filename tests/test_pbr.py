@@ -132,6 +132,38 @@ def test_the_white_furnace_holds_at_every_roughness_and_metalness(ctx, tmp_path,
         assert np.abs(px - 1.0).max() < 2e-3, (mats[k], np.abs(px - 1.0).max())
 
 
+def test_the_white_furnace_holds_with_dynamic_maps(ctx, tmp_path):
+    """Three white pbr objects near each other (a sphere, an analytic sphere, a torus),
+    each reading its dynamic cube map of the others (2 rounds) in a white sky: they see
+    only white, so every pixel stays within 3e-3 of 1 (the maps' half floats, the
+    dynamic maps' prefilter of 64 samples a texel of a constant)."""
+    from vkenv import Renderer
+
+    objs = [
+        {"shape": "sphere", "position": [-1.6, 0, 0], "material": {"model": "pbr",
+         "roughness": 0.0, "base_colour": [1, 1, 1]}},
+        {"shape": "torus", "position": [1.6, 0, 0], "rotation": [70, 0, 0],
+         "material": {"model": "pbr", "roughness": 0.5, "metallic": 0.0}},
+        {"shape": "cube", "position": [0, 0, -1.2], "material": {"model": "pbr",
+         "roughness": 0.3, "metallic": 0.5}},
+    ]  # fmt: skip
+    scene = scene_from_dict(
+        {
+            "camera": {"eye": [0, 1.0, 6.0], "target": [0, 0, 0]},
+            "environment": {"source": _env(tmp_path), "background": False},
+            "render": {"width": 96, "height": 64, "samples": 1, "bounces": 2, "probe_size": 32},
+            "objects": objs,
+        }
+    )
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        img = r.render()[..., :3]
+        ids = r.aovs(("object",))["object"]
+        assert r.plan.probes == (0, 1, 2)
+    for k in range(3):
+        px = img[ids == k]
+        assert len(px) > 50 and np.abs(px - 1.0).max() < 3e-3, (k, np.abs(px - 1.0).max())
+
+
 def _pixel_rays(scene) -> np.ndarray:
     """(H, W, 3) unit directions from the eye through each pixel's centre."""
     cam, r = scene.camera, scene.render
@@ -257,7 +289,6 @@ def test_pbr_is_refused_where_it_is_not_drawn_yet(tmp_path):
     pbr_obj = {"material": {"model": "pbr"}}
     for render, why in (
         ({"reflections": "traced", "bounces": 1}, "not traced yet"),
-        ({"bounces": 1}, "not drawn into dynamic cube maps yet"),
         ({"color": "lecture"}, "needs linear light"),
     ):
         scene = scene_from_dict({"render": render, "objects": [pbr_obj, {"position": [3, 0, 0]}]})

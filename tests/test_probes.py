@@ -443,3 +443,25 @@ def test_a_dynamic_map_in_a_turned_environment_is_read_turned_once(ctx):
     # measured 3.6% (bilinear resampling of the 64² sky's checker edges and posts once
     # more); the turn applied twice, 31%
     assert err < 0.07, err
+
+
+def test_dynamic_maps_reflect_the_environment_without_a_background(render):
+    """environment.background = false leaves the picture's background out, not the
+    reflections': the objects' pixels are the same bytes with and without it (the faces
+    of a dynamic map left the sky out too, and every reflection of it came out black)."""
+    from vkenv.scenefile import scene_from_dict
+
+    pictures = []
+    for background in (True, False):
+        scene = scene_from_dict(
+            {
+                "environment": {"background": background},
+                "render": {"width": 80, "height": 60, "samples": 1, "bounces": 1,
+                           "probe_size": 16},
+                "objects": [{"position": [-1.1, 0, 0]}, {"shape": "cube", "position": [1.2, 0, 0]}],
+            }
+        )  # fmt: skip
+        pictures.append(render(scene))
+    covered = pictures[1][..., 3] > 0
+    assert covered.mean() > 0.2
+    np.testing.assert_array_equal(pictures[0][covered][:, :3], pictures[1][covered][:, :3])

@@ -59,6 +59,10 @@ VARIANTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "analytic.traced.rq": (("ANALYTIC", "TRACED", "RAY_QUERY"), ("reflect.frag",)),
     "pbr": (("PBR",), ("reflect",)),
     "analytic.pbr": (("ANALYTIC", "PBR"), ("reflect.frag",)),
+    "pbr.layered": (("PBR", "LAYERED"), ("reflect",)),
+    "pbr.multiview": (("PBR", "MULTIVIEW"), ("reflect",)),
+    "analytic.pbr.layered": (("ANALYTIC", "PBR", "LAYERED"), ("reflect.frag",)),
+    "analytic.pbr.multiview": (("ANALYTIC", "PBR", "MULTIVIEW"), ("reflect.frag",)),
 }
 # variants that need a newer SPIR-V than TARGET_ENV (ray queries: SPIR-V 1.4, Vulkan 1.2)
 VARIANT_TARGET_ENV = {"traced.rq": "vulkan1.2", "analytic.traced.rq": "vulkan1.2"}

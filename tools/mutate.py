@@ -472,6 +472,12 @@ MUTANTS = (
         "rays = 0xFF & ~instance if i in own else 0xFF",
         "rays = instance if i in own else 0xFF",
     ),
+    Mutant(
+        "dynamic maps leave the sky out without a background",
+        "vkenv/passes/probe_build.py",
+        "            draws.append(FullScreenDraw(sky))",
+        "            draws += [FullScreenDraw(sky)] if prepared.plan.skybox else []",
+    ),
     # -- glTF files and the pbr model ------------------------------------------------------
     Mutant(
         "glTF node transforms composed child first",

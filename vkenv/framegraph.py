@@ -153,10 +153,13 @@ class Frame:
         target = target or self.target
         depth = self.prepared.plan.depth if target is self.target else True
         mesh = program.startswith("reflect")
+        surface = program.endswith(".pbr")  # its vertex stage reads uv and tangent
         # a six-face target is drawn with the variants that read each view's camera: of a
         # multiview pass, or routing each instance to a layer
         if target.layers > 1:
-            program = f"{program}.{'multiview' if target.multiview else 'layered'}"
+            views = "multiview" if target.multiview else "layered"
+            program = f"{program}.{views}"
+            fragment = f"{fragment}.{views}" if fragment else None
         key = GraphicsKey(
             vertex=f"{program}.vert",
             fragment=f"{fragment or program}.frag",
@@ -164,7 +167,7 @@ class Frame:
             color_format=target.color_format,
             samples=target.samples,
             vertex_input=mesh,
-            surface=program.endswith(".pbr"),
+            surface=surface,
             cull_back=cull_back,
             depth_test=depth,
             depth_write=depth and mesh,

@@ -153,15 +153,9 @@ def _depth(scene: Scene, everything: bool) -> tuple[bool, str]:
 def _prefilter(scene: Scene, levels: int, everything: bool) -> tuple[bool, PrefilterLayout]:
     """Whether the GGX-prefiltered map exists, and the levels it holds: those its
     materials read (all, everything on)."""
-    readers = [o.material for o in scene.objects if o.material.spec.prefiltered]
-    # a glTF material's roughness texture scales its factor down, to 0 at the least
-    textured = [
-        0.0
-        for o in scene.objects
-        if o.material.spec.principled and o.material.maps and o.shape == "mesh"
-    ]
+    readers = [o for o in scene.objects if o.material.spec.prefiltered]
     layout = prefilter_layout(
-        [] if everything else [m.roughness for m in readers] + textured,
+        [] if everything else [r for o in readers for r in o.read_roughness()],
         keep_level0=scene.environment.prefilter == "sun",
         chain=levels,
     )

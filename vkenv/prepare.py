@@ -169,7 +169,7 @@ def surface_values(m: Material, mesh: geometry.Mesh) -> tuple[float, ...]:
     return (*m.base_colour, float(m.multiscatter), m.metallic, scale, occlusion, float(normal))
 
 
-def check_principled(scene: Scene, probes: tuple[int, ...]) -> None:
+def check_principled(scene: Scene) -> None:
     """Refuse what the pbr model is not drawn with yet, naming the first object using it."""
     from .errors import SceneError
 
@@ -179,8 +179,6 @@ def check_principled(scene: Scene, probes: tuple[int, ...]) -> None:
     at = f"objects[{first}].material.model = 'pbr'"
     if scene.render.reflections == "traced":
         raise SceneError(f"{at}: not traced yet; use render.reflections = maps")
-    if probes:
-        raise SceneError(f"{at}: not drawn into dynamic cube maps yet; use render.bounces = 0")
     if scene.render.color == "lecture":
         raise SceneError(
             f"{at}: needs linear light; render.color = lecture reads the environment undecoded"
@@ -313,7 +311,7 @@ def prepare(
     probes = probed_objects(scene)
     traced, techniques = choose_techniques(scene, shapes, casts, models, probes[0])
     boxed = box_projected(scene, techniques)
-    check_principled(scene, probes[0])
+    check_principled(scene)
     objects = prepare_objects(scene, tonemap, techniques, boxed, traced, models, casts, shapes)
     trace = trace_scene(scene, models, shapes, casts, traced) if traced.traced else None
     plan = make_plan(

@@ -272,6 +272,13 @@ class SceneObject:
             raise SceneError(f"SceneObject: material: must be a Material, got {self.material!r}")
         check_instance(self)
 
+    def read_roughness(self) -> tuple[float, ...]:
+        """The roughness values its material reads: its own, and 0 too where a glTF
+        roughness texture may scale it down (a pbr material reading its maps, on a mesh)."""
+        m = self.material
+        textured = m.spec.principled and m.maps and self.shape == "mesh"
+        return (m.roughness, 0.0) if textured else (m.roughness,)
+
     @classmethod
     def cross_check(cls, values: dict, at: Where) -> None:
         mesh, shape = values.get("mesh"), values.get("shape")

@@ -166,10 +166,12 @@ TRUTH_NOISE = "path tracer again, another seed (its own noise)"
 def approximations_of(scene: Scene, rows: str = "all") -> tuple[Approximation, ...]:
     """The report's rows for ``scene`` (a local environment has its own): "all", "maps"
     (no traced row) or "traced" (the environment alone and the traced rows); a scene
-    with the glTF material (pbr), the environment alone, which is all it is drawn with."""
+    with the glTF material (pbr), the rows of maps it is drawn with."""
     table = BOX_APPROXIMATIONS if scene.environment.box is not None else APPROXIMATIONS
     if any(o.material.spec.principled for o in scene.objects):
-        return (table[0],)  # the glTF material is drawn with the environment alone (yet)
+        # the glTF material: not traced yet, and its roughness is its own (no prefiltered
+        # variant of it): the environment and the dynamic maps as the scene reads them
+        return tuple(a for a in table if a.reflections == "maps" and a.rough == "lecture")
     if rows == "maps":
         return tuple(a for a in table if a.reflections == "maps")
     if rows == "traced":

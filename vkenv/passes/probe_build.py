@@ -17,6 +17,7 @@ from ..gpu.resources import Buffer
 from ..gpu.target import RenderTarget
 from ..uniforms import CAPTURE_BYTES, FRAME_BYTES
 from .probes import bounding_sphere, faces_seen, probe_sets, world_corners
+from .scene import surface_inputs
 
 
 @dataclass
@@ -142,12 +143,13 @@ def probe_records(frame: Any) -> list[Any]:
     first round, and the skybox), copied into the cube, then the map's mip chain."""
     prepared, maps = frame.prepared, frame.res["probes"]
     target, probes = maps.target, prepared.plan.probes
-    sky = None
-    if prepared.plan.skybox:
-        sky = frame.pipeline("skybox", prepared.face_skybox_constants, False, target)
+    # the environment behind the other objects in every face, whether or not the picture
+    # shows it behind them (environment.background): it is what the reflections show
+    sky = frame.pipeline("skybox", prepared.face_skybox_constants, False, target)
     # each object's pipeline for the face target: its model, untone-mapped
     pipes = [
-        frame.pipeline(p.program, p.face_constants, p.closed, target) for p in prepared.objects
+        frame.pipeline(p.program, p.face_constants, p.closed, target, fragment=p.fragment)
+        for p in prepared.objects
     ]
     # each object is drawn only into the faces it can be seen in from each probe
     corners = [
@@ -172,9 +174,9 @@ def probe_records(frame: Any) -> list[Any]:
                     own = probe_set(frame, ubo_world, k - 1, probes.index(j))
                 else:
                     own = env_set(ubo)
-                draws.append(MeshDraw(pipes[j], vb, ib, count, p.push, own, faces))
-            if sky is not None:
-                draws.append(FullScreenDraw(sky))
+                extra = surface_inputs(frame, j)
+                draws.append(MeshDraw(pipes[j], vb, ib, count, p.push, own, faces, **extra))
+            draws.append(FullScreenDraw(sky))
             base = env_set(ubo)
             passes.append(
                 RenderPassRecord(target, (0.0, 0.0, 0.0, 1.0), frame.layout, base, tuple(draws))

@@ -79,10 +79,10 @@ def probe_sets(rounds: int) -> int:
 def probe_prefilter(scene: Scene, i: int) -> PrefilterLayout | None:
     """The prefiltered levels object ``i``'s dynamic map needs: the levels its material
     reads of a cube of probe_size (None: its material reads the map itself)."""
-    m = scene.objects[i].material
-    if not m.spec.prefiltered:
+    o = scene.objects[i]
+    if not o.material.spec.prefiltered:
         return None
-    return prefilter_layout([m.roughness], chain=mip_levels(scene.render.probe_size))
+    return prefilter_layout(o.read_roughness(), chain=mip_levels(scene.render.probe_size))
 
 
 def world_corners(positions: np.ndarray, model: np.ndarray) -> np.ndarray:
@@ -150,7 +150,8 @@ class ProbePass(Pass):
         return bool(prepared.plan.probes)
 
     def reads(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("environment", "prefiltered", "light-list")
+        pbr = ("surface-maps",) if any(p.surface for p in prepared.objects) else ()
+        return ("environment", "prefiltered", "light-list", *pbr)
 
     def writes(self, prepared: Prepared) -> tuple[str, ...]:
         return ("probe-maps",)

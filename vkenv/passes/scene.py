@@ -143,7 +143,6 @@ class ObjectsPass(Pass):
         plan = frame.prepared.plan
         draws = []
         rays = frame.res.get("scene-rays")
-        surfaces = frame.res.get("surface-maps")
         for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
             fragment = p.fragment
@@ -154,13 +153,21 @@ class ObjectsPass(Pass):
             if p.technique == "dynamic":  # reads its own dynamic cube map
                 slot = plan.probes.index(i)
                 own = probe_set(frame, frame.res["probes"].world_frame, plan.rounds - 1, slot)
-            extra = {}
-            if p.surface:  # the pbr model: its set 2, and uv and tangent on a mesh
-                extra["material"] = surfaces.sets[i]
-                if p.program.endswith(".pbr"):
-                    extra["surface"] = frame.surface(p.mesh_key)
+            extra = surface_inputs(frame, i)
             draws.append(MeshDraw(pipeline, vb, ib, count, p.push, own, **extra))
         return draws
+
+
+def surface_inputs(frame: Any, i: int) -> dict[str, Any]:
+    """What a pbr object's draws bind besides the others' (`MeshDraw` fields): its set 2,
+    and on a mesh its second vertex buffer (uv, tangent); nothing for other models."""
+    p = frame.prepared.objects[i]
+    if not p.surface:
+        return {}
+    extra = {"material": frame.res["surface-maps"].sets[i]}
+    if p.program.endswith(".pbr"):
+        extra["surface"] = frame.surface(p.mesh_key)
+    return extra
 
 
 def _target_items(prepared: Prepared) -> list[Item]:
