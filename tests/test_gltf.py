@@ -404,3 +404,32 @@ def test_what_is_ignored_is_said_once_in_a_note(tmp_path):
     assert "baseColor: KHR_texture_transform ignored" in notes
     mesh = geometry.load_mesh(tmp_path / "noted.glb", 0)
     assert "red: emission ignored (vkenv lights by the environment only)" in mesh.notes
+
+
+def test_references_past_their_lists_are_one_line_not_a_traceback(tmp_path):
+    """A node naming a mesh that is not there, a primitive's material past the list, a
+    texture past the list: each one line naming the file; a node scaled to 0 is skipped
+    with a note."""
+    import pygltflib
+
+    path = tmp_path / "two.glb"
+    _two_node_file(path)
+    edits = {
+        "mesh": lambda d: setattr(d.nodes[1], "mesh", 9),
+        "material": lambda d: setattr(d.meshes[0].primitives[0], "material", 7),
+        "texture": lambda d: setattr(d.materials[0].pbrMetallicRoughness.baseColorTexture,
+                                     "index", 5),
+    }  # fmt: skip
+    for name, edit in edits.items():
+        doc = pygltflib.GLTF2().load(str(path))
+        edit(doc)
+        bad = tmp_path / f"{name}.glb"
+        doc.save_binary(str(bad))
+        with pytest.raises(MeshError) as err:
+            read_gltf(bad)
+        assert str(bad) in str(err.value) and "\n" not in str(err.value), name
+    doc = pygltflib.GLTF2().load(str(path))
+    doc.nodes[2].scale = [0, 0, 0]
+    doc.save_binary(str(tmp_path / "flat.glb"))
+    asset = read_gltf(tmp_path / "flat.glb")
+    assert len(asset.parts) == 1 and any("collapses it" in n for n in asset.notes)

@@ -154,6 +154,20 @@ class HostEnvironment:
     def notes(self) -> list[str]:
         return self.sanitized.notes(self.name)
 
+    def linear_faces(self) -> np.ndarray:
+        """Level 0 as (6, N, N, 3) float64 linear radiance, in the data's own directions
+        (the environment's turn and intensity are the lookup's): the faces, or the equirect
+        image resampled into faces of ``size``; 8-bit data decoded from sRGB."""
+        from .colour import srgb_to_linear
+
+        data = self.data
+        if not isinstance(data, CubeFaces):
+            data = equirect_faces(data, self.size)
+        faces = data.faces[..., :3]
+        if faces.dtype == np.uint8:
+            return srgb_to_linear(faces / 255.0)
+        return faces.astype(np.float64)
+
 
 def equirect_faces(data: Equirect, size: int) -> CubeFaces:
     """An equirect image as (6, size, size, 4) float32 linear cube faces, converted on the

@@ -41,15 +41,11 @@ def _mitsuba() -> Any:
 def _radiance(prepared: Prepared) -> Any:
     """``read(d)``: the linear radiance vkenv's cube holds in world directions ``d``
     (level 0, bilinear, through the environment's transform and intensity)."""
-    from .colour import srgb_to_linear
     from .cubemap import sample_cube_bilinear
-    from .envdata import CubeFaces, equirect_faces
     from .transforms import environment_matrix
 
-    env, host = prepared.scene.environment, prepared.environment
-    data = host.data if isinstance(host.data, CubeFaces) else equirect_faces(host.data, host.size)
-    faces = data.faces[..., :3]
-    lin = srgb_to_linear(faces / 255.0) if faces.dtype == np.uint8 else faces.astype(np.float64)
+    env = prepared.scene.environment
+    lin = prepared.environment.linear_faces()
     m = environment_matrix(env)
     return lambda d: sample_cube_bilinear(lin, d @ m.T) * env.intensity
 

@@ -172,6 +172,9 @@ def _part(r: Reader, prim, world: np.ndarray, name: str, notes: list[str]) -> Pa
         raise fail(r.path, f"{name}: an index past its {len(p)} vertices")
     tri = _triangles(mode, idx)
     m3 = world[:3, :3]
+    if not abs(np.linalg.det(m3)) > 1e-30:
+        notes.append(f"{name}: its node's transform collapses it (scale 0): skipped")
+        return None
     positions = p @ m3.T + world[:3, 3]
     normals = tangents = uv = None
     if attrs.NORMAL is not None:
@@ -287,6 +290,9 @@ def _read_cached(path: str, stamp: tuple) -> Asset:
         notes.append(f"{p.name}: animations and skins ignored (the rest pose is drawn)")
     cache: dict = {}
     materials = tuple(_material(r, i, cache) for i in range(len(doc.materials or [])))
+    for part in parts:
+        if part.material is not None and not 0 <= part.material < len(materials):
+            raise fail(p, f"{part.name}: material {part.material} of {len(materials)}")
     for m in materials:
         notes.extend(m.notes)
     return Asset(p, tuple(parts), materials, tuple(cameras), tuple(dict.fromkeys(notes)))
@@ -301,7 +307,11 @@ def read_gltf(path: str | Path) -> Asset:
 
     size = p.stat().st_size
     budget.check(str(p), budget.mesh_file_bytes(p), f"a {size / 2**20:.1f} MiB glTF file")
-    return _read_cached(str(p.resolve()), file_stamp(p))
+    try:
+        return _read_cached(str(p.resolve()), file_stamp(p))
+    except (IndexError, KeyError, TypeError, AttributeError, ValueError) as exc:
+        # a reference past its list, a field of the wrong type: the file breaks the schema
+        raise fail(p, f"not a valid glTF file ({type(exc).__name__}: {exc})") from None
 
 
 def file_stamp(path: Path) -> tuple:

@@ -143,7 +143,7 @@ class SurfacesPass(Pass):
         white = np.full((1, 1, 1, 4), 255, np.uint8)
         blank = own(Texture(ctx, "white-texture", white, "rgba8"))
         table = own(Texture(ctx, "split-sum", split_sum_table()[None], TABLE_FORMAT))
-        faces = irradiance_cube(environment_faces(prepared))
+        faces = irradiance_cube(prepared.environment.linear_faces())
         cube = own(Texture(ctx, "irradiance", faces, IRRADIANCE_FORMAT))
         sets = []
         for i, p in enumerate(prepared.objects):
@@ -169,17 +169,3 @@ class SurfacesPass(Pass):
             frame.drop(obj)
         if self.kept(frame.prepared):
             self.build(frame)
-
-
-def environment_faces(prepared: Prepared) -> np.ndarray:
-    """The environment's level 0 as (6, N, N, 3) linear radiance in its data's directions
-    (no rotation, no intensity: the shader applies both as it does to every lookup)."""
-    from ..colour import srgb_to_linear
-    from ..envdata import CubeFaces, equirect_faces
-
-    host = prepared.environment
-    data = host.data if isinstance(host.data, CubeFaces) else equirect_faces(host.data, host.size)
-    faces = data.faces[..., :3]
-    if faces.dtype == np.uint8:
-        return srgb_to_linear(faces / 255.0)
-    return faces.astype(np.float64)
