@@ -135,8 +135,8 @@ def test_the_white_furnace_holds_at_every_roughness_and_metalness(ctx, tmp_path,
 def test_the_white_furnace_holds_with_dynamic_maps(ctx, tmp_path):
     """Three white pbr objects near each other (a sphere, an analytic sphere, a torus),
     each reading its dynamic cube map of the others (2 rounds) in a white sky: they see
-    only white, so every pixel stays within 3e-3 of 1 (the maps' half floats, the
-    dynamic maps' prefilter of 64 samples a texel of a constant)."""
+    only white, so every pixel stays within 1.5e-3 of 1 (measured 4.9e-4: the maps' half
+    floats)."""
     from vkenv import Renderer
 
     objs = [
@@ -161,7 +161,7 @@ def test_the_white_furnace_holds_with_dynamic_maps(ctx, tmp_path):
         assert r.plan.probes == (0, 1, 2)
     for k in range(3):
         px = img[ids == k]
-        assert len(px) > 50 and np.abs(px - 1.0).max() < 3e-3, (k, np.abs(px - 1.0).max())
+        assert len(px) > 50 and np.abs(px - 1.0).max() < 1.5e-3, (k, np.abs(px - 1.0).max())
 
 
 def _pixel_rays(scene) -> np.ndarray:
@@ -211,9 +211,10 @@ def test_the_shader_is_its_cpu_reference(ctx, tmp_path):
 
 def test_fresnel_rises_to_one_at_grazing_angles(ctx, tmp_path):
     """A black dielectric mirror in a white sky reflects Schlick's Fresnel of ior 1.5: 0.04
-    head-on, rising to 1 at the silhouette; every pixel within 0.01 of Schlick at its n.v
-    and within 0.05 of the exact unpolarised Fresnel of a dielectric of ior 1.5 (Schlick's
-    largest departure from it, at n.v ~ 0.15)."""
+    head-on, rising to 1 at the silhouette; every pixel within 3e-3 of Schlick at its n.v
+    (measured 1e-3: the table's bilinear read) and within 0.05 of the exact unpolarised
+    Fresnel of a dielectric of ior 1.5 (measured 0.036: Schlick's own departure from it,
+    largest near n.v 0.15)."""
     from vkenv import Renderer
 
     mat = {"model": "pbr", "base_colour": [0, 0, 0], "metallic": 0.0, "roughness": 0.0}
@@ -232,7 +233,7 @@ def test_fresnel_rises_to_one_at_grazing_angles(ctx, tmp_path):
     sel = (a["object"] == 0) & (nv > 0.02)
     c = nv[sel]
     schlick = 0.04 + 0.96 * (1 - c) ** 5
-    assert np.abs(img[sel] - schlick).max() < 0.01
+    assert np.abs(img[sel] - schlick).max() < 3e-3
     sin_t = np.sqrt(1 - c**2) / 1.5
     cos_t = np.sqrt(1 - sin_t**2)
     rs = ((c - 1.5 * cos_t) / (c + 1.5 * cos_t)) ** 2
