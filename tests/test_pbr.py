@@ -352,3 +352,36 @@ def test_materials_turn_pbr_and_back_on_a_built_renderer(ctx):
     np.testing.assert_array_equal(back, first)
     with Renderer(scene, context=ctx) as r, pytest.raises(GpuError, match="make a new renderer"):
         r.set_materials(pbr_mat)
+
+
+def test_a_turned_dimmed_environment_turns_the_diffuse_too(ctx):
+    """The studio turned 90° about +Y and dimmed to a quarter, seen from a camera turned
+    with it about a centred sphere, is the unturned studio's picture times 0.25: the
+    irradiance is read through the environment's turn as the reflections are (the turn's
+    sign found from a mirror), within 1e-3 of the picture's mean."""
+    from vkenv import Renderer
+
+    def picture(material, yaw, intensity, eye):
+        scene = scene_from_dict(
+            {
+                "camera": {"eye": eye, "target": [0, 0, 0], "fov_y": 30},
+                "environment": {"source": "studio", "rotation": [yaw, 0, 0],
+                                "intensity": intensity, "background": False},
+                "render": {"width": 64, "height": 64, "samples": 1, "spheres": "analytic"},
+                "objects": [{"material": material}],
+            }
+        )  # fmt: skip
+        with Renderer(scene, context=ctx, float_output=True) as r:
+            return r.render()[..., :3]
+
+    mirror = {"model": "mirror"}
+    rough = {"model": "pbr", "base_colour": [0.6, 0.5, 0.4], "metallic": 0.0, "roughness": 0.7}
+    plain = {k: picture(m, 0.0, 1.0, [0, 0, 5]) for k, m in (("m", mirror), ("p", rough))}
+
+    def turned(material, sign):
+        return picture(material, 90.0, 0.25, [sign * 5.0, 0, 0]) / 0.25
+
+    sign = min((1, -1), key=lambda s: np.abs(turned(mirror, s) - plain["m"]).mean())
+    assert np.abs(turned(mirror, sign) - plain["m"]).mean() < 1e-3 * plain["m"].mean()
+    diff = np.abs(turned(rough, sign) - plain["p"]).mean()
+    assert diff < 1e-3 * plain["p"].mean(), diff

@@ -535,6 +535,12 @@ MUTANTS = (
         "vec3 dielectric = single * radiance + (multiple + base) * e;",
     ),
     Mutant(
+        "pbr irradiance read without the environment's turn",
+        "shaders/glsl/pbr.glsl",
+        "vec3 e = textureLod(irradiance, env_lookup(mat3(camera.inv_view) * n), 0.0).rgb;",
+        "vec3 e = textureLod(irradiance, mat3(camera.inv_view) * n, 0.0).rgb;",
+    ),
+    Mutant(
         "split-sum Fresnel exponent",
         "vkenv/pbr.py",
         "fc = (1 - np.clip(v_h, 0, 1)) ** 5",
