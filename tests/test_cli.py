@@ -450,3 +450,56 @@ def test_an_output_that_is_an_input_is_refused_and_kept(tmp_path, given):
     assert res.returncode == 1 and "is an input of this render" in res.stderr, res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
     assert (tmp_path / "sky.png").read_bytes() == before
+
+
+MISTAKES = [
+    (["render", "--sizee", "10x10"], "unknown flag --sizee; did you mean --size?"),
+    (["rendr"], "did you mean 'render'?"),
+    (["render", "--material", "mirorr"], "--material: 'mirorr' is not one of"),
+    (["render", "--material", "mirorr"], "did you mean 'mirror'?"),
+    (["render", "--size", "abc"], "--size"),
+    (["render", "--kr", "gol"], "did you mean 'gold'?"),
+    (["batch"], "sweep"),
+    (["render", "--env-up", "z"], "--env-up"),
+    (["render", "--roughness"], "--roughness: expected one argument"),
+    (["plan", "--samples", "3x"], "--samples"),
+    (["render", "--roughness", "2"], "--roughness"),
+    (["render", "--fov", "0"], "--fov"),
+    (["render", "--eye", "1,2"], "--eye"),
+    (["render", "--tonemap", "acse"], "did you mean 'aces'?"),
+    (["render", "--turntable", "0"], "--turntable"),
+    (["render", "--metallic", "1.5"], "--metallic"),
+    (["accuracy", "--methods", "lood"], "--methods"),
+    (["render", "--env", "nosuchsky"], "nosuchsky"),
+    (["render", "-o", "out.bmp"], "out.bmp"),
+    (["completion", "fsh"], "'fsh' is not one of"),
+    (["render", "--camera", "front"], "--camera"),
+    (["plan", "--bogus"], "vkenv plan: error: unknown flag --bogus"),
+]
+
+
+@pytest.mark.parametrize(("argv", "said"), MISTAKES, ids=[" ".join(a) for a, _ in MISTAKES])
+def test_a_mistake_is_one_line_naming_it_and_exit_status_1(argv, said, capsys, tmp_path):
+    """Typical mistakes on the command line — a misspelt flag, command or value, a missing
+    or malformed value, one out of range, an unknown output format — each one line on
+    stderr naming the flag (with "did you mean" where one is near) and exit status 1, the
+    status of every error; nothing on stdout."""
+    import os
+
+    from vkenv.cli import main
+
+    old = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        try:
+            status = main(argv)
+        except SystemExit as exc:
+            status = exc.code
+    finally:
+        os.chdir(old)
+    out, err = capsys.readouterr()
+    assert status == 1, (status, err)
+    assert err.count("\n") == 1 and err.startswith("vkenv"), err
+    assert said in err, err
+    assert out == ""
+    assert not list(tmp_path.iterdir())

@@ -71,7 +71,7 @@ class Material:
         "mirror",
         Spec(
             "choice",
-            "reflection model (vkenv/materials.py)",
+            "reflection model (the README's table and docs/pbr.md say what each computes)",
             choices=_model_names,
             flag="--material",
         ),

@@ -3,7 +3,8 @@
 `measure`, `info`, `bake`); the flags that
 override a scene come from the scene schema (`flags`).
 
-Every `VkenvError` becomes one line on stderr and exit status 1; usage errors exit 2;
+Every `VkenvError` becomes one line on stderr and exit status 1, and so does a mistake on
+the command line (`vkenv.cli.parser`: the flag named, "did you mean" where one is near);
 a signal exits 128 + its number (`vkenv.signals`); validation messages exit 4.
 """
 
@@ -19,13 +20,14 @@ from .bake import add_bake_parser, cmd_bake
 from .batch import add_batch_parser, cmd_batch
 from .info import add_devices_parser, add_plan_parser, cmd_devices, cmd_plan
 from .measure import add_accuracy_parser, add_compare_parser, cmd_accuracy, cmd_compare_gl
+from .parser import Parser, report_extra
 from .render import add_render_parser, cmd_render, silence_stdout
 
 VALIDATION_STATUS = 4
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="vkenv",
         description="Environment-mapped reflections rendered offscreen on Vulkan.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
@@ -103,7 +105,9 @@ def completion_script(parser: argparse.ArgumentParser, shell: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        report_extra(parser, getattr(args, "command", None), extra)
     if args.command == "completion":
         args.completion = completion_script(parser, args.shell)
     if getattr(args, "quiet", False):

@@ -19,7 +19,7 @@ def add_batch_parser(sub: Any) -> None:
         description="Render every frame of a sweep file into FOLDER: frame_NNNNN.png (and "
         ".exr of the AOVs the sweep names), and transforms.json, each frame's camera "
         "(intrinsics, camera-to-world) as NeRF datasets have it. Frames already in FOLDER "
-        "are skipped, so an interrupted batch resumes. The sweep file's format: vkenv.batch.",
+        "are skipped, so an interrupted batch resumes. The sweep file's format: docs/batch.md.",
     )
     b.add_argument("sweep", help="sweep TOML file")
     b.add_argument("-o", "--output", required=True, metavar="FOLDER", help="dataset folder")

@@ -77,7 +77,7 @@ def _argument(key: str, spec: Spec, default: Any) -> dict[str, Any]:
         choices = spec.allowed()
         kw["type"] = type(choices[0])
         kw["choices"] = choices
-        kw["help"] = f"{spec.help} (default {shown})"
+        kw["help"] = f"{spec.help}: {', '.join(map(str, choices))} (default {shown})"
     elif kind == "vec3":
         kw["metavar"] = "X,Y,Z"
     elif kind == "colour":
