@@ -87,7 +87,7 @@ def test_bad_scene_is_one_line_and_leaves_output_untouched(tmp_path, content, me
     ("args", "message"),
     [
         (["-o", "{tmp}"], "is a directory"),
-        (["-o", "{tmp}/none/x.png"], "does not exist"),
+        (["-o", "/proc/vkenv-none/x.png"], "cannot make the output folder /proc/vkenv-none"),
         (["-o", "{tmp}/x.bmp"], "output type '.bmp' not supported"),
         (["--kr", "1,2"], "--kr: must be a list of 3 numbers"),
         (["--kr", "gold,x"], "--kr: expected a preset"),
@@ -503,3 +503,78 @@ def test_a_mistake_is_one_line_naming_it_and_exit_status_1(argv, said, capsys, t
     assert said in err, err
     assert out == ""
     assert not list(tmp_path.iterdir())
+
+
+def _png16(path) -> np.ndarray:
+    """A 16-bit RGB(A) PNG decoded here (Pillow reads such files as 8-bit): every filter
+    type of the specification, (H, W, C) uint16."""
+    import struct
+    import zlib
+
+    data = path.read_bytes()
+    pos, idat, head = 8, b"", None
+    while pos < len(data):
+        n, kind = struct.unpack(">I4s", data[pos : pos + 8])
+        body = data[pos + 8 : pos + 8 + n]
+        head = body if kind == b"IHDR" else head
+        idat += body if kind == b"IDAT" else b""
+        pos += 12 + n
+    w, h, depth, colour = struct.unpack(">IIBB", head[:10])
+    assert depth == 16
+    c = {2: 3, 6: 4}[colour]
+    bpp, stride = 2 * c, 2 * c * w
+    raw = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(h, stride + 1)
+    out = np.zeros((h, stride), np.int64)
+    for y in range(h):
+        f, line = raw[y, 0], raw[y, 1:].astype(np.int64)
+        prev = out[y - 1] if y else np.zeros(stride, np.int64)
+        for x in range(stride):
+            a = out[y, x - bpp] if x >= bpp else 0
+            b, cc = prev[x], prev[x - bpp] if x >= bpp else 0
+            pred = {0: 0, 1: a, 2: b, 3: (a + b) // 2}.get(int(f))
+            if pred is None:  # Paeth
+                p = a + b - cc
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - cc)
+                pred = a if pa <= pb and pa <= pc else (b if pb <= pc else cc)
+            out[y, x] = (line[x] + pred) & 0xFF
+    return out.astype(np.uint8).reshape(h, w, bpp).view(">u2").reshape(h, w, c).astype(np.uint16)
+
+
+def test_outputs_people_use_jpeg_tiff_and_16_bit_png_into_folders_made_for_them(tmp_path):
+    """-o x.jpg (--jpeg-quality), x.tif (32-bit float, the .npy's values), x.png with
+    --png-bits 16 (the 8-bit PNG's tone map and encoding, 256 times finer), each into a
+    folder that did not exist (made); a render that fails leaves no folder behind."""
+    size = ("--size", "96x72", "--samples", "1", "--env", "sky-hdr")
+    outs = {
+        "png": tmp_path / "a" / "x.png",
+        "jpg": tmp_path / "b" / "c" / "x.jpg",
+        "small": tmp_path / "x-small.jpg",
+        "tif": tmp_path / "d" / "x.tif",
+        "npy": tmp_path / "x.npy",
+        "png16": tmp_path / "e" / "x16.png",
+    }
+    extra = {"small": ("--jpeg-quality", "20"), "png16": ("--png-bits", "16")}
+    for key, out in outs.items():
+        res = run_vkenv("render", *size, *extra.get(key, ()), "-o", out)
+        assert res.returncode == 0, res.stderr
+    png = np.asarray(Image.open(outs["png"]))[..., :3].astype(int)
+    jpg = np.asarray(Image.open(outs["jpg"])).astype(int)
+    assert jpg.shape == png.shape and np.abs(jpg - png).mean() < 3  # lossy, close
+    assert outs["small"].stat().st_size < outs["jpg"].stat().st_size
+    import tifffile
+
+    tif = tifffile.imread(outs["tif"])
+    assert tif.dtype == np.float32
+    np.testing.assert_array_equal(tif, np.load(outs["npy"])[..., : tif.shape[-1]])
+    deep = _png16(outs["png16"])[..., :3].astype(np.int64)
+    np.testing.assert_array_equal(np.asarray(Image.open(outs["png16"]))[..., :3], deep >> 8)
+    # 8 bits from the shader, 16 from the host: one 8-bit step apart at most, bar MSAA-free
+    # rounding at the sky's brightest texels
+    step = np.abs(deep / 257.0 - png)
+    assert np.percentile(step, 99.9) <= 1.0 and len(np.unique(deep)) > 4 * len(np.unique(png))
+    failed = tmp_path / "f" / "g" / "x.png"
+    res = run_vkenv("render", "--env", "nosuchsky", "-o", failed)
+    assert res.returncode == 1 and not (tmp_path / "f").exists()
+    res = run_vkenv("render", "--png-bits", "16", "-o", tmp_path / "h" / "x.jpg")
+    assert res.returncode == 1 and "--png-bits 16" in res.stderr
+    assert not (tmp_path / "h").exists()

@@ -172,10 +172,16 @@ def _comparison_json(
 
 
 def cmd_compare_gl(args: argparse.Namespace) -> int:
+    from ..images import missing_folders_made
+
+    scene = apply_flags(args, base_scene(args))
+    with missing_folders_made(f"{args.output}-vulkan.png"):  # removed again on a failure
+        return _compare_gl(args, scene)
+
+
+def _compare_gl(args: argparse.Namespace, scene: Any) -> int:
     from ..compare import compare_gl, heatmap
 
-    scene = base_scene(args)
-    scene = apply_flags(args, scene)
     outs = {k: Path(f"{args.output}-{k}.png") for k in ("vulkan", "opengl", "diff")}
     for p in outs.values():
         check_writable(p)

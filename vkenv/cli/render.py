@@ -14,12 +14,16 @@ import numpy as np
 
 from ..errors import ImageError, SceneError
 from ..images import (
+    AOV_OUTPUT_SUFFIXES,
     DURABILITY,
+    EIGHT_BIT_SUFFIXES,
     FLOAT_OUTPUT_SUFFIXES,
+    JPEG_QUALITY,
     PNG_LEVEL,
     OutputSet,
     atomic_write,
     check_writable,
+    missing_folders_made,
     png_bytes,
     write_float,
     write_image,
@@ -32,7 +36,9 @@ ANIMATED_SUFFIXES = (".gif", ".webp", ".mp4")
 def _check_output(path: Path, turntable: int | None) -> None:
     check_writable(path)
     suffix = path.suffix.lower()
-    allowed = (".png", *FLOAT_OUTPUT_SUFFIXES) + (ANIMATED_SUFFIXES if turntable else ())
+    allowed = (*EIGHT_BIT_SUFFIXES, *FLOAT_OUTPUT_SUFFIXES) + (
+        ANIMATED_SUFFIXES if turntable else ()
+    )
     if suffix not in allowed:
         raise ImageError(
             f"{path}: output type {suffix or '(none)'!r} not supported; use {', '.join(allowed)}"
@@ -129,7 +135,7 @@ def _aov_names(text: str | None, out: Path, turntable: int | None) -> tuple[str,
     bad = [n for n in names if n not in AOVS]
     if bad:
         raise SceneError(f"command line: --aov: unknown {', '.join(bad)}; known: {', '.join(AOVS)}")
-    if out.suffix.lower() not in FLOAT_OUTPUT_SUFFIXES or turntable:
+    if out.suffix.lower() not in AOV_OUTPUT_SUFFIXES or turntable:
         raise SceneError("command line: --aov: needs one .exr or .npy output (not a turntable)")
     return names
 
@@ -190,6 +196,21 @@ def add_output_flags(p: Any) -> None:
         help=f"PNG zlib level 0-9 (default {PNG_LEVEL}: fast; 6-9 smaller and slower)",
     )
     p.add_argument(
+        "--png-bits",
+        type=int,
+        choices=(8, 16),
+        default=8,
+        help="bits a PNG sample: 8, or 16 (tone-mapped and sRGB-encoded on the host from "
+        "the float picture: no banding in slow gradients)",
+    )
+    p.add_argument(
+        "--jpeg-quality",
+        type=int,
+        default=JPEG_QUALITY,
+        metavar="N",
+        help=f"JPEG quality 1-95 (default {JPEG_QUALITY})",
+    )
+    p.add_argument(
         "--durability",
         choices=DURABILITY,
         default="set",
@@ -201,6 +222,10 @@ def add_output_flags(p: Any) -> None:
 def check_output_flags(args: argparse.Namespace) -> None:
     if not 0 <= args.png_level <= 9:
         raise SceneError(f"command line: --png-level: must be in [0, 9], got {args.png_level}")
+    if not 1 <= args.jpeg_quality <= 95:
+        raise SceneError(
+            f"command line: --jpeg-quality: must be in [1, 95], got {args.jpeg_quality}"
+        )
 
 
 def add_render_parser(sub: Any) -> None:
@@ -216,11 +241,10 @@ def add_render_parser(sub: Any) -> None:
         "-o",
         "--output",
         default="render.png",
-        help="output file: .png (sRGB), .exr or .npy (linear float), or - for a PNG on "
-        "standard output; with "
-        "--turntable, .gif (one palette, dithered), .webp (lossless) or .mp4 (H.264) for an "
-        "animation, or "
-        ".png for numbered frames (their folder is made)",
+        help="output file: .png (sRGB, 8 or 16 bits: --png-bits), .jpg (sRGB), .exr, .npy "
+        "or .tif (linear float), or - for a PNG on standard output; with --turntable, .gif "
+        "(one palette, dithered), .webp (lossless) or .mp4 (H.264) for an animation, or .png "
+        "for numbered frames; a missing folder is made (and removed again on a failure)",
     )
     r.add_argument(
         "--aov",
@@ -261,16 +285,12 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise SceneError("command line: --spin: needs --turntable N")
     if not (math.isfinite(args.fps) and 0 < args.fps <= 1000):
         raise SceneError(f"command line: --fps: must be in (0, 1000], got {args.fps:g}")
-    made = None
-    if args.turntable and out.suffix.lower() not in ANIMATED_SUFFIXES and not out.parent.exists():
-        made = out.parent  # numbered frames: their folder is made for them
-        made.mkdir(parents=True)
-    try:
+    if args.png_bits == 16 and (out.suffix.lower() != ".png" or args.turntable):
+        raise SceneError("command line: --png-bits 16: needs one .png output (not a turntable)")
+    if to_stdout:
         return _render(args, scene, out, to_stdout)
-    except BaseException:
-        if made is not None and not any(made.iterdir()):
-            made.rmdir()  # nothing was written into it: leave no trace
-        raise
+    with missing_folders_made(out):  # and removed again if the render fails
+        return _render(args, scene, out, to_stdout)
 
 
 def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) -> int:
@@ -280,7 +300,8 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
         _check_output(out, args.turntable)
         _check_not_an_input(out, scene, args)
     aovs = _aov_names(args.aov, out, args.turntable)
-    float_output = out.suffix.lower() in FLOAT_OUTPUT_SUFFIXES
+    deep = args.png_bits == 16
+    float_output = out.suffix.lower() in FLOAT_OUTPUT_SUFFIXES or deep
     t0 = time.perf_counter()
     with Renderer(
         scene,
@@ -293,7 +314,8 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
         if args.turntable:
             written = _turntable(r, out, args.turntable, args)
         elif to_stdout:
-            write_stdout(png_bytes(r.render(), args.png_level))
+            pixels = sixteen_bits(r, r.render()) if deep else r.render()
+            write_stdout(png_bytes(pixels, args.png_level))
             written = [Path("-")]
         elif aovs:
             pixels = r.render()
@@ -304,8 +326,11 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
                 write_float(out, pixels, data, into=one)
             written = [out]
         else:
+            pixels = sixteen_bits(r, r.render()) if deep else r.render()
             with OutputSet(args.durability) as one:
-                write_image(out, r.render(), one, png_level=args.png_level)
+                write_image(
+                    out, pixels, one, png_level=args.png_level, jpeg_quality=args.jpeg_quality
+                )
             written = [out]
     if not args.quiet:
         what = written[0] if len(written) == 1 else f"{len(written)} frames ({written[0]} ...)"
@@ -317,6 +342,21 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
             file=sys.stderr if to_stdout else sys.stdout,
         )
     return 0
+
+
+def sixteen_bits(renderer: Any, linear: np.ndarray) -> np.ndarray:
+    """A float picture (exposed, linear) as the 8-bit PNG's tone map and sRGB encoding
+    would make it, in 16 bits a sample: (H, W, 4) uint16."""
+    from ..colour import linear_to_srgb, tonemap
+    from ..prepare import resolve_tonemap
+
+    prepared = renderer.prepared
+    if prepared.lecture:
+        raise SceneError("command line: --png-bits 16: not with render.color = lecture (UNORM)")
+    method = resolve_tonemap(prepared.scene, prepared.environment.hdr, float_output=False)
+    rgb = linear_to_srgb(tonemap(linear[..., :3], method))
+    alpha = np.clip(linear[..., 3:4], 0.0, 1.0)
+    return np.round(np.concatenate([rgb, alpha], -1) * 65535.0).astype(np.uint16)
 
 
 def silence_stdout() -> None:

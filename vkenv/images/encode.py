@@ -1,5 +1,6 @@
-"""Encoding pictures into files: PNG (8-bit sRGB), Radiance .hdr, OpenEXR and .npy
-(linear float), each written atomically (`vkenv.images.output`).
+"""Encoding pictures into files: PNG (8- or 16-bit sRGB), JPEG (8-bit sRGB), Radiance
+.hdr, OpenEXR, TIFF and .npy (linear float), each written atomically
+(`vkenv.images.output`).
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ import numpy as np
 from ..errors import ImageError
 from .output import OutputSet, write_file
 from .read import FLOAT_OUTPUT_SUFFIXES
+
+JPEG_QUALITY = 92  # Pillow's scale 1-95: 92 keeps a render's gradients free of banding
 
 
 def encode_rgbe(rgb: np.ndarray) -> bytes:
@@ -27,11 +30,11 @@ def encode_rgbe(rgb: np.ndarray) -> bytes:
     return header + out.tobytes()
 
 
-def _png_pixels(srgb8: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(srgb8)
-    if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] not in (3, 4):
-        raise ValueError(f"write_png wants (H, W, 3|4) uint8, got {a.shape} {a.dtype}")
-    if a.shape[2] == 4 and np.all(a[..., 3] == 255):
+def _png_pixels(srgb: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(srgb)
+    if a.dtype not in (np.uint8, np.uint16) or a.ndim != 3 or a.shape[2] not in (3, 4):
+        raise ValueError(f"write_png wants (H, W, 3|4) uint8 or uint16, got {a.shape} {a.dtype}")
+    if a.shape[2] == 4 and np.all(a[..., 3] == np.iinfo(a.dtype).max):
         a = np.ascontiguousarray(a[..., :3])
     return a
 
@@ -42,16 +45,20 @@ PNG_LEVEL = 1
 
 
 def encode_png(srgb8: np.ndarray, level: int = PNG_LEVEL) -> bytes:
-    """The PNG file of (H, W, 3 or 4) uint8 sRGB pixels (alpha dropped when it is all
-    255): every row filtered by Sub (each byte less the one a pixel before, which suits
-    rendered gradients), deflated at zlib ``level``. numpy and zlib do the work without
-    the GIL, so frames encode in worker threads while the next render. Any PNG reader
-    decodes it (tests/test_frames.py holds it against Pillow's)."""
+    """The PNG file of (H, W, 3 or 4) uint8 or uint16 sRGB pixels (8 or 16 bits a sample;
+    alpha dropped when it is all opaque): every row filtered by Sub (each byte less the
+    one a pixel before, which suits rendered gradients), deflated at zlib ``level``.
+    numpy and zlib do the work without the GIL, so frames encode in worker threads while
+    the next render. Any PNG reader decodes it (tests/test_frames.py holds it against Pillow's)."""
     import struct
     import zlib
 
     a = _png_pixels(srgb8)
+    depth = 8 * a.dtype.itemsize
     h, w, c = a.shape
+    if depth == 16:  # big-endian samples; the filter works on bytes, a pixel 2c bytes
+        a = a.astype(">u2").view(np.uint8).reshape(h, w, 2 * c)
+        c *= 2
     rows = a.reshape(h, w * c)
     data = np.empty((h, w * c + 1), np.uint8)
     data[:, 0] = 1  # filter type Sub
@@ -62,7 +69,8 @@ def encode_png(srgb8: np.ndarray, level: int = PNG_LEVEL) -> bytes:
         crc = zlib.crc32(kind + body) & 0xFFFFFFFF
         return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", crc)
 
-    header = struct.pack(">IIBBBBB", w, h, 8, 6 if c == 4 else 2, 0, 0, 0)
+    channels = c // (depth // 8)
+    header = struct.pack(">IIBBBBB", w, h, depth, 6 if channels == 4 else 2, 0, 0, 0)
     return (
         b"\x89PNG\r\n\x1a\n"
         + chunk(b"IHDR", header)
@@ -88,11 +96,29 @@ def write_image(
     *,
     png_level: int = PNG_LEVEL,
     aovs: dict[str, np.ndarray] | None = None,
+    jpeg_quality: int = JPEG_QUALITY,
 ) -> Path:
-    """A picture as its suffix says: .exr or .npy linear float (with ``aovs``), else PNG."""
-    if Path(path).suffix.lower() in FLOAT_OUTPUT_SUFFIXES:
+    """A picture as its suffix says: .exr, .npy or .tif linear float (with ``aovs``),
+    .jpg 8-bit sRGB (alpha dropped: JPEG has none), else PNG (8 or 16 bits, as the
+    pixels' dtype)."""
+    suffix = Path(path).suffix.lower()
+    if suffix in FLOAT_OUTPUT_SUFFIXES:
         return write_float(path, pixels, aovs, into=into)
+    if suffix in (".jpg", ".jpeg"):
+        return write_jpeg(path, pixels, into, jpeg_quality)
     return write_png(path, pixels, into, png_level)
+
+
+def write_jpeg(
+    path: str | Path, srgb8: np.ndarray, into: OutputSet | None = None, quality: int = JPEG_QUALITY
+) -> Path:
+    """Write (H, W, 3 or 4) uint8 sRGB pixels as a baseline JPEG of ``quality`` (1-95),
+    without alpha."""
+    from PIL import Image
+
+    rgb = np.ascontiguousarray(np.asarray(srgb8)[..., :3])
+    image = Image.fromarray(rgb, "RGB")
+    return write_file(path, lambda p: image.save(p, "JPEG", quality=quality), into)
 
 
 def png_bytes(srgb8: np.ndarray, level: int = PNG_LEVEL) -> bytes:
@@ -106,7 +132,8 @@ def write_float(
     aovs: dict[str, np.ndarray] | None = None,
     into: OutputSet | None = None,
 ) -> Path:
-    """Write (H, W, 3 or 4) linear float pixels, unclamped, as .npy or .exr (float32);
+    """Write (H, W, 3 or 4) linear float pixels, unclamped, as .npy, .exr or .tif
+    (float32; a TIFF of 32-bit float samples, zlib-compressed);
     alpha is kept where it is not 1 everywhere (a transparent background). ``aovs`` (name
     -> (H, W) or (H, W, 3) float arrays: depth, normal, ...) become extra EXR channels
     (``depth``, ``normal.X`` ...) or, in a .npy, extra channels after the colour's, in the
@@ -152,4 +179,15 @@ def write_float(
                 raise ImageError(f"{path}: cannot write ({exc})") from None
 
         return write_file(path, save_exr, into)
+    if suffix in (".tif", ".tiff"):
+        if extra:
+            raise ImageError(f"{path}: AOV channels are written in .exr or .npy, not TIFF")
+        import tifffile
+
+        alpha = ("unassalpha",) if a.shape[-1] == 4 else None
+
+        def save_tiff(p: Path) -> None:
+            tifffile.imwrite(p, a, photometric="rgb", extrasamples=alpha, compression="zlib")
+
+        return write_file(path, save_tiff, into)
     raise ImageError(f"{path}: float output must be one of {', '.join(FLOAT_OUTPUT_SUFFIXES)}")

@@ -7,11 +7,12 @@ partial). `OutputSet` makes several files appear together.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import tempfile
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,30 @@ def check_writable(path: str | Path) -> Path:
     if path.exists() and not os.access(path, os.W_OK):
         raise ImageError(f"{path}: existing output file is not writable")
     return path
+
+
+@contextlib.contextmanager
+def missing_folders_made(path: str | Path) -> Iterator[list[Path]]:
+    """The folders ``path`` needs that are missing, made (as a turntable's frames have
+    theirs), and removed again, deepest first, if what runs inside fails and leaves them
+    empty: a failed command leaves no trace. Yields the folders made."""
+    parent = Path(path).parent
+    made: list[Path] = []
+    while str(parent) not in ("", ".") and not parent.exists():
+        made.append(parent)
+        parent = parent.parent
+    for folder in reversed(made):
+        try:
+            folder.mkdir()
+        except OSError as exc:
+            raise ImageError(f"{path}: cannot make the output folder {folder} ({exc})") from None
+    try:
+        yield made
+    except BaseException:
+        for folder in made:
+            with contextlib.suppress(OSError):
+                folder.rmdir()  # only if empty: what another process put there stays
+        raise
 
 
 DURABILITY = ("set", "file", "none")

@@ -17,7 +17,11 @@ LDR_SUFFIXES = (".png", ".jpg", ".jpeg")
 HDR_SUFFIXES = (".hdr", ".exr")
 
 
-FLOAT_OUTPUT_SUFFIXES = (".exr", ".npy")
+FLOAT_OUTPUT_SUFFIXES = (".exr", ".npy", ".tif", ".tiff")
+# the float outputs that carry AOV channels beside the colour
+AOV_OUTPUT_SUFFIXES = (".exr", ".npy")
+# 8-bit sRGB outputs
+EIGHT_BIT_SUFFIXES = (".png", ".jpg", ".jpeg")
 
 
 # Refuse images whose header declares more pixels than this before decoding them.
