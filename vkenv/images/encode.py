@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -160,34 +161,45 @@ def write_float(
 
         return write_file(path, save, into)
     if suffix == ".exr":
-        import OpenEXR
-
-        channels = {c: np.ascontiguousarray(a[..., i]) for i, c in enumerate("RGBA"[: a.shape[-1]])}
-        for name, v in extra.items():
-            if v.ndim == 2:
-                channels[name] = np.ascontiguousarray(v)
-            else:
-                for i, c in enumerate("XYZ"[: v.shape[-1]]):
-                    channels[f"{name}.{c}"] = np.ascontiguousarray(v[..., i])
-
-        def save_exr(p: Path) -> None:
-            header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-            try:
-                with OpenEXR.File(header, channels) as f:
-                    f.write(str(p))
-            except RuntimeError as exc:  # OpenEXR's own error for a failed write
-                raise ImageError(f"{path}: cannot write ({exc})") from None
-
-        return write_file(path, save_exr, into)
+        return write_file(path, _exr_saver(path, a, extra), into)
     if suffix in (".tif", ".tiff"):
         if extra:
             raise ImageError(f"{path}: AOV channels are written in .exr or .npy, not TIFF")
-        import tifffile
-
-        alpha = ("unassalpha",) if a.shape[-1] == 4 else None
-
-        def save_tiff(p: Path) -> None:
-            tifffile.imwrite(p, a, photometric="rgb", extrasamples=alpha, compression="zlib")
-
-        return write_file(path, save_tiff, into)
+        return write_file(path, _tiff_saver(a), into)
     raise ImageError(f"{path}: float output must be one of {', '.join(FLOAT_OUTPUT_SUFFIXES)}")
+
+
+def _exr_saver(path: Path, a: np.ndarray, extra: dict[str, np.ndarray]) -> Callable:
+    """What writes (H, W, C) float32 ``a`` and the AOVs ``extra`` as a ZIP-compressed
+    scanline EXR (R, G, B, A, then ``depth``, ``normal.X`` ...)."""
+    import OpenEXR
+
+    channels = {c: np.ascontiguousarray(a[..., i]) for i, c in enumerate("RGBA"[: a.shape[-1]])}
+    for name, v in extra.items():
+        if v.ndim == 2:
+            channels[name] = np.ascontiguousarray(v)
+        else:
+            for i, c in enumerate("XYZ"[: v.shape[-1]]):
+                channels[f"{name}.{c}"] = np.ascontiguousarray(v[..., i])
+
+    def save_exr(p: Path) -> None:
+        header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+        try:
+            with OpenEXR.File(header, channels) as f:
+                f.write(str(p))
+        except RuntimeError as exc:  # OpenEXR's own error for a failed write
+            raise ImageError(f"{path}: cannot write ({exc})") from None
+
+    return save_exr
+
+
+def _tiff_saver(a: np.ndarray) -> Callable:
+    """What writes (H, W, 3|4) float32 ``a`` as a zlib-compressed RGB(A) float TIFF."""
+    import tifffile
+
+    alpha = ("unassalpha",) if a.shape[-1] == 4 else None
+
+    def save_tiff(p: Path) -> None:
+        tifffile.imwrite(p, a, photometric="rgb", extrasamples=alpha, compression="zlib")
+
+    return save_tiff
