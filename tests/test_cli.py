@@ -578,3 +578,23 @@ def test_outputs_people_use_jpeg_tiff_and_16_bit_png_into_folders_made_for_them(
     res = run_vkenv("render", "--png-bits", "16", "-o", tmp_path / "h" / "x.jpg")
     assert res.returncode == 1 and "--png-bits 16" in res.stderr
     assert not (tmp_path / "h").exists()
+
+
+def test_fish_completion_names_every_command_flag_and_choice():
+    """`vkenv completion fish`: a line a subcommand and a line a flag, the values of choice
+    flags, each line's quotes balanced (fish would reject the file otherwise)."""
+    import re
+
+    from vkenv.cli import _parser, completion_script
+
+    script = completion_script(_parser(), "fish")
+    lines = script.splitlines()
+    assert all(line.startswith("complete -c vkenv ") for line in lines)
+    for line in lines:
+        assert line.replace("\\'", "").count("'") % 2 == 0, line
+    for command in ("render", "batch", "compare-gl", "accuracy", "plan", "bake", "devices"):
+        assert f"-a {command} -d" in script
+    render = [ln for ln in lines if "__fish_seen_subcommand_from render'" in ln]
+    assert any("-l size " in ln for ln in render) and any("-s o " in ln for ln in render)
+    tonemap = next(ln for ln in render if "-l tonemap " in ln)
+    assert re.search(r"-xa '[^']*aces[^']*'", tonemap)

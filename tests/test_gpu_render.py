@@ -299,3 +299,30 @@ def test_a_rendered_frame_shows_itself_in_jupyter(ctx):
         pic = r.render()
     assert isinstance(pic, Picture) and isinstance(pic, np.ndarray)
     assert pic._repr_png_()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_float_frame_shows_itself_as_its_png_would(ctx):
+    """An HDR scene's float frame, shown in Jupyter, goes through the tone map its 8-bit
+    PNG gets (ACES for HDR), not a clip: its picture is the PNG's within 2/255 on 99.9% of
+    the pixels (8 bits and MSAA resolved before the tone map in the shader, after it on
+    the host); the Scene and the Renderer say what they are in a line."""
+    import io
+
+    from PIL import Image
+
+    from vkenv import default_scene
+
+    sc = default_scene().with_overrides(
+        environment={"source": "sky-hdr"}, render={"width": 64, "height": 48, "samples": 1}
+    )
+    with Renderer(sc, context=ctx) as r:
+        png = r.render()[..., :3].astype(int)
+    with Renderer(sc, context=ctx, float_output=True) as r:
+        pic = r.render()
+        assert pic.tonemap == "aces" and repr(r).startswith("<Renderer 'default'")
+    shown = np.asarray(Image.open(io.BytesIO(pic._repr_png_())))[..., :3].astype(int)
+    assert np.percentile(np.abs(shown - png), 99.9) <= 2
+    assert repr(sc) == (
+        "<Scene 'default': 2 object(s) (mirror, blend), environment 'sky-hdr', 64x48, "
+        "reflections maps>"
+    )

@@ -42,6 +42,7 @@ def progress(total: float, desc: str, unit: str = "it") -> Any:
         delay=1.0,
         leave=False,
         file=sys.stderr,
-        unit_scale=True,
+        # k and M for big counts; a small one as it is ("30/200", not tqdm's "30.0/200")
+        unit_scale=total >= 1000,
         dynamic_ncols=True,
     )

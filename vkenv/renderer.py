@@ -27,15 +27,21 @@ from .uniforms import frame_uniforms
 
 class Picture(np.ndarray):
     """A rendered frame: a plain numpy array that also shows itself in Jupyter (IPython
-    calls ``_repr_png_``). Float frames are shown clipped to [0, 1] and sRGB-encoded."""
+    calls ``_repr_png_``). A float frame is shown as its PNG would be: through the tone map
+    the scene gives 8-bit output (``tonemap``, set by `Renderer.render`), sRGB-encoded."""
+
+    tonemap: str = "none"
+
+    def __array_finalize__(self, obj: Any) -> None:
+        self.tonemap = getattr(obj, "tonemap", "none")
 
     def _repr_png_(self) -> bytes:
-        from .colour import to_srgb8
+        from .colour import to_srgb8, tonemap
         from .images import png_bytes
 
         a = np.asarray(self)
         if a.dtype != np.uint8:
-            a = to_srgb8(np.clip(np.nan_to_num(a[..., :3]), 0.0, 1.0))
+            a = to_srgb8(tonemap(np.nan_to_num(a[..., :3]), self.tonemap))
         return png_bytes(a)
 
 
@@ -296,7 +302,13 @@ class Renderer:
         (height, width, 4) uint8 sRGB-encoded (the lecture's mode: unencoded), or float32
         linear and unclamped when ``float_output``. Row 0 is the top of the picture.
         """
-        return self._render(camera, turn, None).view(Picture)
+        picture = self._render(camera, turn, None).view(Picture)
+        if self.prepared.float_output:  # shown (Jupyter) as the 8-bit output tone-maps it
+            from .prepare import resolve_tonemap
+
+            env = self.prepared.environment
+            picture.tonemap = resolve_tonemap(self.scene, env.hdr, float_output=False)
+        return picture
 
     def _render(self, camera: Camera | None, turn: np.ndarray | None, aov: str | None) -> Any:
         # traced reflections: render.accumulate passes, each with new samples, averaged

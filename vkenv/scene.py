@@ -147,7 +147,8 @@ class Environment:
         "+y",
         Spec(
             "choice",
-            "the environment data's up axis (+z for Z-up data such as Blender's)",
+            "the environment data's up axis, for data made Z-up or turned; not for "
+            "Blender's world (--env-convention blender alone matches it: docs/conventions.md)",
             choices=("+y", "-y", "+z", "-z", "+x", "-x"),
             flag="--env-up",
         ),
@@ -319,6 +320,14 @@ class Scene:
             if not isinstance(o, SceneObject):
                 raise SceneError(f"Scene: objects[{i}]: must be a SceneObject, got {o!r}")
         object.__setattr__(self, "objects", objs)
+
+    def __repr__(self) -> str:
+        r, env = self.render, self.environment
+        models = ", ".join(dict.fromkeys(o.material.model for o in self.objects)) or "none"
+        return (
+            f"<Scene {self.name!r}: {len(self.objects)} object(s) ({models}), environment "
+            f"{env.source!r}, {r.width}x{r.height}, reflections {r.reflections}>"
+        )
 
     def with_overrides(self, **sections: dict[str, Any]) -> Scene:
         """A copy with fields of ``camera``, ``environment``, ``render`` replaced."""

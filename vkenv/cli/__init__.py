@@ -63,15 +63,48 @@ def _parser() -> argparse.ArgumentParser:
         "completion",
         help="print a shell completion script",
         description="Print a completion script for the shell: "
-        'eval "$(vkenv completion bash)" (or zsh, with bashcompinit).',
+        'eval "$(vkenv completion bash)" (or zsh, with bashcompinit); for fish, '
+        "vkenv completion fish > ~/.config/fish/completions/vkenv.fish.",
     )
-    comp.add_argument("shell", choices=("bash", "zsh"))
+    comp.add_argument("shell", choices=("bash", "zsh", "fish"))
     return ap
+
+
+def fish_script(parser: argparse.ArgumentParser) -> str:
+    """fish's completions made from the parser: the subcommands with their help, each
+    one's flags with theirs (up to its first parenthesis), the values of flags that have
+    choices; files elsewhere (fish's default)."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    helps = {a.dest: a.help or "" for a in sub._choices_actions}
+
+    def quoted(text: str) -> str:
+        words = " ".join(str(text).split()).replace("%%", "%")
+        return "'" + words.replace("\\", "\\\\").replace("'", "\\'") + "'"
+
+    lines = [
+        f"complete -c vkenv -f -n __fish_use_subcommand -a {name} -d {quoted(helps[name])}"
+        for name in sub.choices
+    ]
+    for name, p in sub.choices.items():
+        for a in p._actions:
+            opts = [o for o in a.option_strings if o not in ("-h", "--help")]
+            if not opts:
+                continue
+            spec = " ".join(f"-l {o[2:]}" if o.startswith("--") else f"-s {o[1:]}" for o in opts)
+            values = f" -xa {quoted(' '.join(map(str, a.choices)))}" if a.choices else ""
+            lines.append(
+                f"complete -c vkenv -n '__fish_seen_subcommand_from {name}' {spec}{values} "
+                f"-d {quoted((a.help or '').split(' (')[0])}"
+            )
+    return "\n".join(lines) + "\n"
 
 
 def completion_script(parser: argparse.ArgumentParser, shell: str) -> str:
     """A bash (or zsh through bashcompinit) completion script made from the parser: the
-    subcommands, each one's flags, and the choices of flags that have them."""
+    subcommands, each one's flags, and the choices of flags that have them; fish's
+    (`fish_script`)."""
+    if shell == "fish":
+        return fish_script(parser)
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     cases = []
     for name, p in sub.choices.items():

@@ -135,12 +135,15 @@ def _print_comparison(scene: Any, c: Any, frames: int, out: Any) -> None:
     )
     print(f"  max |diff|       {d.max_abs}/255", file=out)
     print(f"  mean |diff|      {d.mean_abs:.4f}/255", file=out)
-    print(f"  pixels differing {100 * d.share_differing:.3f}%", file=out)
+    print(
+        f"  pixels differing {100 * d.share_differing:.3f}% (by at most {d.max_abs}/255)",
+        file=out,
+    )
     print(f"  PSNR             {d.psnr_db:.2f} dB", file=out)
     print(f"  FLIP mean        {d.flip_mean:.5f}", file=out)
     print(
         f"  frame time       Vulkan {c.vulkan_ms:.2f} ms, OpenGL {c.opengl_ms:.2f} ms "
-        f"(median of {frames}; ratio {c.opengl_ms / c.vulkan_ms:.2f})",
+        f"(median of {frames}; OpenGL takes {c.opengl_ms / c.vulkan_ms:.2f}x Vulkan's time)",
         file=out,
     )
 
