@@ -376,3 +376,21 @@ def test_the_workers_of_a_killed_batch_stop(tmp_path):
     for w in alive:
         os.kill(w, signal.SIGKILL)
     assert not alive, "workers outlived their batch"
+
+
+def test_batch_size_sets_every_frame_and_a_folder_of_another_size_is_refused(tmp_path):
+    """`batch --size 40x30`: every frame and the manifest at that size; the size is part
+    of what the frames depend on, so the same folder at the scene's own size is not
+    resumed as if it were the same dataset."""
+    sweep_path = sweep_file(tmp_path, SWEEP)
+    out = tmp_path / "out"
+    res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "1", "--size", "40x30")
+    assert res.returncode == 0, res.stderr
+    m = json.loads((out / "transforms.json").read_text())
+    assert (m["w"], m["h"]) == (40, 30)
+    assert pixels(out / "frame_00000.png").shape[:2] == (30, 40)
+    assert load_sweep(sweep_path, (40, 30)).digest != load_sweep(sweep_path).digest
+    res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "1")
+    assert res.returncode == 1 and res.stderr.count("\n") == 1, res.stderr
+    res = run_vkenv("batch", sweep_path, "-o", tmp_path / "x", "--size", "0x30")
+    assert res.returncode == 1 and "--size" in res.stderr

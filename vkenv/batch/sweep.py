@@ -52,9 +52,10 @@ class Sweep:
         return (f"{frame.name}.png",) + ((f"{frame.name}.exr",) if self.aovs else ())
 
 
-def load_sweep(path: str | Path) -> Sweep:
-    """Read and validate a sweep file; errors name the file and the field."""
-    return load_toml(path, "sweep", sweep_from_dict)
+def load_sweep(path: str | Path, size: tuple[int, int] | None = None) -> Sweep:
+    """Read and validate a sweep file; errors name the file and the field. ``size``:
+    every frame's (width, height) in place of the scene's (`vkenv batch --size`)."""
+    return load_toml(path, "sweep", lambda d, o, b: sweep_from_dict(d, o, b, size=size))
 
 
 def _list(data: dict, key: str, at: Where) -> list:
@@ -71,8 +72,14 @@ def _local(value: Any, base: Path) -> Any:
     return value
 
 
-def sweep_from_dict(data: dict, origin: str = "<sweep>", base: Path | None = None) -> Sweep:
-    """A `Sweep` from the TOML structure (see the module's docstring)."""
+def sweep_from_dict(
+    data: dict,
+    origin: str = "<sweep>",
+    base: Path | None = None,
+    size: tuple[int, int] | None = None,
+) -> Sweep:
+    """A `Sweep` from the TOML structure (see the module's docstring); ``size`` as for
+    `load_sweep` (it is part of what the frames depend on: the digest)."""
     base = base or Path.cwd()
     at = Where(origin, "")
     data = table(data, at, SWEEP_KEYS)
@@ -82,6 +89,8 @@ def sweep_from_dict(data: dict, origin: str = "<sweep>", base: Path | None = Non
         scene = load_scene(_local(data["scene"], base))
     else:
         scene = default_scene()
+    if size is not None:
+        scene = scene.with_overrides(render={"width": size[0], "height": size[1]})
     aovs, envs, materials, shapes = _sweep_lists(data, scene, origin, base)
     # the frame limit, before a camera is made (a sweep of 10^9 is refused at once)
     count = len(envs) * len(materials) * len(shapes)

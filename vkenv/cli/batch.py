@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import SceneError
+from .flags import _size
 from .render import add_output_flags, check_output_flags
 
 
@@ -40,6 +41,12 @@ def add_batch_parser(sub: Any) -> None:
     b.add_argument(
         "--chunk", type=int, default=4, metavar="N", help="frames a worker renders at a time"
     )
+    b.add_argument(
+        "--size",
+        type=_size,
+        metavar="WxH",
+        help="every frame's size, e.g. 800x800 (default: the scene's)",
+    )
     add_output_flags(b)
     b.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
@@ -53,7 +60,14 @@ def cmd_batch(args: argparse.Namespace) -> int:
         raise SceneError(f"command line: --workers: must be in [1, 256], got {args.workers}")
     if not 1 <= args.chunk <= 4096:
         raise SceneError(f"command line: --chunk: must be in [1, 4096], got {args.chunk}")
-    sweep = load_sweep(args.sweep)
+    if args.size is not None:
+        from ..schema import Where, check_value, specs
+        from ..settings import RenderSettings
+
+        at, fields = Where("command line", ""), specs(RenderSettings)
+        for key, v in zip(("width", "height"), args.size, strict=True):
+            check_value(fields[key], v, at, "--size")
+    sweep = load_sweep(args.sweep, args.size)
     folder = Path(args.output)
     if folder.exists() and not folder.is_dir():
         raise SceneError(f"{folder}: the output must be a folder")
