@@ -64,8 +64,8 @@ MUTANTS = (
     Mutant(
         "prefilter lookup level count",
         "shaders/glsl/reflect.frag",
-        "c = textureLod(prefiltered, str, max(pow(roughness, m.y) * m.x - m.z, 0.0)).rgb;",
-        "c = textureLod(prefiltered, str, max(pow(roughness, m.y) * m.x, 0.0)).rgb;",
+        "vec3 c = textureLod(prefiltered, str, max(pow(rough, m.y) * m.x - m.z, 0.0)).rgb;",
+        "vec3 c = textureLod(prefiltered, str, max(pow(rough, m.y) * m.x, 0.0)).rgb;",
     ),
     Mutant(
         "prefilter level roughness shifted",

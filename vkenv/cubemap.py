@@ -106,9 +106,15 @@ def face_st_to_direction(face: np.ndarray | int, s: np.ndarray, t: np.ndarray) -
 
 def face_texel_directions(size: int) -> np.ndarray:
     """Unit directions of every texel centre: a ``(6, size, size, 3)`` float64 array."""
+    return np.stack([one_face_directions(f, size) for f in range(6)])
+
+
+def one_face_directions(face: int, size: int) -> np.ndarray:
+    """Unit directions of face ``face``'s texel centres: ``(size, size, 3)`` float64 (a
+    face at a time: a big cube's six at once would not fit)."""
     c = (np.arange(size) + 0.5) / size
     t, s = np.meshgrid(c, c, indexing="ij")
-    return np.stack([face_st_to_direction(f, s, t) for f in range(6)])
+    return face_st_to_direction(face, s, t)
 
 
 def direction_to_equirect_uv(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -25,7 +25,7 @@ from .gpu.pipelines import (
     ShaderModule,
 )
 from .passes import Pass, order
-from .passes.surfaces import SURFACE_BINDINGS
+from .passes.surfaces import SURFACE_BINDINGS, reads_surface
 from .prepare import Prepared
 from .uniforms import CAPTURE_BYTES, OBJECT_PUSH_BYTES, ShaderConstants, capture_uniforms
 
@@ -55,6 +55,7 @@ class Frame:
         self.lights_from: Any = None  # the prefiltered map whose sources are written
         self._pipelines: dict[Any, Any] = {}
         self._meshes: dict[tuple, tuple[Any, Any, int]] = {}
+        self._surfaces: dict[tuple, Any] = {}  # the pbr model's second vertex buffers
         self._sets: dict[tuple, Any] = {}
         self._frames: dict[str | None, list[Any]] = {}  # recorded: picture (None), AOVs
         self._layout: Any = None
@@ -114,6 +115,7 @@ class Frame:
         self._layout = None
         self._pipelines.clear()
         self._meshes.clear()
+        self._surfaces.clear()
         self._sets.clear()
         self._frames.clear()
 
@@ -121,12 +123,12 @@ class Frame:
     def surface(self, key: tuple) -> Any:
         """The mesh's second vertex buffer (uv and tangent: `Mesh.surface_attributes`),
         uploaded once, for the pbr model."""
-        if ("surface", key) not in self._meshes:
+        if key not in self._surfaces:
             mesh = self.prepared.meshes[key]
             data = mesh.surface_attributes()
             buf = self.own(upload_buffer(self.ctx, f"{mesh.name}-surface", data, ("vertex",)))
-            self._meshes[("surface", key)] = buf
-        return self._meshes[("surface", key)]
+            self._surfaces[key] = buf
+        return self._surfaces[key]
 
     def mesh(self, key: tuple) -> tuple[Any, Any, int]:
         """The mesh's vertex and index buffers, uploaded once."""
@@ -153,7 +155,7 @@ class Frame:
         target = target or self.target
         depth = self.prepared.plan.depth if target is self.target else True
         mesh = program.startswith("reflect")
-        surface = program.endswith(".pbr")  # its vertex stage reads uv and tangent
+        surface = reads_surface(program)  # before a face target's suffix
         # a six-face target is drawn with the variants that read each view's camera: of a
         # multiview pass, or routing each instance to a layer
         if target.layers > 1:

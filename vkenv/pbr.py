@@ -111,6 +111,7 @@ SOURCE_BINS = 64  # the environment is summed in at most 64² bins a face
 def _binned(faces: np.ndarray, bins: int) -> tuple[np.ndarray, np.ndarray]:
     """The environment's light summed in ``bins``² bins a face: (B, 3) radiance x solid
     angle (exact: every texel counted once) and (B, 3) each bin's mean direction."""
+    from .cubemap import one_face_directions
     from .ggx import texel_solid_angles
 
     n = faces.shape[1]
@@ -121,21 +122,12 @@ def _binned(faces: np.ndarray, bins: int) -> tuple[np.ndarray, np.ndarray]:
     for f in range(6):
         w = omega[f][..., None]
         e = np.add.reduceat(np.add.reduceat(w * faces[f, ..., :3], edges, 0), edges, 1)
-        d = face_texel_directions_face(f, n) * w
+        d = one_face_directions(f, n) * w
         d = np.add.reduceat(np.add.reduceat(d, edges, 0), edges, 1)
         energy.append(e.reshape(-1, 3))
         dirs.append(d.reshape(-1, 3))
     d = np.concatenate(dirs)
     return np.concatenate(energy), d / np.linalg.norm(d, axis=1, keepdims=True)
-
-
-def face_texel_directions_face(face: int, size: int) -> np.ndarray:
-    """(size, size, 3) unit directions of one face's texel centres."""
-    from .cubemap import face_st_to_direction
-
-    c = (np.arange(size) + 0.5) / size
-    t, s = np.meshgrid(c, c, indexing="ij")
-    return face_st_to_direction(face, s, t)
 
 
 def irradiance_at(faces: np.ndarray, normals: np.ndarray, bins: int = SOURCE_BINS,

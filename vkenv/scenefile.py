@@ -162,16 +162,22 @@ def load_scene(path: str | Path, camera: str | None = None) -> Scene:
 def _bounds(objects: tuple[SceneObject, ...], base_dir: Path | None) -> tuple[np.ndarray, float]:
     """Centre and radius of the sphere around the objects' meshes, as placed."""
     from .geometry import builtin, load_mesh
+    from .gltf import is_gltf, read_gltf
     from .transforms import model_matrix
 
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for o in objects:
-        if o.mesh is None:
-            mesh = builtin(o.shape, o.segments)
+        path = None if o.mesh is None else (Path(o.mesh) if base_dir is None else base_dir / o.mesh)
+        if path is None:
+            positions = builtin(o.shape, o.segments).positions
+        elif is_gltf(path):  # the parts' positions as read: no normals made for a box
+            parts = read_gltf(path).parts
+            chosen = parts if o.part is None else parts[o.part : o.part + 1]
+            positions = np.concatenate([q.positions for q in chosen])
         else:
-            mesh = load_mesh(Path(o.mesh) if base_dir is None else base_dir / o.mesh, o.part)
+            positions = load_mesh(path).positions
         m = model_matrix(o.position, o.rotation, o.scale)
-        p = mesh.positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+        p = positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
         lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
     return (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 1e-9)
 

@@ -58,11 +58,7 @@ vec3 pbr_light(vec3 p, vec3 normal, bool front, vec3 ng, vec4 tangent, vec2 uv) 
     float bend = (1.0 - a) * (sqrt(1.0 - a) + a);
     vec3 r = normalize(mix(n, reflect_above(v, n, ng), bend));
     vec3 str = env_direction(p, r);
-    vec4 m = capture.prefilter;
-    vec3 radiance = textureLod(prefiltered, str, max(pow(rough, m.y) * m.x - m.z, 0.0)).rgb;
-    if (LIGHTS != 0 && lights.count > 0u) {
-        radiance += bright_sources_at(str, rough * rough, float(textureSize(env, 0).x));
-    }
+    vec3 radiance = prefiltered_light(str, rough);  // reflect.frag's
     vec3 e = textureLod(irradiance, env_lookup(mat3(camera.inv_view) * n), 0.0).rgb;
     vec2 ab = split_sum_at(nv, rough);
     vec3 single, multiple;

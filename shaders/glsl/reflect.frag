@@ -58,6 +58,17 @@ layout(constant_id = 3) const int FILTERED = 0;
 // branch it cannot prove untaken.)
 layout(constant_id = 4) const int LIGHTS = 1;
 
+// The GGX lobe of roughness `rough` around lookup direction str, from the prefiltered map
+// (level of roughness by capture.prefilter) and the bright sources split off it.
+vec3 prefiltered_light(vec3 str, float rough) {
+    vec4 m = capture.prefilter;
+    vec3 c = textureLod(prefiltered, str, max(pow(rough, m.y) * m.x - m.z, 0.0)).rgb;
+    if (LIGHTS != 0 && lights.count > 0u) {
+        c += bright_sources_at(str, rough * rough, float(textureSize(env, 0).x));
+    }
+    return c;
+}
+
 #ifdef PBR
 // Compiled with PBR (reflect.pbr.frag, reflect.analytic.pbr.frag): the glTF
 // metallic-roughness material (pbr.glsl) in place of the model switch, reading set 2
@@ -177,11 +188,7 @@ void main() {
                              uvec2(gl_FragCoord.xy), vec2(0.0), face);
         c = lobe.a > 0.0 ? lobe.rgb / lobe.a : textureLod(env, R, 0.0).rgb;
     } else if (MATERIAL == 4) {
-        vec4 m = capture.prefilter;
-        c = textureLod(prefiltered, str, max(pow(roughness, m.y) * m.x - m.z, 0.0)).rgb;
-        if (LIGHTS != 0 && lights.count > 0u) {
-            c += bright_sources_at(str, roughness * roughness, float(textureSize(env, 0).x));
-        }
+        c = prefiltered_light(str, roughness);
     } else if (MATERIAL == 0) {
         c = texture(env, str).rgb;
     } else if (MATERIAL == 1) {

@@ -63,22 +63,22 @@ def sphere_scene(env: str, metallic: float, base: tuple, roughness: float, size:
     )
 
 
-def _render(scene: Scene, multiscatter: bool, context: Any) -> tuple[np.ndarray, float]:
+def _render(scene: Scene, context: Any) -> tuple[np.ndarray, np.ndarray, float]:
+    """The sphere supersampled, with multiple scattering and without (one renderer, its
+    material changed), and the median time of the first's frame."""
     from ..renderer import Renderer
 
     o = scene.objects[0]
-    s = replace(
-        scene,
-        render=replace(scene.render, supersample=SUPERSAMPLE),
-        objects=(replace(o, material=replace(o.material, multiscatter=multiscatter)),),
-    )
+    s = replace(scene, render=replace(scene.render, supersample=SUPERSAMPLE))
     with Renderer(s, context=context, float_output=True) as r:
         img = r.render()[..., :3]
         times = []
         for _ in range(3):
             r.render()
             times.append(r.times.total_ms)
-    return img, statistics.median(times)
+        r.set_materials(replace(o.material, multiscatter=False))
+        single = r.render()[..., :3]
+    return img, single, statistics.median(times)
 
 
 def _error(image: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> float:
@@ -107,8 +107,7 @@ def pbr_sweep(
             truth = path_trace(scene, samples=paths, max_depth=2)
             again = path_trace(scene, samples=paths, max_depth=2, seed=1)
             mask = truth.sum(-1) > 0  # the sphere (no background)
-            img, ms = _render(scene, True, context)
-            single, _ = _render(scene, False, context)
+            img, single, ms = _render(scene, context)
             rows.append(
                 PbrRow(
                     name,

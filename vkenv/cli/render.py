@@ -344,18 +344,16 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
     return 0
 
 
-def sixteen_bits(renderer: Any, linear: np.ndarray) -> np.ndarray:
-    """A float picture (exposed, linear) as the 8-bit PNG's tone map and sRGB encoding
-    would make it, in 16 bits a sample: (H, W, 4) uint16."""
+def sixteen_bits(renderer: Any, linear: Any) -> np.ndarray:
+    """A float picture (exposed, linear: a `vkenv.renderer.Picture`, which carries the tone
+    map the 8-bit output uses) tone-mapped and sRGB-encoded in 16 bits a sample: (H, W, 4)
+    uint16."""
     from ..colour import linear_to_srgb, tonemap
-    from ..prepare import resolve_tonemap
 
-    prepared = renderer.prepared
-    if prepared.lecture:
+    if renderer.prepared.lecture:
         raise SceneError("command line: --png-bits 16: not with render.color = lecture (UNORM)")
-    method = resolve_tonemap(prepared.scene, prepared.environment.hdr, float_output=False)
-    rgb = linear_to_srgb(tonemap(linear[..., :3], method))
-    alpha = np.clip(linear[..., 3:4], 0.0, 1.0)
+    rgb = linear_to_srgb(tonemap(np.asarray(linear[..., :3]), linear.tonemap))
+    alpha = np.clip(np.asarray(linear[..., 3:4]), 0.0, 1.0)
     return np.round(np.concatenate([rgb, alpha], -1) * 65535.0).astype(np.uint16)
 
 

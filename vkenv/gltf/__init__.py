@@ -318,16 +318,23 @@ def file_stamp(path: Path) -> tuple:
     """What the file and the files its URIs name (buffers, images beside it) are now:
     (name, modification time, size) each, None for one missing. Its read is kept while
     this is the same."""
-    from .reader import external_uris
-
-    out = []
-    for q in (path, *(path.parent / u for u in external_uris(path))):
+    st = path.stat()
+    out = [(str(path), st.st_mtime_ns, st.st_size)]
+    # the names are the file's own: read from it once while it is unchanged
+    for q in (path.parent / u for u in _uris(str(path), st.st_mtime_ns, st.st_size)):
         try:
-            st = q.stat()
-            out.append((str(q), st.st_mtime_ns, st.st_size))
+            sq = q.stat()
+            out.append((str(q), sq.st_mtime_ns, sq.st_size))
         except OSError:
             out.append((str(q), None))
     return tuple(out)
+
+
+@lru_cache(maxsize=32)
+def _uris(path: str, mtime: int, size: int) -> tuple[str, ...]:
+    from .reader import external_uris
+
+    return tuple(external_uris(Path(path)))
 
 
 def part_arrays(part: Part, material: GltfMaterial) -> tuple[np.ndarray, ...]:

@@ -9,6 +9,7 @@ from ..budget import check, device_budget, target_bytes
 from ..formats import DEPTH_FORMAT, image_bytes
 from ..uniforms import CAPTURE_BYTES, FRAME_BYTES, frame_uniforms
 from .base import Item, Pass
+from .surfaces import reads_surface
 from .trace import FRAGMENT_SUFFIX
 
 if TYPE_CHECKING:
@@ -165,7 +166,7 @@ def surface_inputs(frame: Any, i: int) -> dict[str, Any]:
     if not p.surface:
         return {}
     extra = {"material": frame.res["surface-maps"].sets[i]}
-    if p.program.endswith(".pbr"):
+    if reads_surface(p.program):
         extra["surface"] = frame.surface(p.mesh_key)
     return extra
 
@@ -219,7 +220,7 @@ def _mesh_items(prepared: Prepared) -> list[Item]:
     from ..geometry import SURFACE_STRIDE, VERTEX_STRIDE
 
     items = []
-    textured = {p.mesh_key for p in prepared.objects if p.program.endswith(".pbr")}
+    textured = {p.mesh_key for p in prepared.objects if reads_surface(p.program)}
     for key, mesh in prepared.meshes.items():
         stride = VERTEX_STRIDE + (SURFACE_STRIDE if key in textured else 0)
         v, i = len(mesh.positions) * stride, mesh.indices.nbytes

@@ -28,6 +28,12 @@ SLOTS = (
 TABLE_FORMAT = IRRADIANCE_FORMAT = "rgba32f"
 
 
+def reads_surface(program: str) -> bool:
+    """Whether ``program``'s vertex stage reads the second vertex buffer (uv, tangent):
+    a mesh drawn with the pbr model (``reflect.pbr``; an analytic sphere has no uv)."""
+    return program.endswith(".pbr")
+
+
 def maps_of(prepared: Prepared, i: int) -> dict[str, Any]:
     """The textures object ``i`` reads, by slot: its glTF material's where its material
     reads them (``maps``), else none."""
@@ -56,12 +62,14 @@ def texture_bytes(texels: np.ndarray, fmt: str) -> int:
 
 @dataclass(frozen=True, eq=False)
 class SurfaceMaps:
-    """What the frame holds for set 2: its layout and one set an object (None for an
-    object of another model)."""
+    """What the frame holds for set 2: its layout, one set an object (None for an object
+    of another model), what every set reads (the white texture, the table, the irradiance
+    cube: made once) and the glTF textures by `textures`' key."""
 
     set_layout: Any
     sets: tuple[Any, ...]
-    owned: tuple[Any, ...]  # the textures and sets, dropped when materials change
+    shared: tuple[Any, Any, Any]  # white, table, irradiance
+    textures: dict[tuple[int, str], Any]
 
 
 class SurfacesPass(Pass):
@@ -126,31 +134,48 @@ class SurfacesPass(Pass):
                 )
 
     def build(self, frame: Any) -> None:
+        self._make(frame, None)
+
+    def update(self, frame: Any) -> None:
+        """New materials: the sets written again, the textures they now read uploaded and
+        those none reads dropped; the table and the irradiance (the environment's, not
+        the materials') kept."""
+        old = frame.res.pop("surface-maps", None)
+        if self.kept(frame.prepared):
+            self._make(frame, old)
+        elif old is not None:
+            for obj in (*old.sets, *old.textures.values(), *old.shared):
+                if obj is not None:
+                    frame.drop(obj)
+
+    def _make(self, frame: Any, old: SurfaceMaps | None) -> None:
         from ..gpu.pipelines import DescriptorSet
         from ..gpu.texture import Texture
-        from ..pbr import irradiance_cube, split_sum_table
 
         prepared, ctx = frame.prepared, frame.ctx
-        owned: list[Any] = []
-
-        def own(obj: Any) -> Any:
-            owned.append(frame.own(obj))
-            return obj
-
+        shared = old.shared if old is not None else _shared(frame)
+        blank, table, cube = shared
+        wanted = textures(prepared)
         made: dict[tuple[int, str], Any] = {}
-        for key, (texels, fmt) in textures(prepared).items():
-            made[key] = own(Texture(ctx, "gltf-texture", texels[None], fmt, mips=True, wrap=True))
-        white = np.full((1, 1, 1, 4), 255, np.uint8)
-        blank = own(Texture(ctx, "white-texture", white, "rgba8"))
-        table = own(Texture(ctx, "split-sum", split_sum_table()[None], TABLE_FORMAT))
-        faces = irradiance_cube(prepared.environment.linear_faces())
-        cube = own(Texture(ctx, "irradiance", faces, IRRADIANCE_FORMAT))
+        for key, tex in (old.textures if old is not None else {}).items():
+            if key in wanted:
+                made[key] = tex
+            else:
+                frame.drop(tex)
+        for d in old.sets if old is not None else ():
+            if d is not None:
+                frame.drop(d)
+        for key, (texels, fmt) in wanted.items():
+            if key not in made:
+                made[key] = frame.own(
+                    Texture(ctx, "gltf-texture", texels[None], fmt, mips=True, wrap=True)
+                )
         sets = []
         for i, p in enumerate(prepared.objects):
             if not p.surface:
                 sets.append(None)
                 continue
-            d = own(DescriptorSet(ctx, f"surface-{i}", frame.surface_layout))
+            d = frame.own(DescriptorSet(ctx, f"surface-{i}", frame.surface_layout))
             maps = maps_of(prepared, i)
             for b, (slot, fmt) in enumerate(SLOTS):
                 tex = maps.get(slot)
@@ -159,13 +184,18 @@ class SurfacesPass(Pass):
             d.write_image(4, table.view, table.sampler)
             d.write_image(5, cube.view, cube.sampler)
             sets.append(d)
-        frame.res["surface-maps"] = SurfaceMaps(frame.surface_layout, tuple(sets), tuple(owned))
+        frame.res["surface-maps"] = SurfaceMaps(frame.surface_layout, tuple(sets), shared, made)
 
-    def update(self, frame: Any) -> None:
-        """New materials: everything of set 2 made again (a material may now read its maps,
-        or be pbr where it was not)."""
-        old = frame.res.pop("surface-maps", None)
-        for obj in reversed(old.owned if old is not None else ()):
-            frame.drop(obj)
-        if self.kept(frame.prepared):
-            self.build(frame)
+
+def _shared(frame: Any) -> tuple[Any, Any, Any]:
+    """The white texture, the split-sum table and the environment's irradiance cube."""
+    from ..gpu.texture import Texture
+    from ..pbr import irradiance_cube, split_sum_table
+
+    ctx = frame.ctx
+    white = np.full((1, 1, 1, 4), 255, np.uint8)
+    blank = frame.own(Texture(ctx, "white-texture", white, "rgba8"))
+    table = frame.own(Texture(ctx, "split-sum", split_sum_table()[None], TABLE_FORMAT))
+    faces = irradiance_cube(frame.prepared.environment.linear_faces())
+    cube = frame.own(Texture(ctx, "irradiance", faces, IRRADIANCE_FORMAT))
+    return blank, table, cube
