@@ -64,20 +64,42 @@ def pixels(path: Path) -> np.ndarray:
     return np.asarray(Image.open(path).convert("RGBA"))
 
 
+def frame_pictures(out: Path) -> list[Path]:
+    """The frames' pictures in ``out`` and its variants' folders (not depth or masks)."""
+    found = out.rglob("frame_*.png") if out.is_dir() else []
+    return sorted(p for p in found if p.suffixes[-2:-1] not in ([".depth"], [".mask"]))
+
+
+def files_in(out: Path) -> dict[str, bytes]:
+    """Every file under ``out``, by its path relative to it."""
+    return {str(p.relative_to(out)): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+
+
+def manifest_frames(out: Path) -> int:
+    """The frames the manifests under ``out`` list."""
+    return sum(len(json.loads(m.read_text())["frames"]) for m in out.rglob("transforms.json"))
+
+
 def test_a_sweep_renders_every_frame_as_a_direct_render_would(tmp_path):
     sweep_path = sweep_file(tmp_path, SWEEP)
     out = tmp_path / "out"
     res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "2", "--chunk", "2")
     assert res.returncode == 0, res.stderr
     assert "rendered 12 frames locally, skipped 0" in res.stdout
+    assert "wrote 2 manifests, one a variant" in res.stdout
     sweep = load_sweep(sweep_path)
-    names = sorted(p.name for p in out.iterdir())
-    want = sorted([f"frame_{i:05d}.{x}" for i in range(12) for x in ("png", "exr")])
-    assert names == sorted([*want, ".vkenv-batch.json", "transforms.json"])
+    names = sorted(files_in(out))
+    # a variant a folder (sphere, cube), each with its manifest; the index beside them
+    want = [f"variant_{i // 6:03d}/frame_{i:05d}.{x}" for i in range(12) for x in ("png", "exr")]
+    want += [f"variant_00{v}/transforms.json" for v in (0, 1)]
+    assert names == sorted([*want, ".vkenv-batch.json", "variants.json"])
+    index = json.loads((out / "variants.json").read_text())["variants"]
+    assert [(v["folder"], v["shape"], v["frames"]) for v in index] == [
+        ("variant_000", "sphere", 6), ("variant_001", "cube", 6)]  # fmt: skip
     for f in (sweep.frames[0], sweep.frames[4], sweep.frames[11]):  # both shapes, elevations
         with Renderer(sweep.scenes[f.variant]) as r:
             direct = r.render(f.camera)
-        assert np.array_equal(pixels(out / f"{f.name}.png"), direct), f.name
+        assert np.array_equal(pixels(out / sweep.files(f)[0]), direct), f.name
 
 
 def test_the_manifest_cameras_meet_the_sphere_where_the_depth_aov_says(tmp_path):
@@ -89,12 +111,13 @@ def test_the_manifest_cameras_meet_the_sphere_where_the_depth_aov_says(tmp_path)
     out = tmp_path / "out"
     res = run_vkenv("batch", sweep_file(tmp_path, SWEEP), "-o", out, "--workers", "1")
     assert res.returncode == 0, res.stderr
-    m = json.loads((out / "transforms.json").read_text())
+    m = json.loads((out / "variant_000" / "transforms.json").read_text())  # the sphere's
     assert (m["w"], m["h"]) == (80, 60) and m["fl_x"] == m["fl_y"]
     assert m["camera_angle_y"] == pytest.approx(np.radians(45))
+    assert m["variant"]["shape"] == "sphere" and len(m["frames"]) == 6
     checked = 0
-    for frame in m["frames"][:6]:  # the sphere's
-        with OpenEXR.File(str(out / frame["aov_path"])) as f:
+    for frame in m["frames"]:
+        with OpenEXR.File(str(out / "variant_000" / frame["aov_path"])) as f:
             depth = f.channels()["depth"].pixels
         c2w = np.array(frame["transform_matrix"])
         for v, u in ((30, 40), (22, 33), (37, 47), (26, 45)):
@@ -114,15 +137,15 @@ def test_a_second_run_renders_only_what_is_missing(tmp_path):
     sweep_path = sweep_file(tmp_path, SWEEP)
     out = tmp_path / "out"
     assert run_vkenv("batch", sweep_path, "-o", out, "--workers", "1").returncode == 0
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
-    for n in ("frame_00003.png", "frame_00007.exr", "transforms.json"):
+    before = files_in(out)
+    for n in ("variant_000/frame_00003.png", "variant_001/frame_00007.exr", "variants.json",
+              "variant_000/transforms.json"):  # fmt: skip
         (out / n).unlink()
-    (out / ".frame_00009.png.abc.part.png").write_bytes(b"half")  # what a kill leaves
+    (out / "variant_001" / ".frame_00009.png.abc.part.png").write_bytes(b"half")  # a kill's
     res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "1")
     assert res.returncode == 0, res.stderr
     assert "rendered 2 frames locally, skipped 10" in res.stdout
-    after = {p.name: p.read_bytes() for p in out.iterdir()}
-    assert after == before  # the same bytes, and the temporary file gone
+    assert files_in(out) == before  # the same bytes, and the temporary file gone
 
 
 def test_a_folder_of_another_sweep_is_refused(tmp_path):
@@ -169,22 +192,22 @@ def test_an_interrupted_batch_leaves_whole_frames_and_resumes(tmp_path, signum, 
     env = {**os.environ, "VKENV_VALIDATION": "0"}
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=ROOT)
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and len(list(out.glob("frame_*.png"))) < 5:
+    while time.monotonic() < deadline and len(frame_pictures(out)) < 5:
         time.sleep(0.05)
     p.send_signal(signum)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 128 + signum, err
-    pngs = sorted(out.glob("frame_*.png"))
+    pngs = frame_pictures(out)
     assert 5 <= len(pngs) < 80
     for png in pngs:
         assert pixels(png).shape == (60, 80, 4)
-        assert (out / png.name.replace(".png", ".exr")).is_file()  # a frame's files together
-    assert not [n for n in os.listdir(out) if ".part" in n]
-    assert not (out / "transforms.json").exists()
+        assert png.with_suffix(".exr").is_file()  # a frame's files together
+    assert not [n for n in files_in(out) if ".part" in n]
+    assert manifest_frames(out) == 0
     res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "1")
     assert res.returncode == 0, res.stderr
     assert f"skipped {len(pngs)}" in res.stdout
-    assert len(json.loads((out / "transforms.json").read_text())["frames"]) == 80
+    assert manifest_frames(out) == 80
 
 
 def _free_port() -> int:
@@ -224,11 +247,13 @@ def test_a_sweep_sharded_over_a_local_ray_head_gives_the_same_dataset(tmp_path):
         shutil.rmtree(ray_tmp, ignore_errors=True)
     res = run_vkenv("batch", sweep_path, "-o", tmp_path / "local-out", "--workers", "1")
     assert res.returncode == 0, res.stderr
-    for name in sorted(os.listdir(tmp_path / "local-out")):
+    local, remote = files_in(tmp_path / "local-out"), files_in(tmp_path / "ray-out")
+    assert sorted(local) == sorted(remote)
+    for name in sorted(local):
         a, b = tmp_path / "local-out" / name, tmp_path / "ray-out" / name
         if name.endswith(".png"):
             assert np.array_equal(pixels(a), pixels(b)), name
-        elif name == "transforms.json":
+        elif name.endswith("s.json"):  # the manifests and the index
             assert a.read_text() == b.read_text()
 
 
@@ -286,7 +311,7 @@ def test_a_batch_whose_worker_dies_stops_with_one_line_and_resumes(tmp_path):
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=ROOT)
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and len(list(out.glob("frame_*.png"))) < 3:
+        while time.monotonic() < deadline and len(frame_pictures(out)) < 3:
             time.sleep(0.05)
         workers = _workers_of(p.pid)
         assert len(workers) == 2, workers
@@ -301,13 +326,12 @@ def test_a_batch_whose_worker_dies_stops_with_one_line_and_resumes(tmp_path):
     lines = err.decode().strip().splitlines()
     assert p.returncode == 1 and len(lines) == 1, err
     assert f"worker process {workers[0]} died (SIGKILL)" in lines[0], lines
-    pngs = sorted(out.glob("frame_*.png"))
-    for png in pngs:
+    for png in frame_pictures(out):
         assert pixels(png).shape == (60, 80, 4)
-    assert not [n for n in os.listdir(out) if ".part" in n]
+    assert not [n for n in files_in(out) if ".part" in n]
     res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "1")
     assert res.returncode == 0, res.stderr
-    assert len(json.loads((out / "transforms.json").read_text())["frames"]) == 80
+    assert manifest_frames(out) == 80
 
 
 def test_a_changed_input_file_makes_another_sweep(tmp_path):
@@ -337,7 +361,7 @@ def test_a_batch_that_failed_before_any_frame_leaves_its_folder_free(tmp_path):
 
     out = tmp_path / "out"
     claim(load_sweep(sweep_file(tmp_path, SWEEP)), out)
-    assert (out / STATE).is_file() and not list(out.glob("frame_*"))
+    assert (out / STATE).is_file() and not list(out.rglob("frame_*"))
     corrected = load_sweep(sweep_file(tmp_path, SWEEP.replace("orbit = 3", "orbit = 4")))
     claim(corrected, out)  # not refused
     assert json.loads((out / STATE).read_text())["sweep"] == corrected.digest
@@ -356,7 +380,7 @@ def test_the_workers_of_a_killed_batch_stop(tmp_path):
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
     p = subprocess.Popen(cmd, env=env, cwd=ROOT, **quiet)
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and len(list(out.glob("frame_*.png"))) < 2:
+    while time.monotonic() < deadline and len(frame_pictures(out)) < 2:
         time.sleep(0.05)
     workers = _workers_of(p.pid)
     assert len(workers) == 2, workers
@@ -386,9 +410,9 @@ def test_batch_size_sets_every_frame_and_a_folder_of_another_size_is_refused(tmp
     out = tmp_path / "out"
     res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "1", "--size", "40x30")
     assert res.returncode == 0, res.stderr
-    m = json.loads((out / "transforms.json").read_text())
+    m = json.loads((out / "variant_001" / "transforms.json").read_text())
     assert (m["w"], m["h"]) == (40, 30)
-    assert pixels(out / "frame_00000.png").shape[:2] == (30, 40)
+    assert pixels(out / "variant_000" / "frame_00000.png").shape[:2] == (30, 40)
     assert load_sweep(sweep_path, (40, 30)).digest != load_sweep(sweep_path).digest
     res = run_vkenv("batch", sweep_path, "-o", out, "--workers", "1")
     assert res.returncode == 1 and res.stderr.count("\n") == 1, res.stderr

@@ -73,7 +73,7 @@ def folder(tmp_path_factory):
     (d / "studio.hdr").write_bytes(encode_rgbe(equirect))
     (d / "sweep.toml").write_text(  # docs/batch.md's format, small
         'scene = "scene.toml"\naovs = ["depth"]\n[cameras]\norbit = 2\n'
-        '[[materials]]\nmodel = "mirror"\nkr = "gold"\n'
+        '[[materials]]\nmodel = "mirror"\nkr = "gold"\n[dataset]\ndepth = "png"\nmask = true\n'
     )
     return d
 

@@ -395,8 +395,44 @@ MUTANTS = (
     Mutant(
         "a sweep's files not in its digest",
         "vkenv/batch/sweep.py",
-        "described = repr((scenes, tuple(aovs), _input_files(scenes))).encode()",
-        "described = repr((scenes, tuple(aovs))).encode()",
+        "described = repr((scenes, tuple(aovs), dataset, _input_files(scenes))).encode()",
+        "described = repr((scenes, tuple(aovs), dataset)).encode()",
+    ),
+    Mutant(
+        "a dataset's depth rounded down",
+        "vkenv/batch/dataset.py",
+        "return np.where(covered, np.maximum(np.rint(steps), 1), 0).astype(np.uint16)",
+        "return np.where(covered, np.maximum(np.floor(steps), 1), 0).astype(np.uint16)",
+    ),
+    Mutant(
+        "instant-ngp's offset the wrong way",
+        "vkenv/batch/dataset.py",
+        "offset = 0.5 - scale * (lo + hi) / 2",
+        "offset = 0.5 + scale * (lo + hi) / 2",
+    ),
+    Mutant(
+        "a sky keeps instant-ngp's small box",
+        "vkenv/batch/dataset.py",
+        "(128 if scene.environment.background or box is None else 1)",
+        "(128 if box is None else 1)",
+    ),
+    Mutant(
+        "the 16-bit depth range unchecked",
+        "vkenv/batch/dataset.py",
+        "    if deepest > limit:",
+        "    if False:",
+    ),
+    Mutant(
+        "variants share one folder",
+        "vkenv/batch/sweep.py",
+        'return "" if len(self.scenes) == 1 else f"variant_{variant:03d}"',
+        'return ""',
+    ),
+    Mutant(
+        "a frame's own field of view left out",
+        "vkenv/batch/manifest.py",
+        "        if not shared:\n            entry.update(_intrinsics(w, h, c.fov_y))",
+        "        if False:\n            entry.update(_intrinsics(w, h, c.fov_y))",
     ),
     Mutant(
         "the frame limit after the cameras",

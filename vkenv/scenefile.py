@@ -161,6 +161,14 @@ def load_scene(path: str | Path, camera: str | None = None) -> Scene:
 
 def _bounds(objects: tuple[SceneObject, ...], base_dir: Path | None) -> tuple[np.ndarray, float]:
     """Centre and radius of the sphere around the objects' meshes, as placed."""
+    lo, hi = objects_box(objects, base_dir)
+    return (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 1e-9)
+
+
+def objects_box(
+    objects: tuple[SceneObject, ...], base_dir: Path | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The lowest and highest corners of the objects' meshes, as placed."""
     from .geometry import builtin, load_mesh
     from .gltf import is_gltf, read_gltf
     from .transforms import model_matrix
@@ -179,7 +187,7 @@ def _bounds(objects: tuple[SceneObject, ...], base_dir: Path | None) -> tuple[np
         m = model_matrix(o.position, o.rotation, o.scale)
         p = positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
         lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
-    return (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 1e-9)
+    return lo, hi
 
 
 def framing(centre: np.ndarray, radius: float, fov_y: float = 40.0) -> Camera:

@@ -1,5 +1,7 @@
-"""The dataset's manifest (``transforms.json``): intrinsics and each frame's camera-to-world
-matrix in the convention NeRF datasets use (the camera looking down its -Z, +Y up).
+"""The dataset's manifests: a ``transforms.json`` a variant, in the layout nerfstudio and
+instant-ngp read (intrinsics, each frame's camera-to-world matrix with the camera looking
+down its -Z, +Y up, its depth and mask files, instant-ngp's box), and with several
+variants an index (``variants.json``) of which folder holds which.
 """
 
 from __future__ import annotations
@@ -10,45 +12,86 @@ from typing import Any
 import numpy as np
 
 from ..errors import SceneError
+from .dataset import ngp_box
 from .sweep import Sweep
 
 MANIFEST = "transforms.json"
+INDEX = "variants.json"
 
 
-def manifest(sweep: Sweep) -> dict:
-    """``transforms.json``: the intrinsics (every variant renders the same picture size)
-    and each frame's file, camera-to-world matrix and variant."""
+def manifests(sweep: Sweep) -> dict[str, dict]:
+    """Every manifest of the dataset, by its path in the output folder."""
+    out = {
+        (f"{sub}/{MANIFEST}" if sub else MANIFEST): manifest(sweep, v)
+        for v, sub in enumerate(sweep.folders())
+    }
+    if len(sweep.scenes) > 1:
+        counts = np.bincount([f.variant for f in sweep.frames], minlength=len(sweep.scenes))
+        out[INDEX] = {
+            "variants": [
+                {"folder": sub, "frames": int(counts[v]), **sweep.variants[v]}
+                for v, sub in enumerate(sweep.folders())
+            ]
+        }
+    return out
+
+
+def manifest(sweep: Sweep, variant: int = 0) -> dict:
+    """The ``transforms.json`` of one variant's frames: the intrinsics (shared when every
+    frame has the same field of view, else each frame's), the variant's environment,
+    material and shape, and each frame's files and camera-to-world matrix."""
     from ..transforms import look_at
 
-    r = sweep.scenes[0].render
-    w, h = r.width, r.height
+    scene = sweep.scenes[variant]
+    w, h = scene.render.width, scene.render.height
+    mine = [f for f in sweep.frames if f.variant == variant]
+    shared = len({f.camera.fov_y for f in mine}) == 1
+    opts = sweep.dataset
     frames = []
-    fovs = set()
-    for f in sweep.frames:
+    for f in mine:
         c = f.camera
-        fovs.add(c.fov_y)
-        entry = {
+        entry: dict[str, Any] = {
             "file_path": f"{f.name}.png",
             "transform_matrix": np.linalg.inv(look_at(c.eye, c.target, c.up)).tolist(),
             "fov_y": c.fov_y,
-            **sweep.variants[f.variant],
         }
+        if not shared:
+            entry.update(_intrinsics(w, h, c.fov_y))
+        if opts.depth:  # nerfstudio's key and instant-ngp's, the same file
+            depth = f"{f.name}.depth.{opts.depth}"
+            entry.update(depth_file_path=depth, depth_path=depth)
+        if opts.mask:
+            entry["mask_path"] = f"{f.name}.mask.png"
         if sweep.aovs:
             entry["aov_path"] = f"{f.name}.exr"
         frames.append(entry)
-    fov_y = math.radians(frames[0]["fov_y"]) if len(fovs) == 1 else None
-    out: dict[str, Any] = {"w": w, "h": h, "cx": w / 2, "cy": h / 2}
-    if fov_y is not None:  # one field of view: the shared intrinsics NeRF loaders read
-        fl = (h / 2) / math.tan(fov_y / 2)
-        out.update(
-            camera_angle_y=fov_y,
-            camera_angle_x=2 * math.atan((w / 2) / fl),
-            fl_x=fl,
-            fl_y=fl,
-        )
+    out: dict[str, Any] = {"camera_model": "OPENCV", "k1": 0.0, "k2": 0.0, "p1": 0.0, "p2": 0.0}
+    out.update(_intrinsics(w, h, mine[0].camera.fov_y) if shared else {"w": w, "h": h})
+    out.update(ngp_box(scene, opts))
+    if opts.depth:
+        # stored value × this = scene units: instant-ngp's name, and nerfstudio's option
+        # (its dataparser's --depth-unit-scale-factor, 0.001 by default)
+        out.update(integer_depth_scale=opts.depth_unit, depth_unit_scale_factor=opts.depth_unit)
+    out["variant"] = sweep.variants[variant]
     out["aovs"] = list(sweep.aovs)
     out["frames"] = frames
     return out
+
+
+def _intrinsics(w: int, h: int, fov_y: float) -> dict[str, Any]:
+    """A pinhole camera of vertical field of view ``fov_y`` degrees, square pixels, the
+    principal point at the picture's centre (pixel centres at half-integers)."""
+    fl = (h / 2) / math.tan(math.radians(fov_y) / 2)
+    return {
+        "w": w,
+        "h": h,
+        "fl_x": fl,
+        "fl_y": fl,
+        "cx": w / 2,
+        "cy": h / 2,
+        "camera_angle_x": 2 * math.atan((w / 2) / fl),
+        "camera_angle_y": math.radians(fov_y),
+    }
 
 
 def _intrinsics_check(sweep: Sweep) -> None:

@@ -11,7 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import SceneError
-from .manifest import MANIFEST, _intrinsics_check, manifest
+from .dataset import check_depth_range
+from .manifest import _intrinsics_check, manifests
 from .state import chunks, claim, pending
 from .sweep import Frame, Sweep
 from .worker import FrameRenderer, _pool_worker
@@ -37,13 +38,15 @@ def run(
     chunk: int = 4,
     on_frame: Callable[[int], None] | None = None,
 ) -> dict:
-    """Render every frame of ``sweep`` not yet in ``folder`` and write the manifest;
-    returns a summary (frames rendered, skipped, seconds, frames a second)."""
+    """Render every frame of ``sweep`` not yet in ``folder`` and write the manifests;
+    returns a summary (frames rendered, skipped, seconds, frames a second, the manifests
+    written)."""
     import time
 
     from ..images import OutputSet, atomic_write
 
     _intrinsics_check(sweep)
+    check_depth_range(sweep)
     if ray_address:
         _check_address(ray_address)
     claim(sweep, folder)
@@ -66,9 +69,12 @@ def run(
     seconds = time.perf_counter() - t0
     if pending(sweep, folder):
         raise SceneError(f"{folder}: frames are missing after the run")
-    text = json.dumps(manifest(sweep), indent=2) + "\n"
-    atomic_write(folder / MANIFEST, lambda p: p.write_text(text))
+    written = []
+    for name, content in manifests(sweep).items():
+        text = json.dumps(content, indent=2) + "\n"
+        written.append(atomic_write(folder / name, lambda p, t=text: p.write_text(t)))
     return {
+        "manifests": written,
         "rendered": done,
         "skipped": len(sweep.frames) - len(todo),
         "seconds": seconds,

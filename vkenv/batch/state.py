@@ -17,9 +17,19 @@ STATE = ".vkenv-batch.json"  # which sweep a folder's frames belong to
 
 
 def pending(sweep: Sweep, folder: Path) -> list[Frame]:
-    """The frames whose files are not all in ``folder``."""
-    have = set(os.listdir(folder)) if folder.is_dir() else set()
+    """The frames whose files are not all in ``folder`` (and its variants' folders)."""
+    have = set()
+    for sub in set(sweep.folders()):
+        where = folder / sub
+        if where.is_dir():
+            have.update(f"{sub}/{n}" if sub else n for n in os.listdir(where))
     return [f for f in sweep.frames if not all(n in have for n in sweep.files(f))]
+
+
+def _frame_folders(folder: Path) -> list[Path]:
+    """``folder`` and the variant folders in it: where frames may be."""
+    subs = [p for p in folder.iterdir() if p.name.startswith("variant_") and p.is_dir()]
+    return [folder, *sorted(subs)]
 
 
 def claim(sweep: Sweep, folder: Path) -> None:
@@ -29,7 +39,8 @@ def claim(sweep: Sweep, folder: Path) -> None:
 
     folder.mkdir(parents=True, exist_ok=True)
     state = folder / STATE
-    frames_there = any(n.startswith("frame_") for n in os.listdir(folder))
+    where = _frame_folders(folder)
+    frames_there = any(n.startswith("frame_") for d in where for n in os.listdir(d))
     if state.is_file() and not frames_there:
         state.unlink()  # a run that failed before its first frame: the folder is free
     if state.is_file():
@@ -44,9 +55,12 @@ def claim(sweep: Sweep, folder: Path) -> None:
             )
     elif frames_there:
         raise SceneError(f"{folder}: holds frames of no known sweep; use an empty folder")
-    for n in os.listdir(folder):
-        if n.startswith(".frame_") and ".part" in n:
-            (folder / n).unlink(missing_ok=True)
+    for d in where:
+        for n in os.listdir(d):
+            if n.startswith(".frame_") and ".part" in n:
+                (d / n).unlink(missing_ok=True)
+    for sub in sweep.folders():
+        (folder / sub).mkdir(exist_ok=True)
     if not state.is_file():
         info = {"sweep": sweep.digest, "origin": sweep.origin, "frames": len(sweep.frames)}
         atomic_write(state, lambda p: p.write_text(json.dumps(info, indent=2) + "\n"))

@@ -7,7 +7,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -16,8 +16,9 @@ import numpy as np
 from ..scene import Camera, Environment, Scene
 from ..scenefile import default_scene, input_files, load_scene, load_toml, parse_material
 from ..schema import Where, build, table
+from .dataset import DatasetOptions, dataset_options
 
-SWEEP_KEYS = ("scene", "aovs", "objects", "cameras", "environments", "materials")
+SWEEP_KEYS = ("scene", "aovs", "objects", "cameras", "environments", "materials", "dataset")
 
 
 MAX_FRAMES = 1_000_000
@@ -38,7 +39,8 @@ class Frame:
 
 @dataclass(frozen=True)
 class Sweep:
-    """A validated sweep: one scene a variant, what each variant is, every frame."""
+    """A validated sweep: one scene a variant, what each variant is, every frame, and
+    what a frame has beside its picture (``dataset``)."""
 
     scenes: tuple[Scene, ...]
     variants: tuple[dict, ...]
@@ -46,10 +48,27 @@ class Sweep:
     aovs: tuple[str, ...]
     digest: str  # of what the frames depend on: a folder's frames are this sweep's or not
     origin: str
+    dataset: DatasetOptions = field(default_factory=DatasetOptions)
+
+    def folder(self, variant: int) -> str:
+        """Where a variant's frames and manifest go, in the output folder: the folder
+        itself for a sweep of one variant, else ``variant_NNN`` (one dataset a variant:
+        a trainer pointed at one folder never mixes two)."""
+        return "" if len(self.scenes) == 1 else f"variant_{variant:03d}"
+
+    def folders(self) -> tuple[str, ...]:
+        return tuple(self.folder(v) for v in range(len(self.scenes)))
 
     def files(self, frame: Frame) -> tuple[str, ...]:
-        """The files of ``frame``, by name."""
-        return (f"{frame.name}.png",) + ((f"{frame.name}.exr",) if self.aovs else ())
+        """The files of ``frame``, relative to the output folder."""
+        names = (f"{frame.name}.png",) + ((f"{frame.name}.exr",) if self.aovs else ())
+        sub = self.folder(frame.variant)
+        return tuple(f"{sub}/{n}" if sub else n for n in names + self.dataset.files(frame.name))
+
+    def render_aovs(self) -> tuple[str, ...]:
+        """The AOVs each frame is rendered with: the EXR's and what the dataset's files
+        are made of."""
+        return tuple(dict.fromkeys(self.aovs + self.dataset.aovs()))
 
 
 def load_sweep(path: str | Path, size: tuple[int, int] | None = None) -> Sweep:
@@ -92,6 +111,7 @@ def sweep_from_dict(
     if size is not None:
         scene = scene.with_overrides(render={"width": size[0], "height": size[1]})
     aovs, envs, materials, shapes = _sweep_lists(data, scene, origin, base)
+    dataset = dataset_options(data.get("dataset", {}), origin)
     # the frame limit, before a camera is made (a sweep of 10^9 is refused at once)
     count = len(envs) * len(materials) * len(shapes)
     cams = data.get("cameras", {})
@@ -120,9 +140,9 @@ def sweep_from_dict(
     # what the frames depend on: the variants' scenes, the AOVs, and every camera's numbers
     # as bytes (a repr of 10^6 cameras took most of a minute)
     numbers = np.array([(*c.eye, *c.target, *c.up, c.fov_y, c.near, c.far) for c in cameras])
-    described = repr((scenes, tuple(aovs), _input_files(scenes))).encode()
+    described = repr((scenes, tuple(aovs), dataset, _input_files(scenes))).encode()
     digest = hashlib.sha256(described + numbers.astype(np.float64).tobytes()).hexdigest()
-    return Sweep(tuple(scenes), tuple(variants), frames, tuple(aovs), digest, origin)
+    return Sweep(tuple(scenes), tuple(variants), frames, tuple(aovs), digest, origin, dataset)
 
 
 def _sweep_lists(data: dict, scene: Scene, origin: str, base: Path) -> tuple[list, ...]:

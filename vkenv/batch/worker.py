@@ -41,13 +41,13 @@ class FrameRenderer:
                     self._close_renderers()
                     scene = self.sweep.scenes[f.variant]
                     self._renderer = Renderer(scene, context=self._ctx)
-                    if self.sweep.aovs:
+                    if self.sweep.render_aovs():
                         self._aov_renderer = Renderer(scene, context=self._ctx, float_output=True)
                     self._variant = f.variant
                 pixels = self._renderer.render(f.camera)
                 aovs = None
                 if self._aov_renderer is not None:
-                    aovs = self._aov_renderer.aovs(self.sweep.aovs, f.camera)
+                    aovs = self._aov_renderer.aovs(self.sweep.render_aovs(), f.camera)
                 futures.append((f.index, pool.submit(self._encode, f, pixels, aovs)))
             out = [(i, fut.result()) for i, fut in futures]
         self._raise_messages()
@@ -62,12 +62,16 @@ class FrameRenderer:
             raise ValidationError(messages)
 
     def _encode(self, f: Frame, pixels: np.ndarray, aovs: dict | None) -> dict[str, bytes]:
+        """The frame's files (`Sweep.files`), by their names in the output folder."""
         from ..images import encode_png
 
         files = {f"{f.name}.png": encode_png(pixels, self.png_level)}
         if aovs is not None:
-            files[f"{f.name}.exr"] = aov_exr(aovs)
-        return files
+            if self.sweep.aovs:
+                files[f"{f.name}.exr"] = aov_exr({n: aovs[n] for n in self.sweep.aovs})
+            files.update(self.sweep.dataset.encode(f.name, aovs))
+        sub = self.sweep.folder(f.variant)
+        return {f"{sub}/{n}" if sub else n: data for n, data in files.items()}
 
     def _close_renderers(self) -> None:
         for r in (self._renderer, self._aov_renderer):

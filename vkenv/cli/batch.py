@@ -18,9 +18,11 @@ def add_batch_parser(sub: Any) -> None:
         "batch",
         help="render a sweep of cameras, environments, materials and shapes into a dataset",
         description="Render every frame of a sweep file into FOLDER: frame_NNNNN.png (and "
-        ".exr of the AOVs the sweep names), and transforms.json, each frame's camera "
-        "(intrinsics, camera-to-world) as NeRF datasets have it. Frames already in FOLDER "
-        "are skipped, so an interrupted batch resumes. The sweep file's format: docs/batch.md.",
+        ".exr of the AOVs the sweep names, depth images and masks its [dataset] table asks "
+        "for), and transforms.json, each frame's camera (intrinsics, camera-to-world) as "
+        "nerfstudio and instant-ngp read it; a sweep of several variants gets a folder and a "
+        "manifest a variant (variant_NNN/). Frames already in FOLDER are skipped, so an "
+        "interrupted batch resumes. The sweep file's format: docs/batch.md.",
     )
     b.add_argument("sweep", help="sweep TOML file")
     b.add_argument("-o", "--output", required=True, metavar="FOLDER", help="dataset folder")
@@ -85,10 +87,15 @@ def cmd_batch(args: argparse.Namespace) -> int:
         )
     if not args.quiet:
         where = f"on Ray ({args.ray})" if args.ray else "locally"
+        written = [str(p) for p in summary["manifests"]]
+        if len(written) > 1:  # one a variant, and the index
+            n, first, index = len(written) - 1, written[0], written[-1]
+            what = f"{n} manifests, one a variant ({first} ...), and {index}"
+        else:
+            what = written[0]
         print(
             f"rendered {summary['rendered']} frames {where}, skipped {summary['skipped']} "
-            f"already there, {summary['frames_per_second']:.1f} frames/s; wrote "
-            f"{folder / 'transforms.json'}",
+            f"already there, {summary['frames_per_second']:.1f} frames/s; wrote {what}",
             file=sys.stdout,
         )
     return 0

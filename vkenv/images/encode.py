@@ -33,8 +33,8 @@ def encode_rgbe(rgb: np.ndarray) -> bytes:
 
 def _png_pixels(srgb: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(srgb)
-    if a.dtype not in (np.uint8, np.uint16) or a.ndim != 3 or a.shape[2] not in (3, 4):
-        raise ValueError(f"write_png wants (H, W, 3|4) uint8 or uint16, got {a.shape} {a.dtype}")
+    if a.dtype not in (np.uint8, np.uint16) or a.ndim != 3 or a.shape[2] not in (1, 3, 4):
+        raise ValueError(f"write_png wants (H, W, 1|3|4) uint8 or uint16, got {a.shape} {a.dtype}")
     if a.shape[2] == 4 and np.all(a[..., 3] == np.iinfo(a.dtype).max):
         a = np.ascontiguousarray(a[..., :3])
     return a
@@ -47,8 +47,9 @@ PNG_LEVEL = 1
 
 def encode_png(srgb8: np.ndarray, level: int = PNG_LEVEL) -> bytes:
     """The PNG file of (H, W, 3 or 4) uint8 or uint16 sRGB pixels (8 or 16 bits a sample;
-    alpha dropped when it is all opaque): every row filtered by Sub (each byte less the
-    one a pixel before, which suits rendered gradients), deflated at zlib ``level``.
+    alpha dropped when it is all opaque), or of (H, W, 1) grey values (depth, masks):
+    every row filtered by Sub (each byte less the one a pixel before, which suits rendered
+    gradients), deflated at zlib ``level``.
     numpy and zlib do the work without the GIL, so frames encode in worker threads while
     the next render. Any PNG reader decodes it (tests/test_frames.py holds it against Pillow's)."""
     import struct
@@ -71,7 +72,8 @@ def encode_png(srgb8: np.ndarray, level: int = PNG_LEVEL) -> bytes:
         return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", crc)
 
     channels = c // (depth // 8)
-    header = struct.pack(">IIBBBBB", w, h, depth, 6 if channels == 4 else 2, 0, 0, 0)
+    colour_type = {1: 0, 3: 2, 4: 6}[channels]  # grey, RGB, RGBA
+    header = struct.pack(">IIBBBBB", w, h, depth, colour_type, 0, 0, 0)
     return (
         b"\x89PNG\r\n\x1a\n"
         + chunk(b"IHDR", header)

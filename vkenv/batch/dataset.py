@@ -1,0 +1,141 @@
+"""What a dataset holds beside each frame for a trainer (a sweep's ``[dataset]`` table):
+a depth image and a mask a frame, and the box instant-ngp trains in.
+
+Depth is the view-space depth (the distance along the camera's axis, what an RGB-D sensor
+gives and what nerfstudio and instant-ngp take by default), stored as whole numbers of
+``depth_unit`` scene units: a 16-bit PNG (``png``), or float32 in ``.npy`` (``npy``);
+0 where no object covers the pixel. A mask is the coverage (alpha) of the objects, 8 bits,
+0 outside them.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import SceneError
+from ..schema import Spec, Where, build, spec_field
+
+DEPTH_FORMATS = ("png", "npy")
+PNG16_MAX = 65535
+AABB_SCALES = (1, 2, 4, 8, 16, 32, 64, 128)  # instant-ngp's: powers of two up to 128
+
+
+@dataclass(frozen=True)
+class DatasetOptions:
+    """A sweep's ``[dataset]`` table (docs/batch.md)."""
+
+    depth: str | None = spec_field(
+        None, Spec("choice", "a depth image a frame", choices=DEPTH_FORMATS, none_ok=True)
+    )
+    depth_unit: float = spec_field(
+        0.001,
+        Spec("number", "scene units a stored depth step is", lo=0, lo_open=True, hi=1e9),
+    )
+    mask: bool = spec_field(False, Spec("bool", "a mask a frame (the objects' coverage)"))
+    aabb_scale: int | None = spec_field(
+        None, Spec("choice", "instant-ngp's aabb_scale", choices=AABB_SCALES, none_ok=True)
+    )
+
+    @classmethod
+    def cross_check(cls, values: dict, at: Where) -> None:
+        pass
+
+    def files(self, name: str) -> tuple[str, ...]:
+        """The files a frame called ``name`` has beside its picture, by this table."""
+        depth = (f"{name}.depth.{self.depth}",) if self.depth else ()
+        return depth + ((f"{name}.mask.png",) if self.mask else ())
+
+    def aovs(self) -> tuple[str, ...]:
+        """The AOVs these files are made of."""
+        return (("depth",) if self.depth else ()) + (("alpha",) if self.mask else ())
+
+    def encode(self, name: str, aovs: dict[str, np.ndarray]) -> dict[str, bytes]:
+        """The depth and mask files of frame ``name`` from its AOVs."""
+        from ..images import encode_png
+
+        out = {}
+        if self.depth:
+            stored = _stored_depth(aovs["depth"], self.depth_unit, self.depth, name)
+            if self.depth == "png":
+                out[f"{name}.depth.png"] = encode_png(stored[..., None], 1)
+            else:
+                buf = io.BytesIO()
+                np.save(buf, stored, allow_pickle=False)
+                out[f"{name}.depth.npy"] = buf.getvalue()
+        if self.mask:
+            alpha = np.clip(np.rint(aovs["alpha"] * 255), 0, 255).astype(np.uint8)
+            out[f"{name}.mask.png"] = encode_png(alpha[..., None], 1)
+        return out
+
+
+def _stored_depth(depth: np.ndarray, unit: float, kind: str, name: str) -> np.ndarray:
+    """``depth`` (inf where nothing is) in steps of ``unit``, 0 for nothing: uint16 for a
+    PNG (a surface nearer than half a step is 1, not 0), float32 for .npy."""
+    covered = np.isfinite(depth)
+    steps = np.where(covered, depth / unit, 0.0)
+    if kind == "npy":
+        return steps.astype(np.float32)
+    if covered.any() and steps[covered].max() > PNG16_MAX + 0.5:
+        raise SceneError(
+            f"{name}: depth {float(depth[covered].max()):g} is past what a 16-bit PNG holds "
+            f"at dataset.depth_unit {unit:g} ({PNG16_MAX * unit:g})"
+        )
+    return np.where(covered, np.maximum(np.rint(steps), 1), 0).astype(np.uint16)
+
+
+def dataset_options(data: Any, origin: str) -> DatasetOptions:
+    """The ``[dataset]`` table checked; errors name the sweep file and the field."""
+    return build(DatasetOptions, data, Where(origin, "dataset"))
+
+
+def object_box(scene: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """The lowest and highest corners of ``scene``'s objects as placed (None without
+    any)."""
+    from ..scenefile import objects_box
+
+    return objects_box(scene.objects, scene.base_dir) if scene.objects else None
+
+
+def check_depth_range(sweep: Any) -> None:
+    """Refuse, before anything renders, a 16-bit depth unit too small for what the frames
+    can see: a view depth is at most the distance to the objects' farthest box corner."""
+    opts = sweep.dataset
+    if opts.depth != "png":
+        return
+    boxes = [object_box(s) for s in sweep.scenes]
+    deepest, where = 0.0, None
+    for f in sweep.frames:
+        box = boxes[f.variant]
+        if box is None:
+            continue
+        eye = np.asarray(f.camera.eye, np.float64)
+        far = np.maximum(abs(eye - box[0]), abs(eye - box[1]))  # the farthest corner
+        d = min(float(np.linalg.norm(far)), f.camera.far)
+        if d > deepest:
+            deepest, where = d, f.name
+    limit = PNG16_MAX * opts.depth_unit
+    if deepest > limit:
+        raise SceneError(
+            f"{sweep.origin}: dataset.depth_unit: {where} can see depths up to {deepest:.4g}, "
+            f"a 16-bit PNG of depth_unit {opts.depth_unit:g} holds at most {limit:.4g}; "
+            f'make depth_unit at least {deepest / PNG16_MAX:.3g} or write depth = "npy"'
+        )
+
+
+def ngp_box(scene: Any, opts: DatasetOptions) -> dict:
+    """instant-ngp's ``scale``, ``offset`` and ``aabb_scale``: the objects' box scaled to
+    0.8 of the unit cube and centred in it (so ``aabb_scale`` 1 holds them); 128, the
+    largest, when the environment is drawn behind them (a sky at infinity). Without
+    objects, instant-ngp's defaults."""
+    box = object_box(scene)
+    aabb = opts.aabb_scale or (128 if scene.environment.background or box is None else 1)
+    if box is None:
+        return {"aabb_scale": aabb}
+    lo, hi = box
+    scale = 0.8 / max(float((hi - lo).max()), 1e-9)
+    offset = 0.5 - scale * (lo + hi) / 2
+    return {"aabb_scale": aabb, "scale": scale, "offset": offset.tolist()}
