@@ -306,8 +306,9 @@ def test_long_work_shows_progress_on_a_terminal_only(tmp_path):
         master, slave = pty.openpty()
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
         args = ["render", "--env", "sky-hdr", "--env-size", "512", "--size", "48x36"]
-        args += ["--material", "prefiltered", "--roughness", "0.5", "--prefilter-samples", "256"]
-        args += ["--everything"]  # the whole 512² cube, so its prefilter takes seconds
+        args += ["--material", "prefiltered", "--roughness", "0.5", "--prefilter-samples", "1024"]
+        args += ["--everything"]  # the whole 512² cube, so its prefilter takes seconds (its bar
+        # shows after 1 s: 256 samples a texel took under that on a quiet machine)
         p = subprocess.Popen(
             [sys.executable, "-m", "vkenv.cli", *args, *extra, "-o", tmp_path / "p.png"],
             stdout=subprocess.DEVNULL,
@@ -598,3 +599,26 @@ def test_fish_completion_names_every_command_flag_and_choice():
     assert any("-l size " in ln for ln in render) and any("-s o " in ln for ln in render)
     tonemap = next(ln for ln in render if "-l tonemap " in ln)
     assert re.search(r"-xa '[^']*aces[^']*'", tonemap)
+
+
+def test_a_value_starting_with_a_minus_is_the_flags_value():
+    """`--env-rotation -90,0,0` (docs/conventions.md's Blender recipe) was refused as an
+    unknown flag: argparse takes only plain negative numbers as values."""
+    from vkenv.cli.parser import negative_values
+
+    assert negative_values(["render", "--env-rotation", "-90,0,0", "-o", "-1.png"]) == [
+        "render", "--env-rotation=-90,0,0", "-o-1.png"]  # fmt: skip
+    assert negative_values(["--kr", "-.5", "--size=1x1", "-3"]) == ["--kr=-.5", "--size=1x1", "-3"]
+    assert negative_values(["render", "-q", "--env", "sky"]) == ["render", "-q", "--env", "sky"]
+
+
+@pytest.mark.vulkan
+def test_a_negative_rotation_renders_as_its_equals_form(tmp_path):
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    common = ["--size", "32x24", "--samples", "1"]
+    assert vkenv("render", "--env-rotation", "-90,0,0", *common, "-o", a).returncode == 0
+    assert vkenv("render", "--env-rotation=-90,0,0", *common, "-o", b).returncode == 0
+    assert a.read_bytes() == b.read_bytes()
+    c = tmp_path / "c.png"
+    assert vkenv("render", "--env-rotation", "90,0,0", *common, "-o", c).returncode == 0
+    assert a.read_bytes() != c.read_bytes()

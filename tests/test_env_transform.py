@@ -215,3 +215,50 @@ def test_mirror_flips_the_file_and_the_rotation_then_turns_it(ctx, tmp_path, ima
     wrong = _render(ctx, _equirect(tmp_path, "fw.hdr", np.roll(flipped, 32, axis=1)))
     assert np.abs(both - right).max() / right.mean() < 1e-3
     assert np.abs(both - wrong).max() / wrong.mean() > 0.1
+
+
+def _blender_uv(d_blender: np.ndarray, mapping_deg: tuple[float, float, float]) -> tuple:
+    """Blender's world: a Mapping node (Point, rotation X, Y, Z in degrees, Euler XYZ: the
+    vector turned about X, then Y, then Z) in front of an Environment Texture
+    (equirectangular: u = -atan2(y, x) / 2pi + 0.5, v = atan2(z, hypot(x, y)) / pi + 0.5
+    counted from the bottom row), as a top-row-0 v like vkenv's."""
+    rx, ry, rz = np.radians(mapping_deg)
+    cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
+    r_x = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    r_y = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    r_z = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    x, y, z = (d_blender @ (r_z @ r_y @ r_x).T).T
+    u = -np.arctan2(y, x) / (2 * np.pi) + 0.5
+    v = np.arctan2(z, np.hypot(x, y)) / np.pi + 0.5
+    return u, 1 - v
+
+
+@pytest.mark.parametrize("theta", [-170.0, -90.0, -35.0, 0.0, 12.5, 90.0, 135.0, 180.0])
+def test_blenders_mapping_z_is_minus_the_yaw(theta):
+    """docs/conventions.md's recipe: Blender's world with a Mapping node's Z rotation = θ
+    is `--env-convention blender --env-rotation -θ,0,0`, every direction reading the same
+    texel; its X rotation = α is pitch -α, its Y rotation = β is roll +β (vkenv's -Z is
+    Blender's +Y)."""
+    d = _directions()
+    to_blender = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]])  # (x, y, z) -> (x, -z, y)
+    for mapping, rotation_ in (
+        ((0, 0, theta), (-theta, 0, 0)),
+        ((theta / 2, 0, 0), (0, -theta / 2, 0)),
+        ((0, theta, 0), (0, 0, theta)),
+    ):
+        want_u, want_v = _blender_uv(d @ to_blender.T, mapping)
+        env = Environment(convention="blender", rotation=rotation_)
+        u, v = direction_to_equirect_uv(d @ environment_matrix(env).T)
+        assert _wrap(u - want_u).max() < 1e-9 and np.abs(v - want_v).max() < 1e-9, mapping
+
+
+def test_blenders_combined_mapping_is_not_three_numbers_of_vkenvs():
+    """Blender turns X, then Y, then Z; vkenv roll, then pitch, then yaw (about Y): with
+    two axes at once the single-axis recipe no longer holds (the docs say so)."""
+    d = _directions()
+    to_blender = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]])
+    want_u, _ = _blender_uv(d @ to_blender.T, (30, 0, 60))
+    u, _ = direction_to_equirect_uv(
+        d @ environment_matrix(Environment(convention="blender", rotation=(-60, -30, 0))).T
+    )
+    assert _wrap(u - want_u).max() > 0.01

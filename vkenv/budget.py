@@ -103,6 +103,11 @@ def check(field: str, need: int, what: str) -> None:
         )
 
 
+def fits(need: int) -> bool:
+    """Whether ``need`` bytes are within the host budget (`check` without the error)."""
+    return need <= host_budget()[0]
+
+
 # -- work ---------------------------------------------------------------------------------
 # The most shader work (invocations x environment samples each) one GPU submission
 # carries. lavapipe on two cores evaluates 10^7 to 10^8 samples a second (an mc pixel's

@@ -138,6 +138,7 @@ class HostEnvironment:
     input_format: str | None
     size: int
     sanitized: Sanitized
+    size_notes: tuple[str, ...] = ()  # how its size was chosen, when the user should know
 
     @property
     def name(self) -> str:
@@ -152,7 +153,7 @@ class HostEnvironment:
         return isinstance(self.data, Equirect)
 
     def notes(self) -> list[str]:
-        return self.sanitized.notes(self.name)
+        return [*self.size_notes, *self.sanitized.notes(self.name)]
 
     def linear_faces(self) -> np.ndarray:
         """Level 0 as (6, N, N, 3) float64 linear radiance, in the data's own directions
@@ -188,10 +189,15 @@ def equirect_faces(data: Equirect, size: int) -> CubeFaces:
 
 
 def host_environment(
-    data: CubeFaces | Equirect, *, size: int = 256, lecture: bool = False
+    data: CubeFaces | Equirect,
+    *,
+    size: int = 256,
+    lecture: bool = False,
+    size_notes: tuple[str, ...] = (),
 ) -> HostEnvironment:
     """Sanitise ``data`` and choose its formats; ``size`` is the face size an equirect
-    image is converted to (faces keep their own)."""
+    image is converted to (faces keep their own); ``size_notes``: what the user should
+    know of how it was chosen (`vkenv.plan.environment_size`)."""
     from .formats import cube_format, equirect_format
 
     if isinstance(data, Equirect):
@@ -211,4 +217,5 @@ def host_environment(
         equirect_format(hdr=data.hdr, lecture=lecture) if equirect else None,
         size if equirect else data.size,
         clean,
+        size_notes if equirect else (),
     )

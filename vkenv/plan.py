@@ -100,6 +100,45 @@ def footprint_size(scene: Scene) -> int:
     return max(1, math.ceil((math.pi / 2) / pixel))
 
 
+def environment_size(
+    scene: Scene, equirect: tuple[int, bool] | None
+) -> tuple[int, tuple[str, ...]]:
+    """The face size the environment's cube is made at, and a one-line note when the
+    backdrop is shown magnified though the source holds more. ``equirect``: (width, HDR)
+    of an equirect source (`vkenv.environment.equirect_header`), else None.
+
+    ``environment.size`` when given. Else a procedural sky's shipped size (its faces are
+    smooth), and for an equirect what the picture resolves (`footprint_size`), at least
+    the 256 every source had before, at most the source's own detail (a face spans a
+    quarter of the equator: width / 4 texels) and halved until the memory budget holds
+    it. Faces, crosses, strips and KTX2 files keep their own size whatever this says."""
+    from . import budget
+    from .environment.skies import SHIPPED_SIZE
+    from .scene import MAX_CUBE_SIZE
+
+    env, need = scene.environment, footprint_size(scene)
+    size, why = env.size, "environment.size"
+    if equirect is None:
+        return size or SHIPPED_SIZE, ()
+    width, hdr = equirect
+    detail = max(1, width // 4)
+    if size is None:
+        size, why = min(max(need, SHIPPED_SIZE), max(detail, SHIPPED_SIZE), MAX_CUBE_SIZE), ""
+        while size > SHIPPED_SIZE and not budget.fits(
+            budget.environment_image_bytes(width, width // 2, size, hdr)
+        ):
+            size, why = max(SHIPPED_SIZE, size // 2), "the memory budget"
+    shown = min(need, detail)
+    if not env.background or not why or 2 * size > shown:
+        return size, ()
+    name = env.source if isinstance(env.source, str) else "the source"
+    return size, (
+        f"environment: the backdrop is magnified {need / size:.1f}x: the picture resolves "
+        f"{need}² texels a face and {name} holds {detail}², but the cube is {size}² ({why}); "
+        f"--env-size {shown} would show it",
+    )
+
+
 def needed_levels(scene: Scene, size: int) -> tuple[int, str]:
     """How many levels of a cube of ``size`` the materials and the skybox can read."""
     full = mip_levels(size)

@@ -13,6 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
@@ -280,10 +281,18 @@ def choose_techniques(
     return traced, tuple(technique_of(scene, i, chosen) for i in range(len(scene.objects)))
 
 
-def prepare_environment(scene: Scene) -> HostEnvironment:
+def prepare_environment(scene: Scene, source: Any = None) -> HostEnvironment:
+    """The scene's environment loaded at the size `vkenv.plan.environment_size` chooses
+    (``source``: data in place of the scene's source, such as an array)."""
+    from .environment import equirect_header
+    from .plan import environment_size
+
     env = scene.environment
-    data = load_environment(env.source, scene.base_dir, env.size)
-    return host_environment(data, size=env.size, lecture=scene.render.color == "lecture")
+    source = env.source if source is None else source
+    size, notes = environment_size(scene, equirect_header(source, scene.base_dir))
+    data = load_environment(source, scene.base_dir, size)
+    lecture = scene.render.color == "lecture"
+    return host_environment(data, size=size, lecture=lecture, size_notes=notes)
 
 
 def prepare(

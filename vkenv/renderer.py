@@ -109,14 +109,9 @@ class Renderer:
         if prepared is None:
             host = None
             if environment is not None:
-                from .envdata import host_environment
-                from .environment import load_environment
+                from .prepare import prepare_environment
 
-                host = host_environment(
-                    load_environment(environment, None, scene.environment.size),
-                    size=scene.environment.size,
-                    lecture=scene.render.color == "lecture",
-                )
+                host = prepare_environment(scene, environment)
             prepared = prepare(
                 scene, float_output=float_output, everything=everything, environment=host
             )

@@ -95,13 +95,15 @@ class Environment:
             flag="--env",
         ),
     )
-    size: int = spec_field(
-        256,
+    size: int | None = spec_field(
+        None,
         Spec(
             "integer",
-            "face size of procedural and equirect sources",
+            "face size of procedural and equirect sources (default: a sky's 256; an "
+            "equirect's what the picture resolves, 256 to the image's width / 4)",
             lo=1,
             hi=MAX_CUBE_SIZE,
+            none_ok=True,
             flag="--env-size",
         ),
     )

@@ -20,7 +20,7 @@ from .bake import add_bake_parser, cmd_bake
 from .batch import add_batch_parser, cmd_batch
 from .info import add_devices_parser, add_plan_parser, cmd_devices, cmd_plan
 from .measure import add_accuracy_parser, add_compare_parser, cmd_accuracy, cmd_compare_gl
-from .parser import Parser, report_extra
+from .parser import Parser, negative_values, report_extra
 from .render import add_render_parser, cmd_render, silence_stdout
 
 VALIDATION_STATUS = 4
@@ -138,7 +138,7 @@ def completion_script(parser: argparse.ArgumentParser, shell: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
-    args, extra = parser.parse_known_args(argv)
+    args, extra = parser.parse_known_args(negative_values(sys.argv[1:] if argv is None else argv))
     if extra:
         report_extra(parser, getattr(args, "command", None), extra)
     if args.command == "completion":

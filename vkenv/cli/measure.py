@@ -257,8 +257,11 @@ def _roughness(text: str, face_size: int = 256) -> tuple[float, ...]:
 def _accuracy_inputs(args: argparse.Namespace, scene: Any) -> tuple:
     """The roughness sweep, method names and sample counts the flags give, each checked."""
     from ..accuracy import METHOD_NAMES
+    from ..environment import equirect_header
+    from ..plan import environment_size
 
-    rough = _roughness(args.roughness, scene.environment.size)
+    header = equirect_header(scene.environment.source, scene.base_dir)
+    rough = _roughness(args.roughness, environment_size(scene, header)[0])
     if not all(0 <= r <= 1 for r in rough):
         raise SceneError(f"command line: --roughness: values must be in [0, 1], got {rough}")
     names = tuple(args.methods.split(","))

@@ -16,6 +16,26 @@ _CHOICE = re.compile(r"invalid choice: '([^']*)' \(choose from (.*)\)")
 _UNKNOWN = re.compile(r"unrecognized arguments?: (\S+)")
 
 
+_NEGATIVE = re.compile(r"^-\.?\d")  # a value such as -90,0,0 or -.5
+
+
+def negative_values(argv: list[str]) -> list[str]:
+    """``argv`` with each value that starts with a minus and a digit joined to the flag
+    before it (``--env-rotation -90,0,0`` as ``--env-rotation=-90,0,0``): argparse takes
+    only plain negative numbers for values, and read ``-90,0,0`` as an unknown flag. No
+    vkenv flag starts with a digit, so nothing else is changed."""
+    out: list[str] = []
+    for a in argv:
+        before = out[-1] if out else ""
+        if _NEGATIVE.match(a) and before.startswith("--") and "=" not in before:
+            out[-1] = f"{before}={a}"
+        elif _NEGATIVE.match(a) and re.fullmatch(r"-[A-Za-z]", before):
+            out[-1] = before + a  # -o-1.png: argparse's form for a short flag's value
+        else:
+            out.append(a)
+    return out
+
+
 def nearest(word: str, options: list[str]) -> str | None:
     """The option closest to ``word``, if one is close enough to be a typo of it."""
     found = difflib.get_close_matches(word, options, n=1, cutoff=0.6)

@@ -31,7 +31,7 @@ from .skies import (
     procedural_radiance,
     shipped_faces,
 )
-from .sources import SOURCES, EnvironmentSource, load_environment
+from .sources import SOURCES, EnvironmentSource, equirect_header, load_environment
 
 __all__ = [
     "AXES_COLOURS",
@@ -52,6 +52,7 @@ __all__ = [
     "Equirect",
     "Sky",
     "assets_dir",
+    "equirect_header",
     "face_paths",
     "folder_faces",
     "generate_faces",

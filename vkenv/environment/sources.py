@@ -169,6 +169,22 @@ SOURCES: tuple[EnvironmentSource, ...] = (
 )
 
 
+def equirect_header(source: Any, base: Path | None = None) -> tuple[int, bool] | None:
+    """(width, HDR) of ``source`` when it is one equirect image (2:1; a file's from its
+    header, nothing decoded), else None."""
+    if isinstance(source, np.ndarray):
+        h, w = source.shape[:2] if source.ndim == 3 else (0, 1)
+        return (w, source.dtype != np.uint8) if w == 2 * h else None
+    if not ImageFileSource().recognises(source):
+        return None
+    path = _resolve(source, base)
+    try:
+        w, h = image_size(path)
+    except (ImageError, OSError):  # the load says what is wrong with it
+        return None
+    return (w, path.suffix.lower() in HDR_SUFFIXES) if w == 2 * h else None
+
+
 def load_environment(
     source: str | list[str], base: Path | None = None, size: int = 256
 ) -> CubeFaces | Equirect:
