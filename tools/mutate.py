@@ -399,6 +399,30 @@ MUTANTS = (
         "described = repr((scenes, tuple(aovs), dataset)).encode()",
     ),
     Mutant(
+        "an equirect's size not following the picture",
+        "vkenv/plan.py",
+        'size, why = min(max(need, SHIPPED_SIZE), max(detail, SHIPPED_SIZE), MAX_CUBE_SIZE), ""',
+        'size, why = min(SHIPPED_SIZE, max(detail, SHIPPED_SIZE), MAX_CUBE_SIZE), ""',
+    ),
+    Mutant(
+        "an equirect's size past its own detail",
+        "vkenv/plan.py",
+        'size, why = min(max(need, SHIPPED_SIZE), max(detail, SHIPPED_SIZE), MAX_CUBE_SIZE), ""',
+        'size, why = min(max(need, SHIPPED_SIZE), MAX_CUBE_SIZE), ""',
+    ),
+    Mutant(
+        "a magnified backdrop unsaid",
+        "vkenv/plan.py",
+        "if not env.background or not why or 2 * size > shown:",
+        "if not env.background or not why or 4 * size > shown:",
+    ),
+    Mutant(
+        "a negative value read as a flag",
+        "vkenv/cli/parser.py",
+        'if _NEGATIVE.match(a) and before.startswith("--") and "=" not in before:',
+        "if False:",
+    ),
+    Mutant(
         "a dataset's depth rounded down",
         "vkenv/batch/dataset.py",
         "return np.where(covered, np.maximum(np.rint(steps), 1), 0).astype(np.uint16)",

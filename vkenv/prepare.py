@@ -303,14 +303,15 @@ def prepare(
     environment: HostEnvironment | None = None,
     meshes: Mapping[tuple, geometry.Mesh] | None = None,
     passes: tuple[Pass, ...] = PASSES,
+    source: Any = None,
 ) -> Prepared:
     """Everything a backend needs to render ``scene`` (see `Prepared`).
 
     ``environment`` and ``meshes`` reuse what an earlier `Prepared` loaded (new materials,
     same sky and shapes); meshes it lacks are loaded. ``passes``: the passes to plan the
-    frame with (a tool may add one, or put its own in the place of one).
-    """
-    env = environment if environment is not None else prepare_environment(scene)
+    frame with (a tool may add one, or replace one). ``source``: data in place of the
+    scene's environment source (an array)."""
+    env = environment if environment is not None else prepare_environment(scene, source)
     tonemap = resolve_tonemap(scene, env.hdr, float_output)
     keys = tuple(mesh_key(scene, o) for o in scene.objects)
     meshes = load_meshes(keys, meshes or {})

@@ -107,13 +107,8 @@ class Renderer:
     ):
         self._lock = threading.Lock()  # one frame at a time through this renderer
         if prepared is None:
-            host = None
-            if environment is not None:
-                from .prepare import prepare_environment
-
-                host = prepare_environment(scene, environment)
             prepared = prepare(
-                scene, float_output=float_output, everything=everything, environment=host
+                scene, float_output=float_output, everything=everything, source=environment
             )
         self.prepared = prepared
         from .gpu import Context
