@@ -65,15 +65,21 @@ def project(scene, point):
 
 
 def test_validation_layer_is_really_on(ctx):
-    """A deliberate violation (a buffer with no usage) must be reported, or nothing is."""
+    """A deliberate violation (a buffer with no usage) must be reported, or nothing is.
+    Its message is taken back from the process's record too: a command run in this
+    process later (`vkenv.cli.main` prints that record at exit under validation) failed
+    with it."""
+    from vkenv.gpu.instance import reported
     from vkenv.gpu.vk import vk
 
-    start = len(ctx.messages)
+    start, count, kept = len(ctx.messages), reported.count, len(reported.messages)
     info = vk.VkBufferCreateInfo(size=16, usage=0, sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE)
     buf = vk.vkCreateBuffer(ctx.device, info, None)
     vk.vkDestroyBuffer(ctx.device, buf, None)
     caught = ctx.messages[start:]
     del ctx.messages[start:]
+    reported.count = count
+    del reported.messages[kept:]
     assert any("usage" in m for m in caught), caught
 
 

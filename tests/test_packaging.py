@@ -2,8 +2,11 @@
 
 import subprocess
 import sys
+import time
 import zipfile
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -68,3 +71,62 @@ def test_a_missing_extra_is_named_in_one_line():
     lines = res.stdout.strip().splitlines()
     assert "pip install 'vkenv[report]'" in lines[0] and "matplotlib" in lines[0]
     assert "pip install 'vkenv[gl]'" in lines[1] and "moderngl" in lines[1]
+
+
+@pytest.mark.parametrize(
+    "argv, package, extra",
+    [
+        (["accuracy", "--size", "16"], "matplotlib", "report"),
+        (["accuracy", "--size", "16"], "flip_evaluator", "report"),
+        (["accuracy", "--pbr", "--size", "16"], "mitsuba", "truth"),
+        (["compare-gl", "--size", "16x12"], "moderngl", "gl"),
+        (["render", "--turntable", "2", "--size", "16x12"], "imageio_ffmpeg", "video"),
+        (["batch", "SWEEP", "-o", "OUT", "--ray", "local"], "ray", "cluster"),
+    ],
+)
+def test_a_command_without_its_extra_stops_at_once_naming_the_install(
+    tmp_path, argv, package, extra
+):
+    """The lean install (tools/install.sh without --all) has none of the extras: each
+    command that needs one stops before any work, in one line naming the package, the
+    extra and the install command, exit 1, nothing written."""
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text("[cameras]\norbit = 1\n")
+    out = tmp_path / "out"
+    argv = [str(sweep) if a == "SWEEP" else str(out) if a == "OUT" else a for a in argv]
+    if argv[0] in ("render", "compare-gl", "accuracy"):
+        argv += ["-o", str(out / ("x.mp4" if argv[0] == "render" else "x"))]
+    code = (
+        f"import sys\nsys.modules[{package!r}] = None\n"
+        f"from vkenv.cli import main\nsys.exit(main({argv!r}))\n"
+    )
+    t0 = time.monotonic()
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 1 and len(lines) == 1, res.stderr
+    assert f"'{package}' (the '{extra}' extra)" in lines[0], lines
+    assert "bash tools/install.sh --all" in lines[0] and f"vkenv[{extra}]" in lines[0]
+    assert time.monotonic() - t0 < 20 and not out.exists()
+
+
+def test_the_command_lines_start_imports_only_what_the_command_needs():
+    """`vkenv --help` and a mistyped command import neither numpy nor any command's module
+    (benchmarks/bench_startup.py times it); `import vkenv` imports the renderer only when
+    it is named; a named command builds its own flags only."""
+    code = (
+        "import sys, contextlib, io\n"
+        "from vkenv.cli import main\n"
+        "quiet = contextlib.redirect_stdout, contextlib.redirect_stderr\n"
+        "for argv in (['--help'], ['rendr']):\n"
+        "    with quiet[0](io.StringIO()), quiet[1](io.StringIO()):\n"
+        "        try:\n"
+        "            main(argv)\n"
+        "        except SystemExit:\n"
+        "            pass\n"
+        "heavy = [m for m in ('numpy', 'vkenv.renderer', 'vkenv.cli.render', 'vkenv.scene')\n"
+        "         if m in sys.modules]\n"
+        "import vkenv\n"
+        "print(heavy, 'vkenv.renderer' in sys.modules, vkenv.Renderer.__module__)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.split("\n")[0] == "[] False vkenv.renderer", res.stdout

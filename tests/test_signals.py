@@ -59,12 +59,14 @@ def test_numbered_frames_all_or_none(tmp_path, sig):
 @pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
 def test_a_long_prefilter_stops_within_one_submission(tmp_path, sig):
     """65536 samples a texel over a 256² cube: tens of seconds of GPU work, which used to
-    be one submission a level (37.8 s before Ctrl-C was seen)."""
+    be one submission a level (37.8 s before Ctrl-C was seen). `--everything`: the plan
+    would cut a 32x24 picture's cube to 64² and two levels, done in under 3 s on a quick
+    machine, before the signal."""
     (tmp_path / "p.png").write_bytes(b"old")
     p = _start(
         "render", "--material", "prefiltered", "--roughness", "0.05",
         "--prefilter-samples", "65536", "--env-size", "256", "--size", "32x24",
-        "-o", "p.png", cwd=tmp_path,
+        "--everything", "-o", "p.png", cwd=tmp_path,
     )  # fmt: skip
     time.sleep(4)  # past start-up and the sky's bake, into the prefilter
     took, err = _stop(p, sig)

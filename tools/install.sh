@@ -7,13 +7,21 @@
 # on Debian 12, whose own Mesa is 22.3, lavapipe comes from the distribution's backports
 # (bookworm-backports, read from the same mirror as the system's own sources); Debian 13
 # ships Mesa 25. vkenv runs on 22.3 too (a BVH traversed in the shader instead).
-#   bash tools/install.sh          # the package and its runtime dependencies
-#   bash tools/install.sh --test   # also the test dependencies (pytest, ruff, hatchling),
-#                                  # and Debian 12's own lavapipe 22.3 unpacked into
-#                                  # .venv/lavapipe-22.3 (tests of the path without ray
+#   bash tools/install.sh          # the renderer and what it needs to render (vkenv render,
+#                                  # batch, bake, plan, devices): about 150 MB of .venv
+#   bash tools/install.sh --all    # and every extra: report (vkenv accuracy's plots and
+#                                  # FLIP), gl (compare-gl), video (MP4), truth (Mitsuba 3,
+#                                  # the path-traced ground truth), cluster (Ray)
+#   bash tools/install.sh --test   # --all, the test dependencies (pytest, ruff, hatchling,
+#                                  # hypothesis), and Debian 12's own lavapipe 22.3 unpacked
+#                                  # into .venv/lavapipe-22.3 (tests of the path without ray
 #                                  # queries run on it: tools/old_lavapipe.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+case "${1:-}" in
+    ""|--all|--test) ;;
+    *) echo "vkenv install: unknown option ${1}; use none, --all or --test" >&2; exit 1;;
+esac
 
 packages=(python3 python3-venv python3-pip libvulkan1 mesa-vulkan-drivers glslang-tools
           spirv-tools spirv-cross vulkan-validationlayers vulkan-tools
@@ -76,8 +84,13 @@ fi
 .venv/bin/python -m pip install -q --disable-pip-version-check --upgrade pip
 # report: vkenv accuracy's plots and FLIP; gl: vkenv compare-gl's OpenGL backend; video: MP4;
 # truth: Mitsuba 3, the path-traced ground truth of whole scenes (vkenv.truth); cluster: Ray,
-# for vkenv batch --ray
-extra="[report,gl,video,truth,cluster]"
+# for vkenv batch --ray. Without a flag none of them: the renderer alone.
+extra=""
+[ "${1:-}" = "--all" ] && extra="[report,gl,video,truth,cluster]"
 [ "${1:-}" = "--test" ] && extra="[report,gl,video,truth,cluster,test]"
 .venv/bin/python -m pip install -q --disable-pip-version-check -e ".${extra}"
-echo "vkenv install: done (.venv/bin/vkenv)"
+if [ -z "$extra" ]; then
+    echo "vkenv install: done (.venv/bin/vkenv; the renderer only: bash tools/install.sh --all adds the extras)"
+else
+    echo "vkenv install: done (.venv/bin/vkenv, extras ${extra})"
+fi

@@ -47,6 +47,13 @@ def not_a_file(path, kind: str = "file") -> str | None:
     return "a device, not a regular file"
 
 
+def _missing(module: str, extra: str, what: str) -> VkenvError:
+    return VkenvError(
+        f"{what} needs the Python package {module.split('.')[0]!r} (the {extra!r} extra): "
+        f"bash tools/install.sh --all in the clone, or pip install 'vkenv[{extra}]'"
+    )
+
+
 def optional(module: str, extra: str, what: str):
     """Import ``module``, an optional dependency; when it is missing, a `VkenvError` saying
     which extra installs it (``what`` is the feature that needs it)."""
@@ -55,10 +62,17 @@ def optional(module: str, extra: str, what: str):
     try:
         return importlib.import_module(module)
     except ImportError as exc:
-        raise VkenvError(
-            f"{what} needs the Python package {module.split('.')[0]!r}: "
-            f"pip install 'vkenv[{extra}]' (tools/install.sh installs it)"
-        ) from exc
+        raise _missing(module, extra, what) from exc
+
+
+def require(extra: str, what: str, *modules: str) -> None:
+    """Before any work: the `optional` error for the first of ``modules`` (the packages
+    of ``extra``) that is not installed; nothing is imported."""
+    import importlib.util
+
+    for module in modules:
+        if importlib.util.find_spec(module) is None:
+            raise _missing(module, extra, what)
 
 
 class MemoryBudgetError(VkenvError):

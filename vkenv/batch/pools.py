@@ -48,6 +48,9 @@ def run(
     _intrinsics_check(sweep)
     check_depth_range(sweep)
     if ray_address:
+        from ..errors import require
+
+        require("cluster", "vkenv batch --ray", "ray")  # before the folder is made
         _check_address(ray_address)
     claim(sweep, folder)
     todo = pending(sweep, folder)

@@ -16,17 +16,15 @@ import sys
 
 from .. import __version__
 from ..errors import ImageError, VkenvError
-from .bake import add_bake_parser, cmd_bake
-from .batch import add_batch_parser, cmd_batch
-from .info import add_devices_parser, add_plan_parser, cmd_devices, cmd_plan
-from .measure import add_accuracy_parser, add_compare_parser, cmd_accuracy, cmd_compare_gl
+from .commands import COMMANDS, function
 from .parser import Parser, negative_values, report_extra
-from .render import add_render_parser, cmd_render, silence_stdout
 
 VALIDATION_STATUS = 4
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The command line's parser: every command's flags, or (``command`` given) only that
+    command's, the others listed by name and help (their modules are not imported)."""
     ap = Parser(
         prog="vkenv",
         description="Environment-mapped reflections rendered offscreen on Vulkan.",
@@ -34,16 +32,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--version", action="version", version=f"vkenv {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
-    for add in (
-        add_render_parser,
-        add_batch_parser,
-        add_compare_parser,
-        add_accuracy_parser,
-        add_plan_parser,
-        add_bake_parser,
-        add_devices_parser,
-    ):
-        add(sub)
+    for name, c in COMMANDS.items():
+        if command is None or name == command:
+            function(name, "add")(sub)
+        else:
+            sub.add_parser(name, help=c.help)
     for p in sub.choices.values():
         p.add_argument(
             "--validation",
@@ -137,8 +130,11 @@ def completion_script(parser: argparse.ArgumentParser, shell: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = _parser()
-    args, extra = parser.parse_known_args(negative_values(sys.argv[1:] if argv is None else argv))
+    argv = negative_values(sys.argv[1:] if argv is None else argv)
+    named = next((a for a in argv if not a.startswith("-")), None)
+    # the named command's flags only (completion's script needs every command's)
+    parser = _parser(None if named == "completion" else named if named in COMMANDS else "")
+    args, extra = parser.parse_known_args(argv)
     if extra:
         report_extra(parser, getattr(args, "command", None), extra)
     if args.command == "completion":
@@ -184,6 +180,8 @@ def _main(args: argparse.Namespace) -> int:
         return 1
     except BrokenPipeError:
         # the reader went away (`vkenv plan | head`): no traceback, and none at exit either
+        from .render import silence_stdout
+
         silence_stdout()
         return 141
     except OSError as exc:
@@ -206,20 +204,14 @@ def cmd_completion(args: argparse.Namespace) -> int:
         sys.stdout.write(args.completion)
         sys.stdout.flush()
     except OSError as exc:
+        from .render import silence_stdout
+
         silence_stdout()
         raise ImageError(f"completion: cannot write standard output ({exc.strerror})") from None
     return 0
 
 
 def _run(args: argparse.Namespace) -> int:
-    commands = {
-        "render": cmd_render,
-        "compare-gl": cmd_compare_gl,
-        "plan": cmd_plan,
-        "accuracy": cmd_accuracy,
-        "devices": cmd_devices,
-        "bake": cmd_bake,
-        "batch": cmd_batch,
-        "completion": cmd_completion,
-    }
-    return commands[args.command](args)
+    if args.command == "completion":
+        return cmd_completion(args)
+    return function(args.command, "run")(args)

@@ -9,13 +9,14 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ImageError
+from .commands import command_help
 from .flags import add_scene_flags, apply_flags, base_scene
 
 
 def add_bake_parser(sub: Any) -> None:
     b = sub.add_parser(
         "bake",
-        help="write the cube map, its mips and the prefiltered levels (KTX2 and images)",
+        help=command_help("bake"),
         description="Write the scene's environment as the renderer builds it: "
         "DIR/cube.ktx2 (every mip level), DIR/prefiltered.ktx2 (the GGX-prefiltered "
         "levels, their roughness in the key 'vkenv.roughness'), and with --faces one image "

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import SceneError
+from .commands import command_help
 from .flags import _size
 from .render import add_output_flags, check_output_flags
 
@@ -16,7 +17,7 @@ from .render import add_output_flags, check_output_flags
 def add_batch_parser(sub: Any) -> None:
     b = sub.add_parser(
         "batch",
-        help="render a sweep of cameras, environments, materials and shapes into a dataset",
+        help=command_help("batch"),
         description="Render every frame of a sweep file into FOLDER: frame_NNNNN.png (and "
         ".exr of the AOVs the sweep names, depth images and masks its [dataset] table asks "
         "for), and transforms.json, each frame's camera (intrinsics, camera-to-world) as "

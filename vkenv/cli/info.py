@@ -8,6 +8,7 @@ from typing import Any
 
 from ..errors import SceneError, VkenvError
 from ..images import FLOAT_OUTPUT_SUFFIXES
+from .commands import command_help
 from .flags import add_scene_flags, apply_flags, base_scene
 
 
@@ -15,7 +16,7 @@ def add_plan_parser(sub: Any) -> None:
     """The ``plan`` subcommand and its flags."""
     pl = sub.add_parser(
         "plan",
-        help="print what a scene needs, and what is left out",
+        help=command_help("plan"),
         description="Print each resource and pass the scene needs, why, "
         "and its memory; and what is left out, and why.",
     )
@@ -33,7 +34,7 @@ def add_plan_parser(sub: Any) -> None:
 
 def add_devices_parser(sub: Any) -> None:
     """The ``devices`` subcommand."""
-    d = sub.add_parser("devices", help="list Vulkan devices and say which is used")
+    d = sub.add_parser("devices", help=command_help("devices"))
     d.add_argument("--device", help="show which device this choice selects")
 
 

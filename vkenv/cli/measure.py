@@ -11,6 +11,7 @@ from typing import Any
 from ..errors import SceneError
 from ..images import OutputSet, check_writable, write_png
 from ..scenefile import load_scene, scene_from_dict
+from .commands import command_help
 from .flags import add_scene_flags, apply_flags, base_scene
 
 
@@ -18,7 +19,7 @@ def add_compare_parser(sub: Any) -> None:
     """The ``compare-gl`` subcommand and its flags."""
     c = sub.add_parser(
         "compare-gl",
-        help="render through Vulkan and OpenGL and compare",
+        help=command_help("compare-gl"),
         description="Render a scene through Vulkan and through the lecture's "
         "GLSL 400 shaders on OpenGL (EGL), write both images and their "
         "difference, and print the figures and both frame times.",
@@ -83,7 +84,7 @@ def add_accuracy_parser(sub: Any) -> None:
     """The ``accuracy`` subcommand and its flags."""
     a = sub.add_parser(
         "accuracy",
-        help="measure rough-reflection methods against GGX",
+        help=command_help("accuracy"),
         description="Measure the lecture's blurred-mip methods, per-pixel "
         "Monte Carlo and the GGX-prefiltered map against the GGX ground "
         "truth over a dense roughness sweep; write a Markdown report whose headline is each "
@@ -175,8 +176,10 @@ def _comparison_json(
 
 
 def cmd_compare_gl(args: argparse.Namespace) -> int:
+    from ..errors import require
     from ..images import missing_folders_made
 
+    require("gl", "the OpenGL comparison", "moderngl", "flip_evaluator")
     scene = apply_flags(args, base_scene(args))
     with missing_folders_made(f"{args.output}-vulkan.png"):  # removed again on a failure
         return _compare_gl(args, scene)
@@ -325,8 +328,11 @@ def _accuracy_text(
 def cmd_accuracy(args: argparse.Namespace) -> int:
     from ..accuracy import default_methods, plot, run_accuracy
     from ..environment import assets_dir
+    from ..errors import require
 
+    require("report", "vkenv accuracy", "matplotlib", "flip_evaluator")
     if args.whole_scene or args.pbr:
+        require("truth", "the path-traced ground truth", "mitsuba")
         from .truth_reports import cmd_pbr_accuracy, cmd_scene_accuracy
 
         return cmd_pbr_accuracy(args) if args.pbr else cmd_scene_accuracy(args)

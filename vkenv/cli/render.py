@@ -28,6 +28,7 @@ from ..images import (
     write_float,
     write_image,
 )
+from .commands import command_help
 from .flags import add_scene_flags, apply_flags, base_scene
 
 ANIMATED_SUFFIXES = (".gif", ".webp", ".mp4")
@@ -43,6 +44,10 @@ def _check_output(path: Path, turntable: int | None) -> None:
         raise ImageError(
             f"{path}: output type {suffix or '(none)'!r} not supported; use {', '.join(allowed)}"
         )
+    if suffix == ".mp4":
+        from ..errors import require
+
+        require("video", "MP4 output", "imageio_ffmpeg")
 
 
 def _check_not_an_input(out: Path, scene: Any, args: argparse.Namespace) -> None:
@@ -232,7 +237,7 @@ def add_render_parser(sub: Any) -> None:
     """The ``render`` subcommand and its flags."""
     r = sub.add_parser(
         "render",
-        help="render a scene to an image",
+        help=command_help("render"),
         description="Render a scene file (default: the shipped scene).",
     )
     r.add_argument("scene", nargs="?", help="scene TOML file or glTF file (.gltf, .glb)")
