@@ -130,3 +130,12 @@ def test_the_command_lines_start_imports_only_what_the_command_needs():
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.split("\n")[0] == "[] False vkenv.renderer", res.stdout
+
+
+def test_the_install_script_refuses_an_unknown_option_at_once():
+    root = Path(__file__).resolve().parent.parent
+    res = subprocess.run(
+        ["bash", str(root / "tools" / "install.sh"), "--al"], capture_output=True, text=True
+    )
+    assert res.returncode == 1 and res.stdout == ""
+    assert res.stderr.strip() == "vkenv install: unknown option --al; use none, --all or --test"
