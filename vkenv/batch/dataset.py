@@ -92,31 +92,43 @@ def dataset_options(data: Any, origin: str) -> DatasetOptions:
     return build(DatasetOptions, data, Where(origin, "dataset"))
 
 
-def object_box(scene: Any) -> tuple[np.ndarray, np.ndarray] | None:
-    """The lowest and highest corners of ``scene``'s objects as placed (None without
-    any)."""
+Box = tuple[np.ndarray, np.ndarray]
+
+
+def variant_boxes(sweep: Any) -> list[Box | None]:
+    """Each variant's objects' box, lowest and highest corner as placed (None without
+    objects); variants that differ only in environment or material share one (a mesh is
+    read once a shape, not once a variant)."""
     from ..scenefile import objects_box
 
-    return objects_box(scene.objects, scene.base_dir) if scene.objects else None
+    known: dict[tuple, Box | None] = {}
+    out = []
+    for s in sweep.scenes:
+        key = (s.base_dir, *((o.shape, o.mesh, o.part, o.segments, o.position, o.rotation,
+                              o.scale) for o in s.objects))  # fmt: skip
+        if key not in known:
+            known[key] = objects_box(s.objects, s.base_dir) if s.objects else None
+        out.append(known[key])
+    return out
 
 
-def check_depth_range(sweep: Any) -> None:
+def check_depth_range(sweep: Any, boxes: list[Box | None]) -> None:
     """Refuse, before anything renders, a 16-bit depth unit too small for what the frames
-    can see: a view depth is at most the distance to the objects' farthest box corner."""
+    can see: a view depth is at most the distance to the objects' farthest box corner, or
+    the far plane. ``boxes``: `variant_boxes`."""
     opts = sweep.dataset
     if opts.depth != "png":
         return
-    boxes = [object_box(s) for s in sweep.scenes]
-    deepest, where = 0.0, None
-    for f in sweep.frames:
-        box = boxes[f.variant]
-        if box is None:
-            continue
-        eye = np.asarray(f.camera.eye, np.float64)
-        far = np.maximum(abs(eye - box[0]), abs(eye - box[1]))  # the farthest corner
-        d = min(float(np.linalg.norm(far)), f.camera.far)
-        if d > deepest:
-            deepest, where = d, f.name
+    seen = [f for f in sweep.frames if boxes[f.variant] is not None]
+    if not seen:
+        return
+    eyes = np.array([f.camera.eye for f in seen], np.float64)
+    lo = np.array([boxes[f.variant][0] for f in seen])
+    hi = np.array([boxes[f.variant][1] for f in seen])
+    far = np.linalg.norm(np.maximum(abs(eyes - lo), abs(eyes - hi)), axis=1)  # the corner
+    depth = np.minimum(far, [f.camera.far for f in seen])
+    k = int(np.argmax(depth))
+    deepest, where = float(depth[k]), seen[k].name
     limit = PNG16_MAX * opts.depth_unit
     if deepest > limit:
         raise SceneError(
@@ -126,12 +138,11 @@ def check_depth_range(sweep: Any) -> None:
         )
 
 
-def ngp_box(scene: Any, opts: DatasetOptions) -> dict:
-    """instant-ngp's ``scale``, ``offset`` and ``aabb_scale``: the objects' box scaled to
-    0.8 of the unit cube and centred in it (so ``aabb_scale`` 1 holds them); 128, the
-    largest, when the environment is drawn behind them (a sky at infinity). Without
-    objects, instant-ngp's defaults."""
-    box = object_box(scene)
+def ngp_box(scene: Any, box: Box | None, opts: DatasetOptions) -> dict:
+    """instant-ngp's ``scale``, ``offset`` and ``aabb_scale`` for ``scene``, whose objects
+    fill ``box``: the box scaled to 0.8 of the unit cube and centred in it (so
+    ``aabb_scale`` 1 holds them); 128, the largest, when the environment is drawn behind
+    them (a sky at infinity). Without objects, instant-ngp's defaults."""
     aabb = opts.aabb_scale or (128 if scene.environment.background or box is None else 1)
     if box is None:
         return {"aabb_scale": aabb}

@@ -12,17 +12,19 @@ from typing import Any
 import numpy as np
 
 from ..errors import SceneError
-from .dataset import ngp_box
+from .dataset import Box, ngp_box, variant_boxes
 from .sweep import Sweep
 
 MANIFEST = "transforms.json"
 INDEX = "variants.json"
 
 
-def manifests(sweep: Sweep) -> dict[str, dict]:
-    """Every manifest of the dataset, by its path in the output folder."""
+def manifests(sweep: Sweep, boxes: list[Box | None] | None = None) -> dict[str, dict]:
+    """Every manifest of the dataset, by its path in the output folder (``boxes``: the
+    variants' `variant_boxes`, made here if not given)."""
+    boxes = variant_boxes(sweep) if boxes is None else boxes
     out = {
-        (f"{sub}/{MANIFEST}" if sub else MANIFEST): manifest(sweep, v)
+        (f"{sub}/{MANIFEST}" if sub else MANIFEST): manifest(sweep, v, boxes[v])
         for v, sub in enumerate(sweep.folders())
     }
     if len(sweep.scenes) > 1:
@@ -36,10 +38,13 @@ def manifests(sweep: Sweep) -> dict[str, dict]:
     return out
 
 
-def manifest(sweep: Sweep, variant: int = 0) -> dict:
+def manifest(sweep: Sweep, variant: int = 0, box: Box | None = None) -> dict:
     """The ``transforms.json`` of one variant's frames: the intrinsics (shared when every
     frame has the same field of view, else each frame's), the variant's environment,
-    material and shape, and each frame's files and camera-to-world matrix."""
+    material and shape, and each frame's files and camera-to-world matrix (``box``: its
+    objects' `variant_boxes` entry, made here if not given)."""
+    if box is None:
+        box = variant_boxes(sweep)[variant]
     from ..transforms import look_at
 
     scene = sweep.scenes[variant]
@@ -67,7 +72,7 @@ def manifest(sweep: Sweep, variant: int = 0) -> dict:
         frames.append(entry)
     out: dict[str, Any] = {"camera_model": "OPENCV", "k1": 0.0, "k2": 0.0, "p1": 0.0, "p2": 0.0}
     out.update(_intrinsics(w, h, mine[0].camera.fov_y) if shared else {"w": w, "h": h})
-    out.update(ngp_box(scene, opts))
+    out.update(ngp_box(scene, box, opts))
     if opts.depth:
         # stored value × this = scene units: instant-ngp's name, and nerfstudio's option
         # (its dataparser's --depth-unit-scale-factor, 0.001 by default)

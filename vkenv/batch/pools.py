@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import SceneError
-from .dataset import check_depth_range
+from .dataset import check_depth_range, variant_boxes
 from .manifest import _intrinsics_check, manifests
 from .state import chunks, claim, pending
 from .sweep import Frame, Sweep
@@ -46,7 +46,8 @@ def run(
     from ..images import OutputSet, atomic_write
 
     _intrinsics_check(sweep)
-    check_depth_range(sweep)
+    boxes = variant_boxes(sweep)
+    check_depth_range(sweep, boxes)
     if ray_address:
         from ..errors import require
 
@@ -73,7 +74,7 @@ def run(
     if pending(sweep, folder):
         raise SceneError(f"{folder}: frames are missing after the run")
     written = []
-    for name, content in manifests(sweep).items():
+    for name, content in manifests(sweep, boxes).items():
         text = json.dumps(content, indent=2) + "\n"
         written.append(atomic_write(folder / name, lambda p, t=text: p.write_text(t)))
     return {
