@@ -365,6 +365,9 @@ def test_a_batch_that_failed_before_any_frame_leaves_its_folder_free(tmp_path):
     corrected = load_sweep(sweep_file(tmp_path, SWEEP.replace("orbit = 3", "orbit = 4")))
     claim(corrected, out)  # not refused
     assert json.loads((out / STATE).read_text())["sweep"] == corrected.digest
+    one = load_sweep(sweep_file(tmp_path, SWEEP.replace('"sphere", "cube"', '"sphere"')))
+    claim(one, out)  # one variant: the two variants' empty folders go
+    assert sorted(p.name for p in out.iterdir()) == [STATE]
 
 
 def test_the_workers_of_a_killed_batch_stop(tmp_path):

@@ -59,7 +59,11 @@ def claim(sweep: Sweep, folder: Path) -> None:
         for n in os.listdir(d):
             if n.startswith(".frame_") and ".part" in n:
                 (d / n).unlink(missing_ok=True)
-    for sub in sweep.folders():
+    ours = set(sweep.folders())
+    for d in where[1:]:  # an earlier sweep's empty variant folders (it failed before a frame)
+        if d.name not in ours and not any(d.iterdir()):
+            d.rmdir()
+    for sub in ours:
         (folder / sub).mkdir(exist_ok=True)
     if not state.is_file():
         info = {"sweep": sweep.digest, "origin": sweep.origin, "frames": len(sweep.frames)}
