@@ -1,5 +1,6 @@
 """The wheel carries the SPIR-V and assets, and `import vkenv` needs no Vulkan."""
 
+import re
 import subprocess
 import sys
 import time
@@ -139,3 +140,22 @@ def test_the_install_script_refuses_an_unknown_option_at_once():
     )
     assert res.returncode == 1 and res.stdout == ""
     assert res.stderr.strip() == "vkenv install: unknown option --al; use none, --all or --test"
+
+
+def test_the_extras_table_names_what_pyproject_installs():
+    """`vkenv.errors.EXTRAS` (what a command checks before its work) and pyproject.toml's
+    extras are one list: each extra's modules are its distributions' import names."""
+    import tomllib
+
+    from vkenv.errors import EXTRAS
+
+    root = Path(__file__).resolve().parent.parent
+    extras = tomllib.loads((root / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"
+    ]
+    names = {
+        extra: tuple(re.split(r"[<>=!~ ]", r, maxsplit=1)[0].replace("-", "_") for r in reqs)
+        for extra, reqs in extras.items()
+        if extra != "test"
+    }
+    assert names == EXTRAS

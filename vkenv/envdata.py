@@ -217,5 +217,5 @@ def host_environment(
         equirect_format(hdr=data.hdr, lecture=lecture) if equirect else None,
         size if equirect else data.size,
         clean,
-        size_notes if equirect else (),
+        size_notes,
     )

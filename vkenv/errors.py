@@ -65,12 +65,23 @@ def optional(module: str, extra: str, what: str):
         raise _missing(module, extra, what) from exc
 
 
-def require(extra: str, what: str, *modules: str) -> None:
-    """Before any work: the `optional` error for the first of ``modules`` (the packages
-    of ``extra``) that is not installed; nothing is imported."""
+# pyproject.toml's extras, by the modules each installs (tests/test_packaging.py holds the
+# two together)
+EXTRAS = {
+    "report": ("matplotlib", "flip_evaluator"),
+    "gl": ("moderngl", "flip_evaluator"),
+    "video": ("imageio_ffmpeg",),
+    "truth": ("mitsuba",),
+    "cluster": ("ray",),
+}
+
+
+def require(extra: str, what: str) -> None:
+    """Before any work: the `optional` error for the first module of ``extra`` that is
+    not installed; nothing is imported."""
     import importlib.util
 
-    for module in modules:
+    for module in EXTRAS[extra]:
         if importlib.util.find_spec(module) is None:
             raise _missing(module, extra, what)
 

@@ -53,22 +53,23 @@ class DatasetOptions:
         """The AOVs these files are made of."""
         return (("depth",) if self.depth else ()) + (("alpha",) if self.mask else ())
 
-    def encode(self, name: str, aovs: dict[str, np.ndarray]) -> dict[str, bytes]:
-        """The depth and mask files of frame ``name`` from its AOVs."""
+    def encode(self, name: str, aovs: dict[str, np.ndarray], level: int) -> dict[str, bytes]:
+        """The depth and mask files of frame ``name`` from its AOVs (PNGs at zlib
+        ``level``, the frames' own)."""
         from ..images import encode_png
 
         out = {}
         if self.depth:
             stored = _stored_depth(aovs["depth"], self.depth_unit, self.depth, name)
             if self.depth == "png":
-                out[f"{name}.depth.png"] = encode_png(stored[..., None], 1)
+                out[f"{name}.depth.png"] = encode_png(stored[..., None], level)
             else:
                 buf = io.BytesIO()
                 np.save(buf, stored, allow_pickle=False)
                 out[f"{name}.depth.npy"] = buf.getvalue()
         if self.mask:
             alpha = np.clip(np.rint(aovs["alpha"] * 255), 0, 255).astype(np.uint8)
-            out[f"{name}.mask.png"] = encode_png(alpha[..., None], 1)
+            out[f"{name}.mask.png"] = encode_png(alpha[..., None], level)
         return out
 
 

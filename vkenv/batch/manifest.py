@@ -38,13 +38,11 @@ def manifests(sweep: Sweep, boxes: list[Box | None] | None = None) -> dict[str, 
     return out
 
 
-def manifest(sweep: Sweep, variant: int = 0, box: Box | None = None) -> dict:
+def manifest(sweep: Sweep, variant: int, box: Box | None) -> dict:
     """The ``transforms.json`` of one variant's frames: the intrinsics (shared when every
     frame has the same field of view, else each frame's), the variant's environment,
     material and shape, and each frame's files and camera-to-world matrix (``box``: its
-    objects' `variant_boxes` entry, made here if not given)."""
-    if box is None:
-        box = variant_boxes(sweep)[variant]
+    objects' `variant_boxes` entry)."""
     from ..transforms import look_at
 
     scene = sweep.scenes[variant]

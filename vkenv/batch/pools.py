@@ -51,7 +51,7 @@ def run(
     if ray_address:
         from ..errors import require
 
-        require("cluster", "vkenv batch --ray", "ray")  # before the folder is made
+        require("cluster", "vkenv batch --ray")  # before the folder is made
         _check_address(ray_address)
     claim(sweep, folder)
     todo = pending(sweep, folder)

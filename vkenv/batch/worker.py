@@ -69,7 +69,7 @@ class FrameRenderer:
         if aovs is not None:
             if self.sweep.aovs:
                 files[f"{f.name}.exr"] = aov_exr({n: aovs[n] for n in self.sweep.aovs})
-            files.update(self.sweep.dataset.encode(f.name, aovs))
+            files.update(self.sweep.dataset.encode(f.name, aovs, self.png_level))
         sub = self.sweep.folder(f.variant)
         return {f"{sub}/{n}" if sub else n: data for n, data in files.items()}
 

@@ -179,7 +179,7 @@ def cmd_compare_gl(args: argparse.Namespace) -> int:
     from ..errors import require
     from ..images import missing_folders_made
 
-    require("gl", "the OpenGL comparison", "moderngl", "flip_evaluator")
+    require("gl", "the OpenGL comparison")
     scene = apply_flags(args, base_scene(args))
     with missing_folders_made(f"{args.output}-vulkan.png"):  # removed again on a failure
         return _compare_gl(args, scene)
@@ -330,9 +330,9 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     from ..environment import assets_dir
     from ..errors import require
 
-    require("report", "vkenv accuracy", "matplotlib", "flip_evaluator")
+    require("report", "vkenv accuracy")
     if args.whole_scene or args.pbr:
-        require("truth", "the path-traced ground truth", "mitsuba")
+        require("truth", "the path-traced ground truth")
         from .truth_reports import cmd_pbr_accuracy, cmd_scene_accuracy
 
         return cmd_pbr_accuracy(args) if args.pbr else cmd_scene_accuracy(args)

@@ -47,7 +47,7 @@ def _check_output(path: Path, turntable: int | None) -> None:
     if suffix == ".mp4":
         from ..errors import require
 
-        require("video", "MP4 output", "imageio_ffmpeg")
+        require("video", "MP4 output")
 
 
 def _check_not_an_input(out: Path, scene: Any, args: argparse.Namespace) -> None:

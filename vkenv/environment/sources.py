@@ -172,9 +172,10 @@ SOURCES: tuple[EnvironmentSource, ...] = (
 def equirect_header(source: Any, base: Path | None = None) -> tuple[int, bool] | None:
     """(width, HDR) of ``source`` when it is one equirect image (2:1; a file's from its
     header, nothing decoded), else None."""
-    if isinstance(source, np.ndarray):
-        h, w = source.shape[:2] if source.ndim == 3 else (0, 1)
-        return (w, source.dtype != np.uint8) if w == 2 * h else None
+    if isinstance(source, np.ndarray):  # (H, W, C) is an image; other shapes are not
+        if source.ndim != 3 or source.shape[1] != 2 * source.shape[0]:
+            return None
+        return source.shape[1], source.dtype != np.uint8
     if not ImageFileSource().recognises(source):
         return None
     path = _resolve(source, base)
