@@ -249,7 +249,7 @@ def test_with_mesh_puts_a_file_where_the_scenes_objects_were(tmp_path):
 @pytest.mark.parametrize(
     ("mangle", "message"),
     [
-        (lambda b: b[: len(b) // 2], "cannot read glTF|reaches past its buffer"),
+        (lambda b: b[: len(b) // 2], "cannot read glTF|reaches past its buffer|header declares"),
         (lambda b: b"not a gltf", "cannot read glTF"),
     ],
     ids=["truncated", "garbage"],

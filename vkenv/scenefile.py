@@ -95,7 +95,9 @@ def input_files(scene: Scene) -> list[Path]:
             paths.update(q for q in p.iterdir() if q.is_file())
         elif p.is_file():
             paths.add(p)
-    meshes = {Path(o.mesh) for o in scene.objects if o.mesh and Path(o.mesh).is_file()}
+    base = scene.base_dir
+    named = (Path(o.mesh) if base is None else base / o.mesh for o in scene.objects if o.mesh)
+    meshes = {m for m in named if m.is_file()}
     paths.update(meshes)
     from .gltf import is_gltf
     from .gltf.reader import external_uris

@@ -52,6 +52,12 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
             help="host memory the inputs may take: bytes, 512M, 8G, or a share of the "
             "available memory such as 25%% (default 50%%; also VKENV_MEMORY_BUDGET)",
         )
+        p.add_argument(
+            "--allow-outside-files",
+            action="store_true",
+            help="let a glTF file read buffers and images outside its own folder (refused "
+            "by default: a model is its folder's files; also VKENV_GLTF_OUTSIDE=1)",
+        )
     comp = sub.add_parser(
         "completion",
         help="print a shell completion script",
@@ -145,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
         progress.QUIET = True
     if getattr(args, "validation", False):
         os.environ["VKENV_VALIDATION"] = "1"  # every Context the command makes
+    if getattr(args, "allow_outside_files", False):
+        os.environ["VKENV_GLTF_OUTSIDE"] = "1"  # vkenv.gltf.document.OUTSIDE_ENV
     if getattr(args, "memory_budget", None):
         from ..budget import HOST_ENV, available_bytes, parse_size
 

@@ -18,13 +18,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import not_a_file
-from .reader import Reader, fail, open_document
+from .primitives import Part, merged, part_of
+from .reader import Reader, checked_document, fail
 
 if TYPE_CHECKING:
     from ..materials import Material
 
 GLTF_SUFFIXES = (".gltf", ".glb")
-TRIANGLES, STRIP, FAN = 4, 5, 6
+MERGE_OVER = 256  # a file of more primitives has those of one material merged
+MAX_PARTS = 1024  # parts drawn as objects, at most (each holds its own buffers)
 
 
 def is_gltf(path: str | Path) -> bool:
@@ -69,22 +71,6 @@ class GltfMaterial:
 
 
 DEFAULT_MATERIAL = GltfMaterial("default")  # glTF's material of a primitive without one
-
-
-@dataclass(frozen=True, eq=False)
-class Part:
-    """One triangle primitive in world space (its nodes' transforms applied): positions
-    (V, 3), normals (V, 3) unit or None where the file has none, uv (V, 2) or None,
-    tangents (V, 4) (xyz unit, w the bitangent's sign) or None, indices (T, 3)
-    counter-clockwise seen from the front."""
-
-    name: str
-    positions: np.ndarray
-    normals: np.ndarray | None
-    uv: np.ndarray | None
-    tangents: np.ndarray | None
-    indices: np.ndarray
-    material: int | None
 
 
 @dataclass(frozen=True)
@@ -133,71 +119,28 @@ def _node_matrix(node) -> np.ndarray:
 
 def _walk(doc) -> list[tuple[int, np.ndarray]]:
     """(node, world matrix) of every node of the default scene (or the first)."""
-    roots = (doc.scenes[doc.scene or 0].nodes or []) if doc.scenes else range(len(doc.nodes))
-    out, stack, seen = [], [(int(n), np.eye(4)) for n in reversed(roots)], set()
+    if doc.scenes:
+        scene = doc.ref("scenes", 0 if doc.scene is None else doc.scene, "scene")
+        roots = list(scene.nodes or [])
+    else:
+        roots = list(range(len(doc.nodes or [])))
+    out, stack, seen = [], [(n, np.eye(4)) for n in reversed(roots)], set()
     while stack:
         n, parent = stack.pop()
+        node = doc.ref("nodes", n, "a scene's node")
         if n in seen:
             continue  # a cycle: the file is invalid; each node is placed once
         seen.add(n)
-        world = parent @ _node_matrix(doc.nodes[n])
+        world = parent @ _node_matrix(node)
         out.append((n, world))
-        stack.extend((int(c), world) for c in reversed(doc.nodes[n].children or []))
+        stack.extend((c, world) for c in reversed(node.children or []))
     return out
-
-
-def _triangles(mode: int, idx: np.ndarray) -> np.ndarray:
-    if mode == STRIP:
-        k = np.arange(len(idx) - 2)
-        tri = np.stack([idx[k], idx[k + 1 + k % 2], idx[k + 2 - k % 2]], 1)
-    elif mode == FAN:
-        k = np.arange(1, len(idx) - 1)
-        tri = np.stack([np.full(len(k), idx[0]), idx[k], idx[k + 1]], 1)
-    else:
-        tri = idx[: len(idx) // 3 * 3].reshape(-1, 3)
-    return tri
-
-
-def _part(r: Reader, prim, world: np.ndarray, name: str, notes: list[str]) -> Part | None:
-    attrs = prim.attributes
-    mode = TRIANGLES if prim.mode is None else prim.mode
-    if mode not in (TRIANGLES, STRIP, FAN):
-        notes.append(f"{name}: points or lines (mode {mode}) skipped")
-        return None
-    if attrs.POSITION is None:
-        return None
-    p = r.accessor(attrs.POSITION)[:, :3]
-    idx = np.arange(len(p)) if prim.indices is None else r.accessor(prim.indices).reshape(-1)
-    if idx.size and (idx.min() < 0 or idx.max() >= len(p)):
-        raise fail(r.path, f"{name}: an index past its {len(p)} vertices")
-    tri = _triangles(mode, idx)
-    m3 = world[:3, :3]
-    if not abs(np.linalg.det(m3)) > 1e-30:
-        notes.append(f"{name}: its node's transform collapses it (scale 0): skipped")
-        return None
-    positions = p @ m3.T + world[:3, 3]
-    normals = tangents = uv = None
-    if attrs.NORMAL is not None:
-        n = r.accessor(attrs.NORMAL)[:, :3] @ np.linalg.inv(m3)  # the inverse transpose
-        normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    if attrs.TEXCOORD_0 is not None:
-        uv = r.accessor(attrs.TEXCOORD_0)[:, :2]
-    flip = np.linalg.det(m3) < 0  # a mirroring transform turns the front face (§3.7.4)
-    if attrs.TANGENT is not None:
-        t = r.accessor(attrs.TANGENT)
-        xyz = t[:, :3] @ m3.T
-        xyz /= np.maximum(np.linalg.norm(xyz, axis=1, keepdims=True), 1e-300)
-        sign = np.where(t[:, 3] < 0, -1.0, 1.0) * (-1.0 if flip else 1.0)
-        tangents = np.concatenate([xyz, sign[:, None]], 1)
-    if flip:
-        tri = tri[:, ::-1]
-    return Part(name, positions, normals, uv, tangents, np.ascontiguousarray(tri), prim.material)
 
 
 def _texture(r: Reader, info, slot: str, notes: list[str], cache: dict) -> Texture | None:
     if info is None:
         return None
-    tex = r.doc.textures[info.index]
+    tex = r.doc.ref("textures", info.index, f"{slot} texture")
     if tex.source is None:
         notes.append(f"textures[{info.index}] ({slot}) has no image: ignored")
         return None
@@ -212,7 +155,7 @@ def _texture(r: Reader, info, slot: str, notes: list[str], cache: dict) -> Textu
 
 
 def _material(r: Reader, i: int, cache: dict) -> GltfMaterial:
-    m = r.doc.materials[i]
+    m = r.doc.ref("materials", i, f"materials[{i}]")
     name = m.name or f"materials[{i}]"
     notes: list[str] = []
     pbr = m.pbrMetallicRoughness
@@ -244,7 +187,7 @@ def _material(r: Reader, i: int, cache: dict) -> GltfMaterial:
 
 
 def _camera(doc, c: int, world: np.ndarray, name: str) -> GltfCamera | None:
-    cam = doc.cameras[c]
+    cam = doc.ref("cameras", c, f"{name}.camera")
     if cam.type != "perspective" or cam.perspective is None:
         return None
     m3 = world[:3, :3]
@@ -266,9 +209,13 @@ def _camera(doc, c: int, world: np.ndarray, name: str) -> GltfCamera | None:
 
 
 @lru_cache(maxsize=8)
-def _read_cached(path: str, stamp: tuple) -> Asset:
+def _read_cached(path: str, stamp: tuple, outside: bool) -> Asset:
     p = Path(path)
-    doc = open_document(p)
+    doc = checked_document(p)
+    from .. import budget
+
+    need, words = doc.declared_bytes()
+    budget.check(str(p), need, f"what the glTF file declares ({words})")
     r = Reader(doc, p)
     notes: list[str] = []
     parts, cameras = [], []
@@ -279,13 +226,22 @@ def _read_cached(path: str, stamp: tuple) -> Asset:
             cameras.append(c)
         if node.mesh is None:
             continue
-        mesh = doc.meshes[node.mesh]
+        mesh = doc.ref("meshes", node.mesh, f"{label}.mesh")
         for k, prim in enumerate(mesh.primitives):
             name = f"{label}/{mesh.name or f'meshes[{node.mesh}]'}" + (f"#{k}" if k else "")
-            if (part := _part(r, prim, world, name, notes)) is not None:
+            if (part := part_of(r, prim, world, name, notes)) is not None:
                 parts.append(part)
     if not parts:
         raise fail(p, "the file's scene holds no triangles")
+    if len(parts) > MERGE_OVER:
+        joined = merged(parts)
+        notes.append(
+            f"{p.name}: {len(parts)} primitives, merged by material into {len(joined)} "
+            f"parts (a file of more than {MERGE_OVER} primitives)"
+        )
+        parts = joined
+    if len(parts) > MAX_PARTS:
+        raise fail(p, f"{len(parts)} parts of distinct materials; vkenv draws at most {MAX_PARTS}")
     if doc.animations or doc.skins:
         notes.append(f"{p.name}: animations and skins ignored (the rest pose is drawn)")
     cache: dict = {}
@@ -303,13 +259,15 @@ def read_gltf(path: str | Path) -> Asset:
     p = Path(path)
     if kind := not_a_file(p, "glTF file"):
         raise fail(p, kind)
-    from .. import budget
+    from .document import outside_allowed
 
-    size = p.stat().st_size
-    budget.check(str(p), budget.mesh_file_bytes(p), f"a {size / 2**20:.1f} MiB glTF file")
     try:
-        return _read_cached(str(p.resolve()), file_stamp(p))
-    except (IndexError, KeyError, TypeError, AttributeError, ValueError) as exc:
+        with np.errstate(all="ignore"):  # what overflows is refused as not finite
+            where = p.resolve()  # one key for every spelling of the file's name
+            return _read_cached(str(where), file_stamp(where), outside_allowed())
+    except RecursionError:
+        raise fail(p, "its structure is nested too deeply to be glTF") from None
+    except (IndexError, KeyError, TypeError, AttributeError, ValueError, OverflowError) as exc:
         # a reference past its list, a field of the wrong type: the file breaks the schema
         raise fail(p, f"not a valid glTF file ({type(exc).__name__}: {exc})") from None
 
