@@ -158,15 +158,16 @@ def test_the_eye_near_inside_the_hull_and_inside_the_sphere(ctx, eye, near, fov)
     at 1.03 below one): the hull's far side still carries the sphere, which fills the
     picture; with the surface (0.1 away) nearer than the near plane (0.104) out to 41
     degrees off the axis, the same hole is cut as in the mesh; close by, the sphere fills
-    much of the picture; inside the sphere nothing is drawn (the mesh's faces are culled
-    from inside, the ray's hit lies behind). Coverage agrees with the fine mesh's to 0.2%
+    much of the picture; inside the sphere its inside fills every pixel (the mesh's back
+    faces, the ray's farther hit: both were left out once, the faces culled and the hit
+    behind the eye, and nothing was drawn). Coverage agrees with the fine mesh's to 0.2%
     of the pixels."""
     cam = {"eye": eye, "target": [0.0, 0.0, 0.0], "fov_y": fov, "near": near}
     a = _aovs(ctx, _scene("mesh", camera=cam))
     b = _aovs(ctx, _scene("analytic", camera=cam))
     covered = a["alpha"].mean()
     if np.linalg.norm(eye) < 1:
-        assert covered == 0 and b["alpha"].max() == 0
+        assert covered == 1 and b["alpha"].min() == 1
         return
     assert covered > 0.3
     if fov == 120:  # the hole in the middle, and the sphere around it

@@ -371,17 +371,22 @@ def test_a_batch_that_failed_before_any_frame_leaves_its_folder_free(tmp_path):
 
 
 def test_the_workers_of_a_killed_batch_stop(tmp_path):
-    """The batch itself killed (SIGKILL: no cleanup of its own): its pool's workers, which
-    would wait on the task queue for ever holding their devices, see their parent gone
-    and stop within seconds."""
+    """The batch itself killed (SIGKILL: no cleanup of its own): its pool's workers stop
+    within a second, mid-frame too, and let go of its pipes (a `vkenv batch | tail`
+    waited for them). They looked for their parent only while the task queue was empty,
+    so a worker holding chunks rendered on for 13 s to 11 minutes."""
+    import threading
+
+    # frames large enough that each worker is inside a render when the batch dies
     sweep_path = sweep_file(tmp_path, SWEEP.replace("orbit = 3", "orbit = 40"))
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "vkenv.cli", "batch", str(sweep_path), "-o", str(out),
-           "--workers", "2", "--chunk", "1"]  # fmt: skip
+           "--workers", "2", "--chunk", "8", "--size", "640x480"]  # fmt: skip
     env = {**os.environ, "VKENV_VALIDATION": "0"}
-    # no pipes: workers that outlived the batch would hold them open
-    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-    p = subprocess.Popen(cmd, env=env, cwd=ROOT, **quiet)
+    p = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    closed = threading.Event()
+    reader = threading.Thread(target=lambda: (p.stderr.read(), closed.set()), daemon=True)
+    reader.start()
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(frame_pictures(out)) < 2:
         time.sleep(0.05)
@@ -389,6 +394,7 @@ def test_the_workers_of_a_killed_batch_stop(tmp_path):
     assert len(workers) == 2, workers
     p.kill()
     p.wait()
+    killed = time.monotonic()
 
     def running(pid: int) -> bool:  # a zombie waiting to be reaped has stopped
         try:
@@ -396,13 +402,17 @@ def test_the_workers_of_a_killed_batch_stop(tmp_path):
         except (OSError, IndexError):
             return False
 
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and any(running(w) for w in workers):
-        time.sleep(0.1)
+    while time.monotonic() < killed + 30 and any(running(w) for w in workers):
+        time.sleep(0.02)
+    stopped = time.monotonic() - killed
     alive = [w for w in workers if running(w)]
     for w in alive:
         os.kill(w, signal.SIGKILL)
     assert not alive, "workers outlived their batch"
+    # 0.2 s polls, the exit itself; the bound leaves room for a loaded machine
+    assert stopped < 2.0, f"the workers took {stopped:.2f} s to stop"
+    assert closed.wait(5), "the batch's stderr stayed open"
+    p.stdout.close()
 
 
 def test_batch_size_sets_every_frame_and_a_folder_of_another_size_is_refused(tmp_path):

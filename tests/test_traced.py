@@ -366,6 +366,43 @@ def test_inside_a_closed_mirror_and_at_grazing_angles_every_pixel_is_finite(ctx)
     assert np.isfinite(img).all() and img.min() >= 0
 
 
+@pytest.mark.parametrize("spheres", ["mesh", "analytic"])
+@pytest.mark.parametrize("bounces", [1, 3])
+def test_inside_a_gold_mirror_in_a_white_sky_every_pixel_is_gold_to_the_bounces(
+    ctx, tmp_path, spheres, bounces
+):
+    """The eye inside a closed gold mirror sphere: it was not drawn at all (its faces
+    culled from inside, the analytic ray's hit behind the eye), so the picture was the
+    bare sky, which `0 < mean < 1` let through. In a uniform white sky every pixel's path
+    meets the inside bounces + 1 times and leaves with Kr^(bounces + 1); with maps, one
+    reflection: Kr. The bare sky would be 1."""
+    from vkenv.images import write_float
+    from vkenv.materials import KR_PRESETS
+
+    for name in ("px", "nx", "py", "ny", "pz", "nz"):
+        write_float(tmp_path / f"{name}.exr", np.full((8, 8, 3), 1.0, np.float32))
+    gold = np.array(KR_PRESETS["gold"])
+    scene = Scene(
+        camera=Camera(eye=(0.1, -0.05, 0.3), target=(0.4, 0.2, -1.0), fov_y=80.0),
+        environment=Environment(source=str(tmp_path / "{face}.exr")),
+        objects=(SceneObject(shape="sphere", material=Material(model="mirror", kr="gold")),),
+        render=RenderSettings(
+            width=40, height=30, samples=1, spheres=spheres, reflections="traced", bounces=bounces
+        ),
+    )
+    for how, want in (("traced", gold ** (bounces + 1)), ("maps", gold)):
+        sc = replace(
+            scene,
+            render=replace(
+                scene.render, reflections=how, bounces=bounces if how == "traced" else 0
+            ),
+        )
+        with Renderer(sc, context=ctx, float_output=True) as r:
+            img = r.render()[..., :3]
+        # half-float cube texels: 1e-3
+        assert np.abs(img - want).max() < 2e-3, (how, spheres, img.reshape(-1, 3).min(0), want)
+
+
 def test_accumulated_noise_falls_as_one_over_the_root_of_the_samples(ctx):
     sc = traced(small_default(64, 48), bounces=1, trace_samples=1)
     with Renderer(replace(sc, render=replace(sc.render, trace_samples=64, accumulate=16)),

@@ -377,8 +377,8 @@ MUTANTS = (
     Mutant(
         "lights not counted as work",
         "vkenv/passes/scene.py",
-        "+ (lights if o.material.spec.prefiltered else 0)",
-        "+ 0",
+        "shading = m.spec.work(m) + (lights if m.spec.prefiltered else 0)",
+        "shading = m.spec.work(m)",
     ),
     Mutant(
         "a swallowed signal stays lost",
@@ -537,6 +537,43 @@ MUTANTS = (
         "vkenv/passes/probe_build.py",
         "            draws.append(FullScreenDraw(sky))",
         "            draws += [FullScreenDraw(sky)] if prepared.plan.skybox else []",
+    ),
+    # -- hostile files and long work (issue 32) -----------------------------------------
+    Mutant(
+        "a glTF URI may leave the model's folder",
+        "vkenv/gltf/document.py",
+        "if not outside_allowed() and not file.is_relative_to(self.folder):",
+        "if False:",
+    ),
+    Mutant(
+        "a glTF accessor's declared count not counted against the budget",
+        "vkenv/gltf/document.py",
+        "components += count * WIDTH[a.type]",
+        "components += 0",
+    ),
+    Mutant(
+        "a batch worker does not watch its parent",
+        "vkenv/batch/worker.py",
+        "    _watch_parent(parent)\n",
+        "",
+    ),
+    Mutant(
+        "a closed object culled with the eye inside it",
+        "vkenv/framegraph.py",
+        "return self.prepared.objects[index].closed and index not in self.uncull",
+        "return self.prepared.objects[index].closed",
+    ),
+    Mutant(
+        "an analytic sphere seen from inside keeps its nearer hit",
+        "shaders/glsl/analytic.glsl",
+        "    if (!front) {\n        s = sc + sqrt",
+        "    if (false) {\n        s = sc + sqrt",
+    ),
+    Mutant(
+        "traced paths drawn in one chunk however many",
+        "vkenv/trace.py",
+        "            if pixels * RAY_WORK * rays <= SUBMIT_WORK:",
+        "            if True:",
     ),
     # -- glTF files and the pbr model ------------------------------------------------------
     Mutant(

@@ -116,6 +116,10 @@ def fits(need: int) -> bool:
 # pieces of this size (`vkenv.gpu.compute.dispatch_chunks`), frames into bands of rows
 # (`frame_bands`).
 SUBMIT_WORK = 2**23
+# One traced ray, in environment samples: lavapipe casts 0.35-0.45 M reflection rays a
+# second from the fragment stage on two cores (a scene of 16k-100k triangles), some 25 to
+# 250 times slower than a sample (docs/traced.md).
+RAY_WORK = 32
 
 
 def frame_bands(rows: int, work_per_row: int) -> list[tuple[int, int]]:
@@ -123,6 +127,20 @@ def frame_bands(rows: int, work_per_row: int) -> list[tuple[int, int]]:
     at least); one band for any frame of the cheap models."""
     per = max(1, SUBMIT_WORK // max(1, work_per_row))
     return [(y, min(rows, y + per)) for y in range(0, rows, per)]
+
+
+def frame_tiles(width: int, height: int, work_per_pixel: int) -> list[tuple[int, int, int, int]]:
+    """(x0, y0, x1, y1) pieces of a ``width`` x ``height`` frame, each at most
+    `SUBMIT_WORK` of work: bands of whole rows (`frame_bands`), and where one row is
+    more than that (a traced pixel of many bounces in a wide frame), pieces of a row;
+    one piece for any frame of the cheap models."""
+    per_row = width * max(1, work_per_pixel)
+    if per_row <= SUBMIT_WORK:
+        return [(0, y0, width, y1) for y0, y1 in frame_bands(height, per_row)]
+    cols = max(1, SUBMIT_WORK // max(1, work_per_pixel))
+    return [
+        (x, y, min(width, x + cols), y + 1) for y in range(height) for x in range(0, width, cols)
+    ]
 
 
 # -- the estimates ------------------------------------------------------------------------

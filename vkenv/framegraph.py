@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .budget import frame_bands
+from .budget import frame_tiles
 from .gpu.commands import RecordedCommands, upload_buffer
 from .gpu.frame import RenderPassRecord, describe, record_passes
 from .gpu.pipelines import (
@@ -59,8 +59,13 @@ class Frame:
         self._sets: dict[tuple, Any] = {}
         self._frames: dict[str | None, list[Any]] = {}  # recorded: picture (None), AOVs
         self._layout: Any = None
+        self.uncull: frozenset[int] = frozenset()  # closed objects the eye may be inside
+        self._bounds: list[tuple[np.ndarray, float]] | None = None
         # which of render.accumulate passes is drawn (None: a picture not accumulated)
         self.sample_pass: int | None = None
+        # which of render.accumulate passes it is, for the pixel's jitter (chunks of one
+        # pass's paths share it)
+        self.jitter_pass: int | None = None
         by_name = {p.name: p for p in prepared.passes}
         self.passes: list[Pass] = [by_name[p.name] for p in prepared.plan.passes]
         try:
@@ -100,6 +105,36 @@ class Frame:
         return self._layout
 
     # -- ownership ----------------------------------------------------------------------
+    def see_from(self, camera: Any) -> None:
+        """Draw whole (no back face culled) every closed object the eye of ``camera`` may
+        be inside (within its bounding sphere and twice the near plane): seen from inside,
+        a closed surface shows only back faces. The recorded frames are made again when
+        this changes which objects are culled."""
+        eye = np.asarray(camera.eye, np.float64)
+        if self._bounds is None:
+            self._bounds = []
+            for p in self.prepared.objects:
+                pos = np.asarray(self.prepared.meshes[p.mesh_key].positions, np.float64)
+                world = pos @ p.model[:3, :3].T + p.model[:3, 3]
+                lo, hi = world.min(0), world.max(0)
+                centre = (lo + hi) / 2
+                self._bounds.append((centre, float(np.linalg.norm(world - centre, axis=1).max())))
+        inside = {
+            i
+            for i, (c, r) in enumerate(self._bounds)
+            if self.prepared.objects[i].closed and np.linalg.norm(eye - c) < r
+        }
+        if inside - self.uncull:
+            self.uncull = frozenset(self.uncull | inside)
+            for frames in self._frames.values():
+                for f in frames:
+                    self.drop(f)
+            self._frames.clear()
+
+    def culls(self, index: int) -> bool:
+        """Whether object ``index``'s back faces are culled (`see_from`)."""
+        return self.prepared.objects[index].closed and index not in self.uncull
+
     def own(self, obj: Any) -> Any:
         self.parts.append(obj)
         return obj
@@ -272,7 +307,7 @@ class Frame:
         work = max(p.work(self) for p in drawing)
         # a frame of heavy shading (mc with many samples, many bright sources) is drawn in
         # bands of rows, one submission each, so that no submission outlasts SUBMIT_WORK
-        bands = frame_bands(self.target.height, self.target.width * work)
+        bands = frame_tiles(self.target.width, self.target.height, work)
         rows = [None] if len(bands) == 1 else bands
         clear = drawing[0].clear(self.prepared)
         base = self.environment_set(self.res["frame-uniforms"])

@@ -217,10 +217,13 @@ def make_plan(
     *,
     float_output: bool,
     everything: bool = False,
+    averaged: int = 1,
 ) -> Plan:
     """The plan's decisions for ``scene`` with its prepared environment, objects
     (`vkenv.prepare.PreparedObject`), meshes and the objects that get dynamic maps
-    (`vkenv.passes.probes.probed_objects`); `plan_passes` adds the items and passes."""
+    (`vkenv.passes.probes.probed_objects`); `plan_passes` adds the items and passes.
+    ``averaged``: the passes a picture is averaged over (render.accumulate times the
+    traced paths' chunks: `vkenv.trace.trace_chunks`), which make its target float."""
     size, size_items = _cube_size(scene, env, everything)
     levels, why_levels = mip_levels(size), "everything on: the full chain"
     if not everything:
@@ -231,7 +234,7 @@ def make_plan(
         float_output=float_output,
         lecture=scene.render.color == "lecture",
         supersample=scene.render.supersample,
-        accumulate=scene.render.accumulate,
+        accumulate=averaged,
     )
     picked, why_probes = probes
     return Plan(

@@ -27,7 +27,7 @@ from .passes.probes import probed_objects
 from .plan import Plan, make_plan, plan_passes
 from .scene import Scene, SceneObject
 from .techniques import box_projected, technique_of
-from .trace import TracedObjects, TraceScene, trace_scene, traced_objects
+from .trace import TracedObjects, TraceScene, trace_chunks, trace_scene, traced_objects
 from .transforms import model_matrix
 from .uniforms import TONEMAP_CODES, ShaderConstants, object_push
 
@@ -105,6 +105,7 @@ class Prepared:
     traced: TracedObjects
     trace: TraceScene | None
     passes: tuple[Pass, ...] = PASSES
+    trace_chunks: int = 1  # passes a traced picture's paths are drawn in (`trace_chunks`)
 
     @property
     def lecture(self) -> bool:
@@ -214,6 +215,8 @@ def prepare_objects(
         if index in traced.traced:
             fragment = f"{program}.traced"
             samples = trace_samples(scene, traced, index)
+            if samples > 1:
+                samples //= trace_chunks(scene, traced, trace_samples)
             constants = constants._replace(bounces=scene.render.bounces, trace_samples=samples)
         out.append(
             PreparedObject(
@@ -295,6 +298,13 @@ def prepare_environment(scene: Scene, source: Any = None) -> HostEnvironment:
     return host_environment(data, size=size, lecture=lecture, size_notes=notes)
 
 
+def _notes(scene: Scene, env: HostEnvironment, meshes: Mapping, plan: Any) -> dict:
+    """What the environment, the meshes and the levels read say, each once, in order."""
+    mesh_notes = (n for m in meshes.values() for n in m.notes)
+    levels = lod_notes(scene, mip_levels(plan.cube_size))
+    return dict.fromkeys([*env.notes(), *mesh_notes, *levels])
+
+
 def prepare(
     scene: Scene,
     *,
@@ -324,16 +334,11 @@ def prepare(
     check_principled(scene)
     objects = prepare_objects(scene, tonemap, techniques, boxed, traced, models, casts, shapes)
     trace = trace_scene(scene, models, shapes, casts, traced) if traced.traced else None
-    plan = make_plan(
-        scene, env, objects, meshes, probes, float_output=float_output, everything=everything
-    )
-    notes = dict.fromkeys(
-        [
-            *env.notes(),
-            *(n for m in meshes.values() for n in m.notes),
-            *lod_notes(scene, mip_levels(plan.cube_size)),
-        ]
-    )
+    chunks = trace_chunks(scene, traced, trace_samples)
+    averaged = scene.render.accumulate * chunks
+    plan = make_plan(scene, env, objects, meshes, probes, float_output=float_output,
+                     everything=everything, averaged=averaged)  # fmt: skip
+    notes = _notes(scene, env, meshes, plan)
     aov = {
         name: shader_constants(scene, Material(model=name), tonemap, boxed) for name in AOV_MODELS
     }
@@ -352,6 +357,7 @@ def prepare(
         aov_constants=MappingProxyType(aov),
         traced=traced,
         trace=trace,
+        trace_chunks=chunks,
         passes=tuple(passes),
     )
     return replace(prepared, plan=plan_passes(prepared))

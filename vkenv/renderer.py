@@ -302,14 +302,20 @@ class Renderer:
 
     def _render(self, camera: Camera | None, turn: np.ndarray | None, aov: str | None) -> Any:
         # traced reflections: render.accumulate passes, each with new samples, averaged
-        passes = self.scene.render.accumulate if aov is None else 1
+        # and each pass's paths drawn in chunks (vkenv.trace.trace_chunks) that number
+        # their samples on from the one before: pass q is chunk q % chunks of pass q // chunks
+        chunks = self.prepared.trace_chunks if aov is None else 1
+        accumulate = self.scene.render.accumulate if aov is None else 1
+        passes = accumulate * chunks
         spent = [0.0, 0.0, 0.0]  # writing the blocks, the GPU, reading back
         total = None
         with self._lock:
             frame = self._frame
+            frame.see_from(camera or self.scene.camera)
             for k in range(passes):
                 t0 = time.perf_counter()
                 frame.sample_pass = k if passes > 1 else None
+                frame.jitter_pass = k // chunks if accumulate > 1 else None
                 frame.per_frame(camera or self.scene.camera, turn, aov)
                 t1 = time.perf_counter()
                 for commands in frame.commands(aov):
@@ -341,7 +347,7 @@ class Renderer:
         accumulated one (a float target, `vkenv.formats.target_format`) encoded too."""
         r = self.scene.render
         k = r.supersample
-        if k == 1 and (r.accumulate == 1 or pixels.dtype == np.uint8):
+        if k == 1 and pixels.dtype == np.uint8:
             return pixels
         h, w = r.height, r.width
         mean = pixels.reshape(h, k, w, k, 4).mean(axis=(1, 3), dtype=np.float64)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -269,6 +270,32 @@ def trace_scene(
         total += len(idx)
     triangles = np.concatenate(tris) if tris else np.zeros((0, TRIANGLE_VEC4, 4), np.float32)
     return TraceScene(triangles, records, tuple(spheres), tuple(first), tuple(count))
+
+
+def trace_chunks(scene: Scene, traced: TracedObjects, paths: Any) -> int:
+    """In how many passes a traced picture's paths are drawn: the fewest (a divisor of
+    render.trace_samples) whose whole frame is one submission's work at most
+    (`vkenv.budget.SUBMIT_WORK`, every path taking every bounce), so that Ctrl-C is
+    answered between submissions without cutting the frame into bands of rows, which
+    lavapipe draws slowly under heavy shading (its 64-pixel bins half filled and every
+    triangle set up again a band: bands of 12 rows took 1.4x the time of one frame, of
+    one row 2.5x). The passes draw the same samples as one would (the shader numbers
+    them from its pass) and are averaged as render.accumulate's are; what one path
+    still cannot fit is drawn in bands. ``paths(scene, traced, i)``: object i's paths a
+    pixel."""
+    from .budget import RAY_WORK, SUBMIT_WORK
+
+    r = scene.render
+    if not any(paths(scene, traced, i) > 1 for i in traced.traced):
+        return 1  # mirrors alone: one path a pixel
+    coverage = 2 if r.samples > 1 else 1
+    pixels = r.width * r.height * r.supersample**2
+    for k in range(1, r.trace_samples + 1):
+        if r.trace_samples % k == 0:
+            rays = coverage * (r.trace_samples // k) * max(1, r.bounces)
+            if pixels * RAY_WORK * rays <= SUBMIT_WORK:
+                return k
+    return r.trace_samples
 
 
 def trace_bytes(trace: TraceScene, hittable: Sequence[int], traversal: str) -> int:

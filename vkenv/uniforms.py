@@ -139,6 +139,7 @@ def frame_uniforms(
     world_maps: bool = False,
     face: bool = False,
     sample_pass: int | None = None,
+    jitter_pass: int | None = None,
 ) -> bytes:
     """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure
     (times the environment's intensity), the environment's lookup matrix (``turn``: a
@@ -151,8 +152,10 @@ def frame_uniforms(
     face, which holds linear light as the environment's data does (exposure 1, no
     intensity: the picture that reads the map applies them once). ``sample_pass``: which
     of render.accumulate passes this is (traced rays draw new samples in each, and the
-    pixels are sampled at `pass_jitter`), None for a picture not accumulated."""
-    jitter = pass_jitter(sample_pass) if sample_pass is not None else (0.0, 0.0)
+    pixels are sampled at `pass_jitter`), None for a picture not accumulated;
+    ``jitter_pass``: the accumulated pass whose jitter it takes (the chunks of one pass's
+    traced paths share it: `vkenv.trace.trace_chunks`), None for none."""
+    jitter = pass_jitter(jitter_pass) if jitter_pass is not None else (0.0, 0.0)
     m = frame_matrices(scene, camera, jitter)
     # every colour a shader writes is environment light: the intensity rides on the exposure
     gain = 1.0 if face else scene.render.exposure * scene.environment.intensity

@@ -40,7 +40,8 @@ float meets(vec3 p, vec3 d, out float sc) {
     return 1.0 - dot(q, q);
 }
 
-// The nearer hit of the ray with the unit sphere: returns false where the pixel keeps
+// The nearer hit of the ray with the unit sphere (the farther, with ``front`` false, where
+// the eye is inside it): returns false where the pixel keeps
 // nothing (no sample's ray meets it, or the hit is behind the eye), else its parameter t
 // from the eye (the hull's point at t = 1) and its point in the object's frame (the
 // sphere's normal there). Everything is measured from the hull's point, not the eye:
@@ -49,7 +50,8 @@ float meets(vec3 p, vec3 d, out float sc) {
 // centre misses but some sample meets the sphere is shaded at the ray's closest approach
 // (a grazing view), as a rasterised edge shades its covered samples with the values at
 // the pixel's centre. eye_z is the hull point's eye-space depth (negative).
-bool sphere_hit(vec3 obj_eye, vec3 obj_point, float eye_z, out float t, out vec3 hit) {
+bool sphere_hit(vec3 obj_eye, vec3 obj_point, float eye_z, out float t, out vec3 hit,
+                out bool front) {
     vec3 d = obj_point - obj_eye;
     float sc;
     float h2 = meets(obj_point, d, sc);
@@ -74,6 +76,11 @@ bool sphere_hit(vec3 obj_eye, vec3 obj_point, float eye_z, out float t, out vec3
         gl_SampleMask[0] = keep ? 1 : 0;  // written on every path, as the mask must be
     }
     float s = sc - sqrt(max(h2, 0.0) / dot(d, d));  // the nearer hit, from the hull's point
+    // an eye inside the sphere sees its inside: the farther hit, a back face
+    front = 1.0 + s > 0.0;
+    if (!front) {
+        s = sc + sqrt(max(h2, 0.0) / dot(d, d));
+    }
     hit = obj_point + s * d;
     t = 1.0 + s;
     return keep && t > 0.0;

@@ -103,7 +103,8 @@ void main() {
 #ifdef ANALYTIC
     float t;
     vec3 hit;
-    bool keep = sphere_hit(obj_eye, obj_point, eye_position.z, t, hit);
+    bool front;
+    bool keep = sphere_hit(obj_eye, obj_point, eye_position.z, t, hit, front);
     vec3 position = t * eye_position;
     vec4 clip = camera.proj * vec4(position, 1.0);
     float depth = clip.z / clip.w;
@@ -112,9 +113,9 @@ void main() {
     }
     gl_FragDepth = depth;
     vec3 normal = mat3(normal_x, normal_y, normal_z) * hit;
-    bool front = true;
-    // the normal is exact and faces the eye wherever the ray meets the sphere (at a
-    // grazing pixel it is perpendicular to the ray): no guard is needed
+    // the normal is exact and faces the eye wherever the ray meets the sphere from
+    // outside (at a grazing pixel it is perpendicular to the ray): no guard is needed;
+    // from inside it faces away (front false), as a back face's does
     vec3 r = reflect(normalize(position), normalize(normal));
 #else
     vec3 position = eye_position;

@@ -117,6 +117,24 @@ def _next_task(tasks: Any, parent: int) -> Any:
                 return None
 
 
+PARENT_POLL_S = 0.2
+
+
+def _watch_parent(parent: int) -> None:
+    """End this process at once (mid-frame too) when the parent that started it has gone:
+    a killed batch (SIGKILL, the OOM killer) reads nothing more, and a worker left running
+    would hold its stdout and stderr (a ``| tail`` waits) and render for minutes."""
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)  # nothing it holds is anyone's now; the OS frees the device's memory
+
+    threading.Thread(target=watch, name="vkenv-parent-watch", daemon=True).start()
+
+
 def _pool_worker(
     sweep: Sweep, png_level: int, threads: int, tasks: Any, results: Any, parent: int
 ) -> None:
@@ -125,6 +143,7 @@ def _pool_worker(
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _watch_parent(parent)
     os.environ["LP_NUM_THREADS"] = str(threads)
     worker = FrameRenderer(sweep, png_level)
     try:

@@ -57,7 +57,7 @@ class RenderPassRecord:
     layout: PipelineLayout
     descriptors: DescriptorSet
     draws: tuple[MeshDraw | FullScreenDraw, ...]
-    rows: tuple[int, int] | None = None  # a band of rows (first, end); None: all
+    area: tuple[int, int, int, int] | None = None  # a piece (x0, y0, x1, y1); None: all
     scene: DescriptorSet | None = None  # set 1 of every draw: what traced rays hit
 
 
@@ -117,7 +117,7 @@ def layer_runs(layers: Sequence[int]) -> list[tuple[int, int]]:
 
 
 def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
-    rp.target.begin(cb, rp.clear, rp.rows)
+    rp.target.begin(cb, rp.clear, rp.area)
     # a layered target's draws are instanced once a layer; a multiview one's drawn once
     multiview = rp.target.multiview
     instances = 1 if multiview else rp.target.layers
@@ -183,7 +183,12 @@ def describe(passes: Sequence[PassRecord]) -> list[str]:
     out = []
     for p in passes:
         if isinstance(p, RenderPassRecord):
-            band = f" rows {p.rows[0]}-{p.rows[1]}" if p.rows else ""
+            band = ""
+            if p.area is not None:
+                x0, y0, x1, y1 = p.area
+                band = f" rows {y0}-{y1}" + (
+                    f" columns {x0}-{x1}" if x1 - x0 < p.target.width else ""
+                )
             layers = f" {p.target.layers} layers" if p.target.layers > 1 else ""
             layers += " multiview" if p.target.multiview else ""
             out.append(f"render pass {p.target.color_format} x{p.target.samples}{band}{layers}")

@@ -222,13 +222,15 @@ class RenderTarget(Composite):
             size = w * h * self.color.texel_bytes
             self.readback = self._own(Buffer(ctx, "readback", size, ("transfer-dst",), host=True))
 
-    def begin(self, cb: Any, clear: tuple[float, ...], rows: tuple[int, int] | None = None) -> None:
-        """Begin the render pass; ``clear`` is RGB (opaque) or RGBA. ``rows`` (first,
-        end) limits the pass to a band of rows (render area and scissor): the first band
-        starts the frame, a later one keeps what the bands before drew."""
-        y0, y1 = rows if rows is not None else (0, self.height)
+    def begin(
+        self, cb: Any, clear: tuple[float, ...], area: tuple[int, int, int, int] | None = None
+    ) -> None:
+        """Begin the render pass; ``clear`` is RGB (opaque) or RGBA. ``area`` (x0, y0,
+        x1, y1) limits the pass to a piece of the frame (render area and scissor): the
+        first piece starts the frame, a later one keeps what the pieces before drew."""
+        x0, y0, x1, y1 = area if area is not None else (0, 0, self.width, self.height)
         render_pass = self.render_pass
-        if y0 > 0:
+        if y0 > 0 or x0 > 0:
             if self.keep_pass is None:
                 self.keep_pass = self._own(
                     RenderPass(
@@ -250,8 +252,8 @@ class RenderTarget(Composite):
         )
         clears = [clear_color, clear_depth] if self.has_depth else [clear_color]
         area = vk.VkRect2D(
-            offset=vk.VkOffset2D(x=0, y=y0),
-            extent=vk.VkExtent2D(width=self.width, height=y1 - y0),
+            offset=vk.VkOffset2D(x=x0, y=y0),
+            extent=vk.VkExtent2D(width=x1 - x0, height=y1 - y0),
         )
         info = vk.VkRenderPassBeginInfo(
             renderPass=render_pass.handle,

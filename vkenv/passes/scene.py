@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from ..budget import check, device_budget, target_bytes
+from ..budget import RAY_WORK, check, device_budget, target_bytes
 from ..formats import DEPTH_FORMAT, image_bytes
 from ..uniforms import CAPTURE_BYTES, FRAME_BYTES, frame_uniforms
 from .base import Item, Pass
@@ -117,7 +117,13 @@ class ObjectsPass(Pass):
         )
 
     def per_frame(self, frame: Any, camera: Any, turn: Any) -> None:
-        block = frame_uniforms(frame.prepared.scene, camera, turn, sample_pass=frame.sample_pass)
+        block = frame_uniforms(
+            frame.prepared.scene,
+            camera,
+            turn,
+            sample_pass=frame.sample_pass,
+            jitter_pass=frame.jitter_pass,
+        )
         frame.res["frame-uniforms"].write(block)
 
     def clear(self, prepared: Prepared) -> tuple[float, ...]:
@@ -127,15 +133,22 @@ class ObjectsPass(Pass):
 
     def work(self, frame: Any) -> int:
         """Environment samples a pixel takes at most: a prefiltered pixel also sums the
-        bright sources split off (at most one term a light)."""
+        bright sources split off (at most one term a light); a traced pixel's rays count
+        `RAY_WORK` each (every bounce of every path, twice where samples are several: a
+        multisampled pixel's edge runs the shader once for each triangle covering it)."""
         pre = frame.res.get("prefiltered")
         lights = len(pre.sun_rows) if pre is not None else 0
-        objs = frame.prepared.scene.objects
-        return max(
-            (o.material.spec.work(o.material) + (lights if o.material.spec.prefiltered else 0)
-             for o in objs),
-            default=1,
-        )  # fmt: skip
+        coverage = 2 if frame.prepared.scene.render.samples > 1 else 1
+
+        def pixel(p: Any) -> int:
+            m = p.obj.material
+            shading = m.spec.work(m) + (lights if m.spec.prefiltered else 0)
+            if p.technique != "traced":
+                return shading
+            c = p.constants
+            return shading + coverage * RAY_WORK * c.trace_samples * max(1, c.bounces)
+
+        return max((pixel(p) for p in frame.prepared.objects), default=1)
 
     def draw_list(self, frame: Any) -> list[Any]:
         from ..gpu.frame import MeshDraw
@@ -149,7 +162,7 @@ class ObjectsPass(Pass):
             fragment = p.fragment
             if p.technique == "traced":  # the stage of the traversal the device took
                 fragment += FRAGMENT_SUFFIX[rays.traversal]
-            pipeline = frame.pipeline(p.program, p.constants, p.closed, fragment=fragment)
+            pipeline = frame.pipeline(p.program, p.constants, frame.culls(i), fragment=fragment)
             own = None
             if p.technique == "dynamic":  # reads its own dynamic cube map
                 slot = plan.probes.index(i)
@@ -362,8 +375,8 @@ class AovPass(Pass):
 
         constants = frame.prepared.aov_constants[self.model]
         draws = []
-        for p in frame.prepared.objects:
+        for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
-            pipeline = frame.pipeline(p.aov_program, constants, p.closed)
+            pipeline = frame.pipeline(p.aov_program, constants, frame.culls(i))
             draws.append(MeshDraw(pipeline, vb, ib, count, p.push))
         return draws

@@ -102,7 +102,13 @@ class TracePass(Pass):
                 f"traced reflections: objects {', '.join(map(str, t.traced))}",
                 True,
                 f"{t.why}; {r.bounces} bounce(s), up to {r.trace_samples} ray(s) a pixel"
-                + (f", {r.accumulate} passes averaged" if r.accumulate > 1 else ""),
+                + (f", {r.accumulate} passes averaged" if r.accumulate > 1 else "")
+                + (
+                    f", each drawn in {prepared.trace_chunks} chunks of "
+                    f"{r.trace_samples // prepared.trace_chunks} paths (one submission each)"
+                    if prepared.trace_chunks > 1
+                    else ""
+                ),
             ),
             Item(
                 f"scene for rays: {n} triangles, {spheres} analytic sphere(s)",
