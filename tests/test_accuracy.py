@@ -243,6 +243,16 @@ def test_sun_split_prefilter_conserves_the_suns_energy(ctx):
             cube.destroy()
 
 
+def test_the_stored_normaliser_table_is_the_computed_one_bit_for_bit():
+    """The table is stored (vkenv/tables.py: every render made it, 0.37 s); it must be
+    what `make_normaliser_table` computes, to the last bit."""
+    from vkenv.lights import make_normaliser_table, normaliser_table
+
+    stored, made = normaliser_table(), make_normaliser_table()
+    assert stored.dtype == made.dtype == np.float32
+    assert stored.tobytes() == made.tobytes()
+
+
 def test_light_list_normaliser_table_is_the_lobe_integral():
     from vkenv.ggx import lobe_normaliser
     from vkenv.lights import NORMALISER_STEPS, normaliser_table

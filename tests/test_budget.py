@@ -72,6 +72,42 @@ def test_a_tessellation_too_fine(monkeypatch):
     )
 
 
+def test_a_traced_scene_of_too_many_triangles(monkeypatch):
+    """5.1 M traced triangles under a 2G budget rendered at 2.93 GiB: the rays' structures
+    (515 bytes a triangle, measured) were never counted; the meshes alone were under it."""
+    from dataclasses import replace
+
+    from vkenv.prepare import prepare
+    from vkenv.scene import RenderSettings, Scene, SceneObject
+
+    objects = (
+        SceneObject(shape="sphere", segments=400, position=(-1.1, 0, 0)),
+        SceneObject(shape="sphere", position=(1.1, 0, 0)),
+    )
+    scene = Scene(objects=objects, render=RenderSettings(reflections="traced", bounces=1))
+    monkeypatch.setenv(budget.HOST_ENV, "64M")
+    tracemalloc.start()
+    try:
+        with pytest.raises(MemoryBudgetError, match=r"traced: rays through 0.1[0-9]M triangles"):
+            prepare(scene)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    monkeypatch.setenv(budget.HOST_ENV, "512M")
+    tracemalloc.start()
+    try:  # the same meshes with no ray traced
+        maps = prepare(replace(scene, render=RenderSettings(reflections="maps")))
+        base = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert maps.trace is None
+    # refused with the meshes made (within their own budget), before any of the rays'
+    # structures (another 90 MiB)
+    assert peak < base + 16 * 2**20, (peak, base)
+    monkeypatch.setenv(budget.HOST_ENV, "512M")
+    assert prepare(scene).trace is not None  # the same scene within a larger budget
+
+
 def test_a_mesh_file_too_big(monkeypatch, tmp_path):
     path = geometry.write_obj(geometry.torus(segments=96, sides=48), tmp_path / "t.obj")
     _refused(

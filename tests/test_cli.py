@@ -1,6 +1,8 @@
 """The command line, run as a user runs it: a subprocess, its exit code and its output."""
 
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -192,14 +194,27 @@ def test_a_real_gpu_is_preferred_to_lavapipe_unless_one_is_named(monkeypatch):
 
 
 @pytest.mark.vulkan
-def test_help_lists_the_sample_counts_of_this_device():
+def test_devices_lists_the_sample_counts_and_help_opens_no_device():
+    """`render --help` opened a Vulkan instance to name the device's sample counts
+    (imports and a device: most of its start-up); `vkenv devices` lists them now."""
     from vkenv.gpu.devices import choose_device, list_devices
 
     dev = choose_device(list_devices(), None)
-    res = vkenv("render", "--help")
+    res = vkenv("devices")
     assert res.returncode == 0
-    text = " ".join(res.stdout.split())
-    assert f"this device supports {', '.join(map(str, dev.sample_counts))} on" in text
+    assert f"samples {', '.join(map(str, dev.sample_counts))}]" in res.stdout
+    res = vkenv("render", "--help")
+    assert res.returncode == 0 and "'vkenv devices' lists the counts" in " ".join(
+        res.stdout.split()
+    )
+    code = (
+        "import contextlib, io, sys\nfrom vkenv.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+        "    main(['render', '--help'])\n"
+        "print(sorted(m for m in sys.modules if m.startswith(('vkenv.gpu', 'vulkan'))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert out.stdout.strip() == "[]", (out.stdout[-300:], out.stderr[-300:])
 
 
 @pytest.mark.vulkan

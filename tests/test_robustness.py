@@ -359,6 +359,28 @@ def test_exr_with_absurd_declared_size_is_refused_from_its_header(tmp_path):
         read_image(path)
 
 
+@pytest.mark.parametrize(
+    "box", [(5000, 5000, 5003, 5003), (0, 0, -5, 3), (2, 1, 5, 4)], ids=["moved", "inverted", "off"]
+)
+def test_an_exr_whose_data_window_lies_is_one_line_and_nothing_on_stdout(tmp_path, box):
+    """A data window of the right size but elsewhere than its scanlines: OpenEXR printed
+    a warning on stdout and a line on stderr before the one-line error (the C library
+    writes to the file descriptors itself)."""
+    from helpers import run_vkenv
+
+    from vkenv.images import write_float
+
+    path = write_float(tmp_path / "a.exr", np.ones((4, 4, 3), np.float32))
+    data = bytearray(path.read_bytes())
+    at = data.find(b"dataWindow\x00box2i\x00") + len(b"dataWindow\x00box2i\x00") + 4
+    data[at : at + 16] = np.array(box, "<i4").tobytes()
+    path.write_bytes(bytes(data))
+    res = run_vkenv("render", "--env", path, "--size", "16x12", "-o", tmp_path / "o.png")
+    assert res.returncode == 1 and res.stdout == "", (res.stdout, res.stderr)
+    assert len(res.stderr.strip().splitlines()) == 1 and str(path) in res.stderr, res.stderr
+    assert not (tmp_path / "o.png").exists()
+
+
 def test_target_beyond_the_device_heap_is_refused_before_allocation(ctx):
     before = set(ctx.live_objects())
     scene = scene_from_dict(

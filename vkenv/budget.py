@@ -237,3 +237,14 @@ def target_bytes(width: int, height: int, float_output: bool) -> int:
     read-back pixels and their float64 resolve."""
     px = width * height
     return px * ((16 if float_output else 4) + 32)
+
+
+TRACED_TRIANGLE_BYTES = 560
+
+
+def traced_bytes(triangles: int) -> int:
+    """Traced reflections through ``triangles`` triangles: the triangle records made in
+    float64 and kept in float32, their upload and device copy, and the BVH or the
+    acceleration structures with their build's inputs (measured 515 bytes a triangle at
+    0.5 M and 2 M triangles, with the meshes themselves, on either traversal)."""
+    return triangles * TRACED_TRIANGLE_BYTES

@@ -95,7 +95,16 @@ def clusters(sun: np.ndarray) -> list[np.ndarray]:
 
 @functools.cache
 def normaliser_table() -> np.ndarray:
-    """W(alpha) for alpha = 0, 1/255, ..., 1 (float32); W(0) = 4, its limit."""
+    """W(alpha) for alpha = 0, 1/255, ..., 1 (float32); W(0) = 4, its limit. Stored
+    (`vkenv.tables.LOBE_NORMALISER`: making it took 0.37 s, half a small render's
+    process time); a test holds it to `make_normaliser_table` bit for bit."""
+    from .tables import LOBE_NORMALISER
+
+    return np.asarray(LOBE_NORMALISER, np.float32)
+
+
+def make_normaliser_table() -> np.ndarray:
+    """`normaliser_table` computed (`vkenv.ggx.lobe_normaliser` at each alpha)."""
     from .ggx import lobe_normaliser
 
     alphas = np.linspace(0.0, 1.0, NORMALISER_STEPS)

@@ -9,7 +9,7 @@ they drive, and nothing below this stage loads a file or makes a choice of its o
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -298,6 +298,19 @@ def prepare_environment(scene: Scene, source: Any = None) -> HostEnvironment:
     return host_environment(data, size=size, lecture=lecture, size_notes=notes)
 
 
+def check_traced_budget(scene: Scene, shapes: Sequence[Any], casts: Sequence[bool]) -> None:
+    """Refuse traced reflections whose rays' structures (and the convexity test that
+    chooses which objects trace: 330 bytes a triangle) the budget cannot hold, counted
+    over every meshed object's triangles before any of it is made."""
+    if scene.render.reflections != "traced":
+        return
+    from . import budget
+
+    n = sum(len(shapes[i].indices) for i in range(len(shapes)) if not casts[i])
+    what = f"rays through {n / 1e6:.2f}M triangles"
+    budget.check("render.reflections = traced", budget.traced_bytes(n), what)
+
+
 def _notes(scene: Scene, env: HostEnvironment, meshes: Mapping, plan: Any) -> dict:
     """What the environment, the meshes and the levels read say, each once, in order."""
     mesh_notes = (n for m in meshes.values() for n in m.notes)
@@ -329,6 +342,7 @@ def prepare(
     casts = [analytic(scene, o) for o in scene.objects]
     models = [model_matrix(o.position, o.rotation, o.scale) for o in scene.objects]
     probes = probed_objects(scene)
+    check_traced_budget(scene, shapes, casts)
     traced, techniques = choose_techniques(scene, shapes, casts, models, probes[0])
     boxed = box_projected(scene, techniques)
     check_principled(scene)

@@ -104,29 +104,15 @@ def flag_fields() -> list[tuple[str, str, Spec, Any]]:
     return out
 
 
-class _DeviceSamples:
-    """The sample counts the device in use supports, looked up only when help is shown."""
-
-    def __str__(self) -> str:
-        try:
-            from ..gpu.devices import choose_device, list_devices
-
-            dev = choose_device(list_devices(), None)
-        except Exception as exc:  # help must print even without a usable device
-            return f"unknown ({exc})"
-        return f"{', '.join(map(str, dev.sample_counts))} on {dev.name}"
-
-
 def add_scene_flags(p: argparse.ArgumentParser) -> None:
     """Flags that override the scene file, shared by every command that renders."""
     p.add_argument("--size", type=_size, metavar="WxH", help="image size, e.g. 1024x768")
     for section, key, spec, default in flag_fields():
         kw = _argument(key, spec, default)
         if (section, key) == ("render", "samples"):
-            kw["help"] += "; this device supports %(device_samples)s"
-        action = p.add_argument(flag_name(spec, default), dest=f"{section}.{key}", **kw)
-        if (section, key) == ("render", "samples"):
-            action.device_samples = _DeviceSamples()  # type: ignore[attr-defined]
+            # help opens no device: listing what one supports took a Vulkan instance
+            kw["help"] += "; 'vkenv devices' lists the counts each device supports"
+        p.add_argument(flag_name(spec, default), dest=f"{section}.{key}", **kw)
     p.add_argument(
         "--mesh",
         metavar="FILE",

@@ -81,7 +81,11 @@ def cmd_devices(args: argparse.Namespace) -> int:
         mark = "*" if d.index == chosen else " "
         extra = "" if d.suitable else f"  (unusable: {'; '.join(d.reasons)})"
         seam = "" if d.non_seamless_cube_map else "  (no non-seamless cube maps)"
-        print(f"{mark} {d.index}: {d.name} [{d.type}, Vulkan {d.api_version}]{seam}{extra}")
+        counts = ", ".join(map(str, d.sample_counts))
+        print(
+            f"{mark} {d.index}: {d.name} [{d.type}, Vulkan {d.api_version}, samples {counts}]"
+            f"{seam}{extra}"
+        )
     if chosen is None:
         print(f"no device used: {reason}")
         return 1

@@ -4,7 +4,12 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 import re
+import sys
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -126,6 +131,40 @@ def _exr_size(path: Path) -> tuple[int, int]:
     return int(hi[0]) - int(lo[0]) + 1, int(hi[1]) - int(lo[1]) + 1
 
 
+_OUTPUT_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def library_output_held() -> Iterator[None]:
+    """What a C library prints to the process's stdout and stderr (file descriptors 1 and
+    2) within the block held back: OpenEXR's own lines before its exception (a data
+    window that lies about where its scanlines are printed a warning on stdout and a
+    line on stderr, then the one-line error came). Given back after all when the block
+    succeeds; dropped when it fails, for its exception says why. Other threads' output
+    in that time is held with it (one block at a time)."""
+    import tempfile
+
+    with _OUTPUT_LOCK, tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        saved = [os.dup(1), os.dup(2)]
+        os.dup2(out.fileno(), 1)
+        os.dup2(err.fileno(), 2)
+        ok = False
+        try:
+            yield
+            ok = True
+        finally:
+            for fd, old in zip((1, 2), saved, strict=True):
+                os.dup2(old, fd)
+                os.close(old)
+            if ok:
+                for fd, held in ((1, out), (2, err)):
+                    held.seek(0)
+                    if text := held.read():
+                        os.write(fd, text)
+
+
 def _read_exr(path: Path) -> np.ndarray:
     import OpenEXR
 
@@ -136,7 +175,7 @@ def _read_exr(path: Path) -> np.ndarray:
                 f"{path}: declared size {w}x{h} is empty or exceeds {MAX_PIXELS} pixels"
             )
         _check_decode(path, w, h, hdr=True)
-        with OpenEXR.File(str(path)) as f:
+        with library_output_held(), OpenEXR.File(str(path)) as f:
             channels = f.channels()
             if "RGB" in channels:
                 rgb = np.asarray(channels["RGB"].pixels, dtype=np.float32)
