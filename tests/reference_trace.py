@@ -3,7 +3,8 @@ ray against every triangle, no hierarchy), written from the rules in docs/traced
 not from the shaders. Camera rays through pixel centres find the first surface; from
 there mirror rays are followed up to ``bounces`` times, weighted by each surface's Kr;
 a ray that meets nothing, or the last one, reads the environment (level 0, bilinear,
-through its transform and intensity: `vkenv.truth._radiance`).
+through its transform and intensity: `vkenv.truth._radiance`) in its direction, or in a
+local environment from the capture point towards where the ray leaves the box.
 """
 
 from __future__ import annotations
@@ -49,16 +50,30 @@ def _nearest(o: np.ndarray, d: np.ndarray, tri: np.ndarray, skip: np.ndarray):
     return best, best_t, bu, bv
 
 
-def reference_mirrors(prepared, bounces: int) -> tuple[np.ndarray, np.ndarray]:
+def reference_mirrors(prepared, bounces: int, hops: bool = False) -> tuple[np.ndarray, ...]:
     """(H, W, 3) linear radiance of ``prepared`` (every object a mirror of Kr, meshes
-    only) and (H, W) the triangle each pixel shows (-1: none)."""
+    only) and (H, W) the triangle each pixel shows (-1: none); with ``hops``, also (H, W)
+    how many surfaces each pixel's path met."""
     scene = prepared.scene
     trace = prepared.trace
     tri = trace.triangles[:, :3, :3].astype(np.float64)
     normals = trace.triangles[:, 3:6, :3].astype(np.float64)
     owner = trace.triangles[:, 0, 3].view(np.uint32).astype(int)
     kr = trace.objects[:, 0, :3].astype(np.float64)
-    read = _radiance(prepared)
+    radiance = _radiance(prepared)
+    box = scene.environment.box
+
+    def read(at: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """The environment's light along rays from points ``at``: distant, or (a local
+        environment) where the ray leaves the box, as seen from the capture point."""
+        if box is None:
+            return radiance(d)
+        lo, hi, capture = (np.asarray(v, np.float64) for v in box)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.maximum((hi - at) / d, (lo - at) / d)
+        t = np.where(np.isfinite(t), t, np.inf).min(axis=1)
+        return radiance(at + d * np.maximum(t, 0.0)[:, None] - capture)
+
     d = view_rays(scene).reshape(-1, 3)
     o = np.broadcast_to(np.asarray(scene.camera.eye, np.float64), d.shape).copy()
     light = np.zeros_like(d)
@@ -66,6 +81,7 @@ def reference_mirrors(prepared, bounces: int) -> tuple[np.ndarray, np.ndarray]:
     alive = np.ones(len(d), bool)
     skip = np.full(len(d), -1)
     shown = None
+    met = np.zeros(len(d), int)
     for b in range(bounces + 1):
         k, _, u, v = _nearest(o[alive], d[alive], tri, skip[alive])
         idx = np.nonzero(alive)[0]
@@ -74,9 +90,10 @@ def reference_mirrors(prepared, bounces: int) -> tuple[np.ndarray, np.ndarray]:
             shown[idx] = k
         miss = k < 0
         if b > 0:
-            light[idx[miss]] += weight[idx[miss]] * read(d[idx[miss]])
+            light[idx[miss]] += weight[idx[miss]] * read(o[idx[miss]], d[idx[miss]])
         alive[idx[miss]] = False
         hit = idx[~miss]
+        met[hit] += 1
         k, u, v = k[~miss], u[~miss], v[~miss]
         p = tri[k, 0] + u[:, None] * (tri[k, 1] - tri[k, 0]) + v[:, None] * (tri[k, 2] - tri[k, 0])
         n = (
@@ -102,9 +119,11 @@ def reference_mirrors(prepared, bounces: int) -> tuple[np.ndarray, np.ndarray]:
         r /= np.linalg.norm(r, axis=1, keepdims=True)
         weight[hit] *= kr[owner[k]]
         if b == bounces:
-            light[hit] += weight[hit] * read(r)
+            light[hit] += weight[hit] * read(p, r)
             alive[hit] = False
             break
         o[hit], d[hit], skip[hit] = p, r, k
     h, w = scene.render.height, scene.render.width
+    if hops:
+        return light.reshape(h, w, 3), shown.reshape(h, w), met.reshape(h, w)
     return light.reshape(h, w, 3), shown.reshape(h, w)

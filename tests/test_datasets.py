@@ -112,6 +112,33 @@ def test_instant_ngp_finds_the_objects_in_its_box_and_the_depth_in_scene_units(t
     assert 0.75 < max(reach) <= 0.81, reach
 
 
+def test_a_long_flat_object_away_from_the_origin_is_centred_in_instant_ngp_s_box(tmp_path):
+    """Only spheres were tested, whose sides are equal: a box 3.2 x 0.8 x 1.6 placed away
+    from the origin must land centred on (0.5, 0.5, 0.5) along each axis with its longest
+    side filling 0.8 of instant-ngp's unit box (one scale for every axis, an offset for
+    each), as the points its depth images reproject to show."""
+    flat = SCENE.replace(
+        'shape = "sphere"\nsegments = 96\nposition = [0.4, -0.2, 0.3]\nscale = 0.7',
+        'shape = "cube"\nposition = [1.5, 0.6, -0.9]\nscale = [1.6, 0.4, 0.8]\nrotation = [0, 0, 0]',
+    )
+    assert flat != SCENE
+    out, res = batch(tmp_path, DATASET.replace("orbit = 4", "orbit = 8"), flat)
+    assert res.returncode == 0, res.stderr
+    (meta,) = ngp_manifests(out)
+    views = nerfstudio_views(out)
+    points = []
+    for frame, view in zip(meta["frames"], views, strict=True):
+        view.depth = ngp_depth(meta, frame, out)
+        points.append(view.points(view.mask))
+    p = np.concatenate(points) * meta["scale"] + np.asarray(meta["offset"])
+    lo, hi = p.min(0), p.max(0)
+    # the cube's corners are 2 units apart before its scale: 3.2, 0.8, 1.6; 1 mm depth steps
+    assert np.abs((lo + hi) / 2 - 0.5).max() < 0.01, (lo, hi)
+    assert abs((hi - lo).max() - 0.8) < 0.01, hi - lo
+    ratios = (hi - lo) / (hi - lo).max()
+    assert np.allclose(ratios, [1.0, 0.25, 0.5], atol=0.02), ratios
+
+
 def test_a_visible_sky_takes_instant_ngp_s_largest_box_unless_the_sweep_says(tmp_path):
     sky = SCENE.replace("background = false", "background = true")
     out, res = batch(tmp_path, "[cameras]\norbit = 2\n", sky)

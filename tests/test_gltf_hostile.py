@@ -114,15 +114,15 @@ def test_a_buffer_outside_the_models_folder_is_refused(tmp_path, uri, monkeypatc
 
 def test_an_image_outside_the_folder_is_refused_and_the_opt_in_reads_both(tmp_path, monkeypatch):
     monkeypatch.delenv(OUTSIDE_ENV, raising=False)
-    (tmp_path / "shared").mkdir()
+    (tmp_path / "common").mkdir()
     from PIL import Image
 
-    Image.fromarray(np.full((4, 4, 3), 200, np.uint8)).save(tmp_path / "shared" / "t.png")
-    doc = _doc("../shared/tri.bin")
-    doc["images"] = [{"uri": "../shared/t.png"}]
+    Image.fromarray(np.full((4, 4, 3), 200, np.uint8)).save(tmp_path / "common" / "t.png")
+    doc = _doc("../common/tri.bin")
+    doc["images"] = [{"uri": "../common/t.png"}]
     doc["textures"] = [{"source": 0}]
     doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0}
-    (tmp_path / "shared" / "tri.bin").write_bytes(BLOB)
+    (tmp_path / "common" / "tri.bin").write_bytes(BLOB)
     path = _write(tmp_path / "model", doc)
     with pytest.raises(MeshError, match="outside the model's folder") as err:
         read_gltf(path)
@@ -434,9 +434,9 @@ def test_a_models_own_texture_is_never_the_output(tmp_path, how):
 def test_the_command_line_refuses_outside_files_and_reads_them_when_asked(tmp_path):
     from helpers import run_vkenv
 
-    (tmp_path / "shared").mkdir()
-    (tmp_path / "shared" / "tri.bin").write_bytes(BLOB)
-    _write(tmp_path / "m", _doc("../shared/tri.bin"))
+    (tmp_path / "common").mkdir()
+    (tmp_path / "common" / "tri.bin").write_bytes(BLOB)
+    _write(tmp_path / "m", _doc("../common/tri.bin"))
     env = {k: v for k, v in os.environ.items() if k != OUTSIDE_ENV}
     res = run_vkenv("render", "m/model.gltf", "--size", "16x12", "-o", "a.png", cwd=tmp_path,
                     env=env)  # fmt: skip

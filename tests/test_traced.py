@@ -194,7 +194,22 @@ CPU_CASES = {
     ("sky", 3): {"median": 0.005, "over 10%": 0.10, "total": 0.03},
     ("studio turned dimmed mirrored", 2): {"median": 0.002, "95%": 0.01, "over 10%": 0.03},
     ("facing mirrors", 3): {"median": 0.005, "over 10%": 0.10, "total": 0.03},
+    ("room", 2): {"median": 0.005, "over 10%": 0.10, "total": 0.03},
 }
+
+
+def room_mirrors() -> Scene:
+    """The two facing mirrors (`facing_mirrors`) inside the room of
+    assets/scenes/room.toml (box-projected), larger: each bounce's lookup is made from
+    where that ray leaves its surface."""
+    from vkenv import load_scene
+    from vkenv.environment import assets_dir
+
+    room = load_scene(assets_dir() / "scenes" / "room.toml")
+    sc = facing_mirrors()
+    return replace(
+        sc, environment=room.environment, render=replace(sc.render, width=128, height=96)
+    )
 
 
 def facing_mirrors() -> Scene:
@@ -213,7 +228,8 @@ def facing_mirrors() -> Scene:
 def test_traced_mirrors_match_an_independent_cpu_tracer(ctx, traversal, variant, bounces):
     if traversal == "ray-query":
         needs_ray_query(ctx)
-    sc = facing_mirrors() if variant == "facing mirrors" else small_default(mirrors=True)
+    cases = {"facing mirrors": facing_mirrors, "room": room_mirrors}
+    sc = cases.get(variant, lambda: small_default(mirrors=True))()
     if variant.startswith("studio"):
         sc = turned_dim_hdr(sc)
     sc = traced(sc, bounces=bounces, traversal=traversal)
@@ -232,6 +248,22 @@ def test_traced_mirrors_match_an_independent_cpu_tracer(ctx, traversal, variant,
     }
     for key, limit in CPU_CASES[variant, bounces].items():
         assert got[key] < limit, (key, got)
+
+
+def test_in_a_room_every_bounce_looks_up_the_box_from_its_own_surface(ctx):
+    """Traced mirrors in a box-projected room, the pixels whose path meets a second
+    mirror before it leaves: their lookup starts from that mirror's surface. Taken from
+    the first surface instead (a mutant in tools/mutate.py), the whole picture's figures
+    stayed within the CPU test's bounds: these pixels are few."""
+    sc = traced(room_mirrors(), bounces=2, traversal="bvh")
+    p = prepare(sc, float_output=True)
+    ref, shown, met = reference_mirrors(p, 2, hops=True)
+    with Renderer(sc, context=ctx, float_output=True, prepared=p) as r:
+        img = r.render()[..., :3]
+    inner = interior(shown) & (met == 2)
+    assert inner.sum() > 100
+    rel = np.abs(img - ref).sum(-1)[inner] / np.maximum(ref.sum(-1)[inner], 1e-9)
+    assert np.median(rel) < 0.01 and (rel > 0.1).mean() < 0.03, (np.median(rel), (rel > 0.1).mean())
 
 
 def test_both_traversals_give_the_same_picture(ctx):
@@ -403,8 +435,12 @@ def test_inside_a_gold_mirror_in_a_white_sky_every_pixel_is_gold_to_the_bounces(
         assert np.abs(img - want).max() < 2e-3, (how, spheres, img.reshape(-1, 3).min(0), want)
 
 
-def test_accumulated_noise_falls_as_one_over_the_root_of_the_samples(ctx):
-    sc = traced(small_default(64, 48), bounces=1, trace_samples=1)
+@pytest.mark.parametrize("paths", [1, 4])
+def test_accumulated_noise_falls_as_one_over_the_root_of_the_samples(ctx, paths):
+    """Passes of ``paths`` paths a pixel each: 4x the passes, half the noise. A sample
+    index that repeated across passes (a pass numbered as if it held one path) would
+    draw the same samples again and the noise would not fall."""
+    sc = traced(small_default(64, 48), bounces=1, trace_samples=paths)
     with Renderer(replace(sc, render=replace(sc.render, trace_samples=64, accumulate=16)),
                   context=ctx, float_output=True) as r:  # fmt: skip
         truth = r.render()[..., :3]
@@ -416,9 +452,67 @@ def test_accumulated_noise_falls_as_one_over_the_root_of_the_samples(ctx):
                       float_output=True) as r:  # fmt: skip
             img = r.render()[..., :3]
         rms.append(float(np.sqrt(((img - truth)[knot] ** 2).mean())))
-    # 4x the samples: half the noise (the reference's own noise is 1/32 of one sample's)
+    # 4x the samples: half the noise (the reference's own noise is 1/32 of one sample's);
+    # passes of 4 paths are numbered consecutively from one low-discrepancy sequence, whose
+    # error falls a little faster (2.6x measured from 16 to 64 paths)
     for a, b in itertools.pairwise(rms):
-        assert 1.6 < a / b < 2.5, rms
+        assert 1.6 < a / b < (2.5 if paths == 1 else 3.2), rms
+
+
+def test_the_passes_jitter_covers_the_pixel_with_uncorrelated_axes():
+    """The accumulated passes sample the pixel at Halton (2, 3) points: over 64 passes
+    the two axes are uncorrelated and every quarter-by-quarter cell of the pixel holds
+    3 to 5 of them (one base for both axes would put every point on the diagonal)."""
+    from vkenv.uniforms import pass_jitter
+
+    p = np.array([pass_jitter(k) for k in range(64)])
+    assert np.all(np.abs(p) <= 0.5) and len({tuple(q) for q in p}) == 64
+    assert abs(np.corrcoef(p[:, 0], p[:, 1])[0, 1]) < 0.1
+    cells, _, _ = np.histogram2d(p[:, 0], p[:, 1], bins=4, range=[[-0.5, 0.5]] * 2)
+    assert cells.min() >= 3 and cells.max() <= 5, cells
+
+
+def test_accumulated_edges_cover_as_supersampled_ones(ctx):
+    """The silhouettes of 64 accumulated passes against 8x8 supersampling: each edge
+    pixel's coverage (alpha) is the share of the pixel's area inside, both ways, within
+    a few sixty-fourths (the two sample patterns differ)."""
+    sc = traced(small_default(64, 48, mirrors=True), bounces=1)
+    sc = replace(sc, environment=replace(sc.environment, background=False))
+    covered = []
+    for render in ({"accumulate": 64}, {"supersample": 8}):
+        with Renderer(replace(sc, render=replace(sc.render, **render)), context=ctx,
+                      float_output=True) as r:  # fmt: skip
+            covered.append(r.render()[..., 3])
+    acc, ss = covered
+    edge = ((ss > 0.02) & (ss < 0.98)) | ((acc > 0.02) & (acc < 0.98))
+    assert edge.sum() > 60
+    d = np.abs(acc - ss)[edge]
+    assert d.mean() < 0.04 and d.max() < 0.2, (d.mean(), d.max())
+
+
+def test_paths_drawn_in_chunks_are_the_same_samples_as_in_one_pass(ctx, monkeypatch):
+    """A traced picture too heavy for one submission draws its paths in chunks (so that
+    Ctrl-C is answered between them): chunk j of k numbers its samples on from chunk j-1,
+    so the picture is the one pass's, to float rounding. Had the chunks drawn the same
+    samples (or overlapping ones), their mean would be a picture of fewer paths."""
+    from vkenv import budget
+
+    sc = traced(small_default(48, 36), bounces=1, trace_samples=16)
+    one = prepare(sc, float_output=True)
+    assert one.trace_chunks == 1
+    r = sc.render
+    pixels = r.width * r.height * r.supersample**2
+    coverage = 2 if r.samples > 1 else 1
+    # room for 4 paths a pixel in a submission: 4 chunks of 4 paths
+    monkeypatch.setattr(budget, "SUBMIT_WORK", pixels * budget.RAY_WORK * coverage * 4)
+    four = prepare(sc, float_output=True)
+    assert four.trace_chunks == 4
+    pictures = []
+    for p in (one, four):
+        with Renderer(sc, context=ctx, float_output=True, prepared=p) as r:
+            pictures.append(r.render()[..., :3])
+    a, b = pictures
+    assert np.abs(a - b).max() <= 1e-5 * max(1.0, float(a.max())), np.abs(a - b).max()
 
 
 def test_without_ray_queries_auto_takes_the_bvh(monkeypatch):

@@ -575,6 +575,30 @@ MUTANTS = (
         "            if pixels * RAY_WORK * rays <= SUBMIT_WORK:",
         "            if True:",
     ),
+    Mutant(
+        "a pass's traced samples numbered as if it held one path",
+        "shaders/glsl/trace.glsl",
+        "uint z = (pass * uint(TRACE_SAMPLES) + uint(s)) * 32u + uint(b);",
+        "uint z = (pass + uint(s)) * 32u + uint(b);",
+    ),
+    Mutant(
+        "the passes' jitter with one base on both axes",
+        "vkenv/uniforms.py",
+        "return (_radical_inverse(k + 1, 2) - 0.5, _radical_inverse(k + 1, 3) - 0.5)",
+        "return (_radical_inverse(k + 1, 2) - 0.5, _radical_inverse(k + 1, 2) - 0.5)",
+    ),
+    Mutant(
+        "instant-ngp's scale from the box's shortest side",
+        "vkenv/batch/dataset.py",
+        "scale = 0.8 / max(float((hi - lo).max()), 1e-9)",
+        "scale = 0.8 / max(float((hi - lo).min()), 1e-9)",
+    ),
+    Mutant(
+        "a bouncing ray's room lookup from the first surface",
+        "shaders/glsl/trace.glsl",
+        "                sum += w * environment_light(o, d);",
+        "                sum += w * environment_light(first.p, d);",
+    ),
     # -- glTF files and the pbr model ------------------------------------------------------
     Mutant(
         "glTF node transforms composed child first",
