@@ -119,7 +119,7 @@ def test_a_long_flat_object_away_from_the_origin_is_centred_in_instant_ngp_s_box
     each), as the points its depth images reproject to show."""
     flat = SCENE.replace(
         'shape = "sphere"\nsegments = 96\nposition = [0.4, -0.2, 0.3]\nscale = 0.7',
-        'shape = "cube"\nposition = [1.5, 0.6, -0.9]\nscale = [1.6, 0.4, 0.8]\nrotation = [0, 0, 0]',
+        'shape = "cube"\nposition = [1.5, 0.6, -0.9]\nscale = [1.6, 0.4, 0.8]',
     )
     assert flat != SCENE
     out, res = batch(tmp_path, DATASET.replace("orbit = 4", "orbit = 8"), flat)
