@@ -63,6 +63,7 @@ def sky_cube(ctx):
     cube.destroy()
 
 
+@pytest.mark.slow
 def test_gpu_and_cpu_references_converge_to_each_other(ctx, sky_cube):
     rng = np.random.default_rng(11)
     dirs = rng.normal(size=(48, 3))
@@ -183,6 +184,7 @@ def test_stiff_sun_prefilter_stays_finite_and_conserves_energy(ctx):
         cube.destroy()
 
 
+@pytest.mark.slow
 def test_accuracy_command_writes_table_csv_and_plot(tmp_path):
     res = run_vkenv(
         "accuracy",
@@ -346,6 +348,7 @@ def oriented_faces(n: int) -> CubeFaces:
     return CubeFaces(np.concatenate([rgb, np.ones_like(x)[..., None]], -1).astype(np.float32), "o")
 
 
+@pytest.mark.slow
 def test_every_prefiltered_level_is_the_lobe_integral_in_its_own_orientation(ctx):
     """Level k, texel by texel, against the CPU quadrature of the GGX lobe of the roughness
     level k holds (`level_roughness`), around that texel's own direction: catches a level
@@ -460,6 +463,7 @@ def test_a_supersampled_mirror_is_the_reference_mirror(ctx):
     assert all(abs(r.energy - 1) < 0.01 for r in rows.values()), rows
 
 
+@pytest.mark.slow
 def test_full_brdf_ground_truth_gpu_against_cpu_quadrature(ctx):
     """The full-BRDF reference (normal and view apart, Smith shadowing, F = 1) computed two
     independent ways: randomised quasi-Monte Carlo on the GPU and a float64 quadrature on
@@ -564,6 +568,7 @@ def test_prefiltered_map_makes_only_the_levels_its_materials_read(ctx):
         assert np.array_equal(few.render(), full.render())
 
 
+@pytest.mark.slow
 def test_a_frame_that_sums_many_lights_is_drawn_in_bands(ctx):
     """A prefiltered pixel also sums the split-off lights: the frame's work counts them,
     so a frame of the suns sky (652 lights at 256²) is drawn in bands of rows, each a

@@ -122,6 +122,7 @@ def test_exact_from_near_and_far(ctx, distance):
     _as_traced(ctx, _scene("analytic", camera=camera), 3000, depth=1e-5, cosine=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "obj, fov",
     [({}, 35.0), (STRETCHED, 35.0), ({}, 100.0), ({}, 160.0)],
@@ -147,6 +148,7 @@ def test_multisampled_coverage_is_found_per_sample(ctx, obj, fov):
     assert abs(a["alpha"].sum() - b["alpha"].sum()) <= max(1e-3 * a["alpha"].sum(), 0.25)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "eye, near, fov",
     [([0.0, 0.0, 1.03], 0.001, 70), ([0.0, 0.0, 1.1], 0.104, 120), ([0.8, 0.7, 0.8], 0.05, 70),
@@ -175,6 +177,7 @@ def test_the_eye_near_inside_the_hull_and_inside_the_sphere(ctx, eye, near, fov)
     assert (a["alpha"] != b["alpha"]).mean() < 0.002
 
 
+@pytest.mark.slow
 def test_the_depth_it_writes_hides_and_is_hidden(ctx):
     """A cube through the sphere: which object each pixel shows (the depth test between
     the ray's depth and the cube's triangles) is the same as with the fine mesh, but for
@@ -188,6 +191,7 @@ def test_the_depth_it_writes_hides_and_is_hidden(ctx):
     assert (a["object"] != b["object"]).mean() < 0.003
 
 
+@pytest.mark.slow
 def test_same_bytes_every_time_and_mirror_close_to_the_mesh(render):
     """Multisampled, the picture is the same bytes twice, and differs from the fine
     mesh's only at the silhouette and where the reflection changes fast (measured on the

@@ -80,6 +80,7 @@ def manifest_frames(out: Path) -> int:
     return sum(len(json.loads(m.read_text())["frames"]) for m in out.rglob("transforms.json"))
 
 
+@pytest.mark.slow
 def test_a_sweep_renders_every_frame_as_a_direct_render_would(tmp_path):
     sweep_path = sweep_file(tmp_path, SWEEP)
     out = tmp_path / "out"
@@ -133,6 +134,7 @@ def test_the_manifest_cameras_meet_the_sphere_where_the_depth_aov_says(tmp_path)
     assert checked == 24
 
 
+@pytest.mark.slow
 def test_a_second_run_renders_only_what_is_missing(tmp_path):
     sweep_path = sweep_file(tmp_path, SWEEP)
     out = tmp_path / "out"
@@ -148,6 +150,7 @@ def test_a_second_run_renders_only_what_is_missing(tmp_path):
     assert files_in(out) == before  # the same bytes, and the temporary file gone
 
 
+@pytest.mark.slow
 def test_a_folder_of_another_sweep_is_refused(tmp_path):
     out = tmp_path / "out"
     assert run_vkenv("batch", sweep_file(tmp_path, SWEEP), "-o", out, "-q").returncode == 0
@@ -180,6 +183,7 @@ def test_a_bad_sweep_is_one_line_naming_the_field(tmp_path, body, message):
     assert not out.exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum, workers", [(signal.SIGINT, 2), (signal.SIGTERM, 1)])
 def test_an_interrupted_batch_leaves_whole_frames_and_resumes(tmp_path, signum, workers):
     """A signal part way (the pool's processes, or one worker in the command itself):
@@ -216,6 +220,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("ray", path=str(Path(sys.executable).parent)) is None,
                     reason="needs Ray (the cluster extra)")  # fmt: skip
 def test_a_sweep_sharded_over_a_local_ray_head_gives_the_same_dataset(tmp_path):
@@ -299,6 +304,7 @@ def _workers_of(pid: int) -> list[int]:
     return out
 
 
+@pytest.mark.slow
 def test_a_batch_whose_worker_dies_stops_with_one_line_and_resumes(tmp_path):
     """A worker killed part way (as the OOM killer does): the batch hung for ever waiting
     for it. Now one line naming the worker and its signal, exit 1, whole frames only; the
@@ -370,6 +376,7 @@ def test_a_batch_that_failed_before_any_frame_leaves_its_folder_free(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == [STATE]
 
 
+@pytest.mark.slow
 def test_the_workers_of_a_killed_batch_stop(tmp_path):
     """The batch itself killed (SIGKILL: no cleanup of its own): its pool's workers stop
     within a second, mid-frame too, and let go of its pipes (a `vkenv batch | tail`
@@ -415,6 +422,7 @@ def test_the_workers_of_a_killed_batch_stop(tmp_path):
     p.stdout.close()
 
 
+@pytest.mark.slow
 def test_batch_size_sets_every_frame_and_a_folder_of_another_size_is_refused(tmp_path):
     """`batch --size 40x30`: every frame and the manifest at that size; the size is part
     of what the frames depend on, so the same folder at the scene's own size is not

@@ -113,6 +113,7 @@ def test_devices_lists_lavapipe_as_used():
     assert any(line.startswith("* ") and "llvmpipe" in line for line in res.stdout.splitlines())
 
 
+@pytest.mark.slow
 def test_turntable_numbered_frames_and_animation(tmp_path):
     def turntable(out):
         return vkenv(
@@ -129,6 +130,7 @@ def test_turntable_numbered_frames_and_animation(tmp_path):
         assert im.n_frames == 3
 
 
+@pytest.mark.slow
 def test_animations_keep_the_colours_of_the_frames(tmp_path):
     """The GIF shares one palette over all frames, dithered: averaged over 4x4 blocks (what
     the eye sees of dithering) no block of any frame is more than 8/255 from the PNG frame
@@ -228,6 +230,7 @@ def test_plan_refuses_samples_the_device_cannot_do():
     assert f"it supports {list(dev.sample_counts)}" in res.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.vulkan
 def test_env_flag_paths_are_relative_to_the_current_folder(tmp_path):
     """`--env studio.png` with no scene file reads ./studio.png (it used to look in the
@@ -260,6 +263,7 @@ def test_a_closed_pipe_ends_quietly(tmp_path):
     assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.vulkan
 def test_png_to_standard_output_is_the_file_it_would_write(tmp_path):
     import subprocess
@@ -283,6 +287,7 @@ def test_png_to_standard_output_is_the_file_it_would_write(tmp_path):
 
 @pytest.mark.vulkan
 # imageio-ffmpeg's reader leaves its ffmpeg pipes to the garbage collector
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::ResourceWarning")
 def test_mp4_turntable_decodes_to_the_frames(tmp_path):
     """An odd-sized MP4 (padded to even for yuv420p): as many frames as asked, the size
@@ -352,6 +357,7 @@ def test_long_work_shows_progress_on_a_terminal_only(tmp_path):
     assert res.returncode == 0 and "it/s" not in res.stderr and "row/s" not in res.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.vulkan
 def test_aov_channels_in_exr_and_npy(tmp_path):
     import OpenEXR
@@ -556,6 +562,7 @@ def _png16(path) -> np.ndarray:
     return out.astype(np.uint8).reshape(h, w, bpp).view(">u2").reshape(h, w, c).astype(np.uint16)
 
 
+@pytest.mark.slow
 def test_outputs_people_use_jpeg_tiff_and_16_bit_png_into_folders_made_for_them(tmp_path):
     """-o x.jpg (--jpeg-quality), x.tif (32-bit float, the .npy's values), x.png with
     --png-bits 16 (the 8-bit PNG's tone map and encoding, 256 times finer), each into a
@@ -627,6 +634,7 @@ def test_a_value_starting_with_a_minus_is_the_flags_value():
     assert negative_values(["render", "-q", "--env", "sky"]) == ["render", "-q", "--env", "sky"]
 
 
+@pytest.mark.slow
 @pytest.mark.vulkan
 def test_a_negative_rotation_renders_as_its_equals_form(tmp_path):
     a, b = tmp_path / "a.png", tmp_path / "b.png"

@@ -191,6 +191,7 @@ def test_missing_moderngl_is_named(monkeypatch):
         open_gl()
 
 
+@pytest.mark.slow
 @opengl
 def test_compare_gl_thresholds_set_the_exit_status_and_json_holds_the_figures(tmp_path):
     """For CI: --max-diff / --max-share fail with exit status 3 and say which was exceeded;

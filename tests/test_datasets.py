@@ -139,6 +139,7 @@ def test_a_long_flat_object_away_from_the_origin_is_centred_in_instant_ngp_s_box
     assert np.allclose(ratios, [1.0, 0.25, 0.5], atol=0.02), ratios
 
 
+@pytest.mark.slow
 def test_a_visible_sky_takes_instant_ngp_s_largest_box_unless_the_sweep_says(tmp_path):
     sky = SCENE.replace("background = false", "background = true")
     out, res = batch(tmp_path, "[cameras]\norbit = 2\n", sky)
@@ -172,6 +173,7 @@ mask = true
         assert off_the_sphere(view).max() < 1e-3
 
 
+@pytest.mark.slow
 def test_each_variant_is_a_dataset_of_its_own(tmp_path):
     """Two materials by two shapes: four folders, each a manifest of its own frames
     only, the index saying which is which; pointed at the whole folder, instant-ngp finds

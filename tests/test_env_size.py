@@ -90,6 +90,7 @@ def test_the_memory_budget_halves_the_size_and_says_so(hdri, monkeypatch):
     assert size == 256 and "(the memory budget)" in notes[0]
 
 
+@pytest.mark.slow
 @pytest.mark.vulkan
 def test_the_note_is_one_line_of_the_render_and_the_picture_is_written(hdri, tmp_path):
     out = tmp_path / "x.png"

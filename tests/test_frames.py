@@ -120,6 +120,7 @@ def test_a_bad_durability_is_refused():
         OutputSet("sometimes")
 
 
+@pytest.mark.slow
 @pytest.mark.vulkan
 def test_turntable_png_level_changes_the_size_not_the_pixels(tmp_path):
     sizes = {}

@@ -251,6 +251,7 @@ def test_json_nested_past_recursion_is_one_line(tmp_path):
     _one_line(err.value, path)
 
 
+@pytest.mark.slow
 def test_a_deep_hierarchy_and_many_primitives_read_quickly(tmp_path):
     # a chain of 20 000 nodes (each its parent's only child) and 20 000 primitives
     doc = _doc()
@@ -430,6 +431,7 @@ def test_a_models_own_texture_is_never_the_output(tmp_path, how):
     assert (tmp_path / "m" / "tex.png").read_bytes() == before
 
 
+@pytest.mark.slow
 @pytest.mark.vulkan
 def test_the_command_line_refuses_outside_files_and_reads_them_when_asked(tmp_path):
     from helpers import run_vkenv

@@ -68,6 +68,7 @@ def test_bad_files_are_refused_in_one_line(tmp_path):
             read_cube(tmp_path / name)
 
 
+@pytest.mark.slow
 @pytest.mark.vulkan
 def test_bake_writes_what_the_renderer_reads(tmp_path):
     """vkenv bake's cube.ktx2 holds the GPU's own mip chain; rendering with it as the

@@ -66,6 +66,7 @@ def test_a_sweep_over_the_frame_limit_is_refused_before_a_camera_is_made(monkeyp
     assert not made
 
 
+@pytest.mark.slow
 def test_a_sweep_of_a_million_frames_has_the_orbits_cameras():
     """The documented maximum (10^6 frames) made no folder in 90 s: a camera's validation
     and the sweep's digest were the time (now 10 s on two cores; benchmarks/bench_limits.py

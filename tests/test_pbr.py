@@ -21,6 +21,7 @@ def constant_faces(n: int, value: float) -> np.ndarray:
     return np.full((6, n, n, 3), value, np.float64)
 
 
+@pytest.mark.slow
 def test_the_split_sum_table_is_the_lobes_albedo():
     """A + B (the albedo of the GGX lobe with F = 1) by visible-normal sampling against
     the full BRDF's quadrature in a white furnace (vkenv.ggx.brdf_cpu), over n.v and
@@ -324,6 +325,7 @@ def test_a_gltf_file_renders_from_the_command_line(tmp_path):
         assert not (tmp_path / "x.png").exists()
 
 
+@pytest.mark.slow
 def test_materials_turn_pbr_and_back_on_a_built_renderer(ctx):
     """Renderer.set_materials from mirrors to pbr and back on a renderer built with
     everything (the textures' pass among them): each frame as a fresh renderer draws it,
@@ -354,6 +356,7 @@ def test_materials_turn_pbr_and_back_on_a_built_renderer(ctx):
         r.set_materials(pbr_mat)
 
 
+@pytest.mark.slow
 def test_a_turned_dimmed_environment_turns_the_diffuse_too(ctx):
     """The studio turned 90° about +Y and dimmed to a quarter, seen from a camera turned
     with it about a centred sphere, is the unturned studio's picture times 0.25: the

@@ -228,6 +228,7 @@ MEMORY_CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("everything", [False, True], ids=["planned", "everything"])
 @pytest.mark.parametrize("name", MEMORY_CASES)
 def test_planned_memory_is_what_the_renderer_allocates(ctx, name, everything):

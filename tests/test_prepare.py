@@ -144,6 +144,7 @@ def test_every_negative_and_non_finite_texel_is_zeroed_however_small():
     assert data[0, 0, 0, 0] == 0 and data[1, 1, 1, 1] == 0 and data[2, 2, 2, 2] == 0
 
 
+@pytest.mark.slow
 def test_bright_texels_cluster_per_sun_and_pack_within_their_buffer():
     """The small sun's 130 texels at 256² form a few clusters (each a light once the lobe is
     four times wider than it); the suns sky's three discs a few dozen; the packed list fits

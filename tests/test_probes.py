@@ -192,6 +192,7 @@ def test_frames_with_probes_are_the_same_bytes(ctx):
     assert np.array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_a_dynamic_map_beats_the_environment_where_objects_reflect_each_other(ctx):
     """The default scene against the path tracer (tools/scene_truth.py's mask): on the
     pixels whose reflected ray meets the other object the error falls from 60.5% to
@@ -244,6 +245,7 @@ def test_the_opengl_comparison_refuses_bounces():
         compare_gl(scene, frames=1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["default", "facing-mirrors", "room"])
 def test_dynamic_maps_beat_the_environment_alone_in_every_scene(ctx, name):
     """Each committed scene report's claim at a smaller size: where a pixel's reflected

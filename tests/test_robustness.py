@@ -102,6 +102,7 @@ def test_equirect_past_half_float_uses_the_full_float_conversion(ctx):
         cube.destroy()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("size", [1, 3, 5, 48, 1000])
 def test_cube_sizes_from_one_texel_and_not_powers_of_two(render, size, tmp_path):
     f = np.full((6, size, size, 4), 0.5, np.float32)
@@ -437,6 +438,7 @@ def test_a_scene_nested_too_deeply_is_one_line(tmp_path):
     assert "Traceback" not in res.stderr
 
 
+@pytest.mark.slow
 def test_non_regular_files_are_refused_and_modes_kept(tmp_path):
     """A FIFO or a device as the scene is refused at once (it used to hang or grow to
     gigabytes); a device as the output is refused; replacing an output keeps its mode."""
@@ -651,6 +653,7 @@ p.PIPELINE_CREATE_DISPATCH_BASE = 0  # a bug: split dispatches without the pipel
 """
 
 
+@pytest.mark.slow
 @pytest.mark.vulkan
 def test_validation_messages_fail_the_command_and_the_api(tmp_path):
     """A (deliberately planted) Vulkan usage error: the command line prints the layer's

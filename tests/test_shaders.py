@@ -34,6 +34,7 @@ def test_check_detects_an_edited_source(tmp_path):
     assert "skybox.frag: source changed" in res.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("glslangValidator") is None, reason="needs glslang-tools")
 def test_recompiling_reproduces_the_committed_spirv(tmp_path):
     copy = tmp_path / "repo"

@@ -55,6 +55,7 @@ def test_numbered_frames_all_or_none(tmp_path, sig):
     assert not frames.exists() or not os.listdir(frames), os.listdir(frames)
 
 
+@pytest.mark.slow
 @pytest.mark.vulkan
 @pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
 def test_a_long_prefilter_stops_within_one_submission(tmp_path, sig):
@@ -108,6 +109,7 @@ def test_a_signal_in_the_middle_of_a_write_leaves_no_temporary_file(tmp_path, si
     assert target.read_bytes() == b"old picture"
 
 
+@pytest.mark.slow
 @pytest.mark.vulkan
 def test_a_heavy_frame_stops_within_one_band(tmp_path):
     """One mc frame with 4096 samples a pixel takes over a minute here; drawn in bands of
@@ -145,6 +147,7 @@ def test_a_deferred_signal_comes_once_when_the_block_ends():
 
 # pathlib's write_bytes, interrupted between its open and its with, leaves the file object
 # to the garbage collector (CPython's, not ours: the file itself is removed)
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::ResourceWarning")
 def test_signals_at_random_moments_never_leave_a_temporary_file(tmp_path):
     """Ctrl-C at 300 random moments while sets of two files are written over and over:

@@ -146,6 +146,7 @@ def test_a_frame_drawn_in_bands_is_the_frame_drawn_whole(ctx, monkeypatch, rende
     np.testing.assert_array_equal(whole, banded)
 
 
+@pytest.mark.slow
 def test_four_threads_build_render_and_close_renderers_on_one_context(ctx):
     """Renderers made, drawn and closed from four threads at once on one shared context,
     under the validation layer (the ctx fixture fails on any message): nine messages

@@ -223,6 +223,7 @@ def facing_mirrors() -> Scene:
     return replace(sc, objects=objs, render=replace(sc.render, width=64, height=48, samples=1))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("traversal", ["bvh", "ray-query"])
 @pytest.mark.parametrize("variant, bounces", list(CPU_CASES))
 def test_traced_mirrors_match_an_independent_cpu_tracer(ctx, traversal, variant, bounces):
@@ -250,6 +251,7 @@ def test_traced_mirrors_match_an_independent_cpu_tracer(ctx, traversal, variant,
         assert got[key] < limit, (key, got)
 
 
+@pytest.mark.slow
 def test_in_a_room_every_bounce_looks_up_the_box_from_its_own_surface(ctx):
     """Traced mirrors in a box-projected room, the pixels whose path meets a second
     mirror before it leaves: their lookup starts from that mirror's surface. Taken from
@@ -435,6 +437,7 @@ def test_inside_a_gold_mirror_in_a_white_sky_every_pixel_is_gold_to_the_bounces(
         assert np.abs(img - want).max() < 2e-3, (how, spheres, img.reshape(-1, 3).min(0), want)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("paths", [1, 4])
 def test_accumulated_noise_falls_as_one_over_the_root_of_the_samples(ctx, paths):
     """Passes of ``paths`` paths a pixel each: 4x the passes, half the noise. A sample

@@ -34,6 +34,7 @@ def _rel_rmse(a, b, m):
     return float(np.sqrt(np.mean((a[m] - b[m]) ** 2)) / np.abs(b[m]).mean())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "spheres, scale",
     [("mesh", (1.0, 1.0, 1.0)), ("analytic", (1.0, 1.0, 1.0)), ("analytic", (1.2, 0.7, 0.9))],
@@ -60,6 +61,7 @@ def test_a_mirror_sphere_agrees_with_vkenvs_mirror(ctx, spheres, scale):
     assert _rel_rmse(flipped, vk, mask) > 0.1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rough", [0.3, 0.6])
 def test_rough_spheres_agree_with_the_full_brdf_integrator(ctx, rough):
     """Mitsuba's rough conductor (GGX, alpha = roughness², Fresnel off) against vkenv's
@@ -134,6 +136,7 @@ def test_the_scene_truth_tool_finds_who_reflects_whom(ctx):
     assert xs.min() > np.nonzero(shown == 0)[1].mean()
 
 
+@pytest.mark.slow
 def test_scene_accuracy_writes_its_report(tmp_path):
     """`vkenv accuracy --scene`: the table of every approximation, a CSV and a plot, and
     the dynamic maps' error where objects see each other below the lecture's."""
