@@ -312,8 +312,9 @@ def test_mp4_turntable_decodes_to_the_frames(tmp_path):
 @pytest.mark.vulkan
 @pytest.mark.slow
 def test_long_work_shows_progress_on_a_terminal_only(tmp_path):
-    """A 512² procedural sky and its 8-level prefilter take seconds: on a terminal a bar for
-    each appears on stderr; with --quiet, or with stderr not a terminal, nothing does."""
+    """A procedural sky and its prefilter: on a terminal a bar for each appears on stderr
+    (at once: VKENV_PROGRESS_DELAY=0, where a user's bar waits a second, so the work can be
+    small); with --quiet, or with stderr not a terminal, nothing does."""
     import fcntl
     import os
     import pty
@@ -325,14 +326,13 @@ def test_long_work_shows_progress_on_a_terminal_only(tmp_path):
     def run(*extra):
         master, slave = pty.openpty()
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
-        args = ["render", "--env", "sky-hdr", "--env-size", "512", "--size", "48x36"]
-        args += ["--material", "prefiltered", "--roughness", "0.5", "--prefilter-samples", "1024"]
-        args += ["--everything"]  # the whole 512² cube, so its prefilter takes seconds (its bar
-        # shows after 1 s: 256 samples a texel took under that on a quiet machine)
+        args = ["render", "--env", "sky-hdr", "--env-size", "128", "--size", "48x36"]
+        args += ["--material", "prefiltered", "--roughness", "0.5", "--prefilter-samples", "64"]
         p = subprocess.Popen(
             [sys.executable, "-m", "vkenv.cli", *args, *extra, "-o", tmp_path / "p.png"],
             stdout=subprocess.DEVNULL,
             stderr=slave,
+            env={**os.environ, "VKENV_PROGRESS_DELAY": "0"},
         )
         os.close(slave)
         chunks = []
@@ -350,10 +350,11 @@ def test_long_work_shows_progress_on_a_terminal_only(tmp_path):
 
     rc, text = run()
     assert rc == 0, text
-    assert "vkenv: sky sky-hdr 512²" in text and "vkenv: prefilter" in text
+    assert "vkenv: sky sky-hdr 128²" in text and "vkenv: prefilter" in text
     rc, text = run("-q")
     assert rc == 0 and "vkenv:" not in text
-    res = vkenv("render", "--env-size", "512", "--size", "48x36", "-o", tmp_path / "q.png")
+    res = vkenv("render", "--env-size", "128", "--size", "48x36", "-o", tmp_path / "q.png",
+                env={**os.environ, "VKENV_PROGRESS_DELAY": "0"})  # fmt: skip
     assert res.returncode == 0 and "it/s" not in res.stderr and "row/s" not in res.stderr
 
 

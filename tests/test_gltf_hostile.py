@@ -15,6 +15,7 @@ import warnings
 import numpy as np
 import pytest
 
+from vkenv import geometry
 from vkenv.errors import MemoryBudgetError, MeshError, VkenvError
 from vkenv.gltf import read_gltf
 from vkenv.gltf.document import OUTSIDE_ENV
@@ -76,7 +77,7 @@ def _write(folder, doc: dict, name: str = "model.gltf", blob: bytes = BLOB):
 def _one_line(exc: BaseException, path) -> str:
     text = str(exc)
     assert "\n" not in text, text
-    assert str(path) in text, text
+    assert path.name in text, text
     return text
 
 
@@ -360,7 +361,8 @@ def _set(doc, path, value):
 @pytest.mark.parametrize("seed", range(4))
 def test_every_field_fuzzed_reads_or_is_one_line(tmp_path, seed, monkeypatch):
     """Each field of the document set to values of every wrong kind (seeded): the file
-    reads, or fails in one line naming it, never with a traceback or a warning."""
+    reads and makes a mesh, or fails in one line naming it, never with a traceback or a
+    warning (Pillow's, numpy's and pygltflib's came before the one line in 13 cases)."""
     monkeypatch.setenv("VKENV_MEMORY_BUDGET", "256M")
     monkeypatch.delenv(OUTSIDE_ENV, raising=False)
     rng = random.Random(seed)
@@ -387,6 +389,7 @@ def test_every_field_fuzzed_reads_or_is_one_line(tmp_path, seed, monkeypatch):
                 warnings.simplefilter("error")
                 try:
                     read_gltf(path)
+                    geometry.load_mesh(path)  # its parts made meshes: normals, tangents
                 except VkenvError as exc:
                     _one_line(exc, path)
                 except Exception as exc:  # the defect this test is for

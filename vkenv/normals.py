@@ -170,7 +170,9 @@ def orthonormal_tangents(
     other = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
     fallback = np.cross(n, other)
     t = np.where((length > 1e-12)[:, None], t, fallback)
-    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    norm = np.linalg.norm(t, axis=1, keepdims=True)
+    # a zero normal (a vertex no triangle uses) has no perpendicular: any unit vector
+    t = np.where(norm > 0, t / np.maximum(norm, 1e-300), [[1.0, 0.0, 0.0]])
     w = np.ones(len(n))
     if bit is not None:
         w = np.where(np.sum(np.cross(n, t) * bit, 1) < 0, -1.0, 1.0)

@@ -1,7 +1,7 @@
 """Progress bars on long work (tqdm), on stderr, only where someone can see them.
 
-A bar appears after a second of work (shorter jobs print nothing), only when stderr is a
-terminal, and never once `quiet` is set (the CLI's ``--quiet``). It is a context manager:
+A bar appears after a second of work (shorter jobs print nothing; ``VKENV_PROGRESS_DELAY``
+sets another wait, in seconds), only when stderr is a terminal, and never once `quiet` is set (the CLI's ``--quiet``). It is a context manager:
 ``with progress(total, "prefilter", unit="texel") as bar: bar.update(n)``, or closed by
 ``bar.close()``.
 """
@@ -29,6 +29,18 @@ class _Silent:
         pass
 
 
+DELAY_ENV = "VKENV_PROGRESS_DELAY"  # seconds before a bar shows (default 1; the tests' 0)
+
+
+def _delay() -> float:
+    import os
+
+    try:
+        return max(0.0, float(os.environ.get(DELAY_ENV, "1")))
+    except ValueError:
+        return 1.0
+
+
 def progress(total: float, desc: str, unit: str = "it") -> Any:
     """A bar counting to ``total`` (or a silent stand-in where no one would see it)."""
     if QUIET or not sys.stderr.isatty():
@@ -39,7 +51,7 @@ def progress(total: float, desc: str, unit: str = "it") -> Any:
         total=total,
         desc=f"vkenv: {desc}",
         unit=unit,
-        delay=1.0,
+        delay=_delay(),
         leave=False,
         file=sys.stderr,
         # k and M for big counts; a small one as it is ("30/200", not tqdm's "30.0/200")

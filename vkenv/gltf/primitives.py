@@ -74,6 +74,10 @@ def part_of(r: Reader, prim, world: np.ndarray, name: str, notes: list[str]) -> 
     if idx.size and (idx.min() < 0 or idx.max() >= len(p)):
         raise fail(r.path, f"{name}: an index past its {len(p)} vertices")
     tri = _triangles(mode, idx)
+    repeated = (tri[:, 0] == tri[:, 1]) | (tri[:, 1] == tri[:, 2]) | (tri[:, 0] == tri[:, 2])
+    if repeated.any():
+        notes.append(f"{name}: {int(repeated.sum())} triangle(s) of a repeated index dropped")
+        tri = tri[~repeated]
     if not len(tri):
         notes.append(f"{name}: no triangle ({len(idx)} indices): skipped")
         return None
