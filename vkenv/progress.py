@@ -1,7 +1,8 @@
 """Progress bars on long work (tqdm), on stderr, only where someone can see them.
 
 A bar appears after a second of work (shorter jobs print nothing; ``VKENV_PROGRESS_DELAY``
-sets another wait, in seconds), only when stderr is a terminal, and never once `quiet` is set (the CLI's ``--quiet``). It is a context manager:
+sets another wait, in seconds), only when stderr is a terminal, and never once `quiet` is
+set (the CLI's ``--quiet``). It is a context manager:
 ``with progress(total, "prefilter", unit="texel") as bar: bar.update(n)``, or closed by
 ``bar.close()``.
 """
