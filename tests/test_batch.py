@@ -419,7 +419,9 @@ def test_the_workers_of_a_killed_batch_stop(tmp_path):
     # 0.2 s polls, the exit itself; the bound leaves room for a loaded machine
     assert stopped < 2.0, f"the workers took {stopped:.2f} s to stop"
     assert closed.wait(5), "the batch's stderr stayed open"
+    reader.join(5)
     p.stdout.close()
+    p.stderr.close()
 
 
 @pytest.mark.slow
