@@ -125,6 +125,30 @@ def test_a_heavy_frame_stops_within_one_band(tmp_path):
     assert os.listdir(tmp_path) == []
 
 
+@pytest.mark.slow
+@pytest.mark.vulkan
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("--trace-samples", "1024", "--bounces", "1", "--size", "160x120"),
+        ("--trace-samples", "64", "--accumulate", "4096", "--bounces", "1", "--size", "320x240"),
+        ("--bounces", "16", "--size", "1920x1080"),
+    ],
+    ids=["many-paths", "many-passes", "many-bounces"],
+)
+def test_a_long_traced_frame_stops_within_one_submission(tmp_path, args):
+    """Traced frames answered Ctrl-C only once their one submission ended: 1024 paths a
+    pixel at 160x120 after 17-19 s, 16 bounces at 4k after 3.5-10.75 s. Now a picture's
+    paths are drawn in chunks and what one path cannot fit in bands (measured 0.06-0.9 s;
+    the bound leaves room for a second worker on the machine)."""
+    p = _start("render", "--reflections", "traced", *args, "-o", "t.png", cwd=tmp_path)
+    time.sleep(5)
+    took, err = _stop(p, signal.SIGINT)
+    assert p.returncode == 130, err
+    assert took < 2.0, f"{took:.2f} s to stop"
+    assert os.listdir(tmp_path) == []
+
+
 def test_a_deferred_signal_comes_once_when_the_block_ends():
     """Inside `deferred` a signal is noted, not raised; as the block ends it goes to the
     handler that was there (ours, or Python's own KeyboardInterrupt), once."""
