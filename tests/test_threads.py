@@ -139,11 +139,36 @@ def test_a_frame_drawn_in_bands_is_the_frame_drawn_whole(ctx, monkeypatch, rende
         whole = r.render()
         assert len([p for p in r.info.passes if p.startswith("render pass")]) == 1
     monkeypatch.setattr(budget, "SUBMIT_WORK", 48 * 2 * 8 * 5)  # five rows a band
+    monkeypatch.setattr(budget, "BAND_TARGET_S", 0.0)  # no band joined from its time
     with Renderer(scene, context=ctx, float_output=True) as r:
         banded = r.render()
         assert len([p for p in r.info.passes if p.startswith("render pass")]) > 3
         assert any("rows 0-" in p for p in r.info.passes)
     np.testing.assert_array_equal(whole, banded)
+
+
+def test_bands_that_took_little_are_joined_for_the_next_frame_with_the_same_bytes(ctx, monkeypatch):
+    """Bands sized for the worst case (every path taking every bounce) that took far less
+    than `BAND_TARGET_S` are joined for the next frame of the same picture (or the next
+    chunk of its paths): fewer submissions, the same bytes."""
+    from vkenv import budget
+    from vkenv.scenefile import scene_from_dict
+
+    scene = scene_from_dict(
+        {
+            "render": {"width": 48, "height": 40, "samples": 1},
+            "environment": {"source": "sky", "size": 32},
+            "objects": [{"shape": "sphere", "material": {"model": "mc", "samples": 8}}],
+        }
+    )
+    monkeypatch.setattr(budget, "SUBMIT_WORK", 48 * 2 * 8 * 2)  # two rows a band
+    with Renderer(scene, context=ctx) as r:
+        count = len(r._frame.commands())  # as recorded first
+        first = r.render()
+        joined = len(r._frame.commands())
+        second = r.render()
+    assert count >= 20 and joined * 4 <= count, (count, joined)
+    np.testing.assert_array_equal(first, second)
 
 
 @pytest.mark.slow

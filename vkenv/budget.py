@@ -120,6 +120,9 @@ SUBMIT_WORK = 2**23
 # second from the fragment stage on two cores (a scene of 16k-100k triangles), some 25 to
 # 250 times slower than a sample (docs/traced.md).
 RAY_WORK = 32
+# A band of rows that took less than this, measured, is joined with the next for the next
+# chunk or frame of the same picture (`vkenv.framegraph.Frame.retime`).
+BAND_TARGET_S = 0.25
 
 
 def frame_bands(rows: int, work_per_row: int) -> list[tuple[int, int]]:

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from . import budget
 from .budget import frame_tiles
 from .gpu.commands import RecordedCommands, upload_buffer
 from .gpu.frame import RenderPassRecord, describe, record_passes
@@ -60,6 +61,10 @@ class Frame:
         self._frames: dict[str | None, list[Any]] = {}  # recorded: picture (None), AOVs
         self._layout: Any = None
         self.uncull: frozenset[int] = frozenset()  # closed objects the eye may be inside
+        # the bands each recording drew, and those joined from what they took (`retime`)
+        self._bands: dict[str | None, list[tuple[int, int, int, int]]] = {}
+        self._merged: dict[str | None, list[tuple[int, int, int, int]]] = {}
+        self._last_bands: list[tuple[int, int, int, int]] = []
         self._bounds: list[tuple[np.ndarray, float]] | None = None
         # which of render.accumulate passes is drawn (None: a picture not accumulated)
         self.sample_pass: int | None = None
@@ -257,6 +262,7 @@ class Frame:
             for f in frames:
                 self.drop(f)
         self._frames.clear()
+        self._merged.clear()  # new materials: what a band takes is not known
         pre = self.res.get("prefiltered")
         box = self.prepared.scene.environment.box
         self.res["capture"].write(capture_uniforms(box, pre.layout if pre else None))
@@ -288,13 +294,39 @@ class Frame:
 
                 readback = [p for p in self.passes if p.name == "readback"]
                 passes = order([AovPass(aov), *readback], self.prepared)
-            commands, lines = self._record(passes)
+            commands, lines = self._record(passes, self._merged.get(aov))
+            self._bands[aov] = self._last_bands
             if aov is None:
                 self.info.passes = lines
             self._frames[aov] = commands
         return self._frames[aov]
 
-    def _record(self, passes: list[Pass]) -> tuple[list[Any], list[str]]:
+    def retime(self, aov: str | None, seconds: list[float]) -> None:
+        """What the last submissions of `commands` (``aov``) took, one a command buffer:
+        bands of whole rows that took far less than `vkenv.budget.BAND_TARGET_S` are joined for the
+        next frame, or chunk, of the same picture. The bands come from the worst case (every
+        path taking every bound), which most pixels are far from; the next chunk draws the
+        same pixels with as many paths, so what a band took is what it will take. The
+        bytes are the same however the rows are cut (a test holds that)."""
+        bands = self._bands.get(aov) or []
+        if len(bands) < 2 or len(seconds) < len(bands) or bands[0][2] != self.target.width:
+            return  # one band, or pieces of a row: left as they are
+        times = seconds[len(seconds) - len(bands) :]
+        merged, start, spent = [], bands[0], 0.0
+        for band, t in zip(bands, times, strict=True):
+            if spent and spent + t > budget.BAND_TARGET_S:
+                merged.append((0, start[1], self.target.width, band[1]))
+                start, spent = band, 0.0
+            spent += t
+        merged.append((0, start[1], self.target.width, bands[-1][3]))
+        if len(merged) * 2 <= len(bands):
+            self._merged[aov] = merged
+            for f in self._frames.pop(aov, []):
+                self.drop(f)
+
+    def _record(
+        self, passes: list[Pass], merged: list[tuple[int, int, int, int]] | None = None
+    ) -> tuple[list[Any], list[str]]:
         frame = [p for p in passes if p.stage == "frame"]
         drawing = [p for p in frame if p.draws]
         first = frame.index(drawing[0])
@@ -307,7 +339,8 @@ class Frame:
         work = max(p.work(self) for p in drawing)
         # a frame of heavy shading (mc with many samples, many bright sources) is drawn in
         # bands of rows, one submission each, so that no submission outlasts SUBMIT_WORK
-        bands = frame_tiles(self.target.width, self.target.height, work)
+        bands = merged or frame_tiles(self.target.width, self.target.height, work)
+        self._last_bands = bands if len(bands) > 1 else []
         rows = [None] if len(bands) == 1 else bands
         clear = drawing[0].clear(self.prepared)
         base = self.environment_set(self.res["frame-uniforms"])

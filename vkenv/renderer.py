@@ -318,8 +318,12 @@ class Renderer:
                 frame.jitter_pass = k // chunks if accumulate > 1 else None
                 frame.per_frame(camera or self.scene.camera, turn, aov)
                 t1 = time.perf_counter()
+                took = []
                 for commands in frame.commands(aov):
+                    t = time.perf_counter()
                     commands.submit()
+                    took.append(time.perf_counter() - t)
+                frame.retime(aov, took)
                 t2 = time.perf_counter()
                 pixels = frame.target.pixels()
                 if passes > 1:
