@@ -112,9 +112,9 @@ class Frame:
     # -- ownership ----------------------------------------------------------------------
     def see_from(self, camera: Any) -> None:
         """Draw whole (no back face culled) every closed object the eye of ``camera`` may
-        be inside (within its bounding sphere and twice the near plane): seen from inside,
-        a closed surface shows only back faces. The recorded frames are made again when
-        this changes which objects are culled."""
+        be inside (within its bounding sphere): seen from inside, a closed surface shows
+        only back faces. The recorded frames are made again when this changes which
+        objects are culled; an object stays drawn whole once it has been."""
         eye = np.asarray(camera.eye, np.float64)
         if self._bounds is None:
             self._bounds = []
@@ -303,11 +303,11 @@ class Frame:
 
     def retime(self, aov: str | None, seconds: list[float]) -> None:
         """What the last submissions of `commands` (``aov``) took, one a command buffer:
-        bands of whole rows that took far less than `vkenv.budget.BAND_TARGET_S` are joined for the
-        next frame, or chunk, of the same picture. The bands come from the worst case (every
-        path taking every bound), which most pixels are far from; the next chunk draws the
-        same pixels with as many paths, so what a band took is what it will take. The
-        bytes are the same however the rows are cut (a test holds that)."""
+        bands of whole rows that together took under `vkenv.budget.BAND_TARGET_S` are
+        joined for the next frame, or chunk, of the same picture. The bands come from the
+        worst case (every path taking every bounce), which most pixels are far from; the
+        next chunk draws the same pixels with as many paths, so what a band took is what
+        it will take. The bytes are the same however the rows are cut (a test holds it)."""
         bands = self._bands.get(aov) or []
         if len(bands) < 2 or len(seconds) < len(bands) or bands[0][2] != self.target.width:
             return  # one band, or pieces of a row: left as they are
