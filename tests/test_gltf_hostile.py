@@ -208,6 +208,23 @@ def test_a_huge_texture_is_refused_from_its_header(tmp_path, monkeypatch, side):
     _one_line(err.value, path)
 
 
+def test_a_texture_within_the_budget_is_read_past_pillows_bomb_limit(tmp_path, monkeypatch):
+    """Pillow refuses images over twice its MAX_IMAGE_PIXELS (a 16384² texture, whatever
+    the memory); the budget counted this one from its header, so it is read (here with
+    Pillow's limit set to 1000 pixels and a 64² texture)."""
+    from PIL import Image
+
+    monkeypatch.setattr(Image, "MAX_IMAGE_PIXELS", 1000)
+    doc = _doc()
+    Image.fromarray(np.full((64, 64, 3), 77, np.uint8)).save(tmp_path / "t.png")
+    doc["images"] = [{"uri": "t.png"}]
+    doc["textures"] = [{"source": 0}]
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0}
+    asset = read_gltf(_write(tmp_path, doc))
+    assert asset.materials[0].base_colour_map.texels.shape == (64, 64, 4)
+    assert asset.materials[0].base_colour_map.texels[5, 5, 0] == 77
+
+
 # -- structures and containers -------------------------------------------------------------
 
 

@@ -253,18 +253,23 @@ class Document:
 
 
 def header_size(head: bytes) -> tuple[int, int]:
-    """(width, height) an image's first bytes declare, read by the Pillow plugin that
-    knows the format, without Pillow's decompression-bomb check (the memory budget
-    decides) and without decoding a pixel."""
+    """(width, height) an image's first bytes declare, without decoding a pixel."""
+    with open_image(head) as im:
+        return im.size
+
+
+def open_image(data: bytes) -> Any:
+    """An image opened by the Pillow plugin that knows its format, without Pillow's
+    decompression-bomb check (which refused a 16384² texture whatever the memory): the
+    memory budget counted it from its header before (`Document.declared_bytes`)."""
     from PIL import Image
 
     Image.init()
     for name in Image.ID:
         factory, accept = Image.OPEN[name]
-        if accept is None or accept(head[:16]):
+        if accept is None or accept(data[:16]):
             try:
-                with factory(io.BytesIO(head), "") as im:
-                    return im.size
+                return factory(io.BytesIO(data), "")
             except (SyntaxError, OSError, ValueError, IndexError, struct.error):
                 continue
     raise ValueError("not an image format Pillow reads")

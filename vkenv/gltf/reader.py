@@ -5,13 +5,12 @@ sparse accessors) and images decoded by Pillow."""
 
 from __future__ import annotations
 
-import io
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from .document import ITEM, WIDTH, Document, fail, integer, open_document
+from .document import ITEM, WIDTH, Document, fail, integer, open_document, open_image
 
 COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16,
               5125: np.uint32, 5126: np.float32}  # fmt: skip
@@ -123,7 +122,6 @@ class Reader:
         return out
 
     def image(self, i: int) -> np.ndarray:
-        from PIL import Image
 
         img = self.doc.ref("images", i, f"images[{i}]")
         if img.bufferView is not None:
@@ -134,7 +132,7 @@ class Reader:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # the budget counted it (`declared_bytes`)
-                with Image.open(io.BytesIO(raw)) as im:
+                with open_image(raw) as im:
                     return np.asarray(im.convert("RGBA"), np.uint8)
         except Exception as exc:
             raise fail(self.path, f"images[{i}]: cannot decode ({exc})") from None
