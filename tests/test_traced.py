@@ -440,9 +440,10 @@ def test_inside_a_gold_mirror_in_a_white_sky_every_pixel_is_gold_to_the_bounces(
 @pytest.mark.slow
 @pytest.mark.parametrize("paths", [1, 4])
 def test_accumulated_noise_falls_as_one_over_the_root_of_the_samples(ctx, paths):
-    """Passes of ``paths`` paths a pixel each: 4x the passes, half the noise. A sample
-    index that repeated across passes (a pass numbered as if it held one path) would
-    draw the same samples again and the noise would not fall."""
+    """Passes of ``paths`` paths a pixel each: 4x the passes, half the noise. (A pass
+    numbered as if it held one path still passes this at 4 paths: its overlapping
+    samples and each pass's own jitter keep the noise falling nearly as fast; the chunk
+    test below is the one that catches it.)"""
     sc = traced(small_default(64, 48), bounces=1, trace_samples=paths)
     with Renderer(replace(sc, render=replace(sc.render, trace_samples=64, accumulate=16)),
                   context=ctx, float_output=True) as r:  # fmt: skip

@@ -64,7 +64,6 @@ class Frame:
         # the bands each recording drew, and those joined from what they took (`retime`)
         self._bands: dict[str | None, list[tuple[int, int, int, int]]] = {}
         self._merged: dict[str | None, list[tuple[int, int, int, int]]] = {}
-        self._last_bands: list[tuple[int, int, int, int]] = []
         self._bounds: list[tuple[np.ndarray, float]] | None = None
         # which of render.accumulate passes is drawn (None: a picture not accumulated)
         self.sample_pass: int | None = None
@@ -294,8 +293,7 @@ class Frame:
 
                 readback = [p for p in self.passes if p.name == "readback"]
                 passes = order([AovPass(aov), *readback], self.prepared)
-            commands, lines = self._record(passes, self._merged.get(aov))
-            self._bands[aov] = self._last_bands
+            commands, lines, self._bands[aov] = self._record(passes, self._merged.get(aov))
             if aov is None:
                 self.info.passes = lines
             self._frames[aov] = commands
@@ -326,7 +324,9 @@ class Frame:
 
     def _record(
         self, passes: list[Pass], merged: list[tuple[int, int, int, int]] | None = None
-    ) -> tuple[list[Any], list[str]]:
+    ) -> tuple[list[Any], list[str], list[tuple[int, int, int, int]]]:
+        """The command buffers of ``passes`` (the bands ``merged`` gives, else those of
+        `frame_tiles`), their description, and the bands (none for a whole frame)."""
         frame = [p for p in passes if p.stage == "frame"]
         drawing = [p for p in frame if p.draws]
         first = frame.index(drawing[0])
@@ -340,7 +340,6 @@ class Frame:
         # a frame of heavy shading (mc with many samples, many bright sources) is drawn in
         # bands of rows, one submission each, so that no submission outlasts SUBMIT_WORK
         bands = merged or frame_tiles(self.target.width, self.target.height, work)
-        self._last_bands = bands if len(bands) > 1 else []
         rows = [None] if len(bands) == 1 else bands
         clear = drawing[0].clear(self.prepared)
         base = self.environment_set(self.res["frame-uniforms"])
@@ -360,7 +359,7 @@ class Frame:
             self.own(RecordedCommands(self.ctx, label, lambda cb, r=r: record_passes(cb, r)))
             for label, r in parts
         ]
-        return out, lines
+        return out, lines, (bands if len(bands) > 1 else [])
 
     def per_frame(self, camera: Any, turn: np.ndarray | None, aov: str | None) -> None:
         """Write the blocks that follow the camera (and the probes' faces a turn)."""

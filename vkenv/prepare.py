@@ -27,7 +27,14 @@ from .passes.probes import probed_objects
 from .plan import Plan, make_plan, plan_passes
 from .scene import Scene, SceneObject
 from .techniques import box_projected, technique_of
-from .trace import TracedObjects, TraceScene, trace_chunks, trace_scene, traced_objects
+from .trace import (
+    TracedObjects,
+    TraceScene,
+    trace_chunks,
+    trace_samples,
+    trace_scene,
+    traced_objects,
+)
 from .transforms import model_matrix
 from .uniforms import TONEMAP_CODES, ShaderConstants, object_push
 
@@ -150,15 +157,6 @@ def shader_constants(
     return base._replace(material=spec.shader_id, lights=lights, **spec.constants(material))
 
 
-def trace_samples(scene: Scene, traced: TracedObjects, i: int) -> int:
-    """Paths a pixel of traced object ``i``: one where every surface its rays can meet
-    (itself, and what it can hit) is a mirror (every path the same), else
-    render.trace_samples."""
-    objs = scene.objects
-    rough = any(objs[j].material.spec.truth(objs[j].material) > 0 for j in (i, *traced.hittable))
-    return scene.render.trace_samples if rough else 1
-
-
 def surface_values(m: Material, mesh: geometry.Mesh) -> tuple[float, ...]:
     """The pbr model's part of the push block (`vkenv.uniforms.object_push`): base colour,
     whether multiple scattering is added, metallic, and the glTF file's normal scale,
@@ -216,7 +214,7 @@ def prepare_objects(
             fragment = f"{program}.traced"
             samples = trace_samples(scene, traced, index)
             if samples > 1:
-                samples //= trace_chunks(scene, traced, trace_samples)
+                samples //= trace_chunks(scene, traced)
             constants = constants._replace(bounces=scene.render.bounces, trace_samples=samples)
         out.append(
             PreparedObject(
@@ -348,7 +346,7 @@ def prepare(
     check_principled(scene)
     objects = prepare_objects(scene, tonemap, techniques, boxed, traced, models, casts, shapes)
     trace = trace_scene(scene, models, shapes, casts, traced) if traced.traced else None
-    chunks = trace_chunks(scene, traced, trace_samples)
+    chunks = trace_chunks(scene, traced)
     averaged = scene.render.accumulate * chunks
     plan = make_plan(scene, env, objects, meshes, probes, float_output=float_output,
                      everything=everything, averaged=averaged)  # fmt: skip

@@ -99,11 +99,10 @@ def input_files(scene: Scene) -> list[Path]:
     named = (Path(o.mesh) if base is None else base / o.mesh for o in scene.objects if o.mesh)
     meshes = {m for m in named if m.is_file()}
     paths.update(meshes)
-    from .gltf import is_gltf
-    from .gltf.reader import external_uris
+    from .gltf import is_gltf, named_files
 
     for m in (m for m in meshes if is_gltf(m)):  # its buffers and images beside it
-        paths.update(q for u in external_uris(m) if (q := m.parent / u).is_file())
+        paths.update(q for q in named_files(m) if q.is_file())
     return sorted(paths)
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -272,7 +271,16 @@ def trace_scene(
     return TraceScene(triangles, records, tuple(spheres), tuple(first), tuple(count))
 
 
-def trace_chunks(scene: Scene, traced: TracedObjects, paths: Any) -> int:
+def trace_samples(scene: Scene, traced: TracedObjects, i: int) -> int:
+    """Paths a pixel of traced object ``i``: one where every surface its rays can meet
+    (itself, and what it can hit) is a mirror (every path the same), else
+    render.trace_samples."""
+    objs = scene.objects
+    rough = any(objs[j].material.spec.truth(objs[j].material) > 0 for j in (i, *traced.hittable))
+    return scene.render.trace_samples if rough else 1
+
+
+def trace_chunks(scene: Scene, traced: TracedObjects) -> int:
     """In how many passes a traced picture's paths are drawn: the fewest (a divisor of
     render.trace_samples) whose whole frame is one submission's work at most
     (`vkenv.budget.SUBMIT_WORK`, every path taking every bounce), so that Ctrl-C is
@@ -281,12 +289,11 @@ def trace_chunks(scene: Scene, traced: TracedObjects, paths: Any) -> int:
     triangle set up again a band: bands of 12 rows took 1.4x the time of one frame, of
     one row 2.5x). The passes draw the same samples as one would (the shader numbers
     them from its pass) and are averaged as render.accumulate's are; what one path
-    still cannot fit is drawn in bands. ``paths(scene, traced, i)``: object i's paths a
-    pixel."""
+    still cannot fit is drawn in bands."""
     from .budget import RAY_WORK, SUBMIT_WORK
 
     r = scene.render
-    if not any(paths(scene, traced, i) > 1 for i in traced.traced):
+    if not any(trace_samples(scene, traced, i) > 1 for i in traced.traced):
         return 1  # mirrors alone: one path a pixel
     coverage = 2 if r.samples > 1 else 1
     pixels = r.width * r.height * r.supersample**2

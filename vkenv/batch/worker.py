@@ -104,19 +104,6 @@ def aov_exr(aovs: dict[str, np.ndarray]) -> bytes:
         return p.read_bytes()
 
 
-def _next_task(tasks: Any, parent: int) -> Any:
-    """The next chunk, or None to stop: also when the parent has gone (killed: no one
-    would read what this worker renders, and it would wait on the queue for ever)."""
-    import queue
-
-    while True:
-        try:
-            return tasks.get(timeout=1.0)
-        except queue.Empty:
-            if os.getppid() != parent:
-                return None
-
-
 PARENT_POLL_S = 0.2
 
 
@@ -147,7 +134,7 @@ def _pool_worker(
     os.environ["LP_NUM_THREADS"] = str(threads)
     worker = FrameRenderer(sweep, png_level)
     try:
-        while (chunk := _next_task(tasks, parent)) is not None:
+        while (chunk := tasks.get()) is not None:  # a gone parent: `_watch_parent`
             try:
                 results.put(("frames", worker.render(chunk)))
             except Exception as exc:  # the parent raises it

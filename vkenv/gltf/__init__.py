@@ -272,14 +272,20 @@ def read_gltf(path: str | Path) -> Asset:
         raise fail(p, f"not a valid glTF file ({type(exc).__name__}: {exc})") from None
 
 
+def named_files(path: Path) -> list[Path]:
+    """The files a glTF file's buffers and images name (beside it, or where its URIs
+    lead), read from its JSON once while it is unchanged."""
+    st = path.stat()
+    return [path.parent / u for u in _uris(str(path), st.st_mtime_ns, st.st_size)]
+
+
 def file_stamp(path: Path) -> tuple:
     """What the file and the files its URIs name (buffers, images beside it) are now:
     (name, modification time, size) each, None for one missing. Its read is kept while
     this is the same."""
     st = path.stat()
     out = [(str(path), st.st_mtime_ns, st.st_size)]
-    # the names are the file's own: read from it once while it is unchanged
-    for q in (path.parent / u for u in _uris(str(path), st.st_mtime_ns, st.st_size)):
+    for q in named_files(path):
         try:
             sq = q.stat()
             out.append((str(q), sq.st_mtime_ns, sq.st_size))

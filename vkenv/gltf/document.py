@@ -21,6 +21,8 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import unquote
 
+import numpy as np
+
 from ..errors import MeshError, not_a_file
 
 OUTSIDE_ENV = "VKENV_GLTF_OUTSIDE"  # 1: a model may read files outside its folder
@@ -32,7 +34,8 @@ PIXEL_BYTES = 24  # an image decoded, made RGBA, its mips and the upload (measur
 PEEK = 2**20  # bytes of an image read to learn its size
 SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]*:")
 WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
-ITEM = {5120: 1, 5121: 1, 5122: 2, 5123: 2, 5125: 4, 5126: 4}
+COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16,
+              5125: np.uint32, 5126: np.float32}  # fmt: skip
 
 
 def fail(path: Path, why: str) -> MeshError:
@@ -89,6 +92,8 @@ class Document:
     def __init__(self, path: Path, root: Json, bin_chunk: tuple[int, int] | None) -> None:
         self.path, self.root, self.bin_chunk = path, root, bin_chunk
         self.folder = path.parent.resolve()
+        self._buffer_sizes: dict[int, int] = {}
+        self._image_sizes: dict[int, tuple[int, int]] = {}
 
     def __getattr__(self, name: str) -> Any:
         if name.startswith("__"):
@@ -141,10 +146,9 @@ class Document:
 
     def buffer_size(self, i: int) -> int:
         """Buffer ``i``'s declared byteLength, checked against what holds it."""
-        sizes = self.__dict__.setdefault("_buffer_sizes", {})
-        if i not in sizes:
-            sizes[i] = self._buffer_size(i)
-        return sizes[i]
+        if i not in self._buffer_sizes:
+            self._buffer_sizes[i] = self._buffer_size(i)
+        return self._buffer_sizes[i]
 
     def _buffer_size(self, i: int) -> int:
         b = self.ref("buffers", i, f"buffers[{i}]")
@@ -222,12 +226,13 @@ class Document:
             if not isinstance(a, Json):
                 raise fail(self.path, f"accessors[{i}] is not a JSON object")
             count = integer(a.count, f"accessors[{i}].count", self.path, 0, none=False)
-            if a.type not in WIDTH or a.componentType not in ITEM:
+            if a.type not in WIDTH or a.componentType not in COMPONENTS:
                 raise fail(
                     self.path, f"accessors[{i}]: unknown type {a.type!r} {a.componentType!r}"
                 )
             components += count * WIDTH[a.type]
-        pixels = sum(self.image_size(i)[0] * self.image_size(i)[1] for i in self._images())
+        sizes = [self.image_size(i) for i in range(len(self.root.images or []))]
+        pixels = sum(w * h for w, h in sizes)
         need = buffers + components * COMPONENT_BYTES + pixels * PIXEL_BYTES
         words = (
             f"{buffers / 2**20:.1f} MiB of buffers, {components:,} accessor values and "
@@ -235,21 +240,17 @@ class Document:
         )
         return need, words
 
-    def _images(self) -> list[int]:
-        return list(range(len(self.root.images or [])))
-
     def image_size(self, i: int) -> tuple[int, int]:
         """(width, height) of image ``i``, from its header."""
-        cache = self.__dict__.setdefault("_sizes", {})
-        if i not in cache:
+        if i not in self._image_sizes:
             head = self.peek_image(i)
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")  # the budget, not Pillow, bounds it
-                    cache[i] = header_size(head)
+                    self._image_sizes[i] = header_size(head)
             except Exception as exc:  # Pillow raises many kinds for a bad header
                 raise fail(self.path, f"images[{i}]: cannot decode ({exc})") from None
-        return cache[i]
+        return self._image_sizes[i]
 
 
 def header_size(head: bytes) -> tuple[int, int]:

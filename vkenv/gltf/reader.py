@@ -10,10 +10,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .document import ITEM, WIDTH, Document, fail, integer, open_document, open_image
+from .document import (
+    COMPONENTS,
+    WIDTH,
+    Document,
+    fail,
+    integer,
+    open_document,
+    open_image,
+)
 
-COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16,
-              5125: np.uint32, 5126: np.float32}  # fmt: skip
 # Extensions whose data this reader cannot decode: a file that requires one is refused
 # with the reason; so is one that requires any other extension (none is read yet).
 UNDECODABLE = ("KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_mesh_quantization")
@@ -155,4 +161,4 @@ def external_uris(path: Path) -> list[str]:
     return [unquote(u) for u in uris if isinstance(u, str) and not u.startswith("data:")]
 
 
-__all__ = ["ITEM", "Reader", "checked_document", "external_uris", "fail"]
+__all__ = ["Reader", "checked_document", "external_uris", "fail"]
