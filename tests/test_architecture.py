@@ -236,3 +236,68 @@ def test_every_pass_lists_its_plan_items_and_declares_what_it_touches():
 
     with pytest.raises(NotImplementedError, match="forgotten"):
         prepare(default_scene(), passes=(*PASSES, Forgotten()))
+
+
+def import_cycles(edges: dict[str, set[str]]) -> list[list[str]]:
+    """The circles of ``edges`` (module -> modules it imports): each strongly connected
+    set of more than one module, sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(edges.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                group.append(w)
+                if w == v:
+                    break
+            if len(group) > 1:
+                found.append(sorted(group))
+
+    for v in sorted(edges):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def module_edges() -> dict[str, set[str]]:
+    """The package's modules and what each imports of it, every import counted (at the
+    top, in a function, under TYPE_CHECKING), a name resolved to the module holding it;
+    the package's own root (its re-exports) left out."""
+    g = graph()
+
+    def module(name: str) -> str:
+        while name and name not in g:
+            name = name.rpartition(".")[0]
+        return name
+
+    return {
+        m: {module(n) for n in names if module(n) not in ("", "vkenv", m)} for m, names in g.items()
+    }
+
+
+def test_no_module_of_the_package_imports_its_way_back_to_itself():
+    """No circle in the import graph, lazy and type-only imports included (bvh and trace
+    imported each other through a function's import; the passes, the planner, prepare
+    and the techniques through the policy of dynamic maps and the types they share)."""
+    assert not import_cycles(module_edges())
+
+
+def test_the_cycle_check_sees_a_circle():
+    edges = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert import_cycles(edges) == [["a", "b", "c"]]
+    assert not import_cycles({"a": {"b"}, "b": set()})

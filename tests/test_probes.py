@@ -130,7 +130,7 @@ def test_faces_seen_holds_every_point_of_the_sphere():
     """Points on and in random spheres, each in the face of its major axis: that face is
     always among those the sphere is drawn into; a small far sphere gets one face."""
     from vkenv.cubemap import direction_to_face_st
-    from vkenv.passes.probes import faces_seen
+    from vkenv.probing import faces_seen
 
     rng = np.random.default_rng(7)
     for _ in range(300):
@@ -314,8 +314,8 @@ def test_a_dynamic_map_in_a_room_is_read_box_projected_from_its_objects_centre(c
 
 
 def test_the_probe_box_is_the_environments_the_objects_bounds_or_a_given_one():
-    from vkenv.passes.probes import probe_box
     from vkenv.prepare import prepare
+    from vkenv.probing import probe_box
 
     scene = _room_pair(bounces=1)
     p = prepare(scene)

@@ -2,7 +2,7 @@
 the host in numpy, walked by shaders/glsl/trace_bvh.glsl from storage buffers.
 
 The triangles are sorted along a Morton curve of their centroids and the tree halves
-each range of that order until a range holds `vkenv.trace.LEAF_TRIANGLES` or fewer: every
+each range of that order until a range holds `LEAF_TRIANGLES` or fewer: every
 level is a few array operations, so a million triangles build in seconds without a
 Python loop per node. Nodes are stored level by level; a node's two children are
 adjacent. Node record (two vec4s): (lo.xyz, first child or first leaf entry as uint bits),
@@ -16,7 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from .trace import LEAF_TRIANGLES
+# The layout, owned here (the shaders' trace_bvh.glsl mirrors it): a node record is two
+# vec4s; a leaf holds at most LEAF_TRIANGLES triangles.
+NODE_VEC4 = 2
+LEAF_TRIANGLES = 4
 
 
 @dataclass(frozen=True)

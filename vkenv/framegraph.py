@@ -27,7 +27,7 @@ from .gpu.pipelines import (
 )
 from .passes import Pass, order
 from .passes.surfaces import SURFACE_BINDINGS, reads_surface
-from .prepare import Prepared
+from .records import Prepared
 from .uniforms import CAPTURE_BYTES, OBJECT_PUSH_BYTES, ShaderConstants, capture_uniforms
 
 # frame.glsl's set 0, which every graphics pass reads: binding 0 the Frame block, 1 the

@@ -17,78 +17,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 from . import lights
 from .envdata import HostEnvironment
 from .formats import fmt, mip_levels, target_format
 from .ggx import PrefilterLayout, prefilter_layout
-from .passes import Item, order
-from .passes.probes import probe_box, probe_prefilter
+from .passes import order
+from .probing import probe_box, probe_prefilter
+from .records import Item, Plan, PlannedPass
 from .scene import Scene
 
 if TYPE_CHECKING:
-    from .prepare import Prepared
+    from .records import Prepared
 
 CONVEX_SHAPES = ("sphere", "cube")
-
-
-@dataclass(frozen=True)
-class PlannedPass:
-    """A pass the frame keeps: its name, stage ("build" or "frame") and what it reads and
-    writes (`vkenv.passes.base.Pass`)."""
-
-    name: str
-    stage: str
-    reads: tuple[str, ...]
-    writes: tuple[str, ...]
-
-
-@dataclass(frozen=True)
-class Plan:
-    cube_size: int  # face size of the cube as sampled
-    cube_levels: int  # mip levels allocated and generated
-    source_size: int  # face size of the environment as given
-    cube_format: str
-    target_format: str
-    depth: bool
-    skybox: bool
-    prefiltered: bool
-    prefilter: PrefilterLayout  # the levels of the prefiltered map that are made
-    samples: int
-    why_levels: str = ""
-    why_depth: str = ""
-    size_items: tuple[Item, ...] = ()  # why the cube is smaller than its source, if it is
-    # Objects (their indices) that read a dynamic cube map rendered from their centre,
-    # the rounds rendered (render.bounces), why (or why none), the prefiltered levels
-    # each map needs (None: its material reads the map itself), and the box they are
-    # read in (None: distant).
-    probes: tuple[int, ...] = ()
-    rounds: int = 0
-    why_probes: str = ""
-    probe_layouts: tuple[PrefilterLayout | None, ...] = ()
-    probe_box: tuple | None = None
-    # Rows the light list is allocated with (0: the header alone).
-    light_rows: int = 0
-    # Filled by `plan_passes`: the passes' items, and the kept passes in frame order.
-    items: tuple[Item, ...] = field(default=())
-    passes: tuple[PlannedPass, ...] = ()
-
-    @property
-    def base_level(self) -> int:
-        """Levels of the source's chain skipped because the screen cannot show them."""
-        return int(math.log2(self.source_size // self.cube_size)) if self.cube_size else 0
-
-    @property
-    def target_bytes(self) -> int:
-        """Bytes of the render target's images and readback buffer."""
-        return sum(i.bytes for i in self.items if i.present and i.group == "target")
-
-    @property
-    def memory(self) -> int:
-        """Device memory held once built (texel and buffer bytes, before driver padding)."""
-        return sum(i.bytes for i in self.items if i.present and not i.transient)
 
 
 def footprint_size(scene: Scene) -> int:
@@ -221,7 +165,7 @@ def make_plan(
 ) -> Plan:
     """The plan's decisions for ``scene`` with its prepared environment, objects
     (`vkenv.prepare.PreparedObject`), meshes and the objects that get dynamic maps
-    (`vkenv.passes.probes.probed_objects`); `plan_passes` adds the items and passes.
+    (`vkenv.probing.probed_objects`); `plan_passes` adds the items and passes.
     ``averaged``: the passes a picture is averaged over (render.accumulate times the
     traced paths' chunks: `vkenv.trace.trace_chunks`), which make its target float."""
     size, size_items = _cube_size(scene, env, everything)

@@ -10,7 +10,7 @@ they drive, and nothing below this stage loads a file or makes a choice of its o
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -23,13 +23,13 @@ from .environment import load_environment
 from .formats import mip_levels
 from .materials import Material
 from .passes import PASSES, Pass
-from .passes.probes import probed_objects
-from .plan import Plan, make_plan, plan_passes
+from .plan import make_plan, plan_passes
+from .probing import probed_objects
+from .records import Prepared, PreparedObject
 from .scene import Scene, SceneObject
 from .techniques import box_projected, technique_of
 from .trace import (
     TracedObjects,
-    TraceScene,
     trace_chunks,
     trace_samples,
     trace_scene,
@@ -43,84 +43,6 @@ AOV_MODELS = ("depth", "normal", "direction")
 # A dynamic map's faces hold linear, unclamped light, as the environment's data does: the
 # picture that reads the map tone-maps once.
 FACE_TONEMAP = "linear"
-
-
-@dataclass(frozen=True, eq=False)
-class PreparedObject:
-    """One object to draw.
-
-    obj : the scene's object.
-    mesh_key : which entry of `Prepared.meshes` it draws (shared meshes are uploaded once).
-    model : (4, 4) float64 model matrix.
-    closed : its mesh is closed (back faces may be culled).
-    push : the Object push-constant block (`vkenv.uniforms.OBJECT_PUSH_BYTES`).
-    constants : its pipeline's specialisation constants in the picture
-        (`vkenv.uniforms.ShaderConstants`); ``face_constants`` in a dynamic map's faces
-        (linear light, untone-mapped).
-    technique : where its reflected light comes from (`vkenv.techniques`).
-    program : the shader program it is drawn with: ``reflect`` (the mesh, interpolated) or
-        ``reflect.analytic`` (a sphere ray-cast inside its hull, ``render.spheres``);
-        ``reflect.pbr`` for a mesh of the pbr model (its vertex stage passes uv and
-        tangent on).
-    fragment : its fragment stage where it is another than the program's: traced
-        reflections' ``PROGRAM.traced`` (``.rq`` added where rays are traced by ray
-        queries: the device decides, `vkenv.passes.trace.traversal`); an analytic
-        sphere's ``reflect.analytic.pbr``.
-    """
-
-    obj: SceneObject
-    mesh_key: tuple
-    model: np.ndarray
-    closed: bool
-    push: bytes
-    constants: ShaderConstants
-    face_constants: ShaderConstants
-    technique: str
-    program: str = "reflect"
-    fragment: str | None = None
-
-    @property
-    def surface(self) -> bool:
-        """It is drawn with the pbr model's set 2 (`vkenv.passes.surfaces`)."""
-        return self.obj.material.spec.principled
-
-    @property
-    def aov_program(self) -> str:
-        """The program its AOVs (and other diagnostics) are drawn with."""
-        return self.program.removesuffix(".pbr")
-
-
-@dataclass(frozen=True, eq=False)
-class Prepared:
-    """What a backend builds a scene from (see the module docstring). ``skybox_constants``
-    and ``face_skybox_constants``: the skybox's pipeline in the picture and in a dynamic
-    map's faces; ``aov_constants``: each AOV model's (`AOV_MODELS`); ``passes``: the
-    passes it was planned with (`vkenv.passes.PASSES`, or another list of them)."""
-
-    scene: Scene
-    float_output: bool
-    everything: bool
-    environment: HostEnvironment
-    meshes: Mapping[tuple, geometry.Mesh]
-    objects: tuple[PreparedObject, ...]
-    tonemap: str
-    plan: Plan
-    notes: tuple[str, ...]
-    skybox_constants: ShaderConstants
-    face_skybox_constants: ShaderConstants
-    aov_constants: Mapping[str, ShaderConstants]
-    traced: TracedObjects
-    trace: TraceScene | None
-    passes: tuple[Pass, ...] = PASSES
-    trace_chunks: int = 1  # passes a traced picture's paths are drawn in (`trace_chunks`)
-
-    @property
-    def lecture(self) -> bool:
-        return self.scene.render.color == "lecture"
-
-    @property
-    def tonemap_code(self) -> int:
-        return TONEMAP_CODES[self.tonemap]
 
 
 def analytic(scene: Scene, obj: SceneObject) -> bool:

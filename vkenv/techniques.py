@@ -34,7 +34,7 @@ def _environment_box(scene: Scene) -> bool:
 
 
 def _probe_box(scene: Scene) -> bool:
-    from .passes.probes import probe_box_kind
+    from .probing import probe_box_kind
 
     return probe_box_kind(scene) is not None
 

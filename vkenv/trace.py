@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .bvh import LEAF_TRIANGLES, NODE_VEC4, node_count
 from .geometry import Mesh
 from .scene import Scene
 
@@ -30,12 +31,9 @@ WELD = 1e-6
 
 # The shaders' records (std430 vec4s): a triangle is 6 (three corners, w of the first
 # the object's number; three vertex normals), an object 8 (Kr and the GGX alpha; flags;
-# world_from_object rows; object_from_world rows), a BVH node 2.
+# world_from_object rows; object_from_world rows); a BVH node's is `vkenv.bvh`'s.
 TRIANGLE_VEC4 = 6
 OBJECT_VEC4 = 8
-NODE_VEC4 = 2
-# Leaves of the BVH hold at most this many triangles.
-LEAF_TRIANGLES = 4
 # What lavapipe 25.0's acceleration structures take (measured: VkAccelerationStructureBuildSizes
 # of the shipped meshes): per triangle of a bottom level, per instance of the top level
 # (with a bottom level's own header).
@@ -309,8 +307,6 @@ def trace_bytes(trace: TraceScene, hittable: Sequence[int], traversal: str) -> i
     """Device bytes the traced scene holds: the triangle and object records, and the BVH
     (``bvh``: exact) or the acceleration structures (``ray-query``: the driver's sizes,
     estimated at `ACCEL_BYTES_PER_TRIANGLE` and `ACCEL_BYTES_PER_INSTANCE`)."""
-    from .bvh import node_count
-
     records = 16 * (TRIANGLE_VEC4 * max(trace.triangle_count, 1) + OBJECT_VEC4 * len(trace.objects))
     meshes = [i for i in hittable if i not in trace.spheres]
     if traversal == "bvh":

@@ -13,11 +13,12 @@ Passes are pure here: their ``build`` and ``records`` take the renderer's `Frame
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from ..records import Item
+
 if TYPE_CHECKING:
-    from ..prepare import Prepared
+    from ..records import Prepared
 
 # The resources passes name (images and buffers the frame holds):
 #   environment  the environment's cube map with its mip chain
@@ -41,19 +42,6 @@ RESOURCES = (
     "depth",
     "readback",
 )
-
-
-@dataclass(frozen=True)
-class Item:
-    """One resource or pass of the plan: present or left out, why, and its device memory
-    in bytes. A ``transient`` item exists only while the renderer is built."""
-
-    name: str
-    present: bool
-    why: str
-    bytes: int = 0
-    transient: bool = False
-    group: str = ""
 
 
 class Pass:

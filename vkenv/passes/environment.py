@@ -15,7 +15,7 @@ from ..ggx import SOURCE_SR, SPLIT_SOURCES, SunSplit, split_sun
 from .base import Item, Pass
 
 if TYPE_CHECKING:
-    from ..prepare import Prepared
+    from ..records import Prepared
 
 
 class EnvironmentPass(Pass):

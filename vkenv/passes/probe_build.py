@@ -15,9 +15,9 @@ from ..gpu.prefilter import PrefilteredCube
 from ..gpu.probe import ProbeCube
 from ..gpu.resources import Buffer
 from ..gpu.target import RenderTarget
+from ..probing import bounding_sphere, faces_seen, probe_sets, world_corners
 from ..uniforms import CAPTURE_BYTES, FRAME_BYTES
-from .probes import bounding_sphere, faces_seen, probe_sets, world_corners
-from .scene import surface_inputs
+from .surfaces import surface_inputs
 
 
 @dataclass

@@ -9,11 +9,11 @@ from ..budget import RAY_WORK, check, device_budget, target_bytes
 from ..formats import DEPTH_FORMAT, image_bytes
 from ..uniforms import CAPTURE_BYTES, FRAME_BYTES, frame_uniforms
 from .base import Item, Pass
-from .surfaces import reads_surface
+from .surfaces import reads_surface, surface_inputs
 from .trace import FRAGMENT_SUFFIX
 
 if TYPE_CHECKING:
-    from ..prepare import Prepared
+    from ..records import Prepared
 
 
 def _target_size(prepared: Prepared) -> tuple[int, int, int]:
@@ -170,18 +170,6 @@ class ObjectsPass(Pass):
             extra = surface_inputs(frame, i)
             draws.append(MeshDraw(pipeline, vb, ib, count, p.push, own, **extra))
         return draws
-
-
-def surface_inputs(frame: Any, i: int) -> dict[str, Any]:
-    """What a pbr object's draws bind besides the others' (`MeshDraw` fields): its set 2,
-    and on a mesh its second vertex buffer (uv, tangent); nothing for other models."""
-    p = frame.prepared.objects[i]
-    if not p.surface:
-        return {}
-    extra = {"material": frame.res["surface-maps"].sets[i]}
-    if reads_surface(p.program):
-        extra["surface"] = frame.surface(p.mesh_key)
-    return extra
 
 
 def _target_items(prepared: Prepared) -> list[Item]:

@@ -14,7 +14,7 @@ from ..pbr import IRRADIANCE_SIZE, TABLE_SIZE
 from .base import Item, Pass
 
 if TYPE_CHECKING:
-    from ..prepare import Prepared
+    from ..records import Prepared
 
 # material.glsl's set 2, mirrored: four material textures, the table, the irradiance.
 SURFACE_BINDINGS = tuple((b, "sampler", ("frag",)) for b in range(6))
@@ -185,6 +185,18 @@ class SurfacesPass(Pass):
             d.write_image(5, cube.view, cube.sampler)
             sets.append(d)
         frame.res["surface-maps"] = SurfaceMaps(frame.surface_layout, tuple(sets), shared, made)
+
+
+def surface_inputs(frame: Any, i: int) -> dict[str, Any]:
+    """What a pbr object's draws bind besides the others' (`MeshDraw` fields): its set 2,
+    and on a mesh its second vertex buffer (uv, tangent); nothing for other models."""
+    p = frame.prepared.objects[i]
+    if not p.surface:
+        return {}
+    extra = {"material": frame.res["surface-maps"].sets[i]}
+    if reads_surface(p.program):
+        extra["surface"] = frame.surface(p.mesh_key)
+    return extra
 
 
 def _shared(frame: Any) -> tuple[Any, Any, Any]:

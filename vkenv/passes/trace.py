@@ -15,11 +15,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..trace import LEAF_TRIANGLES, NODE_VEC4, OBJECT_VEC4, TRIANGLE_VEC4, trace_bytes
+from ..bvh import LEAF_TRIANGLES, NODE_VEC4
+from ..trace import OBJECT_VEC4, TRIANGLE_VEC4, trace_bytes
 from .base import Item, Pass
 
 if TYPE_CHECKING:
-    from ..prepare import Prepared
+    from ..records import Prepared
 
 # set 1 of a traced pipeline, by traversal: binding, descriptor kind, stages
 TRACE_BINDINGS = {

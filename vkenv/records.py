@@ -1,0 +1,171 @@
+"""The records the host stage hands down: the `Prepared` scene (`vkenv.prepare.prepare`
+makes it), its `Plan` (`vkenv.plan`) with the plan's items and passes. Plain data, below
+everything that makes or reads them, so that the passes, the planner and the frame name
+their types without importing the stages that make them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .ggx import PrefilterLayout
+from .uniforms import TONEMAP_CODES, ShaderConstants
+
+if TYPE_CHECKING:
+    from .envdata import HostEnvironment
+    from .geometry import Mesh
+    from .scene import Scene, SceneObject
+    from .trace import TracedObjects, TraceScene
+
+
+@dataclass(frozen=True)
+class Item:
+    """One resource or pass of the plan: present or left out, why, and its device memory
+    in bytes. A ``transient`` item exists only while the renderer is built."""
+
+    name: str
+    present: bool
+    why: str
+    bytes: int = 0
+    transient: bool = False
+    group: str = ""
+
+
+@dataclass(frozen=True)
+class PlannedPass:
+    """A pass the frame keeps: its name, stage ("build" or "frame") and what it reads and
+    writes (`vkenv.passes.base.Pass`)."""
+
+    name: str
+    stage: str
+    reads: tuple[str, ...]
+    writes: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Plan:
+    cube_size: int  # face size of the cube as sampled
+    cube_levels: int  # mip levels allocated and generated
+    source_size: int  # face size of the environment as given
+    cube_format: str
+    target_format: str
+    depth: bool
+    skybox: bool
+    prefiltered: bool
+    prefilter: PrefilterLayout  # the levels of the prefiltered map that are made
+    samples: int
+    why_levels: str = ""
+    why_depth: str = ""
+    size_items: tuple[Item, ...] = ()  # why the cube is smaller than its source, if it is
+    # Objects (their indices) that read a dynamic cube map rendered from their centre,
+    # the rounds rendered (render.bounces), why (or why none), the prefiltered levels
+    # each map needs (None: its material reads the map itself), and the box they are
+    # read in (None: distant).
+    probes: tuple[int, ...] = ()
+    rounds: int = 0
+    why_probes: str = ""
+    probe_layouts: tuple[PrefilterLayout | None, ...] = ()
+    probe_box: tuple | None = None
+    # Rows the light list is allocated with (0: the header alone).
+    light_rows: int = 0
+    # Filled by `plan_passes`: the passes' items, and the kept passes in frame order.
+    items: tuple[Item, ...] = field(default=())
+    passes: tuple[PlannedPass, ...] = ()
+
+    @property
+    def base_level(self) -> int:
+        """Levels of the source's chain skipped because the screen cannot show them."""
+        return int(math.log2(self.source_size // self.cube_size)) if self.cube_size else 0
+
+    @property
+    def target_bytes(self) -> int:
+        """Bytes of the render target's images and readback buffer."""
+        return sum(i.bytes for i in self.items if i.present and i.group == "target")
+
+    @property
+    def memory(self) -> int:
+        """Device memory held once built (texel and buffer bytes, before driver padding)."""
+        return sum(i.bytes for i in self.items if i.present and not i.transient)
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedObject:
+    """One object to draw.
+
+    obj : the scene's object.
+    mesh_key : which entry of `Prepared.meshes` it draws (shared meshes are uploaded once).
+    model : (4, 4) float64 model matrix.
+    closed : its mesh is closed (back faces may be culled).
+    push : the Object push-constant block (`vkenv.uniforms.OBJECT_PUSH_BYTES`).
+    constants : its pipeline's specialisation constants in the picture
+        (`vkenv.uniforms.ShaderConstants`); ``face_constants`` in a dynamic map's faces
+        (linear light, untone-mapped).
+    technique : where its reflected light comes from (`vkenv.techniques`).
+    program : the shader program it is drawn with: ``reflect`` (the mesh, interpolated) or
+        ``reflect.analytic`` (a sphere ray-cast inside its hull, ``render.spheres``);
+        ``reflect.pbr`` for a mesh of the pbr model (its vertex stage passes uv and
+        tangent on).
+    fragment : its fragment stage where it is another than the program's: traced
+        reflections' ``PROGRAM.traced`` (``.rq`` added where rays are traced by ray
+        queries: the device decides, `vkenv.passes.trace.traversal`); an analytic
+        sphere's ``reflect.analytic.pbr``.
+    """
+
+    obj: SceneObject
+    mesh_key: tuple
+    model: np.ndarray
+    closed: bool
+    push: bytes
+    constants: ShaderConstants
+    face_constants: ShaderConstants
+    technique: str
+    program: str = "reflect"
+    fragment: str | None = None
+
+    @property
+    def surface(self) -> bool:
+        """It is drawn with the pbr model's set 2 (`vkenv.passes.surfaces`)."""
+        return self.obj.material.spec.principled
+
+    @property
+    def aov_program(self) -> str:
+        """The program its AOVs (and other diagnostics) are drawn with."""
+        return self.program.removesuffix(".pbr")
+
+
+@dataclass(frozen=True, eq=False)
+class Prepared:
+    """What a backend builds a scene from (see the module docstring). ``skybox_constants``
+    and ``face_skybox_constants``: the skybox's pipeline in the picture and in a dynamic
+    map's faces; ``aov_constants``: each AOV model's (`AOV_MODELS`); ``passes``: the
+    passes it was planned with (`vkenv.passes.PASSES`, or another list of them)."""
+
+    scene: Scene
+    float_output: bool
+    everything: bool
+    environment: HostEnvironment
+    meshes: Mapping[tuple, Mesh]
+    objects: tuple[PreparedObject, ...]
+    tonemap: str
+    plan: Plan
+    notes: tuple[str, ...]
+    skybox_constants: ShaderConstants
+    face_skybox_constants: ShaderConstants
+    aov_constants: Mapping[str, ShaderConstants]
+    traced: TracedObjects
+    trace: TraceScene | None
+    passes: tuple[Any, ...] = ()  # `vkenv.passes.base.Pass` records
+    trace_chunks: int = 1  # passes a traced picture's paths are drawn in (`trace_chunks`)
+
+    @property
+    def lecture(self) -> bool:
+        return self.scene.render.color == "lecture"
+
+    @property
+    def tonemap_code(self) -> int:
+        return TONEMAP_CODES[self.tonemap]
