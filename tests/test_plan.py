@@ -134,10 +134,13 @@ def test_plan_command_lists_what_is_left_out(tmp_path):
     assert "- GGX-prefiltered cube" in out and "no material reads it" in out
     assert "- skybox pass" in out and "+ depth buffer" in out  # the knot hides itself
     assert "total device memory" in out
-    # the frame's passes, in order, with what each reads and writes
+    # the frame's passes, in order, with each resource they touch and its use
     passes = [line.split()[1] for line in out.splitlines() if line.startswith("    frame ")]
     assert passes == ["objects", "readback"], out
-    assert "frame objects              reads environment, light-list; writes colour, depth" in out
+    assert (
+        "frame objects              frame-uniforms (uniform), environment (sampled), "
+        "light-list (storage-read), capture (uniform), colour (colour), depth (depth)"
+    ) in out
 
 
 def test_the_frame_is_the_plans_passes_and_a_new_pass_joins_it(ctx):
@@ -145,6 +148,7 @@ def test_the_frame_is_the_plans_passes_and_a_new_pass_joins_it(ctx):
     tool's own (here one that draws nothing after the objects) is planned, ordered by
     what it declares and built without touching the renderer."""
     from vkenv.passes import PASSES, Item, Pass
+    from vkenv.passes.base import Access
     from vkenv.prepare import prepare
 
     built = []
@@ -153,11 +157,9 @@ def test_the_frame_is_the_plans_passes_and_a_new_pass_joins_it(ctx):
         name = "marker"
         draws = True
 
-        def reads(self, prepared):
-            return ("depth",)  # after the objects, which write it
-
-        def writes(self, prepared):
-            return ("colour",)
+        def uses(self, prepared):
+            # after the objects, which write the depth it tests against
+            return (Access("depth", "depth-test"), Access("colour", "colour"))
 
         def items(self, prepared):
             return [Item("marker pass", True, "a test's own pass")]
@@ -168,7 +170,15 @@ def test_the_frame_is_the_plans_passes_and_a_new_pass_joins_it(ctx):
     sc = scene([{}, {"shape": "cube", "position": [2, 0, 0]}])
     prepared = prepare(sc, passes=(*PASSES, Marker()))
     names = [p.name for p in prepared.plan.passes]
-    assert names == ["environment", "light list", "objects", "skybox", "marker", "readback"]
+    assert names == [
+        "environment",
+        "light list",
+        "frame blocks",
+        "objects",
+        "skybox",
+        "marker",
+        "readback",
+    ]
     assert any(i.name == "marker pass" for i in prepared.plan.items)
     with Renderer(sc, context=ctx, prepared=prepared) as r:
         assert built == [prepared.plan.passes]
@@ -294,7 +304,11 @@ def test_the_sky_is_drawn_after_the_objects_where_they_are_not(objects, backgrou
     p = prepare(scene(objects, {"background": background})).plan
     assert p.depth is depth
     assert [q.name for q in p.passes if q.stage == "frame"] == order
-    assert [q.name for q in p.passes if q.stage == "build"] == ["environment", "light list"]
+    assert [q.name for q in p.passes if q.stage == "build"] == [
+        "environment",
+        "light list",
+        "frame blocks",
+    ]
 
 
 def test_the_light_list_is_compiled_in_only_where_the_sun_can_be_split_off():

@@ -486,14 +486,14 @@ MUTANTS = (
     Mutant(
         "left-out passes unlisted",
         "vkenv/plan.py",
-        "items = tuple(i for p in prepared.passes for i in p.items(prepared))",
-        "items = tuple(i for p in kept for i in p.items(prepared))",
+        "i if p not in culled else _culled(i) for p in prepared.passes for i in p.items(prepared)",
+        "i if p not in culled else _culled(i) for p in kept for i in p.items(prepared)",
     ),
     Mutant(
         "a pass new materials need not built",
         "vkenv/framegraph.py",
-        "if planned.name not in kept:",
-        "if False:",
+        "kept = {p.name for p in self.passes} | {p.name for p in prepared.plan.passes}",
+        "kept = {p.name for p in self.passes}",
     ),
     # -- traced reflections -----------------------------------------------------------------
     Mutant(

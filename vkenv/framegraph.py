@@ -25,10 +25,11 @@ from .gpu.pipelines import (
     PipelineLayout,
     ShaderModule,
 )
-from .passes import Pass, order
+from .passes import Pass
+from .passes.base import Resources, cull
 from .passes.surfaces import SURFACE_BINDINGS, reads_surface
 from .records import Prepared
-from .uniforms import CAPTURE_BYTES, OBJECT_PUSH_BYTES, ShaderConstants, capture_uniforms
+from .uniforms import CAPTURE_BYTES, OBJECT_PUSH_BYTES, ShaderConstants
 
 # frame.glsl's set 0, which every graphics pass reads: binding 0 the Frame block, 1 the
 # environment cube (or a dynamic map), 2 the GGX-prefiltered cube (or the environment),
@@ -51,7 +52,7 @@ class Frame:
     def __init__(self, ctx: Any, prepared: Prepared, info: Any):
         self.ctx, self.prepared, self.info = ctx, prepared, info
         self.parts: list[Any] = []
-        self.res: dict[str, Any] = {}
+        self.res = Resources()  # reached by the pass running, as it declared
         self.target: Any = None
         self.lights_from: Any = None  # the prefiltered map whose sources are written
         self._pipelines: dict[Any, Any] = {}
@@ -85,8 +86,14 @@ class Frame:
         self.set_layout = self.own(DescriptorSetLayout(ctx, "frame-set", FRAME_BINDINGS))
         self.surface_layout = self.own(DescriptorSetLayout(ctx, "surface-set", SURFACE_BINDINGS))
         for p in self.passes:
-            p.build(self)
+            with self.running(p, check=True):
+                p.build(self)
         self._rebind()
+
+    def running(self, p: Pass, check: bool = False) -> Any:
+        """While pass ``p`` runs: it reaches `res` as it declared (``check``: what it
+        makes is checked against the plan's description)."""
+        return self.res.running(p, self.prepared, check)
 
     @property
     def layout(self) -> Any:
@@ -95,7 +102,7 @@ class Frame:
         the pbr model's (`vkenv.passes.surfaces`), made once the passes that make set 1's
         layout are built."""
         if self._layout is None:
-            rays = self.res.get("scene-rays")
+            rays = self.res.peek("scene-rays")  # the frame's one layout: not a pass's
             if rays is not None:
                 middle = rays.set_layout
             else:
@@ -253,7 +260,7 @@ class Frame:
     # -- recording ----------------------------------------------------------------------
     def _rebind(self) -> None:
         """Forget the sets and recorded frames (they name the prefiltered map and the
-        light list) and write the environment's capture block."""
+        light list)."""
         for d in self._sets.values():
             self.drop(d)
         self._sets.clear()
@@ -262,24 +269,20 @@ class Frame:
                 self.drop(f)
         self._frames.clear()
         self._merged.clear()  # new materials: what a band takes is not known
-        pre = self.res.get("prefiltered")
-        box = self.prepared.scene.environment.box
-        self.res["capture"].write(capture_uniforms(box, pre.layout if pre else None))
 
     def update(self, prepared: Prepared) -> None:
         """New materials (``prepared`` has the same environment, meshes and plan shape):
         each pass remakes what depends on them, and the frame is recorded again."""
         self.prepared = prepared
-        by_name = {p.name: p for p in prepared.passes}
         # a pass the new materials keep that the old did not (a prefiltered map once a
-        # material reads one) joins the frame; none is dropped (what exists stays valid)
-        kept = [p.name for p in self.passes]
-        for planned in prepared.plan.passes:
-            if planned.name not in kept:
-                self.passes.append(by_name[planned.name])
-        self.passes = order(self.passes, prepared)
+        # material reads one) joins the frame, in the graph's order; none is dropped
+        # (what exists stays valid)
+        kept = {p.name for p in self.passes} | {p.name for p in prepared.plan.passes}
+        by_name = {p.name: p for p in prepared.passes}
+        self.passes = [by_name[n] for n in prepared.plan.order if n in kept]
         for p in self.passes:
-            p.update(self)
+            with self.running(p):
+                p.update(self)  # one that joins makes what it now needs
         self._rebind()
 
     def commands(self, aov: str | None = None) -> list[Any]:
@@ -291,8 +294,13 @@ class Frame:
             else:
                 from .passes import AovPass
 
-                readback = [p for p in self.passes if p.name == "readback"]
-                passes = order([AovPass(aov), *readback], self.prepared)
+                # the picture's frame passes with its drawing ones replaced by the AOV's,
+                # less what the AOV does not read (the dynamic maps)
+                frame = [p for p in self.passes if p.stage == "frame"]
+                first = next(i for i, p in enumerate(frame) if p.draws)
+                passes = [p for p in frame if not p.draws]
+                passes.insert(first, AovPass(aov))
+                passes, _ = cull(passes, self.prepared)
             commands, lines, self._bands[aov] = self._record(passes, self._merged.get(aov))
             if aov is None:
                 self.info.passes = lines
@@ -333,17 +341,19 @@ class Frame:
         last = frame.index(drawing[-1])
         if any(not p.draws for p in frame[first:last]):
             raise ValueError("the passes drawing into the picture are not consecutive")
-        before = [r for p in frame[:first] for r in p.records(self)]
-        after = [r for p in frame[last + 1 :] for r in p.records(self)]
-        draws = tuple(d for p in drawing for d in p.draw_list(self))
-        work = max(p.work(self) for p in drawing)
+        before = [r for p in frame[:first] for r in self._records_of(p)]
+        after = [r for p in frame[last + 1 :] for r in self._records_of(p)]
+        draws = tuple(d for p in drawing for d in self._records_of(p, draws=True))
+        with self.running(drawing[0]):  # its set binds the frame's blocks and maps
+            work = max(p.work(self) for p in drawing)
+            base = self.environment_set(self.res["frame-uniforms"])
+            traced = "scene-rays" in drawing[0].reads(self.prepared)
+            rays = self.res["scene-rays"] if traced else None
         # a frame of heavy shading (mc with many samples, many bright sources) is drawn in
         # bands of rows, one submission each, so that no submission outlasts SUBMIT_WORK
         bands = merged or frame_tiles(self.target.width, self.target.height, work)
         rows = [None] if len(bands) == 1 else bands
         clear = drawing[0].clear(self.prepared)
-        base = self.environment_set(self.res["frame-uniforms"])
-        rays = self.res.get("scene-rays")
         scene = rays.descriptors if rays is not None else None
         banded = [
             [RenderPassRecord(self.target, clear, self.layout, base, draws, band, scene)]
@@ -361,8 +371,14 @@ class Frame:
         ]
         return out, lines, (bands if len(bands) > 1 else [])
 
+    def _records_of(self, p: Pass, draws: bool = False) -> list[Any]:
+        """Pass ``p``'s records (``draws``: its draws), made as it runs."""
+        with self.running(p):
+            return p.draw_list(self) if draws else p.records(self)
+
     def per_frame(self, camera: Any, turn: np.ndarray | None, aov: str | None) -> None:
         """Write the blocks that follow the camera (and the probes' faces a turn)."""
         for p in self.passes:
-            if aov is None or p.name == "objects":
-                p.per_frame(self, camera, turn)
+            if aov is None or p.name == "frame blocks":
+                with self.running(p):
+                    p.per_frame(self, camera, turn)

@@ -24,7 +24,7 @@ from . import lights
 from .envdata import HostEnvironment
 from .formats import fmt, mip_levels, target_format
 from .ggx import PrefilterLayout, prefilter_layout
-from .passes import order
+from .passes.base import cull, order
 from .probing import probe_box, probe_prefilter
 from .records import Item, Plan, PlannedPass
 from .scene import Scene
@@ -207,8 +207,11 @@ def make_plan(
 def plan_passes(prepared: Prepared) -> Plan:
     """The plan of ``prepared`` with every pass's items and the kept passes in the order
     their reads and writes allow: the one description of the frame."""
-    kept = order([p for p in prepared.passes if p.kept(prepared)], prepared)
-    items = tuple(i for p in prepared.passes for i in p.items(prepared))
+    ordered = order(list(prepared.passes), prepared)
+    kept, culled = cull([p for p in ordered if p.kept(prepared)], prepared)
+    items = tuple(
+        i if p not in culled else _culled(i) for p in prepared.passes for i in p.items(prepared)
+    )
     # a read of what no kept pass writes is no dependency (the objects' set binds the
     # environment where there is no prefiltered map): the plan lists the ones there are
     written = {w for p in kept for w in p.writes(prepared)}
@@ -218,10 +221,21 @@ def plan_passes(prepared: Prepared) -> Plan:
             p.stage,
             tuple(r for r in p.reads(prepared) if r in written),
             p.writes(prepared),
+            tuple(
+                f"{a.resource} ({a.use})"
+                for a in p.uses(prepared)
+                if a.writes or a.resource in written
+            ),
         )
         for p in kept
     )
-    return replace(prepared.plan, items=items, passes=passes)
+    return replace(prepared.plan, items=items, passes=passes, order=tuple(p.name for p in ordered))
+
+
+def _culled(item: Item) -> Item:
+    """An item of a pass the scene keeps whose outputs nothing reads (`cull`)."""
+    why = f"culled: nothing the frame keeps reads what its pass writes ({item.why})"
+    return replace(item, present=False, why=why, bytes=0)
 
 
 def format_plan(plan: Plan) -> str:
@@ -232,9 +246,11 @@ def format_plan(plan: Plan) -> str:
         when = " (while building)" if it.transient else ""
         lines.append(f"{mark} {it.name:56s} {mem}  {it.why}{when}")
     lines.append(f"  {'total device memory held':56s} {plan.memory / 2**20:9.2f} MiB")
-    lines.append("  passes (in order; once: when the renderer is made, frame: every frame):")
+    lines.append(
+        "  passes (in order; once: when the renderer is made, frame: every frame), each "
+        "resource with its use:"
+    )
     for p in plan.passes:
         when = "once " if p.stage == "build" else "frame"
-        reads = ", ".join(p.reads) or "-"
-        lines.append(f"    {when} {p.name:20s} reads {reads}; writes {', '.join(p.writes)}")
+        lines.append(f"    {when} {p.name:20s} {', '.join(p.uses)}")
     return "\n".join(lines)

@@ -38,13 +38,15 @@ class Item:
 
 @dataclass(frozen=True)
 class PlannedPass:
-    """A pass the frame keeps: its name, stage ("build" or "frame") and what it reads and
-    writes (`vkenv.passes.base.Pass`)."""
+    """A pass the frame keeps: its name, stage ("build" or "frame"), what it reads and
+    writes, and each of those with its use ("environment (sampled)": ``uses``,
+    `vkenv.passes.base.Access`)."""
 
     name: str
     stage: str
     reads: tuple[str, ...]
     writes: tuple[str, ...]
+    uses: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -73,9 +75,12 @@ class Plan:
     probe_box: tuple | None = None
     # Rows the light list is allocated with (0: the header alone).
     light_rows: int = 0
-    # Filled by `plan_passes`: the passes' items, and the kept passes in frame order.
+    # Filled by `plan_passes`: the passes' items, the kept passes in frame order, and
+    # every pass's name in the graph's order (kept or not: a pass that joins the frame
+    # for new materials takes its place without ordering again).
     items: tuple[Item, ...] = field(default=())
     passes: tuple[PlannedPass, ...] = ()
+    order: tuple[str, ...] = ()
 
     @property
     def base_level(self) -> int:

@@ -160,22 +160,22 @@ class Renderer:
     @property
     def cube(self) -> Any:
         """The environment's cube map on the device."""
-        return self._frame.res["environment"]
+        return self._frame.res.peek("environment")
 
     @property
     def prefiltered(self) -> Any:
         """The GGX-prefiltered map on the device, or None."""
-        return self._frame.res.get("prefiltered")
+        return self._frame.res.peek("prefiltered")
 
     @property
     def probes(self) -> list[list[Any]]:
         """The dynamic cube maps on the device, per set (rounds take turns), per object."""
-        maps = self._frame.res.get("probes")
+        maps = self._frame.res.peek("probe-maps")
         return maps.cubes if maps is not None else []
 
     def _note(self) -> None:
         self.info.notes = list(self.prepared.notes)
-        rays = self._frame.res.get("scene-rays")
+        rays = self._frame.res.peek("scene-rays")
         if rays is not None:
             self.info.traversal, self.info.trace_build_ms = rays.traversal, rays.build_ms
             self.info.notes.append(

@@ -5,6 +5,7 @@ plan, and `vkenv.passes.base.order` places it by what it reads and writes."""
 from __future__ import annotations
 
 from .base import Item, Pass, order
+from .blocks import FrameBlocksPass
 from .environment import EnvironmentPass, LightListPass, PrefilterPass
 from .probes import ProbePass
 from .scene import AovPass, ObjectsPass, ReadbackPass, SkyboxPass
@@ -18,6 +19,7 @@ PASSES: tuple[Pass, ...] = (
     ProbePass(),
     TracePass(),
     SurfacesPass(),
+    FrameBlocksPass(),
     ObjectsPass(),
     SkyboxPass(),
     ReadbackPass(),

@@ -12,7 +12,7 @@ import numpy as np
 from .. import lights
 from ..formats import PREFILTERED_FORMAT, cube_bytes, image_bytes, mip_levels
 from ..ggx import SOURCE_SR, SPLIT_SOURCES, SunSplit, split_sun
-from .base import Item, Pass
+from .base import Access, Item, Pass
 
 if TYPE_CHECKING:
     from ..records import Prepared
@@ -25,8 +25,8 @@ class EnvironmentPass(Pass):
     name = "environment"
     stage = "build"
 
-    def writes(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("environment",)
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        return (Access("environment", "transfer-dst"),)
 
     def items(self, prepared: Prepared) -> list[Item]:
         plan, env = prepared.plan, prepared.environment
@@ -108,11 +108,8 @@ class PrefilterPass(Pass):
     def kept(self, prepared: Prepared) -> bool:
         return prepared.plan.prefiltered
 
-    def reads(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("environment",)
-
-    def writes(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("prefiltered",)
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        return (Access("environment", "sampled"), Access("prefiltered", "storage-write"))
 
     def items(self, prepared: Prepared) -> list[Item]:
         plan, scene = prepared.plan, prepared.scene
@@ -187,11 +184,9 @@ class LightListPass(Pass):
     name = "light list"
     stage = "build"
 
-    def reads(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("prefiltered",)
-
-    def writes(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("light-list",)
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        # the bright sources the prefilter split off, read on the host
+        return (Access("prefiltered", "host-read"), Access("light-list", "host-write"))
 
     def items(self, prepared: Prepared) -> list[Item]:
         rows = prepared.plan.light_rows

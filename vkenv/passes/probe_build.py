@@ -37,6 +37,11 @@ class ProbeMaps:
     world_frame: Any
     turn: np.ndarray | None = field(default=None)
 
+    @property
+    def images(self) -> list[Any]:
+        """Every map's cube image (what the plan describes: `vkenv.passes.resources`)."""
+        return [cube.image for maps in self.cubes for cube in maps]
+
 
 # How the six faces of a map are drawn in one render pass, in order of preference, each
 # where the device can: into six layers, each draw instanced once a face it can be seen in
@@ -129,7 +134,7 @@ def build_probes(frame: Any) -> ProbeMaps:
 def probe_set(frame: Any, uniforms: Any, k: int, slot: int) -> Any:
     """The set that reads probe ``slot``'s map of round ``k`` (and its prefiltered
     levels, if it has them) through ``uniforms``."""
-    maps = frame.res["probes"]
+    maps = frame.res["probe-maps"]
     s = k % len(maps.cubes)
     pre = maps.prefiltered[s][slot] if maps.prefiltered else None
     i = frame.prepared.plan.probes[slot]
@@ -141,7 +146,7 @@ def probe_records(frame: Any) -> list[Any]:
     """Every round of every probe: one pass drawing its six faces at once (all other
     objects, each reading its own map of the round before, or the environment in the
     first round, and the skybox), copied into the cube, then the map's mip chain."""
-    prepared, maps = frame.prepared, frame.res["probes"]
+    prepared, maps = frame.prepared, frame.res["probe-maps"]
     target, probes = maps.target, prepared.plan.probes
     # the environment behind the other objects in every face, whether or not the picture
     # shows it behind them (environment.background): it is what the reflections show

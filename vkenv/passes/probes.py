@@ -19,7 +19,7 @@ from ..formats import (
 )
 from ..probing import probe_box_rule, probe_sets
 from ..uniforms import CAPTURE_BYTES, FRAME_BYTES, capture_uniforms, face_blocks
-from .base import Item, Pass
+from .base import Access, Item, Pass, uses
 
 if TYPE_CHECKING:
     from ..records import Prepared
@@ -36,12 +36,18 @@ class ProbePass(Pass):
     def kept(self, prepared: Prepared) -> bool:
         return bool(prepared.plan.probes)
 
-    def reads(self, prepared: Prepared) -> tuple[str, ...]:
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        """The first round reads the environment's set (its maps, light list and capture
+        block); every round draws into its face target, copies it into the maps and
+        filters their chains; a round after the first samples the maps of the one before."""
         pbr = ("surface-maps",) if any(p.surface for p in prepared.objects) else ()
-        return ("environment", "prefiltered", "light-list", *pbr)
-
-    def writes(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("probe-maps",)
+        return (
+            *uses("sampled", "environment", "prefiltered", *pbr),
+            *uses("storage-read", "light-list"),
+            *uses("uniform", "capture"),
+            Access("probe-maps", "transfer-dst"),
+            Access("probe-maps", "sampled"),
+        )
 
     def items(self, prepared: Prepared) -> list[Item]:
         scene, plan = prepared.scene, prepared.plan
@@ -106,7 +112,7 @@ class ProbePass(Pass):
     def build(self, frame: Any) -> None:
         from .probe_build import build_probes
 
-        frame.res["probes"] = build_probes(frame)
+        frame.res["probe-maps"] = build_probes(frame)
         self.write_captures(frame)
         self.write_faces(frame, None)
 
@@ -127,7 +133,7 @@ class ProbePass(Pass):
     def write_captures(self, frame: Any) -> None:
         """Each map's Capture block: the box it is read in, from its object's centre, and
         its prefiltered levels (the objects never move)."""
-        maps, plan = frame.res["probes"], frame.prepared.plan
+        maps, plan = frame.res["probe-maps"], frame.prepared.plan
         for slot, i in enumerate(plan.probes):
             centre = np.asarray(frame.prepared.objects[i].model)[:3, 3]
             box = plan.probe_box
@@ -138,7 +144,7 @@ class ProbePass(Pass):
     def write_faces(self, frame: Any, turn: np.ndarray | None) -> None:
         """Each face's camera: at the object's centre, 90°, along the face's axis; the
         environment turned by ``turn`` as the frame's is (a spinning turntable)."""
-        maps, prepared = frame.res["probes"], frame.prepared
+        maps, prepared = frame.res["probe-maps"], frame.prepared
         maps.turn = turn
         n = prepared.scene.render.probe_size
         for i in prepared.plan.probes:
@@ -150,7 +156,7 @@ class ProbePass(Pass):
     def per_frame(self, frame: Any, camera: Any, turn: np.ndarray | None) -> None:
         from ..uniforms import frame_uniforms
 
-        maps = frame.res["probes"]
+        maps = frame.res["probe-maps"]
         # the maps are by world direction: the frame's block for them has no turn
         maps.world_frame.write(frame_uniforms(frame.prepared.scene, camera, world_maps=True))
         last = maps.turn

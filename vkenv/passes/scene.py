@@ -7,13 +7,32 @@ from typing import TYPE_CHECKING, Any
 
 from ..budget import RAY_WORK, check, device_budget, target_bytes
 from ..formats import DEPTH_FORMAT, image_bytes
-from ..uniforms import CAPTURE_BYTES, FRAME_BYTES, frame_uniforms
-from .base import Item, Pass
+from .base import Access, Item, Pass, uses
 from .surfaces import reads_surface, surface_inputs
 from .trace import FRAGMENT_SUFFIX
 
 if TYPE_CHECKING:
     from ..records import Prepared
+
+
+# What the frame's set 0 binds (`vkenv.framegraph.FRAME_BINDINGS`): every pass whose draws
+# are recorded with it reads these.
+FRAME_SET = ("frame-uniforms", "environment", "prefiltered", "light-list", "capture")
+
+
+def frame_set_uses() -> tuple[Access, ...]:
+    return (
+        Access("frame-uniforms", "uniform"),
+        *uses("sampled", "environment", "prefiltered"),
+        Access("light-list", "storage-read"),
+        Access("capture", "uniform"),
+    )
+
+
+def target_uses(prepared: Prepared) -> tuple[Access, ...]:
+    """The picture's target as a drawing pass uses it: colour, and depth where there is."""
+    depth = (Access("depth", "depth"),) if prepared.plan.depth else ()
+    return (Access("colour", "colour"), *depth)
 
 
 def _target_size(prepared: Prepared) -> tuple[int, int, int]:
@@ -31,15 +50,23 @@ class ObjectsPass(Pass):
     name = "objects"
     draws = True
 
-    def reads(self, prepared: Prepared) -> tuple[str, ...]:
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        """What the frame's set binds for every draw (`frame_set_uses`), what each
+        object's technique reads besides, the pbr textures (where an object is pbr, or
+        everything is built: new materials may be), and the target it draws into."""
         from ..techniques import TECHNIQUES
 
-        used = {o.technique for o in prepared.objects}
-        reads = tuple(dict.fromkeys(r for t in sorted(used) for r in TECHNIQUES[t].reads))
-        return reads + (("surface-maps",) if any(o.surface for o in prepared.objects) else ())
-
-    def writes(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("colour", "depth") if prepared.plan.depth else ("colour",)
+        used = sorted({o.technique for o in prepared.objects})
+        lookups = tuple(dict.fromkeys(r for t in used for r in TECHNIQUES[t].reads))
+        pbr = prepared.everything or any(o.surface for o in prepared.objects)
+        rays = ("scene-rays",) if "scene-rays" in lookups else ()
+        sampled = [r for r in lookups if r != "scene-rays"] + (["surface-maps"] if pbr else [])
+        return (
+            *frame_set_uses(),
+            *uses("sampled", *(r for r in sampled if r not in FRAME_SET)),
+            *uses("storage-read", *rays),
+            *target_uses(prepared),
+        )
 
     def items(self, prepared: Prepared) -> list[Item]:
         models = sorted({o.material.model for o in prepared.scene.objects})
@@ -102,29 +129,15 @@ class ObjectsPass(Pass):
             )
 
     def build(self, frame: Any) -> None:
-        from ..gpu.resources import Buffer
         from ..gpu.target import RenderTarget
 
         plan = frame.prepared.plan
         w, h, s = _target_size(frame.prepared)
         ctx = frame.ctx
         frame.target = frame.own(RenderTarget(ctx, w, h, plan.target_format, s, depth=plan.depth))
-        frame.res["frame-uniforms"] = frame.own(
-            Buffer(ctx, "frame-uniforms", FRAME_BYTES, ("uniform",), host=True)
-        )
-        frame.res["capture"] = frame.own(
-            Buffer(ctx, "environment-capture", CAPTURE_BYTES, ("uniform",), host=True)
-        )
-
-    def per_frame(self, frame: Any, camera: Any, turn: Any) -> None:
-        block = frame_uniforms(
-            frame.prepared.scene,
-            camera,
-            turn,
-            sample_pass=frame.sample_pass,
-            jitter_pass=frame.jitter_pass,
-        )
-        frame.res["frame-uniforms"].write(block)
+        frame.res["colour"] = frame.target
+        if frame.target.depth is not None:
+            frame.res["depth"] = frame.target.depth
 
     def clear(self, prepared: Prepared) -> tuple[float, ...]:
         # no background: where no object covers, alpha 0 (a transparent PNG)
@@ -156,24 +169,23 @@ class ObjectsPass(Pass):
 
         plan = frame.prepared.plan
         draws = []
-        rays = frame.res.get("scene-rays")
         for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
             fragment = p.fragment
             if p.technique == "traced":  # the stage of the traversal the device took
-                fragment += FRAGMENT_SUFFIX[rays.traversal]
+                fragment += FRAGMENT_SUFFIX[frame.res["scene-rays"].traversal]
             pipeline = frame.pipeline(p.program, p.constants, frame.culls(i), fragment=fragment)
             own = None
             if p.technique == "dynamic":  # reads its own dynamic cube map
                 slot = plan.probes.index(i)
-                own = probe_set(frame, frame.res["probes"].world_frame, plan.rounds - 1, slot)
+                own = probe_set(frame, frame.res["probe-maps"].world_frame, plan.rounds - 1, slot)
             extra = surface_inputs(frame, i)
             draws.append(MeshDraw(pipeline, vb, ib, count, p.push, own, **extra))
         return draws
 
 
 def _target_items(prepared: Prepared) -> list[Item]:
-    """The picture's target and the frame's uniform blocks."""
+    """The picture's target."""
     plan, scene = prepared.plan, prepared.scene
     w, h, s = _target_size(prepared)
     k, target, depth = scene.render.supersample, plan.target_format, plan.depth
@@ -204,13 +216,6 @@ def _target_items(prepared: Prepared) -> list[Item]:
             else "PNG output: 8-bit after tone mapping",
             image_bytes(w, h, target),
             group="target",
-        ),
-        Item("frame uniforms", True, "camera matrices and exposure", FRAME_BYTES),
-        Item(
-            "environment capture block",
-            True,
-            "its box and capture point (zeros: distant), its prefiltered levels",
-            CAPTURE_BYTES,
         ),
     ]
 
@@ -276,11 +281,13 @@ class SkyboxPass(Pass):
     def kept(self, prepared: Prepared) -> bool:
         return prepared.plan.skybox
 
-    def reads(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("environment", "depth")
-
-    def writes(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("colour",)
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        return (
+            Access("environment", "sampled"),
+            Access("frame-uniforms", "uniform"),
+            Access("depth", "depth-test"),
+            Access("colour", "colour"),
+        )
 
     def items(self, prepared: Prepared) -> list[Item]:
         bg = prepared.plan.skybox
@@ -298,11 +305,11 @@ class ReadbackPass(Pass):
 
     name = "readback"
 
-    def reads(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("colour",)
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        return (Access("colour", "transfer-src"), Access("readback", "transfer-dst"))
 
-    def writes(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("readback",)
+    def build(self, frame: Any) -> None:
+        frame.res["readback"] = frame.target.readback
 
     def items(self, prepared: Prepared) -> list[Item]:
         w, h, _ = _target_size(prepared)
@@ -337,11 +344,8 @@ class AovPass(Pass):
     def kept(self, prepared: Prepared) -> bool:
         return prepared.float_output
 
-    def reads(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("environment",)
-
-    def writes(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("colour", "depth") if prepared.plan.depth else ("colour",)
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        return (*frame_set_uses(), *target_uses(prepared))
 
     def items(self, prepared: Prepared) -> list[Item]:
         return [

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..formats import image_bytes, mip_levels
 from ..pbr import IRRADIANCE_SIZE, TABLE_SIZE
-from .base import Item, Pass
+from .base import Access, Item, Pass
 
 if TYPE_CHECKING:
     from ..records import Prepared
@@ -83,8 +83,8 @@ class SurfacesPass(Pass):
         """Where an object is pbr, or everything is built (new materials may be pbr)."""
         return prepared.everything or any(p.surface for p in prepared.objects)
 
-    def writes(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("surface-maps",)
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        return (Access("surface-maps", "transfer-dst"),)
 
     def items(self, prepared: Prepared) -> list[Item]:
         if not self.kept(prepared):

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..bvh import LEAF_TRIANGLES, NODE_VEC4
 from ..trace import OBJECT_VEC4, TRIANGLE_VEC4, trace_bytes
-from .base import Item, Pass
+from .base import Access, Item, Pass
 
 if TYPE_CHECKING:
     from ..records import Prepared
@@ -77,11 +77,8 @@ class TracePass(Pass):
     def kept(self, prepared: Prepared) -> bool:
         return prepared.trace is not None
 
-    def reads(self, prepared: Prepared) -> tuple[str, ...]:
-        return ()
-
-    def writes(self, prepared: Prepared) -> tuple[str, ...]:
-        return ("scene-rays",)
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        return (Access("scene-rays", "build"),)
 
     def items(self, prepared: Prepared) -> list[Item]:
         t, r = prepared.traced, prepared.scene.render

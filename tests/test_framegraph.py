@@ -1,0 +1,146 @@
+"""The frame graph's rules, each made to fail: a pass reaches only what it declared, and
+writes only what it declared written; a pass whose outputs nothing reads is culled (from
+the plan, its memory and the frame); what a pass makes is what the plan describes; the
+AOV frame holds only the passes it reads from."""
+
+from __future__ import annotations
+
+import pytest
+
+from vkenv import Renderer
+from vkenv.passes import PASSES, Item, Pass
+from vkenv.passes.base import Access, UndeclaredAccessError
+from vkenv.passes.blocks import FrameBlocksPass
+from vkenv.prepare import prepare
+from vkenv.scenefile import scene_from_dict
+
+
+def scene(objects, render=None):
+    return scene_from_dict(
+        {
+            "camera": {"eye": [0, 0.3, 3.2]},
+            "environment": {"source": "sky", "prefilter_samples": 32},
+            "render": {"width": 32, "height": 24, "samples": 1, **(render or {})},
+            "objects": objects,
+        }
+    )
+
+
+class Peeker(Pass):
+    """A frame pass after the picture that copies it out (so it is kept) and, in its
+    records, reaches the environment it did not declare."""
+
+    name = "peeker"
+
+    def uses(self, prepared):
+        return (Access("colour", "transfer-src"), Access("readback", "transfer-dst"))
+
+    def items(self, prepared):
+        return [Item("peeker", True, "a test's pass")]
+
+    def records(self, frame):
+        frame.res["environment"]
+        return []
+
+
+class Scribbler(Peeker):
+    """Declares the environment sampled, then writes it."""
+
+    name = "scribbler"
+
+    def uses(self, prepared):
+        return (*super().uses(prepared), Access("environment", "sampled"))
+
+    def build(self, frame):
+        frame.res["environment"] = None
+
+
+def test_a_pass_reaching_what_it_did_not_declare_is_refused_by_name(ctx):
+    sc = scene([{}])
+    prepared = prepare(sc, passes=(*PASSES, Peeker()))
+    with (
+        pytest.raises(UndeclaredAccessError) as err,
+        Renderer(sc, context=ctx, prepared=prepared) as r,
+    ):
+        r.render()
+    assert "pass 'peeker' reached 'environment', which it does not declare" in str(err.value)
+    assert "colour" in str(err.value)  # what it does declare
+
+
+def test_a_pass_writing_what_it_declared_read_only_is_refused(ctx):
+    sc = scene([{}])
+    prepared = prepare(sc, passes=(*PASSES, Scribbler()))
+    with pytest.raises(UndeclaredAccessError, match=r"'scribbler' writes 'environment'.*sampled"):
+        Renderer(sc, context=ctx, prepared=prepared)
+
+
+def test_an_unknown_use_is_refused():
+    with pytest.raises(ValueError, match="'environment': unknown use 'read'"):
+        Access("environment", "read")
+
+
+class Orphan(Pass):
+    """Writes the dynamic maps in a scene where no object reads them."""
+
+    name = "orphan"
+    stage = "build"
+
+    def uses(self, prepared):
+        return (Access("probe-maps", "transfer-dst"),)
+
+    def items(self, prepared):
+        return [Item("orphan maps", True, "a test's pass", 1 << 20)]
+
+    def build(self, frame):
+        raise AssertionError("a culled pass was built")
+
+
+def test_a_pass_whose_outputs_nothing_reads_is_culled(ctx):
+    sc = scene([{}])
+    alone = prepare(sc)
+    prepared = prepare(sc, passes=(*PASSES, Orphan()))
+    assert "orphan" not in [p.name for p in prepared.plan.passes]
+    assert "orphan" in prepared.plan.order  # placed, then culled
+    (item,) = [i for i in prepared.plan.items if i.name == "orphan maps"]
+    assert not item.present and item.bytes == 0 and item.why.startswith("culled")
+    assert prepared.plan.memory == alone.plan.memory
+    with Renderer(sc, context=ctx, prepared=prepared) as r:
+        r.render()  # Orphan.build would raise
+
+
+class SmallBlocks(FrameBlocksPass):
+    """Makes the Frame block smaller than the plan counts."""
+
+    def build(self, frame):
+        from vkenv.gpu.resources import Buffer
+
+        frame.res["frame-uniforms"] = frame.own(
+            Buffer(frame.ctx, "frame-uniforms", 64, ("uniform",), host=True)
+        )
+
+
+def test_what_a_pass_makes_is_checked_against_the_plans_description(ctx):
+    sc = scene([{}])
+    passes = tuple(SmallBlocks() if p.name == "frame blocks" else p for p in PASSES)
+    prepared = prepare(sc, passes=passes)
+    with pytest.raises(ValueError) as err:
+        Renderer(sc, context=ctx, prepared=prepared)
+    msg = str(err.value)
+    assert "pass 'frame blocks' made 'frame-uniforms' as a buffer of 64 bytes" in msg
+    assert "the plan describes a buffer of at least" in msg
+
+
+def test_an_aov_frame_holds_only_the_passes_it_reads_from(ctx):
+    """With dynamic maps the picture's frame renders them first; the AOVs read only the
+    environment, so their frame culls the maps' pass."""
+    sc = scene(
+        [{}, {"shape": "cube", "position": [2, 0, 0]}],
+        render={"bounces": 1, "probe_size": 16},
+    )
+    with Renderer(sc, context=ctx, float_output=True) as r:
+        r.render()
+        r.aovs()
+        picture = [c.label for c in r._frame.commands()]
+        normal = [c.label for c in r._frame.commands("normal")]
+    assert picture[0] == "dynamic cube maps"
+    assert not any("dynamic" in label for label in normal), normal

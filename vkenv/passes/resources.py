@@ -1,0 +1,187 @@
+"""The resources a frame's passes declare (`vkenv.passes.base.Access`), each with what it is
+and its description as the plan sizes it: format, size, levels, layers, samples, or a
+buffer's bytes. The frame's `Resources` checks what a pass makes against the description
+when the frame is built, so a pass cannot allocate what the plan did not count."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from .. import lights
+from ..formats import DEPTH_FORMAT, PREFILTERED_FORMAT, PROBE_FORMAT, fmt, mip_levels
+from ..uniforms import CAPTURE_BYTES, FRAME_BYTES
+
+if TYPE_CHECKING:
+    from ..records import Prepared
+
+
+@dataclass(frozen=True)
+class Description:
+    """What a resource is on the device: ``kind`` "image" (every image it holds has this
+    format, size, levels, layers and samples), "target" (a render target's colour) or
+    "buffer" (at least ``bytes``)."""
+
+    kind: str
+    format: str = ""
+    width: int = 0
+    height: int = 0
+    levels: int = 1
+    layers: int = 1
+    samples: int = 1
+    bytes: int = 0
+
+    def __str__(self) -> str:
+        if self.kind == "buffer":
+            return f"a buffer of at least {self.bytes} bytes"
+        shape = f"{self.width}x{self.height} {self.format}"
+        if self.kind == "image":
+            shape += f", {self.levels} levels, {self.layers} layers"
+        return shape + (f", x{self.samples}" if self.samples > 1 else "")
+
+
+@dataclass(frozen=True)
+class Resource:
+    """name : what passes call it. what : in words. describe : its `Description` for a
+    prepared scene (None: several objects of their own sizes, counted by its pass's items)."""
+
+    name: str
+    what: str
+    describe: Callable[[Prepared], Description | None]
+
+
+def target_size(prepared: Prepared) -> tuple[int, int]:
+    """The picture's target in pixels (render.supersample times the picture's)."""
+    r = prepared.scene.render
+    return r.width * r.supersample, r.height * r.supersample
+
+
+def _environment(prepared: Prepared) -> Description:
+    plan = prepared.plan
+    n = plan.cube_size
+    return Description("image", plan.cube_format, n, n, plan.cube_levels, 6)
+
+
+def _prefiltered(prepared: Prepared) -> Description | None:
+    plan = prepared.plan
+    if not plan.prefiltered:
+        return None
+    n = max(1, plan.cube_size >> plan.prefilter.first)
+    return Description("image", PREFILTERED_FORMAT, n, n, plan.prefilter.stored, 6)
+
+
+def _probes(prepared: Prepared) -> Description:
+    n = prepared.scene.render.probe_size
+    return Description("image", PROBE_FORMAT, n, n, mip_levels(n), 6)
+
+
+def _colour(prepared: Prepared) -> Description:
+    w, h = target_size(prepared)
+    return Description("target", prepared.plan.target_format, w, h, samples=prepared.plan.samples)
+
+
+def _depth(prepared: Prepared) -> Description | None:
+    if not prepared.plan.depth:
+        return None
+    w, h = target_size(prepared)
+    return Description("image", DEPTH_FORMAT, w, h, samples=prepared.plan.samples)
+
+
+def _readback(prepared: Prepared) -> Description:
+    w, h = target_size(prepared)
+    return Description("buffer", bytes=w * h * fmt(prepared.plan.target_format).texel_bytes)
+
+
+def _buffer(nbytes: int) -> Callable[[Prepared], Description]:
+    return lambda prepared: Description("buffer", bytes=nbytes)
+
+
+def _none(prepared: Prepared) -> None:
+    return None
+
+
+RESOURCES: dict[str, Resource] = {
+    r.name: r
+    for r in (
+        Resource("environment", "the environment's cube map with its mip chain", _environment),
+        Resource(
+            "prefiltered",
+            "the GGX-prefiltered map (and the bright sources split off it)",
+            _prefiltered,
+        ),
+        Resource(
+            "light-list",
+            "the bright sources evaluated per pixel (a storage buffer)",
+            lambda p: Description("buffer", bytes=lights.buffer_bytes(p.plan.light_rows)),
+        ),
+        Resource("probe-maps", "the objects' dynamic cube maps, every round", _probes),
+        Resource(
+            "scene-rays",
+            "what traced rays find their hits in: the scene's triangles, objects and BVH or "
+            "acceleration structures",
+            _none,
+        ),
+        Resource(
+            "surface-maps",
+            "the pbr objects' textures, the split-sum table and the irradiance cube",
+            _none,
+        ),
+        Resource("frame-uniforms", "the Frame block: camera, exposure", _buffer(FRAME_BYTES)),
+        Resource(
+            "capture",
+            "the environment's Capture block: its box, its prefiltered levels",
+            _buffer(CAPTURE_BYTES),
+        ),
+        Resource("colour", "the picture's colour target (resolved, when multisampled)", _colour),
+        Resource("depth", "the picture's depth buffer", _depth),
+        Resource("readback", "the host-visible copy of the picture", _readback),
+    )
+}
+# What leaves the frame (the host reads it): a pass is kept only where what it writes
+# reaches one of these.
+SINKS = ("readback",)
+
+
+def _images(obj: Any) -> list[Any]:
+    """The device images ``obj`` holds: its ``images``, its ``image``, or itself."""
+    held = getattr(obj, "images", None)
+    if held is not None:
+        return list(held)
+    return [getattr(obj, "image", obj)]
+
+
+def described(obj: Any) -> str:
+    """What ``obj`` (a resource's device object) is, in `Description`'s words."""
+    if hasattr(obj, "size") and not hasattr(obj, "width"):
+        return f"a buffer of {obj.size} bytes"
+    if hasattr(obj, "color_format"):
+        s = f"{obj.width}x{obj.height} {obj.color_format}"
+        return s + (f", x{obj.samples}" if obj.samples > 1 else "")
+    return "; ".join(
+        f"{i.width}x{i.height} {i.format}, {i.levels} levels, {i.layers} layers"
+        + (f", x{i.samples}" if i.samples > 1 else "")
+        for i in _images(obj)
+    )
+
+
+def check_described(pass_name: str, name: str, obj: Any, prepared: Prepared) -> None:
+    """Refuse ``obj`` as resource ``name`` where it is not what the plan describes."""
+    want = RESOURCES[name].describe(prepared)
+    if want is None or obj is None:
+        return
+    if want.kind == "buffer":
+        ok = obj.size >= want.bytes
+    elif want.kind == "target":
+        got = (obj.color_format, obj.width, obj.height, obj.samples)
+        ok = got == (want.format, want.width, want.height, want.samples)
+    else:
+        shape = (want.format, want.width, want.height, want.levels, want.layers, want.samples)
+        ok = all(
+            (i.format, i.width, i.height, i.levels, i.layers, i.samples) == shape
+            for i in _images(obj)
+        )
+    if not ok:
+        raise ValueError(
+            f"pass {pass_name!r} made {name!r} as {described(obj)}; the plan describes {want}"
+        )
