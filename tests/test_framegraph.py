@@ -144,3 +144,41 @@ def test_an_aov_frame_holds_only_the_passes_it_reads_from(ctx):
         normal = [c.label for c in r._frame.commands("normal")]
     assert picture[0] == "dynamic cube maps"
     assert not any("dynamic" in label for label in normal), normal
+
+
+class Copier(Pass):
+    """Uses the environment as a copy source before the objects sample it (a pass that
+    reads it back, say), leaving it in that use."""
+
+    name = "copier"
+
+    def uses(self, prepared):
+        return (Access("environment", "transfer-src"), Access("readback", "transfer-dst"))
+
+    def items(self, prepared):
+        return [Item("copier", True, "a test's pass")]
+
+    def records(self, frame):
+        from vkenv.gpu.frame import UseRecord
+
+        return [UseRecord(frame.res["environment"].image, "transfer-src")]
+
+
+def test_the_graph_brings_what_a_pass_reads_to_the_use_it_declared(ctx):
+    """The objects declare the environment sampled: after a pass that left it a copy
+    source, the graph records the barrier back (without it the frame would sample an
+    image in the wrong layout, and leave it there for the next submission); the picture
+    is the same bytes as without that pass."""
+    import numpy as np
+
+    sc = scene([{}])
+    at = [p.name for p in PASSES].index("objects")
+    passes = (*PASSES[:at], Copier(), *PASSES[at:])
+    with Renderer(sc, context=ctx) as r:
+        plain = r.render()
+    with Renderer(sc, context=ctx, prepared=prepare(sc, passes=passes)) as r:
+        first, second = r.render(), r.render()
+        lines = r.info.passes
+    assert "use env-cube as transfer-src" in lines
+    assert lines.index("use env-cube as sampled") > lines.index("use env-cube as transfer-src")
+    assert np.array_equal(first, plain) and np.array_equal(second, plain)

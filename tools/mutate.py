@@ -673,6 +673,37 @@ MUTANTS = (
         "out[lo : lo + chunk] = np.maximum(n32[lo : lo + chunk] @ dirs32.T, 0.0) @ energy32",
         "out[lo : lo + chunk] = (n32[lo : lo + chunk] @ dirs32.T > 0.0) @ energy32",
     ),
+    # -- the frame graph and its executor --------------------------------------------------
+    Mutant(
+        "a pass's declared reads not brought to their use",
+        "vkenv/framegraph.py",
+        "            if use is None or a.resource in written or a.resource in ATTACHMENTS:",
+        "            if True:",
+    ),
+    Mutant(
+        "a read after a write taken for a read after a read",
+        "vkenv/gpu/sync.py",
+        "        if last == name and not new.writes:",
+        "        if last == name:",
+    ),
+    Mutant(
+        "an image barrier makes no earlier access visible",
+        "vkenv/gpu/sync.py",
+        "            srcAccessMask=old.access,\n            dstAccessMask=new.access,\n            oldLayout",
+        "            srcAccessMask=0,\n            dstAccessMask=new.access,\n            oldLayout",
+    ),
+    Mutant(
+        "an undeclared read let through",
+        "vkenv/passes/base.py",
+        "        if not got:\n            raise UndeclaredAccessError(",
+        "        if False:\n            raise UndeclaredAccessError(",
+    ),
+    Mutant(
+        "a culled pass's memory still counted",
+        "vkenv/plan.py",
+        "    return replace(item, present=False, why=why, bytes=0)",
+        "    return replace(item, present=False, why=why)",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(

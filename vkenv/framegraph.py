@@ -9,6 +9,7 @@ Nothing here decides: the passes, their order, the constants and sizes are the
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -25,8 +26,10 @@ from .gpu.pipelines import (
     PipelineLayout,
     ShaderModule,
 )
+from .gpu.sync import recording
 from .passes import Pass
 from .passes.base import Resources, cull
+from .passes.resources import images_of
 from .passes.surfaces import SURFACE_BINDINGS, reads_surface
 from .records import Prepared
 from .uniforms import CAPTURE_BYTES, OBJECT_PUSH_BYTES, ShaderConstants
@@ -42,6 +45,17 @@ FRAME_BINDINGS = (
     (3, "storage-buffer", ("frag",)),
     (4, "uniform", ("vert", "frag")),
 )
+
+
+# The frame graph's uses of an image a pass reads (`vkenv.passes.base.USES`), as the
+# executor names them (`vkenv.gpu.sync.STATES`); the picture's attachments are the render
+# passes' to move.
+IMAGE_USES = {
+    "sampled": "sampled",
+    "history": "sampled",
+    "transfer-src": "transfer-src",
+}
+ATTACHMENTS = ("colour", "depth")
 
 
 class Frame:
@@ -344,6 +358,7 @@ class Frame:
         before = [r for p in frame[:first] for r in self._records_of(p)]
         after = [r for p in frame[last + 1 :] for r in self._records_of(p)]
         draws = tuple(d for p in drawing for d in self._records_of(p, draws=True))
+        entering = [r for p in drawing for r in self._entering(p)]  # before the render pass
         with self.running(drawing[0]):  # its set binds the frame's blocks and maps
             work = max(p.work(self) for p in drawing)
             base = self.environment_set(self.res["frame-uniforms"])
@@ -359,22 +374,49 @@ class Frame:
             [RenderPassRecord(self.target, clear, self.layout, base, draws, band, scene)]
             for band in rows
         ]
+        banded[0][:0] = entering
         banded[-1] += after
         lines = describe(before) + describe([r for b in banded for r in b])
         # the passes before the picture's (the dynamic maps) in one submission, then a band
         # of rows each
         parts = [(", ".join(p.name for p in frame[:first]), before)] if before else []
         parts += [(f"frame band {i}", b) for i, b in enumerate(banded)]
-        out = [
-            self.own(RecordedCommands(self.ctx, label, lambda cb, r=r: record_passes(cb, r)))
-            for label, r in parts
-        ]
+        # submitted in this order every frame: together they leave each image as they
+        # found it (`vkenv.gpu.sync.recording`), though one alone need not
+        out: list[Any] = []
+        with recording(f"frame of {', '.join(p.name for p in frame)}"):
+            for label, r in parts:
+                record = partial(record_passes, passes=r)
+                out.append(self.own(RecordedCommands(self.ctx, label, record, closed=False)))
         return out, lines, (bands if len(bands) > 1 else [])
 
     def _records_of(self, p: Pass, draws: bool = False) -> list[Any]:
-        """Pass ``p``'s records (``draws``: its draws), made as it runs."""
+        """Pass ``p``'s records, after those that bring what it reads to the uses it
+        declared (`_entering`); ``draws``: its draws (a drawing pass's entering records
+        go before its render pass)."""
         with self.running(p):
-            return p.draw_list(self) if draws else p.records(self)
+            if draws:
+                return p.draw_list(self)
+            return [*self._entering(p), *p.records(self)]
+
+    def _entering(self, p: Pass) -> list[Any]:
+        """The uses the graph records as pass ``p`` begins: each image it reads and does
+        not write (what it writes, it uses as its own records say) in the use it declared,
+        whatever use the pass before left it in (`vkenv.gpu.sync` records the barrier,
+        none where it is in that use already). Attachments are the render passes'."""
+        from .gpu.frame import UseRecord
+
+        accesses = p.uses(self.prepared)
+        written = {a.resource for a in accesses if a.writes}
+        out = []
+        for a in accesses:
+            use = IMAGE_USES.get(a.use)
+            if use is None or a.resource in written or a.resource in ATTACHMENTS:
+                continue
+            held = self.res.peek(a.resource)
+            if held is not None:
+                out += [UseRecord(image, use) for image in images_of(held)]
+        return out
 
     def per_frame(self, camera: Any, turn: np.ndarray | None, aov: str | None) -> None:
         """Write the blocks that follow the camera (and the probes' faces a turn)."""

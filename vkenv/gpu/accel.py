@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from . import sync
 from .commands import upload_buffer
 from .resources import Buffer, Composite, Handle
 from .vk import call, ffi, vk
@@ -144,25 +145,6 @@ class _Build:
         command(cb, 1, self.info, self.ranges)
 
 
-def _barrier(cb: Any, dst_stage: int, dst_access: int) -> None:
-    barrier = vk.VkMemoryBarrier(
-        srcAccessMask=vk.VK_ACCESS_ACCELERATION_STRUCTURE_WRITE_BIT_KHR, dstAccessMask=dst_access
-    )
-    barriers = [barrier]
-    vk.vkCmdPipelineBarrier(
-        cb,
-        vk.VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR,
-        dst_stage,
-        0,
-        1,
-        barriers,
-        0,
-        None,
-        0,
-        None,
-    )
-
-
 class SceneStructure(Composite):
     """The prepared scene's structures (the module docstring); ``tlas`` is what the
     descriptor set names."""
@@ -263,16 +245,8 @@ class SceneStructure(Composite):
         def record(cb: Any) -> None:
             for b in bottoms.values():
                 b.record(cb, command)
-            _barrier(
-                cb,
-                vk.VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR,
-                vk.VK_ACCESS_ACCELERATION_STRUCTURE_READ_BIT_KHR,
-            )
+            sync.memory(cb, "build", "build-input")  # the top level reads the bottoms
             top.record(cb, command)
-            _barrier(
-                cb,
-                vk.VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT,
-                vk.VK_ACCESS_ACCELERATION_STRUCTURE_READ_BIT_KHR,
-            )
+            sync.memory(cb, "build", "ray-read")  # the fragment stage's ray queries
 
         self.ctx.submit("build the scene's acceleration structures", record)

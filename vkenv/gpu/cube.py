@@ -15,7 +15,8 @@ import numpy as np
 from ..envdata import CubeFaces, Equirect, HostEnvironment
 from ..errors import GpuError
 from ..formats import cube_bytes, fmt, mip_levels
-from .commands import GENERAL, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, transition, upload_layers
+from . import sync
+from .commands import upload_layers
 from .compute import ComputeProgram
 from .context import Context
 from .resources import Composite, Image, Sampler
@@ -28,22 +29,20 @@ EQUIRECT_PUSH_BYTES = 4
 EQUIRECT_GROUP = 8
 
 
-def record_mip_chain(cb: Any, image: Image, after: int | None = None) -> None:
+def record_mip_chain(cb: Any, image: Image) -> None:
     """Fill levels 1.. of every layer (a cube's six faces; a texture's one, of any
-    aspect) by blitting each level from the one above.
+    aspect) by blitting each level from the one above, and leave every level sampled.
 
-    Expects level 0 in TRANSFER_DST and levels 1.. undefined (``after``: the layout whose
-    uses of their old contents must end first, for an image made again every frame);
-    leaves all in SHADER_READ.
+    Expects level 0 just written as a transfer destination (an upload, a copy); the old
+    contents of levels 1.. are discarded once their last use has ended (an image made
+    again every frame: `vkenv.gpu.sync`).
     """
-    if image.levels == 1:
-        transition(cb, image, TRANSFER_DST, SHADER_READ, 0, 1)
-        return
-    undefined = vk.VK_IMAGE_LAYOUT_UNDEFINED
-    transition(cb, image, undefined, TRANSFER_DST, 1, image.levels - 1, after)
+    if image.levels > 1:
+        sync.use(cb, image, "transfer-dst", 1, image.levels - 1, discard=True)
+    src, dst = sync.layout("transfer-src"), sync.layout("transfer-dst")
     for level in range(1, image.levels):
         # The source level was just written (upload or previous blit): make it readable.
-        transition(cb, image, TRANSFER_DST, TRANSFER_SRC, level - 1, 1)
+        sync.use(cb, image, "transfer-src", level - 1, 1)
         sw, dw = max(1, image.width >> (level - 1)), max(1, image.width >> level)
         sh, dh = max(1, image.height >> (level - 1)), max(1, image.height >> level)
         blit = vk.VkImageBlit(
@@ -60,18 +59,9 @@ def record_mip_chain(cb: Any, image: Image, after: int | None = None) -> None:
             dstOffsets=[vk.VkOffset3D(x=0, y=0, z=0), vk.VkOffset3D(x=dw, y=dh, z=1)],
         )
         blits = [blit]
-        vk.vkCmdBlitImage(
-            cb,
-            image.handle,
-            TRANSFER_SRC,
-            image.handle,
-            TRANSFER_DST,
-            1,
-            blits,
-            vk.VK_FILTER_LINEAR,
-        )
-        transition(cb, image, TRANSFER_SRC, SHADER_READ, level - 1, 1)
-    transition(cb, image, TRANSFER_DST, SHADER_READ, image.levels - 1, 1)
+        vk.vkCmdBlitImage(cb, image.handle, src, image.handle, dst, 1, blits, vk.VK_FILTER_LINEAR)
+        sync.use(cb, image, "sampled", level - 1, 1)
+    sync.use(cb, image, "sampled", image.levels - 1, 1)
 
 
 class CubeMap(Composite):
@@ -151,12 +141,11 @@ class CubeMap(Composite):
         ]
 
         def record(cb: Any) -> None:
-            transition(cb, old, SHADER_READ, TRANSFER_SRC)
-            transition(cb, new, vk.VK_IMAGE_LAYOUT_UNDEFINED, TRANSFER_DST)
-            vk.vkCmdCopyImage(
-                cb, old.handle, TRANSFER_SRC, new.handle, TRANSFER_DST, len(regions), regions
-            )
-            transition(cb, new, TRANSFER_DST, SHADER_READ)
+            sync.use(cb, old, "transfer-src")
+            sync.use(cb, new, "transfer-dst", discard=True)
+            src, dst = sync.layout("transfer-src"), sync.layout("transfer-dst")
+            vk.vkCmdCopyImage(cb, old.handle, src, new.handle, dst, len(regions), regions)
+            sync.use(cb, new, "sampled")
 
         try:
             self.ctx.submit(f"keep levels {base}.. of {self.label}", record)
@@ -201,7 +190,7 @@ class CubeMap(Composite):
                 cube=True,
             )
         )
-        upload_layers(self.ctx, self.image, faces, TRANSFER_DST)
+        upload_layers(self.ctx, self.image, faces, "transfer-dst")
         self.ctx.submit(f"mip chain of {self.label}", lambda cb: record_mip_chain(cb, self.image))
 
     def _from_equirect(self, src: Equirect, in_fmt: str) -> None:
@@ -216,7 +205,7 @@ class CubeMap(Composite):
         try:
             eq = Image(ctx, "equirect", w, h, in_fmt, ("sampled", "transfer-dst"))
             parts.append(eq)
-            upload_layers(ctx, eq, pixels[None], SHADER_READ)
+            upload_layers(ctx, eq, pixels[None], "sampled")
             self.image = self._own(
                 Image(
                     ctx,
@@ -240,13 +229,14 @@ class CubeMap(Composite):
             parts.append(program)
             dset = program.descriptor_set("equirect-descriptors")
             dset.write_image(0, eq.view, sampler)
-            dset.write_image(1, storage_view, None, GENERAL)
+            dset.write_image(1, storage_view, None, sync.layout("storage-write"))
             groups = math.ceil(self.size / EQUIRECT_GROUP)
 
             def record(cb: Any) -> None:
-                transition(cb, self.image, vk.VK_IMAGE_LAYOUT_UNDEFINED, GENERAL, 0, 1)
+                sync.use(cb, self.image, "storage-write", 0, 1, discard=True)
                 program.record(cb, dset, struct.pack("<i", self.size), (groups, groups, 6))
-                _storage_to_transfer(cb, self.image)
+                # the compute writes to level 0 land before the first blit reads it
+                sync.use(cb, self.image, "transfer-dst", 0, 1)
                 record_mip_chain(cb, self.image)
 
             ctx.submit(f"equirect to cube {self.label}", record)
@@ -262,36 +252,9 @@ class CubeMap(Composite):
         """Level ``level`` of all faces as linear-or-stored values: (6, n, n, 4)."""
         from .commands import read_level
 
-        return read_level(self.ctx, self.image, level, SHADER_READ, fmt(self.format).dtype)
+        return read_level(self.ctx, self.image, level, fmt(self.format).dtype)
 
     def __repr__(self) -> str:
         return (
             f"<CubeMap {self.label!r} {self.size}x{self.size}x6 {self.format} mips={self.levels}>"
         )
-
-
-def _storage_to_transfer(cb: Any, image: Image) -> None:
-    """Compute writes to level 0 must land before the first blit reads it."""
-    barrier = vk.VkImageMemoryBarrier(
-        srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
-        dstAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT,
-        oldLayout=GENERAL,
-        newLayout=TRANSFER_DST,
-        srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
-        dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
-        image=image.handle,
-        subresourceRange=image.subresource(0, 1),
-    )
-    barriers = [barrier]
-    vk.vkCmdPipelineBarrier(
-        cb,
-        vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-        vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-        0,
-        0,
-        None,
-        0,
-        None,
-        1,
-        barriers,
-    )

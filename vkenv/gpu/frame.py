@@ -1,10 +1,11 @@
 """A frame as data: pass records (a render pass with its draws, a copy to the readback
-buffer, compute dispatches, layout transitions) and the one recorder that turns a list of
-them into commands. The renderer's frame and the prefilter are both lists of records.
+buffer, compute dispatches, an image's next use with its barrier) and the one recorder
+that turns a list of them into commands. The renderer's frame and the prefilter are both
+lists of records.
 
 A new kind of record is a new record type and a branch of `record_passes`; which records
 a frame holds and in what order is the passes' (`vkenv.passes`), ordered by what they
-declare they read and write, above this layer.
+declare they use, above this layer; the barriers between records are `vkenv.gpu.sync`'s.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .commands import copy_image_to_buffer, transition
+from . import sync
+from .commands import copy_image_to_buffer
 from .pipelines import DescriptorSet, Pipeline, PipelineLayout
 from .resources import Buffer, host_bytes
 from .target import RenderTarget
@@ -79,16 +81,16 @@ class DispatchRecord:
 
 
 @dataclass(frozen=True, eq=False)
-class TransitionRecord:
-    """Move ``image`` (its ``levels`` from ``level``, default all) between two layouts
-    (``after``: once the accesses of that layout are done, as `transition` says)."""
+class UseRecord:
+    """Use ``image`` (its ``levels`` from ``level``, default all) as ``use`` next
+    (`vkenv.gpu.sync.use`: the barrier from its last use; ``discard``: its contents not
+    kept)."""
 
     image: Any
-    old: int
-    new: int
+    use: str
     level: int = 0
     levels: int | None = None
-    after: int | None = None
+    discard: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,9 +102,7 @@ class ProbeUpdateRecord:
     scratch: RenderTarget
 
 
-PassRecord = (
-    RenderPassRecord | ReadbackRecord | DispatchRecord | TransitionRecord | ProbeUpdateRecord
-)
+PassRecord = RenderPassRecord | ReadbackRecord | DispatchRecord | UseRecord | ProbeUpdateRecord
 
 
 def layer_runs(layers: Sequence[int]) -> list[tuple[int, int]]:
@@ -159,6 +159,7 @@ def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
         for first, n in runs:  # gl_InstanceIndex counts from first: the layer
             vk.vkCmdDrawIndexed(cb, d.count, n, 0, 0, first)
     vk.vkCmdEndRenderPass(cb)
+    sync.after_render_pass(rp.target.color, "transfer-src")  # its final layout
 
 
 def record_passes(cb: Any, passes: Sequence[PassRecord]) -> None:
@@ -170,8 +171,8 @@ def record_passes(cb: Any, passes: Sequence[PassRecord]) -> None:
             copy_image_to_buffer(cb, p.target.color, p.target.readback)
         elif isinstance(p, DispatchRecord):
             p.program.record(cb, p.descriptors, p.push, p.groups)
-        elif isinstance(p, TransitionRecord):
-            transition(cb, p.image, p.old, p.new, p.level, p.levels, p.after)
+        elif isinstance(p, UseRecord):
+            sync.use(cb, p.image, p.use, p.level, p.levels, discard=p.discard)
         elif isinstance(p, ProbeUpdateRecord):
             p.probe.record_update(cb, p.scratch)
         else:
@@ -199,8 +200,8 @@ def describe(passes: Sequence[PassRecord]) -> list[str]:
                 out.append(f"  draw {kind}: {d.pipeline.key.fragment} {d.pipeline.key.constants}")
         elif isinstance(p, ReadbackRecord):
             out.append("copy colour -> readback")
-        elif isinstance(p, TransitionRecord):
-            out.append(f"transition {p.image.label} {p.old} -> {p.new}")
+        elif isinstance(p, UseRecord):
+            out.append(f"use {p.image.label} as {p.use}")
         elif isinstance(p, ProbeUpdateRecord):
             out.append(f"copy 6 layers -> {p.probe.label} faces + mip chain")
         else:

@@ -21,10 +21,10 @@ import numpy as np
 from ..envdata import CubeFaces, HostEnvironment, Sanitized
 from ..formats import PREFILTERED_FORMAT, cube_format
 from ..ggx import PrefilterLayout, prefilter_layout, split_sun
-from .commands import GENERAL, SHADER_READ, UNDEFINED
+from . import sync
 from .compute import ComputeProgram
 from .context import Context
-from .frame import DispatchRecord, TransitionRecord, record_passes
+from .frame import DispatchRecord, UseRecord
 from .resources import Composite, Image, Sampler
 from .vk import vk
 
@@ -40,7 +40,7 @@ GROUP = 8
 
 
 class PrefilteredCube(Composite):
-    """``source`` must be a cube map in SHADER_READ layout with its full mip chain (the
+    """``source`` must be a sampled cube map with its full mip chain (the
     filtered importance sampling reads its blurred levels). ``seamless`` is the
     environment's: a non-seamless scene reads this map per face too. Made at once, or
     with ``recorded`` kept as pass records (`records`) that remake it from whatever the
@@ -117,7 +117,7 @@ class PrefilteredCube(Composite):
                 view = self.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, level, 1)
                 dset = program.descriptor_set(f"{self.label}-level{level}")
                 dset.write_image(0, smooth.view, smooth.sampler)
-                dset.write_image(1, view, None, GENERAL)
+                dset.write_image(1, view, None, sync.layout("storage-write"))
                 dset.write_image(2, texels, smooth.sampler)
                 k = self.layout.first + level
                 size = max(1, n >> k)
@@ -126,10 +126,12 @@ class PrefilteredCube(Composite):
                 groups = math.ceil(size / GROUP)
                 jobs.append((dset, push, (groups, groups, 6)))
             if self.recorded:
+                # sampled between frames: every recorded frame finds it so and leaves it so
+                ctx.submit(f"{self.label} ready", lambda cb: sync.use(cb, self.image, "sampled"))
                 self.records = [
-                    TransitionRecord(self.image, UNDEFINED, GENERAL, after=SHADER_READ),
+                    UseRecord(self.image, "storage-write", discard=True),
                     *(DispatchRecord(program, d, push, g) for d, push, g in jobs),
-                    TransitionRecord(self.image, GENERAL, SHADER_READ),
+                    UseRecord(self.image, "sampled"),
                 ]
                 return
             self._run(program, jobs)
@@ -151,7 +153,7 @@ class PrefilteredCube(Composite):
         with progress(work, f"prefilter {self.size}² x{self.samples}", "texel") as bar:
             ctx.submit(
                 f"prefilter {self.label} start",
-                lambda cb: record_passes(cb, [TransitionRecord(self.image, UNDEFINED, GENERAL)]),
+                lambda cb: sync.use(cb, self.image, "storage-write", discard=True),
             )
             for level, (dset, push, groups) in enumerate(jobs):
                 program.run(
@@ -164,7 +166,7 @@ class PrefilteredCube(Composite):
                 )
             ctx.submit(
                 f"prefilter {self.label} end",
-                lambda cb: record_passes(cb, [TransitionRecord(self.image, GENERAL, SHADER_READ)]),
+                lambda cb: sync.use(cb, self.image, "sampled"),
             )
         self.build_ms = (time.perf_counter() - t0) * 1e3
 
@@ -205,7 +207,7 @@ class PrefilteredCube(Composite):
     def read_level(self, level: int) -> Any:
         from .commands import read_level
 
-        return read_level(self.ctx, self.image, level, SHADER_READ, np.float16)
+        return read_level(self.ctx, self.image, level, np.float16)
 
     def __repr__(self) -> str:
         return (

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..formats import PROBE_FORMAT, mip_levels
-from .commands import SHADER_READ, TRANSFER_DST, transition
+from . import sync
 from .context import Context
 from .cube import record_mip_chain
 from .resources import Composite, Image, Sampler
@@ -50,6 +50,8 @@ class ProbeCube(Composite):
             self.sampler = self._own(
                 Sampler(ctx, f"{label}-sampler", max_lod=float(self.levels - 1))
             )
+            # sampled between frames: every recorded frame finds it so and leaves it so
+            ctx.submit(f"{label} ready", lambda cb: sync.use(cb, self.image, "sampled"))
         except BaseException:
             self.destroy()
             raise
@@ -59,12 +61,12 @@ class ProbeCube(Composite):
         return self.image.view
 
     def record_update(self, cb: Any, scratch: Any) -> None:
-        """Copy the scratch target's six layers (in TRANSFER_SRC, as its render pass leaves
-        them) into the faces of level 0, mirrored left to right, once every read of the
-        map by the passes before has ended; then the mip chain by blits, and every level
-        ready to be sampled."""
-        undefined = vk.VK_IMAGE_LAYOUT_UNDEFINED
-        transition(cb, self.image, undefined, TRANSFER_DST, 0, 1, after=SHADER_READ)
+        """Copy the scratch target's six layers (a transfer source, as its render pass
+        leaves them) into the faces of level 0, mirrored left to right, once every read of
+        the map by the passes before has ended; then the mip chain by blits, and every
+        level ready to be sampled."""
+        sync.use(cb, scratch.color, "transfer-src")
+        sync.use(cb, self.image, "transfer-dst", 0, 1, discard=True)
         n = self.size
 
         def layers() -> Any:
@@ -82,19 +84,19 @@ class ProbeCube(Composite):
         vk.vkCmdBlitImage(
             cb,
             scratch.color.handle,
-            vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+            sync.layout("transfer-src"),
             self.image.handle,
-            vk.VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+            sync.layout("transfer-dst"),
             1,
             blits,
             vk.VK_FILTER_NEAREST,
         )
-        record_mip_chain(cb, self.image, after=SHADER_READ)
+        record_mip_chain(cb, self.image)
 
     def read_level(self, level: int) -> Any:
         from .commands import read_level
 
-        return read_level(self.ctx, self.image, level, SHADER_READ, np.float16)
+        return read_level(self.ctx, self.image, level, np.float16)
 
     def __repr__(self) -> str:
         return f"<ProbeCube {self.label!r} {self.size}x{self.size}x6 {PROBE_FORMAT}>"

@@ -192,6 +192,8 @@ class Image(Handle):
         self.width, self.height, self.format = width, height, fmt
         self.layers, self.levels, self.cube, self.samples = layers, levels, cube, samples
         self.vk_format = FORMATS[fmt]
+        # each level's last use as recorded (`vkenv.gpu.sync`), all its layers alike
+        self.uses = ["undefined"] * levels
         # What the plan counts for this image (the driver's allocation adds its padding).
         self.content_bytes = image_bytes(
             width, height, fmt, layers=layers, levels=levels, samples=samples

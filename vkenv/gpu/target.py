@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..formats import DEPTH_FORMAT, fmt
+from . import sync
 from .context import Context
 from .formats import FORMATS, SAMPLE_COUNTS
 from .resources import Buffer, Composite, Handle, Image
@@ -221,6 +222,9 @@ class RenderTarget(Composite):
         if n == 1:
             size = w * h * self.color.texel_bytes
             self.readback = self._own(Buffer(ctx, "readback", size, ("transfer-dst",), host=True))
+        # between frames the colour is what the render pass leaves (a transfer source): a
+        # recorded frame finds it so and leaves it so, and a band after the first keeps it
+        ctx.submit(f"{self.color.label} ready", lambda cb: sync.use(cb, self.color, "transfer-src"))
 
     def begin(
         self, cb: Any, clear: tuple[float, ...], area: tuple[int, int, int, int] | None = None
@@ -231,6 +235,8 @@ class RenderTarget(Composite):
         x0, y0, x1, y1 = area if area is not None else (0, 0, self.width, self.height)
         render_pass = self.render_pass
         if y0 > 0 or x0 > 0:
+            if self.color.uses[0] != "transfer-src":  # the keeping pass's initial layout
+                raise RuntimeError(f"a band of {self.color.label} begun before the first")
             if self.keep_pass is None:
                 self.keep_pass = self._own(
                     RenderPass(

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..formats import mip_levels
-from .commands import SHADER_READ, TRANSFER_DST, upload_layers
+from .commands import upload_layers
 from .context import Context
 from .cube import record_mip_chain
 from .resources import Composite, Image, Sampler
@@ -39,7 +39,7 @@ class Texture(Composite):
             self.image = self._own(
                 Image(ctx, label, w, h, fmt, usage, layers=layers, levels=levels, cube=cube)
             )
-            upload_layers(ctx, self.image, texels, TRANSFER_DST if levels > 1 else SHADER_READ)
+            upload_layers(ctx, self.image, texels, "transfer-dst" if levels > 1 else "sampled")
             if levels > 1:
                 ctx.submit(f"mip chain {label}", lambda cb: record_mip_chain(cb, self.image))
             self.sampler = self._own(

@@ -143,8 +143,9 @@ RESOURCES: dict[str, Resource] = {
 SINKS = ("readback",)
 
 
-def _images(obj: Any) -> list[Any]:
-    """The device images ``obj`` holds: its ``images``, its ``image``, or itself."""
+def images_of(obj: Any) -> list[Any]:
+    """The device images ``obj`` (a resource's object) holds: its ``images``, its
+    ``image``, or itself."""
     held = getattr(obj, "images", None)
     if held is not None:
         return list(held)
@@ -161,7 +162,7 @@ def described(obj: Any) -> str:
     return "; ".join(
         f"{i.width}x{i.height} {i.format}, {i.levels} levels, {i.layers} layers"
         + (f", x{i.samples}" if i.samples > 1 else "")
-        for i in _images(obj)
+        for i in images_of(obj)
     )
 
 
@@ -179,7 +180,7 @@ def check_described(pass_name: str, name: str, obj: Any, prepared: Prepared) -> 
         shape = (want.format, want.width, want.height, want.levels, want.layers, want.samples)
         ok = all(
             (i.format, i.width, i.height, i.levels, i.layers, i.samples) == shape
-            for i in _images(obj)
+            for i in images_of(obj)
         )
     if not ok:
         raise ValueError(

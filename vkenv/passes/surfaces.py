@@ -71,6 +71,11 @@ class SurfaceMaps:
     shared: tuple[Any, Any, Any]  # white, table, irradiance
     textures: dict[tuple[int, str], Any]
 
+    @property
+    def images(self) -> list[Any]:
+        """Every image the sets read."""
+        return [t.image for t in (*self.shared, *self.textures.values())]
+
 
 class SurfacesPass(Pass):
     """Upload the pbr objects' textures (with their mip chains), the split-sum table and
