@@ -147,8 +147,7 @@ def paired_times(make_a, make_b, size: int, frames: int):
 def mip_chain_ms(size: int, repeat: int, device) -> list[float]:
     from vkenv.envdata import host_environment
     from vkenv.environment import generate_faces
-    from vkenv.gpu import Context
-    from vkenv.gpu.commands import SHADER_READ, TRANSFER_DST, transition
+    from vkenv.gpu import Context, sync
     from vkenv.gpu.cube import CubeMap, record_mip_chain
 
     faces = generate_faces("sky", 64).faces.repeat(size // 64, axis=1).repeat(size // 64, axis=2)
@@ -156,7 +155,7 @@ def mip_chain_ms(size: int, repeat: int, device) -> list[float]:
         cube = CubeMap(ctx, host_environment(type(generate_faces("sky", 1))(faces, "bench")))
 
         def record(cb):
-            transition(cb, cube.image, SHADER_READ, TRANSFER_DST, 0, 1)
+            sync.use(cb, cube.image, "transfer-dst", 0, 1)  # level 0 as if just written
             record_mip_chain(cb, cube.image)
 
         out = []

@@ -79,9 +79,9 @@ def test_a_kept_layout_changes_from_the_last_use(barriers):
 
 def test_a_recording_for_many_submissions_must_leave_its_images_as_it_found_them(barriers):
     image = FakeImage(3, "sampled")
-    with pytest.raises(sync.UnclosedRecordingError, match="fake level 0 as transfer-dst"):
-        with sync.recording("frame"):
-            sync.use(None, image, "transfer-dst", 0, 1, discard=True)
+    closed = pytest.raises(sync.UnclosedRecordingError, match="fake level 0 as transfer-dst")
+    with closed, sync.recording("frame"):
+        sync.use(None, image, "transfer-dst", 0, 1, discard=True)
     assert image.uses == ["sampled"] * 3  # never submitted: as found
     with sync.recording("frame"):  # written, then sampled again: closed
         sync.use(None, image, "transfer-dst", discard=True)

@@ -49,7 +49,7 @@ GRAPHICS_SUFFIXES = (".vert", ".frag")
 # files it is made of (a stem: both stages; a file name: that stage)
 VARIANTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "layered": (("LAYERED",), ("reflect", "skybox")),
-    "analytic": (("ANALYTIC",), ("reflect",)),
+    "analytic": (("ANALYTIC",), ("reflect", "gbuffer.frag")),
     "analytic.layered": (("ANALYTIC", "LAYERED"), ("reflect",)),
     "multiview": (("MULTIVIEW",), ("reflect", "skybox")),
     "analytic.multiview": (("ANALYTIC", "MULTIVIEW"), ("reflect",)),
@@ -141,7 +141,16 @@ DESCRIPTOR_KINDS = {
     "images": "storage-image",
     "ssbos": "storage-buffer",
 }
-TYPE_BYTES = {"mat4": 64, "vec4": 16, "vec3": 12, "vec2": 8, "float": 4, "int": 4, "uint": 4}
+TYPE_BYTES = {
+    "mat4": 64,
+    "vec4": 16,
+    "vec3": 12,
+    "vec2": 8,
+    "ivec2": 8,
+    "float": 4,
+    "int": 4,
+    "uint": 4,
+}
 
 
 def interface(spv: Path) -> dict:

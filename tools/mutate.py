@@ -196,8 +196,8 @@ MUTANTS = (
     Mutant(
         "trilinear off",
         "vkenv/gpu/resources.py",
-        "mipmapMode=vk.VK_SAMPLER_MIPMAP_MODE_LINEAR",
-        "mipmapMode=vk.VK_SAMPLER_MIPMAP_MODE_NEAREST",
+        "mipmapMode=mip_nearest if nearest else vk.VK_SAMPLER_MIPMAP_MODE_LINEAR,",
+        "mipmapMode=mip_nearest,",
     ),
     # -- the plan ------------------------------------------------------------------------
     Mutant(
@@ -689,14 +689,26 @@ MUTANTS = (
     Mutant(
         "an image barrier makes no earlier access visible",
         "vkenv/gpu/sync.py",
-        "            srcAccessMask=old.access,\n            dstAccessMask=new.access,\n            oldLayout",
-        "            srcAccessMask=0,\n            dstAccessMask=new.access,\n            oldLayout",
+        "srcAccessMask=old.access,  # what the last use did, made visible",
+        "srcAccessMask=0,  # what the last use did, made visible",
     ),
     Mutant(
         "an undeclared read let through",
         "vkenv/passes/base.py",
         "        if not got:\n            raise UndeclaredAccessError(",
         "        if False:\n            raise UndeclaredAccessError(",
+    ),
+    Mutant(
+        "the surfaces' view depth of the wrong sign",
+        "shaders/glsl/gbuffer.frag",
+        "out_ids = vec4(-position.z, obj.params.y + 1.0,",
+        "out_ids = vec4(position.z, obj.params.y + 1.0,",
+    ),
+    Mutant(
+        "the surfaces' normal left in eye space",
+        "shaders/glsl/gbuffer.frag",
+        "out_normal = vec4(normalize(mat3(camera.inv_view) * n), 1.0);",
+        "out_normal = vec4(n, 1.0);",
     ),
     Mutant(
         "a culled pass's memory still counted",

@@ -22,7 +22,7 @@ _LAZY = {
     "KR_PRESETS": "materials",
     "Material": "materials",
     "AOVS": "renderer",
-    "Picture": "renderer",
+    "Picture": "pictures",
     "Renderer": "renderer",
     "render": "renderer",
     "Camera": "scene",

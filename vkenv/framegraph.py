@@ -233,6 +233,7 @@ class Frame:
             cull_back=cull_back,
             depth_test=depth,
             depth_write=depth and mesh,
+            outputs=target.outputs,
         )
         if key not in self._pipelines:
             modules = {}

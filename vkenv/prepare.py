@@ -247,13 +247,15 @@ def prepare(
     meshes: Mapping[tuple, geometry.Mesh] | None = None,
     passes: tuple[Pass, ...] = PASSES,
     source: Any = None,
+    surfaces: bool = False,
 ) -> Prepared:
     """Everything a backend needs to render ``scene`` (see `Prepared`).
 
     ``environment`` and ``meshes`` reuse what an earlier `Prepared` loaded (new materials,
     same sky and shapes); meshes it lacks are loaded. ``passes``: the passes to plan the
     frame with (a tool may add one, or replace one). ``source``: data in place of the
-    scene's environment source (an array)."""
+    scene's environment source (an array). ``surfaces``: the raster's surfaces are
+    read back each frame too (`vkenv.Renderer.surfaces`)."""
     env = environment if environment is not None else prepare_environment(scene, source)
     tonemap = resolve_tonemap(scene, env.hdr, float_output)
     keys = tuple(mesh_key(scene, o) for o in scene.objects)
@@ -272,10 +274,7 @@ def prepare(
     averaged = scene.render.accumulate * chunks
     plan = make_plan(scene, env, objects, meshes, probes, float_output=float_output,
                      everything=everything, averaged=averaged)  # fmt: skip
-    notes = _notes(scene, env, meshes, plan)
-    aov = {
-        name: shader_constants(scene, Material(model=name), tonemap, boxed) for name in AOV_MODELS
-    }
+    aov = {n: shader_constants(scene, Material(model=n), tonemap, boxed) for n in AOV_MODELS}
     prepared = Prepared(
         scene=scene,
         float_output=float_output,
@@ -285,7 +284,7 @@ def prepare(
         objects=objects,
         tonemap=tonemap,
         plan=plan,
-        notes=tuple(notes),
+        notes=tuple(_notes(scene, env, meshes, plan)),
         skybox_constants=shader_constants(scene, None, tonemap, boxed),
         face_skybox_constants=shader_constants(scene, None, FACE_TONEMAP, boxed),
         aov_constants=MappingProxyType(aov),
@@ -293,5 +292,62 @@ def prepare(
         trace=trace,
         trace_chunks=chunks,
         passes=tuple(passes),
+        surfaces=surfaces,
+        display_tonemap=resolve_tonemap(scene, env.hdr, float_output=False),
     )
     return replace(prepared, plan=plan_passes(prepared))
+
+
+def with_materials(
+    old: Prepared,
+    materials: Sequence[Material] | Material,
+    prefilter_samples: int | None = None,
+    prefilter: str | None = None,
+) -> Prepared:
+    """``old`` prepared again with new materials (one for all, or one each) and, where
+    given, new prefilter settings; the environment, meshes, passes and options kept."""
+    scene = old.scene
+    objs = scene.objects
+    mats = [materials] * len(objs) if isinstance(materials, Material) else list(materials)
+    if len(mats) != len(objs):
+        raise ValueError(f"{len(mats)} materials for {len(objs)} objects")
+    objects = tuple(replace(o, material=m) for o, m in zip(objs, mats, strict=True))
+    scene = replace(scene, objects=objects)
+    if prefilter_samples is not None or prefilter is not None:
+        env = scene.environment
+        env = replace(
+            env,
+            prefilter_samples=prefilter_samples or env.prefilter_samples,
+            prefilter=prefilter or env.prefilter,
+        )
+        scene = replace(scene, environment=env)
+    return prepare(scene, float_output=old.float_output, everything=old.everything,
+                   environment=old.environment, meshes=old.meshes, passes=old.passes,
+                   surfaces=old.surfaces)  # fmt: skip
+
+
+def check_same_frame(old: Prepared, new: Prepared, built_levels: int) -> None:
+    """New materials are drawn by the frame built for ``old`` (its cube of
+    ``built_levels``): refuse those that need more of it (more mip levels, other traced
+    objects, other passes) with a GpuError saying what to do instead."""
+    from .errors import GpuError
+
+    if new.plan.cube_levels > built_levels:
+        why = next(i.why for i in new.plan.items if i.name.startswith("cube "))
+        raise GpuError(
+            f"the new materials need {new.plan.cube_levels} mip levels ({why}); "
+            f"this renderer planned {built_levels}: make it with everything=True"
+        )
+    if (old.traced.traced, old.traced.hittable) != (new.traced.traced, new.traced.hittable):
+        raise GpuError(
+            f"the new materials trace objects {list(new.traced.traced)} and can hit "
+            f"{list(new.traced.hittable)}; this renderer traces {list(old.traced.traced)} "
+            f"and hits {list(old.traced.hittable)}: make a new renderer for them"
+        )
+    was = [p.name for p in old.plan.passes if p.name != "prefilter"]
+    now = [p.name for p in new.plan.passes if p.name != "prefilter"]
+    if was != now:
+        raise GpuError(
+            f"the new materials need the passes {now}; this renderer built {was}: "
+            "make a new renderer for them"
+        )

@@ -156,7 +156,7 @@ class Prepared:
     environment: HostEnvironment
     meshes: Mapping[tuple, Mesh]
     objects: tuple[PreparedObject, ...]
-    tonemap: str
+    tonemap: str  # the target's tone map (linear for float output)
     plan: Plan
     notes: tuple[str, ...]
     skybox_constants: ShaderConstants
@@ -165,6 +165,8 @@ class Prepared:
     traced: TracedObjects
     trace: TraceScene | None
     passes: tuple[Any, ...] = ()  # `vkenv.passes.base.Pass` records
+    surfaces: bool = False  # the surfaces (G-buffer) are read back (`Renderer.surfaces`)
+    display_tonemap: str = "none"  # the tone map 8-bit output takes (a float picture shown)
     trace_chunks: int = 1  # passes a traced picture's paths are drawn in (`trace_chunks`)
 
     @property

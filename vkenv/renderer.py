@@ -11,7 +11,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -19,55 +19,13 @@ import numpy as np
 from .aovs import AOVS, decode_aovs
 from .errors import GpuError
 from .materials import Material
-from .prepare import Prepared, prepare
+from .pictures import FrameTimes, Picture, RenderInfo, decode_surfaces, picture_of
+from .prepare import Prepared, check_same_frame, prepare, with_materials
 from .scene import Camera, Scene
 from .transforms import orbit
 from .uniforms import frame_uniforms
 
-
-class Picture(np.ndarray):
-    """A rendered frame: a plain numpy array that also shows itself in Jupyter (IPython
-    calls ``_repr_png_``). A float frame is shown as its PNG would be: through the tone map
-    the scene gives 8-bit output (``tonemap``, set by `Renderer.render`), sRGB-encoded."""
-
-    tonemap: str = "none"
-
-    def __array_finalize__(self, obj: Any) -> None:
-        self.tonemap = getattr(obj, "tonemap", "none")
-
-    def _repr_png_(self) -> bytes:
-        from .colour import to_srgb8, tonemap
-        from .images import png_bytes
-
-        a = np.asarray(self)
-        if a.dtype != np.uint8:
-            a = to_srgb8(tonemap(np.nan_to_num(a[..., :3]), self.tonemap))
-        return png_bytes(a)
-
-
-@dataclass
-class FrameTimes:
-    """Where one frame's wall time went, in milliseconds."""
-
-    uniforms_ms: float = 0.0
-    gpu_ms: float = 0.0
-    readback_ms: float = 0.0
-    total_ms: float = 0.0
-
-
-@dataclass
-class RenderInfo:
-    """What the renderer built and decided, for reports and `vkenv plan`-style output."""
-
-    device: str = ""
-    cube: str = ""
-    target: str = ""
-    tonemap: str = ""
-    prefilter_ms: float | None = None
-    traversal: str = ""  # traced reflections: "ray-query" or "bvh" ("" where none)
-    trace_build_ms: float | None = None  # the BVH's or acceleration structures' build
-    notes: list[str] = field(default_factory=list)
-    passes: list[str] = field(default_factory=list)
+__all__ = ["AOVS", "FrameTimes", "Picture", "RenderInfo", "Renderer", "render"]
 
 
 class Renderer:
@@ -89,6 +47,8 @@ class Renderer:
         faces (6, N, N, 3|4) in layer order, or one image (equirect 2:1, cross 4:3 or 3:4,
         strip 6:1 or 1:6); uint8 is sRGB, float is linear radiance. The scene's size and
         transform (rotation, up, mirror, intensity) still apply.
+    surfaces : every frame also keeps what the raster sees at each pixel (a G-buffer,
+        `vkenv.passes.gbuffer`) and reads it back: `surfaces` gives it.
 
     One frame at a time: calls from several threads wait for each other.
     """
@@ -104,12 +64,12 @@ class Renderer:
         everything: bool = False,
         prepared: Prepared | None = None,
         environment: np.ndarray | None = None,
+        surfaces: bool = False,
     ):
         self._lock = threading.Lock()  # one frame at a time through this renderer
         if prepared is None:
-            prepared = prepare(
-                scene, float_output=float_output, everything=everything, source=environment
-            )
+            prepared = prepare(scene, float_output=float_output, everything=everything,
+                               source=environment, surfaces=surfaces)  # fmt: skip
         self.prepared = prepared
         from .gpu import Context
 
@@ -118,6 +78,7 @@ class Renderer:
         self.info = RenderInfo(device=self.ctx.info.name)
         self.times = FrameTimes()
         self._frame: Any = None
+        self._surfaces: np.ndarray | None = None  # the last frame's, where read back
         try:
             from .framegraph import Frame  # the device side: imported when a renderer is made
 
@@ -202,61 +163,16 @@ class Renderer:
     ) -> None:
         """Give the objects new materials (one for all, or one each) without rebuilding
         the cube, meshes or target; pipelines of new models are built and cached. A new
-        ``prefilter_samples`` rebuilds the prefiltered map."""
-        scene = self.scene
-        objs = scene.objects
-        mats = [materials] * len(objs) if isinstance(materials, Material) else list(materials)
-        if len(mats) != len(objs):
-            raise ValueError(f"{len(mats)} materials for {len(objs)} objects")
-        scene = replace(
-            scene, objects=tuple(replace(o, material=m) for o, m in zip(objs, mats, strict=True))
-        )
-        if prefilter_samples is not None or prefilter is not None:
-            env = scene.environment
-            env = replace(
-                env,
-                prefilter_samples=prefilter_samples or env.prefilter_samples,
-                prefilter=prefilter or env.prefilter,
-            )
-            scene = replace(scene, environment=env)
-        old = self.prepared
-        new = prepare(
-            scene,
-            float_output=old.float_output,
-            everything=old.everything,
-            environment=old.environment,
-            meshes=old.meshes,
-            passes=old.passes,
-        )
-        self._check_same_frame(old, new)
+        ``prefilter_samples`` rebuilds the prefiltered map. Materials that need more than
+        this renderer built (more mip levels, other passes, other traced objects) are
+        refused (`vkenv.prepare.check_same_frame`)."""
+        new = with_materials(self.prepared, materials, prefilter_samples, prefilter)
+        check_same_frame(self.prepared, new, self.cube.levels)
         with self._lock:
             self.prepared = new
             self._frame.update(new)
             self._frame.commands()
         self._note()
-
-    def _check_same_frame(self, old: Prepared, new: Prepared) -> None:
-        """New materials are drawn by the frame that was built: refuse those that need
-        more of it (more mip levels, other passes)."""
-        if new.plan.cube_levels > self.cube.levels:
-            why = next(i.why for i in new.plan.items if i.name.startswith("cube "))
-            raise GpuError(
-                f"the new materials need {new.plan.cube_levels} mip levels ({why}); "
-                f"this renderer planned {self.cube.levels}: make it with everything=True"
-            )
-        if (old.traced.traced, old.traced.hittable) != (new.traced.traced, new.traced.hittable):
-            raise GpuError(
-                f"the new materials trace objects {list(new.traced.traced)} and can hit "
-                f"{list(new.traced.hittable)}; this renderer traces {list(old.traced.traced)} "
-                f"and hits {list(old.traced.hittable)}: make a new renderer for them"
-            )
-        was = [p.name for p in old.plan.passes if p.name != "prefilter"]
-        now = [p.name for p in new.plan.passes if p.name != "prefilter"]
-        if was != now:
-            raise GpuError(
-                f"the new materials need the passes {now}; this renderer built {was}: "
-                "make a new renderer for them"
-            )
 
     # -- per-pixel data -----------------------------------------------------------------
     def aovs(
@@ -278,6 +194,15 @@ class Renderer:
         raw = {m: self._render(camera, None, m).astype(np.float64) for m in models}
         return decode_aovs(raw, names)
 
+    def surfaces(self, camera: Camera | None = None) -> dict[str, np.ndarray]:
+        """What the raster sees at each pixel of a frame from ``camera``, one sample a
+        pixel at the target's size (`vkenv.pictures.decode_surfaces` says what each array
+        holds). Needs a renderer made with ``surfaces=True``."""
+        if not self.prepared.surfaces:
+            raise GpuError("surfaces need a renderer made with surfaces=True")
+        self.render(camera)
+        return decode_surfaces(self._surfaces, self.prepared)
+
     # -- frames -------------------------------------------------------------------------
     def frame_uniforms(self, camera: Camera, turn: np.ndarray | None = None) -> bytes:
         """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure
@@ -293,11 +218,7 @@ class Renderer:
         linear and unclamped when ``float_output``. Row 0 is the top of the picture.
         """
         picture = self._render(camera, turn, None).view(Picture)
-        if self.prepared.float_output:  # shown (Jupyter) as the 8-bit output tone-maps it
-            from .prepare import resolve_tonemap
-
-            env = self.prepared.environment
-            picture.tonemap = resolve_tonemap(self.scene, env.hdr, float_output=False)
+        picture.tonemap = self.prepared.display_tonemap  # shown (Jupyter) as a PNG would be
         return picture
 
     def _render(self, camera: Camera | None, turn: np.ndarray | None, aov: str | None) -> Any:
@@ -334,8 +255,12 @@ class Renderer:
                     spent[2] + time.perf_counter() - t2,
                 ]
             frame.sample_pass = None
+            read = frame.res.peek("gbuffer-readback")
+            if read is not None and aov is None:
+                self._surfaces = read.buffer.read(np.float32, read.size // 4)
         t3 = time.perf_counter()
-        out = self._resolve(pixels if total is None else (total / passes).astype(np.float32))
+        mean = pixels if total is None else (total / passes).astype(np.float32)
+        out = picture_of(self.prepared, mean)
         spent[2] += time.perf_counter() - t3
         self.times = FrameTimes(
             uniforms_ms=spent[0] * 1e3,
@@ -344,24 +269,6 @@ class Renderer:
             total_ms=sum(spent) * 1e3,
         )
         return out
-
-    def _resolve(self, pixels: np.ndarray) -> np.ndarray:
-        """A supersampled frame averaged down to the output size, in linear light, and
-        encoded as the target would have (sRGB 8-bit, or UNORM in the lecture's mode); an
-        accumulated one (a float target, `vkenv.formats.target_format`) encoded too."""
-        r = self.scene.render
-        k = r.supersample
-        if k == 1 and pixels.dtype == np.uint8:
-            return pixels
-        h, w = r.height, r.width
-        mean = pixels.reshape(h, k, w, k, 4).mean(axis=(1, 3), dtype=np.float64)
-        if self.float_output:
-            return mean.astype(np.float32)
-        if self.prepared.lecture:
-            return np.round(np.clip(mean, 0, 1) * 255).astype(np.uint8)
-        from .colour import to_srgb8
-
-        return to_srgb8(mean)
 
     def turntable(
         self, frames: int, degrees: float = 360.0, spin: bool = False

@@ -94,6 +94,15 @@ class UseRecord:
 
 
 @dataclass(frozen=True, eq=False)
+class HostReadRecord:
+    """Make what ``buffer`` was last written with (as ``after``: a shader's storage
+    writes) visible to the host once the submission's fence signals."""
+
+    buffer: Buffer
+    after: str = "storage-write"
+
+
+@dataclass(frozen=True, eq=False)
 class ProbeUpdateRecord:
     """Copy a six-layer scratch target's picture into the faces of a dynamic cube map,
     then filter its mip chain (`vkenv.gpu.probe.ProbeCube.record_update`)."""
@@ -102,7 +111,14 @@ class ProbeUpdateRecord:
     scratch: RenderTarget
 
 
-PassRecord = RenderPassRecord | ReadbackRecord | DispatchRecord | UseRecord | ProbeUpdateRecord
+PassRecord = (
+    RenderPassRecord
+    | ReadbackRecord
+    | DispatchRecord
+    | UseRecord
+    | HostReadRecord
+    | ProbeUpdateRecord
+)
 
 
 def layer_runs(layers: Sequence[int]) -> list[tuple[int, int]]:
@@ -159,7 +175,7 @@ def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
         for first, n in runs:  # gl_InstanceIndex counts from first: the layer
             vk.vkCmdDrawIndexed(cb, d.count, n, 0, 0, first)
     vk.vkCmdEndRenderPass(cb)
-    sync.after_render_pass(rp.target.color, "transfer-src")  # its final layout
+    rp.target.finished()  # what its render pass left each image as
 
 
 def record_passes(cb: Any, passes: Sequence[PassRecord]) -> None:
@@ -173,6 +189,8 @@ def record_passes(cb: Any, passes: Sequence[PassRecord]) -> None:
             p.program.record(cb, p.descriptors, p.push, p.groups)
         elif isinstance(p, UseRecord):
             sync.use(cb, p.image, p.use, p.level, p.levels, discard=p.discard)
+        elif isinstance(p, HostReadRecord):
+            sync.buffer(cb, p.buffer, p.after, "host-read")
         elif isinstance(p, ProbeUpdateRecord):
             p.probe.record_update(cb, p.scratch)
         else:
@@ -202,6 +220,8 @@ def describe(passes: Sequence[PassRecord]) -> list[str]:
             out.append("copy colour -> readback")
         elif isinstance(p, UseRecord):
             out.append(f"use {p.image.label} as {p.use}")
+        elif isinstance(p, HostReadRecord):
+            out.append(f"{p.buffer.label} -> host")
         elif isinstance(p, ProbeUpdateRecord):
             out.append(f"copy 6 layers -> {p.probe.label} faces + mip chain")
         else:

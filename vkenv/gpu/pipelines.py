@@ -234,6 +234,7 @@ class GraphicsKey:
     depth_test: bool
     depth_write: bool
     surface: bool = False  # a second vertex buffer: uv and tangent (reflect.pbr.vert)
+    outputs: int = 1  # colour attachments written (the surfaces' target: two)
 
 
 class Pipeline(Handle):
@@ -336,6 +337,7 @@ class GraphicsPipeline(Pipeline):
         raster = _raster_states(key)
         blend_attachments = [
             vk.VkPipelineColorBlendAttachmentState(blendEnable=vk.VK_FALSE, colorWriteMask=0xF)
+            for _ in range(key.outputs)
         ]
         blend = vk.VkPipelineColorBlendStateCreateInfo(pAttachments=blend_attachments)
         dynamic_states = [vk.VK_DYNAMIC_STATE_VIEWPORT, vk.VK_DYNAMIC_STATE_SCISSOR]

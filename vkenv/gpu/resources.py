@@ -268,7 +268,8 @@ class Image(Handle):
 class Sampler(Handle):
     """Trilinear sampler; ``seamless=False`` turns off filtering across cube faces
     (``VK_EXT_non_seamless_cube_map``), ``repeat_u`` wraps u for equirect images,
-    ``repeat`` u and v (a glTF texture's default)."""
+    ``repeat`` u and v (a glTF texture's default); ``nearest``: no filtering (images read
+    texel by texel, of formats that may not filter)."""
 
     kind = "Sampler"
 
@@ -281,6 +282,7 @@ class Sampler(Handle):
         seamless: bool = True,
         repeat_u: bool = False,
         repeat: bool = False,
+        nearest: bool = False,
     ):
         flags_ = 0
         if not seamless:
@@ -291,11 +293,12 @@ class Sampler(Handle):
                 )
             flags_ = vk.VK_SAMPLER_CREATE_NON_SEAMLESS_CUBE_MAP_BIT_EXT
         clamp = vk.VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE
+        mip_nearest = vk.VK_SAMPLER_MIPMAP_MODE_NEAREST
         info = vk.VkSamplerCreateInfo(
             flags=flags_,
-            magFilter=vk.VK_FILTER_LINEAR,
-            minFilter=vk.VK_FILTER_LINEAR,
-            mipmapMode=vk.VK_SAMPLER_MIPMAP_MODE_LINEAR,
+            magFilter=vk.VK_FILTER_NEAREST if nearest else vk.VK_FILTER_LINEAR,
+            minFilter=vk.VK_FILTER_NEAREST if nearest else vk.VK_FILTER_LINEAR,
+            mipmapMode=mip_nearest if nearest else vk.VK_SAMPLER_MIPMAP_MODE_LINEAR,
             addressModeU=vk.VK_SAMPLER_ADDRESS_MODE_REPEAT if repeat_u or repeat else clamp,
             addressModeV=vk.VK_SAMPLER_ADDRESS_MODE_REPEAT if repeat else clamp,
             addressModeW=clamp,

@@ -141,7 +141,7 @@ def use(
     for first, n, last in runs:
         old = STATES[last]
         barrier = vk.VkImageMemoryBarrier(
-            srcAccessMask=old.access,
+            srcAccessMask=old.access,  # what the last use did, made visible
             dstAccessMask=new.access,
             oldLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED if discard else old.layout,
             newLayout=new.layout,

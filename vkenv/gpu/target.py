@@ -281,6 +281,13 @@ class RenderTarget(Composite):
         scissors = [area]
         vk.vkCmdSetScissor(cb, 0, 1, scissors)
 
+    outputs = 1  # colour attachments
+
+    def finished(self) -> None:
+        """The render pass has ended: the single-sample colour is a transfer source (its
+        final layout; the pass's dependency made its writes visible to the copy)."""
+        sync.after_render_pass(self.color, "transfer-src")
+
     def pixels(self) -> np.ndarray:
         """The last frame: (height, width, 4) uint8 or float32, row 0 at the top."""
         n = self.width * self.height * 4

@@ -7,6 +7,7 @@ from __future__ import annotations
 from .base import Item, Pass, order
 from .blocks import FrameBlocksPass
 from .environment import EnvironmentPass, LightListPass, PrefilterPass
+from .gbuffer import GBufferPass, SurfacesReadPass
 from .probes import ProbePass
 from .scene import AovPass, ObjectsPass, ReadbackPass, SkyboxPass
 from .surfaces import SurfacesPass
@@ -20,8 +21,10 @@ PASSES: tuple[Pass, ...] = (
     TracePass(),
     SurfacesPass(),
     FrameBlocksPass(),
+    GBufferPass(),
     ObjectsPass(),
     SkyboxPass(),
+    SurfacesReadPass(),
     ReadbackPass(),
 )
 BY_NAME = {p.name: p for p in PASSES}

@@ -133,6 +133,16 @@ RESOURCES: dict[str, Resource] = {
             "the environment's Capture block: its box, its prefiltered levels",
             _buffer(CAPTURE_BYTES),
         ),
+        Resource(
+            "gbuffer",
+            "the surfaces the raster sees, one sample a pixel: normal, ids, depth (sampled)",
+            _none,
+        ),
+        Resource(
+            "gbuffer-readback",
+            "the surfaces as the host reads them (Renderer.surfaces)",
+            lambda p: Description("buffer", bytes=32 * target_size(p)[0] * target_size(p)[1]),
+        ),
         Resource("colour", "the picture's colour target (resolved, when multisampled)", _colour),
         Resource("depth", "the picture's depth buffer", _depth),
         Resource("readback", "the host-visible copy of the picture", _readback),
@@ -140,7 +150,7 @@ RESOURCES: dict[str, Resource] = {
 }
 # What leaves the frame (the host reads it): a pass is kept only where what it writes
 # reaches one of these.
-SINKS = ("readback",)
+SINKS = ("readback", "gbuffer-readback")
 
 
 def images_of(obj: Any) -> list[Any]:

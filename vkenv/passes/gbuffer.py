@@ -1,0 +1,147 @@
+"""The surfaces the raster sees (a G-buffer), for later passes to sample: every object drawn
+once more, one sample a pixel, writing its world-space normal, view depth, object number,
+material model and facing, and the depth buffer (shaders/glsl/gbuffer.frag), into images
+left sampled (`vkenv.gpu.gbuffer.SurfaceTarget`). The graph keeps the pass only where
+a later pass reads ``gbuffer``: today the reader that copies it to the host for
+`vkenv.Renderer.surfaces` (a compute pass sampling the three images, as a pass tracing from
+the surfaces will); elsewhere it is culled."""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from ..formats import DEPTH_FORMAT, image_bytes
+from .base import Access, Item, Pass
+from .resources import target_size
+from .scene import frame_set_uses
+
+if TYPE_CHECKING:
+    from ..records import Prepared
+
+NORMAL_FORMAT, IDS_FORMAT = "rgba16f", "rgba32f"  # vkenv/gpu/gbuffer.py's
+READ_BINDINGS = (
+    (0, "sampler", ("comp",)),
+    (1, "sampler", ("comp",)),
+    (2, "sampler", ("comp",)),
+    (3, "storage-buffer", ("comp",)),
+)
+READ_GROUP = 8
+PIXEL_BYTES = 32  # gbuffer_read.comp: two vec4s a pixel
+
+
+def gbuffer_bytes(prepared: Prepared) -> int:
+    w, h = target_size(prepared)
+    fmts = (NORMAL_FORMAT, IDS_FORMAT, DEPTH_FORMAT)
+    return sum(image_bytes(w, h, f) for f in fmts)
+
+
+class GBufferPass(Pass):
+    """Draw every object into the surfaces' target (its own render pass, before the
+    picture's)."""
+
+    name = "g-buffer"
+
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        return (*frame_set_uses(), Access("gbuffer", "colour"), Access("gbuffer", "depth"))
+
+    def items(self, prepared: Prepared) -> list[Item]:
+        w, h = target_size(prepared)
+        return [
+            Item(
+                f"surfaces (G-buffer) {w}x{h}: normal {NORMAL_FORMAT}, ids {IDS_FORMAT}, "
+                f"depth {DEPTH_FORMAT}",
+                True,
+                "what the raster sees at each pixel, for the passes that sample it",
+                gbuffer_bytes(prepared),
+            )
+        ]
+
+    def build(self, frame: Any) -> None:
+        from ..gpu.gbuffer import SurfaceTarget
+
+        w, h = target_size(frame.prepared)
+        frame.res["gbuffer"] = frame.own(SurfaceTarget(frame.ctx, w, h))
+
+    def records(self, frame: Any) -> list[Any]:
+        from ..gpu.frame import MeshDraw, RenderPassRecord
+
+        target = frame.res["gbuffer"]
+        draws = []
+        for i, p in enumerate(frame.prepared.objects):
+            vb, ib, count = frame.mesh(p.mesh_key)
+            program = p.aov_program  # its geometry: a mesh, or a sphere ray-cast
+            fragment = "gbuffer" + program.removeprefix("reflect")
+            pipeline = frame.pipeline(program, p.constants, frame.culls(i), target, fragment)
+            draws.append(MeshDraw(pipeline, vb, ib, count, p.push))
+        base = frame.environment_set(frame.res["frame-uniforms"])
+        return [RenderPassRecord(target, (0.0,) * 4, frame.layout, base, tuple(draws))]
+
+
+@dataclass(frozen=True, eq=False)
+class SurfacesRead:
+    """The reader's program, set and host-visible buffer (two vec4s a pixel)."""
+
+    program: Any
+    descriptors: Any
+    buffer: Any
+
+    @property
+    def size(self) -> int:
+        return self.buffer.size
+
+
+class SurfacesReadPass(Pass):
+    """Sample the surfaces in a compute pass and pack them into a buffer the host reads
+    (`vkenv.Renderer.surfaces`); kept where the renderer is asked for them."""
+
+    name = "g-buffer readback"
+
+    def kept(self, prepared: Prepared) -> bool:
+        return prepared.surfaces
+
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        return (Access("gbuffer", "sampled"), Access("gbuffer-readback", "storage-write"))
+
+    def items(self, prepared: Prepared) -> list[Item]:
+        w, h = target_size(prepared)
+        if not prepared.surfaces:
+            return [Item("surfaces readback", False, "not asked for (Renderer(surfaces=True))")]
+        return [
+            Item(
+                "surfaces readback (compute, storage buffer)",
+                True,
+                "the surfaces sampled and copied out for Renderer.surfaces",
+                w * h * PIXEL_BYTES,
+            )
+        ]
+
+    def build(self, frame: Any) -> None:
+        from ..gpu.compute import ComputeProgram
+        from ..gpu.resources import Buffer, Sampler
+
+        ctx = frame.ctx
+        w, h = target_size(frame.prepared)
+        target = frame.res["gbuffer"]
+        program = frame.own(ComputeProgram(ctx, "gbuffer_read.comp", READ_BINDINGS, 8))
+        sampler = frame.own(Sampler(ctx, "surfaces-sampler", max_lod=0.0, nearest=True))
+        buf = frame.own(Buffer(ctx, "surfaces", w * h * PIXEL_BYTES, ("storage",), host=True))
+        d = program.descriptor_set("surfaces-read")
+        for b, image in enumerate(target.images):
+            d.write_image(b, image.view, sampler)
+        d.write_uniform(3, buf, buf.size, "storage-buffer")
+        frame.res["gbuffer-readback"] = SurfacesRead(program, d, buf)
+
+    def records(self, frame: Any) -> list[Any]:
+        from ..gpu.frame import DispatchRecord, HostReadRecord
+
+        read = frame.res["gbuffer-readback"]
+        w, h = target_size(frame.prepared)
+        groups = (math.ceil(w / READ_GROUP), math.ceil(h / READ_GROUP), 1)
+        push = struct.pack("<2i", w, h)
+        return [
+            DispatchRecord(read.program, read.descriptors, push, groups),
+            HostReadRecord(read.buffer),
+        ]
