@@ -122,17 +122,12 @@ def test_every_mutant_still_applies():
 # The decisions of the host stage: what prepare() and the plan compute, and the pass
 # modules' own policy (which objects get dynamic maps, the box they are read in, ...).
 # Once a `Prepared` exists, the frame reads its fields; it never asks again.
-DECISION_MODULES = ("vkenv.prepare", "vkenv.plan", "vkenv.techniques")
-PASS_DECISIONS = {
-    "probed_objects",
-    "probe_box_kind",
-    "probe_box",
-    "probe_prefilter",
-    "split_of",
-    "probe_box_rule",
-}
-# The methods that run after prepare(): building, updating and recording a frame.
+DECISION_MODULES = ("vkenv.prepare", "vkenv.plan", "vkenv.techniques", "vkenv.probing")
+PASS_DECISIONS = {"split_of"}
+# The methods that run after prepare(): building, updating and recording a frame; and
+# every method of the classes that hold a prepared record (the frame, the facade).
 FRAME_METHODS = {"check", "build", "update", "records", "draw_list", "per_frame", "work"}
+HOLDERS = {"Frame", "Renderer"}
 
 
 def _decision_names() -> set[str]:
@@ -149,8 +144,18 @@ def calls_after_prepare(source: str, decisions: set[str]) -> list[str]:
     """Calls of ``decisions`` inside the frame-building methods of ``source``'s classes,
     and anywhere in a module that is wholly below prepare() (``whole``)."""
     found = []
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.FunctionDef) and node.name in FRAME_METHODS | {"__init__"}:
+    tree = ast.parse(source)
+    held = {
+        id(f)
+        for c in ast.walk(tree)
+        if isinstance(c, ast.ClassDef) and c.name in HOLDERS
+        for f in c.body
+        if isinstance(f, ast.FunctionDef)
+    }
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.FunctionDef):
+            continue
+        if node.name in FRAME_METHODS | {"__init__"} or id(node) in held:
             for call in ast.walk(node):
                 if isinstance(call, ast.Call):
                     f = call.func
@@ -183,8 +188,9 @@ def test_nothing_after_prepare_calls_back_into_prepare_or_the_plan():
         allowed |= {"vkenv.techniques", "vkenv.techniques.TECHNIQUES"}  # the registry's table
         assert up <= allowed, (path.name, up - allowed)
     renderer = (PACKAGE / "renderer.py").read_text()
-    calls = [c for c in calls_after_prepare(renderer, decisions) if not c.endswith("prepare")]
-    assert not calls
+    makes = ("calls prepare", "calls with_materials")  # a record for a new scene, materials
+    calls = [c for c in calls_after_prepare(renderer, decisions) if not c.endswith(makes)]
+    assert not calls, calls
 
 
 def test_the_after_prepare_check_sees_a_violation():
@@ -197,6 +203,10 @@ def test_the_after_prepare_check_sees_a_violation():
     )
     assert calls_after_prepare(snippet, {"lights_rows"}) == ["build calls lights_rows"]
     assert not calls_after_prepare(snippet.replace("def build", "def items"), {"lights_rows"})
+    # any method of the facade or the frame (the renderer's render() once called the
+    # tone map's decision, resolve_tonemap)
+    facade = snippet.replace("LightListPass", "Renderer").replace("def build", "def render")
+    assert calls_after_prepare(facade, {"lights_rows"}) == ["render calls lights_rows"]
 
 
 def test_modules_and_functions_stay_small():
@@ -301,3 +311,16 @@ def test_the_cycle_check_sees_a_circle():
     edges = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
     assert import_cycles(edges) == [["a", "b", "c"]]
     assert not import_cycles({"a": {"b"}, "b": set()})
+
+
+def test_the_gpu_layer_takes_no_prepared_record():
+    """vkenv/gpu builds from plain data (sizes, arrays, instances), never from the host's
+    `Prepared` record (the acceleration structures took it typed Any)."""
+    found = []
+    for path in sorted((PACKAGE / "gpu").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                names = [a.arg for a in (*node.args.args, *node.args.kwonlyargs)]
+                if "prepared" in names:
+                    found.append(f"{path.name}: {node.name}")
+    assert not found

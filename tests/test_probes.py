@@ -130,7 +130,7 @@ def test_faces_seen_holds_every_point_of_the_sphere():
     """Points on and in random spheres, each in the face of its major axis: that face is
     always among those the sphere is drawn into; a small far sphere gets one face."""
     from vkenv.cubemap import direction_to_face_st
-    from vkenv.probing import faces_seen
+    from vkenv.transforms import faces_seen
 
     rng = np.random.default_rng(7)
     for _ in range(300):

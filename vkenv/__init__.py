@@ -24,7 +24,7 @@ _LAZY = {
     "AOVS": "renderer",
     "Picture": "pictures",
     "Renderer": "renderer",
-    "render": "renderer",
+    "render": "once",
     "Camera": "scene",
     "Environment": "scene",
     "RenderSettings": "scene",
@@ -37,7 +37,9 @@ _LAZY = {
 
 if TYPE_CHECKING:
     from .materials import KR_PRESETS, Material
-    from .renderer import AOVS, Picture, Renderer, render
+    from .once import render
+    from .pictures import Picture
+    from .renderer import AOVS, Renderer
     from .scene import Camera, Environment, RenderSettings, Scene, SceneObject
     from .scenefile import default_scene, load_scene, scene_from_dict
 

@@ -58,6 +58,30 @@ class RenderInfo:
     passes: list[str] = field(default_factory=list)
 
 
+def describe_build(info: RenderInfo, prepared: Prepared, built: Any) -> None:
+    """Fill ``info`` with what was built for ``prepared`` (``built``: a resource of the
+    frame by name, `vkenv.passes.base.Resources.peek`): the cube, the target, the tone
+    map, the traversal, and the notes (the prepared scene's, then what building found)."""
+    r, cube = prepared.scene.render, built("environment")
+    info.cube = repr(cube)
+    info.target = (
+        f"{r.width}x{r.height} {prepared.plan.target_format} samples={r.samples} "
+        f"supersample={r.supersample}"
+    )
+    info.tonemap = prepared.tonemap
+    info.notes = list(prepared.notes)
+    rays = built("scene-rays")
+    if rays is not None:
+        info.traversal, info.trace_build_ms = rays.traversal, rays.build_ms
+        info.notes.append(
+            f"traced reflections: {rays.traversal}, {rays.triangles} triangles, "
+            f"built in {rays.build_ms:.1f} ms"
+        )
+    split = getattr(built("prefiltered"), "sun_split", None)
+    if split is not None and split.left:
+        info.notes.append(f"environment.prefilter = sun: {split.describe()}")
+
+
 def picture_of(prepared: Prepared, pixels: np.ndarray) -> np.ndarray:
     """The frame's output from the target's ``pixels``: a supersampled frame averaged
     down to the output size in linear light and encoded as the target would have (sRGB

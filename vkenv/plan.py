@@ -25,7 +25,7 @@ from .envdata import HostEnvironment
 from .formats import fmt, mip_levels, target_format
 from .ggx import PrefilterLayout, prefilter_layout
 from .passes.base import cull, order
-from .probing import probe_box, probe_prefilter
+from .probing import probe_box, probe_box_rule, probe_prefilter
 from .records import Item, Plan, PlannedPass
 from .scene import Scene
 
@@ -200,6 +200,7 @@ def make_plan(
         why_probes=why_probes,
         probe_layouts=tuple(probe_prefilter(scene, i) for i in picked),
         probe_box=probe_box(scene, objects, meshes) if picked else None,
+        probe_box_rule=probe_box_rule(scene),
         light_rows=_light_rows(scene, env, size, prefiltered),
     )
 

@@ -303,9 +303,12 @@ def with_materials(
     materials: Sequence[Material] | Material,
     prefilter_samples: int | None = None,
     prefilter: str | None = None,
+    built_levels: int | None = None,
 ) -> Prepared:
     """``old`` prepared again with new materials (one for all, or one each) and, where
-    given, new prefilter settings; the environment, meshes, passes and options kept."""
+    given, new prefilter settings; the environment, meshes, passes and options kept.
+    ``built_levels``: the frame built for ``old`` draws them, with a cube of this many
+    levels (`check_same_frame` refuses what needs more)."""
     scene = old.scene
     objs = scene.objects
     mats = [materials] * len(objs) if isinstance(materials, Material) else list(materials)
@@ -321,9 +324,12 @@ def with_materials(
             prefilter=prefilter or env.prefilter,
         )
         scene = replace(scene, environment=env)
-    return prepare(scene, float_output=old.float_output, everything=old.everything,
-                   environment=old.environment, meshes=old.meshes, passes=old.passes,
-                   surfaces=old.surfaces)  # fmt: skip
+    new = prepare(scene, float_output=old.float_output, everything=old.everything,
+                  environment=old.environment, meshes=old.meshes, passes=old.passes,
+                  surfaces=old.surfaces)  # fmt: skip
+    if built_levels is not None:
+        check_same_frame(old, new, built_levels)
+    return new
 
 
 def check_same_frame(old: Prepared, new: Prepared, built_levels: int) -> None:

@@ -73,6 +73,7 @@ class Plan:
     why_probes: str = ""
     probe_layouts: tuple[PrefilterLayout | None, ...] = ()
     probe_box: tuple | None = None
+    probe_box_rule: str = ""  # how the maps are read, in words
     # Rows the light list is allocated with (0: the header alone).
     light_rows: int = 0
     # Filled by `plan_passes`: the passes' items, the kept passes in frame order, and
@@ -86,6 +87,11 @@ class Plan:
     def base_level(self) -> int:
         """Levels of the source's chain skipped because the screen cannot show them."""
         return int(math.log2(self.source_size // self.cube_size)) if self.cube_size else 0
+
+    @property
+    def probe_sets(self) -> int:
+        """Cube maps a probe needs: one, or two taking turns (each round reads the last)."""
+        return 1 if self.rounds <= 1 else 2
 
     @property
     def target_bytes(self) -> int:

@@ -19,13 +19,20 @@ import numpy as np
 from .aovs import AOVS, decode_aovs
 from .errors import GpuError
 from .materials import Material
-from .pictures import FrameTimes, Picture, RenderInfo, decode_surfaces, picture_of
-from .prepare import Prepared, check_same_frame, prepare, with_materials
+from .pictures import (
+    FrameTimes,
+    Picture,
+    RenderInfo,
+    decode_surfaces,
+    describe_build,
+    picture_of,
+)
+from .prepare import Prepared, prepare, with_materials
 from .scene import Camera, Scene
 from .transforms import orbit
 from .uniforms import frame_uniforms
 
-__all__ = ["AOVS", "FrameTimes", "Picture", "RenderInfo", "Renderer", "render"]
+__all__ = ["AOVS", "FrameTimes", "Picture", "RenderInfo", "Renderer"]
 
 
 class Renderer:
@@ -87,14 +94,7 @@ class Renderer:
         except BaseException:
             self.close()
             raise
-        r = prepared.scene.render
-        self.info.cube = repr(self.cube)
-        self.info.target = (
-            f"{r.width}x{r.height} {prepared.plan.target_format} samples={r.samples} "
-            f"supersample={r.supersample}"
-        )
-        self.info.tonemap = prepared.tonemap
-        self._note()
+        describe_build(self.info, self.prepared, self._frame.res.peek)
 
     # -- what was prepared and built ----------------------------------------------------
     @property
@@ -134,19 +134,6 @@ class Renderer:
         maps = self._frame.res.peek("probe-maps")
         return maps.cubes if maps is not None else []
 
-    def _note(self) -> None:
-        self.info.notes = list(self.prepared.notes)
-        rays = self._frame.res.peek("scene-rays")
-        if rays is not None:
-            self.info.traversal, self.info.trace_build_ms = rays.traversal, rays.build_ms
-            self.info.notes.append(
-                f"traced reflections: {rays.traversal}, {rays.triangles} triangles, "
-                f"built in {rays.build_ms:.1f} ms"
-            )
-        split = getattr(self.prefiltered, "sun_split", None)
-        if split is not None and split.left:
-            self.info.notes.append(f"environment.prefilter = sun: {split.describe()}")
-
     def __repr__(self) -> str:
         r = self.scene.render
         return (
@@ -166,13 +153,13 @@ class Renderer:
         ``prefilter_samples`` rebuilds the prefiltered map. Materials that need more than
         this renderer built (more mip levels, other passes, other traced objects) are
         refused (`vkenv.prepare.check_same_frame`)."""
-        new = with_materials(self.prepared, materials, prefilter_samples, prefilter)
-        check_same_frame(self.prepared, new, self.cube.levels)
+        levels = self.cube.levels
+        new = with_materials(self.prepared, materials, prefilter_samples, prefilter, levels)
         with self._lock:
             self.prepared = new
             self._frame.update(new)
             self._frame.commands()
-        self._note()
+            describe_build(self.info, self.prepared, self._frame.res.peek)
 
     # -- per-pixel data -----------------------------------------------------------------
     def aovs(
@@ -302,28 +289,3 @@ class Renderer:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def render(scene: Scene, **options: Any) -> np.ndarray:
-    """Render ``scene`` once and return the pixels (see `Renderer.render`; ``options`` are
-    `Renderer`'s).
-
-    Calls without a ``context`` share one device per (``device``, ``validation``) for the
-    whole process (`vkenv.gpu.shared_context`, closed at exit), so repeated renders do not
-    grow memory. Under validation, any message the layer reports raises `ValidationError`
-    with the messages (and the pixels in its ``result``).
-    """
-    from .errors import ValidationError
-    from .gpu import shared_context
-
-    ctx = options.pop("context", None)
-    if ctx is None:
-        ctx = shared_context(options.pop("device", None), options.pop("validation", None))
-    start = len(ctx.messages)
-    with Renderer(scene, context=ctx, **options) as r:
-        pixels = r.render()
-    new = ctx.messages[start:]
-    if new:
-        del ctx.messages[start:]
-        raise ValidationError(new, pixels)
-    return pixels

@@ -141,3 +141,41 @@ def _lookup(rotation_deg: tuple, up: str, convention: str, mirror: bool) -> np.n
 def to_std140(*matrices: np.ndarray) -> bytes:
     """Matrices as float32 column-major bytes, the layout GLSL's ``mat4`` expects."""
     return b"".join(np.ascontiguousarray(m.T, dtype=np.float32).tobytes() for m in matrices)
+
+
+def world_corners(positions: np.ndarray, model: np.ndarray) -> np.ndarray:
+    """(8, 3) float64: the corners of the mesh ``positions``' bounding box placed by
+    ``model`` (the world-space box they span holds the placed mesh)."""
+    lo, hi = positions.min(axis=0).astype(np.float64), positions.max(axis=0).astype(np.float64)
+    corners = np.array([[(lo, hi)[(k >> a) & 1][a] for a in range(3)] for k in range(8)])
+    m = np.asarray(model, np.float64)
+    return corners @ m[:3, :3].T + m[:3, 3]
+
+
+def bounding_sphere(corners: np.ndarray) -> tuple[np.ndarray, float]:
+    """A sphere (centre, radius) around a placed mesh's box ``corners``
+    (`world_corners`): it holds the mesh."""
+    centre = corners.mean(axis=0)
+    return centre, float(np.linalg.norm(corners - centre, axis=1).max())
+
+
+def faces_seen(centre: np.ndarray, radius: float) -> tuple[int, ...]:
+    """The cube faces whose 90° pyramid (from the origin, the probe's centre) a sphere
+    may reach: each face's four side planes, the sphere kept unless wholly outside one
+    (conservative, as frustum culling is). A sphere holding the centre reaches all six."""
+    c = np.asarray(centre, np.float64)
+    if np.linalg.norm(c) <= radius:
+        return tuple(range(6))
+    seen = []
+    for f in range(6):
+        axis, sign = divmod(f, 2)
+        a = np.zeros(3)
+        a[axis] = -1.0 if sign else 1.0
+        others = [k for k in range(3) if k != axis]
+        # the side planes d·a = ±d·e, normals (a ∓ e)/√2 pointing into the pyramid
+        inside = all(
+            (c @ a + s * c[k]) / np.sqrt(2.0) >= -radius for k in others for s in (1.0, -1.0)
+        )
+        if inside:
+            seen.append(f)
+    return tuple(seen)

@@ -13,7 +13,9 @@ an instance record has bitfields, so the 64 bytes are packed here.
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -145,16 +147,37 @@ class _Build:
         command(cb, 1, self.info, self.ranges)
 
 
-class SceneStructure(Composite):
-    """The prepared scene's structures (the module docstring); ``tlas`` is what the
-    descriptor set names."""
+class Triangles(Protocol):
+    """A mesh as a bottom-level structure reads it."""
 
-    def __init__(self, ctx: Any, prepared: Any):
+    name: str
+    positions: np.ndarray  # (V, 3) object space
+    indices: np.ndarray  # (T, 3)
+
+
+@dataclass(frozen=True, eq=False)
+class Instance:
+    """One object rays can hit: its number (the custom index), its model matrix, its ray
+    mask (`vkenv.trace.ray_masks`), and its shape: ``mesh`` (its bottom level shared by
+    every instance of the same ``key``), or None for the unit sphere."""
+
+    index: int
+    model: np.ndarray
+    mask: int
+    key: Any
+    mesh: Triangles | None
+
+
+class SceneStructure(Composite):
+    """The structures of the hittable ``instances`` (the module docstring); ``tlas`` is
+    what the descriptor set names."""
+
+    def __init__(self, ctx: Any, instances: Sequence[Instance]):
         super().__init__()
         self.ctx = ctx
         self._inputs: list[Any] = []  # the builds' inputs and scratch: gone once built
         try:
-            self._build(prepared)
+            self._build(instances)
         except BaseException:
             self.destroy()  # a failed build leaves nothing
             raise
@@ -167,7 +190,7 @@ class SceneStructure(Composite):
         self._inputs.append(buffer)
         return buffer
 
-    def _triangles(self, key: tuple, mesh: Any) -> _Build:
+    def _triangles(self, mesh: Triangles) -> _Build:
         ctx = self.ctx
         v = self._own(
             upload_buffer(
@@ -204,26 +227,18 @@ class SceneStructure(Composite):
         bottom = vk.VK_ACCELERATION_STRUCTURE_TYPE_BOTTOM_LEVEL_KHR
         return _Build(ctx, self, "blas-unit-sphere", bottom, (geometry[0], aabbs), 1)
 
-    def _build(self, prepared: Any) -> None:
-        trace = prepared.trace
+    def _build(self, instances: Sequence[Instance]) -> None:
         bottoms: dict[Any, _Build] = {}
         rows = []
-        for i in prepared.traced.hittable:
-            p = prepared.objects[i]
-            if i in trace.spheres:
-                key: Any = "sphere"
-                if key not in bottoms:
-                    bottoms[key] = self._sphere()
-            else:
-                key = p.mesh_key
-                if key not in bottoms:
-                    bottoms[key] = self._triangles(key, prepared.meshes[key])
+        for inst in instances:
+            if inst.key not in bottoms:
+                mesh = inst.mesh
+                bottoms[inst.key] = self._sphere() if mesh is None else self._triangles(mesh)
             rec = np.zeros((), INSTANCE)
-            rec["transform"] = np.asarray(p.model, np.float64)[:3, :4].reshape(-1)
-            mask = int(trace.objects[i, 1].view(np.uint32)[3]) & 0xFF  # vkenv.trace.ray_masks
-            rec["index_mask"] = (i & 0xFFFFFF) | (mask << 24)
+            rec["transform"] = np.asarray(inst.model, np.float64)[:3, :4].reshape(-1)
+            rec["index_mask"] = (inst.index & 0xFFFFFF) | ((inst.mask & 0xFF) << 24)
             rec["offset_flags"] = CULL_DISABLE << 24
-            rec["blas"] = bottoms[key].structure.address
+            rec["blas"] = bottoms[inst.key].structure.address
             rows.append(rec)
         data = np.array(rows, INSTANCE).tobytes()
         inst = self._input(upload_buffer(self.ctx, "tlas-instances", data, INPUT))

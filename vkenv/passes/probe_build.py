@@ -15,7 +15,7 @@ from ..gpu.prefilter import PrefilteredCube
 from ..gpu.probe import ProbeCube
 from ..gpu.resources import Buffer
 from ..gpu.target import RenderTarget
-from ..probing import bounding_sphere, faces_seen, probe_sets, world_corners
+from ..transforms import bounding_sphere, faces_seen, world_corners
 from ..uniforms import CAPTURE_BYTES, FRAME_BYTES
 from .surfaces import surface_inputs
 
@@ -105,7 +105,7 @@ def build_probes(frame: Any) -> ProbeMaps:
     )
     cubes = [
         [frame.own(ProbeCube(ctx, n, f"probe{i}-{s}")) for i in plan.probes]
-        for s in range(probe_sets(plan.rounds))
+        for s in range(plan.probe_sets)
     ]
     pre, no_lights = _prefiltered_maps(frame, cubes)
     uniforms = {

@@ -17,7 +17,6 @@ from ..formats import (
     cube_bytes,
     image_bytes,
 )
-from ..probing import probe_box_rule, probe_sets
 from ..uniforms import CAPTURE_BYTES, FRAME_BYTES, capture_uniforms, face_blocks
 from .base import Access, Item, Pass, uses
 
@@ -54,8 +53,8 @@ class ProbePass(Pass):
         probes = plan.probes
         if not probes:
             return [Item("dynamic cube maps", False, plan.why_probes)]
-        n, rounds = scene.render.probe_size, scene.render.bounces
-        sets = probe_sets(rounds)
+        n = scene.render.probe_size
+        sets = plan.probe_sets
         twice = " x2" if sets > 1 else ""
         items = []
         for i, layout in zip(probes, plan.probe_layouts, strict=True):
@@ -103,7 +102,7 @@ class ProbePass(Pass):
                 True,
                 "a camera for each face of each dynamic cube map (twice: reading the "
                 "environment, and the world-space maps of the round before), the box it is "
-                f"read as ({probe_box_rule(scene)}), and the frame's block for reading the maps",
+                f"read as ({plan.probe_box_rule}), and the frame's block for reading the maps",
                 len(probes) * (2 * 6 * FRAME_BYTES + CAPTURE_BYTES) + FRAME_BYTES,
             )
         )

@@ -148,7 +148,7 @@ class TracePass(Pass):
         else:
             from ..gpu.accel import SceneStructure
 
-            structure = frame.own(SceneStructure(ctx, prepared))
+            structure = frame.own(SceneStructure(ctx, instances(prepared)))
             d.write_acceleration_structure(2, structure.tlas)
         build_ms = (time.perf_counter() - t0) * 1e3
         frame.res["scene-rays"] = SceneRays(
@@ -167,3 +167,19 @@ class TracePass(Pass):
         frame.ctx.wait_idle()  # no recorded frame reads the old records any more
         frame.drop(rays.objects)
         rays.objects = buf
+
+
+def instances(prepared: Prepared) -> list[Any]:
+    """The hittable objects as the acceleration structures take them (`vkenv.gpu.accel.
+    Instance`): a sphere ray-cast shares the unit sphere's bottom level, a mesh its own."""
+    from ..gpu.accel import Instance
+
+    trace, out = prepared.trace, []
+    for i in prepared.traced.hittable:
+        p = prepared.objects[i]
+        mask = int(trace.objects[i, 1].view(np.uint32)[3]) & 0xFF  # vkenv.trace.ray_masks
+        if i in trace.spheres:
+            out.append(Instance(i, p.model, mask, "sphere", None))
+        else:
+            out.append(Instance(i, p.model, mask, p.mesh_key, prepared.meshes[p.mesh_key]))
+    return out
