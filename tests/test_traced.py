@@ -94,7 +94,7 @@ def test_the_plan_traces_only_objects_that_can_see_another_or_themselves():
     both = prepare(traced(default_scene()))
     assert both.traced.traced == (0, 1) and both.traced.hittable == (0, 1)
     assert [o.technique for o in both.objects] == ["traced", "traced"]
-    assert [p.fragment for p in both.objects] == ["reflect.traced", "reflect.traced"]
+    assert [p.variant.stage("frag") for p in both.objects] == ["reflect.traced.frag"] * 2
     # the mesh sphere's triangles and the knot's are what rays can hit
     n = sum(len(both.meshes[p.mesh_key].indices) for p in both.objects)
     assert both.trace.triangle_count == n
@@ -106,7 +106,7 @@ def test_an_analytic_sphere_is_hit_as_a_sphere_not_as_triangles():
     sc = traced(default_scene(), spheres="analytic")
     p = prepare(sc)
     assert p.trace.spheres == (0,) and p.trace.count[0] == 0
-    assert p.objects[0].fragment == "reflect.analytic.traced"
+    assert p.objects[0].variant.stage("frag") == "reflect.analytic.traced.frag"
 
 
 def test_plan_names_the_traced_objects_and_the_structures(tmp_path):

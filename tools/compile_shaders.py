@@ -12,15 +12,13 @@ push-constant bytes, uniform block sizes and specialisation constant ids. tests/
 holds the Python side against that interface. `--check` needs neither glslang nor
 spirv-cross, so CI can run it anywhere.
 
-The renderer's graphics stages (reflect, skybox) are also compiled with ``-DLAYERED
--DLAYERED_VERT`` (or ``_FRAG``) as ``NAME.layered.STAGE``: the variant the renderer draws
-the six faces of a dynamic cube map with, in one render pass over a six-layer target, each
-draw instanced six times; instance f goes to layer f and reads face f's frame
-(frame.glsl); and with ``-DMULTIVIEW`` as ``NAME.multiview.STAGE``: the same faces as
-the six views of a multiview pass, each view reading its frame at gl_ViewIndex (for a
-device without layered drawing). reflect's stages are compiled with ``-DANALYTIC`` too
-(``reflect.analytic.STAGE``, ``.analytic.layered``, ``.analytic.multiview``): the sphere
-ray-cast per pixel (analytic.glsl, ``render.spheres = "analytic"``).
+The renderer's graphics stages (reflect, skybox, gbuffer) are also compiled as the variants
+`vkenv.variants` tables, each with its defines (``-DLAYERED -DLAYERED_VERT`` for
+``NAME.layered.vert``): the sphere ray-cast per pixel (``analytic``, analytic.glsl), the
+glTF material (``pbr``), traced reflections (``traced``, ``traced.rq`` by ray queries), and
+the six faces of a dynamic cube map drawn in one render pass over a six-layer target
+(``layered``: each draw instanced once a face, instance f to layer f; ``multiview``: the
+faces as the six views of a multiview pass, for a device without layered drawing).
 """
 
 from __future__ import annotations
@@ -36,6 +34,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
 GLSL = ROOT / "shaders" / "glsl"
 SPV = ROOT / "shaders" / "spv"
 MANIFEST = SPV / "manifest.json"
@@ -44,53 +43,30 @@ TARGET_ENV = "vulkan1.1"
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
 
 
-GRAPHICS_SUFFIXES = (".vert", ".frag")
-# variant -> its defines (each also as DEFINE_VERT or DEFINE_FRAG by stage) and the stage
-# files it is made of (a stem: both stages; a file name: that stage)
-VARIANTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "layered": (("LAYERED",), ("reflect", "skybox")),
-    "analytic": (("ANALYTIC",), ("reflect", "gbuffer.frag")),
-    "analytic.layered": (("ANALYTIC", "LAYERED"), ("reflect",)),
-    "multiview": (("MULTIVIEW",), ("reflect", "skybox")),
-    "analytic.multiview": (("ANALYTIC", "MULTIVIEW"), ("reflect",)),
-    "traced": (("TRACED",), ("reflect.frag",)),
-    "analytic.traced": (("ANALYTIC", "TRACED"), ("reflect.frag",)),
-    "traced.rq": (("TRACED", "RAY_QUERY"), ("reflect.frag",)),
-    "analytic.traced.rq": (("ANALYTIC", "TRACED", "RAY_QUERY"), ("reflect.frag",)),
-    "pbr": (("PBR",), ("reflect",)),
-    "analytic.pbr": (("ANALYTIC", "PBR"), ("reflect.frag",)),
-    "pbr.layered": (("PBR", "LAYERED"), ("reflect",)),
-    "pbr.multiview": (("PBR", "MULTIVIEW"), ("reflect",)),
-    "analytic.pbr.layered": (("ANALYTIC", "PBR", "LAYERED"), ("reflect.frag",)),
-    "analytic.pbr.multiview": (("ANALYTIC", "PBR", "MULTIVIEW"), ("reflect.frag",)),
-}
-# variants that need a newer SPIR-V than TARGET_ENV (ray queries: SPIR-V 1.4, Vulkan 1.2)
-VARIANT_TARGET_ENV = {"traced.rq": "vulkan1.2", "analytic.traced.rq": "vulkan1.2"}
-
-
 class Program:
-    """One SPIR-V program: a stage file compiled with some defines, named ``name``."""
+    """One SPIR-V program: a stage file compiled with some defines (each also as
+    DEFINE_VERT or DEFINE_FRAG by stage), named ``name``."""
 
-    def __init__(self, stage: Path, variant: str | None = None):
-        self.stage, self.variant = stage, variant
-        defines = VARIANTS[variant][0] if variant else ()
+    def __init__(self, stage: Path, name: str | None = None, defines: tuple[str, ...] = ()):
+        self.stage = stage
         suffix = stage.suffix[1:].upper()
         self.defines = tuple(x for d in defines for x in (d, f"{d}_{suffix}"))
-        self.name = f"{stage.stem}.{variant}{stage.suffix}" if variant else stage.name
-        self.target_env = VARIANT_TARGET_ENV.get(variant or "", TARGET_ENV)
+        self.name = name or stage.name
+        # ray queries need SPIR-V 1.4 (Vulkan 1.2)
+        self.target_env = "vulkan1.2" if "RAY_QUERY" in defines else TARGET_ENV
 
 
 def programs() -> list[Program]:
+    """Every stage file as it is, and the variants of `vkenv.variants` (the one table the
+    renderer names its programs from)."""
+    from vkenv.variants import compiled
+
     stages = sorted(p for p in GLSL.iterdir() if p.suffix in STAGE_SUFFIXES)
-    out = [Program(s) for s in stages]
-    out += [
-        Program(s, v)
-        for s in stages
-        if s.suffix in GRAPHICS_SUFFIXES
-        for v, (_, files) in VARIANTS.items()
-        if s.stem in files or s.name in files
-    ]
-    return sorted(out, key=lambda p: p.name)
+    out = {s.name: Program(s) for s in stages}
+    for name, (stage, defines) in compiled().items():
+        if name not in out:
+            out[name] = Program(GLSL / stage, name, defines)
+    return sorted(out.values(), key=lambda p: p.name)
 
 
 def sources(stage: Path) -> list[Path]:

@@ -480,7 +480,7 @@ MUTANTS = (
     Mutant(
         "a dynamic map not read",
         "vkenv/passes/scene.py",
-        'if p.technique == "dynamic":  # reads its own dynamic cube map',
+        'if "probe-maps" in TECHNIQUES[p.technique].reads:  # reads its own dynamic map',
         "if False:",
     ),
     Mutant(

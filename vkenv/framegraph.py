@@ -30,9 +30,10 @@ from .gpu.sync import recording
 from .passes import Pass
 from .passes.base import Resources, cull
 from .passes.resources import images_of
-from .passes.surfaces import SURFACE_BINDINGS, reads_surface
+from .passes.surfaces import SURFACE_BINDINGS
 from .records import Prepared
 from .uniforms import CAPTURE_BYTES, OBJECT_PUSH_BYTES, ShaderConstants
+from .variants import Variant
 
 # frame.glsl's set 0, which every graphics pass reads: binding 0 the Frame block, 1 the
 # environment cube (or a dynamic map), 2 the GGX-prefiltered cube (or the environment),
@@ -204,32 +205,30 @@ class Frame:
 
     def pipeline(
         self,
-        program: str,
+        variant: Variant,
         constants: ShaderConstants,
         cull_back: bool,
         target: Any = None,
-        fragment: str | None = None,
+        fragment: Variant | None = None,
     ) -> Any:
-        """A pipeline for the picture's target, or for ``target`` (a probe's face target,
-        always with depth); ``fragment`` another fragment stage than the program's own."""
+        """A pipeline of ``variant`` (`vkenv.variants`) for the picture's target, or for
+        ``target`` (a probe's face target, the surfaces': always with depth); ``fragment``
+        another variant's fragment stage (the surfaces' after reflect's vertex stage)."""
         target = target or self.target
         depth = self.prepared.plan.depth if target is self.target else True
-        mesh = program.startswith("reflect")
-        surface = reads_surface(program)  # before a face target's suffix
         # a six-face target is drawn with the variants that read each view's camera: of a
         # multiview pass, or routing each instance to a layer
-        if target.layers > 1:
-            views = "multiview" if target.multiview else "layered"
-            program = f"{program}.{views}"
-            fragment = f"{fragment}.{views}" if fragment else None
+        views = ("multiview" if target.multiview else "layered") if target.layers > 1 else "one"
+        vertex, fragment = variant.but(views=views), (fragment or variant).but(views=views)
+        mesh = vertex.vertex_input
         key = GraphicsKey(
-            vertex=f"{program}.vert",
-            fragment=f"{fragment or program}.frag",
+            vertex=vertex.stage("vert"),
+            fragment=fragment.stage("frag"),
             constants=tuple(constants.for_target(target.samples)),
             color_format=target.color_format,
             samples=target.samples,
             vertex_input=mesh,
-            surface=surface,
+            surface=vertex.surface_input,
             cull_back=cull_back,
             depth_test=depth,
             depth_write=depth and mesh,

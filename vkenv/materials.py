@@ -229,9 +229,11 @@ class MaterialModel:
     gathers : it gathers reflected light (a reflection technique serves it: it reads
         the environment or a dynamic map, its mip chain or prefiltered levels); the
         diagnostics do not.
-    principled : it is the glTF metallic-roughness material: drawn by the ``.pbr``
-        shader variants with its textures (`vkenv.passes.surfaces`), path-traced as
-        Mitsuba's principled BSDF (`vkenv.truth`); ``truth`` gives its roughness.
+    principled : it is the glTF metallic-roughness material: drawn with its textures
+        (`vkenv.passes.surfaces`), path-traced as Mitsuba's principled BSDF
+        (`vkenv.truth`); ``truth`` gives its roughness.
+    shading : the shader variant's way of computing light (`vkenv.variants.AXES`):
+        ``maps`` (reflect.frag's model switch, by ``shader_id``) or ``pbr``.
     summary : one line for ``--help`` and the docs.
     """
 
@@ -248,6 +250,7 @@ class MaterialModel:
     work: Callable[[Material], int] = field(default=lambda m: 1)
     gathers: bool = False
     principled: bool = False
+    shading: str = "maps"
 
 
 # The lecture's three models, then the alternatives measured against the ground truth
@@ -328,6 +331,7 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
             fields=("roughness", "base_colour", "metallic", "maps", "multiscatter"),
             gathers=True,
             principled=True,
+            shading="pbr",
         ),
     )
 }

@@ -27,7 +27,7 @@ from .plan import make_plan, plan_passes
 from .probing import probed_objects
 from .records import Prepared, PreparedObject
 from .scene import Scene, SceneObject
-from .techniques import box_projected, technique_of
+from .techniques import TECHNIQUES, box_projected, technique_of
 from .trace import (
     TracedObjects,
     trace_chunks,
@@ -37,6 +37,7 @@ from .trace import (
 )
 from .transforms import model_matrix
 from .uniforms import TONEMAP_CODES, ShaderConstants, object_push
+from .variants import Variant
 
 # The diagnostic models `vkenv.Renderer.aovs` draws in place of the shading.
 AOV_MODELS = ("depth", "normal", "direction")
@@ -124,16 +125,13 @@ def prepare_objects(
     for index, o in enumerate(scene.objects):
         m = o.material
         model = models[index]
-        program = "reflect.analytic" if casts[index] else "reflect"
         constants = shader_constants(scene, m, tonemap, boxed)
-        fragment = None
         surface = surface_values(m, shapes[index])
-        if m.spec.principled:  # the .pbr variants: a mesh's vertex stage feeds its uv
-            program, fragment = (
-                (program, f"{program}.pbr") if casts[index] else (f"{program}.pbr", None)
-            )
+        # how its light is computed: its technique's way where it has one (traced rays),
+        # else its model's (the maps' switch, the glTF material)
+        shading = TECHNIQUES[techniques[index]].shading or m.spec.shading
+        variant = Variant(geometry="analytic" if casts[index] else "mesh", shading=shading)
         if index in traced.traced:
-            fragment = f"{program}.traced"
             samples = trace_samples(scene, traced, index)
             if samples > 1:
                 samples //= trace_chunks(scene, traced)
@@ -148,8 +146,7 @@ def prepare_objects(
                 constants=constants,
                 face_constants=shader_constants(scene, m, FACE_TONEMAP, boxed),
                 technique=techniques[index],
-                program=program,
-                fragment=fragment,
+                variant=variant,
             )
         )
     return tuple(out)

@@ -15,6 +15,7 @@ import numpy as np
 
 from .ggx import PrefilterLayout
 from .uniforms import TONEMAP_CODES, ShaderConstants
+from .variants import Variant
 
 if TYPE_CHECKING:
     from .envdata import HostEnvironment
@@ -117,14 +118,11 @@ class PreparedObject:
         (`vkenv.uniforms.ShaderConstants`); ``face_constants`` in a dynamic map's faces
         (linear light, untone-mapped).
     technique : where its reflected light comes from (`vkenv.techniques`).
-    program : the shader program it is drawn with: ``reflect`` (the mesh, interpolated) or
-        ``reflect.analytic`` (a sphere ray-cast inside its hull, ``render.spheres``);
-        ``reflect.pbr`` for a mesh of the pbr model (its vertex stage passes uv and
-        tangent on).
-    fragment : its fragment stage where it is another than the program's: traced
-        reflections' ``PROGRAM.traced`` (``.rq`` added where rays are traced by ray
-        queries: the device decides, `vkenv.passes.trace.traversal`); an analytic
-        sphere's ``reflect.analytic.pbr``.
+    variant : the shader variant it is drawn with (`vkenv.variants.Variant`): its
+        geometry (a mesh, or a sphere ray-cast inside its hull: ``render.spheres``) and
+        how its light is computed (its model's and technique's: the maps, the glTF
+        material, traced rays); the traversal and a target's views are the frame's to
+        add (the device and the target decide).
     """
 
     obj: SceneObject
@@ -135,8 +133,7 @@ class PreparedObject:
     constants: ShaderConstants
     face_constants: ShaderConstants
     technique: str
-    program: str = "reflect"
-    fragment: str | None = None
+    variant: Variant = field(default_factory=Variant)
 
     @property
     def surface(self) -> bool:
@@ -144,9 +141,10 @@ class PreparedObject:
         return self.obj.material.spec.principled
 
     @property
-    def aov_program(self) -> str:
-        """The program its AOVs (and other diagnostics) are drawn with."""
-        return self.program.removesuffix(".pbr")
+    def aov_variant(self) -> Variant:
+        """The variant its AOVs (and other diagnostics) are drawn with: its geometry, the
+        model switch."""
+        return Variant(geometry=self.variant.geometry)
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,13 +20,16 @@ class Technique:
         the techniques that choose (``chosen``: "dynamic", the objects that have a
         dynamic map; "traced", those that trace their rays).
     boxed : whether its lookups may be box-projected in ``scene`` (box_project is
-        compiled into the shaders only where some technique's are)."""
+        compiled into the shaders only where some technique's are).
+    shading : the shader variant's way of computing light it draws with
+        (`vkenv.variants.AXES`), or "" to leave it to the material's model."""
 
     name: str
     summary: str
     reads: tuple[str, ...]
     applies: Callable[[Scene, int, Mapping[str, tuple[int, ...]]], bool]
     boxed: Callable[[Scene], bool]
+    shading: str = ""
 
 
 def _environment_box(scene: Scene) -> bool:
@@ -51,6 +54,7 @@ TECHNIQUES: dict[str, Technique] = {
             ("scene-rays", "environment"),
             lambda scene, i, chosen: i in chosen["traced"],
             _environment_box,
+            shading="traced",
         ),
         Technique(
             "dynamic",

@@ -222,7 +222,7 @@ def _shape(p: Any, path: Path, prepared: Prepared) -> dict:
     analytic sphere, Mitsuba's exact sphere where the scale is even (an ellipsoid, a fine
     mesh: Mitsuba's sphere takes no uneven scale)."""
     T = _mitsuba().ScalarTransform4f
-    if p.program == "reflect.analytic":
+    if p.variant.geometry == "analytic":
         scale = np.abs(np.asarray(p.obj.scale, float))
         if np.ptp(scale) <= 1e-9 * scale.max():
             centre = [float(x) for x in p.model[:3, 3]]

@@ -148,7 +148,7 @@ class GLRenderer:
                     f"objects[{i}].material.model = {p.obj.material.model!r}: the OpenGL "
                     f"comparison runs the lecture's materials ({', '.join(GL_MODELS)})"
                 )
-        if any(p.program != "reflect" for p in prep.objects):
+        if any(p.variant.geometry != "mesh" for p in prep.objects):
             raise GpuError(
                 "the OpenGL comparison draws the lecture's meshes: render.spheres must be mesh"
             )

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..formats import DEPTH_FORMAT, image_bytes
+from ..variants import Variant
 from .base import Access, Item, Pass
 from .resources import target_size
 from .scene import frame_set_uses
@@ -72,9 +73,9 @@ class GBufferPass(Pass):
         draws = []
         for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
-            program = p.aov_program  # its geometry: a mesh, or a sphere ray-cast
-            fragment = "gbuffer" + program.removeprefix("reflect")
-            pipeline = frame.pipeline(program, p.constants, frame.culls(i), target, fragment)
+            vertex = p.aov_variant  # its geometry: a mesh, or a sphere ray-cast
+            fragment = Variant("gbuffer", geometry=vertex.geometry)
+            pipeline = frame.pipeline(vertex, p.constants, frame.culls(i), target, fragment)
             draws.append(MeshDraw(pipeline, vb, ib, count, p.push))
         base = frame.environment_set(frame.res["frame-uniforms"])
         return [RenderPassRecord(target, (0.0,) * 4, frame.layout, base, tuple(draws))]

@@ -17,6 +17,7 @@ from ..gpu.resources import Buffer
 from ..gpu.target import RenderTarget
 from ..transforms import bounding_sphere, faces_seen, world_corners
 from ..uniforms import CAPTURE_BYTES, FRAME_BYTES
+from ..variants import Variant
 from .surfaces import surface_inputs
 
 
@@ -150,11 +151,10 @@ def probe_records(frame: Any) -> list[Any]:
     target, probes = maps.target, prepared.plan.probes
     # the environment behind the other objects in every face, whether or not the picture
     # shows it behind them (environment.background): it is what the reflections show
-    sky = frame.pipeline("skybox", prepared.face_skybox_constants, False, target)
+    sky = frame.pipeline(Variant("skybox"), prepared.face_skybox_constants, False, target)
     # each object's pipeline for the face target: its model, untone-mapped
     pipes = [
-        frame.pipeline(p.program, p.face_constants, p.closed, target, fragment=p.fragment)
-        for p in prepared.objects
+        frame.pipeline(p.variant, p.face_constants, p.closed, target) for p in prepared.objects
     ]
     # each object is drawn only into the faces it can be seen in from each probe
     corners = [

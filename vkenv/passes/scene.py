@@ -7,9 +7,10 @@ from typing import TYPE_CHECKING, Any
 
 from ..budget import RAY_WORK, check, device_budget, target_bytes
 from ..formats import DEPTH_FORMAT, image_bytes
+from ..techniques import TECHNIQUES
+from ..variants import Variant
 from .base import Access, Item, Pass, uses
-from .surfaces import reads_surface, surface_inputs
-from .trace import FRAGMENT_SUFFIX
+from .surfaces import surface_inputs
 
 if TYPE_CHECKING:
     from ..records import Prepared
@@ -156,7 +157,7 @@ class ObjectsPass(Pass):
         def pixel(p: Any) -> int:
             m = p.obj.material
             shading = m.spec.work(m) + (lights if m.spec.prefiltered else 0)
-            if p.technique != "traced":
+            if p.variant.shading != "traced":
                 return shading
             c = p.constants
             return shading + coverage * RAY_WORK * c.trace_samples * max(1, c.bounces)
@@ -171,12 +172,12 @@ class ObjectsPass(Pass):
         draws = []
         for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
-            fragment = p.fragment
-            if p.technique == "traced":  # the stage of the traversal the device took
-                fragment += FRAGMENT_SUFFIX[frame.res["scene-rays"].traversal]
-            pipeline = frame.pipeline(p.program, p.constants, frame.culls(i), fragment=fragment)
+            variant = p.variant
+            if variant.shading == "traced":  # the traversal the device took
+                variant = variant.but(traversal=frame.res["scene-rays"].traversal)
+            pipeline = frame.pipeline(variant, p.constants, frame.culls(i))
             own = None
-            if p.technique == "dynamic":  # reads its own dynamic cube map
+            if "probe-maps" in TECHNIQUES[p.technique].reads:  # reads its own dynamic map
                 slot = plan.probes.index(i)
                 own = probe_set(frame, frame.res["probe-maps"].world_frame, plan.rounds - 1, slot)
             extra = surface_inputs(frame, i)
@@ -226,7 +227,7 @@ def _mesh_items(prepared: Prepared) -> list[Item]:
     from ..geometry import SURFACE_STRIDE, VERTEX_STRIDE
 
     items = []
-    textured = {p.mesh_key for p in prepared.objects if reads_surface(p.program)}
+    textured = {p.mesh_key for p in prepared.objects if p.variant.surface_input}
     for key, mesh in prepared.meshes.items():
         stride = VERTEX_STRIDE + (SURFACE_STRIDE if key in textured else 0)
         v, i = len(mesh.positions) * stride, mesh.indices.nbytes
@@ -297,7 +298,8 @@ class SkyboxPass(Pass):
     def draw_list(self, frame: Any) -> list[Any]:
         from ..gpu.frame import FullScreenDraw
 
-        return [FullScreenDraw(frame.pipeline("skybox", frame.prepared.skybox_constants, False))]
+        sky = Variant("skybox")
+        return [FullScreenDraw(frame.pipeline(sky, frame.prepared.skybox_constants, False))]
 
 
 class ReadbackPass(Pass):
@@ -369,6 +371,6 @@ class AovPass(Pass):
         draws = []
         for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
-            pipeline = frame.pipeline(p.aov_program, constants, frame.culls(i))
+            pipeline = frame.pipeline(p.aov_variant, constants, frame.culls(i))
             draws.append(MeshDraw(pipeline, vb, ib, count, p.push))
         return draws

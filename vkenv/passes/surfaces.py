@@ -28,12 +28,6 @@ SLOTS = (
 TABLE_FORMAT = IRRADIANCE_FORMAT = "rgba32f"
 
 
-def reads_surface(program: str) -> bool:
-    """Whether ``program``'s vertex stage reads the second vertex buffer (uv, tangent):
-    a mesh drawn with the pbr model (``reflect.pbr``; an analytic sphere has no uv)."""
-    return program.endswith(".pbr")
-
-
 def maps_of(prepared: Prepared, i: int) -> dict[str, Any]:
     """The textures object ``i`` reads, by slot: its glTF material's where its material
     reads them (``maps``), else none."""
@@ -199,7 +193,7 @@ def surface_inputs(frame: Any, i: int) -> dict[str, Any]:
     if not p.surface:
         return {}
     extra = {"material": frame.res["surface-maps"].sets[i]}
-    if reads_surface(p.program):
+    if p.variant.surface_input:
         extra["surface"] = frame.surface(p.mesh_key)
     return extra
 

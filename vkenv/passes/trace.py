@@ -38,7 +38,6 @@ TRACE_BINDINGS = {
     ),
 }
 # the fragment stage's suffix by traversal (tools/compile_shaders.py VARIANTS)
-FRAGMENT_SUFFIX = {"bvh": "", "ray-query": ".rq"}
 
 
 def traversal(asked: str, ray_query: bool) -> str:
