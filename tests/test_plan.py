@@ -139,7 +139,8 @@ def test_plan_command_lists_what_is_left_out(tmp_path):
     assert passes == ["objects", "readback"], out
     assert (
         "frame objects              frame-uniforms (uniform), environment (sampled), "
-        "light-list (storage-read), capture (uniform), colour (colour), depth (depth)"
+        "light-list (storage-read), capture (uniform), material-records (storage-read), "
+        "colour (colour), depth (depth)"
     ) in out
 
 

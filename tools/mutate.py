@@ -239,10 +239,10 @@ MUTANTS = (
     Mutant("open meshes culled", "vkenv/prepare.py", 'closed=o.shape != "mesh",', "closed=True,"),
     # -- materials, schema ---------------------------------------------------------------
     Mutant(
-        "push block field order",
-        "vkenv/uniforms.py",
-        "block = [*kr, roughness, lod, index, 0, 0, *base, *rest]",
-        "block = [*kr, lod, roughness, index, 0, 0, *base, *rest]",
+        "material record field order",
+        "vkenv/materials.py",
+        "    return (*m.kr, m.roughness, m.lod, 0.0, 0.0, 0.0)",
+        "    return (*m.kr, m.lod, m.roughness, 0.0, 0.0, 0.0)",
     ),
     Mutant(
         "open range check",
@@ -628,13 +628,13 @@ MUTANTS = (
     Mutant(
         "pbr multiple scattering left out",
         "shaders/glsl/pbr.glsl",
-        "multiple = obj.base_colour.a * ems * single * f_avg / (1.0 - ems * f_avg);",
+        "multiple = material_vec4(2).a * ems * single * f_avg / (1.0 - ems * f_avg);",
         "multiple = vec3(0.0);",
     ),
     Mutant(
         "pbr multiscatter switch ignored",
         "shaders/glsl/pbr.glsl",
-        "multiple = obj.base_colour.a * ems * single * f_avg / (1.0 - ems * f_avg);",
+        "multiple = material_vec4(2).a * ems * single * f_avg / (1.0 - ems * f_avg);",
         "multiple = ems * single * f_avg / (1.0 - ems * f_avg);",
     ),
     Mutant(
@@ -701,8 +701,8 @@ MUTANTS = (
     Mutant(
         "the surfaces' view depth of the wrong sign",
         "shaders/glsl/gbuffer.frag",
-        "out_ids = vec4(-position.z, obj.params.y + 1.0,",
-        "out_ids = vec4(position.z, obj.params.y + 1.0,",
+        "out_ids = vec4(-position.z, obj.params.x + 1.0,",
+        "out_ids = vec4(position.z, obj.params.x + 1.0,",
     ),
     Mutant(
         "the surfaces' normal left in eye space",

@@ -38,13 +38,15 @@ from .variants import Variant
 # frame.glsl's set 0, which every graphics pass reads: binding 0 the Frame block, 1 the
 # environment cube (or a dynamic map), 2 the GGX-prefiltered cube (or the environment),
 # 3 the light list (shaders/glsl/lights.glsl), 4 the Capture block (where the set's maps
-# were captured, their prefiltered levels).
+# were captured, their prefiltered levels), 5 the objects' material records
+# (shaders/glsl/material_records.glsl).
 FRAME_BINDINGS = (
     (0, "uniform", ("vert", "frag")),
     (1, "sampler", ("vert", "frag")),
     (2, "sampler", ("frag",)),
     (3, "storage-buffer", ("frag",)),
     (4, "uniform", ("vert", "frag")),
+    (5, "storage-buffer", ("frag",)),
 )
 
 
@@ -263,6 +265,8 @@ class Frame:
             lights = light_list or self.res["light-list"]
             d.write_uniform(3, lights, lights.size, "storage-buffer")
             d.write_uniform(4, capture, CAPTURE_BYTES)
+            records = self.res["material-records"]
+            d.write_uniform(5, records, records.size, "storage-buffer")
             self._sets[key] = d
         return self._sets[key]
 

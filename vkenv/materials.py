@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 from .schema import Spec, check_instance, spec_field
 
@@ -199,6 +200,32 @@ def _mc_constants(m: Material) -> dict[str, int]:
     return {"samples": m.samples, "filtered": int(m.filtered)}
 
 
+def lobe_record(m: Material, mesh: Any = None) -> tuple[float, ...]:
+    """The record every model starts with (material_records.glsl): vec4 0 (Kr,
+    roughness), vec4 1 (the blurred level, 0, 0, 0)."""
+    return (*m.kr, m.roughness, m.lod, 0.0, 0.0, 0.0)
+
+
+def pbr_record(m: Material, mesh: Any = None) -> tuple[float, ...]:
+    """The pbr model's record: the lobe's, then vec4 2 (base colour, 1 to add multiple
+    scattering) and vec4 3 (metallic, and the glTF file's normal scale, occlusion
+    strength and 1 where a normal map is bound, where the material reads the file's
+    maps of ``mesh``)."""
+    s = getattr(mesh, "surface", None) if m.maps else None
+    normal = s is not None and s.normal_map is not None
+    scale = s.normal_scale if normal else 1.0
+    occlusion = s.occlusion_strength if s is not None and s.occlusion_map is not None else 0.0
+    return (
+        *lobe_record(m),
+        *m.base_colour,
+        float(m.multiscatter),
+        m.metallic,
+        scale,
+        occlusion,
+        float(normal),
+    )
+
+
 def _mirror_truth(m: Material) -> float:
     return 0.0
 
@@ -234,6 +261,8 @@ class MaterialModel:
         (`vkenv.truth`); ``truth`` gives its roughness.
     shading : the shader variant's way of computing light (`vkenv.variants.AXES`):
         ``maps`` (reflect.frag's model switch, by ``shader_id``) or ``pbr``.
+    record : its data block, the values of its material record (whole vec4s; set 0's
+        storage buffer, material_records.glsl) from a material and the object's mesh.
     summary : one line for ``--help`` and the docs.
     """
 
@@ -251,6 +280,7 @@ class MaterialModel:
     gathers: bool = False
     principled: bool = False
     shading: str = "maps"
+    record: Callable[[Material, Any], tuple[float, ...]] = field(default=lobe_record)
 
 
 # The lecture's three models, then the alternatives measured against the ground truth
@@ -332,6 +362,7 @@ MATERIAL_MODELS: dict[str, MaterialModel] = {
             gathers=True,
             principled=True,
             shading="pbr",
+            record=pbr_record,
         ),
     )
 }

@@ -80,18 +80,6 @@ def shader_constants(
     return base._replace(material=spec.shader_id, lights=lights, **spec.constants(material))
 
 
-def surface_values(m: Material, mesh: geometry.Mesh) -> tuple[float, ...]:
-    """The pbr model's part of the push block (`vkenv.uniforms.object_push`): base colour,
-    whether multiple scattering is added, metallic, and the glTF file's normal scale,
-    occlusion strength and whether a normal map is bound (where the material reads the
-    file's maps)."""
-    s = mesh.surface if m.maps else None
-    normal = s is not None and s.normal_map is not None
-    scale = s.normal_scale if normal else 1.0
-    occlusion = s.occlusion_strength if s is not None and s.occlusion_map is not None else 0.0
-    return (*m.base_colour, float(m.multiscatter), m.metallic, scale, occlusion, float(normal))
-
-
 def check_principled(scene: Scene) -> None:
     """Refuse what the pbr model is not drawn with yet, naming the first object using it."""
     from .errors import SceneError
@@ -126,7 +114,6 @@ def prepare_objects(
         m = o.material
         model = models[index]
         constants = shader_constants(scene, m, tonemap, boxed)
-        surface = surface_values(m, shapes[index])
         # how its light is computed: its technique's way where it has one (traced rays),
         # else its model's (the maps' switch, the glTF material)
         shading = TECHNIQUES[techniques[index]].shading or m.spec.shading
@@ -142,7 +129,8 @@ def prepare_objects(
                 mesh_key(scene, o),
                 model,
                 closed=o.shape != "mesh",
-                push=object_push(m.kr, m.roughness, m.lod, model, index, surface),
+                push=object_push(model, index),
+                record=m.spec.record(m, shapes[index]),
                 constants=constants,
                 face_constants=shader_constants(scene, m, FACE_TONEMAP, boxed),
                 technique=techniques[index],

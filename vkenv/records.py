@@ -114,6 +114,7 @@ class PreparedObject:
     model : (4, 4) float64 model matrix.
     closed : its mesh is closed (back faces may be culled).
     push : the Object push-constant block (`vkenv.uniforms.OBJECT_PUSH_BYTES`).
+    record : its material record, whole vec4s (`vkenv.materials.MaterialModel.record`).
     constants : its pipeline's specialisation constants in the picture
         (`vkenv.uniforms.ShaderConstants`); ``face_constants`` in a dynamic map's faces
         (linear light, untone-mapped).
@@ -130,6 +131,7 @@ class PreparedObject:
     model: np.ndarray
     closed: bool
     push: bytes
+    record: tuple[float, ...]
     constants: ShaderConstants
     face_constants: ShaderConstants
     technique: str

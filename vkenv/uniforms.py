@@ -8,6 +8,7 @@ reflect.frag); tests/test_shaders.py checks them against the SPIR-V's own reflec
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import NamedTuple
 
@@ -23,10 +24,10 @@ from .transforms import environment_matrix, look_at, perspective, to_std140
 FRAME_BYTES = 6 * 64 + 16
 # frame.glsl's Capture block: where a set's maps were captured, and their prefiltered levels.
 CAPTURE_BYTES = 4 * 16
-# object.glsl's Object push block: mat4 model, vec4 (Kr, roughness), vec4 (lod, index, 0, 0),
-# vec4 (base colour, multiple scattering), vec4 (metallic, normal scale, occlusion strength,
-# normal map bound).
-OBJECT_PUSH_BYTES = 64 + 4 * 16
+# object.glsl's Object push block: mat4 model, vec4 (the object's number, 0, 0, 0).
+OBJECT_PUSH_BYTES = 64 + 16
+# material_records.glsl's header (x: the vec4s a record holds), before the records.
+RECORDS_HEADER_BYTES = 16
 
 # The tone maps of shaders/glsl/tonemap.glsl, by its TONEMAP specialisation constant.
 TONEMAP_CODES = {"none": 0, "reinhard": 1, "aces": 2, "linear": 3}
@@ -73,20 +74,25 @@ class ShaderConstants(NamedTuple):
         return {name.upper(): i for i, name in enumerate(cls._fields)}
 
 
-def object_push(
-    kr: tuple,
-    roughness: float,
-    lod: float,
-    model: np.ndarray,
-    index: int,
-    surface: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0),
-) -> bytes:
-    """The Object push-constant block of one object (``index``: its number in the scene;
-    ``surface``: the pbr model's base colour rgb, 1 where multiple scattering is added,
-    metallic, normal scale, occlusion strength and 1 where a normal map is bound)."""
-    base, rest = surface[:4], surface[4:]
-    block = [*kr, roughness, lod, index, 0, 0, *base, *rest]
-    return to_std140(model) + np.array(block, np.float32).tobytes()
+def object_push(model: np.ndarray, index: int) -> bytes:
+    """The Object push-constant block of one object (``index``: its number in the scene)."""
+    return to_std140(model) + np.array([index, 0, 0, 0], np.float32).tobytes()
+
+
+def material_records(records: Sequence[Sequence[float]]) -> bytes:
+    """The material records buffer (material_records.glsl): the header, then each
+    object's record (its model's vec4s, `vkenv.materials.MaterialModel.record`) padded
+    to the longest."""
+    stride = max((len(r) // 4 for r in records), default=1)
+    body = np.zeros((max(1, len(records)), stride, 4), np.float32)
+    for i, r in enumerate(records):
+        body[i].reshape(-1)[: len(r)] = r
+    header = np.array([stride, 0, 0, 0], np.uint32).tobytes()
+    return header + body.tobytes()
+
+
+def material_records_bytes(records: Sequence[Sequence[float]]) -> int:
+    return len(material_records(records))
 
 
 @dataclass(frozen=True)

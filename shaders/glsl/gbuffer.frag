@@ -56,5 +56,5 @@ void main() {
     vec3 n = ln > 0.0 ? normal / ln : vec3(0.0, 0.0, 1.0);
     n = front ? n : -n;
     out_normal = vec4(normalize(mat3(camera.inv_view) * n), 1.0);
-    out_ids = vec4(-position.z, obj.params.y + 1.0, float(MATERIAL) + 1.0, front ? 1.0 : 0.0);
+    out_ids = vec4(-position.z, obj.params.x + 1.0, float(MATERIAL) + 1.0, front ? 1.0 : 0.0);
 }

@@ -3,7 +3,7 @@
 // has none) and what every pbr object shares.
 //   binding 0: sampler2D base colour (sRGB-encoded: decoded by its format), rgb
 //   binding 1: sampler2D metallic-roughness (linear): b metallic, g roughness
-//   binding 2: sampler2D normal map (linear, tangent space), read where obj.surface.w = 1
+//   binding 2: sampler2D normal map (linear, tangent space), read where the record's vec4 3 w is 1
 //   binding 3: sampler2D occlusion (linear): r
 //   binding 4: sampler2D the split-sum table (vkenv/pbr.py split_sum_table): at
 //              (n.v, roughness), rg = A, B

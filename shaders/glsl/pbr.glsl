@@ -7,6 +7,7 @@
 #define VKENV_PBR_GLSL
 
 #include "material.glsl"
+#include "material_records.glsl"
 
 const float DIELECTRIC_F0 = 0.04;
 
@@ -18,7 +19,7 @@ void ggx_energy(vec3 f0, vec2 ab, out vec3 single, out vec3 multiple) {
     single = f0 * ab.x + ab.y;
     float ems = 1.0 - ess;
     vec3 f_avg = f0 + (1.0 - f0) / 21.0;
-    multiple = obj.base_colour.a * ems * single * f_avg / (1.0 - ems * f_avg);
+    multiple = material_vec4(2).a * ems * single * f_avg / (1.0 - ems * f_avg);
 }
 
 // The table's A, B at n.v and roughness: texel centres on the samples (the edges hold n.v
@@ -35,22 +36,23 @@ vec2 split_sum_at(float nv, float rough) {
 vec3 pbr_light(vec3 p, vec3 normal, bool front, vec3 ng, vec4 tangent, vec2 uv) {
     vec3 v = view_vector(p);
     vec3 n = facing_normal(v, normal, front);
-    if (obj.surface.w > 0.5) {
+    vec4 surface = material_vec4(3);
+    if (surface.w > 0.5) {
         vec3 t = tangent.xyz - n * dot(n, tangent.xyz);
         float t2 = dot(t, t);
         if (t2 > 1e-20) {
             t *= inversesqrt(t2);
             vec3 b = cross(n, t) * (tangent.w < 0.0 ? -1.0 : 1.0);
             vec3 m = texture(normal_map, uv).xyz * 2.0 - 1.0;
-            m.xy *= obj.surface.y;
+            m.xy *= surface.y;
             n = facing_normal(v, t * m.x + b * m.y + n * m.z, true);
         }
     }
-    vec3 base = obj.base_colour.rgb * texture(base_colour_map, uv).rgb;
+    vec3 base = material_vec4(2).rgb * texture(base_colour_map, uv).rgb;
     vec4 mr = texture(metallic_roughness_map, uv);
-    float rough = clamp(obj.kr_roughness.a * mr.g, 0.0, 1.0);
-    float metal = clamp(obj.surface.x * mr.b, 0.0, 1.0);
-    float ao = 1.0 + obj.surface.z * (texture(occlusion_map, uv).r - 1.0);
+    float rough = clamp(material_vec4(0).a * mr.g, 0.0, 1.0);
+    float metal = clamp(surface.x * mr.b, 0.0, 1.0);
+    float ao = 1.0 + surface.z * (texture(occlusion_map, uv).r - 1.0);
     float nv = clamp(-dot(n, v), 1e-4, 1.0);
     // the GGX lobe's dominant direction: bent from the mirror direction towards the normal
     // as the lobe widens (Lagarde and de Rousiers 2014, their fit for alpha = rough^2)

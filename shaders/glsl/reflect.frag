@@ -8,7 +8,8 @@
 // normal, turn the result into a world-space lookup vector with the inverse view matrix,
 // and read the environment. No (-1, -1, 1) flip: vkenv's cube map is addressed by the
 // world direction itself (docs/conventions.md).
-// Interface: frame.glsl (set 0), object.glsl (push constant Object).
+// Interface: frame.glsl (set 0), object.glsl (push constant Object), material_records.glsl
+// (set 0, binding 5: the object's material record).
 // Compiled with ANALYTIC (tools/compile_shaders.py) as reflect.analytic.frag: the object is
 // the unit sphere ray-cast per pixel (analytic.glsl) instead of the interpolated mesh.
 // Specialization constant 0: MATERIAL, the lecture's models and the measured alternatives:
@@ -39,6 +40,7 @@
 
 #include "frame.glsl"
 #include "object.glsl"
+#include "material_records.glsl"
 #include "ggx.glsl"
 #include "reflection.glsl"
 #include "lights.glsl"
@@ -129,7 +131,7 @@ void main() {
         // both facing the eye; the light reflected to the eye from there, traced
         Surface s;
         s.p = (camera.inv_view * vec4(position, 1.0)).xyz;
-        s.object = int(obj.params.y);
+        s.object = int(obj.params.x);
         float ln = length(normal);
         vec3 n = ln > 0.0 ? normal / ln : -normalize(position);
         s.n = normalize(mat3(camera.inv_view) * (front ? n : -n));
@@ -159,14 +161,14 @@ void main() {
     vec3 light = pbr_light(position, normal, front, face_normal(position), eye_tangent,
                            surface_uv);
 #endif
-    out_colour = vec4(tonemap(obj.kr_roughness.rgb * light), 1.0);
+    out_colour = vec4(tonemap(material_vec4(0).rgb * light), 1.0);
     return;
 #endif
     // a local environment: the reflected ray's hit on its box, seen from the capture point
     vec3 str = env_direction(position, r);
 
     vec3 c;
-    float roughness = obj.kr_roughness.a;
+    float roughness = material_vec4(0).a;
     if (MATERIAL == 5) {
         out_colour = vec4(normalize(world_lookup(position, r)), 1.0);
         return;
@@ -179,7 +181,7 @@ void main() {
         return;
     } else if (MATERIAL == 7) {
         // the view-space depth (distance along the view axis) and the object's number + 1
-        out_colour = vec4(-position.z, obj.params.y + 1.0, 0.0, 1.0);
+        out_colour = vec4(-position.z, obj.params.x + 1.0, 0.0, 1.0);
         return;
     } else if (MATERIAL == 3) {
         vec3 R = normalize(str);
@@ -193,12 +195,12 @@ void main() {
     } else if (MATERIAL == 0) {
         c = texture(env, str).rgb;
     } else if (MATERIAL == 1) {
-        c = textureLod(env, str, obj.params.x).rgb;
+        c = textureLod(env, str, material_vec4(1).x).rgb;
     } else if (MATERIAL == 2) {
         c = texture(env, str).rgb * (1.0 - roughness)
-          + textureLod(env, str, obj.params.x).rgb * roughness;
+          + textureLod(env, str, material_vec4(1).x).rgb * roughness;
     } else {
         c = vec3(1.0, 0.0, 1.0);  // no model has this id
     }
-    out_colour = vec4(tonemap(obj.kr_roughness.rgb * c), 1.0);
+    out_colour = vec4(tonemap(material_vec4(0).rgb * c), 1.0);
 }

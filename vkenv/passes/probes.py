@@ -42,7 +42,7 @@ class ProbePass(Pass):
         pbr = ("surface-maps",) if any(p.surface for p in prepared.objects) else ()
         return (
             *uses("sampled", "environment", "prefiltered", *pbr),
-            *uses("storage-read", "light-list"),
+            *uses("storage-read", "light-list", "material-records"),
             *uses("uniform", "capture"),
             Access("probe-maps", "transfer-dst"),
             Access("probe-maps", "sampled"),

@@ -97,6 +97,12 @@ def _buffer(nbytes: int) -> Callable[[Prepared], Description]:
     return lambda prepared: Description("buffer", bytes=nbytes)
 
 
+def _records(prepared: Prepared) -> Description:
+    from ..uniforms import material_records_bytes
+
+    return Description("buffer", bytes=material_records_bytes([p.record for p in prepared.objects]))
+
+
 def _none(prepared: Prepared) -> None:
     return None
 
@@ -142,6 +148,11 @@ RESOURCES: dict[str, Resource] = {
             "gbuffer-readback",
             "the surfaces as the host reads them (Renderer.surfaces)",
             lambda p: Description("buffer", bytes=32 * target_size(p)[0] * target_size(p)[1]),
+        ),
+        Resource(
+            "material-records",
+            "every object's material record (a storage buffer, material_records.glsl)",
+            _records,
         ),
         Resource("colour", "the picture's colour target (resolved, when multisampled)", _colour),
         Resource("depth", "the picture's depth buffer", _depth),

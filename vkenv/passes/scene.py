@@ -18,7 +18,14 @@ if TYPE_CHECKING:
 
 # What the frame's set 0 binds (`vkenv.framegraph.FRAME_BINDINGS`): every pass whose draws
 # are recorded with it reads these.
-FRAME_SET = ("frame-uniforms", "environment", "prefiltered", "light-list", "capture")
+FRAME_SET = (
+    "frame-uniforms",
+    "environment",
+    "prefiltered",
+    "light-list",
+    "capture",
+    "material-records",
+)
 
 
 def frame_set_uses() -> tuple[Access, ...]:
@@ -27,6 +34,7 @@ def frame_set_uses() -> tuple[Access, ...]:
         *uses("sampled", "environment", "prefiltered"),
         Access("light-list", "storage-read"),
         Access("capture", "uniform"),
+        Access("material-records", "storage-read"),
     )
 
 
