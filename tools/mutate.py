@@ -240,7 +240,7 @@ MUTANTS = (
     # -- materials, schema ---------------------------------------------------------------
     Mutant(
         "material record field order",
-        "vkenv/materials.py",
+        "vkenv/models/base.py",
         "    return (*m.kr, m.roughness, m.lod, 0.0, 0.0, 0.0)",
         "    return (*m.kr, m.lod, m.roughness, 0.0, 0.0, 0.0)",
     ),
@@ -252,7 +252,7 @@ MUTANTS = (
     ),
     Mutant(
         "mc filtered constant",
-        "vkenv/materials.py",
+        "vkenv/models/mc.py",
         'return {"samples": m.samples, "filtered": int(m.filtered)}',
         'return {"samples": m.samples, "filtered": 1}',
     ),

@@ -81,19 +81,19 @@ def shader_constants(
 
 
 def check_principled(scene: Scene) -> None:
-    """Refuse what the pbr model is not drawn with yet, naming the first object using it."""
+    """Refuse what an object's model cannot be drawn with, naming the first such object:
+    traced reflections where its model is not traceable (`MaterialModel.traceable`), the
+    lecture's undecoded colour where its model needs linear light (the principled ones)."""
     from .errors import SceneError
 
-    first = next((i for i, o in enumerate(scene.objects) if o.material.spec.principled), None)
-    if first is None:
-        return
-    at = f"objects[{first}].material.model = 'pbr'"
-    if scene.render.reflections == "traced":
-        raise SceneError(f"{at}: not traced yet; use render.reflections = maps")
-    if scene.render.color == "lecture":
-        raise SceneError(
-            f"{at}: needs linear light; render.color = lecture reads the environment undecoded"
-        )
+    for i, o in enumerate(scene.objects):
+        spec, at = o.material.spec, f"objects[{i}].material.model = {o.material.model!r}"
+        if scene.render.reflections == "traced" and spec.gathers and not spec.traceable:
+            raise SceneError(f"{at}: not traced yet; use render.reflections = maps")
+        if scene.render.color == "lecture" and spec.principled:
+            raise SceneError(
+                f"{at}: needs linear light; render.color = lecture reads the environment undecoded"
+            )
 
 
 def prepare_objects(

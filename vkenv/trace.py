@@ -8,7 +8,8 @@ itself. A lone object that is convex and seen from outside cannot (a sphere, a c
 reads the environment as today, and a scene of such objects builds no ray structure at
 all. What can be hit:
 every other object of a traced one, and a traced object itself where it is not convex.
-Diagnostic models (no truth: `MaterialModel.truth`) neither trace nor are hit.
+What a model's record says it can (`MaterialModel.traceable`, ``hittable``): the diagnostics
+neither trace nor are hit.
 """
 
 from __future__ import annotations
@@ -151,14 +152,15 @@ def traced_objects(
         why = "render.color = lecture: its UNORM mode reads the environment only"
         return TracedObjects((), (), (), why)
     objs = scene.objects
-    real = [i for i, o in enumerate(objs) if o.material.spec.truth is not None]
+    real = [i for i, o in enumerate(objs) if o.material.spec.hittable]
+    tracing = [i for i in real if objs[i].material.spec.traceable]
     # an analytic sphere (an ellipsoid under uneven scale) is convex
     bounds = [world_bounds(m, models[i], analytic[i]) for i, m in enumerate(meshes)]
     flags = [
         (analytic[i] or convex(m)) and seen_from_outside(scene, bounds, i)
         for i, m in enumerate(meshes)
     ]
-    traced = tuple(i for i in real if len(real) > 1 or not flags[i])
+    traced = tuple(i for i in tracing if len(real) > 1 or not flags[i])
     if not traced:
         why = (
             "no object can see another or itself (one convex object)"

@@ -135,9 +135,10 @@ def _write_ply(
 
 
 def _bsdf(material: Any, at: str = "material", mesh: Any = None) -> dict:
-    """The Mitsuba BSDF of ``material``, as its model's record says (`MaterialModel.truth`):
-    a conductor with Fresnel 1 and reflectance Kr, smooth or rough GGX; the glTF
-    material Mitsuba's principled BSDF (`principled_bsdf`, with ``mesh``'s textures)."""
+    """The Mitsuba BSDF of ``material``, as its model's record says (`MaterialModel.bsdf`:
+    a conductor with Fresnel 1 and reflectance Kr, smooth or rough GGX, unless the model
+    maps itself: the glTF material to Mitsuba's principled BSDF, with ``mesh``'s
+    textures); a diagnostic has none."""
     from .errors import SceneError
 
     truth = material.spec.truth
@@ -145,21 +146,7 @@ def _bsdf(material: Any, at: str = "material", mesh: Any = None) -> dict:
         raise SceneError(
             f"{at}.model = {material.model!r} is a diagnostic: the path tracer has no truth for it"
         )
-    if material.spec.principled:
-        from .truth_pbr import principled_bsdf
-
-        return principled_bsdf(material, mesh)
-    kr = {"type": "rgb", "value": [float(c) for c in material.kr]}
-    rough = float(truth(material))
-    if rough <= 0.0:
-        return {"type": "conductor", "material": "none", "specular_reflectance": kr}
-    return {
-        "type": "roughconductor",
-        "material": "none",
-        "distribution": "ggx",
-        "alpha": rough * rough,
-        "specular_reflectance": kr,
-    }
+    return material.spec.bsdf(material, mesh)
 
 
 def mitsuba_scene(
