@@ -18,7 +18,7 @@ MODELS_DIR = ROOT / "vkenv" / "models"
 
 
 def test_every_model_module_is_registered_and_every_field_made_once():
-    modules = {p.stem for p in MODELS_DIR.glob("*.py")} - {"__init__", "base", "common"}
+    modules = {p.stem for p in MODELS_DIR.glob("*.py")} - {"__init__", "base", "common", "glsl"}
     source = (MODELS_DIR / "__init__.py").read_text()
     for name in modules:
         assert f"    {name},\n" in source, name  # its one line in the registry
@@ -40,7 +40,10 @@ def test_a_model_says_what_it_can():
     for model in MATERIAL_MODELS.values():
         if model.truth is None:  # a diagnostic reflects nothing
             assert not model.lobes and not model.traceable and not model.hittable
-        assert set(model.textures) <= {"base_colour", "metallic_roughness", "normal", "occlusion"}
+        for slot, fmt in model.textures:
+            assert fmt in ("rgba8", "rgba8-srgb"), (model.name, slot)
+        if model.gltf:  # a glTF extension's model reads it
+            assert model.from_gltf is not None, model.name
 
 
 NAMES = set(MATERIAL_MODELS) | {"traced", "dynamic", "box", "environment"}

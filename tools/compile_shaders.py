@@ -159,9 +159,20 @@ def load_manifest() -> dict:
     return json.loads(MANIFEST.read_text()) if MANIFEST.is_file() else {}
 
 
+MODELS_GLSL = GLSL / "models.glsl"
+
+
+def models_text() -> str:
+    from vkenv.models.glsl import models_glsl
+
+    return models_glsl()
+
+
 def check() -> int:
     manifest = load_manifest()
     stale = []
+    if not MODELS_GLSL.is_file() or MODELS_GLSL.read_text() != models_text():
+        stale.append("shaders/glsl/models.glsl: not what the material models make")
     names = {p.name for p in programs()}
     for prog in programs():
         entry = manifest.get(prog.name)
@@ -183,6 +194,9 @@ def check() -> int:
 
 
 def build(force: bool) -> int:
+    if not MODELS_GLSL.is_file() or MODELS_GLSL.read_text() != models_text():
+        MODELS_GLSL.write_text(models_text())
+        print("wrote shaders/glsl/models.glsl from vkenv/models")
     SPV.mkdir(parents=True, exist_ok=True)
     manifest = load_manifest()
     fresh = {}

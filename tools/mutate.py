@@ -620,7 +620,7 @@ MUTANTS = (
     ),
     Mutant(
         "glTF base colour texture read as linear",
-        "vkenv/passes/surfaces.py",
+        "vkenv/models/pbr.py",
         '("base_colour", "rgba8-srgb"),',
         '("base_colour", "rgba8"),',
     ),
@@ -640,8 +640,8 @@ MUTANTS = (
     Mutant(
         "pbr metal and dielectric mixed the wrong way",
         "shaders/glsl/pbr.glsl",
-        "return ao * mix(dielectric, metal_light, metal);",
-        "return ao * mix(metal_light, dielectric, metal);",
+        "return pbr_layers(ao * mix(dielectric, metal_light, metal), hit);",
+        "return pbr_layers(ao * mix(metal_light, dielectric, metal), hit);",
     ),
     Mutant(
         "pbr split-sum table read at n.v, not its square root",

@@ -30,12 +30,27 @@ vec2 split_sum_at(float nv, float rough) {
     return textureLod(split_sum, (x * (size - 1.0) + 0.5) / size, 0.0).rg;
 }
 
+// What a layer over the glTF material (shaders/glsl/models.glsl) is given: the eye-space
+// point, the view vector, the interpolated normal facing the eye (before the normal map),
+// the triangle's own normal (zero for none), the tangent and the texture coordinate.
+struct PbrHit {
+    vec3 p;
+    vec3 v;
+    vec3 n;
+    vec3 ng;
+    vec4 tangent;
+    vec2 uv;
+};
+
+#include "models.glsl"
+
 // Light reflected to the eye from eye-space point p with interpolated normal normal
 // (front: the triangle faces the eye; ng its own normal, zero for none), tangent
 // (xyz, w the bitangent's sign) and texture coordinate uv.
 vec3 pbr_light(vec3 p, vec3 normal, bool front, vec3 ng, vec4 tangent, vec2 uv) {
     vec3 v = view_vector(p);
     vec3 n = facing_normal(v, normal, front);
+    PbrHit hit = PbrHit(p, v, n, ng, tangent, uv);
     vec4 surface = material_vec4(3);
     if (surface.w > 0.5) {
         vec3 t = tangent.xyz - n * dot(n, tangent.xyz);
@@ -68,7 +83,7 @@ vec3 pbr_light(vec3 p, vec3 normal, bool front, vec3 ng, vec4 tangent, vec2 uv) 
     vec3 metal_light = single * radiance + multiple * e;
     ggx_energy(vec3(DIELECTRIC_F0), ab, single, multiple);
     vec3 dielectric = single * radiance + (multiple + base * (1.0 - single - multiple)) * e;
-    return ao * mix(dielectric, metal_light, metal);
+    return pbr_layers(ao * mix(dielectric, metal_light, metal), hit);
 }
 
 #endif

@@ -10,10 +10,11 @@ docs/gltf.md lists what is read, what is ignored (with a note) and what is refus
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -58,6 +59,11 @@ class GltfMaterial:
     occlusion_map: Texture | None = None  # R
     occlusion_strength: float = 1.0
     notes: tuple[str, ...] = ()
+    # an extension a material model reads (`vkenv.models.base.MaterialModel.gltf`): the
+    # model, the fields it gave and its textures by slot
+    model: str = "pbr"
+    fields: Mapping[str, Any] = field(default_factory=dict)
+    extra_maps: Mapping[str, Texture] = field(default_factory=dict)
 
     def maps(self) -> dict[str, Texture]:
         """The textures it has, by the name of the material slot."""
@@ -66,6 +72,7 @@ class GltfMaterial:
             "metallic_roughness": self.metallic_roughness_map,
             "normal": self.normal_map,
             "occlusion": self.occlusion_map,
+            **self.extra_maps,
         }
         return {k: t for k, t in slots.items() if t is not None}
 
@@ -161,13 +168,23 @@ def _material(r: Reader, i: int, cache: dict) -> GltfMaterial:
     pbr = m.pbrMetallicRoughness
     if (m.emissiveFactor and any(m.emissiveFactor)) or m.emissiveTexture is not None:
         notes.append(f"{name}: emission ignored (vkenv lights by the environment only)")
-    for ext in m.extensions or {}:
-        notes.append(f"{name}: {ext} ignored")
+    from ..models import GLTF_EXTENSIONS
+
+    kw: dict[str, Any] = {}
+    extensions = m.extensions or {}
+    for ext in extensions:
+        data = extensions.get(ext)
+        model = GLTF_EXTENSIONS.get(ext)
+        if model is None or "model" in kw:
+            notes.append(f"{name}: {ext} ignored")
+            continue
+        read = lambda info, slot: _texture(r, info, slot, notes, cache)  # noqa: E731
+        fields, maps = model.from_gltf(data, read)
+        kw.update(model=model.name, fields=fields, extra_maps=maps)
     if (m.alphaMode or "OPAQUE") != "OPAQUE":
         notes.append(f"{name}: alphaMode {m.alphaMode} drawn opaque")
-    kw = {}
     if pbr is not None:
-        kw = {
+        kw |= {
             "base_colour": tuple(float(c) for c in (pbr.baseColorFactor or (1, 1, 1, 1))),
             "metallic": float(1.0 if pbr.metallicFactor is None else pbr.metallicFactor),
             "roughness": float(1.0 if pbr.roughnessFactor is None else pbr.roughnessFactor),
@@ -326,15 +343,17 @@ def part_arrays(part: Part, material: GltfMaterial) -> tuple[np.ndarray, ...]:
 
 
 def material_of(m: GltfMaterial) -> Material:
-    """The vkenv material of a glTF one: the ``pbr`` model with its factors (its textures
-    are read from the file with the part's mesh)."""
+    """The vkenv material of a glTF one: the ``pbr`` model with its factors, or the model
+    of an extension it uses with the fields that gave (its textures are read from the
+    file with the part's mesh)."""
     from ..materials import Material
 
     return Material(
-        model="pbr",
+        model=m.model,
         base_colour=tuple(min(1.0, max(0.0, c)) for c in m.base_colour[:3]),
         metallic=min(1.0, max(0.0, m.metallic)),
         roughness=min(1.0, max(0.0, m.roughness)),
+        **m.fields,
     )
 
 

@@ -42,5 +42,12 @@ MODEL_FIELD = Field(
         flag="--material",
     ),
 )
+# the texture slots of set 2 (`vkenv.passes.surfaces`), each once, with its format, in
+# the order the models list them
+TEXTURE_SLOTS: tuple[tuple[str, str], ...] = tuple(
+    dict.fromkeys(t for m in MODELS.values() for t in m.textures)
+)
+# the glTF material extensions a model reads, by name
+GLTF_EXTENSIONS: dict[str, MaterialModel] = {m.gltf: m for m in MODELS.values() if m.gltf}
 # every model's fields, in the order of its module (which model, and the common ones first)
 FIELDS = (MODEL_FIELD, *(f for module in (common, *_MODULES) for f in module.FIELDS))

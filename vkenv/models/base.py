@@ -124,9 +124,17 @@ class MaterialModel:
         storage buffer, shaders/glsl/material_records.glsl) from a material and the
         object's mesh.
     lobes : the lobes it reflects light by ("specular", "diffuse"); none for a diagnostic.
-    textures : the texture slots of a glTF material it reads (`vkenv.passes.surfaces`).
+    textures : the texture slots of a glTF material it reads, each with the format its
+        texels are decoded in (`vkenv.passes.surfaces`: set 2 of its shader variant).
     traceable : its reflections can be traced through the scene (render.reflections =
         traced); hittable : a traced ray that meets it is shaded as it.
+    glsl : its GLSL file under shaders/glsl/models/ (a model of the pbr family: its
+        ``NAME_layer(light, hit)`` over the glTF material's light; shaders/glsl/models.glsl
+        includes it).
+    gltf : the glTF material extension it reads (``KHR_materials_clearcoat``): a material
+        of a file using it is this model; ``from_gltf`` takes the extension's JSON and a
+        reader of its textures (info, slot -> texture or None) and gives the material's
+        fields and its textures by slot.
     summary : one line for ``--help`` and the docs.
     """
 
@@ -147,6 +155,9 @@ class MaterialModel:
     record: Callable[[Material, Any], tuple[float, ...]] = field(default=lobe_record)
     bsdf: Callable[[Material, Any], dict] = field(default=conductor_bsdf)
     lobes: tuple[str, ...] = ("specular",)
-    textures: tuple[str, ...] = ()
+    textures: tuple[tuple[str, str], ...] = ()
     traceable: bool = True
     hittable: bool = True
+    glsl: str = ""
+    gltf: str = ""
+    from_gltf: Callable[[Any, Callable[[Any, str], Any]], tuple[dict, dict]] | None = None

@@ -46,7 +46,13 @@ FIELDS = (
         ),
     ),
 )
-TEXTURES = ("base_colour", "metallic_roughness", "normal", "occlusion")
+# glTF 2.0: the base colour texture is sRGB-encoded, the others linear
+TEXTURES = (
+    ("base_colour", "rgba8-srgb"),
+    ("metallic_roughness", "rgba8"),
+    ("normal", "rgba8"),
+    ("occlusion", "rgba8"),
+)
 
 
 def record(m: Any, mesh: Any = None) -> tuple[float, ...]:

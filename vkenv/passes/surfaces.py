@@ -10,21 +10,20 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..formats import image_bytes, mip_levels
+from ..models import TEXTURE_SLOTS
 from ..pbr import IRRADIANCE_SIZE, TABLE_SIZE
 from .base import Access, Item, Pass
 
 if TYPE_CHECKING:
     from ..records import Prepared
 
-# material.glsl's set 2, mirrored: four material textures, the table, the irradiance.
-SURFACE_BINDINGS = tuple((b, "sampler", ("frag",)) for b in range(6))
-# the slots of bindings 0-3, each with its format (glTF 2.0: base colour is sRGB-encoded)
-SLOTS = (
-    ("base_colour", "rgba8-srgb"),
-    ("metallic_roughness", "rgba8"),
-    ("normal", "rgba8"),
-    ("occlusion", "rgba8"),
-)
+# material.glsl's set 2, mirrored: bindings 0-3 the glTF metallic-roughness textures, 4 the
+# split-sum table, 5 the irradiance; the slots other models bring follow from 6
+# (shaders/glsl/models.glsl declares them, made from the same registry).
+TABLE_BINDING, IRRADIANCE_BINDING = 4, 5
+SLOTS = TEXTURE_SLOTS  # (slot, format), `vkenv.models`
+SLOT_BINDINGS = {slot: b if b < 4 else b + 2 for b, (slot, _) in enumerate(SLOTS)}
+SURFACE_BINDINGS = tuple((b, "sampler", ("frag",)) for b in range(len(SLOTS) + 2))
 TABLE_FORMAT = IRRADIANCE_FORMAT = "rgba32f"
 
 
@@ -176,12 +175,12 @@ class SurfacesPass(Pass):
                 continue
             d = frame.own(DescriptorSet(ctx, f"surface-{i}", frame.surface_layout))
             maps = maps_of(prepared, i)
-            for b, (slot, fmt) in enumerate(SLOTS):
+            for slot, fmt in SLOTS:
                 tex = maps.get(slot)
                 t = made[(id(tex.texels), fmt)] if tex is not None else blank
-                d.write_image(b, t.view, t.sampler)
-            d.write_image(4, table.view, table.sampler)
-            d.write_image(5, cube.view, cube.sampler)
+                d.write_image(SLOT_BINDINGS[slot], t.view, t.sampler)
+            d.write_image(TABLE_BINDING, table.view, table.sampler)
+            d.write_image(IRRADIANCE_BINDING, cube.view, cube.sampler)
             sets.append(d)
         frame.res["surface-maps"] = SurfaceMaps(frame.surface_layout, tuple(sets), shared, made)
 
