@@ -127,16 +127,23 @@ def branches(src: str) -> set[int]:
 def test_the_shaders_model_table_is_the_registry():
     """reflect.frag's header table and its MATERIAL branches name exactly the registry's
     models with their shader ids, every one tested by id (the final else is no model:
-    magenta) but the glTF material, which is its own variant (PBR); the GL shader's three
-    are the GL models, the lecture's blend its else."""
+    magenta) but the glTF material, which is its own variant (PBR), and the models of its
+    family, whose layers shaders/glsl/models.glsl switches between (made from the
+    registry); the GL shader's three are the GL models, the lecture's blend its else."""
     from vkenv.materials import GL_MODELS, MATERIAL_MODELS
 
     src = (ROOT / "shaders" / "glsl" / "reflect.frag").read_text()
     header = model_table(src)
-    assert header == {n: m.shader_id for n, m in MATERIAL_MODELS.items()}
-    variants = {m.shader_id for m in MATERIAL_MODELS.values() if m.principled}
-    assert variants and "#ifdef PBR" in src
-    assert branches(src) == set(header.values()) - variants
+    family = {m.shader_id for m in MATERIAL_MODELS.values() if m.shading == "pbr"}
+    pbr = MATERIAL_MODELS["pbr"].shader_id
+    assert header == {
+        n: m.shader_id for n, m in MATERIAL_MODELS.items() if m.shader_id not in family - {pbr}
+    }
+    assert family and "#ifdef PBR" in src
+    assert branches(src) == set(header.values()) - {pbr}
+    # the pbr family's layers: a branch each in the switch made from the registry
+    layers = (ROOT / "shaders" / "glsl" / "models.glsl").read_text()
+    assert branches(layers) == family - {pbr}
     assert "c = vec3(1.0, 0.0, 1.0);  // no model has this id" in src
     gl = (ROOT / "shaders" / "gl" / "lecture.frag").read_text()
     gl_models = {MATERIAL_MODELS[n].shader_id for n in GL_MODELS}

@@ -28,7 +28,10 @@
 //   6 normal       the world-space normal facing the eye (an AOV; alpha 1 is coverage)
 //   7 depth        r the view-space depth, g the object's number + 1 (AOVs)
 //   8 pbr          the glTF metallic-roughness material: compiled as its own variant (PBR
-//                  below, pbr.glsl); in this switch it has no branch
+//                  below, pbr.glsl); in this switch it has no branch. The models of its
+//                  family (its fields and a layer over it) are listed with their ids in
+//                  shaders/glsl/models.glsl, which is made from their modules
+//                  (vkenv/models), and have no branch here either
 // The specialization constants are named in one table, vkenv/uniforms.py ShaderConstants
 // (its field order is their ids; tests/test_shaders.py checks it against the SPIR-V):
 // 0 MATERIAL, 1 TONEMAP, 2 SAMPLES and 3 FILTERED of the mc model, 4 LIGHTS of the
