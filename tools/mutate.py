@@ -711,6 +711,30 @@ MUTANTS = (
         "out_normal = vec4(n, 1.0);",
     ),
     Mutant(
+        "the coat does not dim the base under it",
+        "shaders/glsl/models/clearcoat.glsl",
+        "return light * (1.0 - factor * fresnel) + factor * coat * radiance;",
+        "return light + factor * coat * radiance;",
+    ),
+    Mutant(
+        "the coat's strength read from the texture's green",
+        "shaders/glsl/models/clearcoat.glsl",
+        "float factor = clamp(c.x * texture(clearcoat_map, h.uv).r, 0.0, 1.0);",
+        "float factor = clamp(c.x * texture(clearcoat_map, h.uv).g, 0.0, 1.0);",
+    ),
+    Mutant(
+        "the coat's lobe read at the base's roughness",
+        "shaders/glsl/models/clearcoat.glsl",
+        "    vec2 ab = split_sum_at(nv, rough);",
+        "    vec2 ab = split_sum_at(nv, material_vec4(0).a);",
+    ),
+    Mutant(
+        "the coat's roughness factor not read from glTF",
+        "vkenv/models/clearcoat.py",
+        '"clearcoat_roughness": min(1.0, max(0.0, float(ext.clearcoatRoughnessFactor or 0.0))),',
+        '"clearcoat_roughness": 0.0,',
+    ),
+    Mutant(
         "a culled pass's memory still counted",
         "vkenv/plan.py",
         "    return replace(item, present=False, why=why, bytes=0)",

@@ -5,9 +5,16 @@
 #ifndef VKENV_MODELS_GLSL
 #define VKENV_MODELS_GLSL
 
+layout(set = 2, binding = 6) uniform sampler2D clearcoat_map;
+layout(set = 2, binding = 7) uniform sampler2D clearcoat_roughness_map;
+layout(set = 2, binding = 8) uniform sampler2D clearcoat_normal_map;
+#include "models/clearcoat.glsl"
 
 // the light a model of the pbr family reflects, from the glTF material's
 vec3 pbr_layers(vec3 light, PbrHit hit) {
+    if (MATERIAL == 9) {  // clearcoat
+        light = clearcoat_layer(light, hit);
+    }
     return light;
 }
 

@@ -7,7 +7,7 @@ shader variant, shaders/glsl)."""
 from __future__ import annotations
 
 from ..schema import Spec
-from . import blend, common, diagnostics, lod, mc, mirror, pbr, prefiltered
+from . import blend, clearcoat, common, diagnostics, lod, mc, mirror, pbr, prefiltered
 from .base import Field, MaterialModel
 
 _MODULES = (
@@ -18,6 +18,7 @@ _MODULES = (
     prefiltered,
     diagnostics,
     pbr,
+    clearcoat,
 )
 
 
