@@ -1,7 +1,9 @@
-"""The frame on the device: the renderer's kept passes (`vkenv.passes`) built in the
-plan's order, their records recorded once into command buffers, and what they share —
-the frame's set-0 interface (shaders/glsl/frame.glsl), descriptor sets, pipelines and
-meshes, each made once and kept.
+"""The frame on the device: the plan's kept passes (`vkenv.passes`) built in the plan's
+order, each reaching the frame's resources only as it declared them (`Resources`), their
+records recorded into command buffers with the uses of what they read brought about
+before each (`_entering`; the barriers are `vkenv.gpu.sync`'s), and what passes share:
+the frame's set-0 interface (shaders/glsl/frame.glsl), descriptor sets, pipelines (of
+`vkenv.variants` variants) and meshes, each made once and kept.
 
 Nothing here decides: the passes, their order, the constants and sizes are the
 `Prepared` record's.
@@ -63,8 +65,9 @@ ATTACHMENTS = ("colour", "depth")
 
 class Frame:
     """Builds ``prepared``'s kept passes on ``ctx`` and records them. ``res`` holds the
-    passes' resources by name; ``info`` (a `vkenv.renderer.RenderInfo`) gets the notes
-    and the recorded passes. Not thread-safe: the renderer holds its lock around it."""
+    passes' resources by name (`vkenv.passes.base.Resources`: a pass reaches what it
+    declared); ``info`` (a `vkenv.pictures.RenderInfo`) gets the recorded passes. Not
+    thread-safe: the renderer holds its lock around it."""
 
     def __init__(self, ctx: Any, prepared: Prepared, info: Any):
         self.ctx, self.prepared, self.info = ctx, prepared, info

@@ -10,7 +10,8 @@ that the GPU layer's images report, so the plan cannot disagree with the allocat
 The plan decides (sizes, levels, formats, depth, which objects get dynamic maps, the
 prefiltered levels); its items and the frame's passes are the passes' own
 (`vkenv.passes`): `plan_passes` asks each pass what it costs and keeps those the scene
-needs, in the order their declared reads and writes allow.
+needs, in the order their declared uses allow, less those whose outputs nothing reads
+(culled: their items are listed, absent, with why).
 """
 
 from __future__ import annotations

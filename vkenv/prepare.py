@@ -1,7 +1,8 @@
 """The host stage: Scene -> `Prepared`, everything a backend needs, decided once.
 
 `prepare` loads and sanitises the environment, chooses its formats, loads the meshes,
-packs each object's push data and pipeline key, resolves the tone map, makes the `Plan`
+packs each object's push block, material record (its model's: `vkenv.models`), constants
+and shader variant (`vkenv.variants`), resolves the tone map, makes the `Plan`
 and gathers the notes. It is pure Python and numpy: the Vulkan renderer, the OpenGL
 comparison backend and `vkenv plan` all consume its record, so they differ only in the API
 they drive, and nothing below this stage loads a file or makes a choice of its own.

@@ -43,7 +43,8 @@ class Renderer:
     Parameters
     ----------
     scene : the validated scene.
-    device : index or part of a device name (see `vkenv devices`); None picks lavapipe.
+    device : index or part of a device name (see `vkenv devices`); None picks a real GPU
+        where there is one, else lavapipe (`vkenv.gpu.devices`).
     validation : run under the Khronos validation layer (messages in `messages`); None:
         as ``$VKENV_VALIDATION`` says (1 is on).
     float_output : render linear, unclamped float32 (for EXR/.npy) instead of sRGB 8-bit.

@@ -1,7 +1,9 @@
 """Reflection techniques: where an object's reflected light comes from, apart from how its
-material's lobe reads that light (`vkenv.materials`). Each object gets the first technique
-of the registry that applies to it; a new technique is one record here and what it reads
-(`vkenv.passes`)."""
+material's lobe reads that light (`vkenv.models`). Each object gets the first technique
+of the registry that applies to it. A new technique is a record here (what it reads, when
+it applies, whether its lookups are box-projected, the shader variant's shading it needs,
+if any: `vkenv.variants`), the pass that makes what it reads where that is new
+(`vkenv.passes`), and its shader code where it has its own shading."""
 
 from __future__ import annotations
 

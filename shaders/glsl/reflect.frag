@@ -35,11 +35,13 @@
 // The specialization constants are named in one table, vkenv/uniforms.py ShaderConstants
 // (its field order is their ids; tests/test_shaders.py checks it against the SPIR-V):
 // 0 MATERIAL, 1 TONEMAP, 2 SAMPLES and 3 FILTERED of the mc model, 4 LIGHTS of the
-// prefiltered one, 5 BOXED (frame.glsl), 6 RASTER_SAMPLES (analytic.glsl). Every model has
-// its branch below; an id with none shows magenta (and fails tests/test_shaders.py).
+// prefiltered one, 5 BOXED (frame.glsl), 6 RASTER_SAMPLES (analytic.glsl), 7 BOUNCES and
+// 8 TRACE_SAMPLES of traced reflections (trace.glsl). Every model of the switch has its
+// branch below; an id with none shows magenta (and fails tests/test_shaders.py).
 // Set 0, binding 2: samplerCube prefiltered (the GGX-prefiltered map; the environment
 // itself where the scene has none). Set 0, binding 3: the light list (lights.glsl): with
 // environment.prefilter = "sun" the prefiltered model adds the bright sources per pixel.
+// Set 0, binding 5: the objects' material records (material_records.glsl).
 
 #include "frame.glsl"
 #include "object.glsl"

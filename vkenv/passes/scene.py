@@ -53,8 +53,8 @@ def _target_size(prepared: Prepared) -> tuple[int, int, int]:
 class ObjectsPass(Pass):
     """Clear the picture and draw every object with its material's pipeline, each
     reading where its reflection technique says its light comes from (the frame's set:
-    the environment; or its own dynamic map). Makes the picture's target and the frame's
-    uniform blocks."""
+    the environment; or its own dynamic map). Makes the picture's target (the frame's
+    blocks are `vkenv.passes.blocks`')."""
 
     name = "objects"
     draws = True
