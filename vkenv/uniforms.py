@@ -1,6 +1,6 @@
 """What the shaders read, packed: the uniform blocks, the push block, the material records
-buffer and the named table of specialisation constants. Pure packing of decisions made above (`vkenv.prepare`,
-`vkenv.plan`): nothing here chooses.
+buffer and the named table of specialisation constants. Pure packing of decisions made
+above (`vkenv.prepare`, `vkenv.plan`): nothing here chooses.
 
 The byte sizes and constant ids are the shaders' (shaders/glsl/frame.glsl, object.glsl,
 reflect.frag); tests/test_shaders.py checks them against the SPIR-V's own reflection.
