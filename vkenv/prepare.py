@@ -37,7 +37,7 @@ from .trace import (
     traced_objects,
 )
 from .transforms import model_matrix
-from .uniforms import TONEMAP_CODES, ShaderConstants, object_push
+from .uniforms import TONEMAP_CODES, ShaderConstants, object_push, record_stride
 from .variants import Variant
 
 # The diagnostic models `vkenv.Renderer.aovs` draws in place of the shading.
@@ -111,6 +111,8 @@ def prepare_objects(
     constants and ``techniques`` entry; ``boxed``: the scene's lookups may be
     box-projected; ``traced``: which trace; ``casts``: which are ray-cast spheres."""
     out = []
+    records = [o.material.spec.record(o.material, shapes[i]) for i, o in enumerate(scene.objects)]
+    stride = record_stride(records)
     for index, o in enumerate(scene.objects):
         m = o.material
         model = models[index]
@@ -130,8 +132,8 @@ def prepare_objects(
                 mesh_key(scene, o),
                 model,
                 closed=o.shape != "mesh",
-                push=object_push(model, index),
-                record=m.spec.record(m, shapes[index]),
+                push=object_push(model, index, index * stride),
+                record=records[index],
                 constants=constants,
                 face_constants=shader_constants(scene, m, FACE_TONEMAP, boxed),
                 technique=techniques[index],

@@ -24,7 +24,8 @@ from .transforms import environment_matrix, look_at, perspective, to_std140
 FRAME_BYTES = 6 * 64 + 16
 # frame.glsl's Capture block: where a set's maps were captured, and their prefiltered levels.
 CAPTURE_BYTES = 4 * 16
-# object.glsl's Object push block: mat4 model, vec4 (the object's number, 0, 0, 0).
+# object.glsl's Object push block: mat4 model, vec4 (the object's number, the first vec4 of
+# its material record, 0, 0).
 OBJECT_PUSH_BYTES = 64 + 16
 # material_records.glsl's header (x: the vec4s a record holds), before the records.
 RECORDS_HEADER_BYTES = 16
@@ -74,16 +75,22 @@ class ShaderConstants(NamedTuple):
         return {name.upper(): i for i, name in enumerate(cls._fields)}
 
 
-def object_push(model: np.ndarray, index: int) -> bytes:
-    """The Object push-constant block of one object (``index``: its number in the scene)."""
-    return to_std140(model) + np.array([index, 0, 0, 0], np.float32).tobytes()
+def object_push(model: np.ndarray, index: int, record: int = 0) -> bytes:
+    """The Object push-constant block of one object (``index``: its number in the scene;
+    ``record``: the first vec4 of its material record, `material_records`)."""
+    return to_std140(model) + np.array([index, record, 0, 0], np.float32).tobytes()
+
+
+def record_stride(records: Sequence[Sequence[float]]) -> int:
+    """The vec4s a material record takes in the buffer: the longest's."""
+    return max((len(r) // 4 for r in records), default=1)
 
 
 def material_records(records: Sequence[Sequence[float]]) -> bytes:
     """The material records buffer (material_records.glsl): the header, then each
     object's record (its model's vec4s, `vkenv.materials.MaterialModel.record`) padded
     to the longest."""
-    stride = max((len(r) // 4 for r in records), default=1)
+    stride = record_stride(records)
     body = np.zeros((max(1, len(records)), stride, 4), np.float32)
     for i, r in enumerate(records):
         body[i].reshape(-1)[: len(r)] = r

@@ -14,9 +14,9 @@ layout(set = 0, binding = 5, std430) readonly buffer Materials {
     vec4 records[];
 } materials;
 
-// vec4 k of this object's record
+// vec4 k of this object's record (its first vec4 is in the push block: one load)
 vec4 material_vec4(int k) {
-    return materials.records[int(obj.params.x) * int(materials.header.x) + k];
+    return materials.records[int(obj.params.y) + k];
 }
 
 #endif

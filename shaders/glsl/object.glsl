@@ -6,7 +6,7 @@
 
 layout(push_constant, std430) uniform Object {
     mat4 model;
-    vec4 params;        // x: the object's number
+    vec4 params;        // x: the object's number, y: its material record's first vec4
 } obj;
 
 #endif
