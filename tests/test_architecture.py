@@ -174,7 +174,11 @@ def test_nothing_after_prepare_calls_back_into_prepare_or_the_plan():
     decisions = _decision_names()
     assert {"prepare", "make_plan", "shader_constants", "probed_objects"} <= decisions
     offenders = {}
-    below = [PACKAGE / "framegraph.py", *sorted((PACKAGE / "passes").glob("*.py"))]
+    below = [
+        PACKAGE / "framegraph.py",
+        PACKAGE / "frameuses.py",
+        *sorted((PACKAGE / "passes").glob("*.py")),
+    ]
     for path in below:
         bad = calls_after_prepare(path.read_text(), decisions)
         if bad:

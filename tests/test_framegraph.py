@@ -182,3 +182,28 @@ def test_the_graph_brings_what_a_pass_reads_to_the_use_it_declared(ctx):
     assert "use env-cube as transfer-src" in lines
     assert lines.index("use env-cube as sampled") > lines.index("use env-cube as transfer-src")
     assert np.array_equal(first, plain) and np.array_equal(second, plain)
+
+
+def test_the_graph_allocates_the_host_buffers_the_plan_describes(ctx):
+    """The Frame and Capture blocks and the material records are made by the graph at
+    their described size (the pass that writes them only fills them), and made anew when
+    new materials' records outgrow them."""
+    from pathlib import Path
+
+    import vkenv.passes.blocks as blocks
+    from vkenv.materials import Material
+    from vkenv.passes.resources import RESOURCES
+
+    assert "Buffer(" not in Path(blocks.__file__).read_text()
+    sc = scene([{}, {"shape": "cube", "position": [2, 0, 0]}])
+    with Renderer(sc, context=ctx, everything=True) as r:  # new materials may be pbr
+        res = r._frame.res
+        for name in ("frame-uniforms", "capture", "material-records"):
+            want = RESOURCES[name].describe(r.prepared)
+            assert want.host and res.peek(name).size == want.bytes, name
+        small = res.peek("material-records").size
+        r.set_materials(Material(model="pbr", base_colour=(0.9, 0.2, 0.1)))
+        grown = res.peek("material-records")
+        assert grown.size > small  # a pbr record is four vec4s, a mirror's two
+        assert grown.size == RESOURCES["material-records"].describe(r.prepared).bytes
+        r.render()

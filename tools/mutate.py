@@ -676,9 +676,9 @@ MUTANTS = (
     # -- the frame graph and its executor --------------------------------------------------
     Mutant(
         "a pass's declared reads not brought to their use",
-        "vkenv/framegraph.py",
-        "            if use is None or a.resource in written or a.resource in ATTACHMENTS:",
-        "            if True:",
+        "vkenv/frameuses.py",
+        "        if use is None or a.resource in written or a.resource in ATTACHMENTS:",
+        "        if True:",
     ),
     Mutant(
         "a read after a write taken for a read after a read",

@@ -1,7 +1,8 @@
 """The frame on the device: the plan's kept passes (`vkenv.passes`) built in the plan's
-order, each reaching the frame's resources only as it declared them (`Resources`), their
-records recorded into command buffers with the uses of what they read brought about
-before each (`_entering`; the barriers are `vkenv.gpu.sync`'s), and what passes share:
+order, each reaching the frame's resources only as it declared them (`Resources`), the
+host buffers they write allocated from the plan's descriptions, their records recorded
+into command buffers with the uses of what they read brought about before each
+(`vkenv.frameuses`; the barriers are `vkenv.gpu.sync`'s), and what passes share:
 the frame's set-0 interface (shaders/glsl/frame.glsl), descriptor sets, pipelines (of
 `vkenv.variants` variants) and meshes, each made once and kept.
 
@@ -18,6 +19,7 @@ import numpy as np
 
 from . import budget
 from .budget import frame_tiles
+from .frameuses import allocate, entering
 from .gpu.commands import RecordedCommands, upload_buffer
 from .gpu.frame import RenderPassRecord, describe, record_passes
 from .gpu.pipelines import (
@@ -31,7 +33,6 @@ from .gpu.pipelines import (
 from .gpu.sync import recording
 from .passes import Pass
 from .passes.base import Resources, cull
-from .passes.resources import images_of
 from .passes.surfaces import SURFACE_BINDINGS
 from .records import Prepared
 from .uniforms import CAPTURE_BYTES, OBJECT_PUSH_BYTES, ShaderConstants
@@ -50,17 +51,6 @@ FRAME_BINDINGS = (
     (4, "uniform", ("vert", "frag")),
     (5, "storage-buffer", ("frag",)),
 )
-
-
-# The frame graph's uses of an image a pass reads (`vkenv.passes.base.USES`), as the
-# executor names them (`vkenv.gpu.sync.STATES`); the picture's attachments are the render
-# passes' to move.
-IMAGE_USES = {
-    "sampled": "sampled",
-    "history": "sampled",
-    "transfer-src": "transfer-src",
-}
-ATTACHMENTS = ("colour", "depth")
 
 
 class Frame:
@@ -107,6 +97,7 @@ class Frame:
         self.surface_layout = self.own(DescriptorSetLayout(ctx, "surface-set", SURFACE_BINDINGS))
         for p in self.passes:
             with self.running(p, check=True):
+                allocate(self, p)
                 p.build(self)
         self._rebind()
 
@@ -303,6 +294,7 @@ class Frame:
         self.passes = [by_name[n] for n in prepared.plan.order if n in kept]
         for p in self.passes:
             with self.running(p):
+                allocate(self, p)
                 p.update(self)  # one that joins makes what it now needs
         self._rebind()
 
@@ -365,7 +357,7 @@ class Frame:
         before = [r for p in frame[:first] for r in self._records_of(p)]
         after = [r for p in frame[last + 1 :] for r in self._records_of(p)]
         draws = tuple(d for p in drawing for d in self._records_of(p, draws=True))
-        entering = [r for p in drawing for r in self._entering(p)]  # before the render pass
+        opening = [r for p in drawing for r in entering(self, p)]  # before the render pass
         with self.running(drawing[0]):  # its set binds the frame's blocks and maps
             work = max(p.work(self) for p in drawing)
             base = self.environment_set(self.res["frame-uniforms"])
@@ -381,7 +373,7 @@ class Frame:
             [RenderPassRecord(self.target, clear, self.layout, base, draws, band, scene)]
             for band in rows
         ]
-        banded[0][:0] = entering
+        banded[0][:0] = opening
         banded[-1] += after
         lines = describe(before) + describe([r for b in banded for r in b])
         # the passes before the picture's (the dynamic maps) in one submission, then a band
@@ -399,31 +391,12 @@ class Frame:
 
     def _records_of(self, p: Pass, draws: bool = False) -> list[Any]:
         """Pass ``p``'s records, after those that bring what it reads to the uses it
-        declared (`_entering`); ``draws``: its draws (a drawing pass's entering records
-        go before its render pass)."""
+        declared (`vkenv.frameuses.entering`); ``draws``: its draws (a drawing pass's
+        entering records go before its render pass)."""
         with self.running(p):
             if draws:
                 return p.draw_list(self)
-            return [*self._entering(p), *p.records(self)]
-
-    def _entering(self, p: Pass) -> list[Any]:
-        """The uses the graph records as pass ``p`` begins: each image it reads and does
-        not write (what it writes, it uses as its own records say) in the use it declared,
-        whatever use the pass before left it in (`vkenv.gpu.sync` records the barrier,
-        none where it is in that use already). Attachments are the render passes'."""
-        from .gpu.frame import UseRecord
-
-        accesses = p.uses(self.prepared)
-        written = {a.resource for a in accesses if a.writes}
-        out = []
-        for a in accesses:
-            use = IMAGE_USES.get(a.use)
-            if use is None or a.resource in written or a.resource in ATTACHMENTS:
-                continue
-            held = self.res.peek(a.resource)
-            if held is not None:
-                out += [UseRecord(image, use) for image in images_of(held)]
-        return out
+            return [*entering(self, p), *p.records(self)]
 
     def per_frame(self, camera: Any, turn: np.ndarray | None, aov: str | None) -> None:
         """Write the blocks that follow the camera (and the probes' faces a turn)."""

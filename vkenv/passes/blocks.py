@@ -21,7 +21,8 @@ if TYPE_CHECKING:
 
 
 class FrameBlocksPass(Pass):
-    """Make the Frame and Capture blocks (host-visible uniform buffers) and write them."""
+    """Write the Frame and Capture blocks and the material records (host-visible buffers
+    the frame graph allocates from their descriptions: `vkenv.passes.resources`)."""
 
     name = "frame blocks"
     stage = "build"
@@ -52,34 +53,15 @@ class FrameBlocksPass(Pass):
         ]
 
     def build(self, frame: Any) -> None:
-        from ..gpu.resources import Buffer
-
-        ctx = frame.ctx
-        frame.res["frame-uniforms"] = frame.own(
-            Buffer(ctx, "frame-uniforms", FRAME_BYTES, ("uniform",), host=True)
-        )
-        frame.res["capture"] = frame.own(
-            Buffer(ctx, "environment-capture", CAPTURE_BYTES, ("uniform",), host=True)
-        )
         self.update(frame)
 
     def update(self, frame: Any) -> None:
         """The Capture block and the records again: new materials may have made the
-        prefiltered map anew, and their records (the buffer made anew where they grew)."""
-        from ..gpu.resources import Buffer
-
+        prefiltered map anew, and have records of their own."""
         pre = frame.res.get("prefiltered")
         box = frame.prepared.scene.environment.box
         frame.res["capture"].write(capture_uniforms(box, pre.layout if pre else None))
-        data = records_of(frame.prepared)
-        old = frame.res.get("material-records")
-        if old is None or old.size < len(data):
-            if old is not None:
-                frame.ctx.wait_idle()  # no recorded frame reads the old records any more
-                frame.drop(old)
-            old = frame.own(Buffer(frame.ctx, "materials", len(data), ("storage",), host=True))
-            frame.res["material-records"] = old
-        old.write(data)
+        frame.res["material-records"].write(records_of(frame.prepared))
 
     def per_frame(self, frame: Any, camera: Any, turn: Any) -> None:
         block = frame_uniforms(

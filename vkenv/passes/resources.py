@@ -21,7 +21,9 @@ if TYPE_CHECKING:
 class Description:
     """What a resource is on the device: ``kind`` "image" (every image it holds has this
     format, size, levels, layers and samples), "target" (a render target's colour) or
-    "buffer" (at least ``bytes``)."""
+    "buffer" (at least ``bytes``). ``host``: a buffer the host writes, which the frame
+    graph allocates itself from this description (its usage from the uses passes
+    declare of it): the pass that writes it only fills it."""
 
     kind: str
     format: str = ""
@@ -31,6 +33,7 @@ class Description:
     layers: int = 1
     samples: int = 1
     bytes: int = 0
+    host: bool = False
 
     def __str__(self) -> str:
         if self.kind == "buffer":
@@ -93,14 +96,15 @@ def _readback(prepared: Prepared) -> Description:
     return Description("buffer", bytes=w * h * fmt(prepared.plan.target_format).texel_bytes)
 
 
-def _buffer(nbytes: int) -> Callable[[Prepared], Description]:
-    return lambda prepared: Description("buffer", bytes=nbytes)
+def _block(nbytes: int) -> Callable[[Prepared], Description]:
+    return lambda prepared: Description("buffer", bytes=nbytes, host=True)
 
 
 def _records(prepared: Prepared) -> Description:
     from ..uniforms import material_records_bytes
 
-    return Description("buffer", bytes=material_records_bytes([p.record for p in prepared.objects]))
+    nbytes = material_records_bytes([p.record for p in prepared.objects])
+    return Description("buffer", bytes=nbytes, host=True)
 
 
 def _none(prepared: Prepared) -> None:
@@ -133,11 +137,11 @@ RESOURCES: dict[str, Resource] = {
             "the pbr objects' textures, the split-sum table and the irradiance cube",
             _none,
         ),
-        Resource("frame-uniforms", "the Frame block: camera, exposure", _buffer(FRAME_BYTES)),
+        Resource("frame-uniforms", "the Frame block: camera, exposure", _block(FRAME_BYTES)),
         Resource(
             "capture",
             "the environment's Capture block: its box, its prefiltered levels",
-            _buffer(CAPTURE_BYTES),
+            _block(CAPTURE_BYTES),
         ),
         Resource(
             "gbuffer",
