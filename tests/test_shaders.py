@@ -125,26 +125,20 @@ def branches(src: str) -> set[int]:
 
 
 def test_the_shaders_model_table_is_the_registry():
-    """reflect.frag's header table and its MATERIAL branches name exactly the registry's
-    models with their shader ids, every one tested by id (the final else is no model:
-    magenta) but the glTF material, which is its own variant (PBR), and the models of its
-    family, whose layers shaders/glsl/models.glsl switches between (made from the
-    registry); the GL shader's three are the GL models, the lecture's blend its else."""
+    """shaders/glsl/models.glsl (made from the registry) tables every model by its id and
+    switches between them: a branch for each model of the maps' switch and each layer of
+    the pbr family, the glTF material itself its own variant (PBR in reflect.frag), an
+    id with no model magenta; the GL shader's three are the GL models, the lecture's blend
+    its else."""
     from vkenv.materials import GL_MODELS, MATERIAL_MODELS
 
-    src = (ROOT / "shaders" / "glsl" / "reflect.frag").read_text()
-    header = model_table(src)
-    family = {m.shader_id for m in MATERIAL_MODELS.values() if m.shading == "pbr"}
+    src = (ROOT / "shaders" / "glsl" / "models.glsl").read_text()
+    assert model_table(src) == {n: m.shader_id for n, m in MATERIAL_MODELS.items()}
     pbr = MATERIAL_MODELS["pbr"].shader_id
-    assert header == {
-        n: m.shader_id for n, m in MATERIAL_MODELS.items() if m.shader_id not in family - {pbr}
-    }
-    assert family and "#ifdef PBR" in src
-    assert branches(src) == set(header.values()) - {pbr}
-    # the pbr family's layers: a branch each in the switch made from the registry
-    layers = (ROOT / "shaders" / "glsl" / "models.glsl").read_text()
-    assert branches(layers) == family - {pbr}
-    assert "c = vec3(1.0, 0.0, 1.0);  // no model has this id" in src
+    assert branches(src) == {m.shader_id for m in MATERIAL_MODELS.values()} - {pbr}
+    assert "return lit(vec3(1.0, 0.0, 1.0));  // no model has this id" in src
+    reflect = (ROOT / "shaders" / "glsl" / "reflect.frag").read_text()
+    assert "#ifdef PBR" in reflect and not branches(reflect)  # no model's branch by hand
     gl = (ROOT / "shaders" / "gl" / "lecture.frag").read_text()
     gl_models = {MATERIAL_MODELS[n].shader_id for n in GL_MODELS}
     gl_ids = branches(gl)

@@ -735,6 +735,24 @@ MUTANTS = (
         '"clearcoat_roughness": 0.0,',
     ),
     Mutant(
+        "the lod model reads level 0",
+        "shaders/glsl/models/lod.glsl",
+        "    return lit(textureLod(env, h.str, material_vec4(1).x).rgb);",
+        "    return lit(textureLod(env, h.str, 0.0).rgb);",
+    ),
+    Mutant(
+        "the blend model's weights swapped",
+        "shaders/glsl/models/blend.glsl",
+        "    vec3 c = texture(env, h.str).rgb * (1.0 - h.roughness)",
+        "    vec3 c = texture(env, h.str).rgb * h.roughness",
+    ),
+    Mutant(
+        "the depth AOV without the object's number",
+        "shaders/glsl/models/diagnostics.glsl",
+        "    return vec4(-h.p.z, obj.params.x + 1.0, 0.0, 1.0);",
+        "    return vec4(-h.p.z, 1.0, 0.0, 1.0);",
+    ),
+    Mutant(
         "a culled pass's memory still counted",
         "vkenv/plan.py",
         "    return replace(item, present=False, why=why, bytes=0)",

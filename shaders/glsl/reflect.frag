@@ -12,32 +12,18 @@
 // (set 0, binding 5: the object's material record).
 // Compiled with ANALYTIC (tools/compile_shaders.py) as reflect.analytic.frag: the object is
 // the unit sphere ray-cast per pixel (analytic.glsl) instead of the interpolated mesh.
-// Specialization constant 0: MATERIAL, the lecture's models and the measured alternatives:
-//   0 mirror       Kr * texture(env, r)
-//   1 lod          Kr * textureLod(env, r, lod)
-//   2 blend        Kr * (texture(env, r) * (1 - roughness) + textureLod(env, r, lod) * roughness)
-//   3 mc           Kr * GGX lobe around r by SAMPLES importance samples (ggx.glsl), each
-//                  read at level 0, or at its filtered-importance-sampling level if FILTERED
-//   4 prefiltered  Kr * textureLod(prefiltered, r, roughness^(1/p) * (L - 1) - first): level
-//                  k of L holds roughness (k / (L - 1))^p, levels first.. stored (vkenv/ggx.py
-//                  PrefilterLayout, capture.prefilter); plus the bright
-//                  sources of the light list at this roughness (lights.glsl)
-//   5 direction    the world-space direction the environment is read at: the reflected one,
-//                  box-projected in a local environment (a diagnostic and the input
-//                  of the reference integrator), unshaded and untone-mapped
-//   6 normal       the world-space normal facing the eye (an AOV; alpha 1 is coverage)
-//   7 depth        r the view-space depth, g the object's number + 1 (AOVs)
-//   8 pbr          the glTF metallic-roughness material: compiled as its own variant (PBR
-//                  below, pbr.glsl); in this switch it has no branch. The models of its
-//                  family (its fields and a layer over it) are listed with their ids in
-//                  shaders/glsl/models.glsl, which is made from their modules
-//                  (vkenv/models), and have no branch here either
+// Specialization constant 0: MATERIAL, the object's material model (vkenv/models: one
+// module each). The models of the switch (the lecture's, the measured alternatives, the
+// diagnostics) each have their function in shaders/glsl/models/, and the pbr family its
+// own variant (PBR below, pbr.glsl, with the layers of its other models):
+// shaders/glsl/models.glsl, made from the registry, lists every model with its id and
+// switches between them; an id no model has shows magenta (and fails
+// tests/test_shaders.py).
 // The specialization constants are named in one table, vkenv/uniforms.py ShaderConstants
 // (its field order is their ids; tests/test_shaders.py checks it against the SPIR-V):
 // 0 MATERIAL, 1 TONEMAP, 2 SAMPLES and 3 FILTERED of the mc model, 4 LIGHTS of the
 // prefiltered one, 5 BOXED (frame.glsl), 6 RASTER_SAMPLES (analytic.glsl), 7 BOUNCES and
-// 8 TRACE_SAMPLES of traced reflections (trace.glsl). Every model of the switch has its
-// branch below; an id with none shows magenta (and fails tests/test_shaders.py).
+// 8 TRACE_SAMPLES of traced reflections (trace.glsl).
 // Set 0, binding 2: samplerCube prefiltered (the GGX-prefiltered map; the environment
 // itself where the scene has none). Set 0, binding 3: the light list (lights.glsl): with
 // environment.prefilter = "sun" the prefiltered model adds the bright sources per pixel.
@@ -57,8 +43,6 @@
 #endif
 
 layout(constant_id = 0) const int MATERIAL = 0;
-layout(constant_id = 2) const int SAMPLES = 16;
-layout(constant_id = 3) const int FILTERED = 0;
 // Constant 4: LIGHTS, 1 when the scene may split bright sources off (environment.prefilter
 // = "sun"): without it the light-list code is compiled out. (Left in, unused, it cost
 // lavapipe a 512² prefiltered sphere 329 ms a frame instead of 24: llvmpipe runs a
@@ -75,6 +59,28 @@ vec3 prefiltered_light(vec3 str, float rough) {
     }
     return c;
 }
+
+// The light a lobe reflects, as the picture shows it: Kr times it, tone-mapped.
+vec4 lit(vec3 c) {
+    return vec4(tonemap(material_vec4(0).rgb * c), 1.0);
+}
+
+#ifndef PBR
+// What a model of the switch is given (shaders/glsl/models.glsl, made from the models'
+// modules, switches between their NAME_shade functions by MATERIAL): the eye-space
+// point, the interpolated normal (its length as it comes) and whether it faces the eye,
+// the reflected direction (eye space), where the environment is read for it (box-projected
+// in a local environment) and the record's roughness.
+struct MapsHit {
+    vec3 p;
+    vec3 normal;
+    bool front;
+    vec3 r;
+    vec3 str;
+    float roughness;
+};
+#include "models.glsl"
+#endif
 
 #ifdef PBR
 // Compiled with PBR (reflect.pbr.frag, reflect.analytic.pbr.frag): the glTF
@@ -169,43 +175,10 @@ void main() {
     out_colour = vec4(tonemap(material_vec4(0).rgb * light), 1.0);
     return;
 #endif
+#ifndef PBR
     // a local environment: the reflected ray's hit on its box, seen from the capture point
-    vec3 str = env_direction(position, r);
-
-    vec3 c;
-    float roughness = material_vec4(0).a;
-    if (MATERIAL == 5) {
-        out_colour = vec4(normalize(world_lookup(position, r)), 1.0);
-        return;
-    } else if (MATERIAL == 6) {
-        // the shading normal in world space, facing the eye; alpha 1 (coverage)
-        float ln = length(normal);
-        vec3 n = ln > 0.0 ? normal / ln : vec3(0.0, 0.0, 1.0);
-        n = front ? n : -n;
-        out_colour = vec4(normalize(mat3(camera.inv_view) * n), 1.0);
-        return;
-    } else if (MATERIAL == 7) {
-        // the view-space depth (distance along the view axis) and the object's number + 1
-        out_colour = vec4(-position.z, obj.params.x + 1.0, 0.0, 1.0);
-        return;
-    } else if (MATERIAL == 3) {
-        vec3 R = normalize(str);
-        float alpha = max(roughness * roughness, 1e-4);
-        float face = FILTERED != 0 ? float(textureSize(env, 0).x) : 0.0;
-        vec4 lobe = ggx_lobe(env, R, alpha, uint(SAMPLES), GGX_RANDOM,
-                             uvec2(gl_FragCoord.xy), vec2(0.0), face);
-        c = lobe.a > 0.0 ? lobe.rgb / lobe.a : textureLod(env, R, 0.0).rgb;
-    } else if (MATERIAL == 4) {
-        c = prefiltered_light(str, roughness);
-    } else if (MATERIAL == 0) {
-        c = texture(env, str).rgb;
-    } else if (MATERIAL == 1) {
-        c = textureLod(env, str, material_vec4(1).x).rgb;
-    } else if (MATERIAL == 2) {
-        c = texture(env, str).rgb * (1.0 - roughness)
-          + textureLod(env, str, material_vec4(1).x).rgb * roughness;
-    } else {
-        c = vec3(1.0, 0.0, 1.0);  // no model has this id
-    }
-    out_colour = vec4(tonemap(material_vec4(0).rgb * c), 1.0);
+    MapsHit shaded = MapsHit(position, normal, front, r, env_direction(position, r),
+                             material_vec4(0).a);
+    out_colour = maps_shade(shaded);
+#endif
 }

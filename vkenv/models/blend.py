@@ -37,4 +37,5 @@ MODEL = MaterialModel(
     gl=True,
     fields=("lod", "roughness"),
     gathers=True,
+    glsl="blend.glsl",
 )

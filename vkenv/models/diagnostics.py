@@ -7,7 +7,7 @@ from __future__ import annotations
 from .base import MaterialModel, one_level
 
 FIELDS = ()
-_NONE = {"lobes": (), "traceable": False, "hittable": False}
+_NONE = {"lobes": (), "traceable": False, "hittable": False, "glsl": "diagnostics.glsl"}
 DIRECTION = MaterialModel(
     "direction", 5, one_level, "the world-space reflected direction (diagnostic)", None, **_NONE
 )

@@ -1,8 +1,10 @@
 """shaders/glsl/models.glsl, made from the registry (tools/compile_shaders.py writes it
-and its ``--check`` refuses a stale one): set 2's texture slots beyond the glTF core's
-(`vkenv.passes.surfaces.SLOT_BINDINGS`), each model's GLSL (``MaterialModel.glsl``, under
-shaders/glsl/models/), and the switch that layers a model of the pbr family over the
-glTF material (its ``NAME_layer(light, hit)``, by its MATERIAL id)."""
+and its ``--check`` refuses a stale one): the table of models by id; for the pbr family
+(PBR variants) set 2's texture slots beyond the glTF core's
+(`vkenv.passes.surfaces.SLOT_BINDINGS`), its models' GLSL and the switch that layers one
+over the glTF material (``NAME_layer(light, hit)``); for the others, their GLSL
+(``MaterialModel.glsl``, under shaders/glsl/models/) and the switch between their
+``NAME_shade(hit)``, both by MATERIAL id."""
 
 from __future__ import annotations
 
@@ -18,23 +20,40 @@ HEADER = """\
 """
 
 
+def _table() -> list[str]:
+    lines = ["// The material models, by their MATERIAL id (vkenv/models):"]
+    for m in sorted(MODELS.values(), key=lambda m: m.shader_id):
+        lines.append(f"//   {m.shader_id} {m.name:12s} {m.summary}")
+    return lines
+
+
 def models_glsl() -> str:
-    """The text of shaders/glsl/models.glsl."""
-    lines = [HEADER]
+    """The text of shaders/glsl/models.glsl: under PBR the pbr family's slots, GLSL and
+    layers; else the switch's models' GLSL and the switch."""
+    lines = [HEADER, *_table(), "", "#ifdef PBR"]
     for b, (slot, _) in enumerate(TEXTURE_SLOTS):
         if b >= 4:  # after the core's four, the table and the irradiance (bindings 4, 5)
             lines.append(f"layout(set = 2, binding = {b + 2}) uniform sampler2D {slot}_map;")
-    layered = [m for m in MODELS.values() if m.glsl and m.shading == "pbr"]
-    lines += [f'#include "models/{m.glsl}"' for m in MODELS.values() if m.glsl]
+    family = [m for m in MODELS.values() if m.shading == "pbr"]
+    lines += [f'#include "models/{f}"' for f in dict.fromkeys(m.glsl for m in family if m.glsl)]
     lines.append("")
     lines.append("// the light a model of the pbr family reflects, from the glTF material's")
     lines.append("vec3 pbr_layers(vec3 light, PbrHit hit) {")
-    for m in layered:
-        lines.append(f"    if (MATERIAL == {m.shader_id}) {{  // {m.name}")
-        lines.append(f"        light = {m.name}_layer(light, hit);")
-        lines.append("    }")
-    lines.append("    return light;")
-    lines.append("}")
+    for m in family:
+        if m.glsl:
+            lines.append(f"    if (MATERIAL == {m.shader_id}) {{  // {m.name}")
+            lines.append(f"        light = {m.name}_layer(light, hit);")
+            lines.append("    }")
+    lines += ["    return light;", "}", "", "#else"]
+    switch = [m for m in MODELS.values() if m.shading == "maps"]
+    lines += [f'#include "models/{f}"' for f in dict.fromkeys(m.glsl for m in switch if m.glsl)]
     lines.append("")
-    lines.append("#endif")
+    lines.append("// what the object's model draws, by its MATERIAL id")
+    lines.append("vec4 maps_shade(MapsHit hit) {")
+    for m in switch:
+        lines.append(f"    if (MATERIAL == {m.shader_id}) {{")
+        lines.append(f"        return {m.name}_shade(hit);")
+        lines.append("    }")
+    lines.append("    return lit(vec3(1.0, 0.0, 1.0));  // no model has this id")
+    lines += ["}", "", "#endif", "", "#endif"]
     return "\n".join(lines) + "\n"

@@ -25,4 +25,5 @@ MODEL = MaterialModel(
     gl=True,
     fields=("lod",),
     gathers=True,
+    glsl="lod.glsl",
 )

@@ -49,4 +49,5 @@ MODEL = MaterialModel(
     # prefilter samples: bands of half the rows keep a band near 0.5 s on lavapipe
     work=lambda m: 2 * m.samples,
     gathers=True,
+    glsl="mc.glsl",
 )

@@ -16,4 +16,5 @@ MODEL = MaterialModel(
     footprint=True,
     gl=True,
     gathers=True,
+    glsl="mirror.glsl",
 )

@@ -17,4 +17,5 @@ MODEL = MaterialModel(
     prefiltered=True,
     fields=("roughness",),
     gathers=True,
+    glsl="prefiltered.glsl",
 )
