@@ -24,12 +24,15 @@ BUFFER_USES = {"uniform": {"uniform"}, "storage": {"storage-read", "storage-writ
 
 
 def allocate(frame: Any, p: Pass) -> None:
-    """The host buffers pass ``p`` writes that the plan describes (`Description.host`),
+    """What the graph makes for pass ``p`` from the plan's descriptions: the picture's
+    target where ``p`` draws into it first (`allocate_target`), and the host buffers it
+    writes (`Description.host`),
     allocated here at their described size, their usage the uses the frame's passes
     declare of them; made anew where new materials need more (once no frame reads
     the old)."""
     from .gpu.resources import Buffer
 
+    allocate_target(frame, p)
     for a in p.uses(frame.prepared):
         want = RESOURCES[a.resource].describe(frame.prepared)
         if not (a.writes and want is not None and want.host):
@@ -46,6 +49,24 @@ def allocate(frame: Any, p: Pass) -> None:
         frame.res[a.resource] = frame.own(
             Buffer(frame.ctx, a.resource, want.bytes, usage, host=True)
         )
+
+
+def allocate_target(frame: Any, p: Pass) -> None:
+    """The picture's target, where pass ``p`` is the first to draw into it: made from the
+    plan's description of ``colour`` (size, format, samples), with a depth buffer where
+    ``depth`` is described (`vkenv.passes.resources`)."""
+    from .gpu.target import RenderTarget
+
+    draws = {a.resource for a in p.uses(frame.prepared) if a.use in ("colour", "depth")}
+    if "colour" not in draws or frame.res.peek("colour") is not None:
+        return
+    want = RESOURCES["colour"].describe(frame.prepared)
+    depth = RESOURCES["depth"].describe(frame.prepared) is not None
+    target = frame.own(RenderTarget(frame.ctx, want.width, want.height, want.format,
+                                    want.samples, depth=depth))  # fmt: skip
+    frame.res["colour"] = target
+    if depth:
+        frame.res["depth"] = target.depth
 
 
 def entering(frame: Any, p: Pass) -> list[Any]:

@@ -53,8 +53,8 @@ def _target_size(prepared: Prepared) -> tuple[int, int, int]:
 class ObjectsPass(Pass):
     """Clear the picture and draw every object with its material's pipeline, each
     reading where its reflection technique says its light comes from (the frame's set:
-    the environment; or its own dynamic map). Makes the picture's target (the frame's
-    blocks are `vkenv.passes.blocks`')."""
+    the environment; or its own dynamic map). Its target is the graph's, made from the
+    plan's description of ``colour`` and ``depth``."""
 
     name = "objects"
     draws = True
@@ -138,15 +138,7 @@ class ObjectsPass(Pass):
             )
 
     def build(self, frame: Any) -> None:
-        from ..gpu.target import RenderTarget
-
-        plan = frame.prepared.plan
-        w, h, s = _target_size(frame.prepared)
-        ctx = frame.ctx
-        frame.target = frame.own(RenderTarget(ctx, w, h, plan.target_format, s, depth=plan.depth))
-        frame.res["colour"] = frame.target
-        if frame.target.depth is not None:
-            frame.res["depth"] = frame.target.depth
+        frame.target = frame.res["colour"]  # the graph made it from its description
 
     def clear(self, prepared: Prepared) -> tuple[float, ...]:
         # no background: where no object covers, alpha 0 (a transparent PNG)
