@@ -95,9 +95,11 @@ def analytic_floor(scene, device=None):
 
         def draw_list(self, frame):
             from vkenv.gpu.frame import FullScreenDraw
+            from vkenv.variants import Variant
 
             constants = frame.prepared.skybox_constants
-            pipeline = frame.pipeline("skybox", constants, False, fragment="floor_sphere")
+            floor = Variant("floor_sphere")
+            pipeline = frame.pipeline(Variant("skybox"), constants, False, fragment=floor)
             return [FullScreenDraw(pipeline)]
 
     passes = tuple(FloorPass() if p.name == "skybox" else p for p in PASSES)

@@ -20,7 +20,9 @@ SUFFIX = re.compile(r"\.(analytic|pbr|traced|rq|layered|multiview)\b")
 
 def test_the_table_names_exactly_the_compiled_graphics_programs():
     manifest = json.loads((ROOT / "shaders" / "spv" / "manifest.json").read_text())
-    graphics = {k for k in manifest if k.split(".")[0] in ("reflect", "skybox", "gbuffer")}
+    graphics = {
+        k for k in manifest if k.split(".")[0] in ("reflect", "skybox", "gbuffer", "floor_sphere")
+    }
     assert set(compiled()) == graphics
 
 

@@ -44,6 +44,7 @@ STAGES: dict[tuple[str, str], tuple[str, ...]] = {
     ("skybox", "vert"): ("views",),
     ("skybox", "frag"): ("views",),
     ("gbuffer", "frag"): ("geometry",),
+    ("floor_sphere", "frag"): (),  # benchmarks/bench_render.py's yardstick
 }
 
 
