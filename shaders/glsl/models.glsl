@@ -41,28 +41,28 @@ vec3 pbr_layers(vec3 light, PbrHit hit) {
 
 // what the object's model draws, by its MATERIAL id
 vec4 maps_shade(MapsHit hit) {
-    if (MATERIAL == 0) {
+    if (MATERIAL == 0) {  // mirror
         return mirror_shade(hit);
     }
-    if (MATERIAL == 1) {
+    if (MATERIAL == 1) {  // lod
         return lod_shade(hit);
     }
-    if (MATERIAL == 2) {
+    if (MATERIAL == 2) {  // blend
         return blend_shade(hit);
     }
-    if (MATERIAL == 3) {
+    if (MATERIAL == 3) {  // mc
         return mc_shade(hit);
     }
-    if (MATERIAL == 4) {
+    if (MATERIAL == 4) {  // prefiltered
         return prefiltered_shade(hit);
     }
-    if (MATERIAL == 5) {
+    if (MATERIAL == 5) {  // direction
         return direction_shade(hit);
     }
-    if (MATERIAL == 6) {
+    if (MATERIAL == 6) {  // normal
         return normal_shade(hit);
     }
-    if (MATERIAL == 7) {
+    if (MATERIAL == 7) {  // depth
         return depth_shade(hit);
     }
     return lit(vec3(1.0, 0.0, 1.0));  // no model has this id

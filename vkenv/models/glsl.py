@@ -27,6 +27,20 @@ def _table() -> list[str]:
     return lines
 
 
+def _switch(shading: str, head: str, branch: str, tail: list[str]) -> list[str]:
+    """The models of ``shading``'s GLSL files included, then a function (``head``) with a
+    branch by MATERIAL id for each that has GLSL (``branch``, formatted with its name),
+    ending with ``tail``."""
+    models = [m for m in MODELS.values() if m.shading == shading and m.glsl]
+    lines = [f'#include "models/{f}"' for f in dict.fromkeys(m.glsl for m in models)]
+    lines += ["", head]
+    for m in models:
+        lines.append(f"    if (MATERIAL == {m.shader_id}) {{  // {m.name}")
+        lines.append("        " + branch.format(name=m.name))
+        lines.append("    }")
+    return [*lines, *tail, "}"]
+
+
 def models_glsl() -> str:
     """The text of shaders/glsl/models.glsl: under PBR the pbr family's slots, GLSL and
     layers; else the switch's models' GLSL and the switch."""
@@ -34,26 +48,19 @@ def models_glsl() -> str:
     for b, (slot, _) in enumerate(TEXTURE_SLOTS):
         if b >= 4:  # after the core's four, the table and the irradiance (bindings 4, 5)
             lines.append(f"layout(set = 2, binding = {b + 2}) uniform sampler2D {slot}_map;")
-    family = [m for m in MODELS.values() if m.shading == "pbr"]
-    lines += [f'#include "models/{f}"' for f in dict.fromkeys(m.glsl for m in family if m.glsl)]
-    lines.append("")
-    lines.append("// the light a model of the pbr family reflects, from the glTF material's")
-    lines.append("vec3 pbr_layers(vec3 light, PbrHit hit) {")
-    for m in family:
-        if m.glsl:
-            lines.append(f"    if (MATERIAL == {m.shader_id}) {{  // {m.name}")
-            lines.append(f"        light = {m.name}_layer(light, hit);")
-            lines.append("    }")
-    lines += ["    return light;", "}", "", "#else"]
-    switch = [m for m in MODELS.values() if m.shading == "maps"]
-    lines += [f'#include "models/{f}"' for f in dict.fromkeys(m.glsl for m in switch if m.glsl)]
-    lines.append("")
-    lines.append("// what the object's model draws, by its MATERIAL id")
-    lines.append("vec4 maps_shade(MapsHit hit) {")
-    for m in switch:
-        lines.append(f"    if (MATERIAL == {m.shader_id}) {{")
-        lines.append(f"        return {m.name}_shade(hit);")
-        lines.append("    }")
-    lines.append("    return lit(vec3(1.0, 0.0, 1.0));  // no model has this id")
-    lines += ["}", "", "#endif", "", "#endif"]
+    lines += _switch(
+        "pbr",
+        "// the light a model of the pbr family reflects, from the glTF material's\n"
+        "vec3 pbr_layers(vec3 light, PbrHit hit) {",
+        "light = {name}_layer(light, hit);",
+        ["    return light;"],
+    )
+    lines += ["", "#else"]
+    lines += _switch(
+        "maps",
+        "// what the object's model draws, by its MATERIAL id\nvec4 maps_shade(MapsHit hit) {",
+        "return {name}_shade(hit);",
+        ["    return lit(vec3(1.0, 0.0, 1.0));  // no model has this id"],
+    )
+    lines += ["", "#endif", "", "#endif"]
     return "\n".join(lines) + "\n"
