@@ -55,6 +55,9 @@ FORMATS: dict[str, ImageFormat] = {
 
 # The depth buffer's format: 32-bit float with reversed depth keeps precision far away.
 DEPTH_FORMAT = "d32f"
+# The surfaces (G-buffer, vkenv/gpu/gbuffer.py): the normal, and the ids (view depth, object,
+# material model, facing: exact integers up to 2^24)
+GBUFFER_NORMAL_FORMAT, GBUFFER_IDS_FORMAT = "rgba16f", "rgba32f"
 
 
 def fmt(name: str) -> ImageFormat:

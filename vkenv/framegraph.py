@@ -70,6 +70,7 @@ class Frame:
         self._surfaces: dict[tuple, Any] = {}  # the pbr model's second vertex buffers
         self._sets: dict[tuple, Any] = {}
         self._frames: dict[str | None, list[Any]] = {}  # recorded: picture (None), AOVs
+        self._aov_passes: dict[str, list[Pass]] = {}  # each AOV's frame passes
         self._layout: Any = None
         self.uncull: frozenset[int] = frozenset()  # closed objects the eye may be inside
         # the bands each recording drew, and those joined from what they took (`retime`)
@@ -286,6 +287,8 @@ class Frame:
         """New materials (``prepared`` has the same environment, meshes and plan shape):
         each pass remakes what depends on them, and the frame is recorded again."""
         self.prepared = prepared
+        self.res.redeclare()
+        self._aov_passes.clear()
         # a pass the new materials keep that the old did not (a prefiltered map once a
         # material reads one) joins the frame, in the graph's order; none is dropped
         # (what exists stays valid)
@@ -302,23 +305,28 @@ class Frame:
         """The recorded command buffers of the picture (or of the AOV model ``aov``), in
         submission order: the passes before the render pass, then one a band of rows."""
         if aov not in self._frames:
-            if aov is None:
-                passes = self.passes
-            else:
-                from .passes import AovPass
-
-                # the picture's frame passes with its drawing ones replaced by the AOV's,
-                # less what the AOV does not read (the dynamic maps)
-                frame = [p for p in self.passes if p.stage == "frame"]
-                first = next(i for i, p in enumerate(frame) if p.draws)
-                passes = [p for p in frame if not p.draws]
-                passes.insert(first, AovPass(aov))
-                passes, _ = cull(passes, self.prepared)
+            passes = self._frame_passes(aov)
             commands, lines, self._bands[aov] = self._record(passes, self._merged.get(aov))
             if aov is None:
                 self.info.passes = lines
             self._frames[aov] = commands
         return self._frames[aov]
+
+    def _frame_passes(self, aov: str | None) -> list[Pass]:
+        """The passes of the picture's frame (or of the AOV model ``aov``'s: the picture's
+        frame passes with its drawing ones replaced by the AOV's, less what the AOV does
+        not read, the dynamic maps), made once each."""
+        if aov is None:
+            return self.passes
+        if aov not in self._aov_passes:
+            from .passes import AovPass
+
+            frame = [p for p in self.passes if p.stage == "frame"]
+            first = next(i for i, p in enumerate(frame) if p.draws)
+            passes = [p for p in frame if not p.draws]
+            passes.insert(first, AovPass(aov))
+            self._aov_passes[aov], _ = cull(passes, self.prepared)
+        return self._aov_passes[aov]
 
     def retime(self, aov: str | None, seconds: list[float]) -> None:
         """What the last submissions of `commands` (``aov``) took, one a command buffer:
@@ -399,8 +407,10 @@ class Frame:
             return [*entering(self, p), *p.records(self)]
 
     def per_frame(self, camera: Any, turn: np.ndarray | None, aov: str | None) -> None:
-        """Write the blocks that follow the camera (and the probes' faces a turn)."""
+        """Write the blocks that follow the camera (and the probes' faces a turn): of the
+        passes built once, and of those the frame of ``aov`` records."""
+        framed = self._frame_passes(aov)
         for p in self.passes:
-            if aov is None or p.name == "frame blocks":
+            if p.stage == "build" or p in framed:
                 with self.running(p):
                     p.per_frame(self, camera, turn)

@@ -12,7 +12,7 @@ import dataclasses
 from typing import Any
 
 from .models import FIELDS, MODELS
-from .models.base import MaterialModel, Reach, lobe_record
+from .models.base import MaterialModel, Reach
 from .models.common import KR_PRESETS
 from .models.lod import DEFAULT_BLUR_LOD
 from .models.mc import MAX_MC_SAMPLES
@@ -27,7 +27,6 @@ __all__ = [
     "Material",
     "MaterialModel",
     "Reach",
-    "lobe_record",
 ]
 
 MATERIAL_MODELS: dict[str, MaterialModel] = MODELS

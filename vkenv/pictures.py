@@ -110,8 +110,9 @@ def decode_surfaces(raw: np.ndarray, prepared: Prepared) -> dict[str, np.ndarray
     number, -1 where none; ``model`` its material model's shader id
     (`vkenv.materials.MaterialModel.shader_id`), -1 where none; ``front`` 1 where the
     surface faces the eye; ``z`` the depth buffer's value (reversed: 1 near, 0 far)."""
-    r = prepared.scene.render
-    w, h = r.width * r.supersample, r.height * r.supersample
+    from .passes.resources import target_size
+
+    w, h = target_size(prepared)
     px = raw.reshape(h, w, 8).astype(np.float32)
     inside = px[..., 5] > 0.5
     return {

@@ -94,12 +94,13 @@ def material_records(records: Sequence[Sequence[float]]) -> bytes:
     body = np.zeros((max(1, len(records)), stride, 4), np.float32)
     for i, r in enumerate(records):
         body[i].reshape(-1)[: len(r)] = r
-    header = np.array([stride, 0, 0, 0], np.uint32).tobytes()
+    header = np.array([stride, 0, 0, 0], np.uint32).tobytes()  # RECORDS_HEADER_BYTES
     return header + body.tobytes()
 
 
 def material_records_bytes(records: Sequence[Sequence[float]]) -> int:
-    return len(material_records(records))
+    """The bytes `material_records` makes of ``records``, counted without packing them."""
+    return RECORDS_HEADER_BYTES + max(1, len(records)) * record_stride(records) * 16
 
 
 @dataclass(frozen=True)

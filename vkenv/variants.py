@@ -49,15 +49,10 @@ STAGES: dict[tuple[str, str], tuple[str, ...]] = {
 
 
 def _exists(stem: str, stage: str, values: dict[str, str]) -> bool:
-    """Whether the stage is compiled for these axis values (as `Variant.values` names them)."""
-    traced = values.get("shading") == "traced"
-    if traced and (stage != "frag" or values.get("views") != "one"):
-        return False  # traced rays: the picture's fragment stage alone
-    if values.get("traversal", "bvh") != "bvh" and not traced:
-        return False  # a traversal is the traced variants' alone
-    return not (
-        stage == "vert" and values.get("shading") == "pbr" and values.get("geometry") == "analytic"
-    )
+    """Whether the stage is compiled for these axis values (`Variant.values` already names
+    the vertex stages and traversals that are another's): traced rays only into one view
+    (the picture; never a dynamic map's faces)."""
+    return values.get("shading") != "traced" or values.get("views") == "one"
 
 
 @dataclass(frozen=True)

@@ -8,14 +8,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..formats import DEPTH_FORMAT
+from ..formats import DEPTH_FORMAT, GBUFFER_IDS_FORMAT, GBUFFER_NORMAL_FORMAT
 from . import sync
 from .context import Context
 from .resources import Composite, Handle, Image
 from .target import _attachment
 from .vk import call, vk
 
-NORMAL_FORMAT, IDS_FORMAT = "rgba16f", "rgba32f"
+NORMAL_FORMAT, IDS_FORMAT = GBUFFER_NORMAL_FORMAT, GBUFFER_IDS_FORMAT
 _SHADERS = vk.VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT | vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT
 _WRITES = vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT | (
     vk.VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT | vk.VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT

@@ -48,6 +48,11 @@ MODEL_FIELD = Field(
 TEXTURE_SLOTS: tuple[tuple[str, str], ...] = tuple(
     dict.fromkeys(t for m in MODELS.values() for t in m.textures)
 )
+# each slot's binding in set 2: the core's four at 0-3, then after the split-sum table and
+# the irradiance (bindings 4 and 5) the others from 6 (material.glsl, models.glsl)
+SLOT_BINDINGS: dict[str, int] = {
+    slot: b if b < 4 else b + 2 for b, (slot, _) in enumerate(TEXTURE_SLOTS)
+}
 # the glTF material extensions a model reads, by name
 GLTF_EXTENSIONS: dict[str, MaterialModel] = {m.gltf: m for m in MODELS.values() if m.gltf}
 # every model's fields, in the order of its module (which model, and the common ones first)

@@ -1,14 +1,14 @@
 """shaders/glsl/models.glsl, made from the registry (tools/compile_shaders.py writes it
 and its ``--check`` refuses a stale one): the table of models by id; for the pbr family
 (PBR variants) set 2's texture slots beyond the glTF core's
-(`vkenv.passes.surfaces.SLOT_BINDINGS`), its models' GLSL and the switch that layers one
+(`SLOT_BINDINGS`), its models' GLSL and the switch that layers one
 over the glTF material (``NAME_layer(light, hit)``); for the others, their GLSL
 (``MaterialModel.glsl``, under shaders/glsl/models/) and the switch between their
 ``NAME_shade(hit)``, both by MATERIAL id."""
 
 from __future__ import annotations
 
-from . import MODELS, TEXTURE_SLOTS
+from . import MODELS, SLOT_BINDINGS
 
 HEADER = """\
 // Made by tools/compile_shaders.py from the material models (vkenv/models): set 2's
@@ -45,9 +45,9 @@ def models_glsl() -> str:
     """The text of shaders/glsl/models.glsl: under PBR the pbr family's slots, GLSL and
     layers; else the switch's models' GLSL and the switch."""
     lines = [HEADER, *_table(), "", "#ifdef PBR"]
-    for b, (slot, _) in enumerate(TEXTURE_SLOTS):
-        if b >= 4:  # after the core's four, the table and the irradiance (bindings 4, 5)
-            lines.append(f"layout(set = 2, binding = {b + 2}) uniform sampler2D {slot}_map;")
+    for slot, b in SLOT_BINDINGS.items():
+        if b > 5:  # the core's four, the table and the irradiance are material.glsl's
+            lines.append(f"layout(set = 2, binding = {b}) uniform sampler2D {slot}_map;")
     lines += _switch(
         "pbr",
         "// the light a model of the pbr family reflects, from the glTF material's\n"

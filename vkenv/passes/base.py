@@ -204,13 +204,23 @@ class Resources:
     def __init__(self) -> None:
         self._held: dict[str, Any] = {}
         self._running: tuple[Pass, dict[str, set[str]], Prepared, bool] | None = None
+        # each pass's declarations for the prepared record they were made from (a pass
+        # runs every frame: its uses are read once a record)
+        self._declared: dict[Pass, tuple[Prepared, dict[str, set[str]]]] = {}
+
+    def _declarations(self, p: Pass, prepared: Prepared) -> dict[str, set[str]]:
+        held = self._declared.get(p)
+        if held is None or held[0] is not prepared:
+            declared: dict[str, set[str]] = {}
+            for a in p.uses(prepared):
+                declared.setdefault(a.resource, set()).add(a.use)
+            held = self._declared[p] = (prepared, declared)
+        return held[1]
 
     @contextmanager
     def running(self, p: Pass, prepared: Prepared, check: bool = False) -> Iterator[None]:
         """While ``p`` runs (builds, updates, records, writes its blocks)."""
-        declared: dict[str, set[str]] = {}
-        for a in p.uses(prepared):
-            declared.setdefault(a.resource, set()).add(a.use)
+        declared = self._declarations(p, prepared)
         outer, self._running = self._running, (p, declared, prepared, check)
         try:
             yield
@@ -261,5 +271,6 @@ class Resources:
             raise KeyError(f"no resource {name!r}")
         return self._held.get(name)
 
-    def clear(self) -> None:
-        self._held.clear()
+    def redeclare(self) -> None:
+        """Forget the passes' declarations (a new prepared record: new materials)."""
+        self._declared.clear()

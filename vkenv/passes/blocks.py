@@ -13,6 +13,7 @@ from ..uniforms import (
     capture_uniforms,
     frame_uniforms,
     material_records,
+    material_records_bytes,
 )
 from .base import Access, Item, Pass
 
@@ -48,7 +49,7 @@ class FrameBlocksPass(Pass):
                 "material records (storage buffer)",
                 True,
                 "each object's material as its model packs it",
-                len(records_of(prepared)),
+                material_records_bytes([p.record for p in prepared.objects]),
             ),
         ]
 

@@ -13,16 +13,17 @@ import struct
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from ..formats import DEPTH_FORMAT, image_bytes
+from ..formats import DEPTH_FORMAT, GBUFFER_IDS_FORMAT, GBUFFER_NORMAL_FORMAT, image_bytes
 from ..variants import Variant
 from .base import Access, Item, Pass
+from .resources import GBUFFER_PIXEL_BYTES as PIXEL_BYTES
 from .resources import target_size
 from .scene import frame_set_uses
 
 if TYPE_CHECKING:
     from ..records import Prepared
 
-NORMAL_FORMAT, IDS_FORMAT = "rgba16f", "rgba32f"  # vkenv/gpu/gbuffer.py's
+NORMAL_FORMAT, IDS_FORMAT = GBUFFER_NORMAL_FORMAT, GBUFFER_IDS_FORMAT
 READ_BINDINGS = (
     (0, "sampler", ("comp",)),
     (1, "sampler", ("comp",)),
@@ -30,7 +31,6 @@ READ_BINDINGS = (
     (3, "storage-buffer", ("comp",)),
 )
 READ_GROUP = 8
-PIXEL_BYTES = 32  # gbuffer_read.comp: two vec4s a pixel
 
 
 def gbuffer_bytes(prepared: Prepared) -> int:

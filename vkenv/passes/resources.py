@@ -5,6 +5,7 @@ when the frame is built, so a pass cannot allocate what the plan did not count."
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -52,6 +53,10 @@ class Resource:
     name: str
     what: str
     describe: Callable[[Prepared], Description | None]
+
+
+# What the surfaces' reader writes a pixel (shaders/glsl/gbuffer_read.comp: two vec4s).
+GBUFFER_PIXEL_BYTES = 32
 
 
 def target_size(prepared: Prepared) -> tuple[int, int]:
@@ -151,7 +156,7 @@ RESOURCES: dict[str, Resource] = {
         Resource(
             "gbuffer-readback",
             "the surfaces as the host reads them (Renderer.surfaces)",
-            lambda p: Description("buffer", bytes=32 * target_size(p)[0] * target_size(p)[1]),
+            lambda p: Description("buffer", bytes=GBUFFER_PIXEL_BYTES * math.prod(target_size(p))),
         ),
         Resource(
             "material-records",

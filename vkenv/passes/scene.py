@@ -10,25 +10,16 @@ from ..formats import DEPTH_FORMAT, image_bytes
 from ..techniques import TECHNIQUES
 from ..variants import Variant
 from .base import Access, Item, Pass, uses
+from .resources import target_size
 from .surfaces import surface_inputs
 
 if TYPE_CHECKING:
     from ..records import Prepared
 
 
-# What the frame's set 0 binds (`vkenv.framegraph.FRAME_BINDINGS`): every pass whose draws
-# are recorded with it reads these.
-FRAME_SET = (
-    "frame-uniforms",
-    "environment",
-    "prefiltered",
-    "light-list",
-    "capture",
-    "material-records",
-)
-
-
 def frame_set_uses() -> tuple[Access, ...]:
+    """What the frame's set 0 binds (`vkenv.framegraph.FRAME_BINDINGS`), as every pass
+    whose draws are recorded with it uses it."""
     return (
         Access("frame-uniforms", "uniform"),
         *uses("sampled", "environment", "prefiltered"),
@@ -45,9 +36,7 @@ def target_uses(prepared: Prepared) -> tuple[Access, ...]:
 
 
 def _target_size(prepared: Prepared) -> tuple[int, int, int]:
-    r = prepared.scene.render
-    k = r.supersample
-    return r.width * k, r.height * k, r.samples
+    return (*target_size(prepared), prepared.scene.render.samples)
 
 
 class ObjectsPass(Pass):
@@ -70,9 +59,10 @@ class ObjectsPass(Pass):
         pbr = prepared.everything or any(o.surface for o in prepared.objects)
         rays = ("scene-rays",) if "scene-rays" in lookups else ()
         sampled = [r for r in lookups if r != "scene-rays"] + (["surface-maps"] if pbr else [])
+        frame_set = {a.resource for a in frame_set_uses()}
         return (
             *frame_set_uses(),
-            *uses("sampled", *(r for r in sampled if r not in FRAME_SET)),
+            *uses("sampled", *(r for r in sampled if r not in frame_set)),
             *uses("storage-read", *rays),
             *target_uses(prepared),
         )

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..formats import image_bytes, mip_levels
-from ..models import TEXTURE_SLOTS
+from ..models import SLOT_BINDINGS, TEXTURE_SLOTS
 from ..pbr import IRRADIANCE_SIZE, TABLE_SIZE
 from .base import Access, Item, Pass
 
@@ -22,7 +22,6 @@ if TYPE_CHECKING:
 # (shaders/glsl/models.glsl declares them, made from the same registry).
 TABLE_BINDING, IRRADIANCE_BINDING = 4, 5
 SLOTS = TEXTURE_SLOTS  # (slot, format), `vkenv.models`
-SLOT_BINDINGS = {slot: b if b < 4 else b + 2 for b, (slot, _) in enumerate(SLOTS)}
 SURFACE_BINDINGS = tuple((b, "sampler", ("frag",)) for b in range(len(SLOTS) + 2))
 TABLE_FORMAT = IRRADIANCE_FORMAT = "rgba32f"
 
