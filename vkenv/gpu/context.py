@@ -23,6 +23,7 @@ from .devices import (
     _device_extensions,
     choose_device,
 )
+from .heap import keep_frame_memory
 from .instance import _collectors, _create_instance, _keys, _messenger_info
 from .vk import LIFECYCLE, call, gpu_error, vk
 
@@ -83,6 +84,7 @@ class Context:
         exts = [_device_extensions(pd) for pd in pds]
         self.devices = [_assess(i, pd, e) for i, (pd, e) in enumerate(zip(pds, exts, strict=True))]
         self.info = choose_device(self.devices, want)
+        self.heap_kept = keep_frame_memory(self.info.type)  # lavapipe's frames: vkenv/gpu/heap.py
         self.physical = pds[self.info.index]
         self.properties = vk.vkGetPhysicalDeviceProperties(self.physical)
         self.limits = self.properties.limits
