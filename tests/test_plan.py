@@ -50,6 +50,7 @@ CASES = {
     ),
     "prefiltered": ([{"material": {"model": "prefiltered", "roughness": 0.5}}], {}, {}),
     "MSAA sphere": ([{}], {}, {"samples": 4}),
+    "skybox alone, MSAA": ([], {}, {"samples": 4}),
 }
 
 
@@ -69,6 +70,8 @@ def test_depth_only_where_visibility_needs_it(ctx):
     sky, _, p0 = built(ctx, scene([{}]))  # the skybox is kept off the sphere by the test
     two, _, p2 = built(ctx, scene(CASES["two objects"][0]))
     knot, _, p3 = built(ctx, scene([{"shape": "knot"}]))
+    bare, _, p4 = built(ctx, scene([]))  # the sky alone: nothing to test it against
+    assert not p4.depth and not has(bare, "'depth'")
     assert not p1.depth and not has(one, "'depth'")
     assert p0.depth and has(sky, "'depth'")
     assert p2.depth and has(two, "'depth'")

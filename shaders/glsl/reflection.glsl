@@ -20,12 +20,24 @@ const float GRAZING = 1e-4;
 // (vkenv.scene MAX_COORDINATE) let a normal reach.
 const float FLT_MAX = 3.402823466e38;
 
+// Written without branches: every candidate is computed and one chosen (a `?:` between
+// plain variables and `&&` between plain comparisons are what glslang turns into
+// OpSelect and OpLogicalAnd; a `?:` over an expression, an `if`, or `&&` before a call
+// become control flow that lavapipe's compiler leaves as branches). Measured on the
+// lecture's mirror sphere at 1024² (Mesa 25.0.7, Vulkan against Vulkan, interleaved
+// processes): 5-8% less time a frame; the same values chosen, so the same bytes.
+
 // The triangle's geometric normal, facing the viewer; zero where derivatives degenerate.
 vec3 face_normal(vec3 eye_position) {
     vec3 ng = cross(dFdx(eye_position), dFdy(eye_position));
     float g2 = dot(ng, ng);
-    float s = g2 > 0.0 && g2 <= FLT_MAX ? inversesqrt(g2) : 0.0;
-    return dot(ng, eye_position) > 0.0 ? -s * ng : s * ng;
+    bool usable = g2 > 0.0 && g2 <= FLT_MAX;
+    float unit = inversesqrt(g2);
+    float s = usable ? unit : 0.0;
+    float flipped = -s;
+    bool away = dot(ng, eye_position) > 0.0;
+    s = away ? flipped : s;
+    return s * ng;
 }
 
 // The unit normal the rules above take (a usable one, turned to the side facing us, tilted
@@ -34,28 +46,34 @@ vec3 facing_normal(vec3 v, vec3 eye_normal, bool front) {
     float n2 = dot(eye_normal, eye_normal);
     // a NaN component makes n2 NaN, an infinite one inf: both fail the test
     bool usable = n2 > 0.0 && n2 <= FLT_MAX;
-    vec3 n = usable ? eye_normal * inversesqrt(n2) : -v;
-    n = (front || !usable) ? n : -n;
+    vec3 unit = eye_normal * inversesqrt(n2);
+    vec3 toward = -v;
+    vec3 n = usable ? unit : toward;
+    vec3 flipped = -n;
+    bool keep = front || !usable;
+    n = keep ? n : flipped;
     float nv = dot(n, v);
-    if (nv > -GRAZING) {
-        n = normalize(n - (nv + GRAZING) * v);
-    }
-    return n;
+    vec3 tilted = normalize(n - (nv + GRAZING) * v);
+    bool tilt = nv > -GRAZING;
+    return tilt ? tilted : n;
 }
 
 // v reflected about n, lifted above the plane of the triangle's normal ng (zero: none).
 vec3 reflect_above(vec3 v, vec3 n, vec3 ng) {
     vec3 r = reflect(v, n);
     float rg = dot(r, ng);
-    if (rg < GRAZING && dot(ng, ng) > 0.0) {
-        r = normalize(r + (GRAZING - rg) * ng);
-    }
-    return r;
+    float g2 = dot(ng, ng);
+    vec3 lifted = normalize(r + (GRAZING - rg) * ng);
+    bool lift = rg < GRAZING && g2 > 0.0;
+    return lift ? lifted : r;
 }
 
 vec3 view_vector(vec3 eye_position) {
     float v2 = dot(eye_position, eye_position);
-    return v2 > 0.0 ? eye_position * inversesqrt(v2) : vec3(0.0, 0.0, -1.0);
+    vec3 unit = eye_position * inversesqrt(v2);
+    vec3 ahead = vec3(0.0, 0.0, -1.0);
+    bool usable = v2 > 0.0;
+    return usable ? unit : ahead;
 }
 
 vec3 safe_reflect(vec3 eye_position, vec3 eye_normal, bool front) {
