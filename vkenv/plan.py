@@ -120,9 +120,9 @@ def _cube_size(scene: Scene, env: HostEnvironment, everything: bool) -> tuple[in
 
 def _depth(scene: Scene, everything: bool) -> tuple[bool, str]:
     """A depth buffer, unless there is no object, or one convex object alone cannot hide
-    anything and no skybox is drawn: with a skybox the depth test keeps the sky, drawn after the objects, off
-    their pixels (without it the sky went first and the object's pixels were shaded
-    twice; docs/plan.md has what each costs)."""
+    anything and no skybox is drawn: with a skybox the depth test keeps the sky, drawn
+    after the objects, off their pixels (without it the sky went first and the object's
+    pixels were shaded twice; docs/plan.md has what each costs)."""
     objs = scene.objects
     convex_alone = len(objs) <= 1 and all(o.shape in CONVEX_SHAPES for o in objs)
     if everything:
