@@ -19,6 +19,7 @@ GPU_MAY_IMPORT = {
     "vkenv.cubemap",
     "vkenv.progress",
     "vkenv.budget",  # the memory budget: a policy on numbers, no scene or loader
+    "vkenv.colour",  # the sRGB transfer functions on arrays
 }
 
 

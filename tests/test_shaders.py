@@ -85,9 +85,12 @@ def test_graphics_interface_matches_the_renderer():
         assert faces["uniform_blocks"] == {"Frame": 6 * FRAME_BYTES, "Capture": CAPTURE_BYTES}
         assert reflected(f"reflect.{variant}.frag") == binding_kinds(FRAME_BINDINGS)
     assert frag["specialization"] == {
-        "MATERIAL": 0, "TONEMAP": 1, "SAMPLES": 2, "FILTERED": 3, "LIGHTS": 4, "BOXED": 5
+        "MATERIAL": 0, "TONEMAP": 1, "SAMPLES": 2, "FILTERED": 3, "LIGHTS": 4, "BOXED": 5,
+        "ENCODE": 9,
     }  # fmt: skip
-    assert manifest_interface("skybox.frag")["specialization"] == {"TONEMAP": 1, "BOXED": 5}
+    assert manifest_interface("skybox.frag")["specialization"] == {
+        "TONEMAP": 1, "BOXED": 5, "ENCODE": 9
+    }  # fmt: skip
 
 
 def test_compute_interfaces_match_their_programs():
@@ -160,7 +163,7 @@ def test_the_constant_table_is_the_shaders():
 
     table = ShaderConstants.shader_names()
     assert list(table) == ["MATERIAL", "TONEMAP", "SAMPLES", "FILTERED", "LIGHTS", "BOXED",
-                           "RASTER_SAMPLES", "BOUNCES", "TRACE_SAMPLES"]  # fmt: skip
+                           "RASTER_SAMPLES", "BOUNCES", "TRACE_SAMPLES", "ENCODE"]  # fmt: skip
     programs = ("reflect.frag", "reflect.analytic.frag", "skybox.frag", "reflect.vert",
                 "reflect.traced.frag", "reflect.analytic.traced.rq.frag")  # fmt: skip
     for program in programs:

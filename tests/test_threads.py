@@ -111,14 +111,17 @@ def test_closed_contexts_leave_no_message_collector():
 
 
 @pytest.mark.parametrize(
-    "render_settings",
+    ("render_settings", "float_output"),
     [
-        {"samples": 1},
-        {"samples": 4},
-        {"samples": 4, "supersample": 2},
+        ({"samples": 1}, True),
+        ({"samples": 4}, True),
+        ({"samples": 4, "supersample": 2}, True),
+        ({"samples": 4}, False),  # sRGB samples kept encoded, resolved band by band
     ],
 )
-def test_a_frame_drawn_in_bands_is_the_frame_drawn_whole(ctx, monkeypatch, render_settings):
+def test_a_frame_drawn_in_bands_is_the_frame_drawn_whole(
+    ctx, monkeypatch, render_settings, float_output
+):
     """Heavy frames (mc with many samples) are drawn in bands of rows, one bounded
     submission each (vkenv.budget.frame_bands): the bytes are those of the whole frame,
     multisampled, supersampled and with a transparent background alike."""
@@ -135,12 +138,12 @@ def test_a_frame_drawn_in_bands_is_the_frame_drawn_whole(ctx, monkeypatch, rende
             ],
         }
     )
-    with Renderer(scene, context=ctx, float_output=True) as r:
+    with Renderer(scene, context=ctx, float_output=float_output) as r:
         whole = r.render()
         assert len([p for p in r.info.passes if p.startswith("render pass")]) == 1
     monkeypatch.setattr(budget, "SUBMIT_WORK", 48 * 2 * 8 * 5)  # five rows a band
     monkeypatch.setattr(budget, "BAND_TARGET_S", 0.0)  # no band joined from its time
-    with Renderer(scene, context=ctx, float_output=True) as r:
+    with Renderer(scene, context=ctx, float_output=float_output) as r:
         banded = r.render()
         assert len([p for p in r.info.passes if p.startswith("render pass")]) > 3
         assert any("rows 0-" in p for p in r.info.passes)

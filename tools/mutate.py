@@ -143,14 +143,14 @@ MUTANTS = (
     Mutant(
         "grazing normal tilt",
         "shaders/glsl/reflection.glsl",
-        "n = normalize(n - (nv + GRAZING) * v);",
-        "n = normalize(n + (nv + GRAZING) * v);",
+        "vec3 tilted = normalize(n - (nv + GRAZING) * v);",
+        "vec3 tilted = normalize(n + (nv + GRAZING) * v);",
     ),
     Mutant(
         "geometric normal faces away",
         "shaders/glsl/reflection.glsl",
-        "return dot(ng, eye_position) > 0.0 ? -s * ng : s * ng;",
-        "return dot(ng, eye_position) > 0.0 ? s * ng : -s * ng;",
+        "s = away ? flipped : s;",
+        "s = away ? s : flipped;",
     ),
     Mutant(
         "skybox near plane",
@@ -303,8 +303,26 @@ MUTANTS = (
     Mutant(
         "analytic samples not passed",
         "vkenv/uniforms.py",
-        "return self._replace(raster_samples=samples)",
-        "return self._replace(raster_samples=1)",
+        "return self._replace(raster_samples=samples, encode=int(encoded))",
+        "return self._replace(raster_samples=1, encode=int(encoded))",
+    ),
+    Mutant(
+        "encoded target's pipelines not told",
+        "vkenv/framegraph.py",
+        "constants.for_target(target.samples, target.encoded)",
+        "constants.for_target(target.samples)",
+    ),
+    Mutant(
+        "encode's exponent",
+        "shaders/glsl/frame.glsl",
+        "vec3 curve = 1.055 * pow(x, vec3(1.0 / 2.4)) - 0.055;",
+        "vec3 curve = 1.055 * pow(x, vec3(1.0 / 2.2)) - 0.055;",
+    ),
+    Mutant(
+        "encoded clear not encoded",
+        "vkenv/gpu/target.py",
+        "float32=encoded_clear(stored) if self.encoded else stored",
+        "float32=stored",
     ),
     # -- dynamic maps: what light their faces hold ---------------------------------------
     Mutant(

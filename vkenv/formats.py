@@ -124,6 +124,19 @@ def target_format(
     return "rgba8" if lecture else "rgba8-srgb"
 
 
+# A multisampled sRGB picture keeps its samples sRGB-encoded in the UNORM format named
+# here: its shaders encode once a pixel (frame.glsl target_colour), where lavapipe encodes
+# into the sRGB format once a sample; the pass's resolve reads the samples through a view
+# in the sRGB format, decoding each, averaging in linear light (vkenv/gpu/target.py).
+SHADER_ENCODED = {"rgba8-srgb": "rgba8"}
+
+
+def shader_encoded(color: str, samples: int) -> bool:
+    """Whether a target of ``color`` at ``samples`` a pixel keeps its samples encoded
+    (`SHADER_ENCODED`)."""
+    return samples > 1 and color in SHADER_ENCODED
+
+
 # The prefiltered map is half float (prefilter_ggx.comp's storage image is declared
 # rgba16f). A full-float source above 65504 overflows its level 0: a known limit.
 PREFILTERED_FORMAT = "rgba16f"

@@ -221,7 +221,7 @@ class Frame:
         key = GraphicsKey(
             vertex=vertex.stage("vert"),
             fragment=fragment.stage("frag"),
-            constants=tuple(constants.for_target(target.samples)),
+            constants=tuple(constants.for_target(target.samples, target.encoded)),
             color_format=target.color_format,
             samples=target.samples,
             vertex_input=mesh,

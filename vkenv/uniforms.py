@@ -50,6 +50,9 @@ class ShaderConstants(NamedTuple):
         (`for_target`).
     bounces, trace_samples : traced reflections (shaders/glsl/trace.glsl): rays traced
         in turn from a pixel, and paths a pixel.
+    encode : 1 where the target keeps its samples sRGB-encoded in a UNORM image (a
+        multisampled sRGB picture, `vkenv.formats.SHADER_ENCODED`): the fragment stage
+        encodes (frame.glsl target_colour); set per target (`for_target`).
 
     Code a constant turns off is compiled out: left in, untaken, llvmpipe still runs it
     (the light list cost a 512² prefiltered sphere 329 ms a frame against 24.8;
@@ -65,9 +68,10 @@ class ShaderConstants(NamedTuple):
     raster_samples: int = 1
     bounces: int = 1
     trace_samples: int = 1
+    encode: int = 0
 
-    def for_target(self, samples: int) -> ShaderConstants:
-        return self._replace(raster_samples=samples)
+    def for_target(self, samples: int, encoded: bool = False) -> ShaderConstants:
+        return self._replace(raster_samples=samples, encode=int(encoded))
 
     @classmethod
     def shader_names(cls) -> dict[str, int]:

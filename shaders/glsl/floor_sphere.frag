@@ -23,5 +23,5 @@ void main() {
     float h2 = 1.0 - dot(q, q);
     float t = b - sqrt(max(h2, 0.0));
     vec3 dir = h2 > 0.0 && t > 0.0 ? reflect(d, t * d - c) : d;
-    out_colour = vec4(tonemap(texture(env, mat3(camera.env_from_eye) * dir).rgb), 1.0);
+    out_colour = target_colour(vec4(tonemap(texture(env, mat3(camera.env_from_eye) * dir).rgb), 1.0));
 }

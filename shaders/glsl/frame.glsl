@@ -124,4 +124,21 @@ vec3 tonemap(vec3 c) {
     return tonemap_exposed(c, frame.exposure.x);
 }
 
+// Constant 9: ENCODE, 1 where the target keeps a multisampled sRGB picture's samples
+// sRGB-encoded in a UNORM image (vkenv/formats.py SHADER_ENCODED): the colour is encoded
+// here, once a pixel, instead of by the sRGB format once a sample. Every fragment stage
+// that draws the picture writes its colour through target_colour.
+layout(constant_id = 9) const int ENCODE = 0;
+
+// The colour as the target stores it: as given, or clamped and sRGB-encoded (the alpha
+// linear, as an sRGB format keeps it).
+vec4 target_colour(vec4 c) {
+    if (ENCODE == 0) {
+        return c;
+    }
+    vec3 x = clamp(c.rgb, 0.0, 1.0);
+    vec3 curve = 1.055 * pow(x, vec3(1.0 / 2.4)) - 0.055;
+    return vec4(mix(curve, x * 12.92, lessThanEqual(x, vec3(0.0031308))), c.a);
+}
+
 #endif

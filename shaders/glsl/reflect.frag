@@ -161,7 +161,7 @@ void main() {
         }
         vec3 light = traced_light(s, v, uvec2(gl_FragCoord.xy), uint(frame.exposure.y),
                                   length(position));
-        out_colour = vec4(tonemap(light), 1.0);
+        out_colour = target_colour(vec4(tonemap(light), 1.0));
         return;
     }
 #endif
@@ -172,13 +172,13 @@ void main() {
     vec3 light = pbr_light(position, normal, front, face_normal(position), eye_tangent,
                            surface_uv);
 #endif
-    out_colour = vec4(tonemap(material_vec4(0).rgb * light), 1.0);
+    out_colour = target_colour(vec4(tonemap(material_vec4(0).rgb * light), 1.0));
     return;
 #endif
 #ifndef PBR
     // a local environment: the reflected ray's hit on its box, seen from the capture point
     MapsHit shaded = MapsHit(position, normal, front, r, env_direction(position, r),
                              material_vec4(0).a);
-    out_colour = maps_shade(shaded);
+    out_colour = target_colour(maps_shade(shaded));
 #endif
 }

@@ -13,5 +13,5 @@ void main() {
     vec4 p = camera.inv_proj * vec4(ndc, 1.0, 1.0);
     // from the eye (eye-space origin); a local environment is box-projected from there
     vec3 str = env_direction(vec3(0.0), p.xyz / p.w);
-    out_colour = vec4(tonemap(texture(env, str).rgb), 1.0);
+    out_colour = target_colour(vec4(tonemap(texture(env, str).rgb), 1.0));
 }

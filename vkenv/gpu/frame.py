@@ -174,7 +174,7 @@ def _record_render_pass(cb: Any, rp: RenderPassRecord) -> None:
         runs = [(0, instances)] if d.layers is None or multiview else layer_runs(d.layers)
         for first, n in runs:  # gl_InstanceIndex counts from first: the layer
             vk.vkCmdDrawIndexed(cb, d.count, n, 0, 0, first)
-    vk.vkCmdEndRenderPass(cb)
+    rp.target.end(cb)
     rp.target.finished()  # what its render pass left each image as
 
 

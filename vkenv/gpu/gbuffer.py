@@ -77,7 +77,7 @@ class SurfaceTarget(Composite):
     into as a render target is (`vkenv.gpu.frame.RenderPassRecord`), with two colour
     outputs."""
 
-    layers, multiview, samples, outputs = 1, False, 1, 2
+    layers, multiview, samples, outputs, encoded = 1, False, 1, 2, False
     color_format = NORMAL_FORMAT  # the first output's (pipelines are keyed by it)
 
     def __init__(self, ctx: Context, width: int, height: int):
@@ -143,6 +143,10 @@ class SurfaceTarget(Composite):
         viewports, scissors = [viewport], [rect]
         vk.vkCmdSetViewport(cb, 0, 1, viewports)
         vk.vkCmdSetScissor(cb, 0, 1, scissors)
+
+    def end(self, cb: Any) -> None:
+        """End the render pass begun on ``cb``, after its draws."""
+        vk.vkCmdEndRenderPass(cb)
 
     def finished(self) -> None:
         """The render pass has ended: every image is left sampled."""

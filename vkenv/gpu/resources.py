@@ -86,8 +86,11 @@ def _view_type(cube: bool, layers: int) -> int:
 def _image_info(image: Image, usage: tuple[str, ...]) -> Any:
     """The create info of ``image`` (its size, format, layers, levels, samples) with
     ``usage``."""
+    flags_ = vk.VK_IMAGE_CREATE_CUBE_COMPATIBLE_BIT if image.cube else 0
+    if image.also is not None:  # viewed in a second format too
+        flags_ |= vk.VK_IMAGE_CREATE_MUTABLE_FORMAT_BIT
     return vk.VkImageCreateInfo(
-        flags=vk.VK_IMAGE_CREATE_CUBE_COMPATIBLE_BIT if image.cube else 0,
+        flags=flags_,
         imageType=vk.VK_IMAGE_TYPE_2D,
         format=image.vk_format,
         extent=vk.VkExtent3D(width=image.width, height=image.height, depth=1),
@@ -171,7 +174,9 @@ class Buffer(Handle):
 
 
 class Image(Handle):
-    """A 2D image (``layers=6, cube=True`` for a cube map) with its memory and a full view."""
+    """A 2D image (``layers=6, cube=True`` for a cube map) with its memory and a full view;
+    with ``also`` (a format of the same texel size) a second full view in that format,
+    ``also_view``."""
 
     kind = "Image"
 
@@ -188,8 +193,9 @@ class Image(Handle):
         levels: int = 1,
         cube: bool = False,
         samples: int = 1,
+        also: str | None = None,
     ):
-        self.width, self.height, self.format = width, height, fmt
+        self.width, self.height, self.format, self.also = width, height, fmt, also
         self.layers, self.levels, self.cube, self.samples = layers, levels, cube, samples
         self.vk_format = FORMATS[fmt]
         # each level's last use as recorded (`vkenv.gpu.sync`), all its layers alike
@@ -210,13 +216,15 @@ class Image(Handle):
             None,
         )
         super().__init__(ctx, label, handle)
-        self.memory = self.view = None
+        self.memory = self.view = self.also_view = None
         try:
             req = vk.vkGetImageMemoryRequirements(ctx.device, handle)
             self.memory_size = req.size
             self.memory = _allocate(ctx, req, DEVICE, label)
             call("vkBindImageMemory", vk.vkBindImageMemory, ctx.device, handle, self.memory, 0)
             self.view = self.make_view(_view_type(cube, layers))
+            if also is not None:
+                self.also_view = self.make_view(_view_type(cube, layers), fmt=also)
         except BaseException:
             self.destroy()
             raise
@@ -232,12 +240,15 @@ class Image(Handle):
             layerCount=self.layers - layer if layers is None else layers,
         )
 
-    def make_view(self, view_type: int, level: int = 0, levels: int | None = None) -> Any:
-        """A raw view handle; the image destroys the views it made."""
+    def make_view(
+        self, view_type: int, level: int = 0, levels: int | None = None, fmt: str | None = None
+    ) -> Any:
+        """A raw view handle (in the image's format, or ``fmt``); the image destroys the
+        views it made."""
         info = vk.VkImageViewCreateInfo(
             image=self.handle,
             viewType=view_type,
-            format=self.vk_format,
+            format=self.vk_format if fmt is None else FORMATS[fmt],
             subresourceRange=self.subresource(level, levels),
         )
         view = call(

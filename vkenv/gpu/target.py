@@ -7,12 +7,19 @@ from typing import Any
 
 import numpy as np
 
-from ..formats import DEPTH_FORMAT, fmt
+from ..colour import linear_to_srgb
+from ..formats import DEPTH_FORMAT, SHADER_ENCODED, fmt, shader_encoded
 from . import sync
 from .context import Context
 from .formats import FORMATS, SAMPLE_COUNTS
 from .resources import Buffer, Composite, Handle, Image
 from .vk import call, vk
+
+
+def encoded_clear(clear: list[float]) -> list[float]:
+    """An RGBA clear colour as an encoded target's samples store it: RGB clamped and
+    sRGB-encoded, alpha linear (what clearing the sRGB format itself stores)."""
+    return [*(float(v) for v in linear_to_srgb(clear[:3])), clear[3]]
 
 
 def _attachment(
@@ -83,7 +90,9 @@ class RenderPass(Handle):
     ``keep`` the single-sample colour keeps what an earlier pass left outside the render
     area (a frame drawn in bands: `RenderTarget.begin`). With ``views`` > 1 it is a
     multiview pass: every draw is drawn into layers 0..views-1 of the attachments, the
-    shaders reading gl_ViewIndex."""
+    shaders reading gl_ViewIndex. With ``encoded`` (the UNORM format a multisampled sRGB
+    colour keeps its samples in, `vkenv.formats.SHADER_ENCODED`) it draws the samples,
+    stored encoded, and leaves their resolve to a `ResolvePass`."""
 
     kind = "RenderPass"
 
@@ -95,36 +104,29 @@ class RenderPass(Handle):
         depth: bool = True,
         keep: bool = False,
         views: int = 1,
+        encoded: str | None = None,
     ):
         ms = samples > 1
         transfer = vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL
         kept = transfer if keep else None
         color_final = vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL if ms else transfer
-        color_att = _attachment(color, samples, True, not ms, color_final, None if ms else kept)
+        color_att = _attachment(
+            encoded or color, samples, True, not ms or bool(encoded), color_final,
+            None if ms else kept,
+        )  # fmt: skip
         depth_att = _attachment(
             DEPTH_FORMAT, samples, True, False, vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL
         )
         attachments = [color_att, depth_att] if depth else [color_att]
-        color_ref = vk.VkAttachmentReference(
-            attachment=0, layout=vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL
-        )
-        depth_ref = (
-            vk.VkAttachmentReference(
-                attachment=1, layout=vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL
-            )
-            if depth
-            else None
-        )
-        color_refs = [color_ref]
+        attach = vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL
+        depth_layout = vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL
+        depth_ref = vk.VkAttachmentReference(attachment=1, layout=depth_layout) if depth else None
+        color_refs = [vk.VkAttachmentReference(attachment=0, layout=attach)]
         resolve_refs = []
-        if ms:
+        if ms and not encoded:
             attachments.append(_attachment(color, 1, False, True, transfer, kept))
-            resolve_refs = [
-                vk.VkAttachmentReference(
-                    attachment=len(attachments) - 1,
-                    layout=vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL,
-                )
-            ]
+            last = len(attachments) - 1
+            resolve_refs = [vk.VkAttachmentReference(attachment=last, layout=attach)]
         subpass = vk.VkSubpassDescription(
             pipelineBindPoint=vk.VK_PIPELINE_BIND_POINT_GRAPHICS,
             pColorAttachments=color_refs,
@@ -144,6 +146,48 @@ class RenderPass(Handle):
         del _masks
         label = f"pass-{color}-x{samples}{'' if depth else '-nodepth'}{'-keep' if keep else ''}"
         label += f"-{views}views" if views > 1 else ""
+        label += f"-encoded-{encoded}" if encoded else ""
+        super().__init__(ctx, label, handle, vk.vkDestroyRenderPass)
+
+
+class ResolvePass(Handle):
+    """The resolve of an encoded target's samples (`RenderPass` with ``encoded``): no draw,
+    its samples loaded through a view in the sRGB format ``color`` (each decoded), the
+    pass's resolve averaging them in linear light into the single-sample colour, which
+    is left ready to copy (with ``keep``, keeping what an earlier band left outside the
+    render area)."""
+
+    kind = "RenderPass"
+
+    def __init__(self, ctx: Context, color: str, samples: int, keep: bool = False):
+        transfer = vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL
+        attach = vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL
+        samples_att = vk.VkAttachmentDescription(
+            format=FORMATS[color],
+            samples=SAMPLE_COUNTS[samples],
+            loadOp=vk.VK_ATTACHMENT_LOAD_OP_LOAD,
+            storeOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
+            stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
+            stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
+            initialLayout=attach,
+            finalLayout=attach,
+        )
+        attachments = [samples_att, _attachment(color, 1, False, True, transfer,
+                                                transfer if keep else None)]  # fmt: skip
+        color_refs = [vk.VkAttachmentReference(attachment=0, layout=attach)]
+        resolve_refs = [vk.VkAttachmentReference(attachment=1, layout=attach)]
+        subpass = vk.VkSubpassDescription(
+            pipelineBindPoint=vk.VK_PIPELINE_BIND_POINT_GRAPHICS,
+            pColorAttachments=color_refs,
+            pResolveAttachments=resolve_refs,
+        )
+        subpasses = [subpass]
+        dependencies = _dependencies()
+        info = vk.VkRenderPassCreateInfo(
+            pAttachments=attachments, pSubpasses=subpasses, pDependencies=dependencies
+        )
+        handle = call("vkCreateRenderPass", vk.vkCreateRenderPass, ctx.device, info, None)
+        label = f"resolve-{color}-x{samples}{'-keep' if keep else ''}"
         super().__init__(ctx, label, handle, vk.vkDestroyRenderPass)
 
 
@@ -153,7 +197,9 @@ class RenderTarget(Composite):
     into it is instanced once a layer (the `.layered` shaders send instance i to layer i),
     or with ``multiview`` drawn once into every layer as the views of a multiview pass (the
     `.multiview` shaders read gl_ViewIndex), and it has no readback buffer (a dynamic cube
-    map's faces: `vkenv.gpu.probe`)."""
+    map's faces: `vkenv.gpu.probe`). A multisampled sRGB picture keeps its samples
+    ``encoded`` (`vkenv.formats.SHADER_ENCODED`: the pipelines drawing into it encode,
+    `for_target`) and resolves them in a `ResolvePass` of its own after the draws."""
 
     def __init__(
         self,
@@ -169,6 +215,7 @@ class RenderTarget(Composite):
         self.ctx, self.width, self.height = ctx, width, height
         self.color_format, self.samples, self.has_depth = color, samples, depth
         self.layers, self.multiview = layers, multiview and layers > 1
+        self.encoded = shader_encoded(color, samples) and layers == 1
         self.dtype = fmt(color).dtype
         super().__init__()
         try:
@@ -180,10 +227,13 @@ class RenderTarget(Composite):
     def _build(self) -> None:
         ctx, w, h, s, n = self.ctx, self.width, self.height, self.samples, self.layers
         views = n if self.multiview else 1
+        encoded = SHADER_ENCODED[self.color_format] if self.encoded else None
         self.render_pass = self._own(
-            RenderPass(ctx, self.color_format, s, self.has_depth, views=views)
+            RenderPass(ctx, self.color_format, s, self.has_depth, views=views, encoded=encoded)
         )
         self.keep_pass: RenderPass | None = None  # made for the first frame drawn in bands
+        self._resolving: list[tuple[Any, Any]] = []  # an encoded target's: pass, framebuffer
+        self._area: Any = None  # the render area begun
         if s > 1:
             self.msaa = self._own(
                 Image(
@@ -191,10 +241,11 @@ class RenderTarget(Composite):
                     "color-msaa",
                     w,
                     h,
-                    self.color_format,
-                    ("color", "transient"),
+                    encoded or self.color_format,
+                    ("color",) if encoded else ("color", "transient"),
                     layers=n,
                     samples=s,
+                    also=self.color_format if encoded else None,
                 )
             )
         self.color = self._own(
@@ -207,17 +258,14 @@ class RenderTarget(Composite):
                 Image(ctx, "depth", w, h, DEPTH_FORMAT, ("depth", "transient"), layers=n, samples=s)
             )
             attachments.append(self.depth.view)
-        if s > 1:
+        if s > 1 and not encoded:
             attachments.append(self.color.view)
-        info = vk.VkFramebufferCreateInfo(
-            renderPass=self.render_pass.handle,
-            pAttachments=attachments,
-            width=w,
-            height=h,
-            layers=1 if self.multiview else n,  # a multiview pass's views are the layers
-        )
-        fb = call("vkCreateFramebuffer", vk.vkCreateFramebuffer, ctx.device, info, None)
-        self.framebuffer = self._own(Handle(ctx, "framebuffer", fb, vk.vkDestroyFramebuffer))
+        layers = 1 if self.multiview else n  # a multiview pass's views are the layers
+        self.framebuffer = self._framebuffer(self.render_pass, attachments, layers)
+        if encoded:
+            resolve = self._own(ResolvePass(ctx, self.color_format, s))
+            both = [self.msaa.also_view, self.color.view]
+            self._resolving = [(resolve, self._framebuffer(resolve, both, 1))]
         self.readback = None
         if n == 1:
             size = w * h * self.color.texel_bytes
@@ -226,6 +274,40 @@ class RenderTarget(Composite):
         # recorded frame finds it so and leaves it so, and a band after the first keeps it
         ctx.submit(f"{self.color.label} ready", lambda cb: sync.use(cb, self.color, "transfer-src"))
 
+    def _framebuffer(self, render_pass: Any, attachments: list, layers: int) -> Handle:
+        info = vk.VkFramebufferCreateInfo(
+            renderPass=render_pass.handle,
+            pAttachments=attachments,
+            width=self.width,
+            height=self.height,
+            layers=layers,
+        )
+        fb = call("vkCreateFramebuffer", vk.vkCreateFramebuffer, self.ctx.device, info, None)
+        return self._own(Handle(self.ctx, "framebuffer", fb, vk.vkDestroyFramebuffer))
+
+    def _band_pass(self) -> RenderPass:
+        """The pass of a band after the first (it keeps what those before drew), made once;
+        an encoded target's resolve keeps them too."""
+        if self.color.uses[0] != "transfer-src":  # the keeping pass's initial layout
+            raise RuntimeError(f"a band of {self.color.label} begun before the first")
+        if self.keep_pass is None:
+            self.keep_pass = self._own(
+                RenderPass(
+                    self.ctx,
+                    self.color_format,
+                    self.samples,
+                    self.has_depth,
+                    keep=True,
+                    views=self.layers if self.multiview else 1,
+                    encoded=SHADER_ENCODED[self.color_format] if self.encoded else None,
+                )
+            )
+            if self.encoded:
+                resolve = self._own(ResolvePass(self.ctx, self.color_format, self.samples, True))
+                both = [self.msaa.also_view, self.color.view]
+                self._resolving.append((resolve, self._framebuffer(resolve, both, 1)))
+        return self.keep_pass
+
     def begin(
         self, cb: Any, clear: tuple[float, ...], area: tuple[int, int, int, int] | None = None
     ) -> None:
@@ -233,25 +315,11 @@ class RenderTarget(Composite):
         x1, y1) limits the pass to a piece of the frame (render area and scissor): the
         first piece starts the frame, a later one keeps what the pieces before drew."""
         x0, y0, x1, y1 = area if area is not None else (0, 0, self.width, self.height)
-        render_pass = self.render_pass
-        if y0 > 0 or x0 > 0:
-            if self.color.uses[0] != "transfer-src":  # the keeping pass's initial layout
-                raise RuntimeError(f"a band of {self.color.label} begun before the first")
-            if self.keep_pass is None:
-                self.keep_pass = self._own(
-                    RenderPass(
-                        self.ctx,
-                        self.color_format,
-                        self.samples,
-                        self.has_depth,
-                        keep=True,
-                        views=self.layers if self.multiview else 1,
-                    )
-                )
-            render_pass = self.keep_pass
+        render_pass = self._band_pass() if y0 > 0 or x0 > 0 else self.render_pass
         alpha = clear[3] if len(clear) > 3 else 1.0
+        stored = [clear[0], clear[1], clear[2], alpha]
         clear_color = vk.VkClearValue(
-            color=vk.VkClearColorValue(float32=[clear[0], clear[1], clear[2], alpha])
+            color=vk.VkClearColorValue(float32=encoded_clear(stored) if self.encoded else stored)
         )
         clear_depth = vk.VkClearValue(
             depthStencil=vk.VkClearDepthStencilValue(depth=0.0, stencil=0)
@@ -268,6 +336,7 @@ class RenderTarget(Composite):
             pClearValues=clears,
         )
         vk.vkCmdBeginRenderPass(cb, info, vk.VK_SUBPASS_CONTENTS_INLINE)
+        self._area, self._kept = area, render_pass is self.keep_pass
         viewport = vk.VkViewport(
             x=0.0,
             y=0.0,
@@ -282,6 +351,18 @@ class RenderTarget(Composite):
         vk.vkCmdSetScissor(cb, 0, 1, scissors)
 
     outputs = 1  # colour attachments
+
+    def end(self, cb: Any) -> None:
+        """End the render pass begun on ``cb``, after its draws; an encoded target's
+        resolve follows, over the same area."""
+        vk.vkCmdEndRenderPass(cb)
+        if self.encoded:
+            resolve, framebuffer = self._resolving[1 if self._kept else 0]
+            info = vk.VkRenderPassBeginInfo(
+                renderPass=resolve.handle, framebuffer=framebuffer.handle, renderArea=self._area
+            )
+            vk.vkCmdBeginRenderPass(cb, info, vk.VK_SUBPASS_CONTENTS_INLINE)
+            vk.vkCmdEndRenderPass(cb)
 
     def finished(self) -> None:
         """The render pass has ended: the single-sample colour is a transfer source (its
