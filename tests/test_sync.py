@@ -109,15 +109,40 @@ def test_a_recorded_frame_that_leaves_an_image_changed_is_refused(ctx):
 
 BARRIERS = re.compile(
     r"vkCmdPipelineBarrier|VkImageMemoryBarrier|VkBufferMemoryBarrier|VkMemoryBarrier|oldLayout"
+    r"|VkSubpassDependency"
 )
 
 
 def test_no_module_but_the_executor_records_a_barrier_or_a_transition():
     """commands.py, accel.py, cube.py and probe.py wrote 20 barriers and transitions by
-    hand, each naming the layouts on both sides."""
+    hand, each naming the layouts on both sides; target.py and gbuffer.py wrote their
+    render passes' dependencies (now `sync.pass_dependencies`, from the uses around)."""
     found = {
         str(p.relative_to(PACKAGE)): BARRIERS.findall(p.read_text())
         for p in PACKAGE.rglob("*.py")
         if p.name != "sync.py"
     }
     assert not {k: v for k, v in found.items() if v}
+
+
+def test_render_pass_dependencies_come_from_the_uses_around_the_pass():
+    """A pass's dependencies are made from the use table: what came before is waited for
+    and only its writes are made available; what the pass keeps is made visible to the
+    use after it."""
+    out, into = sync.pass_dependencies(
+        ("colour", "depth", "transfer-src"), ("colour", "depth"), ("transfer-src",),
+        kept=("colour",),
+    )  # fmt: skip
+    assert into.srcSubpass == vk.VK_SUBPASS_EXTERNAL and out.dstSubpass == vk.VK_SUBPASS_EXTERNAL
+    assert into.srcStageMask & vk.VK_PIPELINE_STAGE_TRANSFER_BIT  # the last frame's copy
+    assert into.srcAccessMask == (
+        vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT
+    )  # a read leaves nothing to make available
+    assert into.dstAccessMask & vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT
+    assert out.srcStageMask == vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT  # depth not kept
+    assert out.srcAccessMask == vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT
+    assert (out.dstStageMask, out.dstAccessMask) == (
+        vk.VK_PIPELINE_STAGE_TRANSFER_BIT, vk.VK_ACCESS_TRANSFER_READ_BIT
+    )  # fmt: skip
+    _, after_reads = sync.pass_dependencies(("sampled",), ("colour",), ("sampled",))
+    assert after_reads.srcAccessMask == 0

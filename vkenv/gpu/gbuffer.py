@@ -16,13 +16,6 @@ from .target import _attachment
 from .vk import call, vk
 
 NORMAL_FORMAT, IDS_FORMAT = GBUFFER_NORMAL_FORMAT, GBUFFER_IDS_FORMAT
-_SHADERS = vk.VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT | vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT
-_WRITES = vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT | (
-    vk.VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT | vk.VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT
-)
-_WRITE_ACCESS = (
-    vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT
-)
 
 
 def _render_pass(ctx: Context) -> Handle:
@@ -42,28 +35,9 @@ def _render_pass(ctx: Context) -> Handle:
         pColorAttachments=refs,
         pDepthStencilAttachment=depth,
     )
-    dependencies = [
-        # the last frame's reads end before the attachments are cleared and drawn
-        vk.VkSubpassDependency(
-            srcSubpass=vk.VK_SUBPASS_EXTERNAL,
-            dstSubpass=0,
-            srcStageMask=_SHADERS,
-            dstStageMask=_WRITES,
-            srcAccessMask=0,
-            dstAccessMask=_WRITE_ACCESS
-            | vk.VK_ACCESS_COLOR_ATTACHMENT_READ_BIT
-            | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_READ_BIT,
-        ),
-        # what is drawn is read by the shaders after the pass
-        vk.VkSubpassDependency(
-            srcSubpass=0,
-            dstSubpass=vk.VK_SUBPASS_EXTERNAL,
-            srcStageMask=_WRITES,
-            dstStageMask=_SHADERS,
-            srcAccessMask=_WRITE_ACCESS,
-            dstAccessMask=vk.VK_ACCESS_SHADER_READ_BIT,
-        ),
-    ]
+    # the last frame's reads end before the attachments are cleared and drawn; what is
+    # drawn is read by the shaders after the pass
+    dependencies = sync.pass_dependencies(("sampled",), ("colour", "depth"), ("sampled",))
     subpasses = [subpass]
     info = vk.VkRenderPassCreateInfo(
         pAttachments=attachments, pSubpasses=subpasses, pDependencies=dependencies

@@ -4,9 +4,10 @@ module that records a pipeline barrier or an image layout transition.
 Every image level remembers its last use as recorded (``Image.uses``); `use` names the
 next one and records the barrier between the two: the layout change, the accesses and
 stages to wait for (the last use's) and to block (the next one's). A read after a read of
-the same kind needs none. Render passes change their attachments' layouts themselves
-(their subpass dependencies are the same in every pass, as compatible render passes
-need: `vkenv.gpu.target`); `after_render_pass` records what they leave. Buffers and
+the same kind needs none. Render passes change their attachments' layouts themselves,
+with the dependencies `pass_dependencies` derives from the uses around them (one set a
+target, as compatible render passes need: `vkenv.gpu.target`); `after_render_pass`
+records what they leave. Buffers and
 acceleration structures are synchronised by `memory` (a global barrier between two uses).
 
 A command buffer recorded once and submitted many times (`vkenv.gpu.commands.
@@ -164,6 +165,64 @@ def after_render_pass(image: Any, name: str) -> None:
     layout; its subpass dependencies made its writes visible to that use)."""
     _note(image)
     image.uses[:] = [name] * image.levels
+
+
+# The access bits that write: what a dependency makes available (a read leaves nothing to
+# make visible, only an end to wait for).
+_WRITE_BITS = (
+    vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT
+    | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT
+    | vk.VK_ACCESS_SHADER_WRITE_BIT
+    | vk.VK_ACCESS_TRANSFER_WRITE_BIT
+    | vk.VK_ACCESS_HOST_WRITE_BIT
+    | vk.VK_ACCESS_ACCELERATION_STRUCTURE_WRITE_BIT_KHR
+)
+
+
+def _stages(uses: tuple[str, ...]) -> int:
+    out = 0
+    for u in uses:
+        out |= STATES[u].stages
+    return out
+
+
+def _access(uses: tuple[str, ...], writes_only: bool = False) -> int:
+    out = 0
+    for u in uses:
+        out |= STATES[u].access
+    return out & _WRITE_BITS if writes_only else out
+
+
+def pass_dependencies(
+    before: tuple[str, ...],
+    during: tuple[str, ...],
+    after: tuple[str, ...],
+    kept: tuple[str, ...] | None = None,
+) -> list[Any]:
+    """A render pass's external dependencies, from the uses around it: the uses its
+    attachments may have had ``before`` it (the last frame's, an earlier band's) end,
+    and what they wrote is made visible, before its own uses ``during`` it; what it
+    writes of ``kept`` (all of ``during`` by default) is made visible to the uses
+    ``after`` it. The passes drawn into one target take one set, as compatible render
+    passes need the same dependencies."""
+    kept = during if kept is None else kept
+    into = vk.VkSubpassDependency(
+        srcSubpass=vk.VK_SUBPASS_EXTERNAL,
+        dstSubpass=0,
+        srcStageMask=_stages(before),
+        dstStageMask=_stages(during),
+        srcAccessMask=_access(before, writes_only=True),
+        dstAccessMask=_access(during),
+    )
+    out = vk.VkSubpassDependency(
+        srcSubpass=0,
+        dstSubpass=vk.VK_SUBPASS_EXTERNAL,
+        srcStageMask=_stages(kept),
+        dstStageMask=_stages(after),
+        srcAccessMask=_access(kept, writes_only=True),
+        dstAccessMask=_access(after),
+    )
+    return [out, into]
 
 
 def memory(cb: Any, last: str, next_use: str) -> None:

@@ -49,39 +49,15 @@ def _multiview(views: int) -> tuple[Any, Any]:
     return masks, info
 
 
-def _dependencies() -> list[Any]:
-    """The render pass's external dependencies, the same in every pass (as compatible
-    render passes need)."""
-    # The copy to the readback buffer after the pass waits for the colour writes.
-    dependency = vk.VkSubpassDependency(
-        srcSubpass=0,
-        dstSubpass=vk.VK_SUBPASS_EXTERNAL,
-        srcStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT,
-        dstStageMask=vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-        srcAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT,
-        dstAccessMask=vk.VK_ACCESS_TRANSFER_READ_BIT,
-    )
-    dependencies = [dependency]
-    # What came before (the band above, the last frame and its copy) wrote the colour
-    # and depth; the same in every pass, as compatible render passes need.
-    dependencies.append(
-        vk.VkSubpassDependency(
-            srcSubpass=vk.VK_SUBPASS_EXTERNAL,
-            dstSubpass=0,
-            srcStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT
-            | vk.VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT
-            | vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-            dstStageMask=vk.VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT
-            | vk.VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT,
-            srcAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT
-            | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
-            dstAccessMask=vk.VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT
-            | vk.VK_ACCESS_COLOR_ATTACHMENT_READ_BIT
-            | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_READ_BIT
-            | vk.VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
-        )
-    )
-    return dependencies
+# The uses a picture's attachments meet around its render passes: before, the band above,
+# the last frame's draws and its copy to the host; during, the draws; after, the copy (or,
+# for an encoded target's samples, its resolve pass loading them as a colour attachment).
+BEFORE, DURING = ("colour", "depth", "transfer-src"), ("colour", "depth")
+
+
+def _dependencies(after: str = "transfer-src") -> list[Any]:
+    """The dependencies of a picture's render pass, the same in every pass of a target."""
+    return sync.pass_dependencies(BEFORE, DURING, (after,), kept=("colour",))
 
 
 class RenderPass(Handle):
@@ -134,7 +110,7 @@ class RenderPass(Handle):
             pDepthStencilAttachment=depth_ref,
         )
         subpasses = [subpass]
-        dependencies = _dependencies()
+        dependencies = _dependencies("colour" if encoded else "transfer-src")
         _masks, multiview = _multiview(views)  # the masks held until the call returns
         info = vk.VkRenderPassCreateInfo(
             pAttachments=attachments,
@@ -182,7 +158,8 @@ class ResolvePass(Handle):
             pResolveAttachments=resolve_refs,
         )
         subpasses = [subpass]
-        dependencies = _dependencies()
+        dependencies = sync.pass_dependencies(("colour", "transfer-src"), ("colour",),
+                                              ("transfer-src",))  # fmt: skip
         info = vk.VkRenderPassCreateInfo(
             pAttachments=attachments, pSubpasses=subpasses, pDependencies=dependencies
         )
