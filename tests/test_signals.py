@@ -163,10 +163,17 @@ def test_a_deferred_signal_comes_once_when_the_block_ends():
             got.append("after the signals")
         got.append("never")
     assert got == ["after the signals"]
-    with pytest.raises(KeyboardInterrupt), deferred():
-        signal.raise_signal(signal.SIGINT)
-        got.append("held")
-    assert got[-1] == "held" and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # Python's own handler, as an interactive process has it (a background job of a
+    # non-interactive shell starts with SIGINT ignored, and Python then installs none)
+    started_with = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt), deferred():
+            signal.raise_signal(signal.SIGINT)
+            got.append("held")
+        assert got[-1] == "held"
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, started_with)
 
 
 # pathlib's write_bytes, interrupted between its open and its with, leaves the file object
