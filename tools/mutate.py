@@ -816,7 +816,11 @@ def apply(copy: Path, m: Mutant) -> None:
 def run_suite(copy: Path, timeout: float, tests: list[str]) -> tuple[bool, str]:
     """(caught, the first failing test or why); ``tests`` the pytest paths (all if empty)."""
     env = {**os.environ, "PYTHONPATH": str(copy), "PYTHONDONTWRITEBYTECODE": "1"}
-    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
+    # the check that every mutant's line is still there fails in any mutant's copy (its
+    # line is gone): left in, it "caught" every mutant the suite reached it with
+    skip = "tests/test_architecture.py::test_every_mutant_still_applies"
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
+           "--deselect", skip, *tests]  # fmt: skip
     try:
         res = subprocess.run(
             cmd, cwd=copy, env=env, capture_output=True, text=True, timeout=timeout
