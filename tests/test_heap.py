@@ -48,15 +48,22 @@ def _frames(heap: str | None) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def test_only_a_cpu_device_changes_the_heap():
-    # a GPU's frames live in its own memory: the heap keeps its own policy there
-    assert keep_frame_memory("DISCRETE_GPU") in (False, True)  # no call to mallopt
-    os.environ["VKENV_HEAP"] = "system"
-    try:
-        before = keep_frame_memory("CPU")
-        assert keep_frame_memory("CPU") is before  # asked again: nothing new is done
-    finally:
-        del os.environ["VKENV_HEAP"]
+def test_only_a_cpu_device_changes_the_heap(monkeypatch):
+    """The thresholds are raised once a process, for a CPU device, unless VKENV_HEAP says
+    the C library's own policy."""
+    from vkenv.gpu import heap
+
+    calls = []
+    monkeypatch.setattr(heap, "_raise_thresholds", lambda: calls.append(1) or True)
+    monkeypatch.setattr(heap, "_done", None)  # this process's record of it, as if fresh
+    monkeypatch.setenv("VKENV_HEAP", "system")
+    assert keep_frame_memory("CPU") is False and calls == []
+    monkeypatch.delenv("VKENV_HEAP")
+    # a GPU's frames live in its own memory: the heap keeps the C library's policy
+    assert keep_frame_memory("DISCRETE_GPU") is False and calls == []
+    assert keep_frame_memory("CPU") is True and calls == [1]
+    assert keep_frame_memory("CPU") is True and calls == [1]  # once a process
+    assert keep_frame_memory("DISCRETE_GPU") is True  # raised already: it says so
 
 
 @pytest.mark.vulkan

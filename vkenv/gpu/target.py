@@ -22,13 +22,21 @@ def encoded_clear(clear: list[float]) -> list[float]:
     return [*(float(v) for v in linear_to_srgb(clear[:3])), clear[3]]
 
 
+# An attachment's load: True clears it, False leaves it undefined, "load" keeps it.
+LOAD_OPS = {
+    True: vk.VK_ATTACHMENT_LOAD_OP_CLEAR,
+    False: vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
+    "load": vk.VK_ATTACHMENT_LOAD_OP_LOAD,
+}
+
+
 def _attachment(
-    fmt: str, samples: int, load: bool, store: bool, final: int, initial: int | None = None
+    fmt: str, samples: int, load: bool | str, store: bool, final: int, initial: int | None = None
 ) -> Any:
     return vk.VkAttachmentDescription(
         format=FORMATS[fmt],
         samples=SAMPLE_COUNTS[samples],
-        loadOp=vk.VK_ATTACHMENT_LOAD_OP_CLEAR if load else vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
+        loadOp=LOAD_OPS[load],
         storeOp=vk.VK_ATTACHMENT_STORE_OP_STORE if store else vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
         stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
         stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
@@ -138,18 +146,10 @@ class ResolvePass(Handle):
     def __init__(self, ctx: Context, color: str, samples: int, keep: bool = False):
         transfer = vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL
         attach = vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL
-        samples_att = vk.VkAttachmentDescription(
-            format=FORMATS[color],
-            samples=SAMPLE_COUNTS[samples],
-            loadOp=vk.VK_ATTACHMENT_LOAD_OP_LOAD,
-            storeOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
-            stencilLoadOp=vk.VK_ATTACHMENT_LOAD_OP_DONT_CARE,
-            stencilStoreOp=vk.VK_ATTACHMENT_STORE_OP_DONT_CARE,
-            initialLayout=attach,
-            finalLayout=attach,
-        )
-        attachments = [samples_att, _attachment(color, 1, False, True, transfer,
-                                                transfer if keep else None)]  # fmt: skip
+        attachments = [
+            _attachment(color, samples, "load", False, attach, attach),  # the samples
+            _attachment(color, 1, False, True, transfer, transfer if keep else None),
+        ]
         color_refs = [vk.VkAttachmentReference(attachment=0, layout=attach)]
         resolve_refs = [vk.VkAttachmentReference(attachment=1, layout=attach)]
         subpass = vk.VkSubpassDescription(
@@ -193,6 +193,8 @@ class RenderTarget(Composite):
         self.color_format, self.samples, self.has_depth = color, samples, depth
         self.layers, self.multiview = layers, multiview and layers > 1
         self.encoded = shader_encoded(color, samples) and layers == 1
+        # the format its samples are stored in (encoded, or the colour's own)
+        self.sample_format = SHADER_ENCODED[color] if self.encoded else color
         self.dtype = fmt(color).dtype
         super().__init__()
         try:
@@ -204,13 +206,14 @@ class RenderTarget(Composite):
     def _build(self) -> None:
         ctx, w, h, s, n = self.ctx, self.width, self.height, self.samples, self.layers
         views = n if self.multiview else 1
-        encoded = SHADER_ENCODED[self.color_format] if self.encoded else None
+        encoded = self.sample_format if self.encoded else None
         self.render_pass = self._own(
             RenderPass(ctx, self.color_format, s, self.has_depth, views=views, encoded=encoded)
         )
         self.keep_pass: RenderPass | None = None  # made for the first frame drawn in bands
-        self._resolving: list[tuple[Any, Any]] = []  # an encoded target's: pass, framebuffer
-        self._area: Any = None  # the render area begun
+        # an encoded target's resolve passes and framebuffers (the first frame's, a band's)
+        self._resolves: dict[bool, tuple[ResolvePass, Handle]] = {}
+        self._resolve_next: tuple[ResolvePass, Handle, Any] | None = None  # begun, to end
         if s > 1:
             self.msaa = self._own(
                 Image(
@@ -218,7 +221,7 @@ class RenderTarget(Composite):
                     "color-msaa",
                     w,
                     h,
-                    encoded or self.color_format,
+                    self.sample_format,
                     ("color",) if encoded else ("color", "transient"),
                     layers=n,
                     samples=s,
@@ -240,9 +243,7 @@ class RenderTarget(Composite):
         layers = 1 if self.multiview else n  # a multiview pass's views are the layers
         self.framebuffer = self._framebuffer(self.render_pass, attachments, layers)
         if encoded:
-            resolve = self._own(ResolvePass(ctx, self.color_format, s))
-            both = [self.msaa.also_view, self.color.view]
-            self._resolving = [(resolve, self._framebuffer(resolve, both, 1))]
+            self._add_resolve(keep=False)
         self.readback = None
         if n == 1:
             size = w * h * self.color.texel_bytes
@@ -262,6 +263,11 @@ class RenderTarget(Composite):
         fb = call("vkCreateFramebuffer", vk.vkCreateFramebuffer, self.ctx.device, info, None)
         return self._own(Handle(self.ctx, "framebuffer", fb, vk.vkDestroyFramebuffer))
 
+    def _add_resolve(self, keep: bool) -> None:
+        resolve = self._own(ResolvePass(self.ctx, self.color_format, self.samples, keep))
+        both = [self.msaa.also_view, self.color.view]
+        self._resolves[keep] = (resolve, self._framebuffer(resolve, both, 1))
+
     def _band_pass(self) -> RenderPass:
         """The pass of a band after the first (it keeps what those before drew), made once;
         an encoded target's resolve keeps them too."""
@@ -276,13 +282,11 @@ class RenderTarget(Composite):
                     self.has_depth,
                     keep=True,
                     views=self.layers if self.multiview else 1,
-                    encoded=SHADER_ENCODED[self.color_format] if self.encoded else None,
+                    encoded=self.sample_format if self.encoded else None,
                 )
             )
             if self.encoded:
-                resolve = self._own(ResolvePass(self.ctx, self.color_format, self.samples, True))
-                both = [self.msaa.also_view, self.color.view]
-                self._resolving.append((resolve, self._framebuffer(resolve, both, 1)))
+                self._add_resolve(keep=True)
         return self.keep_pass
 
     def begin(
@@ -313,7 +317,8 @@ class RenderTarget(Composite):
             pClearValues=clears,
         )
         vk.vkCmdBeginRenderPass(cb, info, vk.VK_SUBPASS_CONTENTS_INLINE)
-        self._area, self._kept = area, render_pass is self.keep_pass
+        if self.encoded:
+            self._resolve_next = (*self._resolves[render_pass is self.keep_pass], area)
         viewport = vk.VkViewport(
             x=0.0,
             y=0.0,
@@ -333,10 +338,11 @@ class RenderTarget(Composite):
         """End the render pass begun on ``cb``, after its draws; an encoded target's
         resolve follows, over the same area."""
         vk.vkCmdEndRenderPass(cb)
-        if self.encoded:
-            resolve, framebuffer = self._resolving[1 if self._kept else 0]
+        if self._resolve_next is not None:
+            resolve, framebuffer, area = self._resolve_next
+            self._resolve_next = None
             info = vk.VkRenderPassBeginInfo(
-                renderPass=resolve.handle, framebuffer=framebuffer.handle, renderArea=self._area
+                renderPass=resolve.handle, framebuffer=framebuffer.handle, renderArea=area
             )
             vk.vkCmdBeginRenderPass(cb, info, vk.VK_SUBPASS_CONTENTS_INLINE)
             vk.vkCmdEndRenderPass(cb)
