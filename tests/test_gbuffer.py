@@ -92,3 +92,71 @@ def test_the_surfaces_pass_is_culled_where_nothing_reads_it(ctx):
     with Renderer(sc, context=ctx, surfaces=True) as r:
         names = [p.name for p in r.plan.passes]
         assert names.index("g-buffer") < names.index("g-buffer readback")
+
+
+def _normal_mapped_file(path, texel, scale, turn):
+    """Two flat quads facing +z (tangent +x), one node each turned by ``turn`` (a 3x3
+    rotation): the left's material has a normal map of one texel value ``texel`` and
+    normal scale ``scale``, the right's none."""
+    import math as _math
+
+    from vkenv.gltf.write import GlbWriter, Primitive
+
+    pos = np.array([[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]], np.float32)
+    attrs = {
+        "POSITION": pos,
+        "NORMAL": np.tile([0, 0, 1.0], (4, 1)).astype(np.float32),
+        "TEXCOORD_0": (pos[:, :2] + 0.5).astype(np.float32),
+        "TANGENT": np.tile([1.0, 0, 0, 1], (4, 1)).astype(np.float32),
+    }
+    idx = np.array([[0, 1, 2], [0, 2, 3]], np.uint32)
+    w = GlbWriter()
+    w.meshes += [[Primitive(attrs, idx, 0)], [Primitive(attrs, idx, 1)]]
+    w.images.append(np.tile(np.array([*texel, 255], np.uint8), (4, 4, 1)))
+    pbr = {"baseColorFactor": [0.8, 0.8, 0.8, 1], "metallicFactor": 1, "roughnessFactor": 0.3}
+    w.materials += [
+        {"pbrMetallicRoughness": pbr, "normalTexture": {"index": 0, "scale": scale}},
+        {"pbrMetallicRoughness": pbr},
+    ]
+    # the rotation as a quaternion (w from the trace: turns under 180 degrees)
+    qw = _math.sqrt(max(0.0, 1 + np.trace(turn))) / 2
+    q = [(turn[2, 1] - turn[1, 2]) / (4 * qw), (turn[0, 2] - turn[2, 0]) / (4 * qw),
+         (turn[1, 0] - turn[0, 1]) / (4 * qw), qw]  # fmt: skip
+    w.nodes = [
+        {"mesh": 0, "translation": [-0.6, 0, 0], "rotation": q},
+        {"mesh": 1, "translation": [0.6, 0, 0], "rotation": q},
+    ]
+    w.save(path)
+
+
+@pytest.mark.parametrize("spin", [0.0, 35.0])
+def test_a_pbr_meshs_surface_normal_is_bent_by_its_normal_map(ctx, tmp_path, spin):
+    """A quad whose normal map holds one texel: its surfaces' normal is the tangent frame's
+    (turned by its node) of the decoded texel, xy scaled by the file's normal scale, at
+    every covered pixel within half-float rounding; the quad beside it, without a map,
+    keeps its geometric normal."""
+    from vkenv.scenefile import load_scene
+    from vkenv.transforms import rotation
+
+    turn = rotation((1.0, 0.4, 0.2), spin)[:3, :3]
+    texel, scale = (205, 80, 215), 0.7
+    _normal_mapped_file(tmp_path / "quads.glb", texel, scale, turn)
+    (tmp_path / "s.toml").write_text(
+        "[camera]\neye = [0, 0, 3]\ntarget = [0, 0, 0]\nfov_y = 45\n"
+        "[render]\nwidth = 64\nheight = 40\n"
+        '[environment]\nsource = "sky"\nprefilter_samples = 16\n'
+        '[[objects]]\nmesh = "quads.glb"\n'
+    )
+    sc = load_scene(tmp_path / "s.toml")
+    assert [o.material.model for o in sc.objects] == ["pbr", "pbr"]
+    with Renderer(sc, context=ctx, surfaces=True) as r:
+        s = r.surfaces()
+    m = np.array(texel) / 255.0 * 2 - 1
+    m[:2] *= scale
+    want = turn @ (m / np.linalg.norm(m))  # tangent +x, bitangent +y, normal +z
+    flat = turn @ np.array([0.0, 0.0, 1.0])
+    for k, expected in ((0, want), (1, flat)):
+        on = s["object"] == k
+        assert on.sum() > 150
+        assert np.abs(s["normal"][on] - expected).max() < 2e-3, k
+    assert np.abs(want - flat).max() > 0.2  # the map bends it far beyond the tolerance

@@ -36,14 +36,14 @@ AXIS_ORDER = ("geometry", "shading", "traversal", "views")
 # Which axes each stage of each stem varies over (an axis left out takes its default in
 # that stage's name), and the combinations compiled: traced rays only in the fragment
 # stage of the picture (one view), the pbr vertex stage (its uv and tangent) only for
-# meshes, the surfaces' fragment stage over the geometry alone (its vertex stage is
-# reflect's).
+# meshes, the surfaces' fragment stage over the geometry and the shading (its vertex stage
+# is reflect's; only a pbr mesh's differs, by its normal map).
 STAGES: dict[tuple[str, str], tuple[str, ...]] = {
     ("reflect", "vert"): ("geometry", "shading", "views"),
     ("reflect", "frag"): ("geometry", "shading", "traversal", "views"),
     ("skybox", "vert"): ("views",),
     ("skybox", "frag"): ("views",),
-    ("gbuffer", "frag"): ("geometry",),
+    ("gbuffer", "frag"): ("geometry", "shading"),
     ("floor_sphere", "frag"): (),  # benchmarks/bench_render.py's yardstick
 }
 
@@ -75,10 +75,11 @@ class Variant:
     def values(self, stage: str) -> dict[str, str]:
         """Its axis values as ``stage`` of its stem is compiled: the axes the stage does
         not vary over left out; a vertex stage of traced rays, or of an analytic sphere of
-        the pbr material, is the plain one (its fragment stage differs alone); a
-        traversal counts only where rays are traced."""
+        the pbr material, is the plain one (its fragment stage differs alone), and so is
+        the surfaces' fragment stage of either (only a pbr mesh's normal differs: its
+        normal map); a traversal counts only where rays are traced."""
         v = {a: getattr(self, a) for a in STAGES[(self.stem, stage)]}
-        if stage == "vert" and (
+        if (stage == "vert" or self.stem == "gbuffer") and (
             v.get("shading") == "traced"
             or (v.get("shading") == "pbr" and v.get("geometry") == "analytic")
         ):

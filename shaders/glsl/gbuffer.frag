@@ -3,9 +3,13 @@
 // The surfaces pass (vkenv/passes/gbuffer.py): what the raster sees at each pixel, one
 // sample a pixel, for later passes to sample (a compute pass tracing from the surfaces).
 // Interface: frame.glsl (set 0), object.glsl (push constant Object), reflect.vert's
-// outputs. Compiled with ANALYTIC (gbuffer.analytic.frag) for a ray-cast sphere.
+// outputs. Compiled with ANALYTIC (gbuffer.analytic.frag) for a ray-cast sphere, and with
+// PBR (gbuffer.pbr.frag) for a mesh of the pbr model: its normal is the one its shading
+// takes, bent by its normal map (material.glsl pbr_normal; set 2, reflect.pbr.vert's uv
+// and tangent).
 // Outputs (vkenv/gpu/gbuffer.py SurfaceTarget):
-//   location 0 (rgba16f): the world-space shading normal facing the eye; a 1 (covered)
+//   location 0 (rgba16f): the world-space shading normal facing the eye (a pbr mesh's
+//                         as its normal map bends it); a 1 (covered)
 //   location 1 (rgba32f): x view-space depth, y the object's number + 1, z its material
 //                         model's id (MATERIAL, vkenv/materials.py shader_id) + 1, w 1
 //                         where the surface faces the eye (a closed object's back face,
@@ -19,6 +23,12 @@ layout(constant_id = 0) const int MATERIAL = 0;
 
 layout(location = 0) in vec3 eye_position;
 layout(location = 1) in vec3 eye_normal;
+
+#ifdef PBR
+#include "material.glsl"
+layout(location = 2) in vec2 surface_uv;
+layout(location = 3) in vec4 eye_tangent;
+#endif
 
 layout(location = 0) out vec4 out_normal;
 layout(location = 1) out vec4 out_ids;
@@ -52,9 +62,14 @@ void main() {
     vec3 normal = eye_normal;
     bool front = gl_FrontFacing;
 #endif
+#ifdef PBR
+    vec3 v = view_vector(position);
+    vec3 n = pbr_normal(v, facing_normal(v, normal, front), eye_tangent, surface_uv);
+#else
     float ln = length(normal);
     vec3 n = ln > 0.0 ? normal / ln : vec3(0.0, 0.0, 1.0);
     n = front ? n : -n;
+#endif
     out_normal = vec4(normalize(mat3(camera.inv_view) * n), 1.0);
     out_ids = vec4(-position.z, obj.params.x + 1.0, float(MATERIAL) + 1.0, front ? 1.0 : 0.0);
 }

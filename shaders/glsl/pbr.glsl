@@ -33,20 +33,6 @@ vec2 split_sum_at(float nv, float rough) {
 // What a layer over the glTF material (shaders/glsl/models.glsl) is given: the eye-space
 // point, the view vector, the interpolated normal facing the eye (before the normal map),
 // the triangle's own normal (zero for none), the tangent and the texture coordinate.
-// n perturbed by the tangent-space normal m (a normal map's texel, 2 t - 1, its xy
-// scaled) in the frame of tangent (w: the bitangent's sign), facing the eye along v; n
-// where the tangent is degenerate
-vec3 mapped_normal(vec3 v, vec3 n, vec4 tangent, vec3 m) {
-    vec3 t = tangent.xyz - n * dot(n, tangent.xyz);
-    float t2 = dot(t, t);
-    if (t2 <= 1e-20) {
-        return n;
-    }
-    t *= inversesqrt(t2);
-    vec3 b = cross(n, t) * (tangent.w < 0.0 ? -1.0 : 1.0);
-    return facing_normal(v, t * m.x + b * m.y + n * m.z, true);
-}
-
 struct PbrHit {
     vec3 p;
     vec3 v;
@@ -66,11 +52,7 @@ vec3 pbr_light(vec3 p, vec3 normal, bool front, vec3 ng, vec4 tangent, vec2 uv) 
     vec3 n = facing_normal(v, normal, front);
     PbrHit hit = PbrHit(p, v, n, ng, tangent, uv);
     vec4 surface = material_vec4(3);
-    if (surface.w > 0.5) {
-        vec3 m = texture(normal_map, uv).xyz * 2.0 - 1.0;
-        m.xy *= surface.y;
-        n = mapped_normal(v, n, tangent, m);
-    }
+    n = pbr_normal(v, n, tangent, uv);
     vec3 base = material_vec4(2).rgb * texture(base_colour_map, uv).rgb;
     vec4 mr = texture(metallic_roughness_map, uv);
     float rough = clamp(material_vec4(0).a * mr.g, 0.0, 1.0);

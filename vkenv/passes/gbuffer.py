@@ -1,6 +1,7 @@
 """The surfaces the raster sees (a G-buffer), for later passes to sample: every object drawn
-once more, one sample a pixel, writing its world-space normal, view depth, object number,
-material model and facing, and the depth buffer (shaders/glsl/gbuffer.frag), into images
+once more, one sample a pixel, writing its world-space shading normal (a pbr mesh's bent
+by its normal map, as its shading bends it), view depth, object number, material model
+and facing, and the depth buffer (shaders/glsl/gbuffer.frag), into images
 left sampled (`vkenv.gpu.gbuffer.SurfaceTarget`). The graph keeps the pass only where
 a later pass reads ``gbuffer``: today the reader that copies it to the host for
 `vkenv.Renderer.surfaces` (a compute pass sampling the three images, as a pass tracing from
@@ -19,6 +20,7 @@ from .base import Access, Item, Pass
 from .resources import GBUFFER_PIXEL_BYTES as PIXEL_BYTES
 from .resources import target_size
 from .scene import frame_set_uses
+from .surfaces import surface_inputs
 
 if TYPE_CHECKING:
     from ..records import Prepared
@@ -46,7 +48,11 @@ class GBufferPass(Pass):
     name = "g-buffer"
 
     def uses(self, prepared: Prepared) -> tuple[Access, ...]:
-        return (*frame_set_uses(), Access("gbuffer", "colour"), Access("gbuffer", "depth"))
+        """The frame's set, the pbr textures (where an object is pbr: its normal map), and
+        the surfaces' target."""
+        pbr = any(o.surface for o in prepared.objects)
+        maps = (Access("surface-maps", "sampled"),) if pbr else ()
+        return (*frame_set_uses(), *maps, Access("gbuffer", "colour"), Access("gbuffer", "depth"))
 
     def items(self, prepared: Prepared) -> list[Item]:
         w, h = target_size(prepared)
@@ -73,10 +79,11 @@ class GBufferPass(Pass):
         draws = []
         for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
-            vertex = p.aov_variant  # its geometry: a mesh, or a sphere ray-cast
-            fragment = Variant("gbuffer", geometry=vertex.geometry)
+            vertex = p.variant  # its geometry, and a pbr mesh's uv and tangent
+            fragment = Variant("gbuffer", geometry=vertex.geometry, shading=vertex.shading)
             pipeline = frame.pipeline(vertex, p.constants, frame.culls(i), target, fragment)
-            draws.append(MeshDraw(pipeline, vb, ib, count, p.push))
+            extra = surface_inputs(frame, i)
+            draws.append(MeshDraw(pipeline, vb, ib, count, p.push, **extra))
         base = frame.environment_set(frame.res["frame-uniforms"])
         return [RenderPassRecord(target, (0.0,) * 4, frame.layout, base, tuple(draws))]
 
