@@ -321,12 +321,17 @@ class Frame:
         if aov not in self._aov_passes:
             from .passes import AovPass
 
-            frame = [p for p in self.passes if p.stage == "frame"]
+            # an AOV is drawn once: no pass that carries a sum from the frame before
+            frame = [p for p in self.passes if p.stage == "frame" and not self._carries(p)]
             first = next(i for i, p in enumerate(frame) if p.draws)
             passes = [p for p in frame if not p.draws]
             passes.insert(first, AovPass(aov))
             self._aov_passes[aov], _ = cull(passes, self.prepared)
         return self._aov_passes[aov]
+
+    def _carries(self, p: Pass) -> bool:
+        """Pass ``p`` reads what the frame before left (a `history` use)."""
+        return any(a.use == "history" for a in p.uses(self.prepared))
 
     def retime(self, aov: str | None, seconds: list[float]) -> None:
         """What the last submissions of `commands` (``aov``) took, one a command buffer:
@@ -362,10 +367,10 @@ class Frame:
         last = frame.index(drawing[-1])
         if any(not p.draws for p in frame[first:last]):
             raise ValueError("the passes drawing into the picture are not consecutive")
-        before = [r for p in frame[:first] for r in self._records_of(p)]
-        after = [r for p in frame[last + 1 :] for r in self._records_of(p)]
-        draws = tuple(d for p in drawing for d in self._records_of(p, draws=True))
-        opening = [r for p in drawing for r in entering(self, p)]  # before the render pass
+        before = [r for p in frame[:first] for r in self._records_of(p, frame)]
+        after = [r for p in frame[last + 1 :] for r in self._records_of(p, frame)]
+        draws = tuple(d for p in drawing for d in self._records_of(p, frame, draws=True))
+        opening = [r for p in drawing for r in entering(self, p, frame)]  # before the pass
         with self.running(drawing[0]):  # its set binds the frame's blocks and maps
             work = max(p.work(self) for p in drawing)
             base = self.environment_set(self.res["frame-uniforms"])
@@ -397,14 +402,14 @@ class Frame:
                 out.append(self.own(RecordedCommands(self.ctx, label, record, closed=False)))
         return out, lines, (bands if len(bands) > 1 else [])
 
-    def _records_of(self, p: Pass, draws: bool = False) -> list[Any]:
-        """Pass ``p``'s records, after those that bring what it reads to the uses it
-        declared (`vkenv.frameuses.entering`); ``draws``: its draws (a drawing pass's
-        entering records go before its render pass)."""
+    def _records_of(self, p: Pass, frame: list[Pass], draws: bool = False) -> list[Any]:
+        """Pass ``p``'s records (of the frame's passes ``frame``), after those that bring
+        what it reads to the uses it declared (`vkenv.frameuses.entering`); ``draws``: its
+        draws (a drawing pass's entering records go before its render pass)."""
         with self.running(p):
             if draws:
                 return p.draw_list(self)
-            return [*entering(self, p), *p.records(self)]
+            return [*entering(self, p, frame), *p.records(self)]
 
     def per_frame(self, camera: Any, turn: np.ndarray | None, aov: str | None) -> None:
         """Write the blocks that follow the camera (and the probes' faces a turn): of the

@@ -1,10 +1,11 @@
 """What the frame graph derives from the uses passes declare, on the device: the host
 buffers it allocates from their descriptions (`allocate`), and the uses it brings the
-images a pass reads to before the pass runs (`entering`; the barriers are
+images and buffers a pass reads to before the pass runs (`entering`; the barriers are
 `vkenv.gpu.sync`'s). The frame (`vkenv.framegraph.Frame`) calls both."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 from .passes import Pass
@@ -19,6 +20,14 @@ IMAGE_USES = {
     "transfer-src": "transfer-src",
 }
 ATTACHMENTS = ("colour", "depth")
+# A buffer's device uses as the executor names them (the host's writes need no barrier: a
+# submission makes them visible; its reads are the reading pass's own records).
+BUFFER_STATES = {
+    "transfer-dst": "transfer-write",
+    "storage-write": "storage-write",
+    "storage-read": "storage-read",
+    "history": "storage-read",
+}
 # A buffer's usage, from the uses declared of it.
 BUFFER_USES = {"uniform": {"uniform"}, "storage": {"storage-read", "storage-write"}}
 
@@ -69,11 +78,12 @@ def allocate_target(frame: Any, p: Pass) -> None:
         frame.res["depth"] = target.depth
 
 
-def entering(frame: Any, p: Pass) -> list[Any]:
-    """The uses the graph records as pass ``p`` begins: each image it reads and does
-    not write (what it writes, it uses as its own records say) in the use it declared,
-    whatever use the pass before left it in (`vkenv.gpu.sync` records the barrier,
-    none where it is in that use already). Attachments are the render passes'."""
+def entering(frame: Any, p: Pass, passes: Sequence[Pass] = ()) -> list[Any]:
+    """The uses the graph records as pass ``p`` of the frame's ``passes`` begins: each
+    image it reads and does not write (what it writes, it uses as its own records say) in
+    the use it declared, whatever use the pass before left it in (`vkenv.gpu.sync`
+    records the barrier, none where it is in that use already); attachments are the
+    render passes'. And each buffer it reads (`buffer_entering`)."""
     from .gpu.frame import UseRecord
 
     accesses = p.uses(frame.prepared)
@@ -86,4 +96,37 @@ def entering(frame: Any, p: Pass) -> list[Any]:
         held = frame.res.peek(a.resource)
         if held is not None:
             out += [UseRecord(image, use) for image in images_of(held)]
+    return out + buffer_entering(frame, p, passes)
+
+
+def buffer_entering(frame: Any, p: Pass, passes: Sequence[Pass]) -> list[Any]:
+    """The barriers before pass ``p`` on each buffer it reads that a pass of ``passes``
+    (the frame's, in order) writes on the device: from the last such write before ``p``,
+    or, where ``p`` reads it as ``history``, from the last write of the frame before
+    (``p``'s own, or a later pass's); to ``p``'s read (its write too, where it writes the
+    buffer after reading it)."""
+    from .gpu.frame import BufferUseRecord
+
+    prepared = frame.prepared
+    accesses = p.uses(prepared)
+    mine = {a.resource: a.use for a in accesses if a.writes}
+    out = []
+    for a in accesses:
+        if not a.reads or a.use not in BUFFER_STATES:
+            continue
+        order = list(passes)
+        k = order.index(p) if p in order else len(order)
+        # what the frame before left: the last write of the whole frame
+        earlier = order if a.use == "history" else order[:k]
+        last = None
+        for q in earlier:
+            for b in q.uses(prepared):
+                if b.resource == a.resource and b.writes and b.use in BUFFER_STATES:
+                    last = b.use
+        held = frame.res.peek(a.resource)
+        if last is None or held is None or not hasattr(held, "size"):
+            continue
+        buf = getattr(held, "buffer", held)
+        after = BUFFER_STATES[mine[a.resource]] if a.resource in mine else BUFFER_STATES[a.use]
+        out.append(BufferUseRecord(buf, BUFFER_STATES[last], after))
     return out

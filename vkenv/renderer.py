@@ -212,12 +212,12 @@ class Renderer:
     def _render(self, camera: Camera | None, turn: np.ndarray | None, aov: str | None) -> Any:
         # traced reflections: render.accumulate passes, each with new samples, averaged
         # and each pass's paths drawn in chunks (vkenv.trace.trace_chunks) that number
-        # their samples on from the one before: pass q is chunk q % chunks of pass q // chunks
+        # their samples on from the one before: pass q is chunk q % chunks of pass q // chunks;
+        # the device sums them (vkenv.passes.accumulate), the host reads the sum once
         chunks = self.prepared.trace_chunks if aov is None else 1
         accumulate = self.scene.render.accumulate if aov is None else 1
         passes = accumulate * chunks
         spent = [0.0, 0.0, 0.0]  # writing the blocks, the GPU, reading back
-        total = None
         with self._lock:
             frame = self._frame
             frame.see_from(camera or self.scene.camera)
@@ -234,9 +234,8 @@ class Renderer:
                     took.append(time.perf_counter() - t)
                 frame.retime(aov, took)
                 t2 = time.perf_counter()
-                pixels = frame.target.pixels()
-                if passes > 1:
-                    total = pixels.astype(np.float64) if total is None else total + pixels
+                if passes == 1:
+                    pixels = frame.target.pixels()
                 spent = [
                     spent[0] + t1 - t0,
                     spent[1] + t2 - t1,
@@ -246,9 +245,11 @@ class Renderer:
             read = frame.res.peek("gbuffer-readback")
             if read is not None and aov is None:
                 self._surfaces = read.buffer.read(np.float32, read.size // 4)
-        t3 = time.perf_counter()
-        mean = pixels if total is None else (total / passes).astype(np.float32)
-        out = picture_of(self.prepared, mean)
+            t3 = time.perf_counter()
+            if passes > 1:
+                total = frame.res.peek("accumulated")
+                pixels = total.mean(passes, frame.target.height, frame.target.width)
+        out = picture_of(self.prepared, pixels)
         spent[2] += time.perf_counter() - t3
         self.times = FrameTimes(
             uniforms_ms=spent[0] * 1e3,

@@ -103,6 +103,16 @@ class HostReadRecord:
 
 
 @dataclass(frozen=True, eq=False)
+class BufferUseRecord:
+    """Use ``buffer`` as ``use`` next, after its last device use ``last`` (the frame
+    graph's: `vkenv.frameuses.buffer_entering`)."""
+
+    buffer: Buffer
+    last: str
+    use: str
+
+
+@dataclass(frozen=True, eq=False)
 class ProbeUpdateRecord:
     """Copy a six-layer scratch target's picture into the faces of a dynamic cube map,
     then filter its mip chain (`vkenv.gpu.probe.ProbeCube.record_update`)."""
@@ -117,6 +127,7 @@ PassRecord = (
     | DispatchRecord
     | UseRecord
     | HostReadRecord
+    | BufferUseRecord
     | ProbeUpdateRecord
 )
 
@@ -191,6 +202,8 @@ def record_passes(cb: Any, passes: Sequence[PassRecord]) -> None:
             sync.use(cb, p.image, p.use, p.level, p.levels, discard=p.discard)
         elif isinstance(p, HostReadRecord):
             sync.buffer(cb, p.buffer, p.after, "host-read")
+        elif isinstance(p, BufferUseRecord):
+            sync.buffer(cb, p.buffer, p.last, p.use)
         elif isinstance(p, ProbeUpdateRecord):
             p.probe.record_update(cb, p.scratch)
         else:
@@ -222,6 +235,8 @@ def describe(passes: Sequence[PassRecord]) -> list[str]:
             out.append(f"use {p.image.label} as {p.use}")
         elif isinstance(p, HostReadRecord):
             out.append(f"{p.buffer.label} -> host")
+        elif isinstance(p, BufferUseRecord):
+            out.append(f"use {p.buffer.label} as {p.use} after {p.last}")
         elif isinstance(p, ProbeUpdateRecord):
             out.append(f"copy 6 layers -> {p.probe.label} faces + mip chain")
         else:

@@ -59,6 +59,12 @@ STATES: dict[str, State] = {
         vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
         True,
     ),
+    "storage-read": State(
+        vk.VK_IMAGE_LAYOUT_GENERAL,
+        vk.VK_ACCESS_SHADER_READ_BIT,
+        vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+        False,
+    ),
     "transfer-src": State(
         vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
         vk.VK_ACCESS_TRANSFER_READ_BIT,

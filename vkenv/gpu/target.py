@@ -247,7 +247,8 @@ class RenderTarget(Composite):
         self.readback = None
         if n == 1:
             size = w * h * self.color.texel_bytes
-            self.readback = self._own(Buffer(ctx, "readback", size, ("transfer-dst",), host=True))
+            usage = ("transfer-dst", "storage")  # storage: an averaged picture's sum reads it
+            self.readback = self._own(Buffer(ctx, "readback", size, usage, host=True))
         # between frames the colour is what the render pass leaves (a transfer source): a
         # recorded frame finds it so and leaves it so, and a band after the first keeps it
         ctx.submit(f"{self.color.label} ready", lambda cb: sync.use(cb, self.color, "transfer-src"))

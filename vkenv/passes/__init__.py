@@ -4,6 +4,7 @@ plan, and `vkenv.passes.base.order` places it by what it reads and writes."""
 
 from __future__ import annotations
 
+from .accumulate import AccumulatePass
 from .base import Item, Pass, order
 from .blocks import FrameBlocksPass
 from .environment import EnvironmentPass, LightListPass, PrefilterPass
@@ -26,6 +27,7 @@ PASSES: tuple[Pass, ...] = (
     SkyboxPass(),
     SurfacesReadPass(),
     ReadbackPass(),
+    AccumulatePass(),
 )
 BY_NAME = {p.name: p for p in PASSES}
 

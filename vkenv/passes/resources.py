@@ -57,6 +57,9 @@ class Resource:
 
 # What the surfaces' reader writes a pixel (shaders/glsl/gbuffer_read.comp: two vec4s).
 GBUFFER_PIXEL_BYTES = 32
+# What the running sum of an averaged picture holds a pixel (shaders/glsl/accumulate.comp:
+# two vec4s, the sum and its compensation).
+ACCUMULATED_PIXEL_BYTES = 32
 
 
 def target_size(prepared: Prepared) -> tuple[int, int]:
@@ -99,6 +102,13 @@ def _depth(prepared: Prepared) -> Description | None:
 def _readback(prepared: Prepared) -> Description:
     w, h = target_size(prepared)
     return Description("buffer", bytes=w * h * fmt(prepared.plan.target_format).texel_bytes)
+
+
+def _accumulated(prepared: Prepared) -> Description | None:
+    if prepared.averaged <= 1:
+        return None
+    w, h = target_size(prepared)
+    return Description("buffer", bytes=ACCUMULATED_PIXEL_BYTES * w * h)
 
 
 def _block(nbytes: int) -> Callable[[Prepared], Description]:
@@ -166,11 +176,16 @@ RESOURCES: dict[str, Resource] = {
         Resource("colour", "the picture's colour target (resolved, when multisampled)", _colour),
         Resource("depth", "the picture's depth buffer", _depth),
         Resource("readback", "the host-visible copy of the picture", _readback),
+        Resource(
+            "accumulated",
+            "the running sum of an averaged picture's passes (a storage buffer the host reads)",
+            _accumulated,
+        ),
     )
 }
 # What leaves the frame (the host reads it): a pass is kept only where what it writes
 # reaches one of these.
-SINKS = ("readback", "gbuffer-readback")
+SINKS = ("readback", "gbuffer-readback", "accumulated")
 
 
 def images_of(obj: Any) -> list[Any]:
