@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import cubemap
-from ..colour import linear_to_srgb
+from ..colour import linear_to_srgb, srgb_to_linear
 from ..envdata import CubeFaces
 from ..errors import ImageError
 from .layouts import load_faces
@@ -75,7 +75,7 @@ def procedural_radiance(name: str, d: np.ndarray) -> np.ndarray:
 def _axes_radiance(d: np.ndarray) -> np.ndarray:
     face = cubemap.select_face(d)
     srgb = np.asarray(AXES_COLOURS, np.float64)[face] / 255.0
-    return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+    return srgb_to_linear(srgb)
 
 
 def _checker_radiance(d: np.ndarray) -> np.ndarray:
