@@ -5,6 +5,7 @@ AOV frame holds only the passes it reads from."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from vkenv import Renderer
@@ -179,8 +180,9 @@ def test_the_graph_brings_what_a_pass_reads_to_the_use_it_declared(ctx):
     with Renderer(sc, context=ctx, prepared=prepare(sc, passes=passes)) as r:
         first, second = r.render(), r.render()
         lines = r.info.passes
-    assert "use env-cube as transfer-src" in lines
-    assert lines.index("use env-cube as sampled") > lines.index("use env-cube as transfer-src")
+    assert "use environment as transfer-src" in lines
+    sampled, copied = "use environment as sampled", "use environment as transfer-src"
+    assert lines.index(sampled) > lines.index(copied)
     assert np.array_equal(first, plain) and np.array_equal(second, plain)
 
 
@@ -207,3 +209,64 @@ def test_the_graph_allocates_the_host_buffers_the_plan_describes(ctx):
         assert grown.size > small  # a pbr record is four vec4s, a mirror's two
         assert grown.size == RESOURCES["material-records"].describe(r.prepared).bytes
         r.render()
+
+
+@pytest.mark.parametrize("source", ["sky-hdr", "equirect"])
+def test_the_graph_makes_the_maps_from_their_descriptions_and_the_uses_declared(
+    ctx, source, tmp_path
+):
+    """The environment's cube and the prefiltered map are images the graph made (owned
+    by the frame, the passes' cubes only fill them) of the described size, levels and
+    format, their usage the uses the passes declare of them (storage only where an
+    equirect source is converted into the cube by a compute pass) and transfer-src for
+    the host's read-back; the light list is the graph's buffer at its described bytes."""
+    from vkenv.images.encode import write_float
+    from vkenv.passes.resources import RESOURCES
+
+    env = {"source": source, "prefilter": "sun", "prefilter_samples": 16}
+    if source == "equirect":
+        rng = np.random.default_rng(3)
+        sky = rng.uniform(0.1, 1.0, (32, 64, 3)).astype(np.float32)
+        sky[8, 20] = 4000.0  # a small bright source the prefilter splits off
+        write_float(tmp_path / "sky.exr", sky)
+        env = {**env, "source": str(tmp_path / "sky.exr"), "size": 32}
+    sc = scene_from_dict(
+        {"camera": {"eye": [0, 0.3, 3.2]}, "environment": env,
+         "render": {"width": 32, "height": 24, "samples": 1},
+         "objects": [{"material": {"model": "prefiltered", "roughness": 0.4}}]}
+    )  # fmt: skip
+    with Renderer(sc, context=ctx) as r:
+        frame, prepared = r._frame, r.prepared
+        for name in ("environment", "prefiltered"):
+            held = frame.res.peek(name)
+            want = RESOURCES[name].describe(prepared)
+            image = held.image
+            assert want.graph and image in frame.parts and image not in held._parts, name
+            shape = (image.format, image.width, image.levels, image.layers)
+            assert shape == (want.format, want.width, want.levels, 6), name
+        usage = set(frame.res.peek("environment").image.usage)
+        storage = {"storage"} if source == "equirect" else set()
+        assert usage == {"sampled", "transfer-src", "transfer-dst"} | storage
+        pre = frame.res.peek("prefiltered")
+        assert set(pre.image.usage) == {"sampled", "storage", "transfer-src"}
+        lights = frame.res.peek("light-list")
+        assert lights in frame.parts
+        assert lights.size == RESOURCES["light-list"].describe(prepared).bytes
+        assert pre.sun_texels > 0  # the buffer holds the sources split off
+        r.render()
+
+
+def test_a_cube_given_an_image_of_another_shape_refuses_it(ctx):
+    from vkenv.envdata import host_environment
+    from vkenv.environment.skies import generate_faces
+    from vkenv.gpu.cube import CubeMap
+    from vkenv.gpu.resources import Image
+
+    env = host_environment(generate_faces("sky", 16))
+    wrong = Image(ctx, "wrong", 8, 8, env.format, ("sampled", "transfer-dst"), layers=6,
+                  levels=4, cube=True)  # fmt: skip
+    try:
+        with pytest.raises(ValueError, match="the image given is"):
+            CubeMap(ctx, env, into=wrong)
+    finally:
+        wrong.destroy()

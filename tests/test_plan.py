@@ -81,7 +81,7 @@ def test_depth_only_where_visibility_needs_it(ctx):
 def test_mip_levels_only_as_far_as_materials_reach(ctx):
     made, _, plan = built(ctx, scene(*CASES["lod 3, no skybox"][:2]))
     assert plan.cube_levels == 4
-    assert has(made, "'env-cube' 256x256x6 rgba8-srgb mips=4")
+    assert has(made, "'environment' 256x256x6 rgba8-srgb mips=4")
     made, _, plan = built(ctx, scene([{}]))  # a curved mirror reaches the last level
     assert has(made, "mips=9")
     made, _, plan = built(ctx, scene([{"shape": "cube"}]))
@@ -116,7 +116,7 @@ def test_a_cube_finer_than_the_screen_is_made_smaller(ctx, tmp_path):
     made, small, plan = built(ctx, sc)
     _, full, _ = built(ctx, sc, everything=True)
     assert plan.source_size == 512 and plan.cube_size == 256 and plan.base_level == 1
-    assert has(made, "'env-cube' 256x256x6")
+    assert has(made, "'environment' 256x256x6")
     assert any("smaller cube" in it.name for it in plan.items)
     # Level 0 of the 512² chain is finer than the pixels (footprint 216²): the implicit
     # level of detail mostly reads level 1 and below anyway; the same texels,

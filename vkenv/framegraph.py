@@ -64,7 +64,8 @@ class Frame:
         self.parts: list[Any] = []
         self.res = Resources()  # reached by the pass running, as it declared
         self.target: Any = None
-        self.lights_from: Any = None  # the prefiltered map whose sources are written
+        # the prefiltered map whose sources are written, and the buffer they are in
+        self.lights_from: tuple[Any, Any] | None = None
         self._pipelines: dict[Any, Any] = {}
         self._meshes: dict[tuple, tuple[Any, Any, int]] = {}
         self._surfaces: dict[tuple, Any] = {}  # the pbr model's second vertex buffers
@@ -297,7 +298,7 @@ class Frame:
         self.passes = [by_name[n] for n in prepared.plan.order if n in kept]
         for p in self.passes:
             with self.running(p):
-                allocate(self, p)
+                allocate(self, p, images=False)
                 p.update(self)  # one that joins makes what it now needs
         self._rebind()
 

@@ -30,18 +30,31 @@ BUFFER_STATES = {
 }
 # A buffer's usage, from the uses declared of it.
 BUFFER_USES = {"uniform": {"uniform"}, "storage": {"storage-read", "storage-write"}}
+# An image's usage, from the uses declared of it (and its description's ``also``).
+IMAGE_USAGE = {
+    "sampled": "sampled",
+    "history": "sampled",
+    "storage-read": "storage",
+    "storage-write": "storage",
+    "transfer-src": "transfer-src",
+    "transfer-dst": "transfer-dst",
+}
 
 
-def allocate(frame: Any, p: Pass) -> None:
+def allocate(frame: Any, p: Pass, images: bool = True) -> None:
     """What the graph makes for pass ``p`` from the plan's descriptions: the picture's
-    target where ``p`` draws into it first (`allocate_target`), and the host buffers it
-    writes (`Description.host`),
+    target where ``p`` draws into it first (`allocate_target`), the images it writes that
+    the graph makes (`allocate_images`), and the host buffers it writes
+    (`Description.host`),
     allocated here at their described size, their usage the uses the frame's passes
     declare of them; made anew where new materials need more (once no frame reads
-    the old)."""
+    the old). ``images``: False for new materials (a pass that remakes an image then
+    makes its own)."""
     from .gpu.resources import Buffer
 
     allocate_target(frame, p)
+    if images:
+        allocate_images(frame, p)
     for a in p.uses(frame.prepared):
         want = RESOURCES[a.resource].describe(frame.prepared)
         if not (a.writes and want is not None and want.host):
@@ -52,12 +65,40 @@ def allocate(frame: Any, p: Pass) -> None:
         if held is not None:
             frame.ctx.wait_idle()
             frame.drop(held)
-        declared = {u.use for q in frame.passes for u in q.uses(frame.prepared)
-                    if u.resource == a.resource}  # fmt: skip
+        declared = _declared(frame, a.resource)
         usage = tuple(k for k, uses in BUFFER_USES.items() if declared & uses) or ("storage",)
         frame.res[a.resource] = frame.own(
             Buffer(frame.ctx, a.resource, want.bytes, usage, host=True)
         )
+
+
+def _declared(frame: Any, name: str) -> set[str]:
+    """Every use the frame's passes declare of resource ``name``."""
+    prepared = frame.prepared
+    return {a.use for q in frame.passes for a in q.uses(prepared) if a.resource == name}
+
+
+def allocate_images(frame: Any, p: Pass) -> None:
+    """The images pass ``p`` writes whose description says the graph makes them
+    (`Description.graph`), where none is held: one image of the described format, size,
+    levels and layers (six: a cube), its usage from the uses the frame's passes declare
+    of it; ``p`` fills it."""
+    from .gpu.resources import Image
+
+    for a in p.uses(frame.prepared):
+        want = RESOURCES[a.resource].describe(frame.prepared)
+        if not (a.writes and want is not None and want.graph):
+            continue
+        if frame.res.peek(a.resource) is not None:
+            continue
+        declared = _declared(frame, a.resource)
+        usage = tuple(
+            sorted({IMAGE_USAGE[u] for u in declared if u in IMAGE_USAGE} | set(want.also))
+        )
+        image = Image(frame.ctx, a.resource, want.width, want.height, want.format, usage,
+                      layers=want.layers, levels=want.levels, cube=want.layers == 6,
+                      samples=want.samples)  # fmt: skip
+        frame.res[a.resource] = frame.own(image)
 
 
 def allocate_target(frame: Any, p: Pass) -> None:

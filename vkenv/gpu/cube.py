@@ -75,6 +75,10 @@ class CubeMap(Composite):
         ``VK_EXT_non_seamless_cube_map``.
     levels : levels of the final cube (default: the full chain).
     base_level : levels at the top of the source's chain to drop (the plan's smaller cube).
+    into : the final cube's image, made by the caller (the frame graph, from the plan's
+        description: ``env.size >> base_level`` square, ``levels`` levels, six layers,
+        ``env.format``; usage sampled, transfer-src and -dst, storage for an equirect
+        source), which it keeps owning; None: the cube makes its own.
     """
 
     def __init__(
@@ -86,8 +90,10 @@ class CubeMap(Composite):
         label: str = "env-cube",
         levels: int | None = None,
         base_level: int = 0,
+        into: Image | None = None,
     ):
         self.ctx, self.label = ctx, label
+        self._into = into
         super().__init__()
         source = env.data
         self.size, self.format = env.size, env.format
@@ -95,6 +101,11 @@ class CubeMap(Composite):
         self.full_levels = mip_levels(self.size)
         # Generate down to the last level wanted of the final (possibly smaller) cube.
         self.levels = min(self.full_levels, (levels or self.full_levels) + base_level)
+        if into is not None:
+            final = (max(1, self.size >> base_level), self.levels - base_level, 6, self.format)
+            got = (into.width, into.levels, into.layers, into.format)
+            if got != final or into.height != into.width:
+                raise ValueError(f"{label}: the image given is {got}; the cube is {final}")
         try:
             if isinstance(source, CubeFaces):
                 self._from_faces(source)
@@ -114,7 +125,7 @@ class CubeMap(Composite):
         the screen cannot show the finer levels)."""
         old = self.image
         size, levels = max(1, self.size >> base), self.levels - base
-        new = Image(
+        new = self._into or Image(
             self.ctx,
             self.label,
             size,
@@ -150,12 +161,23 @@ class CubeMap(Composite):
         try:
             self.ctx.submit(f"keep levels {base}.. of {self.label}", record)
         except BaseException:
-            new.destroy()
+            if new is not self._into:
+                new.destroy()
             raise
         self._parts.remove(old)
         old.destroy()
-        self.image = self._own(new)
+        self.image = new if new is self._into else self._own(new)
         self.size, self.levels, self.full_levels = size, levels, mip_levels(size)
+
+    def _chain(self, usage: tuple[str, ...]) -> Image:
+        """The image the chain is made in: the one given, where no level is dropped (it is
+        the final cube), else the cube's own."""
+        if self._into is not None and self.levels == self._into.levels:
+            return self._into
+        return self._own(
+            Image(self.ctx, self.label, self.size, self.size, self.format, usage,
+                  layers=6, levels=self.levels, cube=True)
+        )  # fmt: skip
 
     def _check_fits(self, ctx: Context) -> None:
         """Refuse, before any allocation, a cube the device cannot hold."""
@@ -177,19 +199,7 @@ class CubeMap(Composite):
 
     def _from_faces(self, src: CubeFaces) -> None:
         faces = src.faces.astype(fmt(self.format).dtype, copy=False)
-        self.image = self._own(
-            Image(
-                self.ctx,
-                self.label,
-                self.size,
-                self.size,
-                self.format,
-                ("sampled", "transfer-src", "transfer-dst"),
-                layers=6,
-                levels=self.levels,
-                cube=True,
-            )
-        )
+        self.image = self._chain(("sampled", "transfer-src", "transfer-dst"))
         upload_layers(self.ctx, self.image, faces, "transfer-dst")
         self.ctx.submit(f"mip chain of {self.label}", lambda cb: record_mip_chain(cb, self.image))
 
@@ -206,19 +216,7 @@ class CubeMap(Composite):
             eq = Image(ctx, "equirect", w, h, in_fmt, ("sampled", "transfer-dst"))
             parts.append(eq)
             upload_layers(ctx, eq, pixels[None], "sampled")
-            self.image = self._own(
-                Image(
-                    ctx,
-                    self.label,
-                    self.size,
-                    self.size,
-                    self.format,
-                    ("sampled", "storage", "transfer-src", "transfer-dst"),
-                    layers=6,
-                    levels=self.levels,
-                    cube=True,
-                )
-            )
+            self.image = self._chain(("sampled", "storage", "transfer-src", "transfer-dst"))
             storage_view = self.image.make_view(vk.VK_IMAGE_VIEW_TYPE_2D_ARRAY, 0, 1)
             sampler = Sampler(ctx, "equirect-sampler", max_lod=0.0, repeat_u=True)
             parts.append(sampler)

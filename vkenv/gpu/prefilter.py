@@ -44,7 +44,10 @@ class PrefilteredCube(Composite):
     filtered importance sampling reads its blurred levels). ``seamless`` is the
     environment's: a non-seamless scene reads this map per face too. Made at once, or
     with ``recorded`` kept as pass records (`records`) that remake it from whatever the
-    source holds when they run: a dynamic cube map's, in every frame that redraws it."""
+    source holds when they run: a dynamic cube map's, in every frame that redraws it.
+    ``into``: the map's image, made by the caller (the frame graph, from the plan's
+    description: usage sampled, storage and transfer-src), which keeps owning it; None:
+    the map makes its own."""
 
     def __init__(
         self,
@@ -57,6 +60,7 @@ class PrefilteredCube(Composite):
         split_sun: bool = False,
         seamless: bool = True,
         recorded: bool = False,
+        into: Image | None = None,
     ):
         if recorded and split_sun:
             raise ValueError("a recorded prefiltered map cannot split the sun off (read back)")
@@ -76,6 +80,12 @@ class PrefilteredCube(Composite):
         self.source_size = source.size
         self.size = max(1, source.size >> layout.first)
         self.levels = layout.stored
+        if into is not None:  # made by the caller (the frame graph), which keeps owning it
+            want = (self.size, self.levels, 6, PREFILTERED_FORMAT)
+            got = (into.width, into.levels, into.layers, into.format)
+            if got != want:
+                raise ValueError(f"{label}: the image given is {got}; the map is {want}")
+        self._into = into
         super().__init__()
         try:
             self._build(source)
@@ -85,7 +95,7 @@ class PrefilteredCube(Composite):
 
     def _build(self, source: Any) -> None:
         ctx, n = self.ctx, self.source_size
-        self.image = self._own(
+        self.image = self._into or self._own(
             Image(
                 ctx,
                 self.label,

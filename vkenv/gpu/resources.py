@@ -197,6 +197,7 @@ class Image(Handle):
     ):
         self.width, self.height, self.format, self.also = width, height, fmt, also
         self.layers, self.levels, self.cube, self.samples = layers, levels, cube, samples
+        self.usage = tuple(usage)
         self.vk_format = FORMATS[fmt]
         # each level's last use as recorded (`vkenv.gpu.sync`), all its layers alike
         self.uses = ["undefined"] * levels

@@ -26,7 +26,10 @@ class EnvironmentPass(Pass):
     stage = "build"
 
     def uses(self, prepared: Prepared) -> tuple[Access, ...]:
-        return (Access("environment", "transfer-dst"),)
+        """The cube the graph makes: uploaded into (or, from an equirect, written by a
+        compute pass) and its mip chain blitted level from level."""
+        written = ("storage-write",) if prepared.environment.equirect else ()
+        return tuple(Access("environment", u) for u in ("transfer-dst", "transfer-src", *written))
 
     def items(self, prepared: Prepared) -> list[Item]:
         plan, env = prepared.plan, prepared.environment
@@ -92,6 +95,7 @@ class EnvironmentPass(Pass):
                 seamless=frame.prepared.scene.environment.seamless,
                 levels=plan.cube_levels,
                 base_level=plan.base_level,
+                into=frame.res["environment"],  # the graph's, from the plan's description
             )
         )
 
@@ -137,9 +141,10 @@ class PrefilterPass(Pass):
         ]
 
     def build(self, frame: Any) -> None:
+        into = frame.res.get("prefiltered")  # the graph's, from the plan's description
         frame.res["prefiltered"] = None
         if frame.prepared.plan.prefiltered:
-            self._make(frame, frame.prepared.plan.prefilter)
+            self._make(frame, frame.prepared.plan.prefilter, into)
 
     def update(self, frame: Any) -> None:
         """Remake the map for new prefilter settings or levels no one made yet (keeping
@@ -159,7 +164,8 @@ class PrefilterPass(Pass):
         if pre is None and need is not None:
             self._make(frame, need)
 
-    def _make(self, frame: Any, layout: Any) -> None:
+    def _make(self, frame: Any, layout: Any, into: Any = None) -> None:
+        """The map of ``layout`` levels, in ``into`` (the graph's image) where given."""
         from ..gpu.prefilter import PrefilteredCube
 
         env = frame.prepared.scene.environment
@@ -171,6 +177,7 @@ class PrefilterPass(Pass):
                 layout=layout,
                 split_sun=env.prefilter == "sun",
                 seamless=env.seamless,
+                into=into,
             )
         )
         frame.res["prefiltered"] = pre
@@ -205,30 +212,28 @@ class LightListPass(Pass):
         return [Item("light list (storage buffer)", True, why, lights.buffer_bytes(rows))]
 
     def build(self, frame: Any) -> None:
-        frame.res["light-list"] = None
-        self._write(frame, frame.prepared.plan.light_rows)
+        self._write(frame)
 
     def update(self, frame: Any) -> None:
-        self._write(frame, 0)
+        self._write(frame)
 
-    def _write(self, frame: Any, capacity: int) -> None:
-        """Write the rows of the prefiltered map's sources, reallocating the buffer only
-        when it must grow; packing clusters the texels, so only for a new map."""
-        from ..gpu.resources import Buffer
-
-        pre = frame.res.get("prefiltered")
-        old = frame.res["light-list"]
-        if old is not None and frame.lights_from is pre:
-            return
+    def _write(self, frame: Any) -> None:
+        """Write the rows of the prefiltered map's sources into the buffer the graph made
+        for the plan's rows (`vkenv.passes.resources`: host-written, grown by the graph
+        where new materials plan more); packing clusters the texels, so only for a new
+        map."""
+        pre, buf = frame.res.get("prefiltered"), frame.res["light-list"]
+        if frame.lights_from is not None and all(
+            a is b for a, b in zip(frame.lights_from, (pre, buf), strict=True)
+        ):
+            return  # this map's sources are in this buffer
         rows = pre.sun_rows if pre is not None else np.zeros((0, 8), np.float32)
-        if old is None or old.size < lights.buffer_bytes(len(rows)):
-            if old is not None:
-                frame.drop(old)
-            need = lights.buffer_bytes(max(capacity, len(rows)))
-            old = frame.own(Buffer(frame.ctx, "lights", need, ("storage",), host=True))
-            frame.res["light-list"] = old
-        old.write(lights.pack(rows))
-        frame.lights_from = pre
+        if buf.size < lights.buffer_bytes(len(rows)):
+            raise ValueError(
+                f"{len(rows)} bright sources; the plan counted {frame.prepared.plan.light_rows}"
+            )
+        buf.write(lights.pack(rows))
+        frame.lights_from = (pre, buf)
 
 
 def split_of(prepared: Prepared) -> SunSplit | None:

@@ -24,7 +24,10 @@ class Description:
     format, size, levels, layers and samples), "target" (a render target's colour) or
     "buffer" (at least ``bytes``). ``host``: a buffer the host writes, which the frame
     graph allocates itself from this description (its usage from the uses passes
-    declare of it): the pass that writes it only fills it."""
+    declare of it): the pass that writes it only fills it. ``graph``: an image the frame
+    graph allocates itself from this description, its usage the uses the passes declare
+    of it and ``also`` (what the host does outside the passes: `vkenv bake` reads levels
+    back); the pass that writes it fills it."""
 
     kind: str
     format: str = ""
@@ -35,6 +38,8 @@ class Description:
     samples: int = 1
     bytes: int = 0
     host: bool = False
+    graph: bool = False
+    also: tuple[str, ...] = ()
 
     def __str__(self) -> str:
         if self.kind == "buffer":
@@ -71,7 +76,8 @@ def target_size(prepared: Prepared) -> tuple[int, int]:
 def _environment(prepared: Prepared) -> Description:
     plan = prepared.plan
     n = plan.cube_size
-    return Description("image", plan.cube_format, n, n, plan.cube_levels, 6)
+    fmt_name, levels = plan.cube_format, plan.cube_levels
+    return Description("image", fmt_name, n, n, levels, 6, graph=True, also=("transfer-src",))
 
 
 def _prefiltered(prepared: Prepared) -> Description | None:
@@ -79,7 +85,10 @@ def _prefiltered(prepared: Prepared) -> Description | None:
     if not plan.prefiltered:
         return None
     n = max(1, plan.cube_size >> plan.prefilter.first)
-    return Description("image", PREFILTERED_FORMAT, n, n, plan.prefilter.stored, 6)
+    levels = plan.prefilter.stored
+    return Description(
+        "image", PREFILTERED_FORMAT, n, n, levels, 6, graph=True, also=("transfer-src",)
+    )
 
 
 def _probes(prepared: Prepared) -> Description:
@@ -138,7 +147,9 @@ RESOURCES: dict[str, Resource] = {
         Resource(
             "light-list",
             "the bright sources evaluated per pixel (a storage buffer)",
-            lambda p: Description("buffer", bytes=lights.buffer_bytes(p.plan.light_rows)),
+            lambda p: Description(
+                "buffer", bytes=lights.buffer_bytes(p.plan.light_rows), host=True
+            ),
         ),
         Resource("probe-maps", "the objects' dynamic cube maps, every round", _probes),
         Resource(
