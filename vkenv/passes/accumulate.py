@@ -7,12 +7,12 @@ a compensated sum, a pair of vec4s a pixel). Kept only where a picture is averag
 from __future__ import annotations
 
 import math
-import struct
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .base import Access, Item, Pass
+from .pixels import PixelProgram
 from .resources import ACCUMULATED_PIXEL_BYTES, target_size
 
 if TYPE_CHECKING:
@@ -25,7 +25,6 @@ BINDINGS = (
     (6, "storage-buffer", ("comp",)),
     (7, "storage-buffer", ("comp",)),
 )
-GROUP = 8
 
 
 def sum_bytes(prepared: Prepared) -> int:
@@ -81,27 +80,11 @@ class AccumulatePass(Pass):
         frame.res["accumulated"] = Accumulated(program, d, buf)
 
     def records(self, frame: Any) -> list[Any]:
-        from ..gpu.frame import DispatchRecord, HostReadRecord
-
-        acc = frame.res["accumulated"]
-        w, h = target_size(frame.prepared)
-        groups = (math.ceil(w / GROUP), math.ceil(h / GROUP), 1)
-        push = struct.pack("<2i", w, h)
-        return [
-            DispatchRecord(acc.program, acc.descriptors, push, groups),
-            HostReadRecord(acc.buffer),
-        ]
+        return frame.res["accumulated"].records(frame.prepared)
 
 
-class Accumulated:
+class Accumulated(PixelProgram):
     """The sum's program, set and host-visible buffer."""
-
-    def __init__(self, program: Any, descriptors: Any, buffer: Any):
-        self.program, self.descriptors, self.buffer = program, descriptors, buffer
-
-    @property
-    def size(self) -> int:
-        return self.buffer.size
 
     def mean(self, passes: int, height: int, width: int) -> np.ndarray:
         """The mean of the ``passes`` pictures summed: (height, width, 4) float32, the

@@ -9,14 +9,12 @@ the surfaces will); elsewhere it is culled."""
 
 from __future__ import annotations
 
-import math
-import struct
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..formats import DEPTH_FORMAT, GBUFFER_IDS_FORMAT, GBUFFER_NORMAL_FORMAT, image_bytes
 from ..variants import Variant
 from .base import Access, Item, Pass
+from .pixels import PixelProgram
 from .resources import GBUFFER_PIXEL_BYTES as PIXEL_BYTES
 from .resources import target_size
 from .scene import frame_set_uses
@@ -32,7 +30,6 @@ READ_BINDINGS = (
     (2, "sampler", ("comp",)),
     (3, "storage-buffer", ("comp",)),
 )
-READ_GROUP = 8
 
 
 def gbuffer_bytes(prepared: Prepared) -> int:
@@ -88,19 +85,6 @@ class GBufferPass(Pass):
         return [RenderPassRecord(target, (0.0,) * 4, frame.layout, base, tuple(draws))]
 
 
-@dataclass(frozen=True, eq=False)
-class SurfacesRead:
-    """The reader's program, set and host-visible buffer (two vec4s a pixel)."""
-
-    program: Any
-    descriptors: Any
-    buffer: Any
-
-    @property
-    def size(self) -> int:
-        return self.buffer.size
-
-
 class SurfacesReadPass(Pass):
     """Sample the surfaces in a compute pass and pack them into a buffer the host reads
     (`vkenv.Renderer.surfaces`); kept where the renderer is asked for them."""
@@ -140,16 +124,7 @@ class SurfacesReadPass(Pass):
         for b, image in enumerate(target.images):
             d.write_image(b, image.view, sampler)
         d.write_uniform(3, buf, buf.size, "storage-buffer")
-        frame.res["gbuffer-readback"] = SurfacesRead(program, d, buf)
+        frame.res["gbuffer-readback"] = PixelProgram(program, d, buf)
 
     def records(self, frame: Any) -> list[Any]:
-        from ..gpu.frame import DispatchRecord, HostReadRecord
-
-        read = frame.res["gbuffer-readback"]
-        w, h = target_size(frame.prepared)
-        groups = (math.ceil(w / READ_GROUP), math.ceil(h / READ_GROUP), 1)
-        push = struct.pack("<2i", w, h)
-        return [
-            DispatchRecord(read.program, read.descriptors, push, groups),
-            HostReadRecord(read.buffer),
-        ]
+        return frame.res["gbuffer-readback"].records(frame.prepared)
