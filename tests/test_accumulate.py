@@ -2,7 +2,8 @@
 shaders/glsl/accumulate.comp): the sum against float64 where float32 would lose what
 small passes add to a large one, HDR values over eight decades, infinities; the pass
 kept only where a picture is averaged, with its buffer in the plan, its barriers derived
-from the uses around it, and left out of an AOV's frame."""
+from the uses around it, started afresh for every picture, and left out of an AOV's
+frame."""
 
 from __future__ import annotations
 
@@ -102,7 +103,8 @@ def test_the_sum_is_planned_kept_only_for_an_averaged_picture_and_not_in_an_aovs
         assert names.index("readback") < names.index("accumulate")
         (item,) = [i for i in r.plan.items if i.name.startswith("accumulated sum")]
         assert item.present and item.bytes == 48 * 32 * ACCUMULATED_PIXEL_BYTES
-        r.render()
+        first = np.asarray(r.render())
+        assert np.array_equal(np.asarray(r.render()), first)  # each picture's sum afresh
         lines = r.info.passes
         assert "use readback as storage-read after transfer-write" in lines
         assert "use accumulated as storage-write after storage-write" in lines

@@ -776,6 +776,43 @@ MUTANTS = (
         "    return replace(item, present=False, why=why, bytes=0)",
         "    return replace(item, present=False, why=why)",
     ),
+    # -- the surfaces, an averaged picture's sum, the graph's maps -----------------------
+    Mutant(
+        "the surfaces' normal without the normal map",
+        "vkenv/passes/gbuffer.py",
+        "            vertex = p.variant  # its geometry, and a pbr mesh's uv and tangent",
+        "            vertex = p.aov_variant",
+    ),
+    Mutant(
+        "the sum's compensation dropped",
+        "shaders/glsl/accumulate.comp",
+        "    c += mix(lost, vec4(0.0), isinf(t));",
+        "    c += vec4(0.0);",
+    ),
+    Mutant(
+        "the sum not started afresh",
+        "shaders/glsl/accumulate.comp",
+        "    if (uint(frame.exposure.y) == 0u) {",
+        "    if (uint(frame.exposure.y) == 1u) {",
+    ),
+    Mutant(
+        "the sum never started afresh",
+        "shaders/glsl/accumulate.comp",
+        "    if (uint(frame.exposure.y) == 0u) {",
+        "    if (uint(frame.exposure.y) == 4096u) {",
+    ),
+    Mutant(
+        "no barrier before a buffer is read",
+        "vkenv/frameuses.py",
+        "        out.append(BufferUseRecord(buf, BUFFER_STATES[last], after))",
+        "        pass",
+    ),
+    Mutant(
+        "a graph image's usage not from the declared uses",
+        "vkenv/frameuses.py",
+        "{IMAGE_USAGE[u] for u in declared if u in IMAGE_USAGE}",
+        "{IMAGE_USAGE[u] for u in declared if u in IMAGE_USAGE and u != 'sampled'}",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(
