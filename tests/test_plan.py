@@ -216,6 +216,11 @@ MEMORY_CASES = {
         {},
         {"reflections": "traced", "bounces": 2, "traversal": "bvh"},
     ),
+    "traced, BVH, 4 passes summed": (
+        [{"shape": "knot", "segments": 64}, {"position": [2.5, 0, 0]}],
+        {},
+        {"reflections": "traced", "bounces": 1, "traversal": "bvh", "accumulate": 4},
+    ),
     "traced, BVH, analytic sphere alone but seen from inside": (
         [{"scale": 5.0}],
         {},
