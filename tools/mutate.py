@@ -802,6 +802,18 @@ MUTANTS = (
         "    if (uint(frame.exposure.y) == 4096u) {",
     ),
     Mutant(
+        "a mirrored object's winding not turned",
+        "vkenv/framegraph.py",
+        "            clockwise=clockwise,",
+        "            clockwise=False,",
+    ),
+    Mutant(
+        "a mirrored object's winding not turned in OpenGL",
+        "vkenv/gl/renderer.py",
+        'ctx.front_face = "ccw" if p.mirrored else "cw"',
+        'ctx.front_face = "cw"',
+    ),
+    Mutant(
         "no barrier before a buffer is read",
         "vkenv/frameuses.py",
         "        out.append(BufferUseRecord(buf, BUFFER_STATES[last], after))",

@@ -208,10 +208,13 @@ class Frame:
         cull_back: bool,
         target: Any = None,
         fragment: Variant | None = None,
+        clockwise: bool = False,
     ) -> Any:
         """A pipeline of ``variant`` (`vkenv.variants`) for the picture's target, or for
         ``target`` (a probe's face target, the surfaces': always with depth); ``fragment``
-        another variant's fragment stage (the surfaces' after reflect's vertex stage)."""
+        another variant's fragment stage (the surfaces' after reflect's vertex stage);
+        ``clockwise``: its front faces are wound clockwise (a mirrored object:
+        `PreparedObject.mirrored`)."""
         target = target or self.target
         depth = self.prepared.plan.depth if target is self.target else True
         # a six-face target is drawn with the variants that read each view's camera: of a
@@ -231,6 +234,7 @@ class Frame:
             depth_test=depth,
             depth_write=depth and mesh,
             outputs=target.outputs,
+            clockwise=clockwise,
         )
         if key not in self._pipelines:
             modules = {}

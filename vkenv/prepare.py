@@ -138,6 +138,7 @@ def prepare_objects(
                 face_constants=shader_constants(scene, m, FACE_TONEMAP, boxed),
                 technique=techniques[index],
                 variant=variant,
+                mirrored=bool(np.linalg.det(model[:3, :3]) < 0),
             )
         )
     return tuple(out)

@@ -113,6 +113,8 @@ class PreparedObject:
     mesh_key : which entry of `Prepared.meshes` it draws (shared meshes are uploaded once).
     model : (4, 4) float64 model matrix.
     closed : its mesh is closed (back faces may be culled).
+    mirrored : its model matrix mirrors (a negative determinant: a negative scale), which
+        turns its triangles' winding: its front faces are clockwise on the screen.
     push : the Object push-constant block (`vkenv.uniforms.OBJECT_PUSH_BYTES`).
     record : its material record, whole vec4s (`vkenv.materials.MaterialModel.record`).
     constants : its pipeline's specialisation constants in the picture
@@ -136,6 +138,7 @@ class PreparedObject:
     face_constants: ShaderConstants
     technique: str
     variant: Variant = field(default_factory=Variant)
+    mirrored: bool = False
 
     @property
     def surface(self) -> bool:

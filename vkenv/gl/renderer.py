@@ -337,6 +337,7 @@ class GLRenderer:
         ctx, mgl, sc = self.ctx, self.mgl, self.scene
         for p, prog, vao in self._draws:
             (ctx.enable if p.closed else ctx.disable)(mgl.CULL_FACE)
+            ctx.front_face = "ccw" if p.mirrored else "cw"  # a mirroring model turns it
             mat = p.obj.material
             self._set(
                 prog,

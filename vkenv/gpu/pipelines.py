@@ -235,6 +235,7 @@ class GraphicsKey:
     depth_write: bool
     surface: bool = False  # a second vertex buffer: uv and tangent (reflect.pbr.vert)
     outputs: int = 1  # colour attachments written (the surfaces' target: two)
+    clockwise: bool = False  # front faces wound clockwise (a mirroring model matrix)
 
 
 class Pipeline(Handle):
@@ -291,8 +292,11 @@ def _raster_states(key: GraphicsKey) -> dict[str, Any]:
             polygonMode=vk.VK_POLYGON_MODE_FILL,
             cullMode=vk.VK_CULL_MODE_BACK_BIT if key.cull_back else vk.VK_CULL_MODE_NONE,
             # The projection's y flip and Vulkan's y-down framebuffer cancel out: triangles
-            # counter-clockwise seen from outside stay counter-clockwise.
-            frontFace=vk.VK_FRONT_FACE_COUNTER_CLOCKWISE,
+            # counter-clockwise seen from outside stay counter-clockwise, unless the model
+            # matrix mirrors them (gl_FrontFacing and the culled side follow the key).
+            frontFace=(
+                vk.VK_FRONT_FACE_CLOCKWISE if key.clockwise else vk.VK_FRONT_FACE_COUNTER_CLOCKWISE
+            ),
             lineWidth=1.0,
         ),
         "pMultisampleState": vk.VkPipelineMultisampleStateCreateInfo(

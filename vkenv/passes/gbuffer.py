@@ -78,7 +78,8 @@ class GBufferPass(Pass):
             vb, ib, count = frame.mesh(p.mesh_key)
             vertex = p.variant  # its geometry, and a pbr mesh's uv and tangent
             fragment = Variant("gbuffer", geometry=vertex.geometry, shading=vertex.shading)
-            pipeline = frame.pipeline(vertex, p.constants, frame.culls(i), target, fragment)
+            culls = frame.culls(i)
+            pipeline = frame.pipeline(vertex, p.constants, culls, target, fragment, p.mirrored)
             extra = surface_inputs(frame, i)
             draws.append(MeshDraw(pipeline, vb, ib, count, p.push, **extra))
         base = frame.environment_set(frame.res["frame-uniforms"])

@@ -154,7 +154,8 @@ def probe_records(frame: Any) -> list[Any]:
     sky = frame.pipeline(Variant("skybox"), prepared.face_skybox_constants, False, target)
     # each object's pipeline for the face target: its model, untone-mapped
     pipes = [
-        frame.pipeline(p.variant, p.face_constants, p.closed, target) for p in prepared.objects
+        frame.pipeline(p.variant, p.face_constants, p.closed, target, clockwise=p.mirrored)
+        for p in prepared.objects
     ]
     # each object is drawn only into the faces it can be seen in from each probe
     corners = [

@@ -165,7 +165,7 @@ class ObjectsPass(Pass):
             variant = p.variant
             if variant.shading == "traced":  # the traversal the device took
                 variant = variant.but(traversal=frame.res["scene-rays"].traversal)
-            pipeline = frame.pipeline(variant, p.constants, frame.culls(i))
+            pipeline = frame.pipeline(variant, p.constants, frame.culls(i), clockwise=p.mirrored)
             own = None
             if "probe-maps" in TECHNIQUES[p.technique].reads:  # reads its own dynamic map
                 slot = plan.probes.index(i)
@@ -361,6 +361,8 @@ class AovPass(Pass):
         draws = []
         for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
-            pipeline = frame.pipeline(p.aov_variant, constants, frame.culls(i))
+            pipeline = frame.pipeline(
+                p.aov_variant, constants, frame.culls(i), clockwise=p.mirrored
+            )
             draws.append(MeshDraw(pipeline, vb, ib, count, p.push))
         return draws
