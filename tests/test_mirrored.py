@@ -1,9 +1,12 @@
 """An object whose model matrix mirrors (a negative scale) turns its triangles' winding: its
 pipelines take its front faces as clockwise, so culling keeps its outside and
-gl_FrontFacing is true there. A mirrored sphere, cube or torus (each its own mirror image
-in x) renders as the unmirrored one, in the picture, in the dynamic maps' faces, in the
-surfaces and through the OpenGL backend; before, its outside was culled and its inside
-drawn (160 levels off on 803 of 3072 pixels)."""
+gl_FrontFacing is true there, and the triangles traced rays hit are wound back
+(`vkenv.trace.world_winding`: their geometric normal outward, the acceleration
+structures' barycentrics the same). A mirrored sphere, cube or torus (each its own mirror
+image in x) renders as the unmirrored one, in the picture, in the dynamic maps' faces, in
+the surfaces, in another's traced reflection and through the OpenGL backend; before, its
+outside was culled and its inside drawn (160 levels off on 803 of 3072 pixels), and its
+traced hits were shaded as back faces (up to 162 levels off where a sphere reflects it)."""
 
 from __future__ import annotations
 
@@ -80,3 +83,28 @@ def test_the_opengl_backend_keeps_a_mirrored_objects_outside(ctx):
         for scale in ([1, 1, 1], [-1, 1, 1]):
             with GLRenderer(_scene(shape, scale)) as r:
                 _close(vulkan, r.render(), shape)
+
+
+@pytest.mark.parametrize("traversal", ["bvh", "ray-query"])
+def test_a_mirrored_object_is_hit_as_the_unmirrored_one(ctx, traversal):
+    """Two mirror spheres reflecting each other, traced (two bounces): both scaled by
+    [-1, 1, 1] against both unmirrored."""
+    if traversal == "ray-query" and not ctx.info.ray_query:
+        pytest.skip("the device has no ray queries (VK_KHR_ray_query)")
+    pictures = []
+    for scale in ([1, 1, 1], [-1, 1, 1]):
+        sc = scene_from_dict(
+            {
+                "camera": {"eye": [0.0, 0.8, 4.0]},
+                "render": {"width": 80, "height": 60, "samples": 1, "reflections": "traced",
+                           "bounces": 2, "traversal": traversal},
+                "environment": {"source": "sky", "size": 64},
+                "objects": [
+                    {"position": [-0.9, 0, 0], "scale": scale, "material": {"model": "mirror"}},
+                    {"position": [0.9, 0, 0], "scale": scale, "material": {"model": "mirror"}},
+                ],
+            }
+        )  # fmt: skip
+        with Renderer(sc, context=ctx) as r:
+            pictures.append(r.render())
+    _close(*pictures, "sphere")

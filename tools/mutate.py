@@ -814,6 +814,12 @@ MUTANTS = (
         'ctx.front_face = "cw"',
     ),
     Mutant(
+        "a mirrored object's traced triangles not wound back",
+        "vkenv/trace.py",
+        "    return np.ascontiguousarray(indices[:, ::-1]) if mirrors else indices",
+        "    return indices",
+    ),
+    Mutant(
         "no barrier before a buffer is read",
         "vkenv/frameuses.py",
         "        out.append(BufferUseRecord(buf, BUFFER_STATES[last], after))",

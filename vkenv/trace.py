@@ -255,7 +255,7 @@ def trace_scene(
                 spheres.append(i)
             continue
         mesh = meshes[i]
-        idx = mesh.indices.astype(np.int64)
+        idx = world_winding(mesh.indices, model).astype(np.int64)
         p = mesh.positions.astype(np.float64) @ model[:3, :3].T + model[:3, 3]
         normal_matrix = np.linalg.inv(model[:3, :3]).T
         n = mesh.normals.astype(np.float64) @ normal_matrix.T
@@ -269,6 +269,15 @@ def trace_scene(
         total += len(idx)
     triangles = np.concatenate(tris) if tris else np.zeros((0, TRIANGLE_VEC4, 4), np.float32)
     return TraceScene(triangles, records, tuple(spheres), tuple(first), tuple(count))
+
+
+def world_winding(indices: np.ndarray, model: np.ndarray) -> np.ndarray:
+    """A mesh's (T, 3) corners in the order that keeps each triangle counter-clockwise seen
+    from outside once ``model`` places it: reversed where the model mirrors (a negative
+    determinant), as the triangles rays hit are wound (their geometric normal, the
+    acceleration structures' barycentrics)."""
+    mirrors = np.linalg.det(np.asarray(model, np.float64)[:3, :3]) < 0
+    return np.ascontiguousarray(indices[:, ::-1]) if mirrors else indices
 
 
 def trace_samples(scene: Scene, traced: TracedObjects, i: int) -> int:

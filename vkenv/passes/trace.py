@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..bvh import LEAF_TRIANGLES, NODE_VEC4
-from ..trace import OBJECT_VEC4, TRIANGLE_VEC4, trace_bytes
+from ..trace import OBJECT_VEC4, TRIANGLE_VEC4, trace_bytes, world_winding
 from .base import Access, Item, Pass
 
 if TYPE_CHECKING:
@@ -179,6 +179,21 @@ def instances(prepared: Prepared) -> list[Any]:
         mask = int(trace.objects[i, 1].view(np.uint32)[3]) & 0xFF  # vkenv.trace.ray_masks
         if i in trace.spheres:
             out.append(Instance(i, p.model, mask, "sphere", None))
+            continue
+        mesh = prepared.meshes[p.mesh_key]
+        if p.mirrored:  # its own bottom level, wound as the triangles rays hit are
+            wound = WoundMesh(mesh.name, mesh.positions, world_winding(mesh.indices, p.model))
+            out.append(Instance(i, p.model, mask, (p.mesh_key, "mirrored"), wound))
         else:
-            out.append(Instance(i, p.model, mask, p.mesh_key, prepared.meshes[p.mesh_key]))
+            out.append(Instance(i, p.model, mask, p.mesh_key, mesh))
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class WoundMesh:
+    """A mesh's positions with its corners in another order (`vkenv.trace.world_winding`),
+    as a bottom-level structure reads it."""
+
+    name: str
+    positions: np.ndarray
+    indices: np.ndarray
