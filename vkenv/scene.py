@@ -261,7 +261,8 @@ class SceneObject:
         (0.0, 0.0, 0.0), Spec("vec3", "rotation about x, y, z, degrees")
     )
     scale: tuple[float, float, float] = spec_field(
-        (1.0, 1.0, 1.0), Spec("vec3", "scale (non-zero)", scalar_ok=True)
+        (1.0, 1.0, 1.0),
+        Spec("vec3", "scale (non-zero; a negative one mirrors the object)", scalar_ok=True),
     )
     material: Material = field(
         default_factory=Material,
