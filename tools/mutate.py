@@ -236,7 +236,12 @@ MUTANTS = (
         "if q is not p and writes[q.name] & reads[p.name]",
         "if q is not p and reads[q.name] & writes[p.name]",
     ),
-    Mutant("open meshes culled", "vkenv/prepare.py", 'closed=o.shape != "mesh",', "closed=True,"),
+    Mutant(
+        "open meshes culled",
+        "vkenv/prepare.py",
+        'closed=o.shape != "mesh" or closed_mesh(shapes[index]),',
+        "closed=True,",
+    ),
     # -- materials, schema ---------------------------------------------------------------
     Mutant(
         "material record field order",
@@ -818,6 +823,18 @@ MUTANTS = (
         "vkenv/trace.py",
         "    return np.ascontiguousarray(indices[:, ::-1]) if mirrors else indices",
         "    return indices",
+    ),
+    Mutant(
+        "a closed mesh from a file not culled",
+        "vkenv/prepare.py",
+        '                closed=o.shape != "mesh" or closed_mesh(shapes[index]),',
+        '                closed=o.shape != "mesh",',
+    ),
+    Mutant(
+        "an inside-out mesh counted closed",
+        "vkenv/trace.py",
+        "    return bool(volume > 0.0)",
+        "    return bool(volume != 0.0)",
     ),
     Mutant(
         "no barrier before a buffer is read",

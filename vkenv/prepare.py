@@ -36,6 +36,7 @@ from .trace import (
     trace_scene,
     traced_objects,
 )
+from .trace import closed as closed_mesh
 from .transforms import model_matrix
 from .uniforms import TONEMAP_CODES, ShaderConstants, object_push, record_stride
 from .variants import Variant
@@ -131,7 +132,8 @@ def prepare_objects(
                 o,
                 mesh_key(scene, o),
                 model,
-                closed=o.shape != "mesh",
+                # a built-in shape is closed; a mesh from a file where it measures so
+                closed=o.shape != "mesh" or closed_mesh(shapes[index]),
                 push=object_push(model, index, index * stride),
                 record=records[index],
                 constants=constants,

@@ -48,6 +48,7 @@ FLAG_CONVEX = 2  # cannot be hit by its own rays
 # Convexity by mesh, kept while the mesh lives: new materials prepare the scene again with
 # the same meshes (`Renderer.set_materials`), and a big mesh's test takes a second.
 _CONVEX: weakref.WeakKeyDictionary[Mesh, bool] = weakref.WeakKeyDictionary()
+_CLOSED: weakref.WeakKeyDictionary[Mesh, bool] = weakref.WeakKeyDictionary()
 
 
 def convex(mesh: Mesh) -> bool:
@@ -57,21 +58,55 @@ def convex(mesh: Mesh) -> bool:
     return _CONVEX[mesh]
 
 
+def closed(mesh: Mesh) -> bool:
+    """`mesh_closed`, once a mesh."""
+    if mesh not in _CLOSED:
+        _CLOSED[mesh] = mesh_closed(mesh)
+    return _CLOSED[mesh]
+
+
+def welded(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, float]:
+    """The mesh welded on a grid of `WELD` of its size (a seam's two copies of a vertex
+    meet): its distinct positions, its triangles over them less those that collapse, and
+    its size."""
+    raw = mesh.positions.astype(np.float64)
+    size = max(float(np.ptp(raw, axis=0).max()), 1e-30) if len(raw) else 1.0
+    _, first, inverse = np.unique(
+        np.round(raw / (size * WELD)), axis=0, return_index=True, return_inverse=True
+    )
+    tri = inverse.reshape(-1)[mesh.indices.astype(np.int64)]
+    tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 0] != tri[:, 2])]
+    return raw[first], tri, size
+
+
+def mesh_closed(mesh: Mesh) -> bool:
+    """The mesh is a closed surface wound outward, whose back faces no eye outside it can
+    see: welded, every edge is met by two triangles that cross it in opposite directions
+    (closed and consistently wound), and the volume it encloses is positive (its triangles
+    counter-clockwise seen from outside). Open, inconsistent or inside-out meshes are not."""
+    pos, tri, _ = welded(mesh)
+    if len(tri) == 0:
+        return False
+    n = len(pos)
+    a = tri.reshape(-1)
+    b = np.roll(tri, -1, axis=1).reshape(-1)
+    directed = np.unique(a * n + b, return_counts=True)
+    if (directed[1] != 1).any():  # an edge crossed twice the same way, or by three faces
+        return False
+    if not np.isin(b * n + a, directed[0]).all():  # an edge with one face
+        return False
+    p = pos[tri]
+    volume = np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6.0
+    return bool(volume > 0.0)
+
+
 def mesh_convex(mesh: Mesh) -> bool:
     """The mesh bounds one convex solid: welded at equal positions it is closed (each edge
     shared by two faces), one piece with the topology of a sphere (V - E + F = 2), and
     convex at every edge (each face's neighbour bends away from it, within
     `CONVEXITY_SLACK` of the mesh's size): a closed, connected surface convex at every
     edge bounds a convex solid. Anything else counts as able to see itself."""
-    raw = mesh.positions.astype(np.float64)
-    size = max(float(np.ptp(raw, axis=0).max()), 1e-30) if len(raw) else 1.0
-    # welded on a grid of a millionth of the size: a seam's two copies of a vertex meet
-    _, first, inverse = np.unique(
-        np.round(raw / (size * WELD)), axis=0, return_index=True, return_inverse=True
-    )
-    pos = raw[first]
-    tri = inverse.reshape(-1)[mesh.indices.astype(np.int64)]
-    tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 0] != tri[:, 2])]
+    pos, tri, size = welded(mesh)
     if len(tri) == 0:
         return False
     # each directed edge (a -> b) of a face, with the face and the corner opposite it
