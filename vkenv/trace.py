@@ -90,10 +90,12 @@ def mesh_closed(mesh: Mesh) -> bool:
     n = len(pos)
     a = tri.reshape(-1)
     b = np.roll(tri, -1, axis=1).reshape(-1)
-    directed = np.unique(a * n + b, return_counts=True)
-    if (directed[1] != 1).any():  # an edge crossed twice the same way, or by three faces
+    directed = np.sort(a * n + b)
+    if (np.diff(directed) == 0).any():  # an edge crossed twice the same way
         return False
-    if not np.isin(b * n + a, directed[0]).all():  # an edge with one face
+    back = b * n + a  # each edge crossed the other way too (by one face: no duplicate)
+    found = directed[np.minimum(np.searchsorted(directed, back), len(directed) - 1)]
+    if not (found == back).all():  # an edge with one face
         return False
     p = pos[tri]
     volume = np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6.0
