@@ -594,3 +594,28 @@ def test_a_traced_rough_lobe_is_the_full_ggx_brdf(ctx, roughness):
     ref = ref.reshape(img.shape)
     bias = (img - ref)[inner].sum() / ref[inner].sum()
     assert abs(bias) < 0.005, bias
+
+
+def test_auto_leaves_a_cpu_devices_ray_queries_for_the_bvh_in_a_big_scene(ctx, tmp_path):
+    """render.traversal = auto: ray queries below `CPU_RAY_QUERY_TRIANGLES` triangles
+    rays can hit on a CPU device, the BVH from there; a GPU keeps its ray queries; a
+    device without them takes the BVH."""
+    from vkenv.passes.trace import CPU_RAY_QUERY_TRIANGLES as MOST
+    from vkenv.passes.trace import traversal
+
+    assert traversal("auto", True, MOST - 1, cpu=True) == "ray-query"
+    assert traversal("auto", True, MOST, cpu=True) == "bvh"
+    assert traversal("auto", True, 10 * MOST, cpu=False) == "ray-query"
+    assert traversal("auto", False, 0, cpu=False) == "bvh"
+    assert traversal("bvh", True, 0, cpu=False) == "bvh"
+    needs_ray_query(ctx)
+    assert ctx.info.type == "CPU"
+    path = geometry.write_obj(geometry.torus_knot(segments=1100, sides=32), tmp_path / "k.obj")
+    sc = default_scene()
+    objs = (sc.objects[0], replace(sc.objects[1], shape="mesh", mesh=str(path)))
+    render = replace(sc.render, width=32, height=24, samples=1, reflections="traced", bounces=1)
+    with Renderer(replace(sc, objects=objs, render=render), context=ctx) as r:
+        rays = r._frame.res.peek("scene-rays")
+        assert rays.triangles >= MOST and rays.traversal == "bvh"
+    with Renderer(replace(sc, render=render), context=ctx) as r:
+        assert r._frame.res.peek("scene-rays").traversal == "ray-query"  # 16 k triangles

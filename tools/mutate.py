@@ -837,6 +837,12 @@ MUTANTS = (
         "    return bool(volume != 0.0)",
     ),
     Mutant(
+        "auto keeps a CPU device's ray queries for a big scene",
+        "vkenv/passes/trace.py",
+        "        big = cpu and triangles >= CPU_RAY_QUERY_TRIANGLES",
+        "        big = False",
+    ),
+    Mutant(
         "no barrier before a buffer is read",
         "vkenv/frameuses.py",
         "        out.append(BufferUseRecord(buf, BUFFER_STATES[last], after))",

@@ -140,7 +140,8 @@ class RenderSettings:
             "choice",
             "how traced rays find their hits: ray-query, the device's acceleration "
             "structures (VK_KHR_ray_query); bvh, a BVH in storage buffers walked in the "
-            "shader (any device); auto, ray queries where the device has them",
+            "shader (any device); auto, ray queries where the device has them (the BVH "
+            "for a big scene on a CPU device, where it is faster: docs/traced.md)",
             choices=("auto", "ray-query", "bvh"),
             flag="--traversal",
         ),

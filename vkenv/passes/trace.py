@@ -40,9 +40,20 @@ TRACE_BINDINGS = {
 # the fragment stage's suffix by traversal (tools/compile_shaders.py VARIANTS)
 
 
-def traversal(asked: str, ray_query: bool) -> str:
+# Where `traversal` "auto" leaves a CPU device's ray queries for vkenv's BVH: from this
+# many triangles rays can hit. Measured on lavapipe 25.0.7 (the default scene traced, one
+# bounce, 160x120, its knot a mesh of N triangles besides the sphere's 16,128; frame
+# time, ray queries over the BVH): 0.92 at 17 k, 1.01 at 21 k and 42 k, 1.02 at 64 k,
+# 1.51 at 80 k and 116 k, 2.02 at 416 k; the BVH's build (331 ms at 416 k against the
+# structures' 53) is paid back within the first frame there. A GPU's ray queries (its
+# hardware) are kept at any size.
+CPU_RAY_QUERY_TRIANGLES = 65536
+
+
+def traversal(asked: str, ray_query: bool, triangles: int = 0, cpu: bool = False) -> str:
     """The traversal for ``asked`` (render.traversal) on a device that has ray queries
-    or not; refuses ray-query where the device has none."""
+    or not (``cpu``: a CPU device, lavapipe), for ``triangles`` rays can hit; refuses
+    ray-query where the device has none."""
     from ..errors import GpuError
 
     if asked == "ray-query" and not ray_query:
@@ -51,7 +62,8 @@ def traversal(asked: str, ray_query: bool) -> str:
             "(Mesa 25's lavapipe has; bvh works on any device)"
         )
     if asked == "auto":
-        return "ray-query" if ray_query else "bvh"
+        big = cpu and triangles >= CPU_RAY_QUERY_TRIANGLES
+        return "ray-query" if ray_query and not big else "bvh"
     return asked
 
 
@@ -89,8 +101,9 @@ class TracePass(Pass):
         kinds = ("bvh", "ray-query") if r.traversal == "auto" else (r.traversal,)
         need = max(trace_bytes(prepared.trace, t.hittable, k) for k in kinds)
         how = {
-            "auto": "ray queries where the device has them (VK_KHR_ray_query), else a BVH "
-            "walked in the shader",
+            "auto": "ray queries where the device has them (VK_KHR_ray_query) and, on a CPU "
+            f"device, rays can hit fewer than {CPU_RAY_QUERY_TRIANGLES} triangles; else a "
+            "BVH walked in the shader",
             "bvh": "a BVH walked in the shader (render.traversal = bvh)",
             "ray-query": "ray queries (render.traversal = ray-query)",
         }[r.traversal]
@@ -123,7 +136,10 @@ class TracePass(Pass):
 
         prepared, ctx = frame.prepared, frame.ctx
         trace = prepared.trace
-        kind = traversal(prepared.scene.render.traversal, ctx.info.ray_query)
+        cpu = ctx.info.type == "CPU"
+        kind = traversal(
+            prepared.scene.render.traversal, ctx.info.ray_query, trace.triangle_count, cpu
+        )
         layout = frame.own(DescriptorSetLayout(ctx, "trace-set", TRACE_BINDINGS[kind]))
         d = frame.own(DescriptorSet(ctx, "trace-descriptors", layout))
 
