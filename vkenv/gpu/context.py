@@ -25,6 +25,7 @@ from .devices import (
 )
 from .heap import keep_frame_memory
 from .instance import _collectors, _create_instance, _keys, _messenger_info
+from .placement import spread_rasterizers, thread_ids
 from .vk import LIFECYCLE, call, gpu_error, vk
 
 FENCE_TIMEOUT_NS = 600 * 10**9
@@ -104,7 +105,10 @@ class Context:
             pNext=chain,
         )
         with LIFECYCLE:
+            threads = thread_ids()
             self.device = call("vkCreateDevice", vk.vkCreateDevice, self.physical, info, None)
+            # lavapipe's rasterizer threads, a core each: vkenv/gpu/placement.py
+            self.pinned = spread_rasterizers(self.info.type, threads)
         del held
         self.queue = vk.vkGetDeviceQueue(self.device, self.queue_family, 0)
         pool_info = vk.VkCommandPoolCreateInfo(
