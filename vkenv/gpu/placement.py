@@ -4,11 +4,12 @@ llvmpipe rasterizes a frame on threads of its own (named ``llvmpipe-0``, ``-1`` 
 when the frame's triangles are binned. lavapipe bins on its queue thread, and its
 rasterizer threads also run for a moment as a submission begins (0.3 ms a frame at 512²),
 both on the core the queue thread leaves free: when binning ends, both wake on that one
-core, and the kernel's balancer moves one away only at its next tick. Traced with `perf sched` on the default
-scene at 512², 1x (Mesa 25.0.7, 2 cores): in most frames both threads shared one core for
-4-10 ms while the other idled, where OpenGL on the same llvmpipe (which bins on the calling
-thread) had them on a core each. Measured in one process, frames interleaved, 40 pairs:
-Vulkan / OpenGL 1.11-1.16 unpinned, 1.06 with each thread on a core of its own.
+core, and the kernel's balancer moves one away only at its next tick. Traced with `perf
+sched` on the default scene at 512², 1x (Mesa 25.0.7, 2 cores): in most frames both threads
+shared one core for 4-10 ms while the other idled, where OpenGL on the same llvmpipe (which
+bins on the calling thread) had them on a core each. Pinned and unpinned renderers in one
+process, frames interleaved, 30 pairs: the pinned frame 0.90-0.97 of the unpinned one in
+four processes (default scene, 512², 1x); 0.97 traced, 1.00 at 4x.
 
 `spread_rasterizers` gives each rasterizer thread that a new device started one core of
 those the process may run on (thread k on the k-th, round the list). It is done only on
