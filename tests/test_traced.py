@@ -158,6 +158,81 @@ def test_every_bvh_box_holds_what_is_below_it():
         assert (b.nodes[c, 1, :3] <= b.nodes[inner, 1, :3]).all()
 
 
+def _sah_cost(b) -> float:
+    """The tree's expected cost a ray (the surface area heuristic): each inner node's box
+    area, each leaf's times its triangles, over the root's."""
+    from vkenv.bvh import _half_area
+
+    area = _half_area(b.nodes[:, 0, :3].astype(np.float64), b.nodes[:, 1, :3].astype(np.float64))
+    count = b.nodes[:, 1, 3].view(np.uint32)
+    return float((area * np.where(count == 0, 1, count)).sum() / area[0])
+
+
+def _uneven(n: int = 20000) -> np.ndarray:
+    """A floor of two big triangles and a dense blob in one corner of it: halving the
+    Morton order cuts the blob, not the floor off."""
+    rng = np.random.default_rng(5)
+    floor = np.array(
+        [[[-10, 0, -10], [10, 0, -10], [10, 0, 10]], [[-10, 0, -10], [10, 0, 10], [-10, 0, 10]]]
+    )
+    blob = 0.2 * rng.random((n, 1, 3)) + 0.01 * rng.standard_normal((n, 3, 3)) + [8, 0, 8]
+    return np.concatenate([floor, blob]).astype(np.float32)
+
+
+def test_the_bvh_splits_where_the_surface_area_heuristic_is_least(monkeypatch):
+    """Against halving the same order (SAH_CHUNKS too big to be used): on the uneven
+    scene the tree's expected cost is under 0.6 of the halved one's, on a smooth mesh
+    lower too; every box still holds what is below it."""
+    from vkenv import bvh
+
+    tri = _uneven()
+    sah = build_bvh(tri)
+    knot = prepare(traced(small_default())).trace
+    first, count = knot.first[1], knot.count[1]
+    mesh = knot.triangles[first : first + count, :3, :3]
+    smooth = build_bvh(mesh)
+    monkeypatch.setattr(bvh, "SAH_CHUNKS", 1 << 30)
+    halved, smooth_halved = build_bvh(tri), build_bvh(mesh)
+    assert _sah_cost(sah) < 0.6 * _sah_cost(halved)
+    assert _sah_cost(smooth) < 0.95 * _sah_cost(smooth_halved)
+    count_ = sah.nodes[:, 1, 3].view(np.uint32)
+    ref = sah.nodes[:, 0, 3].view(np.uint32)
+    for k in np.nonzero(count_)[0][::97]:
+        t = tri[sah.order[ref[k] : ref[k] + count_[k]]]
+        assert (t.min(axis=(0, 1)) >= sah.nodes[k, 0, :3]).all()
+        assert (t.max(axis=(0, 1)) <= sah.nodes[k, 1, :3]).all()
+
+
+@pytest.mark.parametrize("shape", ["random", "uneven", "line"])
+def test_the_plan_reserves_every_node_the_bvh_can_have(shape):
+    """Over every size from 1 to 300 and a few big ones, of scattered, uneven and collinear
+    triangles: the tree has at most `node_count` nodes, every leaf but a lone root holds
+    two to LEAF_TRIANGLES triangles, and each triangle is in one leaf; `scene_bvh` fills
+    its buffer to the count the plan reserves."""
+    from vkenv.bvh import LEAF_TRIANGLES, node_count
+
+    rng = np.random.default_rng(11)
+    for t in [*range(1, 301), 1000, 4097, 20011]:
+        if shape == "random":
+            tri = rng.random((t, 1, 3)) + 0.05 * rng.standard_normal((t, 3, 3))
+        elif shape == "uneven":
+            tri = _uneven(t)[:t]
+        else:  # every centroid on one line, many the same
+            tri = np.repeat(np.arange(t // 3 + 1, dtype=float), 3)[:t, None, None] * [1, 0, 0]
+            tri = tri + np.array([[0, 0, 0], [0, 1, 0], [0, 0, 1]])
+        b = build_bvh(np.asarray(tri, np.float32).reshape(t, 3, 3))
+        count = b.nodes[:, 1, 3].view(np.uint32)
+        assert len(b.nodes) <= node_count(t), t
+        leaves = count[count > 0]
+        assert leaves.sum() == t and sorted(b.order) == list(range(t)), t
+        if t > 1:
+            assert leaves.min() >= 2 and leaves.max() <= LEAF_TRIANGLES, t
+    p = prepare(traced(small_default()))
+    s = scene_bvh(p.trace, p.traced.hittable)
+    meshes = [i for i in p.traced.hittable if i not in p.trace.spheres]
+    assert len(s.nodes) == sum(node_count(p.trace.count[i]) for i in meshes)
+
+
 def test_the_scene_bvh_keeps_each_objects_tree_apart():
     p = prepare(traced(small_default()))
     s = scene_bvh(p.trace, p.traced.hittable)
@@ -618,4 +693,9 @@ def test_auto_leaves_a_cpu_devices_ray_queries_for_the_bvh_in_a_big_scene(ctx, t
         rays = r._frame.res.peek("scene-rays")
         assert rays.triangles >= MOST and rays.traversal == "bvh"
     with Renderer(replace(sc, render=render), context=ctx) as r:
-        assert r._frame.res.peek("scene-rays").traversal == "ray-query"  # 16 k triangles
+        assert r._frame.res.peek("scene-rays").triangles == 40704  # the sphere's and knot's
+        assert r._frame.res.peek("scene-rays").traversal == "bvh"
+    knot = replace(sc, objects=(replace(sc.objects[0], shape="knot"),), render=render)
+    with Renderer(knot, context=ctx) as r:
+        rays = r._frame.res.peek("scene-rays")
+        assert rays.triangles < MOST and rays.traversal == "ray-query"

@@ -544,6 +544,18 @@ MUTANTS = (
         "hit |= set()",
     ),
     Mutant(
+        "the BVH splits where the surface area heuristic is worst",
+        "vkenv/bvh.py",
+        "mid[big] = cut[np.arange(len(sb)), np.argmin(cost, axis=1)]",
+        "mid[big] = cut[np.arange(len(sb)), np.argmax(cost, axis=1)]",
+    ),
+    Mutant(
+        "the plan reserves the nodes of a halved tree",
+        "vkenv/bvh.py",
+        "return triangles - 1 if leaf >= 3 else 2 * triangles - 1",
+        "return (2 * triangles) // 3 if leaf >= 3 else 2 * triangles - 1",
+    ),
+    Mutant(
         "the objects' BVHs share their first node",
         "vkenv/bvh.py",
         "refs += np.where(inner, n_nodes, n_leaves).astype(np.uint32)",

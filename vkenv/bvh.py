@@ -1,12 +1,17 @@
 """A bounding-volume hierarchy over triangles, for devices without ray queries: built on
 the host in numpy, walked by shaders/glsl/trace_bvh.glsl from storage buffers.
 
-The triangles are sorted along a Morton curve of their centroids and the tree halves
-each range of that order until a range holds `LEAF_TRIANGLES` or fewer: every
-level is a few array operations, so a million triangles build in seconds without a
-Python loop per node. Nodes are stored level by level; a node's two children are
-adjacent. Node record (two vec4s): (lo.xyz, first child or first leaf entry as uint bits),
-(hi.xyz, triangles in the leaf as uint bits; 0 for an inner node).
+The triangles are sorted along a Morton curve of their centroids and the tree splits each
+range of that order until a range holds `LEAF_TRIANGLES` or fewer: a range of at least
+2 x `SAH_CHUNKS` triangles where the surface area heuristic is lowest among the
+`SAH_CHUNKS` - 1 cuts that part it into equal chunks (the boxes of both sides weighed by
+their triangles), a shorter one in the middle. Every level is a few array operations, so a
+million triangles build in seconds without a Python loop per node. Measured against
+halving the same order (lavapipe 25, traced at 240x180, 2 bounces, interleaved): the
+default scene's frame 0.90, the room's 0.82, the same bytes. Nodes are stored level by
+level; a node's two children are adjacent. Node record (two vec4s): (lo.xyz, first child
+or first leaf entry as uint bits), (hi.xyz, triangles in the leaf as uint bits; 0 for an
+inner node).
 """
 
 from __future__ import annotations
@@ -20,6 +25,9 @@ import numpy as np
 # vec4s; a leaf holds at most LEAF_TRIANGLES triangles.
 NODE_VEC4 = 2
 LEAF_TRIANGLES = 4
+# cuts a range's split is chosen among (by the surface area heuristic), in ranges of at
+# least twice as many triangles: every chunk, so every side, holds two or more
+SAH_CHUNKS = 16
 
 
 @dataclass(frozen=True)
@@ -32,16 +40,14 @@ class Bvh:
 
 
 def node_count(triangles: int, leaf: int = LEAF_TRIANGLES) -> int:
-    """The nodes `build_bvh` makes over ``triangles`` (the same halving, counted only:
-    what the plan reserves)."""
-    if triangles == 0:
+    """The nodes the plan reserves for `build_bvh` over ``triangles``: as many as the
+    tree can have. A split leaves two or more triangles on each side where ``leaf`` >= 3
+    (a range over ``leaf`` halved, or cut between chunks of two or more), so every leaf
+    but a lone root holds two or more: at most T / 2 leaves, T - 1 nodes. The buffer is
+    filled to it (`scene_bvh`), so what is allocated is what was planned."""
+    if triangles <= max(leaf, 1):
         return 1
-    total, sizes = 0, np.array([triangles])
-    while len(sizes):
-        total += len(sizes)
-        inner = sizes[sizes > leaf]
-        sizes = np.concatenate([inner // 2, inner - inner // 2])
-    return int(total)
+    return triangles - 1 if leaf >= 3 else 2 * triangles - 1
 
 
 def _morton(points: np.ndarray) -> np.ndarray:
@@ -59,6 +65,37 @@ def _morton(points: np.ndarray) -> np.ndarray:
 
 def _bits(values: np.ndarray) -> np.ndarray:
     return values.astype(np.uint32).view(np.float32)
+
+
+def _half_area(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    d = np.maximum(hi - lo, 0.0)
+    return d[..., 0] * d[..., 1] + d[..., 1] * d[..., 2] + d[..., 2] * d[..., 0]
+
+
+def _cuts(lo: np.ndarray, hi: np.ndarray, s: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Where each range [s, e) of the sorted triangles (boxes ``lo``, ``hi``) is split:
+    the middle, or for a range of 2 x SAH_CHUNKS or more the chunk boundary whose two
+    sides' box areas times their triangle counts sum least."""
+    mid = (s + e) // 2
+    big = e - s >= 2 * SAH_CHUNKS
+    if not big.any():
+        return mid
+    sb, eb = s[big], e[big]
+    j = np.arange(SAH_CHUNKS)
+    bounds = sb[:, None] + ((eb - sb)[:, None] * j) // SAH_CHUNKS  # each chunk's start
+    # each range's chunk starts, then its end (whose reduction is not used)
+    idx = np.minimum(np.concatenate([bounds, eb[:, None]], axis=1).reshape(-1), len(lo) - 1)
+    shape = (len(sb), SAH_CHUNKS + 1, 3)
+    clo = np.minimum.reduceat(lo, idx, axis=0).reshape(shape)[:, :SAH_CHUNKS]
+    chi = np.maximum.reduceat(hi, idx, axis=0).reshape(shape)[:, :SAH_CHUNKS]
+    left = _half_area(np.minimum.accumulate(clo, 1), np.maximum.accumulate(chi, 1))[:, :-1]
+    right = _half_area(
+        np.minimum.accumulate(clo[:, ::-1], 1), np.maximum.accumulate(chi[:, ::-1], 1)
+    )[:, ::-1][:, 1:]
+    cut = bounds[:, 1:]
+    cost = left * (cut - sb[:, None]) + right * (eb[:, None] - cut)
+    mid[big] = cut[np.arange(len(sb)), np.argmin(cost, axis=1)]
+    return mid
 
 
 def build_bvh(triangles: np.ndarray, leaf: int = LEAF_TRIANGLES) -> Bvh:
@@ -80,7 +117,7 @@ def build_bvh(triangles: np.ndarray, leaf: int = LEAF_TRIANGLES) -> Bvh:
         is_leaf = ends - starts <= leaf
         levels.append((starts, ends, is_leaf))
         s, e = starts[~is_leaf], ends[~is_leaf]
-        mid = (s + e) // 2
+        mid = _cuts(lo, hi, s, e)
         starts = np.stack([s, mid], axis=1).reshape(-1)
         ends = np.stack([mid, e], axis=1).reshape(-1)
     offsets = np.cumsum([0] + [len(s) for s, _, _ in levels])
@@ -116,7 +153,8 @@ def build_bvh(triangles: np.ndarray, leaf: int = LEAF_TRIANGLES) -> Bvh:
 class SceneBvh:
     """The BVH of each hittable object, in one set of buffers (trace_bvh.glsl).
 
-    nodes : every object's nodes, concatenated (child and leaf references global).
+    nodes : every object's nodes, concatenated (child and leaf references global), then
+        unused ones to the count the plan reserved (`node_count`).
     leaves : the leaves' triangle numbers (global: `vkenv.trace.TraceScene.triangles`).
     parts : (P + 1, 4) uint32: row 0 holds the count P; row 1 + k the k-th hittable
         object's number and its root node (`NO_ROOT` for an analytic sphere).
@@ -134,7 +172,7 @@ def scene_bvh(trace: Any, hittable: tuple[int, ...], leaf: int = LEAF_TRIANGLES)
     """One BVH a hittable object of ``trace`` (a `vkenv.trace.TraceScene`); analytic
     spheres are parts without a tree."""
     nodes, leaves, parts = [], [], []
-    n_nodes = n_leaves = 0
+    n_nodes = n_leaves = reserved = 0
     for i in hittable:
         if i in trace.spheres:
             parts.append((i, NO_ROOT, 0, 0))
@@ -150,10 +188,12 @@ def scene_bvh(trace: Any, hittable: tuple[int, ...], leaf: int = LEAF_TRIANGLES)
         parts.append((i, n_nodes, 0, 0))
         n_nodes += len(n)
         n_leaves += len(tree.order)
-    empty = np.zeros((0, 2, 4), np.float32)
+        reserved += node_count(count, leaf)
+    # filled to what the plan reserved (`node_count`); the nodes past the trees are unused
+    nodes.append(np.zeros((reserved - n_nodes, 2, 4), np.float32))
     table = np.array([(len(parts), 0, 0, 0), *parts], np.uint32)
     return SceneBvh(
-        np.concatenate(nodes) if nodes else empty,
+        np.concatenate(nodes),
         np.concatenate(leaves) if leaves else np.zeros(0, np.uint32),
         table,
     )

@@ -41,13 +41,14 @@ TRACE_BINDINGS = {
 
 
 # Where `traversal` "auto" leaves a CPU device's ray queries for vkenv's BVH: from this
-# many triangles rays can hit. Measured on lavapipe 25.0.7 (the default scene traced, one
-# bounce, 160x120, its knot a mesh of N triangles besides the sphere's 16,128; frame
-# time, ray queries over the BVH): 0.92 at 17 k, 1.01 at 21 k and 42 k, 1.02 at 64 k,
-# 1.51 at 80 k and 116 k, 2.02 at 416 k; the BVH's build (331 ms at 416 k against the
-# structures' 53) is paid back within the first frame there. A GPU's ray queries (its
-# hardware) are kept at any size.
-CPU_RAY_QUERY_TRIANGLES = 65536
+# many triangles rays can hit. Measured on lavapipe 25.0.7 with the surface-area BVH
+# (vkenv/bvh.py; a mirror torus that sees itself, one bounce, 320x240, frames of both in
+# one process, ray queries over the BVH): 0.77 at 4 k triangles, 0.88-0.90 at 9-16 k,
+# 1.01 at 26 k, 1.16 at 40 k, 1.20 at 66 k; the BVH's build is longer (40 against 9 ms at
+# 40 k, 1.1 s at 1 M), paid back within a few frames. (Halving the Morton order, the
+# crossing was at 21-64 k: the default scene with its knot a mesh, 1.01-1.02 there, 1.51 at
+# 80 k.) A GPU's ray queries (its hardware) are kept at any size.
+CPU_RAY_QUERY_TRIANGLES = 32768
 
 
 def traversal(asked: str, ray_query: bool, triangles: int = 0, cpu: bool = False) -> str:
