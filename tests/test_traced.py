@@ -10,8 +10,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from helpers import ROOT, run_vkenv
 from helpers import interior as inside
-from helpers import run_vkenv
 from reference_trace import reference_mirrors
 
 from vkenv import default_scene, geometry
@@ -201,6 +201,40 @@ def test_the_bvh_splits_where_the_surface_area_heuristic_is_least(monkeypatch):
         t = tri[sah.order[ref[k] : ref[k] + count_[k]]]
         assert (t.min(axis=(0, 1)) >= sah.nodes[k, 0, :3]).all()
         assert (t.max(axis=(0, 1)) <= sah.nodes[k, 1, :3]).all()
+
+
+def _depth(b) -> int:
+    """The deepest leaf's level (the root's is 0)."""
+    count = b.nodes[:, 1, 3].view(np.uint32)
+    ref = b.nodes[:, 0, 3].view(np.uint32)
+    level = np.zeros(len(b.nodes), int)
+    for k in range(len(b.nodes)):  # children follow their parents (level by level)
+        if count[k] == 0:
+            level[ref[k] : ref[k] + 2] = level[k] + 1
+    return int(level.max())
+
+
+def test_no_bvh_is_deeper_than_the_shaders_stack():
+    """The traversal stack (trace_bvh.glsl STACK) holds one entry a level: every tree
+    stays within `MAX_DEPTH`, however the heuristic would cut: 100 k identical triangles
+    (every cut costs the same: halved), random ones of two sizes a hundred times apart,
+    and a line of triangles whose size and spacing grow geometrically (34 and 45 levels
+    deep where the heuristic cuts at every depth)."""
+    from vkenv.bvh import MAX_DEPTH
+
+    glsl = (ROOT / "shaders" / "glsl" / "trace_bvh.glsl").read_text()
+    assert f"const int STACK = {MAX_DEPTH};" in glsl
+    rng = np.random.default_rng(2)
+    t = 100_000
+    corners = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32)
+    same = np.broadcast_to(corners, (t, 3, 3))
+    scale = np.where(rng.random((t, 1, 1)) < 0.5, 1.0, 100.0)
+    scattered = (rng.random((t, 3, 3)) * scale).astype(np.float32)
+    grow = np.exp(np.linspace(0.0, 80.0, t))[:, None, None]
+    line = (grow * [1, 0, 0] + grow * corners).astype(np.float32)
+    depths = [_depth(build_bvh(np.ascontiguousarray(x))) for x in (same, scattered, line)]
+    assert max(depths) <= MAX_DEPTH, depths
+    assert depths[0] <= 15, depths  # identical triangles: log2(t / 4) rounded up, halved
 
 
 @pytest.mark.parametrize("shape", ["random", "uneven", "line"])

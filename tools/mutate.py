@@ -550,6 +550,18 @@ MUTANTS = (
         "mid[big] = cut[np.arange(len(sb)), np.argmax(cost, axis=1)]",
     ),
     Mutant(
+        "the heuristic cuts however deep the tree grows",
+        "vkenv/bvh.py",
+        "    big = (n >= 2 * SAH_CHUNKS) & (level + 2 + halvings <= MAX_DEPTH)",
+        "    big = n >= 2 * SAH_CHUNKS",
+    ),
+    Mutant(
+        "equal costs cut at the first chunk",
+        "vkenv/bvh.py",
+        "    cost *= 1.0 + 1e-9 * np.abs(np.arange(1, SAH_CHUNKS) - SAH_CHUNKS / 2)",
+        "    cost *= 1.0",
+    ),
+    Mutant(
         "the plan reserves the nodes of a halved tree",
         "vkenv/bvh.py",
         "return triangles - 1 if leaf >= 3 else 2 * triangles - 1",

@@ -8,7 +8,8 @@ range of that order until a range holds `LEAF_TRIANGLES` or fewer: a range of at
 their triangles), a shorter one in the middle. Every level is a few array operations, so a
 million triangles build in seconds without a Python loop per node. Measured against
 halving the same order (lavapipe 25, traced at 240x180, 2 bounces, interleaved): the
-default scene's frame 0.90, the room's 0.82, the same bytes. Nodes are stored level by
+default scene's frame 0.90, the room's 0.82, the same bytes. No leaf lies deeper than
+`MAX_DEPTH`, the shader's stack: deeper, ranges are halved. Nodes are stored level by
 level; a node's two children are adjacent. Node record (two vec4s): (lo.xyz, first child
 or first leaf entry as uint bits), (hi.xyz, triangles in the leaf as uint bits; 0 for an
 inner node).
@@ -28,6 +29,10 @@ LEAF_TRIANGLES = 4
 # cuts a range's split is chosen among (by the surface area heuristic), in ranges of at
 # least twice as many triangles: every chunk, so every side, holds two or more
 SAH_CHUNKS = 16
+# The deepest a leaf may lie (the root is level 0): trace_bvh.glsl's traversal stack holds
+# one entry a level (its STACK). A range is cut by the heuristic only where halving could
+# still finish it within this depth; below that it is halved.
+MAX_DEPTH = 32
 
 
 @dataclass(frozen=True)
@@ -72,12 +77,18 @@ def _half_area(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return d[..., 0] * d[..., 1] + d[..., 1] * d[..., 2] + d[..., 2] * d[..., 0]
 
 
-def _cuts(lo: np.ndarray, hi: np.ndarray, s: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """Where each range [s, e) of the sorted triangles (boxes ``lo``, ``hi``) is split:
-    the middle, or for a range of 2 x SAH_CHUNKS or more the chunk boundary whose two
-    sides' box areas times their triangle counts sum least."""
+def _cuts(
+    lo: np.ndarray, hi: np.ndarray, s: np.ndarray, e: np.ndarray, level: int, leaf: int
+) -> np.ndarray:
+    """Where each range [s, e) of the sorted triangles (boxes ``lo``, ``hi``) at depth
+    ``level`` is split: the middle, or for a range of 2 x SAH_CHUNKS or more that halving
+    could still finish within MAX_DEPTH, the chunk boundary whose two sides' box areas
+    times their triangle counts sum least (among equal costs, the one nearest the middle:
+    identical triangles are halved)."""
     mid = (s + e) // 2
-    big = e - s >= 2 * SAH_CHUNKS
+    n = e - s
+    halvings = np.ceil(np.log2(np.maximum(n / leaf, 1.0)))  # to leaves, from here
+    big = (n >= 2 * SAH_CHUNKS) & (level + 2 + halvings <= MAX_DEPTH)
     if not big.any():
         return mid
     sb, eb = s[big], e[big]
@@ -94,6 +105,8 @@ def _cuts(lo: np.ndarray, hi: np.ndarray, s: np.ndarray, e: np.ndarray) -> np.nd
     )[:, ::-1][:, 1:]
     cut = bounds[:, 1:]
     cost = left * (cut - sb[:, None]) + right * (eb[:, None] - cut)
+    # ties (to float rounding) go to the cut nearest the middle
+    cost *= 1.0 + 1e-9 * np.abs(np.arange(1, SAH_CHUNKS) - SAH_CHUNKS / 2)
     mid[big] = cut[np.arange(len(sb)), np.argmin(cost, axis=1)]
     return mid
 
@@ -117,7 +130,7 @@ def build_bvh(triangles: np.ndarray, leaf: int = LEAF_TRIANGLES) -> Bvh:
         is_leaf = ends - starts <= leaf
         levels.append((starts, ends, is_leaf))
         s, e = starts[~is_leaf], ends[~is_leaf]
-        mid = _cuts(lo, hi, s, e)
+        mid = _cuts(lo, hi, s, e, len(levels) - 1, leaf)
         starts = np.stack([s, mid], axis=1).reshape(-1)
         ends = np.stack([mid, e], axis=1).reshape(-1)
     offsets = np.cumsum([0] + [len(s) for s, _, _ in levels])
