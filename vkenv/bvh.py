@@ -97,8 +97,10 @@ def _cuts(
     # each range's chunk starts, then its end (whose reduction is not used)
     idx = np.minimum(np.concatenate([bounds, eb[:, None]], axis=1).reshape(-1), len(lo) - 1)
     shape = (len(sb), SAH_CHUNKS + 1, 3)
-    clo = np.minimum.reduceat(lo, idx, axis=0).reshape(shape)[:, :SAH_CHUNKS]
-    chi = np.maximum.reduceat(hi, idx, axis=0).reshape(shape)[:, :SAH_CHUNKS]
+    # the chunks' boxes (float32, exact: a min or max rounds as its inputs), their areas
+    # and costs in float64
+    clo = np.minimum.reduceat(lo, idx, axis=0).reshape(shape)[:, :SAH_CHUNKS].astype(np.float64)
+    chi = np.maximum.reduceat(hi, idx, axis=0).reshape(shape)[:, :SAH_CHUNKS].astype(np.float64)
     left = _half_area(np.minimum.accumulate(clo, 1), np.maximum.accumulate(chi, 1))[:, :-1]
     right = _half_area(
         np.minimum.accumulate(clo[:, ::-1], 1), np.maximum.accumulate(chi[:, ::-1], 1)
@@ -117,9 +119,10 @@ def build_bvh(triangles: np.ndarray, leaf: int = LEAF_TRIANGLES) -> Bvh:
     if t == 0:  # one empty leaf: its box contains nothing
         node = np.array([[[np.inf] * 3 + [0.0], [-np.inf] * 3 + [0.0]]], np.float32)
         return Bvh(node, np.zeros(1, np.uint32))
-    lo = triangles.min(axis=1).astype(np.float64)
-    hi = triangles.max(axis=1).astype(np.float64)
-    centre = (lo + hi) / 2
+    # the boxes in float32, the records' precision (min and max are exact in it)
+    lo = triangles.min(axis=1).astype(np.float32)
+    hi = triangles.max(axis=1).astype(np.float32)
+    centre = (lo.astype(np.float64) + hi) / 2
     span = np.maximum(centre.max(axis=0) - centre.min(axis=0), 1e-30)
     order = np.argsort(_morton((centre - centre.min(axis=0)) / span), kind="stable")
     lo, hi = lo[order], hi[order]
@@ -136,8 +139,8 @@ def build_bvh(triangles: np.ndarray, leaf: int = LEAF_TRIANGLES) -> Bvh:
     offsets = np.cumsum([0] + [len(s) for s, _, _ in levels])
     n = int(offsets[-1])
     nodes = np.zeros((n, 2, 4), np.float32)
-    box_lo = np.empty((n, 3))
-    box_hi = np.empty((n, 3))
+    box_lo = np.empty((n, 3), np.float32)
+    box_hi = np.empty((n, 3), np.float32)
     # leaves: the min and max over their ranges (all leaves partition the sorted order)
     leaf_ids = np.concatenate([offsets[k] + np.nonzero(f)[0] for k, (_, _, f) in enumerate(levels)])
     leaf_starts = np.concatenate([s[f] for s, _, f in levels])
