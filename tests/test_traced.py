@@ -203,6 +203,31 @@ def test_the_bvh_splits_where_the_surface_area_heuristic_is_least(monkeypatch):
         assert (t.max(axis=(0, 1)) <= sah.nodes[k, 1, :3]).all()
 
 
+def test_each_cut_is_the_cheapest_chunk_boundary():
+    """`_cuts` against a brute force (each chunk boundary's two sides' boxes from their
+    triangles, area times count): several ranges of one level at once, of random boxes
+    with an outlier far off at each range's end, the last range ending with the array."""
+    from vkenv.bvh import SAH_CHUNKS, _cuts, _half_area
+
+    rng = np.random.default_rng(7)
+    sizes = [40, 64, 33, 100, 77]
+    lo = rng.random((sum(sizes), 3)).astype(np.float32)
+    ends = np.cumsum(sizes)
+    starts = ends - sizes
+    lo[ends - 1] += 1000.0 * rng.random((len(sizes), 3)).astype(np.float32)
+    hi = lo + 0.05
+    past = np.concatenate([lo, lo[-1:]]), np.concatenate([hi, hi[-1:]])
+    got = _cuts(*past, starts, ends, 0, 4)
+    for s, e, m in zip(starts, ends, got, strict=True):
+        cuts = [s + ((e - s) * k) // SAH_CHUNKS for k in range(1, SAH_CHUNKS)]
+        cost = [
+            _half_area(lo[s:c].min(0), hi[s:c].max(0)) * (c - s)
+            + _half_area(lo[c:e].min(0), hi[c:e].max(0)) * (e - c)
+            for c in cuts
+        ]
+        assert m == cuts[int(np.argmin(cost))], (s, e, m, cuts)
+
+
 def _depth(b) -> int:
     """The deepest leaf's level (the root's is 0)."""
     count = b.nodes[:, 1, 3].view(np.uint32)

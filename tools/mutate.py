@@ -556,6 +556,13 @@ MUTANTS = (
         "    big = n >= 2 * SAH_CHUNKS",
     ),
     Mutant(
+        "the last chunk's box leaves the last triangle out",
+        "vkenv/bvh.py",
+        "    idx = np.concatenate([bounds, eb[:, None]], axis=1).reshape(-1)",
+        "    idx = np.minimum(np.concatenate([bounds, eb[:, None]], axis=1).reshape(-1), "
+        "len(lo) - 2)",
+    ),
+    Mutant(
         "equal costs cut at the first chunk",
         "vkenv/bvh.py",
         "    cost *= 1.0 + 1e-9 * np.abs(np.arange(1, SAH_CHUNKS) - SAH_CHUNKS / 2)",

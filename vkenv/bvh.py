@@ -80,7 +80,8 @@ def _half_area(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 def _cuts(
     lo: np.ndarray, hi: np.ndarray, s: np.ndarray, e: np.ndarray, level: int, leaf: int
 ) -> np.ndarray:
-    """Where each range [s, e) of the sorted triangles (boxes ``lo``, ``hi``) at depth
+    """Where each range [s, e) of the sorted triangles (boxes ``lo``, ``hi``, and a row
+    after the last, never reduced into a chunk) at depth
     ``level`` is split: the middle, or for a range of 2 x SAH_CHUNKS or more that halving
     could still finish within MAX_DEPTH, the chunk boundary whose two sides' box areas
     times their triangle counts sum least (among equal costs, the one nearest the middle:
@@ -94,8 +95,9 @@ def _cuts(
     sb, eb = s[big], e[big]
     j = np.arange(SAH_CHUNKS)
     bounds = sb[:, None] + ((eb - sb)[:, None] * j) // SAH_CHUNKS  # each chunk's start
-    # each range's chunk starts, then its end (whose reduction is not used)
-    idx = np.minimum(np.concatenate([bounds, eb[:, None]], axis=1).reshape(-1), len(lo) - 1)
+    # each range's chunk starts, then its end (whose reduction is not used); ``lo`` and
+    # ``hi`` hold one row past the triangles, so an end at the last one is an index too
+    idx = np.concatenate([bounds, eb[:, None]], axis=1).reshape(-1)
     shape = (len(sb), SAH_CHUNKS + 1, 3)
     # the chunks' boxes (float32, exact: a min or max rounds as its inputs), their areas
     # and costs in float64
@@ -126,6 +128,7 @@ def build_bvh(triangles: np.ndarray, leaf: int = LEAF_TRIANGLES) -> Bvh:
     span = np.maximum(centre.max(axis=0) - centre.min(axis=0), 1e-30)
     order = np.argsort(_morton((centre - centre.min(axis=0)) / span), kind="stable")
     lo, hi = lo[order], hi[order]
+    lo_past, hi_past = np.concatenate([lo, lo[-1:]]), np.concatenate([hi, hi[-1:]])
     # level by level: each range [start, end) of the sorted triangles is a node
     starts, ends = np.array([0]), np.array([t])
     levels = []  # per level: (starts, ends, is_leaf)
@@ -133,7 +136,7 @@ def build_bvh(triangles: np.ndarray, leaf: int = LEAF_TRIANGLES) -> Bvh:
         is_leaf = ends - starts <= leaf
         levels.append((starts, ends, is_leaf))
         s, e = starts[~is_leaf], ends[~is_leaf]
-        mid = _cuts(lo, hi, s, e, len(levels) - 1, leaf)
+        mid = _cuts(lo_past, hi_past, s, e, len(levels) - 1, leaf)
         starts = np.stack([s, mid], axis=1).reshape(-1)
         ends = np.stack([mid, e], axis=1).reshape(-1)
     offsets = np.cumsum([0] + [len(s) for s, _, _ in levels])
