@@ -669,7 +669,7 @@ MUTANTS = (
     Mutant(
         "glTF mirrored node keeps its winding",
         "vkenv/gltf/primitives.py",
-        "flip = np.linalg.det(m3) < 0  # a mirroring transform turns the front face (§3.7.4)",
+        "flip = mirrors(m3)  # a mirroring transform turns the front face (§3.7.4)",
         "flip = False",
     ),
     Mutant(
@@ -852,7 +852,7 @@ MUTANTS = (
     Mutant(
         "a mirrored object's traced triangles not wound back",
         "vkenv/trace.py",
-        "    return np.ascontiguousarray(indices[:, ::-1]) if mirrors else indices",
+        "    return np.ascontiguousarray(indices[:, ::-1]) if mirrors(model) else indices",
         "    return indices",
     ),
     Mutant(

@@ -151,12 +151,12 @@ def buffer_entering(frame: Any, p: Pass, passes: Sequence[Pass]) -> list[Any]:
     prepared = frame.prepared
     accesses = p.uses(prepared)
     mine = {a.resource: a.use for a in accesses if a.writes}
+    order = list(passes)
+    k = order.index(p) if p in order else len(order)
     out = []
     for a in accesses:
         if not a.reads or a.use not in BUFFER_STATES:
             continue
-        order = list(passes)
-        k = order.index(p) if p in order else len(order)
         # what the frame before left: the last write of the whole frame
         earlier = order if a.use == "history" else order[:k]
         last = None

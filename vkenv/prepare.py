@@ -37,7 +37,7 @@ from .trace import (
     traced_objects,
 )
 from .trace import closed as closed_mesh
-from .transforms import model_matrix
+from .transforms import mirrors, model_matrix
 from .uniforms import TONEMAP_CODES, ShaderConstants, object_push, record_stride
 from .variants import Variant
 
@@ -140,7 +140,7 @@ def prepare_objects(
                 face_constants=shader_constants(scene, m, FACE_TONEMAP, boxed),
                 technique=techniques[index],
                 variant=variant,
-                mirrored=bool(np.linalg.det(model[:3, :3]) < 0),
+                mirrored=mirrors(model),
             )
         )
     return tuple(out)

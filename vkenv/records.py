@@ -177,13 +177,13 @@ class Prepared:
     surfaces: bool = False  # the surfaces (G-buffer) are read back (`Renderer.surfaces`)
     display_tonemap: str = "none"  # the tone map 8-bit output takes (a float picture shown)
 
+    trace_chunks: int = 1  # passes a traced picture's paths are drawn in (`trace_chunks`)
+
     @property
     def averaged(self) -> int:
         """The passes its picture is the mean of: render.accumulate times the traced
         paths' chunks (`vkenv.trace.trace_chunks`); 1 for a picture drawn once."""
         return self.scene.render.accumulate * self.trace_chunks
-
-    trace_chunks: int = 1  # passes a traced picture's paths are drawn in (`trace_chunks`)
 
     @property
     def lecture(self) -> bool:

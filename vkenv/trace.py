@@ -23,6 +23,7 @@ import numpy as np
 from .bvh import LEAF_TRIANGLES, NODE_VEC4, node_count
 from .geometry import Mesh
 from .scene import Scene
+from .transforms import mirrors
 
 # A mesh is convex when no neighbouring corner lies in front of a face's plane by more than
 # this share of the mesh's size (flat tessellations wobble by rounding); vertices closer
@@ -313,8 +314,7 @@ def world_winding(indices: np.ndarray, model: np.ndarray) -> np.ndarray:
     from outside once ``model`` places it: reversed where the model mirrors (a negative
     determinant), as the triangles rays hit are wound (their geometric normal, the
     acceleration structures' barycentrics)."""
-    mirrors = np.linalg.det(np.asarray(model, np.float64)[:3, :3]) < 0
-    return np.ascontiguousarray(indices[:, ::-1]) if mirrors else indices
+    return np.ascontiguousarray(indices[:, ::-1]) if mirrors(model) else indices
 
 
 def trace_samples(scene: Scene, traced: TracedObjects, i: int) -> int:

@@ -72,6 +72,12 @@ def model_matrix(position, rotation_deg, scale) -> np.ndarray:
     return m
 
 
+def mirrors(matrix: np.ndarray) -> bool:
+    """The matrix's linear part mirrors (a negative determinant: a negative scale), which
+    turns the winding of the triangles it places."""
+    return bool(np.linalg.det(np.asarray(matrix, np.float64)[:3, :3]) < 0)
+
+
 def orbit(eye, target, up, angle_deg) -> np.ndarray:
     """``eye`` turned by ``angle_deg`` about the axis through ``target`` along ``up``: (3,)
     for one angle, (N, 3) for an array of N."""

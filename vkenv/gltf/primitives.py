@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..transforms import mirrors
 from .reader import Reader, fail
 
 TRIANGLES, STRIP, FAN = 4, 5, 6
@@ -94,7 +95,7 @@ def part_of(r: Reader, prim, world: np.ndarray, name: str, notes: list[str]) -> 
         normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     if (t := _attribute(r, attrs, "TEXCOORD_0", len(p), name)) is not None:
         uv = t[:, :2]
-    flip = np.linalg.det(m3) < 0  # a mirroring transform turns the front face (§3.7.4)
+    flip = mirrors(m3)  # a mirroring transform turns the front face (§3.7.4)
     if (t := _attribute(r, attrs, "TANGENT", len(p), name)) is not None:
         if t.shape[1] < 4:
             raise fail(r.path, f"{name}: TANGENT is not VEC4")

@@ -6,14 +6,13 @@ a compensated sum, a pair of vec4s a pixel). Kept only where a picture is averag
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .base import Access, Item, Pass
 from .pixels import PixelProgram
-from .resources import ACCUMULATED_PIXEL_BYTES, target_size
+from .resources import RESOURCES, target_size
 
 if TYPE_CHECKING:
     from ..records import Prepared
@@ -28,8 +27,8 @@ BINDINGS = (
 
 
 def sum_bytes(prepared: Prepared) -> int:
-    """The running sum's bytes (the picture's target size)."""
-    return ACCUMULATED_PIXEL_BYTES * math.prod(target_size(prepared))
+    """The running sum's bytes, as the plan describes it (`vkenv.passes.resources`)."""
+    return RESOURCES["accumulated"].describe(prepared).bytes
 
 
 class AccumulatePass(Pass):
