@@ -5,8 +5,9 @@
 // packed), added into a running sum the next pass reads as this one left it (its
 // history). The sum is compensated (Neumaier): a pair of vec4s a pixel, the sum and what
 // its rounding lost, so a thousand passes lose no more than one would; the host reads
-// both and divides once (vkenv/frames.py). Pass 0 (the Frame block's sample index,
-// exposure.y) starts the sum afresh. An infinite sum keeps no compensation (inf - inf).
+// both and divides once (vkenv/passes/accumulate.py Accumulated.mean). Pass 0 (the Frame
+// block's sample index, exposure.y) starts the sum afresh. An infinite sum keeps no
+// compensation (inf - inf).
 // Set 0: binding 0 the Frame block (frame.glsl), 6 the picture, 7 the sum (two vec4s a
 // pixel: sum, compensation). Push constant: the picture's size.
 
