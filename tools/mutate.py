@@ -528,7 +528,7 @@ MUTANTS = (
     Mutant(
         "a rough lobe's weight without Smith's masking",
         "shaders/glsl/trace.glsl",
-        "weight *= smith_g1(l, n, m.a);",
+        "weight *= smith_g1(l, s.n, s.alpha);",
         "weight *= 1.0;",
     ),
     Mutant(
@@ -650,8 +650,39 @@ MUTANTS = (
     Mutant(
         "a bouncing ray's room lookup from the first surface",
         "shaders/glsl/trace.glsl",
-        "                sum += w * environment_light(o, d);",
-        "                sum += w * environment_light(first.p, d);",
+        "                sum += w * mw * environment_light(o, d);",
+        "                sum += w * mw * environment_light(first.p, d);",
+    ),
+    # -- light sampling (render.light_sampling = mis) ---------------------------------------
+    Mutant(
+        "the light's density without the face's |q|^3",
+        "shaders/glsl/env_sampling.glsl",
+        "return share * s * s * 0.25 * l * l * l;",
+        "return share * s * s * 0.25;",
+    ),
+    Mutant(
+        "the light's draws not turned back into the world",
+        "shaders/glsl/trace.glsl",
+        "return normalize(transpose(mat3(frame.env_from_world)) * e);",
+        "return normalize(mat3(frame.env_from_world) * e);",
+    ),
+    Mutant(
+        "the lobe's draws counted whole where the light draws too",
+        "shaders/glsl/trace.glsl",
+        "? power_weight(lobe_pdf(lobe, d), environment_pdf(env_lookup(d))) : 1.0;",
+        "? 1.0 : 1.0;",
+    ),
+    Mutant(
+        "a light sample's shadow ray never traced",
+        "shaders/glsl/trace.glsl",
+        "if (b == BOUNCES || !trace_closest(o, l, skip, shadow)) {",
+        "if (true) {",
+    ),
+    Mutant(
+        "the light's table by the texels' own luminance, not their footprints'",
+        "vkenv/envlight.py",
+        "weight = (_blurred(lum) * texel_solid_angles(size)).reshape(-1)",
+        "weight = (lum * texel_solid_angles(size)).reshape(-1)",
     ),
     # -- glTF files and the pbr model ------------------------------------------------------
     Mutant(

@@ -66,6 +66,8 @@ class Frame:
         self.target: Any = None
         # the prefiltered map whose sources are written, and the buffer they are in
         self.lights_from: tuple[Any, Any] | None = None
+        # the buffer the environment light's table is written in (`LightTablePass`)
+        self.light_table_in: Any = None
         self._pipelines: dict[Any, Any] = {}
         self._meshes: dict[tuple, tuple[Any, Any, int]] = {}
         self._surfaces: dict[tuple, Any] = {}  # the pbr model's second vertex buffers

@@ -21,9 +21,9 @@ from collections.abc import Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
-from . import lights
+from . import envlight, lights
 from .envdata import HostEnvironment
-from .formats import fmt, mip_levels, target_format
+from .formats import fmt, level_size, mip_levels, target_format
 from .ggx import PrefilterLayout, prefilter_layout
 from .passes.base import cull, order
 from .probing import probe_box, probe_box_rule, probe_prefilter
@@ -155,6 +155,18 @@ def _light_rows(scene: Scene, env: HostEnvironment, size: int, prefiltered: bool
     return lights.capacity(size) if split else 0
 
 
+def _light_table(sampled: bool, size: int, levels: int, why: str) -> tuple[int, int, str]:
+    """The face size of the environment light's table (0: none, where traced paths do
+    not draw by the light), and the cube's levels and their reason with the level it is
+    made of."""
+    if not sampled:
+        return 0, levels, why
+    level = envlight.table_level(size)
+    if levels <= level:
+        levels, why = level + 1, f"{why}; the traced light's table is made of level {level}"
+    return level_size(size, level), levels, why
+
+
 def make_plan(
     scene: Scene,
     env: HostEnvironment,
@@ -165,16 +177,20 @@ def make_plan(
     float_output: bool,
     everything: bool = False,
     averaged: int = 1,
+    light_sampled: bool = False,
 ) -> Plan:
     """The plan's decisions for ``scene`` with its prepared environment, objects
     (`vkenv.prepare.PreparedObject`), meshes and the objects that get dynamic maps
     (`vkenv.probing.probed_objects`); `plan_passes` adds the items and passes.
     ``averaged``: the passes a picture is averaged over (render.accumulate times the
-    traced paths' chunks: `vkenv.trace.trace_chunks`), which make its target float."""
+    traced paths' chunks: `vkenv.trace.trace_chunks`), which make its target float.
+    ``light_sampled``: traced paths draw directions by the environment's light
+    (`vkenv.trace.light_sampled`), from a table made of a level of the cube."""
     size, size_items = _cube_size(scene, env, everything)
     levels, why_levels = mip_levels(size), "everything on: the full chain"
     if not everything:
         levels, why_levels = needed_levels(scene, size)
+    light_table, levels, why_levels = _light_table(light_sampled, size, levels, why_levels)
     prefiltered, layout = _prefilter(scene, levels, everything)
     depth, why_depth = _depth(scene, everything)
     target = target_format(
@@ -205,6 +221,7 @@ def make_plan(
         probe_box=probe_box(scene, objects, meshes) if picked else None,
         probe_box_rule=probe_box_rule(scene),
         light_rows=_light_rows(scene, env, size, prefiltered),
+        light_table=light_table,
     )
 
 

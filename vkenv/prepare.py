@@ -31,6 +31,7 @@ from .scene import Scene, SceneObject
 from .techniques import TECHNIQUES, box_projected, technique_of
 from .trace import (
     TracedObjects,
+    light_sampled,
     trace_chunks,
     trace_samples,
     trace_scene,
@@ -126,7 +127,11 @@ def prepare_objects(
             samples = trace_samples(scene, traced, index)
             if samples > 1:
                 samples //= trace_chunks(scene, traced)
-            constants = constants._replace(bounces=scene.render.bounces, trace_samples=samples)
+            constants = constants._replace(
+                bounces=scene.render.bounces,
+                trace_samples=samples,
+                light_sampling=int(light_sampled(scene, traced)),
+            )
         out.append(
             PreparedObject(
                 o,
@@ -264,7 +269,8 @@ def prepare(
     chunks = trace_chunks(scene, traced)
     averaged = scene.render.accumulate * chunks
     plan = make_plan(scene, env, objects, meshes, probes, float_output=float_output,
-                     everything=everything, averaged=averaged)  # fmt: skip
+                     everything=everything, averaged=averaged,
+                     light_sampled=light_sampled(scene, traced))  # fmt: skip
     aov = {n: shader_constants(scene, Material(model=n), tonemap, boxed) for n in AOV_MODELS}
     prepared = Prepared(
         scene=scene,
@@ -341,8 +347,10 @@ def check_same_frame(old: Prepared, new: Prepared, built_levels: int) -> None:
             f"{list(new.traced.hittable)}; this renderer traces {list(old.traced.traced)} "
             f"and hits {list(old.traced.hittable)}: make a new renderer for them"
         )
-    was = [p.name for p in old.plan.passes if p.name != "prefilter"]
-    now = [p.name for p in new.plan.passes if p.name != "prefilter"]
+    # passes that can join or leave a built frame (what exists stays valid)
+    joining = ("prefilter", "light table")
+    was = [p.name for p in old.plan.passes if p.name not in joining]
+    now = [p.name for p in new.plan.passes if p.name not in joining]
     if was != now:
         raise GpuError(
             f"the new materials need the passes {now}; this renderer built {was}: "

@@ -77,6 +77,8 @@ class Plan:
     probe_box_rule: str = ""  # how the maps are read, in words
     # Rows the light list is allocated with (0: the header alone).
     light_rows: int = 0
+    # The face size of the environment light's table traced paths draw from (0: none).
+    light_table: int = 0
     # Filled by `plan_passes`: the passes' items, the kept passes in frame order, and
     # every pass's name in the graph's order (kept or not: a pass that joins the frame
     # for new materials takes its place without ordering again).

@@ -123,6 +123,17 @@ class RenderSettings:
             flag="--trace-samples",
         ),
     )
+    light_sampling: str = spec_field(
+        "mis",
+        Spec(
+            "choice",
+            "traced reflections: how a rough lobe's directions are drawn: mis, by the lobe "
+            "and by the environment's light (a small sun is found by its own draws, each "
+            "weighted by the power heuristic; docs/traced.md); lobe, by the lobe alone",
+            choices=("mis", "lobe"),
+            flag="--light-sampling",
+        ),
+    )
     accumulate: int = spec_field(
         1,
         Spec(

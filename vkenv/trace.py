@@ -326,6 +326,15 @@ def trace_samples(scene: Scene, traced: TracedObjects, i: int) -> int:
     return scene.render.trace_samples if rough else 1
 
 
+def light_sampled(scene: Scene, traced: TracedObjects) -> bool:
+    """Whether traced paths also draw directions by the environment's light
+    (render.light_sampling = mis): where some traced path meets a rough surface (a
+    mirror's one direction has nothing to weigh against)."""
+    return scene.render.light_sampling == "mis" and any(
+        trace_samples(scene, traced, i) > 1 for i in traced.traced
+    )
+
+
 def trace_chunks(scene: Scene, traced: TracedObjects) -> int:
     """In how many passes a traced picture's paths are drawn: the fewest (a divisor of
     render.trace_samples) whose whole frame is one submission's work at most

@@ -53,6 +53,9 @@ class ShaderConstants(NamedTuple):
     encode : 1 where the target keeps its samples sRGB-encoded in a UNORM image (a
         multisampled sRGB picture, `vkenv.formats.SHADER_ENCODED`): the fragment stage
         encodes (frame.glsl target_colour); set per target (`for_target`).
+    light_sampling : traced rough lobes also draw directions by the environment's light,
+        combined with their own by the power heuristic (render.light_sampling = mis;
+        shaders/glsl/trace.glsl).
 
     Code a constant turns off is compiled out: left in, untaken, llvmpipe still runs it
     (the light list cost a 512² prefiltered sphere 329 ms a frame against 24.8;
@@ -69,6 +72,7 @@ class ShaderConstants(NamedTuple):
     bounces: int = 1
     trace_samples: int = 1
     encode: int = 0
+    light_sampling: int = 0
 
     def for_target(self, samples: int, encoded: bool = False) -> ShaderConstants:
         return self._replace(raster_samples=samples, encode=int(encoded))

@@ -22,6 +22,10 @@ vec2 random2(uvec3 key) {
     return vec2(pcg3d(key).xy) * (1.0 / 4294967296.0);
 }
 
+vec3 random3(uvec3 key) {
+    return vec3(pcg3d(key)) * (1.0 / 4294967296.0);
+}
+
 // Hammersley point i of n (van der Corput radical inverse in base 2).
 vec2 hammersley(uint i, uint n) {
     return vec2(float(i) / float(n), float(bitfieldReverse(i)) * 2.3283064365386963e-10);

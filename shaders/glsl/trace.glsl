@@ -8,15 +8,21 @@
 // The traversal is trace_bvh.glsl (a BVH in storage buffers: any device) or
 // trace_rq.glsl (ray queries against acceleration structures), by RAY_QUERY.
 //
+// With render.light_sampling = mis a rough lobe also draws directions by the environment's
+// light (env_sampling.glsl), each strategy weighted by the power heuristic (Veach 1995).
+//
 // Set 1 (vkenv/passes/trace.py TRACE_BINDINGS): binding 0 the triangles, binding 1 the
-// objects (vkenv/trace.py TRACE_SCENE: the records' layout), 2.. the traversal's own.
-// Specialisation constants 7: BOUNCES, 8: TRACE_SAMPLES (vkenv/uniforms.py ShaderConstants).
+// objects (vkenv/trace.py TRACE_SCENE: the records' layout), 2..4 the traversal's own, 5
+// the environment's light table (env_sampling.glsl).
+// Specialisation constants 7: BOUNCES, 8: TRACE_SAMPLES, 10: LIGHT_SAMPLING
+// (vkenv/uniforms.py ShaderConstants).
 #ifndef VKENV_TRACE_GLSL
 #define VKENV_TRACE_GLSL
 
 #include "math.glsl"
 #include "ggx.glsl"
 #include "reflection.glsl"
+#include "env_sampling.glsl"
 
 layout(constant_id = 7) const int BOUNCES = 1;
 layout(constant_id = 8) const int TRACE_SAMPLES = 1;
@@ -152,9 +158,19 @@ vec3 ggx_visible_normal(vec3 v, vec3 n, float alpha, vec2 xi) {
     return m.x * tx + m.y * ty + m.z * n;
 }
 
-// The direction leaving a surface of the object `i` seen from v (unit, towards the viewer),
-// and its weight (0: the path ends). The shading normal faces the viewer.
-vec3 scatter(int i, vec3 v, vec3 n, vec3 ng, vec2 xi, out vec3 weight) {
+// The reflection lobe of a surface of object `i` seen from v (unit, towards the viewer):
+// the shading normal turned to face the viewer (and tilted back where an interpolated
+// normal turns away), the triangle's own normal on that side, Kr and the GGX alpha
+// (0: a mirror).
+struct Lobe {
+    vec3 v;
+    vec3 n;
+    vec3 ng;
+    vec3 kr;
+    float alpha;
+};
+
+Lobe lobe_of(int i, vec3 v, vec3 n, vec3 ng) {
     vec4 m = objects.rec[8 * i];
     // seen from the back (an open mesh from inside): the side facing the viewer
     if (dot(ng, v) < 0.0) {
@@ -165,21 +181,55 @@ vec3 scatter(int i, vec3 v, vec3 n, vec3 ng, vec2 xi, out vec3 weight) {
     if (nv < GRAZING) {  // an interpolated normal turned away: tilt it back (reflection.glsl)
         n = normalize(n - (nv - GRAZING) * v);
     }
-    weight = m.rgb;
+    return Lobe(v, n, ng, m.rgb, max(m.a, 0.0));
+}
+
+// A direction drawn from the lobe for uniform xi, and its weight (BRDF x cosine / density:
+// Kr G1(l) for visible normals; 0: the path ends). `lifted`: the direction fell below the
+// triangle's own plane (interpolated normals differ from the facets) and was lifted back
+// above it, as reflection.glsl's safe_reflect does; its density is then unknown.
+vec3 sample_lobe(Lobe s, vec2 xi, out vec3 weight, out bool lifted) {
+    weight = s.kr;
     vec3 l;
-    if (m.a <= 0.0) {
-        l = reflect(-v, n);
+    if (s.alpha <= 0.0) {
+        l = reflect(-s.v, s.n);
     } else {
-        l = reflect(-v, ggx_visible_normal(v, n, m.a, xi));
-        weight *= smith_g1(l, n, m.a);
+        l = reflect(-s.v, ggx_visible_normal(s.v, s.n, s.alpha, xi));
+        weight *= smith_g1(l, s.n, s.alpha);
     }
-    // a direction below the triangle's own plane (interpolated normals differ from the
-    // facets) is lifted back above it, as reflection.glsl's safe_reflect does
-    float lg = dot(l, ng);
-    if (lg < GRAZING) {
-        l = normalize(l + (GRAZING - lg) * ng);
+    float lg = dot(l, s.ng);
+    lifted = lg < GRAZING;
+    if (lifted) {
+        l = normalize(l + (GRAZING - lg) * s.ng);
     }
     return l;
+}
+
+// The density (per sr) sample_lobe draws unit direction l with, for a rough lobe: visible
+// normals, G1(v) D(h) / (4 n.v).
+float lobe_pdf(Lobe s, vec3 l) {
+    vec3 h = normalize(s.v + l);
+    float nv = dot(s.n, s.v);
+    if (!(dot(s.v, h) > 0.0) || !(nv > 0.0)) {
+        return 0.0;
+    }
+    return smith_g1(s.v, s.n, s.alpha) * ggx_d(max(dot(s.n, h), 0.0), s.alpha) / (4.0 * nv);
+}
+
+// BRDF x cosine of a rough lobe towards unit l: Kr D(h) G1(v) G1(l) / (4 n.v), the
+// conductor of Fresnel 1 sample_lobe draws; 0 below the triangle's own plane.
+vec3 lobe_value(Lobe s, vec3 l) {
+    if (dot(l, s.ng) < GRAZING || dot(l, s.n) <= 0.0) {
+        return vec3(0.0);
+    }
+    return s.kr * (lobe_pdf(s, l) * smith_g1(l, s.n, s.alpha));
+}
+
+// The power heuristic's weight of a strategy of density a against one of density b.
+float power_weight(float a, float b) {
+    float a2 = a * a;
+    float sum = a2 + b * b;
+    return sum > 0.0 ? a2 / sum : 0.0;
 }
 
 // The environment's light along a ray from p: distant, or box-projected in a local one.
@@ -188,11 +238,26 @@ vec3 environment_light(vec3 p, vec3 d) {
     return textureLod(env, env_lookup(world), 0.0).rgb;
 }
 
+// Constant 10: LIGHT_SAMPLING, 1 where rough lobes also draw directions by the
+// environment's light (render.light_sampling = mis), combined with the lobe's own draws
+// by the power heuristic; 0: the lobe's draws alone.
+layout(constant_id = 10) const int LIGHT_SAMPLING = 0;
+
+// The world direction environment direction e (env_lookup's) is read at.
+vec3 world_of(vec3 e) {
+    return normalize(transpose(mat3(frame.env_from_world)) * e);
+}
+
 // The light reflected towards v (unit, world) from surface `s` of the first object, by
 // TRACE_SAMPLES paths of BOUNCES traced rays each; `key` seeds the samples (the pixel),
-// `pass` the accumulation pass. `reach`: how far p was found from (the eye).
+// `pass` the accumulation pass. `reach`: how far p was found from (the eye). At a rough
+// surface (with LIGHT_SAMPLING) a direction drawn by the light is traced too (a shadow
+// ray: the environment where it meets nothing; at the last bounce, whose lobe draws read
+// the environment unshadowed, unshadowed as well), each weighted against the other
+// strategy by the power heuristic.
 vec3 traced_light(Surface first, vec3 v, uvec2 key, uint pass, float reach) {
     vec3 sum = vec3(0.0);
+    bool lit = LIGHT_SAMPLING != 0 && env_light.count > 0u;
     for (int s = 0; s < TRACE_SAMPLES; ++s) {
         Surface at = first;
         vec3 view = v;
@@ -200,19 +265,38 @@ vec3 traced_light(Surface first, vec3 v, uvec2 key, uint pass, float reach) {
         float from = reach;
         for (int b = 0; b <= BOUNCES; ++b) {
             uint z = (pass * uint(TRACE_SAMPLES) + uint(s)) * 32u + uint(b);
+            Lobe lobe = lobe_of(at.object, view, at.n, at.ng);
+            // a convex object's rays leave it out: they cannot meet it
+            uint flags = floatBitsToUint(objects.rec[8 * at.object + 1].x);
+            int skip = (flags & FLAG_CONVEX) != 0u ? at.object : -1;
+            bool mis = lit && lobe.alpha > 0.0;
+            if (mis) {
+                float pl;
+                vec3 l = world_of(sample_environment(random3(uvec3(key, z | 0x80000000u)), pl));
+                vec3 f = lobe_value(lobe, l);
+                if (pl > 0.0 && max(max(f.x, f.y), f.z) > 0.0) {
+                    vec3 o = ray_origin(at.p, at.ng, l, from);
+                    Hit shadow;
+                    if (b == BOUNCES || !trace_closest(o, l, skip, shadow)) {
+                        float mw = power_weight(pl, lobe_pdf(lobe, l));
+                        sum += w * f * (mw / pl) * environment_light(o, l);
+                    }
+                }
+            }
             vec3 weight;
-            vec3 d = scatter(at.object, view, at.n, at.ng, random2(uvec3(key, z)), weight);
+            bool lifted;
+            vec3 d = sample_lobe(lobe, random2(uvec3(key, z)), weight, lifted);
             w *= weight;
             if (!(max(max(w.x, w.y), w.z) > 0.0)) {
                 break;
             }
             vec3 o = ray_origin(at.p, at.ng, d, from);
             Hit h;
-            // a convex object's rays leave it out: they cannot meet it
-            uint flags = floatBitsToUint(objects.rec[8 * at.object + 1].x);
-            int skip = (flags & FLAG_CONVEX) != 0u ? at.object : -1;
             if (b == BOUNCES || !trace_closest(o, d, skip, h)) {
-                sum += w * environment_light(o, d);
+                // a lifted direction has no density the light could match: its own weight
+                float mw = mis && !lifted
+                    ? power_weight(lobe_pdf(lobe, d), environment_pdf(env_lookup(d))) : 1.0;
+                sum += w * mw * environment_light(o, d);
                 break;
             }
             at = surface_of(o, d, h);

@@ -12,13 +12,14 @@ from .gbuffer import GBufferPass, SurfacesReadPass
 from .probes import ProbePass
 from .scene import AovPass, ObjectsPass, ReadbackPass, SkyboxPass
 from .surfaces import SurfacesPass
-from .trace import TracePass
+from .trace import LightTablePass, TracePass
 
 PASSES: tuple[Pass, ...] = (
     EnvironmentPass(),
     PrefilterPass(),
     LightListPass(),
     ProbePass(),
+    LightTablePass(),
     TracePass(),
     SurfacesPass(),
     FrameBlocksPass(),

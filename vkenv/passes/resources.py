@@ -131,6 +131,13 @@ def _records(prepared: Prepared) -> Description:
     return Description("buffer", bytes=nbytes, host=True)
 
 
+def _light_table(prepared: Prepared) -> Description | None:
+    from ..envlight import table_bytes
+
+    face = prepared.plan.light_table
+    return Description("buffer", bytes=table_bytes(face), host=True) if face else None
+
+
 def _none(prepared: Prepared) -> None:
     return None
 
@@ -150,6 +157,12 @@ RESOURCES: dict[str, Resource] = {
             lambda p: Description(
                 "buffer", bytes=lights.buffer_bytes(p.plan.light_rows), host=True
             ),
+        ),
+        Resource(
+            "light-table",
+            "the environment's light as traced paths draw directions from it (a storage "
+            "buffer, vkenv/envlight.py)",
+            _light_table,
         ),
         Resource("probe-maps", "the objects' dynamic cube maps, every round", _probes),
         Resource(

@@ -30,13 +30,19 @@ TRACE_BINDINGS = {
         (2, "storage-buffer", ("frag",)),  # BVH nodes
         (3, "storage-buffer", ("frag",)),  # the leaves' triangle numbers
         (4, "storage-buffer", ("frag",)),  # the parts: one an object that can be hit
+        (5, "storage-buffer", ("frag",)),  # the environment light's table
     ),
     "ray-query": (
         (0, "storage-buffer", ("frag",)),
         (1, "storage-buffer", ("frag",)),
         (2, "acceleration-structure", ("frag",)),  # the TLAS
+        (5, "storage-buffer", ("frag",)),
     ),
 }
+# set 1's binding of the environment light's table (shaders/glsl/env_sampling.glsl), and
+# the bytes of the empty one bound where traced paths do not draw by the light
+LIGHT_TABLE_BINDING = 5
+NO_TABLE_BYTES = 16
 # the fragment stage's suffix by traversal (tools/compile_shaders.py VARIANTS)
 
 
@@ -90,7 +96,8 @@ class TracePass(Pass):
         return prepared.trace is not None
 
     def uses(self, prepared: Prepared) -> tuple[Access, ...]:
-        return (Access("scene-rays", "build"),)
+        table = (Access("light-table", "storage-read"),) if prepared.plan.light_table else ()
+        return (Access("scene-rays", "build"), *table)
 
     def items(self, prepared: Prepared) -> list[Item]:
         t, r = prepared.traced, prepared.scene.render
@@ -101,6 +108,8 @@ class TracePass(Pass):
         spheres = len(prepared.trace.spheres)
         kinds = ("bvh", "ray-query") if r.traversal == "auto" else (r.traversal,)
         need = max(trace_bytes(prepared.trace, t.hittable, k) for k in kinds)
+        if not prepared.plan.light_table:
+            need += NO_TABLE_BYTES  # the empty table bound in its place
         how = {
             "auto": "ray queries where the device has them (VK_KHR_ray_query) and, on a CPU "
             f"device, rays can hit fewer than {CPU_RAY_QUERY_TRIANGLES} triangles; else a "
@@ -170,6 +179,7 @@ class TracePass(Pass):
         frame.res["scene-rays"] = SceneRays(
             kind, layout, d, trace.triangle_count, build_ms, records
         )
+        bind_light_table(frame, d, storage)
 
     def update(self, frame: Any) -> None:
         """New materials: the object records hold Kr and roughness, so they are written
@@ -183,6 +193,93 @@ class TracePass(Pass):
         frame.ctx.wait_idle()  # no recorded frame reads the old records any more
         frame.drop(rays.objects)
         rays.objects = buf
+        if frame.prepared.plan.light_table:  # rough lobes now: the table joined the frame
+            bind_light_table(frame, rays.descriptors, None)
+
+
+def bind_light_table(frame: Any, d: Any, storage: Any) -> None:
+    """Bind the environment light's table at `LIGHT_TABLE_BINDING` of set 1: the frame's
+    where the plan has one, else (``storage`` given) a table of no texels, which a
+    shader with light sampling off never reads."""
+    table = frame.res["light-table"] if frame.prepared.plan.light_table else None
+    if table is not None:
+        d.write_uniform(LIGHT_TABLE_BINDING, table, table.size, "storage-buffer")
+    elif storage is not None:
+        storage(
+            LIGHT_TABLE_BINDING, "trace-no-light-table", np.zeros(NO_TABLE_BYTES // 4, np.uint32)
+        )
+
+
+class LightTablePass(Pass):
+    """The table traced paths draw directions by the environment's light from
+    (`vkenv.envlight`), made on the host from a level of the environment's cube as the
+    device holds it, written to a storage buffer set 1 binds."""
+
+    name = "light table"
+    stage = "build"
+
+    def kept(self, prepared: Prepared) -> bool:
+        return bool(prepared.plan.light_table)
+
+    def uses(self, prepared: Prepared) -> tuple[Access, ...]:
+        return (Access("environment", "host-read"), Access("light-table", "host-write"))
+
+    def items(self, prepared: Prepared) -> list[Item]:
+        from ..envlight import table_bytes
+
+        face = prepared.plan.light_table
+        if not face:
+            r = prepared.scene.render
+            why = (
+                "render.light_sampling = lobe: rough lobes draw by themselves alone"
+                if prepared.trace is not None and r.light_sampling != "mis"
+                else "no traced path meets a rough surface"
+            )
+            return [Item("environment light table", False, why)]
+        why = (
+            f"rough traced lobes also draw directions by the environment's light, from "
+            f"a table of its {face}² level (6 x {face}² texels; render.light_sampling = mis)"
+        )
+        return [Item("environment light table (storage buffer)", True, why, table_bytes(face))]
+
+    def build(self, frame: Any) -> None:
+        self._write(frame)
+
+    def update(self, frame: Any) -> None:
+        self._write(frame)
+
+    def _write(self, frame: Any) -> None:
+        from ..envlight import table_of_level
+
+        buf = frame.res["light-table"]
+        if frame.light_table_in is buf:
+            return  # new materials, the same environment: the table is written
+        cube, face = frame.res["environment"], frame.prepared.plan.light_table
+        image = cube.image
+        level = 0
+        while level + 1 < image.levels and max(1, image.width >> level) > face:
+            level += 1
+        data = cube.read_level(level)
+        if data.shape[1] != face:  # fewer levels than the plan's (made for mirrors)
+            data = _resampled(data, face)
+        words = table_of_level(data, cube.format)
+        if buf.size < 4 * len(words):
+            raise ValueError(
+                f"a light table of {4 * len(words)} bytes; the plan counted {buf.size}"
+            )
+        buf.write(words.tobytes())
+        frame.light_table_in = buf
+
+
+def _resampled(level: np.ndarray, face: int) -> np.ndarray:
+    """A cube level (6, n, n, c) at ``face`` texels a side: block means where n is a
+    multiple, else the nearest texels (the table's shares only guide the draws)."""
+    n = level.shape[1]
+    if n % face == 0:
+        b = n // face
+        return level.reshape(6, face, b, face, b, -1).astype(np.float64).mean(axis=(2, 4))
+    pick = (np.arange(face) * n) // face + n // (2 * face)
+    return level[:, pick][:, :, pick]
 
 
 def instances(prepared: Prepared) -> list[Any]:

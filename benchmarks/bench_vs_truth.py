@@ -1,0 +1,158 @@
+#!/usr/bin/env python3
+"""vkenv's traced picture against Mitsuba 3 at equal error: prints figures (never asserts).
+
+    .venv/bin/python benchmarks/bench_vs_truth.py [--scenes sun,default] [--repeat N]
+
+For each scene both renderers run in this process on the same CPU: a converged reference
+(Mitsuba, `--truth-spp` paths a pixel, another seed), then interleaved, each setting's
+picture timed `--repeat` times (the median) and its error against the reference (mean
+absolute error over the objects' pixels over the reference's mean there): vkenv traced
+with the lobe's draws alone (render.light_sampling = lobe) and with the environment's
+light drawn too (mis), at paths x passes from 4 x 1 to 64 x 16; Mitsuba's path tracer
+(its fastest CPU variant, llvm_ad_rgb, where it loads; the project's truth is scalar_rgb)
+at 4 to 1024 samples a pixel, its image read back each time (its render is lazy). Each row
+also counts the pixels over 5x the reference. Then, for every error from 20% down to 2%
+that both curves reach, vkenv's speed-up at equal error (times interpolated in log-log
+along each curve; >1: vkenv is faster).
+
+Scenes: ``sun``, two rough spheres (roughness 0.2 and 0.3, one gold) under sky-hdr's small
+sun; ``default``, the default scene (a mirror sphere and a rough gold knot under the
+studio), traced with two bounces. 160x120, one raster sample a pixel.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import statistics
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from vkenv import Renderer, default_scene, scene_from_dict  # noqa: E402
+from vkenv.scene import Scene  # noqa: E402
+
+SUN = {
+    "camera": {"eye": [0, 0.3, 4.0], "target": [0, 0, 0], "fov_y": 40},
+    "environment": {"source": "sky-hdr", "background": False},
+    "objects": [
+        {"shape": "sphere", "position": [-0.9, 0, 0], "scale": [0.8] * 3,
+         "material": {"model": "prefiltered", "roughness": 0.2}},
+        {"shape": "sphere", "position": [0.9, 0, 0], "scale": [0.8] * 3,
+         "material": {"model": "prefiltered", "roughness": 0.3, "kr": "gold"}},
+    ],
+}  # fmt: skip
+VKENV_SETTINGS = ((4, 1), (16, 1), (64, 1), (64, 4), (64, 16))
+MITSUBA_SPP = (4, 16, 64, 256, 1024)
+ERRORS = (0.20, 0.10, 0.05, 0.03, 0.02)
+
+
+def scenes() -> dict[str, Scene]:
+    def small(s: Scene, bounces: int) -> Scene:
+        r = replace(s.render, width=160, height=120, samples=1, reflections="traced",
+                    bounces=bounces)  # fmt: skip
+        return replace(s, render=r)
+
+    d = default_scene()
+    d = replace(d, environment=replace(d.environment, background=False))
+    return {"sun": small(scene_from_dict(SUN), 2), "default": small(d, 2)}
+
+
+def mitsuba():
+    import mitsuba as mi
+
+    for variant in ("llvm_ad_rgb", "scalar_rgb"):
+        try:
+            mi.set_variant(variant)
+            return mi, variant
+        except (ImportError, AttributeError, ValueError):
+            continue
+    raise SystemExit("no Mitsuba variant loads")
+
+
+def errors(img: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> tuple[float, int]:
+    """Relative mean absolute error over ``mask``, and the pixels over 5x the reference."""
+    e = float(np.abs(img[mask] - ref[mask]).sum() / ref[mask].sum())
+    lum, ref_lum = img.mean(-1), ref.mean(-1)
+    return e, int(((lum > 5 * ref_lum + 1e-3) & mask).sum())
+
+
+def at_equal_error(curve: list[tuple[float, float]], target: float) -> float | None:
+    """The time (log-log interpolated) a curve of (seconds, error) reaches ``target``."""
+    pts = sorted(curve)
+    for (t0, e0), (t1, e1) in zip(pts, pts[1:], strict=False):
+        if (e0 - target) * (e1 - target) <= 0 and e0 != e1:
+            f = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
+            return math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
+    return None
+
+
+def run_scene(name: str, scene: Scene, repeat: int, truth_spp: int) -> None:
+    from vkenv.truth import mitsuba_scene
+
+    mi, variant = mitsuba()
+    with tempfile.TemporaryDirectory(prefix="vkenv-bench-") as tmp:
+        desc = mitsuba_scene(scene, Path(tmp), samples=4, max_depth=16)
+        world = mi.load_dict(desc)
+        t0 = time.perf_counter()
+        ref = np.array(mi.render(world, spp=truth_spp, seed=12345), np.float32)[..., :3]
+        print(f"{name}: reference {variant} {truth_spp} spp in {time.perf_counter() - t0:.1f} s")
+        with Renderer(scene, float_output=True) as r:
+            shown = r.aovs(("object",))["object"] >= 0
+        rows: dict[str, list[tuple[float, float]]] = {"lobe": [], "mis": [], "mitsuba": []}
+        jobs = [(how, p, a) for p, a in VKENV_SETTINGS for how in ("lobe", "mis")]
+        jobs += [("mitsuba", spp, 1) for spp in MITSUBA_SPP]
+        for how, paths, passes in jobs:
+            times = []
+            if how == "mitsuba":
+                for k in range(repeat):
+                    t = time.perf_counter()
+                    img = np.array(mi.render(world, spp=paths, seed=k), np.float32)[..., :3]
+                    times.append(time.perf_counter() - t)
+                label = f"Mitsuba {variant} {paths} spp"
+            else:
+                s = replace(scene, render=replace(scene.render, light_sampling=how,
+                                                  trace_samples=paths, accumulate=passes))  # fmt: skip
+                with Renderer(s, float_output=True) as r:
+                    r.render()  # compiles
+                    for _ in range(repeat):
+                        t = time.perf_counter()
+                        img = r.render()[..., :3]
+                        times.append(time.perf_counter() - t)
+                label = f"vkenv {how:4s} {paths:3d} x {passes:2d}"
+            sec = statistics.median(times)
+            e, hot = errors(img, ref, shown)
+            rows[how].append((sec, e))
+            print(f"  {label:32s} {sec * 1e3:9.1f} ms  error {100 * e:6.2f}%  over 5x: {hot}",
+                  flush=True)  # fmt: skip
+        for how in ("lobe", "mis"):
+            parts = []
+            for target in ERRORS:
+                a, b = at_equal_error(rows[how], target), at_equal_error(rows["mitsuba"], target)
+                parts.append(f"{100 * target:.0f}%: " + (f"{b / a:.2f}x" if a and b else "-"))
+            print(f"  speed-up of vkenv {how} over Mitsuba at equal error: " + ", ".join(parts))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", default="sun,default")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--truth-spp", type=int, default=4096)
+    args = ap.parse_args()
+    print(f"{time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")
+    table = scenes()
+    for name in args.scenes.split(","):
+        run_scene(name, table[name], args.repeat, args.truth_spp)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

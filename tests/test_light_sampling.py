@@ -1,0 +1,251 @@
+"""Traced paths that draw directions by the environment's light (render.light_sampling =
+mis, vkenv/envlight.py, shaders/glsl/env_sampling.glsl): the table's draws on the host,
+and the traced picture against an independent quadrature of the full GGX BRDF under a
+sky with two small suns, turned and dimmed."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from helpers import interior
+
+from vkenv import envlight
+from vkenv.cubemap import sample_cube_bilinear
+from vkenv.ggx import face_texel_directions, texel_solid_angles
+from vkenv.materials import Material
+from vkenv.renderer import Renderer
+from vkenv.scene import Camera, Environment, RenderSettings, Scene, SceneObject
+
+
+def _lum(seed: int = 0, size: int = 16) -> np.ndarray:
+    """A cube's luminance with a black face, runs of black texels and a bright spot."""
+    rng = np.random.default_rng(seed)
+    lum = rng.random((6, size, size)) ** 4
+    lum[2] = 0.0
+    lum[4, 3 : size - 3] = 0.0
+    lum[5, size // 2, size - 5] = 5000.0
+    return lum
+
+
+def test_the_table_shares_light_by_blurred_luminance_times_solid_angle():
+    lum = _lum()
+    words = envlight.build_table(lum)
+    shares = envlight.texel_shares(words)
+    # the tent each texel's bilinear footprint is, summed on its own face (edges repeated)
+    p = np.pad(lum, ((0, 0), (1, 1), (1, 1)), mode="edge")
+    k = np.array([1.0, 6.0, 1.0]) / 8.0
+    blurred = sum(k[i] * k[j] * p[:, i : i + 16, j : j + 16] for i in range(3) for j in range(3))
+    want = (blurred * texel_solid_angles(16)).reshape(-1)
+    want /= want.sum()
+    assert np.allclose(shares, want, rtol=1e-4, atol=1e-7)
+    assert words[0] == 16 and words[1] == 6 * 16 * 16
+    assert shares.min() >= 0.0 and abs(shares.sum() - 1.0) < 1e-6
+    # a texel beside the spot is drawn by the spot's share of its footprint
+    beside = np.ravel_multi_index((5, 8, 12), lum.shape)
+    spot = np.ravel_multi_index((5, 8, 11), lum.shape)
+    assert shares[beside] > 0.1 * shares[spot]
+
+
+def test_the_guide_walk_draws_the_first_texel_past_u():
+    words = envlight.build_table(_lum(1))
+    n = int(words[1])
+    cdf = words[4 : 4 + n].view(np.float32)
+    rng = np.random.default_rng(2)
+    # uniform draws, every cumulative value itself and its neighbours, the ends
+    u = np.concatenate(
+        [
+            rng.random(20000).astype(np.float32),
+            cdf,
+            np.nextafter(cdf, np.float32(0)),
+            np.nextafter(cdf, np.float32(2)),
+            np.float32([0.0, 1.0, 0.99999994, 1e-30]),
+        ]
+    )
+    u = np.clip(u, 0, 1).astype(np.float32)
+    got = envlight.draw(words, u)
+    clipped = np.minimum(u, np.float32(0.99999994))
+    want = np.minimum(np.searchsorted(cdf, clipped, side="right"), n - 1)
+    assert np.array_equal(got, want)
+    shares = envlight.texel_shares(words)
+    assert shares[got].min() > 0.0  # a texel of no light is never drawn
+
+
+def test_draws_follow_the_shares():
+    words = envlight.build_table(_lum(3, 8))
+    shares = envlight.texel_shares(words)
+    draws = 400_000
+    u = np.random.default_rng(4).random(draws).astype(np.float32)
+    counts = np.bincount(envlight.draw(words, u), minlength=len(shares))
+    expect = shares * draws
+    big = expect > 50
+    z = (counts[big] - expect[big]) / np.sqrt(expect[big])
+    assert np.abs(z).max() < 5.5, np.abs(z).max()
+    assert counts[~big].sum() < 3 * expect[~big].sum() + 50
+
+
+def test_a_black_environment_has_nothing_to_draw():
+    words = envlight.build_table(np.zeros((6, 4, 4)))
+    assert list(words) == [4, 0, 0, 0]
+
+
+def test_the_table_level_is_at_most_the_table_face():
+    assert envlight.table_level(256) == 0 and envlight.table_level(64) == 0
+    assert envlight.table_level(1024) == 2 and envlight.table_level(300) == 1
+    assert envlight.table_bytes(256) == 16 + 8 * 6 * 256 * 256
+
+
+def two_suns(tmp_path, size: int = 64) -> str:
+    """Faces of a dim gradient sky with two small suns of different brightness and
+    colour: the HDR a user brings, several bright areas."""
+    from vkenv.cubemap import face_st_to_direction
+    from vkenv.images import write_float
+
+    st = (np.arange(size) + 0.5) / size
+    s, t = np.meshgrid(st, st, indexing="xy")
+    suns = ((np.array([0.5, 0.75, 0.43]), (2000.0, 1800.0, 1500.0)),
+            (np.array([-0.6, 0.3, 0.74]), (300.0, 400.0, 900.0)))  # fmt: skip
+    for f, name in enumerate(("px", "nx", "py", "ny", "pz", "nz")):
+        d = face_st_to_direction(f, s, t)
+        face = np.empty((size, size, 3), np.float32)
+        face[...] = (0.25 + 0.2 * d[..., 1:2]) * np.array([0.6, 0.8, 1.0])
+        for axis, colour in suns:
+            near = d @ (axis / np.linalg.norm(axis)) > np.cos(np.radians(1.6))
+            face[near] = colour
+        write_float(tmp_path / f"{name}.exr", face)
+    return str(tmp_path / "{face}.exr")
+
+
+def sun_scene(source: str, roughness: float, how: str, paths: int) -> Scene:
+    return Scene(
+        camera=Camera(eye=(0.0, 0.3, 3.2), target=(0.0, 0.0, 0.0), fov_y=45.0),
+        environment=Environment(source=source, rotation=(40.0, -25.0, 10.0), intensity=0.5),
+        objects=(
+            SceneObject(
+                shape="sphere", material=Material(model="prefiltered", roughness=roughness)
+            ),
+            # a speck far behind the eye: the sphere can see another object, so it traces
+            SceneObject(shape="sphere", position=(0.0, 0.0, 40.0), scale=(0.01, 0.01, 0.01)),
+        ),
+        render=RenderSettings(width=40, height=40, samples=1, reflections="traced", bounces=1,
+                              trace_samples=paths, light_sampling=how),
+    )  # fmt: skip
+
+
+def full_brdf(prepared, normals, views, roughness, grid: int = 128) -> np.ndarray:
+    """The reflected radiance sum L(l) D(h) G1(v) G1(l) / (4 n.v) omega over a fine grid of
+    the environment's bilinear field (Fresnel 1: the conductor traced lobes are), in the
+    world: written from the formula, not from the shaders."""
+    from vkenv.transforms import environment_matrix
+
+    env = prepared.scene.environment
+    faces = prepared.environment.linear_faces()[..., :3].astype(np.float64)
+    l_env = face_texel_directions(grid).reshape(-1, 3)
+    omega = texel_solid_angles(grid).reshape(-1)
+    radiance = sample_cube_bilinear(faces, l_env) * env.intensity
+    world = l_env @ environment_matrix(env)  # (the matrix is orthogonal)
+    a = roughness**2
+
+    def g1(c):
+        c = np.clip(c, 1e-12, 1.0)
+        return 2.0 / (1.0 + np.sqrt(1.0 + a * a * (1.0 - c * c) / (c * c)))
+
+    out = np.empty((len(normals), 3))
+    for i, (n, v) in enumerate(zip(normals, views, strict=True)):
+        nl, nv = world @ n, float(v @ n)
+        h = world + v
+        h /= np.linalg.norm(h, axis=1, keepdims=True)
+        nh = h @ n
+        d = a * a / (np.pi * (nh * nh * (a * a - 1.0) + 1.0) ** 2)
+        f = np.where(nl > 0, d * g1(nv) * g1(nl) / (4.0 * nv), 0.0)
+        out[i] = (radiance * (f * omega)[:, None]).sum(axis=0)
+    return out
+
+
+@pytest.mark.parametrize("roughness", [0.15, 0.3, 0.6])
+def test_light_sampling_under_two_suns_matches_the_full_brdf(ctx, tmp_path, roughness):
+    """A rough sphere under a turned, dimmed sky with two small suns, 256 paths a pixel,
+    against the quadrature, on 400 interior pixels: with the light's draws the sum of the
+    pixels below the 95th percentile (the sun's highlight left out: a few pixels whose
+    noise would lead) is within 2% (measured -0.6..+0.8%), the median pixel within 1%
+    (0.02-0.07%), and no pixel is over 5x its own value or under 1/5 (the worst 1.2x over
+    the whole interior); the lobe's draws alone are at least 4x as noisy there (measured
+    13-30x: they find the suns by chance, their median pixel 0.61-0.92 of the truth).
+    A wrong density, rotation or weight moves the sums."""
+    from vkenv.accuracy.measure import view_rays
+
+    source = two_suns(tmp_path)
+    picked = None
+    rms = {}
+    for how in ("mis", "lobe"):
+        sc = sun_scene(source, roughness, how, 256)
+        with Renderer(sc, context=ctx, float_output=True) as r:
+            img = r.render()[..., :3].astype(np.float64)
+            if picked is None:
+                a = r.aovs(("normal", "object"))
+                rng = np.random.default_rng(5)
+                ys, xs = np.nonzero(interior(a["object"] == 0))
+                keep = rng.choice(len(ys), size=min(400, len(ys)), replace=False)
+                picked = (ys[keep], xs[keep])
+                normals = a["normal"][picked].astype(np.float64)
+                normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+                views = -view_rays(sc)[picked].astype(np.float64)
+                ref = full_brdf(r.prepared, normals, views, roughness)
+        got = img[picked]
+        body = ref.mean(axis=1) < np.percentile(ref.mean(axis=1), 95)
+        rms[how] = float(np.sqrt(((got - ref)[body] ** 2).mean()) / ref[body].mean())
+        if how == "mis":
+            ratio = got.mean(axis=1) / ref.mean(axis=1)
+            bias = got[body].sum() / ref[body].sum() - 1.0
+            assert abs(bias) < 0.02, (roughness, bias)
+            assert abs(np.median(ratio) - 1.0) < 0.01, (roughness, np.median(ratio))
+            assert ratio.min() > 0.2 and ratio.max() < 5.0, (roughness, ratio.min(), ratio.max())
+    assert rms["mis"] < 0.25 * rms["lobe"], rms
+
+
+def test_the_plan_counts_the_table_only_where_a_rough_lobe_is_traced(tmp_path):
+    from vkenv.prepare import prepare
+
+    sc = sun_scene("sky", 0.3, "mis", 4)
+    plan = prepare(sc).plan
+    item = next(i for i in plan.items if i.name.startswith("environment light table"))
+    assert item.present and item.bytes == envlight.table_bytes(plan.light_table)
+    assert plan.light_table == min(plan.cube_size, envlight.TABLE_FACE)
+    assert plan.cube_levels > envlight.table_level(plan.cube_size)
+    for other in (replace(sc, render=replace(sc.render, light_sampling="lobe")),
+                  replace(sc, objects=tuple(replace(o, material=Material(model="mirror"))
+                                            for o in sc.objects))):  # fmt: skip
+        plan = prepare(other).plan
+        assert plan.light_table == 0
+        assert not any(i.present and i.name.startswith("environment light") for i in plan.items)
+
+
+def test_light_samples_are_shadowed_by_the_objects_between(ctx):
+    """Two rough spheres almost touching under the smooth sky, two bounces: where each
+    sees the other, light samples must be blocked by it; the lobe's draws alone converge
+    there (no small source), and both strategies' means over each sphere agree within
+    1% (measured 0.1-0.3%; unshadowed light samples add the sky behind the other sphere:
+    +4%)."""
+    objects = (
+        SceneObject(shape="sphere", position=(-0.52, 0.0, 0.0), scale=(0.5, 0.5, 0.5),
+                    material=Material(model="prefiltered", roughness=0.5)),
+        SceneObject(shape="sphere", position=(0.52, 0.0, 0.0), scale=(0.5, 0.5, 0.5),
+                    material=Material(model="prefiltered", roughness=0.35, kr="gold")),
+    )  # fmt: skip
+    base = Scene(
+        camera=Camera(eye=(0.0, 0.6, 2.6), target=(0.0, 0.0, 0.0), fov_y=45.0),
+        environment=Environment(source="sky", size=64),
+        objects=objects,
+        render=RenderSettings(width=48, height=32, samples=1, reflections="traced", bounces=2,
+                              trace_samples=512),
+    )  # fmt: skip
+    means = {}
+    for how in ("mis", "lobe"):
+        sc = replace(base, render=replace(base.render, light_sampling=how))
+        with Renderer(sc, context=ctx, float_output=True) as r:
+            img = r.render()[..., :3].astype(np.float64)
+            shown = r.aovs(("object",))["object"]
+        means[how] = [img[interior(shown == i)].mean() for i in (0, 1)]
+    for a, b in zip(means["mis"], means["lobe"], strict=True):
+        assert abs(a / b - 1.0) < 0.01, means
