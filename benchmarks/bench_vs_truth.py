@@ -9,20 +9,23 @@ picture timed `--repeat` times (the median) and its error against the reference 
 absolute error over the objects' pixels over the reference's mean there): vkenv traced
 with the lobe's draws alone (render.light_sampling = lobe) and with the environment's
 light drawn too (mis), at paths x passes from 4 x 1 to 64 x 16; Mitsuba's path tracer
-(its fastest CPU variant, llvm_ad_rgb, where it loads; the project's truth is scalar_rgb)
+(`--variant`: scalar_rgb, the project's truth, by default; llvm_ad_rgb, its fastest CPU
+variant, needs LLVM >= 16)
 at 4 to 1024 samples a pixel, its image read back each time (its render is lazy). Each row
 also counts the pixels over 5x the reference. Then, for every error from 20% down to 2%
 that both curves reach, vkenv's speed-up at equal error (times interpolated in log-log
 along each curve; >1: vkenv is faster).
 
-Scenes: ``sun``, two rough spheres (roughness 0.2 and 0.3, one gold) under sky-hdr's small
-sun; ``default``, the default scene (a mirror sphere and a rough gold knot under the
-studio), traced with two bounces. 160x120, one raster sample a pixel.
+Scenes: ``sun``, assets/scenes/sun-spheres.toml, two rough spheres (roughness 0.2 and
+0.3, one gold) under sky-hdr's small sun; ``default``, the default scene (a mirror sphere
+and a rough gold knot under the studio). Both traced with two bounces, 160x120, 4x MSAA
+(the default: the silhouettes' coverage).
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import os
 import statistics
@@ -37,19 +40,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from vkenv import Renderer, default_scene, scene_from_dict  # noqa: E402
+from vkenv import Renderer, default_scene, load_scene  # noqa: E402
 from vkenv.scene import Scene  # noqa: E402
 
-SUN = {
-    "camera": {"eye": [0, 0.3, 4.0], "target": [0, 0, 0], "fov_y": 40},
-    "environment": {"source": "sky-hdr", "background": False},
-    "objects": [
-        {"shape": "sphere", "position": [-0.9, 0, 0], "scale": [0.8] * 3,
-         "material": {"model": "prefiltered", "roughness": 0.2}},
-        {"shape": "sphere", "position": [0.9, 0, 0], "scale": [0.8] * 3,
-         "material": {"model": "prefiltered", "roughness": 0.3, "kr": "gold"}},
-    ],
-}  # fmt: skip
 VKENV_SETTINGS = ((4, 1), (16, 1), (64, 1), (64, 4), (64, 16))
 MITSUBA_SPP = (4, 16, 64, 256, 1024)
 ERRORS = (0.20, 0.10, 0.05, 0.03, 0.02)
@@ -57,25 +50,21 @@ ERRORS = (0.20, 0.10, 0.05, 0.03, 0.02)
 
 def scenes() -> dict[str, Scene]:
     def small(s: Scene, bounces: int) -> Scene:
-        r = replace(s.render, width=160, height=120, samples=1, reflections="traced",
+        r = replace(s.render, width=160, height=120, samples=4, reflections="traced",
                     bounces=bounces)  # fmt: skip
         return replace(s, render=r)
 
     d = default_scene()
     d = replace(d, environment=replace(d.environment, background=False))
-    return {"sun": small(scene_from_dict(SUN), 2), "default": small(d, 2)}
+    sun = load_scene(ROOT / "assets" / "scenes" / "sun-spheres.toml")
+    return {"sun": small(sun, 2), "default": small(d, 2)}
 
 
-def mitsuba():
+def mitsuba(variant: str):
     import mitsuba as mi
 
-    for variant in ("llvm_ad_rgb", "scalar_rgb"):
-        try:
-            mi.set_variant(variant)
-            return mi, variant
-        except (ImportError, AttributeError, ValueError):
-            continue
-    raise SystemExit("no Mitsuba variant loads")
+    mi.set_variant(variant)
+    return mi
 
 
 def errors(img: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> tuple[float, int]:
@@ -88,17 +77,17 @@ def errors(img: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> tuple[float, i
 def at_equal_error(curve: list[tuple[float, float]], target: float) -> float | None:
     """The time (log-log interpolated) a curve of (seconds, error) reaches ``target``."""
     pts = sorted(curve)
-    for (t0, e0), (t1, e1) in zip(pts, pts[1:], strict=False):
+    for (t0, e0), (t1, e1) in itertools.pairwise(pts):
         if (e0 - target) * (e1 - target) <= 0 and e0 != e1:
             f = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
             return math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
     return None
 
 
-def run_scene(name: str, scene: Scene, repeat: int, truth_spp: int) -> None:
+def run_scene(name: str, scene: Scene, repeat: int, truth_spp: int, variant: str) -> None:
     from vkenv.truth import mitsuba_scene
 
-    mi, variant = mitsuba()
+    mi = mitsuba(variant)
     with tempfile.TemporaryDirectory(prefix="vkenv-bench-") as tmp:
         desc = mitsuba_scene(scene, Path(tmp), samples=4, max_depth=16)
         world = mi.load_dict(desc)
@@ -119,8 +108,8 @@ def run_scene(name: str, scene: Scene, repeat: int, truth_spp: int) -> None:
                     times.append(time.perf_counter() - t)
                 label = f"Mitsuba {variant} {paths} spp"
             else:
-                s = replace(scene, render=replace(scene.render, light_sampling=how,
-                                                  trace_samples=paths, accumulate=passes))  # fmt: skip
+                settings = {"light_sampling": how, "trace_samples": paths, "accumulate": passes}
+                s = replace(scene, render=replace(scene.render, **settings))
                 with Renderer(s, float_output=True) as r:
                     r.render()  # compiles
                     for _ in range(repeat):
@@ -146,11 +135,17 @@ def main() -> int:
     ap.add_argument("--scenes", default="sun,default")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--truth-spp", type=int, default=4096)
+    ap.add_argument(
+        "--variant",
+        default="scalar_rgb",
+        help="Mitsuba's variant (llvm_ad_rgb, its fastest on a CPU, needs LLVM >= 16: "
+        "with Debian 12's LLVM 15 it aborts compiling the environment's sampling)",
+    )
     args = ap.parse_args()
     print(f"{time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")
     table = scenes()
     for name in args.scenes.split(","):
-        run_scene(name, table[name], args.repeat, args.truth_spp)
+        run_scene(name, table[name], args.repeat, args.truth_spp, args.variant)
     return 0
 
 

@@ -641,8 +641,8 @@ def test_paths_drawn_in_chunks_are_the_same_samples_as_in_one_pass(ctx, monkeypa
     r = sc.render
     pixels = r.width * r.height * r.supersample**2
     coverage = 2 if r.samples > 1 else 1
-    # room for 4 paths a pixel in a submission: 4 chunks of 4 paths
-    monkeypatch.setattr(budget, "SUBMIT_WORK", pixels * budget.RAY_WORK * coverage * 4)
+    # room for 4 paths a pixel in a submission, each with its shadow ray: 4 chunks of 4
+    monkeypatch.setattr(budget, "SUBMIT_WORK", pixels * budget.RAY_WORK * coverage * 4 * 2)
     four = prepare(sc, float_output=True)
     assert four.trace_chunks == 4
     pictures = []

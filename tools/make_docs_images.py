@@ -74,11 +74,33 @@ def gltf_pair(paths: int = 1024) -> None:
     write_png(DOCS / "gltf.png", np.concatenate(pair, axis=1))
 
 
+def sun_row(truth_paths: int = 1024) -> None:
+    """docs/light-sampling.png: assets/scenes/sun-spheres.toml at 320x240 traced with the
+    lobe's draws alone, with the light's too (both 64 paths x 16 passes), and the path
+    tracer; the same exposure, ACES."""
+    from vkenv.colour import to_srgb8, tonemap
+    from vkenv.truth import path_trace
+
+    scene = load_scene(ROOT / "assets" / "scenes" / "sun-spheres.toml")
+    row = []
+    for how in ("lobe", "mis"):
+        s = replace(scene, render=replace(scene.render, light_sampling=how))
+        with Renderer(s, float_output=True) as r:
+            row.append(r.render()[..., :3])
+    row.append(path_trace(scene, samples=truth_paths, max_depth=16))
+    picture = to_srgb8(tonemap(np.concatenate(row, axis=1), "aces"))
+    write_png(DOCS / "light-sampling.png", picture[..., :3])
+
+
 def main() -> int:
     DOCS.mkdir(exist_ok=True)
     if sys.argv[1:] == ["gltf"]:
         gltf_pair()
         print("wrote docs/gltf.png")
+        return 0
+    if sys.argv[1:] == ["sun"]:
+        sun_row()
+        print("wrote docs/light-sampling.png")
         return 0
     with Renderer(default_scene()) as r:
         write_png(DOCS / "default.png", r.render())
@@ -148,9 +170,10 @@ def main() -> int:
     write_png(DOCS / "facing-mirrors.png", np.concatenate(row, axis=1))
     write_png(DOCS / "analytic.png", analytic_rim())
     gltf_pair()
+    sun_row()
     print(
         "wrote docs/default.png, default-hdr.png, lod-row.png, seams.png, metals.png, room.png, "
-        "bounces.png, traced.png, facing-mirrors.png, analytic.png, gltf.png"
+        "bounces.png, traced.png, facing-mirrors.png, analytic.png, gltf.png, light-sampling.png"
     )
     return 0
 

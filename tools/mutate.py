@@ -675,7 +675,7 @@ MUTANTS = (
     Mutant(
         "a light sample's shadow ray never traced",
         "shaders/glsl/trace.glsl",
-        "if (b == BOUNCES || !trace_closest(o, l, skip, shadow)) {",
+        "if (b == BOUNCES || !trace_any(o, l, skip)) {",
         "if (true) {",
     ),
     Mutant(

@@ -351,10 +351,11 @@ def trace_chunks(scene: Scene, traced: TracedObjects) -> int:
     if not any(trace_samples(scene, traced, i) > 1 for i in traced.traced):
         return 1  # mirrors alone: one path a pixel
     coverage = 2 if r.samples > 1 else 1
+    shadows = 2 if light_sampled(scene, traced) else 1  # a shadow ray a bounce
     pixels = r.width * r.height * r.supersample**2
     for k in range(1, r.trace_samples + 1):
         if r.trace_samples % k == 0:
-            rays = coverage * (r.trace_samples // k) * max(1, r.bounces)
+            rays = coverage * (r.trace_samples // k) * max(1, r.bounces) * shadows
             if pixels * RAY_WORK * rays <= SUBMIT_WORK:
                 return k
     return r.trace_samples

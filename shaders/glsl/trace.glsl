@@ -276,8 +276,7 @@ vec3 traced_light(Surface first, vec3 v, uvec2 key, uint pass, float reach) {
                 vec3 f = lobe_value(lobe, l);
                 if (pl > 0.0 && max(max(f.x, f.y), f.z) > 0.0) {
                     vec3 o = ray_origin(at.p, at.ng, l, from);
-                    Hit shadow;
-                    if (b == BOUNCES || !trace_closest(o, l, skip, shadow)) {
+                    if (b == BOUNCES || !trace_any(o, l, skip)) {
                         float mw = power_weight(pl, lobe_pdf(lobe, l));
                         sum += w * f * (mw / pl) * environment_light(o, l);
                     }

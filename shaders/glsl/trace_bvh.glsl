@@ -50,8 +50,9 @@ void hit_triangle(uint k, vec3 o, vec3 d, inout Hit h) {
     }
 }
 
-// Walk object part's tree from node `root`, nearest child first.
-void trace_tree(uint root, vec3 o, vec3 d, vec3 inv, inout Hit h) {
+// Walk object part's tree from node `root`, nearest child first; with `any`, only until
+// something is hit (a shadow ray).
+void trace_tree(uint root, vec3 o, vec3 d, vec3 inv, bool any, inout Hit h) {
     int stack[STACK];
     int top = 0;
     int k = int(root);
@@ -64,6 +65,9 @@ void trace_tree(uint root, vec3 o, vec3 d, vec3 inv, inout Hit h) {
         if (count > 0u) {
             for (uint j = 0u; j < count; ++j) {
                 hit_triangle(leaves.tri[ref + j], o, d, h);
+            }
+            if (any && h.object >= 0) {
+                return;
             }
         } else {
             int c = int(ref);
@@ -96,8 +100,9 @@ void trace_tree(uint root, vec3 o, vec3 d, vec3 inv, inout Hit h) {
     }
 }
 
-// The nearest hit along o + t d (t > 0), leaving out object `skip` (-1: none).
-bool trace_closest(vec3 o, vec3 d, int skip, out Hit h) {
+// The nearest hit along o + t d (t > 0), leaving out object `skip` (-1: none); with
+// `any`, the first found (whether anything is hit).
+bool trace_hit(vec3 o, vec3 d, int skip, bool any, out Hit h) {
     h.t = 3.0e38;
     h.object = -1;
     h.triangle = -1;
@@ -119,8 +124,21 @@ bool trace_closest(vec3 o, vec3 d, int skip, out Hit h) {
                 h.triangle = -1;
             }
         } else {
-            trace_tree(part.y, o, d, inv, h);
+            trace_tree(part.y, o, d, inv, any, h);
+        }
+        if (any && h.object >= 0) {
+            return true;
         }
     }
     return h.object >= 0;
+}
+
+bool trace_closest(vec3 o, vec3 d, int skip, out Hit h) {
+    return trace_hit(o, d, skip, false, h);
+}
+
+// Whether anything is hit along o + t d (t > 0), leaving out object `skip`.
+bool trace_any(vec3 o, vec3 d, int skip) {
+    Hit h;
+    return trace_hit(o, d, skip, true, h);
 }

@@ -7,15 +7,16 @@
 layout(set = 1, binding = 2) uniform accelerationStructureEXT scene_structure;
 
 // The nearest hit along o + t d (t > 0), leaving out object `skip` (-1: none) by its
-// rays' cull mask.
-bool trace_closest(vec3 o, vec3 d, int skip, out Hit h) {
+// rays' cull mask; with `any`, the first found (whether anything is hit: a shadow ray).
+bool trace_hit(vec3 o, vec3 d, int skip, bool any, out Hit h) {
     h.t = 3.0e38;
     h.object = -1;
     h.triangle = -1;
     h.bary = vec2(0.0);
     rayQueryEXT q;
     uint cull = skip >= 0 ? (floatBitsToUint(objects.rec[8 * skip + 1].w) >> 8) & 0xFFu : 0xFFu;
-    rayQueryInitializeEXT(q, scene_structure, gl_RayFlagsNoneEXT, cull, o, 0.0, d, 3.0e38);
+    uint flags = any ? gl_RayFlagsTerminateOnFirstHitEXT : gl_RayFlagsNoneEXT;
+    rayQueryInitializeEXT(q, scene_structure, flags, cull, o, 0.0, d, 3.0e38);
     while (rayQueryProceedEXT(q)) {
         if (rayQueryGetIntersectionTypeEXT(q, false)
                 == gl_RayQueryCandidateIntersectionAABBEXT) {
@@ -42,4 +43,14 @@ bool trace_closest(vec3 o, vec3 d, int skip, out Hit h) {
         h.bary = rayQueryGetIntersectionBarycentricsEXT(q, true);
     }
     return true;
+}
+
+bool trace_closest(vec3 o, vec3 d, int skip, out Hit h) {
+    return trace_hit(o, d, skip, false, h);
+}
+
+// Whether anything is hit along o + t d (t > 0), leaving out object `skip`.
+bool trace_any(vec3 o, vec3 d, int skip) {
+    Hit h;
+    return trace_hit(o, d, skip, true, h);
 }

@@ -138,8 +138,9 @@ class ObjectsPass(Pass):
     def work(self, frame: Any) -> int:
         """Environment samples a pixel takes at most: a prefiltered pixel also sums the
         bright sources split off (at most one term a light); a traced pixel's rays count
-        `RAY_WORK` each (every bounce of every path, twice where samples are several: a
-        multisampled pixel's edge runs the shader once for each triangle covering it)."""
+        `RAY_WORK` each (every bounce of every path, with its shadow ray where it draws by
+        the light; twice where samples are several: a multisampled pixel's edge runs the
+        shader once for each triangle covering it)."""
         pre = frame.res.get("prefiltered")
         lights = len(pre.sun_rows) if pre is not None else 0
         coverage = 2 if frame.prepared.scene.render.samples > 1 else 1
@@ -150,7 +151,8 @@ class ObjectsPass(Pass):
             if p.variant.shading != "traced":
                 return shading
             c = p.constants
-            return shading + coverage * RAY_WORK * c.trace_samples * max(1, c.bounces)
+            rays = c.trace_samples * max(1, c.bounces) * (1 + c.light_sampling)
+            return shading + coverage * RAY_WORK * rays
 
         return max((pixel(p) for p in frame.prepared.objects), default=1)
 
