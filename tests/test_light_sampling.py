@@ -163,7 +163,10 @@ def full_brdf(prepared, normals, views, roughness, grid: int = 128) -> np.ndarra
     return out
 
 
-@pytest.mark.parametrize("roughness", [0.15, 0.3, 0.6])
+@pytest.mark.parametrize(
+    "roughness",
+    [pytest.param(0.15, marks=pytest.mark.slow), 0.3, pytest.param(0.6, marks=pytest.mark.slow)],
+)
 def test_light_sampling_under_two_suns_matches_the_full_brdf(ctx, tmp_path, roughness):
     """A rough sphere under a turned, dimmed sky with two small suns, 256 paths a pixel,
     against the quadrature, on 400 interior pixels: with the light's draws the sum of the
@@ -249,3 +252,99 @@ def test_light_samples_are_shadowed_by_the_objects_between(ctx):
         means[how] = [img[interior(shown == i)].mean() for i in (0, 1)]
     for a, b in zip(means["mis"], means["lobe"], strict=True):
         assert abs(a / b - 1.0) < 0.01, means
+
+
+# -- the points of a pixel traced paths start from (vkenv/samples.py, samples.glsl) --------
+
+KEYS = ((0, 0), (17, 3), (639, 479), (123456, 7))
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_every_power_of_two_prefix_of_a_pixels_points_is_stratified(key):
+    """The first 2^k points of a pixel put one point in each of the 2^k cells of every
+    shape 2^a x 2^(k-a): a repeated index, a point shared by two paths or one axis a
+    function of the other (the same dimension twice) breaks it."""
+    from vkenv.samples import pixel_points
+
+    for k in (2, 4, 6, 8, 10):
+        p = pixel_points(key, np.arange(2**k))
+        assert len(np.unique(p, axis=0)) == 2**k
+        for a in range(k + 1):
+            cells = np.floor(p[:, 0] * 2**a).astype(int) * 2 ** (k - a) + np.floor(
+                p[:, 1] * 2 ** (k - a)
+            ).astype(int)
+            assert np.array_equal(np.sort(cells), np.arange(2**k)), (key, k, a)
+
+
+def test_neighbouring_pixels_draw_independent_points():
+    """Each pixel's points are scrambled by its own seed: neighbours' first points are
+    uncorrelated (a shared seed would make every pixel's first point the same)."""
+    from vkenv.samples import pixel_points
+
+    first = np.array([pixel_points((x, y), np.array([0]))[0] for x in range(32) for y in range(32)])
+    assert len(np.unique(first, axis=0)) == len(first)
+    for axis in (0, 1):
+        assert abs(first[:, axis].mean() - 0.5) < 0.05
+    assert abs(np.corrcoef(first[:, 0], first[:, 1])[0, 1]) < 0.1
+
+
+def test_the_shaders_points_are_the_hosts(ctx):
+    """samples.glsl through a compute shader, bit for bit against vkenv/samples.py."""
+    import struct
+
+    from vkenv.gpu.compute import ComputeProgram
+    from vkenv.gpu.resources import Buffer
+    from vkenv.samples import pixel_points
+
+    n = 1024
+    program = ComputeProgram(ctx, "sample_points.comp", ((0, "storage-buffer", ("comp",)),), 12)
+    out = Buffer(ctx, "sample-points", 8 * n, ("storage",), host=True)
+    try:
+        for key in KEYS:
+            dset = program.descriptor_set("sample-points", owned=False)
+            try:
+                dset.write_uniform(0, out, out.size, "storage-buffer")
+                program.run("sample points", dset, struct.pack("<3I", *key, n), (n // 64, 1, 1), 64)
+                got = out.read(np.uint32, 2 * n).reshape(n, 2)
+            finally:
+                dset.destroy()
+            want = np.round(pixel_points(key, np.arange(n)) * 16777216.0).astype(np.uint32)
+            assert np.array_equal(got, want), key
+    finally:
+        out.destroy()
+        program.destroy()
+
+
+def test_passes_of_paths_start_where_one_pass_of_them_would(ctx):
+    """4 passes of 16 paths against one pass of 64 on a rough flat face (a cube's, seen
+    beside a sphere it reflects): each path starts from its own point of the pixel
+    whatever pass draws it (a pass's jitter moves the picture; its paths take it back),
+    with the same random numbers, and on a plane a point moved along the screen
+    derivatives is exact, so away from the edges the pixels are the same to float
+    rounding (had the jitter not been taken back, or been added twice, they move). On a
+    curved mesh a jittered pass's fragment may lie on another triangle, whose plane the
+    point is moved along: there the same paths differ (the knot's median pixel 6%)."""
+    sc = Scene(
+        camera=Camera(eye=(0.3, 0.4, 3.0), target=(0.0, 0.0, 0.0), fov_y=45.0),
+        environment=Environment(source="checker", size=128),
+        objects=(
+            SceneObject(shape="cube", scale=(1.0, 1.0, 0.2), position=(0.0, 0.0, -0.5),
+                        material=Material(model="prefiltered", roughness=0.3)),
+            SceneObject(shape="sphere", scale=(0.3, 0.3, 0.3), position=(0.5, 0.0, 0.3),
+                        material=Material(model="mirror")),
+        ),
+        render=RenderSettings(width=48, height=36, samples=1, reflections="traced",
+                              bounces=1),
+    )  # fmt: skip
+    pictures = []
+    for paths, passes in ((64, 1), (16, 4)):
+        s = replace(sc, render=replace(sc.render, trace_samples=paths, accumulate=passes))
+        with Renderer(s, context=ctx, float_output=True) as r:
+            pictures.append(r.render()[..., :3].astype(np.float64))
+            shown = r.aovs(("object",))["object"]
+    face = interior(interior(shown == 0))
+    a, b = (p[face] for p in pictures)
+    rel = np.abs(a - b).max(axis=1) / np.maximum(a.max(axis=1), 1e-6)
+    # measured: the median pixel 1e-4 (float rounding through the lobe's draws); without
+    # the jitter taken back 0.020, with it added twice 0.037
+    assert np.median(rel) < 1e-3, np.median(rel)

@@ -631,9 +631,33 @@ MUTANTS = (
     ),
     Mutant(
         "a pass's traced samples numbered as if it held one path",
-        "shaders/glsl/trace.glsl",
-        "uint z = (pass * uint(TRACE_SAMPLES) + uint(s)) * 32u + uint(b);",
-        "uint z = (pass + uint(s)) * 32u + uint(b);",
+        "shaders/glsl/reflect.frag",
+        "uint index = pass * uint(TRACE_SAMPLES) + uint(k);",
+        "uint index = pass + uint(k);",
+    ),
+    Mutant(
+        "the paths' points with one dimension on both axes",
+        "vkenv/samples.py",
+        "y = owen_scramble(sobol_second(i), seed_hash(seed + 2))",
+        "y = owen_scramble(_rev(i), seed_hash(seed + 2))",
+    ),
+    Mutant(
+        "the shader's paths' points with one dimension on both axes",
+        "shaders/glsl/samples.glsl",
+        "uint y = owen_scramble(sobol_second(i), seed_hash(seed + 2u));",
+        "uint y = owen_scramble(bitfieldReverse(i), seed_hash(seed + 2u));",
+    ),
+    Mutant(
+        "the paths' points not scrambled by the pixel",
+        "vkenv/samples.py",
+        "x = owen_scramble(_rev(i), seed_hash(seed + 1))",
+        "x = owen_scramble(_rev(i), seed_hash(seed * 0 + 1))",
+    ),
+    Mutant(
+        "the pass's jitter not taken back from the paths' points",
+        "shaders/glsl/reflect.frag",
+        "pixel_point(key, index) - 0.5 + frame.exposure.zw",
+        "pixel_point(key, index) - 0.5",
     ),
     Mutant(
         "the passes' jitter with one base on both axes",
@@ -650,8 +674,8 @@ MUTANTS = (
     Mutant(
         "a bouncing ray's room lookup from the first surface",
         "shaders/glsl/trace.glsl",
-        "                sum += w * mw * environment_light(o, d);",
-        "                sum += w * mw * environment_light(first.p, d);",
+        "            sum += w * mw * environment_light(o, d);",
+        "            sum += w * mw * environment_light(first.p, d);",
     ),
     # -- light sampling (render.light_sampling = mis) ---------------------------------------
     Mutant(

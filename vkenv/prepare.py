@@ -124,13 +124,13 @@ def prepare_objects(
         shading = TECHNIQUES[techniques[index]].shading or m.spec.shading
         variant = Variant(geometry="analytic" if casts[index] else "mesh", shading=shading)
         if index in traced.traced:
-            samples = trace_samples(scene, traced, index)
-            if samples > 1:
-                samples //= trace_chunks(scene, traced)
+            paths = trace_samples(scene, traced, index)
+            samples = paths // trace_chunks(scene, traced) if paths > 1 else paths
             constants = constants._replace(
                 bounces=scene.render.bounces,
                 trace_samples=samples,
                 light_sampling=int(light_sampled(scene, traced)),
+                path_points=int(paths > 1),
             )
         out.append(
             PreparedObject(

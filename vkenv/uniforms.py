@@ -73,6 +73,7 @@ class ShaderConstants(NamedTuple):
     trace_samples: int = 1
     encode: int = 0
     light_sampling: int = 0
+    path_points: int = 0
 
     def for_target(self, samples: int, encoded: bool = False) -> ShaderConstants:
         return self._replace(raster_samples=samples, encode=int(encoded))
@@ -181,7 +182,8 @@ def frame_uniforms(
     m = frame_matrices(scene, camera, jitter)
     # every colour a shader writes is environment light: the intensity rides on the exposure
     gain = 1.0 if face else scene.render.exposure * scene.environment.intensity
-    exposure = np.array([gain, sample_pass or 0, 0, 0], np.float32).tobytes()
+    # x the gain, y the traced pass, zw the pass's jitter (traced paths take it back)
+    exposure = np.array([gain, sample_pass or 0, *jitter], np.float32).tobytes()
     lookup = np.eye(4)
     if not world_maps:
         lookup[:3, :3] = environment_matrix(scene.environment, turn)

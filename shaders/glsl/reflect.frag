@@ -23,7 +23,8 @@
 // (its field order is their ids; tests/test_shaders.py checks it against the SPIR-V):
 // 0 MATERIAL, 1 TONEMAP, 2 SAMPLES and 3 FILTERED of the mc model, 4 LIGHTS of the
 // prefiltered one, 5 BOXED (frame.glsl), 6 RASTER_SAMPLES (analytic.glsl), 7 BOUNCES and
-// 8 TRACE_SAMPLES of traced reflections (trace.glsl).
+// 8 TRACE_SAMPLES of traced reflections (trace.glsl), 9 ENCODE (frame.glsl), 10
+// LIGHT_SAMPLING (trace.glsl), 11 PATH_POINTS (below).
 // Set 0, binding 2: samplerCube prefiltered (the GGX-prefiltered map; the environment
 // itself where the scene has none). Set 0, binding 3: the light list (lights.glsl): with
 // environment.prefilter = "sun" the prefiltered model adds the bright sources per pixel.
@@ -40,6 +41,10 @@
 // .traced.rq): the reflection is traced through the scene (trace.glsl) instead of read
 // from a map; the material's model only names its GGX roughness (the object's record).
 #include "trace.glsl"
+#include "samples.glsl"
+// Constant 11: PATH_POINTS, 1 where paths are several (a rough surface on the way): each
+// starts from its own point of the pixel; 0: every path from the pixel's centre.
+layout(constant_id = 11) const int PATH_POINTS = 0;
 #endif
 
 layout(constant_id = 0) const int MATERIAL = 0;
@@ -139,28 +144,54 @@ void main() {
 #ifdef TRACED
     {
         // the surface in the world: its point, shading normal and the triangle's own,
-        // both facing the eye; the light reflected to the eye from there, traced
-        Surface s;
-        s.p = (camera.inv_view * vec4(position, 1.0)).xyz;
-        s.object = int(obj.params.x);
-        float ln = length(normal);
-        vec3 n = ln > 0.0 ? normal / ln : -normalize(position);
-        s.n = normalize(mat3(camera.inv_view) * (front ? n : -n));
+        // both facing the eye; the light reflected to the eye from there, traced by
+        // TRACE_SAMPLES paths, each (with PATH_POINTS) from its own point of the pixel:
+        // the point and normal moved along their screen derivatives (within the triangle's
+        // plane), less the pass's jitter, which moved the whole picture (the paths of every
+        // pass then cover the pixel as one sequence: samples.glsl)
+        vec3 dpx = dFdxFine(position);
+        vec3 dpy = dFdyFine(position);
+        vec3 dnx = dFdxFine(normal);
+        vec3 dny = dFdyFine(normal);
 #ifdef ANALYTIC
-        s.ng = s.n;
+        vec3 fg = vec3(0.0);
 #else
         vec3 fg = face_normal(position);
-        s.ng = dot(fg, fg) > 0.0 ? normalize(mat3(camera.inv_view) * fg) : s.n;
 #endif
-        vec3 v = -normalize(mat3(camera.inv_view) * position);
         // a helper invocation (a lane run only for its neighbours' derivatives, taken
         // above) traces nothing: its colour is never stored
         if (gl_HelperInvocation) {
             out_colour = vec4(0.0);
             return;
         }
-        vec3 light = traced_light(s, v, uvec2(gl_FragCoord.xy), uint(frame.exposure.y),
-                                  length(position));
+        uint pass = uint(frame.exposure.y);
+        uvec2 key = uvec2(gl_FragCoord.xy);
+#ifdef ANALYTIC
+        // the ray-cast sphere's derivatives are undefined once lanes have discarded: its
+        // paths start from the pixel's centre
+        bool points = false;
+#else
+        bool points = PATH_POINTS != 0;
+#endif
+        vec3 light = vec3(0.0);
+        for (int k = 0; k < TRACE_SAMPLES; ++k) {
+            uint index = pass * uint(TRACE_SAMPLES) + uint(k);
+            vec2 o = points ? pixel_point(key, index) - 0.5 + frame.exposure.zw : vec2(0.0);
+            vec3 at = position + o.x * dpx + o.y * dpy;
+            vec3 nn = normal + o.x * dnx + o.y * dny;
+            Surface s;
+            s.p = (camera.inv_view * vec4(at, 1.0)).xyz;
+            s.object = int(obj.params.x);
+            float ln = length(nn);
+            vec3 n = ln > 0.0 ? nn / ln : -normalize(at);
+            s.n = normalize(mat3(camera.inv_view) * (front ? n : -n));
+            s.ng = dot(fg, fg) > 0.0 ? normalize(mat3(camera.inv_view) * fg) : s.n;
+            vec3 v = -normalize(mat3(camera.inv_view) * at);
+            light += traced_path(s, v, key, index, length(at));
+        }
+        light /= float(TRACE_SAMPLES);
+        // NaN or inf never reaches a pixel
+        light = all(lessThan(abs(light), vec3(3.4e38))) ? light : vec3(0.0);
         out_colour = target_colour(vec4(tonemap(light), 1.0));
         return;
     }

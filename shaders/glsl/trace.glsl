@@ -248,64 +248,60 @@ vec3 world_of(vec3 e) {
     return normalize(transpose(mat3(frame.env_from_world)) * e);
 }
 
-// The light reflected towards v (unit, world) from surface `s` of the first object, by
-// TRACE_SAMPLES paths of BOUNCES traced rays each; `key` seeds the samples (the pixel),
-// `pass` the accumulation pass. `reach`: how far p was found from (the eye). At a rough
-// surface (with LIGHT_SAMPLING) a direction drawn by the light is traced too (a shadow
-// ray: the environment where it meets nothing; at the last bounce, whose lobe draws read
-// the environment unshadowed, unshadowed as well), each weighted against the other
-// strategy by the power heuristic.
-vec3 traced_light(Surface first, vec3 v, uvec2 key, uint pass, float reach) {
-    vec3 sum = vec3(0.0);
+// The light one path carries towards v (unit, world) from surface `first` of the first
+// object, by up to BOUNCES traced rays; `key` seeds its samples (the pixel), `index` is
+// the path's number over every pass of the still (pass x TRACE_SAMPLES + its own).
+// `reach`: how far p was found from (the eye). At a rough surface (with LIGHT_SAMPLING) a
+// direction drawn by the light is traced too (a shadow ray: the environment where it
+// meets nothing; at the last bounce, whose lobe draws read the environment unshadowed,
+// unshadowed as well), each weighted against the other strategy by the power heuristic.
+vec3 traced_path(Surface first, vec3 v, uvec2 key, uint index, float reach) {
     bool lit = LIGHT_SAMPLING != 0 && env_light.count > 0u;
-    for (int s = 0; s < TRACE_SAMPLES; ++s) {
-        Surface at = first;
-        vec3 view = v;
-        vec3 w = vec3(1.0);
-        float from = reach;
-        for (int b = 0; b <= BOUNCES; ++b) {
-            uint z = (pass * uint(TRACE_SAMPLES) + uint(s)) * 32u + uint(b);
-            Lobe lobe = lobe_of(at.object, view, at.n, at.ng);
-            // a convex object's rays leave it out: they cannot meet it
-            uint flags = floatBitsToUint(objects.rec[8 * at.object + 1].x);
-            int skip = (flags & FLAG_CONVEX) != 0u ? at.object : -1;
-            bool mis = lit && lobe.alpha > 0.0;
-            if (mis) {
-                float pl;
-                vec3 l = world_of(sample_environment(random3(uvec3(key, z | 0x80000000u)), pl));
-                vec3 f = lobe_value(lobe, l);
-                if (pl > 0.0 && max(max(f.x, f.y), f.z) > 0.0) {
-                    vec3 o = ray_origin(at.p, at.ng, l, from);
-                    if (b == BOUNCES || !trace_any(o, l, skip)) {
-                        float mw = power_weight(pl, lobe_pdf(lobe, l));
-                        sum += w * f * (mw / pl) * environment_light(o, l);
-                    }
+    vec3 sum = vec3(0.0);
+    Surface at = first;
+    vec3 view = v;
+    vec3 w = vec3(1.0);
+    float from = reach;
+    for (int b = 0; b <= BOUNCES; ++b) {
+        uint z = index * 32u + uint(b);
+        Lobe lobe = lobe_of(at.object, view, at.n, at.ng);
+        // a convex object's rays leave it out: they cannot meet it
+        uint flags = floatBitsToUint(objects.rec[8 * at.object + 1].x);
+        int skip = (flags & FLAG_CONVEX) != 0u ? at.object : -1;
+        bool mis = lit && lobe.alpha > 0.0;
+        if (mis) {
+            float pl;
+            vec3 l = world_of(sample_environment(random3(uvec3(key, z | 0x80000000u)), pl));
+            vec3 f = lobe_value(lobe, l);
+            if (pl > 0.0 && max(max(f.x, f.y), f.z) > 0.0) {
+                vec3 o = ray_origin(at.p, at.ng, l, from);
+                if (b == BOUNCES || !trace_any(o, l, skip)) {
+                    float mw = power_weight(pl, lobe_pdf(lobe, l));
+                    sum += w * f * (mw / pl) * environment_light(o, l);
                 }
             }
-            vec3 weight;
-            bool lifted;
-            vec3 d = sample_lobe(lobe, random2(uvec3(key, z)), weight, lifted);
-            w *= weight;
-            if (!(max(max(w.x, w.y), w.z) > 0.0)) {
-                break;
-            }
-            vec3 o = ray_origin(at.p, at.ng, d, from);
-            Hit h;
-            if (b == BOUNCES || !trace_closest(o, d, skip, h)) {
-                // a lifted direction has no density the light could match: its own weight
-                float mw = mis && !lifted
-                    ? power_weight(lobe_pdf(lobe, d), environment_pdf(env_lookup(d))) : 1.0;
-                sum += w * mw * environment_light(o, d);
-                break;
-            }
-            at = surface_of(o, d, h);
-            view = -d;
-            from = 0.0;
         }
+        vec3 weight;
+        bool lifted;
+        vec3 d = sample_lobe(lobe, random2(uvec3(key, z)), weight, lifted);
+        w *= weight;
+        if (!(max(max(w.x, w.y), w.z) > 0.0)) {
+            break;
+        }
+        vec3 o = ray_origin(at.p, at.ng, d, from);
+        Hit h;
+        if (b == BOUNCES || !trace_closest(o, d, skip, h)) {
+            // a lifted direction has no density the light could match: its own weight
+            float mw = mis && !lifted
+                ? power_weight(lobe_pdf(lobe, d), environment_pdf(env_lookup(d))) : 1.0;
+            sum += w * mw * environment_light(o, d);
+            break;
+        }
+        at = surface_of(o, d, h);
+        view = -d;
+        from = 0.0;
     }
-    vec3 c = sum / float(TRACE_SAMPLES);
-    // NaN or inf never reaches a pixel
-    return all(lessThan(abs(c), vec3(3.4e38))) ? c : vec3(0.0);
+    return sum;
 }
 
 #endif
