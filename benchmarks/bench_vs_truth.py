@@ -5,16 +5,16 @@
 
 For each scene both renderers run in this process on the same CPU: a converged reference
 (Mitsuba, `--truth-spp` paths a pixel, another seed), then interleaved, each setting's
-picture timed `--repeat` times (the median) and its error against the reference (mean
-absolute error over the objects' pixels over the reference's mean there): vkenv traced
-with the lobe's draws alone (render.light_sampling = lobe) and with the environment's
-light drawn too (mis), at paths x passes from 4 x 1 to 64 x 16; Mitsuba's path tracer
-(`--variant`: scalar_rgb, the project's truth, by default; llvm_ad_rgb, its fastest CPU
-variant, needs LLVM >= 16)
-at 4 to 1024 samples a pixel, its image read back each time (its render is lazy). Each row
-also counts the pixels over 5x the reference. Then, for every error from 20% down to 2%
-that both curves reach, vkenv's speed-up at equal error (times interpolated in log-log
-along each curve; >1: vkenv is faster).
+picture timed `--repeat` times (the median; fewer where its frames pass 20 s) and its error
+against the reference (mean absolute error over the objects' pixels over the reference's
+mean there): vkenv traced with the lobe's draws alone (render.light_sampling = lobe) and
+with the environment's light drawn too (mis), at paths x passes from 4 x 1 to 64 x 16;
+Mitsuba's path tracer (`--variant`: scalar_rgb, the project's truth, by default;
+llvm_ad_rgb, its fastest CPU variant, needs LLVM >= 16) at 4 to 1024 samples a pixel, its
+image read back each time (its render is lazy). Each row also counts the pixels over 5x
+the reference. Then, for every error from 20% down to 2% that both curves reach, vkenv's
+speed-up at equal error (times interpolated in log-log along each curve; >1: vkenv is
+faster).
 
 Scenes: ``sun``, assets/scenes/sun-spheres.toml, two rough spheres (roughness 0.2 and
 0.3, one gold) under sky-hdr's small sun; ``default``, the default scene (a mirror sphere
@@ -46,6 +46,9 @@ from vkenv.scene import Scene  # noqa: E402
 VKENV_SETTINGS = ((4, 1), (16, 1), (64, 1), (64, 4), (64, 16))
 MITSUBA_SPP = (4, 16, 64, 256, 1024)
 ERRORS = (0.20, 0.10, 0.05, 0.03, 0.02)
+# a setting whose timed frames have taken this long is not timed again (its median is of
+# fewer frames)
+LONG_S = 20.0
 
 
 def scenes() -> dict[str, Scene]:
@@ -112,7 +115,7 @@ def run_scene(name: str, scene: Scene, repeat: int, truth_spp: int, variant: str
                 s = replace(scene, render=replace(scene.render, **settings))
                 with Renderer(s, float_output=True) as r:
                     r.render()  # compiles
-                    for _ in range(repeat):
+                    while len(times) < repeat and sum(times) < LONG_S:
                         t = time.perf_counter()
                         img = r.render()[..., :3]
                         times.append(time.perf_counter() - t)
