@@ -171,11 +171,14 @@ def test_light_sampling_under_two_suns_matches_the_full_brdf(ctx, tmp_path, roug
     """A rough sphere under a turned, dimmed sky with two small suns, 256 paths a pixel,
     against the quadrature, on 400 interior pixels: with the light's draws the sum of the
     pixels below the 95th percentile (the sun's highlight left out: a few pixels whose
-    noise would lead) is within 2% (measured -0.6..+0.8%), the median pixel within 1%
-    (0.02-0.07%), and no pixel is over 5x its own value or under 1/5 (the worst 1.2x over
-    the whole interior); the lobe's draws alone are at least 4x as noisy there (measured
-    13-30x: they find the suns by chance, their median pixel 0.61-0.92 of the truth).
-    A wrong density, rotation or weight moves the sums."""
+    noise would lead) is within 2% (measured +0.7, +1.7, +1.1% at roughness 0.15, 0.3,
+    0.6), the median pixel within 1% (+0.3 to +0.5%: each path starts from its own point
+    of the pixel, the reference from its centre, and on a convex sphere away from the
+    highlight a pixel's mean is a little above its centre's; before the paths had their
+    own points +0.02 to +0.07%), and no pixel is over 5x its own value or under 1/5 (the
+    worst 0.70x and 2.4x); the lobe's draws alone are at least 4x as noisy there
+    (measured 11-19x: they find the suns by chance, their median pixel 0.61-0.92 of the
+    truth). A wrong density, rotation or weight moves the sums."""
     from vkenv.accuracy.measure import view_rays
 
     source = two_suns(tmp_path)
