@@ -231,13 +231,13 @@ def test_light_samples_are_shadowed_by_the_objects_between(ctx):
     """Two rough spheres almost touching under the smooth sky, two bounces: where each
     sees the other, light samples must be blocked by it; the lobe's draws alone converge
     there (no small source), and both strategies' means over each sphere agree within
-    1% (measured 0.1-0.3%; unshadowed light samples add the sky behind the other sphere:
-    +4%)."""
+    0.9% (measured -0.26% and +0.43%; with the shadow rays left out +1.5%, the sky behind
+    the other sphere added)."""
     objects = (
         SceneObject(shape="sphere", position=(-0.52, 0.0, 0.0), scale=(0.5, 0.5, 0.5),
-                    material=Material(model="prefiltered", roughness=0.5)),
+                    material=Material(model="prefiltered", roughness=0.8)),
         SceneObject(shape="sphere", position=(0.52, 0.0, 0.0), scale=(0.5, 0.5, 0.5),
-                    material=Material(model="prefiltered", roughness=0.35, kr="gold")),
+                    material=Material(model="prefiltered", roughness=0.6, kr="gold")),
     )  # fmt: skip
     base = Scene(
         camera=Camera(eye=(0.0, 0.6, 2.6), target=(0.0, 0.0, 0.0), fov_y=45.0),
@@ -254,7 +254,7 @@ def test_light_samples_are_shadowed_by_the_objects_between(ctx):
             shown = r.aovs(("object",))["object"]
         means[how] = [img[interior(shown == i)].mean() for i in (0, 1)]
     for a, b in zip(means["mis"], means["lobe"], strict=True):
-        assert abs(a / b - 1.0) < 0.01, means
+        assert abs(a / b - 1.0) < 0.009, means
 
 
 # -- the points of a pixel traced paths start from (vkenv/samples.py, samples.glsl) --------
