@@ -3,18 +3,18 @@
 
     .venv/bin/python benchmarks/bench_vs_truth.py [--scenes sun,default] [--repeat N]
 
-For each scene both renderers run in this process on the same CPU: a converged reference
-(Mitsuba, `--truth-spp` paths a pixel, another seed), then interleaved, each setting's
-picture timed `--repeat` times (the median; fewer where its frames pass 20 s) and its error
-against the reference (mean absolute error over the objects' pixels over the reference's
-mean there): vkenv traced with the lobe's draws alone (render.light_sampling = lobe) and
-with the environment's light drawn too (mis), at paths x passes from 4 x 1 to 64 x 16;
-Mitsuba's path tracer (`--variant`: scalar_rgb, the project's truth, by default;
-llvm_ad_rgb, its fastest CPU variant, needs LLVM >= 16) at 4 to 1024 samples a pixel, its
-image read back each time (its render is lazy). Each row also counts the pixels over 5x
-the reference. Then, for every error from 20% down to 2% that both curves reach, vkenv's
-speed-up at equal error (times interpolated in log-log along each curve; >1: vkenv is
-faster).
+For each scene both renderers run in this process on the same CPU, one setting after
+another: a converged reference (Mitsuba, `--truth-spp` paths a pixel, another seed), then
+each setting's picture timed `--repeat` times (the median; fewer where its frames pass
+20 s) and its error against the reference (mean absolute error over the objects' pixels
+over the reference's mean there): vkenv traced with the lobe's draws alone
+(render.light_sampling = lobe) and with the environment's light drawn too (mis), at
+paths x passes from 4 x 1 to 64 x 16; Mitsuba's path tracer (`--variant`: scalar_rgb,
+the project's truth, by default; llvm_ad_rgb, its fastest CPU variant, needs LLVM >= 16)
+at 4 to 1024 samples a pixel, its image read back each time (its render is lazy). Each
+row also counts the pixels over 5x the reference. Then, for every error from 20% down to
+2% that both curves reach, vkenv's speed-up at equal error (times interpolated in log-log
+along each curve; >1: vkenv is faster).
 
 Scenes: ``sun``, assets/scenes/sun-spheres.toml, two rough spheres (roughness 0.2 and
 0.3, one gold) under sky-hdr's small sun; ``default``, the default scene (a mirror sphere
@@ -71,8 +71,11 @@ def mitsuba(variant: str):
 
 
 def errors(img: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> tuple[float, int]:
-    """Relative mean absolute error over ``mask``, and the pixels over 5x the reference."""
-    e = float(np.abs(img[mask] - ref[mask]).sum() / ref[mask].sum())
+    """Relative mean absolute error over ``mask`` (`vkenv accuracy --scene`'s), and the
+    pixels over 5x the reference."""
+    from vkenv.accuracy.scene import relative_error
+
+    e = relative_error(img, ref, mask)
     lum, ref_lum = img.mean(-1), ref.mean(-1)
     return e, int(((lum > 5 * ref_lum + 1e-3) & mask).sum())
 

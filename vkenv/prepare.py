@@ -115,6 +115,7 @@ def prepare_objects(
     out = []
     records = [o.material.spec.record(o.material, shapes[i]) for i, o in enumerate(scene.objects)]
     stride = record_stride(records)
+    chunks, sampled = trace_chunks(scene, traced), light_sampled(scene, traced)
     for index, o in enumerate(scene.objects):
         m = o.material
         model = models[index]
@@ -125,11 +126,11 @@ def prepare_objects(
         variant = Variant(geometry="analytic" if casts[index] else "mesh", shading=shading)
         if index in traced.traced:
             paths = trace_samples(scene, traced, index)
-            samples = paths // trace_chunks(scene, traced) if paths > 1 else paths
+            samples = paths // chunks if paths > 1 else paths
             constants = constants._replace(
                 bounces=scene.render.bounces,
                 trace_samples=samples,
-                light_sampling=int(light_sampled(scene, traced)),
+                light_sampling=int(sampled),
                 path_points=int(paths > 1),
             )
         out.append(

@@ -56,6 +56,8 @@ class ShaderConstants(NamedTuple):
     light_sampling : traced rough lobes also draw directions by the environment's light,
         combined with their own by the power heuristic (render.light_sampling = mis;
         shaders/glsl/trace.glsl).
+    path_points : traced paths start from their own points of the pixel (where they are
+        several: shaders/glsl/samples.glsl), not all from its centre.
 
     Code a constant turns off is compiled out: left in, untaken, llvmpipe still runs it
     (the light list cost a 512² prefiltered sphere 329 ms a frame against 24.8;

@@ -149,13 +149,18 @@ void main() {
         // the point and normal moved along their screen derivatives (within the triangle's
         // plane), less the pass's jitter, which moved the whole picture (the paths of every
         // pass then cover the pixel as one sequence: samples.glsl)
+#ifdef ANALYTIC
+        // the ray-cast sphere's derivatives are undefined once lanes have discarded: its
+        // paths start from the pixel's centre, its normal is exact
+        bool points = false;
+        vec3 dpx = vec3(0.0), dpy = vec3(0.0), dnx = vec3(0.0), dny = vec3(0.0);
+        vec3 fg = vec3(0.0);
+#else
+        bool points = PATH_POINTS != 0;
         vec3 dpx = dFdxFine(position);
         vec3 dpy = dFdyFine(position);
         vec3 dnx = dFdxFine(normal);
         vec3 dny = dFdyFine(normal);
-#ifdef ANALYTIC
-        vec3 fg = vec3(0.0);
-#else
         vec3 fg = face_normal(position);
 #endif
         // a helper invocation (a lane run only for its neighbours' derivatives, taken
@@ -166,13 +171,8 @@ void main() {
         }
         uint pass = uint(frame.exposure.y);
         uvec2 key = uvec2(gl_FragCoord.xy);
-#ifdef ANALYTIC
-        // the ray-cast sphere's derivatives are undefined once lanes have discarded: its
-        // paths start from the pixel's centre
-        bool points = false;
-#else
-        bool points = PATH_POINTS != 0;
-#endif
+        // the triangle's own normal in the world (0: none, the shading normal stands in)
+        vec3 ng = dot(fg, fg) > 0.0 ? normalize(mat3(camera.inv_view) * fg) : vec3(0.0);
         vec3 light = vec3(0.0);
         for (int k = 0; k < TRACE_SAMPLES; ++k) {
             uint index = pass * uint(TRACE_SAMPLES) + uint(k);
@@ -185,7 +185,7 @@ void main() {
             float ln = length(nn);
             vec3 n = ln > 0.0 ? nn / ln : -normalize(at);
             s.n = normalize(mat3(camera.inv_view) * (front ? n : -n));
-            s.ng = dot(fg, fg) > 0.0 ? normalize(mat3(camera.inv_view) * fg) : s.n;
+            s.ng = dot(ng, ng) > 0.0 ? ng : s.n;
             vec3 v = -normalize(mat3(camera.inv_view) * at);
             light += traced_path(s, v, key, index, length(at));
         }

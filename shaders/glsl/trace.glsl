@@ -216,13 +216,14 @@ float lobe_pdf(Lobe s, vec3 l) {
     return smith_g1(s.v, s.n, s.alpha) * ggx_d(max(dot(s.n, h), 0.0), s.alpha) / (4.0 * nv);
 }
 
-// BRDF x cosine of a rough lobe towards unit l: Kr D(h) G1(v) G1(l) / (4 n.v), the
-// conductor of Fresnel 1 sample_lobe draws; 0 below the triangle's own plane.
-vec3 lobe_value(Lobe s, vec3 l) {
+// BRDF x cosine of a rough lobe towards unit l, given the lobe's density there (`pdf`,
+// lobe_pdf's): Kr D(h) G1(v) G1(l) / (4 n.v), the conductor of Fresnel 1 sample_lobe
+// draws; 0 below the triangle's own plane.
+vec3 lobe_value(Lobe s, vec3 l, float pdf) {
     if (dot(l, s.ng) < GRAZING || dot(l, s.n) <= 0.0) {
         return vec3(0.0);
     }
-    return s.kr * (lobe_pdf(s, l) * smith_g1(l, s.n, s.alpha));
+    return s.kr * (pdf * smith_g1(l, s.n, s.alpha));
 }
 
 // The power heuristic's weight of a strategy of density a against one of density b.
@@ -272,11 +273,12 @@ vec3 traced_path(Surface first, vec3 v, uvec2 key, uint index, float reach) {
         if (mis) {
             float pl;
             vec3 l = world_of(sample_environment(random3(uvec3(key, z | 0x80000000u)), pl));
-            vec3 f = lobe_value(lobe, l);
+            float pb = lobe_pdf(lobe, l);
+            vec3 f = lobe_value(lobe, l, pb);
             if (pl > 0.0 && max(max(f.x, f.y), f.z) > 0.0) {
                 vec3 o = ray_origin(at.p, at.ng, l, from);
                 if (b == BOUNCES || !trace_any(o, l, skip)) {
-                    float mw = power_weight(pl, lobe_pdf(lobe, l));
+                    float mw = power_weight(pl, pb);
                     sum += w * f * (mw / pl) * environment_light(o, l);
                 }
             }

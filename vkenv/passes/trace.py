@@ -179,7 +179,14 @@ class TracePass(Pass):
         frame.res["scene-rays"] = SceneRays(
             kind, layout, d, trace.triangle_count, build_ms, records
         )
-        bind_light_table(frame, d, storage)
+        if prepared.plan.light_table:
+            bind_light_table(d, frame.res["light-table"])
+        else:  # a table of no texels, which a shader with light sampling off never reads
+            storage(
+                LIGHT_TABLE_BINDING,
+                "trace-no-light-table",
+                np.zeros(NO_TABLE_BYTES // 4, np.uint32),
+            )
 
     def update(self, frame: Any) -> None:
         """New materials: the object records hold Kr and roughness, so they are written
@@ -194,20 +201,12 @@ class TracePass(Pass):
         frame.drop(rays.objects)
         rays.objects = buf
         if frame.prepared.plan.light_table:  # rough lobes now: the table joined the frame
-            bind_light_table(frame, rays.descriptors, None)
+            bind_light_table(rays.descriptors, frame.res["light-table"])
 
 
-def bind_light_table(frame: Any, d: Any, storage: Any) -> None:
-    """Bind the environment light's table at `LIGHT_TABLE_BINDING` of set 1: the frame's
-    where the plan has one, else (``storage`` given) a table of no texels, which a
-    shader with light sampling off never reads."""
-    table = frame.res["light-table"] if frame.prepared.plan.light_table else None
-    if table is not None:
-        d.write_uniform(LIGHT_TABLE_BINDING, table, table.size, "storage-buffer")
-    elif storage is not None:
-        storage(
-            LIGHT_TABLE_BINDING, "trace-no-light-table", np.zeros(NO_TABLE_BYTES // 4, np.uint32)
-        )
+def bind_light_table(d: Any, table: Any) -> None:
+    """Bind the environment light's table at `LIGHT_TABLE_BINDING` of set 1."""
+    d.write_uniform(LIGHT_TABLE_BINDING, table, table.size, "storage-buffer")
 
 
 class LightTablePass(Pass):
@@ -249,37 +248,21 @@ class LightTablePass(Pass):
         self._write(frame)
 
     def _write(self, frame: Any) -> None:
-        from ..envlight import table_of_level
+        from ..envlight import table_level, table_of_level
 
         buf = frame.res["light-table"]
         if frame.light_table_in is buf:
             return  # new materials, the same environment: the table is written
-        cube, face = frame.res["environment"], frame.prepared.plan.light_table
-        image = cube.image
-        level = 0
-        while level + 1 < image.levels and max(1, image.width >> level) > face:
-            level += 1
-        data = cube.read_level(level)
-        if data.shape[1] != face:  # fewer levels than the plan's (made for mirrors)
-            data = _resampled(data, face)
-        words = table_of_level(data, cube.format)
+        # the plan keeps the level in the cube's chain (new materials that would need a
+        # longer chain are refused: `vkenv.prepare.check_same_frame`)
+        cube = frame.res["environment"]
+        words = table_of_level(cube.read_level(table_level(cube.image.width)), cube.format)
         if buf.size < 4 * len(words):
             raise ValueError(
                 f"a light table of {4 * len(words)} bytes; the plan counted {buf.size}"
             )
         buf.write(words.tobytes())
         frame.light_table_in = buf
-
-
-def _resampled(level: np.ndarray, face: int) -> np.ndarray:
-    """A cube level (6, n, n, c) at ``face`` texels a side: block means where n is a
-    multiple, else the nearest texels (the table's shares only guide the draws)."""
-    n = level.shape[1]
-    if n % face == 0:
-        b = n // face
-        return level.reshape(6, face, b, face, b, -1).astype(np.float64).mean(axis=(2, 4))
-    pick = (np.arange(face) * n) // face + n // (2 * face)
-    return level[:, pick][:, :, pick]
 
 
 def instances(prepared: Prepared) -> list[Any]:
