@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
 """What traced reflections cost (docs/traced.md):
 
-1. the default scene traced (1 bounce, 1 path a pixel) against its environment-only
-   frame, by each traversal, frames interleaved (A, B, A, B ...) so each pair's ratio
-   comes from one moment of the machine's load;
+1. the default scene traced against its environment-only frame, by each traversal, its
+   paths started from the surfaces by a compute pass (render.trace_stage = compute) and
+   by the fragment stage, frames interleaved (A, B, C, A, B, C ...) so each triple's
+   ratios come from one moment of the machine's load;
 2. rays a second and the structures' build times as triangles grow (16 k to 1 M): a
    mirror torus that sees itself, traced at one bounce (a mirror: one ray a covered
    pixel), its frame less its environment-only frame.
 
-    .venv/bin/python benchmarks/bench_traced.py [--pairs 9] [--size 320x240]
+    .venv/bin/python benchmarks/bench_traced.py [--pairs 9] [--size 320x240] [--only ratio]
 """
 
 from __future__ import annotations
@@ -27,18 +28,22 @@ from vkenv.materials import Material
 from vkenv.scene import Camera, RenderSettings, Scene, SceneObject
 
 
-def pairs(ctx, a: Scene, b: Scene, n: int) -> tuple[list[float], list[float]]:
-    """``n`` interleaved frame times (ms) of two renderers built side by side."""
-    with Renderer(a, context=ctx) as ra, Renderer(b, context=ctx) as rb:
-        ra.render()
-        rb.render()
-        ta, tb = [], []
+def interleaved(ctx, scenes: list[Scene], n: int) -> list[list[float]]:
+    """``n`` frame times (ms) of each scene's renderer, built side by side, their frames
+    interleaved (A, B, C, A, B, C ...)."""
+    renderers = [Renderer(s, context=ctx) for s in scenes]
+    try:
+        for r in renderers:
+            r.render()
+        times: list[list[float]] = [[] for _ in scenes]
         for _ in range(n):
-            ra.render()
-            ta.append(ra.times.total_ms)
-            rb.render()
-            tb.append(rb.times.total_ms)
-    return ta, tb
+            for r, t in zip(renderers, times, strict=True):
+                r.render()
+                t.append(r.times.total_ms)
+        return times
+    finally:
+        for r in renderers:
+            r.close()
 
 
 def ratio_rows(ctx, n: int, size: tuple[int, int] | None) -> None:
@@ -46,25 +51,33 @@ def ratio_rows(ctx, n: int, size: tuple[int, int] | None) -> None:
     if size:
         sc = replace(sc, render=replace(sc.render, width=size[0], height=size[1]))
     r = sc.render
-    print(f"default scene {r.width}x{r.height}, {n} pairs")
+    print(f"default scene {r.width}x{r.height}, {n} triples (environment only, traced from")
+    print("the surfaces by a compute pass, traced by the fragment stage), interleaved")
     print(
-        "| traced | environment only (median, min) | traced (median, min) | ratio (median, min) |"
+        "| traced | environment only | compute: ms, ratio | fragment: ms, ratio "
+        "| fragment / compute |"
     )
-    print("|---|---|---|---|")
+    print("|---|---|---|---|---|")
     kinds = ("ray-query", "bvh") if ctx.info.ray_query else ("bvh",)
     rows = [(kind, b, k, r.samples) for kind in kinds for b, k in ((1, 1), (2, 1), (1, 4))]
     rows += [(kind, 1, 1, 1) for kind in kinds if r.samples > 1]  # without MSAA
+    med = statistics.median
     for kind, bounces, samples, msaa in rows:
         plain = replace(sc, render=replace(r, samples=msaa))
         traced = {"reflections": "traced", "bounces": bounces, "trace_samples": samples}
-        t = replace(plain, render=replace(plain.render, traversal=kind, **traced))
-        ta, tb = pairs(ctx, plain, t, n)
-        q = [b / a for a, b in zip(ta, tb, strict=True)]
+        stages = [
+            replace(plain, render=replace(plain.render, traversal=kind, trace_stage=st, **traced))
+            for st in ("compute", "fragment")
+        ]
+        env, comp, frag = interleaved(ctx, [plain, *stages], n)
+        qc = [c / e for e, c in zip(env, comp, strict=True)]
+        qf = [f / e for e, f in zip(env, frag, strict=True)]
+        qq = [f / c for c, f in zip(comp, frag, strict=True)]
         print(
             f"| {kind}, {bounces} bounce(s), {samples} path(s), {msaa}x MSAA | "
-            f"{statistics.median(ta):.1f}, {min(ta):.1f} ms | "
-            f"{statistics.median(tb):.1f}, {min(tb):.1f} ms | "
-            f"{statistics.median(q):.2f}, {min(q):.2f} |"
+            f"{med(env):.1f} ms | {med(comp):.1f} ms, {med(qc):.2f} (min {min(qc):.2f}) | "
+            f"{med(frag):.1f} ms, {med(qf):.2f} (min {min(qf):.2f}) | "
+            f"{med(qq):.2f} (min {min(qq):.2f}) |"
         )
 
 

@@ -18,10 +18,12 @@ ROOT = Path(__file__).resolve().parent.parent
 SUFFIX = re.compile(r"\.(analytic|pbr|traced|rq|layered|multiview)\b")
 
 
-def test_the_table_names_exactly_the_compiled_graphics_programs():
+def test_the_table_names_exactly_the_compiled_variant_programs():
     manifest = json.loads((ROOT / "shaders" / "spv" / "manifest.json").read_text())
     graphics = {
-        k for k in manifest if k.split(".")[0] in ("reflect", "skybox", "gbuffer", "floor_sphere")
+        k
+        for k in manifest
+        if k.split(".")[0] in ("reflect", "skybox", "gbuffer", "floor_sphere", "trace_surfaces")
     }
     assert set(compiled()) == graphics
 

@@ -630,8 +630,32 @@ MUTANTS = (
         "            if True:",
     ),
     Mutant(
-        "a pass's traced samples numbered as if it held one path",
+        "a multisampled edge reads the compute pass's light whatever its centre shows",
         "shaders/glsl/reflect.frag",
+        "if (int(seen.y) - 1 == at.object && (seen.w > 0.5) == front) {",
+        "if (true) {",
+    ),
+    Mutant(
+        "the compute pass finds the point on the ray through the pixel's corner",
+        "shaders/glsl/trace_surfaces.comp",
+        "vec2 ndc = (vec2(p) + 0.5) / vec2(pc.size) * 2.0 - 1.0;",
+        "vec2 ndc = vec2(p) / vec2(pc.size) * 2.0 - 1.0;",
+    ),
+    Mutant(
+        "the compute pass leaves out the normal's moves across the pixel",
+        "shaders/glsl/trace_surfaces.comp",
+        "s.dnx = vec3(h0, h1.x);",
+        "s.dnx = vec3(0.0);",
+    ),
+    Mutant(
+        "a rough object traced from the surfaces by one path from the centre",
+        "vkenv/trace.py",
+        "(FLAG_PATHS if trace_samples(scene, objects, i) > 1 else 0)",
+        "0",
+    ),
+    Mutant(
+        "a pass's traced samples numbered as if it held one path",
+        "shaders/glsl/trace_pixel.glsl",
         "uint index = pass * uint(TRACE_SAMPLES) + uint(k);",
         "uint index = pass + uint(k);",
     ),
@@ -655,7 +679,7 @@ MUTANTS = (
     ),
     Mutant(
         "the pass's jitter not taken back from the paths' points",
-        "shaders/glsl/reflect.frag",
+        "shaders/glsl/trace_pixel.glsl",
         "pixel_point(key, index) - 0.5 + frame.exposure.zw",
         "pixel_point(key, index) - 0.5",
     ),

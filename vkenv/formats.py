@@ -49,6 +49,7 @@ FORMATS: dict[str, ImageFormat] = {
         ImageFormat(
             "rgba32f", 16, np.float32, True, False, "VK_FORMAT_R32G32B32A32_SFLOAT", 0x8814
         ),
+        ImageFormat("rgba32ui", 16, np.uint32, False, False, "VK_FORMAT_R32G32B32A32_UINT", 0x8D70),
         ImageFormat("d32f", 4, np.float32, True, False, "VK_FORMAT_D32_SFLOAT", 0x8CAC, True),
     )
 }
@@ -58,6 +59,13 @@ DEPTH_FORMAT = "d32f"
 # The surfaces (G-buffer, vkenv/gpu/gbuffer.py): the normal, and the ids (view depth, object,
 # material model, facing: exact integers up to 2^24)
 GBUFFER_NORMAL_FORMAT, GBUFFER_IDS_FORMAT = "rgba16f", "rgba32f"
+# ... and what a traced pixel's paths start from (shaders/glsl/gbuffer.frag locations 2-5):
+# the normal and the point's two moves (full float: a point's move is as small as the
+# scene), the normal's moves (halves, packed)
+GBUFFER_TRACE_FORMATS = ("rgba32f", "rgba32f", "rgba32f", "rgba32ui")
+# The light traced paths carry to each pixel, from the compute pass that traces from the
+# surfaces (shaders/glsl/trace_surfaces.comp; linear, unclamped)
+TRACED_LIGHT_FORMAT = "rgba32f"
 
 
 def fmt(name: str) -> ImageFormat:

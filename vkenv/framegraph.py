@@ -44,11 +44,11 @@ from .variants import Variant
 # were captured, their prefiltered levels), 5 the objects' material records
 # (shaders/glsl/material_records.glsl).
 FRAME_BINDINGS = (
-    (0, "uniform", ("vert", "frag")),
-    (1, "sampler", ("vert", "frag")),
+    (0, "uniform", ("vert", "frag", "comp")),  # the compute pass tracing from the surfaces
+    (1, "sampler", ("vert", "frag", "comp")),  # binds the frame's set too
     (2, "sampler", ("frag",)),
     (3, "storage-buffer", ("frag",)),
-    (4, "uniform", ("vert", "frag")),
+    (4, "uniform", ("vert", "frag", "comp")),
     (5, "storage-buffer", ("frag",)),
 )
 
@@ -396,9 +396,14 @@ class Frame:
         banded[0][:0] = opening
         banded[-1] += after
         lines = describe(before) + describe([r for b in banded for r in b])
-        # the passes before the picture's (the dynamic maps) in one submission, then a band
-        # of rows each
-        parts = [(", ".join(p.name for p in frame[:first]), before)] if before else []
+        # the passes before the picture's (the dynamic maps, the surfaces and the paths
+        # traced from them) in one submission, or one a piece where a pass cut its work
+        # (`SubmitBreak`), then a band of rows each
+        names = ", ".join(p.name for p in frame[:first])
+        pieces = submissions(before)
+        parts = [
+            (f"{names} {k}" if len(pieces) > 1 else names, piece) for k, piece in enumerate(pieces)
+        ]
         parts += [(f"frame band {i}", b) for i, b in enumerate(banded)]
         # submitted in this order every frame: together they leave each image as they
         # found it (`vkenv.gpu.sync.recording`), though one alone need not
@@ -426,3 +431,17 @@ class Frame:
             if p.stage == "build" or p in framed:
                 with self.running(p):
                     p.per_frame(self, camera, turn)
+
+
+def submissions(records: list[Any]) -> list[list[Any]]:
+    """``records`` cut at each `vkenv.gpu.frame.SubmitBreak` (which go), the empty pieces
+    left out."""
+    from .gpu.frame import SubmitBreak
+
+    out: list[list[Any]] = [[]]
+    for r in records:
+        if isinstance(r, SubmitBreak):
+            out.append([])
+        else:
+            out[-1].append(r)
+    return [piece for piece in out if piece]

@@ -188,6 +188,12 @@ class Prepared:
         return self.scene.render.accumulate * self.trace_chunks
 
     @property
+    def from_surfaces(self) -> bool:
+        """Traced paths start from the surfaces the raster saw, in a compute pass
+        (`vkenv.passes.trace_surfaces`): rays are traced and render.trace_stage asks."""
+        return self.trace is not None and self.scene.render.trace_stage == "compute"
+
+    @property
     def lecture(self) -> bool:
         return self.scene.render.color == "lecture"
 

@@ -157,6 +157,18 @@ class RenderSettings:
             flag="--traversal",
         ),
     )
+    trace_stage: str = spec_field(
+        "compute",
+        Spec(
+            "choice",
+            "where traced paths start: compute, a compute pass over the surfaces the raster "
+            "saw, one pixel's paths once whatever render.samples (an edge whose centre "
+            "another object covers is traced by the fragment stage); fragment, the fragment "
+            "stage of every triangle covering a pixel (the way before; for comparison)",
+            choices=("compute", "fragment"),
+            flag="--trace-stage",
+        ),
+    )
     probe_size: int = spec_field(
         128, Spec("integer", "face size of the dynamic cube maps", lo=4, hi=2048)
     )

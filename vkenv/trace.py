@@ -44,6 +44,8 @@ ACCEL_BYTES_PER_INSTANCE = 256
 # flags of an object record (x of its second vec4)
 FLAG_SPHERE = 1  # ray-cast as the unit sphere in object space (render.spheres = analytic)
 FLAG_CONVEX = 2  # cannot be hit by its own rays
+FLAG_TRACED = 4  # its pixels are traced (shaders/glsl/trace_surfaces.comp traces them)
+FLAG_PATHS = 8  # ... by render.trace_samples paths a pixel (`trace_samples`), else one
 
 
 # Convexity by mesh, kept while the mesh lives: new materials prepare the scene again with
@@ -281,6 +283,8 @@ def trace_scene(
         model = np.asarray(models[i], np.float64)
         records[i, 0] = (*m.kr, rough * rough)
         flags = (FLAG_SPHERE if analytic[i] else 0) | (FLAG_CONVEX if objects.convex[i] else 0)
+        if i in objects.traced:
+            flags |= FLAG_TRACED | (FLAG_PATHS if trace_samples(scene, objects, i) > 1 else 0)
         records[i, 2:5] = _rows(model)
         records[i, 5:8] = _rows(np.linalg.inv(model))
         first.append(total)

@@ -4,7 +4,8 @@ A `Variant` names a program by its stem (``reflect``, ``skybox``, ``gbuffer``) a
 axes: the object's geometry (a mesh, or a sphere ray-cast: ``analytic``), how its
 light is computed (``maps``: the model switch reading the maps; ``pbr``: the glTF
 material; ``traced``: rays through the scene), the traversal traced rays take (``bvh``
-or ``ray-query``) and the views of the target (``one``; a six-layer target's
+or ``ray-query``), where they start (the fragment stage, or a compute pass over the
+surfaces the raster saw: ``trace_stage``) and the views of the target (``one``; a six-layer target's
 ``layered`` or ``multiview`` faces). `STAGES` says which axes each stem's stages are
 compiled over; tools/compile_shaders.py compiles exactly `compiled()`, and the renderer
 asks a variant for its stages' names (`Variant.stage`). Nothing else builds a name.
@@ -25,13 +26,16 @@ AXES: dict[str, dict[str, tuple[str, tuple[str, ...]]]] = {
         "traced": ("traced", ("TRACED",)),
     },
     "traversal": {"bvh": ("", ()), "ray-query": ("rq", ("RAY_QUERY",))},
+    # where traced rays start: in the fragment stage; or in the compute pass over the
+    # surfaces (vkenv/passes/trace_surfaces.py), the fragment stage reading what it traced
+    "trace_stage": {"fragment": ("", ()), "compute": ("deferred", ("TRACE_READ",))},
     "views": {
         "one": ("", ()),
         "layered": ("layered", ("LAYERED",)),
         "multiview": ("multiview", ("MULTIVIEW",)),
     },
 }
-AXIS_ORDER = ("geometry", "shading", "traversal", "views")
+AXIS_ORDER = ("geometry", "shading", "traversal", "trace_stage", "views")
 
 # Which axes each stage of each stem varies over (an axis left out takes its default in
 # that stage's name), and the combinations compiled: traced rays only in the fragment
@@ -40,11 +44,12 @@ AXIS_ORDER = ("geometry", "shading", "traversal", "views")
 # is reflect's; only a pbr mesh's differs, by its normal map).
 STAGES: dict[tuple[str, str], tuple[str, ...]] = {
     ("reflect", "vert"): ("geometry", "shading", "views"),
-    ("reflect", "frag"): ("geometry", "shading", "traversal", "views"),
+    ("reflect", "frag"): ("geometry", "shading", "traversal", "trace_stage", "views"),
     ("skybox", "vert"): ("views",),
     ("skybox", "frag"): ("views",),
     ("gbuffer", "frag"): ("geometry", "shading"),
     ("floor_sphere", "frag"): (),  # benchmarks/bench_render.py's yardstick
+    ("trace_surfaces", "comp"): ("traversal",),  # it traces, by either traversal
 }
 
 
@@ -63,6 +68,7 @@ class Variant:
     geometry: str = "mesh"
     shading: str = "maps"
     traversal: str = "bvh"
+    trace_stage: str = "fragment"
     views: str = "one"
 
     def __post_init__(self) -> None:
@@ -77,19 +83,22 @@ class Variant:
         not vary over left out; a vertex stage of traced rays, or of an analytic sphere of
         the pbr material, is the plain one (its fragment stage differs alone), and so is
         the surfaces' fragment stage of either (only a pbr mesh's normal differs: its
-        normal map); a traversal counts only where rays are traced."""
+        normal map); a traversal, and where rays start, count only where rays are traced."""
         v = {a: getattr(self, a) for a in STAGES[(self.stem, stage)]}
         if (stage == "vert" or self.stem == "gbuffer") and (
             v.get("shading") == "traced"
             or (v.get("shading") == "pbr" and v.get("geometry") == "analytic")
         ):
             v["shading"] = "maps"
-        if "traversal" in v and v.get("shading") != "traced":
+        if "traversal" in v and v.get("shading", "traced") != "traced":
             v["traversal"] = "bvh"
+        if "trace_stage" in v and v.get("shading") != "traced":
+            v["trace_stage"] = "fragment"
         return v
 
     def stage(self, stage: str) -> str:
-        """The compiled program of ``stage`` ("vert" or "frag"): ``reflect.analytic.pbr.frag``."""
+        """The compiled program of ``stage`` ("vert", "frag", "comp"):
+        ``reflect.analytic.pbr.frag``."""
         values = self.values(stage)
         parts = [AXES[a][values[a]][0] for a in AXIS_ORDER if a in values]
         return ".".join([self.stem, *(p for p in parts if p), stage])

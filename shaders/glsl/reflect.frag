@@ -40,11 +40,17 @@
 // Compiled with TRACED (reflect.traced.frag, .analytic.traced; with RAY_QUERY
 // .traced.rq): the reflection is traced through the scene (trace.glsl) instead of read
 // from a map; the material's model only names its GGX roughness (the object's record).
-#include "trace.glsl"
-#include "samples.glsl"
+#include "trace_pixel.glsl"
 // Constant 11: PATH_POINTS, 1 where paths are several (a rough surface on the way): each
 // starts from its own point of the pixel; 0: every path from the pixel's centre.
 layout(constant_id = 11) const int PATH_POINTS = 0;
+#ifdef TRACE_READ
+// Compiled with TRACE_READ too (reflect.traced.deferred.frag, ...): most pixels read the
+// light the compute pass traced (render.trace_stage = compute, vkenv/passes/
+// trace_surfaces.py): set 1, binding 6 the surfaces' ids (gbuffer.frag), 7 the light.
+layout(set = 1, binding = 6) uniform sampler2D surface_ids;
+layout(set = 1, binding = 7) uniform sampler2D traced_light;
+#endif
 #endif
 
 layout(constant_id = 0) const int MATERIAL = 0;
@@ -143,55 +149,33 @@ void main() {
 #endif
 #ifdef TRACED
     {
-        // the surface in the world: its point, shading normal and the triangle's own,
-        // both facing the eye; the light reflected to the eye from there, traced by
-        // TRACE_SAMPLES paths, each (with PATH_POINTS) from its own point of the pixel:
-        // the point and normal moved along their screen derivatives (within the triangle's
-        // plane), less the pass's jitter, which moved the whole picture (the paths of every
-        // pass then cover the pixel as one sequence: samples.glsl)
-#ifdef ANALYTIC
-        // the ray-cast sphere's derivatives are undefined once lanes have discarded: its
-        // paths start from the pixel's centre, its normal is exact
-        bool points = false;
-        vec3 dpx = vec3(0.0), dpy = vec3(0.0), dnx = vec3(0.0), dny = vec3(0.0);
-        vec3 fg = vec3(0.0);
-#else
-        bool points = PATH_POINTS != 0;
-        vec3 dpx = dFdxFine(position);
-        vec3 dpy = dFdyFine(position);
-        vec3 dnx = dFdxFine(normal);
-        vec3 dny = dFdyFine(normal);
-        vec3 fg = face_normal(position);
-#endif
+        // the surface in the world (pixel_surface.glsl): its point, shading normal and the
+        // triangle's own normal, facing the eye, and their moves across the pixel (taken
+        // here, in uniform control flow, though a pixel read below does not use them)
+        PixelSurface at = pixel_surface(position, normal, front, int(obj.params.x));
         // a helper invocation (a lane run only for its neighbours' derivatives, taken
         // above) traces nothing: its colour is never stored
         if (gl_HelperInvocation) {
             out_colour = vec4(0.0);
             return;
         }
-        uint pass = uint(frame.exposure.y);
-        uvec2 key = uvec2(gl_FragCoord.xy);
-        // the triangle's own normal in the world (0: none, the shading normal stands in)
-        vec3 ng = dot(fg, fg) > 0.0 ? normalize(mat3(camera.inv_view) * fg) : vec3(0.0);
-        vec3 light = vec3(0.0);
-        for (int k = 0; k < TRACE_SAMPLES; ++k) {
-            uint index = pass * uint(TRACE_SAMPLES) + uint(k);
-            vec2 o = points ? pixel_point(key, index) - 0.5 + frame.exposure.zw : vec2(0.0);
-            vec3 at = position + o.x * dpx + o.y * dpy;
-            vec3 nn = normal + o.x * dnx + o.y * dny;
-            Surface s;
-            s.p = (camera.inv_view * vec4(at, 1.0)).xyz;
-            s.object = int(obj.params.x);
-            float ln = length(nn);
-            vec3 n = ln > 0.0 ? nn / ln : -normalize(at);
-            s.n = normalize(mat3(camera.inv_view) * (front ? n : -n));
-            s.ng = dot(ng, ng) > 0.0 ? ng : s.n;
-            vec3 v = -normalize(mat3(camera.inv_view) * at);
-            light += traced_path(s, v, key, index, length(at));
+        ivec2 key = ivec2(gl_FragCoord.xy);
+#ifdef TRACE_READ
+        // the pixel's light as the compute pass traced it (trace_surfaces.comp), where the
+        // surfaces pass saw this object's side at the pixel's centre; the rest (an edge
+        // whose centre another object, or none, covers) is traced here
+        vec4 seen = texelFetch(surface_ids, key, 0);
+        if (int(seen.y) - 1 == at.object && (seen.w > 0.5) == front) {
+            vec3 light = texelFetch(traced_light, key, 0).rgb;
+            out_colour = target_colour(vec4(tonemap(light), 1.0));
+            return;
         }
-        light /= float(TRACE_SAMPLES);
-        // NaN or inf never reaches a pixel
-        light = all(lessThan(abs(light), vec3(3.4e38))) ? light : vec3(0.0);
+#endif
+        // TRACE_SAMPLES paths, each (with PATH_POINTS) from its own point of the pixel
+        bool points = PATH_POINTS != 0 && dot(at.dpx, at.dpx) + dot(at.dpy, at.dpy) > 0.0;
+        vec3 eye = camera.inv_view[3].xyz;
+        uint pass = uint(frame.exposure.y);
+        vec3 light = traced_pixel(at, eye, uvec2(key), pass, points, TRACE_SAMPLES);
         out_colour = target_colour(vec4(tonemap(light), 1.0));
         return;
     }

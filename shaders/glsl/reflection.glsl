@@ -27,6 +27,9 @@ const float FLT_MAX = 3.402823466e38;
 // lecture's mirror sphere at 1024² (Mesa 25.0.7, Vulkan against Vulkan, interleaved
 // processes): 5-8% less time a frame; the same values chosen, so the same bytes.
 
+#ifndef NO_DERIVATIVES
+// (a stage without screen derivatives, a compute shader, defines NO_DERIVATIVES before
+// including this and gets the rules without the two helpers that take them)
 // The triangle's geometric normal, facing the viewer; zero where derivatives degenerate.
 vec3 face_normal(vec3 eye_position) {
     vec3 ng = cross(dFdx(eye_position), dFdy(eye_position));
@@ -39,6 +42,7 @@ vec3 face_normal(vec3 eye_position) {
     s = away ? flipped : s;
     return s * ng;
 }
+#endif
 
 // The unit normal the rules above take (a usable one, turned to the side facing us, tilted
 // until it faces the viewer) for the unit view vector v (eye to point).
@@ -76,10 +80,13 @@ vec3 view_vector(vec3 eye_position) {
     return usable ? unit : ahead;
 }
 
+#ifndef NO_DERIVATIVES
 vec3 safe_reflect(vec3 eye_position, vec3 eye_normal, bool front) {
     vec3 ng = face_normal(eye_position);
     vec3 v = view_vector(eye_position);
     return reflect_above(v, facing_normal(v, eye_normal, front), ng);
 }
+
+#endif
 
 #endif

@@ -37,6 +37,9 @@ layout(set = 1, binding = 1, std430) readonly buffer Objects { vec4 rec[]; } obj
 
 const uint FLAG_SPHERE = 1u;
 const uint FLAG_CONVEX = 2u;  // its own rays cannot meet it
+const uint FLAG_TRACED = 4u;  // its pixels are traced (trace_surfaces.comp)
+const uint FLAG_PATHS = 8u;   // ... by TRACE_SAMPLES paths, each from its own point of the
+                              // pixel (a rough surface on their way); else one, from the centre
 
 struct Hit {
     float t;       // along the ray (its direction as given, not normalised)

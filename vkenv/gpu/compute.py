@@ -104,3 +104,55 @@ class ComputeProgram(Composite):
             self.ctx.submit(what, lambda cb, b=base, c=count: self.record(cb, dset, push, c, b))
             if done is not None:
                 done(count[0] * count[1] * count[2])
+
+
+class SetsProgram(Composite):
+    """A compute program whose pipeline binds the sets of ``set_layouts`` (made by others:
+    the frame's set 0, the traced scene's set 1) and then one of its own, of
+    ``bindings``; ``constants``: its specialisation constants by id. Recorded by a
+    `vkenv.gpu.frame.DispatchRecord` whose ``descriptors`` are every set, in order."""
+
+    def __init__(
+        self,
+        ctx: Context,
+        shader: str,
+        set_layouts: tuple[DescriptorSetLayout, ...],
+        bindings: tuple,
+        push_size: int,
+        constants: tuple[int, ...] = (),
+    ):
+        self.ctx, self.label = ctx, shader
+        super().__init__()
+        try:
+            self.shader = self._own(ShaderModule(ctx, shader))
+            self.set_layout = self._own(DescriptorSetLayout(ctx, f"{shader}-set", bindings))
+            sets = (*set_layouts, self.set_layout)
+            self.layout = self._own(
+                PipelineLayout(ctx, f"{shader}-layout", sets, push_size, ("comp",))
+            )
+            self.pipeline = self._own(ComputePipeline(ctx, self.shader, self.layout, constants))
+        except BaseException:
+            self.destroy()
+            raise
+
+    def descriptor_set(self, label: str) -> DescriptorSet:
+        """A new set of its own layout (the last), destroyed with the program."""
+        return self._own(DescriptorSet(self.ctx, label, self.set_layout))
+
+    def record(
+        self,
+        cb: Any,
+        sets: tuple[DescriptorSet, ...],
+        push: bytes,
+        groups: tuple[int, int, int],
+        base: tuple[int, int, int] = (0, 0, 0),
+    ) -> None:
+        point = vk.VK_PIPELINE_BIND_POINT_COMPUTE
+        vk.vkCmdBindPipeline(cb, point, self.pipeline.handle)
+        handles = [d.set for d in sets]
+        vk.vkCmdBindDescriptorSets(cb, point, self.layout.handle, 0, len(handles), handles, 0, None)
+        if push:
+            vk.vkCmdPushConstants(
+                cb, self.layout.handle, self.layout.push_stages, 0, len(push), host_bytes(push)
+            )
+        vk.vkCmdDispatchBase(cb, *base, *groups)

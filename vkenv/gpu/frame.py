@@ -72,12 +72,21 @@ class ReadbackRecord:
 
 @dataclass(frozen=True, eq=False)
 class DispatchRecord:
-    """One compute dispatch of ``program`` (a `ComputeProgram`) with one set and push."""
+    """One compute dispatch of ``program`` (a `ComputeProgram` with one set and push, or a
+    `SetsProgram` with every set), of ``groups`` workgroups from ``base``."""
 
     program: Any
-    descriptors: DescriptorSet
+    descriptors: Any
     push: bytes
     groups: tuple[int, int, int]
+    base: tuple[int, int, int] = (0, 0, 0)
+
+
+@dataclass(frozen=True, eq=False)
+class SubmitBreak:
+    """The records after it go in the next submission (a frame's passes before its render
+    pass: `vkenv.framegraph.Frame`), so that a long compute pass cut into pieces answers
+    Ctrl-C between them."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,6 +138,7 @@ PassRecord = (
     | HostReadRecord
     | BufferUseRecord
     | ProbeUpdateRecord
+    | SubmitBreak
 )
 
 
@@ -197,7 +207,7 @@ def record_passes(cb: Any, passes: Sequence[PassRecord]) -> None:
         elif isinstance(p, ReadbackRecord):
             copy_image_to_buffer(cb, p.target.color, p.target.readback)
         elif isinstance(p, DispatchRecord):
-            p.program.record(cb, p.descriptors, p.push, p.groups)
+            p.program.record(cb, p.descriptors, p.push, p.groups, p.base)
         elif isinstance(p, UseRecord):
             sync.use(cb, p.image, p.use, p.level, p.levels, discard=p.discard)
         elif isinstance(p, HostReadRecord):
@@ -239,6 +249,9 @@ def describe(passes: Sequence[PassRecord]) -> list[str]:
             out.append(f"use {p.buffer.label} as {p.use} after {p.last}")
         elif isinstance(p, ProbeUpdateRecord):
             out.append(f"copy 6 layers -> {p.probe.label} faces + mip chain")
+        elif isinstance(p, SubmitBreak):
+            out.append("(next submission)")
         else:
-            out.append(f"dispatch {p.program.label} {p.groups}")
+            at = f" from {p.base}" if p.base != (0, 0, 0) else ""
+            out.append(f"dispatch {p.program.label} {p.groups}{at}")
     return out

@@ -1,14 +1,20 @@
 """The surfaces' target (a G-buffer): what the raster sees at each pixel, one sample a
 pixel, kept for later passes to sample: the world-space normal (rgba16f), the ids (rgba32f:
-view depth, object, material model, facing) and the depth buffer (shaders/glsl/gbuffer.frag
-says what each holds). Its render pass leaves all three sampled, and its dependencies make
+view depth, object, material model, facing), what a traced pixel's paths start from (four
+images) and the depth buffer (shaders/glsl/gbuffer.frag
+says what each holds). Its render pass leaves all of them sampled, and its dependencies make
 their writes visible to the fragment and compute stages after it."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from ..formats import DEPTH_FORMAT, GBUFFER_IDS_FORMAT, GBUFFER_NORMAL_FORMAT
+from ..formats import (
+    DEPTH_FORMAT,
+    GBUFFER_IDS_FORMAT,
+    GBUFFER_NORMAL_FORMAT,
+    GBUFFER_TRACE_FORMATS,
+)
 from . import sync
 from .context import Context
 from .resources import Composite, Handle, Image
@@ -16,19 +22,18 @@ from .target import _attachment
 from .vk import call, vk
 
 NORMAL_FORMAT, IDS_FORMAT = GBUFFER_NORMAL_FORMAT, GBUFFER_IDS_FORMAT
+# the colour outputs in location order (shaders/glsl/gbuffer.frag), then the depth
+COLOUR_FORMATS = (NORMAL_FORMAT, IDS_FORMAT, *GBUFFER_TRACE_FORMATS)
 
 
 def _render_pass(ctx: Context) -> Handle:
     read = vk.VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL
-    attachments = [
-        _attachment(NORMAL_FORMAT, 1, True, True, read),
-        _attachment(IDS_FORMAT, 1, True, True, read),
-        _attachment(DEPTH_FORMAT, 1, True, True, read),
-    ]
+    attachments = [_attachment(f, 1, True, True, read) for f in (*COLOUR_FORMATS, DEPTH_FORMAT)]
     colour = vk.VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL
-    refs = [vk.VkAttachmentReference(attachment=k, layout=colour) for k in (0, 1)]
+    n = len(COLOUR_FORMATS)
+    refs = [vk.VkAttachmentReference(attachment=k, layout=colour) for k in range(n)]
     depth = vk.VkAttachmentReference(
-        attachment=2, layout=vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL
+        attachment=n, layout=vk.VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL
     )
     subpass = vk.VkSubpassDescription(
         pipelineBindPoint=vk.VK_PIPELINE_BIND_POINT_GRAPHICS,
@@ -47,11 +52,11 @@ def _render_pass(ctx: Context) -> Handle:
 
 
 class SurfaceTarget(Composite):
-    """The three images at ``width`` x ``height``, their render pass and framebuffer; drawn
-    into as a render target is (`vkenv.gpu.frame.RenderPassRecord`), with two colour
+    """The images at ``width`` x ``height``, their render pass and framebuffer; drawn into
+    as a render target is (`vkenv.gpu.frame.RenderPassRecord`), with `COLOUR_FORMATS`'
     outputs."""
 
-    layers, multiview, samples, outputs, encoded = 1, False, 1, 2, False
+    layers, multiview, samples, outputs, encoded = 1, False, 1, len(COLOUR_FORMATS), False
     color_format = NORMAL_FORMAT  # the first output's (pipelines are keyed by it)
 
     def __init__(self, ctx: Context, width: int, height: int):
@@ -64,10 +69,16 @@ class SurfaceTarget(Composite):
                 Image(ctx, "surface-normal", width, height, NORMAL_FORMAT, usage)
             )
             self.ids = self._own(Image(ctx, "surface-ids", width, height, IDS_FORMAT, usage))
+            # what a traced pixel's paths start from: normal, the point's moves, the
+            # normal's (gbuffer.frag locations 2-5)
+            self.trace = [
+                self._own(Image(ctx, f"surface-trace-{k}", width, height, f, usage))
+                for k, f in enumerate(GBUFFER_TRACE_FORMATS)
+            ]
             self.depth = self._own(
                 Image(ctx, "surface-depth", width, height, DEPTH_FORMAT, ("depth", "sampled"))
             )
-            views = [self.normal.view, self.ids.view, self.depth.view]
+            views = [image.view for image in self.images]
             info = vk.VkFramebufferCreateInfo(
                 renderPass=self.render_pass.handle,
                 pAttachments=views,
@@ -89,7 +100,7 @@ class SurfaceTarget(Composite):
 
     @property
     def images(self) -> list[Image]:
-        return [self.normal, self.ids, self.depth]
+        return [self.normal, self.ids, *self.trace, self.depth]
 
     def begin(
         self, cb: Any, clear: tuple[float, ...], area: tuple[int, int, int, int] | None = None
@@ -97,8 +108,9 @@ class SurfaceTarget(Composite):
         """Begin the render pass over the whole target: every output cleared to 0, the
         depth to 0 (the far plane, reversed)."""
         zero = vk.VkClearValue(color=vk.VkClearColorValue(float32=[0.0, 0.0, 0.0, 0.0]))
+        none = vk.VkClearValue(color=vk.VkClearColorValue(uint32=[0, 0, 0, 0]))
         far = vk.VkClearValue(depthStencil=vk.VkClearDepthStencilValue(depth=0.0, stencil=0))
-        clears = [zero, zero, far]
+        clears = [none if f.endswith("ui") else zero for f in COLOUR_FORMATS] + [far]
         rect = vk.VkRect2D(
             offset=vk.VkOffset2D(x=0, y=0),
             extent=vk.VkExtent2D(width=self.width, height=self.height),

@@ -13,6 +13,7 @@ from .probes import ProbePass
 from .scene import AovPass, ObjectsPass, ReadbackPass, SkyboxPass
 from .surfaces import SurfacesPass
 from .trace import LightTablePass, TracePass
+from .trace_surfaces import TraceSurfacesPass
 
 PASSES: tuple[Pass, ...] = (
     EnvironmentPass(),
@@ -24,6 +25,7 @@ PASSES: tuple[Pass, ...] = (
     SurfacesPass(),
     FrameBlocksPass(),
     GBufferPass(),
+    TraceSurfacesPass(),
     ObjectsPass(),
     SkyboxPass(),
     SurfacesReadPass(),

@@ -1,17 +1,24 @@
 """The surfaces the raster sees (a G-buffer), for later passes to sample: every object drawn
 once more, one sample a pixel, writing its world-space shading normal (a pbr mesh's bent
 by its normal map, as its shading bends it), view depth, object number, material model
-and facing, and the depth buffer (shaders/glsl/gbuffer.frag), into images
+and facing, where a traced pixel's paths start (its point's and normal's moves across
+the pixel), and the depth buffer (shaders/glsl/gbuffer.frag), into images
 left sampled (`vkenv.gpu.gbuffer.SurfaceTarget`). The graph keeps the pass only where
-a later pass reads ``gbuffer``: today the reader that copies it to the host for
-`vkenv.Renderer.surfaces` (a compute pass sampling the three images, as a pass tracing from
-the surfaces will); elsewhere it is culled."""
+a later pass reads ``gbuffer``: the compute pass tracing from the surfaces
+(`vkenv.passes.trace_surfaces`), and the reader that copies them to the host for
+`vkenv.Renderer.surfaces`; elsewhere it is culled."""
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from ..formats import DEPTH_FORMAT, GBUFFER_IDS_FORMAT, GBUFFER_NORMAL_FORMAT, image_bytes
+from ..formats import (
+    DEPTH_FORMAT,
+    GBUFFER_IDS_FORMAT,
+    GBUFFER_NORMAL_FORMAT,
+    GBUFFER_TRACE_FORMATS,
+    image_bytes,
+)
 from ..variants import Variant
 from .base import Access, Item, Pass
 from .pixels import PixelProgram
@@ -34,7 +41,7 @@ READ_BINDINGS = (
 
 def gbuffer_bytes(prepared: Prepared) -> int:
     w, h = target_size(prepared)
-    fmts = (NORMAL_FORMAT, IDS_FORMAT, DEPTH_FORMAT)
+    fmts = (NORMAL_FORMAT, IDS_FORMAT, *GBUFFER_TRACE_FORMATS, DEPTH_FORMAT)
     return sum(image_bytes(w, h, f) for f in fmts)
 
 
@@ -56,6 +63,7 @@ class GBufferPass(Pass):
         return [
             Item(
                 f"surfaces (G-buffer) {w}x{h}: normal {NORMAL_FORMAT}, ids {IDS_FORMAT}, "
+                f"where traced paths start {', '.join(GBUFFER_TRACE_FORMATS)}, "
                 f"depth {DEPTH_FORMAT}",
                 True,
                 "what the raster sees at each pixel, for the passes that sample it",
@@ -122,7 +130,7 @@ class SurfacesReadPass(Pass):
         sampler = frame.own(Sampler(ctx, "surfaces-sampler", max_lod=0.0, nearest=True))
         buf = frame.own(Buffer(ctx, "surfaces", w * h * PIXEL_BYTES, ("storage",), host=True))
         d = program.descriptor_set("surfaces-read")
-        for b, image in enumerate(target.images):
+        for b, image in enumerate((target.normal, target.ids, target.depth)):
             d.write_image(b, image.view, sampler)
         d.write_uniform(3, buf, buf.size, "storage-buffer")
         frame.res["gbuffer-readback"] = PixelProgram(program, d, buf)

@@ -11,7 +11,14 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from .. import lights
-from ..formats import DEPTH_FORMAT, PREFILTERED_FORMAT, PROBE_FORMAT, fmt, mip_levels
+from ..formats import (
+    DEPTH_FORMAT,
+    PREFILTERED_FORMAT,
+    PROBE_FORMAT,
+    TRACED_LIGHT_FORMAT,
+    fmt,
+    mip_levels,
+)
 from ..uniforms import CAPTURE_BYTES, FRAME_BYTES
 
 if TYPE_CHECKING:
@@ -89,6 +96,14 @@ def _prefiltered(prepared: Prepared) -> Description | None:
     return Description(
         "image", PREFILTERED_FORMAT, n, n, levels, 6, graph=True, also=("transfer-src",)
     )
+
+
+def _traced_light(prepared: Prepared) -> Description | None:
+
+    if not prepared.from_surfaces:
+        return None
+    w, h = target_size(prepared)
+    return Description("image", TRACED_LIGHT_FORMAT, w, h, graph=True)
 
 
 def _probes(prepared: Prepared) -> Description:
@@ -186,6 +201,12 @@ RESOURCES: dict[str, Resource] = {
             "gbuffer",
             "the surfaces the raster sees, one sample a pixel: normal, ids, depth (sampled)",
             _none,
+        ),
+        Resource(
+            "traced-light",
+            "the light traced paths carry to each pixel, traced from the surfaces (an image "
+            "the objects pass reads: vkenv/passes/trace_surfaces.py)",
+            _traced_light,
         ),
         Resource(
             "gbuffer-readback",

@@ -59,6 +59,8 @@ class ObjectsPass(Pass):
         pbr = prepared.everything or any(o.surface for o in prepared.objects)
         rays = ("scene-rays",) if "scene-rays" in lookups else ()
         sampled = [r for r in lookups if r != "scene-rays"] + (["surface-maps"] if pbr else [])
+        if rays and prepared.from_surfaces:  # most traced pixels: the compute pass's light
+            sampled += ["gbuffer", "traced-light"]
         frame_set = {a.resource for a in frame_set_uses()}
         return (
             *frame_set_uses(),
@@ -165,8 +167,11 @@ class ObjectsPass(Pass):
         for i, p in enumerate(frame.prepared.objects):
             vb, ib, count = frame.mesh(p.mesh_key)
             variant = p.variant
-            if variant.shading == "traced":  # the traversal the device took
-                variant = variant.but(traversal=frame.res["scene-rays"].traversal)
+            if variant.shading == "traced":  # the traversal the device took, where it starts
+                stage = "compute" if frame.prepared.from_surfaces else "fragment"
+                variant = variant.but(
+                    traversal=frame.res["scene-rays"].traversal, trace_stage=stage
+                )
             pipeline = frame.pipeline(variant, p.constants, frame.culls(i), clockwise=p.mirrored)
             own = None
             if "probe-maps" in TECHNIQUES[p.technique].reads:  # reads its own dynamic map

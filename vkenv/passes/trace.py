@@ -22,21 +22,22 @@ from .base import Access, Item, Pass
 if TYPE_CHECKING:
     from ..records import Prepared
 
-# set 1 of a traced pipeline, by traversal: binding, descriptor kind, stages
+# set 1 of a traced pipeline (and of the compute pass tracing from the surfaces), by
+# traversal: binding, descriptor kind, stages
 TRACE_BINDINGS = {
     "bvh": (
-        (0, "storage-buffer", ("frag",)),  # triangles
-        (1, "storage-buffer", ("frag",)),  # objects
-        (2, "storage-buffer", ("frag",)),  # BVH nodes
-        (3, "storage-buffer", ("frag",)),  # the leaves' triangle numbers
-        (4, "storage-buffer", ("frag",)),  # the parts: one an object that can be hit
-        (5, "storage-buffer", ("frag",)),  # the environment light's table
+        (0, "storage-buffer", ("frag", "comp")),  # triangles
+        (1, "storage-buffer", ("frag", "comp")),  # objects
+        (2, "storage-buffer", ("frag", "comp")),  # BVH nodes
+        (3, "storage-buffer", ("frag", "comp")),  # the leaves' triangle numbers
+        (4, "storage-buffer", ("frag", "comp")),  # the parts: one an object that can be hit
+        (5, "storage-buffer", ("frag", "comp")),  # the environment light's table
     ),
     "ray-query": (
-        (0, "storage-buffer", ("frag",)),
-        (1, "storage-buffer", ("frag",)),
-        (2, "acceleration-structure", ("frag",)),  # the TLAS
-        (5, "storage-buffer", ("frag",)),
+        (0, "storage-buffer", ("frag", "comp")),
+        (1, "storage-buffer", ("frag", "comp")),
+        (2, "acceleration-structure", ("frag", "comp")),  # the TLAS
+        (5, "storage-buffer", ("frag", "comp")),
     ),
 }
 # set 1's binding of the environment light's table (shaders/glsl/env_sampling.glsl), and
@@ -150,7 +151,11 @@ class TracePass(Pass):
         kind = traversal(
             prepared.scene.render.traversal, ctx.info.ray_query, trace.triangle_count, cpu
         )
-        layout = frame.own(DescriptorSetLayout(ctx, "trace-set", TRACE_BINDINGS[kind]))
+        from .trace_surfaces import READ_BINDINGS
+
+        # the fragment stage reads what the compute pass traced (bound by that pass)
+        bindings = TRACE_BINDINGS[kind] + (READ_BINDINGS if prepared.from_surfaces else ())
+        layout = frame.own(DescriptorSetLayout(ctx, "trace-set", bindings))
         d = frame.own(DescriptorSet(ctx, "trace-descriptors", layout))
 
         def storage(binding: int, label: str, data: np.ndarray) -> Any:

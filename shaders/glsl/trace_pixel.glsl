@@ -1,0 +1,40 @@
+// The paths of one pixel of a traced surface (trace.glsl), shared by the compute pass that
+// traces from the surfaces the raster saw (trace_surfaces.comp) and the fragment stage
+// that traces the pixels it cannot take from there (reflect.frag's TRACED): the surface at
+// the pixel's centre, how it moves across the pixel, and the light its paths carry.
+#ifndef VKENV_TRACE_PIXEL_GLSL
+#define VKENV_TRACE_PIXEL_GLSL
+
+#include "trace.glsl"
+#include "samples.glsl"
+#include "pixel_surface.glsl"
+
+// The mean light `paths` paths carry to the eye (world point `eye`) from pixel `key`'s
+// surface in pass `pass` (its paths are numbered pass x TRACE_SAMPLES on, samples.glsl),
+// each, with `points`, from its own point of the pixel: the surface moved along its
+// derivatives by the point less the pass's jitter (frame.exposure.zw, which moved the
+// whole picture: the paths of every pass then cover the pixel as one sequence); else from
+// the centre. NaN or inf never reaches a pixel: such a mean is 0.
+vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass, bool points, int paths) {
+    vec3 light = vec3(0.0);
+    bool flat_ = dot(ps.ng, ps.ng) > 0.0;
+    for (int k = 0; k < paths; ++k) {
+        uint index = pass * uint(TRACE_SAMPLES) + uint(k);
+        vec2 o = points ? pixel_point(key, index) - 0.5 + frame.exposure.zw : vec2(0.0);
+        Surface s;
+        s.p = ps.p + o.x * ps.dpx + o.y * ps.dpy;
+        s.object = ps.object;
+        vec3 to_eye = eye - s.p;
+        float reach = length(to_eye);
+        vec3 v = to_eye / reach;
+        vec3 nn = ps.n + o.x * ps.dnx + o.y * ps.dny;
+        float ln = length(nn);
+        s.n = ln > 0.0 ? nn / ln : v;
+        s.ng = flat_ ? ps.ng : s.n;
+        light += traced_path(s, v, key, index, reach);
+    }
+    light /= float(max(paths, 1));
+    return all(lessThan(abs(light), vec3(3.4e38))) ? light : vec3(0.0);
+}
+
+#endif
