@@ -2,13 +2,16 @@
 """vkenv's traced picture against Mitsuba 3 at equal error: prints figures (never asserts).
 
     .venv/bin/python benchmarks/bench_vs_truth.py [--scenes sun,default] [--repeat N]
+        [--modes lobe,mis,mis-fragment]
 
 For each scene both renderers run in this process on the same CPU, one setting after
 another: a converged reference (Mitsuba, `--truth-spp` paths a pixel, another seed), then
 each setting's picture timed `--repeat` times (the median; fewer where its frames pass
 20 s) and its error against the reference (mean absolute error over the objects' pixels
 over the reference's mean there): vkenv traced with the lobe's draws alone
-(render.light_sampling = lobe) and with the environment's light drawn too (mis), at
+(render.light_sampling = lobe) and with the environment's light drawn too (mis), its paths
+started from the surfaces by the compute pass (render.trace_stage = compute; mis-fragment:
+by the fragment stage, the way before), at
 paths x passes from 4 x 1 to 64 x 16; Mitsuba's path tracer (`--variant`: scalar_rgb,
 the project's truth, by default; llvm_ad_rgb, its fastest CPU variant, needs LLVM >= 16)
 at 4 to 1024 samples a pixel, its image read back each time (its render is lazy). Each
@@ -49,6 +52,13 @@ ERRORS = (0.20, 0.10, 0.05, 0.03, 0.02)
 # a setting whose timed frames have taken this long is not timed again (its median is of
 # fewer frames)
 LONG_S = 20.0
+# vkenv's ways, by name: how a rough lobe draws (render.light_sampling) and where paths
+# start (render.trace_stage: the compute pass over the surfaces, or the fragment stage)
+MODES = {
+    "lobe": {"light_sampling": "lobe", "trace_stage": "compute"},
+    "mis": {"light_sampling": "mis", "trace_stage": "compute"},
+    "mis-fragment": {"light_sampling": "mis", "trace_stage": "fragment"},
+}
 
 
 def scenes() -> dict[str, Scene]:
@@ -90,7 +100,9 @@ def at_equal_error(curve: list[tuple[float, float]], target: float) -> float | N
     return None
 
 
-def run_scene(name: str, scene: Scene, repeat: int, truth_spp: int, variant: str) -> None:
+def run_scene(
+    name: str, scene: Scene, repeat: int, truth_spp: int, variant: str, modes: list[str]
+) -> None:
     from vkenv.truth import mitsuba_scene
 
     mi = mitsuba(variant)
@@ -102,8 +114,8 @@ def run_scene(name: str, scene: Scene, repeat: int, truth_spp: int, variant: str
         print(f"{name}: reference {variant} {truth_spp} spp in {time.perf_counter() - t0:.1f} s")
         with Renderer(scene, float_output=True) as r:
             shown = r.aovs(("object",))["object"] >= 0
-        rows: dict[str, list[tuple[float, float]]] = {"lobe": [], "mis": [], "mitsuba": []}
-        jobs = [(how, p, a) for p, a in VKENV_SETTINGS for how in ("lobe", "mis")]
+        rows: dict[str, list[tuple[float, float]]] = {m: [] for m in (*modes, "mitsuba")}
+        jobs = [(how, p, a) for p, a in VKENV_SETTINGS for how in modes]
         jobs += [("mitsuba", spp, 1) for spp in MITSUBA_SPP]
         for how, paths, passes in jobs:
             times = []
@@ -114,7 +126,7 @@ def run_scene(name: str, scene: Scene, repeat: int, truth_spp: int, variant: str
                     times.append(time.perf_counter() - t)
                 label = f"Mitsuba {variant} {paths} spp"
             else:
-                settings = {"light_sampling": how, "trace_samples": paths, "accumulate": passes}
+                settings = {**MODES[how], "trace_samples": paths, "accumulate": passes}
                 s = replace(scene, render=replace(scene.render, **settings))
                 with Renderer(s, float_output=True) as r:
                     r.render()  # compiles
@@ -122,13 +134,13 @@ def run_scene(name: str, scene: Scene, repeat: int, truth_spp: int, variant: str
                         t = time.perf_counter()
                         img = r.render()[..., :3]
                         times.append(time.perf_counter() - t)
-                label = f"vkenv {how:4s} {paths:3d} x {passes:2d}"
+                label = f"vkenv {how:12s} {paths:3d} x {passes:2d}"
             sec = statistics.median(times)
             e, hot = errors(img, ref, shown)
             rows[how].append((sec, e))
             print(f"  {label:32s} {sec * 1e3:9.1f} ms  error {100 * e:6.2f}%  over 5x: {hot}",
                   flush=True)  # fmt: skip
-        for how in ("lobe", "mis"):
+        for how in modes:
             parts = []
             for target in ERRORS:
                 a, b = at_equal_error(rows[how], target), at_equal_error(rows["mitsuba"], target)
@@ -147,11 +159,19 @@ def main() -> int:
         help="Mitsuba's variant (llvm_ad_rgb, its fastest on a CPU, needs LLVM >= 16: "
         "with Debian 12's LLVM 15 it aborts compiling the environment's sampling)",
     )
+    ap.add_argument(
+        "--modes",
+        default="lobe,mis,mis-fragment",
+        help=f"vkenv's ways, comma-separated, of {', '.join(MODES)}",
+    )
     args = ap.parse_args()
+    modes = args.modes.split(",")
+    if not set(modes) <= set(MODES):
+        ap.error(f"--modes: each one of {', '.join(MODES)}")
     print(f"{time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")
     table = scenes()
     for name in args.scenes.split(","):
-        run_scene(name, table[name], args.repeat, args.truth_spp, args.variant)
+        run_scene(name, table[name], args.repeat, args.truth_spp, args.variant, modes)
     return 0
 
 

@@ -632,8 +632,8 @@ MUTANTS = (
     Mutant(
         "a multisampled edge reads the compute pass's light whatever its centre shows",
         "shaders/glsl/reflect.frag",
-        "if (int(seen.y) - 1 == at.object && (seen.w > 0.5) == front) {",
-        "if (true) {",
+        "bool mine = int(seen.y) - 1 == at.object && (seen.w > 0.5) == front;",
+        "bool mine = true;",
     ),
     Mutant(
         "the compute pass finds the point on the ray through the pixel's corner",

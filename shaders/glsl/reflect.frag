@@ -50,6 +50,10 @@ layout(constant_id = 11) const int PATH_POINTS = 0;
 // trace_surfaces.py): set 1, binding 6 the surfaces' ids (gbuffer.frag), 7 the light.
 layout(set = 1, binding = 6) uniform sampler2D surface_ids;
 layout(set = 1, binding = 7) uniform sampler2D traced_light;
+#ifndef ANALYTIC
+// constant 6, the target's samples a pixel (analytic.glsl declares it for a ray-cast sphere)
+layout(constant_id = 6) const int RASTER_SAMPLES = 1;
+#endif
 #endif
 #endif
 
@@ -163,9 +167,14 @@ void main() {
 #ifdef TRACE_READ
         // the pixel's light as the compute pass traced it (trace_surfaces.comp), where the
         // surfaces pass saw this object's side at the pixel's centre; the rest (an edge
-        // whose centre another object, or none, covers) is traced here
+        // whose centre another object, or none, covers) is traced here. One sample a
+        // pixel, the surfaces are this very raster's (the same triangles, depth test and
+        // pixel centres): every pixel reads, and the tracing below is compiled out, which
+        // llvmpipe would run for masked-off lanes (measured: at 1x, 640x480, the traced
+        // frame 1.1-1.2x the fragment stage's own tracing with it left in)
         vec4 seen = texelFetch(surface_ids, key, 0);
-        if (int(seen.y) - 1 == at.object && (seen.w > 0.5) == front) {
+        bool mine = int(seen.y) - 1 == at.object && (seen.w > 0.5) == front;
+        if (RASTER_SAMPLES == 1 || mine) {
             vec3 light = texelFetch(traced_light, key, 0).rgb;
             out_colour = target_colour(vec4(tonemap(light), 1.0));
             return;
