@@ -11,34 +11,19 @@ from dataclasses import replace
 
 import numpy as np
 from helpers import save_failure
+from test_traced import small_default, traced
 
-from vkenv import default_scene
-from vkenv.materials import Material
 from vkenv.prepare import prepare
 from vkenv.renderer import Renderer
 from vkenv.scene import Scene
 
 
 def scene(samples: int, mirrors: bool, **render) -> Scene:
-    """The default scene at 96x72, traced, its objects mirrors where ``mirrors``; the
-    sphere moved before the knot, so that each covers the other's edge."""
-    sc = default_scene()
-    objs = []
-    for o in sc.objects:
-        o = replace(o, segments=64 if o.shape == "knot" else 32)
-        if mirrors:
-            o = replace(o, material=Material(model="mirror", kr=o.material.kr))
-        objs.append(o)
-    settings = {
-        "width": 96,
-        "height": 72,
-        "samples": samples,
-        "reflections": "traced",
-        "bounces": 2,
-        "trace_samples": 4,
-        **render,
-    }
-    return replace(sc, objects=tuple(objs), render=replace(sc.render, **settings))
+    """The default scene at 96x72, coarsely tessellated, traced with two bounces and four
+    paths, its objects mirrors where ``mirrors``."""
+    sc = small_default(96, 72, mirrors)
+    settings = {"samples": samples, "bounces": 2, "trace_samples": 4, **render}
+    return traced(sc, **settings)
 
 
 def both(ctx, sc: Scene) -> tuple[np.ndarray, np.ndarray, list[str]]:
@@ -80,7 +65,7 @@ def test_multisampled_pixels_trace_their_paths_once(ctx):
     none). The fragment stage alone traces once a triangle covering the pixel, so 14-18%
     of its pixels (those an inner edge of the mesh crosses) average two or three traces.
     Measured: 2.9-3.1% of pixels over 5% from the one-sample picture, the means within
-    0.07% (reading the compute pass's light at an edge whose centre shows the sky, where
+    0.03-0.05% (reading the compute pass's light at an edge whose centre shows the sky, where
     it is black, darkens the silhouettes)."""
     for mirrors in (True, False):
         sc = scene(4, mirrors=mirrors)
@@ -98,8 +83,8 @@ def test_multisampled_pixels_trace_their_paths_once(ctx):
 
 def test_rough_paths_traced_from_the_surfaces_are_the_fragment_stages(ctx):
     """The gold knot rough: each pixel's paths the same draws from the same points of the
-    pixel (`vkenv.samples`), so the noise is the same noise. Measured: 0.03% of pixels
-    over 1% apart, none over 5%, the means within 4e-6; one path a pixel from its centre
+    pixel (`vkenv.samples`), so the noise is the same noise. Measured: 0.04% of pixels
+    over 1% apart, none over 5%, the means within 1.4e-6; one path a pixel from its centre
     (the object's flag of many paths lost), or points from the pixel's other corner, moves
     most pixels."""
     sc = scene(1, mirrors=False, accumulate=2)
