@@ -242,6 +242,13 @@ def target_bytes(width: int, height: int, float_output: bool) -> int:
     return px * ((16 if float_output else 4) + 32)
 
 
+def convergence_bytes(width: int, height: int) -> int:
+    """The host side of a still that stops by its estimated error (`vkenv.convergence`):
+    its two half sums (float32 RGB), a pass's picture read each pass, the surfaces read
+    once (two vec4s a pixel, decoded) and the estimate's temporaries (float32)."""
+    return width * height * (24 + 16 + 64 + 48)
+
+
 TRACED_TRIANGLE_BYTES = 560
 
 

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from . import geometry
+from .convergence import watched
 from .envdata import HostEnvironment, host_environment
 from .environment import load_environment
 from .formats import mip_levels
@@ -290,7 +291,7 @@ def prepare(
         trace=trace,
         trace_chunks=chunks,
         passes=tuple(passes),
-        surfaces=surfaces,
+        surfaces=surfaces or watched(scene.render),
         display_tonemap=resolve_tonemap(scene, env.hdr, float_output=False),
     )
     return replace(prepared, plan=plan_passes(prepared))

@@ -43,8 +43,9 @@ def _delay() -> float:
 
 
 def progress(total: float, desc: str, unit: str = "it") -> Any:
-    """A bar counting to ``total`` (or a silent stand-in where no one would see it)."""
-    if QUIET or not sys.stderr.isatty():
+    """A bar counting to ``total`` (or a silent stand-in where no one would see it, or
+    where ``total`` is at most 1: one step has nothing to count)."""
+    if QUIET or total <= 1 or not sys.stderr.isatty():
         return _Silent()
     from tqdm import tqdm
 

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .aovs import AOVS, decode_aovs
+from .convergence import Converged, Watch, classes_of, watched
 from .errors import GpuError
 from .materials import Material
 from .pictures import (
@@ -28,6 +29,7 @@ from .pictures import (
     picture_of,
 )
 from .prepare import Prepared, prepare, with_materials
+from .progress import progress
 from .scene import Camera, Scene
 from .transforms import orbit
 from .uniforms import frame_uniforms
@@ -87,6 +89,8 @@ class Renderer:
         self.times = FrameTimes()
         self._frame: Any = None
         self._surfaces: np.ndarray | None = None  # the last frame's, where read back
+        # where the last still that stops early stopped (render.target_error, time_limit)
+        self.converged: Converged | None = None
         try:
             from .framegraph import Frame  # the device side: imported when a renderer is made
 
@@ -214,33 +218,31 @@ class Renderer:
         # and each pass's paths drawn in chunks (vkenv.trace.trace_chunks) that number
         # their samples on from the one before: pass q is chunk q % chunks of pass q // chunks;
         # the device sums them (vkenv.passes.accumulate), the host reads the sum once
+        # (and, where the still stops by an estimate or a clock, each pass: vkenv.convergence)
         chunks = self.prepared.trace_chunks if aov is None else 1
         accumulate = self.scene.render.accumulate if aov is None else 1
         passes = accumulate * chunks
         spent = [0.0, 0.0, 0.0]  # writing the blocks, the GPU, reading back
+        watch, stop, done = None, None, passes
         with self._lock:
             frame = self._frame
             frame.see_from(camera or self.scene.camera)
-            for k in range(passes):
-                t0 = time.perf_counter()
-                frame.sample_pass = k if passes > 1 else None
-                frame.jitter_pass = k // chunks if accumulate > 1 else None
-                frame.per_frame(camera or self.scene.camera, turn, aov)
-                t1 = time.perf_counter()
-                took = []
-                for commands in frame.commands(aov):
-                    t = time.perf_counter()
-                    commands.submit()
-                    took.append(time.perf_counter() - t)
-                frame.retime(aov, took)
-                t2 = time.perf_counter()
-                if passes == 1:
-                    pixels = frame.target.pixels()
-                spent = [
-                    spent[0] + t1 - t0,
-                    spent[1] + t2 - t1,
-                    spent[2] + time.perf_counter() - t2,
-                ]
+            with progress(passes, "accumulate", unit="pass") as bar:
+                for k in range(passes):
+                    frame.sample_pass = k if passes > 1 else None
+                    frame.jitter_pass = k // chunks if accumulate > 1 else None
+                    self._one_pass(frame, camera, turn, aov, spent)
+                    bar.update(1)
+                    if passes == 1:
+                        t = time.perf_counter()
+                        pixels = frame.target.pixels()
+                        spent[2] += time.perf_counter() - t
+                    elif aov is None and watched(self.scene.render):
+                        watch = watch or self._watch(frame)
+                        stop = self._watched_pass(watch, frame, k, chunks)
+                        if stop is not None:
+                            done = k + 1
+                            break
             frame.sample_pass = None
             read = frame.res.peek("gbuffer-readback")
             if read is not None and aov is None:
@@ -248,7 +250,9 @@ class Renderer:
             t3 = time.perf_counter()
             if passes > 1:
                 total = frame.res.peek("accumulated")
-                pixels = total.mean(passes, frame.target.height, frame.target.width)
+                pixels = total.mean(done, frame.target.height, frame.target.width)
+        if watch is not None:
+            self.converged = watch.result(done // chunks, stop or "most passes")
         out = picture_of(self.prepared, pixels)
         spent[2] += time.perf_counter() - t3
         self.times = FrameTimes(
@@ -258,6 +262,38 @@ class Renderer:
             total_ms=sum(spent) * 1e3,
         )
         return out
+
+    def _one_pass(self, frame: Any, camera: Camera | None, turn: Any, aov: str | None,
+                  spent: list[float]) -> None:  # fmt: skip
+        t0 = time.perf_counter()
+        frame.per_frame(camera or self.scene.camera, turn, aov)
+        t1 = time.perf_counter()
+        took = []
+        for commands in frame.commands(aov):
+            t = time.perf_counter()
+            commands.submit()
+            took.append(time.perf_counter() - t)
+        frame.retime(aov, took)
+        spent[0] += t1 - t0
+        spent[1] += time.perf_counter() - t1
+
+    def _watch(self, frame: Any) -> Watch:
+        """The halves of a still that stops early, its classes from the first pass's
+        surfaces (the raster's own: one sample a pixel, at the target's size)."""
+        read = frame.res.peek("gbuffer-readback")
+        shown = decode_surfaces(read.buffer.read(np.float32, read.size // 4), self.prepared)
+        names = {i: f"object {i} ({o.shape})" for i, o in enumerate(self.scene.objects)}
+        classes = classes_of(shown["object"], self.prepared.traced.traced, names)
+        r = self.scene.render
+        return Watch(r.target_error, r.time_limit, classes)
+
+    def _watched_pass(self, watch: Watch, frame: Any, k: int, chunks: int) -> str | None:
+        """Pass ``k``'s picture into its half; after a whole accumulated pass, why to stop
+        (None: go on)."""
+        watch.add(frame.target.pixels(), k // chunks)
+        if k % chunks != chunks - 1:
+            return None
+        return watch.stop(k // chunks + 1)
 
     def turntable(
         self, frames: int, degrees: float = 360.0, spin: bool = False

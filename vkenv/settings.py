@@ -15,6 +15,9 @@ MAX_IMAGE_SIZE = 16384
 # rounds of dynamic cube maps; rays traced in turn from a pixel (render.bounces)
 MAX_MAP_BOUNCES = 4
 MAX_TRACED_BOUNCES = 16
+# render.target_error's estimate is made after every this many passes (two a half:
+# `vkenv.convergence`)
+CHECK_PASSES = 4
 
 
 @dataclass(frozen=True)
@@ -145,6 +148,30 @@ class RenderSettings:
             flag="--accumulate",
         ),
     )
+    target_error: float = spec_field(
+        0.0,
+        Spec(
+            "number",
+            "traced reflections: stop accumulating once the still's estimated error is at "
+            "most this (0.02: two percent; from the spread between two independent halves of its "
+            "passes, over each traced object's pixels, checked every 4 passes); "
+            "render.accumulate is then the most passes; 0: off",
+            lo=0,
+            hi=1,
+            flag="--target-error",
+        ),
+    )
+    time_limit: float = spec_field(
+        0.0,
+        Spec(
+            "number",
+            "traced reflections: stop accumulating once this many seconds have gone "
+            "(checked after each pass; render.accumulate is then the most passes); 0: none",
+            lo=0,
+            hi=1e6,
+            flag="--time-limit",
+        ),
+    )
     traversal: str = spec_field(
         "auto",
         Spec(
@@ -218,6 +245,13 @@ class RenderSettings:
             at.fail(
                 "accumulate averages traced passes: it needs reflections = traced", "accumulate"
             )
+        for name, least in (("target_error", CHECK_PASSES), ("time_limit", 2)):
+            if values.get(name, 0.0) > 0 and values.get("accumulate", 1) < least:
+                at.fail(
+                    f"{name} stops accumulating passes: it needs accumulate >= {least} "
+                    f"(the most passes), got {values.get('accumulate', 1)}",
+                    name,
+                )
         lo, hi = values.get("probe_box_min"), values.get("probe_box_max")
         if (lo is None) != (hi is None):
             at.fail("a given probe box needs both probe_box_min and probe_box_max", "probe_box_max")

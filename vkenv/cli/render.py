@@ -346,6 +346,8 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
             f"{(time.perf_counter() - t0):.2f} s on {r.info.device})",
             file=sys.stderr if to_stdout else sys.stdout,
         )
+        if r.converged is not None:  # render.target_error or time_limit
+            print(f"traced: {r.converged.describe()}", file=sys.stderr if to_stdout else sys.stdout)
     return 0
 
 

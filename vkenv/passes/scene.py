@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from ..budget import RAY_WORK, check, device_budget, target_bytes
+from ..budget import RAY_WORK, check, convergence_bytes, device_budget, target_bytes
+from ..convergence import watched
 from ..formats import DEPTH_FORMAT, image_bytes
 from ..techniques import TECHNIQUES
 from ..variants import Variant
@@ -101,7 +102,8 @@ class ObjectsPass(Pass):
         plan = prepared.plan
         check(
             "render.width x render.height",
-            target_bytes(w, h, prepared.float_output),
+            target_bytes(w, h, prepared.float_output)
+            + (convergence_bytes(w, h) if watched(r) else 0),
             f"a {w}x{h} picture",
         )
         need, heap = prepared.plan.target_bytes, ctx.largest_heap()
