@@ -964,6 +964,24 @@ MUTANTS = (
         "{IMAGE_USAGE[u] for u in declared if u in IMAGE_USAGE}",
         "{IMAGE_USAGE[u] for u in declared if u in IMAGE_USAGE and u != 'sampled'}",
     ),
+    Mutant(
+        "the estimate's halves odd against even passes",
+        "vkenv/convergence.py",
+        "return (jitter_pass >> 1) & 1",
+        "return jitter_pass & 1",
+    ),
+    Mutant(
+        "the halves' spread taken for the still's error unscaled",
+        "vkenv/convergence.py",
+        "scale = math.sqrt(na * nb) / (na + nb)",
+        "scale = 1.0",
+    ),
+    Mutant(
+        "a still stopped early read as render.accumulate's passes",
+        "vkenv/renderer.py",
+        "pixels = total.mean(done, frame.target.height, frame.target.width)",
+        "pixels = total.mean(passes, frame.target.height, frame.target.width)",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(
