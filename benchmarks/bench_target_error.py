@@ -39,7 +39,7 @@ from bench_vs_truth import mitsuba, scenes  # noqa: E402
 
 from vkenv import Renderer  # noqa: E402
 from vkenv.accuracy.scene import relative_error  # noqa: E402
-from vkenv.convergence import ALL, classes_of  # noqa: E402
+from vkenv.convergence import ALL, classes_of, object_names  # noqa: E402
 from vkenv.scene import Scene  # noqa: E402
 
 
@@ -66,7 +66,7 @@ def run_scene(name: str, scene: Scene, args: argparse.Namespace) -> None:
     print(f"{name}: reference scalar_rgb {args.truth_spp} spp in {time.perf_counter() - t:.1f} s")
     with Renderer(replace(scene, render=replace(scene.render, accumulate=1)),
                   float_output=True, surfaces=True) as r:  # fmt: skip
-        names = {i: f"object {i} ({o.shape})" for i, o in enumerate(scene.objects)}
+        names = object_names(scene.objects)
         classes = classes_of(r.surfaces()["object"], r.prepared.traced.traced, names)
     traced = classes[ALL]
     long, done, sec = still(scene, trace_samples=args.paths, accumulate=args.long, time_limit=1e6)

@@ -13,7 +13,7 @@ import pytest
 from helpers import run_vkenv
 from test_traced import small_default, traced
 
-from vkenv.convergence import ALL, Watch, classes_of, half_of
+from vkenv.convergence import ALL, Watch, classes_of, half_of, object_names
 from vkenv.errors import SceneError
 from vkenv.renderer import Renderer
 from vkenv.scene import Scene
@@ -142,7 +142,7 @@ def test_a_still_stops_at_its_target_and_is_the_still_of_that_many_passes(ctx):
         assert r.converged is None
     once = replace(sc, render=replace(sc.render, accumulate=1))
     with Renderer(once, context=ctx, float_output=True, surfaces=True) as r:
-        names = {i: f"object {i} ({o.shape})" for i, o in enumerate(sc.objects)}
+        names = object_names(sc.objects)
         classes = classes_of(r.surfaces()["object"], {0, 1}, names)
     long = replace(sc, render=replace(sc.render, accumulate=128, time_limit=1e6))
     with Renderer(long, context=ctx, float_output=True) as r:

@@ -50,6 +50,11 @@ def half_of(jitter_pass: int) -> int:
     return (jitter_pass >> 1) & 1
 
 
+def object_names(objects: Iterable[Any]) -> dict[int, str]:
+    """The classes' names of a scene's ``objects``: "object 1 (knot)"."""
+    return {i: f"object {i} ({o.shape})" for i, o in enumerate(objects)}
+
+
 def classes_of(objects: np.ndarray, traced: Iterable[int], names: dict[int, str]) -> dict:
     """The classes of pixels the estimate is made over: (H, W) boolean masks of each
     traced object's pixels (``objects``: each pixel's object, -1 none) with at least
@@ -148,6 +153,6 @@ class Watch:
         return None
 
     def result(self, passes: int, reason: str) -> Converged:
-        if not self.estimate or reason == "most passes":
+        if reason == "most passes":  # a stop made its estimate as it stopped
             self.estimate = self.spread()
         return Converged(passes, time.perf_counter() - self.start, self.estimate, reason)

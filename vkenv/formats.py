@@ -63,6 +63,8 @@ GBUFFER_NORMAL_FORMAT, GBUFFER_IDS_FORMAT = "rgba16f", "rgba32f"
 # the normal and the point's two moves (full float: a point's move is as small as the
 # scene), the normal's moves (halves, packed)
 GBUFFER_TRACE_FORMATS = ("rgba32f", "rgba32f", "rgba32f", "rgba32ui")
+# the surfaces' colour outputs in location order (the depth buffer besides)
+GBUFFER_COLOUR_FORMATS = (GBUFFER_NORMAL_FORMAT, GBUFFER_IDS_FORMAT, *GBUFFER_TRACE_FORMATS)
 # The light traced paths carry to each pixel, from the compute pass that traces from the
 # surfaces (shaders/glsl/trace_surfaces.comp; linear, unclamped)
 TRACED_LIGHT_FORMAT = "rgba32f"

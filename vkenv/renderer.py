@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .aovs import AOVS, decode_aovs
-from .convergence import Converged, Watch, classes_of, watched
+from .convergence import Converged, Watch, classes_of, object_names, watched
 from .errors import GpuError
 from .materials import Material
 from .pictures import (
@@ -223,6 +223,7 @@ class Renderer:
         accumulate = self.scene.render.accumulate if aov is None else 1
         passes = accumulate * chunks
         spent = [0.0, 0.0, 0.0]  # writing the blocks, the GPU, reading back
+        watching = aov is None and passes > 1 and watched(self.scene.render)
         watch, stop, done = None, None, passes
         with self._lock:
             frame = self._frame
@@ -237,7 +238,7 @@ class Renderer:
                         t = time.perf_counter()
                         pixels = frame.target.pixels()
                         spent[2] += time.perf_counter() - t
-                    elif aov is None and watched(self.scene.render):
+                    elif watching:
                         watch = watch or self._watch(frame)
                         stop = self._watched_pass(watch, frame, k, chunks)
                         if stop is not None:
@@ -282,7 +283,7 @@ class Renderer:
         surfaces (the raster's own: one sample a pixel, at the target's size)."""
         read = frame.res.peek("gbuffer-readback")
         shown = decode_surfaces(read.buffer.read(np.float32, read.size // 4), self.prepared)
-        names = {i: f"object {i} ({o.shape})" for i, o in enumerate(self.scene.objects)}
+        names = object_names(self.scene.objects)
         classes = classes_of(shown["object"], self.prepared.traced.traced, names)
         r = self.scene.render
         return Watch(r.target_error, r.time_limit, classes)

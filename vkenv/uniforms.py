@@ -77,6 +77,12 @@ class ShaderConstants(NamedTuple):
     light_sampling: int = 0
     path_points: int = 0
 
+    @property
+    def rays(self) -> int:
+        """Rays a traced pixel's paths cast at most: every path every bounce, with its
+        shadow ray where it draws by the light."""
+        return self.trace_samples * max(1, self.bounces) * (1 + self.light_sampling)
+
     def for_target(self, samples: int, encoded: bool = False) -> ShaderConstants:
         return self._replace(raster_samples=samples, encode=int(encoded))
 

@@ -11,6 +11,7 @@ from typing import Any
 
 from ..formats import (
     DEPTH_FORMAT,
+    GBUFFER_COLOUR_FORMATS,
     GBUFFER_IDS_FORMAT,
     GBUFFER_NORMAL_FORMAT,
     GBUFFER_TRACE_FORMATS,
@@ -23,7 +24,7 @@ from .vk import call, vk
 
 NORMAL_FORMAT, IDS_FORMAT = GBUFFER_NORMAL_FORMAT, GBUFFER_IDS_FORMAT
 # the colour outputs in location order (shaders/glsl/gbuffer.frag), then the depth
-COLOUR_FORMATS = (NORMAL_FORMAT, IDS_FORMAT, *GBUFFER_TRACE_FORMATS)
+COLOUR_FORMATS = GBUFFER_COLOUR_FORMATS
 
 
 def _render_pass(ctx: Context) -> Handle:

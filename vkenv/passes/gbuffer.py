@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..formats import (
     DEPTH_FORMAT,
+    GBUFFER_COLOUR_FORMATS,
     GBUFFER_IDS_FORMAT,
     GBUFFER_NORMAL_FORMAT,
     GBUFFER_TRACE_FORMATS,
@@ -41,7 +42,7 @@ READ_BINDINGS = (
 
 def gbuffer_bytes(prepared: Prepared) -> int:
     w, h = target_size(prepared)
-    fmts = (NORMAL_FORMAT, IDS_FORMAT, *GBUFFER_TRACE_FORMATS, DEPTH_FORMAT)
+    fmts = (*GBUFFER_COLOUR_FORMATS, DEPTH_FORMAT)
     return sum(image_bytes(w, h, f) for f in fmts)
 
 

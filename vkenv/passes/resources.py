@@ -99,7 +99,6 @@ def _prefiltered(prepared: Prepared) -> Description | None:
 
 
 def _traced_light(prepared: Prepared) -> Description | None:
-
     if not prepared.from_surfaces:
         return None
     w, h = target_size(prepared)

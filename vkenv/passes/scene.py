@@ -154,9 +154,7 @@ class ObjectsPass(Pass):
             shading = m.spec.work(m) + (lights if m.spec.prefiltered else 0)
             if p.variant.shading != "traced":
                 return shading
-            c = p.constants
-            rays = c.trace_samples * max(1, c.bounces) * (1 + c.light_sampling)
-            return shading + coverage * RAY_WORK * rays
+            return shading + coverage * RAY_WORK * p.constants.rays
 
         return max((pixel(p) for p in frame.prepared.objects), default=1)
 

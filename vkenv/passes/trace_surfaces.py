@@ -136,8 +136,7 @@ class TraceSurfacesPass(Pass):
             frame.res["scene-rays"].descriptors,
             light.own,
         )
-        c = constants(frame.prepared)
-        rays = c.trace_samples * max(1, c.bounces) * (1 + c.light_sampling)
+        rays = constants(frame.prepared).rays
         push = struct.pack("<2i", w, h)
         out: list[Any] = [UseRecord(light.image, "storage-write", discard=True)]
         for k, (base, count) in enumerate(dispatch_chunks(groups, GROUP * GROUP * RAY_WORK * rays)):
