@@ -41,6 +41,7 @@ def run(
     """Render every frame of ``sweep`` not yet in ``folder`` and write the manifests;
     returns a summary (frames rendered, skipped, seconds, frames a second, the manifests
     written)."""
+    import contextlib
     import time
 
     from ..images import OutputSet, atomic_write
@@ -63,13 +64,16 @@ def run(
         else _local_results(sweep, runs, workers or default_workers(len(todo)), png_level)
     )
     done = 0
-    for index, files in source:
-        with OutputSet(durability) as out:  # one frame's files: all or none
-            for name, data in files.items():
-                out.write(folder / name, lambda p, d=data: p.write_bytes(d))
-        done += 1
-        if on_frame:
-            on_frame(index)
+    # closed here, whatever stops the loop (a signal while a frame is written): the pool's
+    # processes are stopped before the error leaves, not whenever the generator is freed
+    with contextlib.closing(source):
+        for index, files in source:
+            with OutputSet(durability) as out:  # one frame's files: all or none
+                for name, data in files.items():
+                    out.write(folder / name, lambda p, d=data: p.write_bytes(d))
+            done += 1
+            if on_frame:
+                on_frame(index)
     seconds = time.perf_counter() - t0
     if pending(sweep, folder):
         raise SceneError(f"{folder}: frames are missing after the run")
