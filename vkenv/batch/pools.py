@@ -41,10 +41,9 @@ def run(
     """Render every frame of ``sweep`` not yet in ``folder`` and write the manifests;
     returns a summary (frames rendered, skipped, seconds, frames a second, the manifests
     written)."""
-    import contextlib
     import time
 
-    from ..images import OutputSet, atomic_write
+    from ..images import atomic_write
 
     _intrinsics_check(sweep)
     boxes = variant_boxes(sweep)
@@ -63,17 +62,7 @@ def run(
         if ray_address
         else _local_results(sweep, runs, workers or default_workers(len(todo)), png_level)
     )
-    done = 0
-    # closed here, whatever stops the loop (a signal while a frame is written): the pool's
-    # processes are stopped before the error leaves, not whenever the generator is freed
-    with contextlib.closing(source):
-        for index, files in source:
-            with OutputSet(durability) as out:  # one frame's files: all or none
-                for name, data in files.items():
-                    out.write(folder / name, lambda p, d=data: p.write_bytes(d))
-            done += 1
-            if on_frame:
-                on_frame(index)
+    done = _write_frames(source, folder, durability, on_frame)
     seconds = time.perf_counter() - t0
     if pending(sweep, folder):
         raise SceneError(f"{folder}: frames are missing after the run")
@@ -88,6 +77,32 @@ def run(
         "seconds": seconds,
         "frames_per_second": done / seconds if done and seconds > 0 else 0.0,
     }
+
+
+def _write_frames(
+    source: Iterator[tuple[int, dict[str, bytes]]],
+    folder: Path,
+    durability: str,
+    on_frame: Callable[[int], None] | None,
+) -> int:
+    """Write each frame's files from ``source`` (all of a frame's or none); the frames
+    written. ``source`` is closed here whatever stops the loop (a signal while a frame is
+    written): the pool's processes are stopped before the error leaves, not whenever the
+    generator is freed."""
+    import contextlib
+
+    from ..images import OutputSet
+
+    done = 0
+    with contextlib.closing(source):
+        for index, files in source:
+            with OutputSet(durability) as out:
+                for name, data in files.items():
+                    out.write(folder / name, lambda p, d=data: p.write_bytes(d))
+            done += 1
+            if on_frame:
+                on_frame(index)
+    return done
 
 
 def _here(
