@@ -73,6 +73,7 @@ EXTRAS = {
     "video": ("imageio_ffmpeg",),
     "truth": ("mitsuba",),
     "cluster": ("ray",),
+    "denoise": ("pyoidn",),
 }
 
 

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ImageError, SceneError
+from ..errors import ImageError, SceneError, require
 from ..images import (
     AOV_OUTPUT_SUFFIXES,
     DURABILITY,
@@ -45,8 +45,6 @@ def _check_output(path: Path, turntable: int | None) -> None:
             f"{path}: output type {suffix or '(none)'!r} not supported; use {', '.join(allowed)}"
         )
     if suffix == ".mp4":
-        from ..errors import require
-
         require("video", "MP4 output")
 
 
@@ -266,6 +264,13 @@ def add_render_parser(sub: Any) -> None:
     r.add_argument(
         "--fps", type=float, default=24.0, help="animation frame rate, in (0, 1000] (default 24)"
     )
+    r.add_argument(
+        "--denoise",
+        action="store_true",
+        help="a still through Intel Open Image Denoise (the denoise extra), guided by the "
+        "raster's albedo and normals: fewer paths for a clean picture, biased (blur); "
+        "tone-mapped on the host",
+    )
     add_output_flags(r)
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
@@ -292,6 +297,10 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise SceneError(f"command line: --fps: must be in (0, 1000], got {args.fps:g}")
     if args.png_bits == 16 and (out.suffix.lower() != ".png" or args.turntable):
         raise SceneError("command line: --png-bits 16: needs one .png output (not a turntable)")
+    if args.denoise and (args.turntable or args.aov):
+        raise SceneError("command line: --denoise: one still's picture, not --turntable or --aov")
+    if args.denoise:
+        require("denoise", "denoising (--denoise)")
     if to_stdout:
         return _render(args, scene, out, to_stdout)
     with missing_folders_made(out):  # and removed again if the render fails
@@ -306,7 +315,8 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
         _check_not_an_input(out, scene, args)
     aovs = _aov_names(args.aov, out, args.turntable)
     deep = args.png_bits == 16
-    float_output = out.suffix.lower() in FLOAT_OUTPUT_SUFFIXES or deep
+    floats = out.suffix.lower() in FLOAT_OUTPUT_SUFFIXES
+    float_output = floats or deep or args.denoise
     t0 = time.perf_counter()
     with Renderer(
         scene,
@@ -319,7 +329,7 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
         if args.turntable:
             written = _turntable(r, out, args.turntable, args)
         elif to_stdout:
-            pixels = sixteen_bits(r, r.render()) if deep else r.render()
+            pixels = _still(r, deep, args.denoise, floats)
             write_stdout(png_bytes(pixels, args.png_level))
             written = [Path("-")]
         elif aovs:
@@ -331,7 +341,7 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
                 write_float(out, pixels, data, into=one)
             written = [out]
         else:
-            pixels = sixteen_bits(r, r.render()) if deep else r.render()
+            pixels = _still(r, deep, args.denoise, floats)
             with OutputSet(args.durability) as one:
                 write_image(
                     out, pixels, one, png_level=args.png_level, jpeg_quality=args.jpeg_quality
@@ -351,17 +361,32 @@ def _render(args: argparse.Namespace, scene: Any, out: Path, to_stdout: bool) ->
     return 0
 
 
-def sixteen_bits(renderer: Any, linear: Any) -> np.ndarray:
+def _still(renderer: Any, deep: bool, denoise: bool, floats: bool) -> np.ndarray:
+    """One still's pixels as its file takes them: rendered (and denoised), then where the
+    picture was rendered in float for the host's work, tone-mapped there."""
+    if not denoise:
+        return host_encoded(renderer, renderer.render()) if deep else renderer.render()
+    from ..denoise import denoised
+
+    if renderer.prepared.lecture:
+        raise SceneError("command line: --denoise: not with render.color = lecture (UNORM)")
+    linear = denoised(renderer)
+    return linear if floats else host_encoded(renderer, linear, 16 if deep else 8)
+
+
+def host_encoded(renderer: Any, linear: Any, bits: int = 16) -> np.ndarray:
     """A float picture (exposed, linear: a `vkenv.renderer.Picture`, which carries the tone
     map the 8-bit output uses) tone-mapped and sRGB-encoded in 16 bits a sample: (H, W, 4)
-    uint16."""
+    uint16 (``bits`` 8: uint8, the GPU's own encoding done on the host)."""
     from ..colour import linear_to_srgb, tonemap
 
     if renderer.prepared.lecture:
         raise SceneError("command line: --png-bits 16: not with render.color = lecture (UNORM)")
     rgb = linear_to_srgb(tonemap(np.asarray(linear[..., :3]), linear.tonemap))
     alpha = np.clip(np.asarray(linear[..., 3:4]), 0.0, 1.0)
-    return np.round(np.concatenate([rgb, alpha], -1) * 65535.0).astype(np.uint16)
+    top = (1 << bits) - 1
+    kind = np.uint16 if bits > 8 else np.uint8
+    return np.round(np.concatenate([rgb, alpha], -1) * top).astype(kind)
 
 
 def silence_stdout() -> None:

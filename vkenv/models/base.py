@@ -68,6 +68,10 @@ def lobe_record(m: Material, mesh: Any = None) -> tuple[float, ...]:
     return (*m.kr, m.roughness, m.lod, 0.0, 0.0, 0.0)
 
 
+def kr_albedo(m: Material) -> tuple[float, float, float]:
+    return tuple(float(c) for c in m.kr)
+
+
 def mirror_truth(m: Material) -> float:
     return 0.0
 
@@ -135,6 +139,8 @@ class MaterialModel:
         of a file using it is this model; ``from_gltf`` takes the extension's JSON and a
         reader of its textures (info, slot -> texture or None) and gives the material's
         fields and its textures by slot.
+    albedo : the material's own colour in [0, 1] (RGB), a denoiser's albedo guide
+        (`vkenv.denoise`): Kr unless the model says otherwise.
     summary : one line for ``--help`` and the docs.
     """
 
@@ -161,3 +167,4 @@ class MaterialModel:
     glsl: str = ""
     gltf: str = ""
     from_gltf: Callable[[Any, Callable[[Any, str], Any]], tuple[dict, dict]] | None = None
+    albedo: Callable[[Material], tuple[float, float, float]] = field(default=kr_albedo)

@@ -118,6 +118,7 @@ MODEL = MaterialModel(
     record=record,
     bsdf=bsdf,
     lobes=("specular", "diffuse", "coat"),
+    albedo=PBR.albedo,
     textures=TEXTURES,
     traceable=False,
     hittable=False,

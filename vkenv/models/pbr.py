@@ -67,6 +67,11 @@ def record(m: Any, mesh: Any = None) -> tuple[float, ...]:
             occlusion, float(normal))  # fmt: skip
 
 
+def base_colour_albedo(m: Any) -> tuple[float, float, float]:
+    """The base colour (the glTF file's texture, where it has one, is not read)."""
+    return tuple(float(c) for c in m.base_colour[:3])
+
+
 def bsdf(m: Any, mesh: Any = None) -> dict:
     from ..truth_pbr import principled_bsdf
 
@@ -90,6 +95,7 @@ MODEL = MaterialModel(
     bsdf=bsdf,
     lobes=("specular", "diffuse"),
     textures=TEXTURES,
+    albedo=base_colour_albedo,
     traceable=False,  # not traced yet (the next issue's)
     hittable=False,
 )
