@@ -11,7 +11,9 @@
 #                                  # batch, bake, plan, devices): about 150 MB of .venv
 #   bash tools/install.sh --all    # and every extra: report (vkenv accuracy's plots and
 #                                  # FLIP), gl (compare-gl), video (MP4), truth (Mitsuba 3,
-#                                  # the path-traced ground truth), cluster (Ray)
+#                                  # the path-traced ground truth, and LLVM 19 for its
+#                                  # fastest variant, llvm_ad_rgb, the benchmarks' rival),
+#                                  # cluster (Ray), denoise (Intel Open Image Denoise)
 #   bash tools/install.sh --test   # --all, the test dependencies (pytest, ruff, hatchling,
 #                                  # hypothesis), and Debian 12's own lavapipe 22.3 unpacked
 #                                  # into .venv/lavapipe-22.3 (tests of the path without ray
@@ -26,6 +28,9 @@ esac
 packages=(python3 python3-venv python3-pip libvulkan1 mesa-vulkan-drivers glslang-tools
           spirv-tools spirv-cross vulkan-validationlayers vulkan-tools
           libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0)
+# Mitsuba's llvm_ad_rgb variant (benchmarks/bench_vs_truth.py's rival) needs LLVM >= 16;
+# Debian 12 and 13 both have LLVM 19's library (found through DRJIT_LIBLLVM_PATH)
+[ -n "${1:-}" ] && packages+=(libllvm19)
 missing=()
 for p in "${packages[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -84,10 +89,11 @@ fi
 .venv/bin/python -m pip install -q --disable-pip-version-check --upgrade pip
 # report: vkenv accuracy's plots and FLIP; gl: vkenv compare-gl's OpenGL backend; video: MP4;
 # truth: Mitsuba 3, the path-traced ground truth of whole scenes (vkenv.truth); cluster: Ray,
-# for vkenv batch --ray. Without a flag none of them: the renderer alone.
+# for vkenv batch --ray; denoise: Intel Open Image Denoise (vkenv render --denoise). Without
+# a flag none of them: the renderer alone.
 extra=""
-[ "${1:-}" = "--all" ] && extra="[report,gl,video,truth,cluster]"
-[ "${1:-}" = "--test" ] && extra="[report,gl,video,truth,cluster,test]"
+[ "${1:-}" = "--all" ] && extra="[report,gl,video,truth,cluster,denoise]"
+[ "${1:-}" = "--test" ] && extra="[report,gl,video,truth,cluster,denoise,test]"
 .venv/bin/python -m pip install -q --disable-pip-version-check -e ".${extra}"
 if [ -z "$extra" ]; then
     echo "vkenv install: done (.venv/bin/vkenv; the renderer only: bash tools/install.sh --all adds the extras)"
