@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """vkenv's traced picture against Mitsuba 3 at equal error: prints figures (never asserts).
 
-    .venv/bin/python benchmarks/bench_vs_truth.py [--scenes sun,default] [--repeat N]
-        [--modes lobe,mis,mis-fragment]
+    .venv/bin/python benchmarks/bench_vs_truth.py [--scenes sun,default,room] [--repeat N]
+        [--modes lobe,mis,mis-oidn,mis-fragment] [--variant llvm_ad_rgb]
 
 For each scene both renderers run in this process on the same CPU, one setting after
 another: a converged reference (Mitsuba, `--truth-spp` paths a pixel, another seed), then
@@ -11,18 +11,24 @@ each setting's picture timed `--repeat` times (the median; fewer where its frame
 over the reference's mean there): vkenv traced with the lobe's draws alone
 (render.light_sampling = lobe) and with the environment's light drawn too (mis), its paths
 started from the surfaces by the compute pass (render.trace_stage = compute; mis-fragment:
-by the fragment stage, the way before), at
-paths x passes from 4 x 1 to 64 x 16; Mitsuba's path tracer (`--variant`: scalar_rgb,
-the project's truth, by default; llvm_ad_rgb, its fastest CPU variant, needs LLVM >= 16)
-at 4 to 1024 samples a pixel, its image read back each time (its render is lazy). Each
+by the fragment stage, the way before; mis-oidn: mis, then Intel Open Image Denoise on
+the picture with the raster's albedo and normals, `vkenv.denoise`, its guides and its
+work inside the time: biased, never an accuracy table's row), at
+paths x passes from 4 x 1 to 64 x 16; Mitsuba's path tracer (`--variant`: llvm_ad_rgb,
+its fastest CPU variant, by default: it needs LLVM >= 16, Debian's libllvm19, which
+tools/install.sh --all installs and this script finds for Dr.Jit; scalar_rgb is the
+project's truth, many times slower) at 4 to 1024 samples a pixel, its image read back
+each time (its render is lazy; the variant's first render, its compiling, is not timed). Each
 row also counts the pixels over 5x the reference. Then, for every error from 20% down to
 2% that both curves reach, vkenv's speed-up at equal error (times interpolated in log-log
 along each curve; >1: vkenv is faster).
 
 Scenes: ``sun``, assets/scenes/sun-spheres.toml, two rough spheres (roughness 0.2 and
 0.3, one gold) under sky-hdr's small sun; ``default``, the default scene (a mirror sphere
-and a rough gold knot under the studio). Both traced with two bounces, 160x120, 4x MSAA
-(the default: the silhouettes' coverage).
+and a rough gold knot under the studio); ``room``, assets/scenes/room.toml (a mirror
+sphere and cube and a rough knot in a box-projected room, the walls the path tracer's
+geometry). Each traced with two bounces, 160x120, 4x MSAA (the default: the
+silhouettes' coverage).
 """
 
 from __future__ import annotations
@@ -44,6 +50,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from vkenv import Renderer, default_scene, load_scene  # noqa: E402
+from vkenv.denoise import denoised  # noqa: E402
 from vkenv.scene import Scene  # noqa: E402
 
 VKENV_SETTINGS = ((4, 1), (16, 1), (64, 1), (64, 4), (64, 16))
@@ -58,7 +65,14 @@ MODES = {
     "lobe": {"light_sampling": "lobe", "trace_stage": "compute"},
     "mis": {"light_sampling": "mis", "trace_stage": "compute"},
     "mis-fragment": {"light_sampling": "mis", "trace_stage": "fragment"},
+    "mis-oidn": {"light_sampling": "mis", "trace_stage": "compute", "denoise": True},
 }
+# where Debian puts the LLVM libraries Dr.Jit's llvm variants can use (>= 16), newest first
+LLVM_LIBRARIES = tuple(
+    f"/usr/lib/{where}" for v in (19, 18, 17, 16)
+    for where in (f"x86_64-linux-gnu/libLLVM-{v}.so", f"aarch64-linux-gnu/libLLVM-{v}.so",
+                  f"llvm-{v}/lib/libLLVM.so")
+)  # fmt: skip
 
 
 def scenes() -> dict[str, Scene]:
@@ -70,10 +84,21 @@ def scenes() -> dict[str, Scene]:
     d = default_scene()
     d = replace(d, environment=replace(d.environment, background=False))
     sun = load_scene(ROOT / "assets" / "scenes" / "sun-spheres.toml")
-    return {"sun": small(sun, 2), "default": small(d, 2)}
+    room = load_scene(ROOT / "assets" / "scenes" / "room.toml")
+    return {"sun": small(sun, 2), "default": small(d, 2), "room": small(room, 2)}
 
 
 def mitsuba(variant: str):
+    """Mitsuba in ``variant``; an llvm variant with an LLVM >= 16 Dr.Jit is told of
+    (DRJIT_LIBLLVM_PATH, unless set already), or a one-line refusal."""
+    if variant.startswith("llvm") and "DRJIT_LIBLLVM_PATH" not in os.environ:
+        found = [p for p in LLVM_LIBRARIES if os.path.exists(p)]
+        if not found:
+            raise SystemExit(
+                f"bench_vs_truth: --variant {variant} needs LLVM >= 16 (Debian: apt-get "
+                "install libllvm19; tools/install.sh --all does), or --variant scalar_rgb"
+            )
+        os.environ["DRJIT_LIBLLVM_PATH"] = found[0]
     import mitsuba as mi
 
     mi.set_variant(variant)
@@ -111,15 +136,18 @@ def run_scene(
         world = mi.load_dict(desc)
         t0 = time.perf_counter()
         ref = np.array(mi.render(world, spp=truth_spp, seed=12345), np.float32)[..., :3]
-        print(f"{name}: reference {variant} {truth_spp} spp in {time.perf_counter() - t0:.1f} s")
+        took = time.perf_counter() - t0
         with Renderer(scene, float_output=True) as r:
             shown = r.aovs(("object",))["object"] >= 0
+            device = r.info.device
+        print(f"{name}: reference {variant} {truth_spp} spp in {took:.1f} s; vkenv on {device}")
         rows: dict[str, list[tuple[float, float]]] = {m: [] for m in (*modes, "mitsuba")}
         jobs = [(how, p, a) for p, a in VKENV_SETTINGS for how in modes]
         jobs += [("mitsuba", spp, 1) for spp in MITSUBA_SPP]
         for how, paths, passes in jobs:
             times = []
             if how == "mitsuba":
+                np.array(mi.render(world, spp=paths, seed=99))  # compiles, untimed
                 for k in range(repeat):
                     t = time.perf_counter()
                     img = np.array(mi.render(world, spp=paths, seed=k), np.float32)[..., :3]
@@ -127,12 +155,14 @@ def run_scene(
                 label = f"Mitsuba {variant} {paths} spp"
             else:
                 settings = {**MODES[how], "trace_samples": paths, "accumulate": passes}
+                denoise = settings.pop("denoise", False)
                 s = replace(scene, render=replace(scene.render, **settings))
                 with Renderer(s, float_output=True) as r:
-                    r.render()  # compiles
+                    frame = (lambda r=r: denoised(r)) if denoise else r.render
+                    frame()  # compiles
                     while len(times) < repeat and sum(times) < LONG_S:
                         t = time.perf_counter()
-                        img = r.render()[..., :3]
+                        img = np.asarray(frame())[..., :3]
                         times.append(time.perf_counter() - t)
                 label = f"vkenv {how:12s} {paths:3d} x {passes:2d}"
             sec = statistics.median(times)
@@ -150,18 +180,18 @@ def run_scene(
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenes", default="sun,default")
+    ap.add_argument("--scenes", default="sun,default,room")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--truth-spp", type=int, default=4096)
     ap.add_argument(
         "--variant",
-        default="scalar_rgb",
-        help="Mitsuba's variant (llvm_ad_rgb, its fastest on a CPU, needs LLVM >= 16: "
-        "with Debian 12's LLVM 15 it aborts compiling the environment's sampling)",
+        default="llvm_ad_rgb",
+        help="Mitsuba's variant (llvm_ad_rgb, its fastest on a CPU, needs LLVM >= 16, found "
+        "here where Debian's libllvm19 is; scalar_rgb: the project's truth)",
     )
     ap.add_argument(
         "--modes",
-        default="lobe,mis,mis-fragment",
+        default="lobe,mis,mis-oidn",
         help=f"vkenv's ways, comma-separated, of {', '.join(MODES)}",
     )
     args = ap.parse_args()
@@ -170,8 +200,12 @@ def main() -> int:
         ap.error(f"--modes: each one of {', '.join(MODES)}")
     print(f"{time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")
     table = scenes()
+    unknown = set(args.scenes.split(",")) - set(table)
+    if unknown:
+        ap.error(f"--scenes: each one of {', '.join(table)}")
     for name in args.scenes.split(","):
         run_scene(name, table[name], args.repeat, args.truth_spp, args.variant, modes)
+    print(f"load {os.getloadavg()[0]:.2f} at the end")
     return 0
 
 
