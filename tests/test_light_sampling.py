@@ -262,21 +262,48 @@ def test_light_samples_are_shadowed_by_the_objects_between(ctx):
 KEYS = ((0, 0), (17, 3), (639, 479), (123456, 7))
 
 
+@pytest.mark.parametrize("dim", (0, 1, 2, 5))
 @pytest.mark.parametrize("key", KEYS)
-def test_every_power_of_two_prefix_of_a_pixels_points_is_stratified(key):
-    """The first 2^k points of a pixel put one point in each of the 2^k cells of every
-    shape 2^a x 2^(k-a): a repeated index, a point shared by two paths or one axis a
-    function of the other (the same dimension twice) breaks it."""
-    from vkenv.samples import pixel_points
+def test_every_power_of_two_prefix_of_a_pixels_points_is_stratified(key, dim):
+    """The first 2^k points of a pixel's pattern (0: where paths start; 1, 2, ...: the
+    bounces' lobe and light draws) put one point in each of the 2^k cells of every shape
+    2^a x 2^(k-a): a repeated index, a point shared by two paths or one axis a function
+    of the other (the same dimension twice) breaks it."""
+    from vkenv.samples import sobol_pairs
 
     for k in (2, 4, 6, 8, 10):
-        p = pixel_points(key, np.arange(2**k))
+        p = sobol_pairs(key, np.arange(2**k), dim)
         assert len(np.unique(p, axis=0)) == 2**k
         for a in range(k + 1):
             cells = np.floor(p[:, 0] * 2**a).astype(int) * 2 ** (k - a) + np.floor(
                 p[:, 1] * 2 ** (k - a)
             ).astype(int)
             assert np.array_equal(np.sort(cells), np.arange(2**k)), (key, k, a)
+
+
+def test_the_patterns_of_one_pixel_are_independent_of_each_other():
+    """The start point and each bounce's draws use patterns with their own shuffle and
+    scramble: over a pixel's 1024 paths no axis of one pattern is correlated with an
+    axis of another, and no two patterns pair the same paths (had two patterns shared a
+    seed, or a pattern been the start point's, they would be equal)."""
+    from vkenv.samples import sobol_pairs
+
+    for key in KEYS:
+        pats = [sobol_pairs(key, np.arange(1024), d) for d in range(6)]
+        for a in range(6):
+            for b in range(a + 1, 6):
+                for i in (0, 1):
+                    for j in (0, 1):
+                        r = np.corrcoef(pats[a][:, i], pats[b][:, j])[0, 1]
+                        # independent draws: |r| about 0.03; measured at most 0.18
+                        # over 864 pairs of axes (36 pixels); a shared seed gives 1
+                        assert abs(r) < 0.25, (key, a, b, i, j, r)
+                # the pair of patterns as one 2D point set is not a stratified net
+                # (independent draws fill cells unevenly; a copy fills them all once)
+                cells = np.floor(pats[a][:, 0] * 32).astype(int) * 32 + np.floor(
+                    pats[b][:, 0] * 32
+                ).astype(int)
+                assert len(np.unique(cells)) < 1000, (key, a, b)
 
 
 def test_neighbouring_pixels_draw_independent_points():
@@ -293,26 +320,28 @@ def test_neighbouring_pixels_draw_independent_points():
 
 def test_the_shaders_points_are_the_hosts(ctx):
     """samples.glsl through a compute shader, bit for bit against vkenv/samples.py."""
+    import itertools
     import struct
 
     from vkenv.gpu.compute import ComputeProgram
     from vkenv.gpu.resources import Buffer
-    from vkenv.samples import pixel_points
+    from vkenv.samples import sobol_pairs
 
     n = 1024
-    program = ComputeProgram(ctx, "sample_points.comp", ((0, "storage-buffer", ("comp",)),), 12)
+    program = ComputeProgram(ctx, "sample_points.comp", ((0, "storage-buffer", ("comp",)),), 16)
     out = Buffer(ctx, "sample-points", 8 * n, ("storage",), host=True)
     try:
-        for key in KEYS:
+        for key, dim in itertools.product(KEYS, (0, 1, 4)):
             dset = program.descriptor_set("sample-points", owned=False)
             try:
                 dset.write_uniform(0, out, out.size, "storage-buffer")
-                program.run("sample points", dset, struct.pack("<3I", *key, n), (n // 64, 1, 1), 64)
+                push = struct.pack("<4I", *key, n, dim)
+                program.run("sample points", dset, push, (n // 64, 1, 1), 64)
                 got = out.read(np.uint32, 2 * n).reshape(n, 2)
             finally:
                 dset.destroy()
-            want = np.round(pixel_points(key, np.arange(n)) * 16777216.0).astype(np.uint32)
-            assert np.array_equal(got, want), key
+            want = np.round(sobol_pairs(key, np.arange(n), dim) * 16777216.0).astype(np.uint32)
+            assert np.array_equal(got, want), (key, dim)
     finally:
         out.destroy()
         program.destroy()
@@ -351,3 +380,38 @@ def test_passes_of_paths_start_where_one_pass_of_them_would(ctx):
     # measured: the median pixel 1e-4 (float rounding through the lobe's draws); without
     # the jitter taken back 0.020, with it added twice 0.037
     assert np.median(rel) < 1e-3, np.median(rel)
+
+
+@pytest.mark.slow
+def test_a_rough_lobes_error_falls_faster_than_independent_draws_would(ctx):
+    """A rough face (roughness 0.4, one bounce, the lobe's draws alone) under the smooth
+    `sky`: its lobe draws are a stratified sequence over the pixel's paths, so from 4 to
+    64 paths its error against 4096 paths falls by more than the sqrt(16) = 4 of
+    independent draws (measured 5.0; with the lobe drawn by a hash, as before, 3.7: the
+    start points alone stratified): lobe draws by a hash break it. (Which pattern the
+    lobe takes is not seen here: the start point's own, as a mutant, still passes; the
+    patterns' independence is held by the host tests above.)"""
+    from vkenv.accuracy.scene import relative_error
+
+    sc = Scene(
+        camera=Camera(eye=(0.3, 0.4, 3.0), target=(0.0, 0.0, 0.0), fov_y=45.0),
+        environment=Environment(source="sky", size=64),
+        objects=(
+            SceneObject(shape="cube", scale=(1.0, 1.0, 0.2), position=(0.0, 0.0, -0.5),
+                        material=Material(model="prefiltered", roughness=0.4)),
+            SceneObject(shape="sphere", scale=(0.3, 0.3, 0.3), position=(0.5, 0.0, 0.3),
+                        material=Material(model="mirror")),
+        ),
+        render=RenderSettings(width=48, height=36, samples=1, reflections="traced",
+                              bounces=1, light_sampling="lobe"),
+    )  # fmt: skip
+
+    def picture(paths: int, passes: int) -> tuple[np.ndarray, np.ndarray]:
+        s = replace(sc, render=replace(sc.render, trace_samples=paths, accumulate=passes))
+        with Renderer(s, context=ctx, float_output=True) as r:
+            return np.asarray(r.render())[..., :3], r.aovs(("object",))["object"]
+
+    ref, shown = picture(256, 16)
+    face = np.rint(shown) == 0
+    e4, e64 = (relative_error(picture(n, 1)[0], ref, face) for n in (4, 64))
+    assert e4 / e64 > 4.4, (e4, e64)

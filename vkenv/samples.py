@@ -1,4 +1,5 @@
-"""The points of a pixel traced paths start from (shaders/glsl/samples.glsl), on the host:
+"""The points of a pixel traced paths start from, and the 2D draws of their bounces
+(shaders/glsl/samples.glsl), on the host:
 the same 32-bit operations, so tests can check the shader's sequence by its properties
 (stratified prefixes, independent axes, no repeated point) without reading the GPU."""
 
@@ -54,12 +55,21 @@ def seed_hash(x: np.ndarray) -> np.ndarray:
     return x
 
 
-def pixel_points(key: tuple[int, int], index: np.ndarray) -> np.ndarray:
-    """Points ``index`` of the pixel keyed ``key`` (its window coordinates), (N, 2) in
-    [0, 1)."""
+def sobol_pairs(key: tuple[int, int], index: np.ndarray, dim: int = 0) -> np.ndarray:
+    """Points ``index`` of 2D pattern ``dim`` of the pixel keyed ``key`` (its window
+    coordinates), (N, 2) in [0, 1): pattern 0 is where the paths start, 1 + 2b and 2 + 2b
+    bounce b's lobe and light draws."""
     kx, ky = (np.uint64(k) for k in key)
     seed = seed_hash(_mul(np.array([kx]), 0x9E3779B9) ^ seed_hash(np.array([ky + 0x632BE5AB])))
+    if dim:
+        seed = seed_hash(seed ^ seed_hash((_mul(np.array([dim]), 0x68E31DA4) + 0x1B56C4E9) & M32))
     i = owen_scramble(np.asarray(index, np.uint64), np.broadcast_to(seed, np.shape(index)))
     x = owen_scramble(_rev(i), seed_hash(seed + 1))
     y = owen_scramble(sobol_second(i), seed_hash(seed + 2))
     return np.stack([x >> np.uint64(8), y >> np.uint64(8)], -1).astype(np.float64) / 16777216.0
+
+
+def pixel_points(key: tuple[int, int], index: np.ndarray) -> np.ndarray:
+    """Points ``index`` of the pixel keyed ``key`` (where its paths start), (N, 2) in
+    [0, 1): `sobol_pairs`' pattern 0."""
+    return sobol_pairs(key, index, 0)

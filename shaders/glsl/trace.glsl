@@ -10,6 +10,9 @@
 //
 // With render.light_sampling = mis a rough lobe also draws directions by the environment's
 // light (env_sampling.glsl), each strategy weighted by the power heuristic (Veach 1995).
+// A bounce's lobe draw and its light draw each take their own Owen-scrambled Sobol pattern
+// (samples.glsl's sobol_pair, patterns 1 + 2b and 2 + 2b), indexed by the path's number
+// over the still: stratified across paths and passes, independent across bounces.
 //
 // Set 1 (vkenv/passes/trace.py TRACE_BINDINGS): binding 0 the triangles, binding 1 the
 // objects (vkenv/trace.py TRACE_SCENE: the records' layout), 2..4 the traversal's own, 5
@@ -23,6 +26,7 @@
 #include "ggx.glsl"
 #include "reflection.glsl"
 #include "env_sampling.glsl"
+#include "samples.glsl"
 
 layout(constant_id = 7) const int BOUNCES = 1;
 layout(constant_id = 8) const int TRACE_SAMPLES = 1;
@@ -275,7 +279,9 @@ vec3 traced_path(Surface first, vec3 v, uvec2 key, uint index, float reach) {
         bool mis = lit && lobe.alpha > 0.0;
         if (mis) {
             float pl;
-            vec3 l = world_of(sample_environment(random3(uvec3(key, z | 0x80000000u)), pl));
+            vec3 xi = vec3(sobol_pair(key, index, 2u + 2u * uint(b)),
+                           random2(uvec3(key, z | 0x80000000u)).x);
+            vec3 l = world_of(sample_environment(xi, pl));
             float pb = lobe_pdf(lobe, l);
             vec3 f = lobe_value(lobe, l, pb);
             if (pl > 0.0 && max(max(f.x, f.y), f.z) > 0.0) {
@@ -288,7 +294,7 @@ vec3 traced_path(Surface first, vec3 v, uvec2 key, uint index, float reach) {
         }
         vec3 weight;
         bool lifted;
-        vec3 d = sample_lobe(lobe, random2(uvec3(key, z)), weight, lifted);
+        vec3 d = sample_lobe(lobe, sobol_pair(key, index, 1u + 2u * uint(b)), weight, lifted);
         w *= weight;
         if (!(max(max(w.x, w.y), w.z) > 0.0)) {
             break;
