@@ -27,8 +27,8 @@ Scenes: ``sun``, assets/scenes/sun-spheres.toml, two rough spheres (roughness 0.
 0.3, one gold) under sky-hdr's small sun; ``default``, the default scene (a mirror sphere
 and a rough gold knot under the studio); ``room``, assets/scenes/room.toml (a mirror
 sphere and cube and a rough knot in a box-projected room, the walls the path tracer's
-geometry). Each traced with two bounces, 160x120, 4x MSAA (the default: the
-silhouettes' coverage).
+geometry). Each traced with two bounces (`--bounces`), 160x120, 4x MSAA (the default:
+the silhouettes' coverage).
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ LLVM_LIBRARIES = tuple(
 )  # fmt: skip
 
 
-def scenes() -> dict[str, Scene]:
+def scenes(bounces: int = 2) -> dict[str, Scene]:
     def small(s: Scene, bounces: int) -> Scene:
         r = replace(s.render, width=160, height=120, samples=4, reflections="traced",
                     bounces=bounces)  # fmt: skip
@@ -85,7 +85,7 @@ def scenes() -> dict[str, Scene]:
     d = replace(d, environment=replace(d.environment, background=False))
     sun = load_scene(ROOT / "assets" / "scenes" / "sun-spheres.toml")
     room = load_scene(ROOT / "assets" / "scenes" / "room.toml")
-    return {"sun": small(sun, 2), "default": small(d, 2), "room": small(room, 2)}
+    return {name: small(s, bounces) for name, s in (("sun", sun), ("default", d), ("room", room))}
 
 
 def mitsuba(variant: str):
@@ -182,6 +182,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", default="sun,default,room")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument(
+        "--bounces",
+        type=int,
+        default=2,
+        help="vkenv's traced bounces (2 by default; the path tracer's depth is 16 either way)",
+    )
     ap.add_argument("--truth-spp", type=int, default=4096)
     ap.add_argument(
         "--variant",
@@ -198,8 +204,9 @@ def main() -> int:
     modes = args.modes.split(",")
     if not set(modes) <= set(MODES):
         ap.error(f"--modes: each one of {', '.join(MODES)}")
-    print(f"{time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")
-    table = scenes()
+    print(f"{time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}, "
+          f"vkenv {args.bounces} bounces")  # fmt: skip
+    table = scenes(args.bounces)
     unknown = set(args.scenes.split(",")) - set(table)
     if unknown:
         ap.error(f"--scenes: each one of {', '.join(table)}")
