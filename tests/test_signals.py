@@ -140,12 +140,14 @@ def test_a_long_traced_frame_stops_within_one_submission(tmp_path, args):
     """Traced frames answered Ctrl-C only once their one submission ended: 1024 paths a
     pixel at 160x120 after 17-19 s, 16 bounces at 4k after 3.5-10.75 s. Now a picture's
     paths are drawn in chunks and what one path cannot fit in bands (measured 0.06-0.9 s;
-    the bound leaves room for a second worker on the machine)."""
+    the bound leaves room for a second worker on the machine: 2 s was passed once, by a
+    4k frame of 16 bounces under both workers' load; one whole submission before the
+    chunks was 3.5 s at the least)."""
     p = _start("render", "--reflections", "traced", *args, "-o", "t.png", cwd=tmp_path)
     time.sleep(5)
     took, err = _stop(p, signal.SIGINT)
     assert p.returncode == 130, err
-    assert took < 2.0, f"{took:.2f} s to stop"
+    assert took < 3.0, f"{took:.2f} s to stop"
     assert os.listdir(tmp_path) == []
 
 
