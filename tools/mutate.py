@@ -982,6 +982,31 @@ MUTANTS = (
         "pixels = total.mean(done, frame.target.height, frame.target.width)",
         "pixels = total.mean(passes, frame.target.height, frame.target.width)",
     ),
+    # -- the lobe's and light's Sobol draws, the denoiser ------------------------------
+    Mutant(
+        "every bounce pattern seeded as the start point's",
+        "shaders/glsl/samples.glsl",
+        "    if (dim != 0u) {",
+        "    if (dim == 99u) {",
+    ),
+    Mutant(
+        "the lobe drawn by a hash again",
+        "shaders/glsl/trace.glsl",
+        "sample_lobe(lobe, sobol_pair(key, index, 1u + 2u * uint(b)), weight, lifted)",
+        "sample_lobe(lobe, random2(uvec3(key, z)), weight, lifted)",
+    ),
+    Mutant(
+        "the denoiser's picture over the environment's pixels too",
+        "vkenv/denoise.py",
+        "result[..., :3] = np.where(covered, out, np.asarray(picture)[..., :3])",
+        "result[..., :3] = out",
+    ),
+    Mutant(
+        "the albedo guide read from the next object",
+        "vkenv/denoise.py",
+        "index = np.rint(objects).astype(np.int64)",
+        "index = np.rint(objects).astype(np.int64) + 1",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(
