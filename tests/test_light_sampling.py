@@ -347,6 +347,23 @@ def test_the_shaders_points_are_the_hosts(ctx):
         program.destroy()
 
 
+def rough_face(source: str, size: int, roughness: float, **render) -> Scene:
+    """A rough flat face (a cube's, seen face on) beside a mirror sphere it reflects, one
+    traced bounce, 48x36 at one raster sample."""
+    return Scene(
+        camera=Camera(eye=(0.3, 0.4, 3.0), target=(0.0, 0.0, 0.0), fov_y=45.0),
+        environment=Environment(source=source, size=size),
+        objects=(
+            SceneObject(shape="cube", scale=(1.0, 1.0, 0.2), position=(0.0, 0.0, -0.5),
+                        material=Material(model="prefiltered", roughness=roughness)),
+            SceneObject(shape="sphere", scale=(0.3, 0.3, 0.3), position=(0.5, 0.0, 0.3),
+                        material=Material(model="mirror")),
+        ),
+        render=RenderSettings(width=48, height=36, samples=1, reflections="traced",
+                              bounces=1, **render),
+    )  # fmt: skip
+
+
 def test_passes_of_paths_start_where_one_pass_of_them_would(ctx):
     """4 passes of 16 paths against one pass of 64 on a rough flat face (a cube's, seen
     beside a sphere it reflects): each path starts from its own point of the pixel
@@ -356,18 +373,7 @@ def test_passes_of_paths_start_where_one_pass_of_them_would(ctx):
     rounding (had the jitter not been taken back, or been added twice, they move). On a
     curved mesh a jittered pass's fragment may lie on another triangle, whose plane the
     point is moved along: there the same paths differ (the knot's median pixel 6%)."""
-    sc = Scene(
-        camera=Camera(eye=(0.3, 0.4, 3.0), target=(0.0, 0.0, 0.0), fov_y=45.0),
-        environment=Environment(source="checker", size=128),
-        objects=(
-            SceneObject(shape="cube", scale=(1.0, 1.0, 0.2), position=(0.0, 0.0, -0.5),
-                        material=Material(model="prefiltered", roughness=0.3)),
-            SceneObject(shape="sphere", scale=(0.3, 0.3, 0.3), position=(0.5, 0.0, 0.3),
-                        material=Material(model="mirror")),
-        ),
-        render=RenderSettings(width=48, height=36, samples=1, reflections="traced",
-                              bounces=1),
-    )  # fmt: skip
+    sc = rough_face("checker", 128, 0.3)
     pictures = []
     for paths, passes in ((64, 1), (16, 4)):
         s = replace(sc, render=replace(sc.render, trace_samples=paths, accumulate=passes))
@@ -393,18 +399,7 @@ def test_a_rough_lobes_error_falls_faster_than_independent_draws_would(ctx):
     patterns' independence is held by the host tests above.)"""
     from vkenv.accuracy.scene import relative_error
 
-    sc = Scene(
-        camera=Camera(eye=(0.3, 0.4, 3.0), target=(0.0, 0.0, 0.0), fov_y=45.0),
-        environment=Environment(source="sky", size=64),
-        objects=(
-            SceneObject(shape="cube", scale=(1.0, 1.0, 0.2), position=(0.0, 0.0, -0.5),
-                        material=Material(model="prefiltered", roughness=0.4)),
-            SceneObject(shape="sphere", scale=(0.3, 0.3, 0.3), position=(0.5, 0.0, 0.3),
-                        material=Material(model="mirror")),
-        ),
-        render=RenderSettings(width=48, height=36, samples=1, reflections="traced",
-                              bounces=1, light_sampling="lobe"),
-    )  # fmt: skip
+    sc = rough_face("sky", 64, 0.4, light_sampling="lobe")
 
     def picture(paths: int, passes: int) -> tuple[np.ndarray, np.ndarray]:
         s = replace(sc, render=replace(sc.render, trace_samples=paths, accumulate=passes))
