@@ -100,7 +100,7 @@ def test_the_hosts_8_bit_encoding_is_the_gpus(ctx):
     with Renderer(sc, context=ctx) as r:
         gpu = r.render()
     with Renderer(sc, context=ctx, float_output=True) as r:
-        host = host_encoded(r, r.render(), 8)
+        host = host_encoded(r.render(), 8)
     assert host.dtype == np.uint8
     diff = np.abs(host.astype(int) - gpu.astype(int))
     assert diff.max() <= 1, diff.max()

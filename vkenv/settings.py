@@ -154,7 +154,7 @@ class RenderSettings:
             "number",
             "traced reflections: stop accumulating once the still's estimated error is at "
             "most this (0.02: two percent; from the spread between two independent halves of its "
-            "passes, over each traced object's pixels, checked every 4 passes); "
+            f"passes, over each traced object's pixels, checked every {CHECK_PASSES} passes); "
             "render.accumulate is then the most passes; 0: off",
             lo=0,
             hi=1,

@@ -301,6 +301,9 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise SceneError("command line: --denoise: one still's picture, not --turntable or --aov")
     if args.denoise:
         require("denoise", "denoising (--denoise)")
+    for flag, on in (("--png-bits 16", args.png_bits == 16), ("--denoise", args.denoise)):
+        if on and scene.render.color == "lecture":  # encoded on the host, from floats
+            raise SceneError(f"command line: {flag}: not with render.color = lecture (UNORM)")
     if to_stdout:
         return _render(args, scene, out, to_stdout)
     with missing_folders_made(out):  # and removed again if the render fails
@@ -365,23 +368,20 @@ def _still(renderer: Any, deep: bool, denoise: bool, floats: bool) -> np.ndarray
     """One still's pixels as its file takes them: rendered (and denoised), then where the
     picture was rendered in float for the host's work, tone-mapped there."""
     if not denoise:
-        return host_encoded(renderer, renderer.render()) if deep else renderer.render()
+        return host_encoded(renderer.render()) if deep else renderer.render()
     from ..denoise import denoised
 
-    if renderer.prepared.lecture:
-        raise SceneError("command line: --denoise: not with render.color = lecture (UNORM)")
     linear = denoised(renderer)
-    return linear if floats else host_encoded(renderer, linear, 16 if deep else 8)
+    return linear if floats else host_encoded(linear, 16 if deep else 8)
 
 
-def host_encoded(renderer: Any, linear: Any, bits: int = 16) -> np.ndarray:
+def host_encoded(linear: Any, bits: int = 16) -> np.ndarray:
     """A float picture (exposed, linear: a `vkenv.renderer.Picture`, which carries the tone
     map the 8-bit output uses) tone-mapped and sRGB-encoded in 16 bits a sample: (H, W, 4)
-    uint16 (``bits`` 8: uint8, the GPU's own encoding done on the host)."""
+    uint16 (``bits`` 8: uint8, the GPU's own encoding done on the host). Not for the
+    lecture's UNORM colour (the command line refuses it before any work)."""
     from ..colour import linear_to_srgb, tonemap
 
-    if renderer.prepared.lecture:
-        raise SceneError("command line: --png-bits 16: not with render.color = lecture (UNORM)")
     rgb = linear_to_srgb(tonemap(np.asarray(linear[..., :3]), linear.tonemap))
     alpha = np.clip(np.asarray(linear[..., 3:4]), 0.0, 1.0)
     top = (1 << bits) - 1

@@ -18,6 +18,7 @@ import numpy as np
 from ..bvh import LEAF_TRIANGLES, NODE_VEC4
 from ..trace import OBJECT_VEC4, TRIANGLE_VEC4, trace_bytes, world_winding
 from .base import Access, Item, Pass
+from .trace_surfaces import READ_BINDINGS
 
 if TYPE_CHECKING:
     from ..records import Prepared
@@ -151,8 +152,6 @@ class TracePass(Pass):
         kind = traversal(
             prepared.scene.render.traversal, ctx.info.ray_query, trace.triangle_count, cpu
         )
-        from .trace_surfaces import READ_BINDINGS
-
         # the fragment stage reads what the compute pass traced (bound by that pass)
         bindings = TRACE_BINDINGS[kind] + (READ_BINDINGS if prepared.from_surfaces else ())
         layout = frame.own(DescriptorSetLayout(ctx, "trace-set", bindings))
