@@ -284,16 +284,18 @@ def test_textures_are_read_at_their_uv_with_srgb_base_colour(ctx, tmp_path):
     np.testing.assert_allclose(right.mean((0, 1)), [0, want, 0], atol=3e-3)
 
 
-def test_pbr_is_refused_where_it_is_not_drawn_yet(tmp_path):
+def test_pbr_family_is_refused_where_it_is_not_drawn_yet(tmp_path):
+    """The lecture's undecoded colour refuses the pbr model; traced reflections refuse
+    the clearcoat (the pbr model itself traces: tests/test_traced_pbr.py)."""
     from vkenv.errors import SceneError
     from vkenv.prepare import prepare
 
-    pbr_obj = {"material": {"model": "pbr"}}
-    for render, why in (
-        ({"reflections": "traced", "bounces": 1}, "not traced yet"),
-        ({"color": "lecture"}, "needs linear light"),
+    for model, render, why in (
+        ("clearcoat", {"reflections": "traced", "bounces": 1}, "not traced yet"),
+        ("pbr", {"color": "lecture"}, "needs linear light"),
     ):
-        scene = scene_from_dict({"render": render, "objects": [pbr_obj, {"position": [3, 0, 0]}]})
+        obj = {"material": {"model": model}}
+        scene = scene_from_dict({"render": render, "objects": [obj, {"position": [3, 0, 0]}]})
         with pytest.raises(SceneError, match=why):
             prepare(scene)
 

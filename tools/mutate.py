@@ -717,7 +717,7 @@ MUTANTS = (
     Mutant(
         "the lobe's draws counted whole where the light draws too",
         "shaders/glsl/trace.glsl",
-        "? power_weight(lobe_pdf(lobe, d), environment_pdf(env_lookup(d))) : 1.0;",
+        "? power_weight(bsdf_pdf(lobe, d), environment_pdf(env_lookup(d))) : 1.0;",
         "? 1.0 : 1.0;",
     ),
     Mutant(
@@ -1006,6 +1006,37 @@ MUTANTS = (
         "vkenv/denoise.py",
         "index = np.rint(objects).astype(np.int64)",
         "index = np.rint(objects).astype(np.int64) + 1",
+    ),
+    # -- traced glTF metal-rough surfaces (tests/test_traced_pbr.py) ----------------------
+    Mutant(
+        "the traced metal-rough Fresnel at n.v instead of v.h",
+        "shaders/glsl/trace.glsl",
+        "float vh = clamp(dot(s.v, normalize(s.v + l)), 0.0, 1.0);",
+        "float vh = clamp(dot(s.v, s.n), 0.0, 1.0);",
+    ),
+    Mutant(
+        "the traced dielectric's diffuse not weighted by what its specular leaves",
+        "shaders/glsl/trace.glsl",
+        "ms_d + bm.rgb * (1.0 - ss_d - ms_d)",
+        "ms_d + bm.rgb",
+    ),
+    Mutant(
+        "the traced lobe choice's density without the specular lobe's share",
+        "shaders/glsl/trace.glsl",
+        "float pdf = s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;",
+        "float pdf = g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;",
+    ),
+    Mutant(
+        "the traced energy table read with its axes swapped",
+        "shaders/glsl/trace.glsl",
+        "vec2 ab = energy_ab(e, max(dot(n, v), 0.0), e.w);",
+        "vec2 ab = energy_ab(e, e.w * e.w, sqrt(max(dot(n, v), 0.0)));",
+    ),
+    Mutant(
+        "the traced light draws weighed against the lobe's density alone",
+        "shaders/glsl/trace.glsl",
+        "float pb = bsdf_pdf(lobe, l);",
+        "float pb = lobe_pdf(lobe, l);",
     ),
 )
 

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -32,10 +33,13 @@ CONVEXITY_SLACK = 1e-5
 WELD = 1e-6
 
 # The shaders' records (std430 vec4s): a triangle is 6 (three corners, w of the first
-# the object's number; three vertex normals), an object 8 (Kr and the GGX alpha; flags;
-# world_from_object rows; object_from_world rows); a BVH node's is `vkenv.bvh`'s.
+# the object's number; three vertex normals), an object 10 (Kr and the GGX alpha; flags;
+# world_from_object rows; object_from_world rows; the glTF BRDF's base colour and
+# metallic, and its multiple scattering, energy table and roughness); a BVH node's is
+# `vkenv.bvh`'s. After the objects' records the buffer holds the energy table where a
+# model's BRDF reads it (`energy_table`).
 TRIANGLE_VEC4 = 6
-OBJECT_VEC4 = 8
+OBJECT_VEC4 = 10
 # What lavapipe 25.0's acceleration structures take (measured: VkAccelerationStructureBuildSizes
 # of the shipped meshes): per triangle of a bottom level, per instance of the top level
 # (with a bottom level's own header).
@@ -46,6 +50,9 @@ FLAG_SPHERE = 1  # ray-cast as the unit sphere in object space (render.spheres =
 FLAG_CONVEX = 2  # cannot be hit by its own rays
 FLAG_TRACED = 4  # its pixels are traced (shaders/glsl/trace_surfaces.comp traces them)
 FLAG_PATHS = 8  # ... by render.trace_samples paths a pixel (`trace_samples`), else one
+# the BRDF a hit on it is shaded with (`MaterialModel.brdf`), bits 4-7 of the flags
+BRDF_CODES = {"conductor": 0, "metal-rough": 1}
+BRDF_SHIFT = 4
 
 
 # Convexity by mesh, kept while the mesh lives: new materials prepare the scene again with
@@ -247,6 +254,8 @@ class TraceScene:
     spheres : the objects ray-cast as spheres among the hittable ones.
     first, count : each object's first triangle in ``triangles`` and how many (0 for a
         sphere and for an object nothing hits).
+    energy : (E, 4) float32, the vec4s after the objects' records: the GGX lobe's
+        split-sum table (`energy_table`) where an object's BRDF is metal-rough, else none.
     """
 
     triangles: np.ndarray
@@ -254,6 +263,11 @@ class TraceScene:
     spheres: tuple[int, ...]
     first: tuple[int, ...]
     count: tuple[int, ...]
+    energy: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), np.float32))
+
+    def records(self) -> bytes:
+        """The object buffer's bytes: the objects' records, then the energy table."""
+        return np.ascontiguousarray(self.objects).tobytes() + self.energy.tobytes()
 
     @property
     def triangle_count(self) -> int:
@@ -276,6 +290,7 @@ def trace_scene(
     total = 0
     records = np.zeros((len(scene.objects), OBJECT_VEC4, 4), np.float32)
     masks = ray_masks(objects)
+    energy = energy_table(scene)
     for i, o in enumerate(scene.objects):
         m = o.material
         truth = m.spec.truth
@@ -283,6 +298,13 @@ def trace_scene(
         model = np.asarray(models[i], np.float64)
         records[i, 0] = (*m.kr, rough * rough)
         flags = (FLAG_SPHERE if analytic[i] else 0) | (FLAG_CONVEX if objects.convex[i] else 0)
+        flags |= BRDF_CODES[m.spec.brdf] << BRDF_SHIFT
+        if m.spec.brdf_values is not None:
+            refuse_textures(o, meshes[i], i)
+            *base, metallic, multiscatter, roughness = m.spec.brdf_values(m)
+            records[i, 8] = (*base, metallic)
+            head = np.array([len(scene.objects) * OBJECT_VEC4], np.uint32).view(np.float32)
+            records[i, 9] = (multiscatter, head[0], energy_size(energy), roughness)
         if i in objects.traced:
             flags |= FLAG_TRACED | (FLAG_PATHS if trace_samples(scene, objects, i) > 1 else 0)
         records[i, 2:5] = _rows(model)
@@ -310,7 +332,40 @@ def trace_scene(
         count.append(len(idx))
         total += len(idx)
     triangles = np.concatenate(tris) if tris else np.zeros((0, TRIANGLE_VEC4, 4), np.float32)
-    return TraceScene(triangles, records, tuple(spheres), tuple(first), tuple(count))
+    return TraceScene(triangles, records, tuple(spheres), tuple(first), tuple(count), energy)
+
+
+def energy_table(scene: Scene) -> np.ndarray:
+    """(size², 4) float32: the split-sum table of the GGX lobe (`vkenv.pbr.split_sum_table`,
+    row by row: roughness down, sqrt(n.v) across; A, B, 0, 0) that the metal-rough BRDF
+    reads at every surface (its single scattering's energy, which sets the diffuse
+    lobe's share and the multiple scattering's); none where no object's BRDF reads it."""
+    if not any(o.material.spec.brdf_values is not None for o in scene.objects):
+        return np.zeros((0, 4), np.float32)
+    from .pbr import TABLE_SIZE, split_sum_table
+
+    return np.ascontiguousarray(split_sum_table(TABLE_SIZE).reshape(-1, 4), np.float32)
+
+
+def energy_size(energy: np.ndarray) -> int:
+    return round(float(np.sqrt(len(energy))))
+
+
+def refuse_textures(obj: Any, mesh: Mesh, i: int) -> None:
+    """Refuse a traced material whose glTF textures would change its colour or roughness
+    (traced rays read its factors alone, not yet its textures): a one-line error naming the
+    object and the textures."""
+    surface = getattr(mesh, "surface", None)
+    if surface is None or not getattr(obj.material, "maps", False):
+        return
+    read = sorted(set(surface.maps()) - {"normal", "occlusion"})
+    if read:
+        from .errors import SceneError
+
+        raise SceneError(
+            f"objects[{i}].material: its glTF textures ({', '.join(read)}) are not read by "
+            "traced rays yet; use --no-maps (material.maps = false) or render.reflections = maps"
+        )
 
 
 def world_winding(indices: np.ndarray, model: np.ndarray) -> np.ndarray:
@@ -326,8 +381,14 @@ def trace_samples(scene: Scene, traced: TracedObjects, i: int) -> int:
     (itself, and what it can hit) is a mirror (every path the same), else
     render.trace_samples."""
     objs = scene.objects
-    rough = any(objs[j].material.spec.truth(objs[j].material) > 0 for j in (i, *traced.hittable))
+    rough = any(scatters(objs[j].material) for j in (i, *traced.hittable))
     return scene.render.trace_samples if rough else 1
+
+
+def scatters(m: Any) -> bool:
+    """A traced surface of material ``m`` scatters light into more than its mirror
+    direction: a rough lobe, or a BRDF with a diffuse one (metal-rough's)."""
+    return m.spec.truth(m) > 0 or m.spec.brdf != "conductor"
 
 
 def light_sampled(scene: Scene, traced: TracedObjects) -> bool:
@@ -369,7 +430,11 @@ def trace_bytes(trace: TraceScene, hittable: Sequence[int], traversal: str) -> i
     """Device bytes the traced scene holds: the triangle and object records, and the BVH
     (``bvh``: exact) or the acceleration structures (``ray-query``: the driver's sizes,
     estimated at `ACCEL_BYTES_PER_TRIANGLE` and `ACCEL_BYTES_PER_INSTANCE`)."""
-    records = 16 * (TRIANGLE_VEC4 * max(trace.triangle_count, 1) + OBJECT_VEC4 * len(trace.objects))
+    records = 16 * (
+        TRIANGLE_VEC4 * max(trace.triangle_count, 1)
+        + OBJECT_VEC4 * len(trace.objects)
+        + len(trace.energy)
+    )
     meshes = [i for i in hittable if i not in trace.spheres]
     if traversal == "bvh":
         nodes = sum(node_count(trace.count[i], LEAF_TRIANGLES) for i in meshes)

@@ -34,16 +34,23 @@ layout(constant_id = 8) const int TRACE_SAMPLES = 1;
 // triangle k: vec4s 6k..6k+2 its corners (w of the first: the object, as uint bits),
 // 6k+3..6k+5 its vertex normals; all world space
 layout(set = 1, binding = 0, std430) readonly buffer Triangles { vec4 tri[]; } triangles;
-// object i: vec4 8i (Kr, GGX alpha), 8i+1 (flags, first triangle, triangles, masks) as
-// uint bits (masks: bits 0-7 its instance mask, 8-15 its rays' cull mask, vkenv/trace.py
-// ray_masks), 8i+2..8i+4 world_from_object's rows, 8i+5..8i+7 object_from_world's rows
+// object i (OBJECT_VEC4 vec4s from 10i): vec4 0 (Kr, GGX alpha), 1 (flags, first
+// triangle, triangles, masks) as uint bits (masks: bits 0-7 its instance mask, 8-15 its
+// rays' cull mask, vkenv/trace.py ray_masks), 2..4 world_from_object's rows, 5..7
+// object_from_world's rows; with the metal-rough BRDF 8 (base colour, metallic) and 9 (1
+// to add multiple scattering, the energy table's first vec4 as uint bits, its size a side,
+// roughness). The energy table (vkenv/trace.py energy_table) follows the records.
 layout(set = 1, binding = 1, std430) readonly buffer Objects { vec4 rec[]; } objects;
+const int OBJECT_VEC4 = 10;
 
 const uint FLAG_SPHERE = 1u;
 const uint FLAG_CONVEX = 2u;  // its own rays cannot meet it
 const uint FLAG_TRACED = 4u;  // its pixels are traced (trace_surfaces.comp)
 const uint FLAG_PATHS = 8u;   // ... by TRACE_SAMPLES paths, each from its own point of the
                               // pixel (a rough surface on their way); else one, from the centre
+// bits 4-7: the BRDF its surfaces are shaded with (vkenv/trace.py BRDF_CODES)
+const uint BRDF_SHIFT = 4u;
+const uint BRDF_METAL_ROUGH = 1u;
 
 struct Hit {
     float t;       // along the ray (its direction as given, not normalised)
@@ -53,13 +60,13 @@ struct Hit {
 };
 
 vec3 to_object(int i, vec4 p) {
-    return vec3(dot(objects.rec[8 * i + 5], p), dot(objects.rec[8 * i + 6], p),
-                dot(objects.rec[8 * i + 7], p));
+    return vec3(dot(objects.rec[OBJECT_VEC4 * i + 5], p), dot(objects.rec[OBJECT_VEC4 * i + 6], p),
+                dot(objects.rec[OBJECT_VEC4 * i + 7], p));
 }
 
 vec3 to_world(int i, vec4 p) {
-    return vec3(dot(objects.rec[8 * i + 2], p), dot(objects.rec[8 * i + 3], p),
-                dot(objects.rec[8 * i + 4], p));
+    return vec3(dot(objects.rec[OBJECT_VEC4 * i + 2], p), dot(objects.rec[OBJECT_VEC4 * i + 3], p),
+                dot(objects.rec[OBJECT_VEC4 * i + 4], p));
 }
 
 // The nearer root above t_min of the unit sphere along o + t d (object space); -1: none.
@@ -100,7 +107,7 @@ Surface surface_of(vec3 o, vec3 d, Hit h) {
         vec3 q = normalize(to_object(h.object, vec4(o + h.t * d, 1.0)));
         s.p = to_world(h.object, vec4(q, 1.0));
         // the normal: object_from_world's transpose carries object normals to the world
-        int b = 8 * h.object + 5;
+        int b = OBJECT_VEC4 * h.object + 5;
         vec3 n = q.x * objects.rec[b].xyz + q.y * objects.rec[b + 1].xyz
                + q.z * objects.rec[b + 2].xyz;
         s.n = normalize(n);
@@ -165,20 +172,68 @@ vec3 ggx_visible_normal(vec3 v, vec3 n, float alpha, vec2 xi) {
     return m.x * tx + m.y * ty + m.z * n;
 }
 
-// The reflection lobe of a surface of object `i` seen from v (unit, towards the viewer):
-// the shading normal turned to face the viewer (and tilted back where an interpolated
-// normal turns away), the triangle's own normal on that side, Kr and the GGX alpha
-// (0: a mirror).
+// The BRDF of a surface of object `i` seen from v (unit, towards the viewer): the shading
+// normal turned to face the viewer (and tilted back where an interpolated normal turns
+// away), the triangle's own normal on that side, Kr and the GGX alpha (0: a mirror).
+// A conductor (the maps' models): Kr, Fresnel 1. The metal-rough BRDF (glTF's, the pbr
+// model's; pbr.glsl shades the same at the pixel from maps): Kr times a GGX lobe of
+// Schlick's Fresnel from F0 (the base colour for a metal, 0.04 for a dielectric) plus a
+// cosine lobe of albedo `diffuse`, which holds the dielectric's base colour times what its
+// specular leaves at this n.v and the multiple scattering's energy (Fdez-Aguera 2019),
+// both from the split-sum table, mixed by metalness as pbr.glsl mixes them: white stays
+// white at every roughness and metalness. `p_spec` is the share of draws the GGX lobe
+// takes (by the two lobes' energy), the rest the cosine lobe.
 struct Lobe {
     vec3 v;
     vec3 n;
     vec3 ng;
     vec3 kr;
     float alpha;
+    bool metal_rough;
+    vec3 f0;
+    vec3 diffuse;
+    float p_spec;
 };
 
+// The split-sum table's A, B (single scattering F0 A + B) at n.v and roughness, bilinear
+// between its samples (vkenv/pbr.py table_lookup): `e` the object's vec4 9.
+vec2 energy_ab(vec4 e, float nv, float rough) {
+    int first = int(floatBitsToUint(e.y));
+    int size = int(e.z);
+    float top = float(size - 1);
+    float x = clamp(sqrt(clamp(nv, 0.0, 1.0)) * top, 0.0, top);
+    float y = clamp(rough * top, 0.0, top);
+    int x0 = int(x);
+    int y0 = int(y);
+    int x1 = min(x0 + 1, size - 1);
+    int y1 = min(y0 + 1, size - 1);
+    float fx = x - float(x0);
+    int r0 = first + y0 * size;
+    int r1 = first + y1 * size;
+    vec2 a = mix(objects.rec[r0 + x0].xy, objects.rec[r0 + x1].xy, fx);
+    vec2 b = mix(objects.rec[r1 + x0].xy, objects.rec[r1 + x1].xy, fx);
+    return mix(a, b, y - float(y0));
+}
+
+// Single scattering F_ss E_ss and multiple scattering F_ms E_ms of normal reflectance f0
+// (pbr.glsl's ggx_energy; `ms` 1 to add it).
+void lobe_energy(vec3 f0, vec2 ab, float ms, out vec3 single, out vec3 multiple) {
+    float ems = 1.0 - (ab.x + ab.y);
+    single = f0 * ab.x + ab.y;
+    vec3 f_avg = f0 + (1.0 - f0) / 21.0;
+    multiple = ms * ems * single * f_avg / (1.0 - ems * f_avg);
+}
+
+float luminance_of(vec3 c) {
+    return dot(c, vec3(0.2126, 0.7152, 0.0722));
+}
+
+// the floor on a metal-rough surface's GGX alpha (vkenv/pbr.py MIN_ALPHA): one way of
+// drawing at every roughness, a mirror's lobe a narrow GGX one
+const float MIN_METAL_ROUGH_ALPHA = 1e-4;
+
 Lobe lobe_of(int i, vec3 v, vec3 n, vec3 ng) {
-    vec4 m = objects.rec[8 * i];
+    vec4 m = objects.rec[OBJECT_VEC4 * i];
     // seen from the back (an open mesh from inside): the side facing the viewer
     if (dot(ng, v) < 0.0) {
         ng = -ng;
@@ -188,17 +243,102 @@ Lobe lobe_of(int i, vec3 v, vec3 n, vec3 ng) {
     if (nv < GRAZING) {  // an interpolated normal turned away: tilt it back (reflection.glsl)
         n = normalize(n - (nv - GRAZING) * v);
     }
-    return Lobe(v, n, ng, m.rgb, max(m.a, 0.0));
+    Lobe s = Lobe(v, n, ng, m.rgb, max(m.a, 0.0), false, vec3(1.0), vec3(0.0), 1.0);
+    uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * i + 1].x);
+    if (((flags >> BRDF_SHIFT) & 15u) == BRDF_METAL_ROUGH) {
+        vec4 bm = objects.rec[OBJECT_VEC4 * i + 8];
+        vec4 e = objects.rec[OBJECT_VEC4 * i + 9];
+        vec2 ab = energy_ab(e, max(dot(n, v), 0.0), e.w);
+        vec3 ss_m, ms_m, ss_d, ms_d;
+        lobe_energy(bm.rgb, ab, e.x, ss_m, ms_m);
+        lobe_energy(vec3(0.04), ab, e.x, ss_d, ms_d);
+        s.metal_rough = true;
+        s.alpha = max(s.alpha, MIN_METAL_ROUGH_ALPHA);
+        s.f0 = mix(vec3(0.04), bm.rgb, bm.a);
+        s.diffuse = max(mix(ms_d + bm.rgb * (1.0 - ss_d - ms_d), ms_m, bm.a), vec3(0.0));
+        float ls = luminance_of(mix(ss_d, ss_m, bm.a));
+        float ld = luminance_of(s.diffuse);
+        s.p_spec = ld > 0.0 ? clamp(ls / (ls + ld), 0.1, 1.0) : 1.0;
+    }
+    return s;
+}
+
+// The density (per sr) of visible normals drawing unit direction l for a rough lobe:
+// G1(v) D(h) / (4 n.v).
+float lobe_pdf(Lobe s, vec3 l) {
+    vec3 h = normalize(s.v + l);
+    float nv = dot(s.n, s.v);
+    if (!(dot(s.v, h) > 0.0) || !(nv > 0.0)) {
+        return 0.0;
+    }
+    return smith_g1(s.v, s.n, s.alpha) * ggx_d(max(dot(s.n, h), 0.0), s.alpha) / (4.0 * nv);
+}
+
+// The metal-rough BRDF x cosine towards unit l, given the GGX lobe's density there
+// (lobe_pdf's): Kr (F(v.h) D G1(v) G1(l) / (4 n.v) + diffuse n.l / pi); 0 below the
+// shading normal's horizon.
+vec3 metal_rough_value(Lobe s, vec3 l, float pdf) {
+    float nl = dot(l, s.n);
+    if (!(nl > 0.0)) {
+        return vec3(0.0);
+    }
+    float vh = clamp(dot(s.v, normalize(s.v + l)), 0.0, 1.0);
+    vec3 f = s.f0 + (1.0 - s.f0) * pow(1.0 - vh, 5.0);
+    return s.kr * (f * (pdf * smith_g1(l, s.n, s.alpha)) + s.diffuse * (nl / PI));
+}
+
+// A direction around unit n for uniform xi, distributed as the cosine (density n.l / pi).
+vec3 cosine_direction(vec3 n, vec2 xi) {
+    vec3 up = abs(n.z) < 0.999 ? vec3(0.0, 0.0, 1.0) : vec3(1.0, 0.0, 0.0);
+    vec3 tx = normalize(cross(up, n));
+    vec3 ty = cross(n, tx);
+    float r = sqrt(xi.x);
+    float phi = 2.0 * PI * xi.y;
+    return r * cos(phi) * tx + r * sin(phi) * ty + sqrt(max(1.0 - xi.x, 0.0)) * n;
+}
+
+// The density (per sr) sample_lobe draws unit direction l with, for a rough lobe: visible
+// normals; with the metal-rough BRDF, their mixture with the cosine lobe's.
+float bsdf_pdf(Lobe s, vec3 l) {
+    float g = lobe_pdf(s, l);
+    if (!s.metal_rough) {
+        return g;
+    }
+    return s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;
+}
+
+// BRDF x cosine of a rough lobe towards unit l, given its density there (`pdf`,
+// bsdf_pdf's): a conductor's Kr D(h) G1(v) G1(l) / (4 n.v) (Fresnel 1: what sample_lobe
+// draws), the metal-rough BRDF's metal_rough_value; 0 below the triangle's own plane.
+vec3 bsdf_value(Lobe s, vec3 l, float pdf) {
+    if (dot(l, s.ng) < GRAZING || dot(l, s.n) <= 0.0) {
+        return vec3(0.0);
+    }
+    if (s.metal_rough) {
+        return metal_rough_value(s, l, lobe_pdf(s, l));
+    }
+    return s.kr * (pdf * smith_g1(l, s.n, s.alpha));
 }
 
 // A direction drawn from the lobe for uniform xi, and its weight (BRDF x cosine / density:
-// Kr G1(l) for visible normals; 0: the path ends). `lifted`: the direction fell below the
-// triangle's own plane (interpolated normals differ from the facets) and was lifted back
-// above it, as reflection.glsl's safe_reflect does; its density is then unknown.
+// Kr G1(l) for visible normals; 0: the path ends). The metal-rough BRDF first chooses its
+// GGX lobe (xi.x below p_spec) or its cosine lobe, xi.x stretched back over [0, 1), and
+// weighs by the whole BRDF over the mixture's density. `lifted`: the direction fell below
+// the triangle's own plane (interpolated normals differ from the facets) and was lifted
+// back above it, as reflection.glsl's safe_reflect does; its density is then unknown.
 vec3 sample_lobe(Lobe s, vec2 xi, out vec3 weight, out bool lifted) {
     weight = s.kr;
     vec3 l;
-    if (s.alpha <= 0.0) {
+    if (s.metal_rough) {
+        bool glossy = xi.x < s.p_spec;
+        vec2 x = glossy ? vec2(xi.x / s.p_spec, xi.y)
+                        : vec2((xi.x - s.p_spec) / (1.0 - s.p_spec), xi.y);
+        l = glossy ? reflect(-s.v, ggx_visible_normal(s.v, s.n, s.alpha, x))
+                   : cosine_direction(s.n, x);
+        float g = lobe_pdf(s, l);
+        float pdf = s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;
+        weight = pdf > 0.0 ? metal_rough_value(s, l, g) / pdf : vec3(0.0);
+    } else if (s.alpha <= 0.0) {
         l = reflect(-s.v, s.n);
     } else {
         l = reflect(-s.v, ggx_visible_normal(s.v, s.n, s.alpha, xi));
@@ -210,27 +350,6 @@ vec3 sample_lobe(Lobe s, vec2 xi, out vec3 weight, out bool lifted) {
         l = normalize(l + (GRAZING - lg) * s.ng);
     }
     return l;
-}
-
-// The density (per sr) sample_lobe draws unit direction l with, for a rough lobe: visible
-// normals, G1(v) D(h) / (4 n.v).
-float lobe_pdf(Lobe s, vec3 l) {
-    vec3 h = normalize(s.v + l);
-    float nv = dot(s.n, s.v);
-    if (!(dot(s.v, h) > 0.0) || !(nv > 0.0)) {
-        return 0.0;
-    }
-    return smith_g1(s.v, s.n, s.alpha) * ggx_d(max(dot(s.n, h), 0.0), s.alpha) / (4.0 * nv);
-}
-
-// BRDF x cosine of a rough lobe towards unit l, given the lobe's density there (`pdf`,
-// lobe_pdf's): Kr D(h) G1(v) G1(l) / (4 n.v), the conductor of Fresnel 1 sample_lobe
-// draws; 0 below the triangle's own plane.
-vec3 lobe_value(Lobe s, vec3 l, float pdf) {
-    if (dot(l, s.ng) < GRAZING || dot(l, s.n) <= 0.0) {
-        return vec3(0.0);
-    }
-    return s.kr * (pdf * smith_g1(l, s.n, s.alpha));
 }
 
 // The power heuristic's weight of a strategy of density a against one of density b.
@@ -274,7 +393,7 @@ vec3 traced_path(Surface first, vec3 v, uvec2 key, uint index, float reach) {
         uint z = index * 32u + uint(b);
         Lobe lobe = lobe_of(at.object, view, at.n, at.ng);
         // a convex object's rays leave it out: they cannot meet it
-        uint flags = floatBitsToUint(objects.rec[8 * at.object + 1].x);
+        uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * at.object + 1].x);
         int skip = (flags & FLAG_CONVEX) != 0u ? at.object : -1;
         bool mis = lit && lobe.alpha > 0.0;
         if (mis) {
@@ -282,8 +401,8 @@ vec3 traced_path(Surface first, vec3 v, uvec2 key, uint index, float reach) {
             vec3 xi = vec3(sobol_pair(key, index, 2u + 2u * uint(b)),
                            random2(uvec3(key, z | 0x80000000u)).x);
             vec3 l = world_of(sample_environment(xi, pl));
-            float pb = lobe_pdf(lobe, l);
-            vec3 f = lobe_value(lobe, l, pb);
+            float pb = bsdf_pdf(lobe, l);
+            vec3 f = bsdf_value(lobe, l, pb);
             if (pl > 0.0 && max(max(f.x, f.y), f.z) > 0.0) {
                 vec3 o = ray_origin(at.p, at.ng, l, from);
                 if (b == BOUNCES || !trace_any(o, l, skip)) {
@@ -304,7 +423,7 @@ vec3 traced_path(Surface first, vec3 v, uvec2 key, uint index, float reach) {
         if (b == BOUNCES || !trace_closest(o, d, skip, h)) {
             // a lifted direction has no density the light could match: its own weight
             float mw = mis && !lifted
-                ? power_weight(lobe_pdf(lobe, d), environment_pdf(env_lookup(d))) : 1.0;
+                ? power_weight(bsdf_pdf(lobe, d), environment_pdf(env_lookup(d))) : 1.0;
             sum += w * mw * environment_light(o, d);
             break;
         }

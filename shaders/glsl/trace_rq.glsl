@@ -14,7 +14,7 @@ bool trace_hit(vec3 o, vec3 d, int skip, bool any, out Hit h) {
     h.triangle = -1;
     h.bary = vec2(0.0);
     rayQueryEXT q;
-    uint cull = skip >= 0 ? (floatBitsToUint(objects.rec[8 * skip + 1].w) >> 8) & 0xFFu : 0xFFu;
+    uint cull = skip >= 0 ? (floatBitsToUint(objects.rec[OBJECT_VEC4 * skip + 1].w) >> 8) & 0xFFu : 0xFFu;
     uint flags = any ? gl_RayFlagsTerminateOnFirstHitEXT : gl_RayFlagsNoneEXT;
     rayQueryInitializeEXT(q, scene_structure, flags, cull, o, 0.0, d, 3.0e38);
     while (rayQueryProceedEXT(q)) {
@@ -38,7 +38,7 @@ bool trace_hit(vec3 o, vec3 d, int skip, bool any, out Hit h) {
     h.t = rayQueryGetIntersectionTEXT(q, true);
     h.object = rayQueryGetIntersectionInstanceCustomIndexEXT(q, true);
     if (kind == gl_RayQueryCommittedIntersectionTriangleEXT) {
-        uint first = floatBitsToUint(objects.rec[8 * h.object + 1].y);
+        uint first = floatBitsToUint(objects.rec[OBJECT_VEC4 * h.object + 1].y);
         h.triangle = int(first) + rayQueryGetIntersectionPrimitiveIndexEXT(q, true);
         h.bary = rayQueryGetIntersectionBarycentricsEXT(q, true);
     }

@@ -42,7 +42,7 @@ void main() {
     }
     vec4 id = texelFetch(ids, p, 0);
     int object = int(id.y) - 1;
-    uint flags = object >= 0 ? floatBitsToUint(objects.rec[8 * object + 1].x) : 0u;
+    uint flags = object >= 0 ? floatBitsToUint(objects.rec[OBJECT_VEC4 * object + 1].x) : 0u;
     if ((flags & FLAG_TRACED) == 0u) {
         imageStore(light_out, p, vec4(0.0));
         return;

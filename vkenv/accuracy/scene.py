@@ -169,9 +169,9 @@ def approximations_of(scene: Scene, rows: str = "all") -> tuple[Approximation, .
     with the glTF material (pbr), the rows of maps it is drawn with."""
     table = BOX_APPROXIMATIONS if scene.environment.box is not None else APPROXIMATIONS
     if any(o.material.spec.principled for o in scene.objects):
-        # the glTF material: not traced yet, and its roughness is its own (no prefiltered
-        # variant of it): the environment and the dynamic maps as the scene reads them
-        return tuple(a for a in table if a.reflections == "maps" and a.rough == "lecture")
+        # the glTF material's roughness is its own (no prefiltered variant of it): the
+        # rows that read the materials as the scene says
+        table = tuple(a for a in table if a.rough == "lecture")
     if rows == "maps":
         return tuple(a for a in table if a.reflections == "maps")
     if rows == "traced":
@@ -186,9 +186,10 @@ def _render_row(base: Scene, distant: Scene, a: Approximation, frames: int, cont
 
     s = base if a.box else distant
     s = prefiltered_materials(s) if a.rough == "prefiltered" else s
-    settings = {"bounces": a.bounces, "probe_box": a.probe_box, "reflections": a.reflections}
+    settings = {"bounces": a.bounces, "probe_box": a.probe_box, "reflections": a.reflections,
+                "accumulate": a.passes if a.reflections == "traced" else 1}  # fmt: skip
     if a.reflections == "traced":
-        settings.update(trace_samples=a.samples, accumulate=a.passes)
+        settings.update(trace_samples=a.samples)
     s = replace(s, render=replace(s.render, **settings))
     with Renderer(s, context=context, float_output=True) as r:
         img = r.render()[..., :3]

@@ -141,6 +141,11 @@ class MaterialModel:
         fields and its textures by slot.
     albedo : the material's own colour in [0, 1] (RGB), a denoiser's albedo guide
         (`vkenv.denoise`): Kr unless the model says otherwise.
+    brdf : the BRDF traced rays shade a surface of it with (shaders/glsl/trace.glsl):
+        ``conductor`` (Kr, Fresnel 1, GGX of the ``truth`` roughness) or ``metal-rough``
+        (glTF's metallic-roughness, Kr tinting it, from ``brdf_values``).
+    brdf_values : a ``metal-rough`` material's base colour (3), metallic, 1 to add
+        multiple scattering, and roughness.
     summary : one line for ``--help`` and the docs.
     """
 
@@ -168,3 +173,5 @@ class MaterialModel:
     gltf: str = ""
     from_gltf: Callable[[Any, Callable[[Any, str], Any]], tuple[dict, dict]] | None = None
     albedo: Callable[[Material], tuple[float, float, float]] = field(default=kr_albedo)
+    brdf: str = "conductor"
+    brdf_values: Callable[[Material], tuple[float, ...]] | None = None

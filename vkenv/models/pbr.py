@@ -72,6 +72,14 @@ def base_colour_albedo(m: Any) -> tuple[float, float, float]:
     return tuple(float(c) for c in m.base_colour[:3])
 
 
+def brdf_values(m: Any) -> tuple[float, ...]:
+    """What traced rays shade a surface of ``m`` with (shaders/glsl/trace.glsl's
+    metal-rough BRDF): base colour, metallic, multiple scattering (1: added) and
+    roughness (the file's textures are not read there)."""
+    return (*(float(c) for c in m.base_colour[:3]), float(m.metallic), float(m.multiscatter),
+            float(m.roughness))  # fmt: skip
+
+
 def bsdf(m: Any, mesh: Any = None) -> dict:
     from ..truth_pbr import principled_bsdf
 
@@ -96,6 +104,6 @@ MODEL = MaterialModel(
     lobes=("specular", "diffuse"),
     textures=TEXTURES,
     albedo=base_colour_albedo,
-    traceable=False,  # not traced yet (the next issue's)
-    hittable=False,
+    brdf="metal-rough",
+    brdf_values=brdf_values,
 )

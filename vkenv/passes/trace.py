@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..bvh import LEAF_TRIANGLES, NODE_VEC4
-from ..trace import OBJECT_VEC4, TRIANGLE_VEC4, trace_bytes, world_winding
+from ..trace import TRIANGLE_VEC4, trace_bytes, world_winding
 from .base import Access, Item, Pass
 from .trace_surfaces import READ_BINDINGS
 
@@ -165,7 +165,7 @@ class TracePass(Pass):
 
         tris = trace.triangles if len(trace.triangles) else np.zeros((1, TRIANGLE_VEC4, 4))
         storage(0, "trace-triangles", tris.astype(np.float32))
-        records = storage(1, "trace-objects", trace.objects.reshape(-1, OBJECT_VEC4, 4))
+        records = storage(1, "trace-objects", np.frombuffer(trace.records(), np.float32))
         t0 = time.perf_counter()
         if kind == "bvh":
             from ..bvh import scene_bvh
@@ -198,7 +198,7 @@ class TracePass(Pass):
         from ..gpu.commands import upload_buffer
 
         rays = frame.res["scene-rays"]
-        raw = np.ascontiguousarray(frame.prepared.trace.objects).tobytes()
+        raw = frame.prepared.trace.records()
         buf = frame.own(upload_buffer(frame.ctx, "trace-objects", raw, ("storage",)))
         rays.descriptors.write_uniform(1, buf, len(raw), "storage-buffer")
         frame.ctx.wait_idle()  # no recorded frame reads the old records any more

@@ -1,0 +1,151 @@
+"""Traced rays through glTF's metallic-roughness material (the pbr model's metal-rough
+BRDF, shaders/glsl/trace.glsl): known answers in a white furnace, where every path's
+light is the BRDF's own directional albedo, and the path tracer's truth for a metal."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from helpers import ROOT, interior
+
+from vkenv.accuracy.measure import view_rays
+from vkenv.errors import SceneError
+from vkenv.images import write_float
+from vkenv.materials import Material
+from vkenv.pbr import shade, split_sum_table, table_lookup
+from vkenv.prepare import prepare
+from vkenv.renderer import Renderer
+from vkenv.scene import Camera, Environment, RenderSettings, Scene, SceneObject
+
+
+@pytest.fixture(scope="module")
+def white(tmp_path_factory):
+    """A uniform white environment of light 1 (six float faces)."""
+    d = tmp_path_factory.mktemp("white")
+    for name in ("px", "nx", "py", "ny", "pz", "nz"):
+        write_float(d / f"{name}.exr", np.full((8, 8, 3), 1.0, np.float32))
+    return str(d / "{face}.exr")
+
+
+def furnace(env: str, material: Material, pair: bool, bounces: int, paths: int) -> Scene:
+    """One pbr sphere (a speck far behind the camera makes it trace) or two side by side
+    (``pair``: each sees the other), in ``env``."""
+    if pair:
+        objs = tuple(
+            SceneObject(shape="sphere", position=(x, 0, 0), scale=0.5, material=material)
+            for x in (-0.6, 0.6)
+        )
+    else:
+        objs = (
+            SceneObject(shape="sphere", material=material),
+            SceneObject(shape="sphere", position=(0, 0, 40), scale=0.01, material=material),
+        )
+    return Scene(
+        camera=Camera(eye=(0, 0.5, 4 if pair else 3.2), target=(0, 0, 0), fov_y=40.0),
+        environment=Environment(source=env),
+        objects=objs,
+        render=RenderSettings(width=40, height=30, samples=1, reflections="traced",
+                              bounces=bounces, trace_samples=paths, accumulate=4),
+    )  # fmt: skip
+
+
+def render_with_aovs(ctx, scene: Scene) -> tuple[np.ndarray, dict]:
+    with Renderer(replace(scene, render=replace(scene.render, accumulate=1)), context=ctx,
+                  float_output=True) as r:  # fmt: skip
+        a = r.aovs(("normal", "object"))  # at the pixel centres: no jitter
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        img = r.render()[..., :3]
+    return img, a
+
+
+@pytest.mark.parametrize("metallic", [0.0, 0.5, 1.0])
+@pytest.mark.parametrize("roughness", [0.0, 0.5, 1.0])
+def test_a_white_pbr_pair_in_a_white_furnace_stays_white(ctx, white, metallic, roughness):
+    """Two white pbr spheres (multiple scattering on) seeing each other in light 1: every
+    path carries 1 whatever it meets, so the pictures' mean is 1 (measured within 2.3e-3
+    at 256 paths, metallic 0 / 0.5 / 1, roughness 0 / 0.5 / 1) and no pixel strays beyond
+    the paths' noise (measured 4.3%). A lobe
+    choice whose density forgot its share, a diffuse lobe not weighted by what the
+    specular leaves, or energy lost between bounces moves the mean by percents."""
+    m = Material(model="pbr", base_colour=(1, 1, 1), metallic=metallic, roughness=roughness)
+    img, a = render_with_aovs(ctx, furnace(white, m, True, 2, 64))
+    inner = interior(a["object"] >= 0)
+    v = img[inner]
+    assert abs(v.mean() - 1) < 4e-3, (v.mean(), metallic, roughness)
+    assert np.abs(v - 1).max() < 0.08, (v.min(), v.max())
+
+
+@pytest.mark.parametrize("metallic", [0.0, 1.0])
+@pytest.mark.parametrize("roughness", [0.2, 0.6, 1.0])
+@pytest.mark.parametrize("multiscatter", [False, True])
+def test_a_traced_pbr_sphere_in_a_white_furnace_is_its_directional_albedo(
+    ctx, white, metallic, roughness, multiscatter
+):
+    """One coloured pbr sphere in light 1: each pixel is the BRDF's directional albedo at
+    its n.v — the split-sum table's F0 A + B per channel (Schlick's Fresnel from the base
+    colour for a metal, 0.04 for a dielectric), the dielectric's base colour times what
+    its specular leaves, and the multiple scattering's energy: `vkenv.pbr.shade` with
+    light 1 from every direction (measured: the mean within 0.16% per channel, interior
+    pixels within 4.7%). Fresnel read at n.v instead of v.h, a cosine lobe left
+    unweighted or the table's axes swapped move it by more."""
+    base = (0.9, 0.5, 0.2)
+    m = Material(model="pbr", base_colour=base, metallic=metallic, roughness=roughness,
+                 multiscatter=multiscatter)  # fmt: skip
+    sc = furnace(white, m, False, 1, 64)
+    img, a = render_with_aovs(ctx, sc)
+    inner = interior(a["object"] == 0)
+    n = a["normal"][inner].astype(np.float64)
+    nv = np.einsum("pk,pk->p", n, -view_rays(sc)[inner])
+    ab = table_lookup(split_sum_table(), nv, np.full_like(nv, roughness))
+    ones = np.ones((len(nv), 3))
+    want = shade(np.broadcast_to(base, ones.shape), metallic, ab, ones, ones, multiscatter)
+    got = img[inner]
+    bias = (got - want).sum(0) / want.sum(0)
+    assert np.abs(bias).max() < 0.006, bias
+    assert np.abs(got / want - 1).max() < 0.06, np.abs(got / want - 1).max()
+
+
+def test_traced_pbr_textures_are_refused_naming_the_object():
+    """The shipped glTF scene traced: its materials' base colour and metallic-roughness
+    textures, which traced rays do not read yet, are a one-line refusal naming the object
+    and the textures; without the maps (material.maps = false) it is planned."""
+    from vkenv import load_scene
+
+    sc = load_scene(ROOT / "assets" / "scenes" / "gltf.toml")
+    sc = replace(sc, render=replace(sc.render, reflections="traced", bounces=2))
+    with pytest.raises(SceneError, match=r"objects\[0\]\.material: its glTF textures "
+                       r"\(base_colour\) are not read by traced rays yet"):  # fmt: skip
+        prepare(sc)
+    plain = tuple(replace(o, material=replace(o.material, maps=False)) for o in sc.objects)
+    p = prepare(replace(sc, objects=plain))
+    assert p.traced.traced and p.trace.energy.shape == (32 * 32, 4)
+
+
+def test_a_traced_metal_matches_the_path_tracers_principled_metal(ctx):
+    """A gold pbr metal (roughness 0.3, single scattering) beside a rough red one, under
+    the sky, traced, against Mitsuba's principled BSDF with metallic 1 (the same lobe:
+    GGX with separable Smith masking, Schlick's Fresnel from the base colour): the mean
+    of the gold sphere's pixels within 2.5% of the truth's (measured -1.4%), its error
+    within the noise of both (measured 3.3% against the truth's own 2.3%)."""
+    from vkenv.truth import path_trace
+
+    gold = Material(model="pbr", base_colour="gold", metallic=1.0, roughness=0.3,
+                    multiscatter=False)  # fmt: skip
+    red = Material(model="pbr", base_colour=(0.8, 0.1, 0.05), metallic=1.0, roughness=0.5,
+                   multiscatter=False)  # fmt: skip
+    sc = Scene(
+        camera=Camera(eye=(0, 0.4, 3.6), target=(0, 0, 0), fov_y=40.0),
+        environment=Environment(source="sky", size=64),
+        objects=(SceneObject(shape="sphere", position=(-0.6, 0, 0), scale=0.55, material=gold),
+                 SceneObject(shape="sphere", position=(0.6, 0, 0), scale=0.55, material=red)),
+        render=RenderSettings(width=48, height=36, samples=1, reflections="traced", bounces=2,
+                              trace_samples=64, accumulate=4),
+    )  # fmt: skip
+    img, a = render_with_aovs(ctx, sc)
+    truth = path_trace(sc, samples=512)[..., :3]
+    mine = interior(a["object"] == 0)
+    bias = (img - truth)[mine].sum() / truth[mine].sum()
+    err = np.abs(img - truth)[mine].sum() / truth[mine].sum()
+    assert abs(bias) < 0.025 and err < 0.06, (bias, err)
