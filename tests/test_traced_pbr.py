@@ -11,7 +11,6 @@ import pytest
 from helpers import ROOT, interior
 
 from vkenv.accuracy.measure import view_rays
-from vkenv.errors import SceneError
 from vkenv.images import write_float
 from vkenv.materials import Material
 from vkenv.pbr import shade, split_sum_table, table_lookup
@@ -107,20 +106,25 @@ def test_a_traced_pbr_sphere_in_a_white_furnace_is_its_directional_albedo(
     assert np.abs(got / want - 1).max() < 0.06, np.abs(got / want - 1).max()
 
 
-def test_traced_pbr_textures_are_refused_naming_the_object():
-    """The shipped glTF scene traced: its materials' base colour and metallic-roughness
-    textures, which traced rays do not read yet, are a one-line refusal naming the object
-    and the textures; without the maps (material.maps = false) it is planned."""
+def test_the_shipped_gltf_scene_traces_with_its_textures():
+    """The shipped glTF scene traced: its textured materials are planned with their
+    texture coordinates and texels in the maps' buffer (counted in the scene's bytes);
+    without the maps (material.maps = false) none is uploaded."""
     from vkenv import load_scene
+    from vkenv.trace import trace_bytes
 
     sc = load_scene(ROOT / "assets" / "scenes" / "gltf.toml")
     sc = replace(sc, render=replace(sc.render, reflections="traced", bounces=2))
-    with pytest.raises(SceneError, match=r"objects\[0\]\.material: its glTF textures "
-                       r"\(base_colour\) are not read by traced rays yet"):  # fmt: skip
-        prepare(sc)
-    plain = tuple(replace(o, material=replace(o.material, maps=False)) for o in sc.objects)
-    p = prepare(replace(sc, objects=plain))
+    p = prepare(sc)
     assert p.traced.traced and p.trace.energy.shape == (32 * 32, 4)
+    assert len(p.trace.maps) > 0
+    plain = tuple(replace(o, material=replace(o.material, maps=False)) for o in sc.objects)
+    q = prepare(replace(sc, objects=plain))
+    assert len(q.trace.maps) == 0
+    grown = trace_bytes(p.trace, p.traced.hittable, "bvh") - trace_bytes(
+        q.trace, q.traced.hittable, "bvh"
+    )
+    assert grown == 16 * len(p.trace.maps) - 16, grown
 
 
 def test_a_traced_metal_matches_the_path_tracers_principled_metal(ctx):
@@ -149,3 +153,119 @@ def test_a_traced_metal_matches_the_path_tracers_principled_metal(ctx):
     bias = (img - truth)[mine].sum() / truth[mine].sum()
     err = np.abs(img - truth)[mine].sum() / truth[mine].sum()
     assert abs(bias) < 0.025 and err < 0.06, (bias, err)
+
+
+def _sphere_glb(path, base_texture=None, mr_texture=None, factors=None) -> None:
+    """A glTF file of one UV sphere (any uv: the textures below are flat or read by
+    halves) whose material has the given textures, or plain ``factors``."""
+    from vkenv import geometry
+    from vkenv.gltf.write import GlbWriter, Primitive
+
+    m = geometry.sphere(48, 24)
+    uv = np.stack([np.arctan2(m.positions[:, 0], m.positions[:, 2]) / (2 * np.pi) + 0.5,
+                   0.5 - m.positions[:, 1] * 0.5], 1).astype(np.float32)  # fmt: skip
+    w = GlbWriter()
+    attrs = {"POSITION": m.positions, "NORMAL": m.normals, "TEXCOORD_0": uv}
+    w.meshes.append([Primitive(attrs, m.indices, 0)])
+    pbr: dict = dict(factors or {})
+    for key, tex in (("baseColorTexture", base_texture), ("metallicRoughnessTexture", mr_texture)):
+        if tex is not None:
+            pbr[key] = {"index": len(w.images)}
+            w.images.append(tex)
+    w.materials.append({"pbrMetallicRoughness": pbr})
+    w.nodes = [{"mesh": 0}]
+    w.save(path)
+
+
+def _flat(rgba) -> np.ndarray:
+    return np.broadcast_to(np.array(rgba, np.uint8), (8, 8, 4)).copy()
+
+
+@pytest.mark.parametrize("traversal", ["bvh", "ray-query"])
+def test_traced_textures_read_as_the_factors_they_stand_for(ctx, tmp_path, traversal):
+    """A glTF sphere whose base colour texture is sRGB (200, 120, 60) and whose
+    metallic-roughness texture holds distinct channels (R 255, which glTF leaves unread;
+    G roughness 0.4; B metallic 0.6), beside a mirror that shows it: traced, its pixels
+    and its reflection in the mirror (a hit) render as the same sphere with plain factors
+    (base colour the texture's sRGB decoded, roughness 0.4, metallic 0.6) — measured mean
+    difference 0 within float rounding. Metalness read from R (1.0), the linear texture
+    decoded as sRGB (0.133, 0.319) or the base colour left undecoded move it by 10% and
+    more."""
+    from vkenv import scene_from_dict
+    from vkenv.colour import srgb_to_linear
+
+    if traversal == "ray-query" and not ctx.info.ray_query:
+        pytest.skip("the device has no ray queries")
+    g, b = round(0.4 * 255), round(0.6 * 255)
+    _sphere_glb(tmp_path / "tex.glb", _flat((200, 120, 60, 255)), _flat((255, g, b, 255)))
+    base = [float(c) for c in srgb_to_linear(np.array([200, 120, 60]) / 255.0)]
+    _sphere_glb(tmp_path / "plain.glb", factors={"baseColorFactor": [*base, 1.0],
+                "roughnessFactor": g / 255, "metallicFactor": b / 255})  # fmt: skip
+    pictures = []
+    for name in ("tex.glb", "plain.glb"):
+        sc = scene_from_dict(
+            {
+                "camera": {"eye": [0.4, 0.5, 4], "target": [0.4, 0, 0], "fov_y": 40},
+                "environment": {"source": "sky", "size": 64},
+                "render": {"width": 48, "height": 36, "samples": 1, "reflections": "traced",
+                           "bounces": 2, "trace_samples": 16, "traversal": traversal},
+                "objects": [{"mesh": name, "position": [-0.6, 0, 0], "scale": 0.55},
+                            {"shape": "sphere", "position": [0.8, 0, 0.2], "scale": 0.5,
+                             "material": {"model": "mirror"}}],
+            },
+            base_dir=tmp_path,
+        )  # fmt: skip
+        with Renderer(sc, context=ctx, float_output=True) as r:
+            pictures.append(r.render()[..., :3])
+            obj = r.aovs(("object",))["object"]
+    tex, plain = pictures
+    for k in (0, 1):  # the sphere itself, the mirror showing it
+        m = interior(obj == k)
+        diff = np.abs(tex - plain)[m].sum() / plain[m].sum()
+        assert diff < 2e-3, (k, diff)
+
+
+def test_a_traced_texture_is_read_at_its_uv_as_the_raster_reads_it(ctx, tmp_path):
+    """A mirror metal (roughness 0) plane in a white sky shows its base colour head-on;
+    its texture is two halves (sRGB 128 red | 128 green) and a speck far behind the camera
+    makes it trace: traced (the first surface's texture coordinate from the ray through
+    the pixel's centre) it shows linear 0.216 red on the left and green on the right, as
+    the raster does."""
+    from vkenv import scene_from_dict
+    from vkenv.gltf.write import GlbWriter, Primitive
+
+    tex = np.zeros((4, 4, 4), np.uint8)
+    tex[..., 3] = 255
+    tex[:, :2, 0] = 128
+    tex[:, 2:, 1] = 128
+    pos = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
+    uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32)
+    w = GlbWriter()
+    attrs = {"POSITION": pos, "NORMAL": np.tile([0, 0, 1.0], (4, 1)), "TEXCOORD_0": uv}
+    w.meshes.append([Primitive(attrs, np.array([[0, 1, 2], [0, 2, 3]]), 0)])
+    w.images.append(tex)
+    w.materials.append(
+        {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "roughnessFactor": 0.0}}
+    )
+    w.nodes = [{"mesh": 0}]
+    w.save(tmp_path / "plane.glb")
+    for name in ("px", "nx", "py", "ny", "pz", "nz"):
+        write_float(tmp_path / f"{name}.exr", np.full((8, 8, 3), 1.0, np.float32))
+    want = ((128 / 255 + 0.055) / 1.055) ** 2.4
+    for how in ("maps", "traced"):
+        sc = scene_from_dict(
+            {
+                "camera": {"eye": [0, 0, 40], "target": [0, 0, 0], "fov_y": 2.0},
+                "environment": {"source": str(tmp_path / "{face}.exr"), "background": False},
+                "render": {"width": 64, "height": 64, "samples": 1, "reflections": how,
+                           "bounces": 1 if how == "traced" else 0, "trace_samples": 4},
+                "objects": [{"mesh": "plane.glb"},
+                            {"shape": "sphere", "position": [0, 0, 80], "scale": 0.01}],
+            },
+            base_dir=tmp_path,
+        )  # fmt: skip
+        with Renderer(sc, context=ctx, float_output=True) as r:
+            img = r.render()[..., :3]
+        left, right = img[20:44, 6:18], img[20:44, 46:58]
+        np.testing.assert_allclose(left.mean((0, 1)), [want, 0, 0], atol=3e-3, err_msg=how)
+        np.testing.assert_allclose(right.mean((0, 1)), [0, want, 0], atol=3e-3, err_msg=how)

@@ -930,7 +930,7 @@ MUTANTS = (
     ),
     Mutant(
         "a mirrored object's traced triangles not wound back",
-        "vkenv/trace.py",
+        "vkenv/transforms.py",
         "    return np.ascontiguousarray(indices[:, ::-1]) if mirrors(model) else indices",
         "    return indices",
     ),
@@ -1031,6 +1031,30 @@ MUTANTS = (
         "shaders/glsl/trace.glsl",
         "vec2 ab = energy_ab(e, max(dot(n, v), 0.0), e.w);",
         "vec2 ab = energy_ab(e, e.w * e.w, sqrt(max(dot(n, v), 0.0)));",
+    ),
+    Mutant(
+        "the traced metalness read from the texture's red channel",
+        "shaders/glsl/trace.glsl",
+        "bm.a = clamp(bm.a * mr.b, 0.0, 1.0);",
+        "bm.a = clamp(bm.a * mr.r, 0.0, 1.0);",
+    ),
+    Mutant(
+        "the traced metallic-roughness texture decoded as sRGB",
+        "shaders/glsl/trace.glsl",
+        "vec4 mr = map_read(objects.rec[OBJECT_VEC4 * i + 11], 0, at.uv, false);",
+        "vec4 mr = map_read(objects.rec[OBJECT_VEC4 * i + 11], 0, at.uv, true);",
+    ),
+    Mutant(
+        "the traced base colour texture read undecoded",
+        "shaders/glsl/trace.glsl",
+        "bm.rgb *= map_read(objects.rec[OBJECT_VEC4 * i + 10], 1, at.uv, true).rgb;",
+        "bm.rgb *= map_read(objects.rec[OBJECT_VEC4 * i + 10], 1, at.uv, false).rgb;",
+    ),
+    Mutant(
+        "a traced hit's texture coordinate from swapped barycentrics",
+        "shaders/glsl/trace.glsl",
+        "uv = (1.0 - h.bary.x - h.bary.y) * a.xy + h.bary.x * a.zw + h.bary.y * c;",
+        "uv = (1.0 - h.bary.x - h.bary.y) * a.xy + h.bary.y * a.zw + h.bary.x * c;",
     ),
     Mutant(
         "the traced light draws weighed against the lobe's density alone",

@@ -24,7 +24,8 @@ import numpy as np
 from .bvh import LEAF_TRIANGLES, NODE_VEC4, node_count
 from .geometry import Mesh
 from .scene import Scene
-from .transforms import mirrors
+from .tracemaps import NO_MAP, energy_size, energy_table, surface_maps
+from .transforms import world_winding
 
 # A mesh is convex when no neighbouring corner lies in front of a face's plane by more than
 # this share of the mesh's size (flat tessellations wobble by rounding); vertices closer
@@ -33,13 +34,14 @@ CONVEXITY_SLACK = 1e-5
 WELD = 1e-6
 
 # The shaders' records (std430 vec4s): a triangle is 6 (three corners, w of the first
-# the object's number; three vertex normals), an object 10 (Kr and the GGX alpha; flags;
+# the object's number; three vertex normals), an object 12 (Kr and the GGX alpha; flags;
 # world_from_object rows; object_from_world rows; the glTF BRDF's base colour and
-# metallic, and its multiple scattering, energy table and roughness); a BVH node's is
-# `vkenv.bvh`'s. After the objects' records the buffer holds the energy table where a
-# model's BRDF reads it (`energy_table`).
+# metallic, its multiple scattering, energy table and roughness, and where its texture
+# coordinates and textures lie in the maps' buffer); a BVH node's is `vkenv.bvh`'s. After
+# the objects' records the buffer holds the energy table where a model's BRDF reads it
+# (`vkenv.tracemaps.energy_table`).
 TRIANGLE_VEC4 = 6
-OBJECT_VEC4 = 10
+OBJECT_VEC4 = 12
 # What lavapipe 25.0's acceleration structures take (measured: VkAccelerationStructureBuildSizes
 # of the shipped meshes): per triangle of a bottom level, per instance of the top level
 # (with a bottom level's own header).
@@ -255,7 +257,9 @@ class TraceScene:
     first, count : each object's first triangle in ``triangles`` and how many (0 for a
         sphere and for an object nothing hits).
     energy : (E, 4) float32, the vec4s after the objects' records: the GGX lobe's
-        split-sum table (`energy_table`) where an object's BRDF is metal-rough, else none.
+        split-sum table (`vkenv.tracemaps.energy_table`) where an object's BRDF is metal-rough, else none.
+    maps : (M, 4) uint32, the maps' buffer (`surface_maps`): the texture coordinates of
+        textured objects' triangles and their textures' texels (none: no row).
     """
 
     triangles: np.ndarray
@@ -264,6 +268,7 @@ class TraceScene:
     first: tuple[int, ...]
     count: tuple[int, ...]
     energy: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), np.float32))
+    maps: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), np.uint32))
 
     def records(self) -> bytes:
         """The object buffer's bytes: the objects' records, then the energy table."""
@@ -299,8 +304,9 @@ def trace_scene(
         records[i, 0] = (*m.kr, rough * rough)
         flags = (FLAG_SPHERE if analytic[i] else 0) | (FLAG_CONVEX if objects.convex[i] else 0)
         flags |= BRDF_CODES[m.spec.brdf] << BRDF_SHIFT
+        records[i, 10:12] = np.array([[NO_MAP, NO_MAP, 0, 0], [NO_MAP, 0, 0, 0]],
+                                     np.uint32).view(np.float32)  # fmt: skip
         if m.spec.brdf_values is not None:
-            refuse_textures(o, meshes[i], i)
             *base, metallic, multiscatter, roughness = m.spec.brdf_values(m)
             records[i, 8] = (*base, metallic)
             head = np.array([len(scene.objects) * OBJECT_VEC4], np.uint32).view(np.float32)
@@ -332,48 +338,9 @@ def trace_scene(
         count.append(len(idx))
         total += len(idx)
     triangles = np.concatenate(tris) if tris else np.zeros((0, TRIANGLE_VEC4, 4), np.float32)
-    return TraceScene(triangles, records, tuple(spheres), tuple(first), tuple(count), energy)
-
-
-def energy_table(scene: Scene) -> np.ndarray:
-    """(size², 4) float32: the split-sum table of the GGX lobe (`vkenv.pbr.split_sum_table`,
-    row by row: roughness down, sqrt(n.v) across; A, B, 0, 0) that the metal-rough BRDF
-    reads at every surface (its single scattering's energy, which sets the diffuse
-    lobe's share and the multiple scattering's); none where no object's BRDF reads it."""
-    if not any(o.material.spec.brdf_values is not None for o in scene.objects):
-        return np.zeros((0, 4), np.float32)
-    from .pbr import TABLE_SIZE, split_sum_table
-
-    return np.ascontiguousarray(split_sum_table(TABLE_SIZE).reshape(-1, 4), np.float32)
-
-
-def energy_size(energy: np.ndarray) -> int:
-    return round(float(np.sqrt(len(energy))))
-
-
-def refuse_textures(obj: Any, mesh: Mesh, i: int) -> None:
-    """Refuse a traced material whose glTF textures would change its colour or roughness
-    (traced rays read its factors alone, not yet its textures): a one-line error naming the
-    object and the textures."""
-    surface = getattr(mesh, "surface", None)
-    if surface is None or not getattr(obj.material, "maps", False):
-        return
-    read = sorted(set(surface.maps()) - {"normal", "occlusion"})
-    if read:
-        from .errors import SceneError
-
-        raise SceneError(
-            f"objects[{i}].material: its glTF textures ({', '.join(read)}) are not read by "
-            "traced rays yet; use --no-maps (material.maps = false) or render.reflections = maps"
-        )
-
-
-def world_winding(indices: np.ndarray, model: np.ndarray) -> np.ndarray:
-    """A mesh's (T, 3) corners in the order that keeps each triangle counter-clockwise seen
-    from outside once ``model`` places it: reversed where the model mirrors (a negative
-    determinant), as the triangles rays hit are wound (their geometric normal, the
-    acceleration structures' barycentrics)."""
-    return np.ascontiguousarray(indices[:, ::-1]) if mirrors(model) else indices
+    maps = surface_maps(scene, meshes, analytic, models, objects, records)
+    return TraceScene(triangles, records, tuple(spheres), tuple(first), tuple(count), energy,
+                      maps)  # fmt: skip
 
 
 def trace_samples(scene: Scene, traced: TracedObjects, i: int) -> int:
@@ -434,6 +401,7 @@ def trace_bytes(trace: TraceScene, hittable: Sequence[int], traversal: str) -> i
         TRIANGLE_VEC4 * max(trace.triangle_count, 1)
         + OBJECT_VEC4 * len(trace.objects)
         + len(trace.energy)
+        + max(len(trace.maps), 1)  # the maps' buffer, at least 16 bytes
     )
     meshes = [i for i in hittable if i not in trace.spheres]
     if traversal == "bvh":

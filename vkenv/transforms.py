@@ -78,6 +78,14 @@ def mirrors(matrix: np.ndarray) -> bool:
     return bool(np.linalg.det(np.asarray(matrix, np.float64)[:3, :3]) < 0)
 
 
+def world_winding(indices: np.ndarray, model: np.ndarray) -> np.ndarray:
+    """A mesh's (T, 3) corners in the order that keeps each triangle counter-clockwise seen
+    from outside once ``model`` places it: reversed where the model mirrors (a negative
+    determinant), as the triangles rays hit are wound (their geometric normal, the
+    acceleration structures' barycentrics)."""
+    return np.ascontiguousarray(indices[:, ::-1]) if mirrors(model) else indices
+
+
 def orbit(eye, target, up, angle_deg) -> np.ndarray:
     """``eye`` turned by ``angle_deg`` about the axis through ``target`` along ``up``: (3,)
     for one angle, (N, 3) for an array of N."""

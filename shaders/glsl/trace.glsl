@@ -34,14 +34,22 @@ layout(constant_id = 8) const int TRACE_SAMPLES = 1;
 // triangle k: vec4s 6k..6k+2 its corners (w of the first: the object, as uint bits),
 // 6k+3..6k+5 its vertex normals; all world space
 layout(set = 1, binding = 0, std430) readonly buffer Triangles { vec4 tri[]; } triangles;
-// object i (OBJECT_VEC4 vec4s from 10i): vec4 0 (Kr, GGX alpha), 1 (flags, first
+// object i (OBJECT_VEC4 vec4s from 12i): vec4 0 (Kr, GGX alpha), 1 (flags, first
 // triangle, triangles, masks) as uint bits (masks: bits 0-7 its instance mask, 8-15 its
 // rays' cull mask, vkenv/trace.py ray_masks), 2..4 world_from_object's rows, 5..7
 // object_from_world's rows; with the metal-rough BRDF 8 (base colour, metallic) and 9 (1
 // to add multiple scattering, the energy table's first vec4 as uint bits, its size a side,
-// roughness). The energy table (vkenv/trace.py energy_table) follows the records.
+// roughness), 10 (its texture coordinates' first row in the maps, the base colour
+// texture's first row, its width, height) and 11 (the metallic-roughness texture's first
+// row, width, height): rows as uint bits, NO_MAP where none. The energy table
+// (vkenv/tracemaps.py energy_table) follows the records.
 layout(set = 1, binding = 1, std430) readonly buffer Objects { vec4 rec[]; } objects;
-const int OBJECT_VEC4 = 10;
+const int OBJECT_VEC4 = 12;
+// Binding 8: the maps (vkenv/tracemaps.py surface_maps): a textured object's triangles' texture
+// coordinates (two rows a triangle: u0 v0 u1 v1, u2 v2 as float bits) and the texels of its
+// textures (rgba8, one uint each, four to a row).
+layout(set = 1, binding = 8, std430) readonly buffer Maps { uvec4 word[]; } maps;
+const uint NO_MAP = 0xFFFFFFFFu;
 
 const uint FLAG_SPHERE = 1u;
 const uint FLAG_CONVEX = 2u;  // its own rays cannot meet it
@@ -91,17 +99,71 @@ float unit_sphere(vec3 o, vec3 d, float t_min) {
 #include "trace_bvh.glsl"
 #endif
 
-// A surface point: where, its shading normal and geometric normal (unit, world space).
+// A surface point: where, its shading normal and geometric normal (unit, world space),
+// and its texture coordinate (`textured`: it has one).
 struct Surface {
     vec3 p;
     vec3 n;
     vec3 ng;
     int object;
+    vec2 uv;
+    bool textured;
 };
+
+// The texture coordinate of hit h on a textured mesh (false: it has none).
+bool hit_uv(Hit h, out vec2 uv) {
+    uv = vec2(0.0);
+    uint first = h.triangle >= 0 ? floatBitsToUint(objects.rec[OBJECT_VEC4 * h.object + 10].x)
+                                 : NO_MAP;
+    if (first == NO_MAP) {
+        return false;
+    }
+    uint k = uint(h.triangle) - floatBitsToUint(objects.rec[OBJECT_VEC4 * h.object + 1].y);
+    vec4 a = uintBitsToFloat(maps.word[first + 2u * k]);
+    vec2 c = uintBitsToFloat(maps.word[first + 2u * k + 1u].xy);
+    uv = (1.0 - h.bary.x - h.bary.y) * a.xy + h.bary.x * a.zw + h.bary.y * c;
+    return true;
+}
+
+// One texel (linear 0..1 values; rgb decoded from sRGB with `srgb`) of the texture of
+// width w from row `first`.
+vec4 map_texel(uint first, int w, int x, int y, bool srgb) {
+    uint t = uint(y * w + x);
+    vec4 c = unpackUnorm4x8(maps.word[first + t / 4u][t & 3u]);
+    if (srgb) {
+        vec3 lo = c.rgb / 12.92;
+        vec3 hi = pow((c.rgb + 0.055) / 1.055, vec3(2.4));
+        c.rgb = mix(hi, lo, lessThanEqual(c.rgb, vec3(0.04045)));
+    }
+    return c;
+}
+
+// The texture of vec4 `at` (first row, width, height from component `c`) at uv: bilinear
+// between texel centres, repeating (glTF's default sampler; v = 0 the first row), each
+// texel decoded before the blend as a sampler decodes; 1 where there is no texture.
+vec4 map_read(vec4 at, int c, vec2 uv, bool srgb) {
+    uint first = floatBitsToUint(at[c]);
+    int w = int(at[c + 1]);
+    int h = int(at[c + 2]);
+    if (first == NO_MAP || w <= 0 || h <= 0) {
+        return vec4(1.0);
+    }
+    vec2 x = uv * vec2(w, h) - 0.5;
+    vec2 f = floor(x);
+    vec2 t = x - f;
+    int x0 = int(mod(f.x, float(w)));
+    int y0 = int(mod(f.y, float(h)));
+    int x1 = x0 + 1 < w ? x0 + 1 : 0;
+    int y1 = y0 + 1 < h ? y0 + 1 : 0;
+    vec4 a = mix(map_texel(first, w, x0, y0, srgb), map_texel(first, w, x1, y0, srgb), t.x);
+    vec4 b = mix(map_texel(first, w, x0, y1, srgb), map_texel(first, w, x1, y1, srgb), t.x);
+    return mix(a, b, t.y);
+}
 
 Surface surface_of(vec3 o, vec3 d, Hit h) {
     Surface s;
     s.object = h.object;
+    s.textured = hit_uv(h, s.uv);
     if (h.triangle < 0) {
         // the sphere: the hit put back on it in its own frame (its error, not the ray's)
         vec3 q = normalize(to_object(h.object, vec4(o + h.t * d, 1.0)));
@@ -232,7 +294,10 @@ float luminance_of(vec3 c) {
 // drawing at every roughness, a mirror's lobe a narrow GGX one
 const float MIN_METAL_ROUGH_ALPHA = 1e-4;
 
-Lobe lobe_of(int i, vec3 v, vec3 n, vec3 ng) {
+Lobe lobe_of(Surface at, vec3 v) {
+    int i = at.object;
+    vec3 n = at.n;
+    vec3 ng = at.ng;
     vec4 m = objects.rec[OBJECT_VEC4 * i];
     // seen from the back (an open mesh from inside): the side facing the viewer
     if (dot(ng, v) < 0.0) {
@@ -248,6 +313,13 @@ Lobe lobe_of(int i, vec3 v, vec3 n, vec3 ng) {
     if (((flags >> BRDF_SHIFT) & 15u) == BRDF_METAL_ROUGH) {
         vec4 bm = objects.rec[OBJECT_VEC4 * i + 8];
         vec4 e = objects.rec[OBJECT_VEC4 * i + 9];
+        if (at.textured) {  // the glTF file's textures times the factors (glTF 2.0)
+            bm.rgb *= map_read(objects.rec[OBJECT_VEC4 * i + 10], 1, at.uv, true).rgb;
+            vec4 mr = map_read(objects.rec[OBJECT_VEC4 * i + 11], 0, at.uv, false);
+            bm.a = clamp(bm.a * mr.b, 0.0, 1.0);
+            e.w = clamp(e.w * mr.g, 0.0, 1.0);
+            s.alpha = e.w * e.w;
+        }
         vec2 ab = energy_ab(e, max(dot(n, v), 0.0), e.w);
         vec3 ss_m, ms_m, ss_d, ms_d;
         lobe_energy(bm.rgb, ab, e.x, ss_m, ms_m);
@@ -391,7 +463,7 @@ vec3 traced_path(Surface first, vec3 v, uvec2 key, uint index, float reach) {
     float from = reach;
     for (int b = 0; b <= BOUNCES; ++b) {
         uint z = index * 32u + uint(b);
-        Lobe lobe = lobe_of(at.object, view, at.n, at.ng);
+        Lobe lobe = lobe_of(at, view);
         // a convex object's rays leave it out: they cannot meet it
         uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * at.object + 1].x);
         int skip = (flags & FLAG_CONVEX) != 0u ? at.object : -1;

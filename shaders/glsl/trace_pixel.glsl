@@ -18,12 +18,25 @@
 vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass, bool points, int paths) {
     vec3 light = vec3(0.0);
     bool flat_ = dot(ps.ng, ps.ng) > 0.0;
+    // a textured surface's texture coordinate at the pixel's centre: where the ray from
+    // the eye meets the object (its own triangles, as rays hit them); none where it meets
+    // another (an edge), which then shades by the material's factors
+    vec2 uv = vec2(0.0);
+    bool textured = false;
+    if (floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 10].x) != NO_MAP) {
+        Hit h;
+        if (trace_closest(eye, ps.p - eye, -1, h) && h.object == ps.object) {
+            textured = hit_uv(h, uv);
+        }
+    }
     for (int k = 0; k < paths; ++k) {
         uint index = pass * uint(TRACE_SAMPLES) + uint(k);
         vec2 o = points ? pixel_point(key, index) - 0.5 + frame.exposure.zw : vec2(0.0);
         Surface s;
         s.p = ps.p + o.x * ps.dpx + o.y * ps.dpy;
         s.object = ps.object;
+        s.uv = uv;
+        s.textured = textured;
         vec3 to_eye = eye - s.p;
         float reach = length(to_eye);
         vec3 v = to_eye / reach;

@@ -33,14 +33,18 @@ TRACE_BINDINGS = {
         (3, "storage-buffer", ("frag", "comp")),  # the leaves' triangle numbers
         (4, "storage-buffer", ("frag", "comp")),  # the parts: one an object that can be hit
         (5, "storage-buffer", ("frag", "comp")),  # the environment light's table
+        (8, "storage-buffer", ("frag", "comp")),  # the maps: texture coordinates, texels
     ),
     "ray-query": (
         (0, "storage-buffer", ("frag", "comp")),
         (1, "storage-buffer", ("frag", "comp")),
         (2, "acceleration-structure", ("frag", "comp")),  # the TLAS
         (5, "storage-buffer", ("frag", "comp")),
+        (8, "storage-buffer", ("frag", "comp")),
     ),
 }
+# set 1's binding of the maps' buffer (`vkenv.tracemaps.surface_maps`; trace.glsl)
+MAPS_BINDING = 8
 # set 1's binding of the environment light's table (shaders/glsl/env_sampling.glsl), and
 # the bytes of the empty one bound where traced paths do not draw by the light
 LIGHT_TABLE_BINDING = 5
@@ -86,6 +90,7 @@ class SceneRays:
     triangles: int
     build_ms: float  # the BVH's or the acceleration structures' build
     objects: Any = None  # the object records' buffer (new materials write new ones)
+    maps: Any = None  # the maps' buffer (so do they: which textures rays read)
 
 
 class TracePass(Pass):
@@ -166,6 +171,7 @@ class TracePass(Pass):
         tris = trace.triangles if len(trace.triangles) else np.zeros((1, TRIANGLE_VEC4, 4))
         storage(0, "trace-triangles", tris.astype(np.float32))
         records = storage(1, "trace-objects", np.frombuffer(trace.records(), np.float32))
+        maps = storage(MAPS_BINDING, "trace-maps", trace.maps)
         t0 = time.perf_counter()
         if kind == "bvh":
             from ..bvh import scene_bvh
@@ -181,7 +187,7 @@ class TracePass(Pass):
             d.write_acceleration_structure(2, structure.tlas)
         build_ms = (time.perf_counter() - t0) * 1e3
         frame.res["scene-rays"] = SceneRays(
-            kind, layout, d, trace.triangle_count, build_ms, records
+            kind, layout, d, trace.triangle_count, build_ms, records, maps
         )
         if prepared.plan.light_table:
             bind_light_table(d, frame.res["light-table"])
@@ -198,12 +204,17 @@ class TracePass(Pass):
         from ..gpu.commands import upload_buffer
 
         rays = frame.res["scene-rays"]
-        raw = frame.prepared.trace.records()
+        trace = frame.prepared.trace
+        raw = trace.records()
         buf = frame.own(upload_buffer(frame.ctx, "trace-objects", raw, ("storage",)))
         rays.descriptors.write_uniform(1, buf, len(raw), "storage-buffer")
+        texels = trace.maps.tobytes().ljust(16, b"\0")
+        maps = frame.own(upload_buffer(frame.ctx, "trace-maps", texels, ("storage",)))
+        rays.descriptors.write_uniform(MAPS_BINDING, maps, len(texels), "storage-buffer")
         frame.ctx.wait_idle()  # no recorded frame reads the old records any more
         frame.drop(rays.objects)
-        rays.objects = buf
+        frame.drop(rays.maps)
+        rays.objects, rays.maps = buf, maps
         if frame.prepared.plan.light_table:  # rough lobes now: the table joined the frame
             bind_light_table(rays.descriptors, frame.res["light-table"])
 
