@@ -269,3 +269,21 @@ def test_a_traced_texture_is_read_at_its_uv_as_the_raster_reads_it(ctx, tmp_path
         left, right = img[20:44, 6:18], img[20:44, 46:58]
         np.testing.assert_allclose(left.mean((0, 1)), [want, 0, 0], atol=3e-3, err_msg=how)
         np.testing.assert_allclose(right.mean((0, 1)), [0, want, 0], atol=3e-3, err_msg=how)
+
+
+@pytest.mark.slow
+def test_the_shipped_gltf_model_renders_traced_from_the_command_line(tmp_path):
+    """`vkenv render showcase.glb --reflections traced`: the file has no bounces, so the
+    command line traces two; a picture under the validation layer, its textured objects
+    traced (the plan says so)."""
+    from helpers import run_vkenv
+
+    out = tmp_path / "traced.png"
+    model = ROOT / "assets" / "models" / "showcase.glb"
+    res = run_vkenv("render", str(model), "--reflections", "traced", "--size", "64x48",
+                    "--trace-samples", "2", "-o", str(out))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert out.stat().st_size > 0
+    plan = run_vkenv("plan", str(model), "--reflections", "traced")
+    assert plan.returncode == 0, plan.stderr
+    assert "2 bounce(s)" in plan.stdout, plan.stdout

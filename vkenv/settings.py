@@ -110,7 +110,8 @@ class RenderSettings:
             "how reflections between objects are made: maps, dynamic cube maps "
             "(render.bounces rounds); traced, each pixel's reflected rays traced through "
             "the scene's triangles and spheres (self-reflection and parallax right; "
-            "docs/traced.md)",
+            "docs/traced.md; on the command line without --bounces, a scene of none "
+            "traces 2)",
             choices=("maps", "traced"),
             flag="--reflections",
         ),

@@ -257,9 +257,11 @@ class TraceScene:
     first, count : each object's first triangle in ``triangles`` and how many (0 for a
         sphere and for an object nothing hits).
     energy : (E, 4) float32, the vec4s after the objects' records: the GGX lobe's
-        split-sum table (`vkenv.tracemaps.energy_table`) where an object's BRDF is metal-rough, else none.
-    maps : (M, 4) uint32, the maps' buffer (`surface_maps`): the texture coordinates of
-        textured objects' triangles and their textures' texels (none: no row).
+        split-sum table (`vkenv.tracemaps.energy_table`) where an object's BRDF is
+        metal-rough, else none.
+    maps : (M, 4) uint32, the maps' buffer (`vkenv.tracemaps.surface_maps`): the texture
+        coordinates of textured objects' triangles and their textures' texels (none: no
+        row).
     """
 
     triangles: np.ndarray

@@ -143,6 +143,11 @@ def base_scene(args: argparse.Namespace) -> Scene:
     return scene
 
 
+# the rays a pixel traces in turn where --reflections traced meets a scene of no bounces
+# (a glTF file, the default scene) and --bounces is not given
+TRACED_BOUNCES = 2
+
+
 def apply_flags(args: argparse.Namespace, scene: Scene) -> Scene:
     """``scene`` with every flag given on the command line applied (materials to every
     object), each value checked as a scene file's is."""
@@ -161,6 +166,9 @@ def apply_flags(args: argparse.Namespace, scene: Scene) -> Scene:
             v = check_value(spec, v, at, flag)
             values[section][key] = _from_cwd(v) if spec.kind == "source" else v
     material = values.pop("material")
+    r = values["render"]
+    if r.get("reflections") == "traced" and "bounces" not in r and scene.render.bounces == 0:
+        r["bounces"] = TRACED_BOUNCES  # a scene of none (a glTF file's): the traced default
     scene = scene.with_overrides(**values)
     if material:
         objs = tuple(
