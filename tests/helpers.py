@@ -71,3 +71,26 @@ def interior(mask: np.ndarray) -> np.ndarray:
     m[:, 1:] &= mask[:, :-1]
     m[:, :-1] &= mask[:, 1:]
     return m
+
+
+def halves_plane_glb(path: Path) -> Path:
+    """A glTF file of a mirror metal plane (roughness 0) facing +z, 2 x 2, whose base colour
+    texture is two halves: sRGB 128 red on the left, 128 green on the right."""
+    from vkenv.gltf.write import GlbWriter, Primitive
+
+    tex = np.zeros((4, 4, 4), np.uint8)
+    tex[..., 3] = 255
+    tex[:, :2, 0] = 128
+    tex[:, 2:, 1] = 128
+    pos = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
+    uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32)  # glTF: v down the image
+    w = GlbWriter()
+    attrs = {"POSITION": pos, "NORMAL": np.tile([0, 0, 1.0], (4, 1)), "TEXCOORD_0": uv}
+    w.meshes.append([Primitive(attrs, np.array([[0, 1, 2], [0, 2, 3]]), 0)])
+    w.images.append(tex)
+    w.materials.append(
+        {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "roughnessFactor": 0.0}}
+    )
+    w.nodes = [{"mesh": 0}]
+    w.save(path)
+    return path

@@ -249,24 +249,11 @@ def test_textures_are_read_at_their_uv_with_srgb_base_colour(ctx, tmp_path):
     plane whose base colour texture is two halves, sRGB 128 red | sRGB 128 green, shows
     linear 0.216 red on the left and 0.216 green on the right (decoded as sRGB, not read
     as 0.502)."""
-    from vkenv import Renderer
-    from vkenv.gltf.write import GlbWriter, Primitive
+    from helpers import halves_plane_glb
 
-    tex = np.zeros((4, 4, 4), np.uint8)
-    tex[..., 3] = 255
-    tex[:, :2, 0] = 128
-    tex[:, 2:, 1] = 128
-    pos = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
-    uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32)  # glTF: v down the image
-    w = GlbWriter()
-    attrs = {"POSITION": pos, "NORMAL": np.tile([0, 0, 1.0], (4, 1)), "TEXCOORD_0": uv}
-    w.meshes.append([Primitive(attrs, np.array([[0, 1, 2], [0, 2, 3]]), 0)])
-    w.images.append(tex)
-    w.materials.append(
-        {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "roughnessFactor": 0.0}}
-    )
-    w.nodes = [{"mesh": 0}]
-    w.save(tmp_path / "plane.glb")
+    from vkenv import Renderer
+
+    halves_plane_glb(tmp_path / "plane.glb")
     scene = scene_from_dict(
         {
             "camera": {"eye": [0, 0, 40], "target": [0, 0, 0], "fov_y": 2.0},

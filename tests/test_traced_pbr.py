@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers import ROOT, interior
+from helpers import ROOT, halves_plane_glb, interior
 
 from vkenv.accuracy.measure import view_rays
 from vkenv.images import write_float
@@ -232,23 +232,8 @@ def test_a_traced_texture_is_read_at_its_uv_as_the_raster_reads_it(ctx, tmp_path
     the pixel's centre) it shows linear 0.216 red on the left and green on the right, as
     the raster does."""
     from vkenv import scene_from_dict
-    from vkenv.gltf.write import GlbWriter, Primitive
 
-    tex = np.zeros((4, 4, 4), np.uint8)
-    tex[..., 3] = 255
-    tex[:, :2, 0] = 128
-    tex[:, 2:, 1] = 128
-    pos = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
-    uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32)
-    w = GlbWriter()
-    attrs = {"POSITION": pos, "NORMAL": np.tile([0, 0, 1.0], (4, 1)), "TEXCOORD_0": uv}
-    w.meshes.append([Primitive(attrs, np.array([[0, 1, 2], [0, 2, 3]]), 0)])
-    w.images.append(tex)
-    w.materials.append(
-        {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "roughnessFactor": 0.0}}
-    )
-    w.nodes = [{"mesh": 0}]
-    w.save(tmp_path / "plane.glb")
+    halves_plane_glb(tmp_path / "plane.glb")
     for name in ("px", "nx", "py", "ny", "pz", "nz"):
         write_float(tmp_path / f"{name}.exr", np.full((8, 8, 3), 1.0, np.float32))
     want = ((128 / 255 + 0.055) / 1.055) ** 2.4
