@@ -328,7 +328,7 @@ def test_the_light_list_is_compiled_in_only_where_the_sun_can_be_split_off():
     pre = [{"material": {"model": "prefiltered", "roughness": 0.4}}]
     fis = prepare(scene(pre)).objects[0].constants
     sun = prepare(scene(pre, {"source": "sky-hdr", "prefilter": "sun"})).objects[0].constants
-    assert fis._replace(tonemap=0) == (4, 0, 16, 0, 0, 0, 1, 1, 1, 0, 0, 0) and sun.lights == 1
+    assert fis._replace(tonemap=0) == (4, 0, 16, 0, 0, 0, 1, 1, 1, 0, 0, 0, 0) and sun.lights == 1
     mirror = prepare(scene([{}])).objects[0].constants
     assert mirror.lights == 0 and mirror.boxed == 0  # no light list, no box_project
 

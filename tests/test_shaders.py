@@ -164,7 +164,7 @@ def test_the_constant_table_is_the_shaders():
     table = ShaderConstants.shader_names()
     assert list(table) == ["MATERIAL", "TONEMAP", "SAMPLES", "FILTERED", "LIGHTS", "BOXED",
                            "RASTER_SAMPLES", "BOUNCES", "TRACE_SAMPLES", "ENCODE",
-                           "LIGHT_SAMPLING", "PATH_POINTS"]  # fmt: skip
+                           "LIGHT_SAMPLING", "PATH_POINTS", "TRACE_BRDFS"]  # fmt: skip
     programs = ("reflect.frag", "reflect.analytic.frag", "skybox.frag", "reflect.vert",
                 "reflect.traced.frag", "reflect.analytic.traced.rq.frag")  # fmt: skip
     for program in programs:

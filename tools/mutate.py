@@ -1057,6 +1057,12 @@ MUTANTS = (
         "uv = (1.0 - h.bary.x - h.bary.y) * a.xy + h.bary.y * a.zw + h.bary.x * c;",
     ),
     Mutant(
+        "the traced shaders told no object reads textures",
+        "vkenv/tracemaps.py",
+        "return int(metal_rough) | (2 if textured else 0)",
+        "return int(metal_rough)",
+    ),
+    Mutant(
         "the traced light draws weighed against the lobe's density alone",
         "shaders/glsl/trace.glsl",
         "float pb = bsdf_pdf(lobe, l);",

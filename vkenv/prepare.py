@@ -39,6 +39,7 @@ from .trace import (
     traced_objects,
 )
 from .trace import closed as closed_mesh
+from .tracemaps import trace_brdfs
 from .transforms import mirrors, model_matrix
 from .uniforms import TONEMAP_CODES, ShaderConstants, object_push, record_stride
 from .variants import Variant
@@ -117,6 +118,7 @@ def prepare_objects(
     records = [o.material.spec.record(o.material, shapes[i]) for i, o in enumerate(scene.objects)]
     stride = record_stride(records)
     chunks, sampled = trace_chunks(scene, traced), light_sampled(scene, traced)
+    brdfs = trace_brdfs(scene, shapes)
     for index, o in enumerate(scene.objects):
         m = o.material
         model = models[index]
@@ -133,6 +135,7 @@ def prepare_objects(
                 trace_samples=samples,
                 light_sampling=int(sampled),
                 path_points=int(paths > 1),
+                trace_brdfs=brdfs,
             )
         out.append(
             PreparedObject(

@@ -98,3 +98,11 @@ def textures_read(obj: Any, mesh: Mesh) -> dict:
         return {}
     have = surface.maps()
     return {slot: have[slot] for slot, *_ in TRACED_MAPS if slot in have}
+
+
+def trace_brdfs(scene: Scene, meshes: Sequence[Mesh]) -> int:
+    """The traced shaders' TRACE_BRDFS constant for ``scene``: bit 0 where an object has
+    the metal-rough BRDF, bit 1 where one reads textures (`textures_read`)."""
+    metal_rough = any(o.material.spec.brdf_values is not None for o in scene.objects)
+    textured = any(textures_read(o, m) for o, m in zip(scene.objects, meshes, strict=True))
+    return int(metal_rough) | (2 if textured else 0)

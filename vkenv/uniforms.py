@@ -58,6 +58,11 @@ class ShaderConstants(NamedTuple):
         shaders/glsl/trace.glsl).
     path_points : traced paths start from their own points of the pixel (where they are
         several: shaders/glsl/samples.glsl), not all from its centre.
+    trace_brdfs : what traced rays can meet besides conductors (shaders/glsl/trace.glsl,
+        `vkenv.tracemaps.trace_brdfs`): bit 0 the metal-rough BRDF, bit 1 its textures.
+        Off, that code is compiled out: a conductors' traced program compiled in 3.7 s
+        where it took 9-11 s with the metal-rough BRDF and the first surface's textured
+        ray left in (lavapipe, shader cache off).
 
     Code a constant turns off is compiled out: left in, untaken, llvmpipe still runs it
     (the light list cost a 512² prefiltered sphere 329 ms a frame against 24.8;
@@ -76,6 +81,7 @@ class ShaderConstants(NamedTuple):
     encode: int = 0
     light_sampling: int = 0
     path_points: int = 0
+    trace_brdfs: int = 0
 
     @property
     def rays(self) -> int:

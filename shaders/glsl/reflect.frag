@@ -24,7 +24,7 @@
 // 0 MATERIAL, 1 TONEMAP, 2 SAMPLES and 3 FILTERED of the mc model, 4 LIGHTS of the
 // prefiltered one, 5 BOXED (frame.glsl), 6 RASTER_SAMPLES (analytic.glsl), 7 BOUNCES and
 // 8 TRACE_SAMPLES of traced reflections (trace.glsl), 9 ENCODE (frame.glsl), 10
-// LIGHT_SAMPLING (trace.glsl), 11 PATH_POINTS (below).
+// LIGHT_SAMPLING (trace.glsl), 11 PATH_POINTS (below), 12 TRACE_BRDFS (trace.glsl).
 // Set 0, binding 2: samplerCube prefiltered (the GGX-prefiltered map; the environment
 // itself where the scene has none). Set 0, binding 3: the light list (lights.glsl): with
 // environment.prefilter = "sun" the prefiltered model adds the bright sources per pixel.

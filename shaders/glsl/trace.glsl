@@ -30,6 +30,12 @@
 
 layout(constant_id = 7) const int BOUNCES = 1;
 layout(constant_id = 8) const int TRACE_SAMPLES = 1;
+// Constant 12: TRACE_BRDFS, what rays can meet besides conductors (vkenv/tracemaps.py
+// trace_brdfs): bit 0 the metal-rough BRDF, bit 1 its textures; code for neither is
+// compiled out (llvmpipe compiled a conductors' program 2-3x longer with it left in).
+layout(constant_id = 12) const int TRACE_BRDFS = 0;
+const bool METAL_ROUGH_ON = (TRACE_BRDFS & 1) != 0;
+const bool TEXTURES_ON = (TRACE_BRDFS & 2) != 0;
 
 // triangle k: vec4s 6k..6k+2 its corners (w of the first: the object, as uint bits),
 // 6k+3..6k+5 its vertex normals; all world space
@@ -163,7 +169,8 @@ vec4 map_read(vec4 at, int c, vec2 uv, bool srgb) {
 Surface surface_of(vec3 o, vec3 d, Hit h) {
     Surface s;
     s.object = h.object;
-    s.textured = hit_uv(h, s.uv);
+    s.uv = vec2(0.0);
+    s.textured = TEXTURES_ON && hit_uv(h, s.uv);
     if (h.triangle < 0) {
         // the sphere: the hit put back on it in its own frame (its error, not the ray's)
         vec3 q = normalize(to_object(h.object, vec4(o + h.t * d, 1.0)));
@@ -310,10 +317,10 @@ Lobe lobe_of(Surface at, vec3 v) {
     }
     Lobe s = Lobe(v, n, ng, m.rgb, max(m.a, 0.0), false, vec3(1.0), vec3(0.0), 1.0);
     uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * i + 1].x);
-    if (((flags >> BRDF_SHIFT) & 15u) == BRDF_METAL_ROUGH) {
+    if (METAL_ROUGH_ON && ((flags >> BRDF_SHIFT) & 15u) == BRDF_METAL_ROUGH) {
         vec4 bm = objects.rec[OBJECT_VEC4 * i + 8];
         vec4 e = objects.rec[OBJECT_VEC4 * i + 9];
-        if (at.textured) {  // the glTF file's textures times the factors (glTF 2.0)
+        if (TEXTURES_ON && at.textured) {  // the file's textures times the factors
             bm.rgb *= map_read(objects.rec[OBJECT_VEC4 * i + 10], 1, at.uv, true).rgb;
             vec4 mr = map_read(objects.rec[OBJECT_VEC4 * i + 11], 0, at.uv, false);
             bm.a = clamp(bm.a * mr.b, 0.0, 1.0);
@@ -373,7 +380,7 @@ vec3 cosine_direction(vec3 n, vec2 xi) {
 // normals; with the metal-rough BRDF, their mixture with the cosine lobe's.
 float bsdf_pdf(Lobe s, vec3 l) {
     float g = lobe_pdf(s, l);
-    if (!s.metal_rough) {
+    if (!(METAL_ROUGH_ON && s.metal_rough)) {
         return g;
     }
     return s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;
@@ -386,7 +393,7 @@ vec3 bsdf_value(Lobe s, vec3 l, float pdf) {
     if (dot(l, s.ng) < GRAZING || dot(l, s.n) <= 0.0) {
         return vec3(0.0);
     }
-    if (s.metal_rough) {
+    if (METAL_ROUGH_ON && s.metal_rough) {
         return metal_rough_value(s, l, lobe_pdf(s, l));
     }
     return s.kr * (pdf * smith_g1(l, s.n, s.alpha));
@@ -401,7 +408,7 @@ vec3 bsdf_value(Lobe s, vec3 l, float pdf) {
 vec3 sample_lobe(Lobe s, vec2 xi, out vec3 weight, out bool lifted) {
     weight = s.kr;
     vec3 l;
-    if (s.metal_rough) {
+    if (METAL_ROUGH_ON && s.metal_rough) {
         bool glossy = xi.x < s.p_spec;
         vec2 x = glossy ? vec2(xi.x / s.p_spec, xi.y)
                         : vec2((xi.x - s.p_spec) / (1.0 - s.p_spec), xi.y);

@@ -23,7 +23,7 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass, bool points, 
     // another (an edge), which then shades by the material's factors
     vec2 uv = vec2(0.0);
     bool textured = false;
-    if (floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 10].x) != NO_MAP) {
+    if (TEXTURES_ON && floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 10].x) != NO_MAP) {
         Hit h;
         if (trace_closest(eye, ps.p - eye, -1, h) && h.object == ps.object) {
             textured = hit_uv(h, uv);
