@@ -51,10 +51,14 @@ def furnace(env: str, material: Material, pair: bool, bounces: int, paths: int) 
 
 
 def render_with_aovs(ctx, scene: Scene) -> tuple[np.ndarray, dict]:
+    """The traced picture and its AOVs; the first object must trace (a white furnace is
+    white and its albedo the split-sum's whether or not rays are traced: the raster's
+    pbr model would pass the furnace tests)."""
     with Renderer(replace(scene, render=replace(scene.render, accumulate=1)), context=ctx,
                   float_output=True) as r:  # fmt: skip
         a = r.aovs(("normal", "object"))  # at the pixel centres: no jitter
     with Renderer(scene, context=ctx, float_output=True) as r:
+        assert 0 in r.prepared.traced.traced, r.prepared.traced.why
         img = r.render()[..., :3]
     return img, a
 
@@ -250,6 +254,7 @@ def test_a_traced_texture_is_read_at_its_uv_as_the_raster_reads_it(ctx, tmp_path
             base_dir=tmp_path,
         )  # fmt: skip
         with Renderer(sc, context=ctx, float_output=True) as r:
+            assert (0 in r.prepared.traced.traced) == (how == "traced"), how  # as above
             img = r.render()[..., :3]
         left, right = img[20:44, 6:18], img[20:44, 46:58]
         np.testing.assert_allclose(left.mean((0, 1)), [want, 0, 0], atol=3e-3, err_msg=how)

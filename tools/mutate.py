@@ -717,8 +717,8 @@ MUTANTS = (
     Mutant(
         "the lobe's draws counted whole where the light draws too",
         "shaders/glsl/trace.glsl",
-        "? power_weight(bsdf_pdf(lobe, d), environment_pdf(env_lookup(d))) : 1.0;",
-        "? 1.0 : 1.0;",
+        "? power_weight(bsdf_pdf(lobe, d, lobe_pdf(lobe, d)),",
+        "? 1.0 + 0.0 * max(0.0,",
     ),
     Mutant(
         "a light sample's shadow ray never traced",
@@ -1023,8 +1023,8 @@ MUTANTS = (
     Mutant(
         "the traced lobe choice's density without the specular lobe's share",
         "shaders/glsl/trace.glsl",
-        "float pdf = s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;",
-        "float pdf = g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;",
+        "return s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;",
+        "return g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;",
     ),
     Mutant(
         "the traced energy table read with its axes swapped",
@@ -1059,14 +1059,14 @@ MUTANTS = (
     Mutant(
         "the traced shaders told no object reads textures",
         "vkenv/tracemaps.py",
-        "return int(metal_rough) | (2 if textured else 0)",
-        "return int(metal_rough)",
+        "return int(metal_rough(scene)) | (2 if textured else 0)",
+        "return int(metal_rough(scene))",
     ),
     Mutant(
         "the traced light draws weighed against the lobe's density alone",
         "shaders/glsl/trace.glsl",
-        "float pb = bsdf_pdf(lobe, l);",
-        "float pb = lobe_pdf(lobe, l);",
+        "float pb = bsdf_pdf(lobe, l, g);",
+        "float pb = g;",
     ),
 )
 

@@ -24,7 +24,7 @@ import numpy as np
 from .bvh import LEAF_TRIANGLES, NODE_VEC4, node_count
 from .geometry import Mesh
 from .scene import Scene
-from .tracemaps import NO_MAP, energy_size, energy_table, surface_maps
+from .tracemaps import ENERGY_SIZE, NO_MAP, energy_table, surface_maps
 from .transforms import world_winding
 
 # A mesh is convex when no neighbouring corner lies in front of a face's plane by more than
@@ -312,7 +312,7 @@ def trace_scene(
             *base, metallic, multiscatter, roughness = m.spec.brdf_values(m)
             records[i, 8] = (*base, metallic)
             head = np.array([len(scene.objects) * OBJECT_VEC4], np.uint32).view(np.float32)
-            records[i, 9] = (multiscatter, head[0], energy_size(energy), roughness)
+            records[i, 9] = (multiscatter, head[0], ENERGY_SIZE, roughness)
         if i in objects.traced:
             flags |= FLAG_TRACED | (FLAG_PATHS if trace_samples(scene, objects, i) > 1 else 0)
         records[i, 2:5] = _rows(model)

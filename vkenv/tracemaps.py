@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 
 from .geometry import Mesh
+from .pbr import TABLE_SIZE as ENERGY_SIZE
+from .pbr import split_sum_table
 from .scene import Scene
 from .transforms import world_winding
 
@@ -18,26 +20,26 @@ from .transforms import world_winding
 NO_MAP = 0xFFFFFFFF
 
 
+def metal_rough(scene: Scene) -> bool:
+    """Some object of ``scene`` has the metal-rough BRDF (`MaterialModel.brdf`)."""
+    return any(o.material.spec.brdf == "metal-rough" for o in scene.objects)
+
+
 def energy_table(scene: Scene) -> np.ndarray:
-    """(size², 4) float32: the split-sum table of the GGX lobe (`vkenv.pbr.split_sum_table`,
-    row by row: roughness down, sqrt(n.v) across; A, B, 0, 0) that the metal-rough BRDF
-    reads at every surface (its single scattering's energy, which sets the diffuse
-    lobe's share and the multiple scattering's); none where no object's BRDF reads it."""
-    if not any(o.material.spec.brdf_values is not None for o in scene.objects):
+    """(ENERGY_SIZE², 4) float32: the split-sum table of the GGX lobe
+    (`vkenv.pbr.split_sum_table`, row by row: roughness down, sqrt(n.v) across; A, B, 0,
+    0) that the metal-rough BRDF reads at every surface (its single scattering's energy,
+    which sets the diffuse lobe's share and the multiple scattering's); none where no
+    object's BRDF reads it."""
+    if not metal_rough(scene):
         return np.zeros((0, 4), np.float32)
-    from .pbr import TABLE_SIZE, split_sum_table
-
-    return np.ascontiguousarray(split_sum_table(TABLE_SIZE).reshape(-1, 4), np.float32)
+    return np.ascontiguousarray(split_sum_table(ENERGY_SIZE).reshape(-1, 4), np.float32)
 
 
-def energy_size(energy: np.ndarray) -> int:
-    return round(float(np.sqrt(len(energy))))
-
-
-# the textures traced rays read at a metal-rough surface, each with its vec4 and
-# components in the object's record (first texel, width, height) and whether it is
-# sRGB-encoded; the normal and occlusion maps are not read by rays
-TRACED_MAPS = (("base_colour", 10, 1, True), ("metallic_roughness", 11, 0, False))
+# the textures traced rays read at a metal-rough surface, each with its vec4 and first
+# component in the object's record (first texel row, width, height; trace.glsl decodes the
+# base colour from sRGB); the normal and occlusion maps are not read by rays
+TRACED_MAPS = (("base_colour", 10, 1), ("metallic_roughness", 11, 0))
 
 
 def surface_maps(
@@ -74,7 +76,7 @@ def surface_maps(
         uv[:, :6] = mesh.uv.astype(np.float32)[idx].reshape(-1, 6)
         head = records[i, 10].view(np.uint32)
         head[0] = put(uv.view(np.uint32).reshape(-1, 4))
-        for slot, vec, comp, _ in TRACED_MAPS:
+        for slot, vec, comp in TRACED_MAPS:
             if slot not in maps:
                 continue
             texels = np.ascontiguousarray(maps[slot].texels[..., :4], np.uint8)
@@ -90,9 +92,9 @@ def surface_maps(
 def textures_read(obj: Any, mesh: Mesh) -> dict:
     """The textures of `TRACED_MAPS` a metal-rough object reads from its glTF file, by
     slot (none where its material does not read its maps or the mesh has no uv)."""
-    surface = getattr(mesh, "surface", None)
+    surface = mesh.surface
     m = obj.material
-    if surface is None or m.spec.brdf_values is None or not getattr(m, "maps", False):
+    if surface is None or m.spec.brdf != "metal-rough" or not m.maps:
         return {}
     if mesh.uv is None:
         return {}
@@ -103,6 +105,5 @@ def textures_read(obj: Any, mesh: Mesh) -> dict:
 def trace_brdfs(scene: Scene, meshes: Sequence[Mesh]) -> int:
     """The traced shaders' TRACE_BRDFS constant for ``scene``: bit 0 where an object has
     the metal-rough BRDF, bit 1 where one reads textures (`textures_read`)."""
-    metal_rough = any(o.material.spec.brdf_values is not None for o in scene.objects)
     textured = any(textures_read(o, m) for o, m in zip(scene.objects, meshes, strict=True))
-    return int(metal_rough) | (2 if textured else 0)
+    return int(metal_rough(scene)) | (2 if textured else 0)

@@ -376,27 +376,28 @@ vec3 cosine_direction(vec3 n, vec2 xi) {
     return r * cos(phi) * tx + r * sin(phi) * ty + sqrt(max(1.0 - xi.x, 0.0)) * n;
 }
 
-// The density (per sr) sample_lobe draws unit direction l with, for a rough lobe: visible
-// normals; with the metal-rough BRDF, their mixture with the cosine lobe's.
-float bsdf_pdf(Lobe s, vec3 l) {
-    float g = lobe_pdf(s, l);
+// The density (per sr) sample_lobe draws unit direction l with, for a rough lobe, given
+// the visible normals' density there (`g`, lobe_pdf's): that one; with the metal-rough
+// BRDF, its mixture with the cosine lobe's.
+float bsdf_pdf(Lobe s, vec3 l, float g) {
     if (!(METAL_ROUGH_ON && s.metal_rough)) {
         return g;
     }
     return s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;
 }
 
-// BRDF x cosine of a rough lobe towards unit l, given its density there (`pdf`,
-// bsdf_pdf's): a conductor's Kr D(h) G1(v) G1(l) / (4 n.v) (Fresnel 1: what sample_lobe
-// draws), the metal-rough BRDF's metal_rough_value; 0 below the triangle's own plane.
-vec3 bsdf_value(Lobe s, vec3 l, float pdf) {
+// BRDF x cosine of a rough lobe towards unit l, given the visible normals' density there
+// (`g`, lobe_pdf's): a conductor's Kr D(h) G1(v) G1(l) / (4 n.v) (Fresnel 1: what
+// sample_lobe draws), the metal-rough BRDF's metal_rough_value; 0 below the triangle's
+// own plane.
+vec3 bsdf_value(Lobe s, vec3 l, float g) {
     if (dot(l, s.ng) < GRAZING || dot(l, s.n) <= 0.0) {
         return vec3(0.0);
     }
     if (METAL_ROUGH_ON && s.metal_rough) {
-        return metal_rough_value(s, l, lobe_pdf(s, l));
+        return metal_rough_value(s, l, g);
     }
-    return s.kr * (pdf * smith_g1(l, s.n, s.alpha));
+    return s.kr * (g * smith_g1(l, s.n, s.alpha));
 }
 
 // A direction drawn from the lobe for uniform xi, and its weight (BRDF x cosine / density:
@@ -415,7 +416,7 @@ vec3 sample_lobe(Lobe s, vec2 xi, out vec3 weight, out bool lifted) {
         l = glossy ? reflect(-s.v, ggx_visible_normal(s.v, s.n, s.alpha, x))
                    : cosine_direction(s.n, x);
         float g = lobe_pdf(s, l);
-        float pdf = s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;
+        float pdf = bsdf_pdf(s, l, g);
         weight = pdf > 0.0 ? metal_rough_value(s, l, g) / pdf : vec3(0.0);
     } else if (s.alpha <= 0.0) {
         l = reflect(-s.v, s.n);
@@ -480,8 +481,9 @@ vec3 traced_path(Surface first, vec3 v, uvec2 key, uint index, float reach) {
             vec3 xi = vec3(sobol_pair(key, index, 2u + 2u * uint(b)),
                            random2(uvec3(key, z | 0x80000000u)).x);
             vec3 l = world_of(sample_environment(xi, pl));
-            float pb = bsdf_pdf(lobe, l);
-            vec3 f = bsdf_value(lobe, l, pb);
+            float g = lobe_pdf(lobe, l);
+            float pb = bsdf_pdf(lobe, l, g);
+            vec3 f = bsdf_value(lobe, l, g);
             if (pl > 0.0 && max(max(f.x, f.y), f.z) > 0.0) {
                 vec3 o = ray_origin(at.p, at.ng, l, from);
                 if (b == BOUNCES || !trace_any(o, l, skip)) {
@@ -502,7 +504,9 @@ vec3 traced_path(Surface first, vec3 v, uvec2 key, uint index, float reach) {
         if (b == BOUNCES || !trace_closest(o, d, skip, h)) {
             // a lifted direction has no density the light could match: its own weight
             float mw = mis && !lifted
-                ? power_weight(bsdf_pdf(lobe, d), environment_pdf(env_lookup(d))) : 1.0;
+                ? power_weight(bsdf_pdf(lobe, d, lobe_pdf(lobe, d)),
+                               environment_pdf(env_lookup(d)))
+                : 1.0;
             sum += w * mw * environment_light(o, d);
             break;
         }

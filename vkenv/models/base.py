@@ -141,11 +141,10 @@ class MaterialModel:
         fields and its textures by slot.
     albedo : the material's own colour in [0, 1] (RGB), a denoiser's albedo guide
         (`vkenv.denoise`): Kr unless the model says otherwise.
-    brdf : the BRDF traced rays shade a surface of it with (shaders/glsl/trace.glsl):
-        ``conductor`` (Kr, Fresnel 1, GGX of the ``truth`` roughness) or ``metal-rough``
-        (glTF's metallic-roughness, Kr tinting it, from ``brdf_values``).
-    brdf_values : a ``metal-rough`` material's base colour (3), metallic, 1 to add
-        multiple scattering, and roughness.
+    brdf_values : where traced rays shade a surface of it with glTF's metallic-roughness
+        BRDF (shaders/glsl/trace.glsl's metal-rough, Kr tinting it): its base colour (3),
+        metallic, 1 to add multiple scattering, and roughness; None: a conductor's (Kr,
+        Fresnel 1, GGX of the ``truth`` roughness). `brdf` names which.
     summary : one line for ``--help`` and the docs.
     """
 
@@ -173,5 +172,10 @@ class MaterialModel:
     gltf: str = ""
     from_gltf: Callable[[Any, Callable[[Any, str], Any]], tuple[dict, dict]] | None = None
     albedo: Callable[[Material], tuple[float, float, float]] = field(default=kr_albedo)
-    brdf: str = "conductor"
     brdf_values: Callable[[Material], tuple[float, ...]] | None = None
+
+    @property
+    def brdf(self) -> str:
+        """The BRDF traced rays shade a surface of it with: ``metal-rough`` where it has
+        ``brdf_values``, else ``conductor``."""
+        return "metal-rough" if self.brdf_values is not None else "conductor"

@@ -104,6 +104,5 @@ MODEL = MaterialModel(
     lobes=("specular", "diffuse"),
     textures=TEXTURES,
     albedo=base_colour_albedo,
-    brdf="metal-rough",
     brdf_values=brdf_values,
 )
