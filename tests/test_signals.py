@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 
 import pytest
@@ -28,12 +29,81 @@ def _start(*args, cwd):
     )
 
 
-def _stop(p, sig):
+def _stop(p, sig, said=None):
+    """Signal ``p``; (seconds until it ended, its stderr); ``said``: its `_Terminal`."""
     assert p.poll() is None, "the work ended before the signal: make it longer"
     t0 = time.monotonic()
     p.send_signal(sig)
-    _, err = p.communicate(timeout=60)
-    return time.monotonic() - t0, err
+    if said is None:
+        _, err = p.communicate(timeout=60)
+        return time.monotonic() - t0, err
+    p.wait(timeout=60)
+    took = time.monotonic() - t0
+    return took, said.close()
+
+
+class _Terminal:
+    """What a process writes to a pseudo-terminal, read as it comes (a thread): its
+    progress bars show there (vkenv.progress draws them on a terminal only)."""
+
+    def __init__(self):
+        import fcntl
+        import pty
+        import struct
+        import termios
+
+        self.master, self.slave = pty.openpty()
+        # a width: tqdm draws nothing on a terminal of 0 columns
+        fcntl.ioctl(self.slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))
+        self.text = ""
+        self._changed = threading.Condition()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+
+    def start(self):
+        os.close(self.slave)
+        self._reader.start()
+
+    def _read(self):
+        while True:
+            try:
+                data = os.read(self.master, 4096)
+            except OSError:  # EIO: the other end closed
+                data = b""
+            with self._changed:
+                self.text += data.decode(errors="replace")
+                self._changed.notify_all()
+            if not data:
+                return
+
+    def wait_for(self, pattern, timeout):
+        import re
+
+        deadline = time.monotonic() + timeout
+        with self._changed:
+            while not re.search(pattern, self.text):
+                left = deadline - time.monotonic()
+                assert left > 0 and self._reader.is_alive(), f"never said {pattern!r}: {self.text}"
+                self._changed.wait(left)
+
+    def close(self):
+        self._reader.join(timeout=10)
+        os.close(self.master)
+        return self.text
+
+
+def _start_on_terminal(*args, cwd):
+    """`_start` with stderr a terminal: (the process, its `_Terminal`), bars at once."""
+    said = _Terminal()
+    env = dict(os.environ, VKENV_VALIDATION="0", VKENV_PROGRESS_DELAY="0")
+    p = subprocess.Popen(
+        [sys.executable, "-m", "vkenv.cli", *map(str, args)],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=said.slave,
+    )
+    said.start()
+    return p, said
 
 
 @pytest.mark.vulkan
@@ -142,10 +212,23 @@ def test_a_long_traced_frame_stops_within_one_submission(tmp_path, args):
     paths are drawn in chunks and what one path cannot fit in bands (measured 0.06-0.9 s;
     the bound leaves room for a second worker on the machine: 2 s was passed once, by a
     4k frame of 16 bounces under both workers' load; one whole submission before the
-    chunks was 3.5 s at the least)."""
-    p = _start("render", "--reflections", "traced", *args, "-o", "t.png", cwd=tmp_path)
-    time.sleep(5)
-    took, err = _stop(p, signal.SIGINT)
+    chunks was 3.5 s at the least).
+
+    The signal comes once the first pass is done (its progress bar, on a terminal), not
+    at a fixed time: llvmpipe compiles a traced program at its first dispatch, 4-6 s on
+    an empty shader cache (as CI's is) and longer under load, inside that submission,
+    where nothing can cut it short (a fixed 5 s landed in it: 3.1 s to stop)."""
+    p, said = _start_on_terminal(
+        "render", "--reflections", "traced", *args, "-o", "t.png", cwd=tmp_path
+    )
+    try:
+        said.wait_for(r"\| *[1-9][0-9.]*[kM]?/", timeout=120)  # a pass done: compiled
+    except BaseException:
+        p.kill()  # not left running, for the tests after this one
+        p.wait()
+        raise
+    time.sleep(0.5)
+    took, err = _stop(p, signal.SIGINT, said)
     assert p.returncode == 130, err
     assert took < 3.0, f"{took:.2f} s to stop"
     assert os.listdir(tmp_path) == []
