@@ -159,9 +159,11 @@ def test_a_traced_metal_matches_the_path_tracers_principled_metal(ctx):
     assert abs(bias) < 0.025 and err < 0.06, (bias, err)
 
 
-def _sphere_glb(path, base_texture=None, mr_texture=None, factors=None) -> None:
+def _sphere_glb(path, base_texture=None, mr_texture=None, factors=None, normal_texture=None,
+                normal_scale=1.0, normals=None) -> None:  # fmt: skip
     """A glTF file of one UV sphere (any uv: the textures below are flat or read by
-    halves) whose material has the given textures, or plain ``factors``."""
+    halves) whose material has the given textures, or plain ``factors``; its tangents
+    `_sphere_tangents`, its normals the sphere's or ``normals``."""
     from vkenv import geometry
     from vkenv.gltf.write import GlbWriter, Primitive
 
@@ -169,20 +171,67 @@ def _sphere_glb(path, base_texture=None, mr_texture=None, factors=None) -> None:
     uv = np.stack([np.arctan2(m.positions[:, 0], m.positions[:, 2]) / (2 * np.pi) + 0.5,
                    0.5 - m.positions[:, 1] * 0.5], 1).astype(np.float32)  # fmt: skip
     w = GlbWriter()
-    attrs = {"POSITION": m.positions, "NORMAL": m.normals, "TEXCOORD_0": uv}
+    n = m.normals if normals is None else normals
+    attrs = {"POSITION": m.positions, "NORMAL": n, "TEXCOORD_0": uv,
+             "TANGENT": _sphere_tangents(m.normals)}  # fmt: skip
     w.meshes.append([Primitive(attrs, m.indices, 0)])
     pbr: dict = dict(factors or {})
     for key, tex in (("baseColorTexture", base_texture), ("metallicRoughnessTexture", mr_texture)):
         if tex is not None:
             pbr[key] = {"index": len(w.images)}
             w.images.append(tex)
-    w.materials.append({"pbrMetallicRoughness": pbr})
+    material: dict = {"pbrMetallicRoughness": pbr}
+    if normal_texture is not None:
+        material["normalTexture"] = {"index": len(w.images), "scale": normal_scale}
+        w.images.append(normal_texture)
+    w.materials.append(material)
     w.nodes = [{"mesh": 0}]
     w.save(path)
 
 
+def _sphere_tangents(normals: np.ndarray) -> np.ndarray:
+    """(V, 4) float32: the UV sphere's tangents along its u (around +y: up x n), w -1 (the
+    bitangent cross(n, t) then points down the sphere, as v does); (1, 0, 0) at the poles."""
+    t = np.cross([0.0, 1.0, 0.0], normals)
+    length = np.linalg.norm(t, axis=1, keepdims=True)
+    t = np.where(length > 1e-6, t / np.maximum(length, 1e-12), [1.0, 0.0, 0.0])
+    return np.concatenate([t, -np.ones((len(t), 1))], 1).astype(np.float32)
+
+
 def _flat(rgba) -> np.ndarray:
     return np.broadcast_to(np.array(rgba, np.uint8), (8, 8, 4)).copy()
+
+
+def _two_spheres(ctx, name: str, traversal: str, tmp_path, rotation=(0, 0, 0), paths=16,
+                 mirror="sphere"):  # fmt: skip
+    """glTF sphere ``name`` (turned by ``rotation``) on the left, a mirror showing it on
+    the right (``mirror`` "floor": a mirror slab under it instead), traced in the sky by
+    ``paths`` a pixel: (picture, object ids)."""
+    from vkenv import scene_from_dict
+
+    under = mirror == "floor"
+    shows = (
+        {"shape": "cube", "position": [0, -0.62, 0], "scale": [1.6, 0.05, 1.6]}
+        if under else {"shape": "sphere", "position": [0.8, 0, 0.2], "scale": 0.5}
+    )  # fmt: skip
+    sc = scene_from_dict(
+        {
+            "camera": {"eye": [0.4, 0.5, 4], "target": [0.4, 0, 0], "fov_y": 40}
+            if not under else {"eye": [0, 0.4, 3.2], "target": [0, -0.3, 0], "fov_y": 40},
+            "environment": {"source": "sky", "size": 64},
+            "render": {"width": 48, "height": 36, "samples": 1, "reflections": "traced",
+                       "bounces": 2, "trace_samples": paths, "traversal": traversal},
+            "objects": [{"mesh": name, "position": [0 if under else -0.6, 0, 0],
+                         "scale": 0.55, "rotation": list(rotation)},
+                        {**shows, "material": {"model": "mirror"}}],
+        },
+        base_dir=tmp_path,
+    )  # fmt: skip
+    with Renderer(sc, context=ctx, float_output=True) as r:
+        assert 0 in r.prepared.traced.traced, r.prepared.traced.why
+        img = r.render()[..., :3]
+        obj = r.aovs(("object",))["object"]
+    return img, obj
 
 
 @pytest.mark.parametrize("traversal", ["bvh", "ray-query"])
@@ -195,7 +244,6 @@ def test_traced_textures_read_as_the_factors_they_stand_for(ctx, tmp_path, trave
     difference 0 within float rounding. Metalness read from R (1.0), the linear texture
     decoded as sRGB (0.133, 0.319) or the base colour left undecoded move it by 10% and
     more."""
-    from vkenv import scene_from_dict
     from vkenv.colour import srgb_to_linear
 
     if traversal == "ray-query" and not ctx.info.ray_query:
@@ -205,28 +253,66 @@ def test_traced_textures_read_as_the_factors_they_stand_for(ctx, tmp_path, trave
     base = [float(c) for c in srgb_to_linear(np.array([200, 120, 60]) / 255.0)]
     _sphere_glb(tmp_path / "plain.glb", factors={"baseColorFactor": [*base, 1.0],
                 "roughnessFactor": g / 255, "metallicFactor": b / 255})  # fmt: skip
-    pictures = []
-    for name in ("tex.glb", "plain.glb"):
-        sc = scene_from_dict(
-            {
-                "camera": {"eye": [0.4, 0.5, 4], "target": [0.4, 0, 0], "fov_y": 40},
-                "environment": {"source": "sky", "size": 64},
-                "render": {"width": 48, "height": 36, "samples": 1, "reflections": "traced",
-                           "bounces": 2, "trace_samples": 16, "traversal": traversal},
-                "objects": [{"mesh": name, "position": [-0.6, 0, 0], "scale": 0.55},
-                            {"shape": "sphere", "position": [0.8, 0, 0.2], "scale": 0.5,
-                             "material": {"model": "mirror"}}],
-            },
-            base_dir=tmp_path,
-        )  # fmt: skip
-        with Renderer(sc, context=ctx, float_output=True) as r:
-            pictures.append(r.render()[..., :3])
-            obj = r.aovs(("object",))["object"]
-    tex, plain = pictures
+    names = ("tex.glb", "plain.glb")
+    (tex, obj), (plain, _) = (_two_spheres(ctx, n, traversal, tmp_path) for n in names)
     for k in (0, 1):  # the sphere itself, the mirror showing it
         m = interior(obj == k)
         diff = np.abs(tex - plain)[m].sum() / plain[m].sum()
         assert diff < 2e-3, (k, diff)
+
+
+# a tangent-space normal tilted along both the tangent and the bitangent (a sign or an
+# axis swapped moves it), its texel, and the map's scale
+TILT = np.array([0.42, -0.3, 0.86])
+TILT_TEXEL = np.round((TILT / np.linalg.norm(TILT) + 1.0) * 127.5).astype(np.uint8)
+TILT_SCALE = 0.8
+
+
+def _bent_normals(normals: np.ndarray) -> np.ndarray:
+    """The UV sphere's normals bent as `TILT_TEXEL` at `TILT_SCALE` bends them (glTF's
+    frame: tangent, cross(n, t) w, n)."""
+    tan = _sphere_tangents(normals).astype(np.float64)
+    m = TILT_TEXEL / 255.0 * 2.0 - 1.0
+    m[:2] *= TILT_SCALE
+    b = np.cross(normals, tan[:, :3]) * tan[:, 3:]
+    bent = tan[:, :3] * m[0] + b * m[1] + normals * m[2]
+    return (bent / np.linalg.norm(bent, axis=1, keepdims=True)).astype(np.float32)
+
+
+@pytest.mark.parametrize("traversal", ["bvh", "ray-query"])
+def test_a_traced_normal_map_bends_as_the_normals_it_stands_for(ctx, tmp_path, traversal):
+    """A glTF mirror-metal sphere, turned, whose normal map is one texel tilted along its
+    tangent and bitangent at scale 0.8, above a mirror slab that shows it: traced, its
+    pixels (the first surface) and its reflection in the slab (a hit) render as the same
+    sphere with its normals bent that way and no map — measured 0.14% and 0.08% apart
+    (the bend taken before or after the normals' interpolation), against 29% and 41% with
+    the map unread. One path a pixel, from its centre: paths spread over the pixel move
+    the centre's normal along its derivatives, the smooth one's (then bent) or the bent
+    one's, which agree to first order only (1.4% apart at 16 paths)."""
+    from vkenv import geometry
+
+    if traversal == "ray-query" and not ctx.info.ray_query:
+        pytest.skip("the device has no ray queries")
+    factors = {"baseColorFactor": [0.9, 0.6, 0.3, 1.0], "roughnessFactor": 0.2,
+               "metallicFactor": 1.0}  # fmt: skip
+    texel = _flat((*TILT_TEXEL, 255))
+    _sphere_glb(tmp_path / "bumped.glb", factors=factors, normal_texture=texel,
+                normal_scale=TILT_SCALE)  # fmt: skip
+    bent = _bent_normals(geometry.sphere(48, 24).normals)
+    _sphere_glb(tmp_path / "bent.glb", factors=factors, normals=bent)
+    _sphere_glb(tmp_path / "smooth.glb", factors=factors)
+    _sphere_glb(tmp_path / "dark.glb", factors={**factors, "baseColorFactor": [0, 0, 0, 1]})
+    turn = (20, 50, -15)
+    (bumped, obj), (want, _), (smooth, _), (dark, _) = (
+        _two_spheres(ctx, n, traversal, tmp_path, turn, paths=1, mirror="floor")
+        for n in ("bumped.glb", "bent.glb", "smooth.glb", "dark.glb")
+    )
+    # the sphere's pixels, and the mirror's that show it (a black sphere changes them)
+    shows = np.abs(dark - want).sum(-1) > 0.02
+    for k, m in ((0, interior(obj == 0)), (1, interior(obj == 1) & shows)):
+        diff = np.abs(bumped - want)[m].sum() / want[m].sum()
+        unread = np.abs(smooth - want)[m].sum() / want[m].sum()
+        assert diff < 0.01 < 0.1 < unread, (k, diff, unread)
 
 
 def test_a_traced_texture_is_read_at_its_uv_as_the_raster_reads_it(ctx, tmp_path):

@@ -1063,6 +1063,42 @@ MUTANTS = (
         "return int(metal_rough(scene))",
     ),
     Mutant(
+        "a traced normal map's bitangent sign ignored",
+        "shaders/glsl/trace.glsl",
+        "vec3 b = cross(n, t) * (tangent.w < 0.0 ? -1.0 : 1.0);\n    vec3 m = map_read(",
+        "vec3 b = cross(n, t);\n    vec3 m = map_read(",
+    ),
+    Mutant(
+        "a traced normal map's scale ignored",
+        "shaders/glsl/trace.glsl",
+        "m.xy *= at.w;",
+        "m.xy *= 1.0;",
+    ),
+    Mutant(
+        "a traced normal map decoded as sRGB",
+        "shaders/glsl/trace.glsl",
+        "vec3 m = map_read(at, 0, uv, false).xyz * 2.0 - 1.0;",
+        "vec3 m = map_read(at, 0, uv, true).xyz * 2.0 - 1.0;",
+    ),
+    Mutant(
+        "a traced normal map's tangents left in the object's frame",
+        "vkenv/tracemaps.py",
+        "out[:, :3] = tan[:, :3] @ m3.T",
+        "out[:, :3] = tan[:, :3]",
+    ),
+    Mutant(
+        "the first traced surface's normal map not read",
+        "shaders/glsl/trace_pixel.glsl",
+        "            tangent = hit_tangent(h);\n",
+        "",
+    ),
+    Mutant(
+        "a traced hit's normal map not read",
+        "shaders/glsl/trace.glsl",
+        "s.n = normal_mapped(h.object, s.n, hit_tangent(h), s.uv);",
+        "s.n = s.n;",
+    ),
+    Mutant(
         "the traced light draws weighed against the lobe's density alone",
         "shaders/glsl/trace.glsl",
         "float pb = bsdf_pdf(lobe, l, g);",

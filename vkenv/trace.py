@@ -41,7 +41,7 @@ WELD = 1e-6
 # the objects' records the buffer holds the energy table where a model's BRDF reads it
 # (`vkenv.tracemaps.energy_table`).
 TRIANGLE_VEC4 = 6
-OBJECT_VEC4 = 12
+OBJECT_VEC4 = 13
 # What lavapipe 25.0's acceleration structures take (measured: VkAccelerationStructureBuildSizes
 # of the shipped meshes): per triangle of a bottom level, per instance of the top level
 # (with a bottom level's own header).
@@ -306,8 +306,8 @@ def trace_scene(
         records[i, 0] = (*m.kr, rough * rough)
         flags = (FLAG_SPHERE if analytic[i] else 0) | (FLAG_CONVEX if objects.convex[i] else 0)
         flags |= BRDF_CODES[m.spec.brdf] << BRDF_SHIFT
-        records[i, 10:12] = np.array([[NO_MAP, NO_MAP, 0, 0], [NO_MAP, 0, 0, 0]],
-                                     np.uint32).view(np.float32)  # fmt: skip
+        records[i, 10:13] = np.array([[NO_MAP, NO_MAP, 0, 0], [NO_MAP, 0, 0, NO_MAP],
+                                      [NO_MAP, 0, 0, 0]], np.uint32).view(np.float32)  # fmt: skip
         if m.spec.brdf_values is not None:
             *base, metallic, multiscatter, roughness = m.spec.brdf_values(m)
             records[i, 8] = (*base, metallic)

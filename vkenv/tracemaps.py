@@ -38,8 +38,24 @@ def energy_table(scene: Scene) -> np.ndarray:
 
 # the textures traced rays read at a metal-rough surface, each with its vec4 and first
 # component in the object's record (first texel row, width, height; trace.glsl decodes the
-# base colour from sRGB); the normal and occlusion maps are not read by rays
-TRACED_MAPS = (("base_colour", 10, 1), ("metallic_roughness", 11, 0))
+# base colour from sRGB). The occlusion map is not read: it stands for the light that
+# nearby geometry hides, which rays find for themselves (docs/scene-gltf.md).
+TRACED_MAPS = (("base_colour", 10, 1), ("metallic_roughness", 11, 0), ("normal", 12, 0))
+# where the tangents' first row (vec4 11, w) and the normal map's scale (vec4 12, w) go
+TANGENTS_AT, NORMAL_SCALE_AT = (11, 3), (12, 3)
+
+
+def world_tangents(mesh: Mesh, model: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """(T, 3, 4) float32: the tangents of the triangles ``idx`` (corners in their traced
+    order) in world space, w the bitangent's sign — turned, as a tangent lies in the
+    surface, by ``model``'s own 3x3 (a mirroring placement turns the sign, as the raster's
+    reflect.vert does)."""
+    m3 = np.asarray(model, np.float64)[:3, :3]
+    tan = np.asarray(mesh.tangents, np.float64)
+    out = np.empty((len(tan), 4), np.float64)
+    out[:, :3] = tan[:, :3] @ m3.T
+    out[:, 3] = tan[:, 3] * (-1.0 if np.linalg.det(m3) < 0.0 else 1.0)
+    return out.astype(np.float32)[idx]
 
 
 def surface_maps(
@@ -51,11 +67,13 @@ def surface_maps(
     records: np.ndarray,
 ) -> np.ndarray:
     """(M, 4) uint32: for each hittable metal-rough mesh that reads its glTF file's base
-    colour or metallic-roughness texture, its triangles' texture coordinates (two vec4s a
-    triangle, float bits: u0 v0 u1 v1, u2 v2 0 0, in the corners' traced order) and those
-    textures' texels (rgba8, one uint each, four to a row), writing where each lies into
-    ``records`` (vec4 10: the coordinates' first row, the base colour's first row, width,
-    height; vec4 11: the metallic-roughness texture's)."""
+    colour, metallic-roughness or normal texture, its triangles' texture coordinates (two
+    vec4s a triangle, float bits: u0 v0 u1 v1, u2 v2 0 0, in the corners' traced order),
+    with a normal map their corners' world tangents (three vec4s a triangle,
+    `world_tangents`), and those textures' texels (rgba8, one uint each, four to a row),
+    writing where each lies into ``records`` (vec4 10: the coordinates' first row, the base
+    colour's first row, width, height; vec4 11: the metallic-roughness texture's, then the
+    tangents' first row; vec4 12: the normal map's, then its scale)."""
     rows: list[np.ndarray] = []
     at = 0
 
@@ -76,6 +94,12 @@ def surface_maps(
         uv[:, :6] = mesh.uv.astype(np.float32)[idx].reshape(-1, 6)
         head = records[i, 10].view(np.uint32)
         head[0] = put(uv.view(np.uint32).reshape(-1, 4))
+        if "normal" in maps:
+            tangents = world_tangents(mesh, models[i], idx)
+            records[i, TANGENTS_AT[0]].view(np.uint32)[TANGENTS_AT[1]] = put(
+                tangents.reshape(-1, 4).view(np.uint32)
+            )
+            records[i, NORMAL_SCALE_AT[0], NORMAL_SCALE_AT[1]] = mesh.surface.normal_scale
         for slot, vec, comp in TRACED_MAPS:
             if slot not in maps:
                 continue
@@ -99,6 +123,8 @@ def textures_read(obj: Any, mesh: Mesh) -> dict:
     if mesh.uv is None:
         return {}
     have = surface.maps()
+    if mesh.tangents is None:  # a normal map needs its frame
+        have.pop("normal", None)
     return {slot: have[slot] for slot, *_ in TRACED_MAPS if slot in have}
 
 

@@ -40,20 +40,22 @@ const bool TEXTURES_ON = (TRACE_BRDFS & 2) != 0;
 // triangle k: vec4s 6k..6k+2 its corners (w of the first: the object, as uint bits),
 // 6k+3..6k+5 its vertex normals; all world space
 layout(set = 1, binding = 0, std430) readonly buffer Triangles { vec4 tri[]; } triangles;
-// object i (OBJECT_VEC4 vec4s from 12i): vec4 0 (Kr, GGX alpha), 1 (flags, first
+// object i (OBJECT_VEC4 vec4s from 13i): vec4 0 (Kr, GGX alpha), 1 (flags, first
 // triangle, triangles, masks) as uint bits (masks: bits 0-7 its instance mask, 8-15 its
 // rays' cull mask, vkenv/trace.py ray_masks), 2..4 world_from_object's rows, 5..7
 // object_from_world's rows; with the metal-rough BRDF 8 (base colour, metallic) and 9 (1
 // to add multiple scattering, the energy table's first vec4 as uint bits, its size a side,
 // roughness), 10 (its texture coordinates' first row in the maps, the base colour
-// texture's first row, its width, height) and 11 (the metallic-roughness texture's first
-// row, width, height): rows as uint bits, NO_MAP where none. The energy table
+// texture's first row, its width, height), 11 (the metallic-roughness texture's first
+// row, width, height; its tangents' first row) and 12 (the normal map's first row,
+// width, height; its scale): rows as uint bits, NO_MAP where none. The energy table
 // (vkenv/tracemaps.py energy_table) follows the records.
 layout(set = 1, binding = 1, std430) readonly buffer Objects { vec4 rec[]; } objects;
-const int OBJECT_VEC4 = 12;
+const int OBJECT_VEC4 = 13;
 // Binding 8: the maps (vkenv/tracemaps.py surface_maps): a textured object's triangles' texture
-// coordinates (two rows a triangle: u0 v0 u1 v1, u2 v2 as float bits) and the texels of its
-// textures (rgba8, one uint each, four to a row).
+// coordinates (two rows a triangle: u0 v0 u1 v1, u2 v2 as float bits), a normal-mapped
+// one's corners' tangents (three rows a triangle: world xyz, w the bitangent's sign) and
+// the texels of its textures (rgba8, one uint each, four to a row).
 layout(set = 1, binding = 8, std430) readonly buffer Maps { uvec4 word[]; } maps;
 const uint NO_MAP = 0xFFFFFFFFu;
 
@@ -166,6 +168,39 @@ vec4 map_read(vec4 at, int c, vec2 uv, bool srgb) {
     return mix(a, b, t.y);
 }
 
+// The tangent at hit h of a normal-mapped mesh, world space (w: the bitangent's sign,
+// interpolated as the raster interpolates it); 0 where it has none.
+vec4 hit_tangent(Hit h) {
+    uint first = h.triangle >= 0 ? floatBitsToUint(objects.rec[OBJECT_VEC4 * h.object + 11].w)
+                                 : NO_MAP;
+    if (first == NO_MAP) {
+        return vec4(0.0);
+    }
+    uint k = 3u * (uint(h.triangle) - floatBitsToUint(objects.rec[OBJECT_VEC4 * h.object + 1].y));
+    return (1.0 - h.bary.x - h.bary.y) * uintBitsToFloat(maps.word[first + k])
+         + h.bary.x * uintBitsToFloat(maps.word[first + k + 1u])
+         + h.bary.y * uintBitsToFloat(maps.word[first + k + 2u]);
+}
+
+// Unit normal n of object i bent by its normal map at uv in the frame of `tangent`
+// (hit_tangent's): the texel's 2 t - 1, its xy times the map's scale, as the raster's
+// pbr_normal bends it; n where there is no map or the tangent is degenerate.
+vec3 normal_mapped(int i, vec3 n, vec4 tangent, vec2 uv) {
+    vec4 at = objects.rec[OBJECT_VEC4 * i + 12];
+    vec3 t = tangent.xyz - n * dot(n, tangent.xyz);
+    float t2 = dot(t, t);
+    if (floatBitsToUint(at.x) == NO_MAP || !(t2 > 1e-20)) {
+        return n;
+    }
+    t *= inversesqrt(t2);
+    vec3 b = cross(n, t) * (tangent.w < 0.0 ? -1.0 : 1.0);
+    vec3 m = map_read(at, 0, uv, false).xyz * 2.0 - 1.0;
+    m.xy *= at.w;
+    vec3 bent = t * m.x + b * m.y + n * m.z;
+    float b2 = dot(bent, bent);
+    return b2 > 0.0 ? bent * inversesqrt(b2) : n;
+}
+
 Surface surface_of(vec3 o, vec3 d, Hit h) {
     Surface s;
     s.object = h.object;
@@ -195,6 +230,9 @@ Surface surface_of(vec3 o, vec3 d, Hit h) {
     s.ng = g2 > 0.0 ? ng * inversesqrt(g2) : -normalize(d);
     float n2 = dot(n, n);
     s.n = n2 > 0.0 && n2 <= 3.4e38 ? n * inversesqrt(n2) : s.ng;
+    if (s.textured) {
+        s.n = normal_mapped(h.object, s.n, hit_tangent(h), s.uv);
+    }
     return s;
 }
 

@@ -23,10 +23,12 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass, bool points, 
     // another (an edge), which then shades by the material's factors
     vec2 uv = vec2(0.0);
     bool textured = false;
+    vec4 tangent = vec4(0.0);  // and its tangent there, where a normal map bends each path's normal
     if (TEXTURES_ON && floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 10].x) != NO_MAP) {
         Hit h;
         if (trace_closest(eye, ps.p - eye, -1, h) && h.object == ps.object) {
             textured = hit_uv(h, uv);
+            tangent = hit_tangent(h);
         }
     }
     for (int k = 0; k < paths; ++k) {
@@ -44,6 +46,9 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass, bool points, 
         float ln = length(nn);
         s.n = ln > 0.0 ? nn / ln : v;
         s.ng = flat_ ? ps.ng : s.n;
+        if (textured) {
+            s.n = normal_mapped(ps.object, s.n, tangent, uv);
+        }
         light += traced_path(s, v, key, index, reach);
     }
     light /= float(max(paths, 1));
