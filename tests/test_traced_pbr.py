@@ -29,18 +29,15 @@ def white(tmp_path_factory):
 
 
 def furnace(env: str, material: Material, pair: bool, bounces: int, paths: int) -> Scene:
-    """One pbr sphere (a speck far behind the camera makes it trace) or two side by side
-    (``pair``: each sees the other), in ``env``."""
+    """One pbr sphere alone (it traces though it sees nothing: its raster is the
+    split-sum's) or two side by side (``pair``: each sees the other), in ``env``."""
     if pair:
         objs = tuple(
             SceneObject(shape="sphere", position=(x, 0, 0), scale=0.5, material=material)
             for x in (-0.6, 0.6)
         )
     else:
-        objs = (
-            SceneObject(shape="sphere", material=material),
-            SceneObject(shape="sphere", position=(0, 0, 40), scale=0.01, material=material),
-        )
+        objs = (SceneObject(shape="sphere", material=material),)
     return Scene(
         camera=Camera(eye=(0, 0.5, 4 if pair else 3.2), target=(0, 0, 0), fov_y=40.0),
         environment=Environment(source=env),

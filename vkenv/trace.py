@@ -209,7 +209,10 @@ def traced_objects(
         (analytic[i] or convex(m)) and seen_from_outside(scene, bounds, i)
         for i, m in enumerate(meshes)
     ]
-    traced = tuple(i for i in tracing if len(real) > 1 or not flags[i])
+    # a lone convex object's traced reflection is its lookup, except the metal-rough
+    # BRDF's: its raster is the split-sum's lobe (15-25% off), the traced one its own
+    sampled = [i for i in tracing if objs[i].material.spec.brdf == "metal-rough"]
+    traced = tuple(i for i in tracing if len(real) > 1 or not flags[i] or i in sampled)
     if not traced:
         why = (
             "no object can see another or itself (one convex object)"
@@ -219,8 +222,13 @@ def traced_objects(
         return TracedObjects((), (), tuple(flags), why)
     hit = {j for i in traced for j in real if j != i}
     hit |= {i for i in traced if not flags[i]}
+    hit = hit or set(traced)  # a lone convex one: a structure to trace, its rays leave it out
     selfish = [i for i in traced if not flags[i]]
-    why = f"{len(traced)} object(s) see another or themselves"
+    why = (
+        f"{len(traced)} object(s) see another or themselves"
+        if len(real) > 1 or any(not flags[i] for i in traced)
+        else "the glTF material is sampled by its BRDF (its raster is the split-sum's)"
+    )
     if selfish:
         names = ", ".join(map(str, selfish))
         why += (

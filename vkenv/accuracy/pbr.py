@@ -28,6 +28,9 @@ SURFACES = (
 # (box filter), and a small bright source reflected sharply is otherwise a point sample's
 # hit or miss (a mirror in the studio measured 27% off at 1 sample, 4.6% at 16)
 SUPERSAMPLE = 4
+# the traced row: the same sphere's rays traced by its own BRDF (single scattering, the
+# truth's lobe), paths x passes a pixel, spread over it (no supersampling needed)
+TRACED_PATHS, TRACED_PASSES = 64, 16
 
 
 @dataclass
@@ -39,6 +42,8 @@ class PbrRow:
     single: float  # the same without it (multiscatter = false: the truth's lobe)
     noise: float  # a second truth with another seed against the first
     frame_ms: float
+    traced: float = float("nan")  # traced (single scattering), TRACED_PATHS x TRACED_PASSES
+    traced_ms: float = float("nan")  # the traced still's time, all its passes (a second one)
 
 
 def sphere_scene(env: str, metallic: float, base: tuple, roughness: float, size: int) -> Scene:
@@ -81,6 +86,32 @@ def _render(scene: Scene, context: Any) -> tuple[np.ndarray, np.ndarray, float]:
     return img, single, statistics.median(times)
 
 
+def traced_scene(scene: Scene) -> Scene:
+    """`sphere_scene`'s sphere traced: its BRDF sampled with the environment's light
+    (a lone glTF sphere traces: `vkenv.trace.traced_objects`), single scattering."""
+    o = scene.objects[0]
+    render = replace(scene.render, reflections="traced", bounces=2, trace_samples=TRACED_PATHS,
+                     accumulate=TRACED_PASSES)  # fmt: skip
+    obj = replace(o, material=replace(o.material, multiscatter=False))
+    return replace(scene, render=render, objects=(obj,))
+
+
+def _render_traced(scene: Scene, context: Any) -> tuple[np.ndarray, float]:
+    """`traced_scene`'s picture and its time (ms, every pass: the second still's, the
+    first's holding the driver's compile)."""
+    import time
+
+    from ..renderer import Renderer
+
+    with Renderer(traced_scene(scene), context=context, float_output=True) as r:
+        if 0 not in r.prepared.traced.traced:
+            raise RuntimeError(f"the pbr sphere does not trace: {r.prepared.traced.why}")
+        img = r.render()[..., :3]
+        t = time.perf_counter()
+        r.render()
+        return img, (time.perf_counter() - t) * 1e3
+
+
 def _error(image: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> float:
     return float(np.abs(image[mask] - truth[mask]).sum() / max(truth[mask].sum(), 1e-30))
 
@@ -93,9 +124,11 @@ def pbr_sweep(
     roughness: tuple[float, ...] = ROUGHNESS,
     context: Any = None,
     progress: Any = None,
+    trace: bool = True,
 ) -> list[PbrRow]:
     """Every surface of `SURFACES` at every ``roughness`` against the path tracer
-    (``paths`` a pixel, the environment reached after one bounce: max_depth 2)."""
+    (``paths`` a pixel, the environment reached after one bounce: max_depth 2), and with
+    ``trace`` traced too (`traced_scene`)."""
     from ..truth import path_trace
 
     say = progress or (lambda m: None)
@@ -108,6 +141,7 @@ def pbr_sweep(
             again = path_trace(scene, samples=paths, max_depth=2, seed=1)
             mask = truth.sum(-1) > 0  # the sphere (no background)
             img, single, ms = _render(scene, context)
+            traced, traced_ms = _render_traced(scene, context) if trace else (None, np.nan)
             rows.append(
                 PbrRow(
                     name,
@@ -117,6 +151,8 @@ def pbr_sweep(
                     _error(single, truth, mask),
                     _error(again, truth, mask),
                     ms,
+                    np.nan if traced is None else _error(traced, truth, mask),
+                    traced_ms,
                 )
             )
     return rows
@@ -124,12 +160,12 @@ def pbr_sweep(
 
 def pbr_table(rows: list[PbrRow]) -> str:
     head = (
-        "| surface | roughness | error | single scattering | path tracer's noise | frame ms |\n"
-        "|---|---|---|---|---|---|\n"
+        "| surface | roughness | error | single scattering | traced | path tracer's noise "
+        "| frame ms | traced ms |\n|---|---|---|---|---|---|---|---|\n"
     )
     body = "".join(
         f"| {r.surface} | {r.roughness:g} | {100 * r.error:.1f}% | {100 * r.single:.1f}% | "
-        f"{100 * r.noise:.1f}% | {r.frame_ms:.1f} |\n"
+        f"{100 * r.traced:.1f}% | {100 * r.noise:.1f}% | {r.frame_ms:.1f} | {r.traced_ms:.0f} |\n"
         for r in rows
     )
     return head + body
@@ -139,10 +175,11 @@ def write_pbr_csv(rows: list[PbrRow], path: Path, into: Any = None) -> Path:
     from ..images import write_file
 
     def save(p: Path) -> None:
-        lines = ["surface,metallic,roughness,error,error_single_scattering,truth_noise,frame_ms"]
+        lines = ["surface,metallic,roughness,error,error_single_scattering,error_traced,"
+                 "truth_noise,frame_ms,traced_ms"]  # fmt: skip
         lines += [
             f'"{r.surface}",{r.metallic:g},{r.roughness:g},{r.error:.6f},{r.single:.6f},'
-            f"{r.noise:.6f},{r.frame_ms:.3f}"
+            f"{r.traced:.6f},{r.noise:.6f},{r.frame_ms:.3f},{r.traced_ms:.3f}"
             for r in rows
         ]
         p.write_text("\n".join(lines) + "\n")
@@ -164,6 +201,8 @@ def plot_pbr(rows: list[PbrRow], path: Path, title: str, into: Any = None) -> Pa
         c = line.get_color()
         single = [100 * r.single for r in mine]
         ax.plot(x, single, "o:", color=c, label=f"{name}, single scattering")
+        traced = [100 * r.traced for r in mine]
+        ax.plot(x, traced, "s-.", color=c, label=f"{name}, traced")
         noise = [100 * r.noise for r in mine]
         ax.plot(x, noise, "--", color=c, lw=0.8, label=f"{name}, path tracer's noise")
     ax.set_xlabel("roughness")

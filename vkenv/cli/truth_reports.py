@@ -72,7 +72,14 @@ def _write_report(outs: dict[str, Path], text: str, csv: Any, plot: Any) -> int:
 
 def cmd_pbr_accuracy(args: argparse.Namespace) -> int:
     """``vkenv accuracy --pbr``: the glTF material against Mitsuba's principled BSDF."""
-    from ..accuracy.pbr import pbr_sweep, pbr_table, plot_pbr, write_pbr_csv
+    from ..accuracy.pbr import (
+        TRACED_PASSES,
+        TRACED_PATHS,
+        pbr_sweep,
+        pbr_table,
+        plot_pbr,
+        write_pbr_csv,
+    )
     from ..gpu import Context
 
     if not (8 <= args.size <= 512 and 1 <= args.paths <= 1 << 16):
@@ -90,10 +97,12 @@ def cmd_pbr_accuracy(args: argparse.Namespace) -> int:
         "4x4 a pixel against Mitsuba's principled BSDF (docs/pbr.md has the mapping), "
         "error = sum |vkenv - truth| / sum truth over the sphere. 'single scattering': vkenv "
         "without the multiple-scattering energy (material.multiscatter = false), which is "
-        "what the path tracer's BSDF computes. The path tracer's noise: a second truth "
+        "what the path tracer's BSDF computes. 'traced': the sphere traced by its own "
+        f"BRDF, single scattering ({TRACED_PATHS} paths x {TRACED_PASSES} passes a pixel, "
+        "spread over it). The path tracer's noise: a second truth "
         "with another seed against the first, the floor below which no error is measured. "
-        f"Frame ms: median of 3.\n\n{pbr_table(rows)}\n![error against roughness]"
-        f"({outs['png'].name})\n"
+        "Frame ms: median of 3; traced ms: a whole still (its second)."
+        f"\n\n{pbr_table(rows)}\n![error against roughness]({outs['png'].name})\n"
     )
     return _write_report(
         outs,
