@@ -44,6 +44,7 @@ class PbrRow:
     frame_ms: float
     traced: float = float("nan")  # traced (single scattering), TRACED_PATHS x TRACED_PASSES
     traced_ms: float = float("nan")  # the traced still's time, all its passes (a second one)
+    traced_bias: float = float("nan")  # sum (traced - truth) / sum truth: not noise, model
 
 
 def sphere_scene(env: str, metallic: float, base: tuple, roughness: float, size: int) -> Scene:
@@ -116,6 +117,11 @@ def _error(image: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> float:
     return float(np.abs(image[mask] - truth[mask]).sum() / max(truth[mask].sum(), 1e-30))
 
 
+def _bias(image: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> float:
+    """The picture's light over the truth's, less 1: what noise averages away leaves."""
+    return float((image[mask] - truth[mask]).sum() / max(truth[mask].sum(), 1e-30))
+
+
 def pbr_sweep(
     env: str = "studio",
     *,
@@ -153,6 +159,7 @@ def pbr_sweep(
                     ms,
                     np.nan if traced is None else _error(traced, truth, mask),
                     traced_ms,
+                    np.nan if traced is None else _bias(traced, truth, mask),
                 )
             )
     return rows
@@ -160,12 +167,13 @@ def pbr_sweep(
 
 def pbr_table(rows: list[PbrRow]) -> str:
     head = (
-        "| surface | roughness | error | single scattering | traced | path tracer's noise "
-        "| frame ms | traced ms |\n|---|---|---|---|---|---|---|---|\n"
+        "| surface | roughness | error | single scattering | traced | traced's bias "
+        "| path tracer's noise | frame ms | traced ms |\n|---|---|---|---|---|---|---|---|---|\n"
     )
     body = "".join(
         f"| {r.surface} | {r.roughness:g} | {100 * r.error:.1f}% | {100 * r.single:.1f}% | "
-        f"{100 * r.traced:.1f}% | {100 * r.noise:.1f}% | {r.frame_ms:.1f} | {r.traced_ms:.0f} |\n"
+        f"{100 * r.traced:.1f}% | {100 * r.traced_bias:+.1f}% | {100 * r.noise:.1f}% | "
+        f"{r.frame_ms:.1f} | {r.traced_ms:.0f} |\n"
         for r in rows
     )
     return head + body
@@ -176,10 +184,11 @@ def write_pbr_csv(rows: list[PbrRow], path: Path, into: Any = None) -> Path:
 
     def save(p: Path) -> None:
         lines = ["surface,metallic,roughness,error,error_single_scattering,error_traced,"
-                 "truth_noise,frame_ms,traced_ms"]  # fmt: skip
+                 "bias_traced,truth_noise,frame_ms,traced_ms"]  # fmt: skip
         lines += [
             f'"{r.surface}",{r.metallic:g},{r.roughness:g},{r.error:.6f},{r.single:.6f},'
-            f"{r.traced:.6f},{r.noise:.6f},{r.frame_ms:.3f},{r.traced_ms:.3f}"
+            f"{r.traced:.6f},{r.traced_bias:.6f},{r.noise:.6f},{r.frame_ms:.3f},"
+            f"{r.traced_ms:.3f}"
             for r in rows
         ]
         p.write_text("\n".join(lines) + "\n")
