@@ -227,7 +227,7 @@ class Frame:
         key = GraphicsKey(
             vertex=vertex.stage("vert"),
             fragment=fragment.stage("frag"),
-            constants=tuple(constants.for_target(target.samples, target.encoded)),
+            constants=tuple(constants.for_target(target.samples, target.encoded).compiled()),
             color_format=target.color_format,
             samples=target.samples,
             vertex_input=mesh,

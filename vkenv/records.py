@@ -188,6 +188,17 @@ class Prepared:
         return self.scene.render.accumulate * self.trace_chunks
 
     @property
+    def trace_counts(self) -> tuple[int, int]:
+        """What traced programs read from the Frame block (frame.glsl's trace): the bounces
+        and the paths a pass of an object that takes several (`ShaderConstants`'
+        bounces and trace_samples, which pipelines are not specialised on); (0, 0) where
+        nothing traces."""
+        traced = [self.objects[i].constants for i in self.traced.traced]
+        if not traced:
+            return (0, 0)
+        return (traced[0].bounces, max(c.trace_samples for c in traced))
+
+    @property
     def from_surfaces(self) -> bool:
         """Traced paths start from the surfaces the raster saw, in a compute pass
         (`vkenv.passes.trace_surfaces`): rays are traced and render.trace_stage asks."""

@@ -20,8 +20,8 @@ from .scene import Camera, Scene
 from .transforms import environment_matrix, look_at, perspective, to_std140
 
 # frame.glsl's Frame block: six mat4 (view, proj, their inverses, the environment's lookup
-# and the lookup from eye space) and a vec4 (exposure).
-FRAME_BYTES = 6 * 64 + 16
+# and the lookup from eye space), a vec4 (exposure) and an ivec4 (the traced counts).
+FRAME_BYTES = 6 * 64 + 16 + 16  # six mat4, exposure, trace
 # frame.glsl's Capture block: where a set's maps were captured, and their prefiltered levels.
 CAPTURE_BYTES = 4 * 16
 # object.glsl's Object push block: mat4 model, vec4 (the object's number, the first vec4 of
@@ -49,7 +49,10 @@ class ShaderConstants(NamedTuple):
         sphere finds its silhouette's coverage at them), set per target
         (`for_target`).
     bounces, trace_samples : traced reflections (shaders/glsl/trace.glsl): rays traced
-        in turn from a pixel, and paths a pixel.
+        in turn from a pixel, and paths a pixel (a pass). Not compiled in: the programs
+        read them from the Frame block (`traced_counts`), so that one program serves every
+        count (llvmpipe took 4-6 s to compile each traced program, each count again); ids
+        7 and 8 stay theirs, and a pipeline is specialised on `compiled`.
     encode : 1 where the target keeps its samples sRGB-encoded in a UNORM image (a
         multisampled sRGB picture, `vkenv.formats.SHADER_ENCODED`): the fragment stage
         encodes (frame.glsl target_colour); set per target (`for_target`).
@@ -91,6 +94,11 @@ class ShaderConstants(NamedTuple):
 
     def for_target(self, samples: int, encoded: bool = False) -> ShaderConstants:
         return self._replace(raster_samples=samples, encode=int(encoded))
+
+    def compiled(self) -> ShaderConstants:
+        """What a pipeline is specialised on: the counts the programs read from the Frame
+        block left out (0)."""
+        return self._replace(bounces=0, trace_samples=0)
 
     @classmethod
     def shader_names(cls) -> dict[str, int]:
@@ -177,6 +185,7 @@ def frame_uniforms(
     face: bool = False,
     sample_pass: int | None = None,
     jitter_pass: int | None = None,
+    trace: tuple[int, int] = (0, 0),
 ) -> bytes:
     """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure
     (times the environment's intensity), the environment's lookup matrix (``turn``: a
@@ -191,7 +200,8 @@ def frame_uniforms(
     of render.accumulate passes this is (traced rays draw new samples in each, and the
     pixels are sampled at `pass_jitter`), None for a picture not accumulated;
     ``jitter_pass``: the accumulated pass whose jitter it takes (the chunks of one pass's
-    traced paths share it: `vkenv.trace.trace_chunks`), None for none."""
+    traced paths share it: `vkenv.trace.trace_chunks`), None for none; ``trace``: the
+    traced rays' bounces and paths a pass (`vkenv.records.Prepared.trace_counts`)."""
     jitter = pass_jitter(jitter_pass) if jitter_pass is not None else (0.0, 0.0)
     m = frame_matrices(scene, camera, jitter)
     # every colour a shader writes is environment light: the intensity rides on the exposure
@@ -204,7 +214,8 @@ def frame_uniforms(
     from_eye = lookup @ m.inv_view
     from_eye[:3, 3] = 0.0  # a direction's matrix
     matrices = to_std140(m.view, m.proj, m.inv_view, m.inv_proj)
-    return matrices + exposure + to_std140(lookup, from_eye)
+    counts = np.array([*trace, 0, 0], np.int32).tobytes()
+    return matrices + exposure + to_std140(lookup, from_eye) + counts
 
 
 def face_camera(face: int) -> tuple[np.ndarray, np.ndarray]:

@@ -49,6 +49,8 @@ struct FrameData {
                           // (vkenv.transforms.environment_matrix: rotation, up, mirror)
     mat4 env_from_eye;    // env_from_world * inv_view: an eye-space direction straight to
                           // where the environment is read (one product a pixel, not two)
+    ivec4 trace;  // traced rays (trace.glsl): x the bounces, y the paths a pass of an object
+                  // that takes several (FLAG_PATHS; the others one), zw 0
 };
 
 layout(set = 0, binding = 0, std140) uniform Frame {

@@ -22,9 +22,9 @@
 // The specialization constants are named in one table, vkenv/uniforms.py ShaderConstants
 // (its field order is their ids; tests/test_shaders.py checks it against the SPIR-V):
 // 0 MATERIAL, 1 TONEMAP, 2 SAMPLES and 3 FILTERED of the mc model, 4 LIGHTS of the
-// prefiltered one, 5 BOXED (frame.glsl), 6 RASTER_SAMPLES (analytic.glsl), 7 BOUNCES and
-// 8 TRACE_SAMPLES of traced reflections (trace.glsl), 9 ENCODE (frame.glsl), 10
-// LIGHT_SAMPLING (trace.glsl), 11 PATH_POINTS (below), 12 TRACE_BRDFS (trace.glsl).
+// prefiltered one, 5 BOXED (frame.glsl), 6 RASTER_SAMPLES (analytic.glsl), 9 ENCODE
+// (frame.glsl), 10 LIGHT_SAMPLING (trace.glsl), 11 PATH_POINTS (below), 12 TRACE_BRDFS
+// (trace.glsl); ids 7 and 8, once the bounces and paths, are read from the Frame block.
 // Set 0, binding 2: samplerCube prefiltered (the GGX-prefiltered map; the environment
 // itself where the scene has none). Set 0, binding 3: the light list (lights.glsl): with
 // environment.prefilter = "sun" the prefiltered model adds the bright sources per pixel.
@@ -180,11 +180,14 @@ void main() {
             return;
         }
 #endif
-        // TRACE_SAMPLES paths, each (with PATH_POINTS) from its own point of the pixel
+        // TRACE_SAMPLES paths where the object takes several (FLAG_PATHS), else one, each
+        // (with PATH_POINTS) from its own point of the pixel
         bool points = PATH_POINTS != 0 && dot(at.dpx, at.dpx) + dot(at.dpy, at.dpy) > 0.0;
         vec3 eye = camera.inv_view[3].xyz;
         uint pass = uint(frame.exposure.y);
-        vec3 light = traced_pixel(at, eye, uvec2(key), pass, points, TRACE_SAMPLES);
+        uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * at.object + 1].x);
+        int paths = (flags & FLAG_PATHS) != 0u ? TRACE_SAMPLES : 1;
+        vec3 light = traced_pixel(at, eye, uvec2(key), pass, points, paths);
         out_colour = target_colour(vec4(tonemap(light), 1.0));
         return;
     }

@@ -17,8 +17,10 @@
 // Set 1 (vkenv/passes/trace.py TRACE_BINDINGS): binding 0 the triangles, binding 1 the
 // objects (vkenv/trace.py TRACE_SCENE: the records' layout), 2..4 the traversal's own, 5
 // the environment's light table (env_sampling.glsl).
-// Specialisation constants 7: BOUNCES, 8: TRACE_SAMPLES, 10: LIGHT_SAMPLING
-// (vkenv/uniforms.py ShaderConstants).
+// Specialisation constants 10: LIGHT_SAMPLING, 12: TRACE_BRDFS (vkenv/uniforms.py
+// ShaderConstants). The bounces and the paths a pass are read from the Frame block
+// (frame.glsl's trace: BOUNCES, TRACE_SAMPLES below), not compiled in: one program serves
+// every count (llvmpipe compiles a traced program in 4-6 s, each count once more).
 #ifndef VKENV_TRACE_GLSL
 #define VKENV_TRACE_GLSL
 
@@ -28,8 +30,8 @@
 #include "env_sampling.glsl"
 #include "samples.glsl"
 
-layout(constant_id = 7) const int BOUNCES = 1;
-layout(constant_id = 8) const int TRACE_SAMPLES = 1;
+#define BOUNCES (frame.trace.x)
+#define TRACE_SAMPLES (frame.trace.y)
 // Constant 12: TRACE_BRDFS, what rays can meet besides conductors (vkenv/tracemaps.py
 // trace_brdfs): bit 0 the metal-rough BRDF, bit 1 its textures; code for neither is
 // compiled out (llvmpipe compiled a conductors' program 2-3x longer with it left in).

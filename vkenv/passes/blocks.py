@@ -71,6 +71,7 @@ class FrameBlocksPass(Pass):
             turn,
             sample_pass=frame.sample_pass,
             jitter_pass=frame.jitter_pass,
+            trace=frame.prepared.trace_counts,
         )
         frame.res["frame-uniforms"].write(block)
 

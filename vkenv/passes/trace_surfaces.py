@@ -108,7 +108,7 @@ class TraceSurfacesPass(Pass):
         name = Variant("trace_surfaces", traversal=rays.traversal).stage("comp")
         layouts = (frame.set_layout, rays.set_layout)
         program = frame.own(
-            SetsProgram(ctx, name, layouts, BINDINGS, 8, tuple(constants(prepared)))
+            SetsProgram(ctx, name, layouts, BINDINGS, 8, tuple(constants(prepared).compiled()))
         )
         sampler = frame.own(Sampler(ctx, "trace-surfaces-sampler", max_lod=0.0, nearest=True))
         own = program.descriptor_set("trace-surfaces")
@@ -146,8 +146,10 @@ class TraceSurfacesPass(Pass):
 
 
 def constants(prepared: Prepared) -> Any:
-    """The pass's specialisation constants: the traced objects' (bounces, light sampling
-    and box projection are the scene's), with the paths of an object that takes several."""
+    """The pass's constants: the traced objects' (bounces, light sampling, the BRDFs and
+    box projection are the scene's), with the paths of an object that takes several (its
+    program is specialised on `ShaderConstants.compiled`: the counts come from the Frame
+    block, `Prepared.trace_counts`)."""
     traced = [prepared.objects[i].constants for i in prepared.traced.traced]
     paths = max(c.trace_samples for c in traced)
     return traced[0]._replace(trace_samples=paths).for_target(1)
