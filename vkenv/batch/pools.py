@@ -173,6 +173,10 @@ def _local_results(
         if leaks:
             raise ValidationError(leaks)
     finally:
+        if closed < len(procs):
+            # chunks no process will read: exit without flushing them into the pipe (its
+            # feeder thread, blocked on a full pipe, would hold the exit for ever)
+            tasks.cancel_join_thread()
         _stop(procs, results, part_way=closed < len(procs))
 
 
