@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -94,3 +96,53 @@ def halves_plane_glb(path: Path) -> Path:
     w.nodes = [{"mesh": 0}]
     w.save(path)
     return path
+
+
+class Terminal:
+    """What a process writes to a pseudo-terminal (``slave``, its stderr), read as it
+    comes by a thread once `start` is called: its progress bars show there
+    (vkenv.progress draws them on a terminal only, of a width: 120 columns here)."""
+
+    def __init__(self):
+        import fcntl
+        import pty
+        import struct
+        import termios
+
+        self.master, self.slave = pty.openpty()
+        # a width: tqdm draws nothing on a terminal of 0 columns
+        fcntl.ioctl(self.slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))
+        self.text = ""
+        self._changed = threading.Condition()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+
+    def start(self):
+        os.close(self.slave)
+        self._reader.start()
+
+    def _read(self):
+        while True:
+            try:
+                data = os.read(self.master, 4096)
+            except OSError:  # EIO: the other end closed
+                data = b""
+            with self._changed:
+                self.text += data.decode(errors="replace")
+                self._changed.notify_all()
+            if not data:
+                return
+
+    def wait_for(self, pattern, timeout):
+        import re
+
+        deadline = time.monotonic() + timeout
+        with self._changed:
+            while not re.search(pattern, self.text):
+                left = deadline - time.monotonic()
+                assert left > 0 and self._reader.is_alive(), f"never said {pattern!r}: {self.text}"
+                self._changed.wait(left)
+
+    def close(self):
+        self._reader.join(timeout=10)
+        os.close(self.master)
+        return self.text

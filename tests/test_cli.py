@@ -315,38 +315,25 @@ def test_long_work_shows_progress_on_a_terminal_only(tmp_path):
     """A procedural sky and its prefilter: on a terminal a bar for each appears on stderr
     (at once: VKENV_PROGRESS_DELAY=0, where a user's bar waits a second, so the work can be
     small); with --quiet, or with stderr not a terminal, nothing does."""
-    import fcntl
     import os
-    import pty
-    import struct
     import subprocess
     import sys
-    import termios
+
+    from helpers import Terminal
 
     def run(*extra):
-        master, slave = pty.openpty()
-        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+        said = Terminal()
         args = ["render", "--env", "sky-hdr", "--env-size", "128", "--size", "48x36"]
         args += ["--material", "prefiltered", "--roughness", "0.5", "--prefilter-samples", "64"]
         p = subprocess.Popen(
             [sys.executable, "-m", "vkenv.cli", *args, *extra, "-o", tmp_path / "p.png"],
             stdout=subprocess.DEVNULL,
-            stderr=slave,
+            stderr=said.slave,
             env={**os.environ, "VKENV_PROGRESS_DELAY": "0"},
         )
-        os.close(slave)
-        chunks = []
-        while True:
-            try:
-                data = os.read(master, 4096)
-            except OSError:
-                break
-            if not data:
-                break
-            chunks.append(data)
+        said.start()
         p.wait(timeout=300)
-        os.close(master)
-        return p.returncode, b"".join(chunks).decode(errors="replace")
+        return p.returncode, said.close()
 
     rc, text = run()
     assert rc == 0, text

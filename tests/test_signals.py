@@ -12,6 +12,7 @@ import threading
 import time
 
 import pytest
+from helpers import Terminal
 
 SIGNALS = [signal.SIGINT, signal.SIGTERM]
 PROMPT = 5.0  # seconds; measured 0.1-0.2 s on lavapipe (2 cores)
@@ -30,7 +31,7 @@ def _start(*args, cwd):
 
 
 def _stop(p, sig, said=None):
-    """Signal ``p``; (seconds until it ended, its stderr); ``said``: its `_Terminal`."""
+    """Signal ``p``; (seconds until it ended, its stderr); ``said``: its `helpers.Terminal`."""
     assert p.poll() is None, "the work ended before the signal: make it longer"
     t0 = time.monotonic()
     p.send_signal(sig)
@@ -42,58 +43,9 @@ def _stop(p, sig, said=None):
     return took, said.close()
 
 
-class _Terminal:
-    """What a process writes to a pseudo-terminal, read as it comes (a thread): its
-    progress bars show there (vkenv.progress draws them on a terminal only)."""
-
-    def __init__(self):
-        import fcntl
-        import pty
-        import struct
-        import termios
-
-        self.master, self.slave = pty.openpty()
-        # a width: tqdm draws nothing on a terminal of 0 columns
-        fcntl.ioctl(self.slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))
-        self.text = ""
-        self._changed = threading.Condition()
-        self._reader = threading.Thread(target=self._read, daemon=True)
-
-    def start(self):
-        os.close(self.slave)
-        self._reader.start()
-
-    def _read(self):
-        while True:
-            try:
-                data = os.read(self.master, 4096)
-            except OSError:  # EIO: the other end closed
-                data = b""
-            with self._changed:
-                self.text += data.decode(errors="replace")
-                self._changed.notify_all()
-            if not data:
-                return
-
-    def wait_for(self, pattern, timeout):
-        import re
-
-        deadline = time.monotonic() + timeout
-        with self._changed:
-            while not re.search(pattern, self.text):
-                left = deadline - time.monotonic()
-                assert left > 0 and self._reader.is_alive(), f"never said {pattern!r}: {self.text}"
-                self._changed.wait(left)
-
-    def close(self):
-        self._reader.join(timeout=10)
-        os.close(self.master)
-        return self.text
-
-
 def _start_on_terminal(*args, cwd):
-    """`_start` with stderr a terminal: (the process, its `_Terminal`), bars at once."""
-    said = _Terminal()
+    """`_start` with stderr a terminal: (the process, its `helpers.Terminal`), bars at once."""
+    said = Terminal()
     env = dict(os.environ, VKENV_VALIDATION="0", VKENV_PROGRESS_DELAY="0")
     p = subprocess.Popen(
         [sys.executable, "-m", "vkenv.cli", *map(str, args)],
@@ -271,7 +223,6 @@ def test_signals_at_random_moments_never_leave_a_temporary_file(tmp_path):
     of a temporary file left one in 18 of 400 tries (Python runs a handler some bytecodes
     after the signal came, by then inside the block); a batch interrupted in CI kept one."""
     import random
-    import threading
 
     from vkenv.errors import Interrupted
     from vkenv.images import OutputSet

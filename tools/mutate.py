@@ -1063,10 +1063,10 @@ MUTANTS = (
         "return int(metal_rough(scene))",
     ),
     Mutant(
-        "a traced normal map's bitangent sign ignored",
-        "shaders/glsl/trace.glsl",
-        "vec3 b = cross(n, t) * (tangent.w < 0.0 ? -1.0 : 1.0);\n    vec3 m = map_read(",
-        "vec3 b = cross(n, t);\n    vec3 m = map_read(",
+        "a normal map's bitangent sign ignored (raster and traced)",
+        "shaders/glsl/reflection.glsl",
+        "vec3 b = cross(n, t) * (tangent.w < 0.0 ? -1.0 : 1.0);",
+        "vec3 b = cross(n, t);",
     ),
     Mutant(
         "a traced normal map's scale ignored",

@@ -34,10 +34,11 @@ CONVEXITY_SLACK = 1e-5
 WELD = 1e-6
 
 # The shaders' records (std430 vec4s): a triangle is 6 (three corners, w of the first
-# the object's number; three vertex normals), an object 12 (Kr and the GGX alpha; flags;
+# the object's number; three vertex normals), an object 13 (Kr and the GGX alpha; flags;
 # world_from_object rows; object_from_world rows; the glTF BRDF's base colour and
 # metallic, its multiple scattering, energy table and roughness, and where its texture
-# coordinates and textures lie in the maps' buffer); a BVH node's is `vkenv.bvh`'s. After
+# coordinates, tangents and textures lie in the maps' buffer, with the normal map's
+# scale); a BVH node's is `vkenv.bvh`'s. After
 # the objects' records the buffer holds the energy table where a model's BRDF reads it
 # (`vkenv.tracemaps.energy_table`).
 TRIANGLE_VEC4 = 6
@@ -222,13 +223,13 @@ def traced_objects(
         return TracedObjects((), (), tuple(flags), why)
     hit = {j for i in traced for j in real if j != i}
     hit |= {i for i in traced if not flags[i]}
-    hit = hit or set(traced)  # a lone convex one: a structure to trace, its rays leave it out
     selfish = [i for i in traced if not flags[i]]
     why = (
         f"{len(traced)} object(s) see another or themselves"
-        if len(real) > 1 or any(not flags[i] for i in traced)
+        if hit
         else "the glTF material is sampled by its BRDF (its raster is the split-sum's)"
     )
+    hit = hit or set(traced)  # a lone convex one: a structure to trace, its rays leave it out
     if selfish:
         names = ", ".join(map(str, selfish))
         why += (

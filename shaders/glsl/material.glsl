@@ -26,14 +26,8 @@ layout(set = 2, binding = 5) uniform samplerCube irradiance;
 // scaled) in the frame of tangent (w: the bitangent's sign), facing the eye along v; n
 // where the tangent is degenerate
 vec3 mapped_normal(vec3 v, vec3 n, vec4 tangent, vec3 m) {
-    vec3 t = tangent.xyz - n * dot(n, tangent.xyz);
-    float t2 = dot(t, t);
-    if (t2 <= 1e-20) {
-        return n;
-    }
-    t *= inversesqrt(t2);
-    vec3 b = cross(n, t) * (tangent.w < 0.0 ? -1.0 : 1.0);
-    return facing_normal(v, t * m.x + b * m.y + n * m.z, true);
+    vec3 bent;
+    return in_tangent_frame(n, tangent, m, bent) ? facing_normal(v, bent, true) : n;
 }
 
 // The pbr model's shading normal (eye space): n (unit, facing the eye along v) bent by the

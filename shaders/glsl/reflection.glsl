@@ -80,6 +80,23 @@ vec3 view_vector(vec3 eye_position) {
     return usable ? unit : ahead;
 }
 
+// A normal map's tangent-space normal m (its texel's 2 t - 1, xy scaled) in the frame of
+// unit normal n and `tangent` (w: the bitangent's sign, cross(n, t) times it): t m.x +
+// b m.y + n m.z into `bent`, not normalised; false where the tangent lies along n (no
+// frame). The raster's pbr_normal (material.glsl) and traced rays' (trace.glsl) both.
+bool in_tangent_frame(vec3 n, vec4 tangent, vec3 m, out vec3 bent) {
+    vec3 t = tangent.xyz - n * dot(n, tangent.xyz);
+    float t2 = dot(t, t);
+    bent = n;
+    if (t2 <= 1e-20) {
+        return false;
+    }
+    t *= inversesqrt(t2);
+    vec3 b = cross(n, t) * (tangent.w < 0.0 ? -1.0 : 1.0);
+    bent = t * m.x + b * m.y + n * m.z;
+    return true;
+}
+
 #ifndef NO_DERIVATIVES
 vec3 safe_reflect(vec3 eye_position, vec3 eye_normal, bool front) {
     vec3 ng = face_normal(eye_position);

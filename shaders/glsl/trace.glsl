@@ -186,20 +186,17 @@ vec4 hit_tangent(Hit h) {
 
 // Unit normal n of object i bent by its normal map at uv in the frame of `tangent`
 // (hit_tangent's): the texel's 2 t - 1, its xy times the map's scale, as the raster's
-// pbr_normal bends it; n where there is no map or the tangent is degenerate.
+// pbr_normal bends it (reflection.glsl's in_tangent_frame); n where there is no map or
+// the tangent is degenerate.
 vec3 normal_mapped(int i, vec3 n, vec4 tangent, vec2 uv) {
     vec4 at = objects.rec[OBJECT_VEC4 * i + 12];
-    vec3 t = tangent.xyz - n * dot(n, tangent.xyz);
-    float t2 = dot(t, t);
-    if (floatBitsToUint(at.x) == NO_MAP || !(t2 > 1e-20)) {
+    if (floatBitsToUint(at.x) == NO_MAP) {
         return n;
     }
-    t *= inversesqrt(t2);
-    vec3 b = cross(n, t) * (tangent.w < 0.0 ? -1.0 : 1.0);
     vec3 m = map_read(at, 0, uv, false).xyz * 2.0 - 1.0;
     m.xy *= at.w;
-    vec3 bent = t * m.x + b * m.y + n * m.z;
-    float b2 = dot(bent, bent);
+    vec3 bent;
+    float b2 = in_tangent_frame(n, tangent, m, bent) ? dot(bent, bent) : 0.0;
     return b2 > 0.0 ? bent * inversesqrt(b2) : n;
 }
 

@@ -42,9 +42,9 @@ class PbrRow:
     single: float  # the same without it (multiscatter = false: the truth's lobe)
     noise: float  # a second truth with another seed against the first
     frame_ms: float
-    traced: float = float("nan")  # traced (single scattering), TRACED_PATHS x TRACED_PASSES
-    traced_ms: float = float("nan")  # the traced still's time, all its passes (a second one)
-    traced_bias: float = float("nan")  # sum (traced - truth) / sum truth: not noise, model
+    traced: float  # traced (single scattering), TRACED_PATHS x TRACED_PASSES
+    traced_ms: float  # the traced still's time, all its passes (a second one)
+    traced_bias: float  # sum (traced - truth) / sum truth: not noise, model
 
 
 def sphere_scene(env: str, metallic: float, base: tuple, roughness: float, size: int) -> Scene:
@@ -130,11 +130,10 @@ def pbr_sweep(
     roughness: tuple[float, ...] = ROUGHNESS,
     context: Any = None,
     progress: Any = None,
-    trace: bool = True,
 ) -> list[PbrRow]:
     """Every surface of `SURFACES` at every ``roughness`` against the path tracer
-    (``paths`` a pixel, the environment reached after one bounce: max_depth 2), and with
-    ``trace`` traced too (`traced_scene`)."""
+    (``paths`` a pixel, the environment reached after one bounce: max_depth 2), drawn by
+    the raster and traced (`traced_scene`)."""
     from ..truth import path_trace
 
     say = progress or (lambda m: None)
@@ -147,7 +146,7 @@ def pbr_sweep(
             again = path_trace(scene, samples=paths, max_depth=2, seed=1)
             mask = truth.sum(-1) > 0  # the sphere (no background)
             img, single, ms = _render(scene, context)
-            traced, traced_ms = _render_traced(scene, context) if trace else (None, np.nan)
+            traced, traced_ms = _render_traced(scene, context)
             rows.append(
                 PbrRow(
                     name,
@@ -157,9 +156,9 @@ def pbr_sweep(
                     _error(single, truth, mask),
                     _error(again, truth, mask),
                     ms,
-                    np.nan if traced is None else _error(traced, truth, mask),
+                    _error(traced, truth, mask),
                     traced_ms,
-                    np.nan if traced is None else _bias(traced, truth, mask),
+                    _bias(traced, truth, mask),
                 )
             )
     return rows

@@ -75,7 +75,8 @@ def base_colour_albedo(m: Any) -> tuple[float, float, float]:
 def brdf_values(m: Any) -> tuple[float, ...]:
     """What traced rays shade a surface of ``m`` with (shaders/glsl/trace.glsl's
     metal-rough BRDF): base colour, metallic, multiple scattering (1: added) and
-    roughness (the file's textures are not read there)."""
+    roughness, the factors (the file's textures multiply them at each surface:
+    `vkenv.tracemaps.surface_maps`)."""
     return (*(float(c) for c in m.base_colour[:3]), float(m.metallic), float(m.multiscatter),
             float(m.roughness))  # fmt: skip
 

@@ -148,7 +148,6 @@ class TracePass(Pass):
     def build(self, frame: Any) -> None:
         import time
 
-        from ..gpu.commands import upload_buffer
         from ..gpu.pipelines import DescriptorSet, DescriptorSetLayout
 
         prepared, ctx = frame.prepared, frame.ctx
@@ -163,10 +162,7 @@ class TracePass(Pass):
         d = frame.own(DescriptorSet(ctx, "trace-descriptors", layout))
 
         def storage(binding: int, label: str, data: np.ndarray) -> Any:
-            raw = np.ascontiguousarray(data).tobytes().ljust(16, b"\0")  # none is empty
-            buf = frame.own(upload_buffer(ctx, label, raw, ("storage",)))
-            d.write_uniform(binding, buf, len(raw), "storage-buffer")
-            return buf
+            return bind_storage(frame, d, binding, label, data)
 
         tris = trace.triangles if len(trace.triangles) else np.zeros((1, TRIANGLE_VEC4, 4))
         storage(0, "trace-triangles", tris.astype(np.float32))
@@ -201,22 +197,28 @@ class TracePass(Pass):
     def update(self, frame: Any) -> None:
         """New materials: the object records hold Kr and roughness, so they are written
         again (the geometry is the same: `Renderer.set_materials` keeps the shapes)."""
-        from ..gpu.commands import upload_buffer
-
         rays = frame.res["scene-rays"]
         trace = frame.prepared.trace
-        raw = trace.records()
-        buf = frame.own(upload_buffer(frame.ctx, "trace-objects", raw, ("storage",)))
-        rays.descriptors.write_uniform(1, buf, len(raw), "storage-buffer")
-        texels = trace.maps.tobytes().ljust(16, b"\0")
-        maps = frame.own(upload_buffer(frame.ctx, "trace-maps", texels, ("storage",)))
-        rays.descriptors.write_uniform(MAPS_BINDING, maps, len(texels), "storage-buffer")
+        records = np.frombuffer(trace.records(), np.float32)
+        buf = bind_storage(frame, rays.descriptors, 1, "trace-objects", records)
+        maps = bind_storage(frame, rays.descriptors, MAPS_BINDING, "trace-maps", trace.maps)
         frame.ctx.wait_idle()  # no recorded frame reads the old records any more
         frame.drop(rays.objects)
         frame.drop(rays.maps)
         rays.objects, rays.maps = buf, maps
         if frame.prepared.plan.light_table:  # rough lobes now: the table joined the frame
             bind_light_table(rays.descriptors, frame.res["light-table"])
+
+
+def bind_storage(frame: Any, d: Any, binding: int, label: str, data: np.ndarray) -> Any:
+    """``data`` uploaded to a storage buffer the frame owns (at least 16 bytes: none is
+    empty) and bound at ``binding`` of set ``d``."""
+    from ..gpu.commands import upload_buffer
+
+    raw = np.ascontiguousarray(data).tobytes().ljust(16, b"\0")
+    buf = frame.own(upload_buffer(frame.ctx, label, raw, ("storage",)))
+    d.write_uniform(binding, buf, len(raw), "storage-buffer")
+    return buf
 
 
 def bind_light_table(d: Any, table: Any) -> None:

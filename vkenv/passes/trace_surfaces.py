@@ -150,6 +150,5 @@ def constants(prepared: Prepared) -> Any:
     box projection are the scene's), with the paths of an object that takes several (its
     program is specialised on `ShaderConstants.compiled`: the counts come from the Frame
     block, `Prepared.trace_counts`)."""
-    traced = [prepared.objects[i].constants for i in prepared.traced.traced]
-    paths = max(c.trace_samples for c in traced)
-    return traced[0]._replace(trace_samples=paths).for_target(1)
+    first = prepared.objects[prepared.traced.traced[0]].constants
+    return first._replace(trace_samples=prepared.trace_counts[1]).for_target(1)
