@@ -170,6 +170,11 @@ def test_the_constant_table_is_the_shaders():
     for program in programs:
         for name, i in manifest_interface(program)["specialization"].items():
             assert table[name] == i, (program, name)
+    # what traced programs read at run time (the Frame block, the object's flags) is no
+    # constant of theirs: one compiled program serves every count and setting
+    run_time = {"BOUNCES", "TRACE_SAMPLES", "LIGHT_SAMPLING", "PATH_POINTS"}
+    for program in ("reflect.traced.frag", "trace_surfaces.rq.comp"):
+        assert not run_time & set(manifest_interface(program)["specialization"]), program
 
 
 def test_a_material_model_must_say_what_the_path_tracer_renders():

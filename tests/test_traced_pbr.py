@@ -107,6 +107,77 @@ def test_a_traced_pbr_sphere_in_a_white_furnace_is_its_directional_albedo(
     assert np.abs(got / want - 1).max() < 0.06, np.abs(got / want - 1).max()
 
 
+@pytest.fixture(scope="module")
+def speck(tmp_path_factory):
+    """A dim environment (0.05) with one bright texel (2000) on the +z face, the side
+    the camera looks from: a mirror sphere shows it as a speck smaller than a pixel that
+    holds most of the picture's light."""
+    d = tmp_path_factory.mktemp("speck")
+    for name in ("px", "nx", "py", "ny", "pz", "nz"):
+        face = np.full((32, 32, 3), 0.05, np.float32)
+        if name == "pz":
+            face[13:15, 19:21] = 2000.0
+        write_float(d / f"{name}.exr", face)
+    return str(d / "{face}.exr")
+
+
+@pytest.mark.parametrize("stage", ["compute", "fragment"])
+def test_a_ray_cast_spheres_paths_spread_over_the_pixel(ctx, speck, stage):
+    """A ray-cast mirror-metal sphere (render.spheres = analytic) with a speck of light
+    smaller than a pixel in it: 64 paths in one pass must see the pixel as 64 passes of
+    one path each (the passes' jitter spreads those) do, each path met by the eye's ray
+    through its own point. When every path of a pass started from the pixel's centre
+    (the sphere had no moves), the pass point-sampled the speck: 64 x 1 and 1 x 64 were
+    far apart, and 64 x 16 was 5% dark against the path tracer on a mirror gold sphere
+    in the studio (measured 0.2% apart here, over the sphere, after)."""
+    m = Material(model="pbr", base_colour=(0.9, 0.9, 0.9), metallic=1.0, roughness=0.0)
+
+    def picture(paths: int, passes: int) -> np.ndarray:
+        sc = Scene(
+            camera=Camera(eye=(0, 0, 3.2), target=(0, 0, 0), fov_y=40.0),
+            environment=Environment(source=speck, background=False),
+            objects=(SceneObject(shape="sphere", material=m),),
+            render=RenderSettings(width=32, height=32, samples=1, spheres="analytic",
+                                  reflections="traced", bounces=1, trace_samples=paths,
+                                  accumulate=passes, trace_stage=stage),
+        )  # fmt: skip
+        with Renderer(sc, context=ctx, float_output=True) as r:
+            assert 0 in r.prepared.traced.traced, r.prepared.traced.why
+            return r.render()[..., :3].astype(np.float64)
+
+    one_pass, passes = picture(256, 1), picture(1, 256)
+    total = passes.sum()
+    assert abs(one_pass.sum() / total - 1) < 0.03, (one_pass.sum(), total)
+    assert np.abs(one_pass - passes).sum() / total < 0.1, np.abs(one_pass - passes).sum() / total
+
+
+def test_a_ray_cast_spheres_silhouette_pixels_hold_its_light_alone(ctx, tmp_path):
+    """Light only from the +z face, behind the camera: a mirror-metal sphere shows it in
+    the middle, never at its rim, whose reflections graze away from the eye. A pixel the
+    silhouette crosses (4x MSAA coverage between 0 and 1) is the mean over its paths that
+    meet the sphere, weighed by the coverage: the paths through its uncovered part are
+    not the sphere's (measured: no rim pixel over 1e-5 of the light, where the middle is
+    2.75). Counted, they took the sphere's point nearest the eye and lit the rim."""
+    for name in ("px", "nx", "py", "ny", "pz", "nz"):
+        face = np.full((16, 16, 3), 1.0 if name == "pz" else 0.0, np.float32)
+        write_float(tmp_path / f"{name}.exr", face)
+    m = Material(model="pbr", base_colour=(0.9, 0.9, 0.9), metallic=1.0, roughness=0.0)
+    sc = Scene(
+        camera=Camera(eye=(0, 0, 3.2), target=(0, 0, 0), fov_y=40.0),
+        environment=Environment(source=str(tmp_path / "{face}.exr"), background=False),
+        objects=(SceneObject(shape="sphere", material=m),),
+        render=RenderSettings(width=32, height=32, samples=4, spheres="analytic",
+                              reflections="traced", bounces=1, trace_samples=16),
+    )  # fmt: skip
+    with Renderer(sc, context=ctx, float_output=True) as r:
+        img = r.render()
+    cover = img[..., 3]
+    rim = (cover > 0) & (cover < 1)
+    assert rim.sum() > 40, rim.sum()
+    assert (img[rim, :3].sum(-1) / cover[rim]).max() < 1e-3
+    assert img[cover == 1, :3].sum(-1).max() > 2.0
+
+
 def test_the_shipped_gltf_scene_traces_with_its_textures():
     """The shipped glTF scene traced: its textured materials are planned with their
     texture coordinates and texels in the maps' buffer (counted in the scene's bytes);

@@ -1104,6 +1104,19 @@ MUTANTS = (
         "float pb = bsdf_pdf(lobe, l, g);",
         "float pb = g;",
     ),
+    Mutant(
+        "a ray-cast sphere's paths all from the pixel's centre (no moves)",
+        "shaders/glsl/pixel_surface.glsl",
+        "    s.dpx = to_world * (ray_dx * -position.z);\n"
+        "    s.dpy = to_world * (ray_dy * -position.z);",
+        "    s.dpx = vec3(0.0);\n    s.dpy = vec3(0.0);",
+    ),
+    Mutant(
+        "a ray-cast sphere's paths that miss it counted (as its point nearest the eye)",
+        "shaders/glsl/trace_pixel.glsl",
+        "            if (!sphere_surface(ps.object, eye, moved - eye, s)) {",
+        "            if (!sphere_surface(ps.object, eye, moved - eye, s) && false) {",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(

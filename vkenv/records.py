@@ -188,15 +188,17 @@ class Prepared:
         return self.scene.render.accumulate * self.trace_chunks
 
     @property
-    def trace_counts(self) -> tuple[int, int]:
-        """What traced programs read from the Frame block (frame.glsl's trace): the bounces
-        and the paths a pass of an object that takes several (`ShaderConstants`'
-        bounces and trace_samples, which pipelines are not specialised on); (0, 0) where
-        nothing traces."""
+    def trace_counts(self) -> tuple[int, int, int]:
+        """What traced programs read from the Frame block (frame.glsl's trace): the bounces,
+        the paths a pass of an object that takes several, and 1 where rough lobes also draw
+        by the environment's light (`ShaderConstants`' bounces, trace_samples and
+        light_sampling, which pipelines are not specialised on); zeros where nothing
+        traces."""
         traced = [self.objects[i].constants for i in self.traced.traced]
         if not traced:
-            return (0, 0)
-        return (traced[0].bounces, max(c.trace_samples for c in traced))
+            return (0, 0, 0)
+        first = traced[0]
+        return (first.bounces, max(c.trace_samples for c in traced), first.light_sampling)
 
     @property
     def from_surfaces(self) -> bool:

@@ -58,9 +58,10 @@ class ShaderConstants(NamedTuple):
         encodes (frame.glsl target_colour); set per target (`for_target`).
     light_sampling : traced rough lobes also draw directions by the environment's light,
         combined with their own by the power heuristic (render.light_sampling = mis;
-        shaders/glsl/trace.glsl).
+        shaders/glsl/trace.glsl). Read from the Frame block too, not compiled in (id 10).
     path_points : traced paths start from their own points of the pixel (where they are
-        several: shaders/glsl/samples.glsl), not all from its centre.
+        several: shaders/glsl/samples.glsl), not all from its centre. Not compiled in
+        (id 11): the shaders read it as the object's FLAG_PATHS, which it always equals.
     trace_brdfs : what traced rays can meet besides conductors (shaders/glsl/trace.glsl,
         `vkenv.tracemaps.trace_brdfs`): bit 0 the metal-rough BRDF, bit 1 its textures.
         Off, that code is compiled out: a conductors' traced program compiled in 3.7 s
@@ -96,9 +97,10 @@ class ShaderConstants(NamedTuple):
         return self._replace(raster_samples=samples, encode=int(encoded))
 
     def compiled(self) -> ShaderConstants:
-        """What a pipeline is specialised on: the counts the programs read from the Frame
-        block left out (0)."""
-        return self._replace(bounces=0, trace_samples=0)
+        """What a pipeline is specialised on: what the programs read at run time left out
+        (0): the counts and light sampling from the Frame block, the path points from the
+        object's flags."""
+        return self._replace(bounces=0, trace_samples=0, light_sampling=0, path_points=0)
 
     @classmethod
     def shader_names(cls) -> dict[str, int]:
@@ -185,7 +187,7 @@ def frame_uniforms(
     face: bool = False,
     sample_pass: int | None = None,
     jitter_pass: int | None = None,
-    trace: tuple[int, int] = (0, 0),
+    trace: tuple[int, int, int] = (0, 0, 0),
 ) -> bytes:
     """The Frame block for ``camera``: view, proj, inverse view, inverse proj, exposure
     (times the environment's intensity), the environment's lookup matrix (``turn``: a
@@ -201,7 +203,8 @@ def frame_uniforms(
     pixels are sampled at `pass_jitter`), None for a picture not accumulated;
     ``jitter_pass``: the accumulated pass whose jitter it takes (the chunks of one pass's
     traced paths share it: `vkenv.trace.trace_chunks`), None for none; ``trace``: the
-    traced rays' bounces and paths a pass (`vkenv.records.Prepared.trace_counts`)."""
+    traced rays' bounces, paths a pass and light sampling
+    (`vkenv.records.Prepared.trace_counts`)."""
     jitter = pass_jitter(jitter_pass) if jitter_pass is not None else (0.0, 0.0)
     m = frame_matrices(scene, camera, jitter)
     # every colour a shader writes is environment light: the intensity rides on the exposure
@@ -214,7 +217,7 @@ def frame_uniforms(
     from_eye = lookup @ m.inv_view
     from_eye[:3, 3] = 0.0  # a direction's matrix
     matrices = to_std140(m.view, m.proj, m.inv_view, m.inv_proj)
-    counts = np.array([*trace, 0, 0], np.int32).tobytes()
+    counts = np.array([*trace, 0], np.int32).tobytes()
     return matrices + exposure + to_std140(lookup, from_eye) + counts
 
 

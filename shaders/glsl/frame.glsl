@@ -50,7 +50,8 @@ struct FrameData {
     mat4 env_from_eye;    // env_from_world * inv_view: an eye-space direction straight to
                           // where the environment is read (one product a pixel, not two)
     ivec4 trace;  // traced rays (trace.glsl): x the bounces, y the paths a pass of an object
-                  // that takes several (FLAG_PATHS; the others one), zw 0
+                  // that takes several (FLAG_PATHS; the others one), z 1 where rough
+                  // lobes also draw by the environment's light (LIGHT_SAMPLING), w 0
 };
 
 layout(set = 0, binding = 0, std140) uniform Frame {

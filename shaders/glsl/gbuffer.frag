@@ -58,6 +58,9 @@ layout(depth_greater) out float gl_FragDepth;
 
 void main() {
 #ifdef ANALYTIC
+    // the eye's ray's moves across the pixel, taken while every lane of the quad is alive
+    vec3 ray_dx, ray_dy;
+    ray_moves(eye_position, ray_dx, ray_dy);
     float t;
     vec3 hit;
     bool front;
@@ -74,9 +77,12 @@ void main() {
     vec3 position = eye_position;
     vec3 normal = eye_normal;
     bool front = gl_FrontFacing;
+    vec3 ray_dx = vec3(0.0);  // a mesh moves within its triangle's plane instead
+    vec3 ray_dy = vec3(0.0);
 #endif
     // taken first: in uniform control flow, before the pbr normal's branches
-    PixelSurface at = pixel_surface(position, normal, front, int(obj.params.x));
+    PixelSurface at = pixel_surface(position, normal, front, int(obj.params.x), ray_dx,
+                                    ray_dy);
 #ifdef PBR
     vec3 v = view_vector(position);
     vec3 n = pbr_normal(v, facing_normal(v, normal, front), eye_tangent, surface_uv);

@@ -9,7 +9,8 @@
 #include "reflection.glsl"
 
 // A traced pixel's surface, world space: the point at the pixel's centre and its moves a
-// pixel right and a pixel down (screen derivatives, within the triangle's plane), the
+// pixel right and a pixel down (screen derivatives, within the triangle's plane; an
+// analytic sphere's, the eye's ray's at the point's depth), the
 // shading normal (unit, facing the eye) and its moves, the triangle's own normal (unit,
 // facing the eye; 0: none, the shading normal stands in) and the object.
 struct PixelSurface {
@@ -24,11 +25,23 @@ struct PixelSurface {
 };
 
 #ifndef NO_DERIVATIVES
+// How the eye's ray through a fragment moves a pixel right (xy) and down (zw of the
+// second), eye space, at unit depth: exact (the ray at unit depth is linear across the
+// screen), taken from a varying `eye_position` on the ray, in uniform control flow
+// (before a ray-cast sphere's fragments discard).
+void ray_moves(vec3 eye_position, out vec3 dx, out vec3 dy) {
+    vec3 ray = eye_position / -eye_position.z;
+    dx = dFdxFine(ray);
+    dy = dFdyFine(ray);
+}
+
 // The surface at eye-space `position` with interpolated normal `normal` (any length; a
-// ray-cast sphere's exact one) on the side `front` says. A ray-cast sphere (ANALYTIC) has
-// no moves: its derivatives are undefined once lanes have discarded, its paths start
-// from the pixel's centre.
-PixelSurface pixel_surface(vec3 position, vec3 normal, bool front, int object) {
+// ray-cast sphere's exact one) on the side `front` says. A ray-cast sphere (ANALYTIC)
+// moves as the eye's ray does (`ray_dx`, `ray_dy`: ray_moves', taken before its lanes
+// discarded), at the point's depth, and no normal moves: trace_pixel.glsl meets the
+// sphere again along each moved ray.
+PixelSurface pixel_surface(vec3 position, vec3 normal, bool front, int object, vec3 ray_dx,
+                           vec3 ray_dy) {
     mat3 to_world = mat3(camera.inv_view);
     float ln = length(normal);
     vec3 n = ln > 0.0 ? normal / ln : -normalize(position);
@@ -38,8 +51,8 @@ PixelSurface pixel_surface(vec3 position, vec3 normal, bool front, int object) {
     s.n = normalize(to_world * n);
     s.object = object;
 #ifdef ANALYTIC
-    s.dpx = vec3(0.0);
-    s.dpy = vec3(0.0);
+    s.dpx = to_world * (ray_dx * -position.z);
+    s.dpy = to_world * (ray_dy * -position.z);
     s.dnx = vec3(0.0);
     s.dny = vec3(0.0);
     s.ng = vec3(0.0);

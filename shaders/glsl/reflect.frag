@@ -23,8 +23,9 @@
 // (its field order is their ids; tests/test_shaders.py checks it against the SPIR-V):
 // 0 MATERIAL, 1 TONEMAP, 2 SAMPLES and 3 FILTERED of the mc model, 4 LIGHTS of the
 // prefiltered one, 5 BOXED (frame.glsl), 6 RASTER_SAMPLES (analytic.glsl), 9 ENCODE
-// (frame.glsl), 10 LIGHT_SAMPLING (trace.glsl), 11 PATH_POINTS (below), 12 TRACE_BRDFS
-// (trace.glsl); ids 7 and 8, once the bounces and paths, are read from the Frame block.
+// (frame.glsl), 12 TRACE_BRDFS (trace.glsl); ids 7, 8 and 10, once the bounces, the paths
+// and light sampling, are read from the Frame block, and 11, once the path points, from
+// the object's FLAG_PATHS.
 // Set 0, binding 2: samplerCube prefiltered (the GGX-prefiltered map; the environment
 // itself where the scene has none). Set 0, binding 3: the light list (lights.glsl): with
 // environment.prefilter = "sun" the prefiltered model adds the bright sources per pixel.
@@ -41,9 +42,6 @@
 // .traced.rq): the reflection is traced through the scene (trace.glsl) instead of read
 // from a map; the material's model only names its GGX roughness (the object's record).
 #include "trace_pixel.glsl"
-// Constant 11: PATH_POINTS, 1 where paths are several (a rough surface on the way): each
-// starts from its own point of the pixel; 0: every path from the pixel's centre.
-layout(constant_id = 11) const int PATH_POINTS = 0;
 #ifdef TRACE_READ
 // Compiled with TRACE_READ too (reflect.traced.deferred.frag, ...): most pixels read the
 // light the compute pass traced (render.trace_stage = compute, vkenv/passes/
@@ -129,6 +127,11 @@ layout(depth_greater) out float gl_FragDepth;
 
 void main() {
 #ifdef ANALYTIC
+#ifdef TRACED
+    // the eye's ray's moves across the pixel, taken while every lane of the quad is alive
+    vec3 ray_dx, ray_dy;
+    ray_moves(eye_position, ray_dx, ray_dy);
+#endif
     float t;
     vec3 hit;
     bool front;
@@ -149,6 +152,8 @@ void main() {
     vec3 position = eye_position;
     vec3 normal = eye_normal;
     bool front = gl_FrontFacing;
+    vec3 ray_dx = vec3(0.0);  // a mesh moves within its triangle's plane instead
+    vec3 ray_dy = vec3(0.0);
     vec3 r = safe_reflect(position, normal, front);
 #endif
 #ifdef TRACED
@@ -156,7 +161,8 @@ void main() {
         // the surface in the world (pixel_surface.glsl): its point, shading normal and the
         // triangle's own normal, facing the eye, and their moves across the pixel (taken
         // here, in uniform control flow, though a pixel read below does not use them)
-        PixelSurface at = pixel_surface(position, normal, front, int(obj.params.x));
+        PixelSurface at = pixel_surface(position, normal, front, int(obj.params.x),
+                                        ray_dx, ray_dy);
         // a helper invocation (a lane run only for its neighbours' derivatives, taken
         // above) traces nothing: its colour is never stored
         if (gl_HelperInvocation) {
@@ -180,13 +186,14 @@ void main() {
             return;
         }
 #endif
-        // TRACE_SAMPLES paths where the object takes several (FLAG_PATHS), else one, each
-        // (with PATH_POINTS) from its own point of the pixel
-        bool points = PATH_POINTS != 0 && dot(at.dpx, at.dpx) + dot(at.dpy, at.dpy) > 0.0;
+        // TRACE_SAMPLES paths where the object takes several (FLAG_PATHS), else one; several
+        // start each from its own point of the pixel, one from its centre
+        uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * at.object + 1].x);
+        bool many = (flags & FLAG_PATHS) != 0u;
+        bool points = many && dot(at.dpx, at.dpx) + dot(at.dpy, at.dpy) > 0.0;
         vec3 eye = camera.inv_view[3].xyz;
         uint pass = uint(frame.exposure.y);
-        uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * at.object + 1].x);
-        int paths = (flags & FLAG_PATHS) != 0u ? TRACE_SAMPLES : 1;
+        int paths = many ? TRACE_SAMPLES : 1;
         vec3 light = traced_pixel(at, eye, uvec2(key), pass, points, paths);
         out_colour = target_colour(vec4(tonemap(light), 1.0));
         return;

@@ -17,9 +17,9 @@
 // Set 1 (vkenv/passes/trace.py TRACE_BINDINGS): binding 0 the triangles, binding 1 the
 // objects (vkenv/trace.py TRACE_SCENE: the records' layout), 2..4 the traversal's own, 5
 // the environment's light table (env_sampling.glsl).
-// Specialisation constants 10: LIGHT_SAMPLING, 12: TRACE_BRDFS (vkenv/uniforms.py
-// ShaderConstants). The bounces and the paths a pass are read from the Frame block
-// (frame.glsl's trace: BOUNCES, TRACE_SAMPLES below), not compiled in: one program serves
+// Specialisation constant 12: TRACE_BRDFS (vkenv/uniforms.py ShaderConstants). The
+// bounces, the paths a pass and light sampling are read from the Frame block (frame.glsl's
+// trace: BOUNCES, TRACE_SAMPLES, LIGHT_SAMPLING below), not compiled in: one program serves
 // every count (llvmpipe compiles a traced program in 4-6 s, each count once more).
 #ifndef VKENV_TRACE_GLSL
 #define VKENV_TRACE_GLSL
@@ -200,6 +200,30 @@ vec3 normal_mapped(int i, vec3 n, vec4 tangent, vec2 uv) {
     return b2 > 0.0 ? bent * inversesqrt(b2) : n;
 }
 
+// Surface s (its object set) at unit-sphere point q of its analytic sphere: the world
+// point and normal (object_from_world's transpose carries object normals to the world).
+void sphere_point(inout Surface s, vec3 q) {
+    s.p = to_world(s.object, vec4(q, 1.0));
+    int b = OBJECT_VEC4 * s.object + 5;
+    vec3 n = q.x * objects.rec[b].xyz + q.y * objects.rec[b + 1].xyz
+           + q.z * objects.rec[b + 2].xyz;
+    s.n = normalize(n);
+    s.ng = s.n;
+}
+
+// Where the ray from world point o along d (any length) first meets analytic sphere i
+// (from inside: where it leaves); false where it misses it.
+bool sphere_surface(int i, vec3 o, vec3 d, out Surface s) {
+    s.object = i;
+    s.uv = vec2(0.0);
+    s.textured = false;
+    vec3 oo = to_object(i, vec4(o, 1.0));
+    vec3 od = to_object(i, vec4(d, 0.0));
+    float t = unit_sphere(oo, od, 0.0);
+    sphere_point(s, normalize(oo + max(t, 0.0) * od));
+    return t > 0.0;
+}
+
 Surface surface_of(vec3 o, vec3 d, Hit h) {
     Surface s;
     s.object = h.object;
@@ -207,14 +231,7 @@ Surface surface_of(vec3 o, vec3 d, Hit h) {
     s.textured = TEXTURES_ON && hit_uv(h, s.uv);
     if (h.triangle < 0) {
         // the sphere: the hit put back on it in its own frame (its error, not the ray's)
-        vec3 q = normalize(to_object(h.object, vec4(o + h.t * d, 1.0)));
-        s.p = to_world(h.object, vec4(q, 1.0));
-        // the normal: object_from_world's transpose carries object normals to the world
-        int b = OBJECT_VEC4 * h.object + 5;
-        vec3 n = q.x * objects.rec[b].xyz + q.y * objects.rec[b + 1].xyz
-               + q.z * objects.rec[b + 2].xyz;
-        s.n = normalize(n);
-        s.ng = s.n;
+        sphere_point(s, normalize(to_object(h.object, vec4(o + h.t * d, 1.0))));
         return s;
     }
     int k = 6 * h.triangle;
@@ -482,10 +499,11 @@ vec3 environment_light(vec3 p, vec3 d) {
     return textureLod(env, env_lookup(world), 0.0).rgb;
 }
 
-// Constant 10: LIGHT_SAMPLING, 1 where rough lobes also draw directions by the
-// environment's light (render.light_sampling = mis), combined with the lobe's own draws
-// by the power heuristic; 0: the lobe's draws alone.
-layout(constant_id = 10) const int LIGHT_SAMPLING = 0;
+// LIGHT_SAMPLING: 1 where rough lobes also draw directions by the environment's light
+// (render.light_sampling = mis), combined with the lobe's own draws by the power
+// heuristic; 0: the lobe's draws alone. Read from the Frame block, as the counts are (not
+// specialisation constant 10, which stays its id): one program serves both.
+#define LIGHT_SAMPLING (frame.trace.z)
 
 // The world direction environment direction e (env_lookup's) is read at.
 vec3 world_of(vec3 e) {

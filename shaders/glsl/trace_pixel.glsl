@@ -13,8 +13,11 @@
 // surface in pass `pass` (its paths are numbered pass x TRACE_SAMPLES on, samples.glsl),
 // each, with `points`, from its own point of the pixel: the surface moved along its
 // derivatives by the point less the pass's jitter (frame.exposure.zw, which moved the
-// whole picture: the paths of every pass then cover the pixel as one sequence); else from
-// the centre. NaN or inf never reaches a pixel: such a mean is 0.
+// whole picture: the paths of every pass then cover the pixel as one sequence); an
+// analytic sphere's met exactly by the eye's ray through the point (its moves are the
+// ray's, pixel_surface.glsl), the mean over the points that meet it (the raster's
+// coverage weighs the pixel: a silhouette's uncovered part is not the sphere's light);
+// else from the centre. NaN or inf never reaches a pixel: such a mean is 0.
 vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass, bool points, int paths) {
     vec3 light = vec3(0.0);
     bool flat_ = dot(ps.ng, ps.ng) > 0.0;
@@ -31,27 +34,37 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass, bool points, 
             tangent = hit_tangent(h);
         }
     }
+    uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 1].x);
+    bool sphere = points && (flags & FLAG_SPHERE) != 0u;
+    int taken = 0;
     for (int k = 0; k < paths; ++k) {
         uint index = pass * uint(TRACE_SAMPLES) + uint(k);
         vec2 o = points ? pixel_point(key, index) - 0.5 + frame.exposure.zw : vec2(0.0);
+        vec3 moved = ps.p + o.x * ps.dpx + o.y * ps.dpy;
         Surface s;
-        s.p = ps.p + o.x * ps.dpx + o.y * ps.dpy;
-        s.object = ps.object;
-        s.uv = uv;
-        s.textured = textured;
+        if (sphere) {
+            if (!sphere_surface(ps.object, eye, moved - eye, s)) {
+                continue;
+            }
+        } else {
+            s.p = moved;
+            s.object = ps.object;
+            s.uv = uv;
+            s.textured = textured;
+            vec3 nn = ps.n + o.x * ps.dnx + o.y * ps.dny;
+            float ln = length(nn);
+            s.n = ln > 0.0 ? nn / ln : normalize(eye - s.p);
+            s.ng = flat_ ? ps.ng : s.n;
+            if (textured) {
+                s.n = normal_mapped(ps.object, s.n, tangent, uv);
+            }
+        }
         vec3 to_eye = eye - s.p;
         float reach = length(to_eye);
-        vec3 v = to_eye / reach;
-        vec3 nn = ps.n + o.x * ps.dnx + o.y * ps.dny;
-        float ln = length(nn);
-        s.n = ln > 0.0 ? nn / ln : v;
-        s.ng = flat_ ? ps.ng : s.n;
-        if (textured) {
-            s.n = normal_mapped(ps.object, s.n, tangent, uv);
-        }
-        light += traced_path(s, v, key, index, reach);
+        light += traced_path(s, to_eye / reach, key, index, reach);
+        ++taken;
     }
-    light /= float(max(paths, 1));
+    light /= float(max(taken, 1));
     return all(lessThan(abs(light), vec3(3.4e38))) ? light : vec3(0.0);
 }
 

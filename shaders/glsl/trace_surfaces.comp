@@ -15,8 +15,8 @@
 // normal (xyz) and the triangle's own normal's x (w), 2 the point's move a pixel right
 // (xyz) and the own normal's y, 3 its move a pixel down and the own normal's z, 4 the
 // normal's moves (halves), 5 the light written. Push constant: the size.
-// Specialisation constants: trace.glsl's (LIGHT_SAMPLING, TRACE_BRDFS; the bounces and the
-// paths of an object that takes several come from the Frame block), frame.glsl's BOXED.
+// Specialisation constants: trace.glsl's TRACE_BRDFS, frame.glsl's BOXED (the bounces, the
+// paths of an object that takes several and light sampling come from the Frame block).
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
