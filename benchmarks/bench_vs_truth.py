@@ -67,12 +67,6 @@ MODES = {
     "mis-fragment": {"light_sampling": "mis", "trace_stage": "fragment"},
     "mis-oidn": {"light_sampling": "mis", "trace_stage": "compute", "denoise": True},
 }
-# where Debian puts the LLVM libraries Dr.Jit's llvm variants can use (>= 16), newest first
-LLVM_LIBRARIES = tuple(
-    f"/usr/lib/{where}" for v in (19, 18, 17, 16)
-    for where in (f"x86_64-linux-gnu/libLLVM-{v}.so", f"aarch64-linux-gnu/libLLVM-{v}.so",
-                  f"llvm-{v}/lib/libLLVM.so")
-)  # fmt: skip
 
 
 def scenes(bounces: int = 2) -> dict[str, Scene]:
@@ -89,20 +83,12 @@ def scenes(bounces: int = 2) -> dict[str, Scene]:
 
 
 def mitsuba(variant: str):
-    """Mitsuba in ``variant``; an llvm variant with an LLVM >= 16 Dr.Jit is told of
-    (DRJIT_LIBLLVM_PATH, unless set already), or a one-line refusal."""
-    if variant.startswith("llvm") and "DRJIT_LIBLLVM_PATH" not in os.environ:
-        found = [p for p in LLVM_LIBRARIES if os.path.exists(p)]
-        if not found:
-            raise SystemExit(
-                f"bench_vs_truth: --variant {variant} needs LLVM >= 16 (Debian: apt-get "
-                "install libllvm19; tools/install.sh --all does), or --variant scalar_rgb"
-            )
-        os.environ["DRJIT_LIBLLVM_PATH"] = found[0]
-    import mitsuba as mi
+    """Mitsuba in ``variant`` (`vkenv.truth.mitsuba_variant`: an llvm variant finds an LLVM
+    >= 16, or refuses in one line), with vkenv's plugins registered."""
+    from vkenv.truth import _mitsuba, mitsuba_variant
 
-    mi.set_variant(variant)
-    return mi
+    mitsuba_variant(variant, "bench_vs_truth")
+    return _mitsuba()
 
 
 def errors(img: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> tuple[float, int]:

@@ -1105,6 +1105,12 @@ MUTANTS = (
         "float pb = g;",
     ),
     Mutant(
+        "the own truth's diffuse not dimmed by what its specular reflects",
+        "vkenv/truth_pbr.py",
+        "albedo = base * (1.0 - (0.04 * a + b)) * (1.0 - metal)",
+        "albedo = base * (1.0 - metal)",
+    ),
+    Mutant(
         "a ray-cast sphere's paths all from the pixel's centre (no moves)",
         "shaders/glsl/pixel_surface.glsl",
         "    s.dpx = to_world * (ray_dx * -position.z);\n"

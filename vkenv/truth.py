@@ -12,7 +12,8 @@ Mitsuba's ``look_at`` camera with the vertical field of view; its ``envmap`` rea
 direction d at u = atan2(d.x, -d.z) / 2π, v = acos(d.y) / π, so the emitter's image is
 made here by reading vkenv's own cube map (level 0, bilinear, through the environment's
 lookup matrix) at the direction of each of its pixels; radiance is linear Rec. 709 RGB in
-both. Mitsuba's scalar variant needs no LLVM.
+both. Mitsuba's scalar variant needs no LLVM; ``VKENV_TRUTH_VARIANT`` picks another
+(``llvm_ad_rgb``, many times faster, needs LLVM >= 16: Debian's libllvm19, found here).
 """
 
 from __future__ import annotations
@@ -29,12 +30,45 @@ from .prepare import Prepared, prepare
 from .scene import Scene
 
 VARIANT = "scalar_rgb"
+# where Debian puts the LLVM libraries Dr.Jit's llvm variants can use (>= 16), newest first
+LLVM_LIBRARIES = tuple(
+    f"/usr/lib/{where}" for v in (19, 18, 17, 16)
+    for where in (f"x86_64-linux-gnu/libLLVM-{v}.so", f"aarch64-linux-gnu/libLLVM-{v}.so",
+                  f"llvm-{v}/lib/libLLVM.so")
+)  # fmt: skip
+# the truth's BSDF for a model whose Mitsuba match is loose (`MaterialModel.own_bsdf`)
+TRUTH_BRDFS = ("principled", "own")
+
+
+def mitsuba_variant(variant: str, who: str = "the truth") -> Any:
+    """Mitsuba in ``variant``; an llvm variant's Dr.Jit is told of an LLVM >= 16
+    (DRJIT_LIBLLVM_PATH, unless set already), or a one-line refusal naming ``who``."""
+    import os
+
+    if variant.startswith("llvm") and "DRJIT_LIBLLVM_PATH" not in os.environ:
+        found = [p for p in LLVM_LIBRARIES if os.path.exists(p)]
+        if not found:
+            raise SystemExit(
+                f"{who}: Mitsuba's {variant} needs LLVM >= 16 (Debian: apt-get install "
+                "libllvm19; tools/install.sh --all does), or scalar_rgb"
+            )
+        os.environ["DRJIT_LIBLLVM_PATH"] = found[0]
+    mi = optional("mitsuba", "truth", "the path-traced ground truth")
+    mi.set_variant(variant)
+    return mi
 
 
 def _mitsuba() -> Any:
+    """Mitsuba in the variant already set, else ``VKENV_TRUTH_VARIANT`` (scalar_rgb by
+    default), with vkenv's own plugins registered (`vkenv.truth_pbr.register`)."""
+    import os
+
+    from .truth_pbr import register
+
     mi = optional("mitsuba", "truth", "the path-traced ground truth")
     if mi.variant() is None:
-        mi.set_variant(VARIANT)
+        mi = mitsuba_variant(os.environ.get("VKENV_TRUTH_VARIANT", VARIANT))
+    register(mi)
     return mi
 
 
@@ -134,11 +168,12 @@ def _write_ply(
         f.write(faces.tobytes())
 
 
-def _bsdf(material: Any, at: str = "material", mesh: Any = None) -> dict:
+def _bsdf(material: Any, at: str = "material", mesh: Any = None, brdf: str = "principled") -> dict:
     """The Mitsuba BSDF of ``material``, as its model's record says (`MaterialModel.bsdf`:
     a conductor with Fresnel 1 and reflectance Kr, smooth or rough GGX, unless the model
     maps itself: the glTF material to Mitsuba's principled BSDF, with ``mesh``'s
-    textures); a diagnostic has none."""
+    textures; with ``brdf`` "own", `MaterialModel.own_bsdf` where the model has one);
+    a diagnostic has none."""
     from .errors import SceneError
 
     truth = material.spec.truth
@@ -146,15 +181,23 @@ def _bsdf(material: Any, at: str = "material", mesh: Any = None) -> dict:
         raise SceneError(
             f"{at}.model = {material.model!r} is a diagnostic: the path tracer has no truth for it"
         )
-    return material.spec.bsdf(material, mesh)
+    own = material.spec.own_bsdf if brdf == "own" else None
+    return (own or material.spec.bsdf)(material, mesh)
 
 
 def mitsuba_scene(
-    scene: Scene, folder: Path, *, samples: int = 64, max_depth: int = 16, seed: int = 0
+    scene: Scene,
+    folder: Path,
+    *,
+    samples: int = 64,
+    max_depth: int = 16,
+    seed: int = 0,
+    brdf: str = "principled",
 ) -> dict:
     """The Mitsuba 3 scene dictionary of ``scene`` (mesh files written into ``folder``):
     ``max_depth`` 2 follows each camera ray to one surface and on to the environment
-    (what environment mapping computes), more lets objects reflect each other."""
+    (what environment mapping computes), more lets objects reflect each other; ``brdf``:
+    `TRUTH_BRDFS` (`_bsdf`)."""
     mi = _mitsuba()
     prepared = prepare(scene, float_output=True)
     cam, r = scene.camera, scene.render
@@ -194,7 +237,9 @@ def mitsuba_scene(
     for i, p in enumerate(prepared.objects):
         out[f"object{i}"] = {
             **_shape(p, folder / f"object{i}.ply", prepared),
-            "bsdf": _bsdf(p.obj.material, f"objects[{i}].material", prepared.meshes[p.mesh_key]),
+            "bsdf": _bsdf(
+                p.obj.material, f"objects[{i}].material", prepared.meshes[p.mesh_key], brdf
+            ),
         }
     return out
 
@@ -236,9 +281,15 @@ def render_description(desc: dict, *, samples: int, seed: int = 0) -> np.ndarray
 
 
 def path_trace(
-    scene: Scene, *, samples: int = 64, max_depth: int = 16, seed: int = 0
+    scene: Scene,
+    *,
+    samples: int = 64,
+    max_depth: int = 16,
+    seed: int = 0,
+    brdf: str = "principled",
 ) -> np.ndarray:
     """The scene path-traced by Mitsuba 3 (`render_description` of `mitsuba_scene`)."""
     with tempfile.TemporaryDirectory(prefix="vkenv-truth-") as tmp:
-        desc = mitsuba_scene(scene, Path(tmp), samples=samples, max_depth=max_depth, seed=seed)
+        desc = mitsuba_scene(scene, Path(tmp), samples=samples, max_depth=max_depth, seed=seed,
+                             brdf=brdf)  # fmt: skip
         return render_description(desc, samples=samples, seed=seed)

@@ -130,10 +130,12 @@ def pbr_sweep(
     roughness: tuple[float, ...] = ROUGHNESS,
     context: Any = None,
     progress: Any = None,
+    truth_brdf: str = "principled",
 ) -> list[PbrRow]:
     """Every surface of `SURFACES` at every ``roughness`` against the path tracer
-    (``paths`` a pixel, the environment reached after one bounce: max_depth 2), drawn by
-    the raster and traced (`traced_scene`)."""
+    (``paths`` a pixel, the environment reached after one bounce: max_depth 2, its BSDF
+    Mitsuba's principled or, ``truth_brdf`` "own", the metal-rough BRDF itself:
+    `vkenv.truth_pbr.own_bsdf`), drawn by the raster and traced (`traced_scene`)."""
     from ..truth import path_trace
 
     say = progress or (lambda m: None)
@@ -142,8 +144,8 @@ def pbr_sweep(
         for r in roughness:
             say(f"{name}, roughness {r:g}")
             scene = sphere_scene(env, metallic, base, r, size)
-            truth = path_trace(scene, samples=paths, max_depth=2)
-            again = path_trace(scene, samples=paths, max_depth=2, seed=1)
+            truth = path_trace(scene, samples=paths, max_depth=2, brdf=truth_brdf)
+            again = path_trace(scene, samples=paths, max_depth=2, seed=1, brdf=truth_brdf)
             mask = truth.sum(-1) > 0  # the sphere (no background)
             img, single, ms = _render(scene, context)
             traced, traced_ms = _render_traced(scene, context)

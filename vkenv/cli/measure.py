@@ -72,6 +72,14 @@ def _add_scene_report_flags(a: Any) -> None:
     )
     a.add_argument("--paths", type=int, default=256, help="with --scene or --pbr: paths a pixel")
     a.add_argument(
+        "--truth-brdf",
+        choices=("principled", "own"),
+        default="principled",
+        help="with --pbr: the path tracer's BSDF for the glTF material: Mitsuba's principled "
+        "(Disney's diffuse), or the metal-rough BRDF itself as traced rays shade it (own; "
+        "slow in Mitsuba's scalar variant: VKENV_TRUTH_VARIANT=llvm_ad_rgb runs it 100x faster)",
+    )
+    a.add_argument(
         "--rows",
         choices=("all", "maps", "traced"),
         default="all",

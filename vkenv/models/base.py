@@ -112,6 +112,9 @@ class MaterialModel:
         diagnostic, which has no truth. Required: a new model must say.
     bsdf : the path tracer's BSDF for a material of it and the object's mesh (a Mitsuba
         dict): the conductor of ``truth`` unless the model says otherwise.
+    own_bsdf : where ``bsdf`` is a loose match (Mitsuba's principled for glTF's BRDF),
+        the model's own BRDF as a Mitsuba plugin, exactly as traced rays shade it: the
+        truth with ``truth_brdf = "own"`` (`vkenv.truth.path_trace`); None: ``bsdf``.
     fields : the material fields it reads, besides ``model`` and ``kr``.
     constants : its specialisation constants by `vkenv.uniforms.ShaderConstants` field
         (the mc model's samples and filtered).
@@ -164,6 +167,7 @@ class MaterialModel:
     shading: str = "maps"
     record: Callable[[Material, Any], tuple[float, ...]] = field(default=lobe_record)
     bsdf: Callable[[Material, Any], dict] = field(default=conductor_bsdf)
+    own_bsdf: Callable[[Material, Any], dict] | None = None
     lobes: tuple[str, ...] = ("specular",)
     textures: tuple[tuple[str, str], ...] = ()
     traceable: bool = True

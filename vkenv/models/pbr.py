@@ -87,6 +87,12 @@ def bsdf(m: Any, mesh: Any = None) -> dict:
     return principled_bsdf(m, mesh)
 
 
+def own_bsdf(m: Any, mesh: Any = None) -> dict:
+    from ..truth_pbr import own_bsdf
+
+    return own_bsdf(m, mesh)
+
+
 MODEL = MaterialModel(
     "pbr",
     8,
@@ -102,6 +108,7 @@ MODEL = MaterialModel(
     shading="pbr",
     record=record,
     bsdf=bsdf,
+    own_bsdf=own_bsdf,
     lobes=("specular", "diffuse"),
     textures=TEXTURES,
     albedo=base_colour_albedo,

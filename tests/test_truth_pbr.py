@@ -1,0 +1,90 @@
+"""The path tracer's own truth of glTF's metal-rough BRDF (`vkenv.truth_pbr.own_bsdf`, the
+``vkenv_metal_rough`` Mitsuba plugin): known answers in a white furnace, Mitsuba's own
+microfacets for a metal, and traced rays converging to it where Mitsuba's principled BSDF
+(Disney's diffuse) cannot be their truth."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from helpers import ROOT, interior
+
+pytest.importorskip("mitsuba")
+
+from vkenv.accuracy.pbr import sphere_scene
+from vkenv.images import write_float
+from vkenv.truth import LLVM_LIBRARIES, path_trace
+
+pytestmark = pytest.mark.vulkan
+
+
+@pytest.fixture(scope="module")
+def white(tmp_path_factory):
+    d = tmp_path_factory.mktemp("white")
+    for name in ("px", "nx", "py", "ny", "pz", "nz"):
+        write_float(d / f"{name}.exr", np.full((8, 8, 3), 1.0, np.float32))
+    return str(d / "{face}.exr")
+
+
+@pytest.mark.parametrize("roughness", [0.1, 0.5, 1.0])
+def test_a_white_dielectric_of_its_own_brdf_is_white_in_a_white_furnace(white, roughness):
+    """White dielectric, light 1 everywhere, one bounce: the specular's directional
+    albedo E(n.v) plus the diffuse's (1 - E(n.v)) is 1 at every pixel (measured: the
+    interior's mean 0.995-0.998 at 64 paths). Mitsuba's principled is not (Disney's
+    diffuse brightens at grazing angles and is not dimmed by the specular: measured
+    1.033-1.056), which is why it cannot be the traced rays' truth for a dielectric."""
+    sc = sphere_scene(white, 0.0, (1.0, 1.0, 1.0), roughness, 16)
+    own = path_trace(sc, samples=64, max_depth=2, brdf="own")
+    inner = interior(own.sum(-1) > 0)  # the silhouette's pixels are partly background
+    assert abs(own[inner].mean() - 1) < 0.01, own[inner].mean()
+
+
+def test_a_metal_of_its_own_brdf_is_mitsubas_principled_metal():
+    """A gold metal at roughness 0.5 in the studio: Schlick's Fresnel from the base
+    colour, GGX and separable Smith, as Mitsuba's principled computes a metal, drawn by
+    the plugin's own visible normals (measured: the sums over the sphere equal to 1e-7,
+    the two drawing the same directions). A wrong D, G1, Fresnel or sampling density
+    moves it by percents."""
+    sc = sphere_scene("studio", 1.0, (1.0, 0.78, 0.34), 0.5, 24)
+    own = path_trace(sc, samples=64, max_depth=2, brdf="own")
+    principled = path_trace(sc, samples=64, max_depth=2)
+    lit = principled.sum(-1) > 0
+    ratio = own[lit].sum(0) / principled[lit].sum(0)
+    assert np.abs(ratio - 1).max() < 0.01, ratio
+
+
+CONVERGES = """
+import numpy as np
+from vkenv.accuracy.pbr import _bias, _render_traced, sphere_scene
+from vkenv.truth import path_trace
+sc = sphere_scene("studio", 0.0, (0.7, 0.05, 0.04), 0.5, 32)
+own = path_trace(sc, samples=2048, max_depth=2, brdf="own")
+principled = path_trace(sc, samples=2048, max_depth=2)
+traced, _ = _render_traced(sc, None)
+lit = own.sum(-1) > 0
+print(_bias(traced, own, lit), _bias(traced, principled, lit))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(
+    not any(os.path.exists(p) for p in LLVM_LIBRARIES), reason="needs LLVM >= 16 (libllvm19)"
+)
+def test_a_traced_dielectric_converges_to_its_own_brdf():
+    """The red dielectric sphere of `vkenv accuracy --pbr` at roughness 0.5, traced (64
+    paths x 16 passes): against its own BRDF it is unbiased (measured +0.7% here, 32x32
+    and 2048 paths; +0.1% at 64x64 and 4096), against Mitsuba's principled 5.2% dark, the
+    model's difference (Mitsuba's llvm variant, in a process of its own: a variant is the
+    whole process's)."""
+    env = {**os.environ, "VKENV_TRUTH_VARIANT": "llvm_ad_rgb"}
+    out = subprocess.run([sys.executable, "-c", textwrap.dedent(CONVERGES)], env=env,
+                         cwd=ROOT, capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    own, principled = (float(x) for x in out.stdout.split()[-2:])
+    assert abs(own) < 0.015, own
+    assert principled < -0.03, principled
