@@ -272,12 +272,30 @@ def _shape(p: Any, path: Path, prepared: Prepared) -> dict:
     }
 
 
+# A vectorised variant (llvm) traces every path of a render at once, some hundreds of bytes
+# each: at most this many a render, the paths split into renders of their own seeds.
+WAVEFRONT = 1 << 23
+
+
 def render_description(desc: dict, *, samples: int, seed: int = 0) -> np.ndarray:
     """A `mitsuba_scene` description path-traced: (height, width, 3) float32 linear
-    radiance, row 0 at the top, as vkenv's float output."""
+    radiance, row 0 at the top, as vkenv's float output. In a vectorised variant the
+    paths are split into renders of at most `WAVEFRONT` paths (seeds seed x 4096 + k),
+    averaged."""
     mi = _mitsuba()
-    image = mi.render(mi.load_dict(desc), spp=samples, seed=seed)
-    return np.array(image, np.float32)[..., :3]
+    scene = mi.load_dict(desc)
+    film = desc["sensor"]["film"]
+    pixels = film["width"] * film["height"]
+    each = samples if mi.variant().startswith("scalar") else max(1, WAVEFRONT // pixels)
+    if each >= samples:
+        return np.array(mi.render(scene, spp=samples, seed=seed), np.float32)[..., :3]
+    total, done, k = None, 0, 0
+    while done < samples:
+        n = min(each, samples - done)
+        image = np.array(mi.render(scene, spp=n, seed=seed * 4096 + k), np.float64)[..., :3]
+        total = image * n if total is None else total + image * n
+        done, k = done + n, k + 1
+    return (total / samples).astype(np.float32)
 
 
 def path_trace(

@@ -115,7 +115,22 @@ def seen_objects(
     """Per pixel: the object it shows (-1: none) and the object its reflected ray meets
     first (-1: the environment), from the depth and direction AOVs traced through the
     scene's meshes by Mitsuba's ray caster (``desc``: the scene's `mitsuba_scene`
-    description, if it is made already)."""
+    description, if it is made already). The rays are cast one by one in Mitsuba's scalar
+    variant (a vectorised one is switched away from, and back, around them)."""
+    from ..truth import _mitsuba
+
+    mi = _mitsuba()
+    variant = mi.variant()
+    if variant.startswith("scalar"):
+        return _seen_objects(scene, renderer, desc)
+    mi.set_variant("scalar_rgb")
+    try:
+        return _seen_objects(scene, renderer, None)  # its objects are of the variant's types
+    finally:
+        mi.set_variant(variant)
+
+
+def _seen_objects(scene: Scene, renderer: Any, desc: dict | None) -> tuple[np.ndarray, np.ndarray]:
     from ..truth import _mitsuba, mitsuba_scene
     from .measure import view_rays
 
@@ -211,27 +226,37 @@ def scene_accuracy(
     progress: Any = None,
     rows: str = "all",
     truth_noise: bool = True,
+    truth_brdf: str = "principled",
 ) -> tuple[list[SceneRow], dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Every approximation of ``rows`` (`approximations_of`) against the path-traced
     ``scene``: the rows, the masks, and the pictures (linear float: each approximation's,
     ``truth``). ``truth_noise``: a first row, a second truth with another seed against
-    the first (the truth's own noise, the floor of every other row's error)."""
+    the first (the truth's own noise, the floor of every other row's error).
+    ``truth_brdf`` "own": the glTF materials' truth is their own BRDF
+    (`vkenv.truth_pbr.own_bsdf`), single scattering as it is, and so are they here."""
     from ..renderer import Renderer
     from ..truth import mitsuba_scene, render_description
 
     base = replace(scene, render=replace(scene.render, samples=1, supersample=1))
+    if truth_brdf == "own":
+        own = [o.material.spec.own_bsdf is not None for o in base.objects]
+        objs = tuple(replace(o, material=replace(o.material, multiscatter=False)) if mine else o
+                     for o, mine in zip(base.objects, own, strict=True))  # fmt: skip
+        base = replace(base, objects=objs)
     say = progress or (lambda m: None)
     say(f"path tracing {base.render.width}x{base.render.height}, {paths} paths a pixel")
     with tempfile.TemporaryDirectory(prefix="vkenv-truth-") as tmp:
         # one description (meshes, walls) for the path tracer and the ray caster
-        desc = mitsuba_scene(base, Path(tmp), samples=paths, max_depth=16)
+        desc = mitsuba_scene(base, Path(tmp), samples=paths, max_depth=16, brdf=truth_brdf)
         truth = render_description(desc, samples=paths)
         with Renderer(base, context=context, float_output=True) as r:
             m = masks(*seen_objects(base, r, desc))
         again = None
         if truth_noise:
             say(TRUTH_NOISE)
-            other = mitsuba_scene(base, Path(tmp), samples=paths, max_depth=16, seed=1)
+            other = mitsuba_scene(
+                base, Path(tmp), samples=paths, max_depth=16, seed=1, brdf=truth_brdf
+            )
             again = render_description(other, samples=paths, seed=1)
     if base.environment.box is not None:  # the room's walls: what box projection models
         m["background"] = ~m["all"]

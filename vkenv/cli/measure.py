@@ -75,9 +75,11 @@ def _add_scene_report_flags(a: Any) -> None:
         "--truth-brdf",
         choices=("principled", "own"),
         default="principled",
-        help="with --pbr: the path tracer's BSDF for the glTF material: Mitsuba's principled "
-        "(Disney's diffuse), or the metal-rough BRDF itself as traced rays shade it (own; "
-        "slow in Mitsuba's scalar variant: VKENV_TRUTH_VARIANT=llvm_ad_rgb runs it 100x faster)",
+        help="with --scene or --pbr: the path tracer's BSDF for the glTF material: Mitsuba's "
+        "principled (Disney's diffuse), or the metal-rough BRDF itself as traced rays shade "
+        "it, single scattering (own: the scene's glTF materials then render without multiple "
+        "scattering too; slow in Mitsuba's scalar variant: VKENV_TRUTH_VARIANT=llvm_ad_rgb "
+        "runs it 100x faster)",
     )
     a.add_argument(
         "--rows",
