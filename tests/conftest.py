@@ -94,3 +94,16 @@ def render(ctx):
             return r.render()
 
     return _render
+
+
+@pytest.fixture(scope="module")
+def white(tmp_path_factory):
+    """A uniform white environment of light 1 (six float faces): the white furnace."""
+    import numpy as np
+
+    from vkenv.images import write_float
+
+    d = tmp_path_factory.mktemp("white")
+    for name in ("px", "nx", "py", "ny", "pz", "nz"):
+        write_float(d / f"{name}.exr", np.full((8, 8, 3), 1.0, np.float32))
+    return str(d / "{face}.exr")

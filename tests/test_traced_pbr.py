@@ -19,15 +19,6 @@ from vkenv.renderer import Renderer
 from vkenv.scene import Camera, Environment, RenderSettings, Scene, SceneObject
 
 
-@pytest.fixture(scope="module")
-def white(tmp_path_factory):
-    """A uniform white environment of light 1 (six float faces)."""
-    d = tmp_path_factory.mktemp("white")
-    for name in ("px", "nx", "py", "ny", "pz", "nz"):
-        write_float(d / f"{name}.exr", np.full((8, 8, 3), 1.0, np.float32))
-    return str(d / "{face}.exr")
-
-
 def furnace(env: str, material: Material, pair: bool, bounces: int, paths: int) -> Scene:
     """One pbr sphere alone (it traces though it sees nothing: its raster is the
     split-sum's) or two side by side (``pair``: each sees the other), in ``env``."""

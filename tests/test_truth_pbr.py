@@ -17,18 +17,9 @@ from helpers import ROOT, interior
 pytest.importorskip("mitsuba")
 
 from vkenv.accuracy.pbr import sphere_scene
-from vkenv.images import write_float
 from vkenv.truth import LLVM_LIBRARIES, path_trace
 
 pytestmark = pytest.mark.vulkan
-
-
-@pytest.fixture(scope="module")
-def white(tmp_path_factory):
-    d = tmp_path_factory.mktemp("white")
-    for name in ("px", "nx", "py", "ny", "pz", "nz"):
-        write_float(d / f"{name}.exr", np.full((8, 8, 3), 1.0, np.float32))
-    return str(d / "{face}.exr")
 
 
 @pytest.mark.parametrize("roughness", [0.1, 0.5, 1.0])
