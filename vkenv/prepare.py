@@ -134,7 +134,6 @@ def prepare_objects(
                 bounces=scene.render.bounces,
                 trace_samples=samples,
                 light_sampling=int(sampled),
-                path_points=int(paths > 1),
                 trace_brdfs=brdfs,
             )
         out.append(

@@ -59,9 +59,9 @@ class ShaderConstants(NamedTuple):
     light_sampling : traced rough lobes also draw directions by the environment's light,
         combined with their own by the power heuristic (render.light_sampling = mis;
         shaders/glsl/trace.glsl). Read from the Frame block too, not compiled in (id 10).
-    path_points : traced paths start from their own points of the pixel (where they are
-        several: shaders/glsl/samples.glsl), not all from its centre. Not compiled in
-        (id 11): the shaders read it as the object's FLAG_PATHS, which it always equals.
+    path_points : id 11, once whether traced paths start from their own points of the
+        pixel; unset: the shaders read the object's FLAG_PATHS (trace_pixel.glsl), which it
+        always equalled.
     trace_brdfs : what traced rays can meet besides conductors (shaders/glsl/trace.glsl,
         `vkenv.tracemaps.trace_brdfs`): bit 0 the metal-rough BRDF, bit 1 its textures.
         Off, that code is compiled out: a conductors' traced program compiled in 3.7 s
@@ -97,10 +97,9 @@ class ShaderConstants(NamedTuple):
         return self._replace(raster_samples=samples, encode=int(encoded))
 
     def compiled(self) -> ShaderConstants:
-        """What a pipeline is specialised on: what the programs read at run time left out
-        (0): the counts and light sampling from the Frame block, the path points from the
-        object's flags."""
-        return self._replace(bounces=0, trace_samples=0, light_sampling=0, path_points=0)
+        """What a pipeline is specialised on: what the programs read from the Frame block
+        at run time (the counts and light sampling) left out (0)."""
+        return self._replace(bounces=0, trace_samples=0, light_sampling=0)
 
     @classmethod
     def shader_names(cls) -> dict[str, int]:

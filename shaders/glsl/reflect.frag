@@ -186,15 +186,9 @@ void main() {
             return;
         }
 #endif
-        // TRACE_SAMPLES paths where the object takes several (FLAG_PATHS), else one; several
-        // start each from its own point of the pixel, one from its centre
-        uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * at.object + 1].x);
-        bool many = (flags & FLAG_PATHS) != 0u;
-        bool points = many && dot(at.dpx, at.dpx) + dot(at.dpy, at.dpy) > 0.0;
         vec3 eye = camera.inv_view[3].xyz;
         uint pass = uint(frame.exposure.y);
-        int paths = many ? TRACE_SAMPLES : 1;
-        vec3 light = traced_pixel(at, eye, uvec2(key), pass, points, paths);
+        vec3 light = traced_pixel(at, eye, uvec2(key), pass);
         out_colour = target_colour(vec4(tonemap(light), 1.0));
         return;
     }

@@ -9,16 +9,17 @@
 #include "samples.glsl"
 #include "pixel_surface.glsl"
 
-// The mean light `paths` paths carry to the eye (world point `eye`) from pixel `key`'s
-// surface in pass `pass` (its paths are numbered pass x TRACE_SAMPLES on, samples.glsl),
-// each, with `points`, from its own point of the pixel: the surface moved along its
+// The mean light the paths of pixel `key` carry to the eye (world point `eye`) from its
+// surface in pass `pass`: TRACE_SAMPLES paths where the object takes several (FLAG_PATHS),
+// numbered pass x TRACE_SAMPLES on (samples.glsl), else one from the pixel's centre.
+// Several start each from its own point of the pixel: the surface moved along its
 // derivatives by the point less the pass's jitter (frame.exposure.zw, which moved the
 // whole picture: the paths of every pass then cover the pixel as one sequence); an
 // analytic sphere's met exactly by the eye's ray through the point (its moves are the
 // ray's, pixel_surface.glsl), the mean over the points that meet it (the raster's
-// coverage weighs the pixel: a silhouette's uncovered part is not the sphere's light);
-// else from the centre. NaN or inf never reaches a pixel: such a mean is 0.
-vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass, bool points, int paths) {
+// coverage weighs the pixel: a silhouette's uncovered part is not the sphere's light).
+// NaN or inf never reaches a pixel: such a mean is 0.
+vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass) {
     vec3 light = vec3(0.0);
     bool flat_ = dot(ps.ng, ps.ng) > 0.0;
     // a textured surface's texture coordinate at the pixel's centre: where the ray from
@@ -35,6 +36,8 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass, bool points, 
         }
     }
     uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 1].x);
+    bool points = (flags & FLAG_PATHS) != 0u;
+    int paths = points ? TRACE_SAMPLES : 1;
     bool sphere = points && (flags & FLAG_SPHERE) != 0u;
     int taken = 0;
     for (int k = 0; k < paths; ++k) {

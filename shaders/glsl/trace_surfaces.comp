@@ -68,9 +68,8 @@ void main() {
     s.dny = vec3(h1.y, h2);
     s.ng = vec3(a.w, dx.w, dy.w);
     s.object = object;
-    bool many = (flags & FLAG_PATHS) != 0u;
     vec3 eye = camera.inv_view[3].xyz;
     uint pass = uint(frame.exposure.y);
-    vec3 light = traced_pixel(s, eye, uvec2(p), pass, many, many ? TRACE_SAMPLES : 1);
+    vec3 light = traced_pixel(s, eye, uvec2(p), pass);
     imageStore(light_out, p, vec4(light, 1.0));
 }
