@@ -146,3 +146,76 @@ class Terminal:
         self._reader.join(timeout=10)
         os.close(self.master)
         return self.text
+
+
+def sphere_glb(path, base_texture=None, mr_texture=None, factors=None, normal_texture=None,
+               normal_scale=1.0, normals=None, coat=None) -> None:  # fmt: skip
+    """A glTF file of one UV sphere (any uv: the textures below are flat or read by
+    halves) whose material has the given textures, or plain ``factors``; its tangents
+    `sphere_tangents`, its normals the sphere's or ``normals``; ``coat``: its
+    KHR_materials_clearcoat, where a texture slot's value is its texels (the normal
+    texture's a pair: texels, scale)."""
+    from vkenv import geometry
+    from vkenv.gltf.write import GlbWriter, Primitive
+
+    m = geometry.sphere(48, 24)
+    uv = np.stack([np.arctan2(m.positions[:, 0], m.positions[:, 2]) / (2 * np.pi) + 0.5,
+                   0.5 - m.positions[:, 1] * 0.5], 1).astype(np.float32)  # fmt: skip
+    w = GlbWriter()
+    n = m.normals if normals is None else normals
+    attrs = {"POSITION": m.positions, "NORMAL": n, "TEXCOORD_0": uv,
+             "TANGENT": sphere_tangents(m.normals)}  # fmt: skip
+    w.meshes.append([Primitive(attrs, m.indices, 0)])
+    pbr: dict = dict(factors or {})
+    for key, tex in (("baseColorTexture", base_texture), ("metallicRoughnessTexture", mr_texture)):
+        if tex is not None:
+            pbr[key] = {"index": len(w.images)}
+            w.images.append(tex)
+    material: dict = {"pbrMetallicRoughness": pbr}
+    if normal_texture is not None:
+        material["normalTexture"] = {"index": len(w.images), "scale": normal_scale}
+        w.images.append(normal_texture)
+    if coat is not None:
+        ext = {}
+        for key, value in coat.items():
+            if isinstance(value, (int, float)):
+                ext[key] = value
+                continue
+            texels, scale = value if isinstance(value, tuple) else (value, None)
+            ext[key] = {"index": len(w.images)} | ({} if scale is None else {"scale": scale})
+            w.images.append(texels)
+        material["extensions"] = {"KHR_materials_clearcoat": ext}
+    w.materials.append(material)
+    w.nodes = [{"mesh": 0}]
+    w.save(path)
+
+
+def sphere_tangents(normals: np.ndarray) -> np.ndarray:
+    """(V, 4) float32: the UV sphere's tangents along its u (around +y: up x n), w -1 (the
+    bitangent cross(n, t) then points down the sphere, as v does); (1, 0, 0) at the poles."""
+    t = np.cross([0.0, 1.0, 0.0], normals)
+    length = np.linalg.norm(t, axis=1, keepdims=True)
+    t = np.where(length > 1e-6, t / np.maximum(length, 1e-12), [1.0, 0.0, 0.0])
+    return np.concatenate([t, -np.ones((len(t), 1))], 1).astype(np.float32)
+
+
+def flat_texture(rgba) -> np.ndarray:
+    return np.broadcast_to(np.array(rgba, np.uint8), (8, 8, 4)).copy()
+
+
+# a tangent-space normal tilted along both the tangent and the bitangent (a sign or an
+# axis swapped moves it), its texel, and the map's scale
+TILT = np.array([0.42, -0.3, 0.86])
+TILT_TEXEL = np.round((TILT / np.linalg.norm(TILT) + 1.0) * 127.5).astype(np.uint8)
+TILT_SCALE = 0.8
+
+
+def bent_normals(normals: np.ndarray) -> np.ndarray:
+    """The UV sphere's normals bent as `TILT_TEXEL` at `TILT_SCALE` bends them (glTF's
+    frame: tangent, cross(n, t) w, n)."""
+    tan = sphere_tangents(normals).astype(np.float64)
+    m = TILT_TEXEL / 255.0 * 2.0 - 1.0
+    m[:2] *= TILT_SCALE
+    b = np.cross(normals, tan[:, :3]) * tan[:, 3:]
+    bent = tan[:, :3] * m[0] + b * m[1] + normals * m[2]
+    return (bent / np.linalg.norm(bent, axis=1, keepdims=True)).astype(np.float32)

@@ -8,7 +8,16 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers import ROOT, halves_plane_glb, interior
+from helpers import (
+    ROOT,
+    TILT_SCALE,
+    TILT_TEXEL,
+    bent_normals,
+    flat_texture,
+    halves_plane_glb,
+    interior,
+    sphere_glb,
+)
 
 from vkenv.accuracy.measure import view_rays
 from vkenv.images import write_float
@@ -96,6 +105,32 @@ def test_a_traced_pbr_sphere_in_a_white_furnace_is_its_directional_albedo(
     bias = (got - want).sum(0) / want.sum(0)
     assert np.abs(bias).max() < 0.006, bias
     assert np.abs(got / want - 1).max() < 0.06, np.abs(got / want - 1).max()
+
+
+@pytest.mark.parametrize("coat", [(1.0, 0.0), (0.8, 0.5), (0.5, 1.0)])
+def test_a_traced_coat_in_a_white_furnace_is_the_layerings_albedo(ctx, white, coat):
+    """A white metal (multiple scattering on: albedo 1) under a clear coat of strength f
+    and roughness r, in light 1: each pixel is 1 - f F(n.v) + f (0.04 A + B)(n.v, r), the
+    base dimmed by the coat's Fresnel and the coat's own GGX lobe's albedo (the split-sum
+    table's) added — the raster's formula (tests/test_clearcoat.py), here the expectation
+    of the paths (measured: the mean within 0.03%, interior pixels within 1.6%; a base
+    not dimmed is 2.7-5.3% bright). A base not
+    dimmed, the coat's Fresnel from the base's F0, or a lobe choice whose density forgot
+    the coat's share move the mean by percents."""
+    f, rough = coat
+    m = Material(model="clearcoat", base_colour=(1, 1, 1), metallic=1.0, roughness=0.3,
+                 clearcoat=f, clearcoat_roughness=rough)  # fmt: skip
+    sc = furnace(white, m, False, 1, 64)
+    img, a = render_with_aovs(ctx, sc)
+    inner = interior(a["object"] == 0)
+    n = a["normal"][inner].astype(np.float64)
+    nv = np.einsum("pk,pk->p", n, -view_rays(sc)[inner])
+    ab = table_lookup(split_sum_table(), nv, np.full_like(nv, rough))
+    want = 1 - f * (0.04 + 0.96 * (1 - nv) ** 5) + f * (0.04 * ab[:, 0] + ab[:, 1])
+    got = img[inner].astype(np.float64)
+    bias = (got - want[:, None]).sum(0) / want.sum()
+    assert np.abs(bias).max() < 0.002, bias
+    assert np.abs(got / want[:, None] - 1).max() < 0.04, np.abs(got / want[:, None] - 1).max()
 
 
 @pytest.fixture(scope="module")
@@ -218,49 +253,6 @@ def test_a_traced_metal_matches_the_path_tracers_principled_metal(ctx):
     assert abs(bias) < 0.025 and err < 0.06, (bias, err)
 
 
-def _sphere_glb(path, base_texture=None, mr_texture=None, factors=None, normal_texture=None,
-                normal_scale=1.0, normals=None) -> None:  # fmt: skip
-    """A glTF file of one UV sphere (any uv: the textures below are flat or read by
-    halves) whose material has the given textures, or plain ``factors``; its tangents
-    `_sphere_tangents`, its normals the sphere's or ``normals``."""
-    from vkenv import geometry
-    from vkenv.gltf.write import GlbWriter, Primitive
-
-    m = geometry.sphere(48, 24)
-    uv = np.stack([np.arctan2(m.positions[:, 0], m.positions[:, 2]) / (2 * np.pi) + 0.5,
-                   0.5 - m.positions[:, 1] * 0.5], 1).astype(np.float32)  # fmt: skip
-    w = GlbWriter()
-    n = m.normals if normals is None else normals
-    attrs = {"POSITION": m.positions, "NORMAL": n, "TEXCOORD_0": uv,
-             "TANGENT": _sphere_tangents(m.normals)}  # fmt: skip
-    w.meshes.append([Primitive(attrs, m.indices, 0)])
-    pbr: dict = dict(factors or {})
-    for key, tex in (("baseColorTexture", base_texture), ("metallicRoughnessTexture", mr_texture)):
-        if tex is not None:
-            pbr[key] = {"index": len(w.images)}
-            w.images.append(tex)
-    material: dict = {"pbrMetallicRoughness": pbr}
-    if normal_texture is not None:
-        material["normalTexture"] = {"index": len(w.images), "scale": normal_scale}
-        w.images.append(normal_texture)
-    w.materials.append(material)
-    w.nodes = [{"mesh": 0}]
-    w.save(path)
-
-
-def _sphere_tangents(normals: np.ndarray) -> np.ndarray:
-    """(V, 4) float32: the UV sphere's tangents along its u (around +y: up x n), w -1 (the
-    bitangent cross(n, t) then points down the sphere, as v does); (1, 0, 0) at the poles."""
-    t = np.cross([0.0, 1.0, 0.0], normals)
-    length = np.linalg.norm(t, axis=1, keepdims=True)
-    t = np.where(length > 1e-6, t / np.maximum(length, 1e-12), [1.0, 0.0, 0.0])
-    return np.concatenate([t, -np.ones((len(t), 1))], 1).astype(np.float32)
-
-
-def _flat(rgba) -> np.ndarray:
-    return np.broadcast_to(np.array(rgba, np.uint8), (8, 8, 4)).copy()
-
-
 def _two_spheres(ctx, name: str, traversal: str, tmp_path, rotation=(0, 0, 0), paths=16,
                  mirror="sphere"):  # fmt: skip
     """glTF sphere ``name`` (turned by ``rotation``) on the left, a mirror showing it on
@@ -308,9 +300,11 @@ def test_traced_textures_read_as_the_factors_they_stand_for(ctx, tmp_path, trave
     if traversal == "ray-query" and not ctx.info.ray_query:
         pytest.skip("the device has no ray queries")
     g, b = round(0.4 * 255), round(0.6 * 255)
-    _sphere_glb(tmp_path / "tex.glb", _flat((200, 120, 60, 255)), _flat((255, g, b, 255)))
+    sphere_glb(
+        tmp_path / "tex.glb", flat_texture((200, 120, 60, 255)), flat_texture((255, g, b, 255))
+    )
     base = [float(c) for c in srgb_to_linear(np.array([200, 120, 60]) / 255.0)]
-    _sphere_glb(tmp_path / "plain.glb", factors={"baseColorFactor": [*base, 1.0],
+    sphere_glb(tmp_path / "plain.glb", factors={"baseColorFactor": [*base, 1.0],
                 "roughnessFactor": g / 255, "metallicFactor": b / 255})  # fmt: skip
     names = ("tex.glb", "plain.glb")
     (tex, obj), (plain, _) = (_two_spheres(ctx, n, traversal, tmp_path) for n in names)
@@ -318,24 +312,6 @@ def test_traced_textures_read_as_the_factors_they_stand_for(ctx, tmp_path, trave
         m = interior(obj == k)
         diff = np.abs(tex - plain)[m].sum() / plain[m].sum()
         assert diff < 2e-3, (k, diff)
-
-
-# a tangent-space normal tilted along both the tangent and the bitangent (a sign or an
-# axis swapped moves it), its texel, and the map's scale
-TILT = np.array([0.42, -0.3, 0.86])
-TILT_TEXEL = np.round((TILT / np.linalg.norm(TILT) + 1.0) * 127.5).astype(np.uint8)
-TILT_SCALE = 0.8
-
-
-def _bent_normals(normals: np.ndarray) -> np.ndarray:
-    """The UV sphere's normals bent as `TILT_TEXEL` at `TILT_SCALE` bends them (glTF's
-    frame: tangent, cross(n, t) w, n)."""
-    tan = _sphere_tangents(normals).astype(np.float64)
-    m = TILT_TEXEL / 255.0 * 2.0 - 1.0
-    m[:2] *= TILT_SCALE
-    b = np.cross(normals, tan[:, :3]) * tan[:, 3:]
-    bent = tan[:, :3] * m[0] + b * m[1] + normals * m[2]
-    return (bent / np.linalg.norm(bent, axis=1, keepdims=True)).astype(np.float32)
 
 
 @pytest.mark.parametrize("traversal", ["bvh", "ray-query"])
@@ -354,13 +330,13 @@ def test_a_traced_normal_map_bends_as_the_normals_it_stands_for(ctx, tmp_path, t
         pytest.skip("the device has no ray queries")
     factors = {"baseColorFactor": [0.9, 0.6, 0.3, 1.0], "roughnessFactor": 0.2,
                "metallicFactor": 1.0}  # fmt: skip
-    texel = _flat((*TILT_TEXEL, 255))
-    _sphere_glb(tmp_path / "bumped.glb", factors=factors, normal_texture=texel,
+    texel = flat_texture((*TILT_TEXEL, 255))
+    sphere_glb(tmp_path / "bumped.glb", factors=factors, normal_texture=texel,
                 normal_scale=TILT_SCALE)  # fmt: skip
-    bent = _bent_normals(geometry.sphere(48, 24).normals)
-    _sphere_glb(tmp_path / "bent.glb", factors=factors, normals=bent)
-    _sphere_glb(tmp_path / "smooth.glb", factors=factors)
-    _sphere_glb(tmp_path / "dark.glb", factors={**factors, "baseColorFactor": [0, 0, 0, 1]})
+    bent = bent_normals(geometry.sphere(48, 24).normals)
+    sphere_glb(tmp_path / "bent.glb", factors=factors, normals=bent)
+    sphere_glb(tmp_path / "smooth.glb", factors=factors)
+    sphere_glb(tmp_path / "dark.glb", factors={**factors, "baseColorFactor": [0, 0, 0, 1]})
     turn = (20, 50, -15)
     (bumped, obj), (want, _), (smooth, _), (dark, _) = (
         _two_spheres(ctx, n, traversal, tmp_path, turn, paths=1, mirror="floor")
@@ -372,6 +348,67 @@ def test_a_traced_normal_map_bends_as_the_normals_it_stands_for(ctx, tmp_path, t
         diff = np.abs(bumped - want)[m].sum() / want[m].sum()
         unread = np.abs(smooth - want)[m].sum() / want[m].sum()
         assert diff < 0.01 < 0.1 < unread, (k, diff, unread)
+
+
+def test_traced_coat_textures_read_as_the_factors_they_stand_for(ctx, tmp_path):
+    """A coated glTF sphere whose coat texture's R holds 0.6 and its coat roughness
+    texture's G 0.3 (the other channels 0 and 1), above a mirror slab that shows it:
+    traced, its pixels and its reflection in the mirror (a hit) render as the same coat
+    with plain factors 0.6 and 0.3 (measured: within float rounding); the strength read
+    from G or the roughness from R moves them by percents."""
+    r, g = round(0.6 * 255), round(0.3 * 255)
+    factors = {"baseColorFactor": [0.2, 0.3, 0.8, 1.0], "roughnessFactor": 0.6,
+               "metallicFactor": 0.0}  # fmt: skip
+    tex = {"clearcoatFactor": 1.0, "clearcoatRoughnessFactor": 1.0,
+           "clearcoatTexture": flat_texture((r, 0, 220, 255)),
+           "clearcoatRoughnessTexture": flat_texture((255, g, 10, 255))}  # fmt: skip
+    sphere_glb(tmp_path / "tex.glb", factors=factors, coat=tex)
+    plain = {"clearcoatFactor": r / 255, "clearcoatRoughnessFactor": g / 255}
+    sphere_glb(tmp_path / "plain.glb", factors=factors, coat=plain)
+    swapped = {"clearcoatFactor": 0.0, "clearcoatRoughnessFactor": 1.0}
+    sphere_glb(tmp_path / "swapped.glb", factors=factors, coat=swapped)
+    (tex, obj), (plain, _), (swapped, _) = (
+        _two_spheres(ctx, n, "auto", tmp_path, mirror="floor")
+        for n in ("tex.glb", "plain.glb", "swapped.glb")
+    )
+    # the mirror's pixels where the coat shows (a coat read wrong moves them)
+    shows = np.abs(swapped - plain).sum(-1) > 0.02 * plain.sum(-1)
+    for k, m in ((0, interior(obj == 0)), (1, interior(obj == 1) & shows)):
+        assert m.sum() > 20, k
+        diff = np.abs(tex - plain)[m].sum() / plain[m].sum()
+        other = np.abs(swapped - plain)[m].sum() / plain[m].sum()
+        assert diff < 2e-3 < 0.02 < other, (k, diff, other)
+
+
+def test_a_traced_coat_normal_map_bends_the_coat_as_its_normals(ctx, tmp_path):
+    """A coated glTF sphere, turned, whose normal map and coat normal map are the same
+    tilted texel, above a mirror slab that shows it: traced from its pixels' centres, it
+    and its reflection render as the same coated sphere with its normals bent that way and
+    no maps (measured: 0.2% and 0.03% apart); with the coat's map left out, the coat stays
+    on the smooth normal: 18% and 2.7% off."""
+    from vkenv import geometry
+
+    factors = {"baseColorFactor": [0.1, 0.5, 0.2, 1.0], "roughnessFactor": 0.7,
+               "metallicFactor": 0.0}  # fmt: skip
+    coat = {"clearcoatFactor": 1.0, "clearcoatRoughnessFactor": 0.1}
+    texel = flat_texture((*TILT_TEXEL, 255))
+    both = {**coat, "clearcoatNormalTexture": (texel, TILT_SCALE)}
+    sphere_glb(tmp_path / "bumped.glb", factors=factors, normal_texture=texel,
+               normal_scale=TILT_SCALE, coat=both)  # fmt: skip
+    sphere_glb(tmp_path / "base-only.glb", factors=factors, normal_texture=texel,
+               normal_scale=TILT_SCALE, coat=coat)  # fmt: skip
+    bent = bent_normals(geometry.sphere(48, 24).normals)
+    sphere_glb(tmp_path / "bent.glb", factors=factors, normals=bent, coat=coat)
+    turn = (20, 50, -15)
+    (bumped, obj), (base_only, _), (want, _) = (
+        _two_spheres(ctx, n, "auto", tmp_path, turn, paths=1, mirror="floor")
+        for n in ("bumped.glb", "base-only.glb", "bent.glb")
+    )
+    for k in (0, 1):
+        m = interior(obj == k) & (np.abs(want).sum(-1) > 0.02)
+        diff = np.abs(bumped - want)[m].sum() / want[m].sum()
+        smooth = np.abs(base_only - want)[m].sum() / want[m].sum()
+        assert diff < 0.005 < 0.02 < smooth, (k, diff, smooth)
 
 
 def test_a_traced_texture_is_read_at_its_uv_as_the_raster_reads_it(ctx, tmp_path):

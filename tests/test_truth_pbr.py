@@ -9,6 +9,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,7 +17,10 @@ from helpers import ROOT, interior
 
 pytest.importorskip("mitsuba")
 
+from vkenv.accuracy.measure import view_rays
 from vkenv.accuracy.pbr import sphere_scene
+from vkenv.materials import Material
+from vkenv.pbr import split_sum_table, table_lookup
 from vkenv.truth import LLVM_LIBRARIES, path_trace
 
 pytestmark = pytest.mark.vulkan
@@ -49,8 +53,44 @@ def test_a_metal_of_its_own_brdf_is_mitsubas_principled_metal():
     assert np.abs(ratio - 1).max() < 0.01, ratio
 
 
+def _sphere_n_dot_v(scene) -> tuple[np.ndarray, np.ndarray]:
+    """n.v at each pixel's centre on the unit sphere at the origin, and where the rays
+    meet it."""
+    d = view_rays(scene).astype(np.float64)
+    e = np.asarray(scene.camera.eye, np.float64)
+    b = d @ e
+    h = b * b - (e @ e - 1.0)
+    t = -b - np.sqrt(np.maximum(h, 0.0))
+    n = e + t[..., None] * d
+    return -np.einsum("ijk,ijk->ij", n, d), h > 0
+
+
+@pytest.mark.parametrize("coat", [(1.0, 0.0), (0.6, 0.5)])
+def test_a_coat_of_its_own_brdf_in_a_white_furnace_is_the_layerings_albedo(white, coat):
+    """A white dielectric (its own BRDF's albedo 1) under a clear coat of strength f and
+    roughness r, in light 1: each pixel is 1 - f F(n.v) + f (0.04 A + B)(n.v, r), as
+    traced rays make it (tests/test_traced_pbr.py) — measured: the interior's mean within
+    0.2% of it at 64 paths. The coat left undimming the base is 3-5% bright."""
+    f, rough = coat
+    sc = sphere_scene(white, 0.0, (1.0, 1.0, 1.0), 0.4, 16)
+    m = Material(model="clearcoat", base_colour=(1.0, 1.0, 1.0), metallic=0.0, roughness=0.4,
+                 clearcoat=f, clearcoat_roughness=rough, multiscatter=False)  # fmt: skip
+    sc = replace(sc, objects=(replace(sc.objects[0], material=m),))
+    own = path_trace(sc, samples=64, max_depth=2, brdf="own").astype(np.float64)
+    nv, hit = _sphere_n_dot_v(sc)
+    inner = interior(hit) & (nv > 0.2)
+    ab = table_lookup(split_sum_table(), nv[inner], np.full(inner.sum(), rough))
+    want = 1 - f * (0.04 + 0.96 * (1 - nv[inner]) ** 5) + f * (0.04 * ab[:, 0] + ab[:, 1])
+    bias = (own[inner] - want[:, None]).sum(0) / want.sum()
+    assert np.abs(bias).max() < 0.005, bias
+
+
 CONVERGES = """
+import sys
+from dataclasses import replace
 import numpy as np
+sys.path.insert(0, "tests")
+from helpers import interior
 from vkenv.accuracy.pbr import _bias, _render_traced, sphere_scene
 from vkenv.truth import path_trace
 sc = sphere_scene("studio", 0.0, (0.7, 0.05, 0.04), 0.5, 32)
@@ -59,6 +99,13 @@ principled = path_trace(sc, samples=2048, max_depth=2)
 traced, _ = _render_traced(sc, None)
 lit = own.sum(-1) > 0
 print(_bias(traced, own, lit), _bias(traced, principled, lit))
+gold = sphere_scene("studio", 1.0, (1.0, 0.78, 0.34), 0.5, 32)
+coat = replace(gold.objects[0].material, model="clearcoat", clearcoat=1.0,
+               clearcoat_roughness=0.3, multiscatter=False)
+gold = replace(gold, objects=(replace(gold.objects[0], material=coat),))
+own = path_trace(gold, samples=2048, max_depth=2, brdf="own")
+traced, _ = _render_traced(gold, None)
+print(_bias(traced, own, interior(own.sum(-1) > 0)))
 """
 
 
@@ -66,16 +113,19 @@ print(_bias(traced, own, lit), _bias(traced, principled, lit))
 @pytest.mark.skipif(
     not any(os.path.exists(p) for p in LLVM_LIBRARIES), reason="needs LLVM >= 16 (libllvm19)"
 )
-def test_a_traced_dielectric_converges_to_its_own_brdf():
+def test_a_traced_dielectric_and_coat_converge_to_their_own_brdf():
     """The red dielectric sphere of `vkenv accuracy --pbr` at roughness 0.5, traced (64
     paths x 16 passes): against its own BRDF it is unbiased (measured +0.7% here, 32x32
     and 2048 paths; +0.1% at 64x64 and 4096), against Mitsuba's principled 5.2% dark, the
-    model's difference (Mitsuba's llvm variant, in a process of its own: a variant is the
-    whole process's)."""
+    model's difference; and the gold metal at 0.5 under a clear coat of roughness 0.3 in
+    the interior (the silhouette's coverage aside) against its own layering, unbiased
+    (measured +0.9%). Mitsuba's llvm variant, in a process of its own: a variant is the
+    whole process's."""
     env = {**os.environ, "VKENV_TRUTH_VARIANT": "llvm_ad_rgb"}
     out = subprocess.run([sys.executable, "-c", textwrap.dedent(CONVERGES)], env=env,
                          cwd=ROOT, capture_output=True, text=True, timeout=600)  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
-    own, principled = (float(x) for x in out.stdout.split()[-2:])
+    own, principled, coat = (float(x) for x in out.stdout.split()[-3:])
     assert abs(own) < 0.015, own
     assert principled < -0.03, principled
+    assert abs(coat) < 0.02, coat

@@ -1023,8 +1023,8 @@ MUTANTS = (
     Mutant(
         "the traced lobe choice's density without the specular lobe's share",
         "shaders/glsl/trace.glsl",
-        "return s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;",
-        "return g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;",
+        "float p = s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;",
+        "float p = g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;",
     ),
     Mutant(
         "the traced energy table read with its axes swapped",
@@ -1095,8 +1095,8 @@ MUTANTS = (
     Mutant(
         "a traced hit's normal map not read",
         "shaders/glsl/trace.glsl",
-        "s.n = normal_mapped(h.object, s.n, hit_tangent(h), s.uv);",
-        "s.n = s.n;",
+        "        bend_normals(s, hit_tangent(h));\n",
+        "",
     ),
     Mutant(
         "the traced light draws weighed against the lobe's density alone",
@@ -1122,6 +1122,44 @@ MUTANTS = (
         "shaders/glsl/trace_pixel.glsl",
         "            if (!sphere_surface(ps.object, eye, moved - eye, s)) {",
         "            if (!sphere_surface(ps.object, eye, moved - eye, s) && false) {",
+    ),
+    # -- the traced clear coat (trace.glsl coat_of; the own truth's coat) ----------------
+    Mutant(
+        "the traced coat does not dim the base",
+        "shaders/glsl/trace.glsl",
+        "        base = base * s.coat_dim + coat;",
+        "        base = base + coat;",
+    ),
+    Mutant(
+        "the traced coat's Fresnel from the base's F0",
+        "shaders/glsl/trace.glsl",
+        "        float f = DIELECTRIC_F0 + (1.0 - DIELECTRIC_F0) * schlick;",
+        "        float f = s.f0.g + (1.0 - s.f0.g) * schlick;",
+    ),
+    Mutant(
+        "the traced lobe choice's density without the coat's share",
+        "shaders/glsl/trace.glsl",
+        "        p = s.p_coat * coat_pdf(s, l) + (1.0 - s.p_coat) * p;",
+        "        p = coat_pdf(s, l) + (1.0 - s.p_coat) * p;",
+    ),
+    Mutant(
+        "the traced coat's strength read from the coat texture's green",
+        "shaders/glsl/trace.glsl",
+        "        c.x *= map_read(objects.rec[i + 14], 0, at.uv, false).r;",
+        "        c.x *= map_read(objects.rec[i + 14], 0, at.uv, false).g;",
+    ),
+    Mutant(
+        "the traced coat's own normal map not read (the coat on the smooth normal)",
+        "shaders/glsl/trace.glsl",
+        "    s.nc = COAT_ON ? normal_mapped(s.object, COAT_NORMAL_MAP_AT, s.n, tangent, s.uv)"
+        " : s.n;",
+        "    s.nc = s.n;",
+    ),
+    Mutant(
+        "the own truth's coat does not dim the base",
+        "vkenv/truth_pbr.py",
+        'value = s["kr"] * (value * s["coat_dim"] + coat)',
+        'value = s["kr"] * (value + coat)',
     ),
 )
 

@@ -34,15 +34,16 @@ CONVEXITY_SLACK = 1e-5
 WELD = 1e-6
 
 # The shaders' records (std430 vec4s): a triangle is 6 (three corners, w of the first
-# the object's number; three vertex normals), an object 13 (Kr and the GGX alpha; flags;
+# the object's number; three vertex normals), an object 17 (Kr and the GGX alpha; flags;
 # world_from_object rows; object_from_world rows; the glTF BRDF's base colour and
 # metallic, its multiple scattering, energy table and roughness, and where its texture
 # coordinates, tangents and textures lie in the maps' buffer, with the normal map's
-# scale); a BVH node's is `vkenv.bvh`'s. After
+# scale; its clear coat's strength and roughness, where its textures lie, its normal
+# map's scale); a BVH node's is `vkenv.bvh`'s. After
 # the objects' records the buffer holds the energy table where a model's BRDF reads it
 # (`vkenv.tracemaps.energy_table`).
 TRIANGLE_VEC4 = 6
-OBJECT_VEC4 = 13
+OBJECT_VEC4 = 17
 # What lavapipe 25.0's acceleration structures take (measured: VkAccelerationStructureBuildSizes
 # of the shipped meshes): per triangle of a bottom level, per instance of the top level
 # (with a bottom level's own header).
@@ -260,8 +261,10 @@ class TraceScene:
 
     triangles : (T, 6, 4) float32, world space: corners (w of the first: the object's
         number, as float bits), then vertex normals.
-    objects : (O, 8, 4) float32: (Kr, alpha); (flags, first triangle, triangles, masks:
-        `ray_masks`) as uint bits; world_from_object's three rows, object_from_world's.
+    objects : (O, OBJECT_VEC4, 4) float32: (Kr, alpha); (flags, first triangle,
+        triangles, masks: `ray_masks`) as uint bits; world_from_object's three rows,
+        object_from_world's; the metal-rough BRDF's values and maps (the constants'
+        comment above).
     spheres : the objects ray-cast as spheres among the hittable ones.
     first, count : each object's first triangle in ``triangles`` and how many (0 for a
         sphere and for an object nothing hits).
@@ -290,6 +293,13 @@ class TraceScene:
         return len(self.triangles)
 
 
+# vec4s 10-16 of a record before the maps are placed (`vkenv.tracemaps.surface_maps`): no
+# texture coordinates, tangents or textures, no coat
+NO_MAPS = np.array([[NO_MAP, NO_MAP, 0, 0], [NO_MAP, 0, 0, NO_MAP], [NO_MAP, 0, 0, 0],
+                    [0, 0, 0, 0], [NO_MAP, 0, 0, 0], [NO_MAP, 0, 0, 0],
+                    [NO_MAP, 0, 0, 0]], np.uint32).view(np.float32)  # fmt: skip
+
+
 def _rows(m: np.ndarray) -> np.ndarray:
     return m[:3, :4].astype(np.float32)
 
@@ -315,13 +325,15 @@ def trace_scene(
         records[i, 0] = (*m.kr, rough * rough)
         flags = (FLAG_SPHERE if analytic[i] else 0) | (FLAG_CONVEX if objects.convex[i] else 0)
         flags |= BRDF_CODES[m.spec.brdf] << BRDF_SHIFT
-        records[i, 10:13] = np.array([[NO_MAP, NO_MAP, 0, 0], [NO_MAP, 0, 0, NO_MAP],
-                                      [NO_MAP, 0, 0, 0]], np.uint32).view(np.float32)  # fmt: skip
+        records[i, 10:17] = NO_MAPS
         if m.spec.brdf_values is not None:
-            *base, metallic, multiscatter, roughness = m.spec.brdf_values(m)
-            records[i, 8] = (*base, metallic)
+            r, g, b, metallic, multiscatter, roughness, *coat = m.spec.brdf_values(m)
+            records[i, 8] = (r, g, b, metallic)
             head = np.array([len(scene.objects) * OBJECT_VEC4], np.uint32).view(np.float32)
             records[i, 9] = (multiscatter, head[0], ENERGY_SIZE, roughness)
+            if coat:  # strength, roughness, the normal map's scale
+                records[i, 13, :2] = coat[:2]
+                records[i, 16, 3] = coat[2]
         if i in objects.traced:
             flags |= FLAG_TRACED | (FLAG_PATHS if trace_samples(scene, objects, i) > 1 else 0)
         records[i, 2:5] = _rows(model)

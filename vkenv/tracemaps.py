@@ -38,9 +38,14 @@ def energy_table(scene: Scene) -> np.ndarray:
 
 # the textures traced rays read at a metal-rough surface, each with its vec4 and first
 # component in the object's record (first texel row, width, height; trace.glsl decodes the
-# base colour from sRGB). The occlusion map is not read: it stands for the light that
-# nearby geometry hides, which rays find for themselves (docs/scene-gltf.md).
-TRACED_MAPS = (("base_colour", 10, 1), ("metallic_roughness", 11, 0), ("normal", 12, 0))
+# base colour from sRGB); a clear coat's strength (R), roughness (G) and normal map. The
+# occlusion map is not read: it stands for the light that nearby geometry hides, which
+# rays find for themselves (docs/scene-gltf.md).
+TRACED_MAPS = (("base_colour", 10, 1), ("metallic_roughness", 11, 0), ("normal", 12, 0),
+               ("clearcoat", 14, 0), ("clearcoat_roughness", 15, 0),
+               ("clearcoat_normal", 16, 0))  # fmt: skip
+# the maps that need the surface's tangent frame
+NORMAL_MAPS = ("normal", "clearcoat_normal")
 # where the tangents' first row (vec4 11, w) and the normal map's scale (vec4 12, w) go
 TANGENTS_AT, NORMAL_SCALE_AT = (11, 3), (12, 3)
 
@@ -94,11 +99,12 @@ def surface_maps(
         uv[:, :6] = mesh.uv.astype(np.float32)[idx].reshape(-1, 6)
         head = records[i, 10].view(np.uint32)
         head[0] = put(uv.view(np.uint32).reshape(-1, 4))
-        if "normal" in maps:
+        if any(k in maps for k in NORMAL_MAPS):
             tangents = world_tangents(mesh, models[i], idx)
             records[i, TANGENTS_AT[0]].view(np.uint32)[TANGENTS_AT[1]] = put(
                 tangents.reshape(-1, 4).view(np.uint32)
             )
+        if "normal" in maps:
             records[i, NORMAL_SCALE_AT[0], NORMAL_SCALE_AT[1]] = mesh.surface.normal_scale
         for slot, vec, comp in TRACED_MAPS:
             if slot not in maps:
@@ -124,12 +130,22 @@ def textures_read(obj: Any, mesh: Mesh) -> dict:
         return {}
     have = surface.maps()
     if mesh.tangents is None:  # a normal map needs its frame
-        have.pop("normal", None)
+        for k in NORMAL_MAPS:
+            have.pop(k, None)
     return {slot: have[slot] for slot, *_ in TRACED_MAPS if slot in have}
+
+
+def coated(obj: Any) -> bool:
+    """A traced surface of ``obj`` may have a clear coat: its model's lobes have one (of
+    any strength: a texture may hold it) over the metal-rough BRDF."""
+    spec = obj.material.spec
+    return spec.brdf == "metal-rough" and "coat" in spec.lobes
 
 
 def trace_brdfs(scene: Scene, meshes: Sequence[Mesh]) -> int:
     """The traced shaders' TRACE_BRDFS constant for ``scene``: bit 0 where an object has
-    the metal-rough BRDF, bit 1 where one reads textures (`textures_read`)."""
+    the metal-rough BRDF, bit 1 where one reads textures (`textures_read`), bit 2 where one
+    has a clear coat (`coated`)."""
     textured = any(textures_read(o, m) for o, m in zip(scene.objects, meshes, strict=True))
-    return int(metal_rough(scene)) | (2 if textured else 0)
+    coat = any(coated(o) for o in scene.objects)
+    return int(metal_rough(scene)) | (2 if textured else 0) | (4 if coat else 0)

@@ -8,6 +8,7 @@
 #define VKENV_ENV_SAMPLING_GLSL
 
 #include "cube_faces.glsl"
+#include "math.glsl"
 
 layout(set = 1, binding = 5, std430) readonly buffer EnvironmentLight {
     uint size;    // S, the table's face size
@@ -32,7 +33,7 @@ float env_density(uint i, vec3 q) {
 // A unit direction drawn by the light for uniform xi, and its density (pdf, per sr).
 vec3 sample_environment(vec3 xi, out float pdf) {
     uint n = env_light.count;
-    float u = min(xi.x, 0.99999994);
+    float u = min(xi.x, ONE_BELOW);
     uint i = env_light.word[n + min(uint(u * float(n)), n - 1u)];
     while (i > 0u && env_cdf(i - 1u) > u) {
         --i;  // the product u n rounded up into the next guide entry

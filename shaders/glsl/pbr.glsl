@@ -6,10 +6,9 @@
 #ifndef VKENV_PBR_GLSL
 #define VKENV_PBR_GLSL
 
+#include "math.glsl"
 #include "material.glsl"
 #include "material_records.glsl"
-
-const float DIELECTRIC_F0 = 0.04;
 
 
 // single scattering F_ss E_ss (rgb) and multiple scattering F_ms E_ms of normal

@@ -33,16 +33,18 @@
 #define BOUNCES (frame.trace.x)
 #define TRACE_SAMPLES (frame.trace.y)
 // Constant 12: TRACE_BRDFS, what rays can meet besides conductors (vkenv/tracemaps.py
-// trace_brdfs): bit 0 the metal-rough BRDF, bit 1 its textures; code for neither is
-// compiled out (llvmpipe compiled a conductors' program 2-3x longer with it left in).
+// trace_brdfs): bit 0 the metal-rough BRDF, bit 1 its textures, bit 2 its clear coat
+// (KHR_materials_clearcoat); code for none of them is compiled out (llvmpipe compiled a
+// conductors' program 2-3x longer with it left in).
 layout(constant_id = 12) const int TRACE_BRDFS = 0;
 const bool METAL_ROUGH_ON = (TRACE_BRDFS & 1) != 0;
 const bool TEXTURES_ON = (TRACE_BRDFS & 2) != 0;
+const bool COAT_ON = (TRACE_BRDFS & 5) == 5;  // a coat only over the metal-rough BRDF
 
 // triangle k: vec4s 6k..6k+2 its corners (w of the first: the object, as uint bits),
 // 6k+3..6k+5 its vertex normals; all world space
 layout(set = 1, binding = 0, std430) readonly buffer Triangles { vec4 tri[]; } triangles;
-// object i (OBJECT_VEC4 vec4s from 13i): vec4 0 (Kr, GGX alpha), 1 (flags, first
+// object i (OBJECT_VEC4 vec4s from 17i): vec4 0 (Kr, GGX alpha), 1 (flags, first
 // triangle, triangles, masks) as uint bits (masks: bits 0-7 its instance mask, 8-15 its
 // rays' cull mask, vkenv/trace.py ray_masks), 2..4 world_from_object's rows, 5..7
 // object_from_world's rows; with the metal-rough BRDF 8 (base colour, metallic) and 9 (1
@@ -50,10 +52,15 @@ layout(set = 1, binding = 0, std430) readonly buffer Triangles { vec4 tri[]; } t
 // roughness), 10 (its texture coordinates' first row in the maps, the base colour
 // texture's first row, its width, height), 11 (the metallic-roughness texture's first
 // row, width, height; its tangents' first row) and 12 (the normal map's first row,
-// width, height; its scale): rows as uint bits, NO_MAP where none. The energy table
-// (vkenv/tracemaps.py energy_table) follows the records.
+// width, height; its scale); a clear coat's 13 (its strength, roughness: 0 none), 14
+// (its strength texture's first row, width, height), 15 (its roughness texture's) and 16
+// (its normal map's, then the map's scale): rows as uint bits, NO_MAP where none. The
+// energy table (vkenv/tracemaps.py energy_table) follows the records.
 layout(set = 1, binding = 1, std430) readonly buffer Objects { vec4 rec[]; } objects;
-const int OBJECT_VEC4 = 13;
+const int OBJECT_VEC4 = 17;
+// where a record's normal maps are (first row, width, height; scale)
+const int NORMAL_MAP_AT = 12;
+const int COAT_NORMAL_MAP_AT = 16;
 // Binding 8: the maps (vkenv/tracemaps.py surface_maps): a textured object's triangles' texture
 // coordinates (two rows a triangle: u0 v0 u1 v1, u2 v2 as float bits), a normal-mapped
 // one's corners' tangents (three rows a triangle: world xyz, w the bitangent's sign) and
@@ -110,11 +117,13 @@ float unit_sphere(vec3 o, vec3 d, float t_min) {
 #endif
 
 // A surface point: where, its shading normal and geometric normal (unit, world space),
-// and its texture coordinate (`textured`: it has one).
+// its clear coat's normal (`bend_normals`: the smooth normal where the coat has no map of
+// its own, not the base's bent one), and its texture coordinate (`textured`: it has one).
 struct Surface {
     vec3 p;
     vec3 n;
     vec3 ng;
+    vec3 nc;
     int object;
     vec2 uv;
     bool textured;
@@ -184,12 +193,13 @@ vec4 hit_tangent(Hit h) {
          + h.bary.y * uintBitsToFloat(maps.word[first + k + 2u]);
 }
 
-// Unit normal n of object i bent by its normal map at uv in the frame of `tangent`
-// (hit_tangent's): the texel's 2 t - 1, its xy times the map's scale, as the raster's
-// pbr_normal bends it (reflection.glsl's in_tangent_frame); n where there is no map or
-// the tangent is degenerate.
-vec3 normal_mapped(int i, vec3 n, vec4 tangent, vec2 uv) {
-    vec4 at = objects.rec[OBJECT_VEC4 * i + 12];
+// Unit normal n of object i bent by its normal map at record vec4 `map` (NORMAL_MAP_AT,
+// COAT_NORMAL_MAP_AT) at uv in the frame of `tangent` (hit_tangent's): the texel's
+// 2 t - 1, its xy times the map's scale, as the raster's pbr_normal bends it
+// (reflection.glsl's in_tangent_frame); n where there is no map or the tangent is
+// degenerate.
+vec3 normal_mapped(int i, int map, vec3 n, vec4 tangent, vec2 uv) {
+    vec4 at = objects.rec[OBJECT_VEC4 * i + map];
     if (floatBitsToUint(at.x) == NO_MAP) {
         return n;
     }
@@ -198,6 +208,13 @@ vec3 normal_mapped(int i, vec3 n, vec4 tangent, vec2 uv) {
     vec3 bent;
     float b2 = in_tangent_frame(n, tangent, m, bent) ? dot(bent, bent) : 0.0;
     return b2 > 0.0 ? bent * inversesqrt(b2) : n;
+}
+
+// A textured surface's normals from its smooth one (s.n): the coat's bent by its own map
+// (or left smooth), then the surface's by its normal map.
+void bend_normals(inout Surface s, vec4 tangent) {
+    s.nc = COAT_ON ? normal_mapped(s.object, COAT_NORMAL_MAP_AT, s.n, tangent, s.uv) : s.n;
+    s.n = normal_mapped(s.object, NORMAL_MAP_AT, s.n, tangent, s.uv);
 }
 
 // Surface s (its object set) at unit-sphere point q of its analytic sphere: the world
@@ -209,6 +226,7 @@ void sphere_point(inout Surface s, vec3 q) {
            + q.z * objects.rec[b + 2].xyz;
     s.n = normalize(n);
     s.ng = s.n;
+    s.nc = s.n;
 }
 
 // Where the ray from world point o along d (any length) first meets analytic sphere i
@@ -246,8 +264,9 @@ Surface surface_of(vec3 o, vec3 d, Hit h) {
     s.ng = g2 > 0.0 ? ng * inversesqrt(g2) : -normalize(d);
     float n2 = dot(n, n);
     s.n = n2 > 0.0 && n2 <= 3.4e38 ? n * inversesqrt(n2) : s.ng;
+    s.nc = s.n;
     if (s.textured) {
-        s.n = normal_mapped(h.object, s.n, hit_tangent(h), s.uv);
+        bend_normals(s, hit_tangent(h));
     }
     return s;
 }
@@ -305,7 +324,12 @@ vec3 ggx_visible_normal(vec3 v, vec3 n, float alpha, vec2 xi) {
 // specular leaves at this n.v and the multiple scattering's energy (Fdez-Aguera 2019),
 // both from the split-sum table, mixed by metalness as pbr.glsl mixes them: white stays
 // white at every roughness and metalness. `p_spec` is the share of draws the GGX lobe
-// takes (by the two lobes' energy), the rest the cosine lobe.
+// takes (by the two lobes' energy), the rest the cosine lobe. A clear coat
+// (KHR_materials_clearcoat, as the raster's clearcoat.glsl layers it) of strength `coat`
+// dims all of that by `coat_dim` = 1 - coat F(n_c.v) and adds its own GGX lobe (F0 0.04,
+// Schlick's Fresnel at v.h, alpha `coat_alpha`, normal n_c), single scattering; `p_coat`
+// is the share of draws its lobe takes (by its energy against the base's), the rest the
+// base's.
 struct Lobe {
     vec3 v;
     vec3 n;
@@ -316,6 +340,11 @@ struct Lobe {
     vec3 f0;
     vec3 diffuse;
     float p_spec;
+    float coat;
+    vec3 nc;
+    float coat_alpha;
+    float coat_dim;
+    float p_coat;
 };
 
 // The split-sum table's A, B (single scattering F0 A + B) at n.v and roughness, bilinear
@@ -355,21 +384,50 @@ float luminance_of(vec3 c) {
 // drawing at every roughness, a mirror's lobe a narrow GGX one
 const float MIN_METAL_ROUGH_ALPHA = 1e-4;
 
+// Normal n on the viewer's side (`back`: the surface is seen from behind, an open mesh
+// from inside), tilted back where an interpolated normal turns away (reflection.glsl).
+vec3 viewer_side(vec3 n, vec3 v, bool back) {
+    n = back ? -n : n;
+    float nv = dot(n, v);
+    return nv < GRAZING ? normalize(n - (nv - GRAZING) * v) : n;
+}
+
+// The clear coat over lobe s at surface `at` (COAT_ON): its strength and roughness (the
+// record's vec4 13 times the textures' R and G), normal, dimming and share of draws, given
+// the base's energy `base` (the luminance of what its lobes reflect) and the object's
+// energy table `e` (vec4 9). No coat (strength 0) leaves s as it is.
+void coat_of(inout Lobe s, Surface at, vec4 e, float base, bool back) {
+    int i = OBJECT_VEC4 * at.object;
+    vec2 c = objects.rec[i + 13].xy;
+    if (TEXTURES_ON && at.textured) {
+        c.x *= map_read(objects.rec[i + 14], 0, at.uv, false).r;
+        c.y *= map_read(objects.rec[i + 15], 0, at.uv, false).g;
+    }
+    s.coat = clamp(c.x, 0.0, 1.0);
+    if (!(s.coat > 0.0)) {
+        s.coat = 0.0;
+        return;
+    }
+    float rough = clamp(c.y, 0.0, 1.0);
+    s.nc = viewer_side(at.nc, s.v, back);
+    s.coat_alpha = max(rough * rough, MIN_METAL_ROUGH_ALPHA);
+    float nv = clamp(dot(s.nc, s.v), 0.0, 1.0);
+    vec2 ab = energy_ab(e, nv, rough);
+    s.coat_dim = 1.0 - s.coat * (DIELECTRIC_F0 + (1.0 - DIELECTRIC_F0) * pow(1.0 - nv, 5.0));
+    float coat = s.coat * (DIELECTRIC_F0 * ab.x + ab.y);
+    float rest = s.coat_dim * base;
+    s.p_coat = rest > 0.0 ? clamp(coat / (coat + rest), 0.1, 0.9) : 1.0;
+}
+
 Lobe lobe_of(Surface at, vec3 v) {
     int i = at.object;
-    vec3 n = at.n;
     vec3 ng = at.ng;
     vec4 m = objects.rec[OBJECT_VEC4 * i];
-    // seen from the back (an open mesh from inside): the side facing the viewer
-    if (dot(ng, v) < 0.0) {
-        ng = -ng;
-        n = -n;
-    }
-    float nv = dot(n, v);
-    if (nv < GRAZING) {  // an interpolated normal turned away: tilt it back (reflection.glsl)
-        n = normalize(n - (nv - GRAZING) * v);
-    }
-    Lobe s = Lobe(v, n, ng, m.rgb, max(m.a, 0.0), false, vec3(1.0), vec3(0.0), 1.0);
+    bool back = dot(ng, v) < 0.0;
+    ng = back ? -ng : ng;
+    vec3 n = viewer_side(at.n, v, back);
+    Lobe s = Lobe(v, n, ng, m.rgb, max(m.a, 0.0), false, vec3(1.0), vec3(0.0), 1.0, 0.0, n,
+                  0.0, 1.0, 0.0);
     uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * i + 1].x);
     if (METAL_ROUGH_ON && ((flags >> BRDF_SHIFT) & 15u) == BRDF_METAL_ROUGH) {
         vec4 bm = objects.rec[OBJECT_VEC4 * i + 8];
@@ -384,40 +442,61 @@ Lobe lobe_of(Surface at, vec3 v) {
         vec2 ab = energy_ab(e, max(dot(n, v), 0.0), e.w);
         vec3 ss_m, ms_m, ss_d, ms_d;
         lobe_energy(bm.rgb, ab, e.x, ss_m, ms_m);
-        lobe_energy(vec3(0.04), ab, e.x, ss_d, ms_d);
+        lobe_energy(vec3(DIELECTRIC_F0), ab, e.x, ss_d, ms_d);
         s.metal_rough = true;
         s.alpha = max(s.alpha, MIN_METAL_ROUGH_ALPHA);
-        s.f0 = mix(vec3(0.04), bm.rgb, bm.a);
+        s.f0 = mix(vec3(DIELECTRIC_F0), bm.rgb, bm.a);
         s.diffuse = max(mix(ms_d + bm.rgb * (1.0 - ss_d - ms_d), ms_m, bm.a), vec3(0.0));
         float ls = luminance_of(mix(ss_d, ss_m, bm.a));
         float ld = luminance_of(s.diffuse);
         s.p_spec = ld > 0.0 ? clamp(ls / (ls + ld), 0.1, 1.0) : 1.0;
+        if (COAT_ON) {
+            coat_of(s, at, e, ls + ld, back);
+        }
     }
     return s;
 }
 
-// The density (per sr) of visible normals drawing unit direction l for a rough lobe:
-// G1(v) D(h) / (4 n.v).
-float lobe_pdf(Lobe s, vec3 l) {
-    vec3 h = normalize(s.v + l);
-    float nv = dot(s.n, s.v);
-    if (!(dot(s.v, h) > 0.0) || !(nv > 0.0)) {
+// The density (per sr) of the visible normals of GGX(alpha) around unit n seen from v
+// drawing unit direction l: G1(v) D(h) / (4 n.v).
+float visible_pdf(vec3 v, vec3 n, float alpha, vec3 l) {
+    vec3 h = normalize(v + l);
+    float nv = dot(n, v);
+    if (!(dot(v, h) > 0.0) || !(nv > 0.0)) {
         return 0.0;
     }
-    return smith_g1(s.v, s.n, s.alpha) * ggx_d(max(dot(s.n, h), 0.0), s.alpha) / (4.0 * nv);
+    return smith_g1(v, n, alpha) * ggx_d(max(dot(n, h), 0.0), alpha) / (4.0 * nv);
+}
+
+// ... of a rough lobe's own GGX lobe
+float lobe_pdf(Lobe s, vec3 l) {
+    return visible_pdf(s.v, s.n, s.alpha, l);
+}
+
+// ... of its clear coat's lobe
+float coat_pdf(Lobe s, vec3 l) {
+    return visible_pdf(s.v, s.nc, s.coat_alpha, l);
 }
 
 // The metal-rough BRDF x cosine towards unit l, given the GGX lobe's density there
-// (lobe_pdf's): Kr (F(v.h) D G1(v) G1(l) / (4 n.v) + diffuse n.l / pi); 0 below the
-// shading normal's horizon.
+// (lobe_pdf's): Kr (F(v.h) D G1(v) G1(l) / (4 n.v) + diffuse n.l / pi), 0 below the
+// shading normal's horizon; under a clear coat that times coat_dim, plus the coat's
+// Kr coat F_c(v.h) D_c G1_c(v) G1_c(l) / (4 n_c.v), 0 below the coat normal's horizon.
 vec3 metal_rough_value(Lobe s, vec3 l, float pdf) {
     float nl = dot(l, s.n);
-    if (!(nl > 0.0)) {
-        return vec3(0.0);
-    }
     float vh = clamp(dot(s.v, normalize(s.v + l)), 0.0, 1.0);
-    vec3 f = s.f0 + (1.0 - s.f0) * pow(1.0 - vh, 5.0);
-    return s.kr * (f * (pdf * smith_g1(l, s.n, s.alpha)) + s.diffuse * (nl / PI));
+    float schlick = pow(1.0 - vh, 5.0);
+    vec3 base = vec3(0.0);
+    if (nl > 0.0) {
+        vec3 f = s.f0 + (1.0 - s.f0) * schlick;
+        base = f * (pdf * smith_g1(l, s.n, s.alpha)) + s.diffuse * (nl / PI);
+    }
+    if (COAT_ON && s.coat > 0.0) {
+        float f = DIELECTRIC_F0 + (1.0 - DIELECTRIC_F0) * schlick;
+        float coat = s.coat * f * coat_pdf(s, l) * smith_g1(l, s.nc, s.coat_alpha);
+        base = base * s.coat_dim + coat;
+    }
+    return s.kr * base;
 }
 
 // A direction around unit n for uniform xi, distributed as the cosine (density n.l / pi).
@@ -437,7 +516,11 @@ float bsdf_pdf(Lobe s, vec3 l, float g) {
     if (!(METAL_ROUGH_ON && s.metal_rough)) {
         return g;
     }
-    return s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;
+    float p = s.p_spec * g + (1.0 - s.p_spec) * max(dot(l, s.n), 0.0) / PI;
+    if (COAT_ON && s.coat > 0.0) {
+        p = s.p_coat * coat_pdf(s, l) + (1.0 - s.p_coat) * p;
+    }
+    return p;
 }
 
 // BRDF x cosine of a rough lobe towards unit l, given the visible normals' density there
@@ -445,11 +528,14 @@ float bsdf_pdf(Lobe s, vec3 l, float g) {
 // sample_lobe draws), the metal-rough BRDF's metal_rough_value; 0 below the triangle's
 // own plane.
 vec3 bsdf_value(Lobe s, vec3 l, float g) {
-    if (dot(l, s.ng) < GRAZING || dot(l, s.n) <= 0.0) {
+    if (dot(l, s.ng) < GRAZING) {
         return vec3(0.0);
     }
     if (METAL_ROUGH_ON && s.metal_rough) {
         return metal_rough_value(s, l, g);
+    }
+    if (dot(l, s.n) <= 0.0) {
+        return vec3(0.0);
     }
     return s.kr * (g * smith_g1(l, s.n, s.alpha));
 }
@@ -457,18 +543,27 @@ vec3 bsdf_value(Lobe s, vec3 l, float g) {
 // A direction drawn from the lobe for uniform xi, and its weight (BRDF x cosine / density:
 // Kr G1(l) for visible normals; 0: the path ends). The metal-rough BRDF first chooses its
 // GGX lobe (xi.x below p_spec) or its cosine lobe, xi.x stretched back over [0, 1), and
-// weighs by the whole BRDF over the mixture's density. `lifted`: the direction fell below
-// the triangle's own plane (interpolated normals differ from the facets) and was lifted
-// back above it, as reflection.glsl's safe_reflect does; its density is then unknown.
+// weighs by the whole BRDF over the mixture's density; under a clear coat it first
+// chooses the coat's lobe (xi.x below p_coat) or the base's, stretched the same way.
+// `lifted`: the direction fell below the triangle's own plane (interpolated normals
+// differ from the facets) and was lifted back above it, as reflection.glsl's
+// safe_reflect does; its density is then unknown.
 vec3 sample_lobe(Lobe s, vec2 xi, out vec3 weight, out bool lifted) {
     weight = s.kr;
     vec3 l;
     if (METAL_ROUGH_ON && s.metal_rough) {
+        bool coated = COAT_ON && s.coat > 0.0;
+        bool on_coat = coated && xi.x < s.p_coat;
+        if (coated) {
+            xi.x = on_coat ? xi.x / s.p_coat
+                           : min((xi.x - s.p_coat) / (1.0 - s.p_coat), ONE_BELOW);
+        }
         bool glossy = xi.x < s.p_spec;
         vec2 x = glossy ? vec2(xi.x / s.p_spec, xi.y)
                         : vec2((xi.x - s.p_spec) / (1.0 - s.p_spec), xi.y);
-        l = glossy ? reflect(-s.v, ggx_visible_normal(s.v, s.n, s.alpha, x))
-                   : cosine_direction(s.n, x);
+        l = on_coat ? reflect(-s.v, ggx_visible_normal(s.v, s.nc, s.coat_alpha, xi))
+            : glossy ? reflect(-s.v, ggx_visible_normal(s.v, s.n, s.alpha, x))
+                     : cosine_direction(s.n, x);
         float g = lobe_pdf(s, l);
         float pdf = bsdf_pdf(s, l, g);
         weight = pdf > 0.0 ? metal_rough_value(s, l, g) / pdf : vec3(0.0);

@@ -58,8 +58,9 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass) {
             float ln = length(nn);
             s.n = ln > 0.0 ? nn / ln : normalize(eye - s.p);
             s.ng = flat_ ? ps.ng : s.n;
+            s.nc = s.n;
             if (textured) {
-                s.n = normal_mapped(ps.object, s.n, tangent, uv);
+                bend_normals(s, tangent);
             }
         }
         vec3 to_eye = eye - s.p;

@@ -146,8 +146,9 @@ class MaterialModel:
         (`vkenv.denoise`): Kr unless the model says otherwise.
     brdf_values : where traced rays shade a surface of it with glTF's metallic-roughness
         BRDF (shaders/glsl/trace.glsl's metal-rough, Kr tinting it): its base colour (3),
-        metallic, 1 to add multiple scattering, and roughness; None: a conductor's (Kr,
-        Fresnel 1, GGX of the ``truth`` roughness). `brdf` names which.
+        metallic, 1 to add multiple scattering, and roughness, then where its lobes have a
+        ``coat`` the clear coat's strength, roughness and normal map's scale; None: a
+        conductor's (Kr, Fresnel 1, GGX of the ``truth`` roughness). `brdf` names which.
     summary : one line for ``--help`` and the docs.
     """
 

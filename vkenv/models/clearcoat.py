@@ -14,6 +14,11 @@ prefiltered map, scaled by the split-sum table (shaders/glsl/models/clearcoat.gl
 
 Without a coat normal map the coat follows the surface's own normal, not the base's map.
 
+Traced (shaders/glsl/trace.glsl, docs/traced.md), the layering is exact rather than
+split-sum: the metal-rough BRDF times 1 - clearcoat F(n_c . v), plus the coat's GGX lobe
+times clearcoat, each on its own normal. Its own truth (``truth_brdf = "own"``) is that
+layering as a Mitsuba plugin (`vkenv.truth_pbr.own_bsdf`).
+
 Truth: Mitsuba's principled BSDF with its clearcoat lobe, ``clearcoat`` = 4 x the
 coat's strength (Disney's coat, which Mitsuba's is, weighs its lobe by a quarter: at 1
 it would reflect a quarter of glTF's) and ``clearcoat_gloss`` from the coat's roughness
@@ -31,6 +36,7 @@ from ..schema import Spec
 from .base import Field, MaterialModel, chain_levels, rough_truth
 from .pbr import MODEL as PBR
 from .pbr import TEXTURES as PBR_TEXTURES
+from .pbr import brdf_values as pbr_brdf_values
 from .pbr import bsdf as pbr_bsdf
 from .pbr import record as pbr_record
 
@@ -85,6 +91,22 @@ def bsdf(m: Any, mesh: Any = None) -> dict:
     return base
 
 
+def brdf_values(m: Any) -> tuple[float, ...]:
+    """What traced rays shade a surface of ``m`` with (shaders/glsl/trace.glsl): the pbr
+    model's values, then the coat's strength, roughness and normal map's scale (the
+    file's coat textures multiply the first two at each surface)."""
+    return (*pbr_brdf_values(m), float(m.clearcoat), float(m.clearcoat_roughness),
+            float(m.clearcoat_normal_scale))  # fmt: skip
+
+
+def own_bsdf(m: Any, mesh: Any = None) -> dict:
+    """The coat over the metal-rough BRDF exactly as traced rays shade it (`vkenv.truth_pbr`'s
+    ``vkenv_metal_rough``, with the file's coat textures)."""
+    from ..truth_pbr import own_bsdf
+
+    return own_bsdf(m, mesh, coat=brdf_values(m)[6:])
+
+
 def from_gltf(ext: Any, read: Any) -> tuple[dict, dict]:
     """The material's fields and textures from the extension's JSON (``read``: a texture
     of a textureInfo, by slot)."""
@@ -117,11 +139,11 @@ MODEL = MaterialModel(
     shading="pbr",
     record=record,
     bsdf=bsdf,
+    own_bsdf=own_bsdf,
     lobes=("specular", "diffuse", "coat"),
     albedo=PBR.albedo,
     textures=TEXTURES,
-    traceable=False,
-    hittable=False,
+    brdf_values=brdf_values,
     glsl="clearcoat.glsl",
     gltf="KHR_materials_clearcoat",
     from_gltf=from_gltf,
