@@ -149,12 +149,12 @@ class Terminal:
 
 
 def sphere_glb(path, base_texture=None, mr_texture=None, factors=None, normal_texture=None,
-               normal_scale=1.0, normals=None, coat=None) -> None:  # fmt: skip
+               normal_scale=1.0, normals=None, coat=None, sign=-1.0) -> None:  # fmt: skip
     """A glTF file of one UV sphere (any uv: the textures below are flat or read by
     halves) whose material has the given textures, or plain ``factors``; its tangents
     `sphere_tangents`, its normals the sphere's or ``normals``; ``coat``: its
     KHR_materials_clearcoat, where a texture slot's value is its texels (the normal
-    texture's a pair: texels, scale)."""
+    texture's a pair: texels, scale); ``sign``: its tangents' bitangent sign."""
     from vkenv import geometry
     from vkenv.gltf.write import GlbWriter, Primitive
 
@@ -164,7 +164,7 @@ def sphere_glb(path, base_texture=None, mr_texture=None, factors=None, normal_te
     w = GlbWriter()
     n = m.normals if normals is None else normals
     attrs = {"POSITION": m.positions, "NORMAL": n, "TEXCOORD_0": uv,
-             "TANGENT": sphere_tangents(m.normals)}  # fmt: skip
+             "TANGENT": sphere_tangents(m.normals, sign)}  # fmt: skip
     w.meshes.append([Primitive(attrs, m.indices, 0)])
     pbr: dict = dict(factors or {})
     for key, tex in (("baseColorTexture", base_texture), ("metallicRoughnessTexture", mr_texture)):
@@ -190,13 +190,14 @@ def sphere_glb(path, base_texture=None, mr_texture=None, factors=None, normal_te
     w.save(path)
 
 
-def sphere_tangents(normals: np.ndarray) -> np.ndarray:
-    """(V, 4) float32: the UV sphere's tangents along its u (around +y: up x n), w -1 (the
-    bitangent cross(n, t) then points down the sphere, as v does); (1, 0, 0) at the poles."""
+def sphere_tangents(normals: np.ndarray, sign: float = -1.0) -> np.ndarray:
+    """(V, 4) float32: the UV sphere's tangents along its u (around +y: up x n), w ``sign``
+    (-1: the bitangent cross(n, t) w then points down the sphere, as v does; +1 up it, the
+    frame Mitsuba's normal map assumes); (1, 0, 0) at the poles."""
     t = np.cross([0.0, 1.0, 0.0], normals)
     length = np.linalg.norm(t, axis=1, keepdims=True)
     t = np.where(length > 1e-6, t / np.maximum(length, 1e-12), [1.0, 0.0, 0.0])
-    return np.concatenate([t, -np.ones((len(t), 1))], 1).astype(np.float32)
+    return np.concatenate([t, np.full((len(t), 1), sign)], 1).astype(np.float32)
 
 
 def flat_texture(rgba) -> np.ndarray:
@@ -210,10 +211,10 @@ TILT_TEXEL = np.round((TILT / np.linalg.norm(TILT) + 1.0) * 127.5).astype(np.uin
 TILT_SCALE = 0.8
 
 
-def bent_normals(normals: np.ndarray) -> np.ndarray:
+def bent_normals(normals: np.ndarray, sign: float = -1.0) -> np.ndarray:
     """The UV sphere's normals bent as `TILT_TEXEL` at `TILT_SCALE` bends them (glTF's
-    frame: tangent, cross(n, t) w, n)."""
-    tan = sphere_tangents(normals).astype(np.float64)
+    frame: tangent, cross(n, t) w, n; w ``sign``)."""
+    tan = sphere_tangents(normals, sign).astype(np.float64)
     m = TILT_TEXEL / 255.0 * 2.0 - 1.0
     m[:2] *= TILT_SCALE
     b = np.cross(normals, tan[:, :3]) * tan[:, 3:]

@@ -13,7 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers import ROOT, interior
+from helpers import ROOT, TILT_SCALE, TILT_TEXEL, bent_normals, flat_texture, interior, sphere_glb
 
 pytest.importorskip("mitsuba")
 
@@ -129,3 +129,50 @@ def test_a_traced_dielectric_and_coat_converge_to_their_own_brdf():
     assert abs(own) < 0.015, own
     assert principled < -0.03, principled
     assert abs(coat) < 0.02, coat
+
+
+def _glb_truth(tmp_path, name: str) -> np.ndarray:
+    """The own truth of glTF sphere ``name`` (turned) alone in the sky, 24x24, 16 paths."""
+    from vkenv import scene_from_dict
+
+    sc = scene_from_dict(
+        {
+            "camera": {"eye": [0, 0.3, 3.0], "target": [0, 0, 0], "fov_y": 30},
+            "environment": {"source": "sky", "size": 64, "background": False},
+            "render": {"width": 24, "height": 24, "samples": 1},
+            "objects": [{"mesh": name, "rotation": [20, 50, -15], "scale": 0.9}],
+        },
+        base_dir=tmp_path,
+    )
+    return path_trace(sc, samples=16, max_depth=2, brdf="own")
+
+
+def test_the_own_truth_bends_each_lobe_by_its_own_normal_map(tmp_path):
+    """A coated glTF sphere whose normal map and coat normal map are one tilted texel
+    renders in the own truth as the same coated sphere with its vertex normals bent that
+    way (measured 3.7% apart at 16 paths: the two draw differently), where with the coat's
+    map left out (the coat on the smooth normal, the base bent) it is 16% off: the plugin
+    bends the base's and the coat's normals each by its own map. Its tangents' bitangent
+    sign is +1: Mitsuba builds the frame from the uv (n x dp/du), whatever sign a file
+    declares, so a mirrored frame (w -1) is bent wrong in either truth (measured 23%;
+    docs/pbr.md)."""
+    from vkenv import geometry
+
+    factors = {"baseColorFactor": [0.1, 0.5, 0.2, 1.0], "roughnessFactor": 0.7,
+               "metallicFactor": 0.0}  # fmt: skip
+    coat = {"clearcoatFactor": 1.0, "clearcoatRoughnessFactor": 0.1}
+    texel = flat_texture((*TILT_TEXEL, 255))
+    both = {**coat, "clearcoatNormalTexture": (texel, TILT_SCALE)}
+    # the bitangent cross(n, t): Mitsuba's frames ignore a file's bitangent sign
+    sphere_glb(tmp_path / "bumped.glb", factors=factors, normal_texture=texel,
+               normal_scale=TILT_SCALE, coat=both, sign=1.0)  # fmt: skip
+    sphere_glb(tmp_path / "base-only.glb", factors=factors, normal_texture=texel,
+               normal_scale=TILT_SCALE, coat=coat, sign=1.0)  # fmt: skip
+    bent = bent_normals(geometry.sphere(48, 24).normals, 1.0)
+    sphere_glb(tmp_path / "bent.glb", factors=factors, normals=bent, coat=coat, sign=1.0)
+    bumped, base_only, want = (_glb_truth(tmp_path, n) for n in
+                               ("bumped.glb", "base-only.glb", "bent.glb"))  # fmt: skip
+    m = interior(want.sum(-1) > 0)
+    diff = np.abs(bumped - want)[m].sum() / want[m].sum()
+    smooth = np.abs(base_only - want)[m].sum() / want[m].sum()
+    assert diff < 0.05 < 0.1 < smooth, (diff, smooth)

@@ -193,7 +193,8 @@ def _state(mi: Any, bsdf: Any, si: Any, active: Any) -> dict:
     s["coat"], s["coat_alpha"] = coat, dr.maximum(coat_rough * coat_rough, MIN_ALPHA)
     s["coat_dim"] = 1.0 - coat * (0.04 + 0.96 * dr.power(1.0 - nv, 5.0))
     lc, rest = coat * (0.04 * ca + cb), s["coat_dim"] * (ls + ld)
-    share = dr.select(rest > 0.0, dr.clip(lc / (lc + rest), 0.1, 0.9), 1.0)
+    # (every division safe: the scalar variant evaluates both sides of a select)
+    share = dr.select(rest > 0.0, dr.clip(lc / dr.maximum(lc + rest, 1e-30), 0.1, 0.9), 1.0)
     s["coat_share"] = dr.select(coat > 0.0, share, 0.0)
     return s
 
@@ -239,7 +240,8 @@ def _sample(mi: Any, bsdf: Any, si: Any, u1: Any, u2: Any, active: Any) -> tuple
 
     s = _state(mi, bsdf, si, active)
     on_coat = u1 < s["coat_share"]
-    rest = dr.minimum((u1 - s["coat_share"]) / (1.0 - s["coat_share"]), 0.99999994)
+    rest = (u1 - s["coat_share"]) / dr.maximum(1.0 - s["coat_share"], 1e-30)
+    rest = dr.clip(rest, 0.0, 0.99999994)
     glossy = rest < s["share"]
     coat_ggx = mi.MicrofacetDistribution(mi.MicrofacetType.GGX, s["coat_alpha"], True)
     ggx = mi.MicrofacetDistribution(mi.MicrofacetType.GGX, s["alpha"], True)
