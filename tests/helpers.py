@@ -220,3 +220,25 @@ def bent_normals(normals: np.ndarray, sign: float = -1.0) -> np.ndarray:
     b = np.cross(normals, tan[:, :3]) * tan[:, 3:]
     bent = tan[:, :3] * m[0] + b * m[1] + normals * m[2]
     return (bent / np.linalg.norm(bent, axis=1, keepdims=True)).astype(np.float32)
+
+
+def coat_normal_spheres(path: Path, sign: float = -1.0) -> tuple[str, str, str]:
+    """Three coated glTF spheres (a green dielectric of roughness 0.7 under a coat of
+    roughness 0.1) in folder ``path``, their tangents' bitangent sign ``sign``: one whose
+    normal map and coat normal map are both `TILT_TEXEL` at `TILT_SCALE`, one with the
+    base's map alone (its coat on the smooth normal), one with no map and its vertex
+    normals bent as the tilt bends them. Their file names, in that order."""
+    from vkenv import geometry
+
+    factors = {"baseColorFactor": [0.1, 0.5, 0.2, 1.0], "roughnessFactor": 0.7,
+               "metallicFactor": 0.0}  # fmt: skip
+    coat = {"clearcoatFactor": 1.0, "clearcoatRoughnessFactor": 0.1}
+    texel = flat_texture((*TILT_TEXEL, 255))
+    both = {**coat, "clearcoatNormalTexture": (texel, TILT_SCALE)}
+    mapped = {"factors": factors, "normal_texture": texel, "normal_scale": TILT_SCALE,
+              "sign": sign}  # fmt: skip
+    sphere_glb(path / "bumped.glb", coat=both, **mapped)
+    sphere_glb(path / "base-only.glb", coat=coat, **mapped)
+    bent = bent_normals(geometry.sphere(48, 24).normals, sign)
+    sphere_glb(path / "bent.glb", factors=factors, normals=bent, coat=coat, sign=sign)
+    return "bumped.glb", "base-only.glb", "bent.glb"

@@ -13,6 +13,7 @@ from helpers import (
     TILT_SCALE,
     TILT_TEXEL,
     bent_normals,
+    coat_normal_spheres,
     flat_texture,
     halves_plane_glb,
     interior,
@@ -60,6 +61,19 @@ def render_with_aovs(ctx, scene: Scene) -> tuple[np.ndarray, dict]:
     return img, a
 
 
+def furnace_albedo_inputs(ctx, white, m: Material, roughness: float) -> tuple:
+    """One traced sphere of ``m`` alone in light 1 (one bounce, 64 paths x 4): its
+    picture, its interior pixels, their n.v and the split-sum table's A, B there at
+    ``roughness``."""
+    sc = furnace(white, m, False, 1, 64)
+    img, a = render_with_aovs(ctx, sc)
+    inner = interior(a["object"] == 0)
+    n = a["normal"][inner].astype(np.float64)
+    nv = np.einsum("pk,pk->p", n, -view_rays(sc)[inner])
+    ab = table_lookup(split_sum_table(), nv, np.full_like(nv, roughness))
+    return img, inner, nv, ab
+
+
 @pytest.mark.parametrize("metallic", [0.0, 0.5, 1.0])
 @pytest.mark.parametrize("roughness", [0.0, 0.5, 1.0])
 def test_a_white_pbr_pair_in_a_white_furnace_stays_white(ctx, white, metallic, roughness):
@@ -93,12 +107,7 @@ def test_a_traced_pbr_sphere_in_a_white_furnace_is_its_directional_albedo(
     base = (0.9, 0.5, 0.2)
     m = Material(model="pbr", base_colour=base, metallic=metallic, roughness=roughness,
                  multiscatter=multiscatter)  # fmt: skip
-    sc = furnace(white, m, False, 1, 64)
-    img, a = render_with_aovs(ctx, sc)
-    inner = interior(a["object"] == 0)
-    n = a["normal"][inner].astype(np.float64)
-    nv = np.einsum("pk,pk->p", n, -view_rays(sc)[inner])
-    ab = table_lookup(split_sum_table(), nv, np.full_like(nv, roughness))
+    img, inner, nv, ab = furnace_albedo_inputs(ctx, white, m, roughness)
     ones = np.ones((len(nv), 3))
     want = shade(np.broadcast_to(base, ones.shape), metallic, ab, ones, ones, multiscatter)
     got = img[inner]
@@ -113,19 +122,13 @@ def test_a_traced_coat_in_a_white_furnace_is_the_layerings_albedo(ctx, white, co
     and roughness r, in light 1: each pixel is 1 - f F(n.v) + f (0.04 A + B)(n.v, r), the
     base dimmed by the coat's Fresnel and the coat's own GGX lobe's albedo (the split-sum
     table's) added — the raster's formula (tests/test_clearcoat.py), here the expectation
-    of the paths (measured: the mean within 0.03%, interior pixels within 1.6%; a base
-    not dimmed is 2.7-5.3% bright). A base not
-    dimmed, the coat's Fresnel from the base's F0, or a lobe choice whose density forgot
-    the coat's share move the mean by percents."""
+    of the paths (measured: the mean within 0.03%, interior pixels within 1.6%). A base
+    not dimmed (2.7-5.3% bright), the coat's Fresnel from the base's F0, or a lobe choice
+    whose density forgot the coat's share move the mean by percents."""
     f, rough = coat
     m = Material(model="clearcoat", base_colour=(1, 1, 1), metallic=1.0, roughness=0.3,
                  clearcoat=f, clearcoat_roughness=rough)  # fmt: skip
-    sc = furnace(white, m, False, 1, 64)
-    img, a = render_with_aovs(ctx, sc)
-    inner = interior(a["object"] == 0)
-    n = a["normal"][inner].astype(np.float64)
-    nv = np.einsum("pk,pk->p", n, -view_rays(sc)[inner])
-    ab = table_lookup(split_sum_table(), nv, np.full_like(nv, rough))
+    img, inner, nv, ab = furnace_albedo_inputs(ctx, white, m, rough)
     want = 1 - f * (0.04 + 0.96 * (1 - nv) ** 5) + f * (0.04 * ab[:, 0] + ab[:, 1])
     got = img[inner].astype(np.float64)
     bias = (got - want[:, None]).sum(0) / want.sum()
@@ -386,23 +389,10 @@ def test_a_traced_coat_normal_map_bends_the_coat_as_its_normals(ctx, tmp_path):
     and its reflection render as the same coated sphere with its normals bent that way and
     no maps (measured: 0.2% and 0.03% apart); with the coat's map left out, the coat stays
     on the smooth normal: 18% and 2.7% off."""
-    from vkenv import geometry
-
-    factors = {"baseColorFactor": [0.1, 0.5, 0.2, 1.0], "roughnessFactor": 0.7,
-               "metallicFactor": 0.0}  # fmt: skip
-    coat = {"clearcoatFactor": 1.0, "clearcoatRoughnessFactor": 0.1}
-    texel = flat_texture((*TILT_TEXEL, 255))
-    both = {**coat, "clearcoatNormalTexture": (texel, TILT_SCALE)}
-    sphere_glb(tmp_path / "bumped.glb", factors=factors, normal_texture=texel,
-               normal_scale=TILT_SCALE, coat=both)  # fmt: skip
-    sphere_glb(tmp_path / "base-only.glb", factors=factors, normal_texture=texel,
-               normal_scale=TILT_SCALE, coat=coat)  # fmt: skip
-    bent = bent_normals(geometry.sphere(48, 24).normals)
-    sphere_glb(tmp_path / "bent.glb", factors=factors, normals=bent, coat=coat)
     turn = (20, 50, -15)
     (bumped, obj), (base_only, _), (want, _) = (
         _two_spheres(ctx, n, "auto", tmp_path, turn, paths=1, mirror="floor")
-        for n in ("bumped.glb", "base-only.glb", "bent.glb")
+        for n in coat_normal_spheres(tmp_path)
     )
     for k in (0, 1):
         m = interior(obj == k) & (np.abs(want).sum(-1) > 0.02)

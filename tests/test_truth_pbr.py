@@ -13,7 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers import ROOT, TILT_SCALE, TILT_TEXEL, bent_normals, flat_texture, interior, sphere_glb
+from helpers import ROOT, coat_normal_spheres, interior
 
 pytest.importorskip("mitsuba")
 
@@ -156,22 +156,9 @@ def test_the_own_truth_bends_each_lobe_by_its_own_normal_map(tmp_path):
     sign is +1: Mitsuba builds the frame from the uv (n x dp/du), whatever sign a file
     declares, so a mirrored frame (w -1) is bent wrong in either truth (measured 23%;
     docs/pbr.md)."""
-    from vkenv import geometry
-
-    factors = {"baseColorFactor": [0.1, 0.5, 0.2, 1.0], "roughnessFactor": 0.7,
-               "metallicFactor": 0.0}  # fmt: skip
-    coat = {"clearcoatFactor": 1.0, "clearcoatRoughnessFactor": 0.1}
-    texel = flat_texture((*TILT_TEXEL, 255))
-    both = {**coat, "clearcoatNormalTexture": (texel, TILT_SCALE)}
     # the bitangent cross(n, t): Mitsuba's frames ignore a file's bitangent sign
-    sphere_glb(tmp_path / "bumped.glb", factors=factors, normal_texture=texel,
-               normal_scale=TILT_SCALE, coat=both, sign=1.0)  # fmt: skip
-    sphere_glb(tmp_path / "base-only.glb", factors=factors, normal_texture=texel,
-               normal_scale=TILT_SCALE, coat=coat, sign=1.0)  # fmt: skip
-    bent = bent_normals(geometry.sphere(48, 24).normals, 1.0)
-    sphere_glb(tmp_path / "bent.glb", factors=factors, normals=bent, coat=coat, sign=1.0)
     bumped, base_only, want = (_glb_truth(tmp_path, n) for n in
-                               ("bumped.glb", "base-only.glb", "bent.glb"))  # fmt: skip
+                               coat_normal_spheres(tmp_path, sign=1.0))  # fmt: skip
     m = interior(want.sum(-1) > 0)
     diff = np.abs(bumped - want)[m].sum() / want[m].sum()
     smooth = np.abs(base_only - want)[m].sum() / want[m].sum()
