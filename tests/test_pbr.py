@@ -271,14 +271,23 @@ def test_textures_are_read_at_their_uv_with_srgb_base_colour(ctx, tmp_path):
     np.testing.assert_allclose(right.mean((0, 1)), [0, want, 0], atol=3e-3)
 
 
-def test_pbr_family_is_refused_where_it_is_not_drawn_yet(tmp_path):
-    """The lecture's undecoded colour refuses the pbr model; traced reflections refuse
-    the clearcoat (the pbr model itself traces: tests/test_traced_pbr.py)."""
+def test_pbr_family_is_refused_where_it_is_not_drawn_yet(tmp_path, monkeypatch):
+    """The lecture's undecoded colour refuses the pbr model; traced reflections refuse a
+    model that says it cannot be traced (the clearcoat made so here: it traces, as the pbr
+    model does, tests/test_traced_pbr.py)."""
+    from dataclasses import replace
+
+    from vkenv import materials
     from vkenv.errors import SceneError
     from vkenv.prepare import prepare
 
+    traced = {"reflections": "traced", "bounces": 1}
+    two = [{"material": {"model": "clearcoat"}}, {"position": [3, 0, 0]}]
+    assert 0 in prepare(scene_from_dict({"render": traced, "objects": two})).traced.traced
+    untraced = replace(materials.MATERIAL_MODELS["clearcoat"], traceable=False)
+    monkeypatch.setitem(materials.MATERIAL_MODELS, "clearcoat", untraced)
     for model, render, why in (
-        ("clearcoat", {"reflections": "traced", "bounces": 1}, "not traced yet"),
+        ("clearcoat", traced, "not traced yet"),
         ("pbr", {"color": "lecture"}, "needs linear light"),
     ):
         obj = {"material": {"model": model}}
