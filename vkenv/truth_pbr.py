@@ -160,8 +160,8 @@ def _frame(mi: Any, normalmap: Any, si: Any, active: Any) -> Any:
 def _state(mi: Any, bsdf: Any, si: Any, active: Any) -> dict:
     """What the BRDF of ``bsdf`` (a MetalRough) is at si, as trace.glsl's lobe_of makes it
     (single scattering): each lobe's frame and the view in it, alpha, F0, the diffuse
-    albedo, Kr, the GGX lobe's share of the base's draws; the coat's strength, alpha,
-    dimming and share of all draws (0 without a coat)."""
+    albedo, Kr, the GGX lobe's share of the base's draws; where it has a coat, the coat's
+    frame and view, strength, alpha, dimming and share of all draws."""
     import drjit as dr
 
     from .pbr import MIN_ALPHA
@@ -184,6 +184,8 @@ def _state(mi: Any, bsdf: Any, si: Any, active: Any) -> dict:
          "f0": dr.lerp(mi.Color3f(0.04), base, metal), "albedo": albedo,
          "kr": bsdf.kr.eval(si, active),
          "share": dr.select(ld > 0.0, dr.clip(ls / (ls + ld), 0.1, 1.0), 1.0)}  # fmt: skip
+    if not bsdf.coated:
+        return s
     coat = dr.clip(bsdf.coat.eval_1(si, active), 0.0, 1.0)
     coat_rough = dr.clip(bsdf.coat_roughness.eval_1(si, active), 0.0, 1.0)
     s["coat_frame"] = _frame(mi, bsdf.coat_normalmap, si, active)
@@ -214,16 +216,19 @@ def _ggx_lobe(mi: Any, alpha: Any, wi: Any, wo: Any, wo_world: Any, active: Any)
     return ok, weight, dr.select(ok, density, 0.0), ggx.smith_g1(wo, h), co
 
 
-def _value_pdf(mi: Any, bsdf: Any, si: Any, wo: Any, active: Any) -> tuple:
-    """BRDF x cosine towards wo and the density `MetalRough.sample` draws it with."""
+def _value_pdf(mi: Any, bsdf: Any, si: Any, wo: Any, active: Any, s: Any = None) -> tuple:
+    """BRDF x cosine towards wo and the density `MetalRough.sample` draws it with (``s``:
+    `_state` at si, where it is made already)."""
     import drjit as dr
 
-    s = _state(mi, bsdf, si, active)
+    s = _state(mi, bsdf, si, active) if s is None else s
     ok, schlick, g_pdf, g1, co = _ggx_lobe(mi, s["alpha"], s["wi"], s["frame"].to_local(wo),
                                           wo, active)  # fmt: skip
     f = s["f0"] + (1.0 - s["f0"]) * schlick
     value = dr.select(ok, f * (g_pdf * g1) + s["albedo"] * (co / dr.pi), mi.Color3f(0.0))
     pdf = dr.select(ok, s["share"] * g_pdf + (1.0 - s["share"]) * co / dr.pi, 0.0)
+    if not bsdf.coated:
+        return s["kr"] * value, pdf
     coat_wo = s["coat_frame"].to_local(wo)
     ok_c, schlick_c, c_pdf, g1_c, _ = _ggx_lobe(mi, s["coat_alpha"], s["coat_wi"], coat_wo, wo,
                                                 active)  # fmt: skip
@@ -233,26 +238,30 @@ def _value_pdf(mi: Any, bsdf: Any, si: Any, wo: Any, active: Any) -> tuple:
     return value, pdf
 
 
-def _sample(mi: Any, bsdf: Any, si: Any, u1: Any, u2: Any, active: Any) -> tuple:
-    """A direction drawn as trace.glsl's sample_lobe draws (the coat's lobe by its share,
-    else the base's GGX lobe by its share, else its cosine lobe), with the lobe it took."""
+def _sample(mi: Any, s: dict, u1: Any, u2: Any, coated: bool) -> tuple:
+    """A direction drawn from `_state` ``s`` as trace.glsl's sample_lobe draws (the coat's
+    lobe by its share, where it has a coat, else the base's GGX lobe by its share, else
+    its cosine lobe), with the lobe it took."""
     import drjit as dr
 
-    s = _state(mi, bsdf, si, active)
-    on_coat = u1 < s["coat_share"]
-    rest = (u1 - s["coat_share"]) / dr.maximum(1.0 - s["coat_share"], 1e-30)
-    rest = dr.clip(rest, 0.0, 0.99999994)
-    glossy = rest < s["share"]
-    coat_ggx = mi.MicrofacetDistribution(mi.MicrofacetType.GGX, s["coat_alpha"], True)
     ggx = mi.MicrofacetDistribution(mi.MicrofacetType.GGX, s["alpha"], True)
+    rest = u1
+    if coated:
+        rest = (u1 - s["coat_share"]) / dr.maximum(1.0 - s["coat_share"], 1e-30)
+        rest = dr.clip(rest, 0.0, 0.99999994)
+    glossy = rest < s["share"]
+    base = dr.select(glossy, mi.reflect(s["wi"], ggx.sample(s["wi"], u2)[0]),
+                     mi.warp.square_to_cosine_hemisphere(u2))  # fmt: skip
+    wo = s["frame"].to_world(base)
+    lobe = dr.select(glossy, mi.UInt32(0), mi.UInt32(1))
+    if not coated:
+        return wo, lobe
+    on_coat = u1 < s["coat_share"]
+    coat_ggx = mi.MicrofacetDistribution(mi.MicrofacetType.GGX, s["coat_alpha"], True)
     coat_wo = s["coat_frame"].to_world(
         mi.reflect(s["coat_wi"], coat_ggx.sample(s["coat_wi"], u2)[0])
     )
-    base = dr.select(glossy, mi.reflect(s["wi"], ggx.sample(s["wi"], u2)[0]),
-                     mi.warp.square_to_cosine_hemisphere(u2))  # fmt: skip
-    wo = dr.select(on_coat, coat_wo, s["frame"].to_world(base))
-    lobe = dr.select(on_coat, mi.UInt32(2), dr.select(glossy, mi.UInt32(0), mi.UInt32(1)))
-    return wo, lobe
+    return dr.select(on_coat, coat_wo, wo), dr.select(on_coat, mi.UInt32(2), lobe)
 
 
 def _metal_rough_class(mi: Any) -> type:
@@ -271,6 +280,7 @@ def _metal_rough_class(mi: Any) -> type:
             self.metallic = props.get_texture("metallic")
             self.roughness = props.get_texture("roughness")
             self.kr = props.get_texture("kr")
+            self.coated = "coat" in props  # no coat: none of its work
             self.coat = props.get_texture("coat", 0.0)
             self.coat_roughness = props.get_texture("coat_roughness", 0.0)
             self.normalmap = props.get_texture("normalmap") if "normalmap" in props else None
@@ -295,8 +305,9 @@ def _metal_rough_class(mi: Any) -> type:
             return _value_pdf(mi, self, si, wo, active)
 
         def sample(self, ctx: Any, si: Any, u1: Any, u2: Any, active: Any = True) -> Any:
-            wo, lobe = _sample(mi, self, si, u1, u2, active)
-            value, pdf = _value_pdf(mi, self, si, wo, active)
+            s = _state(mi, self, si, active)
+            wo, lobe = _sample(mi, s, u1, u2, self.coated)
+            value, pdf = _value_pdf(mi, self, si, wo, active, s)
             bs = mi.BSDFSample3f()
             bs.wo, bs.pdf, bs.eta = wo, pdf, 1.0
             bs.sampled_type = dr.select(lobe == 1, mi.UInt32(+diffuse), mi.UInt32(+glossy))
