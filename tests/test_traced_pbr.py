@@ -387,18 +387,21 @@ def test_a_traced_coat_normal_map_bends_the_coat_as_its_normals(ctx, tmp_path):
     """A coated glTF sphere, turned, whose normal map and coat normal map are the same
     tilted texel, above a mirror slab that shows it: traced from its pixels' centres, it
     and its reflection render as the same coated sphere with its normals bent that way and
-    no maps (measured: 0.2% and 0.03% apart); with the coat's map left out, the coat stays
-    on the smooth normal: 18% and 2.7% off."""
+    no maps (measured: 0.23% and 0.005% apart); with the coat's map left out, the coat
+    stays on the smooth normal: 11% and 0.86% off (18% and 2.7% while a coat turned from
+    the viewer was bent back to it, which lit more of the difference)."""
     turn = (20, 50, -15)
     (bumped, obj), (base_only, _), (want, _) = (
         _two_spheres(ctx, n, "auto", tmp_path, turn, paths=1, mirror="floor")
         for n in coat_normal_spheres(tmp_path)
     )
-    for k in (0, 1):
+    # (the sphere, the slab): at most this far from the bent normals, at least this far
+    # with the coat on the smooth normal (the slab shows the sphere in part of its pixels)
+    for k, near, far in ((0, 0.005, 0.05), (1, 0.001, 0.005)):
         m = interior(obj == k) & (np.abs(want).sum(-1) > 0.02)
         diff = np.abs(bumped - want)[m].sum() / want[m].sum()
         smooth = np.abs(base_only - want)[m].sum() / want[m].sum()
-        assert diff < 0.005 < 0.02 < smooth, (k, diff, smooth)
+        assert diff < near < far < smooth, (k, diff, smooth)
 
 
 def test_a_traced_texture_is_read_at_its_uv_as_the_raster_reads_it(ctx, tmp_path):

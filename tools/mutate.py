@@ -1161,6 +1161,25 @@ MUTANTS = (
         'value = s["kr"] * (value * s["coat_dim"] + coat)',
         'value = s["kr"] * (value + coat)',
     ),
+    # -- the metal-rough BRDF one-sided, as the path tracer's (trace.glsl) ---------------
+    Mutant(
+        "a traced normal map turned from the viewer still reflects",
+        "shaders/glsl/trace.glsl",
+        "        s.facing = dot(back ? -at.n : at.n, v) > 0.0 ? 1.0 : 0.0;",
+        "        s.facing = 1.0;",
+    ),
+    Mutant(
+        "a metal-rough draw into the surface is lifted above it",
+        "shaders/glsl/trace.glsl",
+        "        weight = pdf > 0.0 ? bsdf_value(s, l, g) / pdf : vec3(0.0);",
+        "        weight = pdf > 0.0 ? metal_rough_value(s, l, g) / pdf : vec3(0.0);",
+    ),
+    Mutant(
+        "tangents made from the uv only for the base's normal map, not the coat's",
+        "vkenv/gltf/__init__.py",
+        "        if material.bends_normals() and part.uv is not None:",
+        "        if material.normal_map is not None and part.uv is not None:",
+    ),
 )
 
 IGNORE = shutil.ignore_patterns(

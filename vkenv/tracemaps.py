@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from .geometry import Mesh
+from .gltf import NORMAL_MAPS
 from .pbr import TABLE_SIZE as ENERGY_SIZE
 from .pbr import split_sum_table
 from .scene import Scene
@@ -44,8 +45,6 @@ def energy_table(scene: Scene) -> np.ndarray:
 TRACED_MAPS = (("base_colour", 10, 1), ("metallic_roughness", 11, 0), ("normal", 12, 0),
                ("clearcoat", 14, 0), ("clearcoat_roughness", 15, 0),
                ("clearcoat_normal", 16, 0))  # fmt: skip
-# the maps that need the surface's tangent frame
-NORMAL_MAPS = ("normal", "clearcoat_normal")
 # where the tangents' first row (vec4 11, w) and the normal map's scale (vec4 12, w) go
 TANGENTS_AT, NORMAL_SCALE_AT = (11, 3), (12, 3)
 

@@ -272,13 +272,15 @@ Surface surface_of(vec3 o, vec3 d, Hit h) {
 }
 
 // Where a ray leaving point p (unit geometric normal ng) along d starts: off the surface
-// by the point's own rounding error (a few units in the last place of its largest
-// coordinate, and of `reach`, the distance the point was found from), to the side d
-// leaves to. Relative, not a fixed epsilon: right at any scale of the scene.
+// by 1e-4 of its largest coordinate (or of `reach`, the distance the point was found
+// from), to the side d leaves to: well above the point's rounding error, and about the
+// path tracer's own offset (Mitsuba's is (1 + the largest coordinate) x 8.9e-5; at 3e-5
+// rays caught in the tessellation's creases cost the shipped knot 0.6% of its light in a
+// white furnace). Relative, not a fixed epsilon: right at any scale of the scene.
 vec3 ray_origin(vec3 p, vec3 ng, vec3 d, float reach) {
     vec3 a = abs(p);
     float m = max(max(max(a.x, a.y), a.z), reach);
-    float off = max(m * 3.0e-5, 1e-30);
+    float off = max(m * 1.0e-4, 1e-30);
     return p + (dot(ng, d) >= 0.0 ? off : -off) * ng;
 }
 
@@ -329,7 +331,11 @@ vec3 ggx_visible_normal(vec3 v, vec3 n, float alpha, vec2 xi) {
 // dims all of that by `coat_dim` = 1 - coat F(n_c.v) and adds its own GGX lobe (F0 0.04,
 // Schlick's Fresnel at v.h, alpha `coat_alpha`, normal n_c), single scattering; `p_coat`
 // is the share of draws its lobe takes (by its energy against the base's), the rest the
-// base's.
+// base's. `facing`: 1 where the base's shading normal (bent by its map, or interpolated)
+// faces the viewer, else 0: a one-sided BRDF seen from behind reflects nothing, as the
+// path tracer's (the shipped tiles' grooves were 7.4% bright lit from behind; the normal
+// is still turned to the viewer for the draws). The coat needs no such rule: a GGX lobe
+// alone, seen at its normal's grazing 1e-4, has G1(v) ~ 0 and mirrors into the surface.
 struct Lobe {
     vec3 v;
     vec3 n;
@@ -345,6 +351,7 @@ struct Lobe {
     float coat_alpha;
     float coat_dim;
     float p_coat;
+    float facing;
 };
 
 // The split-sum table's A, B (single scattering F0 A + B) at n.v and roughness, bilinear
@@ -427,7 +434,7 @@ Lobe lobe_of(Surface at, vec3 v) {
     ng = back ? -ng : ng;
     vec3 n = viewer_side(at.n, v, back);
     Lobe s = Lobe(v, n, ng, m.rgb, max(m.a, 0.0), false, vec3(1.0), vec3(0.0), 1.0, 0.0, n,
-                  0.0, 1.0, 0.0);
+                  0.0, 1.0, 0.0, 1.0);
     uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * i + 1].x);
     if (METAL_ROUGH_ON && ((flags >> BRDF_SHIFT) & 15u) == BRDF_METAL_ROUGH) {
         vec4 bm = objects.rec[OBJECT_VEC4 * i + 8];
@@ -453,6 +460,7 @@ Lobe lobe_of(Surface at, vec3 v) {
         if (COAT_ON) {
             coat_of(s, at, e, ls + ld, back);
         }
+        s.facing = dot(back ? -at.n : at.n, v) > 0.0 ? 1.0 : 0.0;
     }
     return s;
 }
@@ -480,14 +488,15 @@ float coat_pdf(Lobe s, vec3 l) {
 
 // The metal-rough BRDF x cosine towards unit l, given the GGX lobe's density there
 // (lobe_pdf's): Kr (F(v.h) D G1(v) G1(l) / (4 n.v) + diffuse n.l / pi), 0 below the
-// shading normal's horizon; under a clear coat that times coat_dim, plus the coat's
-// Kr coat F_c(v.h) D_c G1_c(v) G1_c(l) / (4 n_c.v), 0 below the coat normal's horizon.
+// shading normal's horizon or where it faces away; under a clear coat that times
+// coat_dim, plus the coat's Kr coat F_c(v.h) D_c G1_c(v) G1_c(l) / (4 n_c.v), 0 below the
+// coat normal's horizon.
 vec3 metal_rough_value(Lobe s, vec3 l, float pdf) {
     float nl = dot(l, s.n);
     float vh = clamp(dot(s.v, normalize(s.v + l)), 0.0, 1.0);
     float schlick = pow(1.0 - vh, 5.0);
     vec3 base = vec3(0.0);
-    if (nl > 0.0) {
+    if (nl > 0.0 && s.facing > 0.0) {
         vec3 f = s.f0 + (1.0 - s.f0) * schlick;
         base = f * (pdf * smith_g1(l, s.n, s.alpha)) + s.diffuse * (nl / PI);
     }
@@ -544,10 +553,13 @@ vec3 bsdf_value(Lobe s, vec3 l, float g) {
 // Kr G1(l) for visible normals; 0: the path ends). The metal-rough BRDF first chooses its
 // GGX lobe (xi.x below p_spec) or its cosine lobe, xi.x stretched back over [0, 1), and
 // weighs by the whole BRDF over the mixture's density; under a clear coat it first
-// chooses the coat's lobe (xi.x below p_coat) or the base's, stretched the same way.
-// `lifted`: the direction fell below the triangle's own plane (interpolated normals
-// differ from the facets) and was lifted back above it, as reflection.glsl's
-// safe_reflect does; its density is then unknown.
+// chooses the coat's lobe (xi.x below p_coat) or the base's, stretched the same way; its
+// weight is bsdf_value's, 0 below the triangle's own plane: a draw into the surface ends
+// the path, as the path tracer's surface blocks it (a normal map's tilts send many there:
+// lifted, the shipped tiles were 1.8% bright). `lifted`: a lecture lobe's direction fell
+// below the triangle's own plane (interpolated normals differ from the facets) and was
+// lifted back above it, as reflection.glsl's safe_reflect does (the raster's mirror);
+// its density is then unknown.
 vec3 sample_lobe(Lobe s, vec2 xi, out vec3 weight, out bool lifted) {
     weight = s.kr;
     vec3 l;
@@ -566,7 +578,7 @@ vec3 sample_lobe(Lobe s, vec2 xi, out vec3 weight, out bool lifted) {
                      : cosine_direction(s.n, x);
         float g = lobe_pdf(s, l);
         float pdf = bsdf_pdf(s, l, g);
-        weight = pdf > 0.0 ? metal_rough_value(s, l, g) / pdf : vec3(0.0);
+        weight = pdf > 0.0 ? bsdf_value(s, l, g) / pdf : vec3(0.0);
     } else if (s.alpha <= 0.0) {
         l = reflect(-s.v, s.n);
     } else {

@@ -76,7 +76,13 @@ class GltfMaterial:
         }
         return {k: t for k, t in slots.items() if t is not None}
 
+    def bends_normals(self) -> bool:
+        """It has a normal map (its own or its clear coat's): its surface needs tangents."""
+        return any(k in self.maps() for k in NORMAL_MAPS)
 
+
+# the material slots whose textures are normal maps (read in the surface's tangent frame)
+NORMAL_MAPS = ("normal", "clearcoat_normal")
 DEFAULT_MATERIAL = GltfMaterial("default")  # glTF's material of a primitive without one
 
 
@@ -335,7 +341,7 @@ def part_arrays(part: Part, material: GltfMaterial) -> tuple[np.ndarray, ...]:
     if uv is None:
         uv = np.zeros((len(p), 2))
     if tan is None:
-        if material.normal_map is not None and part.uv is not None:
+        if material.bends_normals() and part.uv is not None:
             tan = uv_tangents(p, n, uv, tri)
         else:
             tan = orthonormal_tangents(n, np.zeros_like(n))
