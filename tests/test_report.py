@@ -101,3 +101,23 @@ def test_the_headline_is_the_worst_case_over_the_sweep():
     table = headline_table(s)
     # N=16 is the better by its worst case (0.3 < 0.5), though N=4 has the better point.
     assert "| **mc** | N=16 | **0.3000** | 0.4 |" in table
+
+
+def test_a_scene_rows_bias_is_signed_where_its_error_is_not():
+    """`vkenv accuracy --scene`'s bias: +0.5 on one pixel and -0.5 on another of a truth
+    of 1 and 3 are an error of 1/4 and a bias of 0; all +0.5 is a bias of +1/4. The
+    bias table prints each with its sign."""
+    from vkenv.accuracy.scene import SceneRow, bias_table, relative_bias, relative_error
+
+    truth = np.array([[[1.0] * 3, [3.0] * 3]])
+    mask = np.ones((1, 2), bool)
+    spread = truth + np.array([[[0.5] * 3, [-0.5] * 3]])
+    assert relative_error(spread, truth, mask) == pytest.approx(0.25)
+    assert relative_bias(spread, truth, mask) == pytest.approx(0.0)
+    assert relative_bias(truth + 0.5, truth, mask) == pytest.approx(0.25)
+    assert relative_bias(truth - 0.5, truth, mask) == pytest.approx(-0.25)
+    assert math.isnan(relative_bias(truth, truth, ~mask))
+    m = {"all": mask, "other": ~mask}
+    row = SceneRow("r", 1, "lecture", 1.0, {"all": 0.25, "other": float("nan")}, 0,
+                   {"all": -0.25, "other": float("nan")})  # fmt: skip
+    assert "| r | -25.0% | – |" in bias_table([row], m)

@@ -161,4 +161,8 @@ def test_scene_accuracy_writes_its_report(tmp_path):
     lecture = float(rows["environment only (the lecture)"]["error_other"])
     dynamic = float(rows["dynamic maps, 1 bounce"]["error_other"])
     assert dynamic < lecture
+    # each row's signed bias beside its error, in the CSV and in its own table
+    for r in rows.values():  # |sum of differences| <= sum of |differences|
+        assert abs(float(r["bias_all"])) <= float(r["error_all"]) + 1e-6, r
+    assert "Bias per class" in text and text.count("| dynamic maps, 3 bounces |") == 2
     assert (tmp_path / "s.png").stat().st_size > 10_000

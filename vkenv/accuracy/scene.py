@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import statistics
 import tempfile
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -95,6 +95,9 @@ class SceneRow:
     frame_ms: float
     errors: dict[str, float]  # mask -> sum |vkenv - truth| / sum truth
     paths: int = 0  # traced paths a pixel (0: none traced)
+    # mask -> sum (vkenv - truth) / sum truth: the signed part of the error, which noise
+    # averages out of (a converging row's error falls to its bias, never below)
+    biases: dict[str, float] = field(default_factory=dict)
 
 
 def prefiltered_materials(scene: Scene) -> Scene:
@@ -170,6 +173,14 @@ def relative_error(image: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> fl
     if not mask.any():
         return float("nan")
     return float(np.abs(image[mask] - truth[mask]).sum() / max(truth[mask].sum(), 1e-30))
+
+
+def relative_bias(image: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> float:
+    """The signed mean difference over ``mask`` relative to the truth's mean there."""
+    if not mask.any():
+        return float("nan")
+    diff = image[mask].astype(np.float64) - truth[mask]
+    return float(diff.sum() / max(float(truth[mask].sum()), 1e-30))
 
 
 # a row whose first (untimed) frame is slower than this is timed by one more frame, not
@@ -263,7 +274,8 @@ def scene_accuracy(
     out, pictures = [], {"truth": truth}
     if again is not None:
         errors = {k: relative_error(again, truth, v) for k, v in m.items()}
-        out.append(SceneRow(TRUTH_NOISE, 16, "truth", float("nan"), errors, paths))
+        biases = {k: relative_bias(again, truth, v) for k, v in m.items()}
+        out.append(SceneRow(TRUTH_NOISE, 16, "truth", float("nan"), errors, paths, biases))
     distant = replace(
         base, environment=replace(base.environment, box_min=None, box_max=None, capture=None)
     )
@@ -272,7 +284,8 @@ def scene_accuracy(
         img, ms = _render_row(base, distant, a, frames, context)
         pictures[a.name] = img
         errors = {k: relative_error(img, truth, v) for k, v in m.items()}
-        out.append(SceneRow(a.name, a.bounces, a.rough, ms, errors, a.paths))
+        biases = {k: relative_bias(img, truth, v) for k, v in m.items()}
+        out.append(SceneRow(a.name, a.bounces, a.rough, ms, errors, a.paths, biases))
     return out, m, pictures
 
 
@@ -308,6 +321,21 @@ def scene_table(rows: list[SceneRow], m: dict[str, np.ndarray]) -> str:
     return head + body
 
 
+def bias_table(rows: list[SceneRow], m: dict[str, np.ndarray]) -> str:
+    """The rows' signed bias per class (sum (vkenv - truth) / sum truth): what is left of
+    a row's error once its noise averages out."""
+    keys = [k for k in BOX_MASKS if k in m]
+    head = "| approximation | " + " | ".join(keys) + " |\n|---|" + "---|" * len(keys) + "\n"
+
+    def cell(b: float) -> str:
+        return "–" if b != b else f"{100 * b:+.1f}%"
+
+    return head + "".join(
+        f"| {r.name} | " + " | ".join(cell(r.biases.get(k, float("nan"))) for k in keys) + " |\n"
+        for r in rows
+    )
+
+
 def write_scene_csv(rows: list[SceneRow], path: Path, into: Any = None) -> Path:
     from ..images import write_file
 
@@ -315,10 +343,13 @@ def write_scene_csv(rows: list[SceneRow], path: Path, into: Any = None) -> Path:
 
     def save(p: Path) -> None:
         head = "approximation,bounces,rough,paths,frame_ms,"
-        lines = [head + ",".join(f"error_{k}" for k in keys)]
+        lines = [head + ",".join([f"error_{k}" for k in keys] + [f"bias_{k}" for k in keys])]
         for r in rows:
             errs = ",".join(f"{r.errors[k]:.6f}" for k in keys)
-            lines.append(f'"{r.name}",{r.bounces},{r.rough},{r.paths},{r.frame_ms:.3f},{errs}')
+            bias = ",".join(f"{r.biases.get(k, float('nan')):.6f}" for k in keys)
+            lines.append(
+                f'"{r.name}",{r.bounces},{r.rough},{r.paths},{r.frame_ms:.3f},{errs},{bias}'
+            )
         p.write_text("\n".join(lines) + "\n")
 
     return write_file(path, save, into)

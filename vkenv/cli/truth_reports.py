@@ -17,7 +17,13 @@ from .flags import _from_cwd, base_scene
 
 def cmd_scene_accuracy(args: argparse.Namespace) -> int:
     """``vkenv accuracy --scene``: the whole scene against its path-traced truth."""
-    from ..accuracy.scene import plot_scene, scene_accuracy, scene_table, write_scene_csv
+    from ..accuracy.scene import (
+        bias_table,
+        plot_scene,
+        scene_accuracy,
+        scene_table,
+        write_scene_csv,
+    )
     from ..gpu import Context
 
     scene = base_scene(args)
@@ -50,6 +56,10 @@ def cmd_scene_accuracy(args: argparse.Namespace) -> int:
         "seed against the first: the truth's own noise, below which no row's error can be "
         "measured."
         f"\n\n{scene_table(rows, m)}\n"
+        "Bias per class: the signed part of each error, sum (vkenv - truth) over the sum "
+        "of the truth on the same pixels. Noise averages out of it, so a row converging "
+        "to the truth shows its error falling to its bias and no further.\n\n"
+        f"{bias_table(rows, m)}\n"
         f"![error against frame time]({outs['png'].name})\n"
     )
     return _write_report(
