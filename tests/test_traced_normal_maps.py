@@ -1,8 +1,11 @@
-"""Traced rays where a normal map turns a glTF surface: the metal-rough BRDF is one-sided,
+"""Traced rays through a glTF surface's maps. Where a normal map turns the surface, the
+metal-rough BRDF is one-sided,
 as the path tracer's. A direction drawn into the surface (below the triangle's own plane)
 ends the path, since the surface blocks it, and a shading normal turned away from the
 viewer reflects nothing. Bent back to the viewer and lifted above the plane, the shipped
-tiles' bevels were 8.9% brighter than their truth (docs/pbr.md)."""
+tiles' bevels were 8.9% brighter than their truth (docs/scene-gltf.md). And each of a
+pixel's paths reads the maps where it starts, so that they are filtered over the pixel
+as the path tracer's film filters them."""
 
 from __future__ import annotations
 
@@ -112,3 +115,42 @@ def test_a_traced_normal_map_is_one_sided_as_the_path_tracers(ctx, white, tmp_pa
     # lobe choice) and 0 within 6e-4 (the lobes' tails above the plane; F at grazing)
     assert abs(v.mean() - want.mean()) < 2e-3, (tilt, v.mean(), want.mean())
     assert np.abs(v - want[:, None]).max() < 0.06, (tilt, v.min(), v.max())
+
+
+def test_a_pixels_paths_read_its_textures_where_each_starts(ctx, white, tmp_path):
+    """A mirror-metal plane seen head-on in light 1 shows its base colour (F0 at n.v = 1).
+    A fine checker of black and white texels (about 4 to a pixel's side) then averages
+    to 0.5 in every pixel, its paths spread over the pixel (measured: pixels 0.491-0.510,
+    their spread 0.003). Read at the pixel's centre for all its paths, the pixels were
+    the texture's bilinear value there: 0.30-0.70, their spread 0.096."""
+    from vkenv import scene_from_dict
+    from vkenv.gltf.write import GlbWriter, Primitive
+
+    n = 256
+    check = ((np.arange(n)[:, None] + np.arange(n)[None, :]) % 2 * 255).astype(np.uint8)
+    tex = np.stack([check, check, check, np.full_like(check, 255)], -1)
+    pos = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
+    uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32)
+    w = GlbWriter()
+    attrs = {"POSITION": pos, "NORMAL": np.tile([0, 0, 1.0], (4, 1)), "TEXCOORD_0": uv}
+    w.meshes.append([Primitive(attrs, np.array([[0, 1, 2], [0, 2, 3]]), 0)])
+    w.images.append(tex)
+    w.materials.append({"pbrMetallicRoughness": {"baseColorTexture": {"index": 0},
+                                                 "roughnessFactor": 0.0}})  # fmt: skip
+    w.nodes = [{"mesh": 0}]
+    w.save(tmp_path / "checker.glb")
+    scene = scene_from_dict(
+        {
+            "camera": {"eye": [0, 0, 3], "target": [0, 0, 0], "fov_y": 20},
+            "environment": {"source": white},
+            "render": {"width": 32, "height": 24, "samples": 1, "reflections": "traced",
+                       "bounces": 1, "trace_samples": 64, "accumulate": 4},
+            "objects": [{"mesh": str(tmp_path / "checker.glb")}],
+        }
+    )  # fmt: skip
+    with Renderer(scene, context=ctx, float_output=True) as r:
+        img = r.render()[..., :3]
+        shown = interior(r.aovs(("object",))["object"] == 0)
+    v = img[shown].mean(-1)
+    assert abs(v.mean() - 0.5) < 0.02, v.mean()
+    assert v.std() < 0.06 and np.abs(v - 0.5).max() < 0.15, (v.std(), v.min(), v.max())

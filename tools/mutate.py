@@ -1175,6 +1175,12 @@ MUTANTS = (
         "        weight = pdf > 0.0 ? metal_rough_value(s, l, g) / pdf : vec3(0.0);",
     ),
     Mutant(
+        "a pixel's paths read its textures at its centre",
+        "shaders/glsl/trace_pixel.glsl",
+        "                Hit here = moved_hit(centre, moved);",
+        "                Hit here = centre;",
+    ),
+    Mutant(
         "tangents made from the uv only for the base's normal map, not the coat's",
         "vkenv/gltf/__init__.py",
         "        if material.bends_normals() and part.uv is not None:",

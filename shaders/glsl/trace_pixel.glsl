@@ -22,18 +22,18 @@
 vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass) {
     vec3 light = vec3(0.0);
     bool flat_ = dot(ps.ng, ps.ng) > 0.0;
-    // a textured surface's texture coordinate at the pixel's centre: where the ray from
-    // the eye meets the object (its own triangles, as rays hit them); none where it meets
-    // another (an edge), which then shades by the material's factors
-    vec2 uv = vec2(0.0);
+    // a textured surface's triangle at the pixel's centre: where the ray from the eye
+    // meets the object (its own triangles, as rays hit them); none where it meets another
+    // (an edge), which then shades by the material's factors. Each path reads its texture
+    // coordinate and tangent where it starts (moved_hit), so the textures are filtered over
+    // the pixel as the path tracer's film filters them (read at the centre alone, a normal
+    // map's bevels turned whole pixels from the viewer: black grooves)
+    Hit centre;
     bool textured = false;
-    vec4 tangent = vec4(0.0);  // and its tangent there, where a normal map bends each path's normal
     if (TEXTURES_ON && floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 10].x) != NO_MAP) {
-        Hit h;
-        if (trace_closest(eye, ps.p - eye, -1, h) && h.object == ps.object) {
-            textured = hit_uv(h, uv);
-            tangent = hit_tangent(h);
-        }
+        vec2 uv;
+        textured = trace_closest(eye, ps.p - eye, -1, centre) && centre.object == ps.object
+                   && hit_uv(centre, uv);
     }
     uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 1].x);
     bool points = (flags & FLAG_PATHS) != 0u;
@@ -52,7 +52,7 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass) {
         } else {
             s.p = moved;
             s.object = ps.object;
-            s.uv = uv;
+            s.uv = vec2(0.0);
             s.textured = textured;
             vec3 nn = ps.n + o.x * ps.dnx + o.y * ps.dny;
             float ln = length(nn);
@@ -60,7 +60,9 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass) {
             s.ng = flat_ ? ps.ng : s.n;
             s.nc = s.n;
             if (textured) {
-                bend_normals(s, tangent);
+                Hit here = moved_hit(centre, moved);
+                hit_uv(here, s.uv);
+                bend_normals(s, hit_tangent(here));
             }
         }
         vec3 to_eye = eye - s.p;
