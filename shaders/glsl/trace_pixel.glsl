@@ -25,7 +25,8 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass) {
     // a textured surface's triangle at the pixel's centre: where the ray from the eye
     // meets the object (its own triangles, as rays hit them); none where it meets another
     // (an edge), which then shades by the material's factors. Each path reads its texture
-    // coordinate and tangent where it starts (moved_hit), so the textures are filtered over
+    // coordinate and tangent where it starts (moved_hit; off the centre's triangle, where
+    // the eye's ray through that point meets the object), so the textures are filtered over
     // the pixel as the path tracer's film filters them (read at the centre alone, a normal
     // map's bevels turned whole pixels from the viewer: black grooves)
     Hit centre;
@@ -61,6 +62,14 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass) {
             s.nc = s.n;
             if (textured) {
                 Hit here = moved_hit(centre, moved);
+                vec2 b = here.bary;
+                if (b.x < 0.0 || b.y < 0.0 || b.x + b.y > 1.0) {
+                    // off the centre's triangle: the triangle the eye's ray meets there
+                    // (another face's uv lies elsewhere in the texture), else the centre's
+                    Hit h;
+                    bool mine = trace_closest(eye, moved - eye, -1, h) && h.object == ps.object;
+                    here = mine ? h : centre;
+                }
                 hit_uv(here, s.uv);
                 bend_normals(s, hit_tangent(here));
             }
