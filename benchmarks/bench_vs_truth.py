@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """vkenv's traced picture against Mitsuba 3 at equal error: prints figures (never asserts).
 
-    .venv/bin/python benchmarks/bench_vs_truth.py [--scenes sun,default,room] [--repeat N]
+    .venv/bin/python benchmarks/bench_vs_truth.py [--scenes sun,default,room,gltf] [--repeat N]
         [--modes lobe,mis,mis-oidn,mis-fragment] [--variant llvm_ad_rgb]
 
 For each scene both renderers run in this process on the same CPU, one setting after
@@ -27,8 +27,11 @@ Scenes: ``sun``, assets/scenes/sun-spheres.toml, two rough spheres (roughness 0.
 0.3, one gold) under sky-hdr's small sun; ``default``, the default scene (a mirror sphere
 and a rough gold knot under the studio); ``room``, assets/scenes/room.toml (a mirror
 sphere and cube and a rough knot in a box-projected room, the walls the path tracer's
-geometry). Each traced with two bounces (`--bounces`), 160x120, 4x MSAA (the default:
-the silhouettes' coverage).
+geometry); ``gltf``, assets/scenes/gltf.toml (the shipped glTF model: normal-mapped tiles,
+gold, copper and red plastic under the studio), its materials single scattering and the
+path tracer's BSDF their own (`vkenv.truth_pbr.own_bsdf`: one model on both sides). Each
+traced with two bounces (`--bounces`), 160x120, 4x MSAA (the default: the silhouettes'
+coverage).
 """
 
 from __future__ import annotations
@@ -79,7 +82,18 @@ def scenes(bounces: int = 2) -> dict[str, Scene]:
     d = replace(d, environment=replace(d.environment, background=False))
     sun = load_scene(ROOT / "assets" / "scenes" / "sun-spheres.toml")
     room = load_scene(ROOT / "assets" / "scenes" / "room.toml")
-    return {name: small(s, bounces) for name, s in (("sun", sun), ("default", d), ("room", room))}
+    gltf = load_scene(ROOT / "assets" / "scenes" / "gltf.toml")
+    # single scattering, as its truth's own BSDF (TRUTH_BRDF) scatters
+    objs = tuple(replace(o, material=replace(o.material, multiscatter=False)) for o in gltf.objects)
+    gltf = replace(gltf, objects=objs)
+    named = (("sun", sun), ("default", d), ("room", room), ("gltf", gltf))
+    return {name: small(s, bounces) for name, s in named}
+
+
+# the path tracer's BSDF for a scene's glTF materials (`vkenv.truth.mitsuba_scene`'s brdf):
+# the metal-rough BRDF itself, so that both sides render one model and the error is the
+# sampling's (Mitsuba's principled differs in its diffuse: docs/scene-gltf.md)
+TRUTH_BRDF = {"gltf": "own"}
 
 
 def mitsuba(variant: str):
@@ -118,7 +132,8 @@ def run_scene(
 
     mi = mitsuba(variant)
     with tempfile.TemporaryDirectory(prefix="vkenv-bench-") as tmp:
-        desc = mitsuba_scene(scene, Path(tmp), samples=4, max_depth=16)
+        brdf = TRUTH_BRDF.get(name, "principled")
+        desc = mitsuba_scene(scene, Path(tmp), samples=4, max_depth=16, brdf=brdf)
         world = mi.load_dict(desc)
         t0 = time.perf_counter()
         ref = np.array(mi.render(world, spp=truth_spp, seed=12345), np.float32)[..., :3]
@@ -166,7 +181,7 @@ def run_scene(
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenes", default="sun,default,room")
+    ap.add_argument("--scenes", default="sun,default,room,gltf")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument(
         "--bounces",

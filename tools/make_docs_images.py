@@ -58,20 +58,30 @@ def analytic_rim() -> np.ndarray:
     return np.ascontiguousarray(np.concatenate(big, axis=1).astype(np.uint8))
 
 
-def gltf_pair(paths: int = 1024) -> None:
-    """The glTF scene (assets/scenes/gltf.toml) as vkenv's pbr model draws it and as the
-    path tracer does (its principled BSDF, 16 bounces: the tiles reflect the objects, the
-    objects each other), both through the same ACES tone map."""
+def gltf_row(paths: int = 1024) -> None:
+    """docs/gltf.png: the glTF scene (assets/scenes/gltf.toml) at 320x240 as vkenv's
+    raster draws it (the pbr model's split-sum), as its traced rays do (64 paths x 16
+    passes, 4 bounces: the objects in the tiles and in each other) and as the path tracer
+    does (16 bounces), all through the same ACES tone map. The path tracer's BSDF is the
+    materials' own metal-rough BRDF (`vkenv.truth_pbr.own_bsdf`: what docs/scene-gltf.md
+    measures against), so all three scatter once (multiscatter off): the differences are
+    the techniques', not the models'."""
     from vkenv.colour import to_srgb8, tonemap
     from vkenv.truth import path_trace
 
     scene = load_scene(ROOT / "assets" / "scenes" / "gltf.toml")
-    scene = replace(scene, render=replace(scene.render, width=320, height=240))
-    with Renderer(scene, float_output=True) as r:
-        mine = r.render()[..., :3]
-    truth = path_trace(scene, samples=paths, max_depth=16)
-    pair = [to_srgb8(tonemap(x, "aces"))[..., :3] for x in (mine, truth)]
-    write_png(DOCS / "gltf.png", np.concatenate(pair, axis=1))
+    objs = tuple(replace(o, material=replace(o.material, multiscatter=False))
+                 for o in scene.objects)  # fmt: skip
+    scene = replace(scene, objects=objs, render=replace(scene.render, width=320, height=240))
+    traced = replace(scene.render, reflections="traced", bounces=4, trace_samples=64,
+                     accumulate=16)  # fmt: skip
+    row = []
+    for s in (scene, replace(scene, render=traced)):
+        with Renderer(s, float_output=True) as r:
+            row.append(r.render()[..., :3])
+    row.append(path_trace(scene, samples=paths, max_depth=16, brdf="own"))
+    picture = [to_srgb8(tonemap(x, "aces"))[..., :3] for x in row]
+    write_png(DOCS / "gltf.png", np.concatenate(picture, axis=1))
 
 
 def sun_row(truth_paths: int = 1024) -> None:
@@ -95,7 +105,7 @@ def sun_row(truth_paths: int = 1024) -> None:
 def main() -> int:
     DOCS.mkdir(exist_ok=True)
     if sys.argv[1:] == ["gltf"]:
-        gltf_pair()
+        gltf_row()
         print("wrote docs/gltf.png")
         return 0
     if sys.argv[1:] == ["sun"]:
@@ -169,7 +179,7 @@ def main() -> int:
             row.append(r.render()[..., :3])
     write_png(DOCS / "facing-mirrors.png", np.concatenate(row, axis=1))
     write_png(DOCS / "analytic.png", analytic_rim())
-    gltf_pair()
+    gltf_row()
     sun_row()
     print(
         "wrote docs/default.png, default-hdr.png, lod-row.png, seams.png, metals.png, room.png, "
