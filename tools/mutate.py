@@ -1089,8 +1089,8 @@ MUTANTS = (
     Mutant(
         "the first traced surface's normal map not read",
         "shaders/glsl/trace_pixel.glsl",
-        "            tangent = hit_tangent(h);\n",
-        "",
+        "                bend_normals(s, hit_tangent(here));",
+        "                bend_normals(s, vec4(0.0));",
     ),
     Mutant(
         "a traced hit's normal map not read",
