@@ -75,27 +75,32 @@ def interior(mask: np.ndarray) -> np.ndarray:
     return m
 
 
+def plane_glb(path: Path, material: dict, images: tuple = ()) -> Path:
+    """A glTF file of one 2 x 2 plane facing +z (its uv's +u along +x, v down the image,
+    as glTF's) with ``material`` and its ``images`` (rgba8 arrays, by index)."""
+    from vkenv.gltf.write import GlbWriter, Primitive
+
+    pos = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
+    uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32)
+    w = GlbWriter()
+    attrs = {"POSITION": pos, "NORMAL": np.tile([0, 0, 1.0], (4, 1)), "TEXCOORD_0": uv}
+    w.meshes.append([Primitive(attrs, np.array([[0, 1, 2], [0, 2, 3]]), 0)])
+    w.images.extend(images)
+    w.materials.append(material)
+    w.nodes = [{"mesh": 0}]
+    w.save(path)
+    return path
+
+
 def halves_plane_glb(path: Path) -> Path:
     """A glTF file of a mirror metal plane (roughness 0) facing +z, 2 x 2, whose base colour
     texture is two halves: sRGB 128 red on the left, 128 green on the right."""
-    from vkenv.gltf.write import GlbWriter, Primitive
-
     tex = np.zeros((4, 4, 4), np.uint8)
     tex[..., 3] = 255
     tex[:, :2, 0] = 128
     tex[:, 2:, 1] = 128
-    pos = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
-    uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32)  # glTF: v down the image
-    w = GlbWriter()
-    attrs = {"POSITION": pos, "NORMAL": np.tile([0, 0, 1.0], (4, 1)), "TEXCOORD_0": uv}
-    w.meshes.append([Primitive(attrs, np.array([[0, 1, 2], [0, 2, 3]]), 0)])
-    w.images.append(tex)
-    w.materials.append(
-        {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "roughnessFactor": 0.0}}
-    )
-    w.nodes = [{"mesh": 0}]
-    w.save(path)
-    return path
+    material = {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "roughnessFactor": 0.0}}
+    return plane_glb(path, material, (tex,))
 
 
 class Terminal:

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import interior
+from helpers import interior, plane_glb
 
 from vkenv import scene_from_dict
 from vkenv.renderer import Renderer
@@ -28,17 +28,8 @@ def tilted_plane_glb(path, tilt_deg: float, coat: bool = False) -> str:
     one texel tilting its normal by ``tilt_deg`` about y, towards -x (away from the
     camera) where positive; ``coat``: the map is instead its clear coat's (strength 1,
     roughness 0), over a flat base. Its tangents come from its uv: +u is +x."""
-    from vkenv.gltf.write import GlbWriter, Primitive
-
-    texel = tilt_texel(tilt_deg)
     tex = np.empty((4, 4, 4), np.uint8)
-    tex[..., :3], tex[..., 3] = texel, 255
-    pos = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
-    uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32)  # glTF: v down the image
-    w = GlbWriter()
-    attrs = {"POSITION": pos, "NORMAL": np.tile([0, 0, 1.0], (4, 1)), "TEXCOORD_0": uv}
-    w.meshes.append([Primitive(attrs, np.array([[0, 1, 2], [0, 2, 3]]), 0)])
-    w.images.append(tex)
+    tex[..., :3], tex[..., 3] = tilt_texel(tilt_deg), 255
     material: dict = {"pbrMetallicRoughness": {"roughnessFactor": 0.0, "metallicFactor": 1.0}}
     if coat:
         ext = {"clearcoatFactor": 1.0, "clearcoatRoughnessFactor": 0.0,
@@ -46,10 +37,7 @@ def tilted_plane_glb(path, tilt_deg: float, coat: bool = False) -> str:
         material["extensions"] = {"KHR_materials_clearcoat": ext}
     else:
         material["normalTexture"] = {"index": 0}
-    w.materials.append(material)
-    w.nodes = [{"mesh": 0}]
-    w.save(path)
-    return str(path)
+    return str(plane_glb(path, material, (tex,)))
 
 
 def tilt_texel(tilt_deg: float) -> np.ndarray:
@@ -63,16 +51,17 @@ def schlick(cos: np.ndarray) -> np.ndarray:
     return 0.04 + 0.96 * (1.0 - cos) ** 5
 
 
-def plane_in_furnace(white: str, mesh: str) -> Scene:
-    """The plane with its file's material, traced (one bounce, 64 paths) in light 1."""
-    a = math.radians(VIEW_DEG)
+def plane_in_furnace(white: str, mesh: str, view_deg: float = VIEW_DEG, passes: int = 1) -> Scene:
+    """The plane with its file's material seen from ``view_deg`` off its normal on the +x
+    side, traced (one bounce, 64 paths x ``passes``) in light 1."""
+    a = math.radians(view_deg)
     return scene_from_dict(
         {
             "camera": {"eye": [3 * math.sin(a), 0, 3 * math.cos(a)], "target": [0, 0, 0],
                        "fov_y": 20},
             "environment": {"source": white},
             "render": {"width": 32, "height": 24, "samples": 1, "reflections": "traced",
-                       "bounces": 1, "trace_samples": 64},
+                       "bounces": 1, "trace_samples": 64, "accumulate": passes},
             "objects": [{"mesh": mesh}],
         }
     )  # fmt: skip
@@ -123,31 +112,13 @@ def test_a_pixels_paths_read_its_textures_where_each_starts(ctx, white, tmp_path
     to 0.5 in every pixel, its paths spread over the pixel (measured: pixels 0.491-0.510,
     their spread 0.003). Read at the pixel's centre for all its paths, the pixels were
     the texture's bilinear value there: 0.30-0.70, their spread 0.096."""
-    from vkenv import scene_from_dict
-    from vkenv.gltf.write import GlbWriter, Primitive
-
     n = 256
     check = ((np.arange(n)[:, None] + np.arange(n)[None, :]) % 2 * 255).astype(np.uint8)
     tex = np.stack([check, check, check, np.full_like(check, 255)], -1)
-    pos = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
-    uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32)
-    w = GlbWriter()
-    attrs = {"POSITION": pos, "NORMAL": np.tile([0, 0, 1.0], (4, 1)), "TEXCOORD_0": uv}
-    w.meshes.append([Primitive(attrs, np.array([[0, 1, 2], [0, 2, 3]]), 0)])
-    w.images.append(tex)
-    w.materials.append({"pbrMetallicRoughness": {"baseColorTexture": {"index": 0},
-                                                 "roughnessFactor": 0.0}})  # fmt: skip
-    w.nodes = [{"mesh": 0}]
-    w.save(tmp_path / "checker.glb")
-    scene = scene_from_dict(
-        {
-            "camera": {"eye": [0, 0, 3], "target": [0, 0, 0], "fov_y": 20},
-            "environment": {"source": white},
-            "render": {"width": 32, "height": 24, "samples": 1, "reflections": "traced",
-                       "bounces": 1, "trace_samples": 64, "accumulate": 4},
-            "objects": [{"mesh": str(tmp_path / "checker.glb")}],
-        }
-    )  # fmt: skip
+    material = {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0},
+                                         "roughnessFactor": 0.0}}  # fmt: skip
+    plane_glb(tmp_path / "checker.glb", material, (tex,))
+    scene = plane_in_furnace(white, str(tmp_path / "checker.glb"), view_deg=0.0, passes=4)
     with Renderer(scene, context=ctx, float_output=True) as r:
         img = r.render()[..., :3]
         shown = interior(r.aovs(("object",))["object"] == 0)
