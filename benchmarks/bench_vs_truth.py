@@ -55,6 +55,7 @@ sys.path.insert(0, str(ROOT))
 from vkenv import Renderer, default_scene, load_scene  # noqa: E402
 from vkenv.denoise import denoised  # noqa: E402
 from vkenv.scene import Scene  # noqa: E402
+from vkenv.truth import single_scattering  # noqa: E402
 
 VKENV_SETTINGS = ((4, 1), (16, 1), (64, 1), (64, 4), (64, 16))
 MITSUBA_SPP = (4, 16, 64, 256, 1024)
@@ -82,10 +83,8 @@ def scenes(bounces: int = 2) -> dict[str, Scene]:
     d = replace(d, environment=replace(d.environment, background=False))
     sun = load_scene(ROOT / "assets" / "scenes" / "sun-spheres.toml")
     room = load_scene(ROOT / "assets" / "scenes" / "room.toml")
-    gltf = load_scene(ROOT / "assets" / "scenes" / "gltf.toml")
     # single scattering, as its truth's own BSDF (TRUTH_BRDF) scatters
-    objs = tuple(replace(o, material=replace(o.material, multiscatter=False)) for o in gltf.objects)
-    gltf = replace(gltf, objects=objs)
+    gltf = single_scattering(load_scene(ROOT / "assets" / "scenes" / "gltf.toml"))
     named = (("sun", sun), ("default", d), ("room", room), ("gltf", gltf))
     return {name: small(s, bounces) for name, s in named}
 

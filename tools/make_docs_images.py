@@ -67,12 +67,10 @@ def gltf_row(paths: int = 1024) -> None:
     measures against), so all three scatter once (multiscatter off): the differences are
     the techniques', not the models'."""
     from vkenv.colour import to_srgb8, tonemap
-    from vkenv.truth import path_trace
+    from vkenv.truth import path_trace, single_scattering
 
-    scene = load_scene(ROOT / "assets" / "scenes" / "gltf.toml")
-    objs = tuple(replace(o, material=replace(o.material, multiscatter=False))
-                 for o in scene.objects)  # fmt: skip
-    scene = replace(scene, objects=objs, render=replace(scene.render, width=320, height=240))
+    scene = single_scattering(load_scene(ROOT / "assets" / "scenes" / "gltf.toml"))
+    scene = replace(scene, render=replace(scene.render, width=320, height=240))
     traced = replace(scene.render, reflections="traced", bounces=4, trace_samples=64,
                      accumulate=16)  # fmt: skip
     row = []

@@ -298,6 +298,21 @@ def render_description(desc: dict, *, samples: int, seed: int = 0) -> np.ndarray
     return (total / samples).astype(np.float32)
 
 
+def single_scattering(scene: Scene) -> Scene:
+    """``scene`` as its own-BSDF truth (``brdf`` "own") renders it: every material whose
+    model has its own truth (`MaterialModel.own_bsdf`) without multiple scattering, as
+    that BSDF scatters; the others as they are."""
+    from dataclasses import replace
+
+    objs = tuple(
+        replace(o, material=replace(o.material, multiscatter=False))
+        if o.material.spec.own_bsdf is not None
+        else o
+        for o in scene.objects
+    )
+    return replace(scene, objects=objs)
+
+
 def path_trace(
     scene: Scene,
     *,

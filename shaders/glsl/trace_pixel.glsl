@@ -32,9 +32,8 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass) {
     Hit centre;
     bool textured = false;
     if (TEXTURES_ON && floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 10].x) != NO_MAP) {
-        vec2 uv;
         textured = trace_closest(eye, ps.p - eye, -1, centre) && centre.object == ps.object
-                   && hit_uv(centre, uv);
+                   && centre.triangle >= 0;  // (a sphere's hit has no uv)
     }
     uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 1].x);
     bool points = (flags & FLAG_PATHS) != 0u;

@@ -246,14 +246,11 @@ def scene_accuracy(
     ``truth_brdf`` "own": the glTF materials' truth is their own BRDF
     (`vkenv.truth_pbr.own_bsdf`), single scattering as it is, and so are they here."""
     from ..renderer import Renderer
-    from ..truth import mitsuba_scene, render_description
+    from ..truth import mitsuba_scene, render_description, single_scattering
 
     base = replace(scene, render=replace(scene.render, samples=1, supersample=1))
     if truth_brdf == "own":
-        own = [o.material.spec.own_bsdf is not None for o in base.objects]
-        objs = tuple(replace(o, material=replace(o.material, multiscatter=False)) if mine else o
-                     for o, mine in zip(base.objects, own, strict=True))  # fmt: skip
-        base = replace(base, objects=objs)
+        base = single_scattering(base)
     say = progress or (lambda m: None)
     say(f"path tracing {base.render.width}x{base.render.height}, {paths} paths a pixel")
     with tempfile.TemporaryDirectory(prefix="vkenv-truth-") as tmp:
