@@ -642,10 +642,18 @@ MUTANTS = (
         "vec2 ndc = vec2(p) / vec2(pc.size) * 2.0 - 1.0;",
     ),
     Mutant(
-        "the compute pass leaves out the normal's moves across the pixel",
+        "the compute pass moves a pixel's paths by the ray a pixel right only",
         "shaders/glsl/trace_surfaces.comp",
-        "s.dnx = vec3(h0, h1.x);",
-        "s.dnx = vec3(0.0);",
+        "s.dpy = to_world * ((unit_depth_ray(ndc + vec2(0.0, step.y)) - ray) * id.x);",
+        "s.dpy = s.dpx;",
+    ),
+    Mutant(
+        "a mesh's paths start where its point moved along the pixel, not where the eye's "
+        "ray through the point meets it",
+        "shaders/glsl/trace_pixel.glsl",
+        "            s = surface_of(eye, moved - eye, h);",
+        "            s = surface_of(eye, moved - eye, h);\n            s.p = moved;\n"
+        "            s.n = ps.n;",
     ),
     Mutant(
         "a rough object traced from the surfaces by one path from the centre",
@@ -1087,10 +1095,10 @@ MUTANTS = (
         "out[:, :3] = tan[:, :3]",
     ),
     Mutant(
-        "the first traced surface's normal map not read",
+        "a path whose point misses the object dropped, not started from the raster's point",
         "shaders/glsl/trace_pixel.glsl",
-        "                bend_normals(s, hit_tangent(here));",
-        "                bend_normals(s, vec4(0.0));",
+        "            if (points && !centre_met) {",
+        "            if (points) {",
     ),
     Mutant(
         "a traced hit's normal map not read",
@@ -1120,8 +1128,8 @@ MUTANTS = (
     Mutant(
         "a ray-cast sphere's paths that miss it counted (as its point nearest the eye)",
         "shaders/glsl/trace_pixel.glsl",
-        "            if (!sphere_surface(ps.object, eye, moved - eye, s)) {",
-        "            if (!sphere_surface(ps.object, eye, moved - eye, s) && false) {",
+        "                met = sphere_surface(ps.object, eye, moved - eye, s);",
+        "                met = sphere_surface(ps.object, eye, moved - eye, s) || true;",
     ),
     # -- the traced clear coat (trace.glsl coat_of; the own truth's coat) ----------------
     Mutant(
@@ -1175,10 +1183,10 @@ MUTANTS = (
         "        weight = pdf > 0.0 ? metal_rough_value(s, l, g) / pdf : vec3(0.0);",
     ),
     Mutant(
-        "a pixel's paths read its textures at its centre",
+        "a mesh pixel's paths all start from the raster's point",
         "shaders/glsl/trace_pixel.glsl",
-        "                Hit here = moved_hit(centre, moved);",
-        "                Hit here = centre;",
+        "                met = trace_closest(eye, moved - eye, -1, h) && h.object == ps.object;",
+        "                met = false;",
     ),
     Mutant(
         "tangents made from the uv only for the base's normal map, not the coat's",

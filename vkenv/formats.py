@@ -59,10 +59,10 @@ DEPTH_FORMAT = "d32f"
 # The surfaces (G-buffer, vkenv/gpu/gbuffer.py): the normal, and the ids (view depth, object,
 # material model, facing: exact integers up to 2^24)
 GBUFFER_NORMAL_FORMAT, GBUFFER_IDS_FORMAT = "rgba16f", "rgba32f"
-# ... and what a traced pixel's paths start from (shaders/glsl/gbuffer.frag locations 2-5):
-# the normal and the point's two moves (full float: a point's move is as small as the
-# scene), the normal's moves (halves, packed)
-GBUFFER_TRACE_FORMATS = ("rgba32f", "rgba32f", "rgba32f", "rgba32ui")
+# ... and what a traced pixel's path from its centre starts from (shaders/glsl/gbuffer.frag
+# locations 2-3): the interpolated normal and the triangle's own (full float: a mirror's
+# reflection moves twice as far as its normal)
+GBUFFER_TRACE_FORMATS = ("rgba32f", "rgba32f")
 # the surfaces' colour outputs in location order (the depth buffer besides)
 GBUFFER_COLOUR_FORMATS = (GBUFFER_NORMAL_FORMAT, GBUFFER_IDS_FORMAT, *GBUFFER_TRACE_FORMATS)
 # The light traced paths carry to each pixel, from the compute pass that traces from the

@@ -14,14 +14,14 @@
 //                         model's id (MATERIAL, vkenv/materials.py shader_id) + 1, w 1
 //                         where the surface faces the eye (a closed object's back face,
 //                         seen from inside it, is 0)
-//   location 2 (rgba32f): what a traced pixel's paths start from (pixel_surface.glsl,
-//                         read by trace_surfaces.comp): the unit world normal facing the
-//                         eye (the interpolated one: a traced surface has no normal map),
-//                         and x of the triangle's own normal (0: none)
-//   location 3 (rgba32f): the world point's move a pixel right; y of the own normal
-//   location 4 (rgba32f): its move a pixel down; z of the own normal
-//   location 5 (rgba32ui): the normal's moves a pixel right (xyz) and down (xyz), as six
-//                         halves (packHalf2x16: x, y of the first; z, x; y, z of the second)
+//   location 2 (rgba32f): what a traced pixel's path from the centre starts from
+//                         (pixel_surface.glsl, read by trace_surfaces.comp): the unit world
+//                         normal facing the eye (the interpolated one: a traced surface
+//                         has no normal map); w 0
+//   location 3 (rgba32f): the triangle's own unit world normal facing the eye (0: none);
+//                         w 0. (Paths from the pixel's other points meet the object along
+//                         the eye's rays through them: the compute pass makes those from
+//                         the camera.)
 // and the depth attachment (sampled afterwards). 0 everywhere no object covers.
 
 #include "frame.glsl"
@@ -42,9 +42,7 @@ layout(location = 3) in vec4 eye_tangent;
 layout(location = 0) out vec4 out_normal;
 layout(location = 1) out vec4 out_ids;
 layout(location = 2) out vec4 out_at;
-layout(location = 3) out vec4 out_dx;
-layout(location = 4) out vec4 out_dy;
-layout(location = 5) out uvec4 out_dn;
+layout(location = 3) out vec4 out_ng;
 
 #ifdef ANALYTIC
 #include "analytic.glsl"
@@ -58,9 +56,6 @@ layout(depth_greater) out float gl_FragDepth;
 
 void main() {
 #ifdef ANALYTIC
-    // the eye's ray's moves across the pixel, taken while every lane of the quad is alive
-    vec3 ray_dx, ray_dy;
-    ray_moves(eye_position, ray_dx, ray_dy);
     float t;
     vec3 hit;
     bool front;
@@ -77,12 +72,11 @@ void main() {
     vec3 position = eye_position;
     vec3 normal = eye_normal;
     bool front = gl_FrontFacing;
-    vec3 ray_dx = vec3(0.0);  // a mesh moves within its triangle's plane instead
-    vec3 ray_dy = vec3(0.0);
 #endif
-    // taken first: in uniform control flow, before the pbr normal's branches
-    PixelSurface at = pixel_surface(position, normal, front, int(obj.params.x), ray_dx,
-                                    ray_dy);
+    // taken first: in uniform control flow, before the pbr normal's branches (no moves:
+    // the compute pass makes the eye's rays across the pixel from the camera)
+    PixelSurface at = pixel_surface(position, normal, front, int(obj.params.x), vec3(0.0),
+                                    vec3(0.0));
 #ifdef PBR
     vec3 v = view_vector(position);
     vec3 n = pbr_normal(v, facing_normal(v, normal, front), eye_tangent, surface_uv);
@@ -92,10 +86,7 @@ void main() {
     n = front ? n : -n;
 #endif
     out_normal = vec4(normalize(mat3(camera.inv_view) * n), 1.0);
-    out_at = vec4(at.n, at.ng.x);
-    out_dx = vec4(at.dpx, at.ng.y);
-    out_dy = vec4(at.dpy, at.ng.z);
-    out_dn = uvec4(packHalf2x16(at.dnx.xy), packHalf2x16(vec2(at.dnx.z, at.dny.x)),
-                   packHalf2x16(at.dny.yz), 0u);
+    out_at = vec4(at.n, 0.0);
+    out_ng = vec4(at.ng, 0.0);
     out_ids = vec4(-position.z, obj.params.x + 1.0, float(MATERIAL) + 1.0, front ? 1.0 : 0.0);
 }

@@ -8,18 +8,16 @@
 
 #include "reflection.glsl"
 
-// A traced pixel's surface, world space: the point at the pixel's centre and its moves a
-// pixel right and a pixel down (screen derivatives, within the triangle's plane; an
-// analytic sphere's, the eye's ray's at the point's depth), the
-// shading normal (unit, facing the eye) and its moves, the triangle's own normal (unit,
-// facing the eye; 0: none, the shading normal stands in) and the object.
+// A traced pixel's surface, world space: the point at the pixel's centre and the eye's
+// ray's moves a pixel right and a pixel down at the point's depth (trace_pixel.glsl traces
+// the ray through each path's point of the pixel to where it meets the object), the
+// shading normal (unit, facing the eye), the triangle's own normal (unit, facing the eye;
+// 0: none, the shading normal stands in) and the object.
 struct PixelSurface {
     vec3 p;
     vec3 dpx;
     vec3 dpy;
     vec3 n;
-    vec3 dnx;
-    vec3 dny;
     vec3 ng;
     int object;
 };
@@ -36,10 +34,12 @@ void ray_moves(vec3 eye_position, out vec3 dx, out vec3 dy) {
 }
 
 // The surface at eye-space `position` with interpolated normal `normal` (any length; a
-// ray-cast sphere's exact one) on the side `front` says. A ray-cast sphere (ANALYTIC)
-// moves as the eye's ray does (`ray_dx`, `ray_dy`: ray_moves', taken before its lanes
-// discarded), at the point's depth, and no normal moves: trace_pixel.glsl meets the
-// sphere again along each moved ray.
+// ray-cast sphere's exact one) on the side `front` says, moving as the eye's ray does
+// (`ray_dx`, `ray_dy`: ray_moves', taken in uniform control flow: before a ray-cast
+// sphere's lanes discard) at the point's depth: trace_pixel.glsl meets the object again
+// along each moved ray. (Moved within the triangle's plane by the point's own screen
+// derivatives, a path at a grazing pixel landed pixels away, its normal moved by the
+// interpolated normal's derivatives past the facets: a dark rim on curved meshes.)
 PixelSurface pixel_surface(vec3 position, vec3 normal, bool front, int object, vec3 ray_dx,
                            vec3 ray_dy) {
     mat3 to_world = mat3(camera.inv_view);
@@ -50,17 +50,11 @@ PixelSurface pixel_surface(vec3 position, vec3 normal, bool front, int object, v
     s.p = (camera.inv_view * vec4(position, 1.0)).xyz;
     s.n = normalize(to_world * n);
     s.object = object;
-#ifdef ANALYTIC
     s.dpx = to_world * (ray_dx * -position.z);
     s.dpy = to_world * (ray_dy * -position.z);
-    s.dnx = vec3(0.0);
-    s.dny = vec3(0.0);
+#ifdef ANALYTIC
     s.ng = vec3(0.0);
 #else
-    s.dpx = to_world * dFdxFine(position);
-    s.dpy = to_world * dFdyFine(position);
-    s.dnx = to_world * dFdxFine(n);
-    s.dny = to_world * dFdyFine(n);
     vec3 fg = face_normal(position);
     s.ng = dot(fg, fg) > 0.0 ? normalize(to_world * fg) : vec3(0.0);
 #endif

@@ -152,15 +152,17 @@ void main() {
     vec3 position = eye_position;
     vec3 normal = eye_normal;
     bool front = gl_FrontFacing;
-    vec3 ray_dx = vec3(0.0);  // a mesh moves within its triangle's plane instead
-    vec3 ray_dy = vec3(0.0);
     vec3 r = safe_reflect(position, normal, front);
+#ifdef TRACED
+    vec3 ray_dx, ray_dy;  // the eye's ray's moves across the pixel: where paths start
+    ray_moves(eye_position, ray_dx, ray_dy);
+#endif
 #endif
 #ifdef TRACED
     {
         // the surface in the world (pixel_surface.glsl): its point, shading normal and the
-        // triangle's own normal, facing the eye, and their moves across the pixel (taken
-        // here, in uniform control flow, though a pixel read below does not use them)
+        // triangle's own normal, facing the eye, and the eye's ray's moves across the pixel
+        // (taken above, in uniform control flow, though a pixel read below does not use them)
         PixelSurface at = pixel_surface(position, normal, front, int(obj.params.x),
                                         ray_dx, ray_dy);
         // a helper invocation (a lane run only for its neighbours' derivatives, taken

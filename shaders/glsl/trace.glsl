@@ -144,31 +144,6 @@ bool hit_uv(Hit h, out vec2 uv) {
     return true;
 }
 
-// Triangle hit h moved to point p near it: the barycentrics of p's projection on the
-// triangle's plane (extended beyond its edges), so that its texture coordinate and
-// tangent are read where p is; a sphere's hit as it is.
-Hit moved_hit(Hit h, vec3 p) {
-    if (h.triangle < 0) {
-        return h;
-    }
-    int k = 6 * h.triangle;
-    vec3 a = triangles.tri[k].xyz;
-    vec3 e1 = triangles.tri[k + 1].xyz - a;
-    vec3 e2 = triangles.tri[k + 2].xyz - a;
-    vec3 d = p - a;
-    float d00 = dot(e1, e1);
-    float d01 = dot(e1, e2);
-    float d11 = dot(e2, e2);
-    float det = d00 * d11 - d01 * d01;
-    if (!(det > 0.0)) {
-        return h;
-    }
-    float d20 = dot(d, e1);
-    float d21 = dot(d, e2);
-    h.bary = vec2(d11 * d20 - d01 * d21, d00 * d21 - d01 * d20) / det;
-    return h;
-}
-
 // One texel (linear 0..1 values; rgb decoded from sRGB with `srgb`) of the texture of
 // width w from row `first`.
 vec4 map_texel(uint first, int w, int x, int y, bool srgb) {

@@ -12,9 +12,7 @@
 // trace_surfaces.rq.comp.
 // Set 0: frame.glsl's (the frame's set); set 1: trace.glsl's (what rays hit); set 2
 // (vkenv/passes/trace_surfaces.py BINDINGS): binding 0 the surfaces' ids, 1 the traced
-// normal (xyz) and the triangle's own normal's x (w), 2 the point's move a pixel right
-// (xyz) and the own normal's y, 3 its move a pixel down and the own normal's z, 4 the
-// normal's moves (halves), 5 the light written. Push constant: the size.
+// normal, 2 the triangle's own normal, 3 the light written. Push constant: the size.
 // Specialisation constants: trace.glsl's TRACE_BRDFS, frame.glsl's BOXED (the bounces, the
 // paths of an object that takes several and light sampling come from the Frame block).
 
@@ -26,14 +24,19 @@ layout(local_size_x = 8, local_size_y = 8) in;
 
 layout(set = 2, binding = 0) uniform sampler2D ids;
 layout(set = 2, binding = 1) uniform sampler2D at_normal;
-layout(set = 2, binding = 2) uniform sampler2D at_dx;
-layout(set = 2, binding = 3) uniform sampler2D at_dy;
-layout(set = 2, binding = 4) uniform usampler2D at_dn;
-layout(set = 2, binding = 5, rgba32f) uniform writeonly image2D light_out;
+layout(set = 2, binding = 2) uniform sampler2D at_ng;
+layout(set = 2, binding = 3, rgba32f) uniform writeonly image2D light_out;
 
 layout(push_constant) uniform Size {
     ivec2 size;
 } pc;
+
+// The eye's ray through clip-space point ndc (on the far plane), scaled to view depth 1.
+vec3 unit_depth_ray(vec2 ndc) {
+    vec4 e = camera.inv_proj * vec4(ndc, 1.0, 1.0);
+    vec3 ray = e.xyz / e.w;
+    return ray / -ray.z;
+}
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
@@ -47,26 +50,20 @@ void main() {
         imageStore(light_out, p, vec4(0.0));
         return;
     }
-    // the point at the pixel's centre, from its view depth along the ray through it
+    // the point at the pixel's centre, from its view depth along the ray through it, and
+    // how that ray moves a pixel right and down at the point's depth (the ray at unit
+    // depth is affine across the screen: exact differences)
     vec2 ndc = (vec2(p) + 0.5) / vec2(pc.size) * 2.0 - 1.0;
-    vec4 e = camera.inv_proj * vec4(ndc, 1.0, 1.0);
-    vec3 ray = e.xyz / e.w;
-    vec3 position = ray * (id.x / -ray.z);
-    vec4 a = texelFetch(at_normal, p, 0);
-    vec4 dx = texelFetch(at_dx, p, 0);
-    vec4 dy = texelFetch(at_dy, p, 0);
-    uvec4 dn = texelFetch(at_dn, p, 0);
-    vec2 h0 = unpackHalf2x16(dn.x);
-    vec2 h1 = unpackHalf2x16(dn.y);
-    vec2 h2 = unpackHalf2x16(dn.z);
+    vec2 step = 2.0 / vec2(pc.size);
+    vec3 ray = unit_depth_ray(ndc);
+    vec3 position = ray * id.x;
+    mat3 to_world = mat3(camera.inv_view);
     PixelSurface s;
     s.p = (camera.inv_view * vec4(position, 1.0)).xyz;
-    s.dpx = dx.xyz;
-    s.dpy = dy.xyz;
-    s.n = a.xyz;
-    s.dnx = vec3(h0, h1.x);
-    s.dny = vec3(h1.y, h2);
-    s.ng = vec3(a.w, dx.w, dy.w);
+    s.dpx = to_world * ((unit_depth_ray(ndc + vec2(step.x, 0.0)) - ray) * id.x);
+    s.dpy = to_world * ((unit_depth_ray(ndc + vec2(0.0, step.y)) - ray) * id.x);
+    s.n = texelFetch(at_normal, p, 0).xyz;
+    s.ng = texelFetch(at_ng, p, 0).xyz;
     s.object = object;
     vec3 eye = camera.inv_view[3].xyz;
     uint pass = uint(frame.exposure.y);

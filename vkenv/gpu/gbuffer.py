@@ -70,8 +70,8 @@ class SurfaceTarget(Composite):
                 Image(ctx, "surface-normal", width, height, NORMAL_FORMAT, usage)
             )
             self.ids = self._own(Image(ctx, "surface-ids", width, height, IDS_FORMAT, usage))
-            # what a traced pixel's paths start from: normal, the point's moves, the
-            # normal's (gbuffer.frag locations 2-5)
+            # what a traced pixel's path from its centre starts from: the interpolated
+            # normal, the triangle's own (gbuffer.frag locations 2-3)
             self.trace = [
                 self._own(Image(ctx, f"surface-trace-{k}", width, height, f, usage))
                 for k, f in enumerate(GBUFFER_TRACE_FORMATS)

@@ -1,8 +1,8 @@
 """The surfaces the raster sees (a G-buffer), for later passes to sample: every object drawn
 once more, one sample a pixel, writing its world-space shading normal (a pbr mesh's bent
 by its normal map, as its shading bends it), view depth, object number, material model
-and facing, where a traced pixel's paths start (its point's and normal's moves across
-the pixel), and the depth buffer (shaders/glsl/gbuffer.frag), into images
+and facing, where a traced pixel's path from its centre starts (its interpolated normal
+and the triangle's own), and the depth buffer (shaders/glsl/gbuffer.frag), into images
 left sampled (`vkenv.gpu.gbuffer.SurfaceTarget`). The graph keeps the pass only where
 a later pass reads ``gbuffer``: the compute pass tracing from the surfaces
 (`vkenv.passes.trace_surfaces`), and the reader that copies them to the host for

@@ -7,10 +7,11 @@ surfaces saw the same object's same side at the centre, and traces the rest itse
 edge whose centre another object, or none, covers: reflect.frag's TRACE_READ), so a
 multisampled pixel's paths are traced once, not once a triangle covering it.
 
-Its set 2 (`BINDINGS`): the surfaces' ids and the four images of where paths start, and
-the light written; sets 0 and 1 are the frame's and the traced scene's, as the traced
-fragment stage binds them. Set 1 of a traced pipeline gains the ids and the light
-(`READ_BINDINGS`) for the fragment stage.
+Its set 2 (`BINDINGS`): the surfaces' ids and the two images of where a path from the
+pixel's centre starts (the others meet the object along the eye's rays through their
+points, made from the camera), and the light written; sets 0 and 1 are the frame's and
+the traced scene's, as the traced fragment stage binds them. Set 1 of a traced pipeline
+gains the ids and the light (`READ_BINDINGS`) for the fragment stage.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import struct
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from ..formats import TRACED_LIGHT_FORMAT, image_bytes
+from ..formats import GBUFFER_TRACE_FORMATS, TRACED_LIGHT_FORMAT, image_bytes
 from ..variants import Variant
 from .base import Access, Item, Pass
 from .pixels import GROUP
@@ -30,13 +31,12 @@ from .scene import frame_set_uses
 if TYPE_CHECKING:
     from ..records import Prepared
 
+# the ids (gbuffer.frag location 1), the traced normal and the triangle's own (locations
+# 2-3), the light written
+LIGHT_BINDING = 1 + len(GBUFFER_TRACE_FORMATS)
 BINDINGS = (
-    (0, "sampler", ("comp",)),  # the ids (gbuffer.frag location 1)
-    (1, "sampler", ("comp",)),  # the traced normal; locations 2-5
-    (2, "sampler", ("comp",)),
-    (3, "sampler", ("comp",)),
-    (4, "sampler", ("comp",)),
-    (5, "storage-image", ("comp",)),  # the light written
+    *((b, "sampler", ("comp",)) for b in range(LIGHT_BINDING)),
+    (LIGHT_BINDING, "storage-image", ("comp",)),
 )
 # set 1's bindings the fragment stage reads the compute pass's light by (reflect.frag
 # TRACE_READ): the surfaces' ids, the light
@@ -114,7 +114,7 @@ class TraceSurfacesPass(Pass):
         own = program.descriptor_set("trace-surfaces")
         for b, image in enumerate((surfaces.ids, *surfaces.trace)):
             own.write_image(b, image.view, sampler)
-        own.write_image(5, light.view, None, sync.layout("storage-write"))
+        own.write_image(LIGHT_BINDING, light.view, None, sync.layout("storage-write"))
         # the fragment stage's reads, in the traced scene's set
         rays.descriptors.write_image(6, surfaces.ids.view, sampler)
         rays.descriptors.write_image(7, light.view, sampler)
