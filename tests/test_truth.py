@@ -166,3 +166,22 @@ def test_scene_accuracy_writes_its_report(tmp_path):
         assert abs(float(r["bias_all"])) <= float(r["error_all"]) + 1e-6, r
     assert "Bias per class" in text and text.count("| dynamic maps, 3 bounces |") == 2
     assert (tmp_path / "s.png").stat().st_size > 10_000
+
+
+def test_auto_truth_brdf_takes_the_own_brdf_where_mitsuba_runs_it_fast(monkeypatch):
+    """``--truth-brdf auto``: a scene with glTF materials is measured against their own
+    BRDF where Mitsuba runs JIT-compiled (an llvm or cuda variant named, or none named and
+    an LLVM found: the llvm variant is taken), else against the principled BSDF (the
+    plugin in the scalar variant is about 100x slower); a scene without them, principled."""
+    from vkenv import truth
+
+    monkeypatch.setattr(truth, "LLVM_LIBRARIES", ())
+    assert truth.auto_brdf(False, {"VKENV_TRUTH_VARIANT": "llvm_ad_rgb"}) == ("principled", None)
+    assert truth.auto_brdf(True, {"VKENV_TRUTH_VARIANT": "llvm_ad_rgb"}) == ("own", None)
+    assert truth.auto_brdf(True, {"VKENV_TRUTH_VARIANT": "cuda_rgb"}) == ("own", None)
+    assert truth.auto_brdf(True, {"VKENV_TRUTH_VARIANT": "scalar_rgb"}) == ("principled", None)
+    assert truth.auto_brdf(True, {}) == ("principled", None)
+    llvm = {"DRJIT_LIBLLVM_PATH": "/opt/llvm/libLLVM.so"}
+    assert truth.auto_brdf(True, llvm) == ("own", "llvm_ad_rgb")
+    monkeypatch.setattr(truth, "LLVM_LIBRARIES", (__file__,))  # a path that exists
+    assert truth.auto_brdf(True, {}) == ("own", "llvm_ad_rgb")

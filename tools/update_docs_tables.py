@@ -61,7 +61,10 @@ def models_doc() -> str:
             else ("Mitsuba's principled BSDF" if m.principled else "a conductor of Kr (Fresnel 1)")
         )
         if m.own_bsdf is not None:
-            truth += "; with `--truth-brdf own`, its own BRDF as traced rays shade it (a plugin)"
+            truth += (
+                "; with `--truth-brdf own` (the default where Mitsuba runs an llvm variant), "
+                "its own BRDF as traced rays shade it (a plugin)"
+            )
         lines += [f"## {m.name} (MATERIAL {m.shader_id})", "", m.summary + ".", ""]
         lines += [
             f"- lobes: {', '.join(m.lobes) or 'none'}; glTF textures read: "

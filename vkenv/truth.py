@@ -38,6 +38,28 @@ LLVM_LIBRARIES = tuple(
 )  # fmt: skip
 # the truth's BSDF for a model whose Mitsuba match is loose (`MaterialModel.own_bsdf`)
 TRUTH_BRDFS = ("principled", "own")
+# Mitsuba's variants that run the own plugin fast (JIT-compiled: ~100x the scalar one)
+JIT_VARIANTS = ("llvm", "cuda")
+
+
+def auto_brdf(has_own: bool, environ: dict | None = None) -> tuple[str, str | None]:
+    """``--truth-brdf auto``: the truth's BSDF, and the Mitsuba variant to take for it
+    (None: ``VKENV_TRUTH_VARIANT``'s or the default). The materials' own ("own") where some
+    object's model has one (``has_own``: glTF's metal-rough, `MaterialModel.own_bsdf`) and
+    Mitsuba runs JIT-compiled: ``VKENV_TRUTH_VARIANT`` an llvm or cuda variant, or unset
+    with an LLVM >= 16 found (the llvm variant is then taken); Mitsuba's "principled"
+    elsewhere (the own plugin in the scalar variant takes about 50 us a sample)."""
+    import os
+
+    env = os.environ if environ is None else environ
+    chosen = env.get("VKENV_TRUTH_VARIANT")
+    if not has_own:
+        return "principled", None
+    if chosen is not None:
+        return ("own" if chosen.startswith(JIT_VARIANTS) else "principled"), None
+    if "DRJIT_LIBLLVM_PATH" in env or any(os.path.exists(p) for p in LLVM_LIBRARIES):
+        return "own", "llvm_ad_rgb"
+    return "principled", None
 
 
 def mitsuba_variant(variant: str, who: str = "the truth") -> Any:

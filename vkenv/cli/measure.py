@@ -73,13 +73,14 @@ def _add_scene_report_flags(a: Any) -> None:
     a.add_argument("--paths", type=int, default=256, help="with --scene or --pbr: paths a pixel")
     a.add_argument(
         "--truth-brdf",
-        choices=("principled", "own"),
-        default="principled",
+        choices=("auto", "principled", "own"),
+        default="auto",
         help="with --scene or --pbr: the path tracer's BSDF for the glTF material: Mitsuba's "
         "principled (Disney's diffuse), or the metal-rough BRDF itself as traced rays shade "
         "it, single scattering (own: the scene's glTF materials then render without multiple "
         "scattering too; slow in Mitsuba's scalar variant: VKENV_TRUTH_VARIANT=llvm_ad_rgb "
-        "runs it 100x faster)",
+        "runs it 100x faster); auto: own where Mitsuba runs an llvm or cuda variant "
+        "(VKENV_TRUTH_VARIANT, or unset with an LLVM >= 16 found), else principled",
     )
     a.add_argument(
         "--rows",
