@@ -14,26 +14,6 @@
 // to be a covered sample: a relative distance, far above float rounding, far below a pixel.
 const float CENTRE_MET = 1e-3;
 
-// The mean light the paths of pixel `key` carry to the eye (world point `eye`) from its
-// surface in pass `pass`: TRACE_SAMPLES paths where the object takes several (FLAG_PATHS),
-// numbered pass x TRACE_SAMPLES on (samples.glsl), else one from the pixel's centre.
-// Several start each from its own point of the pixel, the eye's ray moved by the point
-// less the pass's jitter (frame.exposure.zw, which moved the whole picture: the paths of
-// every pass then cover the pixel as one sequence), where that ray meets the object:
-// exactly on an analytic sphere (pixel_surface.glsl), on a mesh at its triangle (its
-// position, interpolated normal, texture coordinate and tangent, as a path tracer's camera
-// ray finds them). A point whose ray misses the object (past a silhouette, or where
-// another object covers it) starts from the raster's point instead: the raster covered
-// the pixel there, so that point is uniform over the object's part of the pixel, and
-// either start is the object's mean light over its part; the raster's coverage weighs
-// the pixel. Every path counts once, whichever pass or chunk draws it (a mean over the
-// points that met alone was not: a chunk none of whose points met a sliver was black,
-// 7.5% of a silhouette's light with 4 chunks). (Moved within the centre's triangle plane
-// and its normal along its derivatives instead, a curved mesh's paths at grazing pixels
-// turned from the viewer: a dark rim, 1.8% of a torus knot's light in a white furnace;
-// past a box's edge, the wrong face lit the pixel.) NaN or inf never reaches a pixel:
-// such a mean is 0. Where the raster's centre is off the object (a multisampled edge:
-// its coverage weighs the pixel), the mean is over the points that meet it.
 // The surface at the pixel's centre, as the raster saw it (the one path of an object
 // that takes one; a path whose point missed the object), its textures read where the
 // eye's ray meets the object there; whether that ray meets the object at the point (a
@@ -64,6 +44,26 @@ bool centre_surface(PixelSurface ps, vec3 eye, bool sphere, out Surface s) {
     return met;
 }
 
+// The mean light the paths of pixel `key` carry to the eye (world point `eye`) from its
+// surface in pass `pass`: TRACE_SAMPLES paths where the object takes several (FLAG_PATHS),
+// numbered pass x TRACE_SAMPLES on (samples.glsl), else one from the pixel's centre.
+// Several start each from its own point of the pixel, the eye's ray moved by the point
+// less the pass's jitter (frame.exposure.zw, which moved the whole picture: the paths of
+// every pass then cover the pixel as one sequence), where that ray meets the object:
+// exactly on an analytic sphere (pixel_surface.glsl), on a mesh at its triangle (its
+// position, interpolated normal, texture coordinate and tangent, as a path tracer's camera
+// ray finds them). A point whose ray misses the object (past a silhouette, or where
+// another object covers it) starts from the raster's point instead: the raster covered
+// the pixel there, so that point is uniform over the object's part of the pixel, and
+// either start is the object's mean light over its part; the raster's coverage weighs
+// the pixel. Every path counts once, whichever pass or chunk draws it (a mean over the
+// points that met alone was not: a chunk none of whose points met a sliver was black,
+// 7.5% of a silhouette's light with 4 chunks). (Moved within the centre's triangle plane
+// and its normal along its derivatives instead, a curved mesh's paths at grazing pixels
+// turned from the viewer: a dark rim, 1.8% of a torus knot's light in a white furnace;
+// past a box's edge, the wrong face lit the pixel.) NaN or inf never reaches a pixel:
+// such a mean is 0. Where the raster's centre is off the object (a multisampled edge:
+// its coverage weighs the pixel), the mean is over the points that meet it.
 vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass) {
     uint flags = floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 1].x);
     bool points = (flags & FLAG_PATHS) != 0u;
