@@ -37,6 +37,8 @@ def render_in_chunks(ctx, scene: Scene, monkeypatch, chunks: int) -> tuple[np.nd
         work = r.width * r.height * budget.RAY_WORK * (r.trace_samples // chunks) * r.bounces * 2
         monkeypatch.setattr(budget, "SUBMIT_WORK", work)
     prepared = prepare(scene, float_output=True)
+    # traced (the raster's split-sum is white in a white furnace too), in the chunks asked
+    assert 0 in prepared.traced.traced, prepared.traced.why
     assert prepared.trace_chunks == chunks, prepared.trace_chunks
     with Renderer(scene, context=ctx, float_output=True, prepared=prepared) as rr:
         img = rr.render()[..., :3].mean(-1)
@@ -51,26 +53,28 @@ def render_in_chunks(ctx, scene: Scene, monkeypatch, chunks: int) -> tuple[np.nd
 @pytest.mark.parametrize("stage", ["compute", "fragment"])
 def test_a_white_knots_silhouette_is_white_in_a_white_furnace(ctx, white, monkeypatch, stage):
     """A white metal knot (multiple scattering on: albedo 1) in light 1, 64 paths a pixel
-    drawn in 4 chunks: its silhouette's pixels are white too, object and background alike
+    drawn in 16 chunks: its silhouette's pixels are white too, object and background alike
     (measured: the rim's mean 0.995, the picture's 0.9989; what is left is the shading
     normals that face away from the eye where their facets do not). Moved along the
     surface's screen derivatives, paths past a silhouette took normals turned from the
     eye (the rim 0.946, 5.4% dark; the shipped knot 1.8% dark against the path tracer);
-    a chunk none of whose points met a sliver left the pass black there."""
-    img, rim = render_in_chunks(ctx, knot(white, stage, 64, 4, True), monkeypatch, 4)
+    with a missed point dropped, a chunk none of whose points met a sliver left the pass
+    black there (the rim 0.990)."""
+    img, rim = render_in_chunks(ctx, knot(white, stage, 64, 4, True), monkeypatch, 16)
     assert rim.sum() > 200, rim.sum()
-    assert img[rim].mean() > 0.985, img[rim].mean()
+    assert img[rim].mean() > 0.993, img[rim].mean()
     assert abs(img.mean() - 1) < 3e-3, img.mean()
 
 
 def test_a_knots_silhouette_by_paths_is_its_silhouette_by_passes(ctx, white, monkeypatch):
     """The same knot, single scattering (its grazing views dark, 0.96 on the rim): 64 paths
-    a pixel in 4 passes (in 4 chunks each) must see the silhouette as 256 passes of one
+    a pixel in 4 passes (in 16 chunks each) must see the silhouette as 256 passes of one
     path from the raster's point do, which the passes' jitter spreads over the pixel: both
-    are the pixel's mean light (measured: the rim's means 0.12% apart; the picture's
-    0.01%). Paths moved along the surface's derivatives were 5% dark there."""
-    spread, rim = render_in_chunks(ctx, knot(white, "compute", 64, 4, False), monkeypatch, 4)
+    are the pixel's mean light (measured: the rim's means 0.03% apart, the picture's
+    0.015%; with a missed point dropped, 0.35%). Paths moved along the surface's
+    derivatives were 5% dark there."""
+    spread, rim = render_in_chunks(ctx, knot(white, "compute", 64, 4, False), monkeypatch, 16)
     monkeypatch.undo()
     passes, _ = render_in_chunks(ctx, knot(white, "compute", 1, 256, False), monkeypatch, 1)
-    assert abs(spread[rim].mean() / passes[rim].mean() - 1) < 0.008
+    assert abs(spread[rim].mean() / passes[rim].mean() - 1) < 0.002
     assert abs(spread.mean() / passes.mean() - 1) < 1.5e-3

@@ -1097,8 +1097,8 @@ MUTANTS = (
     Mutant(
         "a path whose point misses the object dropped, not started from the raster's point",
         "shaders/glsl/trace_pixel.glsl",
-        "            if (points && !centre_met) {",
-        "            if (points) {",
+        "            if (!centre_met) {",
+        "            if (!centre_met || points) {",
     ),
     Mutant(
         "a traced hit's normal map not read",

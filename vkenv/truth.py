@@ -57,9 +57,18 @@ def auto_brdf(has_own: bool, environ: dict | None = None) -> tuple[str, str | No
         return "principled", None
     if chosen is not None:
         return ("own" if chosen.startswith(JIT_VARIANTS) else "principled"), None
-    if "DRJIT_LIBLLVM_PATH" in env or any(os.path.exists(p) for p in LLVM_LIBRARIES):
-        return "own", "llvm_ad_rgb"
-    return "principled", None
+    return ("own", "llvm_ad_rgb") if llvm_library(env) else ("principled", None)
+
+
+def llvm_library(environ: Any = None) -> str | None:
+    """The LLVM >= 16 Dr.Jit's llvm variants would load: ``DRJIT_LIBLLVM_PATH`` where set,
+    else the newest of `LLVM_LIBRARIES` found; None: none."""
+    import os
+
+    env = os.environ if environ is None else environ
+    if "DRJIT_LIBLLVM_PATH" in env:
+        return env["DRJIT_LIBLLVM_PATH"]
+    return next((p for p in LLVM_LIBRARIES if os.path.exists(p)), None)
 
 
 def mitsuba_variant(variant: str, who: str = "the truth") -> Any:
@@ -68,13 +77,13 @@ def mitsuba_variant(variant: str, who: str = "the truth") -> Any:
     import os
 
     if variant.startswith("llvm") and "DRJIT_LIBLLVM_PATH" not in os.environ:
-        found = [p for p in LLVM_LIBRARIES if os.path.exists(p)]
-        if not found:
+        found = llvm_library()
+        if found is None:
             raise SystemExit(
                 f"{who}: Mitsuba's {variant} needs LLVM >= 16 (Debian: apt-get install "
                 "libllvm19; tools/install.sh --all does), or scalar_rgb"
             )
-        os.environ["DRJIT_LIBLLVM_PATH"] = found[0]
+        os.environ["DRJIT_LIBLLVM_PATH"] = found
     mi = optional("mitsuba", "truth", "the path-traced ground truth")
     mi.set_variant(variant)
     return mi

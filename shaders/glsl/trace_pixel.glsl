@@ -16,10 +16,11 @@ const float CENTRE_MET = 1e-3;
 
 // The surface at the pixel's centre, as the raster saw it (the one path of an object
 // that takes one; a path whose point missed the object), its textures read where the
-// eye's ray meets the object there; whether that ray meets the object at the point (a
-// sample the raster covered: true at one sample a pixel; a multisampled edge's centre
-// may lie off the object, on its triangle's plane or its sphere's nearest point).
-bool centre_surface(PixelSurface ps, vec3 eye, bool sphere, out Surface s) {
+// eye's ray meets the object there; with `check`, whether that ray meets the object at
+// the point (a sample the raster covered: true at one sample a pixel; a multisampled
+// edge's centre may lie off the object, on its triangle's plane or its sphere's nearest
+// point). Without, true, and no ray is traced where there are no textures to read.
+bool centre_surface(PixelSurface ps, vec3 eye, bool sphere, bool check, out Surface s) {
     s.p = ps.p;
     s.object = ps.object;
     s.uv = vec2(0.0);
@@ -27,21 +28,26 @@ bool centre_surface(PixelSurface ps, vec3 eye, bool sphere, out Surface s) {
     s.n = dot(ps.n, ps.n) > 0.0 ? normalize(ps.n) : normalize(eye - s.p);
     s.ng = dot(ps.ng, ps.ng) > 0.0 ? ps.ng : s.n;
     s.nc = s.n;
-    if (sphere) {
+    if (sphere) {  // (a sphere has no texture coordinates)
         Surface at;
-        return sphere_surface(ps.object, eye, ps.p - eye, at)
-               && distance(at.p, ps.p) <= CENTRE_MET * distance(eye, ps.p);
+        return !check || (sphere_surface(ps.object, eye, ps.p - eye, at)
+                          && distance(at.p, ps.p) <= CENTRE_MET * distance(eye, ps.p));
+    }
+    bool maps = TEXTURES_ON
+                && floatBitsToUint(objects.rec[OBJECT_VEC4 * ps.object + 10].x) != NO_MAP;
+    if (!check && !maps) {
+        return true;
     }
     Hit h;
     bool met = trace_closest(eye, ps.p - eye, -1, h) && h.object == ps.object
                && abs(h.t - 1.0) <= CENTRE_MET;
-    if (met && TEXTURES_ON && h.triangle >= 0) {  // (a sphere's hit has no uv)
+    if (met && maps) {
         s.textured = hit_uv(h, s.uv);
         if (s.textured) {
             bend_normals(s, hit_tangent(h));
         }
     }
-    return met;
+    return met || !check;
 }
 
 // The mean light the paths of pixel `key` carry to the eye (world point `eye`) from its
@@ -93,10 +99,10 @@ vec3 traced_pixel(PixelSurface ps, vec3 eye, uvec2 key, uint pass) {
         }
         if (!met) {
             if (!centred) {
-                centre_met = centre_surface(ps, eye, sphere, centre);
+                centre_met = centre_surface(ps, eye, sphere, points, centre);
                 centred = true;
             }
-            if (points && !centre_met) {
+            if (!centre_met) {
                 continue;  // a multisampled edge: the mean over the points that meet it
             }
             s = centre;
